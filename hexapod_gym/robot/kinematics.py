@@ -1,0 +1,154 @@
+"""Forward and inverse kinematics of the six PhantomX legs, vectorised (numpy, no PyBullet).
+
+Joint angles follow the hexapod_ros IK convention described in :mod:`hexapod_gym.robot.geometry`.
+Arrays of joint angles have shape ``(..., 6, 3)`` [rad] (coxa, femur, tibia per leg); foot
+positions have shape ``(..., 6, 3)`` [m] in the body frame {B}. The "foot" is the tibia tip,
+``TIBIA_LENGTH_M`` from the knee (Appendix C), where hexapod_ros places its foot target.
+
+In each leg's vertical plane (r outwards from the coxa axis, z up, both from the coxa joint):
+
+    r = L_c + L_f cos q_f - L_t sin(q_f + q_t)
+    z = -L_f sin q_f - L_t cos(q_f + q_t)
+
+which is the hexapod_ros law-of-cosines IK (``ik.cpp``) run backwards.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from hexapod_gym.robot import geometry as g
+
+#: Margin kept from the fully stretched / fully folded leg when clamping targets [m].
+REACH_MARGIN_M = 1e-4
+_MAX_REACH = g.FEMUR_LENGTH_M + g.TIBIA_LENGTH_M - REACH_MARGIN_M
+_MIN_REACH = abs(g.TIBIA_LENGTH_M - g.FEMUR_LENGTH_M) + REACH_MARGIN_M
+#: Smallest horizontal distance of the femur joint to the foot allowed [m]; a target closer to
+#: (or behind) the coxa axis is pushed out to this radius.
+MIN_HORIZONTAL_REACH_M = 0.0
+
+
+class IKResult(NamedTuple):
+    """Result of :func:`inverse_kinematics`.
+
+    joint_angles_rad: (..., 6, 3) joint angles reaching ``foot_positions_m``.
+    foot_positions_m: (..., 6, 3) the targets after clamping to the workspace (equal to the
+        request where it was reachable).
+    reachable: (..., 6) bool, False where a target had to be clamped.
+    """
+
+    joint_angles_rad: np.ndarray
+    foot_positions_m: np.ndarray
+    reachable: np.ndarray
+
+
+def _mount_z() -> float:
+    return -g.IMU_ABOVE_COXA_PLANE_M
+
+
+_COS_YAW = np.cos(g.MOUNT_YAW_RAD)
+_SIN_YAW = np.sin(g.MOUNT_YAW_RAD)
+
+
+def leg_plane_positions(joint_angles_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Foot position in each leg's vertical plane: (r, z) from the coxa joint [m], (..., 6) each."""
+    q = np.asarray(joint_angles_rad, dtype=float)
+    qf, qt = q[..., 1], q[..., 2]
+    r = g.COXA_LENGTH_M + g.FEMUR_LENGTH_M * np.cos(qf) - g.TIBIA_LENGTH_M * np.sin(qf + qt)
+    z = -g.FEMUR_LENGTH_M * np.sin(qf) - g.TIBIA_LENGTH_M * np.cos(qf + qt)
+    return r, z
+
+
+def forward_kinematics(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """Foot (tibia tip) positions in {B} [m], shape (..., 6, 3), from joint angles (..., 6, 3)."""
+    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    r, z = leg_plane_positions(q)
+    azimuth = g.SIDE_SIGN * q[..., 0]  # angle from the mount's neutral direction, CCW about z
+    u = r * np.cos(azimuth)
+    v = r * np.sin(azimuth)
+    out = np.empty(q.shape)
+    out[..., 0] = g.COXA_MOUNT_XY_M[:, 0] + _COS_YAW * u - _SIN_YAW * v
+    out[..., 1] = g.COXA_MOUNT_XY_M[:, 1] + _SIN_YAW * u + _COS_YAW * v
+    out[..., 2] = _mount_z() + z
+    return out
+
+
+def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
+    """Joint angles (hexapod_ros convention) that put each foot at the given point of {B}.
+
+    Targets out of reach (further than femur + tibia from the femur joint, closer than
+    |tibia - femur|, or inside the coxa axis) are moved to the nearest point of the workspace
+    along the same direction and flagged in ``reachable``; the result is never NaN.
+    Raises ValueError for a wrong shape or non-finite input.
+    """
+    p = _check_leg_array(foot_positions_m, "foot_positions_m")
+    dx = p[..., 0] - g.COXA_MOUNT_XY_M[:, 0]
+    dy = p[..., 1] - g.COXA_MOUNT_XY_M[:, 1]
+    dz = p[..., 2] - _mount_z()
+    # Rotate into the leg's mount frame (u along the neutral direction, v CCW-perpendicular).
+    u = _COS_YAW * dx + _SIN_YAW * dy
+    v = -_SIN_YAW * dx + _COS_YAW * dy
+    azimuth = np.arctan2(v, u)
+    horizontal = np.hypot(u, v)
+    r = horizontal - g.COXA_LENGTH_M  # femur joint to foot, horizontal (hexapod_ros femur_to_tarsus)
+    down = -dz  # foot below the coxa plane (hexapod_ros feet_pos_z)
+
+    reachable = np.ones(r.shape, dtype=bool)
+    # A foot behind the femur joint cannot be handled by the planar law; push it out.
+    too_close = r < MIN_HORIZONTAL_REACH_M
+    reachable &= ~too_close
+    r = np.where(too_close, MIN_HORIZONTAL_REACH_M, r)
+    c = np.hypot(r, down)
+    scale = np.ones_like(c)
+    far = c > _MAX_REACH
+    near = c < _MIN_REACH
+    scale = np.where(far, _MAX_REACH / np.maximum(c, 1e-12), scale)
+    # For a degenerate direction (c == 0) point the leg straight down.
+    near_down = np.where(c > 1e-12, down, 1.0)
+    near_r = np.where(c > 1e-12, r, 0.0)
+    c_near = np.maximum(np.hypot(near_r, near_down), 1e-12)
+    r = np.where(near, near_r * _MIN_REACH / c_near, r * scale)
+    down = np.where(near, near_down * _MIN_REACH / c_near, down * scale)
+    reachable &= ~(far | near)
+    c = np.hypot(r, down)
+
+    F, T = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M
+    angle_b = np.arccos(np.clip((F * F - T * T + c * c) / (2.0 * F * c), -1.0, 1.0))
+    angle_c = np.arccos(np.clip((F * F + T * T - c * c) / (2.0 * F * T), -1.0, 1.0))
+    theta = np.arctan2(r, down)
+    q = np.empty(p.shape)
+    q[..., 0] = g.SIDE_SIGN * azimuth
+    q[..., 1] = np.pi / 2 - (theta + angle_b)
+    q[..., 2] = np.pi / 2 - angle_c
+
+    if np.all(reachable):
+        clamped = p.copy()
+    else:
+        clamped = forward_kinematics(q)
+    return IKResult(q, clamped, reachable)
+
+
+def hexapod_ros_local_to_body(local_m: np.ndarray) -> np.ndarray:
+    """Convert foot positions in hexapod_ros' per-leg local frames to {B} [m], (..., 6, 3).
+
+    hexapod_ros (ik.cpp) expresses each foot relative to its coxa joint as
+    ``(feet_pos_x, feet_pos_y, feet_pos_z)`` with x pointing backwards (it negates
+    INIT_FOOT_POS_X), y outwards (mirrored on the right side) and z downwards.
+    """
+    loc = _check_leg_array(local_m, "local_m")
+    out = np.empty(loc.shape)
+    out[..., 0] = g.COXA_MOUNT_XY_M[:, 0] - loc[..., 0]
+    out[..., 1] = g.COXA_MOUNT_XY_M[:, 1] + g.SIDE_SIGN * loc[..., 1]
+    out[..., 2] = _mount_z() - loc[..., 2]
+    return out
+
+
+def _check_leg_array(x: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape[-2:] != (g.N_LEGS, 3):
+        raise ValueError(f"{name} must have shape (..., 6, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} contains NaN or inf: {a}")
+    return a

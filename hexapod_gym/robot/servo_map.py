@@ -1,0 +1,93 @@
+"""Joint angles <-> AX-12A ticks with the dissertation's offsets and signs (numpy, no PyBullet).
+
+    ticks = 512 + round(sign * (q - offset) * 1023 / 300 deg)        (SPEC §2, Appendix C)
+
+``sign`` is -1 for right legs, +1 for left legs; ``offset`` is 0 (coxa), 13.09 deg (femur),
+-57.6 deg (tibia). Arrays hold the 18 servos leg-major (see :mod:`hexapod_gym.robot.geometry`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from hexapod_gym.robot import geometry as g
+
+_SIGN = g.servo_side_sign()
+_OFFSET = g.servo_offsets_rad()
+
+
+class TickResult(NamedTuple):
+    """goal_ticks: (18,) int64 in 0..1023; in_range: (18,) bool, False where clipped."""
+
+    goal_ticks: np.ndarray
+    in_range: np.ndarray
+
+
+def radians_to_ticks_float(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """Continuous (unrounded, unclipped) tick value of each servo, shape (..., 18)."""
+    q = _flat18(joint_angles_rad, "joint_angles_rad")
+    return g.CENTER_TICK + _SIGN * (q - _OFFSET) * g.TICKS_PER_RAD
+
+
+def radians_to_ticks(joint_angles_rad: np.ndarray) -> TickResult:
+    """Round joint angles (..., 18) or (..., 6, 3) [rad] to goal ticks, clipped to 0..1023.
+
+    Out-of-range angles are clipped and reported in ``in_range`` (never wrapped).
+    """
+    t = np.rint(radians_to_ticks_float(joint_angles_rad))
+    in_range = (t >= g.MIN_TICK) & (t <= g.MAX_TICK)
+    return TickResult(np.clip(t, g.MIN_TICK, g.MAX_TICK).astype(np.int64), in_range)
+
+
+def ticks_to_radians(ticks: np.ndarray) -> np.ndarray:
+    """Joint angles [rad], shape (..., 18), of tick values (..., 18) (int or float)."""
+    t = np.asarray(ticks, dtype=float)
+    if t.shape[-1:] != (g.N_SERVOS,):
+        raise ValueError(f"ticks must have shape (..., 18), got {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("ticks contain NaN or inf")
+    return _OFFSET + (t - g.CENTER_TICK) / (_SIGN * g.TICKS_PER_RAD)
+
+
+def joint_limits_rad() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint angle of each servo [rad], (18,) each: the 0..1023 tick range."""
+    a = ticks_to_radians(np.full(g.N_SERVOS, float(g.MIN_TICK)))
+    b = ticks_to_radians(np.full(g.N_SERVOS, float(g.MAX_TICK)))
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def validate_ticks(ticks: np.ndarray, name: str = "goal_ticks") -> np.ndarray:
+    """Check an (18,) vector of servo ticks and return it as int64.
+
+    Raises ValueError naming the problem: wrong shape, NaN/inf, non-integer values, or ticks
+    outside 0..1023.
+    """
+    a = np.asarray(ticks)
+    if a.shape != (g.N_SERVOS,):
+        raise ValueError(f"{name} must have shape (18,), got {a.shape}")
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be numeric, got dtype {a.dtype}")
+    if a.dtype.kind == "f":
+        if not np.all(np.isfinite(a)):
+            bad = [g.SERVO_NAMES[i] for i in np.flatnonzero(~np.isfinite(a))]
+            raise ValueError(f"{name} contains NaN or inf for servos {bad}")
+        if not np.all(a == np.rint(a)):
+            raise ValueError(f"{name} must be whole ticks, got {a}")
+    out_of_range = (a < g.MIN_TICK) | (a > g.MAX_TICK)
+    if np.any(out_of_range):
+        bad = {g.SERVO_NAMES[i]: int(a[i]) for i in np.flatnonzero(out_of_range)}
+        raise ValueError(f"{name} outside 0..1023: {bad}")
+    return a.astype(np.int64)
+
+
+def _flat18(x: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape[-2:] == (g.N_LEGS, 3):
+        a = a.reshape(a.shape[:-2] + (g.N_SERVOS,))
+    if a.shape[-1:] != (g.N_SERVOS,):
+        raise ValueError(f"{name} must have shape (..., 18) or (..., 6, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return a
