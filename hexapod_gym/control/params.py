@@ -1,0 +1,344 @@
+"""Parameter sets of the classical posture controller (Tikam 2018, Chapters 6-7).
+
+Two sets are provided, each a tree of frozen dataclasses so that every field can be
+overridden with :func:`dataclasses.replace` (use :func:`replace_nested` for a nested field):
+
+* :func:`standing_params` - the Standing Posture Controller of Chapter 6 (Tables 6.1-6.3,
+  Appendix C gait settings 0.042 / 0.038 m).
+* :func:`walking_params` - the Walking Posture Controller of Chapter 7 (Tables 7.1-7.4,
+  Appendix C walking gait settings 0.072 / 0.075 m, saturation of §7.3.2).
+
+Every value below names its source. All values were checked against the dissertation text
+(not only the SPEC summary table); they agree with SPEC §3. Points worth knowing:
+
+* Eq 6.48 and eq 7.21 print the proportional part as ``P = -K_I e_f``; the control laws
+  (eq 6.37, 6.42, 7.11) and Tables 6.2/7.2 (K_P in m/N) say ``-K_P e_f``. We follow the
+  control law (see :mod:`hexapod_gym.control.leg_force`).
+* Table 7.1 prints the unit of N_f as "rad"; N_f is dimensionless (eq 6.8). Its f_c column
+  (39.79 Hz, 42.97 Hz) is reproduced by eq 7.25 from K, C and N_f.
+* The force setpoint and tracking error limits (Table 7.3) were introduced for walking only
+  (§7.2.4.3); the standing set leaves them unlimited (``inf``), as Chapter 6 did.
+* Height calculation: standing uses all six feet (eq 6.1), walking only the feet in contact
+  (eq 7.1, contact = sensor z force > 0.5 N, §7.2.1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from hexapod_gym.robot import geometry as g
+
+#: The two controller variants of the dissertation.
+Mode = Literal["standing", "walking"]
+
+
+@dataclass(frozen=True)
+class AxisGains:
+    """Gains of one decoupled VMC PD law (eq 6.14, 6.29).
+
+    stiffness: K_X, proportional gain [N/m for height, N·m/rad for roll/pitch].
+    damping: C_X, derivative gain [N·s/m, N·m·s/rad].
+    filter_n: N_f,X, derivative filter parameter [-]; filter time constant
+        tau_c = T_d / N_f with T_d = C/K (eq 6.9, 7.22).
+    """
+
+    stiffness: float
+    damping: float
+    filter_n: float
+
+    def __post_init__(self) -> None:
+        if not (self.stiffness > 0 and math.isfinite(self.stiffness)):
+            raise ValueError(f"VMC stiffness must be finite and > 0, got {self.stiffness}")
+        if not (self.damping >= 0 and math.isfinite(self.damping)):
+            raise ValueError(f"VMC damping must be finite and >= 0, got {self.damping}")
+        if not (self.filter_n > 0 and math.isfinite(self.filter_n)):
+            raise ValueError(f"VMC filter N_f must be finite and > 0, got {self.filter_n}")
+
+    @property
+    def derivative_time_s(self) -> float:
+        """T_d = C/K [s] (eq 6.8)."""
+        return self.damping / self.stiffness
+
+    @property
+    def filter_cutoff_hz(self) -> float:
+        """f_c = K N_f / (2 pi C) [Hz] (eq 7.25); inf when C = 0."""
+        if self.damping == 0:
+            return math.inf
+        return self.stiffness * self.filter_n / (2.0 * math.pi * self.damping)
+
+
+@dataclass(frozen=True)
+class VmcParams:
+    """Virtual model controller (§6.1.2).
+
+    height, roll, pitch: per-axis gains (Table 6.1 / Table 7.1).
+    static_force_n: f_s, gravity feedforward on the height law [N] (§6.1.2.1: 20.9 N).
+    period_s: VMC update period and the fixed Δt used in eq 6.29 [s] (§6.1.2.2: 20 Hz).
+    """
+
+    height: AxisGains
+    roll: AxisGains
+    pitch: AxisGains
+    static_force_n: float = 20.9
+    period_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not (self.period_s > 0 and math.isfinite(self.period_s)):
+            raise ValueError(f"VMC period must be > 0, got {self.period_s}")
+
+
+@dataclass(frozen=True)
+class LegForceParams:
+    """Single leg force controller (§6.1.4, §7.2.4).
+
+    k_p: K_P, proportional gain [m/N] (Table 6.2 / 7.2).
+    k_i: K_I, integral gain [m/(N·s)] (Table 6.2 / 7.2).
+    k_c: K_C, compliance gain [1/s], switched on in swing (Table 7.2; 0 = standing, unused).
+    tracking_time_s: T_t, anti-windup tracking time constant [s] (Table 6.2 / 7.2).
+    z_upper_m, z_lower_m: saturation of the foot z adjustment [m]. Standing: limits on Δz
+        itself (±0.05 m, §6.1.4.1). Walking: limits on the adjusted reference z_r relative to
+        the nominal standing foot z (+0.08 / -0.02 m, §7.3.2). ``z_lower_m`` is negative.
+    tracking_error_limit_m: bound on |e_s| (Table 7.3: 0.015 m; inf for standing).
+    """
+
+    k_p: float
+    k_i: float
+    k_c: float
+    tracking_time_s: float
+    z_upper_m: float
+    z_lower_m: float
+    tracking_error_limit_m: float = math.inf
+
+    def __post_init__(self) -> None:
+        for name in ("k_p", "k_i", "k_c"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"leg force {name} must be finite and >= 0, got {v}")
+        if not (self.tracking_time_s > 0):
+            raise ValueError(f"T_t must be > 0, got {self.tracking_time_s}")
+        if not (self.z_lower_m <= 0 <= self.z_upper_m):
+            raise ValueError(
+                f"saturation must satisfy z_lower <= 0 <= z_upper, got "
+                f"[{self.z_lower_m}, {self.z_upper_m}]"
+            )
+        if not (self.tracking_error_limit_m > 0):
+            raise ValueError(f"tracking error limit must be > 0, got {self.tracking_error_limit_m}")
+
+
+@dataclass(frozen=True)
+class DistributionParams:
+    """Foot force distribution (§6.1.3, §7.2.3).
+
+    setpoint_min_n, setpoint_max_n: force setpoint limits [N] (Table 7.3: -5 / 45 N; the
+        standing controller had none, ±inf).
+    stance_threshold_m: a leg is in stance when its gait z command is below the nominal
+        z + this threshold [m] (§7.2.3.1: 0.001 m).
+    """
+
+    setpoint_min_n: float = -math.inf
+    setpoint_max_n: float = math.inf
+    stance_threshold_m: float = 0.001
+
+    def __post_init__(self) -> None:
+        if not self.setpoint_min_n < self.setpoint_max_n:
+            raise ValueError("setpoint_min_n must be < setpoint_max_n")
+
+
+@dataclass(frozen=True)
+class PostureCalcParams:
+    """Posture calculation (§5.2, §7.2.1).
+
+    contact_threshold_n: a foot is in contact when its sensor z force exceeds this [N]
+        (§7.2.1: 0.5 N).
+    height_from_contact_feet: True = eq 7.1 (mean over contact feet); False = eq 6.1 (all six
+        feet, the standing simplification of §6.1.1).
+    """
+
+    contact_threshold_n: float = 0.5
+    height_from_contact_feet: bool = True
+
+
+@dataclass(frozen=True)
+class Setpoints:
+    """Posture setpoints h_d [m], phi_d [rad], theta_d [rad] (Table 6.3 / Table 7.4)."""
+
+    height_m: float
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("height_m", "roll_rad", "pitch_rad"):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ValueError(f"setpoint {name} must be finite, got {v}")
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """hexapod_ros sinusoidal tripod gait (gait.cpp, ``reference/platform.md``).
+
+    body_height_m: STANDING_BODY_HEIGHT [m] (Appendix C: 0.042 standing, 0.072 walking).
+    leg_lift_m: LEG_LIFT_HEIGHT [m] (Appendix C: 0.038 standing, 0.075 walking).
+    cycle_length: CYCLE_LENGTH N, gait iterations per half cycle (phantomX.yaml: 50).
+    iteration_period_s: time of one gait iteration [s]. hexapod_ros advances one iteration per
+        main-loop pass, whose rate varied (§6.1.4.2: 15-20 ms while walking). §7.4.2: at full
+        speed the leg phases changed about every 0.8 s, so 0.8 s / 50 = 0.016 s.
+    velocity_division_s: VELOCITY_DIVISION, command to per-iteration displacement [s]
+        (phantomX.yaml: 0.033).
+    smoothing: low-pass weight of the new command per iteration (gait.cpp: 0.05).
+    travel_threshold_m: |smoothed amplitude| above which the gait travels (gait.cpp: 1 mm).
+    travel_threshold_rad: same for yaw (gait.cpp: 0.25 deg).
+    full_speed_m_s: MAX_METERS_PER_SEC (phantomX.yaml: 0.082), the "full speed" of §7.3.2.
+    """
+
+    body_height_m: float
+    leg_lift_m: float
+    cycle_length: int = 50
+    iteration_period_s: float = 0.016
+    velocity_division_s: float = 0.033
+    smoothing: float = 0.05
+    travel_threshold_m: float = 0.001
+    travel_threshold_rad: float = math.radians(0.25)
+    full_speed_m_s: float = 0.082
+
+    def __post_init__(self) -> None:
+        if self.cycle_length < 2:
+            raise ValueError(f"cycle_length must be >= 2, got {self.cycle_length}")
+        if not self.iteration_period_s > 0:
+            raise ValueError(f"iteration_period_s must be > 0, got {self.iteration_period_s}")
+        if not 0 < self.smoothing <= 1:
+            raise ValueError(f"smoothing must be in (0, 1], got {self.smoothing}")
+        if not self.leg_lift_m >= 0:
+            raise ValueError(f"leg_lift_m must be >= 0, got {self.leg_lift_m}")
+
+    @property
+    def nominal_foot_z_m(self) -> float:
+        """Nominal (standing) foot z in {B} [m]: -(0.026 + 0.055 + body height)."""
+        return float(g.initial_foot_positions_body(self.body_height_m)[0, 2])
+
+    @property
+    def half_cycle_s(self) -> float:
+        """Duration of one half cycle (one tripod swing) [s]."""
+        return self.cycle_length * self.iteration_period_s
+
+
+@dataclass(frozen=True)
+class PostureParams:
+    """A complete parameter set of the posture controller.
+
+    mode: "standing" (Chapter 6: eq 6.35 distribution on all legs, eq 6.48 leg controller)
+        or "walking" (Chapter 7: §7.2.3.2 distribution, eq 7.21 leg controller).
+    vmc, leg, distribution, posture, setpoints, gait: the blocks' parameters (see each class).
+    """
+
+    mode: Mode
+    vmc: VmcParams
+    leg: LegForceParams
+    distribution: DistributionParams
+    posture: PostureCalcParams
+    setpoints: Setpoints
+    gait: GaitParams
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("standing", "walking"):
+            raise ValueError(f"mode must be 'standing' or 'walking', got {self.mode!r}")
+
+
+def standing_gait() -> GaitParams:
+    """Gait settings of the standing tests (Appendix C: body height 0.042 m, lift 0.038 m)."""
+    return GaitParams(body_height_m=g.STANDING_BODY_HEIGHT_M, leg_lift_m=0.038)
+
+
+def walking_gait() -> GaitParams:
+    """Gait settings of the walking tests (Appendix C end: body height 0.072 m, lift 0.075 m)."""
+    return GaitParams(body_height_m=g.WALKING_BODY_HEIGHT_M, leg_lift_m=0.075)
+
+
+def standing_params() -> PostureParams:
+    """The Standing Posture Controller parameters (Tables 6.1-6.3, §6.1.2.1, §6.1.4.1)."""
+    return PostureParams(
+        mode="standing",
+        vmc=VmcParams(
+            height=AxisGains(1500.0, 15.0, 2.0),  # Table 6.1
+            roll=AxisGains(90.0, 1.5, 2.0),  # Table 6.1
+            pitch=AxisGains(90.0, 1.5, 2.0),  # Table 6.1
+            static_force_n=20.9,  # §6.1.2.1
+            period_s=0.05,  # §6.1.2.2, 20 Hz
+        ),
+        leg=LegForceParams(
+            k_p=5.0e-3,  # Table 6.2 [m/N]
+            k_i=7.0e-3,  # Table 6.2 [m/(N s)]
+            k_c=0.0,  # not part of the standing controller
+            tracking_time_s=1.0,  # Table 6.2
+            z_upper_m=0.05,  # §6.1.4.1: +5 cm on Δz
+            z_lower_m=-0.05,  # §6.1.4.1: -5 cm on Δz
+            tracking_error_limit_m=math.inf,  # Table 7.3 limits are walking-only
+        ),
+        distribution=DistributionParams(),  # no setpoint limits in Chapter 6
+        posture=PostureCalcParams(contact_threshold_n=0.5, height_from_contact_feet=False),
+        setpoints=Setpoints(height_m=0.123),  # Table 6.3
+        gait=standing_gait(),
+    )
+
+
+def walking_params() -> PostureParams:
+    """The Walking Posture Controller parameters (Tables 7.1-7.4, §7.2.1, §7.3.2)."""
+    return PostureParams(
+        mode="walking",
+        vmc=VmcParams(
+            height=AxisGains(1000.0, 30.0, 7.5),  # Table 7.1
+            roll=AxisGains(90.0, 1.5, 4.5),  # Table 7.1
+            pitch=AxisGains(90.0, 1.5, 4.5),  # Table 7.1
+            static_force_n=20.9,  # §6.1.2.1 (unchanged for walking, §7.1.2)
+            period_s=0.05,  # §6.1.2.2
+        ),
+        leg=LegForceParams(
+            k_p=2.0e-4,  # Table 7.2 [m/N]
+            k_i=1.0e-2,  # Table 7.2 [m/(N s)]
+            k_c=0.3,  # Table 7.2 [1/s]
+            tracking_time_s=0.1,  # Table 7.2
+            z_upper_m=0.08,  # §7.3.2: +8 cm relative to the nominal foot z
+            z_lower_m=-0.02,  # §7.3.2: -2 cm relative to the nominal foot z
+            tracking_error_limit_m=0.015,  # Table 7.3
+        ),
+        distribution=DistributionParams(
+            setpoint_min_n=-5.0,  # Table 7.3
+            setpoint_max_n=45.0,  # Table 7.3
+            stance_threshold_m=0.001,  # §7.2.3.1
+        ),
+        posture=PostureCalcParams(contact_threshold_n=0.5, height_from_contact_feet=True),
+        setpoints=Setpoints(height_m=0.153),  # Table 7.4
+        gait=walking_gait(),
+    )
+
+
+def params_for(mode: Mode) -> PostureParams:
+    """The default parameter set of a mode ("standing" or "walking")."""
+    if mode == "standing":
+        return standing_params()
+    if mode == "walking":
+        return walking_params()
+    raise ValueError(f"mode must be 'standing' or 'walking', got {mode!r}")
+
+
+def replace_nested(obj: Any, **changes: Any) -> Any:
+    """:func:`dataclasses.replace` that accepts ``a__b=value`` paths for nested fields.
+
+    Example: ``replace_nested(walking_params(), leg__k_c=0.5, setpoints__height_m=0.14)``.
+    """
+    direct: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for key, value in changes.items():
+        head, sep, rest = key.partition("__")
+        if sep:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[key] = value
+    for head, sub in nested.items():
+        if head in direct:
+            raise ValueError(f"both {head} and {head}__... given")
+        direct[head] = replace_nested(getattr(obj, head), **sub)
+    return dataclasses.replace(obj, **direct)
