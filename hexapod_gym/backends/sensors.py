@@ -1,0 +1,148 @@
+"""Sensor models of the simulated PhantomX (numpy, no PyBullet).
+
+* :class:`FootForceDAQ` - OptoForce OMD-20-SE-40N sensors on two DAQs: 1 kHz sampling (here: the
+  physics rate), the DAQ's 15 Hz low-pass filter, noise and range (§4.3.2.3, SPEC §2).
+* :class:`ImuModel` - MicroStrain 3DM-GX3-25 orientation quaternion and angular rate at 100 Hz
+  with white noise and a per-reset bias.
+* :func:`quantise_ticks` - the AX-12A potentiometer reading, an integer tick 0..1023.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FootForceParams:
+    """Parameters of the foot force sensing chain."""
+
+    #: DAQ low-pass cut-off [Hz]: the 15 Hz filter setting used in §4.3.2.3.
+    cutoff_hz: float = 15.0
+    #: White noise on each raw sample, per axis [N]. Estimate of the OMD-20's noise floor.
+    noise_std_n: float = 0.02
+    #: Per-reset offset per axis after taring [N], drawn N(0, bias_std). Estimate.
+    bias_std_n: float = 0.0
+    #: Readings saturate at +-range per axis [N]: OMD-20-SE-40N nominal capacity 40 N.
+    range_n: float = 40.0
+
+
+class FootForceDAQ:
+    """First-order low-pass of the six 3-axis foot forces, updated every physics step.
+
+    The OptoForce DAQ's 15 Hz filter is modelled as a first-order IIR discretised at the
+    sampling period (exact for a first-order analogue filter, ``a = 1 - exp(-2 pi f_c dt)``);
+    the DAQ's own filter order is not published.
+    """
+
+    def __init__(self, params: FootForceParams, sample_period_s: float) -> None:
+        if sample_period_s <= 0:
+            raise ValueError(f"sample_period_s must be positive, got {sample_period_s}")
+        self.params = params
+        self.sample_period_s = sample_period_s
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * params.cutoff_hz * sample_period_s)
+        self.filtered_n = np.zeros((6, 3))
+        self._bias_n = np.zeros((6, 3))
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, rng: np.random.Generator, initial_n: np.ndarray | None = None) -> None:
+        self._rng = rng
+        self._bias_n = rng.normal(0.0, self.params.bias_std_n, (6, 3)) if self.params.bias_std_n else np.zeros((6, 3))
+        self.filtered_n = np.zeros((6, 3)) if initial_n is None else np.array(initial_n, float)
+
+    def sample(self, raw_sensor_frame_n: np.ndarray) -> None:
+        """Feed one raw sample (6, 3) [N] in the sensor frames."""
+        x = raw_sensor_frame_n
+        if self.params.noise_std_n:
+            x = x + self._rng.normal(0.0, self.params.noise_std_n, (6, 3))
+        self.filtered_n += self._alpha * (x - self.filtered_n)
+
+    def read(self) -> np.ndarray:
+        """The DAQ's latest output (6, 3) [N], with bias and range saturation."""
+        r = self.params.range_n
+        return np.clip(self.filtered_n + self._bias_n, -r, r)
+
+
+@dataclass(frozen=True)
+class ImuParams:
+    """Parameters of the IMU model."""
+
+    #: Output rate [Hz] (3DM-GX3-25 continuous mode at 100 Hz, SPEC §2).
+    rate_hz: float = 100.0
+    #: White orientation noise per axis [rad]: 0.05 deg. Estimate below the 3DM-GX3-25's
+    #: +-0.5 deg static accuracy figure.
+    orientation_noise_std_rad: float = float(np.deg2rad(0.05))
+    #: Per-reset orientation bias per axis (roll, pitch) [rad]. Estimate; off by default.
+    orientation_bias_std_rad: float = 0.0
+    #: White angular rate noise [rad/s]. Estimate.
+    rate_noise_std_rad_s: float = 0.005
+    #: Per-reset angular rate bias [rad/s]. Estimate; off by default.
+    rate_bias_std_rad_s: float = 0.0
+
+
+def quat_multiply_wxyz(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of two wxyz quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def small_rotation_wxyz(rotvec: np.ndarray) -> np.ndarray:
+    """Unit wxyz quaternion of a rotation vector [rad]."""
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.array([1.0, 0.5 * rotvec[0], 0.5 * rotvec[1], 0.5 * rotvec[2]]) / np.sqrt(
+            1.0 + 0.25 * float(np.dot(rotvec, rotvec))
+        )
+    axis = rotvec / angle
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+
+
+class ImuModel:
+    """Noisy, biased samples of the true body orientation and rate."""
+
+    def __init__(self, params: ImuParams) -> None:
+        self.params = params
+        self._rng = np.random.default_rng(0)
+        self._orientation_bias = np.zeros(3)
+        self._rate_bias = np.zeros(3)
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        p = self.params
+        self._orientation_bias = np.zeros(3)
+        if p.orientation_bias_std_rad:
+            self._orientation_bias[:2] = rng.normal(0.0, p.orientation_bias_std_rad, 2)
+        self._rate_bias = (
+            rng.normal(0.0, p.rate_bias_std_rad_s, 3) if p.rate_bias_std_rad_s else np.zeros(3)
+        )
+
+    def measure(
+        self, true_quaternion_wxyz: np.ndarray, true_rate_body_rad_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(quaternion_wxyz, angular_rate_rad_s) as the IMU reports them."""
+        p = self.params
+        err = self._orientation_bias.copy()
+        if p.orientation_noise_std_rad:
+            err = err + self._rng.normal(0.0, p.orientation_noise_std_rad, 3)
+        q = true_quaternion_wxyz
+        if np.any(err):
+            q = quat_multiply_wxyz(q, small_rotation_wxyz(err))
+            q = q / np.linalg.norm(q)
+        rate = true_rate_body_rad_s + self._rate_bias
+        if p.rate_noise_std_rad_s:
+            rate = rate + self._rng.normal(0.0, p.rate_noise_std_rad_s, 3)
+        return q, rate
+
+
+def quantise_ticks(ticks_float: np.ndarray) -> np.ndarray:
+    """The potentiometer reading: nearest whole tick, within 0..1023 (int64)."""
+    return np.clip(np.rint(ticks_float), 0, 1023).astype(np.int64)

@@ -1,0 +1,377 @@
+"""PyBullet backend: the simulated PhantomX MK-II behind the servo interface.
+
+Each physics step the backend
+
+1. reads the joint angles and speeds and turns them into each servo's own potentiometer tick,
+2. computes the AX-12A compliance-controller torque (:mod:`hexapod_gym.robot.ax12`) and applies
+   it as explicit joint torque (PyBullet's default velocity motors are replaced by an implicit
+   Coulomb-friction constraint of the gear train),
+3. steps PyBullet,
+4. sums the contact forces on each foot, rotates them into the foot's sensor frame and feeds
+   the DAQ model (15 Hz filter, noise).
+
+Present positions are sampled at ``present_position_hz`` (100 Hz, the USB2AX SYNC_READ rate of
+§4.3.2.1), the IMU at ``imu.rate_hz`` (100 Hz). Goal positions written through
+:meth:`write_goal_ticks` act from the next physics step (after ``command_latency_steps`` control
+periods when a latency is set).
+
+The backend owns its own PyBullet client (DIRECT by default, GUI on request), so several
+backends can run in one process. ``reset(seed)`` rebuilds the world, so the same seed gives the
+same trajectory for the same sequence of goal writes.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pybullet as p
+
+from hexapod_gym.backends.base import ImuReading, ServoBackend
+from hexapod_gym.backends.sensors import (
+    FootForceDAQ,
+    FootForceParams,
+    ImuModel,
+    ImuParams,
+    quantise_ticks,
+)
+from hexapod_gym.robot import ax12
+from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.kinematics import inverse_kinematics
+from hexapod_gym.robot.servo_map import radians_to_ticks
+from hexapod_gym.robot.urdf import FOOT_RADIUS_M, urdf_path
+from hexapod_gym.terrain.base import FlatTerrain, Terrain
+
+#: Standard gravity [m/s^2].
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Configuration of :class:`SimBackend`. All rates in Hz, times in s."""
+
+    #: Physics rate [Hz]; 1000 Hz is the converged default (see ``hexapod_gym.tools.converge``).
+    physics_hz: float = 1000.0
+    #: Control period [s] that :meth:`SimBackend.step` advances (100 Hz servo loop, §4.3.2.1).
+    control_period_s: float = 0.01
+    #: Present-position sampling rate [Hz] (USB2AX SYNC_READ at 100 Hz, §4.3.2.1).
+    present_position_hz: float = 100.0
+    actuator: ax12.AX12AParams = field(default_factory=ax12.AX12AParams)
+    foot_force: FootForceParams = field(default_factory=FootForceParams)
+    imu: ImuParams = field(default_factory=ImuParams)
+    #: Lateral friction of the rubber foot (PyBullet multiplies it with the ground's). Estimate.
+    foot_friction: float = 1.0
+    #: Goal positions take effect this many control periods after they are written.
+    command_latency_steps: int = 0
+    #: Time the robot stands on its initial goal before the clock starts at 0 [s].
+    settle_s: float = 0.5
+    #: Gait body height of the initial stance [m] (Appendix C standing value 0.042).
+    initial_body_height_gait_m: float = g.STANDING_BODY_HEIGHT_M
+    #: Initial (x, y) of {B} in the world [m] and yaw [rad].
+    initial_xy_m: tuple[float, float] = (0.0, 0.0)
+    initial_yaw_rad: float = 0.0
+    #: Open a PyBullet GUI window instead of DIRECT.
+    gui: bool = False
+
+    def __post_init__(self) -> None:
+        ratio = self.control_period_s * self.physics_hz
+        if self.physics_hz <= 0 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(
+                f"control_period_s ({self.control_period_s}) must be a whole number of physics "
+                f"steps at physics_hz={self.physics_hz}"
+            )
+        if self.present_position_hz <= 0 or self.imu.rate_hz <= 0:
+            raise ValueError("sensor rates must be positive")
+        if self.command_latency_steps < 0:
+            raise ValueError("command_latency_steps must be >= 0")
+
+    def noiseless(self) -> "SimConfig":
+        """The same configuration with all sensor noise and bias switched off."""
+        return replace(
+            self,
+            foot_force=replace(self.foot_force, noise_std_n=0.0, bias_std_n=0.0),
+            imu=replace(
+                self.imu,
+                orientation_noise_std_rad=0.0,
+                orientation_bias_std_rad=0.0,
+                rate_noise_std_rad_s=0.0,
+                rate_bias_std_rad_s=0.0,
+            ),
+        )
+
+
+class SimBackend(ServoBackend):
+    """The simulated PhantomX: AX-12A servos, IMU and foot force sensors in PyBullet."""
+
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        terrain: Terrain | None = None,
+        seed: int | None = None,
+    ) -> None:
+        self.config = config or SimConfig()
+        self.terrain = terrain or FlatTerrain()
+        self.control_period_s = self.config.control_period_s
+        self._dt = 1.0 / self.config.physics_hz
+        self._substeps = int(round(self.config.control_period_s * self.config.physics_hz))
+        self._pp_every = max(1, int(round(self.config.physics_hz / self.config.present_position_hz)))
+        self._imu_every = max(1, int(round(self.config.physics_hz / self.config.imu.rate_hz)))
+        self._client = p.connect(p.GUI if self.config.gui else p.DIRECT)
+        if self._client < 0:
+            raise RuntimeError("could not connect to PyBullet")
+        self._closed = False
+        self._daq = FootForceDAQ(self.config.foot_force, self._dt)
+        self._imu_model = ImuModel(self.config.imu)
+        self._sign = g.servo_side_sign()
+        self._offset = g.servo_offsets_rad()
+        self._rng = np.random.default_rng(seed)
+        self.robot_id = -1
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ world
+    def _build_world(self) -> None:
+        c = self._client
+        p.resetSimulation(physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self._dt, deterministicOverlappingPairs=1, physicsClientId=c
+        )
+        p.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=c)
+        self.terrain_ids = self.terrain.build(c)
+        self.robot_id = p.loadURDF(
+            str(urdf_path()), [0.0, 0.0, 1.0], flags=p.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=c,
+        )
+        rid = self.robot_id
+        names = [
+            p.getJointInfo(rid, i, physicsClientId=c)[1].decode()
+            for i in range(p.getNumJoints(rid, physicsClientId=c))
+        ]
+        index = {n: i for i, n in enumerate(names)}
+        self._joint_ids = [index[f"{leg}_{j}_joint"] for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
+        self._foot_ids = [index[f"{leg}_foot_joint"] for leg in g.LEG_NAMES]
+        self._foot_of_link = {link: leg for leg, link in enumerate(self._foot_ids)}
+        for link in self._foot_ids:
+            p.changeDynamics(rid, link, lateralFriction=self.config.foot_friction, physicsClientId=c)
+        # Replace the default velocity motors by the gear train's Coulomb friction, applied as an
+        # implicit velocity constraint (target 0, bounded force): it holds a joint still under
+        # small torques without the chatter of an explicit sign(omega) term.
+        p.setJointMotorControlArray(
+            rid, self._joint_ids, p.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * g.N_SERVOS,
+            forces=[self.config.actuator.coulomb_friction_nm] * g.N_SERVOS,
+            physicsClientId=c,
+        )
+
+    def reset(self, seed: int | None = None) -> None:
+        """Rebuild the world, stand the robot at the initial pose and let it settle."""
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._build_world()
+        cfg = self.config
+        feet = g.initial_foot_positions_body(cfg.initial_body_height_gait_m)
+        ik = inverse_kinematics(feet)
+        q0 = ik.joint_angles_rad.reshape(-1)
+        self.initial_goal_ticks = radians_to_ticks(q0).goal_ticks
+        c, rid = self._client, self.robot_id
+        for j, qj in zip(self._joint_ids, q0):
+            p.resetJointState(rid, j, float(qj), 0.0, physicsClientId=c)
+        # Place {B} so that the lowest foot sphere just touches the terrain under it. PyBullet
+        # places the base by its centre of mass, not by the URDF link frame {B}.
+        x0, y0 = cfg.initial_xy_m
+        quat0 = p.getQuaternionFromEuler([0.0, 0.0, cfg.initial_yaw_rad])
+        rot0 = _rotations_from_xyzw(np.array([quat0]))[0]
+        self._base_com_local = np.array(p.getDynamicsInfo(rid, -1, physicsClientId=c)[3])
+        probe_z = 1.0
+        com0 = np.array([x0, y0, probe_z]) + rot0 @ self._base_com_local
+        p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
+        centres = np.array([
+            s[4] for s in p.getLinkStates(
+                rid, self._foot_ids, computeForwardKinematics=1, physicsClientId=c)
+        ])
+        gap = min(
+            cz - FOOT_RADIUS_M - self.terrain.height_at(cx, cy) for cx, cy, cz in centres
+        )
+        com0[2] -= gap - 1e-4
+        p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
+        self._goal = self.initial_goal_ticks.astype(float)
+        self._setpoint = self._goal.copy()
+        self._pending: collections.deque[np.ndarray] = collections.deque()
+        self._daq.reset(self._rng)
+        self._imu_model.reset(self._rng)
+        self._step_count = 0
+        self._time_s = 0.0
+        self._sample_sensors(force_all=True)
+        # Settle. During the first 80 % the feet are frictionless, so they slide to a stance
+        # free of internal (leg-against-leg) forces; with friction from the first touchdown the
+        # compliant servos' sag would lock ~1 N of outward friction into every foot, a state
+        # that depends only on how the robot was put down (the real robot's stand-up slides its
+        # feet). Then the configured friction holds the settled stance.
+        n_settle = int(round(cfg.settle_s * cfg.physics_hz))
+        for link in self._foot_ids:
+            p.changeDynamics(rid, link, lateralFriction=0.0, physicsClientId=c)
+        for i in range(n_settle):
+            if i == (4 * n_settle) // 5:
+                for link in self._foot_ids:
+                    p.changeDynamics(rid, link, lateralFriction=cfg.foot_friction, physicsClientId=c)
+            self._physics_step()
+        for link in self._foot_ids:
+            p.changeDynamics(rid, link, lateralFriction=cfg.foot_friction, physicsClientId=c)
+        self._step_count = 0
+        self._time_s = 0.0
+        self._sample_sensors(force_all=True)
+
+    # ------------------------------------------------------------------ physics
+    def _physics_step(self) -> None:
+        c, rid, cfg = self._client, self.robot_id, self.config
+        states = p.getJointStates(rid, self._joint_ids, physicsClientId=c)
+        q = np.fromiter((s[0] for s in states), float, g.N_SERVOS)
+        qd = np.fromiter((s[1] for s in states), float, g.N_SERVOS)
+        self._q, self._qd = q, qd
+        ticks = g.CENTER_TICK + self._sign * (q - self._offset) * g.TICKS_PER_RAD
+        self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt, cfg.actuator)
+        tau_ticks = ax12.servo_torque_nm(
+            self._setpoint, np.rint(ticks), self._sign * qd, cfg.actuator
+        )
+        p.setJointMotorControlArray(
+            rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._sign * tau_ticks,
+            physicsClientId=c,
+        )
+        p.stepSimulation(physicsClientId=c)
+        self._step_count += 1
+        self._time_s = self._step_count * self._dt
+        self._daq.sample(self._foot_forces_sensor_frame())
+        self._sample_sensors()
+
+    def _foot_forces_world(self) -> np.ndarray:
+        """Contact force of the terrain on each foot sphere, world frame (6, 3) [N]."""
+        forces = np.zeros((6, 3))
+        for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
+            leg = self._foot_of_link.get(cp[3])
+            if leg is None:
+                continue
+            # PyBullet: normal on B points towards A; the friction directions are those of the
+            # force on B (checked on a block resting on a slope).
+            forces[leg] += (
+                cp[9] * np.asarray(cp[7])
+                - cp[10] * np.asarray(cp[11])
+                - cp[12] * np.asarray(cp[13])
+            )
+        return forces
+
+    def _foot_rotations(self) -> np.ndarray:
+        """World rotation matrices of the six sensor frames (6, 3, 3)."""
+        states = p.getLinkStates(self.robot_id, self._foot_ids, physicsClientId=self._client)
+        quats = np.array([s[5] for s in states])  # xyzw
+        return _rotations_from_xyzw(quats)
+
+    def _foot_forces_sensor_frame(self) -> np.ndarray:
+        fw = self._foot_forces_world()
+        if not fw.any():
+            return fw
+        rot = self._foot_rotations()
+        return np.einsum("lji,lj->li", rot, fw)  # R^T f per leg
+
+    def _sample_sensors(self, force_all: bool = False) -> None:
+        n = self._step_count
+        if force_all or n % self._pp_every == 0:
+            if force_all:
+                states = p.getJointStates(self.robot_id, self._joint_ids, physicsClientId=self._client)
+                self._q = np.array([s[0] for s in states])
+                self._qd = np.array([s[1] for s in states])
+            ticks = g.CENTER_TICK + self._sign * (self._q - self._offset) * g.TICKS_PER_RAD
+            self._present = quantise_ticks(ticks)
+        if force_all or n % self._imu_every == 0:
+            quat_wxyz, rate_body = self._true_imu()
+            q, w = self._imu_model.measure(quat_wxyz, rate_body)
+            self._imu_reading = ImuReading(q, w, self._time_s)
+
+    def _true_imu(self) -> tuple[np.ndarray, np.ndarray]:
+        c, rid = self._client, self.robot_id
+        _, quat_xyzw = p.getBasePositionAndOrientation(rid, physicsClientId=c)
+        _, ang_world = p.getBaseVelocity(rid, physicsClientId=c)
+        quat = np.array(quat_xyzw)
+        rot = _rotations_from_xyzw(quat[None])[0]
+        return np.array([quat[3], quat[0], quat[1], quat[2]]), rot.T @ np.asarray(ang_world)
+
+    # ------------------------------------------------------------------ servo interface
+    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
+        if self.config.command_latency_steps == 0:
+            self._goal = goal_ticks.astype(float)
+        else:
+            self._pending.append(goal_ticks.astype(float))
+
+    def read_present_ticks(self) -> np.ndarray:
+        return self._present.copy()
+
+    def read_imu(self) -> ImuReading:
+        return self._imu_reading
+
+    def read_foot_forces_n(self) -> np.ndarray:
+        return self._daq.read()
+
+    def step(self) -> None:
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        if self._pending and len(self._pending) > self.config.command_latency_steps - 1:
+            # A goal written k control periods ago becomes active now.
+            while len(self._pending) > self.config.command_latency_steps - 1 and self._pending:
+                self._goal = self._pending.popleft()
+                if len(self._pending) <= self.config.command_latency_steps - 1:
+                    break
+        for _ in range(self._substeps):
+            self._physics_step()
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            try:
+                p.disconnect(physicsClientId=self._client)
+            except p.error:
+                pass
+
+    # ------------------------------------------------------------------ ground truth (sim only)
+    @property
+    def client_id(self) -> int:
+        return self._client
+
+    def true_joint_angles_rad(self) -> np.ndarray:
+        """Joint angles [rad] (18,), leg-major, from the last physics step (sim only)."""
+        return self._q.copy()
+
+    def true_base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World position [m] and wxyz orientation of {B} (sim only, privileged)."""
+        com, quat = p.getBasePositionAndOrientation(self.robot_id, physicsClientId=self._client)
+        rot = _rotations_from_xyzw(np.array([quat]))[0]
+        pos = np.array(com) - rot @ self._base_com_local
+        return pos, np.array([quat[3], quat[0], quat[1], quat[2]])
+
+    def true_foot_forces_world_n(self) -> np.ndarray:
+        """Unfiltered contact force on each foot, world frame (6, 3) [N] (sim only)."""
+        return self._foot_forces_world()
+
+    def body_contacts(self) -> int:
+        """Number of contact points between the body link and the terrain (sim only)."""
+        return len(p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=self._client))
+
+
+def _rotations_from_xyzw(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of xyzw quaternions (n, 4)."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((q.shape[0], 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - z * w)
+    r[:, 0, 2] = 2 * (x * z + y * w)
+    r[:, 1, 0] = 2 * (x * y + z * w)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - x * w)
+    r[:, 2, 0] = 2 * (x * z - y * w)
+    r[:, 2, 1] = 2 * (y * z + x * w)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r

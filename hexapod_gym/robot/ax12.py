@@ -1,0 +1,145 @@
+"""Dynamixel AX-12A actuator model: the compliance controller and the DC motor behind it.
+
+Pure numpy, vectorised over servos; the PyBullet backend applies its output as explicit joint
+torque every physics step. Sources: ROBOTIS AX-12A e-manual and ``reference/platform.md``;
+the numbers that ROBOTIS does not publish are marked as estimates.
+
+The AX-12A has no PID (§4.1.1 of the dissertation). Its firmware drives the motor with a duty
+that depends on the position error ``e = goal - present`` [ticks] only:
+
+* ``|e| <= margin``: no drive (compliance margin, default 1 tick);
+* beyond the margin the duty jumps to ``punch`` (default 32/1023) and rises linearly to the
+  torque limit over ``slope`` ticks (compliance slope, default 32);
+* the torque limit (register 34, default 1023 = 100 %) caps the duty.
+
+The motor is a DC motor behind a 254:1 gear, so the output torque is
+
+    tau = tau_stall(V) * (duty * sgn(e) - omega / omega_0(V))
+
+which is the torque-speed line (stall 1.5 N m and no-load 6.18 rad/s at 12 V, linear in the
+supply voltage) at full duty, and back-EMF braking when the drive is off. Torque, duty and speed
+here are in the servo's own tick direction; the joint-space sign is applied by the backend.
+
+A non-zero moving speed (register 32) makes the servo's internal setpoint slew towards the goal
+at that speed instead of jumping (:func:`slew_setpoint`); 0 means no limit (the default).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: AX-12A stall torque at 12 V [N m] (ROBOTIS e-manual).
+STALL_TORQUE_12V_NM = 1.5
+#: AX-12A no-load speed at 12 V [rad/s]: 59 rpm (ROBOTIS e-manual).
+NO_LOAD_SPEED_12V_RAD_S = 59.0 * 2.0 * np.pi / 60.0
+#: One tick of the moving-speed register [rad/s]: 0.111 rpm (ROBOTIS e-manual).
+MOVING_SPEED_UNIT_RAD_S = 0.111 * 2.0 * np.pi / 60.0
+#: Ticks per radian of the position registers (1023 ticks over 300 deg, SPEC §2).
+TICKS_PER_RAD = 1023.0 / np.deg2rad(300.0)
+
+
+@dataclass(frozen=True)
+class AX12AParams:
+    """Registers and physical parameters of the AX-12A model (factory defaults)."""
+
+    #: Supply voltage [V]: a 3S LiPo, 11.1 V nominal (SPEC §2 scales the 12 V figures to it).
+    supply_voltage_v: float = 11.1
+    #: Compliance margin [ticks], registers 26/27, default 1 (ROBOTIS e-manual).
+    compliance_margin_ticks: float = 1.0
+    #: Compliance slope [ticks], registers 28/29, default 32 (ROBOTIS e-manual).
+    compliance_slope_ticks: float = 32.0
+    #: Punch (minimum drive past the margin) [0..1023], register 48, default 32 (e-manual).
+    punch: float = 32.0
+    #: Torque limit [0..1023], register 34, default 1023 = 100 % (ROBOTIS e-manual).
+    torque_limit: float = 1023.0
+    #: Moving speed [0..1023, x 0.111 rpm], register 32, 0 = no speed control (e-manual).
+    moving_speed: float = 0.0
+    #: Coulomb friction of the gear train at the output [N m]. Estimate (2 % of stall): no
+    #: AX-12A identification data is public (``reference/platform.md``).
+    coulomb_friction_nm: float = 0.03
+    #: Viscous friction at the output beyond back-EMF [N m s/rad]. Estimate.
+    viscous_friction_nm_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        checks = {
+            "supply_voltage_v": self.supply_voltage_v > 0,
+            "compliance_margin_ticks": 0 <= self.compliance_margin_ticks <= 255,
+            "compliance_slope_ticks": 1 <= self.compliance_slope_ticks <= 254,
+            "punch": 0 <= self.punch <= 1023,
+            "torque_limit": 0 <= self.torque_limit <= 1023,
+            "moving_speed": 0 <= self.moving_speed <= 1023,
+            "coulomb_friction_nm": self.coulomb_friction_nm >= 0,
+            "viscous_friction_nm_s": self.viscous_friction_nm_s >= 0,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"AX12AParams out of range: {', '.join(bad)} ({self})")
+
+    @property
+    def stall_torque_nm(self) -> float:
+        """Stall torque at the supply voltage [N m] (linear in voltage, platform.md)."""
+        return STALL_TORQUE_12V_NM * self.supply_voltage_v / 12.0
+
+    @property
+    def no_load_speed_rad_s(self) -> float:
+        """No-load speed at the supply voltage [rad/s] (linear in voltage, platform.md)."""
+        return NO_LOAD_SPEED_12V_RAD_S * self.supply_voltage_v / 12.0
+
+    @property
+    def moving_speed_rad_s(self) -> float:
+        """Speed limit of the internal setpoint [rad/s]; inf when the register is 0."""
+        return np.inf if self.moving_speed == 0 else self.moving_speed * MOVING_SPEED_UNIT_RAD_S
+
+
+def compliance_duty(error_ticks: np.ndarray, params: AX12AParams) -> np.ndarray:
+    """Signed motor duty in [-1, 1] for position errors ``goal - present`` [ticks]."""
+    e = np.asarray(error_ticks, dtype=float)
+    beyond = np.abs(e) - params.compliance_margin_ticks
+    limit = params.torque_limit / 1023.0
+    punch = min(params.punch / 1023.0, limit)
+    ramp = punch + (limit - punch) * np.clip(beyond / params.compliance_slope_ticks, 0.0, 1.0)
+    return np.where(beyond > 0.0, np.sign(e) * ramp, 0.0)
+
+
+def motor_torque_nm(
+    duty: np.ndarray, speed_rad_s: np.ndarray, params: AX12AParams
+) -> np.ndarray:
+    """Output torque [N m] of the geared DC motor at a duty and output speed (tick direction).
+
+    ``tau_stall * (duty - omega/omega_0)`` minus viscous friction; Coulomb friction is applied
+    separately by the backend (as an implicit velocity constraint, which does not chatter).
+    """
+    w = np.asarray(speed_rad_s, dtype=float)
+    return (
+        params.stall_torque_nm * (np.asarray(duty, dtype=float) - w / params.no_load_speed_rad_s)
+        - params.viscous_friction_nm_s * w
+    )
+
+
+def servo_torque_nm(
+    setpoint_ticks: np.ndarray,
+    present_ticks: np.ndarray,
+    speed_rad_s: np.ndarray,
+    params: AX12AParams,
+) -> np.ndarray:
+    """Output torque [N m] in the tick direction of servos at ``present_ticks``.
+
+    ``present_ticks`` is the servo's own (integer) potentiometer reading; ``setpoint_ticks`` the
+    goal (or the slewed setpoint when a moving speed is set); ``speed_rad_s`` the output speed in
+    the tick direction.
+    """
+    duty = compliance_duty(np.asarray(setpoint_ticks, float) - present_ticks, params)
+    return motor_torque_nm(duty, speed_rad_s, params)
+
+
+def slew_setpoint(
+    setpoint_ticks: np.ndarray, goal_ticks: np.ndarray, dt_s: float, params: AX12AParams
+) -> np.ndarray:
+    """Move the internal setpoint towards the goal at the moving speed (register 32)."""
+    if params.moving_speed == 0:
+        return np.asarray(goal_ticks, dtype=float)
+    step = params.moving_speed_rad_s * TICKS_PER_RAD * dt_s
+    s = np.asarray(setpoint_ticks, dtype=float)
+    return s + np.clip(np.asarray(goal_ticks, float) - s, -step, step)
