@@ -148,13 +148,8 @@ class ForceDistributor:
         vmc: np.ndarray,
         foot_xy_m: np.ndarray,
         stance: np.ndarray,
-        residual_n: np.ndarray | None = None,
     ) -> DistributionResult:
-        """Six setpoints from vmc = [F_VMC, M_phi, M_theta], feet (6, 2) [m], stance (6,) bool.
-
-        ``residual_n`` (6,) [N], if given, is added before the setpoint limits (a hook for a
-        learned residual; None = the classical rule).
-        """
+        """Six setpoints from vmc = [F_VMC, M_phi, M_theta], feet (6, 2) [m], stance (6,) bool."""
         stance = np.asarray(stance, dtype=bool).copy()
         if stance.shape != (g.N_LEGS,):
             raise ValueError(f"stance must have shape (6,), got {stance.shape}")
@@ -175,8 +170,6 @@ class ForceDistributor:
         else:
             f = tripod_distribution(vmc, foot_xy_m, legs)
         self._previous_legs = legs.copy()
-        if residual_n is not None:
-            f = f + np.asarray(residual_n, dtype=float)
         return DistributionResult(
             setpoints_n=limit_setpoints(f, self.params),
             unlimited_n=f,

@@ -1,0 +1,185 @@
+"""Single leg force controllers (§6.1.4, §7.2.4), a stack of six, vectorised over the legs.
+
+Both controllers turn the force error e_f = f_set - f_m [N] (eq 6.38; f_m = sensor z force)
+into a foot z adjustment in {B} [m]: a positive error (more force wanted) pushes the foot
+down (negative Δz), a negative error retracts it. Both run in the servo loop with the actual
+loop period dt (eq 6.48 / 7.21 use Δt_k = t_k - t_{k-1}).
+
+Proportional part
+-----------------
+Eq 6.48 and eq 7.21 print ``P_i(t_k) = -K_I e_f,i(t_k)``; the control laws they discretise
+(eq 6.37, 6.42, 7.11) and Tables 6.2 / 7.2 (K_P in m/N) say ``-K_P e_f``. We follow the
+control law: ``P = -K_P e_f``.
+
+Standing controller (eq 6.37-6.48)
+----------------------------------
+PI with output saturation on Δz (±0.05 m) and back-calculation anti-windup, integrator by
+forward difference:
+
+    I_k   = I_{k-1} + dt (-K_I e_f,{k-1} + e_s,{k-1} / T_t)
+    Δp_k  = -K_P e_f,k + I_k
+    Δz_k  = clip(Δp_k, z_lower, z_upper)
+    z_r,k = z_d,k + Δz_k                                 (eq 6.43)
+    e_s,k = Δz_k - Δp_k                                  (eq 6.39)
+
+Under saturation with a constant force error the output settles at
+Δp = Δz_lim - K_I T_t e_f (eq 6.41).
+
+Walking controller (eq 7.3-7.21)
+--------------------------------
+The saturation moves downstream of the gait command, the controller output is fed back
+through the compliance gain K_C while the leg is in swing, and the tracking error is bounded:
+
+    I_k   = I_{k-1} + dt (-K_I e_f,{k-1} - K_C e_c,{k-1} + e_s,{k-1} / T_t)
+    Δp_k  = -K_P e_f,k + I_k
+    z_t,k = z_d,k + Δp_k                                 (eq 7.3)
+    z_r,k = clip(z_t,k, z_nom + z_lower, z_nom + z_upper)    (+0.08 / -0.02 m, §7.3.2)
+    e_s,k = clip(z_r,k - z_t,k, ±0.015 m)                (eq 7.4, Table 7.3)
+    e_c,k = K_S,k Δp_k,   K_S = 1 in swing, 0 in stance  (eq 7.12-7.14)
+
+z_nom is the nominal standing foot z ("relative to the vertical position of the leg when the
+robot stands at its nominal height", §7.3.2). A swing leg (setpoint 0) pressed with a force f
+settles at Δp = (K_I / K_C) f (eq 7.10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexapod_gym.control.params import LegForceParams
+from hexapod_gym.robot import geometry as g
+
+
+@dataclass(frozen=True)
+class LegForceOutput:
+    """One update of the six leg force controllers.
+
+    delta_z_m: (6,) applied adjustment z_r - z_d [m] (after saturation).
+    delta_p_m: (6,) controller output Δp before saturation [m].
+    z_ref_m: (6,) adjusted foot z references z_r in {B} [m].
+    force_error_n: (6,) e_f = f_set - f_m [N].
+    tracking_error_m: (6,) e_s (bounded, walking) [m].
+    integral_m: (6,) integrator state I [m].
+    saturated: (6,) bool, the saturation was active.
+    """
+
+    delta_z_m: np.ndarray
+    delta_p_m: np.ndarray
+    z_ref_m: np.ndarray
+    force_error_n: np.ndarray
+    tracking_error_m: np.ndarray
+    integral_m: np.ndarray
+    saturated: np.ndarray
+
+
+def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
+    a = np.broadcast_to(np.asarray(x, dtype=float), (g.N_LEGS,)).copy()
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} contains NaN or inf: {a}")
+    return a
+
+
+class _LegForceBase:
+    def __init__(self, params: LegForceParams) -> None:
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero integrators and the stored errors of the previous sample."""
+        self._i = np.zeros(g.N_LEGS)
+        self._e_f_prev = np.zeros(g.N_LEGS)
+        self._e_s_prev = np.zeros(g.N_LEGS)
+        self._e_c_prev = np.zeros(g.N_LEGS)
+
+    @property
+    def integral_m(self) -> np.ndarray:
+        """(6,) integrator state I [m]."""
+        return self._i.copy()
+
+    def _integrate(self, dt_s: float) -> None:
+        if not (dt_s > 0 and np.isfinite(dt_s)):
+            raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
+        p = self.params
+        self._i = self._i + dt_s * (
+            -p.k_i * self._e_f_prev - p.k_c * self._e_c_prev + self._e_s_prev / p.tracking_time_s
+        )
+
+
+class StandingLegForceController(_LegForceBase):
+    """Six standing force controllers, eq 6.48 (with P = -K_P e_f, see the module docstring)."""
+
+    def update(
+        self,
+        dt_s: float,
+        force_setpoint_n: np.ndarray,
+        force_measured_n: np.ndarray,
+        z_gait_m: np.ndarray,
+    ) -> LegForceOutput:
+        """One servo-loop sample: dt [s], setpoints and sensor z forces (6,) [N], z_d (6,) [m]."""
+        f_set = _vec6(force_setpoint_n, "force_setpoint_n")
+        f_m = _vec6(force_measured_n, "force_measured_n")
+        z_d = _vec6(z_gait_m, "z_gait_m")
+        p = self.params
+        self._integrate(dt_s)  # I_k from the errors of t_{k-1} (eq 6.47)
+        e_f = f_set - f_m
+        dp = -p.k_p * e_f + self._i
+        dz = np.clip(dp, p.z_lower_m, p.z_upper_m)
+        e_s = dz - dp
+        self._e_f_prev, self._e_s_prev = e_f, e_s
+        return LegForceOutput(
+            delta_z_m=dz,
+            delta_p_m=dp,
+            z_ref_m=z_d + dz,
+            force_error_n=e_f,
+            tracking_error_m=e_s,
+            integral_m=self._i.copy(),
+            saturated=dz != dp,
+        )
+
+
+class WalkingLegForceController(_LegForceBase):
+    """Six walking force/compliance controllers, eq 7.21 (P = -K_P e_f, see module docstring).
+
+    nominal_z_m: the nominal standing foot z in {B} [m] the saturation is relative to (§7.3.2).
+    """
+
+    def __init__(self, params: LegForceParams, nominal_z_m: float | np.ndarray) -> None:
+        self.nominal_z_m = _vec6(nominal_z_m, "nominal_z_m")
+        super().__init__(params)
+
+    def update(
+        self,
+        dt_s: float,
+        force_setpoint_n: np.ndarray,
+        force_measured_n: np.ndarray,
+        z_gait_m: np.ndarray,
+        swing: np.ndarray,
+    ) -> LegForceOutput:
+        """One servo-loop sample; ``swing`` (6,) bool sets K_S = 1 (compliance) for swing legs."""
+        f_set = _vec6(force_setpoint_n, "force_setpoint_n")
+        f_m = _vec6(force_measured_n, "force_measured_n")
+        z_d = _vec6(z_gait_m, "z_gait_m")
+        k_s = np.asarray(swing, dtype=bool)
+        if k_s.shape != (g.N_LEGS,):
+            raise ValueError(f"swing must have shape (6,), got {k_s.shape}")
+        p = self.params
+        self._integrate(dt_s)  # eq 7.19 with the signals of t_{k-1}
+        e_f = f_set - f_m
+        dp = -p.k_p * e_f + self._i
+        z_t = z_d + dp
+        z_r = np.clip(z_t, self.nominal_z_m + p.z_lower_m, self.nominal_z_m + p.z_upper_m)
+        lim = p.tracking_error_limit_m
+        e_s = np.clip(z_r - z_t, -lim, lim)
+        e_c = np.where(k_s, dp, 0.0)
+        self._e_f_prev, self._e_s_prev, self._e_c_prev = e_f, e_s, e_c
+        return LegForceOutput(
+            delta_z_m=z_r - z_d,
+            delta_p_m=dp,
+            z_ref_m=z_r,
+            force_error_n=e_f,
+            tracking_error_m=e_s,
+            integral_m=self._i.copy(),
+            saturated=z_r != z_t,
+        )
