@@ -25,7 +25,7 @@
     <inertial>
       <origin xyz="0.034008 0 0" rpy="0 0 0"/>
       <mass value="0.075"/>
-      <inertia ixx="1.49992e-05" ixy="0" ixz="0" iyy="2.65787952e-05" iyz="0" izz="2.39579952e-05"/>
+      <inertia ixx="0.0002899992" ixy="0" ixz="0" iyy="0.000301578795" iyz="0" izz="0.000573957995"/>
     </inertial>
     <visual>
       <origin xyz="0.026 0 0" rpy="0 0 0"/>
@@ -41,7 +41,7 @@
     <inertial>
       <origin xyz="0.04545325 0 0" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.51671167e-05" ixy="0" ixz="0" iyy="3.55154478e-05" iyz="0" izz="3.23125645e-05"/>
+      <inertia ixx="0.000290167117" ixy="0" ixz="0" iyy="0.000585515448" iyz="0" izz="0.000307312564"/>
     </inertial>
     <visual>
       <origin xyz="0.0331 0 0" rpy="0 0 0"/>
@@ -57,7 +57,7 @@
     <inertial>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
       <mass value="0.025"/>
-      <inertia ixx="2.79088752e-05" ixy="0" ixz="0" iyy="2.69067919e-05" iyz="0" izz="1.60208333e-06"/>
+      <inertia ixx="0.000302908875" ixy="0" ixz="0" iyy="0.000576906792" iyz="0" izz="0.000276602083"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
@@ -118,7 +118,7 @@
     <inertial>
       <origin xyz="0.034008 0 0" rpy="0 0 0"/>
       <mass value="0.075"/>
-      <inertia ixx="1.49992e-05" ixy="0" ixz="0" iyy="2.65787952e-05" iyz="0" izz="2.39579952e-05"/>
+      <inertia ixx="0.0002899992" ixy="0" ixz="0" iyy="0.000301578795" iyz="0" izz="0.000573957995"/>
     </inertial>
     <visual>
       <origin xyz="0.026 0 0" rpy="0 0 0"/>
@@ -134,7 +134,7 @@
     <inertial>
       <origin xyz="0.04545325 0 0" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.51671167e-05" ixy="0" ixz="0" iyy="3.55154478e-05" iyz="0" izz="3.23125645e-05"/>
+      <inertia ixx="0.000290167117" ixy="0" ixz="0" iyy="0.000585515448" iyz="0" izz="0.000307312564"/>
     </inertial>
     <visual>
       <origin xyz="0.0331 0 0" rpy="0 0 0"/>
@@ -150,7 +150,7 @@
     <inertial>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
       <mass value="0.025"/>
-      <inertia ixx="2.79088752e-05" ixy="0" ixz="0" iyy="2.69067919e-05" iyz="0" izz="1.60208333e-06"/>
+      <inertia ixx="0.000302908875" ixy="0" ixz="0" iyy="0.000576906792" iyz="0" izz="0.000276602083"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
@@ -211,7 +211,7 @@
     <inertial>
       <origin xyz="0.034008 0 0" rpy="0 0 0"/>
       <mass value="0.075"/>
-      <inertia ixx="1.49992e-05" ixy="0" ixz="0" iyy="2.65787952e-05" iyz="0" izz="2.39579952e-05"/>
+      <inertia ixx="0.0002899992" ixy="0" ixz="0" iyy="0.000301578795" iyz="0" izz="0.000573957995"/>
     </inertial>
     <visual>
       <origin xyz="0.026 0 0" rpy="0 0 0"/>
@@ -227,7 +227,7 @@
     <inertial>
       <origin xyz="0.04545325 0 0" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.51671167e-05" ixy="0" ixz="0" iyy="3.55154478e-05" iyz="0" izz="3.23125645e-05"/>
+      <inertia ixx="0.000290167117" ixy="0" ixz="0" iyy="0.000585515448" iyz="0" izz="0.000307312564"/>
     </inertial>
     <visual>
       <origin xyz="0.0331 0 0" rpy="0 0 0"/>
@@ -243,7 +243,7 @@
     <inertial>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
       <mass value="0.025"/>
-      <inertia ixx="2.79088752e-05" ixy="0" ixz="0" iyy="2.69067919e-05" iyz="0" izz="1.60208333e-06"/>
+      <inertia ixx="0.000302908875" ixy="0" ixz="0" iyy="0.000576906792" iyz="0" izz="0.000276602083"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
@@ -304,7 +304,7 @@
     <inertial>
       <origin xyz="0.034008 0 0" rpy="0 0 0"/>
       <mass value="0.075"/>
-      <inertia ixx="1.49992e-05" ixy="0" ixz="0" iyy="2.65787952e-05" iyz="0" izz="2.39579952e-05"/>
+      <inertia ixx="0.0002899992" ixy="0" ixz="0" iyy="0.000301578795" iyz="0" izz="0.000573957995"/>
     </inertial>
     <visual>
       <origin xyz="0.026 0 0" rpy="0 0 0"/>
@@ -320,7 +320,7 @@
     <inertial>
       <origin xyz="0.04545325 0 0" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.51671167e-05" ixy="0" ixz="0" iyy="3.55154478e-05" iyz="0" izz="3.23125645e-05"/>
+      <inertia ixx="0.000290167117" ixy="0" ixz="0" iyy="0.000585515448" iyz="0" izz="0.000307312564"/>
     </inertial>
     <visual>
       <origin xyz="0.0331 0 0" rpy="0 0 0"/>
@@ -336,7 +336,7 @@
     <inertial>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
       <mass value="0.025"/>
-      <inertia ixx="2.79088752e-05" ixy="0" ixz="0" iyy="2.69067919e-05" iyz="0" izz="1.60208333e-06"/>
+      <inertia ixx="0.000302908875" ixy="0" ixz="0" iyy="0.000576906792" iyz="0" izz="0.000276602083"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
@@ -397,7 +397,7 @@
     <inertial>
       <origin xyz="0.034008 0 0" rpy="0 0 0"/>
       <mass value="0.075"/>
-      <inertia ixx="1.49992e-05" ixy="0" ixz="0" iyy="2.65787952e-05" iyz="0" izz="2.39579952e-05"/>
+      <inertia ixx="0.0002899992" ixy="0" ixz="0" iyy="0.000301578795" iyz="0" izz="0.000573957995"/>
     </inertial>
     <visual>
       <origin xyz="0.026 0 0" rpy="0 0 0"/>
@@ -413,7 +413,7 @@
     <inertial>
       <origin xyz="0.04545325 0 0" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.51671167e-05" ixy="0" ixz="0" iyy="3.55154478e-05" iyz="0" izz="3.23125645e-05"/>
+      <inertia ixx="0.000290167117" ixy="0" ixz="0" iyy="0.000585515448" iyz="0" izz="0.000307312564"/>
     </inertial>
     <visual>
       <origin xyz="0.0331 0 0" rpy="0 0 0"/>
@@ -429,7 +429,7 @@
     <inertial>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
       <mass value="0.025"/>
-      <inertia ixx="2.79088752e-05" ixy="0" ixz="0" iyy="2.69067919e-05" iyz="0" izz="1.60208333e-06"/>
+      <inertia ixx="0.000302908875" ixy="0" ixz="0" iyy="0.000576906792" iyz="0" izz="0.000276602083"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
@@ -490,7 +490,7 @@
     <inertial>
       <origin xyz="0.034008 0 0" rpy="0 0 0"/>
       <mass value="0.075"/>
-      <inertia ixx="1.49992e-05" ixy="0" ixz="0" iyy="2.65787952e-05" iyz="0" izz="2.39579952e-05"/>
+      <inertia ixx="0.0002899992" ixy="0" ixz="0" iyy="0.000301578795" iyz="0" izz="0.000573957995"/>
     </inertial>
     <visual>
       <origin xyz="0.026 0 0" rpy="0 0 0"/>
@@ -506,7 +506,7 @@
     <inertial>
       <origin xyz="0.04545325 0 0" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.51671167e-05" ixy="0" ixz="0" iyy="3.55154478e-05" iyz="0" izz="3.23125645e-05"/>
+      <inertia ixx="0.000290167117" ixy="0" ixz="0" iyy="0.000585515448" iyz="0" izz="0.000307312564"/>
     </inertial>
     <visual>
       <origin xyz="0.0331 0 0" rpy="0 0 0"/>
@@ -522,7 +522,7 @@
     <inertial>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>
       <mass value="0.025"/>
-      <inertia ixx="2.79088752e-05" ixy="0" ixz="0" iyy="2.69067919e-05" iyz="0" izz="1.60208333e-06"/>
+      <inertia ixx="0.000302908875" ixy="0" ixz="0" iyy="0.000576906792" iyz="0" izz="0.000276602083"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.061505" rpy="0 0 0"/>

@@ -51,8 +51,9 @@ GRAVITY_M_S2 = 9.81
 class SimConfig:
     """Configuration of :class:`SimBackend`. All rates in Hz, times in s."""
 
-    #: Physics rate [Hz]; 1000 Hz is the converged default (see ``hexapod_gym.tools.converge``).
-    physics_hz: float = 1000.0
+    #: Physics rate [Hz]. 500 Hz agrees with 4 kHz to 0.02 mm, 0.003 deg and 0.04 N on the
+    #: tripod-shuffle study of ``python -m hexapod_gym.tools.converge``; 200 Hz diverges.
+    physics_hz: float = 500.0
     #: Control period [s] that :meth:`SimBackend.step` advances (100 Hz servo loop, §4.3.2.1).
     control_period_s: float = 0.01
     #: Present-position sampling rate [Hz] (USB2AX SYNC_READ at 100 Hz, §4.3.2.1).

@@ -65,6 +65,15 @@ BODY_FRAME_MASS_KG = (
 #: hexapod_ros body mesh, without the corner servo horns.
 BODY_BOX_M = (0.240, 0.160, 0.038)
 
+#: Reflected inertia of the AX-12A rotor at the output shaft ("armature") [kg m^2]. Estimate:
+#: the system-identified armature of the MX-64 (0.005 kg m^2, 200:1; MuJoCo Menagerie
+#: ``dynamixel_2r``) scaled to the AX-12A's 254:1 gear and ~5x smaller motor (rotor inertia
+#: ~ motor torque^(5/3)): 0.005 / 200^2 / 5^(5/3) * 254^2 = 5.5e-4. It dominates the swing
+#: dynamics of the light PhantomX links (tibia ~3e-4 about the knee). PyBullet has no armature,
+#: so it is added to the child link's inertia as a disc about the joint axis, which also adds to
+#: the body's rotation when the joint is still (~10 % of the whole robot's roll inertia).
+ARMATURE_KG_M2 = 5.5e-4
+
 
 @dataclass
 class Primitive:
@@ -165,13 +174,26 @@ def foot_parts() -> list[Primitive]:
     return [Primitive("sphere", FOOT_SENSOR_MASS_KG, (FOOT_RADIUS_M,), (0.0, 0.0, 0.0))]
 
 
+def with_armature(li: LinkInertia, axis: tuple[float, float, float]) -> LinkInertia:
+    """``li`` with the rotor's reflected inertia added about a unit joint axis (link frame).
+
+    Added as a thin disc (J about the axis, J/2 about the two others) so that the tensor stays
+    physically valid (a rigid body's principal moments obey the triangle inequality; PyBullet
+    zeroes any tensor that does not).
+    """
+    a = np.asarray(axis, dtype=float)
+    disc = 0.5 * ARMATURE_KG_M2 * (np.eye(3) + np.outer(a, a))
+    return LinkInertia(li.mass_kg, li.com_m, li.inertia_kg_m2 + disc, li.parts)
+
+
 def mass_table() -> dict[str, LinkInertia]:
-    """Mass properties of every link kind (one leg's links are the same for all six)."""
+    """Mass properties of every link kind (one leg's links are the same for all six), with the
+    armature of the joint that drives each leg link (coxa about z, femur and tibia about y)."""
     return {
         "base_link": composite_inertia(body_parts()),
-        "coxa": composite_inertia(coxa_parts()),
-        "femur": composite_inertia(femur_parts()),
-        "tibia": composite_inertia(tibia_parts()),
+        "coxa": with_armature(composite_inertia(coxa_parts()), (0.0, 0.0, 1.0)),
+        "femur": with_armature(composite_inertia(femur_parts()), (0.0, 1.0, 0.0)),
+        "tibia": with_armature(composite_inertia(tibia_parts()), (0.0, 1.0, 0.0)),
         "foot": composite_inertia(foot_parts()),
     }
 

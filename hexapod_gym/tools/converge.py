@@ -1,0 +1,77 @@
+"""Physics-rate convergence study: which physics rate is fine enough?
+
+Runs the same open-loop tripod shuffle (``hexapod_gym.tools.scripted``) on flat ground at several
+physics rates with noiseless sensors and compares the trajectories with the finest rate:
+body height [mm], roll and pitch [deg] and the foot-force readings [N], RMS over the run.
+The default physics rate of :class:`hexapod_gym.backends.sim.SimConfig` is the coarsest rate whose
+errors stay below 0.5 mm, 0.1 deg and 0.2 N.
+
+    python -m hexapod_gym.tools.converge [--seconds 4] [--rates 200 500 1000 2000 4000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.tools.scripted import shuffle_goal_ticks
+
+THRESHOLDS = {"height_mm": 0.5, "tilt_deg": 0.1, "force_n": 0.2}
+
+
+def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
+    w, x, y, z = quat_wxyz
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    return float(np.degrees(roll)), float(np.degrees(pitch))
+
+
+def run(physics_hz: float, seconds: float, seed: int = 0) -> tuple[dict[str, np.ndarray], float]:
+    cfg = SimConfig(physics_hz=physics_hz).noiseless()
+    backend = SimBackend(cfg, seed=seed)
+    n = int(round(seconds / cfg.control_period_s))
+    h, rp, f = np.empty(n), np.empty((n, 2)), np.empty((n, 6))
+    t0 = time.perf_counter()
+    for i in range(n):
+        backend.write_goal_ticks(shuffle_goal_ticks(backend.time_s))
+        backend.step()
+        pos, quat = backend.true_base_pose()
+        h[i] = pos[2]
+        rp[i] = roll_pitch_deg(quat)
+        f[i] = backend.read_foot_forces_n()[:, 2]
+    wall = time.perf_counter() - t0
+    backend.close()
+    return {"height": h, "tilt": rp, "force": f}, seconds / wall
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description="physics-rate convergence study")
+    ap.add_argument("--seconds", type=float, default=4.0)
+    ap.add_argument("--rates", type=float, nargs="+", default=[200, 500, 1000, 2000, 4000])
+    args = ap.parse_args(argv)
+    rates = sorted(args.rates)
+    results = {}
+    for hz in rates:
+        print(f"running {hz:.0f} Hz ...", flush=True)
+        results[hz] = run(hz, args.seconds)
+    ref = results[rates[-1]][0]
+    print(f"\nreference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
+    print("| physics [Hz] | height [mm] | roll/pitch [deg] | foot force z [N] | sim s / wall s |")
+    print("|---|---|---|---|---|")
+    for hz in rates:
+        r, speed = results[hz]
+        if not np.all(np.isfinite(r["height"])):
+            print(f"| {hz:.0f} | diverged | | | {speed:.2f} |")
+            continue
+        dh = 1e3 * np.sqrt(np.mean((r["height"] - ref["height"]) ** 2))
+        dt = np.sqrt(np.mean((r["tilt"] - ref["tilt"]) ** 2))
+        df = np.sqrt(np.mean((r["force"] - ref["force"]) ** 2))
+        ok = dh < THRESHOLDS["height_mm"] and dt < THRESHOLDS["tilt_deg"] and df < THRESHOLDS["force_n"]
+        print(f"| {hz:.0f} | {dh:.3f} | {dt:.3f} | {df:.3f} | {speed:.2f} |{' converged' if ok else ''}")
+
+
+if __name__ == "__main__":
+    main()
