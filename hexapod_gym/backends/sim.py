@@ -199,7 +199,8 @@ class SimBackend(ServoBackend):
         p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
         self._goal = self.initial_goal_ticks.astype(float)
         self._setpoint = self._goal.copy()
-        self._pending: collections.deque[np.ndarray] = collections.deque()
+        self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
+        self._control_steps = 0
         self._daq.reset(self._rng)
         self._imu_model.reset(self._rng)
         self._step_count = 0
@@ -302,7 +303,8 @@ class SimBackend(ServoBackend):
         if self.config.command_latency_steps == 0:
             self._goal = goal_ticks.astype(float)
         else:
-            self._pending.append(goal_ticks.astype(float))
+            due = self._control_steps + self.config.command_latency_steps
+            self._pending.append((due, goal_ticks.astype(float)))
 
     def read_present_ticks(self) -> np.ndarray:
         return self._present.copy()
@@ -316,12 +318,10 @@ class SimBackend(ServoBackend):
     def step(self) -> None:
         if self._closed:
             raise RuntimeError("backend is closed")
-        if self._pending and len(self._pending) > self.config.command_latency_steps - 1:
-            # A goal written k control periods ago becomes active now.
-            while len(self._pending) > self.config.command_latency_steps - 1 and self._pending:
-                self._goal = self._pending.popleft()
-                if len(self._pending) <= self.config.command_latency_steps - 1:
-                    break
+        # A goal written ``command_latency_steps`` control periods ago becomes active now.
+        while self._pending and self._pending[0][0] <= self._control_steps:
+            self._goal = self._pending.popleft()[1]
+        self._control_steps += 1
         for _ in range(self._substeps):
             self._physics_step()
 

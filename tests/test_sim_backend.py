@@ -1,0 +1,245 @@
+"""The PyBullet backend behind the servo interface: standing, sensors, determinism, errors."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hexapod_gym.backends.base import ServoBackend
+from hexapod_gym.backends.sensors import FootForceDAQ, FootForceParams
+from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import kinematics as k
+from hexapod_gym.robot import servo_map as s
+from hexapod_gym.robot.ax12 import AX12AParams
+from hexapod_gym.robot.urdf import TOTAL_MASS_KG
+from hexapod_gym.tools.scripted import shuffle_goal_ticks
+
+
+@pytest.fixture(scope="module")
+def standing():
+    """A robot standing for 1 s on its initial goal (noise on, seed 0)."""
+    b = SimBackend(SimConfig(), seed=0)
+    for _ in range(100):
+        b.write_goal_ticks(b.initial_goal_ticks)
+        b.step()
+    yield b
+    b.close()
+
+
+def test_is_a_servo_backend(standing):
+    assert isinstance(standing, ServoBackend)
+    assert standing.time_s == pytest.approx(1.0)
+
+
+def test_standing_foot_forces_sum_to_weight(standing):
+    f = standing.read_foot_forces_n()
+    assert f.shape == (6, 3)
+    weight = TOTAL_MASS_KG * GRAVITY_M_S2
+    assert f[:, 2].sum() == pytest.approx(weight, rel=0.05)
+    assert np.all(f[:, 2] > 0.5)  # every foot in contact (the controller's threshold)
+    # The load is shared: no foot carries twice its share.
+    assert f[:, 2].max() < 2 * weight / 6
+
+
+def test_standing_height_matches_kinematics(standing):
+    pos, quat = standing.true_base_pose()
+    q = s.ticks_to_radians(standing.read_present_ticks()).reshape(6, 3)
+    fk_height = -k.forward_kinematics(q)[:, 2].mean()  # eq 5.19 from measured positions
+    assert pos[2] == pytest.approx(fk_height, abs=0.003)
+    # The compliant servos sag a few ticks under the weight, but less than the slope.
+    sag = np.abs(standing.read_present_ticks() - standing.initial_goal_ticks)
+    assert sag.max() <= 8
+    assert pos[2] == pytest.approx(0.123, abs=0.005)
+    assert abs(quat[1]) < 2e-3 and abs(quat[2]) < 2e-3  # level
+
+
+def test_reading_types_and_shapes(standing):
+    t = standing.read_present_ticks()
+    assert t.shape == (18,) and t.dtype == np.int64 and t.min() >= 0 and t.max() <= 1023
+    imu = standing.read_imu()
+    assert imu.quaternion_wxyz.shape == (4,)
+    assert np.linalg.norm(imu.quaternion_wxyz) == pytest.approx(1.0)
+    assert imu.angular_rate_rad_s.shape == (3,)
+    assert imu.stamp_s <= standing.time_s
+
+
+def run_shuffle(seed, seconds=0.6, config=None):
+    b = SimBackend(config or SimConfig(), seed=seed)
+    log = []
+    for _ in range(int(seconds / b.control_period_s)):
+        b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+        b.step()
+        imu = b.read_imu()
+        log.append(np.concatenate([b.read_present_ticks(), imu.quaternion_wxyz,
+                                   imu.angular_rate_rad_s, b.read_foot_forces_n().ravel()]))
+    b.close()
+    return np.array(log)
+
+
+def test_same_seed_same_trajectory():
+    a, b = run_shuffle(3), run_shuffle(3)
+    np.testing.assert_array_equal(a, b)
+    c = run_shuffle(4)
+    assert not np.array_equal(a, c)  # sensor noise depends on the seed
+
+
+def test_reset_with_seed_repeats_the_run():
+    b = SimBackend(SimConfig(), seed=7)
+    runs = []
+    for _ in range(2):
+        b.reset(seed=7)
+        log = []
+        for _ in range(30):
+            b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+            b.step()
+            log.append(b.read_foot_forces_n().copy())
+        runs.append(np.array(log))
+    b.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_lifted_tripod_unloads_its_feet():
+    b = SimBackend(SimConfig().noiseless(), seed=0)
+    feet = g.initial_foot_positions_body()
+    feet[list(g.TRIPOD_A), 2] += 0.03
+    goal = s.radians_to_ticks(k.inverse_kinematics(feet).joint_angles_rad).goal_ticks
+    for _ in range(60):
+        b.write_goal_ticks(goal)
+        b.step()
+    f = b.read_foot_forces_n()[:, 2]
+    assert np.all(np.abs(f[list(g.TRIPOD_A)]) < 0.2)
+    assert f[list(g.TRIPOD_B)].sum() == pytest.approx(TOTAL_MASS_KG * GRAVITY_M_S2, rel=0.05)
+    # A lifted leg's servos hold their goal within a few ticks (compliance margin + slope).
+    lifted = np.concatenate([np.arange(3 * leg, 3 * leg + 3) for leg in g.TRIPOD_A])
+    assert np.abs(b.read_present_ticks()[lifted] - goal[lifted]).max() <= 3
+    b.close()
+
+
+def test_servo_speed_is_bounded_by_the_torque_speed_line():
+    b = SimBackend(SimConfig().noiseless(), seed=0)
+    feet = g.initial_foot_positions_body()
+    feet[list(g.TRIPOD_A), 2] += 0.03
+    goal = s.radians_to_ticks(k.inverse_kinematics(feet).joint_angles_rad).goal_ticks
+    for _ in range(50):
+        b.write_goal_ticks(goal)
+        b.step()
+    coxa = 3 * g.TRIPOD_A[0]
+    goal2 = goal.copy()
+    goal2[coxa] += 200  # a 59 deg step of a lifted coxa
+    speeds = []
+    for _ in range(40):
+        b.write_goal_ticks(goal2)
+        b.step()
+        speeds.append(abs(b._qd[coxa]))
+    w0 = AX12AParams().no_load_speed_rad_s
+    assert max(speeds) <= w0 * 1.01
+    assert max(speeds) > 0.5 * w0  # it does move at a good fraction of it
+    b.close()
+
+
+def test_present_positions_are_sampled_at_100_hz():
+    cfg = SimConfig(control_period_s=0.002, physics_hz=500.0).noiseless()
+    b = SimBackend(cfg, seed=0)
+    goal = b.initial_goal_ticks.copy()
+    goal[0] += 150
+    readings = []
+    for _ in range(50):
+        b.write_goal_ticks(goal)
+        b.step()
+        readings.append(b.read_present_ticks()[0])
+    changes = np.flatnonzero(np.diff(readings))
+    # readings[j] is read after step j + 1; a change from readings[j] to readings[j + 1] means a
+    # sample at step j + 2 (time 2 ms * (j + 2)), which must fall on the 10 ms grid.
+    assert len(changes) >= 3
+    assert np.all((changes + 2) % 5 == 0)
+    b.close()
+
+
+def test_command_latency_delays_goals():
+    base = SimConfig().noiseless()
+    moved = {}
+    for latency in (0, 2):
+        b = SimBackend(dataclasses.replace(base, command_latency_steps=latency), seed=0)
+        goal = b.initial_goal_ticks.copy()
+        goal[0] += 100
+        history = []
+        for _ in range(6):
+            b.write_goal_ticks(goal)
+            b.step()
+            history.append(abs(b._qd[0]))
+        moved[latency] = int(np.argmax(np.array(history) > 1e-3))
+        b.close()
+    assert moved[2] == moved[0] + 2
+
+
+def test_noiseless_imu_reads_true_orientation():
+    b = SimBackend(SimConfig().noiseless(), seed=0)
+    for _ in range(10):
+        b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+        b.step()
+    _, quat = b.true_base_pose()
+    imu = b.read_imu()
+    np.testing.assert_allclose(np.abs(imu.quaternion_wxyz @ quat), 1.0, atol=1e-9)
+    b.close()
+
+
+def test_daq_filter_step_response_is_15_hz_first_order():
+    dt = 0.001
+    daq = FootForceDAQ(FootForceParams(noise_std_n=0.0), dt)
+    daq.reset(np.random.default_rng(0))
+    out = []
+    for _ in range(200):
+        daq.sample(np.ones((6, 3)))
+        out.append(daq.read()[0, 2])
+    t = dt * np.arange(1, 201)
+    np.testing.assert_allclose(out, 1 - np.exp(-2 * np.pi * 15.0 * t), atol=1e-9)
+
+
+def test_daq_saturates_at_range():
+    daq = FootForceDAQ(FootForceParams(noise_std_n=0.0, cutoff_hz=1e6), 0.001)
+    daq.reset(np.random.default_rng(0))
+    daq.sample(np.full((6, 3), 100.0))
+    assert daq.read().max() == pytest.approx(40.0)
+
+
+@pytest.mark.parametrize(
+    "goal, message",
+    [
+        (np.full(17, 512), "shape"),
+        (np.array([512.0] * 17 + [np.nan]), "NaN"),
+        (np.array([512] * 17 + [1024]), "outside 0..1023"),
+    ],
+)
+def test_bad_goal_ticks_raise(standing, goal, message):
+    with pytest.raises(ValueError, match=message):
+        standing.write_goal_ticks(goal)
+
+
+def test_bad_config_raises():
+    with pytest.raises(ValueError, match="whole number of physics steps"):
+        SimConfig(physics_hz=500.0, control_period_s=0.003)
+
+
+def test_close_twice_is_safe_and_step_after_close_raises():
+    b = SimBackend(SimConfig(settle_s=0.0), seed=0)
+    b.close()
+    b.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        b.step()
+
+
+def test_backends_are_independent():
+    a = SimBackend(SimConfig().noiseless(), seed=0)
+    b = SimBackend(SimConfig().noiseless(), seed=0)
+    assert a.client_id != b.client_id
+    goal = a.initial_goal_ticks.copy()
+    goal[0] += 100
+    for _ in range(20):
+        a.write_goal_ticks(goal)
+        a.step()
+        b.write_goal_ticks(b.initial_goal_ticks)
+        b.step()
+    assert a.read_present_ticks()[0] != b.read_present_ticks()[0]
+    a.close()
+    b.close()
