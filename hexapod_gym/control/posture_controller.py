@@ -8,7 +8,8 @@ Blocks and rates (one step = one servo-loop tick of ``control_period_s``):
    kinematics of the present servo positions over the feet in contact, roll/pitch from the IMU.
 3. Virtual model controller (:mod:`~hexapod_gym.control.vmc`) and foot force distribution
    (:mod:`~hexapod_gym.control.force_distribution`), every ``vmc.period_s`` = 0.05 s (20 Hz,
-   §6.1.2.2), on the first tick and then whenever 0.05 s have elapsed. Their outputs - the
+   §6.1.2.2), on the first tick and then on the first tick at or after each multiple of
+   0.05 s (a mean rate of 20 Hz for any control period). Their outputs - the
    six force setpoints *and the leg phases* - are held between updates: in Figure 7.4 the
    leg phase information reaches the leg force controllers from the distribution block,
    together with the setpoints (§7.2.5).
@@ -166,7 +167,7 @@ class PostureController:
         self._leg.reset()
         self._setpoints = self.params.setpoints
         self._tick = 0
-        self._last_vmc_time: float | None = None
+        self._next_vmc_time = 0.0
         self._vmc_out = np.zeros(3)
         self._vmc_err = np.zeros(3)
         self._case: DistributionCase = "standing" if self.params.mode == "standing" else "all_six"
@@ -260,12 +261,13 @@ class PostureController:
         compensated = self.mode == "compensated"
 
         vmc_updated = False
-        if compensated and (
-            self._last_vmc_time is None
-            or t - self._last_vmc_time >= self.params.vmc.period_s - 1e-9
-        ):
+        if compensated and t >= self._next_vmc_time - 1e-9:
             vmc_updated = True
-            self._last_vmc_time = t
+            # Next update due one VMC period after the previous due time, so the mean rate
+            # stays 20 Hz when control_period_s does not divide 0.05 s.
+            period = self.params.vmc.period_s
+            while self._next_vmc_time <= t + 1e-9:
+                self._next_vmc_time += period
             out = self._vmc.update(
                 self._setpoints, posture.height_m, posture.roll_rad, posture.pitch_rad
             )
