@@ -54,6 +54,9 @@ class SimConfig:
     #: Physics rate [Hz]. 500 Hz agrees with 4 kHz to 0.02 mm, 0.003 deg and 0.04 N on the
     #: tripod-shuffle study of ``python -m hexapod_gym.tools.converge``; 200 Hz diverges.
     physics_hz: float = 500.0
+    #: Constraint-solver iterations per physics step. 20 agrees with PyBullet's default 50 to
+    #: 0.014 mm, 0.003 deg and 0.02 N on the convergence study's shuffle, and is faster.
+    solver_iterations: int = 20
     #: Control period [s] that :meth:`SimBackend.step` advances (100 Hz servo loop, §4.3.2.1).
     control_period_s: float = 0.01
     #: Present-position sampling rate [Hz] (USB2AX SYNC_READ at 100 Hz, §4.3.2.1).
@@ -135,7 +138,10 @@ class SimBackend(ServoBackend):
         c = self._client
         p.resetSimulation(physicsClientId=c)
         p.setPhysicsEngineParameter(
-            fixedTimeStep=self._dt, deterministicOverlappingPairs=1, physicsClientId=c
+            fixedTimeStep=self._dt,
+            deterministicOverlappingPairs=1,
+            numSolverIterations=self.config.solver_iterations,
+            physicsClientId=c,
         )
         p.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=c)
         self.terrain_ids = self.terrain.build(c)
@@ -247,34 +253,48 @@ class SimBackend(ServoBackend):
         self._daq.sample(self._foot_forces_sensor_frame())
         self._sample_sensors()
 
-    def _foot_forces_world(self) -> np.ndarray:
-        """Contact force of the terrain on each foot sphere, world frame (6, 3) [N]."""
-        forces = np.zeros((6, 3))
+    def _foot_force_lists(self) -> list[list[float]]:
+        """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""
+        acc = [[0.0, 0.0, 0.0] for _ in range(g.N_LEGS)]
+        foot_of_link = self._foot_of_link
         for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
-            leg = self._foot_of_link.get(cp[3])
+            leg = foot_of_link.get(cp[3])
             if leg is None:
                 continue
-            # PyBullet: normal on B points towards A; the friction directions are those of the
-            # force on B (checked on a block resting on a slope).
-            forces[leg] += (
-                cp[9] * np.asarray(cp[7])
-                - cp[10] * np.asarray(cp[11])
-                - cp[12] * np.asarray(cp[13])
-            )
-        return forces
+            # PyBullet: the normal on B points towards A; the friction directions are those of
+            # the force on B (checked on a block resting on a slope).
+            n, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
+            a = acc[leg]
+            a[0] += fn * n[0] - f1 * d1[0] - f2 * d2[0]
+            a[1] += fn * n[1] - f1 * d1[1] - f2 * d2[1]
+            a[2] += fn * n[2] - f1 * d1[2] - f2 * d2[2]
+        return acc
 
-    def _foot_rotations(self) -> np.ndarray:
-        """World rotation matrices of the six sensor frames (6, 3, 3)."""
-        states = p.getLinkStates(self.robot_id, self._foot_ids, physicsClientId=self._client)
-        quats = np.array([s[5] for s in states])  # xyzw
-        return _rotations_from_xyzw(quats)
+    def _foot_forces_world(self) -> np.ndarray:
+        """Contact force of the terrain on each foot sphere, world frame (6, 3) [N]."""
+        return np.array(self._foot_force_lists())
 
     def _foot_forces_sensor_frame(self) -> np.ndarray:
-        fw = self._foot_forces_world()
-        if not fw.any():
-            return fw
-        rot = self._foot_rotations()
-        return np.einsum("lji,lj->li", rot, fw)  # R^T f per leg
+        """Contact forces rotated into each foot's sensor frame (6, 3) [N]: R^T f.
+
+        Plain-Python arithmetic on the few loaded feet: this runs every physics step, where
+        numpy's per-call overhead on 3-vectors costs more than the arithmetic.
+        """
+        acc = self._foot_force_lists()
+        loaded = [i for i, f in enumerate(acc) if f[0] or f[1] or f[2]]
+        if loaded:
+            states = p.getLinkStates(
+                self.robot_id, [self._foot_ids[i] for i in loaded], physicsClientId=self._client
+            )
+            for leg, st in zip(loaded, states):
+                m = p.getMatrixFromQuaternion(st[5])  # row-major world-from-sensor rotation
+                fx, fy, fz = acc[leg]
+                acc[leg] = [
+                    m[0] * fx + m[3] * fy + m[6] * fz,
+                    m[1] * fx + m[4] * fy + m[7] * fz,
+                    m[2] * fx + m[5] * fy + m[8] * fz,
+                ]
+        return np.array(acc)
 
     def _sample_sensors(self, force_all: bool = False) -> None:
         n = self._step_count

@@ -27,6 +27,7 @@ at that speed instead of jumping (:func:`slew_setpoint`); 0 means no limit (the 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -77,6 +78,25 @@ class AX12AParams:
         if bad:
             raise ValueError(f"AX12AParams out of range: {', '.join(bad)} ({self})")
 
+    @cached_property
+    def punch_duty(self) -> float:
+        """Duty just past the margin: punch, capped by the torque limit."""
+        return min(self.punch, self.torque_limit) / 1023.0
+
+    @cached_property
+    def ramp_duty(self) -> float:
+        """Duty added over the compliance slope, up to the torque limit."""
+        return self.torque_limit / 1023.0 - self.punch_duty
+
+    @cached_property
+    def inverse_slope(self) -> float:
+        return 1.0 / self.compliance_slope_ticks
+
+    @cached_property
+    def speed_damping(self) -> float:
+        """Torque lost per rad/s of output speed [N m s/rad]: back-EMF + viscous friction."""
+        return self.stall_torque_nm / self.no_load_speed_rad_s + self.viscous_friction_nm_s
+
     @property
     def stall_torque_nm(self) -> float:
         """Stall torque at the supply voltage [N m] (linear in voltage, platform.md)."""
@@ -97,10 +117,10 @@ def compliance_duty(error_ticks: np.ndarray, params: AX12AParams) -> np.ndarray:
     """Signed motor duty in [-1, 1] for position errors ``goal - present`` [ticks]."""
     e = np.asarray(error_ticks, dtype=float)
     beyond = np.abs(e) - params.compliance_margin_ticks
-    limit = params.torque_limit / 1023.0
-    punch = min(params.punch / 1023.0, limit)
-    ramp = punch + (limit - punch) * np.clip(beyond / params.compliance_slope_ticks, 0.0, 1.0)
-    return np.where(beyond > 0.0, np.sign(e) * ramp, 0.0)
+    ramp = params.punch_duty + params.ramp_duty * np.minimum(
+        beyond * params.inverse_slope, 1.0
+    )
+    return np.where(beyond > 0.0, np.copysign(ramp, e), 0.0)
 
 
 def motor_torque_nm(
@@ -112,10 +132,7 @@ def motor_torque_nm(
     separately by the backend (as an implicit velocity constraint, which does not chatter).
     """
     w = np.asarray(speed_rad_s, dtype=float)
-    return (
-        params.stall_torque_nm * (np.asarray(duty, dtype=float) - w / params.no_load_speed_rad_s)
-        - params.viscous_friction_nm_s * w
-    )
+    return params.stall_torque_nm * np.asarray(duty, dtype=float) - params.speed_damping * w
 
 
 def servo_torque_nm(

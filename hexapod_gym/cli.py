@@ -1,0 +1,86 @@
+"""``hexapod-gym`` command line: the project's entry points.
+
+    hexapod-gym stand [--seconds 3] [--seed 0] [--gui]   standing rollout on the simulator
+    hexapod-gym speed [...]                              simulator speed benchmark
+    hexapod-gym converge [...]                           physics-rate convergence study
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+
+def _roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
+    """Roll and pitch of {B} [deg]; positive pitch = nose down (§5.2.1)."""
+    w, x, y, z = quat_wxyz
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch_nose_up = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    return float(np.degrees(roll)), float(np.degrees(pitch_nose_up))
+
+
+def cmd_stand(args: argparse.Namespace) -> int:
+    """Stand the simulated robot at the Appendix C pose and print its posture and foot forces."""
+    from dataclasses import replace
+
+    from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+    from hexapod_gym.robot import geometry as g
+    from hexapod_gym.robot.kinematics import forward_kinematics
+    from hexapod_gym.robot.servo_map import ticks_to_radians
+    from hexapod_gym.robot.urdf import TOTAL_MASS_KG
+
+    cfg = replace(SimConfig(), gui=args.gui)
+    t0 = time.perf_counter()
+    with SimBackend(cfg, seed=args.seed) as robot:
+        goal = robot.initial_goal_ticks
+        print(f"PhantomX MK-II standing on flat ground, seed {args.seed}, "
+              f"physics {cfg.physics_hz:g} Hz, control {1 / cfg.control_period_s:g} Hz")
+        print(f"goal ticks (RR RM RF LR LM LF x coxa femur tibia): {goal.tolist()}")
+        header = "  t [s]  height [mm]  roll [deg]  pitch [deg]  " + "  ".join(
+            f"F_{n} [N]" for n in g.LEG_NAMES) + "  sum [N]"
+        print(header)
+        steps = int(round(args.seconds / cfg.control_period_s))
+        every = max(1, int(round(0.5 / cfg.control_period_s)))
+        for i in range(steps):
+            robot.write_goal_ticks(goal)
+            robot.step()
+            if (i + 1) % every == 0 or i == steps - 1:
+                q = ticks_to_radians(robot.read_present_ticks()).reshape(6, 3)
+                height = -forward_kinematics(q)[:, 2].mean()  # eq 5.19, all feet in contact
+                roll, pitch_up = _roll_pitch_deg(robot.read_imu().quaternion_wxyz)
+                fz = robot.read_foot_forces_n()[:, 2]
+                print(f"{robot.time_s:7.2f}  {1e3 * height:11.1f}  {roll:10.2f}  {-pitch_up:11.2f}  "
+                      + "  ".join(f"{f:8.2f}" for f in fz) + f"  {fz.sum():7.2f}")
+        print(f"weight {TOTAL_MASS_KG * GRAVITY_M_S2:.2f} N; simulated {robot.time_s:.1f} s in "
+              f"{time.perf_counter() - t0:.1f} s wall (including the 0.5 s settle)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="hexapod-gym", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    st = sub.add_parser("stand", help="standing rollout on the simulator")
+    st.add_argument("--seconds", type=float, default=3.0)
+    st.add_argument("--seed", type=int, default=0)
+    st.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
+    st.set_defaults(func=cmd_stand)
+    sp = sub.add_parser("speed", help="simulator speed benchmark", add_help=False)
+    sp.set_defaults(func=None, module="hexapod_gym.tools.speed")
+    cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
+    cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
+    args, rest = ap.parse_known_args(argv)
+    if args.func is None:
+        import importlib
+
+        importlib.import_module(args.module).main(rest)
+        return 0
+    if rest:
+        ap.error(f"unrecognized arguments: {' '.join(rest)}")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
