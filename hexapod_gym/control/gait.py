@@ -80,7 +80,7 @@ class GaitCommand:
         return np.array([self.vx_m_s, self.vy_m_s, self.yaw_rate_rad_s], dtype=float)
 
     @classmethod
-    def coerce(cls, command: "GaitCommand | np.ndarray | tuple | list | None") -> "GaitCommand":
+    def coerce(cls, command: GaitCommand | np.ndarray | tuple | list | None) -> GaitCommand:
         """Accept a GaitCommand, a length-3 sequence [vx, vy, yaw_rate], or None (= standing)."""
         if command is None:
             return cls()

@@ -40,6 +40,16 @@ through the compliance gain K_C while the leg is in swing, and the tracking erro
 z_nom is the nominal standing foot z ("relative to the vertical position of the leg when the
 robot stands at its nominal height", §7.3.2). A swing leg (setpoint 0) pressed with a force f
 settles at Δp = (K_I / K_C) f (eq 7.10).
+
+Note on the proportional path (standing gains)
+----------------------------------------------
+A change of the force setpoints moves the feet at once through -K_P e_f. If the body followed
+the feet within one VMC period (0.05 s), the loop gain VMC -> P path -> posture would be
+K_z K_P / 6 = 1.25 (height), K_phi K_P / sum(y_i^2) ~ 2.0 (roll) and
+K_theta K_P / sum_corners(x_i^2) ~ 2.3 (pitch) with the standing gains and feet - above 1,
+i.e. a ~10 Hz limit cycle. With the walking K_P = 2e-4 m/N these are 0.03-0.09. On the real
+robot the servos' slew (hexapod_ros interpolates one tick per ~1.8 ms) and compliance slow
+the response enough; a simulator with much faster, stiffer servos will show this.
 """
 
 from __future__ import annotations

@@ -33,8 +33,9 @@ The controller is deterministic: no randomness anywhere.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -137,7 +138,7 @@ class PostureController:
         if isinstance(params, str):
             params = params_for(params)  # type: ignore[arg-type]
         if not isinstance(params, PostureParams):
-            raise ValueError(f"params must be a PostureParams or a mode name, got {params!r}")
+            raise TypeError(f"params must be a PostureParams or a mode name, got {params!r}")
         if mode not in ("compensated", "uncompensated"):
             raise ValueError(f"mode must be 'compensated' or 'uncompensated', got {mode!r}")
         if not (control_period_s > 0 and math.isfinite(control_period_s)):
@@ -346,7 +347,7 @@ class PostureController:
         backend: ServoBackend,
         seconds: float,
         command: CommandLike | Callable[[float], CommandLike] = None,
-        callback: Callable[["PostureController", ControllerDiagnostics], None] | None = None,
+        callback: Callable[[PostureController, ControllerDiagnostics], None] | None = None,
     ) -> list[ControllerDiagnostics]:
         """Run the loop for ``seconds`` [s]: read sensors, step, write goal ticks, backend.step().
 
@@ -364,7 +365,7 @@ class PostureController:
             )
         if not (seconds >= 0 and math.isfinite(seconds)):
             raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
-        n_steps = int(round(seconds / self.control_period_s))
+        n_steps = round(seconds / self.control_period_s)
         log: list[ControllerDiagnostics] = []
         for _ in range(n_steps):
             cmd = command(self.time_s) if callable(command) else command

@@ -25,7 +25,9 @@ def symmetric_layout(a, b, c):
 
 def test_standing_reproduces_vmc_exactly_on_symmetric_layouts():
     layouts = [g.initial_foot_positions_body(0.042)[:, :2]]
-    layouts += [symmetric_layout(*RNG.uniform([0.1, 0.08, 0.15], [0.3, 0.2, 0.3])) for _ in range(20)]
+    layouts += [
+        symmetric_layout(*RNG.uniform([0.1, 0.08, 0.15], [0.3, 0.2, 0.3])) for _ in range(20)
+    ]
     for xy in layouts:
         for _ in range(10):
             vmc = RNG.uniform([-10, -5, -5], [60, 5, 5])

@@ -1,5 +1,7 @@
 """hexapod_ros tripod gait: direction, timing, tripod alternation, start/stop, phase inference."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,7 @@ FULL = 0.082  # MAX_METERS_PER_SEC
 
 
 def run(gait, seconds, command):
-    return [gait.step(DT, command) for _ in range(int(round(seconds / DT)))]
+    return [gait.step(DT, command) for _ in range(round(seconds / DT))]
 
 
 def test_zero_command_is_standing():
@@ -78,10 +80,10 @@ def test_half_cycle_duration_and_tripods_alternate():
     tripod_a[list(g.TRIPOD_A)] = True
     assert np.array_equal(outs[5].swing_group, tripod_a)  # RR, RF, LM swing first
     groups = [outs[i + 3].swing_group for i in swap_idx]
-    for g0, g1 in zip(groups, groups[1:]):
+    for g0, g1 in itertools.pairwise(groups):
         assert np.array_equal(g0, ~g1)
     # mid-swing: exactly the swing group is lifted, by LEG_LIFT_HEIGHT at phase 1/2
-    mid = [o for o in outs[100:] if abs(o.phase - 0.5) < 0.007][0]
+    mid = next(o for o in outs[100:] if abs(o.phase - 0.5) < 0.007)
     assert np.array_equal(mid.swing, mid.swing_group)
     assert mid.lift_m[mid.swing] == pytest.approx(0.075, abs=1e-4)
 

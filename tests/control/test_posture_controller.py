@@ -308,7 +308,7 @@ def test_closed_loop_height_step():
     be = QuasiStaticBackend(c.standing_goal_ticks())
     settle(c, be, 1.0)
     c.set_setpoints(height_m=0.133)
-    log, y = settle(c, be, 5.0)
+    _, y = settle(c, be, 5.0)
     assert np.mean(y[-100:, 0]) == pytest.approx(0.133, abs=1.5e-3)  # body rose 1 cm
     assert be.pose[0] == pytest.approx(0.133, abs=2e-3)  # ground truth agrees
     assert np.abs(y[:, 1:]).max() < np.radians(0.6)

@@ -39,7 +39,9 @@ def test_derivative_step_response_matches_eq_6_28(params):
     ds = np.array(ds)
     for j, ax in enumerate((v.height, v.roll, v.pitch)):
         a = derivative_coefficient(ax, dt)
-        assert a == pytest.approx((ax.damping / ax.stiffness) / (ax.damping / ax.stiffness + ax.filter_n * dt))
+        assert a == pytest.approx(
+            (ax.damping / ax.stiffness) / (ax.damping / ax.stiffness + ax.filter_n * dt)
+        )
         d1 = -a * ax.stiffness * ax.filter_n * dy[j]
         expected = d1 * a ** np.arange(6)
         np.testing.assert_allclose(ds[:, j], expected, rtol=1e-12)
