@@ -226,12 +226,34 @@ class GaitParams:
 
 
 @dataclass(frozen=True)
+class ServoDriverParams:
+    """hexapod_ros ServoDriver goal interpolation (servo_driver.cpp, ``reference/platform.md``).
+
+    hexapod_ros does not send the IK goal at once: its interpolation loop moves each servo goal
+    by one tick per SYNC_WRITE at INTERPOLATION_LOOP_RATE 550 Hz (§6.1.4.2), i.e. at most
+    550 ticks/s (~2.8 rad/s). In hexapod_ros that loop blocks the main loop until the goals are
+    reached; with our fixed control period it becomes a slew limit of
+    ``interpolation_ticks_per_s * control_period_s`` ticks per step.
+
+    interpolation_ticks_per_s: goal slew limit [ticks/s]; None sends the IK goal directly.
+    """
+
+    interpolation_ticks_per_s: float | None = 550.0
+
+    def __post_init__(self) -> None:
+        v = self.interpolation_ticks_per_s
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"interpolation_ticks_per_s must be > 0 or None, got {v}")
+
+
+@dataclass(frozen=True)
 class PostureParams:
     """A complete parameter set of the posture controller.
 
     mode: "standing" (Chapter 6: eq 6.35 distribution on all legs, eq 6.48 leg controller)
         or "walking" (Chapter 7: §7.2.3.2 distribution, eq 7.21 leg controller).
-    vmc, leg, distribution, posture, setpoints, gait: the blocks' parameters (see each class).
+    vmc, leg, distribution, posture, setpoints, gait, servo: the blocks' parameters (see each
+        class).
     """
 
     mode: Mode
@@ -241,6 +263,7 @@ class PostureParams:
     posture: PostureCalcParams
     setpoints: Setpoints
     gait: GaitParams
+    servo: ServoDriverParams = ServoDriverParams()
 
     def __post_init__(self) -> None:
         if self.mode not in ("standing", "walking"):

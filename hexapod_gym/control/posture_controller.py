@@ -16,6 +16,10 @@ Blocks and rates (one step = one servo-loop tick of ``control_period_s``):
 4. Single leg force controllers (:mod:`~hexapod_gym.control.leg_force`), every tick with
    dt = ``control_period_s``: Δz per leg; z_r = z_d + Δz (eq 6.43 / 7.3).
 5. IK (clamped, unreachable targets reported) and joint angles -> servo ticks.
+6. hexapod_ros ServoDriver interpolation (:class:`~hexapod_gym.control.params.ServoDriverParams`):
+   the goal sent to the servos moves towards the IK goal by at most 550 ticks/s (one tick per
+   SYNC_WRITE at 550 Hz, §6.1.4.2), starting from the present positions of the first step.
+   ``servo.interpolation_ticks_per_s = None`` sends the IK goal directly.
 
 ``mode="uncompensated"`` runs the same gait and IK with Δz = 0 (SPEC §3); the posture is still
 estimated for the diagnostics, the VMC/distribution/leg controllers are not run and their
@@ -86,7 +90,9 @@ class ControllerDiagnostics:
     delta_z_residual_m, force_setpoint_residual_n: the residuals applied (zeros if None).
     foot_targets_m: (6, 3) IK targets requested [m]; ik_targets_m: after workspace clamping.
     ik_reachable: (6,) bool, False where IK had to clamp the target.
-    joint_angles_rad: (6, 3); goal_ticks: (18,) int64; ticks_in_range: (18,) bool.
+    joint_angles_rad: (6, 3); ik_goal_ticks: (18,) int64 ticks of the IK solution;
+    ticks_in_range: (18,) bool (IK ticks within 0..1023);
+    goal_ticks: (18,) int64 sent to the servos (after the ServoDriver interpolation).
     """
 
     tick: int
@@ -115,8 +121,9 @@ class ControllerDiagnostics:
     ik_targets_m: np.ndarray
     ik_reachable: np.ndarray
     joint_angles_rad: np.ndarray
-    goal_ticks: np.ndarray
+    ik_goal_ticks: np.ndarray
     ticks_in_range: np.ndarray
+    goal_ticks: np.ndarray
 
 
 class PostureController:
@@ -175,6 +182,7 @@ class PostureController:
         self._dist_legs = np.ones(g.N_LEGS, dtype=bool)
         self._base_setpoints = np.zeros(g.N_LEGS)  # distributed, before the limits
         self._leg_swing = np.zeros(g.N_LEGS, dtype=bool)
+        self._servo_goal: np.ndarray | None = None  # interpolated goal [ticks], float
         self._diag: ControllerDiagnostics | None = None
 
     @property
@@ -300,6 +308,7 @@ class PostureController:
         targets[:, 2] = z_ref
         ik = inverse_kinematics(targets)
         tick_res = radians_to_ticks(ik.joint_angles_rad)
+        goal = self._interpolate(tick_res.goal_ticks, ticks)
 
         self._diag = ControllerDiagnostics(
             tick=self._tick,
@@ -328,11 +337,25 @@ class PostureController:
             ik_targets_m=ik.foot_positions_m,
             ik_reachable=ik.reachable,
             joint_angles_rad=ik.joint_angles_rad,
-            goal_ticks=tick_res.goal_ticks,
+            ik_goal_ticks=tick_res.goal_ticks,
             ticks_in_range=tick_res.in_range,
+            goal_ticks=goal,
         )
         self._tick += 1
-        return tick_res.goal_ticks.copy()
+        return goal.copy()
+
+    def _interpolate(self, ik_ticks: np.ndarray, present_ticks: np.ndarray) -> np.ndarray:
+        """hexapod_ros ServoDriver interpolation as a slew limit (see module docstring)."""
+        rate = self.params.servo.interpolation_ticks_per_s
+        if rate is None:
+            return ik_ticks
+        if self._servo_goal is None:
+            self._servo_goal = present_ticks.astype(float).copy()
+        max_step = rate * self.control_period_s
+        self._servo_goal = self._servo_goal + np.clip(
+            ik_ticks - self._servo_goal, -max_step, max_step
+        )
+        return np.clip(np.rint(self._servo_goal), g.MIN_TICK, g.MAX_TICK).astype(np.int64)
 
     def _update_legs(
         self, dt: float, f_set: np.ndarray, f_meas: np.ndarray, z_d: np.ndarray

@@ -373,3 +373,24 @@ def test_uncompensated_walking_keeps_delta_z_zero():
     np.testing.assert_allclose(
         log[-1].foot_targets_m, log[-1].gait_foot_positions_m, atol=0, rtol=0
     )
+
+
+def test_servo_driver_interpolation_limits_goal_slew():
+    c = PostureController("standing", "uncompensated", DT)
+    target = c.standing_goal_ticks()
+    start = target.copy()
+    start[[1, 7, 16]] += [40, -25, 12]
+    be = KinematicBackend(start)
+    c.run(be, 0.2)
+    goals = np.array(be.written)
+    steps = np.abs(np.diff(np.vstack([start, goals]), axis=0))
+    assert steps.max() <= 6  # 550 ticks/s * 0.01 s = 5.5 ticks per step
+    assert steps[:4, 1].min() >= 5  # and it moves at that rate until it arrives
+    np.testing.assert_array_equal(goals[-1], target)
+    np.testing.assert_array_equal(c.diagnostics.ik_goal_ticks, target)
+    # None sends the IK goal at once
+    p = replace_nested(c.params, servo__interpolation_ticks_per_s=None)
+    c2 = PostureController(p, "uncompensated", DT)
+    be2 = KinematicBackend(start)
+    c2.run(be2, 0.01)
+    np.testing.assert_array_equal(be2.written[0], target)
