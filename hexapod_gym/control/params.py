@@ -236,6 +236,15 @@ class ServoDriverParams:
     ``interpolation_ticks_per_s * control_period_s`` ticks per step.
 
     interpolation_ticks_per_s: goal slew limit [ticks/s]; None sends the IK goal directly.
+
+    Defaults: standing 550 ticks/s. With the standing K_P = 5e-3 m/N, a setpoint change moves
+    the feet at once, and if the body followed within one VMC period the loop gain through
+    that path would exceed 1 (see :mod:`hexapod_gym.control.leg_force`); the interpolation's
+    slew is what keeps it below. Walking: None. There the blocking interpolation's main effect,
+    the slower gait, is already in :attr:`GaitParams.iteration_period_s` (16 ms), and the
+    gait asks the femur and tibia for up to ~930 ticks/s at the start of a swing, so a
+    550 ticks/s slew at fixed gait timing would cut the swing lift; K_P = 2e-4 m/N needs no
+    slew for stability.
     """
 
     interpolation_ticks_per_s: float | None = 550.0
@@ -304,6 +313,7 @@ def standing_params() -> PostureParams:
         posture=PostureCalcParams(contact_threshold_n=0.5, height_from_contact_feet=False),
         setpoints=Setpoints(height_m=0.123),  # Table 6.3
         gait=standing_gait(),
+        servo=ServoDriverParams(interpolation_ticks_per_s=550.0),  # hexapod_ros, §6.1.4.2
     )
 
 
@@ -335,6 +345,7 @@ def walking_params() -> PostureParams:
         posture=PostureCalcParams(contact_threshold_n=0.5, height_from_contact_feet=True),
         setpoints=Setpoints(height_m=0.153),  # Table 7.4
         gait=walking_gait(),
+        servo=ServoDriverParams(interpolation_ticks_per_s=None),  # see ServoDriverParams
     )
 
 

@@ -19,7 +19,8 @@ Blocks and rates (one step = one servo-loop tick of ``control_period_s``):
 6. hexapod_ros ServoDriver interpolation (:class:`~hexapod_gym.control.params.ServoDriverParams`):
    the goal sent to the servos moves towards the IK goal by at most 550 ticks/s (one tick per
    SYNC_WRITE at 550 Hz, §6.1.4.2), starting from the present positions of the first step.
-   ``servo.interpolation_ticks_per_s = None`` sends the IK goal directly.
+   On by default for the standing set, off (None: the IK goal is sent directly) for walking;
+   the reasons are in ServoDriverParams.
 
 ``mode="uncompensated"`` runs the same gait and IK with Δz = 0 (SPEC §3); the posture is still
 estimated for the diagnostics, the VMC/distribution/leg controllers are not run and their

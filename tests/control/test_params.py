@@ -70,3 +70,10 @@ def test_invalid_values_raise():
         params_for("running")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="finite"):
         replace_nested(standing_params(), setpoints__height_m=math.nan)
+
+
+def test_servo_driver_interpolation_defaults():
+    assert standing_params().servo.interpolation_ticks_per_s == 550.0
+    assert walking_params().servo.interpolation_ticks_per_s is None
+    with pytest.raises(ValueError, match="interpolation"):
+        replace_nested(standing_params(), servo__interpolation_ticks_per_s=0.0)
