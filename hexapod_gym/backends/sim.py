@@ -145,6 +145,7 @@ class SimBackend(ServoBackend):
         )
         p.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=c)
         self.terrain_ids = self.terrain.build(c)
+        self._dynamic_terrain = self.terrain.dynamic
         self.robot_id = p.loadURDF(
             str(urdf_path()), [0.0, 0.0, 1.0], flags=p.URDF_USE_INERTIA_FROM_FILE,
             physicsClientId=c,
@@ -209,15 +210,16 @@ class SimBackend(ServoBackend):
         self._control_steps = 0
         self._daq.reset(self._rng)
         self._imu_model.reset(self._rng)
-        self._step_count = 0
-        self._time_s = 0.0
+        n_settle = int(round(cfg.settle_s * cfg.physics_hz))
+        # The clock runs from -settle_s, so that t = 0 is the end of settling.
+        self._step_count = -n_settle
+        self._time_s = self._step_count * self._dt
         self._sample_sensors(force_all=True)
         # Settle. During the first 80 % the feet are frictionless, so they slide to a stance
         # free of internal (leg-against-leg) forces; with friction from the first touchdown the
         # compliant servos' sag would lock ~1 N of outward friction into every foot, a state
         # that depends only on how the robot was put down (the real robot's stand-up slides its
         # feet). Then the configured friction holds the settled stance.
-        n_settle = int(round(cfg.settle_s * cfg.physics_hz))
         for link in self._foot_ids:
             p.changeDynamics(rid, link, lateralFriction=0.0, physicsClientId=c)
         for i in range(n_settle):
@@ -227,8 +229,7 @@ class SimBackend(ServoBackend):
             self._physics_step()
         for link in self._foot_ids:
             p.changeDynamics(rid, link, lateralFriction=cfg.foot_friction, physicsClientId=c)
-        self._step_count = 0
-        self._time_s = 0.0
+        assert self._step_count == 0
         self._sample_sensors(force_all=True)
 
     # ------------------------------------------------------------------ physics
@@ -247,6 +248,8 @@ class SimBackend(ServoBackend):
             rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._sign * tau_ticks,
             physicsClientId=c,
         )
+        if self._dynamic_terrain:
+            self.terrain.update(c, self._time_s)
         p.stepSimulation(physicsClientId=c)
         self._step_count += 1
         self._time_s = self._step_count * self._dt

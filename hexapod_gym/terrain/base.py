@@ -20,6 +20,8 @@ class Terrain(abc.ABC):
     """Static geometry under the robot."""
 
     friction: float = DEFAULT_GROUND_FRICTION
+    #: True for terrains that move: the backend then calls :meth:`update` every physics step.
+    dynamic: bool = False
 
     @abc.abstractmethod
     def build(self, client_id: int) -> list[int]:
@@ -28,6 +30,12 @@ class Terrain(abc.ABC):
     @abc.abstractmethod
     def height_at(self, x_m: float, y_m: float) -> float:
         """Height of the top surface at a world (x, y) [m]."""
+
+    def update(self, client_id: int, time_s: float) -> None:
+        """Move the terrain to its state at backend time ``time_s`` (dynamic terrains only).
+
+        ``time_s`` is negative while the robot settles after a reset and 0 when the run starts.
+        """
 
     def _finish(self, client_id: int, body_ids: list[int]) -> list[int]:
         for b in body_ids:

@@ -1,0 +1,175 @@
+"""The dissertation's uneven terrain: a 10 x 10 block field in a flat platform (Appendix E-2).
+
+Geometry (Appendix E-2, SPEC §4): 100 square blocks of 7.5 cm with heights in whole cm (Table E.1
+or seeded random), set in a 16 mm deep cavity (6 mm plywood + 10 mm polystyrene frame) in the
+middle of a 2.4 m x 1.2 m platform. A block's top is ``height - 1.6 cm`` relative to the platform
+surface, which is the world's z = 0. The platform's long side is the world x axis; Table E.1's row
+index runs along +x (row 1 is met first when walking forward from the -x end) and its column
+index along -y (column 1 on the left, +y, side). The dissertation does not say how the table is
+oriented on the platform; this choice is ours.
+
+Random fields follow the same method: heights ~ N(4 cm, 1.8 cm), rounded to whole cm and clipped
+to 0..8 cm, from a seeded generator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as p
+
+from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Terrain
+
+#: Table E.1 [cm]: row i, column j.
+TABLE_E1_CM = np.array(
+    [
+        [3, 7, 4, 3, 6, 4, 5, 6, 8, 5],
+        [3, 4, 5, 5, 4, 5, 5, 5, 1, 6],
+        [6, 7, 5, 8, 4, 4, 5, 2, 6, 5],
+        [4, 7, 4, 4, 3, 3, 6, 2, 5, 6],
+        [7, 3, 2, 2, 3, 4, 6, 5, 2, 0],
+        [4, 2, 2, 3, 6, 2, 2, 3, 6, 3],
+        [7, 6, 5, 5, 3, 3, 4, 2, 2, 3],
+        [0, 3, 0, 6, 4, 8, 4, 4, 1, 4],
+        [5, 4, 2, 3, 2, 7, 3, 2, 2, 6],
+        [5, 3, 1, 4, 5, 6, 2, 6, 5, 3],
+    ],
+    dtype=float,
+)
+
+BLOCK_SIZE_M = 0.075  # Appendix E-2
+FRAME_DEPTH_M = 0.016  # 6 mm plywood + 10 mm polystyrene (Appendix E-2)
+BASE_THICKNESS_M = 0.006  # bottom plywood sheet (Appendix E-2)
+PLATFORM_SIZE_M = (2.4, 1.2)  # Appendix E-2
+#: Random block fields: N(mu, sigma) in cm, rounded, clipped to 0..8 cm (Appendix E-2).
+RANDOM_MEAN_CM, RANDOM_STD_CM, MAX_HEIGHT_CM = 4.0, 1.8, 8.0
+
+
+#: PyBullet 3.2.7 silently drops the children of a compound shape past the 16th.
+_MAX_COMPOUND_CHILDREN = 16
+
+
+def random_heights_cm(seed: int, shape: tuple[int, int] = (10, 10)) -> np.ndarray:
+    """A random block field made the Appendix E-2 way, reproducible from ``seed``."""
+    rng = np.random.default_rng(seed)
+    return np.clip(np.rint(rng.normal(RANDOM_MEAN_CM, RANDOM_STD_CM, shape)), 0.0, MAX_HEIGHT_CM)
+
+
+class BlockField(Terrain):
+    """The 2.4 m x 1.2 m platform with a block field in its centre.
+
+    ``heights_cm``: (rows, cols) block heights [cm]; rows along +x, columns along -y.
+    ``center_xy_m``: world position of the field's centre (default: the platform's centre).
+    """
+
+    def __init__(
+        self,
+        heights_cm: np.ndarray | None = None,
+        center_xy_m: tuple[float, float] = (0.0, 0.0),
+        friction: float = DEFAULT_GROUND_FRICTION,
+    ) -> None:
+        h = TABLE_E1_CM if heights_cm is None else np.asarray(heights_cm, dtype=float)
+        if h.ndim != 2 or not np.all(np.isfinite(h)) or h.min() < 0:
+            raise ValueError(f"heights_cm must be a 2-D array of non-negative heights, got {h}")
+        rows, cols = h.shape
+        if rows * BLOCK_SIZE_M > PLATFORM_SIZE_M[0] or cols * BLOCK_SIZE_M > PLATFORM_SIZE_M[1]:
+            raise ValueError(f"a {rows} x {cols} field does not fit the platform")
+        self.heights_cm = h
+        self.center_xy_m = center_xy_m
+        self.friction = friction
+        self.field_size_m = (rows * BLOCK_SIZE_M, cols * BLOCK_SIZE_M)
+
+    @classmethod
+    def table_e1(cls, **kwargs) -> "BlockField":
+        """The dissertation's field (Table E.1)."""
+        return cls(TABLE_E1_CM, **kwargs)
+
+    @classmethod
+    def random(cls, seed: int, **kwargs) -> "BlockField":
+        """A seeded random field made the Appendix E-2 way."""
+        return cls(random_heights_cm(seed), **kwargs)
+
+    @property
+    def x_range_m(self) -> tuple[float, float]:
+        """World x extent of the block field [m]."""
+        cx = self.center_xy_m[0]
+        return cx - self.field_size_m[0] / 2, cx + self.field_size_m[0] / 2
+
+    def block_top_m(self) -> np.ndarray:
+        """Top of each block relative to the platform surface [m] (Appendix E-2)."""
+        return self.heights_cm / 100.0 - FRAME_DEPTH_M
+
+    def _cell(self, x_m: float, y_m: float) -> tuple[int, int] | None:
+        cx, cy = self.center_xy_m
+        lx, ly = self.field_size_m
+        u, v = x_m - (cx - lx / 2), (cy + ly / 2) - y_m
+        if 0.0 <= u < lx and 0.0 <= v < ly:
+            return int(u // BLOCK_SIZE_M), int(v // BLOCK_SIZE_M)
+        return None
+
+    def height_at(self, x_m: float, y_m: float) -> float:
+        cell = self._cell(x_m, y_m)
+        if cell is not None:
+            return float(self.block_top_m()[cell])
+        px, py = PLATFORM_SIZE_M
+        cx, cy = self.center_xy_m
+        if abs(x_m - cx) <= px / 2 and abs(y_m - cy) <= py / 2:
+            return 0.0
+        return -(FRAME_DEPTH_M + BASE_THICKNESS_M)  # the floor beside the platform
+
+    def build(self, client_id: int) -> list[int]:
+        cx, cy = self.center_xy_m
+        px, py = PLATFORM_SIZE_M
+        lx, ly = self.field_size_m
+        floor_z = -(FRAME_DEPTH_M + BASE_THICKNESS_M)
+        boxes: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = []
+        # Bottom plywood under the whole platform, then the frame around the cavity.
+        boxes.append(((px / 2, py / 2, BASE_THICKNESS_M / 2), (cx, cy, floor_z + BASE_THICKNESS_M / 2)))
+        fz = -FRAME_DEPTH_M / 2
+        side_x = (px - lx) / 2
+        boxes.append(((side_x / 2, py / 2, FRAME_DEPTH_M / 2), (cx - lx / 2 - side_x / 2, cy, fz)))
+        boxes.append(((side_x / 2, py / 2, FRAME_DEPTH_M / 2), (cx + lx / 2 + side_x / 2, cy, fz)))
+        side_y = (py - ly) / 2
+        boxes.append(((lx / 2, side_y / 2, FRAME_DEPTH_M / 2), (cx, cy - ly / 2 - side_y / 2, fz)))
+        boxes.append(((lx / 2, side_y / 2, FRAME_DEPTH_M / 2), (cx, cy + ly / 2 + side_y / 2, fz)))
+        ids = [self._static_compound(client_id, boxes, (0.55, 0.42, 0.3, 1.0))]
+        ids.append(_floor(client_id, floor_z))
+        tops = self.block_top_m()
+        base = -FRAME_DEPTH_M
+        for level in np.unique(self.heights_cm):
+            if level <= 0:
+                continue  # a 0 cm block is the cavity floor itself
+            blocks = []
+            for i, j in zip(*np.nonzero(self.heights_cm == level)):
+                x = cx - lx / 2 + (i + 0.5) * BLOCK_SIZE_M
+                y = cy + ly / 2 - (j + 0.5) * BLOCK_SIZE_M
+                half_h = (tops[i, j] - base) / 2
+                blocks.append(((BLOCK_SIZE_M / 2, BLOCK_SIZE_M / 2, half_h), (x, y, base + half_h)))
+            shade = 0.25 + 0.7 * level / MAX_HEIGHT_CM
+            rgba = (0.2, shade, 1.0 - 0.6 * shade, 1.0)
+            for k in range(0, len(blocks), _MAX_COMPOUND_CHILDREN):
+                ids.append(self._static_compound(
+                    client_id, blocks[k:k + _MAX_COMPOUND_CHILDREN], rgba))
+        return self._finish(client_id, ids)
+
+    @staticmethod
+    def _static_compound(client_id, boxes, rgba) -> int:
+        """One static body made of boxes (half extents, centre); a single colour."""
+        half = [list(b[0]) for b in boxes]
+        pos = [list(b[1]) for b in boxes]
+        col = p.createCollisionShapeArray(
+            [p.GEOM_BOX] * len(boxes), halfExtents=half, collisionFramePositions=pos,
+            physicsClientId=client_id,
+        )
+        # (createVisualShapeArray's rgbaColors argument crashes PyBullet 3.2.7: colour below.)
+        vis = p.createVisualShapeArray(
+            [p.GEOM_BOX] * len(boxes), halfExtents=half, visualFramePositions=pos,
+            physicsClientId=client_id,
+        )
+        body = p.createMultiBody(0.0, col, vis, physicsClientId=client_id)
+        p.changeVisualShape(body, -1, rgbaColor=list(rgba), physicsClientId=client_id)
+        return body
+
+
+def _floor(client_id: int, z_m: float) -> int:
+    shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client_id)
+    return p.createMultiBody(0.0, shape, basePosition=[0, 0, z_m], physicsClientId=client_id)
