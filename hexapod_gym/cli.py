@@ -42,8 +42,8 @@ def cmd_stand(args: argparse.Namespace) -> int:
         header = "  t [s]  height [mm]  roll [deg]  pitch [deg]  " + "  ".join(
             f"F_{n} [N]" for n in g.LEG_NAMES) + "  sum [N]"
         print(header)
-        steps = int(round(args.seconds / cfg.control_period_s))
-        every = max(1, int(round(0.5 / cfg.control_period_s)))
+        steps = round(args.seconds / cfg.control_period_s)
+        every = max(1, round(0.5 / cfg.control_period_s))
         for i in range(steps):
             robot.write_goal_ticks(goal)
             robot.step()

@@ -85,7 +85,7 @@ class ServoBackend(abc.ABC):
     def close(self) -> None:
         """Release the backend's resources; calling it twice is safe."""
 
-    def __enter__(self) -> "ServoBackend":
+    def __enter__(self) -> ServoBackend:  # noqa: PYI034 (py3.10 has no typing.Self)
         return self
 
     def __exit__(self, *exc) -> None:

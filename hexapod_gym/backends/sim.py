@@ -90,7 +90,7 @@ class SimConfig:
         if self.command_latency_steps < 0:
             raise ValueError("command_latency_steps must be >= 0")
 
-    def noiseless(self) -> "SimConfig":
+    def noiseless(self) -> SimConfig:
         """The same configuration with all sensor noise and bias switched off."""
         return replace(
             self,
@@ -118,9 +118,9 @@ class SimBackend(ServoBackend):
         self.terrain = terrain or FlatTerrain()
         self.control_period_s = self.config.control_period_s
         self._dt = 1.0 / self.config.physics_hz
-        self._substeps = int(round(self.config.control_period_s * self.config.physics_hz))
-        self._pp_every = max(1, int(round(self.config.physics_hz / self.config.present_position_hz)))
-        self._imu_every = max(1, int(round(self.config.physics_hz / self.config.imu.rate_hz)))
+        self._substeps = round(self.config.control_period_s * self.config.physics_hz)
+        self._pp_every = max(1, round(self.config.physics_hz / self.config.present_position_hz))
+        self._imu_every = max(1, round(self.config.physics_hz / self.config.imu.rate_hz))
         self._client = p.connect(p.GUI if self.config.gui else p.DIRECT)
         if self._client < 0:
             raise RuntimeError("could not connect to PyBullet")
@@ -210,7 +210,7 @@ class SimBackend(ServoBackend):
         self._control_steps = 0
         self._daq.reset(self._rng)
         self._imu_model.reset(self._rng)
-        n_settle = int(round(cfg.settle_s * cfg.physics_hz))
+        n_settle = round(cfg.settle_s * cfg.physics_hz)
         # The clock runs from -settle_s, so that t = 0 is the end of settling.
         self._step_count = -n_settle
         self._time_s = self._step_count * self._dt

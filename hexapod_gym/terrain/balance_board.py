@@ -9,7 +9,7 @@ position-controlled revolute joints at the pivot, roll then pitch) following
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pybullet as p

@@ -79,12 +79,12 @@ class BlockField(Terrain):
         self.field_size_m = (rows * BLOCK_SIZE_M, cols * BLOCK_SIZE_M)
 
     @classmethod
-    def table_e1(cls, **kwargs) -> "BlockField":
+    def table_e1(cls, **kwargs) -> BlockField:
         """The dissertation's field (Table E.1)."""
         return cls(TABLE_E1_CM, **kwargs)
 
     @classmethod
-    def random(cls, seed: int, **kwargs) -> "BlockField":
+    def random(cls, seed: int, **kwargs) -> BlockField:
         """A seeded random field made the Appendix E-2 way."""
         return cls(random_heights_cm(seed), **kwargs)
 

@@ -59,7 +59,7 @@ class RockTerrain(Terrain):
         self.yaw_rad = robot_yaw_rad
 
     @classmethod
-    def random(cls, seed: int, span_m: float = DEFAULT_SPAN_M, **kwargs) -> "RockTerrain":
+    def random(cls, seed: int, span_m: float = DEFAULT_SPAN_M, **kwargs) -> RockTerrain:
         return cls(random_support_heights(seed, span_m), **kwargs)
 
     def _support_at(self, x_m: float, y_m: float) -> int | None:

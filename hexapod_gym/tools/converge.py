@@ -32,7 +32,7 @@ def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
 def run(physics_hz: float, seconds: float, seed: int = 0) -> tuple[dict[str, np.ndarray], float]:
     cfg = SimConfig(physics_hz=physics_hz).noiseless()
     backend = SimBackend(cfg, seed=seed)
-    n = int(round(seconds / cfg.control_period_s))
+    n = round(seconds / cfg.control_period_s)
     h, rp, f = np.empty(n), np.empty((n, 2)), np.empty((n, 6))
     t0 = time.perf_counter()
     for i in range(n):
