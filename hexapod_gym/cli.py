@@ -14,19 +14,12 @@ import time
 import numpy as np
 
 
-def _roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
-    """Roll and pitch of {B} [deg]; positive pitch = nose down (§5.2.1)."""
-    w, x, y, z = quat_wxyz
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch_nose_up = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    return float(np.degrees(roll)), float(np.degrees(pitch_nose_up))
-
-
 def cmd_stand(args: argparse.Namespace) -> int:
     """Stand the simulated robot at the Appendix C pose and print its posture and foot forces."""
     from dataclasses import replace
 
     from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+    from hexapod_gym.control.posture import roll_pitch_from_quaternion
     from hexapod_gym.robot import geometry as g
     from hexapod_gym.robot.kinematics import forward_kinematics
     from hexapod_gym.robot.servo_map import ticks_to_radians
@@ -50,9 +43,9 @@ def cmd_stand(args: argparse.Namespace) -> int:
             if (i + 1) % every == 0 or i == steps - 1:
                 q = ticks_to_radians(robot.read_present_ticks()).reshape(6, 3)
                 height = -forward_kinematics(q)[:, 2].mean()  # eq 5.19, all feet in contact
-                roll, pitch_up = _roll_pitch_deg(robot.read_imu().quaternion_wxyz)
+                roll, pitch = np.degrees(roll_pitch_from_quaternion(robot.read_imu().quaternion_wxyz))
                 fz = robot.read_foot_forces_n()[:, 2]
-                print(f"{robot.time_s:7.2f}  {1e3 * height:11.1f}  {roll:10.2f}  {-pitch_up:11.2f}  "
+                print(f"{robot.time_s:7.2f}  {1e3 * height:11.1f}  {roll:10.2f}  {pitch:11.2f}  "
                       + "  ".join(f"{f:8.2f}" for f in fz) + f"  {fz.sum():7.2f}")
         print(f"weight {TOTAL_MASS_KG * GRAVITY_M_S2:.2f} N; simulated {robot.time_s:.1f} s in "
               f"{time.perf_counter() - t0:.1f} s wall (including the 0.5 s settle)")

@@ -17,15 +17,15 @@ import time
 import numpy as np
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
 
 THRESHOLDS = {"height_mm": 0.5, "tilt_deg": 0.1, "force_n": 0.2}
 
 
 def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
-    w, x, y, z = quat_wxyz
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    """Roll and pitch (nose down positive) of {B} [deg]."""
+    roll, pitch = roll_pitch_from_quaternion(quat_wxyz)
     return float(np.degrees(roll)), float(np.degrees(pitch))
 
 
