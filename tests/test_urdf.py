@@ -119,3 +119,23 @@ def test_second_urdf_tool_loads_it():
     tf = robot.get_transform("LM_foot", "base_link")
     # All joints zero: LM foot centre below the knee at (0, 0.2182, ...) in {B}.
     assert tf[1, 3] == pytest.approx(0.100 + g.COXA_LENGTH_M + g.FEMUR_LENGTH_M, abs=0.003)
+
+
+def test_installed_wheel_finds_its_urdf(tmp_path):
+    """Build the wheel, install it into a bare folder and load the URDF from there."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    wheel_dir, target = tmp_path / "wheel", tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+                    "-w", str(wheel_dir), str(root)], check=True, capture_output=True)
+    wheel = next(wheel_dir.glob("hexapod_gym-*.whl"))
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target",
+                    str(target), str(wheel)], check=True, capture_output=True)
+    code = ("import hexapod_gym.robot.urdf as u; p = u.urdf_path(); "
+            "assert 'site' in str(p), p; print(len(p.read_text()))")
+    out = subprocess.run([sys.executable, "-I", "-c", f"import sys; sys.path.insert(0, {str(target)!r}); {code}"],
+                         cwd=tmp_path, check=True, capture_output=True, text=True)
+    assert int(out.stdout) > 1000
