@@ -1,0 +1,189 @@
+"""Training: vectorised envs, VecNormalize, evaluation on held-out seeds, checkpoints, resume.
+
+``train(config, out_dir, seed)`` writes::
+
+    out_dir/model.zip            final model
+    out_dir/vecnormalize.pkl     its VecNormalize statistics (when normalize is on)
+    out_dir/provenance.json      git commit, command, config, seed, steps, wall time, machine
+    out_dir/best/                EvalCallback's best model (+ vecnormalize.pkl)
+    out_dir/eval/evaluations.npz learning curve on the evaluation env
+    out_dir/checkpoints/         periodic checkpoints with their VecNormalize statistics
+    out_dir/tb/                  TensorBoard logs
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import (
+    BaseCallback,
+    CallbackList,
+    CheckpointCallback,
+    EvalCallback,
+)
+from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+from hexapod_gym.rl.hyperparams import ExperimentConfig
+from hexapod_gym.rl.provenance import write_provenance
+from hexapod_gym.rl.residual_init import zero_action_layer
+
+ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC}
+
+
+def make_vec_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any] | None = None,
+    subprocess: bool = True,
+) -> VecEnv:
+    """``n_envs`` copies of ``env_id`` (processes when ``subprocess`` and n_envs > 1)."""
+    import hexapod_gym  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
+
+    vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
+    kwargs = {"start_method": "forkserver"} if vec_cls is SubprocVecEnv else None
+    return sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {},
+                            vec_env_cls=vec_cls, vec_env_kwargs=kwargs)
+
+
+def checkpoint_vecnormalize_path(checkpoint: Path) -> Path:
+    """The VecNormalize file CheckpointCallback saves beside ``<prefix>_<N>_steps.zip``."""
+    stem = checkpoint.stem  # rl_model_1000_steps
+    prefix, steps = stem.rsplit("_", 2)[0], stem.rsplit("_", 2)[1]
+    return checkpoint.with_name(f"{prefix}_vecnormalize_{steps}_steps.pkl")
+
+
+def train(
+    config: ExperimentConfig,
+    out_dir: str | Path,
+    seed: int = 0,
+    total_timesteps: int | None = None,
+    resume_from: str | Path | None = None,
+    progress_bar: bool = True,
+    subprocess: bool = True,
+    device: str = "cpu",
+    callbacks: list[BaseCallback] | None = None,
+) -> BaseAlgorithm:
+    """Train ``config`` from scratch (residual output layer zeroed) or resume a checkpoint."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    steps = int(total_timesteps or config.n_timesteps)
+    algo_cls = ALGO_CLASSES[config.algo]
+
+    env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess)
+    eval_kwargs = {**config.env_kwargs, **config.eval_env_kwargs}
+    eval_env = make_vec_env(config.env_id, 1, seed + 10_000, eval_kwargs, subprocess=False)
+    if resume_from is not None:
+        checkpoint = Path(resume_from)
+        if not checkpoint.is_file():
+            raise FileNotFoundError(f"checkpoint not found: {checkpoint}")
+        if config.normalize:
+            vn = checkpoint_vecnormalize_path(checkpoint)
+            if not vn.is_file():
+                vn = checkpoint.with_name("vecnormalize.pkl")
+            if not vn.is_file():
+                raise FileNotFoundError(f"no VecNormalize statistics beside {checkpoint}")
+            env = VecNormalize.load(str(vn), env)
+        model = algo_cls.load(str(checkpoint), env=env, device=device,
+                              tensorboard_log=str(out / "tb"))
+        reset_num_timesteps = False
+    else:
+        if config.normalize:
+            env = VecNormalize(env, norm_obs=True, norm_reward=True)
+        model = algo_cls(config.policy, env, seed=seed, device=device, verbose=0,
+                         tensorboard_log=str(out / "tb"), **config.algo_kwargs)
+        zero_action_layer(model)
+        reset_num_timesteps = True
+    if config.normalize:
+        eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
+
+    per_env = max(1, config.n_envs)
+    cb = [
+        CheckpointCallback(save_freq=max(1, config.checkpoint_freq // per_env),
+                           save_path=str(out / "checkpoints"), save_vecnormalize=config.normalize),
+        EvalCallback(eval_env, best_model_save_path=str(out / "best"),
+                     log_path=str(out / "eval"), eval_freq=max(1, config.eval_freq // per_env),
+                     n_eval_episodes=config.n_eval_episodes, deterministic=True,
+                     callback_on_new_best=_SaveVecNormalize(out / "best") if config.normalize
+                     else None),
+        *(callbacks or []),
+    ]
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps, callback=CallbackList(cb), progress_bar=progress_bar,
+                reset_num_timesteps=reset_num_timesteps, tb_log_name=config.algo)
+    wall = time.perf_counter() - t0
+    model.save(str(out / "model.zip"))
+    if config.normalize:
+        model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
+    write_provenance(out / "provenance.json", config=config.as_dict(), seed=seed,
+                     total_timesteps=model.num_timesteps, wall_time_s=wall,
+                     extra={"resumed_from": str(resume_from) if resume_from else None,
+                            "steps_this_run": steps})
+    env.close()
+    eval_env.close()
+    return model
+
+
+class _SaveVecNormalize(BaseCallback):
+    """Save the training VecNormalize statistics next to each new best model."""
+
+    def __init__(self, folder: Path) -> None:
+        super().__init__()
+        self.folder = folder
+
+    def _on_step(self) -> bool:
+        vn = self.model.get_vec_normalize_env()
+        if vn is not None:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            vn.save(str(self.folder / "vecnormalize.pkl"))
+        return True
+
+
+def learning_curve(out_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(timesteps, mean return, std return) of the evaluations EvalCallback logged."""
+    path = Path(out_dir) / "eval" / "evaluations.npz"
+    if not path.is_file():
+        raise FileNotFoundError(f"no evaluations logged at {path}")
+    data = np.load(path)
+    return data["timesteps"], data["results"].mean(axis=1), data["results"].std(axis=1)
+
+
+def load_policy(model_dir: str | Path, env: VecEnv | None = None,
+                device: str = "cpu") -> tuple[BaseAlgorithm, VecNormalize | None]:
+    """Load ``model_dir/model.zip`` and, if present, its VecNormalize statistics (frozen)."""
+    folder = Path(model_dir)
+    model_path = folder / "model.zip" if folder.is_dir() else folder
+    if not model_path.is_file():
+        raise FileNotFoundError(f"no trained model at {model_path}")
+    model = ALGO_CLASSES[_algo_of(model_path)].load(str(model_path), device=device)
+    vn_path = model_path.with_name("vecnormalize.pkl")
+    vn = None
+    if vn_path.is_file() and env is not None:
+        vn = VecNormalize.load(str(vn_path), env)
+        vn.training = False
+        vn.norm_reward = False
+    return model, vn
+
+
+def _algo_of(model_path: Path) -> str:
+    """'ppo' or 'sac' for a saved model, from the policy class stored in the zip."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+    from stable_baselines3.sac.policies import SACPolicy
+
+    data, _, _ = load_from_zip_file(str(model_path), device="cpu", load_data=True)
+    policy_class = (data or {}).get("policy_class")
+    return "sac" if isinstance(policy_class, type) and issubclass(policy_class, SACPolicy) else "ppo"
+
+
+def make_env(env_id: str, **kwargs: Any) -> gym.Env:
+    """gym.make with hexapod_gym registered."""
+    import hexapod_gym  # noqa: F401
+
+    return gym.make(env_id, **kwargs)

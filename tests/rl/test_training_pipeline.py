@@ -1,0 +1,99 @@
+"""The training pipeline on a small stand-in env (Pendulum-v1): seconds, not minutes."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hexapod_gym.rl.hyperparams import load_config
+from hexapod_gym.rl.residual_init import zero_action_layer
+from hexapod_gym.rl.training import learning_curve, load_policy, make_vec_env, train
+
+YAML = """
+Pendulum-v1:
+  n_envs: 2
+  n_timesteps: 1024
+  policy: MlpPolicy
+  normalize: true
+  eval_freq: 512
+  n_eval_episodes: 1
+  checkpoint_freq: 512
+  env_kwargs: {}
+  eval_env_kwargs: {}
+  n_steps: 256
+  batch_size: 128
+  n_epochs: 2
+  learning_rate: 3.0e-4
+  policy_kwargs: "dict(net_arch=[16, 16], log_std_init=-1.0)"
+"""
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("rl")
+    cfg_path = folder / "ppo.yml"
+    cfg_path.write_text(YAML)
+    cfg = load_config(cfg_path, "Pendulum-v1")
+    model = train(cfg, folder / "run", seed=3, progress_bar=False, subprocess=True)
+    return cfg, folder / "run", model
+
+
+def test_config_parsing(tmp_path):
+    p = tmp_path / "ppo.yml"
+    p.write_text(YAML)
+    cfg = load_config(p, "Pendulum-v1")
+    assert cfg.algo == "ppo" and cfg.n_envs == 2 and cfg.normalize
+    assert cfg.algo_kwargs["policy_kwargs"] == {"net_arch": [16, 16], "log_std_init": -1.0}
+    with pytest.raises(KeyError, match="no entry"):
+        load_config(p, "Nope-v0")
+    with pytest.raises(FileNotFoundError):
+        load_config(tmp_path / "missing.yml", "Pendulum-v1")
+    (tmp_path / "td3.yml").write_text(YAML)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        load_config(tmp_path / "td3.yml", "Pendulum-v1")
+
+
+def test_zero_init_gives_zero_deterministic_actions():
+    from stable_baselines3 import PPO, SAC
+
+    env = gym.make("Pendulum-v1")
+    for algo in (PPO, SAC):
+        model = algo("MlpPolicy", env, seed=0, device="cpu")
+        zero_action_layer(model)
+        obs = np.random.default_rng(0).uniform(-1, 1, (32, 3)).astype(np.float32)
+        actions, _ = model.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(actions, 0.0)
+
+
+def test_training_writes_checkpoints_provenance_and_curve(trained):
+    _, run, model = trained
+    for name in ("model.zip", "vecnormalize.pkl", "provenance.json", "best/best_model.zip"):
+        assert (run / name).is_file(), name
+    assert sorted(p.name for p in (run / "checkpoints").glob("*.zip"))
+    prov = json.loads((run / "provenance.json").read_text())
+    for key in ("git", "command", "config", "seed", "total_timesteps", "wall_time_s", "machine"):
+        assert key in prov
+    assert prov["seed"] == 3 and prov["total_timesteps"] >= 1024
+    steps, mean, _ = learning_curve(run)
+    assert len(steps) >= 1 and np.all(np.isfinite(mean))
+    assert model.num_timesteps >= 1024
+
+
+def test_reload_is_deterministic_and_resume_continues(trained):
+    cfg, run, _ = trained
+    env = make_vec_env("Pendulum-v1", 1, 0, subprocess=False)
+    model, vn = load_policy(run, env)
+    obs = vn.normalize_obs(np.random.default_rng(1).uniform(-1, 1, (8, 3)).astype(np.float32))
+    a1, _ = model.predict(obs, deterministic=True)
+    model2, _ = load_policy(run, env)
+    a2, _ = model2.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    checkpoint = max((run / "checkpoints").glob("*.zip"),
+                     key=lambda p: int(p.stem.split("_")[-2]))
+    resumed = train(cfg, run.parent / "resumed", seed=3, total_timesteps=512,
+                    resume_from=checkpoint, progress_bar=False, subprocess=False)
+    assert checkpoint.stem == "rl_model_1024_steps"
+    assert resumed.num_timesteps >= 1024 + 512
+    with pytest.raises(FileNotFoundError):
+        load_policy(run / "nope")
