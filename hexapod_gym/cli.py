@@ -64,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     sp.set_defaults(func=None, module="hexapod_gym.tools.speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
+    tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
+    tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
     args, rest = ap.parse_known_args(argv)
     if args.func is None:
         import importlib
