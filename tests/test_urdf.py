@@ -111,7 +111,7 @@ def test_sensor_axis_vertical_at_standing_pose(bullet_robot):
 
 
 def test_second_urdf_tool_loads_it():
-    yourdfpy = pytest.importorskip("yourdfpy")
+    import yourdfpy  # the dev extra installs it: a missing second URDF tool is a failure
     robot = yourdfpy.URDF.load(str(urdf.urdf_path()), build_scene_graph=True, load_meshes=False)
     assert len(robot.actuated_joint_names) == 18
     cfg = np.zeros(18)
