@@ -3,6 +3,7 @@
     hexapod-gym stand [--seconds 3] [--seed 0] [--gui]   standing rollout on the simulator
     hexapod-gym speed [...]                              simulator speed benchmark
     hexapod-gym converge [...]                           physics-rate convergence study
+    hexapod-gym scenario NAME [...]                      a dissertation experiment (SPEC §4)
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     sp.set_defaults(func=None, module="hexapod_gym.tools.speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
+    sc = sub.add_parser("scenario", help="run a dissertation experiment (SPEC §4)", add_help=False)
+    sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
     tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
     tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
     args, rest = ap.parse_known_args(argv)

@@ -1,0 +1,230 @@
+"""What the dissertation measured (SPEC §4) and the pass/fail criteria of issue 3.
+
+:func:`comparison_rows` turns the results of a full set of scenario runs into the rows of the
+sim-vs-dissertation table: scenario, metric, the dissertation's value, the simulation's
+compensated and uncompensated values, and a verdict - ``PASS``/``FAIL`` for the issue's
+criteria, ``info`` for numbers shown for comparison only.
+
+Criteria (issue 3, item 4):
+
+* step tests (§6.3.1): median 10-90 % rise time within a factor of 2 of the reported value
+  (height 0.9 s, roll/pitch 0.5 s), and the largest steady-state error no worse than reported
+  (height 2 mm, roll/pitch 0.3 deg); on the rocks (§6.3.2.2) the estimated height's
+  steady-state error no worse than ~2 mm (the dissertation had no ground truth there);
+* rocks (§6.3.2.1): compensated steady |roll|, |pitch| <= 1 deg with all six feet in contact,
+  uncompensated tilt "several degrees" (taken as >= 3 deg), on every rock arrangement;
+* balance board (§6.3.3): compensated body |roll|, |pitch| < 4 deg;
+* Table E.1 block field (§7.4.2): compensated max |roll| and max |pitch| over all runs at
+  least 20 % lower than uncompensated, over >= 3 runs forward and back from different starts;
+* no leg oscillating between its saturation limits in any walk (flat, Table E.1, random).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from hexapod_gym.scenarios.result import ScenarioResult
+
+PASS, FAIL, INFO = "PASS", "FAIL", "info"
+#: Rise times must lie within this factor of the dissertation's (issue 3).
+RISE_FACTOR = 2.0
+#: Required reduction of the block-field maxima by compensation (issue 3: 20 %).
+BLOCK_REDUCTION = 0.20
+#: "Several degrees" of uncompensated tilt on the rocks [deg] (our reading of the issue).
+ROCKS_MIN_UNCOMPENSATED_TILT_DEG = 3.0
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the comparison table (values in the unit named in ``metric``)."""
+
+    scenario: str
+    metric: str
+    dissertation: str
+    compensated: float | None
+    uncompensated: float | None
+    verdict: str
+    note: str = ""
+
+
+def _values(results: Sequence[ScenarioResult], name: str, mode: str, key: str) -> list[float]:
+    return [float(r.metrics[key]) for r in results
+            if r.name == name and r.mode == mode and key in r.metrics
+            and math.isfinite(float(r.metrics[key]))]
+
+
+def _agg(results, name, mode, key, how: Callable = max) -> float | None:
+    v = _values(results, name, mode, key)
+    return how(v) if v else None
+
+
+def _runs(results, name, mode) -> int:
+    return sum(1 for r in results if r.name == name and r.mode == mode)
+
+
+def _verdict(ok: bool | None) -> str:
+    if ok is None:
+        return FAIL
+    return PASS if ok else FAIL
+
+
+def _both(results, name, key, how=max) -> tuple[float | None, float | None]:
+    return _agg(results, name, "compensated", key, how), _agg(results, name, "uncompensated",
+                                                                key, how)
+
+
+def _step_rows(results, name: str, axis: str, rise_ref: float, sse_ref: float,
+               cross: dict[str, float], section: str) -> list[Row]:
+    unit = "mm" if axis == "height" else "deg"
+    if not _runs(results, name, "compensated"):
+        return []
+    rows = []
+    c, u = _both(results, name, "rise_time_median_s")
+    ok = None if c is None else rise_ref / RISE_FACTOR <= c <= rise_ref * RISE_FACTOR
+    rows.append(Row(name, "rise time 10-90 %, median over steps [s]",
+                    f"~{rise_ref:g} ({section})", c, u, _verdict(ok),
+                    f"within x{RISE_FACTOR:g}: {rise_ref / RISE_FACTOR:g}-"
+                    f"{rise_ref * RISE_FACTOR:g} s"))
+    c, u = _both(results, name, "rise_time_max_s")
+    rows.append(Row(name, "rise time, slowest step [s]", "-", c, u, INFO))
+    c, u = _both(results, name, f"sse_max_abs_{unit}")
+    ok = None if c is None else c <= sse_ref
+    rows.append(Row(name, f"steady-state error, largest |.| [{unit}]",
+                    f"<= {sse_ref:g} ({section})", c, u, _verdict(ok)))
+    c, u = _both(results, name, "overshoot_max_pct")
+    rows.append(Row(name, "overshoot, largest [% of step]",
+                    "none" if axis == "height" else "little", c, u, INFO))
+    for other, ref in cross.items():
+        ou = "mm" if other == "height" else "deg"
+        c, u = _both(results, name, f"cross_{other}_max_{ou}")
+        rows.append(Row(name, f"{other} disturbance during the steps, max |.| [{ou}]",
+                        f"< {ref:g}" if math.isfinite(ref) else "-", c, u, INFO))
+    return rows
+
+
+def _rocks_rows(results) -> list[Row]:
+    name = "rocks"
+    if not _runs(results, name, "compensated"):
+        return []
+    rows = []
+    n = _runs(results, name, "compensated")
+    for key, label, ref in (("ss_max_abs_roll_deg", "roll", "0.3 (unc. 9.5)"),
+                            ("ss_max_abs_pitch_deg", "pitch", "0.06 (unc. 1)")):
+        c, u = _both(results, name, key)
+        ok = None if c is None else c <= 1.0
+        rows.append(Row(name, f"steady |{label}|, worst of {n} arrangements [deg]", ref, c, u,
+                        _verdict(ok), "criterion: compensated <= 1 deg"))
+    tilt_u = [max(r.metrics["ss_max_abs_roll_deg"], r.metrics["ss_max_abs_pitch_deg"])
+              for r in results if r.name == name and r.mode == "uncompensated"]
+    tilt_c = [max(r.metrics["ss_max_abs_roll_deg"], r.metrics["ss_max_abs_pitch_deg"])
+              for r in results if r.name == name and r.mode == "compensated"]
+    u = min(tilt_u) if tilt_u else None
+    rows.append(Row(name, "steady tilt max(|roll|, |pitch|), least of the arrangements [deg]",
+                    "9.5 uncompensated", min(tilt_c) if tilt_c else None, u,
+                    _verdict(None if u is None else u >= ROCKS_MIN_UNCOMPENSATED_TILT_DEG),
+                    f"criterion: uncompensated >= {ROCKS_MIN_UNCOMPENSATED_TILT_DEG:g} deg "
+                    "(several degrees)"))
+    c, u = _both(results, name, "ss_est_feet_in_contact_min", min)
+    cl, ul = _both(results, name, "ss_feet_loaded", min)
+    ok = None if c is None or cl is None else (c == 6 and cl == 6)
+    rows.append(Row(name, "feet in contact, steady (sensor > 0.5 N, all samples) [-]",
+                    "6 (unc.: not all)", c, u, _verdict(ok),
+                    "criterion with the next row: compensated 6"))
+    rows.append(Row(name, "feet carrying load, steady (true mean force > 0.5 N) [-]", "6", cl,
+                    ul, _verdict(ok)))
+    c, u = _both(results, name, "ss_true_contact_frac_min", min)
+    rows.append(Row(name, "fraction of samples each foot touches (true force > 0.5 N), "
+                    "worst foot [-]", "-", c, u, INFO, "< 1: the foot chatters on and off"))
+    return rows
+
+
+def _board_rows(results) -> list[Row]:
+    name = "balance_board"
+    if not _runs(results, name, "compensated"):
+        return []
+    rows = []
+    for key, label in (("max_abs_roll_deg", "roll"), ("max_abs_pitch_deg", "pitch")):
+        c, u = _both(results, name, key)
+        rows.append(Row(name, f"body max |{label}| [deg]", "< 4", c, u,
+                        _verdict(None if c is None else c < 4.0)))
+    c, u = _both(results, name, "board_max_abs_roll_deg")
+    rows.append(Row(name, "board max |roll| / applied [deg]", "~10.5", c, u, INFO))
+    c, u = _both(results, name, "board_max_abs_pitch_deg")
+    rows.append(Row(name, "board max |pitch| / applied [deg]", "~11.5", c, u, INFO))
+    return rows
+
+
+def _walk_rows(results, name: str, refs: dict[str, str], criterion: bool) -> list[Row]:
+    if not _runs(results, name, "compensated"):
+        return []
+    n = _runs(results, name, "compensated")
+    rows = []
+    for key, label in (("max_abs_roll_deg", "roll"), ("max_abs_pitch_deg", "pitch")):
+        c, u = _both(results, name, key)
+        if criterion:
+            red = None if c is None or not u else 1.0 - c / u
+            ok = None if red is None else (red >= BLOCK_REDUCTION and n >= 3)
+            note = (f"reduction {100 * red:.1f} % (needs >= {100 * BLOCK_REDUCTION:g} %, "
+                    f"{n} runs fwd+back)" if red is not None else "")
+            rows.append(Row(name, f"max |{label}| over {n} runs [deg]", refs[label], c, u,
+                            _verdict(ok), note))
+        else:
+            rows.append(Row(name, f"max |{label}| over {n} runs [deg]", refs[label], c, u,
+                            INFO))
+    c, u = _both(results, name, "fraction_within_2deg", min)
+    rows.append(Row(name, "fraction of time within +-2 deg, worst run [-]",
+                    refs.get("within", "-"), c, u, INFO))
+    c, u = _both(results, name, "rms_roll_deg")
+    rows.append(Row(name, "RMS roll, worst run [deg]", "-", c, u, INFO))
+    c, u = _both(results, name, "rms_pitch_deg")
+    rows.append(Row(name, "RMS pitch, worst run [deg]", "-", c, u, INFO))
+    c, u = _both(results, name, "oscillating_legs", sum)
+    rows.append(Row(name, "legs oscillating between saturation limits, all runs [-]", "-",
+                    c, u, _verdict(None if c is None else c == 0)))
+    c, u = _both(results, name, "fell", sum)
+    rows.append(Row(name, "falls, all runs [-]", "0", c, u, INFO))
+    return rows
+
+
+def comparison_rows(results: Sequence[ScenarioResult]) -> list[Row]:
+    """The sim-vs-dissertation rows for whatever scenarios ``results`` contain."""
+    rows: list[Row] = []
+    rows += _step_rows(results, "height_step", "height", 0.9, 2.0,
+                       {"roll": 0.6, "pitch": 0.6}, "§6.3.1.1")
+    rows += _step_rows(results, "roll_step", "roll", 0.5, 0.3,
+                       {"pitch": 0.3, "height": math.inf}, "§6.3.1.2")
+    rows += _step_rows(results, "pitch_step", "pitch", 0.5, 0.3,
+                       {"roll": 0.5, "height": math.inf}, "§6.3.1.2")
+    if _runs(results, "rocks_height_step", "compensated"):
+        c, u = _both(results, "rocks_height_step", "est_sse_max_abs_mm")
+        rows.append(Row("rocks_height_step", "steady-state error of the estimate, largest |.| "
+                        "[mm]", "~2 (§6.3.2.2)", c, u, _verdict(None if c is None else c <= 2.0),
+                        "criterion: <= 2 mm"))
+        for key, label, ref in (("sse_max_abs_mm", "steady-state error (ground truth) [mm]", "-"),
+                                ("rise_time_median_s", "rise time median [s]", "as flat (~0.9)"),
+                                ("cross_roll_max_deg", "roll disturbance max [deg]", "< 1"),
+                                ("cross_pitch_max_deg", "pitch disturbance max [deg]", "< 0.4")):
+            c, u = _both(results, "rocks_height_step", key)
+            rows.append(Row("rocks_height_step", label, ref, c, u, INFO))
+    rows += _rocks_rows(results)
+    rows += _board_rows(results)
+    rows += _walk_rows(results, "walk_flat",
+                       {"roll": "1.4 (unc. 1.8)", "pitch": "1.5 (unc. 1.4)"}, criterion=False)
+    rows += _walk_rows(results, "walk_blocks",
+                       {"roll": "6.0 (unc. 8.4)", "pitch": "6.4 (unc. 8.9)",
+                        "within": "mostly"}, criterion=True)
+    rows += _walk_rows(results, "walk_random_blocks", {"roll": "-", "pitch": "-"},
+                       criterion=False)
+    return rows
+
+
+def rows_markdown(rows: Sequence[Row]) -> str:
+    """The comparison table in Markdown."""
+    from hexapod_gym.scenarios.output import fmt, markdown_table
+
+    body = [[r.scenario, r.metric, r.dissertation, fmt(r.compensated), fmt(r.uncompensated),
+             r.verdict, r.note] for r in rows]
+    return markdown_table(["scenario", "metric", "dissertation", "sim compensated",
+                           "sim uncompensated", "pass/fail", "note"], body)

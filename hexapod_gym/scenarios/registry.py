@@ -1,0 +1,374 @@
+"""The scenarios of SPEC §4 (the dissertation's experiments): options, variants and run plans.
+
+Each :class:`ScenarioSpec` declares its options and turns resolved options and a seed into a
+:class:`RunPlan` - terrain, simulator configuration, controller parameter set, setpoint schedule,
+walking driver and duration - without simulating anything, so that every error in a name or an
+option is raised before the first physics step.
+
+=====================  ========  ===========================================================
+name                   section   what
+=====================  ========  ===========================================================
+height_step            §6.2.1    flat; h_d 12.8, 11.8, 13.8, ..., 16.8, 7.8, 12.3 cm
+roll_step              §6.2.1    flat; phi_d +-0.03 ... +-0.15 rad, alternating
+pitch_step             §6.2.1    flat; theta_d likewise
+rocks                  §6.2.2    standing on six supports spanning ~7 cm (seeded)
+rocks_height_step      §6.2.2    height steps on the rocks, step size limited to 3 cm
+balance_board          §6.2.3    board tilted +-10.5 deg roll, +-11.5 deg pitch, circles
+walk_flat              §7.4.1    tripod at full speed forward, stop, backward, stop
+walk_blocks            §7.4.2    Table E.1 field: platform -> across -> stop -> back
+walk_random_blocks     App. E-2  the same on seeded random fields
+=====================  ========  ===========================================================
+
+Variants: the report and the command line run every variant of a scenario (the dissertation
+repeated each walk from different start positions, §7.3.2); :func:`run_scenario` runs the one
+its options describe.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any, Literal
+
+from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.control.params import params_for
+from hexapod_gym.robot import geometry as g
+from hexapod_gym.scenarios import schedules as sch
+from hexapod_gym.scenarios.drivers import Stand, Walk, WalkDriver, walk_timeout_s
+from hexapod_gym.scenarios.options import (
+    Option,
+    non_negative,
+    positive,
+    resolve_options,
+)
+from hexapod_gym.scenarios.saturation import DEFAULT_MAX_ALTERNATIONS, DEFAULT_WINDOW_S
+from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
+from hexapod_gym.terrain.balance_board import profile_duration_s as board_duration_s
+from hexapod_gym.terrain.base import FlatTerrain, Terrain
+from hexapod_gym.terrain.blocks import BlockField
+from hexapod_gym.terrain.rocks import DEFAULT_SPAN_M, RockTerrain
+
+Kind = Literal["step", "stand", "walk"]
+
+#: hexapod_ros MAX_METERS_PER_SEC (phantomX.yaml), "full speed" of §7.3.2 [m/s].
+FULL_SPEED_M_S = params_for("walking").gait.full_speed_m_s
+#: Distance from the block field's edge to {B} at the start/stop [m]: the front feet reach
+#: 0.220 m ahead of {B} (Appendix C walking stance) plus a swing amplitude (~0.043 m at full
+#: speed) and a few cm, so that the standing robot has no foot on the field.
+APPROACH_M = 0.29
+#: Default start offsets on the block field [m] (dx further back, dy lateral), one per run.
+BLOCK_STARTS_M: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.025, 0.075), (0.05, -0.075))
+
+
+@dataclass
+class RunPlan:
+    """Everything one run needs (built without simulating).
+
+    params: "standing" or "walking" parameter set (Tables 6.1-6.3 / 7.1-7.4).
+    terrain, sim_config: the world; duration_s: hard length of the run [s].
+    schedule: setpoint schedule of a step test, or None.
+    driver: walking operator, or None (standing).
+    board: the balance board (its tilt is recorded), or None.
+    steady_window_s: length of the final window of the "steady-state" metrics [s], or None.
+    settle_window_s: steady value window of the step characterisation [s].
+    """
+
+    params: str
+    terrain: Terrain
+    sim_config: SimConfig
+    duration_s: float
+    schedule: sch.StepSchedule | None = None
+    driver: WalkDriver | None = None
+    board: BalanceBoard | None = None
+    steady_window_s: float | None = None
+    settle_window_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A scenario: name, what it reproduces, its options, variants and plan builder.
+
+    build(opts, seed) -> RunPlan; variants(seed) -> list of option overrides (one per run the
+    report makes); label(opts, seed) -> variant label ("" for a single-run scenario).
+    """
+
+    name: str
+    title: str
+    section: str
+    kind: Kind
+    options: dict[str, Option]
+    build: Callable[[dict[str, Any], int], RunPlan]
+    variants: Callable[[int], list[dict[str, Any]]] = field(default=lambda seed: [{}])
+    label: Callable[[dict[str, Any], int], str] = field(default=lambda opts, seed: "")
+
+    def resolve(self, options: dict[str, Any]) -> dict[str, Any]:
+        """Options merged over the defaults and checked (ValueError)."""
+        return resolve_options(self.name, self.options, options)
+
+
+# ------------------------------------------------------------------ options
+def _common() -> dict[str, Option]:
+    return {
+        "noiseless": Option(False, bool, "switch off IMU and foot-force noise and bias"),
+        "max_duration_s": Option(None, float, "cut the run after this many seconds [s]",
+                                 positive, "> 0", allow_none=True),
+        "osc_window_s": Option(DEFAULT_WINDOW_S, float,
+                               "saturation-oscillation window [s]", positive, "> 0"),
+        "osc_max_alternations": Option(DEFAULT_MAX_ALTERNATIONS, int,
+                                       "alternations allowed in the window", lambda v: v >= 0,
+                                       ">= 0"),
+    }
+
+
+def _step_options(max_offset: float, first: float, increment: float, unit: str) -> dict:
+    return {
+        "hold_s": Option(sch.DEFAULT_HOLD_S, float, "hold of each setpoint [s]", positive, "> 0"),
+        "lead_s": Option(sch.DEFAULT_LEAD_S, float, "standing before the first step [s]",
+                         non_negative, ">= 0"),
+        "max_offset": Option(max_offset, float, f"largest setpoint offset [{unit}]", positive,
+                             "> 0"),
+        "first_offset": Option(first, float, f"first setpoint offset [{unit}]", positive, "> 0"),
+        "increment": Option(increment, float, f"offset increment per pair of steps [{unit}]",
+                            positive, "> 0"),
+        "settle_window_s": Option(1.0, float, "steady-value window at the end of a hold [s]",
+                                  positive, "> 0"),
+    }
+
+
+def _rock_options() -> dict[str, Option]:
+    return {
+        "rock_seed": Option(None, int, "seed of the support heights (default: the run seed)",
+                            allow_none=True),
+        "span_m": Option(DEFAULT_SPAN_M, float, "height span of the supports [m]",
+                         lambda v: 0 < v <= 0.1, "in (0, 0.1]"),
+    }
+
+
+def _walk_options(walk_s: float | None, lateral_gain: float) -> dict[str, Option]:
+    opts = {
+        "speed_m_s": Option(FULL_SPEED_M_S, float, "commanded speed [m/s] (full speed 0.082)",
+                            lambda v: 0 < v <= FULL_SPEED_M_S, f"in (0, {FULL_SPEED_M_S}]"),
+        "lead_s": Option(2.0, float, "standing before walking [s]", non_negative, ">= 0"),
+        "pause_s": Option(3.0, float, "standing between forward and back [s]", non_negative,
+                          ">= 0"),
+        "tail_s": Option(3.0, float, "standing at the end [s]", non_negative, ">= 0"),
+        "directions": Option("forward_back", str, "forward_back, forward or back",
+                             lambda v: v in ("forward_back", "forward", "back"),
+                             "forward_back, forward or back"),
+        "lateral_gain_1_s": Option(lateral_gain, float,
+                                   "lane-keeping gain on lateral drift [1/s] (0 = none)",
+                                   non_negative, ">= 0"),
+        "max_lateral_m_s": Option(0.01, float, "bound of the lane-keeping velocity [m/s]",
+                                  non_negative, ">= 0"),
+    }
+    if walk_s is not None:
+        opts["walk_s"] = Option(walk_s, float, "duration of each walk [s]", positive, "> 0")
+    return opts
+
+
+def _block_options() -> dict[str, Option]:
+    return {
+        "start_dx_m": Option(0.0, float, "start this much further back from the field [m]",
+                             lambda v: 0 <= v <= 0.2, "in [0, 0.2]"),
+        "start_dy_m": Option(0.0, float, "lateral start offset [m]",
+                             lambda v: abs(v) <= 0.15, "in [-0.15, 0.15]"),
+        "approach_m": Option(APPROACH_M, float, "{B} distance from the field edge at the ends [m]",
+                             lambda v: 0 <= v <= 0.5, "in [0, 0.5]"),
+    }
+
+
+# ------------------------------------------------------------------ builders
+def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
+    cfg = SimConfig(**kw)
+    return cfg.noiseless() if opts["noiseless"] else cfg
+
+
+def _cap(opts: dict[str, Any], duration: float) -> float:
+    cap = opts["max_duration_s"]
+    return duration if cap is None else min(duration, cap)
+
+
+def _build_step(axis: str, opts: dict[str, Any], seed: int, rocks: bool = False) -> RunPlan:
+    if axis == "height":
+        schedule = sch.height_step_schedule(
+            opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],
+            opts["increment"],
+        )
+    else:
+        schedule = sch.angle_step_schedule(
+            axis, opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],  # type: ignore[arg-type]
+            opts["increment"],
+        )
+    terrain: Terrain = FlatTerrain()
+    if rocks:
+        terrain = _rocks(opts, seed)
+    return RunPlan("standing", terrain, _sim(opts), _cap(opts, schedule.duration_s),
+                   schedule=schedule, settle_window_s=opts["settle_window_s"])
+
+
+def _rocks(opts: dict[str, Any], seed: int) -> RockTerrain:
+    rs = seed if opts["rock_seed"] is None else opts["rock_seed"]
+    return RockTerrain.random(rs, span_m=opts["span_m"])
+
+
+def _build_rocks(opts: dict[str, Any], seed: int) -> RunPlan:
+    return RunPlan("standing", _rocks(opts, seed), _sim(opts),
+                   _cap(opts, opts["duration_s"]), steady_window_s=opts["steady_window_s"])
+
+
+def _build_board(opts: dict[str, Any], seed: int) -> RunPlan:
+    rest = opts["rest_s"]
+    board = BalanceBoard(profile=partial(dissertation_tilt_profile, rest_s=rest))
+    return RunPlan("standing", board, _sim(opts), _cap(opts, board_duration_s(rest)),
+                   board=board)
+
+
+def _segments(opts: dict[str, Any], forward: Walk, back: Walk) -> list:
+    seg: list = [Stand(opts["lead_s"])]
+    if opts["directions"] in ("forward_back", "forward"):
+        seg.append(forward)
+    if opts["directions"] == "forward_back":
+        seg.append(Stand(opts["pause_s"]))
+    if opts["directions"] in ("forward_back", "back"):
+        seg.append(back)
+    seg.append(Stand(opts["tail_s"]))
+    return seg
+
+
+def _build_walk_flat(opts: dict[str, Any], seed: int) -> RunPlan:
+    segs = _segments(opts, Walk(1, seconds=opts["walk_s"]), Walk(-1, seconds=opts["walk_s"]))
+    driver = WalkDriver(segs, opts["speed_m_s"], 0.0, opts["lateral_gain_1_s"],
+                        opts["max_lateral_m_s"])
+    cfg = _sim(opts, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+    return RunPlan("walking", FlatTerrain(), cfg, _cap(opts, driver.planned_duration_s),
+                   driver=driver)
+
+
+def _build_walk_field(field_: BlockField, opts: dict[str, Any]) -> RunPlan:
+    """Start on the platform before the field, walk across, stop beyond it, walk back.
+
+    With ``directions="back"`` the robot starts beyond the far edge and walks backward.
+    """
+    lo, hi = field_.x_range_m
+    x_start = lo - opts["approach_m"] - opts["start_dx_m"]
+    x_end = hi + opts["approach_m"] + opts["start_dx_m"]
+    y0 = field_.center_xy_m[1] + opts["start_dy_m"]
+    timeout = walk_timeout_s(x_end - x_start, opts["speed_m_s"])
+    fwd = Walk(1, until_x_m=x_end, timeout_s=timeout)
+    back = Walk(-1, until_x_m=x_start, timeout_s=timeout)
+    driver = WalkDriver(_segments(opts, fwd, back), opts["speed_m_s"], y0,
+                        opts["lateral_gain_1_s"], opts["max_lateral_m_s"])
+    x0 = x_end if opts["directions"] == "back" else x_start
+    cfg = _sim(opts, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M, initial_xy_m=(x0, y0))
+    return RunPlan("walking", field_, cfg, _cap(opts, driver.planned_duration_s), driver=driver)
+
+
+def _build_walk_blocks(opts: dict[str, Any], seed: int) -> RunPlan:
+    return _build_walk_field(BlockField.table_e1(), opts)
+
+
+def _build_walk_random(opts: dict[str, Any], seed: int) -> RunPlan:
+    fs = seed if opts["field_seed"] is None else opts["field_seed"]
+    return _build_walk_field(BlockField.random(fs), opts)
+
+
+def _start_label(opts: dict[str, Any], seed: int) -> str:
+    return f"dx{100 * opts['start_dx_m']:g}cm_dy{100 * opts['start_dy_m']:+g}cm"
+
+
+def _rocks_label(opts: dict[str, Any], seed: int) -> str:
+    return f"rocks{seed if opts['rock_seed'] is None else opts['rock_seed']}"
+
+
+# ------------------------------------------------------------------ the table
+def _make_specs() -> dict[str, ScenarioSpec]:
+    c = _common
+    h_opts = _step_options(sch.HEIGHT_MAX_OFFSET_M, sch.HEIGHT_FIRST_OFFSET_M,
+                           sch.HEIGHT_INCREMENT_M, "m")
+    a_opts = _step_options(sch.ANGLE_MAX_OFFSET_RAD, sch.ANGLE_FIRST_OFFSET_RAD,
+                           sch.ANGLE_INCREMENT_RAD, "rad")
+    rocks_h = _step_options(sch.ROCKS_HEIGHT_MAX_OFFSET_M, sch.HEIGHT_FIRST_OFFSET_M,
+                            sch.HEIGHT_INCREMENT_M, "m")
+    specs = [
+        ScenarioSpec("height_step", "Height step test on flat ground", "§6.2.1, §6.3.1.1",
+                     "step", {**h_opts, **c()}, partial(_build_step, "height")),
+        ScenarioSpec("roll_step", "Roll step test on flat ground", "§6.2.1, §6.3.1.2",
+                     "step", {**a_opts, **c()}, partial(_build_step, "roll")),
+        ScenarioSpec("pitch_step", "Pitch step test on flat ground", "§6.2.1, §6.3.1.2",
+                     "step", {**a_opts, **c()}, partial(_build_step, "pitch")),
+        ScenarioSpec(
+            "rocks", "Standing on rocks", "§6.2.2, §6.3.2.1", "stand",
+            {"duration_s": Option(10.0, float, "standing time [s]", positive, "> 0"),
+             "steady_window_s": Option(3.0, float, "final window of the steady metrics [s]",
+                                       positive, "> 0"),
+             **_rock_options(), **c()},
+            _build_rocks,
+            variants=lambda seed: [{"rock_seed": seed + k} for k in range(3)],
+            label=_rocks_label,
+        ),
+        ScenarioSpec(
+            "rocks_height_step", "Height step test standing on rocks", "§6.2.2, §6.3.2.2",
+            "step", {**rocks_h, **_rock_options(), **c()},
+            partial(_build_step, "height", rocks=True),
+            label=_rocks_label,
+        ),
+        ScenarioSpec(
+            "balance_board", "Balance board", "§6.2.3, §6.3.3", "stand",
+            {"rest_s": Option(1.0, float, "level rest between the profile's parts [s]",
+                              non_negative, ">= 0"), **c()},
+            _build_board,
+        ),
+        ScenarioSpec("walk_flat", "Walking on flat ground", "§7.3.2, §7.4.1", "walk",
+                     {**_walk_options(26.0, 0.0), **c()}, _build_walk_flat),
+        ScenarioSpec(
+            "walk_blocks", "Walking across the Table E.1 block field", "§7.3.2, §7.4.2, E-2",
+            "walk", {**_walk_options(None, 0.5), **_block_options(), **c()},
+            _build_walk_blocks,
+            variants=lambda seed: [{"start_dx_m": dx, "start_dy_m": dy}
+                                   for dx, dy in BLOCK_STARTS_M],
+            label=_start_label,
+        ),
+        ScenarioSpec(
+            "walk_random_blocks", "Walking across seeded random block fields", "Appendix E-2",
+            "walk",
+            {"field_seed": Option(None, int, "seed of the random field (default: run seed)",
+                                  allow_none=True),
+             **_walk_options(None, 0.5), **_block_options(), **c()},
+            _build_walk_random,
+            variants=lambda seed: [{"field_seed": seed + k} for k in range(3)],
+            label=lambda o, seed: f"field{seed if o['field_seed'] is None else o['field_seed']}",
+        ),
+    ]
+    return {s.name: s for s in specs}
+
+
+SCENARIOS: dict[str, ScenarioSpec] = _make_specs()
+
+
+def scenario_names() -> list[str]:
+    """Names of all scenarios, in the order of SPEC §4."""
+    return list(SCENARIOS)
+
+
+def get_spec(name: str) -> ScenarioSpec:
+    """The spec of ``name``; ValueError listing the valid names otherwise."""
+    try:
+        return SCENARIOS[name]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown scenario {name!r}; valid scenarios: {', '.join(SCENARIOS)}"
+        ) from None
+
+
+def plan(name: str, seed: int = 0, **options: Any) -> tuple[ScenarioSpec, dict[str, Any], RunPlan]:
+    """Resolve and build without simulating: (spec, resolved options, plan). ValueError on any
+    bad name, option or value."""
+    spec = get_spec(name)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ValueError(f"seed must be an integer, got {seed!r}")  # noqa: TRY004 (issue 3)
+    opts = spec.resolve(options)
+    return spec, opts, spec.build(opts, seed)
+
+
+__all__ = ["SCENARIOS", "RunPlan", "ScenarioSpec", "get_spec", "plan", "scenario_names"]

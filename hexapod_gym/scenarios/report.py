@@ -1,0 +1,146 @@
+"""Run every scenario in both modes and compare the simulation with the dissertation.
+
+    python -m hexapod_gym.scenarios.report [--quick] [--seed 0] [--out results] [--jobs 2]
+
+Prints the sim-vs-dissertation table (:mod:`hexapod_gym.scenarios.dissertation`) and writes
+``<out>/report.md`` with that table, each scenario's metrics table and saturation findings,
+and links to the posture-vs-time plots, which go to ``<out>/report_files/`` together with the
+per-scenario CSV/JSON/npz files. ``--quick`` shortens every scenario (fewer/shorter steps, one
+rock arrangement, shorter walks) for a smoke run; its verdicts are not the real ones.
+Runs go to at most two worker processes (the project machines have two shared cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import subprocess
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
+from hexapod_gym.scenarios.registry import SCENARIOS, get_spec
+from hexapod_gym.scenarios.runner import MAX_JOBS, RunRequest, plan_runs, run_many
+
+#: Options of the quick report, per scenario (merged over the variants' own).
+QUICK_OPTIONS: dict[str, dict[str, Any]] = {
+    "height_step": {"hold_s": 3.0, "max_offset": 0.025},
+    "roll_step": {"hold_s": 3.0, "max_offset": 0.09},
+    "pitch_step": {"hold_s": 3.0, "max_offset": 0.09},
+    "rocks": {"duration_s": 6.0},
+    "rocks_height_step": {"hold_s": 3.0},
+    "balance_board": {"rest_s": 0.5},
+    "walk_flat": {"walk_s": 8.0, "pause_s": 2.0, "tail_s": 2.0},
+    "walk_blocks": {"pause_s": 1.0, "tail_s": 1.0, "lead_s": 1.0},
+    "walk_random_blocks": {"pause_s": 1.0, "tail_s": 1.0, "lead_s": 1.0,
+                           "directions": "forward"},
+}
+#: Variants kept by the quick report (None = all).
+QUICK_VARIANTS: dict[str, int | None] = {"rocks": 1, "walk_random_blocks": 1}
+
+
+def report_requests(seed: int = 0, quick: bool = False,
+                    names: list[str] | None = None) -> list[RunRequest]:
+    """Every run of the report, longest first (for the worker pool)."""
+    reqs: list[RunRequest] = []
+    for name in names or list(SCENARIOS):
+        opts = QUICK_OPTIONS.get(name, {}) if quick else {}
+        runs = plan_runs(name, "both", seed, opts)
+        keep = QUICK_VARIANTS.get(name) if quick else None
+        if keep is not None:
+            runs = runs[: 2 * keep]
+        reqs += runs
+    order = list(SCENARIOS)
+    return sorted(reqs, key=lambda r: (_expected_s(r), -order.index(r.name)), reverse=True)
+
+
+def _expected_s(r: RunRequest) -> float:
+    from hexapod_gym.scenarios.registry import plan
+
+    return plan(r.name, r.seed, **r.options)[2].duration_s
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.scenarios.report",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short smoke version of every scenario")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=Path("results"))
+    ap.add_argument("--jobs", type=int, default=MAX_JOBS, help=f"worker processes (1..{MAX_JOBS})")
+    ap.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                    help="run only these scenarios")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    args = ap.parse_args(argv)
+    try:
+        for n in args.only or []:
+            get_spec(n)
+        reqs = report_requests(args.seed, args.quick, args.only)
+        if not 1 <= args.jobs <= MAX_JOBS:
+            raise ValueError(f"--jobs must be in 1..{MAX_JOBS}, got {args.jobs}")
+    except ValueError as exc:
+        ap.error(str(exc))
+    cmd = "python -m hexapod_gym.scenarios.report" + (" " + " ".join(argv) if argv else (
+        " " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""))
+    print(f"{len(reqs)} runs, {args.jobs} job(s)", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    results = run_many(reqs, jobs=args.jobs, progress=not args.quiet)
+    wall_runs = time.perf_counter() - t0
+
+    from hexapod_gym.scenarios.output import results_markdown, write_outputs
+    from hexapod_gym.scenarios.plot import plot_results
+
+    files = args.out / "report_files"
+    sections = []
+    for name in SCENARIOS:
+        rs = sorted((r for r in results if r.name == name), key=lambda r: (r.variant, r.mode))
+        if not rs:
+            continue
+        write_outputs(rs, files, name)
+        pngs = plot_results(rs, files, name)
+        text = results_markdown(rs, f"{get_spec(name).title} ({get_spec(name).section})")
+        text += "\n" + "\n".join(f"![{p.stem}](report_files/{p.name})" for p in pngs) + "\n"
+        sections.append(text)
+    rows = comparison_rows(results)
+    table = rows_markdown(rows)
+    wall = time.perf_counter() - t0
+    n_pass = sum(r.verdict == "PASS" for r in rows)
+    n_fail = sum(r.verdict == "FAIL" for r in rows)
+    sim_s = sum(r.metrics["duration_s"] for r in results)
+    head = (
+        f"# hexapod_gym: simulation vs Tikam (2018)\n\n"
+        f"Command: `{cmd}`; seed {args.seed}; git {_git_commit()}; "
+        f"{_dt.datetime.now().isoformat(timespec='seconds')}.\n"
+        f"{len(results)} runs, {sim_s:.0f} s simulated, wall time {wall:.0f} s "
+        f"({wall_runs:.0f} s running, {args.jobs} job(s)).\n"
+        f"Criteria: {n_pass} PASS, {n_fail} FAIL"
+        + (" - QUICK run: shortened scenarios, verdicts are not the real ones" if args.quick
+           else "") + ".\n\n"
+        "Ground truth from the simulator (the dissertation used Vicon); `info` rows are for "
+        "comparison only. Definitions: `hexapod_gym.scenarios.dissertation` (criteria), "
+        "`hexapod_gym.scenarios.saturation` (oscillation between saturation limits).\n\n"
+    )
+    report = head + "## Sim vs dissertation\n\n" + table + "\n" + "\n".join(sections)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "report.md").write_text(report)
+    (args.out / "report.json").write_text(json.dumps(
+        {"command": cmd, "wall_s": wall, "quick": args.quick, "seed": args.seed,
+         "rows": [asdict(r) for r in rows]}, indent=1, default=str))
+    print(head + table)
+    print(f"wrote {args.out / 'report.md'} (wall time {wall:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,288 @@
+"""Running scenarios: :func:`run_scenario` (one run) and :func:`run_many` (a batch, optionally
+in up to two worker processes).
+
+The loop is the one of :meth:`PostureController.run`, opened up so that the setpoint schedule
+and the walking operator act before each controller step and the ground truth is sampled at
+the same instant as the sensors (before the backend steps).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hexapod_gym.backends.sim import SimBackend
+from hexapod_gym.control.params import params_for
+from hexapod_gym.control.posture_controller import PostureController
+from hexapod_gym.metrics import PostureTrace
+from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
+from hexapod_gym.scenarios.registry import RunPlan, ScenarioSpec, get_spec, plan
+from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
+from hexapod_gym.scenarios.saturation import detect_oscillation
+
+MODES = ("compensated", "uncompensated")
+#: At most this many worker processes (the project machines have 2 cores, shared).
+MAX_JOBS = 2
+#: Progress lines every this many simulated seconds.
+PROGRESS_EVERY_S = 10.0
+
+Progress = Callable[[str], None]
+
+
+def check_mode(mode: str) -> str:
+    """``mode`` if it is "compensated" or "uncompensated"; ValueError otherwise."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    return mode
+
+
+def expand_modes(mode: str) -> tuple[str, ...]:
+    """"both" -> both modes; a single mode -> itself (ValueError for anything else)."""
+    if mode == "both":
+        return MODES
+    return (check_mode(mode),)
+
+
+def run_scenario(
+    name: str,
+    mode: str = "compensated",
+    seed: int = 0,
+    *,
+    progress: Progress | None = None,
+    **options: Any,
+) -> ScenarioResult:
+    """Run scenario ``name`` once in ``mode`` with ``seed`` and ``options``.
+
+    All names, modes and options are checked (ValueError) before the simulator starts.
+    ``progress`` receives a line every 10 simulated seconds and at the end.
+    """
+    spec, opts, run_plan = plan(name, seed, **options)
+    check_mode(mode)
+    return _execute(spec, opts, run_plan, mode, seed, progress)
+
+
+def _execute(
+    spec: ScenarioSpec,
+    opts: dict[str, Any],
+    rp: RunPlan,
+    mode: str,
+    seed: int,
+    progress: Progress | None,
+) -> ScenarioResult:
+    label = spec.label(opts, seed)
+    tag = f"[{spec.name}{'/' + label if label else ''} {mode}]"
+    wall0 = time.perf_counter()
+    backend = SimBackend(rp.sim_config, terrain=rp.terrain, seed=seed)
+    rec = Recorder(height_from_contact_feet=params_for(rp.params).posture.height_from_contact_feet)
+    try:
+        ctrl = PostureController(rp.params, mode, backend.control_period_s)  # type: ignore[arg-type]
+        dt = ctrl.control_period_s
+        n_max = math.floor(rp.duration_s / dt + 1e-9)
+        axis_kw = None
+        if rp.schedule is not None:
+            axis_kw = {"height": "height_m", "roll": "roll_rad", "pitch": "pitch_rad"}[
+                rp.schedule.axis]
+        next_report = PROGRESS_EVERY_S
+        for _ in range(n_max):
+            t = ctrl.time_s
+            if rp.schedule is not None and axis_kw is not None:
+                ctrl.set_setpoints(**{axis_kw: rp.schedule.value_at(t)})
+            pos, quat = backend.true_base_pose()
+            cmd = None
+            if rp.driver is not None:
+                cmd = rp.driver.command(t, pos)
+                if rp.driver.done:
+                    break
+            goal = ctrl.step(
+                backend.read_present_ticks(), backend.read_imu(), backend.read_foot_forces_n(),
+                cmd,
+            )
+            diag = ctrl.diagnostics
+            assert diag is not None
+            extra = None
+            if rp.board is not None:
+                br, bp = rp.board.tilt_rad()
+                extra = {"board_roll_rad": br, "board_pitch_rad": bp}
+            rec.record(t, pos, quat, backend.true_joint_angles_rad(),
+                       backend.true_foot_forces_world_n(), backend.body_contacts(), diag, cmd,
+                       extra)
+            backend.write_goal_ticks(goal)
+            backend.step()
+            if progress is not None and ctrl.time_s >= next_report - 1e-9:
+                limit = "<= " if rp.driver is not None else ""
+                progress(f"{tag} {ctrl.time_s:5.1f}/{limit}{rp.duration_s:.1f} s simulated, "
+                         f"{time.perf_counter() - wall0:5.1f} s wall")
+                next_report += PROGRESS_EVERY_S
+    finally:
+        backend.close()
+    wall = time.perf_counter() - wall0
+    result = _finish(spec, opts, rp, mode, seed, label, rec, wall)
+    if progress is not None:
+        progress(f"{tag} done: {len(rec.trace) * rp.sim_config.control_period_s:.1f} s "
+                 f"simulated in {wall:.1f} s wall")
+    return result
+
+
+def _finish(
+    spec: ScenarioSpec,
+    opts: dict[str, Any],
+    rp: RunPlan,
+    mode: str,
+    seed: int,
+    label: str,
+    rec: Recorder,
+    wall_s: float,
+) -> ScenarioResult:
+    if len(rec.trace) == 0:
+        raise RuntimeError(f"{spec.name}: the run recorded no samples")
+    sig = rec.signals()
+    metrics = compute_metrics(rec.trace, rec.estimate, sig, rp, wall_s)
+    steps = []
+    if rp.schedule is not None:
+        truth = rec.trace.arrays()
+        est = rec.estimate.arrays()
+        t = truth["t_s"]
+        steps = characterise_steps(
+            rp.schedule,
+            t,
+            {"height": truth["height_m"], "roll": truth["roll_rad"], "pitch": truth["pitch_rad"]},
+            {"height": truth["height_setpoint_m"], "roll": truth["roll_setpoint_rad"],
+             "pitch": truth["pitch_setpoint_rad"]},
+            {"height": est["height_m"], "roll": est["roll_rad"], "pitch": est["pitch_rad"]},
+            settle_window_s=rp.settle_window_s,
+        )
+        metrics.update(summarise_steps(steps))
+    sat = detect_oscillation(sig["t_s"], sig["saturation_side"], opts["osc_window_s"],
+                             opts["osc_max_alternations"])
+    metrics["saturated_fraction_max"] = max(s.saturated_fraction for s in sat)
+    metrics["max_alternations_in_window"] = float(max(s.max_alternations_in_window for s in sat))
+    metrics["oscillating_legs"] = float(sum(s.oscillating for s in sat))
+    if rp.driver is not None:
+        metrics["walk_timeouts"] = float(rp.driver.timeouts)
+    return ScenarioResult(
+        name=spec.name, variant=label, mode=mode, seed=seed, options=dict(opts),
+        trace=rec.trace, estimate=rec.estimate, signals=sig, metrics=metrics, steps=steps,
+        saturation=sat, wall_s=wall_s,
+    )
+
+
+def compute_metrics(
+    trace: PostureTrace,
+    estimate: PostureTrace,
+    sig: dict[str, np.ndarray],
+    rp: RunPlan,
+    wall_s: float,
+) -> dict[str, float]:
+    """SPEC §5 metrics of the ground truth, a few of the estimate (``est_``), steady-state
+    ones over the final window (``ss_``) where the plan has one, walking and board extras."""
+    m = trace.summary()
+    est = estimate.summary()
+    for k in ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg",
+              "rms_height_error_mm", "max_abs_height_error_mm", "min_feet_in_contact"):
+        m[f"est_{k}"] = est[k]
+    t = sig["t_s"]
+    if rp.steady_window_s is not None:
+        start = t[-1] - rp.steady_window_s
+        ss = trace.summary(start_s=start)
+        for k in ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_height_error_mm",
+                  "min_feet_in_contact", "mean_feet_in_contact"):
+            m[f"ss_{k}"] = ss[k]
+        sse = estimate.summary(start_s=start)
+        m["ss_est_max_abs_roll_deg"] = sse["max_abs_roll_deg"]
+        m["ss_est_max_abs_pitch_deg"] = sse["max_abs_pitch_deg"]
+        keep = t >= start
+        # Per-foot ground truth over the window: fraction of samples in contact and mean load.
+        m["ss_true_contact_frac_min"] = float(sig["true_contact"][keep].mean(axis=0).min())
+        m["ss_feet_loaded"] = float(np.count_nonzero(
+            sig["true_force_n"][keep].mean(axis=0) > TRUE_CONTACT_THRESHOLD_N))
+        m["ss_est_feet_in_contact_min"] = float(sig["est_contact"][keep].sum(axis=1).min())
+        m["ss_mean_roll_deg"] = float(np.degrees(np.mean(trace.arrays()["roll_rad"][keep])))
+        m["ss_mean_pitch_deg"] = float(np.degrees(np.mean(trace.arrays()["pitch_rad"][keep])))
+    if rp.driver is not None:
+        x = sig["x_m"]
+        m["x_min_m"], m["x_max_m"] = float(x.min()), float(x.max())
+        m["max_abs_lateral_drift_m"] = float(np.abs(sig["y_m"] - sig["y_m"][0]).max())
+        m["yaw_drift_deg"] = float(np.degrees(sig["yaw_rad"][-1] - sig["yaw_rad"][0]))
+        walking = np.abs(sig["vx_cmd_m_s"]) > 0
+        m["walking_time_s"] = float(np.count_nonzero(walking) * rp.sim_config.control_period_s)
+    if "board_roll_rad" in sig:
+        m["board_max_abs_roll_deg"] = float(np.degrees(np.abs(sig["board_roll_rad"]).max()))
+        m["board_max_abs_pitch_deg"] = float(np.degrees(np.abs(sig["board_pitch_rad"]).max()))
+    m["sim_s_per_wall_s"] = float(m["duration_s"] / wall_s) if wall_s > 0 else float("nan")
+    return m
+
+
+# ------------------------------------------------------------------ batches
+@dataclass(frozen=True)
+class RunRequest:
+    """One run of a batch: scenario, mode, seed and (unresolved) options."""
+
+    name: str
+    mode: str
+    seed: int = 0
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+def plan_runs(
+    name: str,
+    mode: str = "both",
+    seed: int = 0,
+    options: dict[str, Any] | None = None,
+    all_variants: bool = True,
+) -> list[RunRequest]:
+    """The runs of scenario ``name``: each variant (the user's ``options`` override the
+    variant's own) in each mode. Every request is resolved here, so that a bad option raises
+    ValueError before anything runs; duplicate variants are dropped."""
+    spec = get_spec(name)
+    modes = expand_modes(mode)
+    user = dict(options or {})
+    variants = spec.variants(seed) if all_variants else [{}]
+    out, seen = [], set()
+    for v in variants:
+        merged = {**v, **user}
+        plan(name, seed, **merged)  # raises on any bad option
+        key = tuple(sorted((k, repr(val)) for k, val in merged.items()))
+        if key in seen:
+            continue
+        seen.add(key)
+        out += [RunRequest(name, m, seed, merged) for m in modes]
+    return out
+
+
+def _run_request(req: RunRequest, progress: bool) -> ScenarioResult:
+    say = _stderr if progress else None
+    return run_scenario(req.name, req.mode, req.seed, progress=say, **req.options)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def run_many(
+    requests: Iterable[RunRequest],
+    jobs: int = 1,
+    progress: bool = True,
+) -> list[ScenarioResult]:
+    """Run ``requests`` (in order of the returned list), in ``jobs`` worker processes
+    (1..2; 1 runs in this process). Progress lines go to stderr."""
+    reqs = list(requests)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
+        raise ValueError(f"jobs must be an integer in 1..{MAX_JOBS}, got {jobs!r}")
+    for r in reqs:  # everything is checked before the first run
+        plan(r.name, r.seed, **r.options)
+        check_mode(r.mode)
+    if jobs == 1 or len(reqs) <= 1:
+        return [_run_request(r, progress) for r in reqs]
+    results: list[ScenarioResult | None] = [None] * len(reqs)
+    with ProcessPoolExecutor(max_workers=min(jobs, len(reqs))) as pool:
+        futures = {pool.submit(_run_request, r, progress): i for i, r in enumerate(reqs)}
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+    return [r for r in results if r is not None]

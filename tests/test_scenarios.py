@@ -1,0 +1,266 @@
+"""Scenarios (issue 3): setpoint schedules, saturation oscillation, option checking, outputs,
+and two short closed-loop runs (standing on rocks, a block-field walk) with loose bounds."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from hexapod_gym.scenarios import plan_runs, run_scenario, scenario_names
+from hexapod_gym.scenarios import runner as runner_mod
+from hexapod_gym.scenarios.__main__ import main as cli_main
+from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
+from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
+from hexapod_gym.scenarios.drivers import Stand, Walk, WalkDriver
+from hexapod_gym.scenarios.options import parse_assignments
+from hexapod_gym.scenarios.output import write_outputs
+from hexapod_gym.scenarios.plot import plot_results
+from hexapod_gym.scenarios.saturation import detect_oscillation, saturation_sides
+from hexapod_gym.scenarios.schedules import (
+    alternating_offsets,
+    angle_step_schedule,
+    height_step_schedule,
+)
+
+
+# ---------------------------------------------------------------------------- schedules
+def test_height_schedule_is_the_dissertation_sequence():
+    s = height_step_schedule(hold_s=5.0, lead_s=2.0)
+    cm = np.round(100 * np.array(s.values), 6)
+    # §6.2.1: 16.8 / 7.8 cm extremes, step magnitudes growing by 1 cm, alternating.
+    np.testing.assert_allclose(cm, [12.8, 11.8, 13.8, 10.8, 14.8, 9.8, 15.8, 8.8, 16.8, 7.8, 12.3])
+    sizes = np.abs(np.diff([12.3, *cm[:-1]]))
+    np.testing.assert_allclose(sizes, [0.5, 1, 2, 3, 4, 5, 6, 7, 8, 9])
+    assert s.times_s[0] == 2.0 and np.allclose(np.diff(s.times_s), 5.0)
+    assert s.duration_s == pytest.approx(2.0 + 11 * 5.0)
+    assert s.value_at(0.0) == pytest.approx(0.123)
+    assert s.value_at(1.99) == pytest.approx(0.123)
+    assert s.value_at(2.0) == pytest.approx(0.128)
+    assert s.value_at(s.duration_s - 0.01) == pytest.approx(0.123)
+    steps = s.steps()
+    assert steps[1].before == pytest.approx(0.128) and steps[1].size == pytest.approx(-0.01)
+    assert steps[-1].t_end_s == s.duration_s
+
+
+def test_angle_schedules():
+    s = angle_step_schedule("roll", hold_s=4.0, lead_s=1.0)
+    np.testing.assert_allclose(
+        s.values, [0.03, -0.03, 0.06, -0.06, 0.09, -0.09, 0.12, -0.12, 0.15, -0.15, 0.0])
+    assert s.axis == "roll" and max(np.abs(s.values)) <= 0.15 + 1e-12
+    assert angle_step_schedule("pitch").axis == "pitch"
+    with pytest.raises(ValueError, match="axis"):
+        angle_step_schedule("yaw")  # type: ignore[arg-type]
+    np.testing.assert_allclose(alternating_offsets(0.005, 0.01, 0.015),
+                               [0.005, -0.005, 0.015, -0.015])  # rocks: steps up to 3 cm
+    for bad in [(0, 0.01, 0.04), (0.01, -1, 0.04), (0.05, 0.01, 0.04)]:
+        with pytest.raises(ValueError):
+            alternating_offsets(*bad)
+    with pytest.raises(ValueError, match="hold_s"):
+        height_step_schedule(hold_s=0.0)
+
+
+def test_step_characterisation_on_a_first_order_response():
+    s = height_step_schedule(hold_s=5.0, lead_s=1.0, max_offset_m=0.005)  # +0.5, -0.5, 0 cm
+    t = np.arange(0, s.duration_s, 0.01)
+    sp = np.array([s.value_at(x) for x in t])
+    tau = 0.4  # first order: 10-90 % rise = tau ln 9
+    y = np.empty_like(t)
+    y[0] = sp[0]
+    for i in range(1, t.size):
+        y[i] = y[i - 1] + (sp[i - 1] - y[i - 1]) * (1 - np.exp(-0.01 / tau))
+    zero = np.zeros_like(t)
+    steps = characterise_steps(s, t, {"height": y - 0.001, "roll": zero, "pitch": zero + 0.01},
+                               {"height": sp, "roll": zero, "pitch": zero})
+    assert len(steps) == 3
+    for st in steps:
+        assert st.rise_time_s == pytest.approx(tau * np.log(9), abs=0.03)
+        assert st.steady_state_error == pytest.approx(-0.001, abs=1e-4)
+        assert st.cross_axis_max["pitch"] == pytest.approx(0.01)
+    m = summarise_steps(steps)
+    assert m["sse_max_abs_mm"] == pytest.approx(1.0, abs=0.1)
+    assert m["cross_pitch_max_deg"] == pytest.approx(np.degrees(0.01))
+    assert m["overshoot_max_pct"] < 1.0
+
+
+# ---------------------------------------------------------------------------- saturation
+def test_saturation_sides():
+    dz = np.array([[0.05, -0.05, 0.01, 0, 0, 0]])
+    dp = np.array([[0.07, -0.06, 0.01, 0, 0, 0]])
+    sat = np.array([[True, True, False, False, False, False]])
+    np.testing.assert_array_equal(saturation_sides(dz, dp, sat), [[1, -1, 0, 0, 0, 0]])
+    with pytest.raises(ValueError):
+        saturation_sides(dz, dp, sat[:, :5])
+
+
+def test_oscillation_detection():
+    t = np.arange(0, 10, 0.01)
+    sides = np.zeros((t.size, 6), dtype=np.int8)
+    # leg 0: alternates every 0.3 s between the limits from t = 5 s (with gaps at 0)
+    for k, t0 in enumerate(np.arange(5.0, 7.0, 0.3)):
+        sides[(t >= t0) & (t < t0 + 0.1), 0] = 1 if k % 2 == 0 else -1
+    # leg 1: upper in swing, lower in stance, once each per 1.6 s gait cycle (legitimate)
+    for t0 in np.arange(0, 10, 1.6):
+        sides[(t >= t0) & (t < t0 + 0.1), 1] = 1
+        sides[(t >= t0 + 0.8) & (t < t0 + 0.9), 1] = -1
+    # leg 2: saturated at one limit for a long time, repeatedly (no alternation)
+    sides[(t > 1) & (t < 2), 2] = -1
+    sides[(t > 3) & (t < 4), 2] = -1
+    res = detect_oscillation(t, sides, window_s=2.0, max_alternations=3)
+    assert [r.oscillating for r in res] == [True, False, False, False, False, False]
+    assert res[0].max_alternations_in_window >= 6 and 5.0 < res[0].first_oscillation_s < 6.5
+    assert res[1].max_alternations_in_window <= 3 and res[1].alternations > 5
+    assert res[2].episodes == 1 and res[2].alternations == 0
+    assert res[2].saturated_fraction == pytest.approx(0.2, abs=0.01)
+    assert res[3].episodes == 0 and res[3].saturated_fraction == 0
+    assert not any(r.oscillating for r in detect_oscillation(t, sides, 2.0, 10))
+    with pytest.raises(ValueError):
+        detect_oscillation(t[:-1], sides)
+
+
+# ---------------------------------------------------------------------------- plumbing
+@pytest.fixture
+def no_sim(monkeypatch):
+    """Fail the test if a simulator is started."""
+
+    def boom(*a, **k):
+        raise AssertionError("the simulator was started")
+
+    monkeypatch.setattr(runner_mod, "SimBackend", boom)
+
+
+def test_bad_names_and_options_raise_before_simulating(no_sim):
+    with pytest.raises(ValueError, match="unknown scenario 'nope'.*height_step"):
+        run_scenario("nope")
+    with pytest.raises(ValueError, match="has no option.*'hold'"):
+        run_scenario("height_step", hold=3)
+    with pytest.raises(ValueError, match="hold_s.*> 0"):
+        run_scenario("height_step", hold_s=-1)
+    with pytest.raises(ValueError, match="hold_s.*could not convert"):
+        run_scenario("roll_step", hold_s="fast")
+    with pytest.raises(ValueError, match="expected a number"):
+        run_scenario("roll_step", hold_s=[1])
+    with pytest.raises(ValueError, match="mode"):
+        run_scenario("rocks", "half")
+    with pytest.raises(ValueError, match="speed_m_s"):
+        run_scenario("walk_blocks", speed_m_s=0.5)
+    with pytest.raises(ValueError, match="directions"):
+        run_scenario("walk_flat", directions="sideways")
+    with pytest.raises(ValueError, match="seed"):
+        run_scenario("rocks", seed=1.5)
+    with pytest.raises(ValueError, match="may not be None"):
+        run_scenario("rocks", duration_s=None)
+    with pytest.raises(ValueError, match="start_dy_m"):
+        plan_runs("walk_blocks", "both", 0, {"start_dy_m": "0.4"})
+    with pytest.raises(ValueError, match="mode"):
+        plan_runs("walk_blocks", "all")
+    with pytest.raises(ValueError, match="jobs"):
+        runner_mod.run_many([], jobs=3)
+    with pytest.raises(ValueError, match="NAME=VALUE"):
+        parse_assignments(["hold_s"])
+    with pytest.raises(SystemExit):
+        cli_main(["nope"])
+    with pytest.raises(SystemExit):
+        cli_main(["rocks", "-o", "duration_s=abc"])
+
+
+def test_variants_and_string_options(no_sim):
+    assert scenario_names()[:3] == ["height_step", "roll_step", "pitch_step"]
+    runs = plan_runs("walk_blocks", "both", 0)
+    assert len(runs) == 6  # three start positions x two modes (§7.3.2: three runs each)
+    starts = {(r.options["start_dx_m"], r.options["start_dy_m"]) for r in runs}
+    assert len(starts) == 3 and (0.0, 0.0) in starts
+    assert [r.mode for r in runs[:2]] == ["compensated", "uncompensated"]
+    # a user option overriding the variant's collapses the variants
+    assert len(plan_runs("walk_blocks", "compensated", 0, {"start_dx_m": "0.05",
+                                                            "start_dy_m": "0"})) == 1
+    assert len(plan_runs("rocks", "uncompensated", 4)) == 3
+    assert {r.options["rock_seed"] for r in plan_runs("rocks", "compensated", 4)} == {4, 5, 6}
+
+
+def test_walk_driver_segments():
+    d = WalkDriver([Stand(0.05), Walk(1, until_x_m=0.1, timeout_s=1.0), Stand(0.02),
+                    Walk(-1, seconds=0.03)], speed_m_s=0.08, lane_y_m=0.0,
+                   lateral_gain_1_s=1.0, max_lateral_m_s=0.01)
+    cmds = []
+    x = 0.0
+    for k in range(30):
+        c = d.command(0.01 * k, (x, 0.05))
+        cmds.append(c)
+        if c is not None:
+            x += c.vx_m_s * 0.2
+    assert cmds[0] is None and cmds[5] is not None and cmds[5].vx_m_s == pytest.approx(0.08)
+    assert cmds[5].vy_m_s == pytest.approx(-0.01)  # lane keeping, bounded
+    assert any(c is not None and c.vx_m_s < 0 for c in cmds)
+    assert d.done and d.timeouts == 0
+    with pytest.raises(ValueError):
+        Walk(2, seconds=1.0)
+    with pytest.raises(ValueError):
+        Walk(1)
+
+
+# ---------------------------------------------------------------------------- closed loop
+@pytest.fixture(scope="module")
+def rocks_runs():
+    """4 s standing on seeded rocks (span 7 cm), both modes."""
+    return {m: run_scenario("rocks", m, seed=0, duration_s=4.0, steady_window_s=1.0)
+            for m in ("compensated", "uncompensated")}
+
+
+def test_standing_on_rocks_is_levelled(rocks_runs):
+    c, u = rocks_runs["compensated"], rocks_runs["uncompensated"]
+    tilt = {m: max(r.metrics["ss_max_abs_roll_deg"], r.metrics["ss_max_abs_pitch_deg"])
+            for m, r in rocks_runs.items()}
+    assert tilt["uncompensated"] > 3.0  # several degrees without posture control
+    assert tilt["compensated"] < 1.5  # (the full run reaches < 1 deg; loose bound at 4 s)
+    assert c.metrics["ss_est_feet_in_contact_min"] == 6
+    assert c.metrics["fell"] == 0 and u.metrics["fell"] == 0
+    assert u.metrics["saturated_fraction_max"] == 0  # uncompensated: Δz = 0, never saturated
+    assert c.saturation_side.shape == (len(c.trace), 6)
+    # ground truth and the controller's estimate agree on a level body
+    assert abs(c.metrics["ss_max_abs_roll_deg"] - c.metrics["ss_est_max_abs_roll_deg"]) < 0.3
+    assert c.trace.t_s[0] == 0.0 and c.trace.t_s[-1] == pytest.approx(3.99)
+
+
+def test_block_field_walk_short():
+    r = {m: run_scenario("walk_blocks", m, seed=0, directions="forward", lead_s=0.5,
+                         approach_m=0.25, max_duration_s=5.0)
+         for m in ("compensated", "uncompensated")}
+    for m, res in r.items():
+        assert res.metrics["fell"] == 0, m
+        assert res.metrics["x_max_m"] - res.metrics["x_min_m"] > 0.3, m  # it walked onto the field
+        assert res.metrics["max_abs_roll_deg"] < 15 and res.metrics["max_abs_pitch_deg"] < 15
+        assert res.metrics["oscillating_legs"] == 0, m
+    assert r["compensated"].metrics["max_abs_roll_deg"] > 0.2  # the field is felt
+    assert np.all(r["uncompensated"].signals["delta_z_m"] == 0)
+    assert np.any(r["compensated"].signals["delta_z_m"] != 0)
+
+
+def test_outputs_written_and_parseable(rocks_runs, tmp_path):
+    results = list(rocks_runs.values())
+    paths = write_outputs(results, tmp_path, "rocks")
+    data = json.loads(paths["json"].read_text())
+    assert {d["mode"] for d in data} == {"compensated", "uncompensated"}
+    assert "max_abs_roll_deg" in data[0]["metrics"] and len(data[0]["saturation"]) == 6
+    with paths["csv"].open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and float(rows[0]["max_abs_roll_deg"]) >= 0
+    md = paths["md"].read_text()
+    assert md.startswith("## Standing on rocks") and "| scenario | variant | mode |" in md
+    npz = np.load(paths["npz"])
+    assert npz["rocks/rocks0/compensated/truth_roll_rad"].shape == (len(results[0].trace),)
+    pngs = plot_results(results, tmp_path)
+    assert len(pngs) == 1 and pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = rows_markdown(comparison_rows(results))
+    assert "| rocks |" in table and ("PASS" in table or "FAIL" in table)
+
+
+def test_cli_writes_outputs(tmp_path, capsys):
+    assert cli_main(["balance_board", "--mode", "compensated", "-o", "max_duration_s=0.5",
+                     "--out", str(tmp_path), "--jobs", "1", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "| balance_board |" in out
+    for suffix in (".md", ".csv", ".json", "_traces.npz", ".png"):
+        assert (tmp_path / f"balance_board{suffix}").exists()
+    assert cli_main(["--list"]) == 0
+    assert "walk_blocks" in capsys.readouterr().out
