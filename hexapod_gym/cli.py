@@ -3,6 +3,8 @@
     hexapod-gym stand [--seconds 3] [--seed 0] [--gui]   standing rollout on the simulator
     hexapod-gym speed [...]                              simulator speed benchmark
     hexapod-gym converge [...]                           physics-rate convergence study
+    hexapod-gym rollout --backend sim|emulated|real ...  policy rollout (safe on hardware), MCAP log
+    hexapod-gym plot LOG.mcap [-o fig.png]               posture-vs-time figure of a rollout log
     hexapod-gym scenario NAME [...]                      a dissertation experiment (SPEC §4)
 """
 
@@ -65,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     sp.set_defaults(func=None, module="hexapod_gym.tools.speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
+    ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)
+    ro.set_defaults(func=None, module="hexapod_gym.real.rollout")
+    pl = sub.add_parser("plot", help="posture-vs-time figure of an MCAP rollout log", add_help=False)
+    pl.set_defaults(func=None, module="hexapod_gym.real.log")
     sc = sub.add_parser("scenario", help="run a dissertation experiment (SPEC §4)", add_help=False)
     sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
     tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
@@ -73,8 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.func is None:
         import importlib
 
-        importlib.import_module(args.module).main(rest)
-        return 0
+        return importlib.import_module(args.module).main(rest) or 0
     if rest:
         ap.error(f"unrecognized arguments: {' '.join(rest)}")
     return args.func(args)

@@ -1,0 +1,363 @@
+"""The real PhantomX behind the :class:`~hexapod_gym.backends.base.ServoBackend` interface.
+
+One YAML file (:mod:`hexapod_gym.real.config`) configures the Dynamixel bus
+(:mod:`~hexapod_gym.real.bus`), the 3DM-GX3-25 (:mod:`~hexapod_gym.real.imu`) and the OptoForce
+DAQs (:mod:`~hexapod_gym.real.optoforce`). :func:`make_real_backend` is the factory the
+Gymnasium environment calls for ``backend="real"``.
+
+Readings never pass a wrong number on as valid. The interface returns plain arrays, so an
+invalid reading (a servo that did not answer, a stale IMU sample, a DAQ error) repeats the last
+valid value and is flagged in :attr:`RealBackend.validity` (this tick) and counted in
+:attr:`RealBackend.invalid_counts`; a sensor that has never given a valid reading raises.
+:mod:`hexapod_gym.real.rollout` stops the run after ``safety.max_invalid_ticks`` consecutive
+ticks with an invalid reading.
+
+:meth:`RealBackend.step` waits for the next control period on the clock (:class:`WallClock`;
+the hardware-in-the-loop rig of :mod:`hexapod_gym.real.hil` substitutes one that advances the
+simulator). :meth:`RealBackend.reset` cannot put a real robot back anywhere: it restarts the
+clock and the counters only. :meth:`RealBackend.close` switches the torque off.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from hexapod_gym.backends.base import ImuReading, ServoBackend
+from hexapod_gym.real import dynamixel_protocol as dp
+from hexapod_gym.real.bus import BusConfig, BusError, DynamixelBus, ServoNotAnswering
+from hexapod_gym.real.config import RealConfig, load_config
+from hexapod_gym.real.imu import Gx3Imu, ImuError
+from hexapod_gym.real.optoforce import OptoForceDaq, OptoForceError
+from hexapod_gym.robot import geometry as g
+
+
+class TickClock(Protocol):
+    """What :meth:`RealBackend.step` waits on."""
+
+    def start(self) -> None: ...
+
+    def wait(self) -> float:
+        """Block until the next tick; return how late the previous tick's work ended [s]."""
+        ...
+
+    def now(self) -> float:
+        """Seconds since :meth:`start`."""
+        ...
+
+
+class WallClock:
+    """Fixed-rate deadlines on time.monotonic(). A tick whose work overran its period is
+    counted and the schedule restarts from now (no burst of catch-up ticks)."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = float(period_s)
+        self.overruns = 0
+        self.start()
+
+    def start(self) -> None:
+        self._t0 = time.monotonic()
+        self._next = self._t0 + self.period_s
+
+    def wait(self) -> float:
+        now = time.monotonic()
+        late = now - self._next
+        if late > 0:
+            self.overruns += 1
+            self._next = now + self.period_s
+            return late
+        time.sleep(self._next - now)
+        self._next += self.period_s
+        return 0.0
+
+    def now(self) -> float:
+        return time.monotonic() - self._t0
+
+
+class SensorError(RuntimeError):
+    """A sensor that has never given a valid reading, or that went away."""
+
+
+@dataclass
+class Validity:
+    """Validity of this tick's readings."""
+
+    servos: np.ndarray = field(default_factory=lambda: np.ones(g.N_SERVOS, dtype=bool))
+    imu: bool = True
+    forces: np.ndarray = field(default_factory=lambda: np.ones(g.N_LEGS, dtype=bool))
+
+    @property
+    def all_valid(self) -> bool:
+        return bool(np.all(self.servos) and self.imu and np.all(self.forces))
+
+
+class RealBackend(ServoBackend):
+    """The PhantomX MK-II on its USB2AX, 3DM-GX3-25 and OptoForce DAQs.
+
+    config: a :class:`RealConfig` or a YAML path.
+    clock: what :meth:`step` waits on (default :class:`WallClock` at the config's period).
+    start_sensors: probe and start the IMU and DAQs now (else call :meth:`start_sensors`).
+
+    Opening the backend pings nothing and writes nothing to the servos; :meth:`check_servos`,
+    :meth:`configure_servos` and :meth:`torque_on` are explicit steps (the rollout's pre-flight).
+    """
+
+    def __init__(
+        self,
+        config: RealConfig | str | Path,
+        *,
+        clock: TickClock | None = None,
+        start_sensors: bool = True,
+    ) -> None:
+        self.config = config if isinstance(config, RealConfig) else load_config(config)
+        cfg = self.config
+        self.control_period_s = cfg.control_period_s
+        self.clock: TickClock = clock if clock is not None else WallClock(cfg.control_period_s)
+        self.ids = list(cfg.bus.servo_ids)
+        self.validity = Validity()
+        self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
+        self.torque_is_on = False
+        self._closed = False
+        self._present: np.ndarray | None = None
+        self._imu: ImuReading | None = None
+        self._imu_seen = -1
+        self._forces = np.zeros((g.N_LEGS, 3))
+        self._forces_seen = np.zeros(g.N_LEGS, dtype=bool)
+        self.imu: Gx3Imu | None = None
+        self.daqs: list[OptoForceDaq] = []
+        self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter, cfg.bus.timeout_ms))
+        try:
+            if cfg.imu is not None:
+                self.imu = Gx3Imu(cfg.imu.port, np.array(cfg.imu.mounting), baudrate=cfg.imu.baudrate)
+            if cfg.force is not None:
+                for d in cfg.force.daqs:
+                    sens = np.ones((4, 3))
+                    for c, ch in enumerate(d.channels):
+                        if ch is not None:
+                            sens[c] = ch.sensitivity
+                    self.daqs.append(OptoForceDaq(d.port, sens, speed_hz=cfg.force.speed_hz,
+                                                  filter_hz=cfg.force.filter_hz, stale_s=cfg.force.stale_s))
+            if start_sensors:
+                self.start_sensors()
+        except BaseException:
+            self._close_ports()
+            raise
+        self.clock.start()
+
+    # ------------------------------------------------------------------ bring-up
+    def start_sensors(self, tare: str | None = None) -> None:
+        """Probe and start the IMU stream; configure and start the DAQs (1000 Hz, 15 Hz filter).
+
+        tare: override the config's ``force.tare`` ("none", "software", "daq"); tare only with
+        every foot in the air.
+        """
+        if self.imu is not None:
+            self.imu.probe()
+            self.imu.start()
+        mode = tare if tare is not None else (self.config.force.tare if self.config.force else "none")
+        for daq in self.daqs:
+            daq.start(zero_in_daq=(mode == "daq"))
+            if mode == "software":
+                daq.tare()
+
+    def check_servos(self) -> list[str]:
+        """Pre-flight: ping every servo (raises ServoNotAnswering naming the silent ones), then
+        read model, status return level, voltage and temperature. Returns the problems found
+        (empty: ready for torque on)."""
+        self.bus.require_all(self.ids)
+        problems = []
+        safety = self.config.safety
+        for leg_joint, i in zip(g.SERVO_NAMES, self.ids):
+            s = self.bus.read_settings(i)
+            if s is None:
+                problems.append(f"servo {i} ({leg_joint}): settings could not be read")
+                continue
+            if s["model_number"] != dp.AX12A_MODEL_NUMBER:
+                problems.append(f"servo {i} ({leg_joint}): model {s['model_number']}, expected AX-12A (12)")
+            if s["status_return_level"] < 1:
+                problems.append(f"servo {i} ({leg_joint}): status return level 0 (no replies to READ)")
+            h = self.bus.read_health(i)
+            lo, hi = safety.voltage_range_v
+            if not lo <= h.voltage_v <= hi:
+                problems.append(f"servo {i} ({leg_joint}): supply {h.voltage_v:.1f} V outside {lo}-{hi} V")
+            if not h.temperature_c <= safety.max_temperature_c:
+                problems.append(f"servo {i} ({leg_joint}): temperature {h.temperature_c:.0f} C above "
+                                f"{safety.max_temperature_c:.0f} C")
+        return problems
+
+    def configure_servos(self) -> list[str]:
+        """Write the config's return delay, compliance, torque limit and moving speed, then read
+        them back; returns the servos whose registers did not take."""
+        s = self.config.bus.settings
+        ids = self.ids
+        self.bus.set_return_delay(ids, s.return_delay)
+        self.bus.set_compliance(ids, s.compliance_margin, s.compliance_slope)
+        self.bus.set_torque_limit(ids, s.torque_limit)
+        self.bus.set_moving_speed(ids, s.moving_speed)
+        problems = []
+        want = {"return_delay": s.return_delay, "cw_compliance_margin": s.compliance_margin,
+                "ccw_compliance_margin": s.compliance_margin, "cw_compliance_slope": s.compliance_slope,
+                "ccw_compliance_slope": s.compliance_slope, "torque_limit": s.torque_limit,
+                "moving_speed": s.moving_speed}
+        for name, i in zip(g.SERVO_NAMES, self.ids):
+            got = self.bus.read_settings(i)
+            if got is None:
+                problems.append(f"servo {i} ({name}): settings could not be read back")
+                continue
+            bad = {k: got[k] for k, v in want.items() if got[k] != v}
+            if bad:
+                problems.append(f"servo {i} ({name}): registers did not take: {bad} (wanted {want})")
+        return problems
+
+    def torque_on(self) -> None:
+        """Set every goal to the present position, then enable torque (no jump)."""
+        present = self.read_present_ticks()
+        if not np.all(self.validity.servos):
+            bad = [self.ids[k] for k in np.flatnonzero(~self.validity.servos)]
+            raise ServoNotAnswering(f"cannot enable torque: no present position from servo(s) {bad}", bad)
+        self.write_goal_ticks(present)
+        self.bus.set_torque(self.ids, True)
+        self.torque_is_on = True
+
+    def torque_off(self) -> None:
+        """Disable torque on every servo: a SYNC_WRITE to the configured ids and a broadcast."""
+        try:
+            self.bus.set_torque(self.ids, False)
+            self.bus.torque_off_all()
+        finally:
+            self.torque_is_on = False
+
+    # ------------------------------------------------------------------ ServoBackend
+    def reset(self, seed: int | None = None) -> None:
+        """Restart the clock and the counters (a real robot cannot be reset; ``seed`` unused)."""
+        self.invalid_counts = dict.fromkeys(self.invalid_counts, 0)
+        self.clock.start()
+
+    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
+        self.bus.write_goal_positions(self.ids, self.config.to_raw_ticks(goal_ticks))
+
+    def read_present_ticks(self) -> np.ndarray:
+        r = self.bus.read_present_positions(self.ids)
+        ticks = self.config.from_raw_ticks(r.values)
+        valid = r.valid & (r.values >= g.MIN_TICK) & (r.values <= g.MAX_TICK)
+        if self._present is None:
+            if not np.all(valid):
+                bad = [self.ids[k] for k in np.flatnonzero(~valid)]
+                raise ServoNotAnswering(
+                    f"{self.config.bus.port}: no present position from servo(s) {bad} on the first "
+                    "read (check ids, cables and power)", bad)
+            self._present = ticks.copy()
+        else:
+            self._present = np.where(valid, ticks, self._present)
+        n_bad = int(np.count_nonzero(~valid))
+        self.invalid_counts["servo_readings"] += n_bad
+        self.validity.servos = valid
+        return self._present.copy()
+
+    def read_imu(self) -> ImuReading:
+        if self.imu is None:
+            self.validity.imu = True
+            return ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), self.time_s)
+        s = self.imu.poll()
+        stale = self.config.imu.stale_s if self.config.imu else 0.1
+        if s is None:
+            raise SensorError(f"IMU at {self.imu.port}: no sample received yet")
+        fresh = time.monotonic() - s.raw.host_stamp_s <= stale
+        if self.imu.samples != self._imu_seen:
+            self._imu_seen = self.imu.samples
+            self._imu = s.reading(self.time_s)
+        valid = fresh and self._imu is not None
+        if not valid:
+            self.invalid_counts["imu_readings"] += 1
+        self.validity.imu = bool(valid)
+        assert self._imu is not None
+        return self._imu
+
+    def read_foot_forces_n(self) -> np.ndarray:
+        if self.config.force is None:
+            self.validity.forces = np.ones(g.N_LEGS, dtype=bool)
+            return self._forces.copy()
+        valid = np.zeros(g.N_LEGS, dtype=bool)
+        now = time.monotonic()
+        for daq, section in zip(self.daqs, self.config.force.daqs):
+            f, ok = daq.forces_n(now)
+            for c, ch in enumerate(section.channels):
+                if ch is None:
+                    continue
+                if ok:
+                    self._forces[ch.leg] = f[c] * np.asarray(ch.axis_signs)
+                    self._forces_seen[ch.leg] = True
+                valid[ch.leg] = ok
+        if not np.all(self._forces_seen):
+            missing = [g.LEG_NAMES[k] for k in np.flatnonzero(~self._forces_seen)]
+            raise SensorError(f"no valid foot force reading yet for leg(s) {missing}")
+        self.invalid_counts["force_readings"] += int(np.count_nonzero(~valid))
+        self.validity.forces = valid
+        return self._forces.copy()
+
+    def step(self) -> None:
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        self.last_overrun_s = self.clock.wait()
+
+    @property
+    def time_s(self) -> float:
+        return self.clock.now()
+
+    def status(self) -> dict:
+        """Counters for the log: bus statistics, invalid readings, IMU/DAQ frame counts."""
+        return {
+            "bus": self.bus.stats.as_dict(),
+            "invalid": dict(self.invalid_counts),
+            "imu_bad_frames": self.imu.bad_frames if self.imu else 0,
+            "daq_bad_frames": [d.bad_frames for d in self.daqs],
+            "daq_error_frames": [d.error_frames for d in self.daqs],
+        }
+
+    def close(self) -> None:
+        """Torque off (best effort: the bus may be gone), then close every port."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if not self.bus.closed:
+                self.torque_off()
+        except BusError:
+            pass
+        finally:
+            self._close_ports()
+
+    def _close_ports(self) -> None:
+        for dev in [self.imu, *self.daqs, self.bus]:
+            if dev is not None:
+                try:
+                    dev.close()
+                except Exception:  # noqa: BLE001, S110 - closing must not mask the original error
+                    pass
+
+
+def make_real_backend(config_path: str | Path | None = None, **kwargs) -> RealBackend:
+    """Factory for ``backend="real"``: a :class:`RealBackend` from a YAML config file.
+
+    config_path: the YAML file (None: the shipped example, whose /dev paths fit the
+    dissertation's setup). Keyword arguments go to :class:`RealBackend`. Raises ConfigError
+    for a bad file, BusError / ImuError / OptoForceError naming a missing device.
+    """
+    return RealBackend(load_config(config_path), **kwargs)
+
+
+__all__ = [
+    "BusError",
+    "ImuError",
+    "OptoForceError",
+    "RealBackend",
+    "SensorError",
+    "TickClock",
+    "Validity",
+    "WallClock",
+    "make_real_backend",
+]

@@ -1,0 +1,474 @@
+"""Dynamixel AX-12A bus over dynamixel-sdk (protocol 1.0, 1 Mbps), with the USB2AX SYNC_READ.
+
+Sources: ``shared/reference/protocols.md`` (ROBOTIS protocol 1.0, USB2AX firmware docs,
+dynamixel-sdk notes), dissertation §4.3.2.1 (SYNC_READ of the present positions at 100 Hz,
+return delay 0) and §4.4.1 (USB2AX).
+
+* Goal positions go out as one SYNC_WRITE (0x83) of register 30 (2 bytes per servo).
+* Present positions come back in one transaction, the USB2AX SYNC_READ (0x84) sent as a raw
+  packet through ``PacketHandler.txRxPacket`` with ID 0xFD (the adapter's own id; with 0xFE the
+  SDK would skip reading the reply). With another adapter (``adapter="generic"``) each servo is
+  read with READ (0x02), which costs one round trip per servo.
+* A servo that does not answer, a reply with a bad checksum or an 0xFF-filled SYNC_READ slot
+  makes that servo's reading invalid: it is reported in :attr:`BusReading.valid` and counted in
+  :attr:`DynamixelBus.stats`, never passed on as a number.
+* The SDK leaves ``port.is_using`` True when an exception escapes mid-transaction, after which
+  every call returns COMM_PORT_BUSY; every transaction here resets it in ``finally`` and
+  recovers (and counts) a stuck flag found before a transaction.
+* Every read has a timeout (:attr:`BusConfig.timeout_ms`, the SDK's 2 x 16 ms + 2 ms by default).
+
+Servo ids here are the bus ids; mapping to the package's leg-major servo order is the
+backend's job (:mod:`hexapod_gym.real.backend`).
+"""
+
+from __future__ import annotations
+
+import select
+import threading
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hexapod_gym.real import dynamixel_protocol as dp
+
+#: Baud rates the USB2AX must never be opened at: 1200 baud reboots it into its bootloader.
+FORBIDDEN_BAUDS = (1200,)
+
+
+class BusError(RuntimeError):
+    """A Dynamixel bus failure that names the port, the servo and the problem."""
+
+
+class BusDisconnected(BusError):
+    """The serial device went away (unplugged, or the emulator closed its end)."""
+
+
+class ServoNotAnswering(BusError):
+    """One or more servos did not answer a ping or a read."""
+
+    def __init__(self, message: str, ids: Sequence[int]) -> None:
+        super().__init__(message)
+        self.ids = list(ids)
+
+
+@dataclass
+class BusStats:
+    """Counters of the bus since it was opened."""
+
+    transactions: int = 0
+    timeouts: int = 0  # no (complete) status packet in time
+    corrupt: int = 0  # bad checksum or malformed status packet
+    ff_slots: int = 0  # USB2AX SYNC_READ slots filled with 0xFF
+    invalid_readings: int = 0  # servo readings reported invalid, all causes
+    busy_recoveries: int = 0  # stuck port.is_using found and reset
+    servo_errors: dict[int, int] = field(default_factory=dict)  # id -> last nonzero ERR byte
+
+    def as_dict(self) -> dict:
+        return {
+            "transactions": self.transactions,
+            "timeouts": self.timeouts,
+            "corrupt": self.corrupt,
+            "ff_slots": self.ff_slots,
+            "invalid_readings": self.invalid_readings,
+            "busy_recoveries": self.busy_recoveries,
+            "servo_errors": dict(self.servo_errors),
+        }
+
+
+@dataclass(frozen=True)
+class BusReading:
+    """Values of one register from several servos.
+
+    values: int64 (n,) in request order; 0 where invalid (never use it there).
+    valid: bool (n,), False where the servo did not answer or its data was corrupt.
+    stamp_s: time.monotonic() when the reply was complete [s].
+    duration_s: time the transaction took [s].
+    """
+
+    values: np.ndarray
+    valid: np.ndarray
+    stamp_s: float
+    duration_s: float
+
+    @property
+    def all_valid(self) -> bool:
+        return bool(np.all(self.valid))
+
+
+@dataclass(frozen=True)
+class ServoHealth:
+    """Load (fraction of max torque, signed), voltage [V] and temperature [deg C] of one servo;
+    NaN where the read failed."""
+
+    servo_id: int
+    load: float
+    voltage_v: float
+    temperature_c: float
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """Serial settings of the bus.
+
+    port: device path (e.g. /dev/ttyACM0 for a USB2AX, or a pseudo-terminal).
+    baudrate: 1 000 000 (AX-12A factory setting, register 4 = 1).
+    adapter: "usb2ax" (SYNC_READ 0x84) or "generic" (one READ per servo).
+    timeout_ms: read timeout of one status packet [ms], plus the bytes' transmission time.
+    """
+
+    port: str
+    baudrate: int = 1_000_000
+    adapter: str = "usb2ax"
+    timeout_ms: float = 34.0
+
+    def __post_init__(self) -> None:
+        if self.baudrate in FORBIDDEN_BAUDS:
+            raise ValueError(
+                f"baudrate {self.baudrate} reboots the USB2AX into its bootloader; use 1000000"
+            )
+        if self.adapter not in ("usb2ax", "generic"):
+            raise ValueError(f"adapter must be 'usb2ax' or 'generic', got {self.adapter!r}")
+        if not self.timeout_ms > 0:
+            raise ValueError(f"timeout_ms must be > 0, got {self.timeout_ms}")
+
+
+def _sdk():
+    try:
+        import dynamixel_sdk
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError(
+            "the Dynamixel bus needs dynamixel-sdk: pip install 'hexapod_gym[real]'"
+        ) from exc
+    return dynamixel_sdk
+
+
+def _make_port_handler(port: str, timeout_ms: float, stop: threading.Event):
+    """A dynamixel-sdk PortHandler with a configurable timeout and a blocking wait.
+
+    The SDK's rxPacket busy-polls a non-blocking read; here ``readPort`` waits up to 0.5 ms in
+    select() when nothing is there, which keeps the CPU (and, with emulators in the same
+    process, the GIL) free. The timeout replaces the SDK's fixed 2 x LATENCY_TIMER + 2 ms.
+    """
+    sdk = _sdk()
+
+    class _PortHandler(sdk.PortHandler):
+        def setPacketTimeout(self, packet_length):
+            self.packet_start_time = self.getCurrentTime()
+            self.packet_timeout = self.tx_time_per_byte * packet_length + timeout_ms
+
+        def readPort(self, length):
+            ser = self.ser
+            if ser is None or stop.is_set():
+                raise BusDisconnected(f"{port}: port closed")
+            if ser.in_waiting == 0:
+                select.select([ser.fileno()], [], [], 0.0005)
+            return ser.read(length)
+
+    return _PortHandler(port)
+
+
+class DynamixelBus:
+    """An AX-12A bus: ping, read/write registers, SYNC_WRITE goals, (SYNC_)READ positions.
+
+    Use as a context manager or call :meth:`close`. Not thread-safe: one thread per bus.
+    """
+
+    def __init__(self, config: BusConfig | str, **kwargs) -> None:
+        self.config = config if isinstance(config, BusConfig) else BusConfig(config, **kwargs)
+        self.stats = BusStats()
+        #: Bytes written to the port since it was opened (the lockstep HIL clock uses it).
+        self.bytes_written = 0
+        self._stop = threading.Event()
+        self._open()
+
+    # ------------------------------------------------------------------ port
+    def _open(self) -> None:
+        import serial
+
+        sdk = _sdk()
+        cfg = self.config
+        self._port = _make_port_handler(cfg.port, cfg.timeout_ms, self._stop)
+        self._ph = sdk.PacketHandler(1.0)
+        self._sdk = sdk
+        try:
+            ok = self._port.openPort()
+        except (serial.SerialException, OSError) as exc:
+            raise BusError(
+                f"cannot open the Dynamixel bus at {cfg.port!r}: {exc} (is the USB2AX plugged in, "
+                "and is the user in the dialout group?)"
+            ) from None
+        if not ok:
+            raise BusError(f"cannot open the Dynamixel bus at {cfg.port!r}")
+        if not self._port.setBaudRate(cfg.baudrate):
+            self._port.closePort()
+            raise BusError(f"{cfg.port}: baud rate {cfg.baudrate} not supported by dynamixel-sdk")
+        self._closed = False
+
+    def close(self) -> None:
+        """Close the port; safe to call twice."""
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        self._stop.set()
+        try:
+            self._port.closePort()
+        except Exception:  # noqa: BLE001, S110 - closing a dead port must not raise
+            pass
+
+    def __enter__(self) -> DynamixelBus:  # noqa: PYI034 (py3.10 has no typing.Self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    # ------------------------------------------------------------------ transactions
+    def _txrx(self, packet: bytes) -> tuple[dp.Packet | None, int]:
+        """Send one instruction packet and wait for its status packet (unless broadcast).
+
+        Returns (packet or None, SDK result code). Raises BusDisconnected when the device is
+        gone. Resets the SDK's ``is_using`` flag whatever happens.
+        """
+        import serial
+
+        if self._closed:
+            raise BusError(f"{self.config.port}: bus is closed")
+        sdk = self._sdk
+        port = self._port
+        if port.is_using:
+            self.stats.busy_recoveries += 1
+            port.is_using = False
+        self.stats.transactions += 1
+        tx = list(packet)
+        self.bytes_written += len(packet)
+        try:
+            rx, result, _err = self._ph.txRxPacket(port, tx)
+        except (serial.SerialException, OSError, TypeError) as exc:
+            # TypeError: pyserial reads None from a port closed under it.
+            raise BusDisconnected(f"{self.config.port}: serial device lost ({exc})") from None
+        finally:
+            port.is_using = False
+        if result == sdk.COMM_RX_TIMEOUT:
+            self.stats.timeouts += 1
+            return None, result
+        if result == sdk.COMM_RX_CORRUPT:
+            self.stats.corrupt += 1
+            return None, result
+        if result != sdk.COMM_SUCCESS or rx is None:
+            return None, result
+        try:
+            pkt = dp.parse_packet(bytes(rx))
+        except dp.ProtocolError:
+            self.stats.corrupt += 1
+            return None, sdk.COMM_RX_CORRUPT
+        if pkt.error:
+            self.stats.servo_errors[pkt.servo_id] = pkt.error
+        return pkt, result
+
+    def _tx_only(self, packet: bytes) -> None:
+        """Send a broadcast packet (no status packet comes back)."""
+        import serial
+
+        if self._closed:
+            raise BusError(f"{self.config.port}: bus is closed")
+        port = self._port
+        if port.is_using:
+            self.stats.busy_recoveries += 1
+            port.is_using = False
+        self.stats.transactions += 1
+        self.bytes_written += len(packet)
+        try:
+            result = self._ph.txPacket(port, list(packet))
+        except (serial.SerialException, OSError, TypeError) as exc:
+            raise BusDisconnected(f"{self.config.port}: serial device lost ({exc})") from None
+        finally:
+            port.is_using = False
+        if result != self._sdk.COMM_SUCCESS:
+            raise BusError(f"{self.config.port}: write failed ({self._ph.getTxRxResult(result)})")
+
+    # ------------------------------------------------------------------ single servo
+    def ping(self, servo_id: int) -> bool:
+        """True if the servo answers a PING."""
+        pkt, _ = self._txrx(dp.ping_packet(servo_id))
+        return pkt is not None and pkt.servo_id == servo_id
+
+    def ping_all(self, ids: Iterable[int]) -> dict[int, bool]:
+        """Ping each servo; {id: answered}."""
+        return {int(i): self.ping(int(i)) for i in ids}
+
+    def require_all(self, ids: Iterable[int]) -> None:
+        """Ping every servo; raise ServoNotAnswering listing those that do not answer."""
+        ids = list(ids)
+        answers = self.ping_all(ids)
+        missing = [i for i, ok in answers.items() if not ok]
+        if missing:
+            raise ServoNotAnswering(
+                f"{self.config.port}: servo(s) {missing} do not answer a ping (of {ids}); check "
+                "the cables, the power hub and the servo ids in the config",
+                missing,
+            )
+
+    def read(self, servo_id: int, address: int, length: int) -> bytes | None:
+        """READ ``length`` bytes from ``address``; None if the servo did not answer validly."""
+        pkt, _ = self._txrx(dp.read_packet(servo_id, address, length))
+        if pkt is None or pkt.servo_id != servo_id or len(pkt.params) != length:
+            self.stats.invalid_readings += 1
+            return None
+        return pkt.params
+
+    def read_word(self, servo_id: int, address: int) -> int | None:
+        d = self.read(servo_id, address, 2)
+        return None if d is None else d[0] | (d[1] << 8)
+
+    def read_byte(self, servo_id: int, address: int) -> int | None:
+        d = self.read(servo_id, address, 1)
+        return None if d is None else d[0]
+
+    def write(self, servo_id: int, address: int, data: bytes | Sequence[int]) -> bool:
+        """WRITE to one servo and wait for its status packet; True if acknowledged.
+
+        With ``servo_id`` 0xFE (broadcast) no acknowledgement comes and True is returned.
+        """
+        packet = dp.write_packet(servo_id, address, data)
+        if servo_id == dp.BROADCAST_ID:
+            self._tx_only(packet)
+            return True
+        pkt, _ = self._txrx(packet)
+        return pkt is not None and pkt.servo_id == servo_id
+
+    # ------------------------------------------------------------------ many servos
+    def sync_write(self, address: int, length: int, data: Mapping[int, bytes | Sequence[int]]) -> None:
+        """One SYNC_WRITE (0x83) of ``length`` bytes at ``address`` to several servos."""
+        self._tx_only(dp.sync_write_packet(address, length, data))
+
+    def sync_write_words(self, address: int, values: Mapping[int, int]) -> None:
+        words = dp.words_le(values.values())
+        self.sync_write(address, 2, dict(zip(values.keys(), words)))
+
+    def sync_write_bytes(self, address: int, values: Mapping[int, int]) -> None:
+        self.sync_write(address, 1, {i: [int(v) & 0xFF] for i, v in values.items()})
+
+    def write_goal_positions(self, ids: Sequence[int], ticks: Sequence[int]) -> None:
+        """SYNC_WRITE goal positions (register 30) [ticks 0..1023] in one packet."""
+        t = [int(v) for v in ticks]
+        if len(t) != len(ids):
+            raise ValueError(f"{len(ids)} ids but {len(t)} goal positions")
+        bad = {i: v for i, v in zip(ids, t) if not 0 <= v <= 1023}
+        if bad:
+            raise ValueError(f"goal positions outside 0..1023: {bad}")
+        self.sync_write_words(dp.ADDR_GOAL_POSITION, dict(zip(ids, t)))
+
+    def sync_read(self, ids: Sequence[int], address: int, length: int) -> BusReading:
+        """Read one register from several servos: USB2AX SYNC_READ, or READ per servo.
+
+        Never raises for servos that do not answer: their slots are invalid.
+        """
+        ids = [int(i) for i in ids]
+        t0 = time.monotonic()
+        if self.config.adapter == "usb2ax":
+            values, valid = self._usb2ax_sync_read(ids, address, length)
+        else:
+            values, valid = self._read_each(ids, address, length)
+        t1 = time.monotonic()
+        return BusReading(values, valid, t1, t1 - t0)
+
+    def _usb2ax_sync_read(self, ids: list[int], address: int, length: int):
+        n = len(ids)
+        pkt, _ = self._txrx(dp.sync_read_packet(address, length, ids))
+        if pkt is None or pkt.servo_id != dp.USB2AX_ID or len(pkt.params) != n * length:
+            if pkt is not None:
+                self.stats.corrupt += 1
+            self.stats.invalid_readings += n
+            return np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
+        values, valid = dp.decode_sync_read(pkt.params, n, length)
+        n_ff = int(np.count_nonzero(~valid))
+        self.stats.ff_slots += n_ff
+        self.stats.invalid_readings += n_ff
+        return values, valid
+
+    def _read_each(self, ids: list[int], address: int, length: int):
+        values = np.zeros(len(ids), dtype=np.int64)
+        valid = np.zeros(len(ids), dtype=bool)
+        for k, i in enumerate(ids):
+            d = self.read(i, address, length)
+            if d is not None:
+                values[k] = d[0] | (d[1] << 8) if length == 2 else d[0]
+                valid[k] = True
+        return values, valid
+
+    def read_present_positions(self, ids: Sequence[int]) -> BusReading:
+        """Present positions (register 36) [ticks] of the servos, in one transaction on a USB2AX."""
+        return self.sync_read(ids, dp.ADDR_PRESENT_POSITION, 2)
+
+    # ------------------------------------------------------------------ configuration
+    def set_torque(self, ids: Sequence[int], enable: bool) -> None:
+        """Torque enable (register 24) for all servos in one SYNC_WRITE (no acknowledgement)."""
+        self.sync_write_bytes(dp.ADDR_TORQUE_ENABLE, {i: int(bool(enable)) for i in ids})
+
+    def torque_off_all(self) -> None:
+        """Broadcast torque off (WRITE to ID 0xFE): reaches every servo on the bus, whatever its id."""
+        self.write(dp.BROADCAST_ID, dp.ADDR_TORQUE_ENABLE, [0])
+
+    def set_return_delay(self, ids: Sequence[int], value: int) -> None:
+        """Return delay time (EEPROM register 5) in 2 us units; §4.3.2.1 sets 0 for 100 Hz."""
+        _check_range(value, 0, 254, "return delay")
+        self.sync_write_bytes(dp.ADDR_RETURN_DELAY, {i: value for i in ids})
+
+    def set_compliance(self, ids: Sequence[int], margin: int, slope: int) -> None:
+        """CW/CCW compliance margin (26, 27) [ticks] and slope (28, 29) (factory 1 and 32)."""
+        _check_range(margin, 0, 255, "compliance margin")
+        _check_range(slope, 1, 254, "compliance slope")
+        data = {i: [margin, margin, slope, slope] for i in ids}
+        self.sync_write(dp.ADDR_CW_COMPLIANCE_MARGIN, 4, data)
+
+    def set_torque_limit(self, ids: Sequence[int], value: int) -> None:
+        """Torque limit (RAM register 34), 0..1023 of the maximum torque."""
+        _check_range(value, 0, 1023, "torque limit")
+        self.sync_write_words(dp.ADDR_TORQUE_LIMIT, {i: value for i in ids})
+
+    def set_moving_speed(self, ids: Sequence[int], value: int) -> None:
+        """Moving speed (register 32), 0 = maximum, 1..1023 x 0.111 rpm."""
+        _check_range(value, 0, 1023, "moving speed")
+        self.sync_write_words(dp.ADDR_MOVING_SPEED, {i: value for i in ids})
+
+    def read_health(self, servo_id: int) -> ServoHealth:
+        """Present load, voltage and temperature (registers 40-43) of one servo, one READ."""
+        d = self.read(servo_id, dp.ADDR_PRESENT_LOAD, 4)
+        if d is None:
+            return ServoHealth(servo_id, float("nan"), float("nan"), float("nan"))
+        load = dp.decode_load(d[0] | (d[1] << 8))
+        return ServoHealth(servo_id, load, d[2] / 10.0, float(d[3]))
+
+    def read_settings(self, servo_id: int) -> dict[str, int] | None:
+        """The registers the backend checks before torque on, or None if the servo is silent."""
+        eeprom = self.read(servo_id, 0, 18)
+        ram = self.read(servo_id, dp.ADDR_TORQUE_ENABLE, 12)
+        if eeprom is None or ram is None:
+            return None
+        return {
+            "model_number": eeprom[0] | (eeprom[1] << 8),
+            "id": eeprom[3],
+            "baud_rate": eeprom[4],
+            "return_delay": eeprom[5],
+            "cw_angle_limit": eeprom[6] | (eeprom[7] << 8),
+            "ccw_angle_limit": eeprom[8] | (eeprom[9] << 8),
+            "max_torque": eeprom[14] | (eeprom[15] << 8),
+            "status_return_level": eeprom[16],
+            "torque_enable": ram[0],
+            "cw_compliance_margin": ram[2],
+            "ccw_compliance_margin": ram[3],
+            "cw_compliance_slope": ram[4],
+            "ccw_compliance_slope": ram[5],
+            "moving_speed": ram[8] | (ram[9] << 8),
+            "torque_limit": ram[10] | (ram[11] << 8),
+        }
+
+
+def _check_range(v: int, lo: int, hi: int, name: str) -> None:
+    if not lo <= int(v) <= hi:
+        raise ValueError(f"{name} must be in {lo}..{hi}, got {v}")

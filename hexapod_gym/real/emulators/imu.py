@@ -1,0 +1,145 @@
+"""MicroStrain 3DM-GX3-25 emulated on a pseudo-terminal (single-byte protocol).
+
+Answers a single 0xC8 or 0xC5 poll with one reply; ``C4 C1 29 <cmd>`` with the 8-byte ack and
+then a stream of ``<cmd>`` replies; ``FA 75 B4`` stops the stream. It streams only after the
+continuous-mode command (``shared/reference/protocols.md``).
+
+The orientation is set as the orientation of {B} (:meth:`Gx3Emulator.set_body_state`) and turned
+into the IMU's matrix M with the same frame mapping the driver inverts
+(:func:`hexapod_gym.real.imu.imu_matrix_from_body_rotation`), through a mounting that may differ
+from the driver's (to test a wrong config).
+
+Streaming: ``rate_hz`` free-running on the wall clock (default), or ``rate_hz=None`` for
+hardware-in-the-loop, where every :meth:`set_body_state` emits one reply (the simulator's clock).
+The reply faults of :class:`~hexapod_gym.real.emulators.pty_device.Faults` apply to streamed
+replies too; ``mip=True`` makes the unit answer in MIP framing (75 65 ...) instead.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from hexapod_gym.real import imu as gx3
+from hexapod_gym.real.emulators.pty_device import PtyDevice
+
+
+class Gx3Emulator(PtyDevice):
+    """A 3DM-GX3-25 on a pty."""
+
+    name = "gx3"
+
+    def __init__(
+        self,
+        *,
+        rate_hz: float | None = 100.0,
+        mounting: np.ndarray = gx3.STOCK_R_BI,
+        mip: bool = False,
+    ) -> None:
+        super().__init__()
+        self.rate_hz = rate_hz
+        self.mounting = gx3.validate_mounting(mounting)
+        self.mip = mip
+        self.streaming: int | None = None  # command being streamed
+        self.frames_sent = 0
+        self.commands: list[bytes] = []
+        self._buf = bytearray()
+        self._state_lock = threading.Lock()
+        self._m = gx3.imu_matrix_from_body_rotation(np.eye(3), self.mounting)
+        self._rate_i = np.zeros(3)
+        self._accel_i = self.mounting.T @ np.array([0.0, 0.0, -1.0])  # gravity: 1 g, body z up
+        self._t0 = time.monotonic()
+        self._next = 0.0
+
+    def set_body_state(
+        self,
+        quaternion_wxyz: np.ndarray,
+        angular_rate_body_rad_s: np.ndarray | None = None,
+        accel_body_g: np.ndarray | None = None,
+    ) -> None:
+        """Set the orientation of {B} in {W} (and rate, acceleration in {B}); in pushed mode
+        (``rate_hz=None``) also emit one reply to the stream."""
+        r_wb = gx3.matrix_from_quaternion_wxyz(quaternion_wxyz)
+        m = gx3.imu_matrix_from_body_rotation(r_wb, self.mounting)
+        with self._state_lock:
+            self._m = m
+            if angular_rate_body_rad_s is not None:
+                self._rate_i = self.mounting.T @ np.asarray(angular_rate_body_rad_s, float)
+            if accel_body_g is None:
+                # A body at rest: the accelerometer reads -g along world z (specific force up).
+                accel_body_g = r_wb.T @ np.array([0.0, 0.0, 1.0])
+            self._accel_i = self.mounting.T @ np.asarray(accel_body_g, float)
+        if self.rate_hz is None and self.streaming is not None:
+            self._emit(self.streaming)
+
+    def _timer(self) -> int:
+        return int((time.monotonic() - self._t0) * gx3.TIMER_HZ)
+
+    def _frame(self, cmd: int) -> bytes:
+        with self._state_lock:
+            m, w, a = self._m.copy(), self._rate_i.copy(), self._accel_i.copy()
+        if self.mip:
+            return gx3.MIP_SYNC + bytes([0x80, 0x0E]) + bytes(16)
+        if cmd == gx3.CMD_ORIENTATION:
+            return gx3.encode_c5(m, self._timer())
+        return gx3.encode_c8(a, w, m, self._timer())
+
+    def _emit(self, cmd: int) -> None:
+        self.frames_sent += 1
+        self.send_reply(self._frame(cmd))
+
+    # ------------------------------------------------------------------ protocol
+    def on_bytes(self, data: bytes) -> None:
+        self._buf += data
+        buf = self._buf
+        while buf:
+            b0 = buf[0]
+            if b0 == gx3.STOP_CONTINUOUS[0]:
+                if len(buf) < 3:
+                    return
+                if bytes(buf[:3]) == gx3.STOP_CONTINUOUS:
+                    self.commands.append(bytes(buf[:3]))
+                    self.streaming = None
+                    del buf[:3]
+                    continue
+            elif b0 == gx3.CMD_CONTINUOUS:
+                if len(buf) < 4:
+                    return
+                if bytes(buf[1:3]) == gx3.CONTINUOUS_CONFIRM and buf[3] in (
+                    gx3.CMD_ACCEL_RATE_ORIENTATION, gx3.CMD_ORIENTATION
+                ):
+                    cmd = buf[3]
+                    self.commands.append(bytes(buf[:4]))
+                    del buf[:4]
+                    if self.mip:
+                        self.send_reply(self._frame(cmd))
+                        continue
+                    self.send_reply(gx3.continuous_mode_ack(cmd, self._timer()))
+                    self.streaming = cmd
+                    self._next = time.monotonic()
+                    if self.rate_hz is None:
+                        self._emit(cmd)  # the current sample at once
+                    continue
+            elif b0 in (gx3.CMD_ACCEL_RATE_ORIENTATION, gx3.CMD_ORIENTATION):
+                self.commands.append(bytes(buf[:1]))
+                del buf[:1]
+                self._emit(b0)
+                continue
+            del buf[:1]  # unknown byte: the device ignores it
+
+    def next_deadline(self) -> float | None:
+        if self.streaming is None or self.rate_hz is None:
+            return None
+        return self._next
+
+    def on_idle(self, now: float) -> None:
+        if self.streaming is None or self.rate_hz is None:
+            return
+        if now >= self._next:
+            self._emit(self.streaming)
+            period = 1.0 / self.rate_hz
+            self._next += period
+            if self._next < now:  # fell behind (loaded machine): skip, do not burst
+                self._next = now + period

@@ -1,0 +1,429 @@
+"""MicroStrain 3DM-GX3-25 IMU: single-byte protocol, continuous mode, and the frame mapping of
+dissertation §5.2.3 / Appendix D turned into the orientation of {B} in a z-up world frame.
+
+Protocol (3DM-GX3-25 Single Byte Data Communications Protocol, dissertation ref [110];
+``shared/reference/protocols.md``): 115200 8N1; commands carry no checksum; a reply starts with
+the command byte and ends with a big-endian u16 sum of all previous reply bytes; floats are
+big-endian IEEE-754; the timer counts 62 500 ticks/s.
+
+* 0xC8 acceleration [g] (3), angular rate [rad/s] (3), orientation matrix M (9, row-major),
+  timer (u32), checksum: 67 bytes. (0xC5: M only, 43 bytes.)
+* Continuous mode: ``C4 C1 29 <cmd>``, answered by ``C4 <cmd> timer checksum`` (8 bytes), then a
+  stream of ``<cmd>`` replies at 100 Hz. Stop: ``FA 75 B4`` (no reply).
+* Some units ship with the MIP protocol instead (packets start ``75 65``): :meth:`Gx3Imu.probe`
+  detects that and says so.
+
+Frames (Appendix D, eq D.1-D.8; §5.2.3 eq 5.20-5.22):
+
+* M is the IMU's orientation matrix in Diebel's convention: it maps vectors from the Earth-fixed
+  frame {N} (x north, y east, z down) into the IMU frame {I}: ``v_I = M v_N``. The ZYX Euler
+  angles of the IMU are ``phi_I = atan2(m23, m33)``, ``theta_I = -asin(m13)`` (D.8 with D.7).
+* The IMU is mounted with its y axis forward, its x axis to the left, hence its z axis down
+  (§5.2.3): ``R_BI`` (IMU axes as columns in {B}) = [[0,1,0],[1,0,0],[0,0,-1]]. The mounting is
+  configurable.
+* The z-up world frame {W} used here is x east, y north, z up (so that a level IMU with x north
+  gives the identity): ``R_WN`` = [[0,1,0],[1,0,0],[0,0,-1]]. Yaw is not used by the controller.
+* The orientation of {B} in {W}: ``R_WB = R_WN M^T R_BI^T``; its quaternion goes into
+  :class:`~hexapod_gym.backends.base.ImuReading`, and
+  :func:`hexapod_gym.control.posture.roll_pitch_from_quaternion` takes ZYX roll/pitch from it
+  (positive pitch = nose down, positive roll = left side up).
+* The dissertation's own mapping, eq 5.21-5.22 (``phi = theta_I``, ``theta = phi_I``), is
+  :func:`roll_pitch_eq_5_21`. It equals the Z-X-Y Euler angles of ``R_WB`` exactly (as §5.2.3
+  notes), and the ZYX angles of the quaternion to second order in the tilt (they agree exactly
+  for a pure roll or a pure pitch; the difference is below 0.1 deg for 5 deg + 5 deg).
+* Angular rate and acceleration: ``w_B = R_BI w_I``.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexapod_gym.backends.base import ImuReading
+
+BAUDRATE = 115200
+CMD_ORIENTATION = 0xC5
+CMD_ACCEL_RATE_ORIENTATION = 0xC8
+CMD_EULER = 0xCE
+CMD_QUATERNION = 0xDF
+CMD_CONTINUOUS = 0xC4
+CONTINUOUS_CONFIRM = bytes([0xC1, 0x29])
+STOP_CONTINUOUS = bytes([0xFA, 0x75, 0xB4])
+#: Reply lengths [bytes] including command byte and checksum.
+REPLY_LENGTH = {CMD_ORIENTATION: 43, CMD_ACCEL_RATE_ORIENTATION: 67, CMD_EULER: 19,
+                CMD_QUATERNION: 23, CMD_CONTINUOUS: 8}
+TIMER_HZ = 62500.0
+MIP_SYNC = bytes([0x75, 0x65])
+
+#: Stock mounting (§5.2.3): IMU x = left, y = forward, z = down, as columns in {B}.
+STOCK_R_BI = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+#: {N} (north, east, down) to {W} (east, north, up).
+R_WN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+class ImuError(RuntimeError):
+    """An IMU failure naming the port and the problem."""
+
+
+class ImuDisconnected(ImuError):
+    """The IMU's serial device went away."""
+
+
+# ---------------------------------------------------------------------- bytes
+def gx3_checksum(data: bytes) -> int:
+    """Big-endian u16 sum of the reply bytes before the checksum."""
+    return sum(data) & 0xFFFF
+
+
+def continuous_mode_command(command: int = CMD_ACCEL_RATE_ORIENTATION) -> bytes:
+    """``C4 C1 29 <cmd>``: start streaming ``command`` replies."""
+    return bytes([CMD_CONTINUOUS]) + CONTINUOUS_CONFIRM + bytes([command])
+
+
+def continuous_mode_ack(command: int, timer_ticks: int) -> bytes:
+    """The 8-byte reply to :func:`continuous_mode_command`: ``C4 <cmd> timer checksum``."""
+    body = bytes([CMD_CONTINUOUS, command]) + struct.pack(">I", timer_ticks & 0xFFFFFFFF)
+    return body + struct.pack(">H", gx3_checksum(body))
+
+
+@dataclass(frozen=True)
+class Gx3Sample:
+    """One 0xC8 (or 0xC5) reply in the IMU's own frame.
+
+    accel_g: (3,) acceleration [g] in {I}; angular_rate_rad_s: (3,) in {I} (zeros for 0xC5);
+    m: (3, 3) orientation matrix M, v_I = M v_N; timer_ticks: device timer (62 500 /s);
+    host_stamp_s: time.monotonic() when the frame was parsed [s].
+    """
+
+    accel_g: np.ndarray
+    angular_rate_rad_s: np.ndarray
+    m: np.ndarray
+    timer_ticks: int
+    host_stamp_s: float = 0.0
+
+    @property
+    def timer_s(self) -> float:
+        return self.timer_ticks / TIMER_HZ
+
+
+def encode_c8(accel_g, angular_rate_rad_s, m, timer_ticks: int) -> bytes:
+    """A 67-byte 0xC8 reply (what the emulator sends)."""
+    vals = list(np.asarray(accel_g, float)) + list(np.asarray(angular_rate_rad_s, float))
+    vals += list(np.asarray(m, float).reshape(9))
+    body = bytes([CMD_ACCEL_RATE_ORIENTATION]) + struct.pack(">15f", *vals)
+    body += struct.pack(">I", int(timer_ticks) & 0xFFFFFFFF)
+    return body + struct.pack(">H", gx3_checksum(body))
+
+
+def encode_c5(m, timer_ticks: int) -> bytes:
+    """A 43-byte 0xC5 reply."""
+    body = bytes([CMD_ORIENTATION]) + struct.pack(">9f", *np.asarray(m, float).reshape(9))
+    body += struct.pack(">I", int(timer_ticks) & 0xFFFFFFFF)
+    return body + struct.pack(">H", gx3_checksum(body))
+
+
+def decode_reply(frame: bytes, host_stamp_s: float = 0.0) -> Gx3Sample:
+    """Decode a complete 0xC8 or 0xC5 reply; raises ValueError naming the problem."""
+    if not frame:
+        raise ValueError("empty IMU reply")
+    cmd = frame[0]
+    n = REPLY_LENGTH.get(cmd)
+    if cmd not in (CMD_ACCEL_RATE_ORIENTATION, CMD_ORIENTATION):
+        raise ValueError(f"IMU reply 0x{cmd:02X} is not 0xC8 or 0xC5")
+    if len(frame) != n:
+        raise ValueError(f"IMU reply 0x{cmd:02X} must be {n} bytes, got {len(frame)}")
+    (chk,) = struct.unpack(">H", frame[-2:])
+    if chk != gx3_checksum(frame[:-2]):
+        raise ValueError(f"IMU reply 0x{cmd:02X}: bad checksum {chk:04X}")
+    if cmd == CMD_ACCEL_RATE_ORIENTATION:
+        v = struct.unpack(">15f", frame[1:61])
+        (timer,) = struct.unpack(">I", frame[61:65])
+        return Gx3Sample(np.array(v[0:3]), np.array(v[3:6]), np.array(v[6:15]).reshape(3, 3),
+                         timer, host_stamp_s)
+    v = struct.unpack(">9f", frame[1:37])
+    (timer,) = struct.unpack(">I", frame[37:41])
+    return Gx3Sample(np.zeros(3), np.zeros(3), np.array(v).reshape(3, 3), timer, host_stamp_s)
+
+
+class Gx3StreamParser:
+    """Splits a byte stream into replies of one command (and continuous-mode acks).
+
+    Bytes that do not start a reply with a valid checksum are skipped one at a time
+    (resynchronisation); such events are counted in :attr:`bad_frames`.
+    """
+
+    def __init__(self, command: int = CMD_ACCEL_RATE_ORIENTATION) -> None:
+        if command not in (CMD_ACCEL_RATE_ORIENTATION, CMD_ORIENTATION):
+            raise ValueError(f"unsupported IMU command 0x{command:02X} (use 0xC8 or 0xC5)")
+        self.command = command
+        self._n = REPLY_LENGTH[command]
+        self._buf = bytearray()
+        self.bad_frames = 0
+        self.acks = 0
+        self.mip_bytes_seen = False
+
+    def feed(self, data: bytes, host_stamp_s: float = 0.0) -> list[Gx3Sample]:
+        self._buf += data
+        out: list[Gx3Sample] = []
+        buf = self._buf
+        while buf:
+            b0 = buf[0]
+            if b0 == CMD_CONTINUOUS and len(buf) >= 2 and buf[1] == self.command:
+                if len(buf) < 8:
+                    break
+                if struct.unpack(">H", buf[6:8])[0] == gx3_checksum(buf[:6]):
+                    self.acks += 1
+                    del buf[:8]
+                    continue
+            if b0 == self.command:
+                if len(buf) < self._n:
+                    break
+                frame = bytes(buf[: self._n])
+                if struct.unpack(">H", frame[-2:])[0] == gx3_checksum(frame[:-2]):
+                    out.append(decode_reply(frame, host_stamp_s))
+                    del buf[: self._n]
+                    continue
+                self.bad_frames += 1
+            elif b0 == MIP_SYNC[0] and len(buf) >= 2 and buf[1] == MIP_SYNC[1]:
+                self.mip_bytes_seen = True
+            elif b0 == CMD_CONTINUOUS and len(buf) < 2:
+                break
+            del buf[:1]
+        # Bound the buffer: never hold more than two frames of unparsed bytes.
+        if len(buf) > 2 * self._n:
+            del buf[: len(buf) - 2 * self._n]
+        return out
+
+
+# ---------------------------------------------------------------------- frames
+def body_rotation_in_world(m: np.ndarray, r_bi: np.ndarray = STOCK_R_BI) -> np.ndarray:
+    """R_WB (3, 3): orientation of {B} in the z-up world {W}, from the IMU matrix M.
+
+    ``R_WB = R_WN M^T R_BI^T`` (Appendix D: M maps {N} to {I}; §5.2.3 mounting R_BI).
+    """
+    m = np.asarray(m, float)
+    r = R_WN @ m.T @ np.asarray(r_bi, float).T
+    return _orthonormalise(r)
+
+
+def imu_matrix_from_body_rotation(r_wb: np.ndarray, r_bi: np.ndarray = STOCK_R_BI) -> np.ndarray:
+    """The IMU matrix M a given orientation R_WB of {B} produces (inverse of the above)."""
+    r_nb = R_WN.T @ np.asarray(r_wb, float)
+    return (r_nb @ np.asarray(r_bi, float)).T
+
+
+def roll_pitch_eq_5_21(m: np.ndarray) -> tuple[float, float]:
+    """Roll and pitch of {B} [rad] by the dissertation's mapping, for the stock mounting only.
+
+    ZYX Euler angles of the IMU from M (eq D.8 with D.7): ``phi_I = atan2(m23, m33)``,
+    ``theta_I = -asin(m13)``; then eq 5.21-5.22: ``phi = theta_I``, ``theta = phi_I``.
+    """
+    m = np.asarray(m, float)
+    phi_i = math.atan2(m[1, 2], m[2, 2])
+    theta_i = -math.asin(float(np.clip(m[0, 2], -1.0, 1.0)))
+    return theta_i, phi_i
+
+
+def quaternion_wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
+    r = np.asarray(r, float)
+    tr = r[0, 0] + r[1, 1] + r[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        q = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
+    elif r[1, 1] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        q = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
+    qa = np.array(q)
+    qa /= np.linalg.norm(qa)
+    return -qa if qa[0] < 0 else qa
+
+
+def matrix_from_quaternion_wxyz(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a (w, x, y, z) quaternion (normalised first)."""
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def validate_mounting(r_bi) -> np.ndarray:
+    """Check that R_BI is a rotation (orthonormal, det +1); returns it as (3, 3) float."""
+    r = np.asarray(r_bi, float)
+    if r.shape != (3, 3):
+        raise ValueError(f"IMU mounting must be a 3x3 matrix, got shape {r.shape}")
+    if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or not np.isclose(np.linalg.det(r), 1.0):
+        raise ValueError(f"IMU mounting is not a rotation matrix (orthonormal, det +1): {r.tolist()}")
+    return r
+
+
+def _orthonormalise(r: np.ndarray) -> np.ndarray:
+    """Nearest rotation matrix (float32 matrices from the wire are not exactly orthonormal)."""
+    u, _, vt = np.linalg.svd(r)
+    out = u @ vt
+    if np.linalg.det(out) < 0:
+        u[:, -1] *= -1
+        out = u @ vt
+    return out
+
+
+@dataclass(frozen=True)
+class BodyImuSample:
+    """An IMU sample turned into {B}: quaternion of {B} in {W}, rates and acceleration in {B}."""
+
+    quaternion_wxyz: np.ndarray
+    angular_rate_rad_s: np.ndarray
+    accel_g: np.ndarray
+    roll_pitch_eq_5_21_rad: tuple[float, float]
+    raw: Gx3Sample
+
+    def reading(self, stamp_s: float) -> ImuReading:
+        return ImuReading(self.quaternion_wxyz.copy(), self.angular_rate_rad_s.copy(), stamp_s)
+
+
+def to_body(sample: Gx3Sample, r_bi: np.ndarray = STOCK_R_BI) -> BodyImuSample:
+    """Map a raw sample into {B} (module docstring)."""
+    r_wb = body_rotation_in_world(sample.m, r_bi)
+    return BodyImuSample(
+        quaternion_wxyz_from_matrix(r_wb),
+        np.asarray(r_bi, float) @ sample.angular_rate_rad_s,
+        np.asarray(r_bi, float) @ sample.accel_g,
+        roll_pitch_eq_5_21(sample.m),
+        sample,
+    )
+
+
+# ---------------------------------------------------------------------- driver
+class Gx3Imu:
+    """The 3DM-GX3-25 on a serial port, streaming 0xC8 in continuous mode.
+
+    port: device path (a USB-serial adapter, /dev/ttyUSB*, or a pty).
+    mounting: R_BI, the IMU axes as columns in {B} (default: §5.2.3 stock mounting).
+    timeout_s: how long :meth:`probe`, :meth:`start` and :meth:`wait_sample` wait [s].
+    Call :meth:`probe` (optional), :meth:`start`, then :meth:`poll` every control tick.
+    """
+
+    def __init__(
+        self,
+        port: str,
+        mounting: np.ndarray = STOCK_R_BI,
+        *,
+        baudrate: int = BAUDRATE,
+        command: int = CMD_ACCEL_RATE_ORIENTATION,
+        timeout_s: float = 0.5,
+    ) -> None:
+        import serial
+
+        self.port = port
+        self.mounting = validate_mounting(mounting)
+        self.command = command
+        self.timeout_s = float(timeout_s)
+        self.parser = Gx3StreamParser(command)
+        self.samples = 0
+        self.latest: BodyImuSample | None = None
+        try:
+            self._ser = serial.Serial(port, baudrate, timeout=0, write_timeout=self.timeout_s)
+        except (serial.SerialException, OSError) as exc:
+            raise ImuError(
+                f"cannot open the IMU at {port!r}: {exc} (is it plugged in, and is the user in "
+                "the dialout group?)"
+            ) from None
+        self._closed = False
+
+    # ------------------------------------------------------------------ I/O
+    def _write(self, data: bytes) -> None:
+        import serial
+
+        try:
+            self._ser.write(data)
+        except (serial.SerialException, OSError) as exc:
+            raise ImuDisconnected(f"IMU at {self.port}: write failed ({exc})") from None
+
+    def _read_available(self) -> bytes:
+        import serial
+
+        try:
+            n = self._ser.in_waiting
+            return self._ser.read(n) if n else b""
+        except (serial.SerialException, OSError, TypeError) as exc:
+            raise ImuDisconnected(f"IMU at {self.port}: read failed ({exc})") from None
+
+    def probe(self) -> None:
+        """Stop any stream, poll one reply and check it; raise ImuError naming the problem."""
+        self._write(STOP_CONTINUOUS)
+        time.sleep(0.02)
+        self._read_available()
+        self.parser = Gx3StreamParser(self.command)
+        self._write(bytes([self.command]))
+        if self.wait_sample(self.timeout_s) is None:
+            if self.parser.mip_bytes_seen:
+                raise ImuError(
+                    f"IMU at {self.port} answers in the MIP protocol (75 65 packets), not the "
+                    "single-byte protocol; switch the unit to single-byte mode with MicroStrain's "
+                    "tool or use a MIP driver"
+                )
+            raise ImuError(
+                f"IMU at {self.port} did not answer the 0x{self.command:02X} poll within "
+                f"{self.timeout_s} s (check the port, the 115200 baud setting and the power)"
+            )
+
+    def start(self) -> None:
+        """Enter continuous mode and wait for the first sample."""
+        self._write(continuous_mode_command(self.command))
+        if self.wait_sample(self.timeout_s) is None:
+            raise ImuError(
+                f"IMU at {self.port}: no 0x{self.command:02X} stream within {self.timeout_s} s of "
+                "the continuous-mode command"
+            )
+
+    def poll(self) -> BodyImuSample | None:
+        """Read whatever has arrived (never blocks); return the latest sample (None: none yet)."""
+        data = self._read_available()
+        if data:
+            now = time.monotonic()
+            for s in self.parser.feed(data, now):
+                self.samples += 1
+                self.latest = to_body(s, self.mounting)
+        return self.latest
+
+    def wait_sample(self, timeout_s: float) -> BodyImuSample | None:
+        """Wait up to ``timeout_s`` [s] for a new sample; None on timeout."""
+        n0 = self.samples
+        t_end = time.monotonic() + timeout_s
+        while True:
+            self.poll()
+            if self.samples > n0:
+                return self.latest
+            if time.monotonic() >= t_end:
+                return None
+            time.sleep(0.001)
+
+    @property
+    def bad_frames(self) -> int:
+        return self.parser.bad_frames
+
+    def close(self) -> None:
+        """Stop the stream (best effort) and close the port; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._ser.write(STOP_CONTINUOUS)
+        except Exception:  # noqa: BLE001, S110 - the device may already be gone
+            pass
+        try:
+            self._ser.close()
+        except Exception:  # noqa: BLE001, S110
+            pass

@@ -1,0 +1,293 @@
+"""OptoForce 4-channel 3-axis DAQ (OMD-20-SE-40N sensors): configuration, frames, newtons, tare.
+
+Sources: ``shared/reference/protocols.md`` (after the Shadow Robot ``optoforce`` ROS driver,
+dissertation ref [90]); dissertation §4.2.3.1 (two DAQs of four sensors, six used), §4.3.2.3
+(1000 Hz sampling, 15 Hz filter, §6.1.4.2 for why 1000 Hz) and Appendix A-2 (per-sensor z
+sensitivities in counts/N, 398-407).
+
+* Configuration (host to DAQ, USB CDC-ACM at 1 Mbps): ``AA 00 32 03 SPEED FILTER ZERO CHK_H
+  CHK_L``, checksum the big-endian u16 sum of the first 7 bytes. SPEED 1 = 1000 Hz, 3 = 333,
+  10 = 100, 33 = 30 (0 = stop); FILTER 0 = none, 1 = 500 Hz, 2 = 150, 3 = 50, 4 = 15, 5 = 5,
+  6 = 1.5; ZERO 255 = tare in the DAQ, 0 = no tare.
+* Data, 4-channel 3-axis DAQ: ``AA 07 08 1C``, counter (u16), status (u16), 12 x int16
+  (Fx, Fy, Fz per channel), checksum (u16 sum of all previous bytes) = 34 bytes, big-endian.
+  The fourth header byte is the payload length 28 = 0x1C (the Shadow driver's header tree lists
+  0x10 for this frame; protocols.md and the payload length say 0x1C, which is used here).
+* Status: 0 = no error; bits 4-9 overload flags, 10-12 sensor error, 13-15 DAQ error. A frame
+  with a nonzero status marks the DAQ's readings invalid (overload is reported separately).
+* Newtons = (counts - tare counts) / sensitivity [counts/N, per sensor and axis].
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+BAUDRATE = 1_000_000
+DATA_HEADER = bytes([0xAA, 0x07, 0x08, 0x1C])
+CONFIG_HEADER = bytes([0xAA, 0x00, 0x32, 0x03])
+FRAME_LENGTH = 34
+N_CHANNELS = 4
+
+SPEED_CODES = {0: 0, 1000: 1, 333: 3, 100: 10, 30: 33}
+FILTER_CODES = {0: 0, 500: 1, 150: 2, 50: 3, 15: 4, 5: 5, 1.5: 6}
+SPEED_HZ = {v: k for k, v in SPEED_CODES.items()}
+FILTER_HZ = {v: k for k, v in FILTER_CODES.items()}
+
+STATUS_OVERLOAD_MASK = 0x03F0
+STATUS_SENSOR_ERROR_MASK = 0x1C00
+STATUS_DAQ_ERROR_MASK = 0xE000
+
+
+class OptoForceError(RuntimeError):
+    """A DAQ failure naming the port and the problem."""
+
+
+class OptoForceDisconnected(OptoForceError):
+    """The DAQ's serial device went away."""
+
+
+def u16_sum(data: bytes) -> int:
+    return sum(data) & 0xFFFF
+
+
+def config_frame(speed_hz: float = 1000, filter_hz: float = 15, zero: bool = False) -> bytes:
+    """The 9-byte configuration frame (§4.3.2.3 uses 1000 Hz and the 15 Hz filter).
+
+    >>> config_frame(1000, 15, False).hex(" ").upper()
+    'AA 00 32 03 01 04 00 00 E4'
+    """
+    if speed_hz not in SPEED_CODES:
+        raise ValueError(f"speed_hz must be one of {sorted(SPEED_CODES)}, got {speed_hz}")
+    if filter_hz not in FILTER_CODES:
+        raise ValueError(f"filter_hz must be one of {sorted(FILTER_CODES)}, got {filter_hz}")
+    body = CONFIG_HEADER + bytes([SPEED_CODES[speed_hz], FILTER_CODES[filter_hz], 255 if zero else 0])
+    return body + struct.pack(">H", u16_sum(body))
+
+
+def parse_config_frame(frame: bytes) -> tuple[float, float, bool]:
+    """(speed_hz, filter_hz, zero) of a configuration frame; raises ValueError if malformed."""
+    if len(frame) != 9 or frame[:4] != CONFIG_HEADER:
+        raise ValueError(f"not an OptoForce configuration frame: {frame.hex(' ')}")
+    if struct.unpack(">H", frame[7:9])[0] != u16_sum(frame[:7]):
+        raise ValueError(f"configuration frame with a bad checksum: {frame.hex(' ')}")
+    if frame[4] not in SPEED_HZ or frame[5] not in FILTER_HZ:
+        raise ValueError(f"unknown speed/filter code in {frame.hex(' ')}")
+    return SPEED_HZ[frame[4]], FILTER_HZ[frame[5]], frame[6] == 255
+
+
+@dataclass(frozen=True)
+class DaqFrame:
+    """One 34-byte data frame: counter, status and counts (4, 3) int (Fx, Fy, Fz per channel)."""
+
+    counter: int
+    status: int
+    counts: np.ndarray
+    host_stamp_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """No sensor or DAQ error (overload flags alone do not make a frame invalid)."""
+        return not (self.status & (STATUS_SENSOR_ERROR_MASK | STATUS_DAQ_ERROR_MASK))
+
+    @property
+    def overloaded(self) -> bool:
+        return bool(self.status & STATUS_OVERLOAD_MASK)
+
+
+def encode_frame(counter: int, status: int, counts: np.ndarray) -> bytes:
+    """A 34-byte data frame (what the emulator sends); counts (4, 3), clipped to int16."""
+    c = np.clip(np.rint(np.asarray(counts, float)), -32768, 32767).astype(int).reshape(12)
+    body = DATA_HEADER + struct.pack(">HH12h", counter & 0xFFFF, status & 0xFFFF, *c.tolist())
+    return body + struct.pack(">H", u16_sum(body))
+
+
+def decode_frame(frame: bytes, host_stamp_s: float = 0.0) -> DaqFrame:
+    """Decode one 34-byte frame; raises ValueError naming the problem."""
+    if len(frame) != FRAME_LENGTH:
+        raise ValueError(f"OptoForce frame must be {FRAME_LENGTH} bytes, got {len(frame)}")
+    if frame[:4] != DATA_HEADER:
+        raise ValueError(f"OptoForce frame header {frame[:4].hex(' ')} is not AA 07 08 1C")
+    (chk,) = struct.unpack(">H", frame[-2:])
+    if chk != u16_sum(frame[:-2]):
+        raise ValueError(f"OptoForce frame with a bad checksum {chk:04X}")
+    v = struct.unpack(">HH12h", frame[4:32])
+    return DaqFrame(v[0], v[1], np.array(v[2:], dtype=np.int64).reshape(4, 3), host_stamp_s)
+
+
+class DaqStreamParser:
+    """Splits the DAQ's byte stream into frames, resynchronising on the header.
+
+    A candidate frame with a bad checksum is skipped by one byte and counted in
+    :attr:`bad_frames`; unknown bytes (e.g. a configuration response) are dropped.
+    """
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self.bad_frames = 0
+
+    def feed(self, data: bytes, host_stamp_s: float = 0.0) -> list[DaqFrame]:
+        buf = self._buf
+        buf += data
+        out: list[DaqFrame] = []
+        while True:
+            i = buf.find(DATA_HEADER)
+            if i < 0:
+                del buf[: max(0, len(buf) - 3)]
+                return out
+            if i:
+                del buf[:i]
+            if len(buf) < FRAME_LENGTH:
+                return out
+            frame = bytes(buf[:FRAME_LENGTH])
+            if struct.unpack(">H", frame[-2:])[0] == u16_sum(frame[:-2]):
+                out.append(decode_frame(frame, host_stamp_s))
+                del buf[:FRAME_LENGTH]
+            else:
+                self.bad_frames += 1
+                del buf[:1]
+
+
+class OptoForceDaq:
+    """One 4-channel DAQ on a serial port.
+
+    sensitivities: (4, 3) counts per newton for (Fx, Fy, Fz) of each channel (Appendix A-2 gives
+        z; the x/y values of the example config are placeholders).
+    speed_hz, filter_hz: 1000 and 15 (§4.3.2.3).
+    stale_s: a reading older than this [s] is reported invalid.
+    """
+
+    def __init__(
+        self,
+        port: str,
+        sensitivities: np.ndarray,
+        *,
+        speed_hz: float = 1000,
+        filter_hz: float = 15,
+        stale_s: float = 0.1,
+        timeout_s: float = 0.5,
+    ) -> None:
+        import serial
+
+        s = np.asarray(sensitivities, dtype=float)
+        if s.shape != (N_CHANNELS, 3) or np.any(~np.isfinite(s)) or np.any(s == 0):
+            raise ValueError(
+                f"DAQ {port}: sensitivities must be (4, 3) finite nonzero counts/N, got {s.tolist()}"
+            )
+        self.port = port
+        self.sensitivities = s
+        self.speed_hz = speed_hz
+        self.filter_hz = filter_hz
+        self.stale_s = float(stale_s)
+        self.timeout_s = float(timeout_s)
+        self.parser = DaqStreamParser()
+        self.latest: DaqFrame | None = None
+        self.frames = 0
+        self.error_frames = 0
+        self.tare_counts = np.zeros((N_CHANNELS, 3))
+        self._config = config_frame(speed_hz, filter_hz, False)  # validates both
+        try:
+            self._ser = serial.Serial(port, BAUDRATE, timeout=0, write_timeout=self.timeout_s)
+        except (serial.SerialException, OSError) as exc:
+            raise OptoForceError(
+                f"cannot open the OptoForce DAQ at {port!r}: {exc} (is it plugged in, and is the "
+                "user in the dialout group?)"
+            ) from None
+        self._closed = False
+
+    def _write(self, data: bytes) -> None:
+        import serial
+
+        try:
+            self._ser.write(data)
+        except (serial.SerialException, OSError) as exc:
+            raise OptoForceDisconnected(f"DAQ at {self.port}: write failed ({exc})") from None
+
+    def _read_available(self) -> bytes:
+        import serial
+
+        try:
+            n = self._ser.in_waiting
+            return self._ser.read(n) if n else b""
+        except (serial.SerialException, OSError, TypeError) as exc:
+            raise OptoForceDisconnected(f"DAQ at {self.port}: read failed ({exc})") from None
+
+    def start(self, zero_in_daq: bool = False) -> None:
+        """Send the configuration (speed, filter, optional DAQ tare) and wait for a frame."""
+        self._write(config_frame(self.speed_hz, self.filter_hz, zero_in_daq))
+        if self.wait_frame(self.timeout_s) is None:
+            raise OptoForceError(
+                f"DAQ at {self.port}: no data frame within {self.timeout_s} s of the "
+                "configuration (check the port and the USB cable)"
+            )
+
+    def poll(self) -> DaqFrame | None:
+        """Read what has arrived (never blocks); the latest frame (None: none yet)."""
+        data = self._read_available()
+        if data:
+            now = time.monotonic()
+            for f in self.parser.feed(data, now):
+                self.frames += 1
+                if not f.ok:
+                    self.error_frames += 1
+                self.latest = f
+        return self.latest
+
+    def wait_frame(self, timeout_s: float) -> DaqFrame | None:
+        n0 = self.frames
+        t_end = time.monotonic() + timeout_s
+        while True:
+            self.poll()
+            if self.frames > n0:
+                return self.latest
+            if time.monotonic() >= t_end:
+                return None
+            time.sleep(0.0005)
+
+    def forces_n(self, now_s: float | None = None) -> tuple[np.ndarray, bool]:
+        """(forces (4, 3) [N] per channel, valid). Invalid: no frame yet, a stale frame or a
+        sensor/DAQ error in the status word; the forces are then NaN."""
+        self.poll()
+        f = self.latest
+        now = time.monotonic() if now_s is None else now_s
+        if f is None or not f.ok or now - f.host_stamp_s > self.stale_s:
+            return np.full((N_CHANNELS, 3), np.nan), False
+        return (f.counts - self.tare_counts) / self.sensitivities, True
+
+    def tare(self, duration_s: float = 0.2) -> np.ndarray:
+        """Software tare: average the counts over ``duration_s`` [s] (feet in the air!) and
+        subtract them from now on. Returns the tare counts (4, 3)."""
+        acc = []
+        t_end = time.monotonic() + duration_s
+        n_seen = self.frames
+        while time.monotonic() < t_end or not acc:
+            self.poll()
+            if self.frames > n_seen and self.latest is not None and self.latest.ok:
+                acc.append(self.latest.counts.astype(float))
+                n_seen = self.frames
+            if time.monotonic() > t_end + self.timeout_s:
+                raise OptoForceError(f"DAQ at {self.port}: no valid frames to tare with")
+            time.sleep(0.0005)
+        self.tare_counts = np.mean(acc, axis=0)
+        return self.tare_counts.copy()
+
+    @property
+    def bad_frames(self) -> int:
+        return self.parser.bad_frames
+
+    def close(self) -> None:
+        """Stop the stream (best effort) and close the port; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._ser.write(config_frame(0, self.filter_hz, False))
+        except Exception:  # noqa: BLE001, S110
+            pass
+        try:
+            self._ser.close()
+        except Exception:  # noqa: BLE001, S110
+            pass

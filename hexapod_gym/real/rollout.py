@@ -1,0 +1,403 @@
+"""Rollout mode: run a policy on the simulator, the emulated robot or the real robot, safely,
+with a per-tick MCAP log.
+
+    hexapod-gym rollout --backend sim|emulated|real --policy classical|uncompensated|MODEL
+        [--seconds 10] [--command VX] [--params standing|walking] [--config FILE]
+        [--log out.mcap] [--dry-run] [--lockstep] [--no-stand-up] [--no-sit-down]
+
+* ``sim``: the PyBullet SimBackend directly. ``emulated``: the hardware-in-the-loop rig
+  (:mod:`hexapod_gym.real.hil`): RealBackend, dynamixel-sdk and the IMU/DAQ drivers over ptys
+  against the simulator, in real time (``--lockstep``: the simulator advances per tick).
+  ``real``: the robot described by ``--config`` (default: the shipped example).
+* Safety on the emulated and real robot (:mod:`hexapod_gym.real.safety`): every servo is pinged
+  and its settings checked before torque on, the configured registers are written and read back;
+  torque goes on at the present position; a stand-up moves to the sitting pose and then to the
+  policy's standing pose (skipped when the robot already stands within the following-error
+  tolerance); every goal is clamped to the joint limits and slew-limited; a tilt beyond
+  ``safety.max_tilt_deg`` or ``safety.max_invalid_ticks`` consecutive ticks with invalid readings
+  stops the run; the end of the run sits down. Torque goes off on every exit: normal end,
+  Ctrl-C, an exception, a lost device. Ctrl-C switches torque off at once (no sit-down).
+* ``--dry-run`` reads the sensors and logs them without torque and without writing a goal.
+* The log (:mod:`hexapod_gym.real.log`) gets every tick, incrementally.
+
+Exit codes: 0 completed, 1 error or safety stop, 2 bad arguments/config, 130 Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hexapod_gym.backends.base import ServoBackend
+from hexapod_gym.control.posture import (
+    body_height,
+    foot_positions_from_ticks,
+    roll_pitch_from_quaternion,
+)
+from hexapod_gym.real.backend import RealBackend, SensorError
+from hexapod_gym.real.bus import BusError, ServoNotAnswering
+from hexapod_gym.real.config import ConfigError, SafetySection, load_config
+from hexapod_gym.real.imu import ImuError
+from hexapod_gym.real.log import McapLogger
+from hexapod_gym.real.optoforce import OptoForceError
+from hexapod_gym.real.policy import Policy, PolicyLoadError, load_policy
+from hexapod_gym.real.safety import (
+    GoalGuard,
+    LostCommunication,
+    PreflightFailed,
+    SafetyStop,
+    Watchdog,
+    check_tilt,
+    pose_ticks,
+    ramp,
+)
+from hexapod_gym.robot import geometry as g
+
+#: Device failures that end a run as lost communication.
+DEVICE_ERRORS = (BusError, ImuError, OptoForceError, SensorError, OSError)
+
+
+@dataclass
+class RolloutResult:
+    """What a rollout did. exit_code: 0 ok, 1 stopped/error, 130 Ctrl-C."""
+
+    ticks: int = 0
+    control_ticks: int = 0
+    stop_reason: str = "completed"
+    exit_code: int = 0
+    torque_off_sent: bool = False
+    loop_dt_s: list[float] = field(default_factory=list)
+    work_s: list[float] = field(default_factory=list)
+    invalid: dict = field(default_factory=dict)
+    log_path: str | None = None
+
+    def loop_summary(self) -> dict:
+        dt = np.asarray(self.loop_dt_s[1:] if len(self.loop_dt_s) > 1 else self.loop_dt_s)
+        work = np.asarray(self.work_s)
+        if dt.size == 0:
+            return {"ticks": self.ticks}
+        return {
+            "ticks": self.ticks,
+            "rate_hz": float(1.0 / dt.mean()) if dt.mean() > 0 else math.inf,
+            "dt_mean_ms": 1e3 * float(dt.mean()),
+            "dt_p99_ms": 1e3 * float(np.percentile(dt, 99)),
+            "dt_max_ms": 1e3 * float(dt.max()),
+            "work_mean_ms": 1e3 * float(work.mean()) if work.size else float("nan"),
+            "work_p99_ms": 1e3 * float(np.percentile(work, 99)) if work.size else float("nan"),
+        }
+
+
+@contextmanager
+def _sigint_deferred():
+    """Hold off a second Ctrl-C while torque is being switched off (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+class _Loop:
+    """One rollout's per-tick machinery: read, (act), guard, write, log, step."""
+
+    def __init__(self, backend: ServoBackend, policy: Policy | None, safety: SafetySection,
+                 log: McapLogger | None, result: RolloutResult, hardware: bool) -> None:
+        self.b = backend
+        self.policy = policy
+        self.safety = safety
+        self.log = log
+        self.r = result
+        self.hardware = hardware
+        self.guard = GoalGuard(safety, backend.control_period_s)
+        self.watchdog = Watchdog(safety.max_invalid_ticks)
+        self._t_prev: float | None = None
+        self.present = np.full(g.N_SERVOS, g.CENTER_TICK, dtype=np.int64)
+
+    def event(self, name: str, detail: str = "") -> None:
+        if self.log is not None:
+            self.log.event(self.b.time_s, name, detail)
+
+    def read(self):
+        present = self.b.read_present_ticks()
+        imu = self.b.read_imu()
+        forces = self.b.read_foot_forces_n()
+        self.present = present
+        return present, imu, forces
+
+    def tick(self, phase: str, goal_fn=None, command=(0.0, 0.0, 0.0)) -> None:
+        """One tick. goal_fn(present, imu, forces) -> wanted goal, or None (dry run)."""
+        t_start = time.perf_counter()
+        if self._t_prev is not None:
+            self.r.loop_dt_s.append(t_start - self._t_prev)
+        self._t_prev = t_start
+        present, imu, forces = self.read()
+        roll, pitch = roll_pitch_from_quaternion(imu.quaternion_wxyz)
+        validity = getattr(self.b, "validity", None)
+        all_valid = True if validity is None else validity.all_valid
+        want = sent = None
+        n_clamped = 0
+        if goal_fn is not None:
+            want = goal_fn(present, imu, forces)
+            sent, n_clamped = self.guard(want)
+            self.b.write_goal_ticks(sent)
+        self._log_tick(phase, command, want, sent, n_clamped, present, imu, forces, roll, pitch, validity)
+        self.r.ticks += 1
+        if self.hardware:
+            detail = ""
+            if validity is not None and not validity.all_valid:
+                detail = (f"servos {[n for n, v in zip(g.SERVO_NAMES, validity.servos) if not v]}, "
+                          f"imu {'ok' if validity.imu else 'invalid'}, forces "
+                          f"{[n for n, v in zip(g.LEG_NAMES, validity.forces) if not v]}")
+            self.watchdog.update(all_valid, detail)
+        if phase != "dry_run":
+            check_tilt(roll, pitch, self.safety.max_tilt_deg)
+        self.r.work_s.append(time.perf_counter() - t_start)
+        self.b.step()
+
+    def _log_tick(self, phase, command, want, sent, n_clamped, present, imu, forces, roll, pitch, validity):
+        if self.log is None:
+            return
+        fz = forces[:, 2]
+        contact = fz > 0.5
+        feet = foot_positions_from_ticks(present)
+        h = body_height(feet, contact) if np.any(contact) else body_height(feet)
+        status = self.b.status() if hasattr(self.b, "status") else {}
+        self.log.tick({
+            "tick": self.r.ticks,
+            "t": self.b.time_s,
+            "phase": phase,
+            "command": list(command) if command is not None else [0.0, 0.0, 0.0],
+            "goal_ticks": None if sent is None else sent,
+            "policy_goal_ticks": None if want is None else np.asarray(want, np.int64),
+            "goal_clamped": n_clamped,
+            "present_ticks": present,
+            "present_valid": np.ones(g.N_SERVOS, bool) if validity is None else validity.servos,
+            "imu_quaternion_wxyz": imu.quaternion_wxyz,
+            "imu_rate_rad_s": imu.angular_rate_rad_s,
+            "imu_valid": True if validity is None else bool(validity.imu),
+            "roll_deg": math.degrees(roll),
+            "pitch_deg": math.degrees(pitch),
+            "height_m": h,
+            "foot_forces_n": forces,
+            "forces_valid": np.ones(g.N_LEGS, bool) if validity is None else validity.forces,
+            "invalid": status.get("invalid", {}),
+            "loop": {
+                "dt_s": self.r.loop_dt_s[-1] if self.r.loop_dt_s else 0.0,
+                "work_s": time.perf_counter() - self._t_prev if self._t_prev else 0.0,
+                "overrun_s": getattr(self.b, "last_overrun_s", 0.0),
+            },
+        })
+
+
+def run_rollout(
+    backend: ServoBackend,
+    policy: Policy | None,
+    *,
+    seconds: float,
+    command=(0.0, 0.0, 0.0),
+    safety: SafetySection | None = None,
+    log: McapLogger | None = None,
+    dry_run: bool = False,
+    stand_up: bool = True,
+    sit_down: bool = True,
+    on_tick=None,
+) -> RolloutResult:
+    """Run ``policy`` on ``backend`` for ``seconds`` [s] (module docstring for the sequence).
+
+    Hardware safety (pre-flight, torque, stand-up, sit-down, watchdog) applies when ``backend``
+    is a :class:`RealBackend` (the real or the emulated robot). ``on_tick(result)`` is called
+    after every control tick (tests use it to inject a Ctrl-C or a fault). The log is closed
+    when the run ends. Device errors and safety stops end up in the result; other exceptions
+    are re-raised after the torque is off.
+    """
+    safety = safety or (backend.config.safety if isinstance(backend, RealBackend) else SafetySection())
+    hardware = isinstance(backend, RealBackend)
+    result = RolloutResult(log_path=str(log.path) if log is not None else None)
+    loop = _Loop(backend, policy, safety, log, result, hardware)
+    period = backend.control_period_s
+    cmd = tuple(float(c) for c in command) if command is not None else (0.0, 0.0, 0.0)
+    try:
+        if hardware:
+            assert isinstance(backend, RealBackend)
+            backend.bus.require_all(backend.ids)
+            loop.event("ping", f"all {len(backend.ids)} servos answer")
+            problems = backend.check_servos()
+            for p in problems:
+                loop.event("preflight_problem", p)
+            if problems and not dry_run:
+                raise PreflightFailed("pre-flight check failed: " + "; ".join(problems))
+            if not dry_run:
+                problems = backend.configure_servos()
+                if problems:
+                    raise PreflightFailed("servo configuration failed: " + "; ".join(problems))
+                loop.event("configured", "return delay, compliance, torque limit, moving speed")
+        if dry_run:
+            loop.event("dry_run", "reading sensors only: no torque, no goals")
+            for _ in range(round(seconds / period)):
+                loop.tick("dry_run")
+                if on_tick is not None:
+                    on_tick(result)
+            return result
+        if policy is None:
+            raise ValueError("a policy is needed unless dry_run")
+        policy.reset()
+        stand = policy.standing_goal_ticks()
+        if hardware:
+            backend.torque_on()
+            loop.event("torque_on")
+            present = backend.read_present_ticks()
+            loop.guard.reset(present)
+            err = np.abs(present - stand).max()
+            if stand_up and err > safety.max_following_error_ticks:
+                sit = pose_ticks(safety.sit_body_height_m)
+                n = max(1, round(0.5 * safety.stand_up_s / period))
+                loop.event("stand_up", f"max |present - standing pose| {err} ticks")
+                for goal in ramp(present, sit, n) + ramp(sit, stand, n):
+                    loop.tick("stand_up", lambda *_a, _g=goal: _g)
+        else:
+            loop.guard.reset(backend.read_present_ticks())
+        loop.event("control", f"policy {getattr(policy, 'name', '?')}, command {cmd}")
+        for _ in range(round(seconds / period)):
+            loop.tick("control", lambda p, i, f: policy.act(p, i, f, cmd), cmd)
+            result.control_ticks += 1
+            if on_tick is not None:
+                on_tick(result)
+        if hardware and sit_down:
+            # Feet down first (a walking gait stops with a tripod in the air), then sit.
+            sit = pose_ticks(safety.sit_body_height_m)
+            n = max(1, round(0.5 * safety.sit_down_s / period))
+            loop.event("sit_down")
+            last = loop.guard.last if loop.guard.last is not None else loop.present
+            for goal in ramp(last, stand, n) + ramp(stand, sit, n):
+                loop.tick("sit_down", lambda *_a, _g=goal: _g)
+    except KeyboardInterrupt:
+        result.stop_reason = "interrupted (Ctrl-C)"
+        result.exit_code = 130
+    except (SafetyStop, ServoNotAnswering) as exc:
+        result.stop_reason = str(exc)
+        result.exit_code = 1
+    except DEVICE_ERRORS as exc:
+        result.stop_reason = str(LostCommunication(f"lost communication: {exc}"))
+        result.exit_code = 1
+    finally:
+        with _sigint_deferred():
+            if hardware:
+                try:
+                    backend.torque_off()
+                    result.torque_off_sent = True
+                    loop.event("torque_off")
+                except Exception as exc:  # noqa: BLE001 - the bus itself may be the failure
+                    loop.event("torque_off_failed", str(exc))
+                    if result.exit_code == 0:
+                        result.exit_code = 1
+            if isinstance(backend, RealBackend):
+                result.invalid = backend.status()
+            if log is not None:
+                log.event(backend.time_s, "stop", result.stop_reason)
+                log.close()
+    return result
+
+
+# ---------------------------------------------------------------------- CLI
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="hexapod-gym rollout", description=__doc__.splitlines()[0])
+    ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
+    ap.add_argument("--policy", default="classical",
+                    help="classical | uncompensated | path of a trained model")
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--command", type=float, default=0.0, metavar="VX",
+                    help="forward velocity command [m/s] (0: stand)")
+    ap.add_argument("--params", choices=("standing", "walking"), default=None,
+                    help="controller parameter set (default: walking if --command != 0)")
+    ap.add_argument("--config", default=None, help="robot YAML config (default: shipped example)")
+    ap.add_argument("--log", default=None, metavar="OUT.mcap", help="write an MCAP log")
+    ap.add_argument("--dry-run", action="store_true", help="read sensors only: no torque, no goals")
+    ap.add_argument("--lockstep", action="store_true",
+                    help="emulated: advance the simulator per tick instead of in real time")
+    ap.add_argument("--no-stand-up", action="store_true")
+    ap.add_argument("--no-sit-down", action="store_true")
+    ap.add_argument("--seed", type=int, default=0, help="simulator seed (sim, emulated)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    params = args.params or ("walking" if args.command != 0.0 else "standing")
+    if not (args.seconds >= 0 and math.isfinite(args.seconds)):
+        print("error: --seconds must be >= 0", file=sys.stderr)
+        return 2
+    try:
+        config = load_config(args.config) if (args.backend != "sim" or args.config) else None
+        period = config.control_period_s if config else 0.01
+        policy = None if args.dry_run else load_policy(args.policy, params, period)
+    except (ConfigError, PolicyLoadError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    rig = None
+    backend: ServoBackend | None = None
+    try:
+        if args.backend == "sim":
+            from dataclasses import replace
+
+            from hexapod_gym.backends.sim import SimBackend, SimConfig
+
+            sc = SimConfig(control_period_s=period)
+            if params == "walking":
+                sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+            backend = SimBackend(sc, seed=args.seed)
+        elif args.backend == "emulated":
+            from dataclasses import replace
+
+            from hexapod_gym.backends.sim import SimConfig
+            from hexapod_gym.real.hil import HilRig
+
+            sc = SimConfig()
+            if params == "walking":
+                sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+            rig = HilRig(config, sim_config=sc, seed=args.seed,
+                         mode="lockstep" if args.lockstep else "realtime")
+            backend = rig.make_backend()
+        else:
+            backend = RealBackend(config)
+    except DEVICE_ERRORS + (ConfigError,) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        if rig is not None:
+            rig.close()
+        return 2
+    log = McapLogger(args.log) if args.log else None
+    if log is not None:
+        log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
+                 seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
+                 config=str(config.source) if config else None)
+    try:
+        res = run_rollout(backend, policy, seconds=args.seconds, command=(args.command, 0.0, 0.0),
+                          log=log, dry_run=args.dry_run, stand_up=not args.no_stand_up,
+                          sit_down=not args.no_sit_down)
+    finally:
+        backend.close()
+        if rig is not None:
+            rig.close()
+    s = res.loop_summary()
+    print(f"{args.backend} / {'dry run' if args.dry_run else args.policy}: {res.stop_reason}; "
+          f"{res.ticks} ticks" + (f", {s['rate_hz']:.1f} Hz (dt p99 {s['dt_p99_ms']:.2f} ms)"
+                                  if "rate_hz" in s else ""))
+    if res.invalid:
+        print(f"invalid readings: {res.invalid.get('invalid')}, bus: {res.invalid.get('bus')}")
+    if args.log:
+        print(f"log: {args.log}")
+    return res.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
