@@ -1,0 +1,23 @@
+"""hexapod_gym: the PhantomX MK-II hexapod in PyBullet as a Gymnasium environment.
+
+Importing the package registers ``PhantomXPosture-v0`` with Gymnasium by entry-point string, so
+``import hexapod_gym`` stays light (no PyBullet); ``gym.make("PhantomXPosture-v0", **kwargs)``
+imports :mod:`hexapod_gym.envs.phantomx_posture` on first use.
+"""
+
+from gymnasium.envs.registration import register as _register
+from gymnasium.envs.registration import registry as _registry
+
+#: Registered environment id.
+ENV_ID = "PhantomXPosture-v0"
+#: 20 s at the 10 ms control period: the headline walking run (tasks.task_spec("walk")).
+MAX_EPISODE_STEPS = 2000
+
+if ENV_ID not in _registry:
+    _register(
+        id=ENV_ID,
+        entry_point="hexapod_gym.envs.phantomx_posture:PhantomXPostureEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
+    )
+
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS"]

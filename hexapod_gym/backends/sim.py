@@ -77,6 +77,14 @@ class SimConfig:
     initial_yaw_rad: float = 0.0
     #: Open a PyBullet GUI window instead of DIRECT.
     gui: bool = False
+    #: Scale of the links' masses and inertias (domain randomisation; 1.0 = the URDF). A float
+    #: scales every link; a tuple gives one factor per PyBullet link, the body first, then links
+    #: 0..23 (``<leg>_coxa, _femur, _tibia, _foot`` for RR..LF). The inertia is scaled with the
+    #: mass (a uniformly denser link; it includes the servo armature folded into the links).
+    link_mass_scale: float | tuple[float, ...] = 1.0
+    #: Extra mass rigidly fixed at the body's centre of mass [kg] (a point mass: the body's
+    #: inertia is unchanged). Domain randomisation; 0 = none.
+    payload_kg: float = 0.0
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s * self.physics_hz
@@ -89,6 +97,11 @@ class SimConfig:
             raise ValueError("sensor rates must be positive")
         if self.command_latency_steps < 0:
             raise ValueError("command_latency_steps must be >= 0")
+        scales = np.atleast_1d(np.asarray(self.link_mass_scale, dtype=float))
+        if scales.ndim != 1 or not np.all(np.isfinite(scales)) or np.any(scales <= 0):
+            raise ValueError(f"link_mass_scale must be positive and finite, got {self.link_mass_scale}")
+        if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
+            raise ValueError(f"payload_kg must be finite and >= 0, got {self.payload_kg}")
 
     def noiseless(self) -> SimConfig:
         """The same configuration with all sensor noise and bias switched off."""
@@ -116,24 +129,66 @@ class SimBackend(ServoBackend):
     ) -> None:
         self.config = config or SimConfig()
         self.terrain = terrain or FlatTerrain()
-        self.control_period_s = self.config.control_period_s
-        self._dt = 1.0 / self.config.physics_hz
-        self._substeps = round(self.config.control_period_s * self.config.physics_hz)
-        self._pp_every = max(1, round(self.config.physics_hz / self.config.present_position_hz))
-        self._imu_every = max(1, round(self.config.physics_hz / self.config.imu.rate_hz))
+        self._derive_from_config()
         self._client = p.connect(p.GUI if self.config.gui else p.DIRECT)
         if self._client < 0:
             raise RuntimeError("could not connect to PyBullet")
         self._closed = False
-        self._daq = FootForceDAQ(self.config.foot_force, self._dt)
-        self._imu_model = ImuModel(self.config.imu)
+        self._energy_j = 0.0
         self._sign = g.servo_side_sign()
         self._offset = g.servo_offsets_rad()
         self._rng = np.random.default_rng(seed)
         self.robot_id = -1
         self.reset(seed)
 
+    def _derive_from_config(self) -> None:
+        """Rates, step counts and sensor models that follow from ``self.config``."""
+        cfg = self.config
+        self.control_period_s = cfg.control_period_s
+        self._dt = 1.0 / cfg.physics_hz
+        self._substeps = round(cfg.control_period_s * cfg.physics_hz)
+        self._pp_every = max(1, round(cfg.physics_hz / cfg.present_position_hz))
+        self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
+        self._daq = FootForceDAQ(cfg.foot_force, self._dt)
+        self._imu_model = ImuModel(cfg.imu)
+
+    def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
+        """Replace the configuration and/or the terrain; both take effect at the next reset().
+
+        Used between episodes for domain randomisation (masses, friction, actuator registers,
+        sensor noise and bias, latency, terrain). The PyBullet connection is kept, so ``gui``
+        cannot change. Nothing is drawn from the random generator here.
+        """
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        if config is not None:
+            if config.gui != self.config.gui:
+                raise ValueError("gui cannot change on a live backend (it owns its connection)")
+            self.config = config
+            self._derive_from_config()
+        if terrain is not None:
+            self.terrain = terrain
+
     # ------------------------------------------------------------------ world
+    def _apply_mass_overrides(self) -> None:
+        """SimConfig.link_mass_scale and payload_kg (a no-op with the defaults)."""
+        cfg, c, rid = self.config, self._client, self.robot_id
+        n_links = p.getNumJoints(rid, physicsClientId=c) + 1
+        scale = np.asarray(cfg.link_mass_scale, dtype=float)
+        scales = np.full(n_links, float(scale)) if scale.ndim == 0 else scale
+        if scales.shape != (n_links,):
+            raise ValueError(
+                f"link_mass_scale needs 1 or {n_links} factors (body + links), got {scales.shape[0]}"
+            )
+        if cfg.payload_kg == 0.0 and np.all(scales == 1.0):
+            return
+        for link, scale in zip(range(-1, n_links - 1), scales):
+            info = p.getDynamicsInfo(rid, link, physicsClientId=c)
+            mass = info[0] * scale + (cfg.payload_kg if link == -1 else 0.0)
+            inertia = [float(i) * scale for i in info[2]]
+            p.changeDynamics(rid, link, mass=float(mass), localInertiaDiagonal=inertia,
+                             physicsClientId=c)
+
     def _build_world(self) -> None:
         c = self._client
         p.resetSimulation(physicsClientId=c)
@@ -161,6 +216,7 @@ class SimBackend(ServoBackend):
         self._foot_of_link = {link: leg for leg, link in enumerate(self._foot_ids)}
         for link in self._foot_ids:
             p.changeDynamics(rid, link, lateralFriction=self.config.foot_friction, physicsClientId=c)
+        self._apply_mass_overrides()
         # Replace the default velocity motors by the gear train's Coulomb friction, applied as an
         # implicit velocity constraint (target 0, bounded force): it holds a joint still under
         # small torques without the chatter of an explicit sign(omega) term.
@@ -230,6 +286,7 @@ class SimBackend(ServoBackend):
         for link in self._foot_ids:
             p.changeDynamics(rid, link, lateralFriction=cfg.foot_friction, physicsClientId=c)
         assert self._step_count == 0
+        self._energy_j = 0.0
         self._sample_sensors(force_all=True)
 
     # ------------------------------------------------------------------ physics
@@ -241,9 +298,9 @@ class SimBackend(ServoBackend):
         self._q, self._qd = q, qd
         ticks = g.CENTER_TICK + self._sign * (q - self._offset) * g.TICKS_PER_RAD
         self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt, cfg.actuator)
-        tau_ticks = ax12.servo_torque_nm(
-            self._setpoint, np.rint(ticks), self._sign * qd, cfg.actuator
-        )
+        speed_ticks = self._sign * qd
+        tau_ticks = ax12.servo_torque_nm(self._setpoint, np.rint(ticks), speed_ticks, cfg.actuator)
+        self._energy_j += self._dt * float(np.abs(tau_ticks) @ np.abs(speed_ticks))
         p.setJointMotorControlArray(
             rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._sign * tau_ticks,
             physicsClientId=c,
@@ -375,6 +432,23 @@ class SimBackend(ServoBackend):
         rot = _rotations_from_xyzw(np.array([quat]))[0]
         pos = np.array(com) - rot @ self._base_com_local
         return pos, np.array([quat[3], quat[0], quat[1], quat[2]])
+
+    def true_base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear [m/s] and angular [rad/s] velocity of the body in the world frame (sim only).
+
+        The linear velocity is that of the body's centre of mass (PyBullet's base velocity).
+        """
+        lin, ang = p.getBaseVelocity(self.robot_id, physicsClientId=self._client)
+        return np.array(lin), np.array(ang)
+
+    def mechanical_energy_j(self) -> float:
+        """Motor work sum |tau * omega| dt of the 18 servos since the end of settling [J] (sim only).
+
+        tau is the AX-12A model's motor torque (the gear friction constraint is not included),
+        omega the joint speed, summed every physics step; negative work counts as spent (the
+        servo's H-bridge does not regenerate).
+        """
+        return self._energy_j
 
     def true_foot_forces_world_n(self) -> np.ndarray:
         """Unfiltered contact force on each foot, world frame (6, 3) [N] (sim only)."""

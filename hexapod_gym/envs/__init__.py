@@ -1,1 +1,31 @@
-"""hexapod_gym.envs"""
+"""hexapod_gym.envs: the Gymnasium environment ``PhantomXPosture-v0``.
+
+    import gymnasium as gym, hexapod_gym
+    env = gym.make("PhantomXPosture-v0")                # walking across the Table E.1 field
+
+See :class:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv` for the keyword arguments,
+spaces, reward terms and info keys, :mod:`~hexapod_gym.envs.tasks` for the tasks and
+:mod:`~hexapod_gym.envs.randomization` for domain randomisation.
+"""
+
+from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv, RewardWeights
+from hexapod_gym.envs.policies import ClassicalServoPolicy, ZeroResidualPolicy
+from hexapod_gym.envs.randomization import (
+    EVAL_TERRAIN_SEEDS,
+    TRAIN_TERRAIN_SEEDS,
+    DomainRandomization,
+)
+from hexapod_gym.envs.tasks import TASKS, TERRAINS, escalating_schedule
+
+__all__ = [
+    "EVAL_TERRAIN_SEEDS",
+    "TASKS",
+    "TERRAINS",
+    "TRAIN_TERRAIN_SEEDS",
+    "ClassicalServoPolicy",
+    "DomainRandomization",
+    "PhantomXPostureEnv",
+    "RewardWeights",
+    "ZeroResidualPolicy",
+    "escalating_schedule",
+]

@@ -1,0 +1,177 @@
+"""Domain randomisation of :class:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv`.
+
+Off by default; ``domain_randomization=True`` turns on the ranges below, a
+:class:`DomainRandomization` (or a dict of its fields) sets them. Each reset draws one value per
+term from the env's ``np_random`` (uniform within the range; ``None`` leaves the term at the
+configured value) and applies it through :meth:`SimBackend.reconfigure` before the world is
+rebuilt. The ranges are estimates of the spread between PhantomX units, batteries, floors and
+sensor mounts, not measured data.
+
+Numpy only: no PyBullet here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from hexapod_gym.backends.sim import SimConfig
+
+Range = tuple[float, float] | None
+
+#: Terrain seeds of the training pool that random terrains draw from when domain randomisation is
+#: on and no ``terrain_seeds`` are given: [0, 10000). Evaluate on :data:`EVAL_TERRAIN_SEEDS`.
+TRAIN_TERRAIN_SEEDS = range(10_000)
+#: Held-out terrain seeds for evaluation (never drawn by default): [10000, 10100).
+EVAL_TERRAIN_SEEDS = range(10_000, 10_100)
+
+
+@dataclass(frozen=True)
+class DomainRandomization:
+    """Ranges (low, high) of the per-episode randomisation; ``None`` switches a term off.
+
+    link_mass_scale: factor on each link's mass and inertia, drawn per link (25 links) [-].
+    payload_kg: point mass added at the body's centre of mass [kg].
+    friction_scale: factor on the foot's lateral friction; PyBullet multiplies it with the
+        ground's (0.8), so this scales the foot-ground friction coefficient [-].
+    compliance_slope_ticks: AX-12A compliance slope (registers 28/29; factory 32) [ticks].
+    torque_limit: AX-12A torque limit (register 34; factory 1023) [0..1023].
+    supply_voltage_v: battery voltage (3S LiPo, 11.1 V nominal; scales stall torque and
+        no-load speed) [V].
+    foot_force_noise_std_n, foot_force_bias_std_n: OptoForce white noise and per-episode bias
+        standard deviations [N] (the bias itself is drawn by the backend).
+    imu_orientation_noise_std_rad, imu_orientation_bias_std_rad, imu_rate_noise_std_rad_s,
+        imu_rate_bias_std_rad_s: IMU noise and per-episode bias standard deviations.
+    command_latency_steps: goal positions act this many servo periods late, an integer drawn
+        uniformly from low..high inclusive.
+    terrain_seed: draw a new random block field / rock layout per episode from the env's
+        ``terrain_seeds`` (default :data:`TRAIN_TERRAIN_SEEDS`). Fixed terrains (flat,
+        Table E.1, balance board) are not changed.
+    """
+
+    link_mass_scale: Range = (0.9, 1.1)
+    payload_kg: Range = (0.0, 0.3)
+    friction_scale: Range = (0.7, 1.3)
+    compliance_slope_ticks: Range = (24.0, 40.0)
+    torque_limit: Range = (800.0, 1023.0)
+    supply_voltage_v: Range = (10.8, 12.4)
+    foot_force_noise_std_n: Range = (0.0, 0.1)
+    foot_force_bias_std_n: Range = (0.0, 0.3)
+    imu_orientation_noise_std_rad: Range = (0.0, float(np.deg2rad(0.1)))
+    imu_orientation_bias_std_rad: Range = (0.0, float(np.deg2rad(0.5)))
+    imu_rate_noise_std_rad_s: Range = (0.0, 0.01)
+    imu_rate_bias_std_rad_s: Range = (0.0, 0.01)
+    command_latency_steps: Range = (0, 2)
+    terrain_seed: bool = True
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "terrain_seed":
+                continue
+            r = getattr(self, f.name)
+            if r is None:
+                continue
+            try:
+                lo, hi = (float(v) for v in r)
+            except (TypeError, ValueError):
+                raise ValueError(f"{f.name} must be a (low, high) pair or None, got {r!r}") from None
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                raise ValueError(f"{f.name} must satisfy low <= high, got {r!r}")
+            if lo < 0 or (f.name in ("link_mass_scale", "friction_scale", "supply_voltage_v")
+                          and lo <= 0):
+                raise ValueError(f"{f.name} must be positive, got {r!r}")
+        if self.compliance_slope_ticks is not None and not (
+                1 <= self.compliance_slope_ticks[0] and self.compliance_slope_ticks[1] <= 254):
+            raise ValueError("compliance_slope_ticks must lie in 1..254")
+        if self.torque_limit is not None and self.torque_limit[1] > 1023:
+            raise ValueError("torque_limit must lie in 0..1023")
+        if self.command_latency_steps is not None:
+            lo, hi = self.command_latency_steps
+            if lo != int(lo) or hi != int(hi):
+                raise ValueError("command_latency_steps must be whole periods")
+
+    @classmethod
+    def coerce(cls, value: bool | DomainRandomization | Mapping[str, Any] | None
+               ) -> DomainRandomization | None:
+        """None/False: off; True: the default ranges; a dict: the defaults with those fields."""
+        if value is None or value is False:
+            return None
+        if value is True:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            known = {f.name for f in fields(cls)}
+            unknown = set(value) - known
+            if unknown:
+                raise ValueError(f"unknown domain randomisation terms {sorted(unknown)}; "
+                                 f"known: {sorted(known)}")
+            return cls(**dict(value))
+        raise TypeError(f"domain_randomization must be a bool, a dict or a DomainRandomization, "
+                        f"got {type(value).__name__}")
+
+    def sample(self, rng: np.random.Generator, config: SimConfig, n_links: int = 25
+               ) -> tuple[SimConfig, dict[str, Any]]:
+        """Draw one episode's parameters; returns the randomised config and the drawn values.
+
+        The draws happen in a fixed order, one per enabled term, so a seeded ``rng`` gives the
+        same episode every time.
+        """
+        drawn: dict[str, Any] = {}
+
+        def u(name: str) -> float | None:
+            r = getattr(self, name)
+            if r is None:
+                return None
+            v = float(rng.uniform(r[0], r[1]))
+            drawn[name] = v
+            return v
+
+        cfg = config
+        if self.link_mass_scale is not None:
+            lo, hi = self.link_mass_scale
+            scales = tuple(float(s) for s in rng.uniform(lo, hi, n_links))
+            drawn["link_mass_scale"] = scales
+            base = np.asarray(cfg.link_mass_scale, dtype=float)
+            cfg = replace(cfg, link_mass_scale=tuple(float(s) for s in base * np.asarray(scales)))
+        payload = u("payload_kg")
+        if payload is not None:
+            cfg = replace(cfg, payload_kg=cfg.payload_kg + payload)
+        fr = u("friction_scale")
+        if fr is not None:
+            cfg = replace(cfg, foot_friction=cfg.foot_friction * fr)
+        act = {}
+        for name in ("compliance_slope_ticks", "torque_limit", "supply_voltage_v"):
+            v = u(name)
+            if v is not None:
+                act[name] = v
+        if act:
+            cfg = replace(cfg, actuator=replace(cfg.actuator, **act))
+        ff = {}
+        for name, key in (("foot_force_noise_std_n", "noise_std_n"),
+                          ("foot_force_bias_std_n", "bias_std_n")):
+            v = u(name)
+            if v is not None:
+                ff[key] = v
+        if ff:
+            cfg = replace(cfg, foot_force=replace(cfg.foot_force, **ff))
+        imu = {}
+        for name, key in (("imu_orientation_noise_std_rad", "orientation_noise_std_rad"),
+                          ("imu_orientation_bias_std_rad", "orientation_bias_std_rad"),
+                          ("imu_rate_noise_std_rad_s", "rate_noise_std_rad_s"),
+                          ("imu_rate_bias_std_rad_s", "rate_bias_std_rad_s")):
+            v = u(name)
+            if v is not None:
+                imu[key] = v
+        if imu:
+            cfg = replace(cfg, imu=replace(cfg.imu, **imu))
+        if self.command_latency_steps is not None:
+            lo, hi = (int(v) for v in self.command_latency_steps)
+            lat = int(rng.integers(lo, hi + 1))
+            drawn["command_latency_steps"] = lat
+            cfg = replace(cfg, command_latency_steps=lat)
+        return cfg, drawn

@@ -1,0 +1,406 @@
+"""PhantomXPosture-v0: registration, API checks, determinism, the classical-controller identities,
+bad actions, rendering, termination and metrics."""
+
+import math
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hexapod_gym
+from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.control.posture import PostureEstimator
+from hexapod_gym.control.posture_controller import PostureController
+from hexapod_gym.envs import PhantomXPostureEnv
+from hexapod_gym.envs.tasks import TASKS
+from hexapod_gym.robot import geometry as g
+
+ENV_ID = hexapod_gym.ENV_ID
+#: Short settle and episodes keep the API checks fast (the physics is the same).
+FAST = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.05}
+
+
+def make(**kwargs):
+    return gym.make(ENV_ID, **kwargs)
+
+
+def test_import_registers_the_env_without_pybullet():
+    code = (
+        "import sys, hexapod_gym, gymnasium\n"
+        "assert 'PhantomXPosture-v0' in gymnasium.registry\n"
+        "spec = gymnasium.spec('PhantomXPosture-v0')\n"
+        "assert spec.max_episode_steps == 2000, spec\n"
+        "assert isinstance(spec.entry_point, str)\n"
+        "bad = [m for m in sys.modules if m.split('.')[0] == 'pybullet']\n"
+        "assert not bad, bad\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_defaults_are_the_headline_experiment():
+    env = make()
+    u = env.unwrapped
+    assert isinstance(u, PhantomXPostureEnv)
+    assert (u.task, u.terrain_name, u.control_mode, u.controller_mode) == (
+        "walk", "table_e1", "residual", "compensated")
+    assert u.controller_params.mode == "walking"
+    assert u.command == GaitCommand(0.082, 0.0, 0.0)
+    assert u.start_xy_m == (-0.7, 0.0)
+    assert u.episode_steps == 2000 == env.spec.max_episode_steps
+    assert u.sim_config.initial_body_height_gait_m == pytest.approx(0.072)
+    assert env.action_space.shape == (6,) and env.action_space.dtype == np.float32
+    assert env.observation_space.shape == (82,) and env.observation_space.dtype == np.float32
+    assert u.domain_randomization is None
+    sl = u.observation_slices
+    assert sl["present_ticks"] == slice(0, 18) and sl["leg_swing"].stop == 82
+    obs, info = env.reset(seed=0)
+    assert obs in env.observation_space
+    assert info["domain_randomization"] == {} and info["backend_seed"] == 0
+    env.close()
+
+
+@pytest.mark.parametrize("mode", ["residual", "servo"])
+@pytest.mark.parametrize("task", TASKS)
+def test_check_env_gymnasium_and_sb3(task, mode):
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = make(task=task, control_mode=mode, **FAST)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", category=UserWarning)  # no checker warnings either
+        gym_check(env.unwrapped, skip_render_check=True)
+        sb3_check(env.unwrapped, warn=True, skip_render_check=True)
+    env.close()
+
+
+def test_servo_and_privileged_spaces():
+    env = make(control_mode="servo", privileged_observations=True, **FAST)
+    assert env.action_space.shape == (18,)
+    assert env.observation_space.shape == (61 + 11,)
+    obs, _ = env.reset(seed=1)
+    u = env.unwrapped
+    pos = obs[u.observation_slices["base_position"]]
+    assert pos[0] == pytest.approx(-0.7, abs=0.01)
+    env.close()
+
+
+def rollout(env, seed, steps, actions=None):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for k in range(steps):
+        a = np.zeros(env.action_space.shape) if actions is None else actions[k]
+        obs, r, term, trunc, _ = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return np.array(out), np.array(rewards)
+
+
+def test_same_seed_same_trajectory_and_different_seeds_differ():
+    env = make(episode_seconds=1.0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (60, 6))
+    o1, r1 = rollout(env, 7, 60, actions)
+    o2, r2 = rollout(env, 7, 60, actions)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+    o3, _ = rollout(env, 8, 60, actions)
+    assert not np.array_equal(o1, o3)  # sensor noise differs
+    # An unseeded reset after a seeded one continues the seeded stream deterministically.
+    env.reset(seed=7)
+    a = env.reset()[0]
+    env.reset(seed=7)
+    b = env.reset()[0]
+    assert np.array_equal(a, b)
+    env.close()
+
+
+def direct_run(env, seed, steps, schedule=()):
+    """PostureController on a fresh SimBackend with the env's configuration and seed."""
+    u = env.unwrapped
+    backend = SimBackend(u.sim_config, terrain=u.terrain, seed=seed)
+    ctrl = PostureController(u.controller_params, u.controller_mode, backend.control_period_s)
+    sched = list(schedule)
+    log = []
+    for k in range(steps):
+        while sched and k * backend.control_period_s >= sched[0][0] - 1e-9:
+            ctrl.set_setpoints(*sched.pop(0)[1:])
+        goal = ctrl.step(backend.read_present_ticks(), backend.read_imu(),
+                         backend.read_foot_forces_n(), u.command)
+        backend.write_goal_ticks(goal)
+        backend.step()
+        log.append(snapshot(backend, goal))
+    backend.close()
+    return log
+
+
+def snapshot(backend, goal):
+    pos, quat = backend.true_base_pose()
+    return np.concatenate([goal, backend.read_present_ticks(), backend.read_imu().quaternion_wxyz,
+                           backend.read_foot_forces_n().ravel(), pos, quat,
+                           backend.true_joint_angles_rad()])
+
+
+def env_run(env, seed, steps, policy=None):
+    obs, _ = env.reset(seed=seed)
+    u = env.unwrapped
+    log, obs_log, infos = [], [obs], []
+    for _ in range(steps):
+        a = np.zeros(env.action_space.shape, np.float32) if policy is None else policy(obs)
+        obs, _, term, trunc, info = env.step(a)
+        goal = (u.controller.diagnostics.goal_ticks if u.controller is not None
+                else u.action_to_ticks(a))
+        log.append(snapshot(u.backend, goal))
+        obs_log.append(obs)
+        infos.append(info)
+        assert not (term or trunc)
+    return log, obs_log, infos
+
+
+@pytest.mark.parametrize("kwargs", [
+    {},  # the headline walk across Table E.1
+    {"task": "height_step", "setpoint_schedule": [(0.1, 0.133, 0.0, 0.0), (0.5, 0.113, 0, 0)]},
+    {"controller_mode": "uncompensated", "terrain": "random_blocks", "terrain_seed": 3},
+])
+def test_zero_residual_equals_the_direct_controller_bit_for_bit(kwargs):
+    steps = 120
+    env = make(**kwargs)
+    log, _, _ = env_run(env, 11, steps)
+    schedule = env.unwrapped.setpoint_schedule
+    ref = direct_run(env, 11, steps, schedule)
+    for k, (a, b) in enumerate(zip(log, ref)):
+        assert np.array_equal(a, b), f"step {k} differs"
+    env.close()
+
+
+def common_obs(env, obs):
+    sl = env.unwrapped.observation_slices
+    return np.concatenate([obs[s] for name, s in sl.items() if name in (
+        "present_ticks", "imu_quaternion", "imu_roll_pitch", "imu_angular_rate", "foot_forces",
+        "command", "setpoints", "height_estimate", "gait_phase", "gait_swing")])
+
+
+@pytest.mark.parametrize("kwargs", [
+    {},
+    {"task": "roll_step", "setpoint_schedule": [(0.2, 0.123, 0.06, 0.0)]},
+])
+def test_servo_classical_policy_equals_zero_residual(kwargs):
+    steps = 120
+    res = make(**kwargs)
+    servo = make(control_mode="servo", **kwargs)
+    policy = servo.unwrapped.classical_policy()
+    log_r, obs_r, info_r = env_run(res, 4, steps)
+    log_s, obs_s, info_s = env_run(servo, 4, steps, policy)
+    for k in range(steps):
+        assert np.array_equal(log_r[k], log_s[k]), f"trajectory differs at step {k}"
+        assert np.array_equal(common_obs(res, obs_r[k + 1]), common_obs(servo, obs_s[k + 1]))
+        for term in ("reward_progress", "reward_posture", "reward_height", "reward_energy"):
+            assert info_r[k][term] == info_s[k][term]
+    # Second episode: the policy resets its controller with the env.
+    log_r2, _, _ = env_run(res, 5, 20)
+    log_s2, _, _ = env_run(servo, 5, 20, policy)
+    assert all(np.array_equal(a, b) for a, b in zip(log_r2, log_s2))
+    res.close()
+    servo.close()
+
+
+def test_classical_policy_misuse_raises():
+    env = make(control_mode="servo", **FAST)
+    policy = env.unwrapped.classical_policy()
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match="latest observation"):
+        policy(obs + 1.0)
+    a = policy(obs)
+    with pytest.raises(RuntimeError, match="once per env step"):
+        policy(obs)
+    env.step(a)
+    residual = make(**FAST)
+    assert np.array_equal(residual.unwrapped.classical_policy()(obs), np.zeros(6, np.float32))
+    env.close()
+    residual.close()
+
+
+def test_servo_action_round_trips_every_tick():
+    ticks = np.arange(1024)
+    a = PhantomXPostureEnv.ticks_to_action(ticks)
+    assert a.dtype == np.float32 and a.min() == -1.0 and a.max() == 1.0
+    assert np.array_equal(PhantomXPostureEnv.action_to_ticks(a), ticks)
+
+
+@pytest.mark.parametrize("mode,good", [("residual", 6), ("servo", 18)])
+def test_bad_actions_raise_clear_errors(mode, good):
+    env = make(control_mode=mode, **FAST)
+    env.reset(seed=0)
+    u = env.unwrapped
+    with pytest.raises(ValueError, match="shape"):
+        u.step(np.zeros(good - 1))
+    with pytest.raises(ValueError, match="shape"):
+        u.step(np.zeros((1, good)))
+    bad = np.zeros(good)
+    bad[2] = np.nan
+    with pytest.raises(ValueError, match="NaN or inf"):
+        u.step(bad)
+    bad[2] = np.inf
+    with pytest.raises(ValueError, match="NaN or inf"):
+        u.step(bad)
+    with pytest.raises(ValueError, match="numeric"):
+        u.step(["a"] * good)
+    obs, *_ = u.step(np.full(good, 3.0) if mode == "residual" else np.zeros(good))  # clipped
+    assert obs in env.observation_space
+    env.close()
+
+
+def test_step_before_reset_close_twice_and_step_after_close():
+    env = PhantomXPostureEnv(**FAST)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(6))
+    env.close()  # before any reset: nothing to release
+    env.close()
+    env = make(**FAST)
+    env.reset(seed=0)
+    env.close()
+    env.close()
+    with pytest.raises(RuntimeError):
+        env.unwrapped.reset(seed=0)
+
+
+def test_rgb_array_render_headless():
+    env = make(render_mode="rgb_array", render_width=96, render_height=64, **FAST)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (64, 96, 3) and img.dtype == np.uint8
+    assert img.std() > 5  # a scene, not a blank frame
+    env.step(np.zeros(6))
+    assert env.render().shape == (64, 96, 3)
+    env.close()
+    plain = PhantomXPostureEnv(**FAST)
+    plain.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert plain.render() is None
+    plain.close()
+
+
+def test_human_render_without_display_is_a_clear_error(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if sys.platform.startswith("linux"):
+        with pytest.raises(RuntimeError, match="display"):
+            PhantomXPostureEnv(render_mode="human")
+
+
+def test_bad_configuration_raises():
+    with pytest.raises(ValueError, match="task"):
+        PhantomXPostureEnv(task="swim")
+    with pytest.raises(ValueError, match="terrain"):
+        PhantomXPostureEnv(terrain="ice")
+    with pytest.raises(ValueError, match="control_mode"):
+        PhantomXPostureEnv(control_mode="torque")
+    with pytest.raises(ValueError, match="vx"):
+        PhantomXPostureEnv(command=(1.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="schedule"):
+        PhantomXPostureEnv(setpoint_schedule=[(1.0, 0.1, 0, 0), (0.5, 0.1, 0, 0)])
+    with pytest.raises(ValueError, match="episode_seconds"):
+        PhantomXPostureEnv(episode_seconds=-1)
+    with pytest.raises(ValueError, match="unknown reset options"):
+        e = PhantomXPostureEnv(**FAST)
+        e.reset(seed=0, options={"terain_seed": 1})
+
+
+def test_observation_holds_the_sensor_readings():
+    env = make(task="stand", sensor_noise=False, **FAST)
+    obs, _ = env.reset(seed=0)
+    u = env.unwrapped
+    sl = u.observation_slices
+    ticks, imu, forces = u.last_sensor_reading
+    assert np.allclose(obs[sl["present_ticks"]], ticks / 511.5 - 1, atol=1e-6)
+    assert np.allclose(obs[sl["imu_quaternion"]], imu.quaternion_wxyz, atol=1e-6)
+    assert np.allclose(obs[sl["foot_forces"]], forces.ravel(), atol=1e-5)
+    est = PostureEstimator(u.controller_params.posture).update(ticks, imu.quaternion_wxyz, forces)
+    assert obs[sl["height_estimate"]][0] == pytest.approx(est.height_m, abs=1e-6)
+    assert obs[sl["setpoints"]][0] == pytest.approx(0.123)
+    assert obs[sl["height_estimate"]][0] == pytest.approx(0.123, abs=0.005)
+    env.close()
+
+
+def test_gait_phase_observation_cycles_through_both_tripods():
+    env = make(task="walk", terrain="flat", episode_seconds=2.0)
+    obs, _ = env.reset(seed=0)
+    sl = env.unwrapped.observation_slices["gait_phase"]
+    angles, swing_sets = [], set()
+    for _ in range(199):
+        obs, *_ = env.step(np.zeros(6))
+        s, c, active = obs[sl]
+        if active:
+            angles.append(math.atan2(s, c) % (2 * math.pi))
+        sw = tuple(np.flatnonzero(obs[env.unwrapped.observation_slices["gait_swing"]] > 0.5))
+        if sw:
+            swing_sets.add(sw)
+    assert swing_sets == {g.TRIPOD_A, g.TRIPOD_B}
+    assert max(angles) > 1.5 * math.pi and min(angles) < 0.5 * math.pi  # full cycle covered
+    env.close()
+
+
+def test_fall_terminates_with_the_fall_penalty():
+    # Servo mode, every servo at its centre tick: the legs fold and the body hits the ground.
+    env = make(control_mode="servo", task="stand", episode_seconds=3.0)
+    env.reset(seed=0)
+    for _ in range(300):
+        _, _, term, trunc, info = env.step(np.zeros(18))
+        if term or trunc:
+            break
+    assert term and not trunc and info["fell"]
+    assert info["reward_fall"] == -env.unwrapped.reward_weights.fall
+    assert info["episode_metrics"]["fell"] == 1.0
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(18))
+    env.close()
+
+
+def test_crossing_truncates_and_rewards_add_up():
+    env = make(finish_x_m=-0.62, episode_seconds=10.0)  # 8 cm of walking
+    env.reset(seed=0)
+    total_terms = 0.0
+    total = 0.0
+    for _ in range(1000):
+        _, r, term, trunc, info = env.step(np.zeros(6))
+        terms = sum(v for k, v in info.items() if k.startswith("reward_"))
+        assert r == pytest.approx(terms, abs=1e-12)
+        total += r
+        total_terms += terms
+        if term or trunc:
+            break
+    assert trunc and not term and info["crossed"]
+    m = info["episode_metrics"]
+    assert m["crossed"] and m["distance_x_m"] > 0.07
+    assert info["reward_progress"] > 0
+    # Running metrics equal the PostureTrace summary.
+    for k, v in info["metrics"].items():
+        assert v == pytest.approx(m[k], rel=1e-9, abs=1e-12), k
+    env.close()
+
+
+def test_step_test_metrics():
+    schedule = [(0.3, 0.133, 0.0, 0.0), (1.8, 0.123, 0.0, 0.0)]
+    env = make(task="height_step", setpoint_schedule=schedule, episode_seconds=3.3)
+    env.reset(seed=0)
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(6))
+        if term or trunc:
+            break
+    m = info["episode_metrics"]
+    assert len(m["step_responses"]) == 2
+    assert 0.2 < m["step_rise_time_mean_s"] < 1.5
+    assert m["step_steady_state_error_max_abs_mm"] < 5.0
+    env.close()
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_task_defaults_fit_the_registered_time_limit(task):
+    env = make(task=task)
+    assert env.unwrapped.episode_steps <= env.spec.max_episode_steps
+    env.close()
