@@ -2,6 +2,7 @@
 
     hexapod-gym stand [--seconds 3] [--seed 0] [--gui]   standing rollout on the simulator
     hexapod-gym speed [...]                              simulator speed benchmark
+    hexapod-gym env-speed [...]                          PhantomXPosture-v0 speed, layer by layer
     hexapod-gym converge [...]                           physics-rate convergence study
     hexapod-gym rollout --backend sim|emulated|real ...  policy rollout (safe on hardware), MCAP log
     hexapod-gym plot LOG.mcap [-o fig.png]               posture-vs-time figure of a rollout log
@@ -65,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     st.set_defaults(func=cmd_stand)
     sp = sub.add_parser("speed", help="simulator speed benchmark", add_help=False)
     sp.set_defaults(func=None, module="hexapod_gym.tools.speed")
+    es = sub.add_parser("env-speed", help="PhantomXPosture-v0 speed, layer by layer",
+                        add_help=False)
+    es.set_defaults(func=None, module="hexapod_gym.tools.env_speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
     ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)

@@ -20,6 +20,7 @@ Best of ``--repeats`` (the rows are interleaved in each repeat, so background lo
 alike). ``--profile`` prints a cProfile of the env row.
 
     python -m hexapod_gym.tools.env_speed [--seconds 10] [--repeats 5] [--profile]
+    hexapod-gym env-speed [...]
 """
 
 from __future__ import annotations
@@ -160,7 +161,13 @@ def env_servo_classical(steps: int) -> float:
     return steps * dt / wall
 
 
-def main(argv: list[str] | None = None) -> dict[str, float]:
+def main(argv: list[str] | None = None) -> int:
+    measure(argv)
+    return 0
+
+
+def measure(argv: list[str] | None = None) -> dict[str, float]:
+    """Run the benchmark, print the table and return the best speed of each row."""
     ap = argparse.ArgumentParser(description="PhantomXPosture-v0 speed, layer by layer")
     ap.add_argument("--seconds", type=float, default=10.0,
                     help="simulated seconds per row (the default run crosses at ~13 s)")

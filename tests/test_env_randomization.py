@@ -1,0 +1,199 @@
+"""Domain randomisation of PhantomXPosture-v0 and the SimBackend hooks it uses (reconfigure,
+link mass / payload overrides, motor energy)."""
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pybullet as p
+import pytest
+
+import hexapod_gym
+from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+from hexapod_gym.envs import EVAL_TERRAIN_SEEDS, TRAIN_TERRAIN_SEEDS, DomainRandomization
+from hexapod_gym.robot.urdf import TOTAL_MASS_KG
+from hexapod_gym.terrain.blocks import BlockField
+from hexapod_gym.tools.scripted import shuffle_goal_ticks
+
+ENV_ID = hexapod_gym.ENV_ID
+FAST = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.05}
+
+
+def total_mass(backend):
+    c, rid = backend.client_id, backend.robot_id
+    return sum(p.getDynamicsInfo(rid, i, physicsClientId=c)[0]
+               for i in range(-1, p.getNumJoints(rid, physicsClientId=c)))
+
+
+def standing_load(backend, seconds=0.5):
+    for _ in range(round(seconds / backend.control_period_s)):
+        backend.write_goal_ticks(backend.initial_goal_ticks)
+        backend.step()
+    return backend.read_foot_forces_n()[:, 2].sum()
+
+
+def test_randomisation_is_off_by_default():
+    env = gym.make(ENV_ID, **FAST)
+    u = env.unwrapped
+    assert u.domain_randomization is None
+    _, info1 = env.reset(seed=0)
+    cfg1 = u.sim_config
+    _, info2 = env.reset(seed=1)
+    assert info1["domain_randomization"] == info2["domain_randomization"] == {}
+    assert u.sim_config == cfg1 == u.base_sim_config
+    assert total_mass(u.backend) == pytest.approx(TOTAL_MASS_KG, abs=1e-6)
+    env.close()
+
+
+def test_randomisation_changes_the_physics_between_episodes():
+    env = gym.make(ENV_ID, task="stand", domain_randomization=True,
+                   sim_config=SimConfig(settle_s=0.3), episode_seconds=1.0)
+    u = env.unwrapped
+    dr = DomainRandomization()
+    masses, loads, draws = [], [], []
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        d = info["domain_randomization"]
+        draws.append(d)
+        assert set(d) == {f.name for f in dataclasses.fields(dr)} - {"terrain_seed"}
+        for name, value in d.items():
+            lo, hi = getattr(dr, name)
+            vals = value if isinstance(value, tuple) else (value,)
+            assert all(lo <= v <= hi for v in vals), name
+        cfg = u.backend.config
+        assert cfg is u.sim_config
+        assert cfg.payload_kg == d["payload_kg"]
+        assert cfg.actuator.torque_limit == d["torque_limit"]
+        assert cfg.actuator.compliance_slope_ticks == d["compliance_slope_ticks"]
+        assert cfg.foot_friction == pytest.approx(d["friction_scale"] * 1.0)
+        assert cfg.command_latency_steps == d["command_latency_steps"]
+        assert cfg.imu.orientation_bias_std_rad == d["imu_orientation_bias_std_rad"]
+        c, rid = u.backend.client_id, u.backend.robot_id
+        assert p.getDynamicsInfo(rid, 3, physicsClientId=c)[0] == pytest.approx(
+            0.01 * d["link_mass_scale"][4])  # RR foot: link 3, the 5th factor
+        m = total_mass(u.backend)
+        masses.append(m)
+        loads.append(standing_load(u.backend))
+        assert loads[-1] == pytest.approx(m * GRAVITY_M_S2, rel=0.05)  # the feet carry it
+    assert draws[0] != draws[1]
+    assert abs(masses[0] - masses[1]) > 0.01
+    assert abs(loads[0] - loads[1]) > 0.05
+    env.close()
+
+
+def test_randomised_resets_are_reproducible_from_the_seed():
+    env = gym.make(ENV_ID, domain_randomization=True, **FAST)
+    o1, i1 = env.reset(seed=42)
+    s1 = env.step(np.zeros(6))[0]
+    o2, i2 = env.reset(seed=42)
+    s2 = env.step(np.zeros(6))[0]
+    assert i1["domain_randomization"] == i2["domain_randomization"]
+    assert i1["backend_seed"] == i2["backend_seed"]
+    assert np.array_equal(o1, o2) and np.array_equal(s1, s2)
+    env.close()
+
+
+def test_partial_ranges_and_bad_ranges():
+    dr = DomainRandomization.coerce({"payload_kg": (0.5, 0.5), "link_mass_scale": None})
+    assert dr.payload_kg == (0.5, 0.5) and dr.link_mass_scale is None
+    env = gym.make(ENV_ID, task="stand", domain_randomization={
+        f.name: None for f in dataclasses.fields(DomainRandomization) if f.name != "terrain_seed"
+    } | {"payload_kg": (0.5, 0.5)}, **FAST)
+    _, info = env.reset(seed=0)
+    assert info["domain_randomization"] == {"payload_kg": 0.5}
+    assert total_mass(env.unwrapped.backend) == pytest.approx(TOTAL_MASS_KG + 0.5, abs=1e-6)
+    env.close()
+    with pytest.raises(ValueError, match="unknown"):
+        DomainRandomization.coerce({"gravity": (9, 10)})
+    with pytest.raises(ValueError, match="low <= high"):
+        DomainRandomization(payload_kg=(0.3, 0.1))
+    with pytest.raises(ValueError, match="latency|whole"):
+        DomainRandomization(command_latency_steps=(0, 1.5))
+    with pytest.raises(TypeError):
+        DomainRandomization.coerce("yes")
+
+
+def test_random_terrain_seed_per_episode_and_separate_evaluation_seeds():
+    train = gym.make(ENV_ID, terrain="random_blocks", domain_randomization=True, **FAST)
+    seeds = {train.reset(seed=s)[1]["terrain_seed"] for s in range(4)}
+    assert len(seeds) > 1 and all(s in TRAIN_TERRAIN_SEEDS for s in seeds)
+    heights = train.unwrapped.terrain.heights_cm.copy()
+    _, info = train.reset(seed=0, options={"terrain_seed": 10_005})
+    assert info["terrain_seed"] == 10_005
+    assert not np.array_equal(train.unwrapped.terrain.heights_cm, heights)
+    train.close()
+    evaluation = gym.make(ENV_ID, terrain="random_blocks", terrain_seeds=EVAL_TERRAIN_SEEDS,
+                          **FAST)
+    seeds = {evaluation.reset(seed=s)[1]["terrain_seed"] for s in range(4)}
+    assert all(s in EVAL_TERRAIN_SEEDS for s in seeds)
+    evaluation.close()
+    fixed = gym.make(ENV_ID, terrain="random_blocks", terrain_seed=7, **FAST)
+    assert {fixed.reset(seed=s)[1]["terrain_seed"] for s in range(3)} == {7}
+    fixed.close()
+    table = gym.make(ENV_ID, domain_randomization=True, **FAST)  # Table E.1 stays Table E.1
+    _, info = table.reset(seed=0)
+    assert info["terrain_seed"] is None
+    assert np.array_equal(table.unwrapped.terrain.heights_cm, BlockField.table_e1().heights_cm)
+    with pytest.raises(ValueError, match="random terrains"):
+        table.reset(options={"terrain_seed": 3})
+    table.close()
+
+
+def test_unit_mass_scales_leave_the_trajectory_unchanged():
+    def run(cfg):
+        b = SimBackend(cfg, seed=2)
+        log = []
+        for _ in range(30):
+            b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+            b.step()
+            log.append(np.concatenate([b.read_present_ticks(), b.read_foot_forces_n().ravel()]))
+        b.close()
+        return np.array(log)
+
+    assert np.array_equal(run(SimConfig()), run(SimConfig(link_mass_scale=(1.0,) * 25)))
+
+
+def test_mass_overrides_payload_and_validation():
+    b = SimBackend(SimConfig(payload_kg=0.4, link_mass_scale=1.1), seed=0)
+    assert total_mass(b) == pytest.approx(1.1 * TOTAL_MASS_KG + 0.4, abs=1e-6)
+    assert standing_load(b) == pytest.approx(total_mass(b) * GRAVITY_M_S2, rel=0.05)
+    with pytest.raises(ValueError, match="1 or 25"):
+        b.reconfigure(SimConfig(link_mass_scale=(1.0, 1.0)))
+        b.reset(0)
+    b.close()
+    with pytest.raises(ValueError, match="link_mass_scale"):
+        SimConfig(link_mass_scale=-1.0)
+    with pytest.raises(ValueError, match="payload"):
+        SimConfig(payload_kg=-0.1)
+
+
+def test_reconfigure_takes_effect_at_reset_and_keeps_the_connection():
+    b = SimBackend(SimConfig(), seed=0)
+    client = b.client_id
+    b.reconfigure(SimConfig(command_latency_steps=2, foot_friction=0.5),
+                  terrain=BlockField.table_e1())
+    b.reset(0)
+    assert b.client_id == client and b.config.command_latency_steps == 2
+    c, rid = b.client_id, b.robot_id
+    assert p.getDynamicsInfo(rid, b._foot_ids[0], physicsClientId=c)[1] == pytest.approx(0.5)
+    assert isinstance(b.terrain, BlockField)
+    with pytest.raises(ValueError, match="gui"):
+        b.reconfigure(SimConfig(gui=True))
+    b.close()
+    with pytest.raises(RuntimeError):
+        b.reconfigure(SimConfig())
+
+
+def test_motor_energy_accumulates_from_zero():
+    b = SimBackend(SimConfig(), seed=0)
+    assert b.mechanical_energy_j() == 0.0
+    for _ in range(50):
+        b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+        b.step()
+    e = b.mechanical_energy_j()
+    assert 0.0 < e < 50 * 0.01 * 18 * 1.4 * 6.0  # below 18 servos at stall torque and full speed
+    b.reset(0)
+    assert b.mechanical_energy_j() == 0.0
+    lin, ang = b.true_base_velocity()
+    assert lin.shape == ang.shape == (3,)
+    b.close()
