@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from hexapod_gym.scenarios import plan_runs, run_scenario, scenario_names
+from hexapod_gym.scenarios import get_spec, plan_runs, run_scenario, scenario_names
 from hexapod_gym.scenarios import runner as runner_mod
 from hexapod_gym.scenarios.__main__ import main as cli_main
 from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
@@ -150,6 +150,8 @@ def test_bad_names_and_options_raise_before_simulating(no_sim):
         run_scenario("rocks", seed=1.5)
     with pytest.raises(ValueError, match="may not be None"):
         run_scenario("rocks", duration_s=None)
+    with pytest.raises(ValueError, match="control_period_s.*multiple of 0.002"):
+        run_scenario("rocks", control_period_s=0.003)
     with pytest.raises(ValueError, match="start_dy_m"):
         plan_runs("walk_blocks", "both", 0, {"start_dy_m": "0.4"})
     with pytest.raises(ValueError, match="mode"):
@@ -167,14 +169,17 @@ def test_bad_names_and_options_raise_before_simulating(no_sim):
 def test_variants_and_string_options(no_sim):
     assert scenario_names()[:3] == ["height_step", "roll_step", "pitch_step"]
     runs = plan_runs("walk_blocks", "both", 0)
-    assert len(runs) == 6  # three start positions x two modes (§7.3.2: three runs each)
+    assert len(runs) == 8  # four start positions x two modes (§7.3.2: three runs each)
     starts = {(r.options["start_dx_m"], r.options["start_dy_m"]) for r in runs}
-    assert len(starts) == 3 and (0.0, 0.0) in starts
+    assert len(starts) == 4 and (0.0, 0.0) in starts
     assert [r.mode for r in runs[:2]] == ["compensated", "uncompensated"]
     # a user option overriding the variant's collapses the variants
     assert len(plan_runs("walk_blocks", "compensated", 0, {"start_dx_m": "0.05",
                                                             "start_dy_m": "0"})) == 1
     assert len(plan_runs("rocks", "uncompensated", 4)) == 3
+    spec = get_spec("rocks")
+    opts = spec.resolve({"control_period_s": 0.004})
+    assert runner_mod.variant_label(spec, opts, 2) == "rocks2_loop4ms"
     assert {r.options["rock_seed"] for r in plan_runs("rocks", "compensated", 4)} == {4, 5, 6}
 
 

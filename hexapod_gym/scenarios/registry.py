@@ -57,8 +57,15 @@ FULL_SPEED_M_S = params_for("walking").gait.full_speed_m_s
 #: 0.220 m ahead of {B} (Appendix C walking stance) plus a swing amplitude (~0.043 m at full
 #: speed) and a few cm, so that the standing robot has no foot on the field.
 APPROACH_M = 0.29
-#: Default start offsets on the block field [m] (dx further back, dy lateral), one per run.
-BLOCK_STARTS_M: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.025, 0.075), (0.05, -0.075))
+#: Default start offsets on the block field [m] (dx further back, dy lateral), one run each:
+#: §7.3.2 "the robot was made to start walking from a different position in each run" (three
+#: runs there; a fourth here so that the criterion still has three if one run leaves the
+#: platform). x offsets 0 / 2.5 / 5 / 3.75 cm sample the 7.5 cm block pitch (Appendix E-2).
+BLOCK_STARTS_M: tuple[tuple[float, float], ...] = (
+    (0.0, 0.0), (0.025, 0.075), (0.05, -0.075), (0.0375, 0.0))
+#: The backend's physics rate [Hz] and the default servo-loop period [s] (SimConfig).
+PHYSICS_HZ = SimConfig().physics_hz
+DEFAULT_CONTROL_PERIOD_S = SimConfig().control_period_s
 
 
 @dataclass
@@ -108,9 +115,19 @@ class ScenarioSpec:
 
 
 # ------------------------------------------------------------------ options
+def _valid_period(v: float) -> bool:
+    n = v * PHYSICS_HZ
+    return 0 < v <= 0.05 and abs(n - round(n)) < 1e-6
+
+
 def _common() -> dict[str, Option]:
     return {
         "noiseless": Option(False, bool, "switch off IMU and foot-force noise and bias"),
+        "control_period_s": Option(
+            DEFAULT_CONTROL_PERIOD_S, float,
+            "servo-loop period of controller and backend [s] (the dissertation's loop ran at "
+            "up to 500 Hz, §6.1.4.2)", _valid_period,
+            f"a multiple of {1 / PHYSICS_HZ:g} s up to 0.05 s"),
         "max_duration_s": Option(None, float, "cut the run after this many seconds [s]",
                                  positive, "> 0", allow_none=True),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
@@ -180,7 +197,7 @@ def _block_options() -> dict[str, Option]:
 
 # ------------------------------------------------------------------ builders
 def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
-    cfg = SimConfig(**kw)
+    cfg = SimConfig(control_period_s=opts["control_period_s"], **kw)
     return cfg.noiseless() if opts["noiseless"] else cfg
 
 

@@ -22,8 +22,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
-from hexapod_gym.scenarios.registry import SCENARIOS, get_spec
+from hexapod_gym.scenarios.dissertation import comparison_rows, loop_rate_rows, rows_markdown
+from hexapod_gym.scenarios.registry import DEFAULT_CONTROL_PERIOD_S, SCENARIOS, get_spec
 from hexapod_gym.scenarios.runner import MAX_JOBS, RunRequest, plan_runs, run_many
 
 #: Options of the quick report, per scenario (merged over the variants' own).
@@ -41,6 +41,13 @@ QUICK_OPTIONS: dict[str, dict[str, Any]] = {
 }
 #: Variants kept by the quick report (None = all).
 QUICK_VARIANTS: dict[str, int | None] = {"rocks": 1, "walk_random_blocks": 1}
+#: Servo-loop sensitivity runs (§6.1.4.2: the standing loop ran at up to 500 Hz, the default
+#: here is 100 Hz): scenario, extra options, modes.
+LOOP_PERIOD_S = 0.004
+LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
+    ("rocks", {"control_period_s": LOOP_PERIOD_S}, "both"),
+    ("height_step", {"control_period_s": LOOP_PERIOD_S}, "compensated"),
+)
 
 
 def report_requests(seed: int = 0, quick: bool = False,
@@ -54,6 +61,13 @@ def report_requests(seed: int = 0, quick: bool = False,
         if keep is not None:
             runs = runs[: 2 * keep]
         reqs += runs
+    for name, extra, modes in LOOP_RUNS:
+        if names and name not in names:
+            continue
+        opts = {**(QUICK_OPTIONS.get(name, {}) if quick else {}), **extra}
+        if name == "rocks":
+            opts["rock_seed"] = seed
+        reqs += plan_runs(name, modes, seed, opts, all_variants=False)
     order = list(SCENARIOS)
     return sorted(reqs, key=lambda r: (_expected_s(r), -order.index(r.name)), reverse=True)
 
@@ -98,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     results = run_many(reqs, jobs=args.jobs, progress=not args.quiet)
     wall_runs = time.perf_counter() - t0
 
-    from hexapod_gym.scenarios.output import results_markdown, write_outputs
+    from hexapod_gym.scenarios.output import fmt, markdown_table, results_markdown, write_outputs
     from hexapod_gym.scenarios.plot import plot_results
 
     files = args.out / "report_files"
@@ -114,6 +128,18 @@ def main(argv: list[str] | None = None) -> int:
         sections.append(text)
     rows = comparison_rows(results)
     table = rows_markdown(rows)
+    loop_rows = loop_rate_rows(results)
+    if loop_rows:
+        sections.insert(0, (
+            f"## Servo-loop period sensitivity ({1e3 * LOOP_PERIOD_S:g} ms instead of "
+            f"{1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms)\n\n"
+            "The dissertation's standing force loop ran in the hexapod_ros main loop, "
+            "'considerably faster than 50 Hz, in general', up to 500 Hz (§6.1.4.2); the default "
+            "servo loop here is 100 Hz. Same scenario, same seed; not part of the comparison "
+            "above.\n\n" + markdown_table(
+                ["run", "metric", f"{1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms loop",
+                 f"{1e3 * LOOP_PERIOD_S:g} ms loop"],
+                [[r.run, r.metric, fmt(r.default_loop), fmt(r.this_loop)] for r in loop_rows])))
     wall = time.perf_counter() - t0
     n_pass = sum(r.verdict == "PASS" for r in rows)
     n_fail = sum(r.verdict == "FAIL" for r in rows)

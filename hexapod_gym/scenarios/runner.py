@@ -23,7 +23,13 @@ from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.metrics import PostureTrace
 from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
-from hexapod_gym.scenarios.registry import RunPlan, ScenarioSpec, get_spec, plan
+from hexapod_gym.scenarios.registry import (
+    DEFAULT_CONTROL_PERIOD_S,
+    RunPlan,
+    ScenarioSpec,
+    get_spec,
+    plan,
+)
 from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
 from hexapod_gym.scenarios.saturation import detect_oscillation
 
@@ -34,6 +40,9 @@ MAX_JOBS = 2
 PROGRESS_EVERY_S = 10.0
 
 Progress = Callable[[str], None]
+#: |y| of {B} beyond which a walk counts as off the 1.2 m wide platform [m]: 0.6 m edge minus
+#: the middle feet's 0.242 m reach (Appendix C).
+OFF_PLATFORM_Y_M = 0.6 - 0.242
 
 
 def check_mode(mode: str) -> str:
@@ -68,6 +77,16 @@ def run_scenario(
     return _execute(spec, opts, run_plan, mode, seed, progress)
 
 
+def variant_label(spec: ScenarioSpec, opts: dict[str, Any], seed: int) -> str:
+    """The spec's variant label, with ``loop<period>ms`` appended for a non-default servo loop."""
+    label = spec.label(opts, seed)
+    period = opts["control_period_s"]
+    if abs(period - DEFAULT_CONTROL_PERIOD_S) > 1e-12:
+        label = f"{label}_" if label else ""
+        label += f"loop{1e3 * period:g}ms"
+    return label
+
+
 def _execute(
     spec: ScenarioSpec,
     opts: dict[str, Any],
@@ -76,7 +95,7 @@ def _execute(
     seed: int,
     progress: Progress | None,
 ) -> ScenarioResult:
-    label = spec.label(opts, seed)
+    label = variant_label(spec, opts, seed)
     tag = f"[{spec.name}{'/' + label if label else ''} {mode}]"
     wall0 = time.perf_counter()
     backend = SimBackend(rp.sim_config, terrain=rp.terrain, seed=seed)
@@ -209,7 +228,12 @@ def compute_metrics(
         x = sig["x_m"]
         m["x_min_m"], m["x_max_m"] = float(x.min()), float(x.max())
         m["max_abs_lateral_drift_m"] = float(np.abs(sig["y_m"] - sig["y_m"][0]).max())
-        m["yaw_drift_deg"] = float(np.degrees(sig["yaw_rad"][-1] - sig["yaw_rad"][0]))
+        yaw = np.unwrap(sig["yaw_rad"]) - sig["yaw_rad"][0]
+        m["yaw_drift_deg"] = float(np.degrees(yaw[-1]))
+        m["max_abs_yaw_deg"] = float(np.degrees(np.abs(yaw).max()))
+        # Left the platform: the middle feet (0.242 m from {B}) beyond the platform's long
+        # edges (|y| <= 0.6 m, Appendix E-2); the dissertation's operator prevented this.
+        m["off_platform"] = float(np.any(np.abs(sig["y_m"]) > OFF_PLATFORM_Y_M))
         walking = np.abs(sig["vx_cmd_m_s"]) > 0
         m["walking_time_s"] = float(np.count_nonzero(walking) * rp.sim_config.control_period_s)
     if "board_roll_rad" in sig:
