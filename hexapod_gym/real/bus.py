@@ -24,6 +24,7 @@ backend's job (:mod:`hexapod_gym.real.backend`).
 from __future__ import annotations
 
 import select
+import termios
 import threading
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -248,7 +249,7 @@ class DynamixelBus:
         self.bytes_written += len(packet)
         try:
             rx, result, _err = self._ph.txRxPacket(port, tx)
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
             # TypeError: pyserial reads None from a port closed under it.
             raise BusDisconnected(f"{self.config.port}: serial device lost ({exc})") from None
         finally:
@@ -284,7 +285,7 @@ class DynamixelBus:
         self.bytes_written += len(packet)
         try:
             result = self._ph.txPacket(port, list(packet))
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
             raise BusDisconnected(f"{self.config.port}: serial device lost ({exc})") from None
         finally:
             port.is_using = False

@@ -318,9 +318,9 @@ def _bus(r: _Reader) -> BusSection:
     adapter = r.get("adapter", "usb2ax")
     if adapter not in ("usb2ax", "generic"):
         raise ConfigError(f"{w}.adapter: 'usb2ax' or 'generic', got {adapter!r}")
-    baud = r.integer("baudrate", 1_000_000, 9600, 4_500_000)
-    if baud == 1200:
+    if r.get("baudrate") == 1200:
         raise ConfigError(f"{w}.baudrate: 1200 baud reboots the USB2AX into its bootloader")
+    baud = r.integer("baudrate", 1_000_000, 9600, 4_500_000)
     r.no_unknown({"port", "baudrate", "adapter", "timeout_ms", "servo_ids", "signs", "offsets_ticks", "settings"})
     return BusSection(
         port=r.text("port"),

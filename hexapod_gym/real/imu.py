@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import struct
+import termios
 import time
 from dataclasses import dataclass
 
@@ -348,7 +349,7 @@ class Gx3Imu:
 
         try:
             self._ser.write(data)
-        except (serial.SerialException, OSError) as exc:
+        except (serial.SerialException, OSError, termios.error) as exc:
             raise ImuDisconnected(f"IMU at {self.port}: write failed ({exc})") from None
 
     def _read_available(self) -> bytes:
@@ -357,7 +358,7 @@ class Gx3Imu:
         try:
             n = self._ser.in_waiting
             return self._ser.read(n) if n else b""
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
             raise ImuDisconnected(f"IMU at {self.port}: read failed ({exc})") from None
 
     def probe(self) -> None:

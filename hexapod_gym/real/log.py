@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import struct
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -180,7 +181,7 @@ def iter_log(path: str | Path) -> Iterator[tuple[str, dict]]:
                     channels[rec.id] = rec.topic
                 elif isinstance(rec, Message):
                     yield channels.get(rec.channel_id, "?"), json.loads(rec.data)
-        except (McapError, EOFError, ValueError, OSError):
+        except (McapError, EOFError, ValueError, OSError, struct.error):
             return  # a truncated tail (run killed mid-write): what came before is complete
 
 

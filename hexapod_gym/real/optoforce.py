@@ -21,6 +21,7 @@ sensitivities in counts/N, 398-407).
 from __future__ import annotations
 
 import struct
+import termios
 import time
 from dataclasses import dataclass
 
@@ -203,7 +204,7 @@ class OptoForceDaq:
 
         try:
             self._ser.write(data)
-        except (serial.SerialException, OSError) as exc:
+        except (serial.SerialException, OSError, termios.error) as exc:
             raise OptoForceDisconnected(f"DAQ at {self.port}: write failed ({exc})") from None
 
     def _read_available(self) -> bytes:
@@ -212,7 +213,7 @@ class OptoForceDaq:
         try:
             n = self._ser.in_waiting
             return self._ser.read(n) if n else b""
-        except (serial.SerialException, OSError, TypeError) as exc:
+        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
             raise OptoForceDisconnected(f"DAQ at {self.port}: read failed ({exc})") from None
 
     def start(self, zero_in_daq: bool = False) -> None:
