@@ -319,6 +319,7 @@ def test_backend_reads_maps_and_flags(rig_devices):
         be.torque_on()
         assert servos.wait_drained(1.0, be.bus.bytes_written) and servos.any_torque_on()
         assert servos.goal(ids[0]) == 600  # goal set to the present position before torque on
+    assert servos.wait_drained(1.0, be.bus.bytes_written)
     assert not servos.any_torque_on()  # close() switched torque off
 
 

@@ -263,7 +263,7 @@ def test_goal_guard_clamps_and_slews():
     lo, hi = s.tick_limits()
     guard.reset(np.full(18, 512))
     out, n = guard(np.full(18, 1023))
-    assert (out - 512).max() == 10 and n == 18  # 1000 ticks/s x 10 ms
+    assert (out - 512).max() == 20 and n == 18  # 2000 ticks/s x 10 ms
     for _ in range(200):
         out, _ = guard(np.full(18, 1023))
     assert (out <= hi).all() and (out == np.minimum(hi, 1023)).all()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -27,7 +28,7 @@ from hexapod_gym.real.rollout import run_rollout
 
 def _config(**safety):
     cfg = load_config()
-    s = replace(cfg.safety, sit_down_s=0.2, stand_up_s=0.2, **safety)
+    s = replace(cfg.safety, **{"sit_down_s": 0.2, "stand_up_s": 0.2, **safety})
     return replace(cfg, safety=s)
 
 
@@ -54,7 +55,10 @@ def _torque_history(rig):
 
 
 def _assert_torque_off(rig):
-    assert rig.bus_emu.wait_drained(1.0)
+    # The torque-off packets may still be in the pty when the run returns: poll (bounded).
+    t_end = time.monotonic() + 2.0
+    while rig.bus_emu.any_torque_on() and time.monotonic() < t_end:
+        time.sleep(0.005)
     assert not rig.bus_emu.any_torque_on()
     last = {}
     for sid, v in _torque_history(rig):
@@ -231,3 +235,31 @@ def test_cli(tmp_path, capsys):
     assert rollout_main(["--backend", "emulated", "--lockstep", "--seconds", "0.2", "--no-sit-down",
                          "--log", str(tmp_path / "emu.mcap")]) == 0
     assert len(read_log(tmp_path / "emu.mcap")[TICK_TOPIC]) == 20
+
+
+def test_stand_up_sequence_when_not_standing(tmp_path):
+    """With a zero following-error tolerance the rollout runs the stand-up: present -> sitting
+    pose -> standing pose, slew-limited, then control; the robot ends up standing."""
+    with HilRig(_config(max_following_error_ticks=1, stand_up_s=1.0), seed=0) as rig:
+        res, log = _run(rig, tmp_path, seconds=0.5)
+        assert res.exit_code == 0
+        ticks = log[TICK_TOPIC]
+        phases = [t["phase"] for t in ticks]
+        assert phases.count("stand_up") == 100 and phases.index("control") == 100
+        heights = [t["height_m"] for t in ticks]
+        assert min(heights[:100]) < 0.09  # it went down to the sitting pose ...
+        assert abs(heights[149] - 0.123) < 0.006  # ... and back up to h_d
+        goals = np.array([t["goal_ticks"] for t in ticks])
+        assert np.abs(np.diff(goals, axis=0)).max() <= 20  # slew limit 2000 ticks/s
+        _assert_torque_off(rig)
+
+
+def test_make_real_backend_names_missing_device(tmp_path):
+    from hexapod_gym.real.backend import make_real_backend
+    from hexapod_gym.real.bus import BusError
+    from hexapod_gym.real.config import example_config_path
+
+    cfg = tmp_path / "robot.yaml"
+    cfg.write_text(example_config_path().read_text().replace("/dev/ttyACM0", "/dev/no-usb2ax"))
+    with pytest.raises(BusError, match="/dev/no-usb2ax"):
+        make_real_backend(cfg)

@@ -108,8 +108,10 @@ class SafetySection:
 
     #: |roll| or |pitch| beyond this stops the run (torque off) [deg].
     max_tilt_deg: float = 25.0
-    #: Goal slew limit [ticks/s]; AX-12A no-load speed at 11.1 V ~ 5.7 rad/s = 1113 ticks/s.
-    slew_ticks_per_s: float = 1000.0
+    #: Goal slew limit [ticks/s]. The AX-12A's no-load speed at 11.1 V is ~5.7 rad/s = 1113
+    #: ticks/s, and the full-speed tripod gait asks for up to 15 ticks per 10 ms: 2000 ticks/s
+    #: catches jumps (a bad policy, an IK branch flip) without changing the gait.
+    slew_ticks_per_s: float = 2000.0
     #: Joint angle limits [deg] per joint, package convention (same for both sides).
     joint_limits_deg: dict[str, tuple[float, float]] = field(
         default_factory=lambda: {"coxa": (-60.0, 60.0), "femur": (-110.0, 60.0), "tibia": (-60.0, 70.0)}

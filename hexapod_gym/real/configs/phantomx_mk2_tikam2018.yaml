@@ -82,7 +82,7 @@ force:
 
 safety:
   max_tilt_deg: 25         # |roll| or |pitch| beyond this: torque off (SPEC §5 calls 30 a fall)
-  slew_ticks_per_s: 1000   # goal slew limit; AX-12A no-load ~1113 ticks/s at 11.1 V
+  slew_ticks_per_s: 2000   # goal slew limit; the full-speed gait needs 1500, AX-12A no-load ~1113
   joint_limits_deg:        # package joint convention (geometry.py), both sides alike
     coxa: [-60, 60]
     femur: [-110, 60]
