@@ -170,6 +170,7 @@ def env_run(env, seed, steps, policy=None):
 def test_zero_residual_equals_the_direct_controller_bit_for_bit(kwargs):
     steps = 120
     env = make(**kwargs)
+    env_run(env, 99, 10)  # a reused env (reconfigure + reset) equals a fresh backend too
     log, _, _ = env_run(env, 11, steps)
     schedule = env.unwrapped.setpoint_schedule
     ref = direct_run(env, 11, steps, schedule)

@@ -202,7 +202,8 @@ class PhantomXPostureEnv(gym.Env):
     control_mode: "residual" or "servo". controller_mode: "compensated" or "uncompensated".
     controller_params: a PostureParams or "standing"/"walking"; None = the task's set.
     residual_limit_m: bound of the foot z residual [m] (default 0.01).
-    sensor_noise: False gives noiseless sensors (SimConfig.noiseless()).
+    sensor_noise: False gives noiseless sensors (SimConfig.noiseless()); domain randomisation's
+        noise and bias draws replace the configured values.
     domain_randomization: False (default), True (default ranges) or a
         :class:`DomainRandomization` / dict of its fields.
     sim_config: base SimConfig (the env sets the initial pose and gui).
@@ -886,7 +887,9 @@ class PhantomXPostureEnv(gym.Env):
             before = target
         if not responses:
             return {}
-        rises = [r["rise_time_s"] for r in responses if math.isfinite(r["rise_time_s"])]
+        # A rise time of 0 means the signal already sat past 90 % (no transient to time).
+        rises = [r["rise_time_s"] for r in responses
+                 if math.isfinite(r["rise_time_s"]) and r["rise_time_s"] > 0]
         return {
             "step_responses": responses,
             f"step_steady_state_error_max_abs_{unit}": max(

@@ -26,8 +26,12 @@ hold time. Our reading: after ``rest_s`` at the nominal setpoints, the setpoint 
 * roll / pitch: +0.03, -0.03, +0.06, -0.06, ..., +0.15, -0.15, 0 rad,
 
 each held ``hold_s``; the defaults (rest 0.75 s, hold 1.75 s) make the 11 steps fill 20 s, the
-registered episode length (the measured 10-90 % rise times are 0.9 s and 0.5 s). Build longer
-holds with :func:`escalating_schedule`.
+registered episode length (the dissertation measured 10-90 % rise times of 0.9 s for height and
+0.5 s for roll/pitch). The simulated robot's height rise with the standing set is 1.2-1.7 s, so a
+1.75 s hold ends before the height has fully settled and the reported steady-state errors of
+the height task include the tail of the transient; for settled values build longer holds with
+:func:`escalating_schedule` (e.g. ``hold_s=4`` with ``episode_seconds=44.75`` and
+``max_episode_steps=4475``) or run the scenario of :mod:`hexapod_gym.scenarios`.
 
 Balance board (§6.2.3): the board follows
 :func:`~hexapod_gym.terrain.balance_board.dissertation_tilt_profile` (roll sweep, pitch sweep,

@@ -4,7 +4,8 @@ All rows but the first run the default env's scene - the Table E.1 block field, 
 parameter set, walking forward at 0.082 m/s from x = -0.7 m - for the same simulated time at
 the same physics rate (500 Hz) and control period (10 ms):
 
-* ``bare PyBullet, standing (flat)`` - the foundation benchmark of :mod:`hexapod_gym.tools.speed`;
+* ``bare PyBullet, standing (flat)`` - the foundation benchmark of :mod:`hexapod_gym.tools.speed`
+  (flat floor, standing still);
 * ``bare PyBullet, walking replay`` - ``stepSimulation`` only, the joints driven by PyBullet's
   built-in position motors through the joint angles of a recorded classical run: the physics of
   the same model doing the same motion on the same terrain, with no actuator model, sensors or
@@ -17,7 +18,8 @@ the same physics rate (500 Hz) and control period (10 ms):
 * ``env servo + classical policy`` - servo mode driven by ``env.classical_policy()``.
 
 Best of ``--repeats`` (the rows are interleaved in each repeat, so background load hits them
-alike). ``--profile`` prints a cProfile of the env row.
+alike), in wall time and in this process's CPU time (less sensitive to other jobs on a shared
+machine; the costs are compared in CPU time). ``--profile`` prints a cProfile of the env row.
 
     python -m hexapod_gym.tools.env_speed [--seconds 10] [--repeats 5] [--profile]
     hexapod-gym env-speed [...]
@@ -40,9 +42,17 @@ import hexapod_gym  # noqa: F401  (registers PhantomXPosture-v0)
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.robot.servo_map import ticks_to_radians
-from hexapod_gym.tools.speed import bare_pybullet
 
 ENV_ID = "PhantomXPosture-v0"
+
+
+def _clock() -> tuple[float, float]:
+    return time.perf_counter(), time.process_time()
+
+
+def _since(t0: tuple[float, float]) -> np.ndarray:
+    """(wall, CPU) seconds since ``t0``; speeds divide by both."""
+    return np.array([time.perf_counter() - t0[0], time.process_time() - t0[1]])
 
 
 def _pin_to_one_core() -> None:
@@ -76,60 +86,62 @@ def record_goals(scene, steps: int) -> np.ndarray:
     return np.array(goals)
 
 
-def bare_walking_replay(scene, goals: np.ndarray) -> float:
-    """stepSimulation only, PyBullet position motors following the recorded joint angles."""
+def bare_walking_replay(scene, goals: np.ndarray) -> np.ndarray:
+    """stepSimulation only, PyBullet position motors following the recorded joint angles.
+
+    Each row returns (simulated s per wall s, simulated s per CPU s of this process)."""
     cfg, terrain, _, _ = scene
     b = SimBackend(cfg.noiseless(), terrain=terrain, seed=0)
     c, rid, joints = b.client_id, b.robot_id, b._joint_ids
     targets = [ticks_to_radians(gl).tolist() for gl in goals]
     forces = [b.config.actuator.stall_torque_nm] * len(joints)
     substeps = b._substeps
-    t0 = time.perf_counter()
+    t0 = _clock()
     for q in targets:
         p.setJointMotorControlArray(rid, joints, p.POSITION_CONTROL, targetPositions=q,
                                     forces=forces, physicsClientId=c)
         for _ in range(substeps):
             p.stepSimulation(physicsClientId=c)
-    wall = time.perf_counter() - t0
+    wall = _since(t0)
     b.close()
     return len(goals) * cfg.control_period_s / wall
 
 
-def backend_replay(scene, goals: np.ndarray) -> float:
+def backend_replay(scene, goals: np.ndarray) -> np.ndarray:
     cfg, terrain, _, _ = scene
     b = SimBackend(cfg, terrain=terrain, seed=0)
-    t0 = time.perf_counter()
+    t0 = _clock()
     for goal in goals:
         b.read_present_ticks()
         b.read_imu()
         b.read_foot_forces_n()
         b.write_goal_ticks(goal)
         b.step()
-    wall = time.perf_counter() - t0
+    wall = _since(t0)
     b.close()
     return len(goals) * cfg.control_period_s / wall
 
 
-def backend_controller(scene, steps: int) -> float:
+def backend_controller(scene, steps: int) -> np.ndarray:
     cfg, terrain, params, cmd = scene
     b = SimBackend(cfg, terrain=terrain, seed=0)
     ctrl = PostureController(params, "compensated", b.control_period_s)
-    t0 = time.perf_counter()
+    t0 = _clock()
     for _ in range(steps):
         goal = ctrl.step(b.read_present_ticks(), b.read_imu(), b.read_foot_forces_n(), cmd)
         b.write_goal_ticks(goal)
         b.step()
-    wall = time.perf_counter() - t0
+    wall = _since(t0)
     b.close()
     return steps * cfg.control_period_s / wall
 
 
-def env_residual(steps: int, profile: bool = False) -> float:
+def env_residual(steps: int, profile: bool = False) -> np.ndarray:
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     prof = cProfile.Profile() if profile else None
-    t0 = time.perf_counter()
+    t0 = _clock()
     if prof:
         prof.enable()
     for _ in range(steps):
@@ -138,7 +150,7 @@ def env_residual(steps: int, profile: bool = False) -> float:
             raise RuntimeError("episode ended inside the benchmark: use fewer --seconds")
     if prof:
         prof.disable()
-    wall = time.perf_counter() - t0
+    wall = _since(t0)
     dt = env.unwrapped.control_period_s
     env.close()
     if prof:
@@ -146,16 +158,16 @@ def env_residual(steps: int, profile: bool = False) -> float:
     return steps * dt / wall
 
 
-def env_servo_classical(steps: int) -> float:
+def env_servo_classical(steps: int) -> np.ndarray:
     env = gym.make(ENV_ID, control_mode="servo")
     obs, _ = env.reset(seed=0)
     policy = env.unwrapped.classical_policy()
-    t0 = time.perf_counter()
+    t0 = _clock()
     for _ in range(steps):
         obs, _, term, trunc, _ = env.step(policy(obs))
         if term or trunc:
             raise RuntimeError("episode ended inside the benchmark: use fewer --seconds")
-    wall = time.perf_counter() - t0
+    wall = _since(t0)
     dt = env.unwrapped.control_period_s
     env.close()
     return steps * dt / wall
@@ -166,8 +178,26 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def measure(argv: list[str] | None = None) -> dict[str, float]:
-    """Run the benchmark, print the table and return the best speed of each row."""
+def bare_standing_flat(seconds: float, physics_hz: float) -> np.ndarray:
+    """The foundation row of :func:`hexapod_gym.tools.speed.bare_pybullet`, also in CPU time."""
+    from hexapod_gym.backends.sim import SimConfig
+
+    backend = SimBackend(SimConfig(physics_hz=physics_hz).noiseless(), seed=0)
+    c, rid = backend.client_id, backend.robot_id
+    p.setJointMotorControlArray(rid, backend._joint_ids, p.POSITION_CONTROL,
+                                targetPositions=backend.true_joint_angles_rad().tolist(),
+                                forces=[1.39] * 18, physicsClientId=c)
+    n = int(seconds * physics_hz)
+    t0 = _clock()
+    for _ in range(n):
+        p.stepSimulation(physicsClientId=c)
+    wall = _since(t0)
+    backend.close()
+    return seconds / wall
+
+
+def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
+    """Run the benchmark, print the table and return the best (wall, CPU) speed of each row."""
     ap = argparse.ArgumentParser(description="PhantomXPosture-v0 speed, layer by layer")
     ap.add_argument("--seconds", type=float, default=10.0,
                     help="simulated seconds per row (the default run crosses at ~13 s)")
@@ -176,15 +206,16 @@ def measure(argv: list[str] | None = None) -> dict[str, float]:
     args = ap.parse_args(argv)
     _pin_to_one_core()
     scene = _scene()
-    steps = round(args.seconds / scene[0].control_period_s)
+    dt = scene[0].control_period_s
+    steps = round(args.seconds / dt)
     goals = record_goals(scene, steps)
-    rows: dict[str, list[float]] = {k: [] for k in (
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in (
         "bare PyBullet, standing (flat)", "bare PyBullet, walking replay",
         "SimBackend, goal replay", "SimBackend + PostureController",
         "env residual, zero action", "env servo + classical policy")}
     for _ in range(args.repeats):
         vals = [
-            bare_pybullet(args.seconds, scene[0].physics_hz),
+            bare_standing_flat(args.seconds, scene[0].physics_hz),
             bare_walking_replay(scene, goals),
             backend_replay(scene, goals),
             backend_controller(scene, steps),
@@ -193,17 +224,18 @@ def measure(argv: list[str] | None = None) -> dict[str, float]:
         ]
         for k, v in zip(rows, vals):
             rows[k].append(v)
-    best = {k: max(v) for k, v in rows.items()}
+    best = {k: np.max(np.array(v), axis=0) for k, v in rows.items()}
     bare = best["bare PyBullet, walking replay"]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
           f"(pinned to one), python {platform.python_version()}, physics "
-          f"{scene[0].physics_hz:g} Hz, control {1 / scene[0].control_period_s:g} Hz, "
+          f"{scene[0].physics_hz:g} Hz, control {1 / dt:g} Hz, "
           f"best of {args.repeats} x {args.seconds:g} simulated s")
-    print("| what | sim s / wall s | us per control step | cost vs bare walking replay |")
-    print("|---|---|---|---|")
-    for name, speed in best.items():
-        us = 1e6 * scene[0].control_period_s / speed
-        print(f"| {name} | {speed:.2f} | {us:.0f} | {bare / speed:.2f}x |")
+    print("| what | sim s / wall s | sim s / CPU s | us (CPU) per control step | "
+          "cost vs bare walking replay (CPU) |")
+    print("|---|---|---|---|---|")
+    for name, (wall, cpu) in best.items():
+        print(f"| {name} | {wall:.2f} | {cpu:.2f} | {1e6 * dt / cpu:.0f} | "
+              f"{bare[1] / cpu:.2f}x |")
     if args.profile:
         env_residual(steps, profile=True)
     return best
