@@ -405,3 +405,21 @@ def test_task_defaults_fit_the_registered_time_limit(task):
     env = make(task=task)
     assert env.unwrapped.episode_steps <= env.spec.max_episode_steps
     env.close()
+
+
+def test_residual_action_moves_the_foot_z_references_within_the_bound():
+    env = make(residual_limit_m=0.005, **FAST)
+    env.reset(seed=0)
+    a = np.array([1.0, -1.0, 0.5, 0.0, 0.0, 2.0], np.float32)  # the last one is clipped to 1
+    _, _, _, _, info = env.step(a)
+    d = env.unwrapped.controller.diagnostics
+    expected = 0.005 * np.clip(a, -1, 1)
+    assert np.allclose(d.delta_z_residual_m, expected)
+    assert np.allclose(d.foot_targets_m[:, 2], d.gait_foot_positions_m[:, 2] + d.delta_z_m + expected)
+    assert info["reward_action"] == pytest.approx(-0.1 * np.mean(np.clip(a, -1, 1) ** 2))
+    keys = {"reward_" + t for t in ("progress", "posture", "height", "action", "energy", "alive",
+                                    "fall")}
+    assert keys <= set(info)
+    assert {"time_s", "roll_rad", "pitch_rad", "height_m", "setpoints", "base_position_m",
+            "feet_in_contact", "body_contacts", "energy_j", "fell", "crossed", "metrics"} <= set(info)
+    env.close()
