@@ -107,8 +107,9 @@ class PhantomXPostureEnv(gym.Env):
     period through one leg's IK, with a local, monotonic and immediate effect (lower a foot and
     that corner rises), which gives the shortest credit assignment. A force-setpoint residual
     acts only through the leg force PI (walking K_P = 2e-4 m/N: 10 N moves the foot 2 mm at
-    once, the rest by integration), is ignored in swing and switched off entirely in the
-    uncompensated mode; a VMC wrench residual has only 3 DOF, updates at 20 Hz and is reshaped
+    once, the rest by integration), is wound back by the compliance feedback in swing, is cut
+    by the [-5, 45] N setpoint limits and does nothing in the uncompensated mode; a VMC wrench
+    residual has only 3 DOF, updates at 20 Hz and is reshaped
     by the distribution's tripod/fallback cases. z corrections work on top of either controller
     mode, can place a foot on a block the gait does not know about, and are bounded in metres:
     +-1 cm is the terrain's height step (whole cm) and well inside the walking z saturation
