@@ -33,6 +33,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 from hexapod_gym.rl.hyperparams import ExperimentConfig
 from hexapod_gym.rl.provenance import write_provenance
 from hexapod_gym.rl.residual_init import zero_action_layer
+from hexapod_gym.rl.wrappers import ActionRepeat
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC}
 
@@ -43,14 +44,30 @@ def make_vec_env(
     seed: int,
     env_kwargs: dict[str, Any] | None = None,
     subprocess: bool = True,
+    action_repeat: int = 1,
 ) -> VecEnv:
     """``n_envs`` copies of ``env_id`` (processes when ``subprocess`` and n_envs > 1)."""
     import hexapod_gym  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
 
     vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if vec_cls is SubprocVecEnv else None
+    wrapper = None
+    if action_repeat > 1:
+        wrapper, wrapper_kwargs = ActionRepeat, {"repeat": action_repeat}
     return sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {},
-                            vec_env_cls=vec_cls, vec_env_kwargs=kwargs)
+                            vec_env_cls=vec_cls, vec_env_kwargs=kwargs, wrapper_class=wrapper,
+                            wrapper_kwargs=wrapper_kwargs if wrapper else None)
+
+
+class StopAfterWallTime(BaseCallback):
+    """Stop ``learn`` after ``minutes`` of wall time (the model is then saved as usual)."""
+
+    def __init__(self, minutes: float) -> None:
+        super().__init__()
+        self.deadline = time.monotonic() + 60.0 * minutes
+
+    def _on_step(self) -> bool:
+        return time.monotonic() < self.deadline
 
 
 def checkpoint_vecnormalize_path(checkpoint: Path) -> Path:
@@ -77,9 +94,11 @@ def train(
     steps = int(total_timesteps or config.n_timesteps)
     algo_cls = ALGO_CLASSES[config.algo]
 
-    env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess)
+    env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess,
+                       config.action_repeat)
     eval_kwargs = {**config.env_kwargs, **config.eval_env_kwargs}
-    eval_env = make_vec_env(config.env_id, 1, seed + 10_000, eval_kwargs, subprocess=False)
+    eval_env = make_vec_env(config.env_id, 1, seed + 10_000, eval_kwargs, subprocess=False,
+                            action_repeat=config.action_repeat)
     if resume_from is not None:
         checkpoint = Path(resume_from)
         if not checkpoint.is_file():
@@ -115,6 +134,8 @@ def train(
                      else None),
         *(callbacks or []),
     ]
+    if config.max_wall_minutes is not None:
+        cb.append(StopAfterWallTime(config.max_wall_minutes))
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=CallbackList(cb), progress_bar=progress_bar,
                 reset_num_timesteps=reset_num_timesteps, tb_log_name=config.algo)
