@@ -237,6 +237,9 @@ def test_block_field_walk_short():
         assert res.metrics["max_abs_roll_deg"] < 15 and res.metrics["max_abs_pitch_deg"] < 15
         assert res.metrics["oscillating_legs"] == 0, m
     assert r["compensated"].metrics["max_abs_roll_deg"] > 0.2  # the field is felt
+    for res in r.values():
+        assert 0 <= res.metrics["shank_load_share"] < 0.5
+        assert res.signals["feet_load_n"].shape == (len(res.trace),)
     assert np.all(r["uncompensated"].signals["delta_z_m"] == 0)
     assert np.any(r["compensated"].signals["delta_z_m"] != 0)
 

@@ -200,6 +200,9 @@ def _walk_rows(results, name: str, refs: dict[str, str], criterion: bool) -> lis
                     c, u, _verdict(None if c is None else c == 0)))
     c, u = _both(results, name, "fell", sum)
     rows.append(Row(name, "falls, all runs [-]", "0", c, u, INFO))
+    c, u = _both(results, name, "shank_load_time_frac")
+    rows.append(Row(name, "time a tibia/femur (not a foot) carries > 1 N, worst run [-]", "-",
+                    c, u, INFO, "load the foot sensors cannot see"))
     c, u = _both(results, name, "max_abs_yaw_deg")
     rows.append(Row(name, "heading drift max |yaw|, worst run [deg]", "(no yaw commanded)", c, u,
                     INFO))

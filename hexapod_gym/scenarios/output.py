@@ -34,7 +34,8 @@ KEY_METRICS: dict[str, tuple[str, ...]] = {
               "ss_max_abs_pitch_deg", "ss_est_feet_in_contact_min", "ss_feet_loaded",
               "ss_true_contact_frac_min", "board_max_abs_roll_deg", "board_max_abs_pitch_deg"),
     "walk": ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg",
-             "fraction_within_2deg", "min_feet_in_contact", "x_min_m", "x_max_m"),
+             "fraction_within_2deg", "min_feet_in_contact", "x_min_m", "x_max_m",
+             "max_abs_yaw_deg", "off_platform", "shank_load_time_frac"),
 }
 COMMON_METRICS = ("fell", "saturated_fraction_max", "max_alternations_in_window",
                   "oscillating_legs", "sim_s_per_wall_s")

@@ -23,6 +23,7 @@ from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.metrics import PostureTrace
 from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
+from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
 from hexapod_gym.scenarios.registry import (
     DEFAULT_CONTROL_PERIOD_S,
     RunPlan,
@@ -100,6 +101,7 @@ def _execute(
     wall0 = time.perf_counter()
     backend = SimBackend(rp.sim_config, terrain=rp.terrain, seed=seed)
     rec = Recorder(height_from_contact_feet=params_for(rp.params).posture.height_from_contact_feet)
+    probe = LegContactProbe(backend)
     try:
         ctrl = PostureController(rp.params, mode, backend.control_period_s)  # type: ignore[arg-type]
         dt = ctrl.control_period_s
@@ -125,10 +127,11 @@ def _execute(
             )
             diag = ctrl.diagnostics
             assert diag is not None
-            extra = None
+            feet_n, legs_n, _ = probe.loads_n()
+            extra = {"feet_load_n": feet_n, "shank_load_n": legs_n}
             if rp.board is not None:
                 br, bp = rp.board.tilt_rad()
-                extra = {"board_roll_rad": br, "board_pitch_rad": bp}
+                extra.update(board_roll_rad=br, board_pitch_rad=bp)
             rec.record(t, pos, quat, backend.true_joint_angles_rad(),
                        backend.true_foot_forces_world_n(), backend.body_contacts(), diag, cmd,
                        extra)
@@ -236,6 +239,7 @@ def compute_metrics(
         m["off_platform"] = float(np.any(np.abs(sig["y_m"]) > OFF_PLATFORM_Y_M))
         walking = np.abs(sig["vx_cmd_m_s"]) > 0
         m["walking_time_s"] = float(np.count_nonzero(walking) * rp.sim_config.control_period_s)
+    m.update(shank_metrics(sig["feet_load_n"], sig["shank_load_n"]))
     if "board_roll_rad" in sig:
         m["board_max_abs_roll_deg"] = float(np.degrees(np.abs(sig["board_roll_rad"]).max()))
         m["board_max_abs_pitch_deg"] = float(np.degrees(np.abs(sig["board_pitch_rad"]).max()))
