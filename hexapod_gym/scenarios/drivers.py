@@ -130,6 +130,8 @@ class WalkDriver:
 
 def walk_timeout_s(distance_m: float, speed_m_s: float) -> float:
     """A generous timeout for walking ``distance_m`` [m] commanded at ``speed_m_s`` [m/s]:
-    twice the commanded-speed time plus 10 s (the gait's real speed is close to the command)."""
-    return 2.0 * abs(distance_m) / max(abs(speed_m_s), 1e-6) + 10.0 if math.isfinite(
-        distance_m) else 60.0
+    twice the time at the commanded speed plus 10 s (the tripod gait covers about 1.3x the
+    commanded speed on flat ground, so only a robot that is stuck reaches it)."""
+    if not math.isfinite(distance_m):
+        return 60.0
+    return 2.0 * abs(distance_m) / max(abs(speed_m_s), 1e-6) + 10.0

@@ -101,8 +101,8 @@ def _execute(
     wall0 = time.perf_counter()
     backend = SimBackend(rp.sim_config, terrain=rp.terrain, seed=seed)
     rec = Recorder(height_from_contact_feet=params_for(rp.params).posture.height_from_contact_feet)
-    probe = LegContactProbe(backend)
     try:
+        probe = LegContactProbe(backend)
         ctrl = PostureController(rp.params, mode, backend.control_period_s)  # type: ignore[arg-type]
         dt = ctrl.control_period_s
         n_max = math.floor(rp.duration_s / dt + 1e-9)
