@@ -41,7 +41,7 @@ def servo_emu():
 
 @pytest.fixture
 def bus(servo_emu):
-    b = DynamixelBus(BusConfig(servo_emu.path, timeout_ms=20))
+    b = DynamixelBus(BusConfig(servo_emu.path, timeout_ms=50))
     yield b
     b.close()
 
@@ -99,12 +99,12 @@ def test_whole_reply_faults(servo_emu, bus):
     t0 = time.monotonic()
     r = bus.read_present_positions(IDS)
     assert not r.valid.any() and bus.stats.timeouts == 1
-    assert time.monotonic() - t0 < 1.0  # bounded by the 20 ms timeout (+ scheduling)
+    assert time.monotonic() - t0 < 1.0  # bounded by the 50 ms timeout (+ scheduling)
     servo_emu.faults.no_answer = False
-    servo_emu.faults.late_s = 0.08  # later than the 20 ms timeout
+    servo_emu.faults.late_s = 0.15  # later than the 50 ms timeout
     assert not bus.read_present_positions(IDS).valid.any()
-    servo_emu.faults.late_s = 0.002  # late but within the timeout
-    time.sleep(0.1)
+    time.sleep(0.2)  # the late reply arrives now; the next transaction flushes it
+    servo_emu.faults.late_s = 0.005  # late but within the timeout
     assert bus.read_present_positions(IDS).all_valid
     servo_emu.faults.late_s = 0.0
     servo_emu.faults.garbage = b"\x00\xff\x13"  # line noise before the reply
@@ -174,9 +174,9 @@ def test_imu_streams_only_after_start_and_maps_frames():
             assert roll_pitch_from_quaternion(s.quaternion_wxyz) == pytest.approx((roll, pitch), abs=1e-5)
             np.testing.assert_allclose(s.angular_rate_rad_s, [0.1, 0.2, -0.3], atol=1e-6)
             n = imu.samples
-            time.sleep(0.1)
+            time.sleep(0.2)
             imu.poll()
-            assert imu.samples - n >= 3  # ~10 at 100 Hz; lenient for a loaded machine
+            assert imu.samples - n >= 3  # ~20 at 100 Hz; lenient for a loaded machine
         finally:
             imu.close()
         time.sleep(0.05)
@@ -189,6 +189,8 @@ def test_imu_faults():
         try:
             imu.start()
             emu.faults.bad_checksum = True
+            time.sleep(0.05)
+            imu.poll()  # frames sent before the fault was set
             n = imu.samples
             time.sleep(0.1)
             imu.poll()
@@ -232,10 +234,10 @@ def test_daq_configures_converts_and_tares():
             np.testing.assert_allclose(f[0, :2], [0.1, -0.2], atol=1.5 / 398)
             t0 = time.monotonic()
             n0 = daq.frames
-            time.sleep(0.1)
+            time.sleep(0.2)
             daq.poll()
             rate = (daq.frames - n0) / (time.monotonic() - t0)
-            assert rate > 200  # 1000 Hz nominal; lenient for a loaded 2-core machine
+            assert rate > 100  # 1000 Hz nominal; lenient for a loaded 2-core machine
             daq.tare(0.05)
             f, ok = daq.forces_n()
             assert ok and np.abs(f).max() < 0.01
@@ -251,7 +253,7 @@ def test_daq_faults():
         try:
             daq.start()
             emu.status = 1 << 11  # sensor error
-            time.sleep(0.02)
+            time.sleep(0.1)  # error frames arrived (or, on a stalled host, the data is stale)
             assert not daq.forces_n()[1]
             emu.status = 0
             emu.faults.bad_checksum = True

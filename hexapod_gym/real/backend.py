@@ -49,6 +49,10 @@ class TickClock(Protocol):
         """Seconds since :meth:`start`."""
         ...
 
+    # Optional: ``sensor_time() -> float`` [s], a monotonic clock that stamps sensor samples
+    # and judges their staleness (default time.monotonic; the lockstep HIL clock gives the
+    # simulator's time).
+
 
 class WallClock:
     """Fixed-rate deadlines on time.monotonic(). A tick whose work overran its period is
@@ -117,6 +121,7 @@ class RealBackend(ServoBackend):
         cfg = self.config
         self.control_period_s = cfg.control_period_s
         self.clock: TickClock = clock if clock is not None else WallClock(cfg.control_period_s)
+        self._sensor_time = getattr(self.clock, "sensor_time", time.monotonic)
         self.ids = list(cfg.bus.servo_ids)
         self.validity = Validity()
         self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
@@ -132,7 +137,8 @@ class RealBackend(ServoBackend):
         self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter, cfg.bus.timeout_ms))
         try:
             if cfg.imu is not None:
-                self.imu = Gx3Imu(cfg.imu.port, np.array(cfg.imu.mounting), baudrate=cfg.imu.baudrate)
+                self.imu = Gx3Imu(cfg.imu.port, np.array(cfg.imu.mounting), baudrate=cfg.imu.baudrate,
+                                  clock=self._sensor_time)
             if cfg.force is not None:
                 for d in cfg.force.daqs:
                     sens = np.ones((4, 3))
@@ -140,7 +146,8 @@ class RealBackend(ServoBackend):
                         if ch is not None:
                             sens[c] = ch.sensitivity
                     self.daqs.append(OptoForceDaq(d.port, sens, speed_hz=cfg.force.speed_hz,
-                                                  filter_hz=cfg.force.filter_hz, stale_s=cfg.force.stale_s))
+                                                  filter_hz=cfg.force.filter_hz, stale_s=cfg.force.stale_s,
+                                                  clock=self._sensor_time))
             if start_sensors:
                 self.start_sensors()
         except BaseException:
@@ -180,7 +187,7 @@ class RealBackend(ServoBackend):
                 problems.append(f"servo {i} ({leg_joint}): model {s['model_number']}, expected AX-12A (12)")
             if s["status_return_level"] < 1:
                 problems.append(f"servo {i} ({leg_joint}): status return level 0 (no replies to READ)")
-            h = self.bus.read_health(i)
+            h = self.bus.read_health(i, retries=2)
             lo, hi = safety.voltage_range_v
             if not lo <= h.voltage_v <= hi:
                 problems.append(f"servo {i} ({leg_joint}): supply {h.voltage_v:.1f} V outside {lo}-{hi} V")
@@ -266,7 +273,7 @@ class RealBackend(ServoBackend):
         stale = self.config.imu.stale_s if self.config.imu else 0.1
         if s is None:
             raise SensorError(f"IMU at {self.imu.port}: no sample received yet")
-        fresh = time.monotonic() - s.raw.host_stamp_s <= stale
+        fresh = self._sensor_time() - s.raw.host_stamp_s <= stale
         if self.imu.samples != self._imu_seen:
             self._imu_seen = self.imu.samples
             self._imu = s.reading(self.time_s)
@@ -282,7 +289,7 @@ class RealBackend(ServoBackend):
             self.validity.forces = np.ones(g.N_LEGS, dtype=bool)
             return self._forces.copy()
         valid = np.zeros(g.N_LEGS, dtype=bool)
-        now = time.monotonic()
+        now = self._sensor_time()
         for daq, section in zip(self.daqs, self.config.force.daqs):
             f, ok = daq.forces_n(now)
             for c, ch in enumerate(section.channels):

@@ -293,19 +293,23 @@ class DynamixelBus:
             raise BusError(f"{self.config.port}: write failed ({self._ph.getTxRxResult(result)})")
 
     # ------------------------------------------------------------------ single servo
-    def ping(self, servo_id: int) -> bool:
-        """True if the servo answers a PING."""
-        pkt, _ = self._txrx(dp.ping_packet(servo_id))
-        return pkt is not None and pkt.servo_id == servo_id
+    def ping(self, servo_id: int, retries: int = 0) -> bool:
+        """True if the servo answers a PING (within ``retries`` more attempts)."""
+        for _ in range(retries + 1):
+            pkt, _ = self._txrx(dp.ping_packet(servo_id))
+            if pkt is not None and pkt.servo_id == servo_id:
+                return True
+        return False
 
-    def ping_all(self, ids: Iterable[int]) -> dict[int, bool]:
+    def ping_all(self, ids: Iterable[int], retries: int = 0) -> dict[int, bool]:
         """Ping each servo; {id: answered}."""
-        return {int(i): self.ping(int(i)) for i in ids}
+        return {int(i): self.ping(int(i), retries) for i in ids}
 
-    def require_all(self, ids: Iterable[int]) -> None:
-        """Ping every servo; raise ServoNotAnswering listing those that do not answer."""
+    def require_all(self, ids: Iterable[int], retries: int = 2) -> None:
+        """Ping every servo (``retries`` more attempts each); raise ServoNotAnswering listing
+        those that do not answer."""
         ids = list(ids)
-        answers = self.ping_all(ids)
+        answers = self.ping_all(ids, retries)
         missing = [i for i, ok in answers.items() if not ok]
         if missing:
             raise ServoNotAnswering(
@@ -314,13 +318,15 @@ class DynamixelBus:
                 missing,
             )
 
-    def read(self, servo_id: int, address: int, length: int) -> bytes | None:
-        """READ ``length`` bytes from ``address``; None if the servo did not answer validly."""
-        pkt, _ = self._txrx(dp.read_packet(servo_id, address, length))
-        if pkt is None or pkt.servo_id != servo_id or len(pkt.params) != length:
+    def read(self, servo_id: int, address: int, length: int, retries: int = 0) -> bytes | None:
+        """READ ``length`` bytes from ``address``; None if the servo did not answer validly
+        (after ``retries`` more attempts)."""
+        for _ in range(retries + 1):
+            pkt, _ = self._txrx(dp.read_packet(servo_id, address, length))
+            if pkt is not None and pkt.servo_id == servo_id and len(pkt.params) == length:
+                return pkt.params
             self.stats.invalid_readings += 1
-            return None
-        return pkt.params
+        return None
 
     def read_word(self, servo_id: int, address: int) -> int | None:
         d = self.read(servo_id, address, 2)
@@ -437,18 +443,19 @@ class DynamixelBus:
         _check_range(value, 0, 1023, "moving speed")
         self.sync_write_words(dp.ADDR_MOVING_SPEED, {i: value for i in ids})
 
-    def read_health(self, servo_id: int) -> ServoHealth:
+    def read_health(self, servo_id: int, retries: int = 0) -> ServoHealth:
         """Present load, voltage and temperature (registers 40-43) of one servo, one READ."""
-        d = self.read(servo_id, dp.ADDR_PRESENT_LOAD, 4)
+        d = self.read(servo_id, dp.ADDR_PRESENT_LOAD, 4, retries)
         if d is None:
             return ServoHealth(servo_id, float("nan"), float("nan"), float("nan"))
         load = dp.decode_load(d[0] | (d[1] << 8))
         return ServoHealth(servo_id, load, d[2] / 10.0, float(d[3]))
 
-    def read_settings(self, servo_id: int) -> dict[str, int] | None:
-        """The registers the backend checks before torque on, or None if the servo is silent."""
-        eeprom = self.read(servo_id, 0, 18)
-        ram = self.read(servo_id, dp.ADDR_TORQUE_ENABLE, 12)
+    def read_settings(self, servo_id: int, retries: int = 2) -> dict[str, int] | None:
+        """The registers the backend checks before torque on, or None if the servo is silent
+        (each READ tried ``retries`` more times)."""
+        eeprom = self.read(servo_id, 0, 18, retries)
+        ram = self.read(servo_id, dp.ADDR_TORQUE_ENABLE, 12, retries)
         if eeprom is None or ram is None:
             return None
         return {

@@ -14,7 +14,8 @@ Two clocks:
 * ``mode="lockstep"`` (default; tests): :meth:`RealBackend.step` advances the simulator by one
   control period after every byte the backend wrote has been handled by the servo emulator,
   then pushes the new sensor state into the emulators (one IMU reply, ``control_period x 1000``
-  DAQ frames). Serial I/O is real, the simulated time is exact, so a run differs from the same
+  DAQ frames). Sensor staleness is judged in simulated time and the bus timeout is raised to
+  500 ms, so a loaded host does not change the result. Serial I/O is real, the simulated time is exact, so a run differs from the same
   run on the SimBackend only by what the wire does to the numbers: float32 IMU matrices,
   integer DAQ counts (1/400 N), and the SYNC_WRITE/SYNC_READ path.
 * ``mode="realtime"``: a thread steps the simulator on the wall clock; the backend uses its
@@ -60,6 +61,11 @@ class LockstepClock:
 
     def now(self) -> float:
         return self.rig.sim.time_s - self._t0
+
+    def sensor_time(self) -> float:
+        """Sensor stamps and staleness in simulated time (a stalled host is not a stale
+        sensor in lockstep)."""
+        return self.rig.sim.time_s
 
 
 class HilRig:
@@ -113,6 +119,10 @@ class HilRig:
                     e = OptoForceDaqEmulator(sens, pushed=lockstep, frames_per_push=per_push)
                     self.daq_emus.append(e)
                     self._emus.append(e)
+            if lockstep:
+                # Exactness, not timing, is the point of lockstep: a status packet that a loaded
+                # host delivers after 34 ms must not turn into a missing reading.
+                base = replace(base, bus=replace(base.bus, timeout_ms=max(base.bus.timeout_ms, 500.0)))
             self.config = base.with_ports(
                 bus=self.bus_emu.path,
                 imu=self.imu_emu.path if self.imu_emu else None,

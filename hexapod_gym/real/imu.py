@@ -97,7 +97,7 @@ class Gx3Sample:
 
     accel_g: (3,) acceleration [g] in {I}; angular_rate_rad_s: (3,) in {I} (zeros for 0xC5);
     m: (3, 3) orientation matrix M, v_I = M v_N; timer_ticks: device timer (62 500 /s);
-    host_stamp_s: time.monotonic() when the frame was parsed [s].
+    host_stamp_s: the driver's clock (time.monotonic() by default) when the frame was parsed [s].
     """
 
     accel_g: np.ndarray
@@ -313,6 +313,8 @@ class Gx3Imu:
     port: device path (a USB-serial adapter, /dev/ttyUSB*, or a pty).
     mounting: R_BI, the IMU axes as columns in {B} (default: §5.2.3 stock mounting).
     timeout_s: how long :meth:`probe`, :meth:`start` and :meth:`wait_sample` wait [s].
+    clock: what stamps the samples [s] (time.monotonic; the lockstep HIL rig passes the
+        simulator's clock so that staleness is judged in simulated time).
     Call :meth:`probe` (optional), :meth:`start`, then :meth:`poll` every control tick.
     """
 
@@ -324,10 +326,12 @@ class Gx3Imu:
         baudrate: int = BAUDRATE,
         command: int = CMD_ACCEL_RATE_ORIENTATION,
         timeout_s: float = 0.5,
+        clock=time.monotonic,
     ) -> None:
         import serial
 
         self.port = port
+        self.clock = clock
         self.mounting = validate_mounting(mounting)
         self.command = command
         self.timeout_s = float(timeout_s)
@@ -393,7 +397,7 @@ class Gx3Imu:
         """Read whatever has arrived (never blocks); return the latest sample (None: none yet)."""
         data = self._read_available()
         if data:
-            now = time.monotonic()
+            now = self.clock()
             for s in self.parser.feed(data, now):
                 self.samples += 1
                 self.latest = to_body(s, self.mounting)

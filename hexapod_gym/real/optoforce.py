@@ -159,6 +159,8 @@ class OptoForceDaq:
         z; the x/y values of the example config are placeholders).
     speed_hz, filter_hz: 1000 and 15 (§4.3.2.3).
     stale_s: a reading older than this [s] is reported invalid.
+    clock: what stamps the frames and judges staleness [s] (time.monotonic; the lockstep HIL
+        rig passes the simulator's clock).
     """
 
     def __init__(
@@ -170,9 +172,11 @@ class OptoForceDaq:
         filter_hz: float = 15,
         stale_s: float = 0.1,
         timeout_s: float = 0.5,
+        clock=time.monotonic,
     ) -> None:
         import serial
 
+        self.clock = clock
         s = np.asarray(sensitivities, dtype=float)
         if s.shape != (N_CHANNELS, 3) or np.any(~np.isfinite(s)) or np.any(s == 0):
             raise ValueError(
@@ -229,7 +233,7 @@ class OptoForceDaq:
         """Read what has arrived (never blocks); the latest frame (None: none yet)."""
         data = self._read_available()
         if data:
-            now = time.monotonic()
+            now = self.clock()
             for f in self.parser.feed(data, now):
                 self.frames += 1
                 if not f.ok:
@@ -253,7 +257,7 @@ class OptoForceDaq:
         sensor/DAQ error in the status word; the forces are then NaN."""
         self.poll()
         f = self.latest
-        now = time.monotonic() if now_s is None else now_s
+        now = self.clock() if now_s is None else now_s
         if f is None or not f.ok or now - f.host_stamp_s > self.stale_s:
             return np.full((N_CHANNELS, 3), np.nan), False
         return (f.counts - self.tare_counts) / self.sensitivities, True
