@@ -1,5 +1,6 @@
-"""Rollout mode: run a policy on the simulator, the emulated robot or the real robot, safely,
-with a per-tick MCAP log.
+"""Rollout mode: run a policy on the simulator, the emulated or the real robot, with a log.
+
+Safe on hardware, with a per-tick MCAP log.
 
     hexapod-gym rollout --backend sim|emulated|real --policy classical|uncompensated|MODEL
         [--seconds 10] [--command VX] [--params standing|walking] [--config FILE]
