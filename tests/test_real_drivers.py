@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("dynamixel_sdk")
-pytest.importorskip("serial")
+import dynamixel_sdk  # noqa: E402,F401  (the real extra; make test installs it: no silent skip)
+import serial  # noqa: E402,F401
 
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.real import dynamixel_protocol as dp

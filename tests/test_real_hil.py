@@ -22,8 +22,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-pytest.importorskip("dynamixel_sdk")
-pytest.importorskip("serial")
+import dynamixel_sdk  # noqa: E402,F401  (the real extra; make test installs it: no silent skip)
+import serial  # noqa: E402,F401
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController

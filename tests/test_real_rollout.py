@@ -13,9 +13,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-pytest.importorskip("dynamixel_sdk")
-pytest.importorskip("serial")
-pytest.importorskip("mcap")
+import dynamixel_sdk  # noqa: E402,F401  (the real extra; make test installs it: no silent skip)
+import serial  # noqa: E402,F401
+import mcap  # noqa: E402,F401
 
 from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real.config import load_config
