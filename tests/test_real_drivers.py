@@ -6,11 +6,10 @@ from __future__ import annotations
 import math
 import time
 
+import dynamixel_sdk  # noqa: F401  (the real extra; make test installs it: no silent skip)
 import numpy as np
 import pytest
-
-import dynamixel_sdk  # noqa: E402,F401  (the real extra; make test installs it: no silent skip)
-import serial  # noqa: E402,F401
+import serial  # noqa: F401
 
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.real import dynamixel_protocol as dp

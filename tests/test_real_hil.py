@@ -19,11 +19,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import dynamixel_sdk  # noqa: F401  (the real extra; make test installs it: no silent skip)
 import numpy as np
 import pytest
-
-import dynamixel_sdk  # noqa: E402,F401  (the real extra; make test installs it: no silent skip)
-import serial  # noqa: E402,F401
+import serial  # noqa: F401
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController

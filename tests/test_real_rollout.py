@@ -10,12 +10,11 @@ import signal
 import time
 from dataclasses import replace
 
+import dynamixel_sdk  # noqa: F401  (the real extra; make test installs it: no silent skip)
+import mcap  # noqa: F401
 import numpy as np
 import pytest
-
-import dynamixel_sdk  # noqa: E402,F401  (the real extra; make test installs it: no silent skip)
-import serial  # noqa: E402,F401
-import mcap  # noqa: E402,F401
+import serial  # noqa: F401
 
 from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real.config import load_config
