@@ -55,12 +55,16 @@ def _since(t0: tuple[float, float]) -> np.ndarray:
     return np.array([time.perf_counter() - t0[0], time.process_time() - t0[1]])
 
 
-def _pin_to_one_core() -> None:
+def _pin_to_one_core() -> set[int] | None:
+    """Pin this process to one core; returns the previous affinity (None if unsupported)."""
     if hasattr(os, "sched_setaffinity"):
         try:
-            os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+            before = os.sched_getaffinity(0)
+            os.sched_setaffinity(0, {min(before)})
+            return before
         except OSError:
             pass
+    return None
 
 
 def _scene():
@@ -204,7 +208,15 @@ def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
     ap.add_argument("--repeats", type=int, default=5, help="best of N")
     ap.add_argument("--profile", action="store_true", help="cProfile the env row once")
     args = ap.parse_args(argv)
-    _pin_to_one_core()
+    affinity = _pin_to_one_core()
+    try:
+        return _measure(args)
+    finally:
+        if affinity is not None:
+            os.sched_setaffinity(0, affinity)
+
+
+def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
     scene = _scene()
     dt = scene[0].control_period_s
     steps = round(args.seconds / dt)
