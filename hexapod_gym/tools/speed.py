@@ -67,7 +67,14 @@ def sim_backend(seconds: float, physics_hz: float) -> float:
     return seconds / wall
 
 
-def main(argv: list[str] | None = None) -> dict[str, float]:
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry (``hexapod-gym speed``): print the table, exit status 0."""
+    measure(argv)
+    return 0
+
+
+def measure(argv: list[str] | None = None) -> dict[str, float]:
+    """Run the benchmark, print the table and return the speed of each row."""
     ap = argparse.ArgumentParser(description="simulator speed benchmark")
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per row")
     ap.add_argument("--physics-hz", type=float, default=SimConfig().physics_hz)
