@@ -77,6 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     pl.set_defaults(func=None, module="hexapod_gym.real.log")
     sc = sub.add_parser("scenario", help="run a dissertation experiment (SPEC §4)", add_help=False)
     sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
+    bm = sub.add_parser("benchmark", help="compare policies on the dissertation's experiments",
+                        add_help=False)
+    bm.set_defaults(func=None, module="hexapod_gym.benchmark.cli")
     tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
     tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
     args, rest = ap.parse_known_args(argv)

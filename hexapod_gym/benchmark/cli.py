@@ -1,0 +1,87 @@
+"""``hexapod-gym benchmark``: compare policies on the dissertation's experiments.
+
+    hexapod-gym benchmark [--suite quick|full] [--policies uncompensated classical MODEL ...]
+                          [--only SCENARIO ...] [--repeats N] [--workers N] [--seed S]
+                          [--out results/benchmark] [--no-perf] [--ray-address ADDR]
+
+``quick`` (the default) finishes in a few minutes on a 2-core machine; ``full`` runs every start
+position, direction and held-out terrain. Policies: ``uncompensated``, ``classical`` and trained
+models (a folder with model.zip, or a name under ``baselines/``). Everything named is checked
+before any simulation starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from hexapod_gym.benchmark import perf as perf_mod
+from hexapod_gym.benchmark.policies import resolve
+from hexapod_gym.benchmark.report import summary_markdown, write_report
+from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
+from hexapod_gym.benchmark.suites import SUITES, expand
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="hexapod-gym benchmark", description=__doc__.splitlines()[0])
+    ap.add_argument("--suite", choices=SUITES, default="quick")
+    ap.add_argument("--policies", nargs="+", default=["uncompensated", "classical"],
+                    help="uncompensated, classical, model folders or baselines/ names")
+    ap.add_argument("--only", nargs="+", default=None, help="run only these scenarios")
+    ap.add_argument("--repeats", type=int, default=1, help="seeds per variant")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--out", type=Path, default=None, help="results folder")
+    ap.add_argument("--no-perf", action="store_true", help="skip the performance section")
+    ap.add_argument("--ray-address", default=None,
+                    help="run the jobs on this Ray cluster (pip install 'hexapod_gym[cluster]')")
+    ap.add_argument("--no-progress", action="store_true")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    # Validate everything before simulating anything.
+    variants = expand(args.suite, args.only, args.repeats, args.seed)
+    specs = [resolve(name) for name in args.policies]
+    if len({s.label for s in specs}) != len(specs):
+        raise SystemExit(f"error: duplicate policy names in {args.policies}")
+    out = args.out or Path("results") / "benchmark" / args.suite
+    out.mkdir(parents=True, exist_ok=True)
+    workers = args.workers or default_workers()
+    jobs = [Job(spec, v) for v in variants for spec in specs]
+    print(f"benchmark '{args.suite}': {len(variants)} variants x {len(specs)} policies = "
+          f"{len(jobs)} runs on {workers if not args.ray_address else 'Ray'} worker(s) -> {out}",
+          flush=True)
+    t0 = time.perf_counter()
+    results = run_jobs(jobs, workers=workers, ray_address=args.ray_address,
+                       progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    perf_md = None
+    if not args.no_perf:
+        print("measuring performance ...", flush=True)
+        trained = [s for s in specs if s.kind == "trained"]
+        perf_md = perf_mod.markdown(perf_mod.measure(trained=trained))
+    sim_s = sum(r["row"]["steps"] for r in results) * 0.01
+    header = "\n".join([
+        f"# Benchmark: {args.suite} suite",
+        "",
+        f"Command: `{shlex.join(['hexapod-gym', 'benchmark', *(argv if argv is not None else sys.argv[1:])])}`",
+        "",
+        (f"{len(jobs)} runs, {sim_s:.0f} simulated s in {wall:.0f} s wall on {workers} "
+        f"worker(s) ({platform.processor() or platform.machine()}, python "
+        f"{platform.python_version()}). Metrics are ground truth from the simulator (the "
+        "dissertation used Vicon); SPEC §5 definitions in hexapod_gym/metrics.py."),
+    ])
+    report = write_report(results, out, header, perf_md)
+    print(summary_markdown(results))
+    print(f"\n{len(jobs)} runs in {wall:.0f} s wall; report: {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,80 @@
+"""The benchmark report's performance section: simulated seconds per wall second layer by layer
+(:mod:`hexapod_gym.tools.env_speed`), with a trained policy, the controller's cost per servo
+tick, and the scaling from 1 to 2 processes."""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from contextlib import redirect_stdout
+from typing import Any
+
+from hexapod_gym.benchmark.policies import PolicySpec
+from hexapod_gym.benchmark.runner import Job, run_jobs
+from hexapod_gym.benchmark.suites import Variant
+
+CONTROL_PERIOD_S = 0.01
+
+
+def measure(seconds: float = 5.0, repeats: int = 2,
+            trained: list[PolicySpec] | None = None) -> dict[str, Any]:
+    """Speed rows (sim s per wall s and per CPU s, one core), controller cost, process scaling."""
+    from hexapod_gym.tools import env_speed
+
+    with redirect_stdout(io.StringIO()):
+        best = env_speed.measure(["--seconds", f"{seconds:g}", "--repeats", str(repeats)])
+    rows = {name: {"sim_s_per_wall_s": float(v[0]), "sim_s_per_cpu_s": float(v[1])}
+            for name, v in best.items()}
+    # The controller's cost per servo tick: backend + controller minus the backend replaying
+    # the same goals, in CPU time per 10 ms control period.
+    with_ctrl = rows["SimBackend + PostureController"]["sim_s_per_cpu_s"]
+    replay = rows["SimBackend, goal replay"]["sim_s_per_cpu_s"]
+    controller_us = 1e6 * CONTROL_PERIOD_S * (1.0 / with_ctrl - 1.0 / replay)
+    walk = Variant("walk_table_e1", "perf", {"task": "walk", "terrain": "table_e1",
+                                             "episode_seconds": seconds}, 0)
+    for spec in trained or []:
+        res = run_jobs([Job(spec, walk)], workers=1, progress=False)[0]["row"]
+        rows[f"env residual + trained policy {spec.label}"] = {
+            "sim_s_per_wall_s": res["sim_s_per_wall_s"], "sim_s_per_cpu_s": float("nan")}
+    scaling = {}
+    classical = PolicySpec("classical", "classical")
+    jobs = [Job(classical, Variant("walk_table_e1", f"perf{i}", walk.env_kwargs, i))
+            for i in range(4)]
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        run_jobs(jobs, workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        scaling[workers] = len(jobs) * seconds / wall
+    return {"rows": rows, "controller_us_per_tick": controller_us, "scaling": scaling,
+            "seconds": seconds, "repeats": repeats}
+
+
+def markdown(perf: dict[str, Any]) -> str:
+    """The performance section as Markdown."""
+    bare = perf["rows"]["bare PyBullet, walking replay"]["sim_s_per_cpu_s"]
+    lines = [
+        (f"Simulated seconds per second on one core (best of {perf['repeats']} x "
+        f"{perf['seconds']:g} s; the Table E.1 walk unless noted; "
+        "`python -m hexapod_gym.tools.env_speed` has the definitions)."),
+        "",
+        "| what | sim s / wall s | sim s / CPU s | cost vs bare walking replay (CPU) |",
+        "|---|---|---|---|",
+    ]
+    for name, r in perf["rows"].items():
+        cpu = r["sim_s_per_cpu_s"]
+        ratio = f"{bare / cpu:.2f}x" if math.isfinite(cpu) else "-"
+        cpu_s = f"{cpu:.2f}" if math.isfinite(cpu) else "-"
+        lines.append(f"| {name} | {r['sim_s_per_wall_s']:.2f} | {cpu_s} | {ratio} |")
+    lines += [
+        "",
+        (f"Classical controller: {perf['controller_us_per_tick']:.0f} us of CPU per 10 ms servo "
+        "tick (backend + controller minus backend replaying the same goals)."),
+        "",
+        "| processes | sim s / wall s (4 x classical Table E.1 walks) | speed-up |",
+        "|---|---|---|",
+    ]
+    one = perf["scaling"][1]
+    for w, v in perf["scaling"].items():
+        lines.append(f"| {w} | {v:.2f} | {v / one:.2f}x |")
+    return "\n".join(lines)

@@ -1,0 +1,175 @@
+"""Run benchmark jobs: one (policy, variant) episode each, in processes or on a Ray cluster.
+
+Every policy runs through the same environment (``PhantomXPosture-v0``): the built-in policies
+as the zero residual on the compensated or uncompensated controller, trained models with their
+own action repeat and VecNormalize statistics. Results depend only on the job (seeded), not on
+how many workers ran them or in which order.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from typing import Any
+
+import numpy as np
+
+from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
+from hexapod_gym.benchmark.suites import Variant
+
+CONTROL_PERIOD_S = 0.01
+
+
+@dataclass(frozen=True)
+class Job:
+    policy: PolicySpec
+    variant: Variant
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        return (self.variant.scenario, self.variant.label, self.policy.label)
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Run one episode; returns the row (metrics) and the posture trace arrays."""
+    import gymnasium as gym
+
+    import hexapod_gym  # noqa: F401 - registers the env
+
+    kw = dict(job.variant.env_kwargs)
+    kw["controller_mode"] = job.policy.controller_mode
+    steps = math.ceil(kw.get("episode_seconds", 20.0) / CONTROL_PERIOD_S - 1e-9)
+    env = gym.make("PhantomXPosture-v0", max_episode_steps=steps, **kw)
+    try:
+        policy = LoadedPolicy(job.policy, env.action_space.shape)
+        obs, _ = env.reset(seed=job.variant.seed)
+        trace: dict[str, list[float]] = {k: [] for k in (
+            "t_s", "roll_deg", "pitch_deg", "height_m", "height_setpoint_m",
+            "roll_setpoint_deg", "pitch_setpoint_deg", "x_m")}
+        t0 = time.perf_counter()
+        done, info, action = False, {}, None
+        n = 0
+        while not done:
+            if n % job.policy.action_repeat == 0:
+                action = policy(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            n += 1
+            done = terminated or truncated
+            sp = info["setpoints"]
+            trace["t_s"].append(info["time_s"])
+            trace["roll_deg"].append(math.degrees(info["roll_rad"]))
+            trace["pitch_deg"].append(math.degrees(info["pitch_rad"]))
+            trace["height_m"].append(info["height_m"])
+            trace["height_setpoint_m"].append(sp[0])
+            trace["roll_setpoint_deg"].append(math.degrees(sp[1]))
+            trace["pitch_setpoint_deg"].append(math.degrees(sp[2]))
+            trace["x_m"].append(float(info["base_position_m"][0]))
+        wall = time.perf_counter() - t0
+    finally:
+        env.close()
+    metrics = {k: v for k, v in info["episode_metrics"].items()
+               if isinstance(v, (int, float, bool, np.floating, np.integer))}
+    row = {"scenario": job.variant.scenario, "variant": job.variant.label,
+           "policy": job.policy.label, "seed": job.variant.seed,
+           "terminated": bool(terminated), **{k: float(v) for k, v in metrics.items()},
+           "wall_s": wall}
+    row["sim_s_per_wall_s"] = row["steps"] * CONTROL_PERIOD_S / wall if wall > 0 else math.inf
+    return {"row": row, "trace": {k: np.asarray(v) for k, v in trace.items()},
+            "step_responses": info["episode_metrics"].get("step_responses", [])}
+
+
+Progress = Callable[[int, int, dict[str, Any]], None]
+
+
+def run_jobs(
+    jobs: Iterable[Job],
+    workers: int = 1,
+    ray_address: str | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run all jobs (in ``workers`` processes, or on the Ray cluster at ``ray_address``) and
+    return their results in a deterministic order (scenario, variant, policy)."""
+    jobs = list(jobs)
+    if not jobs:
+        raise ValueError("no benchmark jobs to run")
+    bar = _progress_bar(len(jobs), progress)
+    results: list[dict[str, Any]] = []
+    if ray_address is not None:
+        results = _run_ray(jobs, ray_address, bar)
+    elif workers <= 1:
+        for job in jobs:
+            results.append(run_job(job))
+            bar(results[-1])
+    else:
+        ctx = get_context("forkserver")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = [pool.submit(run_job, j) for j in jobs]
+            for f in as_completed(futures):
+                results.append(f.result())
+                bar(results[-1])
+    bar(None)
+    order = {j.key: i for i, j in enumerate(jobs)}
+    results.sort(key=lambda r: order[(r["row"]["scenario"], r["row"]["variant"],
+                                      r["row"]["policy"])])
+    return results
+
+
+def _run_ray(jobs: list[Job], address: str, bar) -> list[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError as exc:
+        raise RuntimeError(
+            "--ray-address needs Ray: pip install 'hexapod_gym[cluster]' (ray[default])"
+        ) from exc
+    ray.init(address=address, ignore_reinit_error=True,
+             runtime_env={"env_vars": {"PYTHONHASHSEED": "0"}})
+    remote = ray.remote(run_job)
+    pending = [remote.remote(j) for j in jobs]
+    results = []
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        results.append(ray.get(done[0]))
+        bar(results[-1])
+    return results
+
+
+def _progress_bar(total: int, enabled: bool):
+    """A callable that advances a tqdm bar (or prints a line per job without tqdm)."""
+    if not enabled:
+        return lambda result: None
+    try:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc="benchmark", unit="run", dynamic_ncols=True)
+    except ImportError:  # pragma: no cover - tqdm comes with the rl extra
+        bar = None
+    count = [0]
+
+    def advance(result: dict[str, Any] | None) -> None:
+        if result is None:
+            if bar is not None:
+                bar.close()
+            return
+        count[0] += 1
+        r = result["row"]
+        text = f"{r['scenario']}/{r['variant'] or '-'} {r['policy']}"
+        if bar is not None:
+            bar.set_postfix_str(text, refresh=False)
+            bar.update(1)
+        else:
+            print(f"[{count[0]}/{total}] {text}", flush=True)
+
+    return advance
+
+
+def default_workers() -> int:
+    """Processes to use: the cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)

@@ -1,0 +1,147 @@
+"""Benchmark scenarios: the six experiments of SPEC §4 and seeded random block fields, as env
+configurations, grouped into a ``quick`` and a ``full`` suite.
+
+A :class:`Scenario` is one environment configuration (task, terrain, start, command, length);
+:func:`expand` turns a suite into concrete :class:`Variant` runs (start positions, directions,
+terrain seeds, repeats). Held-out random-field seeds come from
+``hexapod_gym.envs.randomization.EVAL_TERRAIN_SEEDS`` so that trained policies are never
+scored on their training terrains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hexapod_gym.envs.randomization import EVAL_TERRAIN_SEEDS
+
+#: Full walking speed (hexapod_ros MAX_METERS_PER_SEC, platform.md) [m/s].
+FULL_SPEED_M_S = 0.082
+#: Start of the block-field walks: the flat platform before (forward) or after (backward) the
+#: field [m] (the env's default start is -0.7 m).
+BLOCK_START_X_M = 0.7
+#: Length of a backward block-field walk [s]: from x = +0.7 m across the field (to -0.5 m) and
+#: still on the platform (|x| <= 1.2 m) at the gait's ~0.1 m/s.
+BACKWARD_WALK_S = 13.0
+
+#: What the dissertation measured (SPEC §4), for the report's side-by-side column.
+DISSERTATION = {
+    "height_step": "rise ~0.9 s, steady-state error <= 2 mm, roll/pitch disturbed < 0.6 deg",
+    "roll_step": "rise ~0.5 s, steady-state error < 0.3 deg, cross-axis < 0.5 deg",
+    "pitch_step": "rise ~0.5 s, steady-state error < 0.3 deg, cross-axis < 0.5 deg",
+    "rocks": "roll/pitch 9.5/1 deg uncompensated, 0.3/0.06 deg compensated, all feet in contact",
+    "balance_board": "body roll/pitch < 4 deg (board +-10.5/11.5 deg)",
+    "walk_flat": "max roll/pitch 1.8/1.4 deg uncompensated, 1.4/1.5 deg compensated",
+    "walk_table_e1": "max roll/pitch 8.4/8.9 deg uncompensated, 6.0/6.4 deg compensated",
+    "walk_random_blocks": "- (held-out seeded fields, Appendix E-2 method)",
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One benchmark scenario: env keyword arguments and how to vary it."""
+
+    name: str
+    env_kwargs: dict[str, Any]
+    #: (dx, dy) start offsets [m] added to the start position (block-field walks).
+    start_offsets_m: tuple[tuple[float, float], ...] = ((0.0, 0.0),)
+    #: Walk directions: +1 forward, -1 backward (start on the far platform, walk back).
+    directions: tuple[int, ...] = (1,)
+    #: Terrain seeds (random fields, rocks); None = the scenario's fixed terrain.
+    terrain_seeds: tuple[int, ...] | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One concrete run of a scenario (before the policy is chosen)."""
+
+    scenario: str
+    label: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+
+
+def _walk(terrain: str, seconds: float, **extra: Any) -> dict[str, Any]:
+    return {"task": "walk", "terrain": terrain, "episode_seconds": seconds, **extra}
+
+
+def scenarios(quick: bool) -> dict[str, Scenario]:
+    """The scenarios of a suite; ``quick`` shortens runs and uses fewer variants."""
+    step_s = 10.0 if quick else 20.0
+    walk_s = 20.0
+    e1_offsets = ((0.0, 0.0),) if quick else ((0.0, 0.0), (0.025, 0.075), (0.05, -0.075))
+    e1_dirs = (1,) if quick else (1, -1)
+    random_seeds = tuple(EVAL_TERRAIN_SEEDS[:1] if quick else EVAL_TERRAIN_SEEDS[:5])
+    rock_seeds = (0,) if quick else (0, 1, 2)
+    out = [
+        Scenario("height_step", {"task": "height_step", "episode_seconds": step_s},
+                 description="h_d steps around 0.123 m (§6.2.1)"),
+        Scenario("roll_step", {"task": "roll_step", "episode_seconds": step_s},
+                 description="roll setpoint steps (§6.2.1)"),
+        Scenario("pitch_step", {"task": "pitch_step", "episode_seconds": step_s},
+                 description="pitch setpoint steps (§6.2.1)"),
+        Scenario("rocks", {"task": "rocks", "episode_seconds": 5.0 if quick else 10.0},
+                 terrain_seeds=rock_seeds, description="standing on seeded rocks, span 7 cm (§6.2.2)"),
+        Scenario("balance_board", {"task": "balance_board",
+                                   "episode_seconds": 8.0 if quick else 20.0},
+                 description="board tilted +-10.5/11.5 deg at <= 10.5 deg/s (§6.2.3)"),
+        Scenario("walk_flat", _walk("flat", 10.0 if quick else walk_s),
+                 description="tripod gait at full speed on flat ground (§7.3.1)"),
+        Scenario("walk_table_e1", _walk("table_e1", walk_s), start_offsets_m=e1_offsets,
+                 directions=e1_dirs, description="across the Table E.1 block field (§7.3.2)"),
+        Scenario("walk_random_blocks", _walk("random_blocks", walk_s),
+                 terrain_seeds=random_seeds,
+                 description="across held-out random block fields (Appendix E-2 method)"),
+    ]
+    return {s.name: s for s in out}
+
+
+SUITES = ("quick", "full")
+
+
+def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
+           seed: int = 0) -> list[Variant]:
+    """The concrete runs of ``suite`` (optionally only some scenarios), ``repeats`` seeds each.
+
+    Raises ValueError for an unknown suite or scenario name (before anything is simulated).
+    """
+    if suite not in SUITES:
+        raise ValueError(f"unknown suite {suite!r}; choose one of {SUITES}")
+    table = scenarios(quick=suite == "quick")
+    names = list(table) if not only else list(only)
+    unknown = [n for n in names if n not in table]
+    if unknown:
+        raise ValueError(f"unknown scenario(s) {unknown}; known: {sorted(table)}")
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, got {repeats}")
+    runs: list[Variant] = []
+    for name in names:
+        sc = table[name]
+        seeds = sc.terrain_seeds if sc.terrain_seeds is not None else (None,)
+        for terrain_seed in seeds:
+            for dx, dy in sc.start_offsets_m:
+                for direction in sc.directions:
+                    for r in range(repeats):
+                        kw = dict(sc.env_kwargs)
+                        parts = []
+                        if terrain_seed is not None:
+                            kw["terrain_seed"] = int(terrain_seed)
+                            parts.append(f"terrain{terrain_seed}")
+                        if kw.get("task") == "walk" and kw.get("terrain") != "flat":
+                            x0 = -BLOCK_START_X_M if direction > 0 else BLOCK_START_X_M
+                            kw["start_xy_m"] = (x0 + direction * dx, dy)
+                            kw["command"] = (direction * FULL_SPEED_M_S, 0.0, 0.0)
+                            if direction < 0:
+                                # The env's finish line is one-sided (+x): end a backward
+                                # walk by time, once across the field and before the
+                                # platform's end (1.3 m at ~0.1 m/s).
+                                kw["finish_x_m"] = None
+                                kw["episode_seconds"] = min(kw["episode_seconds"],
+                                                            BACKWARD_WALK_S)
+                            parts.append(("fwd" if direction > 0 else "back")
+                                         + f"_dx{100 * dx:g}_dy{100 * dy:g}")
+                        if repeats > 1:
+                            parts.append(f"rep{r}")
+                        runs.append(Variant(name, "_".join(parts), kw, seed + r))
+    return runs

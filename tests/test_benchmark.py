@@ -1,0 +1,64 @@
+"""The benchmark: a tiny suite end to end, reproducibility, and errors before any simulation."""
+
+import csv
+import json
+
+import pytest
+
+from hexapod_gym.benchmark import cli
+from hexapod_gym.benchmark.policies import resolve
+from hexapod_gym.benchmark.runner import Job, run_jobs
+from hexapod_gym.benchmark.suites import expand
+
+
+def test_tiny_suite_end_to_end(tmp_path):
+    out = tmp_path / "bm"
+    assert cli.main(["--only", "rocks", "--policies", "uncompensated", "classical",
+                     "--workers", "2", "--no-perf", "--no-progress", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "runs.csv")))
+    assert {r["policy"] for r in rows} == {"uncompensated", "classical"}
+    data = json.loads((out / "runs.json").read_text())
+    assert len(data) == 2 and all("rms_roll_deg" in d for d in data)
+    report = (out / "report.md").read_text()
+    assert "| rocks | classical |" in report and "posture_rocks.png" in report
+    assert (out / "posture_rocks.png").stat().st_size > 1000
+    assert (out / "tilt_spread.png").is_file()
+    by = {r["policy"]: r for r in rows}
+    # On the rocks the posture controller levels the body the uncompensated gait cannot.
+    assert float(by["classical"]["rms_roll_deg"]) < 0.5 * float(by["uncompensated"]["rms_roll_deg"])
+
+
+def test_same_seed_same_results_regardless_of_workers():
+    variants = [v for v in expand("quick", ["walk_flat"])]
+    short = [type(v)(v.scenario, v.label, {**v.env_kwargs, "episode_seconds": 1.0}, v.seed)
+             for v in variants]
+    jobs = [Job(resolve("classical"), v) for v in short] * 1
+    a = run_jobs(jobs, workers=1, progress=False)
+    b = run_jobs(jobs, workers=2, progress=False)
+    keys = ("max_abs_roll_deg", "rms_pitch_deg", "distance_x_m", "steps")
+    assert [[r["row"][k] for k in keys] for r in a] == [[r["row"][k] for k in keys] for r in b]
+
+
+def test_suites_expand_to_the_dissertation_variants():
+    full = expand("full")
+    e1 = [v for v in full if v.scenario == "walk_table_e1"]
+    assert len(e1) == 6  # 3 start positions x forward and back
+    assert {v.env_kwargs["command"][0] > 0 for v in e1} == {True, False}
+    random_seeds = {v.env_kwargs["terrain_seed"] for v in full if v.scenario == "walk_random_blocks"}
+    assert min(random_seeds) >= 10_000  # held-out evaluation seeds only
+    assert {v.scenario for v in full} == {"height_step", "roll_step", "pitch_step", "rocks",
+                                          "balance_board", "walk_flat", "walk_table_e1",
+                                          "walk_random_blocks"}
+
+
+def test_bad_names_fail_before_simulating(tmp_path, monkeypatch):
+    from hexapod_gym.benchmark import runner
+
+    monkeypatch.setattr(runner, "run_job", lambda job: pytest.fail("simulated"))
+    with pytest.raises(ValueError, match="unknown scenario"):
+        cli.main(["--only", "moon_walk", "--no-perf", "--out", str(tmp_path)])
+    with pytest.raises(FileNotFoundError, match="no model.zip"):
+        cli.main(["--policies", "classical", str(tmp_path / "missing_model"), "--no-perf",
+                  "--out", str(tmp_path)])
+    with pytest.raises(SystemExit):
+        cli.main(["--suite", "huge"])
