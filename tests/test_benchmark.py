@@ -15,7 +15,7 @@ def test_tiny_suite_end_to_end(tmp_path):
     out = tmp_path / "bm"
     assert cli.main(["--only", "rocks", "--policies", "uncompensated", "classical",
                      "--workers", "2", "--no-perf", "--no-progress", "--out", str(out)]) == 0
-    rows = list(csv.DictReader(open(out / "runs.csv")))
+    rows = list(csv.DictReader((out / "runs.csv").read_text().splitlines()))
     assert {r["policy"] for r in rows} == {"uncompensated", "classical"}
     data = json.loads((out / "runs.json").read_text())
     assert len(data) == 2 and all("rms_roll_deg" in d for d in data)
