@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup bench rollout test lint speed clean
+.PHONY: setup bench report stand test lint speed clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,11 +16,19 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-# The main job: a short simulated standing rollout (later: the benchmark).
+# The main job: the quick benchmark - uncompensated vs classical (vs the shipped residual
+# policy, when baselines/ has it) on the dissertation's experiments, report in results/.
+SHIPPED  := $(notdir $(patsubst %/model.zip,%,$(wildcard baselines/*/model.zip)))
+POLICIES ?= uncompensated classical $(SHIPPED)
 bench: $(STAMP)
-	$(BIN)/hexapod-gym stand --seconds 3
+	$(BIN)/hexapod-gym benchmark --suite quick --policies $(POLICIES)
 
-rollout: bench
+# The dissertation reproduction report (every scenario, sim vs dissertation; minutes).
+report: $(STAMP)
+	$(BIN)/python -m hexapod_gym.scenarios.report
+
+stand: $(STAMP)
+	$(BIN)/hexapod-gym stand --seconds 3
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
