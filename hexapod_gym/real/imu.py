@@ -38,13 +38,13 @@ from __future__ import annotations
 
 import math
 import struct
-import termios
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.real.stream_port import StreamPort
 
 BAUDRATE = 115200
 CMD_ORIENTATION = 0xC5
@@ -328,8 +328,6 @@ class Gx3Imu:
         timeout_s: float = 0.5,
         clock=time.monotonic,
     ) -> None:
-        import serial
-
         self.port = port
         self.clock = clock
         self.mounting = validate_mounting(mounting)
@@ -338,32 +336,15 @@ class Gx3Imu:
         self.parser = Gx3StreamParser(command)
         self.samples = 0
         self.latest: BodyImuSample | None = None
-        try:
-            self._ser = serial.Serial(port, baudrate, timeout=0, write_timeout=self.timeout_s)
-        except (serial.SerialException, OSError) as exc:
-            raise ImuError(
-                f"cannot open the IMU at {port!r}: {exc} (is it plugged in, and is the user in "
-                "the dialout group?)"
-            ) from None
-        self._closed = False
+        self._port = StreamPort(port, baudrate, self.timeout_s, "the IMU", ImuError,
+                                ImuDisconnected)
 
     # ------------------------------------------------------------------ I/O
     def _write(self, data: bytes) -> None:
-        import serial
-
-        try:
-            self._ser.write(data)
-        except (serial.SerialException, OSError, termios.error) as exc:
-            raise ImuDisconnected(f"IMU at {self.port}: write failed ({exc})") from None
+        self._port.write(data)
 
     def _read_available(self) -> bytes:
-        import serial
-
-        try:
-            n = self._ser.in_waiting
-            return self._ser.read(n) if n else b""
-        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
-            raise ImuDisconnected(f"IMU at {self.port}: read failed ({exc})") from None
+        return self._port.read_available()
 
     def probe(self) -> None:
         """Stop any stream, poll one reply and check it; raise ImuError naming the problem."""
@@ -421,14 +402,4 @@ class Gx3Imu:
 
     def close(self) -> None:
         """Stop the stream (best effort) and close the port; safe to call twice."""
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            self._ser.write(STOP_CONTINUOUS)
-        except Exception:  # noqa: BLE001, S110 - the device may already be gone
-            pass
-        try:
-            self._ser.close()
-        except Exception:  # noqa: BLE001, S110
-            pass
+        self._port.close(STOP_CONTINUOUS)

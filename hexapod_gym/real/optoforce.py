@@ -21,11 +21,12 @@ sensitivities in counts/N, 398-407).
 from __future__ import annotations
 
 import struct
-import termios
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+from hexapod_gym.real.stream_port import StreamPort
 
 BAUDRATE = 1_000_000
 DATA_HEADER = bytes([0xAA, 0x07, 0x08, 0x1C])
@@ -174,8 +175,6 @@ class OptoForceDaq:
         timeout_s: float = 0.5,
         clock=time.monotonic,
     ) -> None:
-        import serial
-
         self.clock = clock
         s = np.asarray(sensitivities, dtype=float)
         if s.shape != (N_CHANNELS, 3) or np.any(~np.isfinite(s)) or np.any(s == 0):
@@ -194,31 +193,14 @@ class OptoForceDaq:
         self.error_frames = 0
         self.tare_counts = np.zeros((N_CHANNELS, 3))
         self._config = config_frame(speed_hz, filter_hz, False)  # validates both
-        try:
-            self._ser = serial.Serial(port, BAUDRATE, timeout=0, write_timeout=self.timeout_s)
-        except (serial.SerialException, OSError) as exc:
-            raise OptoForceError(
-                f"cannot open the OptoForce DAQ at {port!r}: {exc} (is it plugged in, and is the "
-                "user in the dialout group?)"
-            ) from None
-        self._closed = False
+        self._port = StreamPort(port, BAUDRATE, self.timeout_s, "the OptoForce DAQ",
+                                OptoForceError, OptoForceDisconnected)
 
     def _write(self, data: bytes) -> None:
-        import serial
-
-        try:
-            self._ser.write(data)
-        except (serial.SerialException, OSError, termios.error) as exc:
-            raise OptoForceDisconnected(f"DAQ at {self.port}: write failed ({exc})") from None
+        self._port.write(data)
 
     def _read_available(self) -> bytes:
-        import serial
-
-        try:
-            n = self._ser.in_waiting
-            return self._ser.read(n) if n else b""
-        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
-            raise OptoForceDisconnected(f"DAQ at {self.port}: read failed ({exc})") from None
+        return self._port.read_available()
 
     def start(self, zero_in_daq: bool = False) -> None:
         """Send the configuration (speed, filter, optional DAQ tare) and wait for a frame."""
@@ -285,14 +267,4 @@ class OptoForceDaq:
 
     def close(self) -> None:
         """Stop the stream (best effort) and close the port; safe to call twice."""
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            self._ser.write(config_frame(0, self.filter_hz, False))
-        except Exception:  # noqa: BLE001, S110
-            pass
-        try:
-            self._ser.close()
-        except Exception:  # noqa: BLE001, S110
-            pass
+        self._port.close(config_frame(0, self.filter_hz, False))
