@@ -5,7 +5,10 @@ The layout follows dm_control's separation: the *robot* is a :class:`SimBackend`
 real robot's servo interface, the *arena* a terrain (:mod:`hexapod_gym.terrain`), the *task*
 (:mod:`hexapod_gym.envs.tasks`) the command, setpoint schedule, reward and termination. The
 class itself follows Gymnasium's ``ant_v5``: one env, configured through constructor keyword
-arguments (all reachable from ``gym.make``), every reward term in ``info``.
+arguments (all reachable from ``gym.make``), every reward term in ``info``. The same env runs on
+the real robot's stack (``backend="emulated"`` / ``"real"``); the observation is built by
+:mod:`~hexapod_gym.envs.observation` and the reward's view of the robot comes from a state
+source (:mod:`~hexapod_gym.envs.state`): simulator truth or the robot's own estimates.
 """
 
 from __future__ import annotations
@@ -23,13 +26,15 @@ import numpy as np
 import pybullet as p
 from gymnasium import spaces
 
-from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control.gait import GaitCommand, TripodGait
 from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 from hexapod_gym.envs import tasks as T
+from hexapod_gym.envs.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
+from hexapod_gym.envs.state import RobotEstimate, SimTruth
 from hexapod_gym.metrics import FALL_TILT_RAD, WITHIN_BAND_RAD, PostureTrace, step_response
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.terrain.balance_board import BalanceBoard
@@ -37,10 +42,12 @@ from hexapod_gym.terrain.base import FlatTerrain, Terrain
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.rocks import RockTerrain
 
-#: Normalised ticks: a = ticks / HALF_TICK_RANGE - 1 maps 0..1023 onto [-1, 1].
-HALF_TICK_RANGE = (g.MAX_TICK - g.MIN_TICK) / 2.0
-#: Gyro range of the MicroStrain 3DM-GX3-25 (+-300 deg/s): the angular-rate observation bound.
-GYRO_RANGE_RAD_S = float(np.deg2rad(300.0))
+__all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEnv",
+           "RewardWeights"]
+
+#: What ``backend=`` accepts: the simulator, the real backend over the simulator-driven
+#: emulators (hardware in the loop), the real robot.
+BACKENDS = ("sim", "emulated", "real")
 #: How far past the block field's far edge {B} must get to have crossed it [m]: the rear feet
 #: stand 0.22 m behind {B} (geometry.initial_foot_positions_body).
 CROSSED_MARGIN_M = 0.25
@@ -176,12 +183,45 @@ class PhantomXPostureEnv(gym.Env):
 
     Info: ``reward_*``; the step's ``time_s``, true ``roll_rad``, ``pitch_rad``,
     ``base_position_m``, estimated ``height_m``, ``setpoints``, ``feet_in_contact``,
-    ``body_contacts``, ``energy_j``, ``fell``, ``crossed``; ``metrics`` (SPEC §5 over the
-    episode so far: max/RMS roll and pitch, fraction within +-2 deg, height error RMS/max,
-    feet in contact, fall, distance); on the last step ``episode_metrics`` (the
+    ``body_contacts``, ``energy_j``, ``fell``, ``crossed``, ``ground_truth``; ``metrics`` (SPEC
+    §5 over the episode so far: max/RMS roll and pitch, fraction within +-2 deg, height error
+    RMS/max, feet in contact, fall, distance); on the last step ``episode_metrics`` (the
     :meth:`PostureTrace.summary`, step-test rise times and steady-state errors, and the
-    episode's simulated seconds per wall second). ``reset`` returns the seeds, terrain and
-    the domain randomisation draws.
+    episode's simulated seconds per wall second). ``reset`` returns the seeds, terrain, the
+    domain randomisation draws, ``backend`` and ``ground_truth``.
+
+    Backends
+    --------
+    ``backend="sim"`` (default): the :class:`SimBackend`; everything above, with simulator
+    ground truth (``info["ground_truth"]`` True).
+
+    ``backend="emulated"``: the real robot's stack - :class:`~hexapod_gym.real.backend.
+    RealBackend`, dynamixel-sdk and the IMU/DAQ drivers - over the pty emulators driven by the
+    simulator (:class:`~hexapod_gym.real.hil.HilRig`, ``hil_mode`` "lockstep" (default: the
+    simulator advances per step) or "realtime"); a fresh rig per episode, seeded like the sim
+    backend. ``backend="real"``: the robot of ``backend_config`` (a YAML path or
+    :class:`~hexapod_gym.real.config.RealConfig`; None: the shipped example); the file is read
+    in the constructor (ConfigError naming it), the devices are opened at the first reset
+    (BusError / ImuError / OptoForceError naming the missing port); ``reset`` cannot move the
+    real robot anywhere, it restarts its clock. The emulated backend reads the same config
+    (its ports are replaced by the emulators').
+
+    On both there is no simulator ground truth (``info["ground_truth"]`` False): roll, pitch
+    and yaw for the reward, the fall test, ``info`` and the metrics are the IMU's; height is the
+    FK estimate (as on the sim); the position is unknown - ``base_position_m`` holds the start
+    x, y and the estimated height, so the progress reward, velocity and distances are 0 and
+    the crossing truncation is off; the body contact is unknown (``body_contacts`` None, a fall
+    is the tilt test alone); the energy is unknown (``energy_j`` None, the energy term 0).
+    Rendering, domain randomisation and privileged observations need the simulator and raise
+    ValueError with another backend. ``sim_config``, ``sensor_noise`` and the terrain describe
+    the simulator (behind the emulators); on the real robot they only set the task.
+
+    ``backend="real"`` is for evaluation rollouts of a policy through the env's interface. The
+    env is not a safety layer: it writes the goals as they come from the first step, with no
+    pre-flight check, stand-up, slew limit, tilt cut-off or sit-down (and does not switch the
+    torque on itself); closing it switches the torque off. The safe way to run on hardware is
+    ``hexapod-gym rollout --backend real --policy classical|MODEL`` (:mod:`hexapod_gym.real.
+    rollout`), which does all of that and runs trained models through the same observation.
 
     Keyword arguments
     -----------------
@@ -214,6 +254,8 @@ class PhantomXPostureEnv(gym.Env):
     reward_weights: RewardWeights or dict. privileged_observations: append ground truth.
     render_mode: None, "rgb_array" (ER_TINY_RENDERER, works headless) or "human" (PyBullet
         GUI, paced to real time). render_width, render_height [px], camera_distance_m.
+    backend: "sim", "emulated" or "real" (see Backends). backend_config: the robot's YAML
+        (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
 
     Deterministic: the same ``reset(seed=s)`` gives the same episode. Without domain
     randomisation the backend is seeded with ``s`` itself, so the zero-action residual
@@ -251,10 +293,22 @@ class PhantomXPostureEnv(gym.Env):
         render_width: int = 320,
         render_height: int = 240,
         camera_distance_m: float = 0.9,
+        backend: str = "sim",
+        backend_config: Any = None,
+        hil_mode: str = "lockstep",
     ) -> None:
         super().__init__()
         spec = T.task_spec(task)
         self.task = spec.name
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if backend == "sim" and backend_config is not None:
+            raise ValueError("backend_config is the robot's YAML for backend='emulated' or "
+                             "'real'; backend='sim' takes sim_config")
+        if hil_mode not in ("lockstep", "realtime"):
+            raise ValueError(f"hil_mode must be 'lockstep' or 'realtime', got {hil_mode!r}")
+        self.backend_name = backend
+        self.hil_mode = hil_mode
         if control_mode not in ("residual", "servo"):
             raise ValueError(f"control_mode must be 'residual' or 'servo', got {control_mode!r}")
         if controller_mode not in ("compensated", "uncompensated"):
@@ -280,6 +334,13 @@ class PhantomXPostureEnv(gym.Env):
         self.privileged_observations = bool(privileged_observations)
         self.reward_weights = RewardWeights.coerce(reward_weights)
         self.domain_randomization = DomainRandomization.coerce(domain_randomization)
+        if backend != "sim":
+            for what, asked in (("rendering (render_mode)", render_mode is not None),
+                                ("domain randomisation", self.domain_randomization is not None),
+                                ("privileged observations", self.privileged_observations)):
+                if asked:
+                    raise ValueError(f"{what} needs the simulator: only with backend='sim', "
+                                     f"not backend={backend!r}")
 
         # --- controller parameters, command, schedule
         if controller_params is None:
@@ -356,13 +417,33 @@ class PhantomXPostureEnv(gym.Env):
                 isinstance(finish_x_m, (int, float)) and math.isfinite(finish_x_m))):
             raise ValueError(f"finish_x_m must be a number, 'auto' or None, got {finish_x_m!r}")
 
+        # --- robot configuration of the emulated / real backend (read now: a missing or bad
+        # file is an error at construction; the devices are opened at the first reset)
+        self.real_config = None
+        if backend != "sim":
+            from hexapod_gym.real.config import RealConfig, load_config
+
+            self.real_config = (backend_config if isinstance(backend_config, RealConfig)
+                                else load_config(backend_config))
+            if abs(self.real_config.control_period_s - self.control_period_s) > 1e-12:
+                raise ValueError(
+                    f"{self.real_config.source}: control_period_s "
+                    f"{self.real_config.control_period_s} differs from the env's "
+                    f"{self.control_period_s} s (sim_config.control_period_s)")
+
         # --- spaces
         n_act = g.N_LEGS if control_mode == "residual" else g.N_SERVOS
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
-        self._build_observation_layout()
+        self._obs = ObservationBuilder(control_mode, params,
+                                       force_range_n=self.base_sim_config.foot_force.range_n,
+                                       privileged=self.privileged_observations)
+        self.observation_slices: dict[str, slice] = self._obs.slices
+        self.observation_space = self._obs.space()
 
         # --- state (the backend is created at the first reset)
-        self.backend: SimBackend | None = None
+        self.backend: ServoBackend | None = None
+        self._rig = None  # the HIL rig of backend="emulated"
+        self._state: SimTruth | RobotEstimate | None = None
         self.terrain: Terrain | None = None
         self.controller: PostureController | None = (
             PostureController(params, controller_mode, self.control_period_s)
@@ -377,69 +458,6 @@ class PhantomXPostureEnv(gym.Env):
         self._last_obs: np.ndarray | None = None
         self._sensors: tuple[np.ndarray, ImuReading, np.ndarray] | None = None
         self._current_terrain_seed: int | None = None
-        # Fast paths (constants of the posture estimate, eq 5.19 / 7.1).
-        self._offset_f, self._offset_t = float(g.SERVO_OFFSET_RAD[1]), float(g.SERVO_OFFSET_RAD[2])
-        self._inv_sign_tpr_list = (1.0 / (g.servo_side_sign() * g.TICKS_PER_RAD)).tolist()
-        self._contact_threshold = params.posture.contact_threshold_n
-        self._height_from_contact = params.posture.height_from_contact_feet
-
-    # ------------------------------------------------------------------ observation layout
-    def _build_observation_layout(self) -> None:
-        pi, hp = math.pi, math.pi / 2
-        f_range = self.base_sim_config.foot_force.range_n
-        vmax, wmax = T.MAX_LINEAR_COMMAND_M_S, T.MAX_YAW_COMMAND_RAD_S
-        amax = T.MAX_ANGLE_SETPOINT_RAD
-        layout: list[tuple[str, list[float], list[float]]] = [
-            ("present_ticks", [-1.0] * 18, [1.0] * 18),
-            ("imu_quaternion", [-1.0] * 4, [1.0] * 4),
-            ("imu_roll_pitch", [-pi, -hp], [pi, hp]),
-            ("imu_angular_rate", [-GYRO_RANGE_RAD_S] * 3, [GYRO_RANGE_RAD_S] * 3),
-            ("foot_forces", [-f_range] * 18, [f_range] * 18),
-            ("command", [-vmax, -vmax, -wmax], [vmax, vmax, wmax]),
-            ("setpoints", [0.0, -amax, -amax], [T.MAX_HEIGHT_SETPOINT_M, amax, amax]),
-            ("height_estimate", [-0.3], [0.3]),
-            ("gait_phase", [-1.0, -1.0, 0.0], [1.0, 1.0, 1.0]),
-            ("gait_swing", [0.0] * 6, [1.0] * 6),
-        ]
-        if self.control_mode == "residual":
-            layout += [
-                ("vmc_output", [-200.0, -20.0, -20.0], [200.0, 20.0, 20.0]),
-                ("force_setpoints", [-100.0] * 6, [100.0] * 6),
-                ("delta_z", [-0.1] * 6, [0.1] * 6),
-                ("leg_swing", [0.0] * 6, [1.0] * 6),
-            ]
-        if self.privileged_observations:
-            layout += [
-                ("base_position", [-10.0] * 3, [10.0] * 3),
-                ("base_linear_velocity", [-5.0] * 3, [5.0] * 3),
-                ("base_angular_velocity", [-30.0] * 3, [30.0] * 3),
-                ("true_roll_pitch", [-pi, -hp], [pi, hp]),
-            ]
-        self.observation_slices: dict[str, slice] = {}
-        lows: list[float] = []
-        highs: list[float] = []
-        for name, lo, hi in layout:
-            self.observation_slices[name] = slice(len(lows), len(lows) + len(lo))
-            lows += lo
-            highs += hi
-        self._obs_low = np.array(lows)
-        self._obs_high = np.array(highs)
-        self.observation_space = spaces.Box(
-            self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
-        self._obs_buf = np.zeros(len(lows))
-        self._obs_tmp = np.zeros(len(lows))
-        sl = self.observation_slices
-        # Plain ints for the hot path.
-        self._i_ticks = (sl["present_ticks"].start, sl["present_ticks"].stop)
-        self._i_quat = sl["imu_quaternion"].start
-        self._i_rp = sl["imu_roll_pitch"].start
-        self._i_rate = sl["imu_angular_rate"].start
-        self._i_force = (sl["foot_forces"].start, sl["foot_forces"].stop)
-        self._i_cmd = sl["command"].start
-        self._i_sp = sl["setpoints"].start
-        self._i_h = sl["height_estimate"].start
-        self._i_gait = sl["gait_phase"].start
-        self._i_swing = sl["gait_swing"].start
 
     # ------------------------------------------------------------------ public helpers
     @property
@@ -540,14 +558,7 @@ class PhantomXPostureEnv(gym.Env):
             self.terrain = self._make_terrain(terrain_seed if terrain_seed is not None else 0)
             self._current_terrain_seed = terrain_seed
         self.sim_config = cfg
-        if self.backend is None:
-            self.backend = SimBackend(cfg, terrain=self.terrain, seed=backend_seed)
-        else:
-            self.backend.reconfigure(cfg, self.terrain)
-            self.backend.reset(backend_seed)
-        b = self.backend
-        self._client, self._robot = b.client_id, b.robot_id
-        self._com_local = p.getDynamicsInfo(self._robot, -1, physicsClientId=self._client)[3]
+        self._open_backend(cfg, backend_seed)
         if self.controller is not None:
             self.controller.reset()
         if self._ref_gait is not None:
@@ -555,21 +566,18 @@ class PhantomXPostureEnv(gym.Env):
         self.episode_index += 1
         self.elapsed_steps = 0
         self._needs_reset = False
-        self._finish_x = self._resolve_finish_x()
+        # Crossing is judged on the true position: sim only (the estimate has no x, y).
+        self._finish_x = self._resolve_finish_x() if self._state.ground_truth else None
         # Task state for tick 0.
         nominal = self.controller_params.setpoints
         self._setpoints = (nominal.height_m, nominal.roll_rad, nominal.pitch_rad)
         self._schedule_index = 0
         self._advance_schedule()
-        self._gait_parity = 0
-        self._gait_prev_phase = 0.0
-        self._gait_obs = (0.0, 1.0, 0.0)
-        self._swing_obs = np.zeros(g.N_LEGS)
-        self._last_height: float | None = None
+        self._obs.reset()
         self._read_sensors()
         self._read_truth()
         self._prev_xy = (self._pos[0], self._pos[1])
-        self._last_energy = b.mechanical_energy_j()
+        self._last_energy = self._state.energy_j()
         self._trace = PostureTrace()
         self._acc = _RunningMetrics()
         self._record()
@@ -582,10 +590,48 @@ class PhantomXPostureEnv(gym.Env):
             "backend_seed": backend_seed,
             "domain_randomization": drawn,
             "time_s": 0.0,
+            "backend": self.backend_name,
+            "ground_truth": self._state.ground_truth,
         }
         if self.render_mode == "human":
             self._follow_camera()
         return obs, info
+
+    def _open_backend(self, cfg: SimConfig, seed: int) -> None:
+        """Create (first reset) or reset the backend, and the episode's state source."""
+        if self.backend_name == "sim":
+            if self.backend is None:
+                self.backend = SimBackend(cfg, terrain=self.terrain, seed=seed)
+            else:
+                self.backend.reconfigure(cfg, self.terrain)
+                self.backend.reset(seed)
+            self._state = SimTruth(self.backend)
+            return
+        if self.backend_name == "emulated":
+            # A fresh rig per episode: the emulated robot restarts from the simulator's
+            # initial pose with this episode's seed (a RealBackend cannot be put back).
+            from hexapod_gym.real.hil import HilRig
+
+            self._close_backend()
+            self._rig = HilRig(self.real_config, sim_config=cfg, terrain=self.terrain,
+                               seed=seed, mode=self.hil_mode)
+            try:
+                self.backend = self._rig.make_backend()
+            except BaseException:
+                self._close_backend()
+                raise
+        elif self.backend is None:
+            from hexapod_gym.real.backend import make_real_backend
+
+            try:
+                self.backend = make_real_backend(self.real_config)
+            except Exception as exc:
+                exc.add_note(f"PhantomXPosture-v0 backend='real': the robot of "
+                             f"{self.real_config.source} could not be opened")
+                raise
+        else:
+            self.backend.reset(seed)  # the real robot stays where it is: clock, counters
+        self._state = RobotEstimate(self.start_xy_m)
 
     def _resolve_finish_x(self) -> float | None:
         if self._finish_arg == "auto":
@@ -640,7 +686,7 @@ class PhantomXPostureEnv(gym.Env):
         e_r, e_p = roll - sp_r, pitch - sp_p
         e_h = self._height - sp_h
         fell = (abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD
-                or self._body_contacts > 0)
+                or bool(self._body_contacts))
         x, y = self._pos[0], self._pos[1]
         dx, dy = x - self._prev_xy[0], y - self._prev_xy[1]
         self._prev_xy = (x, y)
@@ -653,14 +699,14 @@ class PhantomXPostureEnv(gym.Env):
         else:
             v_along = (dx * math.cos(self._yaw) + dy * math.sin(self._yaw)) / self.dt
             r_progress = 0.0
-        energy = self.backend.mechanical_energy_j()
-        d_energy = energy - self._last_energy
+        energy = self._state.energy_j()
+        d_energy = energy - self._last_energy if energy is not None else None
         self._last_energy = energy
         sig = w.posture_sigma_rad
         r_posture = w.posture * math.exp(-(e_r * e_r + e_p * e_p) / (sig * sig))
         r_height = w.height * math.exp(-(e_h / w.height_sigma_m) ** 2)
         r_action = -w.action * float(np.dot(a, a)) / a.size
-        r_energy = -w.energy * d_energy / self.dt
+        r_energy = -w.energy * d_energy / self.dt if energy is not None else 0.0
         r_alive = 0.0 if fell else w.alive
         r_fall = -w.fall if fell else 0.0
         reward = r_progress + r_posture + r_height + r_action + r_energy + r_alive + r_fall
@@ -690,6 +736,7 @@ class PhantomXPostureEnv(gym.Env):
             "energy_j": d_energy,
             "fell": bool(fell),
             "crossed": bool(crossed),
+            "ground_truth": self._state.ground_truth,
             "metrics": self._acc.metrics(),
         }
         if terminated or truncated:
@@ -723,112 +770,26 @@ class PhantomXPostureEnv(gym.Env):
         imu = b.read_imu()
         forces = b.read_foot_forces_n()
         self._sensors = (ticks, imu, forces)
-        # Proprioceptive height (eq 5.19 / 6.1 / 7.1): only z of FK is needed,
-        # z = -0.026 - L_f sin(q_f) - L_t cos(q_f + q_t) (kinematics.leg_plane_positions), in
-        # plain Python: on six legs it is a third of the cost of the numpy expression.
-        t = ticks.tolist()
-        fz = forces[:, 2].tolist()
-        k, off_f, off_t = self._inv_sign_tpr_list, self._offset_f, self._offset_t
-        thr = self._contact_threshold
-        sin, cos = math.sin, math.cos
-        lf, lt, z0 = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M, -g.IMU_ABOVE_COXA_PLANE_M
-        z_all = 0.0
-        z_contact = 0.0
-        n_contact = 0
-        for leg in range(g.N_LEGS):
-            j = 3 * leg
-            qf = off_f + (t[j + 1] - g.CENTER_TICK) * k[j + 1]
-            qt = off_t + (t[j + 2] - g.CENTER_TICK) * k[j + 2]
-            z = z0 - lf * sin(qf) - lt * cos(qf + qt)
-            z_all += z
-            if fz[leg] > thr:
-                n_contact += 1
-                z_contact += z
-        self._feet_in_contact = n_contact
-        if not self._height_from_contact:
-            h = -z_all / g.N_LEGS
-        elif n_contact:
-            h = -z_contact / n_contact
-        elif self._last_height is not None:
-            h = self._last_height
-        else:
-            h = -z_all / g.N_LEGS
-        self._last_height = h
-        self._height = h
+        self._height, self._feet_in_contact = self._obs.read_sensors(ticks, imu, forces)
 
     def _read_truth(self) -> None:
-        """Simulator ground truth for the reward, termination and metrics (not observed)."""
-        c, rid = self._client, self._robot
-        com, (x, y, z, w) = p.getBasePositionAndOrientation(rid, physicsClientId=c)
-        cx, cy, cz = self._com_local
-        # {B} origin = COM - R c (SimBackend.true_base_pose), R from the xyzw quaternion.
-        r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-        r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-        r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-        self._pos = np.array([com[0] - (r00 * cx + r01 * cy + r02 * cz),
-                              com[1] - (r10 * cx + r11 * cy + r12 * cz),
-                              com[2] - (r20 * cx + r21 * cy + r22 * cz)])
-        self._quat_xyzw = (x, y, z, w)
-        self._true_rp = (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
-                         math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x)))))
-        self._yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        self._body_contacts = self.backend.body_contacts()
+        """The state source's attitude, position and contacts for the reward, termination and
+        metrics (not observed): simulator truth on "sim", the robot's estimates otherwise."""
+        (self._pos, roll, pitch, self._yaw,
+         self._body_contacts) = self._state.read(self._sensors[1], self._height)
+        self._true_rp = (roll, pitch)
         # Setpoints that were in force for the period just simulated.
         self._sp_prev = self._setpoints
 
     def _update_gait(self, phase: float, active: bool, swing: np.ndarray) -> None:
-        # Full-cycle phase: the tripod flips whenever the half-cycle phase wraps (tripod swap).
-        if phase < self._gait_prev_phase:
-            self._gait_parity ^= 1
-        self._gait_prev_phase = phase
-        ang = math.pi * (phase + self._gait_parity)
-        self._gait_obs = (math.sin(ang), math.cos(ang), 1.0 if active else 0.0)
-        self._swing_obs = swing
+        self._obs.update_gait(phase, active, swing)
 
     def _observe(self, diag: ControllerDiagnostics | None) -> np.ndarray:
-        buf = self._obs_buf
-        ticks, imu, forces = self._sensors
-        i0, i1 = self._i_ticks
-        buf[i0:i1] = ticks * (1.0 / HALF_TICK_RANGE) - 1.0
-        q = imu.quaternion_wxyz
-        i = self._i_quat
-        buf[i:i + 4] = q
-        w, x, y, z = q
-        i = self._i_rp
-        buf[i] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        buf[i + 1] = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-        i = self._i_rate
-        buf[i:i + 3] = imu.angular_rate_rad_s
-        i0, i1 = self._i_force
-        buf[i0:i1] = forces.reshape(-1)
-        i = self._i_cmd
-        buf[i:i + 3] = self._command_array
-        i = self._i_sp
-        buf[i:i + 3] = self._setpoints
-        buf[self._i_h] = self._height
-        i = self._i_gait
-        buf[i:i + 3] = self._gait_obs
-        i = self._i_swing
-        buf[i:i + 6] = self._swing_obs
-        sl = self.observation_slices
-        if self.control_mode == "residual":
-            if diag is None:
-                buf[sl["vmc_output"].start:sl["leg_swing"].stop] = 0.0
-            else:
-                buf[sl["vmc_output"]] = diag.vmc_output
-                buf[sl["force_setpoints"]] = diag.force_setpoints_n
-                buf[sl["delta_z"]] = diag.delta_z_m
-                buf[sl["leg_swing"]] = diag.leg_swing
+        priv = None
         if self.privileged_observations:
-            lin, ang = self.backend.true_base_velocity()
-            buf[sl["base_position"]] = self._pos
-            buf[sl["base_linear_velocity"]] = lin
-            buf[sl["base_angular_velocity"]] = ang
-            buf[sl["true_roll_pitch"]] = self._true_rp
-        tmp = self._obs_tmp
-        np.maximum(buf, self._obs_low, out=tmp)
-        np.minimum(tmp, self._obs_high, out=tmp)
-        obs = tmp.astype(np.float32)
+            lin, ang = self._state.base_velocity()
+            priv = (self._pos, lin, ang, self._true_rp)
+        obs = self._obs.observe(self._command_array, self._setpoints, diag, priv)
         self._last_obs = obs
         return obs
 
@@ -838,7 +799,7 @@ class PhantomXPostureEnv(gym.Env):
         sp = self._sp_prev
         t = self.elapsed_steps * self.dt
         x, y = float(self._pos[0]), float(self._pos[1])
-        on_ground = self._body_contacts > 0
+        on_ground = bool(self._body_contacts)
         self._trace.append(t, roll, pitch, self._height, sp, self._feet_in_contact, (x, y),
                            on_ground)
         self._acc.add(t, roll - sp[1], pitch - sp[2], self._height - sp[0],
@@ -916,7 +877,7 @@ class PhantomXPostureEnv(gym.Env):
         return [float(pos[0]), float(pos[1]), float(pos[2]) - 0.05]
 
     def _rgb_array(self) -> np.ndarray:
-        c = self._client
+        c = self.backend.client_id
         w, h = self.render_width, self.render_height
         view = p.computeViewMatrixFromYawPitchRoll(
             cameraTargetPosition=self._camera_target(), distance=self.camera_distance_m,
@@ -931,7 +892,8 @@ class PhantomXPostureEnv(gym.Env):
     def _follow_camera(self) -> None:
         p.resetDebugVisualizerCamera(self.camera_distance_m,
                                      math.degrees(self.start_yaw_rad) + 35.0, -25.0,
-                                     self._camera_target(), physicsClientId=self._client)
+                                     self._camera_target(),
+                                     physicsClientId=self.backend.client_id)
 
     def _pace(self) -> None:
         now = time.perf_counter()
@@ -945,9 +907,16 @@ class PhantomXPostureEnv(gym.Env):
         if self._closed:
             return
         self._closed = True
+        self._close_backend()
+
+    def _close_backend(self) -> None:
+        # The real backend's close switches the torque off.
         if self.backend is not None:
             self.backend.close()
         self.backend = None
+        if self._rig is not None:
+            self._rig.close()
+        self._rig = None
 
     def __repr__(self) -> str:
         return (f"PhantomXPostureEnv(task={self.task!r}, terrain={self.terrain_name!r}, "

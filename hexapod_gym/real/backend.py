@@ -347,14 +347,16 @@ class RealBackend(ServoBackend):
                     pass
 
 
-def make_real_backend(config_path: str | Path | None = None, **kwargs) -> RealBackend:
+def make_real_backend(config_path: str | Path | RealConfig | None = None, **kwargs) -> RealBackend:
     """Factory for ``backend="real"``: a :class:`RealBackend` from a YAML config file.
 
     config_path: the YAML file (None: the shipped example, whose /dev paths fit the
-    dissertation's setup). Keyword arguments go to :class:`RealBackend`. Raises ConfigError
-    for a bad file, BusError / ImuError / OptoForceError naming a missing device.
+    dissertation's setup), or an already loaded :class:`RealConfig`. Keyword arguments go to
+    :class:`RealBackend`. Raises ConfigError for a bad file, BusError / ImuError /
+    OptoForceError naming a missing device.
     """
-    return RealBackend(load_config(config_path), **kwargs)
+    cfg = config_path if isinstance(config_path, RealConfig) else load_config(config_path)
+    return RealBackend(cfg, **kwargs)
 
 
 __all__ = [

@@ -1,0 +1,248 @@
+"""The observation of ``PhantomXPosture-v0``, built from what the robot measures.
+
+:class:`ObservationBuilder` is the one implementation of the observation layout (the table in
+:class:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv`): the env uses it on its
+backend's readings, and a trained residual policy run outside the env (the ``hexapod-gym
+rollout`` of :mod:`hexapod_gym.real.policy`) uses it on the real or emulated robot's readings,
+so a model sees the same numbers on every backend. Per control period:
+
+1. :meth:`~ObservationBuilder.read_sensors` with the backend's present ticks, IMU reading and
+   foot forces (gives the proprioceptive height and the feet in contact),
+2. :meth:`~ObservationBuilder.update_gait` with the gait phase of the control period just run,
+3. :meth:`~ObservationBuilder.observe` with the command, the setpoints of the next period and the
+   controller's diagnostics of the last one.
+
+Numpy only: no PyBullet here (the privileged slices are passed in by the caller).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from gymnasium import spaces
+
+from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.control.params import PostureParams
+from hexapod_gym.control.posture_controller import ControllerDiagnostics
+from hexapod_gym.envs import tasks as T
+from hexapod_gym.robot import geometry as g
+
+#: Normalised ticks: a = ticks / HALF_TICK_RANGE - 1 maps 0..1023 onto [-1, 1].
+HALF_TICK_RANGE = (g.MAX_TICK - g.MIN_TICK) / 2.0
+#: Gyro range of the MicroStrain 3DM-GX3-25 (+-300 deg/s): the angular-rate observation bound.
+GYRO_RANGE_RAD_S = float(np.deg2rad(300.0))
+#: Foot force bound of the observation when none is given: SimConfig's default sensor range [N].
+DEFAULT_FORCE_RANGE_N = 40.0
+
+
+class ObservationBuilder:
+    """Observation layout, bounds and per-period state (gait parity, last height estimate).
+
+    control_mode: "residual" (adds the controller's outputs) or "servo".
+    params: the controller's parameter set (the height estimate's contact threshold and
+        contact-feet rule).
+    force_range_n: bound of the foot force slice [N] (the simulator's sensor range).
+    privileged: append the simulator ground-truth slices (the caller supplies their values).
+    """
+
+    def __init__(self, control_mode: str, params: PostureParams, *,
+                 force_range_n: float = DEFAULT_FORCE_RANGE_N, privileged: bool = False) -> None:
+        if control_mode not in ("residual", "servo"):
+            raise ValueError(f"control_mode must be 'residual' or 'servo', got {control_mode!r}")
+        self.control_mode = control_mode
+        self.privileged = bool(privileged)
+        self._build_layout(float(force_range_n))
+        # Fast paths (constants of the posture estimate, eq 5.19 / 7.1).
+        self._offset_f, self._offset_t = float(g.SERVO_OFFSET_RAD[1]), float(g.SERVO_OFFSET_RAD[2])
+        self._inv_sign_tpr_list = (1.0 / (g.servo_side_sign() * g.TICKS_PER_RAD)).tolist()
+        self._contact_threshold = params.posture.contact_threshold_n
+        self._height_from_contact = params.posture.height_from_contact_feet
+        self.reset()
+
+    # ------------------------------------------------------------------ layout
+    def _build_layout(self, f_range: float) -> None:
+        pi, hp = math.pi, math.pi / 2
+        vmax, wmax = T.MAX_LINEAR_COMMAND_M_S, T.MAX_YAW_COMMAND_RAD_S
+        amax = T.MAX_ANGLE_SETPOINT_RAD
+        layout: list[tuple[str, list[float], list[float]]] = [
+            ("present_ticks", [-1.0] * 18, [1.0] * 18),
+            ("imu_quaternion", [-1.0] * 4, [1.0] * 4),
+            ("imu_roll_pitch", [-pi, -hp], [pi, hp]),
+            ("imu_angular_rate", [-GYRO_RANGE_RAD_S] * 3, [GYRO_RANGE_RAD_S] * 3),
+            ("foot_forces", [-f_range] * 18, [f_range] * 18),
+            ("command", [-vmax, -vmax, -wmax], [vmax, vmax, wmax]),
+            ("setpoints", [0.0, -amax, -amax], [T.MAX_HEIGHT_SETPOINT_M, amax, amax]),
+            ("height_estimate", [-0.3], [0.3]),
+            ("gait_phase", [-1.0, -1.0, 0.0], [1.0, 1.0, 1.0]),
+            ("gait_swing", [0.0] * 6, [1.0] * 6),
+        ]
+        if self.control_mode == "residual":
+            layout += [
+                ("vmc_output", [-200.0, -20.0, -20.0], [200.0, 20.0, 20.0]),
+                ("force_setpoints", [-100.0] * 6, [100.0] * 6),
+                ("delta_z", [-0.1] * 6, [0.1] * 6),
+                ("leg_swing", [0.0] * 6, [1.0] * 6),
+            ]
+        if self.privileged:
+            layout += [
+                ("base_position", [-10.0] * 3, [10.0] * 3),
+                ("base_linear_velocity", [-5.0] * 3, [5.0] * 3),
+                ("base_angular_velocity", [-30.0] * 3, [30.0] * 3),
+                ("true_roll_pitch", [-pi, -hp], [pi, hp]),
+            ]
+        self.slices: dict[str, slice] = {}
+        lows: list[float] = []
+        highs: list[float] = []
+        for name, lo, hi in layout:
+            self.slices[name] = slice(len(lows), len(lows) + len(lo))
+            lows += lo
+            highs += hi
+        self.low = np.array(lows)
+        self.high = np.array(highs)
+        self._buf = np.zeros(len(lows))
+        self._tmp = np.zeros(len(lows))
+        sl = self.slices
+        # Plain ints for the hot path.
+        self._i_ticks = (sl["present_ticks"].start, sl["present_ticks"].stop)
+        self._i_quat = sl["imu_quaternion"].start
+        self._i_rp = sl["imu_roll_pitch"].start
+        self._i_rate = sl["imu_angular_rate"].start
+        self._i_force = (sl["foot_forces"].start, sl["foot_forces"].stop)
+        self._i_cmd = sl["command"].start
+        self._i_sp = sl["setpoints"].start
+        self._i_h = sl["height_estimate"].start
+        self._i_gait = sl["gait_phase"].start
+        self._i_swing = sl["gait_swing"].start
+
+    @property
+    def size(self) -> int:
+        return self.low.size
+
+    def space(self) -> spaces.Box:
+        """The float32 Box of this layout."""
+        return spaces.Box(self.low.astype(np.float32), self.high.astype(np.float32),
+                          dtype=np.float32)
+
+    # ------------------------------------------------------------------ per period
+    def reset(self) -> None:
+        """Start of an episode: gait phase (0, 1, inactive), no swing, no height history."""
+        self._gait_parity = 0
+        self._gait_prev_phase = 0.0
+        self._gait_obs = (0.0, 1.0, 0.0)
+        self._swing_obs = np.zeros(g.N_LEGS)
+        self._last_height: float | None = None
+        self._sensors: tuple[np.ndarray, ImuReading, np.ndarray] | None = None
+        self.height = math.nan
+        self.feet_in_contact = 0
+
+    def read_sensors(self, ticks: np.ndarray, imu: ImuReading,
+                     forces: np.ndarray) -> tuple[float, int]:
+        """Take this period's readings; returns (height estimate [m], feet in contact)."""
+        self._sensors = (ticks, imu, forces)
+        # Proprioceptive height (eq 5.19 / 6.1 / 7.1): only z of FK is needed,
+        # z = -0.026 - L_f sin(q_f) - L_t cos(q_f + q_t) (kinematics.leg_plane_positions), in
+        # plain Python: on six legs it is a third of the cost of the numpy expression.
+        t = ticks.tolist()
+        fz = forces[:, 2].tolist()
+        k, off_f, off_t = self._inv_sign_tpr_list, self._offset_f, self._offset_t
+        thr = self._contact_threshold
+        sin, cos = math.sin, math.cos
+        lf, lt, z0 = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M, -g.IMU_ABOVE_COXA_PLANE_M
+        z_all = 0.0
+        z_contact = 0.0
+        n_contact = 0
+        for leg in range(g.N_LEGS):
+            j = 3 * leg
+            qf = off_f + (t[j + 1] - g.CENTER_TICK) * k[j + 1]
+            qt = off_t + (t[j + 2] - g.CENTER_TICK) * k[j + 2]
+            z = z0 - lf * sin(qf) - lt * cos(qf + qt)
+            z_all += z
+            if fz[leg] > thr:
+                n_contact += 1
+                z_contact += z
+        if not self._height_from_contact:
+            h = -z_all / g.N_LEGS
+        elif n_contact:
+            h = -z_contact / n_contact
+        elif self._last_height is not None:
+            h = self._last_height
+        else:
+            h = -z_all / g.N_LEGS
+        self._last_height = h
+        self.height = h
+        self.feet_in_contact = n_contact
+        return h, n_contact
+
+    def update_gait(self, phase: float, active: bool, swing: np.ndarray) -> None:
+        """The gait engine's half-cycle phase, activity and swing legs of the period just run."""
+        # Full-cycle phase: the tripod flips whenever the half-cycle phase wraps (tripod swap).
+        if phase < self._gait_prev_phase:
+            self._gait_parity ^= 1
+        self._gait_prev_phase = phase
+        ang = math.pi * (phase + self._gait_parity)
+        self._gait_obs = (math.sin(ang), math.cos(ang), 1.0 if active else 0.0)
+        self._swing_obs = swing
+
+    def observe(
+        self,
+        command: np.ndarray,
+        setpoints: Sequence[float],
+        diag: ControllerDiagnostics | None,
+        privileged: tuple | None = None,
+    ) -> np.ndarray:
+        """The float32 observation, every entry clipped to its bound.
+
+        command: (3,) vx, vy, yaw rate. setpoints: (h_d, phi_d, theta_d) of the next period.
+        diag: the controller's diagnostics of the last period (None: zeros; residual mode).
+        privileged: (base position, linear velocity, angular velocity, true roll/pitch) when
+            the layout has the privileged slices.
+        """
+        if self._sensors is None:
+            raise RuntimeError("read_sensors() before observe()")
+        buf = self._buf
+        ticks, imu, forces = self._sensors
+        i0, i1 = self._i_ticks
+        buf[i0:i1] = ticks * (1.0 / HALF_TICK_RANGE) - 1.0
+        q = imu.quaternion_wxyz
+        i = self._i_quat
+        buf[i:i + 4] = q
+        w, x, y, z = q
+        i = self._i_rp
+        buf[i] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        buf[i + 1] = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+        i = self._i_rate
+        buf[i:i + 3] = imu.angular_rate_rad_s
+        i0, i1 = self._i_force
+        buf[i0:i1] = forces.reshape(-1)
+        i = self._i_cmd
+        buf[i:i + 3] = command
+        i = self._i_sp
+        buf[i:i + 3] = setpoints
+        buf[self._i_h] = self.height
+        i = self._i_gait
+        buf[i:i + 3] = self._gait_obs
+        i = self._i_swing
+        buf[i:i + 6] = self._swing_obs
+        sl = self.slices
+        if self.control_mode == "residual":
+            if diag is None:
+                buf[sl["vmc_output"].start:sl["leg_swing"].stop] = 0.0
+            else:
+                buf[sl["vmc_output"]] = diag.vmc_output
+                buf[sl["force_setpoints"]] = diag.force_setpoints_n
+                buf[sl["delta_z"]] = diag.delta_z_m
+                buf[sl["leg_swing"]] = diag.leg_swing
+        if self.privileged:
+            if privileged is None:
+                raise ValueError("this layout has privileged slices: pass their values")
+            pos, lin, ang, rp = privileged
+            buf[sl["base_position"]] = pos
+            buf[sl["base_linear_velocity"]] = lin
+            buf[sl["base_angular_velocity"]] = ang
+            buf[sl["true_roll_pitch"]] = rp
+        tmp = self._tmp
+        np.maximum(buf, self.low, out=tmp)
+        np.minimum(tmp, self.high, out=tmp)
+        return tmp.astype(np.float32)
