@@ -290,8 +290,8 @@ def test_policy_loading(tmp_path):
     assert load_policy("uncompensated", "walking").controller.mode == "uncompensated"
     with pytest.raises(PolicyLoadError, match="no such file"):
         load_policy(str(tmp_path / "model.zip"))
-    (tmp_path / "model.zip").write_bytes(b"PK")
-    with pytest.raises(PolicyLoadError, match="not supported by the rollout yet"):
+    (tmp_path / "model.zip").write_bytes(b"PK")  # .zip: a trained residual model (its own tests)
+    with pytest.raises(PolicyLoadError, match="no provenance.json"):
         load_policy(str(tmp_path / "model.zip"))
     (tmp_path / "model.onnx").write_bytes(b"x")
     with pytest.raises(PolicyLoadError, match="unsupported policy file type"):

@@ -70,9 +70,11 @@ class LoadedPolicy:
             from hexapod_gym.rl.training import ALGO_CLASSES, _algo_of
 
             assert spec.path is not None
-            model_path = spec.path / "model.zip"
+            # A model folder (its model.zip) or a model .zip itself (e.g. best/best_model.zip);
+            # the VecNormalize statistics lie beside the zip.
+            model_path = spec.path if spec.path.suffix == ".zip" else spec.path / "model.zip"
             self._model = ALGO_CLASSES[_algo_of(model_path)].load(str(model_path), device="cpu")
-            vn_path = spec.path / "vecnormalize.pkl"
+            vn_path = model_path.with_name("vecnormalize.pkl")
             if vn_path.is_file():
                 import pickle
 
@@ -81,6 +83,16 @@ class LoadedPolicy:
                 self._obs_rms = vn.obs_rms
                 self._clip_obs = vn.clip_obs
                 self._epsilon = vn.epsilon
+
+    @property
+    def model(self):
+        """The stable-baselines3 model (None for the built-in policies)."""
+        return self._model
+
+    @property
+    def obs_rms(self):
+        """The VecNormalize observation statistics applied (None: none)."""
+        return self._obs_rms
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if self._model is None:

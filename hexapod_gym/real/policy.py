@@ -3,21 +3,30 @@
 :func:`load_policy` is the one entry point. ``"classical"`` is the Figure 7.4 posture
 controller (:class:`~hexapod_gym.control.PostureController`, compensated), ``"uncompensated"``
 the same gait and IK with posture control off (SPEC §3). Anything else is a path; loaders are
-picked by file suffix from a registry (:func:`register_policy_loader`), so trained models
-(stable-baselines3 ``.zip`` with the Gymnasium env's observation layout) plug in later. Until a
-loader is registered for a suffix, loading raises :class:`PolicyLoadError` saying so.
+picked by file suffix from a registry (:func:`register_policy_loader`); a folder stands for its
+``model.zip``. Unknown suffixes raise :class:`PolicyLoadError` saying so.
+
+``.zip``: a trained residual model of ``PhantomXPosture-v0`` (stable-baselines3 PPO/SAC, saved by
+:mod:`hexapod_gym.rl.training`: ``model.zip``, ``vecnormalize.pkl`` and ``provenance.json``
+beside it, or one folder up for ``best/best_model.zip``), run by :class:`ResidualModelPolicy`:
+the classical controller with the model's foot z residual on top, exactly as the env runs it.
+Everything is checked when the policy is loaded, before a rollout opens a backend.
 """
 
 from __future__ import annotations
 
+import json
+import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
+from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.robot import geometry as g
 
 
 class PolicyLoadError(ValueError):
@@ -64,15 +73,147 @@ def register_policy_loader(suffix: str, loader: Loader) -> None:
     _LOADERS[suffix.lower()] = loader
 
 
-def _sb3_not_yet(path: Path, params: str, control_period_s: float) -> Policy:
-    raise PolicyLoadError(
-        f"{path}: stable-baselines3 models are not supported by the rollout yet - they need the "
-        "residual policy wrapper of hexapod_gym.envs (observation layout and action scaling), "
-        "which registers a '.zip' loader with hexapod_gym.real.policy.register_policy_loader"
-    )
+class ResidualModelPolicy:
+    """A trained residual model on top of the classical controller, as the env runs it.
+
+    Every tick: the :class:`~hexapod_gym.envs.observation.ObservationBuilder` takes the
+    readings (the env's observation code, so the model sees what it saw in training); every
+    ``action_repeat`` ticks the model decides (VecNormalize statistics applied, deterministic,
+    :class:`~hexapod_gym.benchmark.policies.LoadedPolicy`) from the observation of the command,
+    the setpoints and the controller's outputs of the last tick; the controller then steps with
+    ``delta_z_residual_m = residual_limit_m * action`` (None for a zero action: a zero model is
+    the classical controller bit for bit).
+
+    model_path: the model's ``.zip``. params: "standing" or "walking" (the rollout's set).
+    Raises :class:`PolicyLoadError` for anything that would make the run differ from training.
+    """
+
+    def __init__(self, model_path: str | Path, params: str = "standing",
+                 control_period_s: float = 0.01) -> None:
+        from hexapod_gym.backends.sim import SimConfig
+        from hexapod_gym.envs import tasks as T
+        from hexapod_gym.envs.observation import ObservationBuilder
+
+        zip_path = Path(model_path)
+        if not zip_path.is_file():
+            raise PolicyLoadError(f"{zip_path}: no such model file")
+        prov_path = next((d / "provenance.json" for d in (zip_path.parent, zip_path.parent.parent)
+                          if (d / "provenance.json").is_file()), None)
+        if prov_path is None:
+            raise PolicyLoadError(
+                f"{zip_path}: no provenance.json beside it (or one folder up); the rollout needs "
+                "the training config's action_repeat and env_kwargs")
+        try:
+            config = json.loads(prov_path.read_text())["config"]
+            kw: dict[str, Any] = dict(config.get("env_kwargs") or {})
+            repeat = int(config.get("action_repeat", 1))
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise PolicyLoadError(f"{prov_path}: not a training provenance file ({exc})") from None
+        if repeat < 1:
+            raise PolicyLoadError(f"{prov_path}: action_repeat must be >= 1, got {repeat}")
+        if kw.get("control_mode", "residual") != "residual":
+            raise PolicyLoadError(
+                f"{zip_path}: trained with control_mode={kw['control_mode']!r}; the rollout runs "
+                "residual models (foot z corrections on the classical controller) only")
+        if kw.get("privileged_observations", False):
+            raise PolicyLoadError(f"{zip_path}: trained with privileged_observations (simulator "
+                                  "ground truth), which no robot can observe")
+        if kw.get("backend", "sim") != "sim":
+            raise PolicyLoadError(f"{zip_path}: env_kwargs backend={kw['backend']!r}")
+        mode = kw.get("controller_mode", "compensated")
+        if mode not in ("compensated", "uncompensated"):
+            raise PolicyLoadError(f"{prov_path}: controller_mode {mode!r}")
+        try:
+            trained_params = kw.get("controller_params") or T.task_spec(kw.get("task", "walk")).params
+        except ValueError as exc:
+            raise PolicyLoadError(f"{prov_path}: {exc}") from None
+        if trained_params not in ("standing", "walking"):
+            raise PolicyLoadError(f"{prov_path}: custom controller_params {trained_params!r} are "
+                                  "not supported by the rollout ('standing' or 'walking')")
+        if trained_params != params:
+            warnings.warn(f"{zip_path} was trained with the {trained_params} parameter set; "
+                          f"running it with {params}", stacklevel=2)
+        trained_period = SimConfig().control_period_s
+        if abs(control_period_s - trained_period) > 1e-12:
+            raise PolicyLoadError(f"{zip_path}: trained at a {trained_period} s control period, "
+                                  f"the robot runs at {control_period_s} s")
+        if config.get("normalize", False) and not zip_path.with_name("vecnormalize.pkl").is_file():
+            raise PolicyLoadError(f"{zip_path}: trained with VecNormalize but there is no "
+                                  f"vecnormalize.pkl beside it")
+        self.residual_limit_m = float(kw.get("residual_limit_m", 0.01))
+        if not self.residual_limit_m > 0:
+            raise PolicyLoadError(f"{prov_path}: residual_limit_m {self.residual_limit_m}")
+        self.action_repeat = repeat
+        self.controller = PostureController(params, mode=mode, control_period_s=control_period_s)
+        self.observation = ObservationBuilder("residual", self.controller.params,
+                                              force_range_n=SimConfig().foot_force.range_n)
+        self.model = _load_model(zip_path, (g.N_LEGS,), self.observation.size, repeat)
+        self.model_path = zip_path
+        self.name = f"residual model {zip_path}"
+        self.reset()
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.observation.reset()
+        self._tick = 0
+        self._diag = None
+        self._dz: np.ndarray | None = None
+        self.last_observation: np.ndarray | None = None
+        self.last_action = np.zeros(g.N_LEGS)
+
+    def act(self, present_ticks, imu, foot_forces_n, command) -> np.ndarray:
+        ob = self.observation
+        ob.read_sensors(present_ticks, imu, foot_forces_n)
+        if self._tick % self.action_repeat == 0:
+            s = self.controller.setpoints
+            obs = ob.observe(GaitCommand.coerce(command).as_array(),
+                             (s.height_m, s.roll_rad, s.pitch_rad), self._diag)
+            a = np.asarray(self.model(obs), dtype=float).reshape(g.N_LEGS)
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{self.name}: non-finite action {a}")
+            a = np.clip(a, -1.0, 1.0)  # as the env clips its action
+            self.last_observation, self.last_action = obs, a
+            self._dz = self.residual_limit_m * a if a.any() else None
+        goal = self.controller.step(present_ticks, imu, foot_forces_n, command,
+                                    delta_z_residual_m=self._dz)
+        d = self._diag = self.controller.diagnostics
+        ob.update_gait(d.gait_phase, d.gait_active, d.gait_swing)
+        self._tick += 1
+        return goal
+
+    def standing_goal_ticks(self) -> np.ndarray:
+        return self.controller.standing_goal_ticks()
 
 
-register_policy_loader(".zip", _sb3_not_yet)
+def _load_model(zip_path: Path, action_shape: tuple[int, ...], obs_size: int, repeat: int):
+    """The model as obs -> action (VecNormalize applied, deterministic); checks its spaces."""
+    try:
+        from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
+
+        model = LoadedPolicy(PolicySpec(zip_path.stem, "trained", zip_path, repeat), action_shape)
+    except ImportError as exc:
+        raise PolicyLoadError(f"{zip_path}: loading a trained model needs stable-baselines3 "
+                              f"(the rl extra): {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - a corrupt or foreign zip: say so, before anything moves
+        raise PolicyLoadError(f"{zip_path}: cannot load the model: {exc}") from None
+    obs_shape = getattr(model.model.observation_space, "shape", None)
+    act_shape = getattr(model.model.action_space, "shape", None)
+    if obs_shape != (obs_size,) or act_shape != action_shape:
+        raise PolicyLoadError(
+            f"{zip_path}: observation/action shapes {obs_shape}/{act_shape}, but the residual env "
+            f"has ({obs_size},)/{action_shape}: not a PhantomXPosture-v0 residual model")
+    rms = model.obs_rms
+    if rms is not None and np.shape(rms.mean) != (obs_size,):
+        raise PolicyLoadError(f"{zip_path}: vecnormalize.pkl has {np.shape(rms.mean)} "
+                              f"observation statistics, the model ({obs_size},)")
+    return model
+
+
+def _load_residual_model(path: Path, params: str, control_period_s: float) -> Policy:
+    return ResidualModelPolicy(path, params, control_period_s)
+
+
+register_policy_loader(".zip", _load_residual_model)
 
 
 def load_policy(spec: str, params: str = "standing", control_period_s: float = 0.01) -> Policy:
@@ -88,6 +229,10 @@ def load_policy(spec: str, params: str = "standing", control_period_s: float = 0
         raise PolicyLoadError(
             f"policy {spec!r} is neither 'classical' nor 'uncompensated', and no such file exists"
         )
+    if path.is_dir():
+        if not (path / "model.zip").is_file():
+            raise PolicyLoadError(f"{path}: a folder, but it holds no model.zip")
+        path = path / "model.zip"
     loader = _LOADERS.get(path.suffix.lower())
     if loader is None:
         raise PolicyLoadError(

@@ -18,6 +18,10 @@ Safe on hardware, with a per-tick MCAP log.
   ``safety.max_tilt_deg`` or ``safety.max_invalid_ticks`` consecutive ticks with invalid readings
   stops the run; the end of the run sits down. Torque goes off on every exit: normal end,
   Ctrl-C, an exception, a lost device. Ctrl-C switches torque off at once (no sit-down).
+* ``--policy MODEL``: a trained residual model of ``PhantomXPosture-v0`` (a training run's folder
+  or its ``.zip``; :class:`~hexapod_gym.real.policy.ResidualModelPolicy`): the classical
+  controller with the model's foot z corrections, from the env's own observation code. It is
+  loaded and checked before any backend is opened.
 * ``--dry-run`` reads the sensors and logs them without torque and without writing a goal.
 * The log (:mod:`hexapod_gym.real.log`) gets every tick, incrementally.
 
@@ -315,7 +319,8 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hexapod-gym rollout", description=__doc__.splitlines()[0])
     ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
     ap.add_argument("--policy", default="classical",
-                    help="classical | uncompensated | path of a trained model")
+                    help="classical | uncompensated | a trained residual model: its folder "
+                         "(model.zip, vecnormalize.pkl, provenance.json) or its .zip")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--command", type=float, default=0.0, metavar="VX",
                     help="forward velocity command [m/s] (0: stand)")
