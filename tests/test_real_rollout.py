@@ -103,11 +103,19 @@ def test_keyboard_interrupt_inside_loop_leaves_torque_off(rig, tmp_path):
 
 
 def test_sigint_leaves_torque_off(rig, tmp_path):
+    # A process started in the background by a non-interactive shell (as CI may be) inherits
+    # SIGINT ignored; Python then never turns it into KeyboardInterrupt. Restore the default
+    # handler, which is what an interactive rollout has.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+
     def on_tick(res):
         if res.control_ticks == 20:
             os.kill(os.getpid(), signal.SIGINT)
 
-    res, log = _run(rig, tmp_path, seconds=5.0, on_tick=on_tick)
+    try:
+        res, log = _run(rig, tmp_path, seconds=5.0, on_tick=on_tick)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert res.exit_code == 130
     _assert_torque_off(rig)
     assert 20 <= len(log[TICK_TOPIC]) <= 22

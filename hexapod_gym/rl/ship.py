@@ -1,0 +1,63 @@
+"""Ship a trained run as a named policy in ``baselines/`` (model, VecNormalize, provenance).
+
+    python -m hexapod_gym.rl.ship runs/ppo_seed0 --name ppo_residual [--final]
+
+By default the best model on the held-out evaluation fields (EvalCallback's ``best/``) is
+shipped; ``--final`` ships the last one. The run's provenance is copied and extended with which
+model was selected and from where, so the shipped folder is self-describing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+from hexapod_gym.benchmark.policies import BASELINES_DIR
+
+#: Shipped policies must stay small (issue 5: a few MB at most).
+MAX_SHIPPED_BYTES = 5 * 1024 * 1024
+
+
+def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELINES_DIR) -> Path:
+    """Copy ``run_dir``'s best (or final) model into ``dest_root/name``; returns that folder."""
+    run_dir = Path(run_dir)
+    prov_path = run_dir / "provenance.json"
+    if not prov_path.is_file():
+        raise FileNotFoundError(f"{prov_path} missing: is the run finished?")
+    if final:
+        model, vecnorm = run_dir / "model.zip", run_dir / "vecnormalize.pkl"
+    else:
+        model, vecnorm = run_dir / "best" / "best_model.zip", run_dir / "best" / "vecnormalize.pkl"
+    for f in (model, vecnorm):
+        if not f.is_file():
+            raise FileNotFoundError(f"{f} missing")
+    dest = Path(dest_root) / name
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(model, dest / "model.zip")
+    shutil.copyfile(vecnorm, dest / "vecnormalize.pkl")
+    prov = json.loads(prov_path.read_text())
+    prov["shipped"] = {"name": name, "source_run": str(run_dir),
+                       "selected": "final model" if final else
+                       "best mean return on the held-out evaluation fields (EvalCallback)"}
+    (dest / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
+    size = sum(f.stat().st_size for f in dest.iterdir())
+    if size > MAX_SHIPPED_BYTES:
+        raise ValueError(f"{dest} is {size / 1e6:.1f} MB, more than the 5 MB a shipped policy may be")
+    return dest
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run", type=Path)
+    ap.add_argument("--name", required=True)
+    ap.add_argument("--final", action="store_true", help="ship the last model, not the best")
+    args = ap.parse_args(argv)
+    dest = ship(args.run, args.name, args.final)
+    print(f"shipped {args.run} as {dest}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
