@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup bench report stand test lint speed clean
+.PHONY: setup bench report train evaluate stand test lint speed clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,14 @@ bench: $(STAMP)
 # The dissertation reproduction report (every scenario, sim vs dissertation; minutes).
 report: $(STAMP)
 	$(BIN)/python -m hexapod_gym.scenarios.report
+
+# Train the residual policy from scratch (train/ppo.yml; ~1 h on 2 cores) and evaluate the
+# shipped one against the classical controller.
+train: $(STAMP)
+	$(BIN)/python train/train.py --algo ppo --seed 0
+
+evaluate: $(STAMP)
+	$(BIN)/hexapod-gym evaluate --policies $(SHIPPED)
 
 stand: $(STAMP)
 	$(BIN)/hexapod-gym stand --seconds 3
