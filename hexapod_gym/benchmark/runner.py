@@ -79,6 +79,8 @@ def run_job(job: Job) -> dict[str, Any]:
            "terminated": bool(terminated), **{k: float(v) for k, v in metrics.items()},
            "wall_s": wall}
     row["sim_s_per_wall_s"] = row["steps"] * CONTROL_PERIOD_S / wall if wall > 0 else math.inf
+    # Forward and backward walks: the distance walked, whatever the direction.
+    row["walked_m"] = abs(row.get("distance_x_m", 0.0))
     return {"row": row, "trace": {k: np.asarray(v) for k, v in trace.items()},
             "step_responses": info["episode_metrics"].get("step_responses", [])}
 

@@ -54,7 +54,7 @@ def goal_check(results: list[dict[str, Any]], trained: list[PolicySpec]) -> str:
             continue
         b_roll = np.mean([r["rms_roll_deg"] for r in base])
         b_pitch = np.mean([r["rms_pitch_deg"] for r in base])
-        b_dist = np.mean([abs(r["distance_x_m"]) for r in base])
+        b_dist = np.mean([r["walked_m"] for r in base])
         b_falls = sum(r["fell"] for r in base)
         for spec in trained:
             rows = by.get(spec.label, [])
@@ -62,7 +62,7 @@ def goal_check(results: list[dict[str, Any]], trained: list[PolicySpec]) -> str:
                 continue
             roll = np.mean([r["rms_roll_deg"] for r in rows]) / b_roll - 1
             pitch = np.mean([r["rms_pitch_deg"] for r in rows]) / b_pitch - 1
-            dist = np.mean([abs(r["distance_x_m"]) for r in rows]) / b_dist
+            dist = np.mean([r["walked_m"] for r in rows]) / b_dist
             falls = sum(r["fell"] for r in rows)
             ok = (roll <= -GOAL_RMS_REDUCTION and pitch <= -GOAL_RMS_REDUCTION
                   and falls <= b_falls and dist >= GOAL_DISTANCE_FRACTION)

@@ -6,7 +6,7 @@ from hexapod_gym.rl.evaluate import goal_check, variants
 
 def _row(policy, roll, pitch, dist, fell=0.0, scenario="walk_table_e1"):
     return {"row": {"scenario": scenario, "policy": policy, "rms_roll_deg": roll,
-                    "rms_pitch_deg": pitch, "distance_x_m": dist, "fell": fell}}
+                    "rms_pitch_deg": pitch, "walked_m": dist, "fell": fell}}
 
 
 def test_goal_check_needs_all_four_conditions():
