@@ -22,7 +22,7 @@ SUMMARY = (
     ("fraction_within_2deg", "within ±2°", "{:.2f}"),
     ("rms_height_error_mm", "RMS height err [mm]", "{:.1f}"),
     ("min_feet_in_contact", "min feet in contact", "{:.1f}"),
-    ("walked_m", "walked |Δx| [m]", "{:.2f}"),
+    ("walked_m", "walked [m]", "{:.2f}"),
 )
 
 

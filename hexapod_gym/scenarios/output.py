@@ -60,10 +60,13 @@ def fmt(v: object, digits: int = 3) -> str:
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    """A GitHub Markdown table."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    """A GitHub Markdown table (a ``|`` inside a cell, as in ``|roll|``, is escaped)."""
+    def cell(c: object) -> str:
+        return fmt(c).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "---|" * len(header)]
     for r in rows:
-        lines.append("| " + " | ".join(fmt(c) for c in r) + " |")
+        lines.append("| " + " | ".join(cell(c) for c in r) + " |")
     return "\n".join(lines) + "\n"
 
 
