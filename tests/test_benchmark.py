@@ -62,3 +62,21 @@ def test_bad_names_fail_before_simulating(tmp_path, monkeypatch):
                   "--out", str(tmp_path)])
     with pytest.raises(SystemExit):
         cli.main(["--suite", "huge"])
+
+
+def test_ray_runs_the_same_jobs_with_the_same_results():
+    import ray  # the cluster extra; make test installs it
+
+    variant = expand("quick", ["walk_flat"])[0]
+    short = type(variant)(variant.scenario, variant.label,
+                          {**variant.env_kwargs, "episode_seconds": 0.5}, variant.seed)
+    jobs = [Job(resolve("classical"), short), Job(resolve("uncompensated"), short)]
+    try:
+        on_ray = run_jobs(jobs, ray_address="local", progress=False)
+    finally:
+        ray.shutdown()
+    local = run_jobs(jobs, workers=1, progress=False)
+    assert [r["row"]["policy"] for r in on_ray] == ["classical", "uncompensated"]
+    for a, b in zip(on_ray, local):
+        assert a["row"]["max_abs_roll_deg"] == b["row"]["max_abs_roll_deg"]
+        assert a["row"]["distance_x_m"] == b["row"]["distance_x_m"]
