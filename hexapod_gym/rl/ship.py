@@ -37,12 +37,16 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, dest / "model.zip")
     shutil.copyfile(vecnorm, dest / "vecnormalize.pkl")
+    curve = run_dir / "eval" / "evaluations.npz"  # the learning curve, for `hexapod-gym evaluate`
+    if curve.is_file():
+        (dest / "eval").mkdir(exist_ok=True)
+        shutil.copyfile(curve, dest / "eval" / "evaluations.npz")
     prov = json.loads(prov_path.read_text())
     prov["shipped"] = {"name": name, "source_run": str(run_dir),
                        "selected": "final model" if final else
                        "best mean return on the held-out evaluation fields (EvalCallback)"}
     (dest / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n")
-    size = sum(f.stat().st_size for f in dest.iterdir())
+    size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
     if size > MAX_SHIPPED_BYTES:
         raise ValueError(f"{dest} is {size / 1e6:.1f} MB, more than the 5 MB a shipped policy may be")
     return dest

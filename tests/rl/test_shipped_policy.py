@@ -14,7 +14,8 @@ def test_shipped_policy_is_complete_and_small():
     folder = BASELINES_DIR / NAME
     for f in ("model.zip", "vecnormalize.pkl", "provenance.json"):
         assert (folder / f).is_file(), f
-    assert sum(p.stat().st_size for p in folder.iterdir()) <= MAX_SHIPPED_BYTES
+    assert sum(p.stat().st_size for p in folder.rglob("*") if p.is_file()) <= MAX_SHIPPED_BYTES
+    assert (folder / "eval" / "evaluations.npz").is_file()  # its learning curve
     prov = json.loads((folder / "provenance.json").read_text())
     for key in ("git", "command", "config", "seed", "total_timesteps", "wall_time_s", "machine",
                 "shipped"):
