@@ -1,12 +1,13 @@
 """``hexapod-gym`` command line: the project's entry points.
 
     hexapod-gym stand [--seconds 3] [--seed 0] [--gui]   standing rollout on the simulator
-    hexapod-gym speed [...]                              simulator speed benchmark
-    hexapod-gym env-speed [...]                          PhantomXPosture-v0 speed, layer by layer
-    hexapod-gym converge [...]                           physics-rate convergence study
-    hexapod-gym rollout --backend sim|emulated|real ...  policy rollout (safe on hardware), MCAP log
-    hexapod-gym plot LOG.mcap [-o fig.png]               posture-vs-time figure of a rollout log
-    hexapod-gym scenario NAME [...]                      a dissertation experiment (SPEC §4)
+    hexapod-gym benchmark [--suite quick|full] ...       policies on the dissertation's experiments
+    hexapod-gym scenario NAME [--mode both] ...          one dissertation experiment
+    hexapod-gym train / evaluate ...                     residual RL (SB3) and its evaluation
+    hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
+    hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
+
+``hexapod-gym COMMAND --help`` gives each command's options.
 """
 
 from __future__ import annotations
