@@ -272,3 +272,14 @@ def test_cli_writes_outputs(tmp_path, capsys):
         assert (tmp_path / f"balance_board{suffix}").exists()
     assert cli_main(["--list"]) == 0
     assert "walk_blocks" in capsys.readouterr().out
+
+
+def test_compliance_slope_option_reaches_the_servo_model():
+    from hexapod_gym.scenarios.registry import plan
+
+    _, _, run_plan = plan("rocks", 0, compliance_slope_ticks=64)
+    assert run_plan.sim_config.actuator.compliance_slope_ticks == 64
+    _, _, default = plan("rocks", 0)
+    assert default.sim_config.actuator.compliance_slope_ticks == 32  # factory default
+    with pytest.raises(ValueError, match="compliance_slope_ticks"):
+        plan("rocks", 0, compliance_slope_ticks=0)

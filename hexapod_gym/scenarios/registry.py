@@ -34,6 +34,7 @@ from typing import Any, Literal
 from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.params import params_for
 from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.scenarios import schedules as sch
 from hexapod_gym.scenarios.drivers import Stand, Walk, WalkDriver, walk_timeout_s
 from hexapod_gym.scenarios.options import (
@@ -128,6 +129,11 @@ def _common() -> dict[str, Option]:
             "servo-loop period of controller and backend [s] (the dissertation's loop ran at "
             "up to 500 Hz, §6.1.4.2)", _valid_period,
             f"a multiple of {1 / PHYSICS_HZ:g} s up to 0.05 s"),
+        "compliance_slope_ticks": Option(
+            32.0, float,
+            "AX-12A compliance slope of every servo [ticks] (factory default 32; the "
+            "dissertation does not give its setting) - a plant-sensitivity knob",
+            lambda v: 1 <= v <= 254, "in [1, 254]"),
         "max_duration_s": Option(None, float, "cut the run after this many seconds [s]",
                                  positive, "> 0", allow_none=True),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
@@ -197,7 +203,8 @@ def _block_options() -> dict[str, Option]:
 
 # ------------------------------------------------------------------ builders
 def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
-    cfg = SimConfig(control_period_s=opts["control_period_s"], **kw)
+    actuator = AX12AParams(compliance_slope_ticks=opts["compliance_slope_ticks"])
+    cfg = SimConfig(control_period_s=opts["control_period_s"], actuator=actuator, **kw)
     return cfg.noiseless() if opts["noiseless"] else cfg
 
 
