@@ -283,3 +283,13 @@ def test_compliance_slope_option_reaches_the_servo_model():
     assert default.sim_config.actuator.compliance_slope_ticks == 32  # factory default
     with pytest.raises(ValueError, match="compliance_slope_ticks"):
         plan("rocks", 0, compliance_slope_ticks=0)
+
+
+def test_softer_servos_stop_the_standing_force_chatter():
+    """The plant-sensitivity finding: at the factory slope (32) the standing force loop chatters
+    (feet unloading), at slope 128 it does not."""
+    from hexapod_gym.tools.servo_sensitivity import stand
+
+    stiff, soft = stand(32.0, 2.0), stand(128.0, 2.0)
+    assert stiff["unloaded_pct"] > 5.0 and soft["unloaded_pct"] == 0.0
+    assert soft["force_std_n"] < 0.5 * stiff["force_std_n"]
