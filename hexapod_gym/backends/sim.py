@@ -214,8 +214,7 @@ class SimBackend(ServoBackend):
         self._joint_ids = [index[f"{leg}_{j}_joint"] for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
         self._foot_ids = [index[f"{leg}_foot_joint"] for leg in g.LEG_NAMES]
         self._foot_of_link = {link: leg for leg, link in enumerate(self._foot_ids)}
-        for link in self._foot_ids:
-            p.changeDynamics(rid, link, lateralFriction=self.config.foot_friction, physicsClientId=c)
+        self._set_foot_friction(self.config.foot_friction)
         self._apply_mass_overrides()
         # Replace the default velocity motors by the gear train's Coulomb friction, applied as an
         # implicit velocity constraint (target 0, bounded force): it holds a joint still under
@@ -226,6 +225,11 @@ class SimBackend(ServoBackend):
             forces=[self.config.actuator.coulomb_friction_nm] * g.N_SERVOS,
             physicsClientId=c,
         )
+
+    def _set_foot_friction(self, mu: float) -> None:
+        for link in self._foot_ids:
+            p.changeDynamics(self.robot_id, link, lateralFriction=mu,
+                             physicsClientId=self._client)
 
     def reset(self, seed: int | None = None) -> None:
         """Rebuild the world, stand the robot at the initial pose and let it settle."""
@@ -276,16 +280,13 @@ class SimBackend(ServoBackend):
         # compliant servos' sag would lock ~1 N of outward friction into every foot, a state
         # that depends only on how the robot was put down (the real robot's stand-up slides its
         # feet). Then the configured friction holds the settled stance.
-        for link in self._foot_ids:
-            p.changeDynamics(rid, link, lateralFriction=0.0, physicsClientId=c)
-        for i in range(n_settle):
-            if i == (4 * n_settle) // 5:
-                for link in self._foot_ids:
-                    p.changeDynamics(rid, link, lateralFriction=cfg.foot_friction, physicsClientId=c)
+        frictionless = (4 * n_settle) // 5
+        self._set_foot_friction(0.0)
+        for _ in range(frictionless):
             self._physics_step()
-        for link in self._foot_ids:
-            p.changeDynamics(rid, link, lateralFriction=cfg.foot_friction, physicsClientId=c)
-        assert self._step_count == 0
+        self._set_foot_friction(cfg.foot_friction)
+        for _ in range(n_settle - frictionless):
+            self._physics_step()
         self._energy_j = 0.0
         self._sample_sensors(force_all=True)
 

@@ -144,29 +144,27 @@ class DomainRandomization:
         fr = u("friction_scale")
         if fr is not None:
             cfg = replace(cfg, foot_friction=cfg.foot_friction * fr)
-        act = {}
-        for name in ("compliance_slope_ticks", "torque_limit", "supply_voltage_v"):
-            v = u(name)
-            if v is not None:
-                act[name] = v
+        def set_draws(pairs: tuple[tuple[str, str], ...]) -> dict[str, float]:
+            """{config field: draw} of the ranges that are set (range name, field name)."""
+            out = {}
+            for name, key in pairs:
+                v = u(name)
+                if v is not None:
+                    out[key] = v
+            return out
+
+        act = set_draws((("compliance_slope_ticks", "compliance_slope_ticks"),
+                     ("torque_limit", "torque_limit"), ("supply_voltage_v", "supply_voltage_v")))
         if act:
             cfg = replace(cfg, actuator=replace(cfg.actuator, **act))
-        ff = {}
-        for name, key in (("foot_force_noise_std_n", "noise_std_n"),
-                          ("foot_force_bias_std_n", "bias_std_n")):
-            v = u(name)
-            if v is not None:
-                ff[key] = v
+        ff = set_draws((("foot_force_noise_std_n", "noise_std_n"),
+                    ("foot_force_bias_std_n", "bias_std_n")))
         if ff:
             cfg = replace(cfg, foot_force=replace(cfg.foot_force, **ff))
-        imu = {}
-        for name, key in (("imu_orientation_noise_std_rad", "orientation_noise_std_rad"),
-                          ("imu_orientation_bias_std_rad", "orientation_bias_std_rad"),
-                          ("imu_rate_noise_std_rad_s", "rate_noise_std_rad_s"),
-                          ("imu_rate_bias_std_rad_s", "rate_bias_std_rad_s")):
-            v = u(name)
-            if v is not None:
-                imu[key] = v
+        imu = set_draws((("imu_orientation_noise_std_rad", "orientation_noise_std_rad"),
+                     ("imu_orientation_bias_std_rad", "orientation_bias_std_rad"),
+                     ("imu_rate_noise_std_rad_s", "rate_noise_std_rad_s"),
+                     ("imu_rate_bias_std_rad_s", "rate_bias_std_rad_s")))
         if imu:
             cfg = replace(cfg, imu=replace(cfg.imu, **imu))
         if self.command_latency_steps is not None:
