@@ -293,3 +293,28 @@ def test_softer_servos_stop_the_standing_force_chatter():
     stiff, soft = stand(32.0, 2.0), stand(128.0, 2.0)
     assert stiff["unloaded_pct"] > 5.0 and soft["unloaded_pct"] == 0.0
     assert soft["force_std_n"] < 0.5 * stiff["force_std_n"]
+
+
+def test_height_error_budget_locked_in_friction_forces():
+    """The height-step finding (tools.force_sum): at a low setpoint the sensors read less than
+    the weight; with foot friction the locked-in horizontal forces take a share off the tilted
+    axes that a frictionless foot does not, and the error follows eq 6.14."""
+    from hexapod_gym.tools.force_sum import hold_height
+
+    rough = hold_height(0.078, 0.01, 1.0, pre_s=1.0, hold_s=4.5, window_s=0.5)
+    slick = hold_height(0.078, 0.01, 0.0, pre_s=1.0, hold_s=4.5, window_s=0.5)
+    for m in (rough, slick):
+        # the feet carry the weight (20.9 N) whatever the sensors read
+        assert m["vertical_sum_n"] == pytest.approx(20.9, abs=0.5)
+        # the axes are ~18 deg off vertical at 78 mm: cos loss of ~1 N
+        assert 12.0 < m["tilt_max_deg"] < 25.0 and 0.5 < m["tilt_loss_n"] < 1.6
+        assert m["sensor_sum_n"] == pytest.approx(
+            m["vertical_sum_n"] - m["tilt_loss_n"] - m["horizontal_loss_n"], abs=0.6)
+    assert slick["horizontal_per_foot_n"] < 0.05 and abs(slick["horizontal_loss_n"]) < 0.05
+    assert rough["horizontal_per_foot_n"] > 1.0 and rough["horizontal_loss_n"] > 1.0
+    assert rough["est_error_mm"] > slick["est_error_mm"] + 1.0
+    assert rough["est_error_mm"] == pytest.approx(rough["predicted_error_mm"], abs=0.8)
+    with pytest.raises(ValueError, match="control_period_s"):
+        hold_height(0.078, 0.0)
+    with pytest.raises(ValueError, match="foot_friction"):
+        hold_height(0.078, 0.01, float("nan"))

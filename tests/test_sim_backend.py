@@ -54,6 +54,19 @@ def test_standing_height_matches_kinematics(standing):
     assert abs(quat[1]) < 2e-3 and abs(quat[2]) < 2e-3  # level
 
 
+def test_sensor_axes_are_vertical_at_the_standing_pose(standing):
+    """The sensor frames are mounted so that their z axes stand vertical at the Appendix C pose
+    (robot.urdf.sensor_tilt_rad); they are unit vectors in the world frame."""
+    axes = standing.true_sensor_axes_world()
+    assert axes.shape == (6, 3)
+    np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, atol=1e-9)
+    tilt_deg = np.degrees(np.arccos(axes[:, 2]))
+    assert tilt_deg.max() < 3.0  # only the few ticks of sag tilt them
+    # and the reading the controller gets is the world force projected on that axis
+    f_world = standing.true_foot_forces_world_n()
+    assert np.einsum("ij,ij->i", f_world, axes).sum() == pytest.approx(f_world[:, 2].sum(), rel=0.01)
+
+
 def test_reading_types_and_shapes(standing):
     t = standing.read_present_ticks()
     assert t.shape == (18,) and t.dtype == np.int64 and t.min() >= 0 and t.max() <= 1023

@@ -455,6 +455,12 @@ class SimBackend(ServoBackend):
         """Unfiltered contact force on each foot, world frame (6, 3) [N] (sim only)."""
         return self._foot_forces_world()
 
+    def true_sensor_axes_world(self) -> np.ndarray:
+        """Unit z axis of each foot's force-sensor frame in the world frame (6, 3) (sim only)."""
+        states = p.getLinkStates(self.robot_id, self._foot_ids, physicsClientId=self._client)
+        # getMatrixFromQuaternion is row-major world-from-sensor: its third column is the axis.
+        return np.array([p.getMatrixFromQuaternion(st[5])[2::3] for st in states])
+
     def body_contacts(self) -> int:
         """Number of contact points between the body link and the terrain (sim only)."""
         return len(p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=self._client))

@@ -43,11 +43,15 @@ QUICK_OPTIONS: dict[str, dict[str, Any]] = {
 QUICK_VARIANTS: dict[str, int | None] = {"rocks": 1, "walk_random_blocks": 1}
 #: Servo-loop sensitivity runs (§6.1.4.2: the standing loop ran at up to 500 Hz, the default
 #: here is 100 Hz): scenario, extra options, modes.
-LOOP_PERIOD_S = 0.004
+LOOP_PERIODS_S = (0.004, 0.002)
 LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
-    ("rocks", {"control_period_s": LOOP_PERIOD_S}, "both"),
-    ("height_step", {"control_period_s": LOOP_PERIOD_S}, "compensated"),
+    ("rocks", {"control_period_s": 0.004}, "both"),
+    *(("height_step", {"control_period_s": period}, "compensated") for period in LOOP_PERIODS_S),
 )
+#: Height-step error budget at the lowest setpoint (:mod:`hexapod_gym.tools.force_sum`): servo
+#: loop period [s] and foot friction (0 = frictionless reference) of each line.
+BUDGET_RUNS: tuple[tuple[float, float], ...] = ((0.01, 1.0), (0.002, 1.0), (0.01, 0.0))
+BUDGET_HEIGHT_M = 0.078
 
 
 def report_requests(seed: int = 0, quick: bool = False,
@@ -76,6 +80,30 @@ def _expected_s(r: RunRequest) -> float:
     from hexapod_gym.scenarios.registry import plan
 
     return plan(r.name, r.seed, **r.options)[2].duration_s
+
+
+def error_budget_markdown(quick: bool = False, seed: int = 0) -> str:
+    """The height-step error budget section: where the steady-state error at the lowest
+    setpoint comes from (:func:`hexapod_gym.tools.force_sum.hold_height`)."""
+    from hexapod_gym.tools.force_sum import HEADER, hold_height, table_row
+
+    hold_s = 2.0 if quick else 5.0
+    lines = [table_row(period, friction, 32.0,
+                       hold_height(BUDGET_HEIGHT_M, period, friction, hold_s=hold_s, seed=seed))
+             for period, friction in BUDGET_RUNS]
+    return (
+        f"## Height-step error budget at h_d = {1e3 * BUDGET_HEIGHT_M:.0f} mm\n\n"
+        "Without an integral term (eq 6.14-6.15) the steady-state height error is "
+        "(f_s - sum of sensor-z forces) / K_z: each newton the sensors miss of the weight costs "
+        "0.67 mm. Compensated standing, 3 s at 123 mm, then h_d stepped straight to "
+        f"{1e3 * BUDGET_HEIGHT_M:.0f} mm and held {hold_s:g} s; means over the last second "
+        "(`python -m hexapod_gym.tools.force_sum`). 'Lost to tilt': vertical load the tilted "
+        "sensor axes miss (§6.3.1.1); 'lost to horizontal forces': leg-against-leg forces that "
+        "foot friction (0.8) locks in, projected onto the tilted axes. Friction 0 is a "
+        "frictionless reference. The height above the floor exceeds the estimate by the foot "
+        "dome's rolling: the contact sits r (1 - cos tilt) below the tibia tip the kinematics "
+        "(and the scenarios' ground truth) use.\n\n" + HEADER + "\n|" + "---|" * (HEADER.count(" | ") + 1) + "\n"
+        + "\n".join(lines) + "\n")
 
 
 def _git_commit() -> str:
@@ -131,15 +159,17 @@ def main(argv: list[str] | None = None) -> int:
     loop_rows = loop_rate_rows(results)
     if loop_rows:
         sections.insert(0, (
-            f"## Servo-loop period sensitivity ({1e3 * LOOP_PERIOD_S:g} ms instead of "
-            f"{1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms)\n\n"
-            "The dissertation's standing force loop ran in the hexapod_ros main loop, "
+            f"## Servo-loop period sensitivity (instead of {1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms)"
+            "\n\nThe dissertation's standing force loop ran in the hexapod_ros main loop, "
             "'considerably faster than 50 Hz, in general', up to 500 Hz (§6.1.4.2); the default "
             "servo loop here is 100 Hz. Same scenario, same seed; not part of the comparison "
             "above.\n\n" + markdown_table(
-                ["run", "metric", f"{1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms loop",
-                 f"{1e3 * LOOP_PERIOD_S:g} ms loop"],
-                [[r.run, r.metric, fmt(r.default_loop), fmt(r.this_loop)] for r in loop_rows])))
+                ["run", "metric", "loop period [ms]",
+                 f"{1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms loop", "this loop"],
+                [[r.run, r.metric, f"{1e3 * r.period_s:g}", fmt(r.default_loop), fmt(r.this_loop)]
+                 for r in loop_rows])))
+    if args.only is None or "height_step" in args.only:
+        sections.insert(0, error_budget_markdown(quick=args.quick, seed=args.seed))
     wall = time.perf_counter() - t0
     n_pass = sum(r.verdict == "PASS" for r in rows)
     n_fail = sum(r.verdict == "FAIL" for r in rows)
