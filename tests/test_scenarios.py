@@ -318,3 +318,31 @@ def test_height_error_budget_locked_in_friction_forces():
         hold_height(0.078, 0.0)
     with pytest.raises(ValueError, match="foot_friction"):
         hold_height(0.078, 0.01, float("nan"))
+
+
+def test_hexapod_ros_loop_option_plans_and_labels():
+    from hexapod_gym.scenarios.registry import plan
+
+    _, opts, rp = plan("walk_flat", 0, servo_loop="hexapod_ros")
+    assert rp.servo_loop == "hexapod_ros"
+    assert rp.sim_config.control_period_s == pytest.approx(0.002)  # the goal-write period
+    assert plan("walk_flat", 0)[2].servo_loop == "fixed"
+    assert runner_mod.variant_label(get_spec("walk_flat"), opts, 0) == "hexapod_ros_loop"
+    with pytest.raises(ValueError, match="servo_loop"):
+        plan("walk_flat", 0, servo_loop="ros2")
+
+
+def test_hexapod_ros_loop_walk_short():
+    """The hexapod_ros main loop in a scenario: the loop slows to tens of ms while the legs
+    move (§6.1.4.2), the trace stays sampled at the write period, the robot walks."""
+    res = run_scenario("walk_flat", "compensated", seed=0, servo_loop="hexapod_ros",
+                       lead_s=0.5, walk_s=2.0, pause_s=0.2, tail_s=0.2, directions="forward")
+    m = res.metrics
+    assert m["fell"] == 0 and m["oscillating_legs"] == 0
+    assert m["x_max_m"] - m["x_min_m"] > 0.08
+    assert 10.0 < m["loop_period_median_ms"] < 40.0  # walking iterations only
+    assert m["loop_period_max_ms"] >= m["loop_period_p90_ms"] >= m["loop_period_median_ms"]
+    np.testing.assert_allclose(np.diff(res.trace.t_s), 0.002, atol=1e-9)
+    fixed = run_scenario("walk_flat", "compensated", seed=0, lead_s=0.5, walk_s=2.0,
+                         pause_s=0.2, tail_s=0.2, directions="forward")
+    assert "loop_period_median_ms" not in fixed.metrics

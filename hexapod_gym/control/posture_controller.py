@@ -176,6 +176,9 @@ class PostureController:
         self._leg.reset()
         self._setpoints = self.params.setpoints
         self._tick = 0
+        # Sum of (dt_s - control_period_s) over the steps given an explicit dt_s: exactly 0.0
+        # on a fixed-period loop, so its clock stays tick * control_period_s bit for bit.
+        self._time_offset_s = 0.0
         self._next_vmc_time = 0.0
         self._vmc_out = np.zeros(3)
         self._vmc_err = np.zeros(3)
@@ -208,8 +211,9 @@ class PostureController:
 
     @property
     def time_s(self) -> float:
-        """Controller time [s]: number of steps taken times control_period_s."""
-        return self._tick * self.control_period_s
+        """Controller time [s]: steps taken times control_period_s; on a variable-period loop
+        (explicit ``dt_s``) the time of the last step plus one control_period_s."""
+        return self._tick * self.control_period_s + self._time_offset_s
 
     @property
     def diagnostics(self) -> ControllerDiagnostics | None:
@@ -236,6 +240,8 @@ class PostureController:
         *,
         delta_z_residual_m: np.ndarray | None = None,
         force_setpoint_residual_n: np.ndarray | None = None,
+        dt_s: float | None = None,
+        gait_dt_s: float | None = None,
     ) -> np.ndarray:
         """One servo-loop tick: sensors -> (18,) int64 goal ticks in 0..1023.
 
@@ -244,6 +250,13 @@ class PostureController:
         foot_forces_n: (6, 3) foot forces in the sensor frames [N] (z along the tibia).
         command: gait velocity command (GaitCommand or [vx, vy, yaw_rate]; None = stand).
         delta_z_residual_m, force_setpoint_residual_n: optional (6,) residual hooks.
+        dt_s: this iteration's Δt_k = t_k - t_{k-1} [s] (eq 6.48 / 7.21) for a loop whose period
+            varies, like hexapod_ros' main loop blocked by its interpolation (§6.1.4.2); None =
+            control_period_s. The gait, the leg force controllers' integration, the slew limit
+            and the controller clock (so the 20 Hz VMC schedule) advance by it.
+        gait_dt_s: how far the gait advances [s] if not by dt: hexapod_ros advances its gait one
+            iteration per main-loop pass whatever the pass took (gait.cpp), so a variable loop
+            passes ``params.gait.iteration_period_s`` here.
         Raises ValueError (with the offending input named) for wrong shapes or NaN/inf.
         """
         ticks = _check_array(present_ticks, (g.N_SERVOS,), "present_ticks")
@@ -263,9 +276,19 @@ class PostureController:
             else _check_array(force_setpoint_residual_n, (g.N_LEGS,), "force_setpoint_residual_n")
         )
 
-        dt = self.control_period_s
-        t = self._tick * dt
-        gait = self._gait.step(dt, cmd)
+        if dt_s is None:
+            dt = self.control_period_s
+        else:
+            dt = float(dt_s)
+            if not (dt > 0 and math.isfinite(dt)):
+                raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
+        if gait_dt_s is not None and not (gait_dt_s > 0 and math.isfinite(gait_dt_s)):
+            raise ValueError(f"gait_dt_s must be finite and > 0, got {gait_dt_s}")
+        if dt_s is not None and self._tick > 0:
+            # t_k = t_{k-1} + Δt_k; the first sample is t = 0 whatever its Δt
+            self._time_offset_s += dt - self.control_period_s
+        t = self.time_s
+        gait = self._gait.step(dt if gait_dt_s is None else float(gait_dt_s), cmd)
         posture = self._estimator.update(ticks, quat, forces)
         z_d = gait.foot_positions_m[:, 2]
         compensated = self.mode == "compensated"
@@ -309,7 +332,7 @@ class PostureController:
         targets[:, 2] = z_ref
         ik = inverse_kinematics(targets)
         tick_res = radians_to_ticks(ik.joint_angles_rad)
-        goal = self._interpolate(tick_res.goal_ticks, ticks)
+        goal = self._interpolate(tick_res.goal_ticks, ticks, dt)
 
         self._diag = ControllerDiagnostics(
             tick=self._tick,
@@ -345,14 +368,15 @@ class PostureController:
         self._tick += 1
         return goal.copy()
 
-    def _interpolate(self, ik_ticks: np.ndarray, present_ticks: np.ndarray) -> np.ndarray:
+    def _interpolate(self, ik_ticks: np.ndarray, present_ticks: np.ndarray,
+                     dt: float) -> np.ndarray:
         """hexapod_ros ServoDriver interpolation as a slew limit (see module docstring)."""
         rate = self.params.servo.interpolation_ticks_per_s
         if rate is None:
             return ik_ticks
         if self._servo_goal is None:
             self._servo_goal = present_ticks.astype(float).copy()
-        max_step = rate * self.control_period_s
+        max_step = rate * dt
         self._servo_goal = self._servo_goal + np.clip(
             ik_ticks - self._servo_goal, -max_step, max_step
         )

@@ -214,31 +214,49 @@ def _walk_rows(results, name: str, refs: dict[str, str], criterion: bool) -> lis
 
 
 def is_default_loop(r: ScenarioResult) -> bool:
-    """True for runs at the default servo-loop period (the comparison uses only those)."""
+    """True for runs on the default servo loop: fixed, at the default period (the comparison
+    uses only those)."""
     period = r.options.get("control_period_s", DEFAULT_CONTROL_PERIOD_S)
-    return abs(period - DEFAULT_CONTROL_PERIOD_S) < 1e-12
+    return (abs(period - DEFAULT_CONTROL_PERIOD_S) < 1e-12
+            and r.options.get("servo_loop", "fixed") == "fixed")
+
+
+def loop_name(r: ScenarioResult) -> str:
+    """The servo loop of a run in words: "10 ms", "2 ms" or "hexapod_ros"."""
+    if r.options.get("servo_loop", "fixed") == "hexapod_ros":
+        return "hexapod_ros"
+    return f"{1e3 * r.options.get('control_period_s', DEFAULT_CONTROL_PERIOD_S):g} ms"
+
+
+def _base_variant(variant: str) -> str:
+    """The variant label without its servo-loop suffix (see runner.variant_label)."""
+    for suffix in ("hexapod_ros_loop", "loop"):
+        head, sep, _ = variant.rpartition(suffix)
+        if sep:
+            return head.rstrip("_")
+    return variant
 
 
 @dataclass(frozen=True)
 class LoopRow:
-    """One line of the servo-loop sensitivity table: a run's metric at the default servo-loop
-    period and at ``period_s``."""
+    """One line of the servo-loop sensitivity table: a run's metric on the default servo loop
+    and on ``loop`` (:func:`loop_name`)."""
 
     run: str
     metric: str
-    period_s: float
+    loop: str
     default_loop: float | None
     this_loop: float
 
 
 def loop_rate_rows(results: Sequence[ScenarioResult]) -> list[LoopRow]:
-    """Sensitivity to the servo-loop period (§6.1.4.2: the standing loop ran at up to 500 Hz):
-    each run at a non-default period next to the same scenario, variant and mode at the
-    default period."""
+    """Sensitivity to the servo loop (§6.1.4.2: the standing loop ran at up to 500 Hz, the
+    walking loop at 15-20 ms and slower): each run on a non-default loop next to the same
+    scenario, variant and mode on the default one."""
     rows = []
     fast = [r for r in results if not is_default_loop(r)]
     for r in sorted(fast, key=lambda r: (r.name, r.variant, r.mode)):
-        base_variant = r.variant.rsplit("_loop", 1)[0] if "_loop" in r.variant else ""
+        base_variant = _base_variant(r.variant)
         ref = next((b for b in results if b.name == r.name and b.mode == r.mode
                     and is_default_loop(b) and b.variant == base_variant), None)
         for key, label in (("ss_true_contact_frac_min", "each foot's touching fraction, worst [-]"),
@@ -246,10 +264,16 @@ def loop_rate_rows(results: Sequence[ScenarioResult]) -> list[LoopRow]:
                            ("ss_max_abs_pitch_deg", "steady |pitch| [deg]"),
                            ("rise_time_median_s", "rise time median [s]"),
                            ("sse_max_abs_mm", "steady-state error, largest |.| [mm]"),
-                           ("overshoot_max_pct", "overshoot, largest [%]")):
+                           ("overshoot_max_pct", "overshoot, largest [%]"),
+                           ("walk_max_abs_roll_deg", "max |roll| [deg]"),
+                           ("walk_max_abs_pitch_deg", "max |pitch| [deg]"),
+                           ("oscillating_legs", "legs oscillating between limits [-]"),
+                           ("loop_period_median_ms", "main-loop period, median [ms]"),
+                           ("loop_period_p90_ms", "main-loop period, 90th percentile [ms]")):
+            if key.startswith("walk_") and "walking_time_s" in r.metrics:
+                key = key.removeprefix("walk_")
             if key in r.metrics:
-                rows.append(LoopRow(f"{r.label} ({r.mode})", label,
-                                    r.options["control_period_s"],
+                rows.append(LoopRow(f"{r.label} ({r.mode})", label, loop_name(r),
                                     None if ref is None else ref.metrics.get(key),
                                     r.metrics[key]))
     return rows

@@ -67,6 +67,11 @@ BLOCK_STARTS_M: tuple[tuple[float, float], ...] = (
 #: The backend's physics rate [Hz] and the default servo-loop period [s] (SimConfig).
 PHYSICS_HZ = SimConfig().physics_hz
 DEFAULT_CONTROL_PERIOD_S = SimConfig().control_period_s
+#: Servo-loop structures (option ``servo_loop``).
+SERVO_LOOPS = ("fixed", "hexapod_ros")
+#: Goal-write period of the hexapod_ros loop [s]: one write per 500 Hz physics step (hexapod_ros
+#: writes at up to 550 Hz, §6.1.4.2).
+HEXAPOD_ROS_WRITE_PERIOD_S = 0.002
 
 
 @dataclass
@@ -80,6 +85,8 @@ class RunPlan:
     board: the balance board (its tilt is recorded), or None.
     steady_window_s: length of the final window of the "steady-state" metrics [s], or None.
     settle_window_s: steady value window of the step characterisation [s].
+    servo_loop: "fixed" (one controller step per control period) or "hexapod_ros" (the
+        blocking-interpolation main loop, :mod:`hexapod_gym.control.hexapod_ros_loop`).
     """
 
     params: str
@@ -91,6 +98,7 @@ class RunPlan:
     board: BalanceBoard | None = None
     steady_window_s: float | None = None
     settle_window_s: float = 1.0
+    servo_loop: str = "fixed"
 
 
 @dataclass(frozen=True)
@@ -129,6 +137,12 @@ def _common() -> dict[str, Option]:
             "servo-loop period of controller and backend [s] (the dissertation's loop ran at "
             "up to 500 Hz, §6.1.4.2)", _valid_period,
             f"a multiple of {1 / PHYSICS_HZ:g} s up to 0.05 s"),
+        "servo_loop": Option(
+            "fixed", str,
+            "fixed (one controller step per control period) or hexapod_ros (its main loop, "
+            "blocked while the servo driver interpolates one tick per write, §6.1.4.2; the "
+            f"control period becomes the write period, {HEXAPOD_ROS_WRITE_PERIOD_S:g} s)",
+            lambda v: v in SERVO_LOOPS, f"one of {', '.join(SERVO_LOOPS)}"),
         "compliance_slope_ticks": Option(
             32.0, float,
             "AX-12A compliance slope of every servo [ticks] (factory default 32; the "
@@ -204,7 +218,10 @@ def _block_options() -> dict[str, Option]:
 # ------------------------------------------------------------------ builders
 def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
     actuator = AX12AParams(compliance_slope_ticks=opts["compliance_slope_ticks"])
-    cfg = SimConfig(control_period_s=opts["control_period_s"], actuator=actuator, **kw)
+    period = opts["control_period_s"]
+    if opts["servo_loop"] == "hexapod_ros" and abs(period - DEFAULT_CONTROL_PERIOD_S) < 1e-12:
+        period = HEXAPOD_ROS_WRITE_PERIOD_S
+    cfg = SimConfig(control_period_s=period, actuator=actuator, **kw)
     return cfg.noiseless() if opts["noiseless"] else cfg
 
 
@@ -392,7 +409,9 @@ def plan(name: str, seed: int = 0, **options: Any) -> tuple[ScenarioSpec, dict[s
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ValueError(f"seed must be an integer, got {seed!r}")  # noqa: TRY004 (issue 3)
     opts = spec.resolve(options)
-    return spec, opts, spec.build(opts, seed)
+    run_plan = spec.build(opts, seed)
+    run_plan.servo_loop = opts["servo_loop"]
+    return spec, opts, run_plan
 
 
 __all__ = ["SCENARIOS", "RunPlan", "ScenarioSpec", "get_spec", "plan", "scenario_names"]

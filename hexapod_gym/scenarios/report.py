@@ -47,6 +47,10 @@ LOOP_PERIODS_S = (0.004, 0.002)
 LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
     ("rocks", {"control_period_s": 0.004}, "both"),
     *(("height_step", {"control_period_s": period}, "compensated") for period in LOOP_PERIODS_S),
+    # the real software's loop (control.hexapod_ros_loop)
+    ("height_step", {"servo_loop": "hexapod_ros"}, "compensated"),
+    ("walk_flat", {"servo_loop": "hexapod_ros"}, "both"),
+    ("walk_blocks", {"servo_loop": "hexapod_ros"}, "both"),
 )
 #: Height-step error budget at the lowest setpoint (:mod:`hexapod_gym.tools.force_sum`): servo
 #: loop period [s] and foot friction (0 = frictionless reference) of each line.
@@ -161,12 +165,16 @@ def main(argv: list[str] | None = None) -> int:
         sections.insert(0, (
             f"## Servo-loop period sensitivity (instead of {1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms)"
             "\n\nThe dissertation's standing force loop ran in the hexapod_ros main loop, "
-            "'considerably faster than 50 Hz, in general', up to 500 Hz (§6.1.4.2); the default "
-            "servo loop here is 100 Hz. Same scenario, same seed; not part of the comparison "
-            "above.\n\n" + markdown_table(
-                ["run", "metric", "loop period [ms]",
+            "'considerably faster than 50 Hz, in general', up to 500 Hz (§6.1.4.2), blocked while "
+            "the servo driver interpolated one tick per write; the default servo loop here is a "
+            "fixed 100 Hz with that interpolation as a 550 ticks/s slew limit. 'hexapod_ros' runs "
+            "that blocking loop itself (`-o servo_loop=hexapod_ros`, "
+            "`hexapod_gym.control.hexapod_ros_loop`): the controller integrates over each "
+            "iteration's Δt_k and the gait advances one iteration per pass. Same scenario, same "
+            "seed; not part of the comparison above.\n\n" + markdown_table(
+                ["run", "metric", "servo loop",
                  f"{1e3 * DEFAULT_CONTROL_PERIOD_S:g} ms loop", "this loop"],
-                [[r.run, r.metric, f"{1e3 * r.period_s:g}", fmt(r.default_loop), fmt(r.this_loop)]
+                [[r.run, r.metric, r.loop, fmt(r.default_loop), fmt(r.this_loop)]
                  for r in loop_rows])))
     if args.only is None or "height_step" in args.only:
         sections.insert(0, error_budget_markdown(quick=args.quick, seed=args.seed))

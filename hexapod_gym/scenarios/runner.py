@@ -19,7 +19,9 @@ from typing import Any
 import numpy as np
 
 from hexapod_gym.backends.sim import SimBackend
-from hexapod_gym.control.params import params_for
+from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
+from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.metrics import PostureTrace
 from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
@@ -82,7 +84,9 @@ def variant_label(spec: ScenarioSpec, opts: dict[str, Any], seed: int) -> str:
     """The spec's variant label, with ``loop<period>ms`` appended for a non-default servo loop."""
     label = spec.label(opts, seed)
     period = opts["control_period_s"]
-    if abs(period - DEFAULT_CONTROL_PERIOD_S) > 1e-12:
+    if opts.get("servo_loop", "fixed") == "hexapod_ros":
+        label = (f"{label}_" if label else "") + "hexapod_ros_loop"
+    elif abs(period - DEFAULT_CONTROL_PERIOD_S) > 1e-12:
         label = f"{label}_" if label else ""
         label += f"loop{1e3 * period:g}ms"
     return label
@@ -103,49 +107,87 @@ def _execute(
     rec = Recorder(height_from_contact_feet=params_for(rp.params).posture.height_from_contact_feet)
     try:
         probe = LegContactProbe(backend)
-        ctrl = PostureController(rp.params, mode, backend.control_period_s)  # type: ignore[arg-type]
-        dt = ctrl.control_period_s
-        n_max = math.floor(rp.duration_s / dt + 1e-9)
+        params = params_for(rp.params)
+        if rp.servo_loop == "hexapod_ros":
+            params = replace_nested(params, servo__interpolation_ticks_per_s=None)
+        ctrl = PostureController(params, mode, backend.control_period_s)  # type: ignore[arg-type]
         axis_kw = None
         if rp.schedule is not None:
             axis_kw = {"height": "height_m", "roll": "roll_rad", "pitch": "pitch_rad"}[
                 rp.schedule.axis]
-        next_report = PROGRESS_EVERY_S
-        for _ in range(n_max):
-            t = ctrl.time_s
+        state: dict[str, Any] = {"cmd": None, "next_report": PROGRESS_EVERY_S}
+
+        def set_setpoints(c: PostureController) -> None:
             if rp.schedule is not None and axis_kw is not None:
-                ctrl.set_setpoints(**{axis_kw: rp.schedule.value_at(t)})
-            pos, quat = backend.true_base_pose()
-            cmd = None
-            if rp.driver is not None:
-                cmd = rp.driver.command(t, pos)
-                if rp.driver.done:
-                    break
-            goal = ctrl.step(
-                backend.read_present_ticks(), backend.read_imu(), backend.read_foot_forces_n(),
-                cmd,
-            )
+                c.set_setpoints(**{axis_kw: rp.schedule.value_at(c.time_s)})
+
+        def command(t: float) -> Any:
+            state["cmd"] = (None if rp.driver is None
+                            else rp.driver.command(t, backend.true_base_pose()[0]))
+            return state["cmd"]
+
+        def record(t: float) -> None:
             diag = ctrl.diagnostics
             assert diag is not None
+            pos, quat = backend.true_base_pose()
             feet_n, legs_n, _ = probe.loads_n()
             extra = {"feet_load_n": feet_n, "shank_load_n": legs_n}
             if rp.board is not None:
                 br, bp = rp.board.tilt_rad()
                 extra.update(board_roll_rad=br, board_pitch_rad=bp)
             rec.record(t, pos, quat, backend.true_joint_angles_rad(),
-                       backend.true_foot_forces_world_n(), backend.body_contacts(), diag, cmd,
-                       extra)
-            backend.write_goal_ticks(goal)
-            backend.step()
-            if progress is not None and ctrl.time_s >= next_report - 1e-9:
+                       backend.true_foot_forces_world_n(), backend.body_contacts(), diag,
+                       state["cmd"], extra)
+            if progress is not None and t + backend.control_period_s >= state["next_report"] - 1e-9:
                 limit = "<= " if rp.driver is not None else ""
-                progress(f"{tag} {ctrl.time_s:5.1f}/{limit}{rp.duration_s:.1f} s simulated, "
-                         f"{time.perf_counter() - wall0:5.1f} s wall")
-                next_report += PROGRESS_EVERY_S
+                progress(f"{tag} {state['next_report']:5.1f}/{limit}{rp.duration_s:.1f} s "
+                         f"simulated, {time.perf_counter() - wall0:5.1f} s wall")
+                state["next_report"] += PROGRESS_EVERY_S
+
+        moving: list[bool] = []  # per main-loop iteration: a non-zero gait command
+        if rp.servo_loop == "hexapod_ros":
+            # One trace sample per goal write (the backend's fixed rate), stamped with the
+            # time before the write, like the fixed loop's samples.
+            t0 = backend.time_s
+
+            def after_write(c: PostureController) -> None:
+                record(backend.time_s - t0 - backend.control_period_s)
+
+            def note_iteration(c: PostureController, diag: Any) -> None:
+                cmd = GaitCommand.coerce(state["cmd"])
+                moving.append(bool(np.any(cmd.as_array() != 0)))
+
+            periods = run_hexapod_ros_loop(
+                ctrl, backend, rp.duration_s, command=command, before_iteration=set_setpoints,
+                on_iteration=note_iteration, after_write=after_write,
+                stop=lambda: rp.driver is not None and rp.driver.done)
+        else:
+            periods = []
+            n_max = math.floor(rp.duration_s / ctrl.control_period_s + 1e-9)
+            for _ in range(n_max):
+                t = ctrl.time_s
+                set_setpoints(ctrl)
+                cmd = command(t)
+                if rp.driver is not None and rp.driver.done:
+                    break
+                goal = ctrl.step(backend.read_present_ticks(), backend.read_imu(),
+                                 backend.read_foot_forces_n(), cmd)
+                record(t)
+                backend.write_goal_ticks(goal)
+                backend.step()
     finally:
         backend.close()
     wall = time.perf_counter() - wall0
     result = _finish(spec, opts, rp, mode, seed, label, rec, wall)
+    if periods:
+        # main-loop periods while walking where the run walks (§6.1.4.2 timed those), else all
+        p_ms = 1e3 * np.asarray(periods)
+        walking = np.asarray(moving[: len(p_ms)], dtype=bool)
+        if walking.any():
+            p_ms = p_ms[walking]
+        result.metrics["loop_period_median_ms"] = float(np.median(p_ms))
+        result.metrics["loop_period_p90_ms"] = float(np.percentile(p_ms, 90))
+        result.metrics["loop_period_max_ms"] = float(p_ms.max())
     if progress is not None:
         progress(f"{tag} done: {len(rec.trace) * rp.sim_config.control_period_s:.1f} s "
                  f"simulated in {wall:.1f} s wall")
