@@ -295,6 +295,18 @@ def test_softer_servos_stop_the_standing_force_chatter():
     assert soft["force_std_n"] < 0.5 * stiff["force_std_n"]
 
 
+def test_tripod_mode_stiffness_falls_with_the_compliance_slope():
+    """The standing force loop's plant gain: at the factory slope K_P k is well above 1 (the
+    chatter), four times softer servos bring it near 2."""
+    from hexapod_gym.tools.servo_sensitivity import tripod_stiffness_n_per_m
+
+    k32, k128 = tripod_stiffness_n_per_m(32.0), tripod_stiffness_n_per_m(128.0)
+    assert 1000.0 < k32 < 2500.0
+    assert k128 < 0.4 * k32
+    with pytest.raises(ValueError, match="delta_z_m"):
+        tripod_stiffness_n_per_m(32.0, delta_z_m=0.0)
+
+
 def test_height_error_budget_locked_in_friction_forces():
     """The height-step finding (tools.force_sum): at a low setpoint the sensors read less than
     the weight; with foot friction the locked-in horizontal forces take a share off the tilted
