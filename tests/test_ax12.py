@@ -57,8 +57,23 @@ def test_moving_speed_slews_setpoint():
     assert ax12.slew_setpoint(np.array([500.0]), np.array([600.0]), 0.01, P)[0] == 600.0
 
 
+def test_setpoint_time_constant_is_a_first_order_response():
+    p = ax12.AX12AParams(setpoint_time_constant_s=0.02)
+    s, dt = np.array([500.0]), 0.002
+    for _ in range(10):  # one time constant
+        s = ax12.slew_setpoint(s, np.array([600.0]), dt, p)
+    assert s[0] == pytest.approx(500.0 + 100.0 * (1 - np.exp(-1.0)))
+    # with a moving speed as well, the speed still bounds each step
+    q = ax12.AX12AParams(setpoint_time_constant_s=0.001, moving_speed=100.0)
+    step = 100 * ax12.MOVING_SPEED_UNIT_RAD_S * ax12.TICKS_PER_RAD * 0.01
+    assert ax12.slew_setpoint(np.array([500.0]), np.array([600.0]), 0.01, q)[0] == pytest.approx(
+        500.0 + step)
+
+
 @pytest.mark.parametrize("field, value", [("compliance_slope_ticks", 0), ("torque_limit", 2000),
-                                          ("supply_voltage_v", -1), ("punch", -3)])
+                                          ("supply_voltage_v", -1), ("punch", -3),
+                                          ("load_friction_ratio", 1.0),
+                                          ("setpoint_time_constant_s", -0.01)])
 def test_bad_register_values_raise(field, value):
     with pytest.raises(ValueError, match=field):
         ax12.AX12AParams(**{field: value})

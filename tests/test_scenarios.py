@@ -358,3 +358,20 @@ def test_hexapod_ros_loop_walk_short():
     fixed = run_scenario("walk_flat", "compensated", seed=0, lead_s=0.5, walk_s=2.0,
                          pause_s=0.2, tail_s=0.2, directions="forward")
     assert "loop_period_median_ms" not in fixed.metrics
+
+
+def test_standing_gains_limit_cycle_on_the_hexapod_ros_loop():
+    """tools.standing_loop: with the AX-12A model's defaults the dissertation's standing gains
+    cannot hold still on hexapod_ros' blocking loop even from a perfect start; a 20 ms
+    first-order servo response (a plant hypothesis) holds the still case at the 2 ms rate."""
+    from hexapod_gym.tools.standing_loop import hypothesis_config, run
+
+    default = run("default", "still", seconds=3.0)
+    lagged = run("lag20ms", "still", seconds=3.0)
+    assert default["max_tilt_deg"] > 3.0 and default["period_median_ms"] > 50.0
+    assert lagged["max_tilt_deg"] < 0.2 and lagged["period_median_ms"] == pytest.approx(2.0)
+    assert hypothesis_config("lag20ms", True).actuator.setpoint_time_constant_s == 0.02
+    with pytest.raises(ValueError, match="unknown hypothesis"):
+        hypothesis_config("backlash", True)
+    with pytest.raises(ValueError, match="kind"):
+        run("default", "wobble")

@@ -67,6 +67,25 @@ def test_sensor_axes_are_vertical_at_the_standing_pose(standing):
     assert np.einsum("ij,ij->i", f_world, axes).sum() == pytest.approx(f_world[:, 2].sum(), rel=0.01)
 
 
+def test_load_dependent_gear_friction_slows_a_driven_joint():
+    """AX12AParams.load_friction_ratio: friction proportional to the motor torque eats most of
+    a large ratio's drive, so a lifted leg's femur moves less in the same time."""
+    moved = []
+    for ratio in (0.0, 0.9):
+        cfg = dataclasses.replace(SimConfig(), actuator=AX12AParams(load_friction_ratio=ratio))
+        b = SimBackend(cfg, seed=0)
+        goal = b.initial_goal_ticks.copy()
+        goal[4] += 40  # RM femur, +40 ticks: lifts the middle-right foot off the ground
+        q0 = b.true_joint_angles_rad()[4]
+        for _ in range(3):
+            b.write_goal_ticks(goal)
+            b.step()
+        moved.append(abs(b.true_joint_angles_rad()[4] - q0))
+        b.close()
+    assert moved[0] > 0.05  # rad in 30 ms without the load-dependent friction
+    assert moved[1] < 0.5 * moved[0]
+
+
 def test_reading_types_and_shapes(standing):
     t = standing.read_present_ticks()
     assert t.shape == (18,) and t.dtype == np.int64 and t.min() >= 0 and t.max() <= 1023

@@ -219,9 +219,10 @@ class SimBackend(ServoBackend):
         # Replace the default velocity motors by the gear train's Coulomb friction, applied as an
         # implicit velocity constraint (target 0, bounded force): it holds a joint still under
         # small torques without the chatter of an explicit sign(omega) term.
+        self._zero_velocities = [0.0] * g.N_SERVOS
         p.setJointMotorControlArray(
             rid, self._joint_ids, p.VELOCITY_CONTROL,
-            targetVelocities=[0.0] * g.N_SERVOS,
+            targetVelocities=self._zero_velocities,
             forces=[self.config.actuator.coulomb_friction_nm] * g.N_SERVOS,
             physicsClientId=c,
         )
@@ -306,6 +307,14 @@ class SimBackend(ServoBackend):
             rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._sign * tau_ticks,
             physicsClientId=c,
         )
+        if cfg.actuator.load_friction_ratio > 0:
+            # gear friction grows with the transmitted torque (AX12AParams.load_friction_ratio)
+            p.setJointMotorControlArray(
+                rid, self._joint_ids, p.VELOCITY_CONTROL, targetVelocities=self._zero_velocities,
+                forces=cfg.actuator.coulomb_friction_nm
+                + cfg.actuator.load_friction_ratio * np.abs(tau_ticks),
+                physicsClientId=c,
+            )
         if self._dynamic_terrain:
             self.terrain.update(c, self._time_s)
         p.stepSimulation(physicsClientId=c)

@@ -62,6 +62,15 @@ class AX12AParams:
     coulomb_friction_nm: float = 0.03
     #: Viscous friction at the output beyond back-EMF [N m s/rad]. Estimate.
     viscous_friction_nm_s: float = 0.0
+    #: Gear-train friction per N m of motor torque [-] (load-dependent friction, as identified
+    #: for Dynamixel MX servos by the BAM actuator models, Duclusaud et al. 2024). 0 = none, the
+    #: default: no AX-12A value is published. A plant hypothesis / calibration knob.
+    load_friction_ratio: float = 0.0
+    #: Time constant of the servo's first-order response to a new goal [s]: the internal
+    #: setpoint approaches the goal as 1 - exp(-t / tau). 0 = immediate, the default. ROBOTIS
+    #: does not publish the firmware's response; platform.md reports 17-50 ms
+    #: command-to-motion latency. A plant hypothesis / calibration knob.
+    setpoint_time_constant_s: float = 0.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -73,6 +82,8 @@ class AX12AParams:
             "moving_speed": 0 <= self.moving_speed <= 1023,
             "coulomb_friction_nm": self.coulomb_friction_nm >= 0,
             "viscous_friction_nm_s": self.viscous_friction_nm_s >= 0,
+            "load_friction_ratio": 0 <= self.load_friction_ratio < 1,
+            "setpoint_time_constant_s": 0 <= self.setpoint_time_constant_s <= 1,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -154,9 +165,16 @@ def servo_torque_nm(
 def slew_setpoint(
     setpoint_ticks: np.ndarray, goal_ticks: np.ndarray, dt_s: float, params: AX12AParams
 ) -> np.ndarray:
-    """Move the internal setpoint towards the goal at the moving speed (register 32)."""
-    if params.moving_speed == 0:
-        return np.asarray(goal_ticks, dtype=float)
-    step = params.moving_speed_rad_s * TICKS_PER_RAD * dt_s
+    """Move the internal setpoint towards the goal: a first-order response with
+    ``setpoint_time_constant_s`` (if > 0), at most at the moving speed (register 32, if set)."""
+    goal = np.asarray(goal_ticks, dtype=float)
+    if params.moving_speed == 0 and params.setpoint_time_constant_s == 0:
+        return goal
     s = np.asarray(setpoint_ticks, dtype=float)
-    return s + np.clip(np.asarray(goal_ticks, float) - s, -step, step)
+    target = goal
+    if params.setpoint_time_constant_s > 0:
+        target = s + (goal - s) * -np.expm1(-dt_s / params.setpoint_time_constant_s)
+    if params.moving_speed == 0:
+        return target
+    step = params.moving_speed_rad_s * TICKS_PER_RAD * dt_s
+    return s + np.clip(target - s, -step, step)
