@@ -7,7 +7,9 @@ every servo command one tick per write, at 550 writes/s at most, until all reach
 about 2 ms when the legs barely move, 15-20 ms and more while walking (§6.1.4.2), and the
 controller integrates over the variable Δt_k of eq 6.48 / 7.21 (§7.2.4.3 describes what a long
 Δt_k does to the walking controller). Present positions keep arriving at 100 Hz from the
-asynchronous SYNC_READ callback and foot forces at 1 kHz, independent of the main loop.
+asynchronous SYNC_READ callback and foot forces at 1 kHz, independent of the main loop, and the
+VMC and force distribution run in their own 20 Hz node (``posture_control``), so they keep
+their rate during a blocked iteration (:meth:`PostureController.update_posture_layer`).
 
 :func:`run_hexapod_ros_loop` reproduces that timing on a backend whose control period is the
 write period (one goal write per backend step: ``SimConfig(control_period_s=0.002)`` at 500 Hz
@@ -110,6 +112,11 @@ def run_hexapod_ros_loop(
             written = written + np.clip(goal - written, -1, 1)
             backend.write_goal_ticks(written)
             backend.step()
+            # The posture layer is its own 20 Hz node (posture_control): it keeps its rate
+            # while the main loop is blocked here.
+            controller.update_posture_layer(backend.read_present_ticks(), backend.read_imu(),
+                                            backend.read_foot_forces_n(),
+                                            backend.time_s - t_start)
             if after_write is not None:
                 after_write(controller)
             blocked += write_period

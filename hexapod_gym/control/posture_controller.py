@@ -187,6 +187,7 @@ class PostureController:
         self._base_setpoints = np.zeros(g.N_LEGS)  # distributed, before the limits
         self._leg_swing = np.zeros(g.N_LEGS, dtype=bool)
         self._servo_goal: np.ndarray | None = None  # interpolated goal [ticks], float
+        self._last_gait_swing = np.zeros(g.N_LEGS, dtype=bool)
         self._diag: ControllerDiagnostics | None = None
 
     @property
@@ -293,26 +294,10 @@ class PostureController:
         z_d = gait.foot_positions_m[:, 2]
         compensated = self.mode == "compensated"
 
-        vmc_updated = False
-        if compensated and t >= self._next_vmc_time - 1e-9:
-            vmc_updated = True
-            # Next update due one VMC period after the previous due time, so the mean rate
-            # stays 20 Hz when control_period_s does not divide 0.05 s.
-            period = self.params.vmc.period_s
-            while self._next_vmc_time <= t + 1e-9:
-                self._next_vmc_time += period
-            out = self._vmc.update(
-                self._setpoints, posture.height_m, posture.roll_rad, posture.pitch_rad
-            )
-            self._vmc_out = out.as_array()
-            self._vmc_err = out.error.copy()
-            dist = self._distributor.distribute(
-                self._vmc_out, posture.foot_positions_m[:, :2], ~gait.swing
-            )
-            self._case = dist.case
-            self._dist_legs = dist.legs.copy()
-            self._base_setpoints = dist.unlimited_n.copy()
-            self._leg_swing = ~dist.stance
+        self._last_gait_swing = gait.swing.copy()
+        vmc_updated = compensated and self.vmc_due(t)
+        if vmc_updated:
+            self._update_vmc(t, posture, gait.swing)
 
         zeros6 = np.zeros(g.N_LEGS)
         if compensated:
@@ -367,6 +352,56 @@ class PostureController:
         )
         self._tick += 1
         return goal.copy()
+
+    def vmc_due(self, time_s: float) -> bool:
+        """True when the 20 Hz posture layer (VMC + force distribution) is due at ``time_s``."""
+        return time_s >= self._next_vmc_time - 1e-9
+
+    def update_posture_layer(
+        self,
+        present_ticks: np.ndarray,
+        imu: ImuReading,
+        foot_forces_n: np.ndarray,
+        time_s: float,
+    ) -> bool:
+        """Run the posture layer (estimate, VMC, force distribution) alone if it is due at
+        ``time_s`` [s] (controller time); True if it ran.
+
+        On the real robot this layer is its own ROS node at 20 Hz (§6.1.4.2), so it keeps its
+        rate while hexapod_ros' main loop is blocked by the servo interpolation; the force
+        setpoints it publishes are picked up at the next main-loop iteration.
+        :func:`hexapod_gym.control.hexapod_ros_loop.run_hexapod_ros_loop` calls this between
+        the goal writes of a blocked iteration. The gait's leg phases are those of the last
+        :meth:`step`. Raises ValueError for bad readings.
+        """
+        if self.mode != "compensated" or not self.vmc_due(time_s):
+            return False
+        ticks = _check_array(present_ticks, (g.N_SERVOS,), "present_ticks")
+        posture = self._estimator.update(ticks, _check_imu(imu),
+                                         _check_array(foot_forces_n, (g.N_LEGS, 3),
+                                                      "foot_forces_n"))
+        self._update_vmc(time_s, posture, self._last_gait_swing)
+        return True
+
+    def _update_vmc(self, t: float, posture: PostureEstimate, gait_swing: np.ndarray) -> None:
+        """VMC (eq 6.14-6.29) and force distribution at controller time ``t``."""
+        # Next update due one VMC period after the previous due time, so the mean rate
+        # stays 20 Hz when control_period_s does not divide 0.05 s.
+        period = self.params.vmc.period_s
+        while self._next_vmc_time <= t + 1e-9:
+            self._next_vmc_time += period
+        out = self._vmc.update(
+            self._setpoints, posture.height_m, posture.roll_rad, posture.pitch_rad
+        )
+        self._vmc_out = out.as_array()
+        self._vmc_err = out.error.copy()
+        dist = self._distributor.distribute(
+            self._vmc_out, posture.foot_positions_m[:, :2], ~gait_swing
+        )
+        self._case = dist.case
+        self._dist_legs = dist.legs.copy()
+        self._base_setpoints = dist.unlimited_n.copy()
+        self._leg_swing = ~dist.stance
 
     def _interpolate(self, ik_ticks: np.ndarray, present_ticks: np.ndarray,
                      dt: float) -> np.ndarray:

@@ -100,3 +100,33 @@ def test_controller_dt_validation_and_fixed_period_clock():
     assert ctrl.time_s == pytest.approx(2 * WRITE_S + 0.03)
     ctrl.reset()
     assert ctrl.time_s == 0.0
+
+
+def test_posture_layer_keeps_20_hz_through_blocked_iterations():
+    """posture_control is its own 20 Hz node: while a long interpolation blocks the main loop,
+    the VMC still updates every 0.05 s (PostureController.update_posture_layer)."""
+    ctrl = PostureController(_params("standing"), "compensated", WRITE_S)
+    start = ctrl.standing_goal_ticks()
+    backend = KinematicBackend(start, dt=WRITE_S)
+    ran_at: list[float] = []
+    layer = ctrl.update_posture_layer
+
+    def spy(*args):
+        ran = layer(*args)
+        if ran:
+            ran_at.append(args[-1])
+        return ran
+
+    ctrl.update_posture_layer = spy  # type: ignore[method-assign]
+    # the servos start 100 ticks off their goals: the first iteration blocks for 0.2 s
+    periods = run_hexapod_ros_loop(ctrl, backend, 0.5, initial_written_ticks=start - 100)
+    assert periods[0] == pytest.approx(0.2)
+    assert ran_at[:4] == pytest.approx([0.05, 0.10, 0.15, 0.20])
+    # and it does nothing in uncompensated mode or before it is due
+    unc = _controller("walking", "uncompensated")
+    b = KinematicBackend(unc.standing_goal_ticks(), dt=WRITE_S)
+    assert not unc.update_posture_layer(b.read_present_ticks(), b.read_imu(),
+                                        b.read_foot_forces_n(), 1.0)
+    fresh = _controller("standing", "compensated")
+    assert fresh.vmc_due(0.0) and not fresh.update_posture_layer(
+        b.read_present_ticks(), b.read_imu(), b.read_foot_forces_n(), -0.01)
