@@ -274,7 +274,7 @@ def test_cli_writes_outputs(tmp_path, capsys):
     assert "walk_blocks" in capsys.readouterr().out
 
 
-def test_compliance_slope_option_reaches_the_servo_model():
+def test_plant_options_reach_the_servo_model():
     from hexapod_gym.scenarios.registry import plan
 
     _, _, run_plan = plan("rocks", 0, compliance_slope_ticks=64)
@@ -283,6 +283,11 @@ def test_compliance_slope_option_reaches_the_servo_model():
     assert default.sim_config.actuator.compliance_slope_ticks == 32  # factory default
     with pytest.raises(ValueError, match="compliance_slope_ticks"):
         plan("rocks", 0, compliance_slope_ticks=0)
+    _, _, lagged = plan("rocks", 0, servo_response_s=0.05)
+    assert lagged.sim_config.actuator.setpoint_time_constant_s == 0.05
+    assert default.sim_config.actuator.setpoint_time_constant_s == 0.0  # immediate by default
+    with pytest.raises(ValueError, match="servo_response_s"):
+        plan("rocks", 0, servo_response_s=-0.1)
 
 
 def test_softer_servos_stop_the_standing_force_chatter():
@@ -375,3 +380,7 @@ def test_standing_gains_limit_cycle_on_the_hexapod_ros_loop():
         hypothesis_config("backlash", True)
     with pytest.raises(ValueError, match="kind"):
         run("default", "wobble")
+    # a quarter of the dissertation's K_P (K_P k = 2) holds still from the same start
+    assert run("default", "still", seconds=3.0, kp_scale=0.25)["max_tilt_deg"] < 0.2
+    with pytest.raises(ValueError, match="kp_scale"):
+        run("default", "still", kp_scale=0.0)

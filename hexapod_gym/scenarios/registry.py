@@ -148,6 +148,11 @@ def _common() -> dict[str, Option]:
             "AX-12A compliance slope of every servo [ticks] (factory default 32; the "
             "dissertation does not give its setting) - a plant-sensitivity knob",
             lambda v: 1 <= v <= 254, "in [1, 254]"),
+        "servo_response_s": Option(
+            0.0, float,
+            "time constant of the AX-12A's first-order response to a new goal [s] (0 = "
+            "immediate, the default; unpublished) - a plant-sensitivity knob",
+            lambda v: 0 <= v <= 1, "in [0, 1]"),
         "max_duration_s": Option(None, float, "cut the run after this many seconds [s]",
                                  positive, "> 0", allow_none=True),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
@@ -217,7 +222,8 @@ def _block_options() -> dict[str, Option]:
 
 # ------------------------------------------------------------------ builders
 def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
-    actuator = AX12AParams(compliance_slope_ticks=opts["compliance_slope_ticks"])
+    actuator = AX12AParams(compliance_slope_ticks=opts["compliance_slope_ticks"],
+                           setpoint_time_constant_s=opts["servo_response_s"])
     period = opts["control_period_s"]
     if opts["servo_loop"] == "hexapod_ros" and abs(period - DEFAULT_CONTROL_PERIOD_S) < 1e-12:
         period = HEXAPOD_ROS_WRITE_PERIOD_S

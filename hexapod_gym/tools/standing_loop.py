@@ -61,20 +61,26 @@ def hypothesis_config(name: str, noiseless: bool) -> SimConfig:
     return cfg.noiseless() if noiseless else cfg
 
 
-def run(name: str, kind: str = "still", seconds: float = 6.0, seed: int = 0) -> dict[str, float]:
+def run(name: str, kind: str = "still", seconds: float = 6.0, seed: int = 0,
+        kp_scale: float = 1.0) -> dict[str, float]:
     """Compensated standing on flat ground on the hexapod_ros loop under hypothesis ``name``.
 
     kind: "still" (noiseless, setpoints = the measured pose) or "step" (noise, +1 cm height
     step at 2 s). Returns, over the second half: ``max_tilt_deg`` (largest |roll| or |pitch|),
     ``max_delta_z_mm`` (largest leg adjustment), the main-loop period median and maximum [ms],
-    and ``height_error_mm`` (mean estimate - h_d).
+    and ``height_error_mm`` (mean estimate - h_d). ``kp_scale`` multiplies the standing K_P
+    (Table 6.2) - a diagnostic of the loop gain K_P k, not a retuning.
     """
+    if not (np.isfinite(kp_scale) and kp_scale > 0):
+        raise ValueError(f"kp_scale must be finite and > 0, got {kp_scale}")
     if kind not in ("still", "step"):
         raise ValueError(f"kind must be 'still' or 'step', got {kind!r}")
     if not (np.isfinite(seconds) and seconds > STEP_AT_S):
         raise ValueError(f"seconds must be finite and > {STEP_AT_S}, got {seconds}")
     backend = SimBackend(hypothesis_config(name, noiseless=kind == "still"), seed=seed)
-    params = replace_nested(params_for("standing"), servo__interpolation_ticks_per_s=None)
+    base = params_for("standing")
+    params = replace_nested(base, servo__interpolation_ticks_per_s=None,
+                            leg__k_p=base.leg.k_p * kp_scale)
     if kind == "still":
         est = PostureEstimator(params.posture).update(
             backend.read_present_ticks(), backend.read_imu().quaternion_wxyz,
@@ -115,18 +121,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="+", default=list(HYPOTHESES), metavar="NAME",
                     help=f"hypotheses to run (default all: {', '.join(HYPOTHESES)})")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--kp-scale", type=float, default=1.0,
+                    help="multiply the standing K_P (diagnostic of the loop gain; default 1)")
     args = ap.parse_args(argv)
+    if not (np.isfinite(args.kp_scale) and args.kp_scale > 0):
+        ap.error(f"--kp-scale must be finite and > 0, got {args.kp_scale}")
     for name in args.only:
         if name not in HYPOTHESES:
             ap.error(f"unknown hypothesis {name!r}; choose from {', '.join(HYPOTHESES)}")
-    print(f"hexapod_ros loop, compensated standing, flat ground, {args.seconds:g} s; "
-          "second half:")
+    print(f"hexapod_ros loop, compensated standing, flat ground, {args.seconds:g} s, "
+          f"K_P x {args.kp_scale:g}; second half:")
     print("| hypothesis | run | max tilt [deg] | max |Δz| [mm] | loop period median / max [ms] "
           "| height error [mm] |")
     print("|---|---|---|---|---|---|")
     for name in args.only:
         for kind in ("still", "step"):
-            m = run(name, kind, args.seconds, args.seed)
+            m = run(name, kind, args.seconds, args.seed, args.kp_scale)
             print(f"| {name} | {kind} | {m['max_tilt_deg']:.2f} | {m['max_delta_z_mm']:.1f} | "
                   f"{m['period_median_ms']:.0f} / {m['period_max_ms']:.0f} | "
                   f"{m['height_error_mm']:+.2f} |", flush=True)
