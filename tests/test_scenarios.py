@@ -347,6 +347,10 @@ def test_hexapod_ros_loop_option_plans_and_labels():
     assert runner_mod.variant_label(get_spec("walk_flat"), opts, 0) == "hexapod_ros_loop"
     with pytest.raises(ValueError, match="servo_loop"):
         plan("walk_flat", 0, servo_loop="ros2")
+    with pytest.raises(ValueError, match="goal-write period"):
+        plan("walk_flat", 0, servo_loop="hexapod_ros", control_period_s=0.02)
+    assert plan("walk_flat", 0, servo_loop="hexapod_ros",
+                control_period_s=0.004)[2].sim_config.control_period_s == pytest.approx(0.004)
 
 
 def test_hexapod_ros_loop_walk_short():

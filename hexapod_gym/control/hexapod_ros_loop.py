@@ -35,6 +35,9 @@ from hexapod_gym.robot import geometry as g
 MASTER_LOOP_RATE_HZ = 500.0
 #: hexapod_ros INTERPOLATION_LOOP_RATE (§6.1.4.2: "at a maximum rate of 550 Hz") [writes/s].
 INTERPOLATION_LOOP_RATE_HZ = 550.0
+#: Longest goal-write period accepted [s]: longer writes would no longer resemble hexapod_ros'
+#: one-tick-per-1.8-ms interpolation.
+MAX_WRITE_PERIOD_S = 0.005
 
 CommandSource = GaitCommand | Callable[[float], GaitCommand | None] | None
 
@@ -73,10 +76,12 @@ def run_hexapod_ros_loop(
     if not (math.isfinite(seconds) and seconds >= 0):
         raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
     write_period = float(backend.control_period_s)
-    if write_period < 1.0 / INTERPOLATION_LOOP_RATE_HZ - 1e-9 or write_period > 0.005 + 1e-12:
+    if (write_period < 1.0 / INTERPOLATION_LOOP_RATE_HZ - 1e-9
+            or write_period > MAX_WRITE_PERIOD_S + 1e-12):
         raise ValueError(
             f"backend control_period_s {write_period} is not a goal-write period: use one in "
-            f"[{1 / INTERPOLATION_LOOP_RATE_HZ:.4f}, 0.005] s (e.g. 0.002 at 500 Hz physics)")
+            f"[{1 / INTERPOLATION_LOOP_RATE_HZ:.4f}, {MAX_WRITE_PERIOD_S}] s (e.g. 0.002 at 500 Hz "
+            "physics)")
     if initial_written_ticks is None:
         initial_written_ticks = getattr(backend, "initial_goal_ticks", None)
     if initial_written_ticks is None:

@@ -32,6 +32,7 @@ from functools import partial
 from typing import Any, Literal
 
 from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.control.hexapod_ros_loop import MAX_WRITE_PERIOD_S
 from hexapod_gym.control.params import params_for
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.ax12 import AX12AParams
@@ -225,8 +226,14 @@ def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
     actuator = AX12AParams(compliance_slope_ticks=opts["compliance_slope_ticks"],
                            setpoint_time_constant_s=opts["servo_response_s"])
     period = opts["control_period_s"]
-    if opts["servo_loop"] == "hexapod_ros" and abs(period - DEFAULT_CONTROL_PERIOD_S) < 1e-12:
-        period = HEXAPOD_ROS_WRITE_PERIOD_S
+    if opts["servo_loop"] == "hexapod_ros":
+        if abs(period - DEFAULT_CONTROL_PERIOD_S) < 1e-12:
+            period = HEXAPOD_ROS_WRITE_PERIOD_S
+        elif period > MAX_WRITE_PERIOD_S + 1e-12:
+            raise ValueError(
+                f"control_period_s={period:g} with servo_loop=hexapod_ros: the control period is "
+                f"then the goal-write period, at most {MAX_WRITE_PERIOD_S:g} s (default "
+                f"{HEXAPOD_ROS_WRITE_PERIOD_S:g})")
     cfg = SimConfig(control_period_s=period, actuator=actuator, **kw)
     return cfg.noiseless() if opts["noiseless"] else cfg
 
