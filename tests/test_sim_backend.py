@@ -135,7 +135,7 @@ def test_lifted_tripod_unloads_its_feet():
     b = SimBackend(SimConfig().noiseless(), seed=0)
     feet = g.initial_foot_positions_body()
     feet[list(g.TRIPOD_A), 2] += 0.03
-    goal = s.radians_to_ticks(k.inverse_kinematics(feet).joint_angles_rad).goal_ticks
+    goal = k.goal_ticks_for_feet(feet)
     for _ in range(60):
         b.write_goal_ticks(goal)
         b.step()
@@ -152,7 +152,7 @@ def test_servo_speed_is_bounded_by_the_torque_speed_line():
     b = SimBackend(SimConfig().noiseless(), seed=0)
     feet = g.initial_foot_positions_body()
     feet[list(g.TRIPOD_A), 2] += 0.03
-    goal = s.radians_to_ticks(k.inverse_kinematics(feet).joint_angles_rad).goal_ticks
+    goal = k.goal_ticks_for_feet(feet)
     for _ in range(50):
         b.write_goal_ticks(goal)
         b.step()

@@ -118,10 +118,11 @@ def run_hexapod_ros_loop(
             backend.write_goal_ticks(written)
             backend.step()
             # The posture layer is its own 20 Hz node (posture_control): it keeps its rate
-            # while the main loop is blocked here.
-            controller.update_posture_layer(backend.read_present_ticks(), backend.read_imu(),
-                                            backend.read_foot_forces_n(),
-                                            backend.time_s - t_start)
+            # while the main loop is blocked here (sensors read only when it is due).
+            t_now = backend.time_s - t_start
+            if controller.vmc_due(t_now):
+                controller.update_posture_layer(backend.read_present_ticks(), backend.read_imu(),
+                                                backend.read_foot_forces_n(), t_now)
             if after_write is not None:
                 after_write(controller)
             blocked += write_period

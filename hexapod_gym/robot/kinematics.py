@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.servo_map import radians_to_ticks
 
 #: Margin kept from the fully stretched / fully folded leg when clamping targets [m].
 REACH_MARGIN_M = 1e-4
@@ -152,3 +153,10 @@ def _check_leg_array(x: np.ndarray, name: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or inf: {a}")
     return a
+
+
+def goal_ticks_for_feet(foot_positions_m: np.ndarray) -> np.ndarray:
+    """(18,) int64 goal ticks that put the feet at ``foot_positions_m`` (6, 3) in {B} [m]:
+    :func:`inverse_kinematics` then the tick mapping (targets out of reach are clamped, as the
+    IK does)."""
+    return radians_to_ticks(inverse_kinematics(foot_positions_m).joint_angles_rad).goal_ticks

@@ -27,7 +27,11 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hexapod_gym.scenarios.registry import DEFAULT_CONTROL_PERIOD_S
+from hexapod_gym.scenarios.registry import (
+    DEFAULT_CONTROL_PERIOD_S,
+    HEXAPOD_ROS_LABEL,
+    PERIOD_LABEL_PREFIX,
+)
 from hexapod_gym.scenarios.result import ScenarioResult
 
 PASS, FAIL, INFO = "PASS", "FAIL", "info"
@@ -230,7 +234,7 @@ def loop_name(r: ScenarioResult) -> str:
 
 def _base_variant(variant: str) -> str:
     """The variant label without its servo-loop suffix (see runner.variant_label)."""
-    for suffix in ("hexapod_ros_loop", "loop"):
+    for suffix in (HEXAPOD_ROS_LABEL, PERIOD_LABEL_PREFIX):
         head, sep, _ = variant.rpartition(suffix)
         if sep:
             return head.rstrip("_")

@@ -70,6 +70,9 @@ PHYSICS_HZ = SimConfig().physics_hz
 DEFAULT_CONTROL_PERIOD_S = SimConfig().control_period_s
 #: Servo-loop structures (option ``servo_loop``).
 SERVO_LOOPS = ("fixed", "hexapod_ros")
+#: Variant-label suffixes of runs on a non-default servo loop (runner.variant_label).
+HEXAPOD_ROS_LABEL = "hexapod_ros_loop"
+PERIOD_LABEL_PREFIX = "loop"
 #: Goal-write period of the hexapod_ros loop [s]: one write per 500 Hz physics step (hexapod_ros
 #: writes at up to 550 Hz, §6.1.4.2).
 HEXAPOD_ROS_WRITE_PERIOD_S = 0.002

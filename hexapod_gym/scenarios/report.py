@@ -45,7 +45,7 @@ QUICK_VARIANTS: dict[str, int | None] = {"rocks": 1, "walk_random_blocks": 1}
 #: here is 100 Hz): scenario, extra options, modes.
 LOOP_PERIODS_S = (0.004, 0.002)
 LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
-    ("rocks", {"control_period_s": 0.004}, "both"),
+    ("rocks", {"control_period_s": LOOP_PERIODS_S[0]}, "both"),
     *(("height_step", {"control_period_s": period}, "compensated") for period in LOOP_PERIODS_S),
     # the real software's loop (control.hexapod_ros_loop)
     ("height_step", {"servo_loop": "hexapod_ros"}, "compensated"),
@@ -55,6 +55,7 @@ LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
 #: Height-step error budget at the lowest setpoint (:mod:`hexapod_gym.tools.force_sum`): servo
 #: loop period [s] and foot friction (0 = frictionless reference) of each line.
 BUDGET_RUNS: tuple[tuple[float, float], ...] = ((0.01, 1.0), (0.002, 1.0), (0.01, 0.0))
+#: The lowest height setpoint of the step test (§6.2.1: 12.3 cm - 4.5 cm) [m].
 BUDGET_HEIGHT_M = 0.078
 
 
@@ -89,11 +90,15 @@ def _expected_s(r: RunRequest) -> float:
 def error_budget_markdown(quick: bool = False, seed: int = 0) -> str:
     """The height-step error budget section: where the steady-state error at the lowest
     setpoint comes from (:func:`hexapod_gym.tools.force_sum.hold_height`)."""
+    from hexapod_gym.robot.ax12 import AX12AParams
+    from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION
     from hexapod_gym.tools.force_sum import HEADER, hold_height, table_row
 
     hold_s = 2.0 if quick else 5.0
-    lines = [table_row(period, friction, 32.0,
-                       hold_height(BUDGET_HEIGHT_M, period, friction, hold_s=hold_s, seed=seed))
+    slope = AX12AParams().compliance_slope_ticks
+    lines = [table_row(period, friction, slope,
+                       hold_height(BUDGET_HEIGHT_M, period, friction, slope, hold_s=hold_s,
+                                   seed=seed))
              for period, friction in BUDGET_RUNS]
     return (
         f"## Height-step error budget at h_d = {1e3 * BUDGET_HEIGHT_M:.0f} mm\n\n"
@@ -103,7 +108,8 @@ def error_budget_markdown(quick: bool = False, seed: int = 0) -> str:
         f"{1e3 * BUDGET_HEIGHT_M:.0f} mm and held {hold_s:g} s; means over the last second "
         "(`python -m hexapod_gym.tools.force_sum`). 'Lost to tilt': vertical load the tilted "
         "sensor axes miss (§6.3.1.1); 'lost to horizontal forces': leg-against-leg forces that "
-        "foot friction (0.8) locks in, projected onto the tilted axes. Friction 0 is a "
+        f"foot friction (x the ground's {DEFAULT_GROUND_FRICTION:g}) locks in, projected onto the "
+        "tilted axes. Friction 0 is a "
         "frictionless reference. The height above the floor exceeds the estimate by the foot "
         "dome's rolling: the contact sits r (1 - cos tilt) below the tibia tip the kinematics "
         "(and the scenarios' ground truth) use.\n\n" + HEADER + "\n|" + "---|" * (HEADER.count(" | ") + 1) + "\n"

@@ -28,6 +28,8 @@ from hexapod_gym.scenarios.characterise import characterise_steps, summarise_ste
 from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
 from hexapod_gym.scenarios.registry import (
     DEFAULT_CONTROL_PERIOD_S,
+    HEXAPOD_ROS_LABEL,
+    PERIOD_LABEL_PREFIX,
     RunPlan,
     ScenarioSpec,
     get_spec,
@@ -82,14 +84,13 @@ def run_scenario(
 
 def variant_label(spec: ScenarioSpec, opts: dict[str, Any], seed: int) -> str:
     """The spec's variant label, with ``loop<period>ms`` appended for a non-default servo loop."""
-    label = spec.label(opts, seed)
     period = opts["control_period_s"]
+    suffix = ""
     if opts.get("servo_loop", "fixed") == "hexapod_ros":
-        label = (f"{label}_" if label else "") + "hexapod_ros_loop"
+        suffix = HEXAPOD_ROS_LABEL
     elif abs(period - DEFAULT_CONTROL_PERIOD_S) > 1e-12:
-        label = f"{label}_" if label else ""
-        label += f"loop{1e3 * period:g}ms"
-    return label
+        suffix = f"{PERIOD_LABEL_PREFIX}{1e3 * period:g}ms"
+    return "_".join(part for part in (spec.label(opts, seed), suffix) if part)
 
 
 def _execute(

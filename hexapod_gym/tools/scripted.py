@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.robot.kinematics import inverse_kinematics
-from hexapod_gym.robot.servo_map import radians_to_ticks
+from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 
 def shuffle_goal_ticks(t_s: float, period_s: float = 1.0, lift_m: float = 0.03,
@@ -23,4 +22,4 @@ def shuffle_goal_ticks(t_s: float, period_s: float = 1.0, lift_m: float = 0.03,
     h = np.sin(np.pi * (phase % 1.0))
     feet[list(lifted), 2] += lift_m * h
     feet[:, 1] += sway_m * np.sin(2 * np.pi * t_s / (2 * period_s))
-    return radians_to_ticks(inverse_kinematics(feet).joint_angles_rad).goal_ticks
+    return goal_ticks_for_feet(feet)

@@ -25,8 +25,7 @@ from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.ax12 import AX12AParams
-from hexapod_gym.robot.kinematics import inverse_kinematics
-from hexapod_gym.robot.servo_map import radians_to_ticks
+from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 
 def stand(slope_ticks: float, seconds: float, seed: int = 0) -> dict[str, float]:
@@ -78,7 +77,7 @@ def tripod_stiffness_n_per_m(slope_ticks: float, delta_z_m: float = 0.002,
         for direction in (1.0, -1.0):
             feet = g.initial_foot_positions_body()
             feet[:, 2] -= direction * delta_z_m * sign
-            goal = radians_to_ticks(inverse_kinematics(feet).joint_angles_rad).goal_ticks
+            goal = goal_ticks_for_feet(feet)
             fz = []
             for i in range(steps):
                 backend.write_goal_ticks(goal)

@@ -25,8 +25,8 @@ import pytest
 from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.control import GaitCommand, PostureController, replace_nested, walking_params
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.robot.kinematics import forward_kinematics, inverse_kinematics
-from hexapod_gym.robot.servo_map import radians_to_ticks, ticks_to_radians
+from hexapod_gym.robot.kinematics import forward_kinematics, goal_ticks_for_feet
+from hexapod_gym.robot.servo_map import ticks_to_radians
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 DT = 0.01
@@ -138,16 +138,12 @@ class QuasiStaticBackend(ServoBackend):
         return self._t
 
 
-def ik_ticks(feet):
-    return radians_to_ticks(inverse_kinematics(feet).joint_angles_rad).goal_ticks
-
-
 # ---------------------------------------------------------------------------- open loop
 @pytest.mark.parametrize("params", ["standing", "walking"])
-def test_uncompensated_zero_command_gives_standing_ik_ticks(params):
+def test_uncompensated_zero_command_gives_standing_goal_ticks_for_feet(params):
     c = PostureController(params, "uncompensated", DT)
     body_height = 0.042 if params == "standing" else 0.072
-    expected = ik_ticks(g.initial_foot_positions_body(body_height))
+    expected = goal_ticks_for_feet(g.initial_foot_positions_body(body_height))
     np.testing.assert_array_equal(c.standing_goal_ticks(), expected)
     be = KinematicBackend(expected, forces_z=[0, 1, 5, 9, 0.2, 3])  # forces must not matter
     log = c.run(be, 0.5)
@@ -206,7 +202,7 @@ def test_walking_distribution_uses_stance_tripod_and_zero_for_swing():
 def test_residual_hooks():
     p = walking_params()
     feet0 = g.initial_foot_positions_body(0.072)
-    ticks0 = ik_ticks(feet0)
+    ticks0 = goal_ticks_for_feet(feet0)
     forces = np.zeros((6, 3))
     forces[:, 2] = 3.0
     a = PostureController(p, "compensated", DT)
