@@ -12,9 +12,12 @@ iteration and the loop gain rises further. This tool runs that loop for each pla
 * ``default``: the AX-12A model as it ships;
 * ``slope128``: four times softer servos (compliance slope 128);
 * ``latency20ms``: a 20 ms command latency (SimConfig.command_latency_steps);
-* ``friction0.3``: gear friction growing with the motor torque (AX12AParams.load_friction_ratio);
+* ``friction0.3``: gear friction growing with the motor torque (AX12AParams.load_friction_ratio;
+  0.3 is an illustrative value - the BAM models found such friction in Dynamixel MX servos,
+  nobody has published one for the AX-12A);
 * ``lag20ms`` / ``lag50ms``: a first-order servo response to new goals
-  (AX12AParams.setpoint_time_constant_s; platform.md reports 17-50 ms command-to-motion latency).
+  (AX12AParams.setpoint_time_constant_s; values within the 17-50 ms command-to-motion latency
+  platform.md reports).
 
 Two runs per hypothesis: ``still`` starts at the measured pose (h_d = the estimated height,
 f_s = the measured force sum, noiseless: no initial error at all); ``step`` is the default
