@@ -1,0 +1,188 @@
+"""Identify the standing force loop's plant: ``python -m hexapod_gym.calibration``.
+
+    python -m hexapod_gym.calibration                       # the simulated factory AX-12A
+    python -m hexapod_gym.calibration --slope 128 --response 0.05   # a plant hypothesis
+    python -m hexapod_gym.calibration --backend real --config robot.yaml --record id.npz
+    python -m hexapod_gym.calibration --from-record id.npz  # re-analyse a saved record
+
+Runs the tripod see-saw of :mod:`hexapod_gym.calibration.protocol` (about 8 s, posture control
+off, feet stay loaded) and prints the measured plant beside the simulated factory AX-12A at the
+same control period: tripod-mode stiffness k, the servos' sag under the standing load, the
+sensor force's step-response dead time and time constant, and what they predict for the
+standing controller's force loop (K_P k, the spectral radius of its proportional path, the
+largest stable K_P; Table 6.2: K_P = 5e-3 m/N). On the robot it runs as a rollout (pre-flight,
+stand-up, watchdog, sit-down, torque off at the end).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+import numpy as np
+
+from hexapod_gym.calibration.fit import (
+    PlantFeatures,
+    extract_features,
+    force_loop_spectral_radius,
+    max_stable_gain,
+)
+from hexapod_gym.calibration.protocol import (
+    IdentificationPolicy,
+    IdentificationProtocol,
+    IdentificationRecord,
+    run_identification,
+)
+from hexapod_gym.control.params import params_for
+
+
+def simulate(period_s: float, slope_ticks: float = 32.0, response_s: float = 0.0,
+             latency_steps: int = 0, seed: int = 0,
+             protocol: IdentificationProtocol | None = None) -> IdentificationRecord:
+    """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs."""
+    from hexapod_gym.backends.sim import SimBackend, SimConfig
+    from hexapod_gym.robot.ax12 import AX12AParams
+
+    cfg = dataclasses.replace(
+        SimConfig(control_period_s=period_s).noiseless(),
+        actuator=AX12AParams(compliance_slope_ticks=slope_ticks,
+                             setpoint_time_constant_s=response_s),
+        command_latency_steps=latency_steps,
+    )
+    with SimBackend(cfg, seed=seed) as backend:
+        rec = run_identification(backend, protocol)
+    rec.meta.update(slope_ticks=slope_ticks, response_s=response_s, latency_steps=latency_steps)
+    return rec
+
+
+def on_hardware(backend_kind: str, config_path: str | None, protocol: IdentificationProtocol,
+                seed: int = 0) -> IdentificationRecord:
+    """Run the experiment as a rollout on the real robot or the emulated one (HIL, lockstep)."""
+    from hexapod_gym.real.config import load_config
+    from hexapod_gym.real.rollout import run_rollout
+
+    config = load_config(config_path)
+    rig = None
+    if backend_kind == "emulated":
+        from hexapod_gym.real.hil import HilRig
+
+        rig = HilRig(config, seed=seed, mode="lockstep")
+        backend = rig.make_backend()
+    else:
+        from hexapod_gym.real.backend import RealBackend
+
+        backend = RealBackend(config)
+    policy = IdentificationPolicy(protocol, backend.control_period_s, source=backend_kind)
+    try:
+        res = run_rollout(backend, policy, seconds=protocol.duration_s)
+    finally:
+        backend.close()
+        if rig is not None:
+            rig.close()
+    if res.exit_code != 0:
+        raise RuntimeError(f"the identification rollout stopped: {res.stop_reason}")
+    return policy.record.finish()
+
+
+def loop_prediction(features: PlantFeatures, k_p_m_per_n: float) -> dict[str, float]:
+    """K_P k, the proportional path's spectral radius and the largest stable K_P [m/N]."""
+    gain = k_p_m_per_n * features.tripod_stiffness_n_per_m
+    tau = max(features.tau_s, 1e-6)
+    g_max = max_stable_gain(tau, features.dead_time_s, features.period_s)
+    return {
+        "loop_gain": gain,
+        "spectral_radius": force_loop_spectral_radius(gain, tau, features.dead_time_s,
+                                                      features.period_s),
+        "max_stable_k_p_m_per_n": g_max / features.tripod_stiffness_n_per_m,
+    }
+
+
+def table(columns: dict[str, PlantFeatures], k_p: float) -> str:
+    """Markdown table of the features and loop predictions, one column per plant."""
+    pred = {name: loop_prediction(f, k_p) for name, f in columns.items()}
+
+    def row(label: str, fmt, get) -> str:
+        return f"| {label} | " + " | ".join(fmt(get(n)) for n in columns) + " |"
+
+    femur = lambda n: float(np.mean(np.abs(columns[n].sag_ticks[1::3])))
+    tibia = lambda n: float(np.mean(np.abs(columns[n].sag_ticks[2::3])))
+    lines = [
+        "| | " + " | ".join(columns) + " |",
+        "|---|" + "---|" * len(columns),
+        row("control period [ms]", "{:.0f}".format, lambda n: 1e3 * columns[n].period_s),
+        row("tripod-mode stiffness k [N/m]", "{:.0f}".format,
+            lambda n: columns[n].tripod_stiffness_n_per_m),
+        row("femur sag, goal - present under the standing load [ticks]", "{:.1f}".format, femur),
+        row("tibia sag [ticks]", "{:.1f}".format, tibia),
+        row("force step response: dead time [ms]", "{:.0f}".format,
+            lambda n: 1e3 * columns[n].dead_time_s),
+        row("force step response: time constant [ms]", "{:.1f}".format,
+            lambda n: 1e3 * columns[n].tau_s),
+        row(f"loop gain K_P k (K_P = {k_p:g} m/N)", "{:.2f}".format,
+            lambda n: pred[n]["loop_gain"]),
+        row("spectral radius of the P path (< 1: stable)", "{:.2f}".format,
+            lambda n: pred[n]["spectral_radius"]),
+        row("largest stable K_P [m/N]", "{:.2g}".format,
+            lambda n: pred[n]["max_stable_k_p_m_per_n"]),
+    ]
+    return "\n".join(lines)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.calibration",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
+    ap.add_argument("--config", default=None, help="robot YAML (real / emulated)")
+    ap.add_argument("--from-record", default=None, metavar="NPZ",
+                    help="analyse a saved record instead of running the experiment")
+    ap.add_argument("--period", type=float, default=0.01,
+                    help="control period of the sim runs [s] (real: the config's)")
+    ap.add_argument("--slope", type=float, default=32.0, help="sim: AX-12A compliance slope")
+    ap.add_argument("--response", type=float, default=0.0,
+                    help="sim: servo first-order goal response [s]")
+    ap.add_argument("--latency-steps", type=int, default=0, help="sim: command latency")
+    ap.add_argument("--k-p", type=float, default=params_for("standing").leg.k_p,
+                    help="force controller K_P to predict for [m/N] (Table 6.2)")
+    ap.add_argument("--record", default=None, metavar="NPZ", help="save the record")
+    ap.add_argument("--json", default=None, metavar="JSON", help="save the features")
+    ap.add_argument("--seed", type=int, default=0)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    protocol = IdentificationProtocol()
+    try:
+        if args.from_record:
+            rec = IdentificationRecord.load(args.from_record)
+            name = f"record ({rec.source})"
+        elif args.backend == "sim":
+            rec = simulate(args.period, args.slope, args.response, args.latency_steps, args.seed)
+            name = (f"sim slope {args.slope:g}, response {1e3 * args.response:g} ms, "
+                    f"latency {args.latency_steps}")
+        else:
+            rec = on_hardware(args.backend, args.config, protocol, args.seed)
+            name = args.backend
+        measured = extract_features(rec)
+    except (ValueError, RuntimeError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.record:
+        rec.save(args.record)
+    columns = {name: measured}
+    is_default_sim = (not args.from_record and args.backend == "sim" and args.slope == 32.0
+                      and args.response == 0.0 and args.latency_steps == 0)
+    if not is_default_sim:
+        columns["sim, factory AX-12A"] = extract_features(simulate(rec.control_period_s))
+    print(table(columns, args.k_p))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({n: {**f.as_dict(), **loop_prediction(f, args.k_p)}
+                       for n, f in columns.items()}, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
