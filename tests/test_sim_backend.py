@@ -275,3 +275,34 @@ def test_backends_are_independent():
     assert a.read_present_ticks()[0] != b.read_present_ticks()[0]
     a.close()
     b.close()
+
+
+def test_foot_contact_force_equals_the_foot_joint_reaction():
+    """The summed contact force on each foot equals what the foot link passes to the tibia (the
+    fixed foot joint's reaction force, PyBullet's own F/T sensor) less the foot's weight, in all
+    three axes - so the horizontal friction components have the right sign - while a tripod
+    see-saw loads the feet unevenly and friction holds them."""
+    import pybullet as pb
+
+    from hexapod_gym.calibration.protocol import IdentificationProtocol
+
+    b = SimBackend(SimConfig().noiseless(), seed=0)
+    try:
+        rid, c = b.robot_id, b.client_id
+        for f in b._foot_ids:
+            pb.enableJointForceTorqueSensor(rid, f, 1, physicsClientId=c)
+        goal = IdentificationProtocol().goal_ticks(0.001)
+        for _ in range(100):
+            b.write_goal_ticks(goal)
+            b.step()
+        contact = b.true_foot_forces_world_n()
+        assert np.abs(contact[:, :2]).max() > 0.5  # real horizontal forces to check
+        for leg, fid in enumerate(b._foot_ids):
+            reaction = np.array(pb.getJointState(rid, fid, physicsClientId=c)[2][:3])
+            st = pb.getLinkState(rid, fid, physicsClientId=c)
+            rot = np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+            mass = pb.getDynamicsInfo(rid, fid, physicsClientId=c)[0]
+            expected = -(rot @ reaction) + np.array([0.0, 0.0, mass * 9.81])
+            np.testing.assert_allclose(contact[leg], expected, atol=0.02)
+    finally:
+        b.close()

@@ -331,13 +331,17 @@ class SimBackend(ServoBackend):
             leg = foot_of_link.get(cp[3])
             if leg is None:
                 continue
-            # PyBullet: the normal on B points towards A; the friction directions are those of
-            # the force on B (checked on a block resting on a slope).
+            # PyBullet: the normal on B points towards A. For the robot's feet on the terrain the
+            # reported friction directions are those of the force on A (the foot): with that
+            # sign the sum equals the foot joint's reaction force and J^T f balances the servo
+            # torques (tests/test_sim_backend.py); the opposite sign, used before, flipped every
+            # horizontal foot force. (For a lone sphere on a slope PyBullet reports them the
+            # other way round: the sign follows its internal pair order, so check, not assume.)
             n, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
             a = acc[leg]
-            a[0] += fn * n[0] - f1 * d1[0] - f2 * d2[0]
-            a[1] += fn * n[1] - f1 * d1[1] - f2 * d2[1]
-            a[2] += fn * n[2] - f1 * d1[2] - f2 * d2[2]
+            a[0] += fn * n[0] + f1 * d1[0] + f2 * d2[0]
+            a[1] += fn * n[1] + f1 * d1[1] + f2 * d2[1]
+            a[2] += fn * n[2] + f1 * d1[2] + f2 * d2[2]
         return acc
 
     def _foot_forces_world(self) -> np.ndarray:
