@@ -2,7 +2,7 @@
 
 * :mod:`~hexapod_gym.calibration.protocol` - the tripod see-saw experiment, through the servo
   interface only (a rollout policy on the real robot);
-* :mod:`~hexapod_gym.calibration.fit` - tripod-mode stiffness, servo sag, step-response dead
+* :mod:`~hexapod_gym.calibration.fit` - tripod-mode stiffness, compliance slope, servo sag, step-response dead
   time and time constant, and the predicted stability of the standing controller's force loop.
 
 ``python -m hexapod_gym.calibration --backend real --config robot.yaml`` runs it on the robot and

@@ -7,7 +7,8 @@
 
 Runs the tripod see-saw of :mod:`hexapod_gym.calibration.protocol` (about 8 s, posture control
 off, feet stay loaded) and prints the measured plant beside the simulated factory AX-12A at the
-same control period: tripod-mode stiffness k, the servos' sag under the standing load, the
+same control period: tripod-mode stiffness k, the compliance slope (servo error against the
+torque the measured foot forces impose), the servos' sag under the standing load, the
 sensor force's step-response dead time and time constant, and what they predict for the
 standing controller's force loop (K_P k, the spectral radius of its proportional path, the
 largest stable K_P; Table 6.2: K_P = 5e-3 m/N). On the robot it runs as a rollout (pre-flight,
@@ -114,6 +115,10 @@ def table(columns: dict[str, PlantFeatures], k_p: float) -> str:
         row("control period [ms]", "{:.0f}".format, lambda n: 1e3 * columns[n].period_s),
         row("tripod-mode stiffness k [N/m]", "{:.0f}".format,
             lambda n: columns[n].tripod_stiffness_n_per_m),
+        row("compliance slope, sag vs held torque fit [ticks]", "{:.0f}".format,
+            lambda n: columns[n].compliance.slope_ticks),
+        row("... nearest register step (2-128) [ticks]", "{:.0f}".format,
+            lambda n: columns[n].compliance.snapped_slope_ticks),
         row("femur sag, goal - present under the standing load [ticks]", "{:.1f}".format, femur),
         row("tibia sag [ticks]", "{:.1f}".format, tibia),
         row("force step response: dead time [ms]", "{:.0f}".format,

@@ -1,6 +1,12 @@
 """Plant features from an identification record (numpy only, no PyBullet).
 
 * :func:`static_points` - the mean readings at the end of every hold;
+* :func:`fit_compliance_slope` - the AX-12A compliance law from the holds: position error
+  ``goal - present`` [ticks] against the torque that the measured 3-axis foot forces impose on
+  each servo (tau = J(q)^T R f, R the sensor frame in {B} from the kinematics). Beyond the
+  margin the duty ramps from punch to the torque limit over ``slope`` ticks
+  (:mod:`hexapod_gym.robot.ax12`), so the error grows by ``slope / (tau_stall * ramp_duty)``
+  ticks per N m and the regression slope gives the compliance slope;
 * :func:`fit_tripod_stiffness` - the foot force change per metre of see-saw (the plant gain k
   of the standing force loop);
 * :func:`fit_first_order_step` / :func:`fit_step_responses` - dead time and time constant of the
@@ -20,10 +26,64 @@ import numpy as np
 
 from hexapod_gym.calibration.protocol import IdentificationRecord, tripod_signs
 from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.ax12 import AX12AParams
+from hexapod_gym.robot.kinematics import forward_kinematics
+from hexapod_gym.robot.servo_map import ticks_to_radians
+from hexapod_gym.robot.urdf import sensor_tilt_rad
 
+#: Servos holding less torque than this are left out of the compliance fit [N m] (the coxae:
+#: their error sits within the margin and the gear friction, 0.03 N m).
+MIN_FIT_TORQUE_NM = 0.08
+#: Effective compliance slopes of the AX-12A: the register's 7 steps act as 2, 4, ..., 128
+#: (ROBOTIS AX-12A e-manual, compliance slope table).
+SLOPE_STEPS_TICKS = (2, 4, 8, 16, 32, 64, 128)
 #: A hold counts for the stiffness only if every foot carries at least this [N] (twice the
 #: dissertation's 0.5 N contact threshold, §7.2.3.1).
 MIN_LOADED_N = 1.0
+
+
+def leg_jacobians(joint_angles_rad: np.ndarray, eps_rad: float = 1e-6) -> np.ndarray:
+    """(6, 3, 3) foot-position Jacobians d p_foot / d q [m/rad] in {B} (finite differences)."""
+    q = np.asarray(joint_angles_rad, dtype=float).reshape(g.N_LEGS, 3)
+    p0 = forward_kinematics(q)
+    jac = np.zeros((g.N_LEGS, 3, 3))
+    for j in range(3):
+        dq = q.copy()
+        dq[:, j] += eps_rad
+        jac[:, :, j] = (forward_kinematics(dq) - p0) / eps_rad
+    return jac
+
+
+def sensor_rotations_body(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """(6, 3, 3) rotation of each foot's force-sensor frame into {B}.
+
+    The URDF's chain (:mod:`hexapod_gym.robot.urdf`): the coxa turns about {B}'s z (axis
+    ``SIDE_SIGN``) from the mount yaw, femur and tibia about the leg's y, and the sensor sits
+    tilted by ``sensor_tilt_rad`` about the same y: R = Rz(yaw + side q_c) Ry(q_f + q_t + beta).
+    """
+    q = np.asarray(joint_angles_rad, dtype=float).reshape(g.N_LEGS, 3)
+    yaw = np.asarray(g.MOUNT_YAW_RAD) + np.asarray(g.SIDE_SIGN) * q[:, 0]
+    pitch = q[:, 1] + q[:, 2] + sensor_tilt_rad()
+    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+    rot = np.zeros((g.N_LEGS, 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = cy * cp, -sy, cy * sp
+    rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = sy * cp, cy, sy * sp
+    rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = -sp, 0.0, cp
+    return rot
+
+
+def servo_torques_nm(present_ticks: np.ndarray, foot_forces_n: np.ndarray) -> np.ndarray:
+    """(18,) torque [N m] each servo holds against the foot forces, in its own tick direction.
+
+    ``foot_forces_n`` (6, 3) in the sensor frames is rotated into {B}
+    (:func:`sensor_rotations_body`); the joints feel tau_ext = J^T f and the motor holds
+    -tau_ext; ticks run ``servo_side_sign()`` times the joint angle, so does the torque. The
+    links' own weight is left out (the compliance fit's per-servo intercepts take it).
+    """
+    q = ticks_to_radians(np.asarray(present_ticks, dtype=float))
+    f = np.einsum("lij,lj->li", sensor_rotations_body(q), np.asarray(foot_forces_n, dtype=float))
+    tau_ext = np.einsum("lij,li->lj", leg_jacobians(q), f).reshape(-1)
+    return -g.servo_side_sign() * tau_ext
 
 
 @dataclass(frozen=True)
@@ -54,6 +114,62 @@ def static_points(rec: IdentificationRecord) -> list[StaticPoint]:
         out.append(StaticPoint(float(d), rec.present_ticks[sel].mean(axis=0),
                                rec.goal_ticks[sel][-1], rec.foot_forces_n[sel].mean(axis=0)))
     return out
+
+
+@dataclass(frozen=True)
+class ComplianceFit:
+    """The compliance law fitted to the holds.
+
+    slope_ticks: the compliance slope the fit implies [ticks]; snapped_slope_ticks: the nearest
+    register step (2..128, :data:`SLOPE_STEPS_TICKS`); ticks_per_nm: the regression slope;
+    n_servos, n_points: servos and samples used; rms_ticks: residual [ticks].
+    """
+
+    slope_ticks: float
+    snapped_slope_ticks: float
+    ticks_per_nm: float
+    n_servos: int
+    n_points: int
+    rms_ticks: float
+
+
+def fit_compliance_slope(points: list[StaticPoint], params: AX12AParams | None = None,
+                         min_torque_nm: float = MIN_FIT_TORQUE_NM) -> ComplianceFit:
+    """Fit ``goal - present = a_j + b tau_j`` over the holds, one intercept per servo.
+
+    The intercepts take what does not change between holds: the margin and punch, the weight of
+    the links below the joint and the gear friction's side; the common slope ``b`` [ticks / N m]
+    is the compliance. A servo enters with the holds in which it holds at least
+    ``min_torque_nm`` with the sign of its error (beyond the margin), if there are 3 or more.
+
+    params: the registers and supply voltage the servos ran with (punch, torque limit, stall
+    torque); the default is the factory AX-12A at 11.1 V.
+    """
+    params = params or AX12AParams()
+    tau = np.array([servo_torques_nm(pt.present_ticks, pt.forces_n) for pt in points])  # (H, 18)
+    err = np.array([pt.goal_ticks - pt.present_ticks for pt in points])
+    d_tau, d_err = [], []
+    for j in range(g.N_SERVOS):
+        t, e = tau[:, j], err[:, j]
+        use = (np.abs(t) >= min_torque_nm) & (np.abs(e) > params.compliance_margin_ticks)
+        use &= np.sign(e) == np.sign(t)
+        if np.count_nonzero(use) < 3:
+            continue
+        d_tau.append(t[use] - t[use].mean())
+        d_err.append(e[use] - e[use].mean())
+    if len(d_tau) < 2:
+        raise ValueError(
+            f"too few loaded servos ({len(d_tau)}) to fit the compliance law: are the feet on "
+            "the ground and the force sensors reading?")
+    dt, de = np.concatenate(d_tau), np.concatenate(d_err)
+    if np.ptp(dt) < 0.05:
+        raise ValueError("too little torque change between the holds to fit the compliance law "
+                         f"({np.ptp(dt):.3f} N m): use larger see-saw offsets")
+    per_nm = float(dt @ de / (dt @ dt))
+    slope = per_nm * params.stall_torque_nm * params.ramp_duty
+    snapped = min(SLOPE_STEPS_TICKS, key=lambda s_: abs(math.log(max(slope, 1e-6) / s_)))
+    return ComplianceFit(float(slope), float(snapped), per_nm, len(d_tau), int(dt.size),
+                         float(np.sqrt(np.mean((de - per_nm * dt) ** 2))))
 
 
 def fit_tripod_stiffness(points: list[StaticPoint], min_load_n: float = MIN_LOADED_N) -> float:
@@ -171,13 +287,14 @@ def max_stable_gain(tau_s: float, dead_time_s: float, period_s: float) -> float:
 class PlantFeatures:
     """What the experiment says about the plant.
 
-    tripod_stiffness_n_per_m: k; dead_time_s, tau_s: median step-response dead time and time
+    compliance: the compliance-law fit; tripod_stiffness_n_per_m: k; dead_time_s, tau_s: median step-response dead time and time
     constant of the sensor force [s] (servo, structure and DAQ filter together); period_s: the
     control period they were measured at [s]; steps: every step's fit;
     sag_ticks: (18,) mean ``goal - present`` at d = 0 (the servos' static error under the
     standing load, in their tick direction).
     """
 
+    compliance: ComplianceFit
     tripod_stiffness_n_per_m: float
     dead_time_s: float
     tau_s: float
@@ -192,12 +309,14 @@ class PlantFeatures:
         return d
 
 
-def extract_features(rec: IdentificationRecord) -> PlantFeatures:
-    """All features of :mod:`hexapod_gym.calibration.fit` from one record."""
+def extract_features(rec: IdentificationRecord, params: AX12AParams | None = None) -> PlantFeatures:
+    """All features of :mod:`hexapod_gym.calibration.fit` from one record (``params``: the
+    servos' registers and supply, for the compliance fit)."""
     pts = static_points(rec)
     steps = fit_step_responses(rec)
     level = [pt for pt in pts if abs(pt.offset_m) < 1e-12]
     return PlantFeatures(
+        compliance=fit_compliance_slope(pts, params),
         tripod_stiffness_n_per_m=fit_tripod_stiffness(pts),
         dead_time_s=float(np.median([s.dead_time_s for s in steps])),
         tau_s=float(np.median([s.tau_s for s in steps])),

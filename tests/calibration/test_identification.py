@@ -100,6 +100,27 @@ def test_features_follow_the_plant_knobs(factory):
     assert late.tripod_stiffness_n_per_m == pytest.approx(f32.tripod_stiffness_n_per_m, rel=0.02)
 
 
+def test_compliance_fit_recovers_the_servos_slope(factory):
+    """Servo error against the torque the measured 3-axis foot forces impose: the fit lands on
+    the simulated servos' compliance slope register step (and within 25 % of it below 128)."""
+    _, f32 = factory
+    assert f32.compliance.snapped_slope_ticks == 32
+    assert f32.compliance.slope_ticks == pytest.approx(32, rel=0.25)
+    assert f32.compliance.n_servos >= 6 and f32.compliance.rms_ticks < 1.0
+    f64 = extract_features(simulate(0.01, slope_ticks=64.0))
+    assert f64.compliance.snapped_slope_ticks == 64
+    assert f64.compliance.slope_ticks == pytest.approx(64, rel=0.25)
+
+
+def test_compliance_fit_needs_loaded_servos():
+    from hexapod_gym.calibration.fit import StaticPoint, fit_compliance_slope
+
+    idle = [StaticPoint(d, np.full(18, 512.0), np.full(18, 512.0), np.zeros((6, 3)))
+            for d in (0.0, 0.001, -0.001)]
+    with pytest.raises(ValueError, match="loaded servos"):
+        fit_compliance_slope(idle)
+
+
 def test_prediction_agrees_with_the_standing_controller_on_the_sim(factory):
     """The factory plant predicts an unstable force loop with the Table 6.2 K_P and the standing
     controller does chatter on it; the slope-128 plant predicts a stable one and chatters far
