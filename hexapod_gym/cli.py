@@ -5,6 +5,7 @@
     hexapod-gym scenario NAME [--mode both] ...          one dissertation experiment
     hexapod-gym train / evaluate ...                     residual RL (SB3) and its evaluation
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
+    hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
 
 ``hexapod-gym COMMAND --help`` gives each command's options.
@@ -76,6 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     ro.set_defaults(func=None, module="hexapod_gym.real.rollout")
     pl = sub.add_parser("plot", help="posture-vs-time figure of an MCAP rollout log", add_help=False)
     pl.set_defaults(func=None, module="hexapod_gym.real.log")
+    idf = sub.add_parser("identify", help="plant identification: tripod see-saw on sim / "
+                         "emulated / real robot", add_help=False)
+    idf.set_defaults(func=None, module="hexapod_gym.calibration.__main__")
     sc = sub.add_parser("scenario", help="run a dissertation experiment (SPEC §4)", add_help=False)
     sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
     bm = sub.add_parser("benchmark", help="compare policies on the dissertation's experiments",

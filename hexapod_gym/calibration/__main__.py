@@ -1,4 +1,4 @@
-"""Identify the standing force loop's plant: ``python -m hexapod_gym.calibration``.
+"""Identify the standing force loop's plant: ``hexapod-gym identify`` (= ``python -m hexapod_gym.calibration``).
 
     python -m hexapod_gym.calibration                       # the simulated factory AX-12A
     python -m hexapod_gym.calibration --slope 128 --response 0.05   # a plant hypothesis
@@ -136,7 +136,7 @@ def table(columns: dict[str, PlantFeatures], k_p: float) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.calibration",
+    ap = argparse.ArgumentParser(prog="hexapod-gym identify",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
     ap.add_argument("--config", default=None, help="robot YAML (real / emulated)")

@@ -150,6 +150,10 @@ def test_record_round_trip_and_cli(factory, tmp_path, capsys):
     assert "tripod-mode stiffness k [N/m]" in text and "sim, factory AX-12A" in text
     data = json.loads(out_json.read_text())
     assert data["sim, factory AX-12A"]["spectral_radius"] > 1.0
+    from hexapod_gym.cli import main as cli_main
+
+    assert cli_main(["identify", "--from-record", str(path)]) == 0
+    assert "largest stable K_P" in capsys.readouterr().out
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a record")
     assert main(["--from-record", str(bad)]) == 2
