@@ -148,6 +148,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--response", type=float, default=0.0,
                     help="sim: servo first-order goal response [s]")
     ap.add_argument("--latency-steps", type=int, default=0, help="sim: command latency")
+    ap.add_argument("--offsets-mm", type=float, nargs="+", default=None, metavar="MM",
+                    help="see-saw offsets [mm], in order (default 0 1 2 -1 -2 0; smaller for "
+                         "a stiffer robot whose raised tripod unloads)")
+    ap.add_argument("--hold-s", type=float, default=None, help="hold of each offset [s]")
     ap.add_argument("--k-p", type=float, default=params_for("standing").leg.k_p,
                     help="force controller K_P to predict for [m/N] (Table 6.2)")
     ap.add_argument("--record", default=None, metavar="NPZ", help="save the record")
@@ -158,13 +162,19 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    protocol = IdentificationProtocol()
     try:
+        kw = {}
+        if args.offsets_mm is not None:
+            kw["offsets_m"] = tuple(1e-3 * v for v in args.offsets_mm)
+        if args.hold_s is not None:
+            kw["hold_s"] = args.hold_s
+        protocol = IdentificationProtocol(**kw)
         if args.from_record:
             rec = IdentificationRecord.load(args.from_record)
             name = f"record ({rec.source})"
         elif args.backend == "sim":
-            rec = simulate(args.period, args.slope, args.response, args.latency_steps, args.seed)
+            rec = simulate(args.period, args.slope, args.response, args.latency_steps, args.seed,
+                           protocol)
             name = (f"sim slope {args.slope:g}, response {1e3 * args.response:g} ms, "
                     f"latency {args.latency_steps}")
         else:
@@ -180,7 +190,11 @@ def main(argv: list[str] | None = None) -> int:
     is_default_sim = (not args.from_record and args.backend == "sim" and args.slope == 32.0
                       and args.response == 0.0 and args.latency_steps == 0)
     if not is_default_sim:
-        columns["sim, factory AX-12A"] = extract_features(simulate(rec.control_period_s))
+        try:
+            columns["sim, factory AX-12A"] = extract_features(
+                simulate(rec.control_period_s, protocol=rec.protocol))
+        except ValueError as exc:  # e.g. offsets that unload the simulated robot's tripod
+            print(f"(no sim reference with this protocol: {exc})", file=sys.stderr)
     print(table(columns, args.k_p))
     if args.json:
         with open(args.json, "w") as fh:

@@ -158,6 +158,8 @@ def test_record_round_trip_and_cli(factory, tmp_path, capsys):
     bad.write_bytes(b"not a record")
     assert main(["--from-record", str(bad)]) == 2
     assert "error" in capsys.readouterr().err
+    assert main(["--offsets-mm", "0", "9", "-1"]) == 2  # beyond the 5 mm the protocol allows
+    assert "within" in capsys.readouterr().err
 
 
 def test_emulated_robot_rollout_measures_what_the_sim_does(factory):
