@@ -277,26 +277,46 @@ def test_backends_are_independent():
     b.close()
 
 
-def test_foot_contact_force_equals_the_foot_joint_reaction():
+def _terrain_case(name: str):
+    from hexapod_gym.terrain.balance_board import BalanceBoard
+    from hexapod_gym.terrain.blocks import BlockField
+    from hexapod_gym.terrain.rocks import RockTerrain
+
+    cfg = SimConfig().noiseless()
+    if name == "flat":
+        return None, cfg
+    if name == "rocks":
+        return RockTerrain.random(0), cfg
+    if name == "board":
+        return BalanceBoard(), cfg
+    field = BlockField.table_e1()
+    lo, hi = field.x_range_m
+    return field, dataclasses.replace(cfg, initial_xy_m=((lo + hi) / 2, field.center_xy_m[1]),
+                                      initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+
+
+@pytest.mark.parametrize("terrain", ["flat", "rocks", "board", "blocks"])
+def test_foot_contact_force_equals_the_foot_joint_reaction(terrain):
     """The summed contact force on each foot equals what the foot link passes to the tibia (the
     fixed foot joint's reaction force, PyBullet's own F/T sensor) less the foot's weight, in all
-    three axes - so the horizontal friction components have the right sign - while a tripod
-    see-saw loads the feet unevenly and friction holds them."""
+    three axes, on every terrain: PyBullet's friction directions flip with its internal pair
+    order (flat ground one way, the other terrains the other), which the backend must undo."""
     import pybullet as pb
 
     from hexapod_gym.calibration.protocol import IdentificationProtocol
 
-    b = SimBackend(SimConfig().noiseless(), seed=0)
+    terr, cfg = _terrain_case(terrain)
+    b = SimBackend(cfg, terrain=terr, seed=0) if terr is not None else SimBackend(cfg, seed=0)
     try:
         rid, c = b.robot_id, b.client_id
         for f in b._foot_ids:
             pb.enableJointForceTorqueSensor(rid, f, 1, physicsClientId=c)
-        goal = IdentificationProtocol().goal_ticks(0.001)
+        goal = IdentificationProtocol().goal_ticks(0.001) if terrain != "blocks" else b.initial_goal_ticks
         for _ in range(100):
             b.write_goal_ticks(goal)
             b.step()
         contact = b.true_foot_forces_world_n()
-        assert np.abs(contact[:, :2]).max() > 0.5  # real horizontal forces to check
+        assert np.abs(contact[:, :2]).max() > 0.3  # real horizontal forces to check
         for leg, fid in enumerate(b._foot_ids):
             reaction = np.array(pb.getJointState(rid, fid, physicsClientId=c)[2][:3])
             st = pb.getLinkState(rid, fid, physicsClientId=c)

@@ -331,13 +331,18 @@ class SimBackend(ServoBackend):
             leg = foot_of_link.get(cp[3])
             if leg is None:
                 continue
-            # PyBullet: the normal on B points towards A. For the robot's feet on the terrain the
-            # reported friction directions are those of the force on A (the foot): with that
-            # sign the sum equals the foot joint's reaction force and J^T f balances the servo
-            # torques (tests/test_sim_backend.py); the opposite sign, used before, flipped every
-            # horizontal foot force. (For a lone sphere on a slope PyBullet reports them the
-            # other way round: the sign follows its internal pair order, so check, not assume.)
+            # PyBullet: the normal on B points towards A, but the friction directions d1, d2
+            # keep the orientation of its internal contact manifold, whose body order varies
+            # with the pair (flat ground one way, rocks, blocks and the board the other). They
+            # were built right-handed about the manifold's normal, so (d1 x d2) . n says which
+            # way round they are: +1 -> they are the directions of the force on A (the foot).
+            # Checked against the foot joint's reaction force on every terrain
+            # (tests/test_sim_backend.py).
             n, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
+            h = (n[0] * (d1[1] * d2[2] - d1[2] * d2[1]) + n[1] * (d1[2] * d2[0] - d1[0] * d2[2])
+                 + n[2] * (d1[0] * d2[1] - d1[1] * d2[0]))
+            if h < 0.0:
+                f1, f2 = -f1, -f2
             a = acc[leg]
             a[0] += fn * n[0] + f1 * d1[0] + f2 * d2[0]
             a[1] += fn * n[1] + f1 * d1[1] + f2 * d2[1]
