@@ -180,7 +180,7 @@ def fit_tripod_stiffness(points: list[StaticPoint], min_load_n: float = MIN_LOAD
     if len({round(pt.offset_m, 9) for pt in loaded}) < 2:
         raise ValueError(
             f"fewer than 2 distinct offsets with every foot above {min_load_n} N: the see-saw "
-            "unloads a tripod; use smaller offsets")
+            "unloads a tripod; use smaller offsets (hexapod-gym identify --offsets-mm)")
     d = np.array([pt.offset_m for pt in loaded])
     f = np.array([pt.force_z_n for pt in loaded])  # (n, 6)
     push = d[:, None] * tripod_signs()[None, :]  # how far each foot was pushed down [m]
