@@ -24,24 +24,14 @@ import sys
 
 import numpy as np
 
-from hexapod_gym.calibration.fit import (
-    PlantFeatures,
-    extract_features,
-    force_loop_spectral_radius,
-    max_stable_gain,
-)
-from hexapod_gym.calibration.protocol import (
-    IdentificationPolicy,
-    IdentificationProtocol,
-    IdentificationRecord,
-    run_identification,
-)
+from hexapod_gym.calibration import fit
+from hexapod_gym.calibration import protocol as experiment
 from hexapod_gym.control.params import params_for
 
 
 def simulate(period_s: float, slope_ticks: float = 32.0, response_s: float = 0.0,
              latency_steps: int = 0, seed: int = 0,
-             protocol: IdentificationProtocol | None = None) -> IdentificationRecord:
+             protocol: experiment.IdentificationProtocol | None = None) -> experiment.IdentificationRecord:
     """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs."""
     from hexapod_gym.backends.sim import SimBackend, SimConfig
     from hexapod_gym.robot.ax12 import AX12AParams
@@ -53,13 +43,13 @@ def simulate(period_s: float, slope_ticks: float = 32.0, response_s: float = 0.0
         command_latency_steps=latency_steps,
     )
     with SimBackend(cfg, seed=seed) as backend:
-        rec = run_identification(backend, protocol)
+        rec = experiment.run_identification(backend, protocol)
     rec.meta.update(slope_ticks=slope_ticks, response_s=response_s, latency_steps=latency_steps)
     return rec
 
 
-def on_hardware(backend_kind: str, config_path: str | None, protocol: IdentificationProtocol,
-                seed: int = 0) -> IdentificationRecord:
+def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment.IdentificationProtocol,
+                seed: int = 0) -> experiment.IdentificationRecord:
     """Run the experiment as a rollout on the real robot or the emulated one (HIL, lockstep)."""
     from hexapod_gym.real.config import load_config
     from hexapod_gym.real.rollout import run_rollout
@@ -75,7 +65,7 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: Identifica
         from hexapod_gym.real.backend import RealBackend
 
         backend = RealBackend(config)
-    policy = IdentificationPolicy(protocol, backend.control_period_s, source=backend_kind)
+    policy = experiment.IdentificationPolicy(protocol, backend.control_period_s, source=backend_kind)
     try:
         res = run_rollout(backend, policy, seconds=protocol.duration_s)
     finally:
@@ -87,20 +77,20 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: Identifica
     return policy.record.finish()
 
 
-def loop_prediction(features: PlantFeatures, k_p_m_per_n: float) -> dict[str, float]:
+def loop_prediction(features: fit.PlantFeatures, k_p_m_per_n: float) -> dict[str, float]:
     """K_P k, the proportional path's spectral radius and the largest stable K_P [m/N]."""
     gain = k_p_m_per_n * features.tripod_stiffness_n_per_m
     tau = max(features.tau_s, 1e-6)
-    g_max = max_stable_gain(tau, features.dead_time_s, features.period_s)
+    g_max = fit.max_stable_gain(tau, features.dead_time_s, features.period_s)
     return {
         "loop_gain": gain,
-        "spectral_radius": force_loop_spectral_radius(gain, tau, features.dead_time_s,
+        "spectral_radius": fit.force_loop_spectral_radius(gain, tau, features.dead_time_s,
                                                       features.period_s),
         "max_stable_k_p_m_per_n": g_max / features.tripod_stiffness_n_per_m,
     }
 
 
-def table(columns: dict[str, PlantFeatures], k_p: float) -> str:
+def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
     """Markdown table of the features and loop predictions, one column per plant."""
     pred = {name: loop_prediction(f, k_p) for name, f in columns.items()}
 
@@ -168,9 +158,9 @@ def main(argv: list[str] | None = None) -> int:
             kw["offsets_m"] = tuple(1e-3 * v for v in args.offsets_mm)
         if args.hold_s is not None:
             kw["hold_s"] = args.hold_s
-        protocol = IdentificationProtocol(**kw)
+        protocol = experiment.IdentificationProtocol(**kw)
         if args.from_record:
-            rec = IdentificationRecord.load(args.from_record)
+            rec = experiment.IdentificationRecord.load(args.from_record)
             name = f"record ({rec.source})"
         elif args.backend == "sim":
             rec = simulate(args.period, args.slope, args.response, args.latency_steps, args.seed,
@@ -180,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             rec = on_hardware(args.backend, args.config, protocol, args.seed)
             name = args.backend
-        measured = extract_features(rec)
+        measured = fit.extract_features(rec)
     except (ValueError, RuntimeError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -191,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
                       and args.response == 0.0 and args.latency_steps == 0)
     if not is_default_sim:
         try:
-            columns["sim, factory AX-12A"] = extract_features(
+            columns["sim, factory AX-12A"] = fit.extract_features(
                 simulate(rec.control_period_s, protocol=rec.protocol))
         except ValueError as exc:  # e.g. offsets that unload the simulated robot's tripod
             print(f"(no sim reference with this protocol: {exc})", file=sys.stderr)
