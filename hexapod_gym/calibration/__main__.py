@@ -80,12 +80,11 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment
 def loop_prediction(features: fit.PlantFeatures, k_p_m_per_n: float) -> dict[str, float]:
     """K_P k, the proportional path's spectral radius and the largest stable K_P [m/N]."""
     gain = k_p_m_per_n * features.tripod_stiffness_n_per_m
-    tau = max(features.tau_s, 1e-6)
-    g_max = fit.max_stable_gain(tau, features.dead_time_s, features.period_s)
+    tau, dead, period = features.tau_s, features.dead_time_s, features.period_s
+    g_max = fit.max_stable_gain(tau, dead, period)
     return {
         "loop_gain": gain,
-        "spectral_radius": fit.force_loop_spectral_radius(gain, tau, features.dead_time_s,
-                                                      features.period_s),
+        "spectral_radius": fit.force_loop_spectral_radius(gain, tau, dead, period),
         "max_stable_k_p_m_per_n": g_max / features.tripod_stiffness_n_per_m,
     }
 

@@ -38,7 +38,7 @@ MIN_FIT_TORQUE_NM = 0.08
 #: (ROBOTIS AX-12A e-manual, compliance slope table).
 SLOPE_STEPS_TICKS = (2, 4, 8, 16, 32, 64, 128)
 #: A hold counts for the stiffness only if every foot carries at least this [N] (twice the
-#: dissertation's 0.5 N contact threshold, §7.2.3.1).
+#: dissertation's 0.5 N contact threshold, §7.2.1).
 MIN_LOADED_N = 1.0
 
 
@@ -262,10 +262,10 @@ def force_loop_spectral_radius(loop_gain: float, tau_s: float, dead_time_s: floa
         raise ValueError("tau_s and period_s must be > 0, dead_time_s and loop_gain >= 0")
     a = math.exp(-period_s / tau_s)
     d = round(dead_time_s / period_s)
-    coeffs = np.zeros(d + 2)
-    coeffs[0], coeffs[1], coeffs[-1] = 1.0, -a, (1.0 - a) * loop_gain
-    if d == 0:
-        coeffs = np.array([1.0, -a + (1.0 - a) * loop_gain])
+    coeffs = np.zeros(d + 2)  # z^(d+1) - a z^d + (1 - a) g; with d = 0 the last two add up
+    coeffs[0] = 1.0
+    coeffs[1] -= a
+    coeffs[-1] += (1.0 - a) * loop_gain
     return float(np.max(np.abs(np.roots(coeffs))))
 
 
@@ -287,9 +287,10 @@ def max_stable_gain(tau_s: float, dead_time_s: float, period_s: float) -> float:
 class PlantFeatures:
     """What the experiment says about the plant.
 
-    compliance: the compliance-law fit; tripod_stiffness_n_per_m: k; dead_time_s, tau_s: median step-response dead time and time
-    constant of the sensor force [s] (servo, structure and DAQ filter together); period_s: the
-    control period they were measured at [s]; steps: every step's fit;
+    compliance: the compliance-law fit; tripod_stiffness_n_per_m: k; dead_time_s, tau_s: median
+    step-response dead time and time constant of the sensor force [s] (servo, structure and DAQ
+    filter together); period_s: the control period they were measured at [s]; steps: every
+    step's fit;
     sag_ticks: (18,) mean ``goal - present`` at d = 0 (the servos' static error under the
     standing load, in their tick direction).
     """

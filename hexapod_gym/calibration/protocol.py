@@ -23,6 +23,8 @@ pre-flight, stand-up, watchdog and sit-down). The offsets stay within +-5 mm
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -136,30 +138,23 @@ class IdentificationRecord:
 
     def save(self, path) -> None:
         """Write the record as a ``.npz`` (arrays, protocol and meta as JSON)."""
-        import json
-
         self.finish()
+        header = {"control_period_s": self.control_period_s, "source": self.source,
+                  "meta": self.meta, "protocol": dataclasses.asdict(self.protocol)}
         np.savez_compressed(
             path, t_s=self.t_s, offset_m=self.offset_m, goal_ticks=self.goal_ticks,
             present_ticks=self.present_ticks, foot_forces_n=self.foot_forces_n,
-            header=json.dumps({"control_period_s": self.control_period_s, "source": self.source,
-                               "meta": self.meta, "protocol": {
-                                   "offsets_m": list(self.protocol.offsets_m),
-                                   "hold_s": self.protocol.hold_s, "lead_s": self.protocol.lead_s,
-                                   "static_window_s": self.protocol.static_window_s}}),
+            header=json.dumps(header),
         )
 
     @classmethod
     def load(cls, path) -> IdentificationRecord:
         """Read a record written by :meth:`save`."""
-        import json
-
         with np.load(path) as z:
             h = json.loads(str(z["header"]))
             p = h["protocol"]
-            rec = cls(IdentificationProtocol(tuple(p["offsets_m"]), p["hold_s"], p["lead_s"],
-                                             p["static_window_s"]),
-                      h["control_period_s"], h["source"], h["meta"])
+            p["offsets_m"] = tuple(p["offsets_m"])
+            rec = cls(IdentificationProtocol(**p), h["control_period_s"], h["source"], h["meta"])
             rec.t_s, rec.offset_m = z["t_s"], z["offset_m"]
             rec.goal_ticks, rec.present_ticks = z["goal_ticks"], z["present_ticks"]
             rec.foot_forces_n = z["foot_forces_n"]
