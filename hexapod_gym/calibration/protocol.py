@@ -35,7 +35,7 @@ from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 #: Largest see-saw offset the protocol accepts [m]. Each foot carries f_s / 6 ~ 3.5 N; with
-#: the simulated factory servos (~1.4 N per mm of see-saw) 2 mm leaves the raised tripod ~0.7 N
+#: the simulated factory servos (~1.6 N per mm of see-saw, `hexapod-gym identify`) 2 mm leaves the raised tripod ~0.7 N
 #: and 2.5 mm unloads it, a softer robot takes more. Holds that unload a foot are left out of
 #: the stiffness fit (``fit.MIN_LOADED_N``); 5 mm keeps the body within a few mm of its pose.
 MAX_OFFSET_M = 0.005
