@@ -74,12 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
     ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)
-    ro.set_defaults(func=None, module="hexapod_gym.real.rollout")
+    ro.set_defaults(func=None, module="hexapod_gym.rollout.run")
     pl = sub.add_parser("plot", help="posture-vs-time figure of an MCAP rollout log", add_help=False)
-    pl.set_defaults(func=None, module="hexapod_gym.real.log")
+    pl.set_defaults(func=None, module="hexapod_gym.rollout.log")
     idf = sub.add_parser("identify", help="plant identification: tripod see-saw on sim / "
                          "emulated / real robot", add_help=False)
-    idf.set_defaults(func=None, module="hexapod_gym.calibration.__main__")
+    idf.set_defaults(func=None, module="hexapod_gym.identification.__main__")
     sc = sub.add_parser("scenario", help="run a dissertation experiment (SPEC §4)", add_help=False)
     sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
     bm = sub.add_parser("benchmark", help="compare policies on the dissertation's experiments",

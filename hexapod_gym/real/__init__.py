@@ -1,4 +1,4 @@
-"""The real PhantomX MK-II: drivers, backend, emulators, hardware-in-the-loop, safe rollouts.
+"""The real PhantomX MK-II: drivers, backend, emulators, hardware-in-the-loop, safety limits.
 
 Modules (one job each):
 
@@ -10,9 +10,11 @@ Modules (one job each):
 * :mod:`~hexapod_gym.real.backend` - :class:`RealBackend` and :func:`make_real_backend`;
 * :mod:`~hexapod_gym.real.emulators` - the three devices behind pseudo-terminals;
 * :mod:`~hexapod_gym.real.hil` - the emulators driven by the PyBullet simulator;
-* :mod:`~hexapod_gym.real.safety`, :mod:`~hexapod_gym.real.policy`,
-  :mod:`~hexapod_gym.real.rollout`, :mod:`~hexapod_gym.real.log` - ``hexapod-gym rollout`` and
-  ``hexapod-gym plot``; :mod:`~hexapod_gym.real.bench` - emulated-bus loop rate.
+* :mod:`~hexapod_gym.real.safety` - goal clamping, slew limit, tilt cut-off, stand-up and
+  sit-down sequences; :mod:`~hexapod_gym.real.bench` - emulated-bus loop rate.
+
+The rollout that runs a policy on this stack safely is an application on top of it
+(:mod:`hexapod_gym.rollout`).
 
 Importing this package imports neither pyserial nor dynamixel-sdk (the ``real`` extra); the
 drivers import them when a port is opened.

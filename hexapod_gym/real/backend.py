@@ -9,7 +9,7 @@ Readings never pass a wrong number on as valid. The interface returns plain arra
 invalid reading (a servo that did not answer, a stale IMU sample, a DAQ error) repeats the last
 valid value and is flagged in :attr:`RealBackend.validity` (this tick) and counted in
 :attr:`RealBackend.invalid_counts`; a sensor that has never given a valid reading raises.
-:mod:`hexapod_gym.real.rollout` stops the run after ``safety.max_invalid_ticks`` consecutive
+:mod:`hexapod_gym.rollout.run` stops the run after ``safety.max_invalid_ticks`` consecutive
 ticks with an invalid reading.
 
 :meth:`RealBackend.step` waits for the next control period on the clock (:class:`WallClock`;

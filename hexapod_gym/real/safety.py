@@ -2,7 +2,7 @@
 and the stand-up / sit-down poses.
 
 Numbers come from :class:`~hexapod_gym.real.config.SafetySection` (the YAML ``safety``
-section). The rollout (:mod:`hexapod_gym.real.rollout`) raises the :class:`SafetyStop`
+section). The rollout (:mod:`hexapod_gym.rollout.run`) raises the :class:`SafetyStop`
 subclasses below and switches the torque off whatever ends the run.
 """
 

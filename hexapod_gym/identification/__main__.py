@@ -1,11 +1,11 @@
-"""Identify the standing force loop's plant: ``hexapod-gym identify`` (= ``python -m hexapod_gym.calibration``).
+"""Identify the standing force loop's plant: ``hexapod-gym identify`` (= ``python -m hexapod_gym.identification``).
 
-    python -m hexapod_gym.calibration                       # the simulated factory AX-12A
-    python -m hexapod_gym.calibration --slope 128 --response 0.05   # a plant hypothesis
-    python -m hexapod_gym.calibration --backend real --config robot.yaml --record id.npz
-    python -m hexapod_gym.calibration --from-record id.npz  # re-analyse a saved record
+    python -m hexapod_gym.identification                       # the simulated factory AX-12A
+    python -m hexapod_gym.identification --slope 128 --response 0.05   # a plant hypothesis
+    python -m hexapod_gym.identification --backend real --config robot.yaml --record id.npz
+    python -m hexapod_gym.identification --from-record id.npz  # re-analyse a saved record
 
-Runs the tripod see-saw of :mod:`hexapod_gym.calibration.protocol` (about 8 s, posture control
+Runs the tripod see-saw of :mod:`hexapod_gym.identification.protocol` (about 8 s, posture control
 off, feet stay loaded) and prints the measured plant beside the simulated factory AX-12A at the
 same control period: tripod-mode stiffness k, the compliance slope (servo error against the
 torque the measured foot forces impose), the servos' sag under the standing load, the
@@ -24,8 +24,8 @@ import sys
 
 import numpy as np
 
-from hexapod_gym.calibration import fit
-from hexapod_gym.calibration import protocol as experiment
+from hexapod_gym.identification import fit
+from hexapod_gym.identification import protocol as experiment
 from hexapod_gym.control.params import params_for
 
 
@@ -52,7 +52,7 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment
                 seed: int = 0) -> experiment.IdentificationRecord:
     """Run the experiment as a rollout on the real robot or the emulated one (HIL, lockstep)."""
     from hexapod_gym.real.config import load_config
-    from hexapod_gym.real.rollout import run_rollout
+    from hexapod_gym.rollout.run import run_rollout
 
     config = load_config(config_path)
     rig = None

@@ -16,7 +16,7 @@ from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real import imu as gx3
 from hexapod_gym.real import optoforce as of
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config, parse_config
-from hexapod_gym.real.policy import PolicyLoadError, load_policy
+from hexapod_gym.rollout.policies import PolicyLoadError, load_policy
 from hexapod_gym.real.safety import GoalGuard, LostCommunication, TiltCutoff, Watchdog, check_tilt
 
 H = bytes.fromhex

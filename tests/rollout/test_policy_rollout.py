@@ -17,9 +17,9 @@ import serial  # noqa: F401
 import hexapod_gym
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
-from hexapod_gym.real.log import TICK_TOPIC, read_log
-from hexapod_gym.real.policy import PolicyLoadError, ResidualModelPolicy, load_policy
-from hexapod_gym.real.rollout import main as rollout_main
+from hexapod_gym.rollout.log import TICK_TOPIC, read_log
+from hexapod_gym.rollout.policies import PolicyLoadError, ResidualModelPolicy, load_policy
+from hexapod_gym.rollout.run import main as rollout_main
 from hexapod_gym.rl.residual_init import zero_action_layer
 
 ENV_ID = hexapod_gym.ENV_ID

@@ -19,11 +19,11 @@ Safe on hardware, with a per-tick MCAP log.
   stops the run; the end of the run sits down. Torque goes off on every exit: normal end,
   Ctrl-C, an exception, a lost device. Ctrl-C switches torque off at once (no sit-down).
 * ``--policy MODEL``: a trained residual model of ``PhantomXPosture-v0`` (a training run's folder
-  or its ``.zip``; :class:`~hexapod_gym.real.policy.ResidualModelPolicy`): the classical
+  or its ``.zip``; :class:`~hexapod_gym.rollout.policies.ResidualModelPolicy`): the classical
   controller with the model's foot z corrections, from the env's own observation code. It is
   loaded and checked before any backend is opened.
 * ``--dry-run`` reads the sensors and logs them without torque and without writing a goal.
-* The log (:mod:`hexapod_gym.real.log`) gets every tick, incrementally.
+* The log (:mod:`hexapod_gym.rollout.log`) gets every tick, incrementally.
 
 Exit codes: 0 completed, 1 error or safety stop, 2 bad arguments/config, 130 Ctrl-C.
 """
@@ -51,9 +51,9 @@ from hexapod_gym.real.backend import RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config
 from hexapod_gym.real.imu import ImuError
-from hexapod_gym.real.log import McapLogger
+from hexapod_gym.rollout.log import McapLogger
 from hexapod_gym.real.optoforce import OptoForceError
-from hexapod_gym.real.policy import Policy, PolicyLoadError, load_policy
+from hexapod_gym.rollout.policies import Policy, PolicyLoadError, load_policy
 from hexapod_gym.real.safety import (
     GoalGuard,
     LostCommunication,

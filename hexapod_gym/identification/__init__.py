@@ -1,22 +1,22 @@
 """Plant identification: measure the standing force loop's plant on the robot or the simulator.
 
-* :mod:`~hexapod_gym.calibration.protocol` - the tripod see-saw experiment, through the servo
+* :mod:`~hexapod_gym.identification.protocol` - the tripod see-saw experiment, through the servo
   interface only (a rollout policy on the real robot);
-* :mod:`~hexapod_gym.calibration.fit` - tripod-mode stiffness, compliance slope, servo sag, step-response dead
+* :mod:`~hexapod_gym.identification.fit` - tripod-mode stiffness, compliance slope, servo sag, step-response dead
   time and time constant, and the predicted stability of the standing controller's force loop.
 
-``python -m hexapod_gym.calibration --backend real --config robot.yaml`` runs it on the robot and
+``python -m hexapod_gym.identification --backend real --config robot.yaml`` runs it on the robot and
 prints it beside the simulated factory AX-12A (SPEC §3 / issue 3: the dissertation's standing
 gains chatter on the simulated plant; this measures whether the real one differs).
 """
 
-from hexapod_gym.calibration.fit import (
+from hexapod_gym.identification.fit import (
     PlantFeatures,
     extract_features,
     force_loop_spectral_radius,
     max_stable_gain,
 )
-from hexapod_gym.calibration.protocol import (
+from hexapod_gym.identification.protocol import (
     IdentificationPolicy,
     IdentificationProtocol,
     IdentificationRecord,

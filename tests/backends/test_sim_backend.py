@@ -303,7 +303,7 @@ def test_foot_contact_force_equals_the_foot_joint_reaction(terrain):
     order (flat ground one way, the other terrains the other), which the backend must undo."""
     import pybullet as pb
 
-    from hexapod_gym.calibration.protocol import IdentificationProtocol
+    from hexapod_gym.identification.protocol import IdentificationProtocol
 
     terr, cfg = _terrain_case(terrain)
     b = SimBackend(cfg, terrain=terr, seed=0) if terr is not None else SimBackend(cfg, seed=0)

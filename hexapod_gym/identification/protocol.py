@@ -5,7 +5,7 @@ with posture control off. The feet of tripod A (RR, RF, LM) are then commanded `
 those of tripod B ``d`` up, for a staircase of offsets ``d`` (default 0, +1, +2, -1, -2, 0 mm),
 each held ``hold_s``. Every control tick records the present positions and the sensor forces.
 
-Two things are read from that record (:mod:`hexapod_gym.calibration.fit`):
+Two things are read from that record (:mod:`hexapod_gym.identification.fit`):
 
 * statics, at the end of each hold: the AX-12A's position error ``goal - present`` against the
   joint torque the foot forces impose (its compliance law, hence the compliance slope), and the
@@ -16,7 +16,7 @@ Two things are read from that record (:mod:`hexapod_gym.calibration.fit`):
 
 Only :class:`~hexapod_gym.backends.base.ServoBackend` calls are used, so the same experiment runs
 on the simulator (:func:`run_identification`) and on the real robot as a rollout policy
-(:class:`IdentificationPolicy` under :func:`hexapod_gym.real.rollout.run_rollout`, with its
+(:class:`IdentificationPolicy` under :func:`hexapod_gym.rollout.run.run_rollout`, with its
 pre-flight, stand-up, watchdog and sit-down). The offsets stay within +-5 mm
 (:data:`MAX_OFFSET_M`); the default +-2 mm keeps all six feet loaded on the simulated robot.
 """
@@ -162,7 +162,7 @@ class IdentificationRecord:
 
 
 class IdentificationPolicy:
-    """The experiment as a rollout policy (:class:`hexapod_gym.real.policy.Policy`).
+    """The experiment as a rollout policy (:class:`hexapod_gym.rollout.policies.Policy`).
 
     Each :meth:`act` records the readings it is given and returns the goal of the offset due at
     the policy's own clock (one control period per call). :attr:`done` once the staircase ends;
@@ -208,7 +208,7 @@ def run_identification(backend: ServoBackend,
     """Run the experiment on ``backend`` (simulator or emulated robot) and return its record.
 
     The backend must already stand (a SimBackend does after reset). For the real robot use
-    ``hexapod_gym.calibration`` with ``--backend real``: it runs :class:`IdentificationPolicy`
+    ``hexapod_gym.identification`` with ``--backend real``: it runs :class:`IdentificationPolicy`
     inside the rollout's safety sequence.
     """
     protocol = protocol or IdentificationProtocol()

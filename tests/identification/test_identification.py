@@ -1,4 +1,4 @@
-"""Plant identification (hexapod_gym.calibration): protocol, fits, loop prediction, backends."""
+"""Plant identification (hexapod_gym.identification): protocol, fits, loop prediction, backends."""
 
 from __future__ import annotations
 
@@ -8,16 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from hexapod_gym.calibration import (
+from hexapod_gym.identification import (
     IdentificationProtocol,
     IdentificationRecord,
     extract_features,
     force_loop_spectral_radius,
     max_stable_gain,
 )
-from hexapod_gym.calibration.__main__ import loop_prediction, main, simulate
-from hexapod_gym.calibration.fit import fit_first_order_step
-from hexapod_gym.calibration.protocol import tripod_signs
+from hexapod_gym.identification.__main__ import loop_prediction, main, simulate
+from hexapod_gym.identification.fit import fit_first_order_step
+from hexapod_gym.identification.protocol import tripod_signs
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import forward_kinematics
 from hexapod_gym.robot.servo_map import ticks_to_radians
@@ -113,7 +113,7 @@ def test_compliance_fit_recovers_the_servos_slope(factory):
 
 
 def test_compliance_fit_needs_loaded_servos():
-    from hexapod_gym.calibration.fit import StaticPoint, fit_compliance_slope
+    from hexapod_gym.identification.fit import StaticPoint, fit_compliance_slope
 
     idle = [StaticPoint(d, np.full(18, 512.0), np.full(18, 512.0), np.zeros((6, 3)))
             for d in (0.0, 0.001, -0.001)]
@@ -166,7 +166,7 @@ def test_emulated_robot_rollout_measures_what_the_sim_does(factory):
     """The real-robot path (rollout pre-flight, stand-up, dynamixel-sdk over the pty emulators,
     lockstep with the simulator) gives the simulator's features."""
     pytest.importorskip("dynamixel_sdk")
-    from hexapod_gym.calibration.__main__ import on_hardware
+    from hexapod_gym.identification.__main__ import on_hardware
 
     _, f = factory
     rec = on_hardware("emulated", None, IdentificationProtocol())

@@ -12,7 +12,7 @@ Every message is JSON (``message_encoding="json"``) with a JSON Schema per chann
 The log is written incrementally: the writer closes a chunk and flushes the file every
 ``flush_every`` ticks (1 by default), so a run that dies (Ctrl-C, a disconnect, a crash) leaves
 a file readable up to the last flushed tick; :func:`read_log` reads such a file (no footer) too.
-``python -m hexapod_gym.real.log plot LOG.mcap -o fig.png`` (or ``hexapod-gym plot``) draws the
+``python -m hexapod_gym.rollout.log plot LOG.mcap -o fig.png`` (or ``hexapod-gym plot``) draws the
 posture against time.
 """
 

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from hexapod_gym.calibration.protocol import IdentificationRecord, tripod_signs
+from hexapod_gym.identification.protocol import IdentificationRecord, tripod_signs
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.robot.kinematics import forward_kinematics
@@ -311,7 +311,7 @@ class PlantFeatures:
 
 
 def extract_features(rec: IdentificationRecord, params: AX12AParams | None = None) -> PlantFeatures:
-    """All features of :mod:`hexapod_gym.calibration.fit` from one record (``params``: the
+    """All features of :mod:`hexapod_gym.identification.fit` from one record (``params``: the
     servos' registers and supply, for the compliance fit)."""
     pts = static_points(rec)
     steps = fit_step_responses(rec)
