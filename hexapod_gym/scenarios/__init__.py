@@ -15,7 +15,7 @@ Modules: :mod:`~.schedules` (step-test setpoints), :mod:`~.drivers` (the walking
 :mod:`~.dissertation` (reference values and criteria), :mod:`~.report`.
 """
 
-from hexapod_gym.scenarios.registry import SCENARIOS, get_spec, scenario_names
+from hexapod_gym.episode.experiments import SCENARIOS, get_spec, scenario_names
 from hexapod_gym.scenarios.result import ScenarioResult
 from hexapod_gym.scenarios.runner import RunRequest, plan_runs, run_many, run_scenario
 

@@ -27,7 +27,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from hexapod_gym.scenarios.registry import (
+from hexapod_gym.episode.experiments import (
     DEFAULT_CONTROL_PERIOD_S,
     HEXAPOD_ROS_LABEL,
     PERIOD_LABEL_PREFIX,

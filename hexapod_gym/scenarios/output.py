@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexapod_gym.scenarios.registry import get_spec
+from hexapod_gym.episode.experiments import get_spec
 from hexapod_gym.scenarios.result import ScenarioResult
 
 #: Key metrics shown in the Markdown table, by scenario kind (all metrics go to CSV/JSON).

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.scenarios.registry import get_spec
+from hexapod_gym.episode.experiments import get_spec
 from hexapod_gym.scenarios.result import ScenarioResult
 
 COLOURS = {"compensated": "tab:blue", "uncompensated": "tab:red"}

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from hexapod_gym.scenarios.dissertation import comparison_rows, loop_rate_rows, rows_markdown
-from hexapod_gym.scenarios.registry import DEFAULT_CONTROL_PERIOD_S, SCENARIOS, get_spec
+from hexapod_gym.episode.experiments import DEFAULT_CONTROL_PERIOD_S, SCENARIOS, get_spec
 from hexapod_gym.scenarios.runner import MAX_JOBS, RunRequest, plan_runs, run_many
 
 #: Options of the quick report, per scenario (merged over the variants' own).
@@ -82,7 +82,7 @@ def report_requests(seed: int = 0, quick: bool = False,
 
 
 def _expected_s(r: RunRequest) -> float:
-    from hexapod_gym.scenarios.registry import plan
+    from hexapod_gym.episode.experiments import plan
 
     return plan(r.name, r.seed, **r.options)[2].duration_s
 
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
            else "") + ".\n\n"
         "Ground truth from the simulator (the dissertation used Vicon); `info` rows are for "
         "comparison only. Definitions: `hexapod_gym.scenarios.dissertation` (criteria), "
-        "`hexapod_gym.scenarios.saturation` (oscillation between saturation limits).\n\n"
+        "`hexapod_gym.metrics.saturation` (oscillation between saturation limits).\n\n"
     )
     report = head + "## Sim vs dissertation\n\n" + table + "\n" + "\n".join(sections)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -23,10 +23,11 @@ from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.control.posture_controller import PostureController
+from hexapod_gym.episode.core import Episode, Task
 from hexapod_gym.metrics import PostureTrace
-from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
+from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
 from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
-from hexapod_gym.scenarios.registry import (
+from hexapod_gym.episode.experiments import (
     DEFAULT_CONTROL_PERIOD_S,
     HEXAPOD_ROS_LABEL,
     PERIOD_LABEL_PREFIX,
@@ -36,7 +37,7 @@ from hexapod_gym.scenarios.registry import (
     plan,
 )
 from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
-from hexapod_gym.scenarios.saturation import detect_oscillation
+from hexapod_gym.metrics.saturation import detect_oscillation
 
 MODES = ("compensated", "uncompensated")
 #: At most this many worker processes (the project machines have 2 cores, shared).
@@ -93,6 +94,70 @@ def variant_label(spec: ScenarioSpec, opts: dict[str, Any], seed: int) -> str:
     return "_".join(part for part in (spec.label(opts, seed), suffix) if part)
 
 
+class ScenarioTask(Task):
+    """A scenario as an episode task: the step schedule and the walking operator set the next
+    period's setpoints and command; every period is recorded (ground truth sampled with the
+    controller's step, before the physics advances); the operator ends a walk."""
+
+    def __init__(self, rp: RunPlan, recorder: Recorder, probe: LegContactProbe, tag: str,
+                 progress: Progress | None) -> None:
+        self.rp = rp
+        self.rec = recorder
+        self.probe = probe
+        self.tag = tag
+        self.progress = progress
+        self.next_report_s = PROGRESS_EVERY_S
+        self.wall0 = time.perf_counter()
+        self._axis_kw = None if rp.schedule is None else {
+            "height": "height_m", "roll": "roll_rad", "pitch": "pitch_rad"}[rp.schedule.axis]
+
+    # the hooks
+    def initialize_episode(self, episode: Episode) -> None:
+        self.prepare(episode.controller, episode)
+
+    def before_step(self, episode: Episode, goal_ticks: np.ndarray) -> None:
+        self.record(episode, episode.time_s)
+
+    def after_step(self, episode: Episode) -> None:
+        self.prepare(episode.controller, episode)
+
+    def should_terminate_episode(self, episode: Episode) -> bool:
+        return self.rp.driver is not None and self.rp.driver.done
+
+    # the pieces (also used by the hexapod_ros loop)
+    def prepare(self, ctrl: PostureController, episode: Episode) -> None:
+        """Setpoints and command of the period that starts at the controller's time."""
+        self.set_setpoints(ctrl)
+        episode.command = self.command(ctrl.time_s, episode.backend)
+
+    def set_setpoints(self, ctrl: PostureController) -> None:
+        if self._axis_kw is not None:
+            ctrl.set_setpoints(**{self._axis_kw: self.rp.schedule.value_at(ctrl.time_s)})
+
+    def command(self, t: float, backend: SimBackend) -> Any:
+        return None if self.rp.driver is None else self.rp.driver.command(
+            t, backend.true_base_pose()[0])
+
+    def record(self, episode: Episode, t: float) -> None:
+        backend, rp = episode.backend, self.rp
+        diag = episode.diagnostics
+        assert diag is not None
+        pos, quat = backend.true_base_pose()
+        feet_n, legs_n, _ = self.probe.loads_n()
+        extra = {"feet_load_n": feet_n, "shank_load_n": legs_n}
+        if rp.board is not None:
+            br, bp = rp.board.tilt_rad()
+            extra.update(board_roll_rad=br, board_pitch_rad=bp)
+        self.rec.record(t, pos, quat, backend.true_joint_angles_rad(),
+                        backend.true_foot_forces_world_n(), backend.body_contacts(), diag,
+                        episode.command, extra)
+        if self.progress is not None and t + backend.control_period_s >= self.next_report_s - 1e-9:
+            limit = "<= " if rp.driver is not None else ""
+            self.progress(f"{self.tag} {self.next_report_s:5.1f}/{limit}{rp.duration_s:.1f} s "
+                          f"simulated, {time.perf_counter() - self.wall0:5.1f} s wall")
+            self.next_report_s += PROGRESS_EVERY_S
+
+
 def _execute(
     spec: ScenarioSpec,
     opts: dict[str, Any],
@@ -112,39 +177,9 @@ def _execute(
         if rp.servo_loop == "hexapod_ros":
             params = replace_nested(params, servo__interpolation_ticks_per_s=None)
         ctrl = PostureController(params, mode, backend.control_period_s)  # type: ignore[arg-type]
-        axis_kw = None
-        if rp.schedule is not None:
-            axis_kw = {"height": "height_m", "roll": "roll_rad", "pitch": "pitch_rad"}[
-                rp.schedule.axis]
-        state: dict[str, Any] = {"cmd": None, "next_report": PROGRESS_EVERY_S}
-
-        def set_setpoints(c: PostureController) -> None:
-            if rp.schedule is not None and axis_kw is not None:
-                c.set_setpoints(**{axis_kw: rp.schedule.value_at(c.time_s)})
-
-        def command(t: float) -> Any:
-            state["cmd"] = (None if rp.driver is None
-                            else rp.driver.command(t, backend.true_base_pose()[0]))
-            return state["cmd"]
-
-        def record(t: float) -> None:
-            diag = ctrl.diagnostics
-            assert diag is not None
-            pos, quat = backend.true_base_pose()
-            feet_n, legs_n, _ = probe.loads_n()
-            extra = {"feet_load_n": feet_n, "shank_load_n": legs_n}
-            if rp.board is not None:
-                br, bp = rp.board.tilt_rad()
-                extra.update(board_roll_rad=br, board_pitch_rad=bp)
-            rec.record(t, pos, quat, backend.true_joint_angles_rad(),
-                       backend.true_foot_forces_world_n(), backend.body_contacts(), diag,
-                       state["cmd"], extra)
-            if progress is not None and t + backend.control_period_s >= state["next_report"] - 1e-9:
-                limit = "<= " if rp.driver is not None else ""
-                progress(f"{tag} {state['next_report']:5.1f}/{limit}{rp.duration_s:.1f} s "
-                         f"simulated, {time.perf_counter() - wall0:5.1f} s wall")
-                state["next_report"] += PROGRESS_EVERY_S
-
+        task = ScenarioTask(rp, rec, probe, tag, progress)
+        task.wall0 = wall0
+        episode = Episode(backend, ctrl, task)
         moving: list[bool] = []  # per main-loop iteration: a non-zero gait command
         if rp.servo_loop == "hexapod_ros":
             # One trace sample per goal write (the backend's fixed rate), stamped with the
@@ -152,30 +187,24 @@ def _execute(
             t0 = backend.time_s
 
             def after_write(c: PostureController) -> None:
-                record(backend.time_s - t0 - backend.control_period_s)
+                task.record(episode, backend.time_s - t0 - backend.control_period_s)
 
             def note_iteration(c: PostureController, diag: Any) -> None:
-                cmd = GaitCommand.coerce(state["cmd"])
+                cmd = GaitCommand.coerce(episode.command)
                 moving.append(bool(np.any(cmd.as_array() != 0)))
 
+            def command(t: float) -> Any:
+                episode.command = task.command(t, backend)
+                return episode.command
+
             periods = run_hexapod_ros_loop(
-                ctrl, backend, rp.duration_s, command=command, before_iteration=set_setpoints,
-                on_iteration=note_iteration, after_write=after_write,
-                stop=lambda: rp.driver is not None and rp.driver.done)
+                ctrl, backend, rp.duration_s, command=command,
+                before_iteration=task.set_setpoints, on_iteration=note_iteration,
+                after_write=after_write, stop=lambda: task.should_terminate_episode(episode))
         else:
             periods = []
-            n_max = math.floor(rp.duration_s / ctrl.control_period_s + 1e-9)
-            for _ in range(n_max):
-                t = ctrl.time_s
-                set_setpoints(ctrl)
-                cmd = command(t)
-                if rp.driver is not None and rp.driver.done:
-                    break
-                goal = ctrl.step(backend.read_present_ticks(), backend.read_imu(),
-                                 backend.read_foot_forces_n(), cmd)
-                record(t)
-                backend.write_goal_ticks(goal)
-                backend.step()
+            episode.begin()
+            episode.run(math.floor(rp.duration_s / ctrl.control_period_s + 1e-9))
     finally:
         backend.close()
     wall = time.perf_counter() - wall0

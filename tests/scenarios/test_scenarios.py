@@ -10,14 +10,14 @@ import pytest
 from hexapod_gym.scenarios import get_spec, plan_runs, run_scenario, scenario_names
 from hexapod_gym.scenarios import runner as runner_mod
 from hexapod_gym.scenarios.__main__ import main as cli_main
-from hexapod_gym.scenarios.characterise import characterise_steps, summarise_steps
+from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
 from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
-from hexapod_gym.scenarios.drivers import Stand, Walk, WalkDriver
-from hexapod_gym.scenarios.options import parse_assignments
+from hexapod_gym.episode.walking_operator import Stand, Walk, WalkDriver
+from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.scenarios.output import write_outputs
 from hexapod_gym.scenarios.plot import plot_results
-from hexapod_gym.scenarios.saturation import detect_oscillation, saturation_sides
-from hexapod_gym.scenarios.schedules import (
+from hexapod_gym.metrics.saturation import detect_oscillation, saturation_sides
+from hexapod_gym.episode.schedules import (
     alternating_offsets,
     angle_step_schedule,
     height_step_schedule,
@@ -278,7 +278,7 @@ def test_cli_writes_outputs(tmp_path, capsys):
 
 
 def test_plant_options_reach_the_servo_model():
-    from hexapod_gym.scenarios.registry import plan
+    from hexapod_gym.episode.experiments import plan
 
     _, _, run_plan = plan("rocks", 0, compliance_slope_ticks=64)
     assert run_plan.sim_config.actuator.compliance_slope_ticks == 64
@@ -344,7 +344,7 @@ def test_height_error_budget_locked_in_friction_forces():
 
 
 def test_hexapod_ros_loop_option_plans_and_labels():
-    from hexapod_gym.scenarios.registry import plan
+    from hexapod_gym.episode.experiments import plan
 
     _, opts, rp = plan("walk_flat", 0, servo_loop="hexapod_ros")
     assert rp.servo_loop == "hexapod_ros"

@@ -36,15 +36,15 @@ from hexapod_gym.control.hexapod_ros_loop import MAX_WRITE_PERIOD_S
 from hexapod_gym.control.params import params_for
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.ax12 import AX12AParams
-from hexapod_gym.scenarios import schedules as sch
-from hexapod_gym.scenarios.drivers import Stand, Walk, WalkDriver, walk_timeout_s
-from hexapod_gym.scenarios.options import (
+from hexapod_gym.episode import schedules
+from hexapod_gym.episode.walking_operator import Stand, Walk, WalkDriver, walk_timeout_s
+from hexapod_gym.episode.options import (
     Option,
     non_negative,
     positive,
     resolve_options,
 )
-from hexapod_gym.scenarios.saturation import DEFAULT_MAX_ALTERNATIONS, DEFAULT_WINDOW_S
+from hexapod_gym.metrics.saturation import DEFAULT_MAX_ALTERNATIONS, DEFAULT_WINDOW_S
 from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
 from hexapod_gym.terrain.balance_board import profile_duration_s as board_duration_s
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
@@ -97,7 +97,7 @@ class RunPlan:
     terrain: Terrain
     sim_config: SimConfig
     duration_s: float
-    schedule: sch.StepSchedule | None = None
+    schedule: schedules.StepSchedule | None = None
     driver: WalkDriver | None = None
     board: BalanceBoard | None = None
     steady_window_s: float | None = None
@@ -169,8 +169,8 @@ def _common() -> dict[str, Option]:
 
 def _step_options(max_offset: float, first: float, increment: float, unit: str) -> dict:
     return {
-        "hold_s": Option(sch.DEFAULT_HOLD_S, float, "hold of each setpoint [s]", positive, "> 0"),
-        "lead_s": Option(sch.DEFAULT_LEAD_S, float, "standing before the first step [s]",
+        "hold_s": Option(schedules.DEFAULT_HOLD_S, float, "hold of each setpoint [s]", positive, "> 0"),
+        "lead_s": Option(schedules.DEFAULT_LEAD_S, float, "standing before the first step [s]",
                          non_negative, ">= 0"),
         "max_offset": Option(max_offset, float, f"largest setpoint offset [{unit}]", positive,
                              "> 0"),
@@ -248,12 +248,12 @@ def _cap(opts: dict[str, Any], duration: float) -> float:
 
 def _build_step(axis: str, opts: dict[str, Any], seed: int, rocks: bool = False) -> RunPlan:
     if axis == "height":
-        schedule = sch.height_step_schedule(
+        schedule = schedules.height_step_schedule(
             opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],
             opts["increment"],
         )
     else:
-        schedule = sch.angle_step_schedule(
+        schedule = schedules.angle_step_schedule(
             axis, opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],  # type: ignore[arg-type]
             opts["increment"],
         )
@@ -341,12 +341,12 @@ def _rocks_label(opts: dict[str, Any], seed: int) -> str:
 # ------------------------------------------------------------------ the table
 def _make_specs() -> dict[str, ScenarioSpec]:
     c = _common
-    h_opts = _step_options(sch.HEIGHT_MAX_OFFSET_M, sch.HEIGHT_FIRST_OFFSET_M,
-                           sch.HEIGHT_INCREMENT_M, "m")
-    a_opts = _step_options(sch.ANGLE_MAX_OFFSET_RAD, sch.ANGLE_FIRST_OFFSET_RAD,
-                           sch.ANGLE_INCREMENT_RAD, "rad")
-    rocks_h = _step_options(sch.ROCKS_HEIGHT_MAX_OFFSET_M, sch.HEIGHT_FIRST_OFFSET_M,
-                            sch.HEIGHT_INCREMENT_M, "m")
+    h_opts = _step_options(schedules.HEIGHT_MAX_OFFSET_M, schedules.HEIGHT_FIRST_OFFSET_M,
+                           schedules.HEIGHT_INCREMENT_M, "m")
+    a_opts = _step_options(schedules.ANGLE_MAX_OFFSET_RAD, schedules.ANGLE_FIRST_OFFSET_RAD,
+                           schedules.ANGLE_INCREMENT_RAD, "rad")
+    rocks_h = _step_options(schedules.ROCKS_HEIGHT_MAX_OFFSET_M, schedules.HEIGHT_FIRST_OFFSET_M,
+                            schedules.HEIGHT_INCREMENT_M, "m")
     specs = [
         ScenarioSpec("height_step", "Height step test on flat ground", "§6.2.1, §6.3.1.1",
                      "step", {**h_opts, **c()}, partial(_build_step, "height")),

@@ -1,6 +1,6 @@
 """Characterisation of the escalating step tests (§6.3.1), numpy only.
 
-For each step of a :class:`~hexapod_gym.scenarios.schedules.StepSchedule`:
+For each step of a :class:`~hexapod_gym.episode.schedules.StepSchedule`:
 
 * rise time: 10-90 % of the *actual* transition, from the value just before the step (mean of
   the last ``pre_window_s`` before it) to the steady value reached (mean of the last
@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from hexapod_gym.metrics import step_response
-from hexapod_gym.scenarios.schedules import AXES, StepSchedule
+from hexapod_gym.episode.schedules import AXES, StepSchedule
 
 #: Mean of the signal over this long before a step gives its start value [s].
 PRE_WINDOW_S = 0.2

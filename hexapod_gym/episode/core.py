@@ -1,0 +1,176 @@
+"""The episode core: the one control loop behind the env, the scenarios, the rollouts and tools.
+
+The split is dm_control ``composer``'s. The *robot* is a servo backend
+(:class:`~hexapod_gym.backends.base.ServoBackend`: simulator, emulated or real) with the Figure 7.4
+controller (:class:`~hexapod_gym.control.PostureController`) and its residual hook; the *arena*
+is the terrain the backend was built on; the *task* (:class:`Task`) is what the robot is asked
+to do - command, setpoint schedule, termination, reward, metrics - through the composer hooks
+``initialize_episode``, ``before_step``, ``after_step``, ``get_reward`` and
+``should_terminate_episode``.
+
+One control period (:meth:`Episode.step`), the loop of every front-end:
+
+1. the controller turns the sensor readings of the last period into 18 goal ticks (or a
+   servo-mode caller gives them), with the residual foot z correction when there is one;
+2. ``task.before_step``: the goal is known, the physics has not moved (what a recorder of the
+   commanded state samples);
+3. the goals are written and the backend advances one control period;
+4. the sensors are read (present ticks, IMU, foot forces);
+5. ``task.after_step``: the task reads the new state, sets the next period's setpoints and
+   command, and accumulates its metrics.
+
+The dissertation's own main loop (hexapod_ros' blocking interpolation, §6.1.4.2) has a variable
+period and lives in :mod:`hexapod_gym.control.hexapod_ros_loop`; the scenario runner drives it
+with the same task hooks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hexapod_gym.backends.base import ImuReading, ServoBackend
+from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
+
+
+@dataclass(frozen=True)
+class SensorReading:
+    """What the robot measures in one control period.
+
+    present_ticks: (18,) servo present positions [ticks], leg-major (coxa, femur, tibia).
+    imu: the IMU sample (orientation of {B}, angular rate).
+    foot_forces_n: (6, 3) foot forces in the sensor frames [N].
+    """
+
+    present_ticks: np.ndarray
+    imu: ImuReading
+    foot_forces_n: np.ndarray
+
+
+def read_sensors(backend: ServoBackend) -> SensorReading:
+    """Read the backend's present ticks, IMU and foot forces, in that order."""
+    return SensorReading(backend.read_present_ticks(), backend.read_imu(),
+                         backend.read_foot_forces_n())
+
+
+class Task:
+    """What the robot is asked to do in an :class:`Episode` (dm_control composer hooks).
+
+    Every hook is optional; the defaults do nothing, give no reward and never terminate.
+    """
+
+    def initialize_episode(self, episode: Episode) -> None:
+        """The episode has begun: controller reset, first sensor reading taken, tick 0."""
+
+    def before_step(self, episode: Episode, goal_ticks: np.ndarray) -> None:
+        """This period's goals are known; the physics has not advanced yet."""
+
+    def after_step(self, episode: Episode) -> None:
+        """The backend advanced one control period and the new readings are in."""
+
+    def get_reward(self, episode: Episode) -> float:
+        """Reward of the period just run."""
+        return 0.0
+
+    def should_terminate_episode(self, episode: Episode) -> bool:
+        """True when the episode must end now."""
+        return False
+
+
+class Episode:
+    """A robot (backend + controller) doing a :class:`Task`, one control period per :meth:`step`.
+
+    backend: the servo interface (its terrain is the arena).
+    controller: the posture controller, or None when the caller gives goal ticks (servo mode).
+    task: the task; None runs the bare loop.
+    command: the gait command of the next period (vx, vy [m/s], yaw rate [rad/s]); tasks may
+        change it between periods. None stands.
+    """
+
+    def __init__(
+        self,
+        backend: ServoBackend,
+        controller: PostureController | None,
+        task: Task | None = None,
+        command: GaitCommand | Any = None,
+    ) -> None:
+        self.backend = backend
+        self.controller = controller
+        self.task = task if task is not None else Task()
+        self.command = command
+        self.tick = 0
+        self.sensors: SensorReading | None = None
+        self.goal_ticks: np.ndarray | None = None
+
+    @property
+    def control_period_s(self) -> float:
+        """The backend's control period [s]."""
+        return float(self.backend.control_period_s)
+
+    @property
+    def time_s(self) -> float:
+        """Episode time at the start of the next period [s] (tick x control period)."""
+        return self.tick * self.control_period_s
+
+    @property
+    def diagnostics(self) -> ControllerDiagnostics | None:
+        """The controller's internal signals of the last period (None without a controller)."""
+        return None if self.controller is None else self.controller.diagnostics
+
+    def begin(self) -> SensorReading:
+        """Start the episode on the backend as it is now: reset the controller, read the
+        sensors, then ``task.initialize_episode``. Returns the first reading."""
+        if self.controller is not None:
+            self.controller.reset()
+        self.tick = 0
+        self.goal_ticks = None
+        self.sensors = read_sensors(self.backend)
+        self.task.initialize_episode(self)
+        return self.sensors
+
+    def step(
+        self,
+        delta_z_residual_m: np.ndarray | None = None,
+        goal_ticks: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Run one control period; returns the goal ticks written.
+
+        delta_z_residual_m: (6,) foot z corrections added after the leg force controllers [m]
+            (the controller's residual hook), or None for none.
+        goal_ticks: (18,) goals to write instead of the controller's (servo mode; required
+            when the episode has no controller).
+        """
+        s = self.sensors
+        if s is None:
+            raise RuntimeError("Episode.begin() before step()")
+        if goal_ticks is None:
+            if self.controller is None:
+                raise ValueError("an episode without a controller needs goal_ticks")
+            goal_ticks = self.controller.step(s.present_ticks, s.imu, s.foot_forces_n,
+                                              self.command,
+                                              delta_z_residual_m=delta_z_residual_m)
+        elif delta_z_residual_m is not None:
+            raise ValueError("delta_z_residual_m acts through the controller: not with goal_ticks")
+        self.goal_ticks = goal_ticks
+        self.task.before_step(self, goal_ticks)
+        self.backend.write_goal_ticks(goal_ticks)
+        self.backend.step()
+        self.tick += 1
+        self.sensors = read_sensors(self.backend)
+        self.task.after_step(self)
+        return goal_ticks
+
+    def run(self, max_ticks: int) -> int:
+        """Step until the task terminates or ``max_ticks`` periods have run; returns the
+        number of periods run. The task is asked before each period (so a task that is
+        done at the start runs none)."""
+        if max_ticks < 0:
+            raise ValueError(f"max_ticks must be >= 0, got {max_ticks}")
+        n = 0
+        while n < max_ticks and not self.task.should_terminate_episode(self):
+            self.step()
+            n += 1
+        return n
