@@ -2,7 +2,8 @@
 
 Importing the package registers ``PhantomXPosture-v0`` with Gymnasium by entry-point string, so
 ``import hexapod_gym`` stays light (no PyBullet); ``gym.make("PhantomXPosture-v0", **kwargs)``
-imports :mod:`hexapod_gym.envs.phantomx_posture` on first use.
+imports :mod:`hexapod_gym.envs.phantomx_posture` on first use. The env owns its time limit
+(``episode_seconds``), so the registration has no ``max_episode_steps``.
 """
 
 from gymnasium.envs.registration import register as _register
@@ -10,14 +11,10 @@ from gymnasium.envs.registration import registry as _registry
 
 #: Registered environment id.
 ENV_ID = "PhantomXPosture-v0"
-#: 20 s at the 10 ms control period: the headline walking run (tasks.task_spec("walk")).
-MAX_EPISODE_STEPS = 2000
-
 if ENV_ID not in _registry:
     _register(
         id=ENV_ID,
         entry_point="hexapod_gym.envs.phantomx_posture:PhantomXPostureEnv",
-        max_episode_steps=MAX_EPISODE_STEPS,
     )
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS"]
+__all__ = ["ENV_ID"]

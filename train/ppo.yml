@@ -14,7 +14,7 @@ PhantomXPosture-v0:
   n_eval_episodes: 3
   checkpoint_freq: 20000
   env_kwargs:
-    task: walk
+    task: walk_table_e1
     terrain: random_blocks
     terrain_seeds: {range: [0, 10000]}      # the training pool
     reward_weights: {progress: 1.0, posture: 1.0, height: 0.25, action: 0.05, energy: 0.01, fall: 10.0, posture_sigma_rad: 0.07}

@@ -82,8 +82,10 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
-def compare_rows(a: dict[Key, dict], b: dict[Key, dict]) -> list[str]:
-    """Differences between two keyed row sets, one line each."""
+def compare_rows(a: dict[Key, dict], b: dict[Key, dict],
+                 ignore: tuple[str, ...] = ()) -> list[str]:
+    """Differences between two keyed row sets, one line each; fields starting with one of
+    ``ignore`` are left out."""
     out = []
     for key in sorted(set(a) | set(b), key=str):
         if key not in a or key not in b:
@@ -92,7 +94,7 @@ def compare_rows(a: dict[Key, dict], b: dict[Key, dict]) -> list[str]:
         fa = {k: v for k, v in _flatten(a[key]) if k.split(".")[-1].split("[")[0] not in TIMING_KEYS}
         fb = {k: v for k, v in _flatten(b[key]) if k.split(".")[-1].split("[")[0] not in TIMING_KEYS}
         for field in sorted(set(fa) | set(fb)):
-            if field in ("options.command", "command"):
+            if field in ("options.command", "command") or field.startswith(ignore):
                 continue
             va, vb = fa.get(field, "<missing>"), fb.get(field, "<missing>")
             if not _same(va, vb):
@@ -100,8 +102,10 @@ def compare_rows(a: dict[Key, dict], b: dict[Key, dict]) -> list[str]:
     return out
 
 
-def compare(a_root: Path, b_root: Path, rename: dict[str, str] | None = None) -> list[str]:
-    """Every difference between the result sets at ``a_root`` and ``b_root``."""
+def compare(a_root: Path, b_root: Path, rename: dict[str, str] | None = None,
+            ignore: tuple[str, ...] = ()) -> list[str]:
+    """Every difference between the result sets at ``a_root`` and ``b_root`` (fields starting
+    with a prefix in ``ignore`` left out)."""
     rename = rename or {}
     fa, fb = result_files(a_root), result_files(b_root)
     def renamed(name: str) -> str:
@@ -116,7 +120,8 @@ def compare(a_root: Path, b_root: Path, rename: dict[str, str] | None = None) ->
             out.append(f"{name}: only in A")
             continue
         matched.add(bname)
-        diffs = compare_rows(keyed_rows(_load(fa[name]), rename), keyed_rows(_load(fb[bname]), {}))
+        diffs = compare_rows(keyed_rows(_load(fa[name]), rename), keyed_rows(_load(fb[bname]), {}),
+                             ignore)
         out += [f"{name}: {d}" for d in diffs]
     out += [f"{name}: only in B" for name in sorted(set(fb) - matched)]
     return out
@@ -129,6 +134,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("b", type=Path, help="results after")
     ap.add_argument("--rename", nargs="*", default=[], metavar="OLD=NEW",
                     help="scenario names of A that B calls differently")
+    ap.add_argument("--ignore", nargs="*", default=[], metavar="PREFIX",
+                    help="leave out fields whose name starts with PREFIX (a metric whose "
+                         "definition changed on purpose)")
     args = ap.parse_args(argv)
     rename = {}
     for item in args.rename:
@@ -137,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--rename takes OLD=NEW, got {item!r}")
         rename[old] = new
     try:
-        diffs = compare(args.a, args.b, rename)
+        diffs = compare(args.a, args.b, rename, tuple(args.ignore))
     except FileNotFoundError as exc:
         ap.error(str(exc))
     files = result_files(args.a)
@@ -145,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(diffs))
         print(f"{len(diffs)} difference(s) in {len(files)} file(s)")
         return 1
-    print(f"identical: {len(files)} file(s) ({', '.join(files)}), timings excluded")
+    left_out = f", fields starting {' '.join(args.ignore)} left out" if args.ignore else ""
+    print(f"identical: {len(files)} file(s) ({', '.join(files)}), timings excluded{left_out}")
     return 0
 
 

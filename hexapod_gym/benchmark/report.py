@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_gym.benchmark.suites import DISSERTATION
+from hexapod_gym.scenarios.dissertation import MEASURED
 
 #: Summary columns: (row key, heading, format).
 SUMMARY = (
@@ -74,7 +74,7 @@ def summary_markdown(results: list[dict[str, Any]]) -> str:
             lines.append(f"| {scenario} | {policy} | {len(rows)} | {falls} | "
                          + " | ".join(cells) + " |")
     lines += ["", "What the dissertation measured (SPEC §4):", ""]
-    lines += [f"- **{name}**: {text}" for name, text in DISSERTATION.items()
+    lines += [f"- **{name}**: {text}" for name, text in MEASURED.items()
               if name in grouped(results)]
     steps = [(r["row"]["scenario"], r["row"]["policy"], s) for r in results
              for s in r["step_responses"]]

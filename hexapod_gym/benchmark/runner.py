@@ -22,7 +22,6 @@ import numpy as np
 from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
 from hexapod_gym.benchmark.suites import Variant
 
-CONTROL_PERIOD_S = 0.01
 
 
 @dataclass(frozen=True)
@@ -43,8 +42,7 @@ def run_job(job: Job) -> dict[str, Any]:
 
     kw = dict(job.variant.env_kwargs)
     kw["controller_mode"] = job.policy.controller_mode
-    steps = math.ceil(kw.get("episode_seconds", 20.0) / CONTROL_PERIOD_S - 1e-9)
-    env = gym.make("PhantomXPosture-v0", max_episode_steps=steps, **kw)
+    env = gym.make("PhantomXPosture-v0", **kw)
     try:
         policy = LoadedPolicy(job.policy, env.action_space.shape)
         obs, _ = env.reset(seed=job.variant.seed)
@@ -78,7 +76,7 @@ def run_job(job: Job) -> dict[str, Any]:
            "policy": job.policy.label, "seed": job.variant.seed,
            "terminated": bool(terminated), **{k: float(v) for k, v in metrics.items()},
            "wall_s": wall}
-    row["sim_s_per_wall_s"] = row["steps"] * CONTROL_PERIOD_S / wall if wall > 0 else math.inf
+    row["sim_s_per_wall_s"] = row["duration_s"] / wall if wall > 0 else math.inf
     # Forward and backward walks: the distance walked, whatever the direction.
     row["walked_m"] = abs(row.get("distance_x_m", 0.0))
     return {"row": row, "trace": {k: np.asarray(v) for k, v in trace.items()},

@@ -1,9 +1,10 @@
-"""Benchmark scenarios: the six experiments of SPEC §4 and seeded random block fields, as env
-configurations, grouped into a ``quick`` and a ``full`` suite.
+"""Benchmark suites: which experiments of the registry (:mod:`hexapod_gym.episode.experiments`)
+run, in their episodic form, and in which variants - a ``quick`` and a ``full`` suite.
 
-A :class:`Scenario` is one environment configuration (task, terrain, start, command, length);
-:func:`expand` turns a suite into concrete :class:`Variant` runs (start positions, directions,
-terrain seeds, repeats). Held-out random-field seeds come from
+A :class:`Scenario` names one experiment and lists its variants (episode length, the
+experiment's own options, start offsets, directions, terrain seeds); :func:`expand` turns a
+suite into concrete :class:`Variant` runs (repeats included). Everything else - parameter set,
+terrain, command, setpoint schedule - is the experiment's. Held-out random-field seeds come from
 ``hexapod_gym.envs.randomization.EVAL_TERRAIN_SEEDS`` so that trained policies are never
 scored on their training terrains.
 """
@@ -14,9 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hexapod_gym.envs.randomization import EVAL_TERRAIN_SEEDS
-
-#: Full walking speed (hexapod_ros MAX_METERS_PER_SEC, platform.md) [m/s].
-FULL_SPEED_M_S = 0.082
+from hexapod_gym.episode.experiments import FULL_SPEED_M_S, get_experiment
 #: Start of the block-field walks: the flat platform before (forward) or after (backward) the
 #: field [m] (the env's default start is -0.7 m).
 BLOCK_START_X_M = 0.7
@@ -24,22 +23,14 @@ BLOCK_START_X_M = 0.7
 #: still on the platform (|x| <= 1.2 m) at the gait's ~0.1 m/s.
 BACKWARD_WALK_S = 13.0
 
-#: What the dissertation measured (SPEC §4), for the report's side-by-side column.
-DISSERTATION = {
-    "height_step": "rise ~0.9 s, steady-state error <= 2 mm, roll/pitch disturbed < 0.6 deg",
-    "roll_step": "rise ~0.5 s, steady-state error < 0.3 deg, cross-axis < 0.5 deg",
-    "pitch_step": "rise ~0.5 s, steady-state error < 0.3 deg, cross-axis < 0.5 deg",
-    "rocks": "roll/pitch 9.5/1 deg uncompensated, 0.3/0.06 deg compensated, all feet in contact",
-    "balance_board": "body roll/pitch < 4 deg (board +-10.5/11.5 deg)",
-    "walk_flat": "max roll/pitch 1.8/1.4 deg uncompensated, 1.4/1.5 deg compensated",
-    "walk_table_e1": "max roll/pitch 8.4/8.9 deg uncompensated, 6.0/6.4 deg compensated",
-    "walk_random_blocks": "- (held-out seeded fields, Appendix E-2 method)",
-}
+#: The step tests' short holds in the benchmark (the experiment's default holds are 5 s after 2 s
+#: of standing): 11 steps of 1.75 s after 0.75 s fill 20 s.
+SHORT_STEP_HOLDS = {"hold_s": 1.75, "lead_s": 0.75}
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """One benchmark scenario: env keyword arguments and how to vary it."""
+    """One experiment of a suite and how to vary it (``name`` is the experiment's)."""
 
     name: str
     env_kwargs: dict[str, Any]
@@ -62,8 +53,12 @@ class Variant:
     seed: int = 0
 
 
-def _walk(terrain: str, seconds: float, **extra: Any) -> dict[str, Any]:
-    return {"task": "walk", "terrain": terrain, "episode_seconds": seconds, **extra}
+def _kw(name: str, seconds: float, **task_options: Any) -> dict[str, Any]:
+    get_experiment(name)  # a suite names registered experiments only
+    kw: dict[str, Any] = {"task": name, "episode_seconds": seconds}
+    if task_options:
+        kw["task_options"] = task_options
+    return kw
 
 
 def scenarios(quick: bool) -> dict[str, Scenario]:
@@ -75,22 +70,21 @@ def scenarios(quick: bool) -> dict[str, Scenario]:
     random_seeds = tuple(EVAL_TERRAIN_SEEDS[:1] if quick else EVAL_TERRAIN_SEEDS[:5])
     rock_seeds = (0,) if quick else (0, 1, 2)
     out = [
-        Scenario("height_step", {"task": "height_step", "episode_seconds": step_s},
+        Scenario("height_step", _kw("height_step", step_s, **SHORT_STEP_HOLDS),
                  description="h_d steps around 0.123 m (§6.2.1)"),
-        Scenario("roll_step", {"task": "roll_step", "episode_seconds": step_s},
+        Scenario("roll_step", _kw("roll_step", step_s, **SHORT_STEP_HOLDS),
                  description="roll setpoint steps (§6.2.1)"),
-        Scenario("pitch_step", {"task": "pitch_step", "episode_seconds": step_s},
+        Scenario("pitch_step", _kw("pitch_step", step_s, **SHORT_STEP_HOLDS),
                  description="pitch setpoint steps (§6.2.1)"),
-        Scenario("rocks", {"task": "rocks", "episode_seconds": 5.0 if quick else 10.0},
+        Scenario("rocks", _kw("rocks", 5.0 if quick else 10.0),
                  terrain_seeds=rock_seeds, description="standing on seeded rocks, span 7 cm (§6.2.2)"),
-        Scenario("balance_board", {"task": "balance_board",
-                                   "episode_seconds": 8.0 if quick else 20.0},
+        Scenario("balance_board", _kw("balance_board", 8.0 if quick else 20.0),
                  description="board tilted +-10.5/11.5 deg at <= 10.5 deg/s (§6.2.3)"),
-        Scenario("walk_flat", _walk("flat", 10.0 if quick else walk_s),
+        Scenario("walk_flat", _kw("walk_flat", 10.0 if quick else walk_s),
                  description="tripod gait at full speed on flat ground (§7.3.1)"),
-        Scenario("walk_table_e1", _walk("table_e1", walk_s), start_offsets_m=e1_offsets,
+        Scenario("walk_table_e1", _kw("walk_table_e1", walk_s), start_offsets_m=e1_offsets,
                  directions=e1_dirs, description="across the Table E.1 block field (§7.3.2)"),
-        Scenario("walk_random_blocks", _walk("random_blocks", walk_s),
+        Scenario("walk_random_blocks", _kw("walk_random_blocks", walk_s),
                  terrain_seeds=random_seeds,
                  description="across held-out random block fields (Appendix E-2 method)"),
     ]
@@ -98,6 +92,8 @@ def scenarios(quick: bool) -> dict[str, Scenario]:
 
 
 SUITES = ("quick", "full")
+#: The walks across a block field: from the platform before it, or back from beyond it.
+BLOCK_FIELD_WALKS = ("walk_table_e1", "walk_random_blocks")
 
 
 def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
@@ -128,7 +124,7 @@ def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
                         if terrain_seed is not None:
                             kw["terrain_seed"] = int(terrain_seed)
                             parts.append(f"terrain{terrain_seed}")
-                        if kw.get("task") == "walk" and kw.get("terrain") != "flat":
+                        if name in BLOCK_FIELD_WALKS:
                             x0 = -BLOCK_START_X_M if direction > 0 else BLOCK_START_X_M
                             kw["start_xy_m"] = (x0 + direction * dx, dy)
                             kw["command"] = (direction * FULL_SPEED_M_S, 0.0, 0.0)

@@ -4,7 +4,7 @@
     env = gym.make("PhantomXPosture-v0")                # walking across the Table E.1 field
 
 See :class:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv` for the keyword arguments,
-spaces, reward terms and info keys, :mod:`~hexapod_gym.envs.tasks` for the tasks and
+spaces, reward terms and info keys, :mod:`hexapod_gym.episode.experiments` for the tasks and
 :mod:`~hexapod_gym.envs.randomization` for domain randomisation.
 """
 
@@ -15,7 +15,11 @@ from hexapod_gym.envs.randomization import (
     TRAIN_TERRAIN_SEEDS,
     DomainRandomization,
 )
-from hexapod_gym.envs.tasks import TASKS, TERRAINS, escalating_schedule
+from hexapod_gym.episode.experiments import experiment_names
+from hexapod_gym.terrain.registry import TERRAINS
+
+#: The env's tasks: the experiments of the registry.
+TASKS = tuple(experiment_names())
 
 __all__ = [
     "EVAL_TERRAIN_SEEDS",
@@ -27,5 +31,4 @@ __all__ = [
     "PhantomXPostureEnv",
     "RewardWeights",
     "ZeroResidualPolicy",
-    "escalating_schedule",
 ]

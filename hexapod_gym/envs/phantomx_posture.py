@@ -1,14 +1,14 @@
 """``PhantomXPosture-v0``: the simulated PhantomX MK-II and the Tikam (2018) posture controller as
-a Gymnasium environment.
+a Gymnasium environment - a thin front-end on the episode core.
 
-The layout follows dm_control's separation: the *robot* is a :class:`SimBackend` behind the
-real robot's servo interface, the *arena* a terrain (:mod:`hexapod_gym.terrain`), the *task*
-(:mod:`hexapod_gym.envs.tasks`) the command, setpoint schedule, reward and termination. The
-class itself follows Gymnasium's ``ant_v5``: one env, configured through constructor keyword
-arguments (all reachable from ``gym.make``), every reward term in ``info``. The same env runs on
-the real robot's stack (``backend="emulated"`` / ``"real"``); the observation is built by
-:mod:`~hexapod_gym.envs.observation` and the reward's view of the robot comes from a state
-source (:mod:`~hexapod_gym.envs.state`): simulator truth or the robot's own estimates.
+The robot (a servo backend with the Figure 7.4 controller and its residual hook), the arena
+(the terrain) and the task (:class:`~hexapod_gym.episode.tasks.PostureTask`: setpoints,
+reward terms, termination, metrics) are the pieces of :mod:`hexapod_gym.episode`; the
+experiment comes from its registry (:mod:`hexapod_gym.episode.experiments`). This class
+follows Gymnasium's ``ant_v5``: one env, configured through constructor keyword arguments (all
+reachable from ``gym.make``), every reward term in ``info``; it validates its configuration,
+builds the spaces, and turns actions into the episode's control periods and its state into
+observations and ``info``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,80 +26,46 @@ import numpy as np
 import pybullet as p
 from gymnasium import spaces
 
-from hexapod_gym.backends.base import ImuReading, ServoBackend
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.gait import GaitCommand, TripodGait
 from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
-from hexapod_gym.envs import tasks as T
-from hexapod_gym.envs.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
-from hexapod_gym.envs.state import RobotEstimate, SimTruth
-from hexapod_gym.metrics import FALL_TILT_RAD, WITHIN_BAND_RAD, PostureTrace, step_response
+from hexapod_gym.episode.backends import BACKENDS, BackendSlot
+from hexapod_gym.episode.core import Episode
+from hexapod_gym.episode.experiments import get_experiment
+from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
+from hexapod_gym.episode.rewards import RewardFunction, RewardWeights
+from hexapod_gym.episode.schedules import StepSchedule
+from hexapod_gym.episode.tasks import PostureTask, validate_command, validate_schedule
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.terrain.balance_board import BalanceBoard
-from hexapod_gym.terrain.base import FlatTerrain, Terrain
+from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.blocks import BlockField
-from hexapod_gym.terrain.rocks import RockTerrain
+from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, TERRAINS, make_terrain
 
 __all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEnv",
            "RewardWeights"]
 
-#: What ``backend=`` accepts: the simulator, the real backend over the simulator-driven
-#: emulators (hardware in the loop), the real robot.
-BACKENDS = ("sim", "emulated", "real")
 #: How far past the block field's far edge {B} must get to have crossed it [m]: the rear feet
 #: stand 0.22 m behind {B} (geometry.initial_foot_positions_body).
 CROSSED_MARGIN_M = 0.25
 #: Start of the walking runs on a block field: on the flat platform before the field [m].
 BLOCK_FIELD_START_XY_M = (-0.7, 0.0)
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights and scales of the reward terms (see :class:`PhantomXPostureEnv`)."""
-
-    progress: float = 1.0
-    posture: float = 0.5
-    height: float = 0.25
-    action: float = 0.1
-    energy: float = 0.01
-    alive: float = 0.0
-    fall: float = 10.0
-    #: Width of the posture kernel [rad]: the +-2 deg band of SPEC §5.
-    posture_sigma_rad: float = float(WITHIN_BAND_RAD)
-    #: Width of the height kernel [m].
-    height_sigma_m: float = 0.01
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v}")
-        if self.posture_sigma_rad <= 0 or self.height_sigma_m <= 0:
-            raise ValueError("reward kernel widths must be > 0")
-
-    @classmethod
-    def coerce(cls, value: RewardWeights | Mapping[str, float] | None) -> RewardWeights:
-        if value is None:
-            return cls()
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            return cls(**dict(value))
-        raise TypeError(f"reward_weights must be a dict or RewardWeights, got {type(value).__name__}")
-
-
-REWARD_TERMS = ("progress", "posture", "height", "action", "energy", "alive", "fall")
+#: Experiment options that shape the episodic form (the others belong to the scenario form or
+#: have env keyword arguments of their own).
+EPISODE_OPTIONS = ("hold_s", "lead_s", "max_offset", "first_offset", "increment",
+                   "duration_s", "rest_s")
 
 
 class PhantomXPostureEnv(gym.Env):
     """The PhantomX MK-II on uneven terrain, with the dissertation's posture controller inside.
 
-    Defaults: the headline experiment of Tikam (2018) §7.3 - walking forward at full speed
-    (0.082 m/s) with the walking parameter set (Tables 7.1-7.4) from the flat platform at
-    x = -0.7 m across the Table E.1 block field; 20 s (2000 control periods of 10 ms);
-    truncated at the time limit or once {B} is 0.25 m past the field's far edge.
+    Defaults: the headline experiment of Tikam (2018) §7.3, ``task="walk_table_e1"`` - walking
+    forward at full speed (0.082 m/s) with the walking parameter set (Tables 7.1-7.4) from the
+    flat platform at x = -0.7 m across the Table E.1 block field; 20 s (2000 control periods of
+    10 ms); truncated at the time limit or once {B} is 0.25 m past the field's far edge. The env
+    owns its time limit (``episode_seconds``): ``gym.make`` adds no TimeLimit of its own.
 
     Control modes
     -------------
@@ -164,18 +130,13 @@ class PhantomXPostureEnv(gym.Env):
     controller's gait engine (residual) or an identical reference gait engine (servo); the
     full-cycle phase is (k/N + tripod) / 2 with tripod 0 while RR, RF, LM swing.
 
-    Reward (every weighted term is in ``info["reward_<term>"]``; the reward is their sum)
-    ----------------------------------------------------------------------------------------
-    progress  w * clip(v_cmd_dir / |v_cmd|, -2, 2): body velocity along the commanded direction
-              (rotated by the body yaw) over the commanded speed, 1 at full speed; 0 standing
-    posture   w * exp(-((phi - phi_d)^2 + (theta - theta_d)^2) / sigma^2), true roll/pitch,
-              sigma = 2 deg
-    height    w * exp(-((h - h_d) / 1 cm)^2), h the proprioceptive estimate
-    action    -w * mean(a^2)
-    energy    -w * servo mechanical power [W] (SimBackend.mechanical_energy_j per period)
-    alive     w while not fallen (0 by default: posture and height are positive already)
-    fall      -w on the step that falls
-    Weights: ``reward_weights`` (:class:`RewardWeights`: 1, 0.5, 0.25, 0.1, 0.01, 0, 10).
+    Reward: the sum of the terms of :mod:`hexapod_gym.episode.rewards` with a non-zero weight
+    (``reward_weights``, :class:`RewardWeights`: progress 1, posture 0.5, height 0.25, action
+    0.1, energy 0.01, alive 0, fall 10); each active term is in ``info["reward_<term>"]``.
+    progress = w clip(v_along / |v_cmd|, -2, 2); posture = w exp(-(e_phi^2 + e_theta^2) /
+    sigma^2), sigma 2 deg, true attitude; height = w exp(-(e_h / 1 cm)^2), proprioceptive h;
+    action = -w mean(a^2); energy = -w servo mechanical power [W]; alive = w while standing;
+    fall = -w on the step that falls.
 
     Termination: ``terminated`` on a fall - |roll| or |pitch| > 30 deg (true attitude) or the
     body touching the terrain; ``truncated`` at the episode length or, on a block field, once
@@ -225,8 +186,14 @@ class PhantomXPostureEnv(gym.Env):
 
     Keyword arguments
     -----------------
-    task: "walk", "height_step", "roll_step", "pitch_step", "rocks", "balance_board", "stand"
-        (:mod:`hexapod_gym.envs.tasks`).
+    task: an experiment of :mod:`hexapod_gym.episode.experiments` ("walk_table_e1",
+        "walk_flat", "walk_random_blocks", "height_step", "roll_step", "pitch_step",
+        "rocks", "rocks_height_step", "balance_board", "stand"); it gives the parameter set,
+        terrain, command, setpoint schedule and length. "walk" is the old name of
+        "walk_table_e1".
+    task_options: options of the experiment that shape its episode: ``hold_s``, ``lead_s``,
+        ``max_offset``, ``first_offset``, ``increment`` (step tests), ``duration_s`` (stand,
+        rocks), ``rest_s`` (balance board); e.g. ``{"hold_s": 1.75, "lead_s": 0.75}``.
     terrain: "flat", "table_e1", "random_blocks", "rocks", "balance_board", or a
         :class:`Terrain`; None = the task's.
     terrain_seed: seed of "random_blocks" / "rocks" (default 0) when no pool is drawn from.
@@ -235,10 +202,8 @@ class PhantomXPostureEnv(gym.Env):
         randomisation on and no pool, ``TRAIN_TERRAIN_SEEDS`` ([0, 10000)). ``reset(options=
         {"terrain_seed": s})`` picks one explicitly.
     command: (vx [m/s], vy [m/s], yaw rate [rad/s]); None = the task's.
-    episode_seconds: episode length [s]; None = the task's (at most 20 s = 2000 steps, the
-        registered ``max_episode_steps``). ``gym.make`` wraps the env in a TimeLimit of
-        ``max_episode_steps``, which the env cannot see: for longer episodes pass both, e.g.
-        ``gym.make(..., episode_seconds=26.14, max_episode_steps=2614)``.
+    episode_seconds: episode length [s]; None = the task's (walks 20 s, step tests their
+        schedule's duration, the balance board its profile's 26.1 s, stand and rocks 10 s).
     setpoint_schedule: [(t_s, h_m, roll_rad, pitch_rad), ...] from t on; None = the task's.
     control_mode: "residual" or "servo". controller_mode: "compensated" or "uncompensated".
     controller_params: a PostureParams or "standing"/"walking"; None = the task's set.
@@ -269,8 +234,9 @@ class PhantomXPostureEnv(gym.Env):
 
     def __init__(
         self,
-        task: str = "walk",
+        task: str = "walk_table_e1",
         *,
+        task_options: Mapping[str, Any] | None = None,
         terrain: str | Terrain | None = None,
         terrain_seed: int = 0,
         terrain_seeds: Sequence[int] | None = None,
@@ -298,8 +264,22 @@ class PhantomXPostureEnv(gym.Env):
         hil_mode: str = "lockstep",
     ) -> None:
         super().__init__()
-        spec = T.task_spec(task)
-        self.task = spec.name
+        try:
+            experiment = get_experiment(task)
+        except ValueError as exc:
+            raise ValueError(f"task={task!r}: {exc}") from None
+        self.task = experiment.name
+        self.experiment = experiment
+        if task_options is not None and not isinstance(task_options, Mapping):
+            raise TypeError(f"task_options must be a dict, got {type(task_options).__name__}")
+        bad = sorted(set(task_options or {}) - set(EPISODE_OPTIONS))
+        if bad:
+            raise ValueError(f"task_options {bad} do not shape the episode of {self.task!r}; "
+                             f"the env takes {list(EPISODE_OPTIONS)} (the rest belong to the "
+                             f"scenario form, python -m hexapod_gym.scenarios, or have env "
+                             f"keyword arguments)")
+        self.task_options = experiment.resolve(dict(task_options or {}))
+        spec = experiment.episodic
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         if backend == "sim" and backend_config is not None:
@@ -351,17 +331,18 @@ class PhantomXPostureEnv(gym.Env):
             raise TypeError(f"controller_params must be a PostureParams or 'standing'/'walking', "
                             f"got {controller_params!r}")
         self.controller_params = params
-        self.command = GaitCommand(*T.validate_command(
+        self.command = GaitCommand(*validate_command(
             spec.command if command is None else command))
         self._command_array = self.command.as_array()
-        self._command_tuple = (self.command.vx_m_s, self.command.vy_m_s, self.command.yaw_rate_rad_s)
-        self._command_speed = math.hypot(self.command.vx_m_s, self.command.vy_m_s)
         nominal = (params.setpoints.height_m, params.setpoints.roll_rad, params.setpoints.pitch_rad)
+        validate_schedule([(0.0, *nominal)])
         if setpoint_schedule is None:
-            setpoint_schedule = ([] if spec.step_variable is None
-                                 else T.escalating_schedule(spec.step_variable, nominal))
-        T.validate_schedule([(0.0, *nominal)])
-        self.setpoint_schedule = T.validate_schedule(setpoint_schedule)
+            step_schedule = experiment.step_schedule(self.task_options)
+            entries = [] if step_schedule is None else step_schedule.entries(nominal)
+        else:
+            entries = validate_schedule(setpoint_schedule)
+            step_schedule = None  # derived below, once the episode length is known
+        self.setpoint_schedule = validate_schedule(entries)
 
         # --- terrain and start pose
         if isinstance(terrain, Terrain):
@@ -369,11 +350,13 @@ class PhantomXPostureEnv(gym.Env):
             self._fixed_terrain: Terrain | None = terrain
         else:
             name = spec.terrain if terrain is None else terrain
-            if name not in T.TERRAINS:
-                raise ValueError(f"terrain must be one of {T.TERRAINS} or a Terrain, got {name!r}")
+            if name not in TERRAINS:
+                raise ValueError(f"terrain must be one of {TERRAINS} or a Terrain, got {name!r}")
             self.terrain_name = name
             self._fixed_terrain = None
-        self._random_terrain = self.terrain_name in ("random_blocks", "rocks")
+        self._random_terrain = self.terrain_name in SEEDED_TERRAINS
+        if isinstance(terrain_seed, bool) or not isinstance(terrain_seed, (int, np.integer)):
+            raise TypeError(f"terrain_seed must be an integer, got {terrain_seed!r}")
         self.terrain_seed = int(terrain_seed)
         if terrain_seeds is not None:
             terrain_seeds = [int(s) for s in terrain_seeds]
@@ -382,8 +365,7 @@ class PhantomXPostureEnv(gym.Env):
         elif self.domain_randomization is not None and self.domain_randomization.terrain_seed:
             terrain_seeds = TRAIN_TERRAIN_SEEDS  # type: ignore[assignment]
         self.terrain_seeds = terrain_seeds if self._random_terrain else None
-        block_field = self.terrain_name in ("table_e1", "random_blocks") or isinstance(
-            terrain, BlockField)
+        block_field = self.terrain_name in BLOCK_FIELDS or isinstance(terrain, BlockField)
         if start_xy_m is None:
             start_xy_m = BLOCK_FIELD_START_XY_M if block_field else (0.0, 0.0)
         start = tuple(float(v) for v in start_xy_m)
@@ -407,11 +389,15 @@ class PhantomXPostureEnv(gym.Env):
         self.sim_config = self.base_sim_config
         self.control_period_s = self.base_sim_config.control_period_s
         self.dt = self.control_period_s
-        seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
+        seconds = (experiment.episode_seconds(self.task_options) if episode_seconds is None
+                   else float(episode_seconds))
         if not (math.isfinite(seconds) and seconds > 0):
             raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds}")
         self.episode_steps = max(1, round(seconds / self.control_period_s))
         self.episode_seconds = self.episode_steps * self.control_period_s
+        if setpoint_schedule is not None and entries and entries[-1][0] < self.episode_seconds:
+            step_schedule = StepSchedule.from_entries(entries, nominal, self.episode_seconds)
+        self._step_schedule = step_schedule
         self._finish_arg = finish_x_m
         if not (finish_x_m is None or finish_x_m == "auto" or (
                 isinstance(finish_x_m, (int, float)) and math.isfinite(finish_x_m))):
@@ -440,38 +426,39 @@ class PhantomXPostureEnv(gym.Env):
         self.observation_slices: dict[str, slice] = self._obs.slices
         self.observation_space = self._obs.space()
 
-        # --- state (the backend is created at the first reset)
-        self.backend: ServoBackend | None = None
-        self._rig = None  # the HIL rig of backend="emulated"
-        self._state: SimTruth | RobotEstimate | None = None
+        # --- the episode's pieces (the backend is opened at the first reset)
+        self._slot = BackendSlot(backend, self.real_config, hil_mode)
+        self.backend = None
         self.terrain: Terrain | None = None
         self.controller: PostureController | None = (
             PostureController(params, controller_mode, self.control_period_s)
             if control_mode == "residual" else None)
-        self._ref_gait: TripodGait | None = (
-            TripodGait(params.gait, params.distribution.stance_threshold_m)
-            if control_mode == "servo" else None)
+        ref_gait = (TripodGait(params.gait, params.distribution.stance_threshold_m)
+                    if control_mode == "servo" else None)
+        self._task = PostureTask(params, self.command, self.setpoint_schedule, step_schedule,
+                                 self._obs, RewardFunction(self.reward_weights),
+                                 self.episode_steps, ref_gait)
+        self._episode: Episode | None = None
         self._closed = False
         self.episode_index = -1
         self.elapsed_steps = 0
         self._needs_reset = True
         self._last_obs: np.ndarray | None = None
-        self._sensors: tuple[np.ndarray, ImuReading, np.ndarray] | None = None
         self._current_terrain_seed: int | None = None
 
     # ------------------------------------------------------------------ public helpers
     @property
     def current_setpoints(self) -> tuple[float, float, float]:
         """(h_d [m], phi_d [rad], theta_d [rad]) for the next control period."""
-        return self._setpoints
+        return self._task.setpoints
 
     @property
     def last_sensor_reading(self) -> tuple[np.ndarray, ImuReading, np.ndarray]:
         """Full-precision (present ticks, IMU reading, foot forces) behind the last observation."""
-        if self._sensors is None:
+        if self._episode is None or self._episode.sensors is None:
             raise RuntimeError("call reset() first")
-        ticks, imu, forces = self._sensors
-        return ticks.copy(), imu, forces.copy()
+        s = self._episode.sensors
+        return s.present_ticks.copy(), s.imu, s.foot_forces_n.copy()
 
     @property
     def last_diagnostics(self) -> ControllerDiagnostics | None:
@@ -505,22 +492,14 @@ class PhantomXPostureEnv(gym.Env):
 
     # ------------------------------------------------------------------ terrain
     def _make_terrain(self, seed: int) -> Terrain:
-        name = self.terrain_name
         if self._fixed_terrain is not None:
             return self._fixed_terrain
-        if name == "flat":
-            return FlatTerrain()
-        if name == "table_e1":
-            return BlockField.table_e1()
-        if name == "random_blocks":
-            return BlockField.random(seed)
-        if name == "rocks":
-            return RockTerrain.random(
-                seed, robot_xy_m=self.start_xy_m, robot_yaw_rad=self.start_yaw_rad,
-                body_height_gait_m=self.controller_params.gait.body_height_m)
-        if name == "balance_board":
-            return BalanceBoard()
-        raise AssertionError(name)
+        rest = self.task_options.get("rest_s")
+        return make_terrain(
+            self.terrain_name, seed, robot_xy_m=self.start_xy_m,
+            robot_yaw_rad=self.start_yaw_rad,
+            body_height_gait_m=self.controller_params.gait.body_height_m,
+            board_rest_s=None if rest is None or rest == 1.0 else rest)
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -558,29 +537,17 @@ class PhantomXPostureEnv(gym.Env):
             self.terrain = self._make_terrain(terrain_seed if terrain_seed is not None else 0)
             self._current_terrain_seed = terrain_seed
         self.sim_config = cfg
-        self._open_backend(cfg, backend_seed)
-        if self.controller is not None:
-            self.controller.reset()
-        if self._ref_gait is not None:
-            self._ref_gait.reset()
+        self.backend, state = self._slot.open(cfg, self.terrain, backend_seed, self.start_xy_m)
+        task = self._task
+        task.state = state
+        # Crossing is judged on the true position: sim only (the estimate has no x, y).
+        task.finish_x_m = self._resolve_finish_x() if state.ground_truth else None
+        task.action = np.zeros(self.action_space.shape)
+        self._episode = Episode(self.backend, self.controller, task, self.command)
         self.episode_index += 1
         self.elapsed_steps = 0
         self._needs_reset = False
-        # Crossing is judged on the true position: sim only (the estimate has no x, y).
-        self._finish_x = self._resolve_finish_x() if self._state.ground_truth else None
-        # Task state for tick 0.
-        nominal = self.controller_params.setpoints
-        self._setpoints = (nominal.height_m, nominal.roll_rad, nominal.pitch_rad)
-        self._schedule_index = 0
-        self._advance_schedule()
-        self._obs.reset()
-        self._read_sensors()
-        self._read_truth()
-        self._prev_xy = (self._pos[0], self._pos[1])
-        self._last_energy = self._state.energy_j()
-        self._trace = PostureTrace()
-        self._acc = _RunningMetrics()
-        self._record()
+        self._episode.begin()
         self._wall_start = time.perf_counter()
         obs = self._observe(None)
         info = {
@@ -591,47 +558,11 @@ class PhantomXPostureEnv(gym.Env):
             "domain_randomization": drawn,
             "time_s": 0.0,
             "backend": self.backend_name,
-            "ground_truth": self._state.ground_truth,
+            "ground_truth": state.ground_truth,
         }
         if self.render_mode == "human":
             self._follow_camera()
         return obs, info
-
-    def _open_backend(self, cfg: SimConfig, seed: int) -> None:
-        """Create (first reset) or reset the backend, and the episode's state source."""
-        if self.backend_name == "sim":
-            if self.backend is None:
-                self.backend = SimBackend(cfg, terrain=self.terrain, seed=seed)
-            else:
-                self.backend.reconfigure(cfg, self.terrain)
-                self.backend.reset(seed)
-            self._state = SimTruth(self.backend)
-            return
-        if self.backend_name == "emulated":
-            # A fresh rig per episode: the emulated robot restarts from the simulator's
-            # initial pose with this episode's seed (a RealBackend cannot be put back).
-            from hexapod_gym.real.hil import HilRig
-
-            self._close_backend()
-            self._rig = HilRig(self.real_config, sim_config=cfg, terrain=self.terrain,
-                               seed=seed, mode=self.hil_mode)
-            try:
-                self.backend = self._rig.make_backend()
-            except BaseException:
-                self._close_backend()
-                raise
-        elif self.backend is None:
-            from hexapod_gym.real.backend import make_real_backend
-
-            try:
-                self.backend = make_real_backend(self.real_config)
-            except Exception as exc:
-                exc.add_note(f"PhantomXPosture-v0 backend='real': the robot of "
-                             f"{self.real_config.source} could not be opened")
-                raise
-        else:
-            self.backend.reset(seed)  # the real robot stays where it is: clock, counters
-        self._state = RobotEstimate(self.start_xy_m)
 
     def _resolve_finish_x(self) -> float | None:
         if self._finish_arg == "auto":
@@ -640,104 +571,38 @@ class PhantomXPostureEnv(gym.Env):
             return None
         return None if self._finish_arg is None else float(self._finish_arg)
 
-    def _advance_schedule(self) -> None:
-        """Apply the setpoints due at the next control period (tick ``elapsed_steps``)."""
-        sched = self.setpoint_schedule
-        t = self.elapsed_steps * self.control_period_s
-        changed = False
-        while self._schedule_index < len(sched) and t >= sched[self._schedule_index][0] - 1e-9:
-            _, h, r, pt = sched[self._schedule_index]
-            self._setpoints = (h, r, pt)
-            self._schedule_index += 1
-            changed = True
-        if changed and self.controller is not None:
-            self.controller.set_setpoints(*self._setpoints)
-
     # ------------------------------------------------------------------ step
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (the episode has ended or not begun)")
         a = self._check_action(action)
-        b = self.backend
-        assert b is not None and self._sensors is not None
-        diag = None
+        ep, task = self._episode, self._task
+        assert ep is not None
+        task.action = a
         if self.controller is not None:
-            ticks, imu, forces = self._sensors
-            dz = self.residual_limit_m * a if a.any() else None
-            goal = self.controller.step(ticks, imu, forces, self.command, delta_z_residual_m=dz)
-            diag = self.controller.diagnostics
-            gait_phase, gait_active, gait_swing = diag.gait_phase, diag.gait_active, diag.gait_swing
+            ep.step(delta_z_residual_m=self.residual_limit_m * a if a.any() else None)
         else:
-            goal = self.action_to_ticks(a)
-            out = self._ref_gait.step(self.control_period_s, self.command)
-            gait_phase, gait_active, gait_swing = out.phase, out.active, out.swing
-        b.write_goal_ticks(goal)
-        b.step()
-        self.elapsed_steps += 1
-        self._update_gait(gait_phase, gait_active, gait_swing)
-        self._read_sensors()
-        self._read_truth()
-        self._advance_schedule()
-
-        # --- reward terms, termination
-        w = self.reward_weights
-        roll, pitch = self._true_rp
-        sp_h, sp_r, sp_p = self._sp_prev
-        e_r, e_p = roll - sp_r, pitch - sp_p
-        e_h = self._height - sp_h
-        fell = (abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD
-                or bool(self._body_contacts))
-        x, y = self._pos[0], self._pos[1]
-        dx, dy = x - self._prev_xy[0], y - self._prev_xy[1]
-        self._prev_xy = (x, y)
-        speed = self._command_speed
-        if speed > 0.0:
-            cy, sy = math.cos(self._yaw), math.sin(self._yaw)
-            vx, vy = self._command_tuple[0] / speed, self._command_tuple[1] / speed
-            v_along = (dx * (cy * vx - sy * vy) + dy * (sy * vx + cy * vy)) / self.dt
-            r_progress = w.progress * min(2.0, max(-2.0, v_along / speed))
-        else:
-            v_along = (dx * math.cos(self._yaw) + dy * math.sin(self._yaw)) / self.dt
-            r_progress = 0.0
-        energy = self._state.energy_j()
-        d_energy = energy - self._last_energy if energy is not None else None
-        self._last_energy = energy
-        sig = w.posture_sigma_rad
-        r_posture = w.posture * math.exp(-(e_r * e_r + e_p * e_p) / (sig * sig))
-        r_height = w.height * math.exp(-(e_h / w.height_sigma_m) ** 2)
-        r_action = -w.action * float(np.dot(a, a)) / a.size
-        r_energy = -w.energy * d_energy / self.dt if energy is not None else 0.0
-        r_alive = 0.0 if fell else w.alive
-        r_fall = -w.fall if fell else 0.0
-        reward = r_progress + r_posture + r_height + r_action + r_energy + r_alive + r_fall
-
-        crossed = self._finish_x is not None and self._pos[0] >= self._finish_x
-        terminated = bool(fell)
-        truncated = bool(not terminated and (self.elapsed_steps >= self.episode_steps or crossed))
-        self._record()
-        obs = self._observe(diag)
+            ep.step(goal_ticks=self.action_to_ticks(a))
+        self.elapsed_steps = ep.tick
+        terminated = bool(task.should_terminate_episode(ep))
+        truncated = bool(task.should_truncate_episode(ep))
+        obs = self._observe(ep.diagnostics)
         info = {
-            "reward_progress": r_progress,
-            "reward_posture": r_posture,
-            "reward_height": r_height,
-            "reward_action": r_action,
-            "reward_energy": r_energy,
-            "reward_alive": r_alive,
-            "reward_fall": r_fall,
-            "time_s": self.elapsed_steps * self.dt,
-            "roll_rad": roll,
-            "pitch_rad": pitch,
-            "height_m": self._height,
-            "setpoints": self._sp_prev,
-            "base_position_m": self._pos.copy(),
-            "velocity_along_command_m_s": v_along,
-            "feet_in_contact": self._feet_in_contact,
-            "body_contacts": self._body_contacts,
-            "energy_j": d_energy,
-            "fell": bool(fell),
-            "crossed": bool(crossed),
-            "ground_truth": self._state.ground_truth,
-            "metrics": self._acc.metrics(),
+            **task.reward_info,
+            "time_s": ep.tick * self.dt,
+            "roll_rad": task.roll_pitch_rad[0],
+            "pitch_rad": task.roll_pitch_rad[1],
+            "height_m": task.height_m,
+            "setpoints": task.setpoints_in_force,
+            "base_position_m": task.position_m.copy(),
+            "velocity_along_command_m_s": task.velocity_along_command_m_s,
+            "feet_in_contact": task.feet_in_contact,
+            "body_contacts": task.body_contacts,
+            "energy_j": task.energy_j,
+            "fell": task.fell,
+            "crossed": task.crossed,
+            "ground_truth": task.state.ground_truth,
+            "metrics": task.running.metrics(),
         }
         if terminated or truncated:
             self._needs_reset = True
@@ -745,7 +610,7 @@ class PhantomXPostureEnv(gym.Env):
         if self.render_mode == "human":
             self._follow_camera()
             self._pace()
-        return obs, float(reward), terminated, truncated, info
+        return obs, float(task.reward), terminated, truncated, info
 
     def _check_action(self, action) -> np.ndarray:
         shape = self.action_space.shape
@@ -763,102 +628,26 @@ class PhantomXPostureEnv(gym.Env):
             a = np.clip(a, -1.0, 1.0)
         return a
 
-    # ------------------------------------------------------------------ sensing
-    def _read_sensors(self) -> None:
-        b = self.backend
-        ticks = b.read_present_ticks()
-        imu = b.read_imu()
-        forces = b.read_foot_forces_n()
-        self._sensors = (ticks, imu, forces)
-        self._height, self._feet_in_contact = self._obs.read_sensors(ticks, imu, forces)
-
-    def _read_truth(self) -> None:
-        """The state source's attitude, position and contacts for the reward, termination and
-        metrics (not observed): simulator truth on "sim", the robot's estimates otherwise."""
-        (self._pos, roll, pitch, self._yaw,
-         self._body_contacts) = self._state.read(self._sensors[1], self._height)
-        self._true_rp = (roll, pitch)
-        # Setpoints that were in force for the period just simulated.
-        self._sp_prev = self._setpoints
-
-    def _update_gait(self, phase: float, active: bool, swing: np.ndarray) -> None:
-        self._obs.update_gait(phase, active, swing)
+    # ------------------------------------------------------------------ observation, metrics
+    @property
+    def _pos(self) -> np.ndarray:
+        return self._task.position_m
 
     def _observe(self, diag: ControllerDiagnostics | None) -> np.ndarray:
         priv = None
+        task = self._task
         if self.privileged_observations:
-            lin, ang = self._state.base_velocity()
-            priv = (self._pos, lin, ang, self._true_rp)
-        obs = self._obs.observe(self._command_array, self._setpoints, diag, priv)
+            lin, ang = task.state.base_velocity()
+            priv = (task.position_m, lin, ang, task.roll_pitch_rad)
+        obs = self._obs.observe(self._command_array, task.setpoints, diag, priv)
         self._last_obs = obs
         return obs
 
-    # ------------------------------------------------------------------ metrics
-    def _record(self) -> None:
-        roll, pitch = self._true_rp
-        sp = self._sp_prev
-        t = self.elapsed_steps * self.dt
-        x, y = float(self._pos[0]), float(self._pos[1])
-        on_ground = bool(self._body_contacts)
-        self._trace.append(t, roll, pitch, self._height, sp, self._feet_in_contact, (x, y),
-                           on_ground)
-        self._acc.add(t, roll - sp[1], pitch - sp[2], self._height - sp[0],
-                      self._feet_in_contact, x, y,
-                      abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD or on_ground)
-
     def _episode_metrics(self) -> dict[str, Any]:
         wall = time.perf_counter() - self._wall_start
-        out: dict[str, Any] = dict(self._trace.summary())
-        out["steps"] = self.elapsed_steps
-        out["crossed"] = bool(self._finish_x is not None and self._pos[0] >= self._finish_x)
-        out.update(self._step_metrics())
+        out = self._task.episode_metrics(self._episode)
         out["sim_s_per_wall_s"] = self.elapsed_steps * self.dt / wall if wall > 0 else math.inf
         return out
-
-    def _step_metrics(self) -> dict[str, Any]:
-        """Rise time and steady-state error of each completed step of the schedule (§6.3.1)."""
-        sched = self.setpoint_schedule
-        spec = T.task_spec(self.task)
-        if not sched or spec.step_variable is None:
-            return {}
-        var = spec.step_variable
-        a = self._trace.arrays()
-        t = a["t_s"]
-        key, scale, unit = {
-            "height": ("height_m", 1e3, "mm"),
-            "roll": ("roll_rad", 180 / math.pi, "deg"),
-            "pitch": ("pitch_rad", 180 / math.pi, "deg"),
-        }[var]
-        y = a[key]
-        idx = {"height": 1, "roll": 2, "pitch": 3}[var]
-        nominal = self.controller_params.setpoints
-        before = {"height": nominal.height_m, "roll": nominal.roll_rad,
-                  "pitch": nominal.pitch_rad}[var]
-        responses = []
-        for i, entry in enumerate(sched):
-            t_step = entry[0]
-            t_end = sched[i + 1][0] if i + 1 < len(sched) else self.episode_seconds
-            target = entry[idx]
-            if target != before and t_step < t_end and t[-1] >= t_end - 1e-9:
-                # The trace stores the setpoint of each sample's period: samples from t_step on.
-                window = min(0.5, 0.5 * (t_end - t_step))
-                r = step_response(t, y, t_step + 1e-9, t_end + 1e-9, before, target, window)
-                responses.append({"t_s": t_step, "step": (target - before) * scale,
-                                  "rise_time_s": r.rise_time_s, "overshoot": r.overshoot,
-                                  "steady_state_error": r.steady_state_error * scale})
-            before = target
-        if not responses:
-            return {}
-        # A rise time of 0 means the signal already sat past 90 % (no transient to time).
-        rises = [r["rise_time_s"] for r in responses
-                 if math.isfinite(r["rise_time_s"]) and r["rise_time_s"] > 0]
-        return {
-            "step_responses": responses,
-            f"step_steady_state_error_max_abs_{unit}": max(
-                abs(r["steady_state_error"]) for r in responses),
-            "step_rise_time_mean_s": float(np.mean(rises)) if rises else math.nan,
-            "step_overshoot_max": max(r["overshoot"] for r in responses),
-        }
 
     # ------------------------------------------------------------------ rendering
     def render(self):
@@ -907,76 +696,9 @@ class PhantomXPostureEnv(gym.Env):
         if self._closed:
             return
         self._closed = True
-        self._close_backend()
-
-    def _close_backend(self) -> None:
-        # The real backend's close switches the torque off.
-        if self.backend is not None:
-            self.backend.close()
+        self._slot.close()
         self.backend = None
-        if self._rig is not None:
-            self._rig.close()
-        self._rig = None
 
     def __repr__(self) -> str:
         return (f"PhantomXPostureEnv(task={self.task!r}, terrain={self.terrain_name!r}, "
                 f"control_mode={self.control_mode!r}, controller_mode={self.controller_mode!r})")
-
-
-class _RunningMetrics:
-    """SPEC §5 metrics accumulated sample by sample (the same numbers as PostureTrace.summary)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.sum_r2 = self.sum_p2 = 0.0
-        self.max_r = self.max_p = 0.0
-        self.n_within = 0
-        self.n_h = 0
-        self.sum_h2 = 0.0
-        self.max_h = 0.0
-        self.min_feet = math.inf
-        self.sum_feet = 0
-        self.fell = False
-        self.x0 = self.y0 = self.t0 = 0.0
-        self.x = self.y = self.t = 0.0
-        self.path = 0.0
-
-    def add(self, t, e_roll, e_pitch, e_height, feet, x, y, fell) -> None:
-        if self.n == 0:
-            self.x0, self.y0, self.t0 = x, y, t
-        else:
-            self.path += math.hypot(x - self.x, y - self.y)
-        self.n += 1
-        ar, ap = abs(e_roll), abs(e_pitch)
-        self.sum_r2 += e_roll * e_roll
-        self.sum_p2 += e_pitch * e_pitch
-        self.max_r = max(self.max_r, ar)
-        self.max_p = max(self.max_p, ap)
-        self.n_within += ar <= WITHIN_BAND_RAD and ap <= WITHIN_BAND_RAD
-        if math.isfinite(e_height):
-            self.n_h += 1
-            self.sum_h2 += e_height * e_height
-            self.max_h = max(self.max_h, abs(e_height))
-        self.min_feet = min(self.min_feet, feet)
-        self.sum_feet += feet
-        self.fell = self.fell or bool(fell)
-        self.x, self.y, self.t = x, y, t
-
-    def metrics(self) -> dict[str, float]:
-        n, deg = self.n, 180.0 / math.pi
-        return {
-            "max_abs_roll_deg": self.max_r * deg,
-            "max_abs_pitch_deg": self.max_p * deg,
-            "rms_roll_deg": math.sqrt(self.sum_r2 / n) * deg,
-            "rms_pitch_deg": math.sqrt(self.sum_p2 / n) * deg,
-            "fraction_within_2deg": self.n_within / n,
-            "rms_height_error_mm": 1e3 * math.sqrt(self.sum_h2 / self.n_h) if self.n_h
-            else math.nan,
-            "max_abs_height_error_mm": 1e3 * self.max_h if self.n_h else math.nan,
-            "min_feet_in_contact": float(self.min_feet),
-            "mean_feet_in_contact": self.sum_feet / n,
-            "fell": float(self.fell),
-            "distance_x_m": self.x - self.x0,
-            "path_length_m": self.path,
-            "duration_s": self.t - self.t0,
-        }

@@ -1,13 +1,25 @@
-"""The scenarios of SPEC §4 (the dissertation's experiments): options, variants and run plans.
+"""The one registry of experiments: the dissertation's (SPEC §4) and a plain stand, each under
+one name used everywhere - the env's ``task=``, the scenario CLI, the benchmark suites and the
+reports (legged_gym's task registry).
 
-Each :class:`ScenarioSpec` declares its options and turns resolved options and a seed into a
-:class:`RunPlan` - terrain, simulator configuration, controller parameter set, setpoint schedule,
-walking driver and duration - without simulating anything, so that every error in a name or an
-option is raised before the first physics step.
+Each :class:`Experiment` declares its options (hold lengths, offsets, durations, rock and field
+seeds, walking protocol, servo loop and plant knobs, :mod:`~hexapod_gym.episode.options`) and
+has two forms:
+
+* the *scenario* (``build``): resolved options and a seed -> :class:`RunPlan` (terrain,
+  simulator configuration, parameter set, setpoint schedule, walking operator, duration),
+  the dissertation's protocol as :mod:`hexapod_gym.scenarios` runs it;
+* the *episode* (:class:`Episodic`): the same experiment as an RL episode of
+  ``PhantomXPosture-v0`` - parameter set, terrain, constant command, length - with the
+  setpoint schedule of the same options (:meth:`Experiment.step_schedule`).
+
+Nothing is simulated here, so every error in a name or an option is raised before the first
+physics step.
 
 =====================  ========  ===========================================================
 name                   section   what
 =====================  ========  ===========================================================
+stand                  §6.2      flat; standing at the nominal setpoints (not in the report)
 height_step            §6.2.1    flat; h_d 12.8, 11.8, 13.8, ..., 16.8, 7.8, 12.3 cm
 roll_step              §6.2.1    flat; phi_d +-0.03 ... +-0.15 rad, alternating
 pitch_step             §6.2.1    flat; theta_d likewise
@@ -15,17 +27,18 @@ rocks                  §6.2.2    standing on six supports spanning ~7 cm (seede
 rocks_height_step      §6.2.2    height steps on the rocks, step size limited to 3 cm
 balance_board          §6.2.3    board tilted +-10.5 deg roll, +-11.5 deg pitch, circles
 walk_flat              §7.4.1    tripod at full speed forward, stop, backward, stop
-walk_blocks            §7.4.2    Table E.1 field: platform -> across -> stop -> back
+walk_table_e1          §7.4.2    Table E.1 field: platform -> across -> stop -> back
 walk_random_blocks     App. E-2  the same on seeded random fields
 =====================  ========  ===========================================================
 
-Variants: the report and the command line run every variant of a scenario (the dissertation
-repeated each walk from different start positions, §7.3.2); :func:`run_scenario` runs the one
-its options describe.
+Variants: the report and the command line run every variant of an experiment (the
+dissertation repeated each walk from different start positions, §7.3.2); a single run runs the
+one its options describe. Adding an experiment: one :class:`Experiment` in ``_make_specs``.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -37,7 +50,7 @@ from hexapod_gym.control.params import params_for
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.episode import schedules
-from hexapod_gym.episode.walking_operator import Stand, Walk, WalkDriver, walk_timeout_s
+from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator, walk_timeout_s
 from hexapod_gym.episode.options import (
     Option,
     non_negative,
@@ -55,6 +68,11 @@ Kind = Literal["step", "stand", "walk"]
 
 #: hexapod_ros MAX_METERS_PER_SEC (phantomX.yaml), "full speed" of §7.3.2 [m/s].
 FULL_SPEED_M_S = params_for("walking").gait.full_speed_m_s
+#: Length of the walking experiments' episodic form [s] (2000 control periods: Table E.1 is
+#: crossed in ~15 s at full speed from the env's start, x = -0.7 m).
+EPISODE_WALK_S = 20.0
+#: Old names of experiments, still accepted (with a DeprecationWarning) by :func:`get_experiment`.
+ALIASES = {"walk": "walk_table_e1", "walk_blocks": "walk_table_e1"}
 #: Distance from the block field's edge to {B} at the start/stop [m]: the front feet reach
 #: 0.220 m ahead of {B} (Appendix C walking stance) plus a swing amplitude (~0.043 m at full
 #: speed) and a few cm, so that the standing robot has no foot on the field.
@@ -98,7 +116,7 @@ class RunPlan:
     sim_config: SimConfig
     duration_s: float
     schedule: schedules.StepSchedule | None = None
-    driver: WalkDriver | None = None
+    driver: WalkingOperator | None = None
     board: BalanceBoard | None = None
     steady_window_s: float | None = None
     settle_window_s: float = 1.0
@@ -106,11 +124,30 @@ class RunPlan:
 
 
 @dataclass(frozen=True)
-class ScenarioSpec:
-    """A scenario: name, what it reproduces, its options, variants and plan builder.
+class Episodic:
+    """The experiment as an RL episode (``PhantomXPosture-v0``): a constant command from a fixed
+    start, the setpoint schedule of the experiment's options, a fixed length.
+
+    params: "standing" or "walking" parameter set. terrain: the env's terrain name.
+    command: (vx [m/s], vy [m/s], yaw rate [rad/s]).
+    seconds: episode length [s]; None = the experiment's own length (the step schedule's or
+        the board profile's duration, the ``duration_s`` option).
+    """
+
+    params: str
+    terrain: str
+    command: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    seconds: float | None = None
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of the dissertation (or beyond it): name, source, options, variants, and
+    its two forms - the scenario run plan (``build``) and the RL episode (``episodic``).
 
     build(opts, seed) -> RunPlan; variants(seed) -> list of option overrides (one per run the
-    report makes); label(opts, seed) -> variant label ("" for a single-run scenario).
+    report makes); label(opts, seed) -> variant label ("" for a single-run experiment).
+    reproduces: the experiment is one of the dissertation's (the reproduction report runs it).
     """
 
     name: str
@@ -119,12 +156,32 @@ class ScenarioSpec:
     kind: Kind
     options: dict[str, Option]
     build: Callable[[dict[str, Any], int], RunPlan]
+    episodic: Episodic
     variants: Callable[[int], list[dict[str, Any]]] = field(default=lambda seed: [{}])
     label: Callable[[dict[str, Any], int], str] = field(default=lambda opts, seed: "")
+    reproduces: bool = True
 
     def resolve(self, options: dict[str, Any]) -> dict[str, Any]:
         """Options merged over the defaults and checked (ValueError)."""
         return resolve_options(self.name, self.options, options)
+
+    def step_schedule(self, opts: dict[str, Any]) -> schedules.StepSchedule | None:
+        """The setpoint schedule of resolved options ``opts`` (step tests; None otherwise)."""
+        if self.kind != "step":
+            return None
+        return _schedule(self.name.split("_")[0] if self.name != "rocks_height_step"
+                         else "height", opts)
+
+    def episode_seconds(self, opts: dict[str, Any]) -> float:
+        """Length of the episodic form [s] under resolved options ``opts``."""
+        if self.episodic.seconds is not None:
+            return self.episodic.seconds
+        sched = self.step_schedule(opts)
+        if sched is not None:
+            return sched.duration_s
+        if "rest_s" in opts:  # the balance board's profile
+            return board_duration_s(opts["rest_s"])
+        return float(opts["duration_s"])
 
 
 # ------------------------------------------------------------------ options
@@ -246,17 +303,20 @@ def _cap(opts: dict[str, Any], duration: float) -> float:
     return duration if cap is None else min(duration, cap)
 
 
-def _build_step(axis: str, opts: dict[str, Any], seed: int, rocks: bool = False) -> RunPlan:
+def _schedule(axis: str, opts: dict[str, Any]) -> schedules.StepSchedule:
     if axis == "height":
-        schedule = schedules.height_step_schedule(
+        return schedules.height_step_schedule(
             opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],
             opts["increment"],
         )
-    else:
-        schedule = schedules.angle_step_schedule(
-            axis, opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],  # type: ignore[arg-type]
-            opts["increment"],
-        )
+    return schedules.angle_step_schedule(
+        axis, opts["hold_s"], opts["lead_s"], opts["max_offset"], opts["first_offset"],  # type: ignore[arg-type]
+        opts["increment"],
+    )
+
+
+def _build_step(axis: str, opts: dict[str, Any], seed: int, rocks: bool = False) -> RunPlan:
+    schedule = _schedule(axis, opts)
     terrain: Terrain = FlatTerrain()
     if rocks:
         terrain = _rocks(opts, seed)
@@ -272,6 +332,11 @@ def _rocks(opts: dict[str, Any], seed: int) -> RockTerrain:
 def _build_rocks(opts: dict[str, Any], seed: int) -> RunPlan:
     return RunPlan("standing", _rocks(opts, seed), _sim(opts),
                    _cap(opts, opts["duration_s"]), steady_window_s=opts["steady_window_s"])
+
+
+def _build_stand(opts: dict[str, Any], seed: int) -> RunPlan:
+    return RunPlan("standing", FlatTerrain(), _sim(opts), _cap(opts, opts["duration_s"]),
+                   steady_window_s=opts["steady_window_s"])
 
 
 def _build_board(opts: dict[str, Any], seed: int) -> RunPlan:
@@ -295,7 +360,7 @@ def _segments(opts: dict[str, Any], forward: Walk, back: Walk) -> list:
 
 def _build_walk_flat(opts: dict[str, Any], seed: int) -> RunPlan:
     segs = _segments(opts, Walk(1, seconds=opts["walk_s"]), Walk(-1, seconds=opts["walk_s"]))
-    driver = WalkDriver(segs, opts["speed_m_s"], 0.0, opts["lateral_gain_1_s"],
+    driver = WalkingOperator(segs, opts["speed_m_s"], 0.0, opts["lateral_gain_1_s"],
                         opts["max_lateral_m_s"])
     cfg = _sim(opts, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
     return RunPlan("walking", FlatTerrain(), cfg, _cap(opts, driver.planned_duration_s),
@@ -314,14 +379,14 @@ def _build_walk_field(field_: BlockField, opts: dict[str, Any]) -> RunPlan:
     timeout = walk_timeout_s(x_end - x_start, opts["speed_m_s"])
     fwd = Walk(1, until_x_m=x_end, timeout_s=timeout)
     back = Walk(-1, until_x_m=x_start, timeout_s=timeout)
-    driver = WalkDriver(_segments(opts, fwd, back), opts["speed_m_s"], y0,
+    driver = WalkingOperator(_segments(opts, fwd, back), opts["speed_m_s"], y0,
                         opts["lateral_gain_1_s"], opts["max_lateral_m_s"])
     x0 = x_end if opts["directions"] == "back" else x_start
     cfg = _sim(opts, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M, initial_xy_m=(x0, y0))
     return RunPlan("walking", field_, cfg, _cap(opts, driver.planned_duration_s), driver=driver)
 
 
-def _build_walk_blocks(opts: dict[str, Any], seed: int) -> RunPlan:
+def _build_walk_table_e1(opts: dict[str, Any], seed: int) -> RunPlan:
     return _build_walk_field(BlockField.table_e1(), opts)
 
 
@@ -339,7 +404,7 @@ def _rocks_label(opts: dict[str, Any], seed: int) -> str:
 
 
 # ------------------------------------------------------------------ the table
-def _make_specs() -> dict[str, ScenarioSpec]:
+def _make_specs() -> dict[str, Experiment]:
     c = _common
     h_opts = _step_options(schedules.HEIGHT_MAX_OFFSET_M, schedules.HEIGHT_FIRST_OFFSET_M,
                            schedules.HEIGHT_INCREMENT_M, "m")
@@ -347,52 +412,62 @@ def _make_specs() -> dict[str, ScenarioSpec]:
                            schedules.ANGLE_INCREMENT_RAD, "rad")
     rocks_h = _step_options(schedules.ROCKS_HEIGHT_MAX_OFFSET_M, schedules.HEIGHT_FIRST_OFFSET_M,
                             schedules.HEIGHT_INCREMENT_M, "m")
+    standing_flat = Episodic("standing", "flat")
+    forward = (FULL_SPEED_M_S, 0.0, 0.0)
     specs = [
-        ScenarioSpec("height_step", "Height step test on flat ground", "§6.2.1, §6.3.1.1",
-                     "step", {**h_opts, **c()}, partial(_build_step, "height")),
-        ScenarioSpec("roll_step", "Roll step test on flat ground", "§6.2.1, §6.3.1.2",
-                     "step", {**a_opts, **c()}, partial(_build_step, "roll")),
-        ScenarioSpec("pitch_step", "Pitch step test on flat ground", "§6.2.1, §6.3.1.2",
-                     "step", {**a_opts, **c()}, partial(_build_step, "pitch")),
-        ScenarioSpec(
+        Experiment(
+            "stand", "Standing on flat ground", "§6.2", "stand",
+            {"duration_s": Option(10.0, float, "standing time [s]", positive, "> 0"),
+             "steady_window_s": Option(3.0, float, "final window of the steady metrics [s]",
+                                       positive, "> 0"), **c()},
+            _build_stand, standing_flat, reproduces=False,
+        ),
+        Experiment("height_step", "Height step test on flat ground", "§6.2.1, §6.3.1.1",
+                   "step", {**h_opts, **c()}, partial(_build_step, "height"), standing_flat),
+        Experiment("roll_step", "Roll step test on flat ground", "§6.2.1, §6.3.1.2",
+                   "step", {**a_opts, **c()}, partial(_build_step, "roll"), standing_flat),
+        Experiment("pitch_step", "Pitch step test on flat ground", "§6.2.1, §6.3.1.2",
+                   "step", {**a_opts, **c()}, partial(_build_step, "pitch"), standing_flat),
+        Experiment(
             "rocks", "Standing on rocks", "§6.2.2, §6.3.2.1", "stand",
             {"duration_s": Option(10.0, float, "standing time [s]", positive, "> 0"),
              "steady_window_s": Option(3.0, float, "final window of the steady metrics [s]",
                                        positive, "> 0"),
              **_rock_options(), **c()},
-            _build_rocks,
+            _build_rocks, Episodic("standing", "rocks"),
             variants=lambda seed: [{"rock_seed": seed + k} for k in range(3)],
             label=_rocks_label,
         ),
-        ScenarioSpec(
+        Experiment(
             "rocks_height_step", "Height step test standing on rocks", "§6.2.2, §6.3.2.2",
             "step", {**rocks_h, **_rock_options(), **c()},
-            partial(_build_step, "height", rocks=True),
+            partial(_build_step, "height", rocks=True), Episodic("standing", "rocks"),
             label=_rocks_label,
         ),
-        ScenarioSpec(
+        Experiment(
             "balance_board", "Balance board", "§6.2.3, §6.3.3", "stand",
             {"rest_s": Option(1.0, float, "level rest between the profile's parts [s]",
                               non_negative, ">= 0"), **c()},
-            _build_board,
+            _build_board, Episodic("standing", "balance_board"),
         ),
-        ScenarioSpec("walk_flat", "Walking on flat ground", "§7.3.2, §7.4.1", "walk",
-                     {**_walk_options(26.0, 0.0), **c()}, _build_walk_flat),
-        ScenarioSpec(
-            "walk_blocks", "Walking across the Table E.1 block field", "§7.3.2, §7.4.2, E-2",
+        Experiment("walk_flat", "Walking on flat ground", "§7.3.2, §7.4.1", "walk",
+                   {**_walk_options(26.0, 0.0), **c()}, _build_walk_flat,
+                   Episodic("walking", "flat", forward, EPISODE_WALK_S)),
+        Experiment(
+            "walk_table_e1", "Walking across the Table E.1 block field", "§7.3.2, §7.4.2, E-2",
             "walk", {**_walk_options(None, 0.5), **_block_options(), **c()},
-            _build_walk_blocks,
+            _build_walk_table_e1, Episodic("walking", "table_e1", forward, EPISODE_WALK_S),
             variants=lambda seed: [{"start_dx_m": dx, "start_dy_m": dy}
                                    for dx, dy in BLOCK_STARTS_M],
             label=_start_label,
         ),
-        ScenarioSpec(
+        Experiment(
             "walk_random_blocks", "Walking across seeded random block fields", "Appendix E-2",
             "walk",
             {"field_seed": Option(None, int, "seed of the random field (default: run seed)",
                                   allow_none=True),
              **_walk_options(None, 0.5), **_block_options(), **c()},
-            _build_walk_random,
+            _build_walk_random, Episodic("walking", "random_blocks", forward, EPISODE_WALK_S),
             variants=lambda seed: [{"field_seed": seed + k} for k in range(3)],
             label=lambda o, seed: f"field{seed if o['field_seed'] is None else o['field_seed']}",
         ),
@@ -400,28 +475,32 @@ def _make_specs() -> dict[str, ScenarioSpec]:
     return {s.name: s for s in specs}
 
 
-SCENARIOS: dict[str, ScenarioSpec] = _make_specs()
+EXPERIMENTS: dict[str, Experiment] = _make_specs()
 
 
-def scenario_names() -> list[str]:
-    """Names of all scenarios, in the order of SPEC §4."""
-    return list(SCENARIOS)
+def experiment_names(reproduced_only: bool = False) -> list[str]:
+    """Names of the experiments (those of the dissertation only, with ``reproduced_only``)."""
+    return [n for n, e in EXPERIMENTS.items() if e.reproduces or not reproduced_only]
 
 
-def get_spec(name: str) -> ScenarioSpec:
-    """The spec of ``name``; ValueError listing the valid names otherwise."""
+def get_experiment(name: str) -> Experiment:
+    """The experiment ``name`` (an old alias warns); ValueError listing the valid names."""
+    if isinstance(name, str) and name in ALIASES:
+        warnings.warn(f"experiment {name!r} is now called {ALIASES[name]!r}",
+                      DeprecationWarning, stacklevel=2)
+        name = ALIASES[name]
     try:
-        return SCENARIOS[name]
+        return EXPERIMENTS[name]
     except (KeyError, TypeError):
         raise ValueError(
-            f"unknown scenario {name!r}; valid scenarios: {', '.join(SCENARIOS)}"
+            f"unknown experiment {name!r}; valid experiments: {', '.join(EXPERIMENTS)}"
         ) from None
 
 
-def plan(name: str, seed: int = 0, **options: Any) -> tuple[ScenarioSpec, dict[str, Any], RunPlan]:
+def plan(name: str, seed: int = 0, **options: Any) -> tuple[Experiment, dict[str, Any], RunPlan]:
     """Resolve and build without simulating: (spec, resolved options, plan). ValueError on any
     bad name, option or value."""
-    spec = get_spec(name)
+    spec = get_experiment(name)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ValueError(f"seed must be an integer, got {seed!r}")  # noqa: TRY004 (issue 3)
     opts = spec.resolve(options)
@@ -430,4 +509,4 @@ def plan(name: str, seed: int = 0, **options: Any) -> tuple[ScenarioSpec, dict[s
     return spec, opts, run_plan
 
 
-__all__ = ["SCENARIOS", "RunPlan", "ScenarioSpec", "get_spec", "plan", "scenario_names"]
+__all__ = ["EXPERIMENTS", "RunPlan", "Experiment", "get_experiment", "plan", "experiment_names"]

@@ -99,6 +99,38 @@ class StepSchedule:
         k = int(np.searchsorted(np.asarray(self.times_s), t_s + 1e-9, side="right"))
         return self.nominal if k == 0 else self.values[k - 1]
 
+    def entries(self, nominal: tuple[float, float, float]) -> list[tuple[float, float, float, float]]:
+        """The schedule as setpoint entries (t_s, h_d [m], phi_d, theta_d [rad]) from each time
+        on; the unstepped axes hold their ``nominal`` values."""
+        i = AXES.index(self.axis)
+        out = []
+        for t, v in zip(self.times_s, self.values):
+            sp = list(nominal)
+            sp[i] = v
+            out.append((float(t), float(sp[0]), float(sp[1]), float(sp[2])))
+        return out
+
+    @classmethod
+    def from_entries(
+        cls,
+        entries: list[tuple[float, float, float, float]],
+        nominal: tuple[float, float, float],
+        duration_s: float = math.inf,
+    ) -> StepSchedule | None:
+        """The one-axis schedule behind setpoint entries (t, h, phi, theta), or None when they
+        step more than one axis (or none). ``nominal``: the setpoints before the first entry."""
+        changed = [a for k, a in enumerate(AXES)
+                   if any(e[k + 1] != nominal[k] for e in entries)]
+        if len(changed) != 1:
+            return None
+        k = AXES.index(changed[0])
+        if any(e[j + 1] != nominal[j] for e in entries for j in range(3) if j != k):
+            return None
+        times = tuple(float(e[0]) for e in entries)
+        end = duration_s if math.isfinite(duration_s) else (times[-1] + 1.0 if times else 1.0)
+        return cls(changed[0], float(nominal[k]), times, tuple(float(e[k + 1]) for e in entries),
+                   float(end))
+
     def steps(self) -> list[SetpointStep]:
         """The steps with their hold intervals."""
         out = []

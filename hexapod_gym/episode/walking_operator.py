@@ -6,7 +6,7 @@ that the robot did not walk off the edge of the test platform"; "no yawing motio
 modulation were induced". On the block field it walked from the flat platform across the field
 and stopped on the far side, then back.
 
-:class:`WalkDriver` plays a list of segments - stand for a time, walk forward/backward at a
+:class:`WalkingOperator` plays a list of segments - stand for a time, walk forward/backward at a
 fixed speed for a time or until the body passes an x position - and optionally steers with a
 small lateral velocity proportional to the drift from the start lane (the "very small sideward
 motions"; bounded by ``max_lateral_m_s``). It reads the body position the way the operator saw
@@ -35,7 +35,7 @@ class Walk:
     """Walk at ``direction`` (+1 forward, -1 backward) x full speed.
 
     Ends after ``seconds`` [s] if given, or when the body x passes ``until_x_m`` [m] (world),
-    or after ``timeout_s`` [s] in any case (counted in :attr:`WalkDriver.timeouts`).
+    or after ``timeout_s`` [s] in any case (counted in :attr:`WalkingOperator.timeouts`).
     """
 
     direction: int
@@ -53,7 +53,7 @@ class Walk:
 Segment = Stand | Walk
 
 
-class WalkDriver:
+class WalkingOperator:
     """Segment player; call :meth:`command` once per control period with the time and the
     body's world (x, y). ``done`` is True once the last segment has ended."""
 

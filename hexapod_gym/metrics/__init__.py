@@ -12,13 +12,15 @@ in metres or millimetres as the key says.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 
-__all__ = ["PostureTrace", "StepResponse", "roll_pitch_from_quaternion", "step_response"]
+__all__ = ["PostureTrace", "RunningPostureSummary", "StepResponse", "roll_pitch_from_quaternion",
+           "step_response"]
 
 #: A fall: |roll| or |pitch| beyond 30 deg (SPEC §5) or the body touching the ground.
 FALL_TILT_RAD = np.deg2rad(30.0)
@@ -165,3 +167,64 @@ def step_response(
         steady_state_error=float(final - y_target),
         final_value=final,
     )
+
+
+class RunningPostureSummary:
+    """The SPEC §5 metrics of :meth:`PostureTrace.summary`, accumulated sample by sample in O(1)
+    per sample (the env reports them every step). Errors are given relative to the setpoints;
+    the numbers equal the summary's to rounding (tested)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.sum_r2 = self.sum_p2 = 0.0
+        self.max_r = self.max_p = 0.0
+        self.n_within = 0
+        self.n_h = 0
+        self.sum_h2 = 0.0
+        self.max_h = 0.0
+        self.min_feet = math.inf
+        self.sum_feet = 0
+        self.fell = False
+        self.x0 = self.y0 = self.t0 = 0.0
+        self.x = self.y = self.t = 0.0
+        self.path = 0.0
+
+    def add(self, t, e_roll, e_pitch, e_height, feet, x, y, fell) -> None:
+        if self.n == 0:
+            self.x0, self.y0, self.t0 = x, y, t
+        else:
+            self.path += math.hypot(x - self.x, y - self.y)
+        self.n += 1
+        ar, ap = abs(e_roll), abs(e_pitch)
+        self.sum_r2 += e_roll * e_roll
+        self.sum_p2 += e_pitch * e_pitch
+        self.max_r = max(self.max_r, ar)
+        self.max_p = max(self.max_p, ap)
+        self.n_within += ar <= WITHIN_BAND_RAD and ap <= WITHIN_BAND_RAD
+        if math.isfinite(e_height):
+            self.n_h += 1
+            self.sum_h2 += e_height * e_height
+            self.max_h = max(self.max_h, abs(e_height))
+        self.min_feet = min(self.min_feet, feet)
+        self.sum_feet += feet
+        self.fell = self.fell or bool(fell)
+        self.x, self.y, self.t = x, y, t
+
+    def metrics(self) -> dict[str, float]:
+        n, deg = self.n, 180.0 / math.pi
+        return {
+            "max_abs_roll_deg": self.max_r * deg,
+            "max_abs_pitch_deg": self.max_p * deg,
+            "rms_roll_deg": math.sqrt(self.sum_r2 / n) * deg,
+            "rms_pitch_deg": math.sqrt(self.sum_p2 / n) * deg,
+            "fraction_within_2deg": self.n_within / n,
+            "rms_height_error_mm": 1e3 * math.sqrt(self.sum_h2 / self.n_h) if self.n_h
+            else math.nan,
+            "max_abs_height_error_mm": 1e3 * self.max_h if self.n_h else math.nan,
+            "min_feet_in_contact": float(self.min_feet),
+            "mean_feet_in_contact": self.sum_feet / n,
+            "fell": float(self.fell),
+            "distance_x_m": self.x - self.x0,
+            "path_length_m": self.path,
+            "duration_s": self.t - self.t0,
+        }

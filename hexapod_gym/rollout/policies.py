@@ -76,7 +76,7 @@ def register_policy_loader(suffix: str, loader: Loader) -> None:
 class ResidualModelPolicy:
     """A trained residual model on top of the classical controller, as the env runs it.
 
-    Every tick: the :class:`~hexapod_gym.envs.observation.ObservationBuilder` takes the
+    Every tick: the :class:`~hexapod_gym.episode.observation.ObservationBuilder` takes the
     readings (the env's observation code, so the model sees what it saw in training); every
     ``action_repeat`` ticks the model decides (VecNormalize statistics applied, deterministic,
     :class:`~hexapod_gym.benchmark.policies.LoadedPolicy`) from the observation of the command,
@@ -91,8 +91,8 @@ class ResidualModelPolicy:
     def __init__(self, model_path: str | Path, params: str = "standing",
                  control_period_s: float = 0.01) -> None:
         from hexapod_gym.backends.sim import SimConfig
-        from hexapod_gym.envs import tasks as T
-        from hexapod_gym.envs.observation import ObservationBuilder
+        from hexapod_gym.episode.experiments import get_experiment
+        from hexapod_gym.episode.observation import ObservationBuilder
 
         zip_path = Path(model_path)
         if not zip_path.is_file():
@@ -124,7 +124,8 @@ class ResidualModelPolicy:
         if mode not in ("compensated", "uncompensated"):
             raise PolicyLoadError(f"{prov_path}: controller_mode {mode!r}")
         try:
-            trained_params = kw.get("controller_params") or T.task_spec(kw.get("task", "walk")).params
+            trained_params = (kw.get("controller_params")
+                              or get_experiment(kw.get("task", "walk_table_e1")).episodic.params)
         except ValueError as exc:
             raise PolicyLoadError(f"{prov_path}: {exc}") from None
         if trained_params not in ("standing", "walking"):

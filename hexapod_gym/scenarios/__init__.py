@@ -2,7 +2,7 @@
 scenarios, each run compensated and uncompensated.
 
     from hexapod_gym.scenarios import run_scenario
-    r = run_scenario("walk_blocks", "compensated", seed=0, start_dx_m=0.025)
+    r = run_scenario("walk_table_e1", "compensated", seed=0, start_dx_m=0.025)
     r.metrics["max_abs_roll_deg"], r.trace, r.steps, r.saturation_side
 
 Command line: ``python -m hexapod_gym.scenarios NAME [--mode both] [--seed] [--out DIR]``;
@@ -15,17 +15,17 @@ Modules: :mod:`~.schedules` (step-test setpoints), :mod:`~.drivers` (the walking
 :mod:`~.dissertation` (reference values and criteria), :mod:`~.report`.
 """
 
-from hexapod_gym.episode.experiments import SCENARIOS, get_spec, scenario_names
+from hexapod_gym.episode.experiments import EXPERIMENTS, get_experiment, experiment_names
 from hexapod_gym.scenarios.result import ScenarioResult
 from hexapod_gym.scenarios.runner import RunRequest, plan_runs, run_many, run_scenario
 
 __all__ = [
-    "SCENARIOS",
+    "EXPERIMENTS",
     "RunRequest",
     "ScenarioResult",
-    "get_spec",
+    "get_experiment",
     "plan_runs",
     "run_many",
     "run_scenario",
-    "scenario_names",
+    "experiment_names",
 ]

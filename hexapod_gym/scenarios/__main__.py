@@ -18,14 +18,14 @@ import time
 from pathlib import Path
 
 from hexapod_gym.episode.options import parse_assignments
-from hexapod_gym.episode.experiments import SCENARIOS, get_spec
+from hexapod_gym.episode.experiments import EXPERIMENTS, get_experiment
 from hexapod_gym.scenarios.runner import MAX_JOBS, plan_runs, run_many
 
 
 def describe_scenarios() -> str:
     """Every scenario with its section and options (defaults and help)."""
     lines = []
-    for spec in SCENARIOS.values():
+    for spec in EXPERIMENTS.values():
         lines.append(f"{spec.name}: {spec.title} ({spec.section})")
         for name, opt in spec.options.items():
             lines.append(f"    {name} = {opt.default!r}  {opt.help}")
@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run a dissertation experiment (SPEC §4) in the simulator, compensated "
                     "and/or uncompensated, and write its metrics table and plot.",
     )
-    ap.add_argument("name", nargs="?", help=f"scenario: {', '.join(SCENARIOS)}")
+    ap.add_argument("name", nargs="?", help=f"scenario: {', '.join(EXPERIMENTS)}")
     ap.add_argument("--mode", default="both", choices=["both", "compensated", "uncompensated"])
     ap.add_argument("--seed", type=int, default=0, help="run seed (sensor noise; default rock "
                     "and random-field seeds)")
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.name:
         ap.error("a scenario NAME is required (or --list)")
     try:
-        get_spec(args.name)
+        get_experiment(args.name)
         options = parse_assignments(args.opt)
         requests = plan_runs(args.name, args.mode, args.seed, options,
                              all_variants=not args.single)
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
 
     paths = write_outputs(results, out, args.name)
     pngs = [] if args.no_plot else _plot(results, out, args.name)
-    print(results_markdown(results, get_spec(args.name).title))
+    print(results_markdown(results, get_experiment(args.name).title))
     wall = time.perf_counter() - t0
     print(f"wrote {', '.join(str(p) for p in [*paths.values(), *pngs])}")
     print(f"wall time {wall:.1f} s")

@@ -35,6 +35,19 @@ from hexapod_gym.episode.experiments import (
 from hexapod_gym.scenarios.result import ScenarioResult
 
 PASS, FAIL, INFO = "PASS", "FAIL", "info"
+
+#: What the dissertation measured (SPEC §4), one line per experiment, for side-by-side columns.
+MEASURED = {
+    "height_step": "rise ~0.9 s, steady-state error <= 2 mm, roll/pitch disturbed < 0.6 deg",
+    "roll_step": "rise ~0.5 s, steady-state error < 0.3 deg, cross-axis < 0.5 deg",
+    "pitch_step": "rise ~0.5 s, steady-state error < 0.3 deg, cross-axis < 0.5 deg",
+    "rocks": "roll/pitch 9.5/1 deg uncompensated, 0.3/0.06 deg compensated, all feet in contact",
+    "rocks_height_step": "estimated height steady-state error ~2 mm",
+    "balance_board": "body roll/pitch < 4 deg (board +-10.5/11.5 deg)",
+    "walk_flat": "max roll/pitch 1.8/1.4 deg uncompensated, 1.4/1.5 deg compensated",
+    "walk_table_e1": "max roll/pitch 8.4/8.9 deg uncompensated, 6.0/6.4 deg compensated",
+    "walk_random_blocks": "- (held-out seeded fields, Appendix E-2 method)",
+}
 #: Rise times must lie within this factor of the dissertation's (issue 3).
 RISE_FACTOR = 2.0
 #: Required reduction of the block-field maxima by compensation (issue 3: 20 %).
@@ -309,7 +322,7 @@ def comparison_rows(results: Sequence[ScenarioResult]) -> list[Row]:
     rows += _board_rows(results)
     rows += _walk_rows(results, "walk_flat",
                        {"roll": "1.4 (unc. 1.8)", "pitch": "1.5 (unc. 1.4)"}, criterion=False)
-    rows += _walk_rows(results, "walk_blocks",
+    rows += _walk_rows(results, "walk_table_e1",
                        {"roll": "6.0 (unc. 8.4)", "pitch": "6.4 (unc. 8.9)",
                         "within": "mostly"}, criterion=True)
     rows += _walk_rows(results, "walk_random_blocks", {"roll": "-", "pitch": "-"},

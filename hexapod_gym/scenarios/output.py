@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexapod_gym.episode.experiments import get_spec
+from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.scenarios.result import ScenarioResult
 
 #: Key metrics shown in the Markdown table, by scenario kind (all metrics go to CSV/JSON).
@@ -72,7 +72,7 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> s
 
 def key_columns(results: Sequence[ScenarioResult]) -> list[str]:
     """The Markdown table's metric columns present in ``results``."""
-    kinds = {get_spec(r.name).kind for r in results}
+    kinds = {get_experiment(r.name).kind for r in results}
     cols: list[str] = []
     for kind in ("step", "stand", "walk"):
         if kind in kinds:
@@ -112,7 +112,7 @@ def write_outputs(
     stem = name or results[0].name
     paths = {k: out / f"{stem}{suffix}" for k, suffix in
              (("md", ".md"), ("csv", ".csv"), ("json", ".json"), ("npz", "_traces.npz"))}
-    spec_titles = {r.name: get_spec(r.name).title for r in results}
+    spec_titles = {r.name: get_experiment(r.name).title for r in results}
     title = "; ".join(dict.fromkeys(spec_titles.values()))
     paths["md"].write_text(results_markdown(results, title))
     keys: list[str] = []

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.episode.experiments import get_spec
+from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.scenarios.result import ScenarioResult
 
 COLOURS = {"compensated": "tab:blue", "uncompensated": "tab:red"}
@@ -30,7 +30,7 @@ def plot_variant(results: Sequence[ScenarioResult], path: str | Path) -> Path:
     if not results:
         raise ValueError("nothing to plot")
     r0 = results[0]
-    spec = get_spec(r0.name)
+    spec = get_experiment(r0.name)
     fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True,
                              gridspec_kw={"height_ratios": [1, 1, 1, 0.7]})
     ax_h, ax_r, ax_p, ax_s = axes

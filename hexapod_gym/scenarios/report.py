@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from hexapod_gym.scenarios.dissertation import comparison_rows, loop_rate_rows, rows_markdown
-from hexapod_gym.episode.experiments import DEFAULT_CONTROL_PERIOD_S, SCENARIOS, get_spec
+from hexapod_gym.episode.experiments import DEFAULT_CONTROL_PERIOD_S, EXPERIMENTS, get_experiment
 from hexapod_gym.scenarios.runner import MAX_JOBS, RunRequest, plan_runs, run_many
 
 #: Options of the quick report, per scenario (merged over the variants' own).
@@ -35,7 +35,7 @@ QUICK_OPTIONS: dict[str, dict[str, Any]] = {
     "rocks_height_step": {"hold_s": 3.0},
     "balance_board": {"rest_s": 0.5},
     "walk_flat": {"walk_s": 8.0, "pause_s": 2.0, "tail_s": 2.0},
-    "walk_blocks": {"pause_s": 1.0, "tail_s": 1.0, "lead_s": 1.0},
+    "walk_table_e1": {"pause_s": 1.0, "tail_s": 1.0, "lead_s": 1.0},
     "walk_random_blocks": {"pause_s": 1.0, "tail_s": 1.0, "lead_s": 1.0,
                            "directions": "forward"},
 }
@@ -50,7 +50,7 @@ LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
     # the real software's loop (control.hexapod_ros_loop)
     ("height_step", {"servo_loop": "hexapod_ros"}, "compensated"),
     ("walk_flat", {"servo_loop": "hexapod_ros"}, "both"),
-    ("walk_blocks", {"servo_loop": "hexapod_ros"}, "both"),
+    ("walk_table_e1", {"servo_loop": "hexapod_ros"}, "both"),
 )
 #: Height-step error budget at the lowest setpoint (:mod:`hexapod_gym.tools.force_sum`): servo
 #: loop period [s] and foot friction (0 = frictionless reference) of each line.
@@ -63,7 +63,7 @@ def report_requests(seed: int = 0, quick: bool = False,
                     names: list[str] | None = None) -> list[RunRequest]:
     """Every run of the report, longest first (for the worker pool)."""
     reqs: list[RunRequest] = []
-    for name in names or list(SCENARIOS):
+    for name in names or list(EXPERIMENTS):
         opts = QUICK_OPTIONS.get(name, {}) if quick else {}
         runs = plan_runs(name, "both", seed, opts)
         keep = QUICK_VARIANTS.get(name) if quick else None
@@ -77,7 +77,7 @@ def report_requests(seed: int = 0, quick: bool = False,
         if name == "rocks":
             opts["rock_seed"] = seed
         reqs += plan_runs(name, modes, seed, opts, all_variants=False)
-    order = list(SCENARIOS)
+    order = list(EXPERIMENTS)
     return sorted(reqs, key=lambda r: (_expected_s(r), -order.index(r.name)), reverse=True)
 
 
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         for n in args.only or []:
-            get_spec(n)
+            get_experiment(n)
         reqs = report_requests(args.seed, args.quick, args.only)
         if not 1 <= args.jobs <= MAX_JOBS:
             raise ValueError(f"--jobs must be in 1..{MAX_JOBS}, got {args.jobs}")
@@ -156,13 +156,13 @@ def main(argv: list[str] | None = None) -> int:
 
     files = args.out / "report_files"
     sections = []
-    for name in SCENARIOS:
+    for name in EXPERIMENTS:
         rs = sorted((r for r in results if r.name == name), key=lambda r: (r.variant, r.mode))
         if not rs:
             continue
         write_outputs(rs, files, name)
         pngs = plot_results(rs, files, name)
-        text = results_markdown(rs, f"{get_spec(name).title} ({get_spec(name).section})")
+        text = results_markdown(rs, f"{get_experiment(name).title} ({get_experiment(name).section})")
         text += "\n" + "\n".join(f"![{p.stem}](report_files/{p.name})" for p in pngs) + "\n"
         sections.append(text)
     rows = comparison_rows(results)

@@ -32,8 +32,8 @@ from hexapod_gym.episode.experiments import (
     HEXAPOD_ROS_LABEL,
     PERIOD_LABEL_PREFIX,
     RunPlan,
-    ScenarioSpec,
-    get_spec,
+    Experiment,
+    get_experiment,
     plan,
 )
 from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
@@ -83,7 +83,7 @@ def run_scenario(
     return _execute(spec, opts, run_plan, mode, seed, progress)
 
 
-def variant_label(spec: ScenarioSpec, opts: dict[str, Any], seed: int) -> str:
+def variant_label(spec: Experiment, opts: dict[str, Any], seed: int) -> str:
     """The spec's variant label, with ``loop<period>ms`` appended for a non-default servo loop."""
     period = opts["control_period_s"]
     suffix = ""
@@ -159,7 +159,7 @@ class ScenarioTask(Task):
 
 
 def _execute(
-    spec: ScenarioSpec,
+    spec: Experiment,
     opts: dict[str, Any],
     rp: RunPlan,
     mode: str,
@@ -225,7 +225,7 @@ def _execute(
 
 
 def _finish(
-    spec: ScenarioSpec,
+    spec: Experiment,
     opts: dict[str, Any],
     rp: RunPlan,
     mode: str,
@@ -340,7 +340,7 @@ def plan_runs(
     """The runs of scenario ``name``: each variant (the user's ``options`` override the
     variant's own) in each mode. Every request is resolved here, so that a bad option raises
     ValueError before anything runs; duplicate variants are dropped."""
-    spec = get_spec(name)
+    spec = get_experiment(name)
     modes = expand_modes(mode)
     user = dict(options or {})
     variants = spec.variants(seed) if all_variants else [{}]

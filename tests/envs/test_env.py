@@ -16,7 +16,7 @@ from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.posture import PostureEstimator
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.envs import PhantomXPostureEnv
-from hexapod_gym.envs.tasks import TASKS
+from hexapod_gym.envs import TASKS
 from hexapod_gym.robot import geometry as g
 
 ENV_ID = hexapod_gym.ENV_ID
@@ -33,7 +33,7 @@ def test_import_registers_the_env_without_pybullet():
         "import sys, hexapod_gym, gymnasium\n"
         "assert 'PhantomXPosture-v0' in gymnasium.registry\n"
         "spec = gymnasium.spec('PhantomXPosture-v0')\n"
-        "assert spec.max_episode_steps == 2000, spec\n"
+        "assert spec.max_episode_steps is None, spec  # the env owns its time limit\n"
         "assert isinstance(spec.entry_point, str)\n"
         "bad = [m for m in sys.modules if m.split('.')[0] == 'pybullet']\n"
         "assert not bad, bad\n"
@@ -46,11 +46,12 @@ def test_defaults_are_the_headline_experiment():
     u = env.unwrapped
     assert isinstance(u, PhantomXPostureEnv)
     assert (u.task, u.terrain_name, u.control_mode, u.controller_mode) == (
-        "walk", "table_e1", "residual", "compensated")
+        "walk_table_e1", "table_e1", "residual", "compensated")
     assert u.controller_params.mode == "walking"
     assert u.command == GaitCommand(0.082, 0.0, 0.0)
     assert u.start_xy_m == (-0.7, 0.0)
-    assert u.episode_steps == 2000 == env.spec.max_episode_steps
+    assert u.episode_steps == 2000
+    assert env.spec.max_episode_steps is None  # no TimeLimit: the env truncates itself
     assert u.sim_config.initial_body_height_gait_m == pytest.approx(0.072)
     assert env.action_space.shape == (6,) and env.action_space.dtype == np.float32
     assert env.observation_space.shape == (82,) and env.observation_space.dtype == np.float32
@@ -329,7 +330,7 @@ def test_observation_holds_the_sensor_readings():
 
 
 def test_gait_phase_observation_cycles_through_both_tripods():
-    env = make(task="walk", terrain="flat", episode_seconds=2.0)
+    env = make(task="walk_flat", episode_seconds=2.0)
     obs, _ = env.reset(seed=0)
     sl = env.unwrapped.observation_slices["gait_phase"]
     angles, swing_sets = [], set()
@@ -395,15 +396,62 @@ def test_step_test_metrics():
             break
     m = info["episode_metrics"]
     assert len(m["step_responses"]) == 2
-    assert 0.2 < m["step_rise_time_mean_s"] < 1.5
-    assert m["step_steady_state_error_max_abs_mm"] < 5.0
+    assert 0.05 < m["step_rise_time_median_s"] < 1.5  # on the FK height estimate
+    assert m["step_sse_max_abs_mm"] < 5.0
     env.close()
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_task_defaults_fit_the_registered_time_limit(task):
+def test_task_defaults_come_from_the_experiment_registry(task):
+    from hexapod_gym.episode.experiments import get_experiment
+
+    e = get_experiment(task)
     env = make(task=task)
-    assert env.unwrapped.episode_steps <= env.spec.max_episode_steps
+    u = env.unwrapped
+    assert u.episode_seconds == pytest.approx(e.episode_seconds(e.resolve({})), abs=0.006)
+    assert u.controller_params.mode == e.episodic.params
+    assert u.terrain_name == e.episodic.terrain
+    sched = e.step_schedule(e.resolve({}))
+    if sched is None:
+        assert u.setpoint_schedule == []
+    else:  # one schedule implementation: the experiment's, held 5 s after 2 s by default
+        assert [s[0] for s in u.setpoint_schedule] == list(sched.times_s)
+        assert u.setpoint_schedule[0][0] == 2.0 and sched.times_s[1] - sched.times_s[0] == 5.0
+    env.close()
+
+
+def test_episode_length_is_the_env_time_limit():
+    """The last step of an episode of any length is truncated by the env itself and carries
+    the episode metrics (no TimeLimit cuts it short)."""
+    env = make(task="stand", episode_seconds=25.0, sim_config=SimConfig(settle_s=0.1))
+    env.reset(seed=0)
+    n, done = 0, False
+    while not done:
+        _, _, term, trunc, info = env.step(np.zeros(6))
+        n += 1
+        done = term or trunc
+    assert n == 2500 and trunc and not term and "episode_metrics" in info
+    env.close()
+
+
+def test_task_options_shape_the_schedule_and_are_checked():
+    env = make(task="height_step", task_options={"hold_s": 1.75, "lead_s": 0.75})
+    u = env.unwrapped
+    assert u.episode_seconds == pytest.approx(20.0)  # 0.75 + 11 x 1.75
+    assert [round(s[0], 6) for s in u.setpoint_schedule[:3]] == [0.75, 2.5, 4.25]
+    env.close()
+    with pytest.raises(ValueError, match="hold_s"):
+        make(task="height_step", task_options={"hold_s": -1})
+    with pytest.raises(ValueError, match="servo_loop"):
+        make(task="height_step", task_options={"servo_loop": "hexapod_ros"})
+    with pytest.raises(ValueError, match="unknown experiment"):
+        make(task="jump")
+
+
+def test_old_task_name_still_works_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="walk_table_e1"):
+        env = make(task="walk")
+    assert env.unwrapped.task == "walk_table_e1"
     env.close()
 
 
@@ -417,9 +465,9 @@ def test_residual_action_moves_the_foot_z_references_within_the_bound():
     assert np.allclose(d.delta_z_residual_m, expected)
     assert np.allclose(d.foot_targets_m[:, 2], d.gait_foot_positions_m[:, 2] + d.delta_z_m + expected)
     assert info["reward_action"] == pytest.approx(-0.1 * np.mean(np.clip(a, -1, 1) ** 2))
-    keys = {"reward_" + t for t in ("progress", "posture", "height", "action", "energy", "alive",
-                                    "fall")}
-    assert keys <= set(info)
+    # every term with a non-zero weight, and only those (alive weighs 0 by default)
+    keys = {"reward_" + t for t in ("progress", "posture", "height", "action", "energy", "fall")}
+    assert keys == {k for k in info if k.startswith("reward_")}
     assert {"time_s", "roll_rad", "pitch_rad", "height_m", "setpoints", "base_position_m",
             "feet_in_contact", "body_contacts", "energy_j", "fell", "crossed", "metrics"} <= set(info)
     env.close()

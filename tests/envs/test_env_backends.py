@@ -15,7 +15,7 @@ import serial  # noqa: F401
 import hexapod_gym
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.backends.sim import SimBackend, SimConfig
-from hexapod_gym.envs.state import RobotEstimate, SimTruth
+from hexapod_gym.episode.state import RobotEstimate, SimTruth
 from hexapod_gym.real.bus import BusError
 from hexapod_gym.real.config import ConfigError, load_config
 
@@ -85,13 +85,13 @@ def test_emulated_episode_through_the_env():
     assert m["steps"] == 30 and m["fell"] == 0.0 and m["max_abs_roll_deg"] < 2.0
     assert m["rms_height_error_mm"] < 5.0
     # The emulated robot really is the simulated one behind the serial stack.
-    assert u._rig is not None and u._rig.sim_steps == 30
+    assert u._slot._rig is not None and u._slot._rig.sim_steps == 30
     # Same seed, same episode (lockstep): the first observations agree.
     o_a, _ = env.reset(seed=5)
     o_b, _ = env.reset(seed=5)
     np.testing.assert_array_equal(o_a, o_b)
     env.close()
-    assert u.backend is None and u._rig is None
+    assert u.backend is None and u._slot._rig is None
 
 
 def test_emulated_passes_the_gymnasium_checker():

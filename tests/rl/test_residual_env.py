@@ -35,7 +35,7 @@ PhantomXPosture-v0:
   policy_kwargs: "dict(net_arch=[32, 32], log_std_init=-1.5)"
 """
 
-SHORT_WALK = Variant("walk_table_e1", "short", {"task": "walk", "terrain": "table_e1",
+SHORT_WALK = Variant("walk_table_e1", "short", {"task": "walk_table_e1",
                                                 "episode_seconds": 1.5}, 0)
 
 

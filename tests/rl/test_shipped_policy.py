@@ -27,7 +27,7 @@ def test_shipped_policy_is_complete_and_small():
 def test_shipped_policy_loads_by_name_and_walks():
     spec = resolve(NAME)
     assert spec.kind == "trained" and spec.action_repeat >= 1
-    variant = Variant("walk_table_e1", "shipped", {"task": "walk", "terrain": "table_e1",
+    variant = Variant("walk_table_e1", "shipped", {"task": "walk_table_e1",
                                                    "episode_seconds": 2.0}, 0)
     row = run_jobs([Job(spec, variant)], progress=False)[0]["row"]
     assert row["steps"] == 200 and row["fell"] == 0.0 and row["distance_x_m"] > 0.1

@@ -33,7 +33,7 @@ def save_model(folder, *, env_kwargs=None, repeat=5, bias=0.0, weight_std=0.0,
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    env_kwargs = {"task": "walk"} if env_kwargs is None else env_kwargs
+    env_kwargs = {"task": "walk_table_e1"} if env_kwargs is None else env_kwargs
     folder.mkdir(parents=True, exist_ok=True)
     venv = DummyVecEnv([lambda: gym.make(ENV_ID, **env_kwargs)])
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", n_steps=64, batch_size=64,
@@ -93,7 +93,7 @@ def test_residual_policy_sees_the_envs_observations_and_decides_as_in_the_env(tm
     decision, same goal ticks at every tick."""
     folder = save_model(tmp_path / "model", bias=0.1, weight_std=0.3, seed=2)
     repeat, steps, seed = 5, 60, 7
-    env = gym.make(ENV_ID, task="walk")
+    env = gym.make(ENV_ID, task="walk_table_e1")
     u = env.unwrapped
     model = LoadedPolicy(PolicySpec("m", "trained", folder, repeat), (6,))
     obs, _ = env.reset(seed=seed)

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from hexapod_gym.scenarios import get_spec, plan_runs, run_scenario, scenario_names
+from hexapod_gym.scenarios import get_experiment, plan_runs, run_scenario, experiment_names
 from hexapod_gym.scenarios import runner as runner_mod
 from hexapod_gym.scenarios.__main__ import main as cli_main
 from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
 from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
-from hexapod_gym.episode.walking_operator import Stand, Walk, WalkDriver
+from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator
 from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.scenarios.output import write_outputs
 from hexapod_gym.scenarios.plot import plot_results
@@ -143,7 +143,7 @@ def test_bad_names_and_options_raise_before_simulating(no_sim):
     with pytest.raises(ValueError, match="mode"):
         run_scenario("rocks", "half")
     with pytest.raises(ValueError, match="speed_m_s"):
-        run_scenario("walk_blocks", speed_m_s=0.5)
+        run_scenario("walk_table_e1", speed_m_s=0.5)
     with pytest.raises(ValueError, match="directions"):
         run_scenario("walk_flat", directions="sideways")
     with pytest.raises(ValueError, match="seed"):
@@ -153,9 +153,9 @@ def test_bad_names_and_options_raise_before_simulating(no_sim):
     with pytest.raises(ValueError, match="control_period_s.*multiple of 0.002"):
         run_scenario("rocks", control_period_s=0.003)
     with pytest.raises(ValueError, match="start_dy_m"):
-        plan_runs("walk_blocks", "both", 0, {"start_dy_m": "0.4"})
+        plan_runs("walk_table_e1", "both", 0, {"start_dy_m": "0.4"})
     with pytest.raises(ValueError, match="mode"):
-        plan_runs("walk_blocks", "all")
+        plan_runs("walk_table_e1", "all")
     with pytest.raises(ValueError, match="jobs"):
         runner_mod.run_many([], jobs=3)
     with pytest.raises(ValueError, match="NAME=VALUE"):
@@ -167,24 +167,24 @@ def test_bad_names_and_options_raise_before_simulating(no_sim):
 
 
 def test_variants_and_string_options(no_sim):
-    assert scenario_names()[:3] == ["height_step", "roll_step", "pitch_step"]
-    runs = plan_runs("walk_blocks", "both", 0)
+    assert experiment_names()[:3] == ["height_step", "roll_step", "pitch_step"]
+    runs = plan_runs("walk_table_e1", "both", 0)
     assert len(runs) == 8  # four start positions x two modes (§7.3.2: three runs each)
     starts = {(r.options["start_dx_m"], r.options["start_dy_m"]) for r in runs}
     assert len(starts) == 4 and (0.0, 0.0) in starts
     assert [r.mode for r in runs[:2]] == ["compensated", "uncompensated"]
     # a user option overriding the variant's collapses the variants
-    assert len(plan_runs("walk_blocks", "compensated", 0, {"start_dx_m": "0.05",
+    assert len(plan_runs("walk_table_e1", "compensated", 0, {"start_dx_m": "0.05",
                                                             "start_dy_m": "0"})) == 1
     assert len(plan_runs("rocks", "uncompensated", 4)) == 3
-    spec = get_spec("rocks")
+    spec = get_experiment("rocks")
     opts = spec.resolve({"control_period_s": 0.004})
     assert runner_mod.variant_label(spec, opts, 2) == "rocks2_loop4ms"
     assert {r.options["rock_seed"] for r in plan_runs("rocks", "compensated", 4)} == {4, 5, 6}
 
 
 def test_walk_driver_segments():
-    d = WalkDriver([Stand(0.05), Walk(1, until_x_m=0.1, timeout_s=1.0), Stand(0.02),
+    d = WalkingOperator([Stand(0.05), Walk(1, until_x_m=0.1, timeout_s=1.0), Stand(0.02),
                     Walk(-1, seconds=0.03)], speed_m_s=0.08, lane_y_m=0.0,
                    lateral_gain_1_s=1.0, max_lateral_m_s=0.01)
     cmds = []
@@ -231,7 +231,7 @@ def test_standing_on_rocks_is_levelled(rocks_runs):
 
 
 def test_block_field_walk_short():
-    r = {m: run_scenario("walk_blocks", m, seed=0, directions="forward", lead_s=0.5,
+    r = {m: run_scenario("walk_table_e1", m, seed=0, directions="forward", lead_s=0.5,
                          approach_m=0.25, max_duration_s=5.0)
          for m in ("compensated", "uncompensated")}
     for m, res in r.items():
@@ -274,7 +274,7 @@ def test_cli_writes_outputs(tmp_path, capsys):
     for suffix in (".md", ".csv", ".json", "_traces.npz", ".png"):
         assert (tmp_path / f"balance_board{suffix}").exists()
     assert cli_main(["--list"]) == 0
-    assert "walk_blocks" in capsys.readouterr().out
+    assert "walk_table_e1" in capsys.readouterr().out
 
 
 def test_plant_options_reach_the_servo_model():
@@ -350,7 +350,7 @@ def test_hexapod_ros_loop_option_plans_and_labels():
     assert rp.servo_loop == "hexapod_ros"
     assert rp.sim_config.control_period_s == pytest.approx(0.002)  # the goal-write period
     assert plan("walk_flat", 0)[2].servo_loop == "fixed"
-    assert runner_mod.variant_label(get_spec("walk_flat"), opts, 0) == "hexapod_ros_loop"
+    assert runner_mod.variant_label(get_experiment("walk_flat"), opts, 0) == "hexapod_ros_loop"
     with pytest.raises(ValueError, match="servo_loop"):
         plan("walk_flat", 0, servo_loop="ros2")
     with pytest.raises(ValueError, match="goal-write period"):

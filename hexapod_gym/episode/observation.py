@@ -26,7 +26,7 @@ from gymnasium import spaces
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.posture_controller import ControllerDiagnostics
-from hexapod_gym.envs import tasks as T
+from hexapod_gym.episode import bounds
 from hexapod_gym.robot import geometry as g
 
 #: Normalised ticks: a = ticks / HALF_TICK_RANGE - 1 maps 0..1023 onto [-1, 1].
@@ -64,8 +64,8 @@ class ObservationBuilder:
     # ------------------------------------------------------------------ layout
     def _build_layout(self, f_range: float) -> None:
         pi, hp = math.pi, math.pi / 2
-        vmax, wmax = T.MAX_LINEAR_COMMAND_M_S, T.MAX_YAW_COMMAND_RAD_S
-        amax = T.MAX_ANGLE_SETPOINT_RAD
+        vmax, wmax = bounds.MAX_LINEAR_COMMAND_M_S, bounds.MAX_YAW_COMMAND_RAD_S
+        amax = bounds.MAX_ANGLE_SETPOINT_RAD
         layout: list[tuple[str, list[float], list[float]]] = [
             ("present_ticks", [-1.0] * 18, [1.0] * 18),
             ("imu_quaternion", [-1.0] * 4, [1.0] * 4),
@@ -73,7 +73,7 @@ class ObservationBuilder:
             ("imu_angular_rate", [-GYRO_RANGE_RAD_S] * 3, [GYRO_RANGE_RAD_S] * 3),
             ("foot_forces", [-f_range] * 18, [f_range] * 18),
             ("command", [-vmax, -vmax, -wmax], [vmax, vmax, wmax]),
-            ("setpoints", [0.0, -amax, -amax], [T.MAX_HEIGHT_SETPOINT_M, amax, amax]),
+            ("setpoints", [0.0, -amax, -amax], [bounds.MAX_HEIGHT_SETPOINT_M, amax, amax]),
             ("height_estimate", [-0.3], [0.3]),
             ("gait_phase", [-1.0, -1.0, 0.0], [1.0, 1.0, 1.0]),
             ("gait_swing", [0.0] * 6, [1.0] * 6),

@@ -1,0 +1,166 @@
+"""Reward terms of the posture tasks, one function per term (legged_gym's ``_reward_<name>``).
+
+Each term is a function ``_reward_<name>(s, w) -> float`` of the period's :class:`StepState` and
+its weight ``w`` (from :class:`RewardWeights`); :class:`RewardFunction` collects the terms whose
+weight is non-zero, in the order of :data:`REWARD_TERMS`, and returns the reward and the
+``reward_info`` dict (``reward_<name>`` per active term, Gymnasium ant_v5's ``_get_rew``).
+Adding a term is one function here and one weight field.
+
+================  =============================================================================
+term              value (weight w)
+================  =============================================================================
+progress          w * clip(v_along / |v_cmd|, -2, 2): velocity along the commanded direction
+                  over the commanded speed, 1 at full speed; 0 when standing
+posture           w * exp(-((phi - phi_d)^2 + (theta - theta_d)^2) / sigma^2), sigma =
+                  ``posture_sigma_rad`` (2 deg)
+height            w * exp(-((h - h_d) / ``height_sigma_m``)^2), h the proprioceptive estimate
+action            -w * mean(a^2) of the policy's action
+energy            -w * servo mechanical power [W] over the period (0 where unknown)
+alive             w while not fallen
+fall              -w on the step that falls
+================  =============================================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from hexapod_gym.metrics import WITHIN_BAND_RAD
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms and the widths of their kernels (all finite, >= 0)."""
+
+    progress: float = 1.0
+    posture: float = 0.5
+    height: float = 0.25
+    action: float = 0.1
+    energy: float = 0.01
+    alive: float = 0.0
+    fall: float = 10.0
+    #: Width of the posture kernel [rad]: the +-2 deg band of SPEC §5.
+    posture_sigma_rad: float = float(WITHIN_BAND_RAD)
+    #: Width of the height kernel [m].
+    height_sigma_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise TypeError(f"reward weight {f.name} must be a number, got {v!r}")
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v}")
+        if self.posture_sigma_rad <= 0 or self.height_sigma_m <= 0:
+            raise ValueError("reward kernel widths must be > 0")
+
+    @classmethod
+    def coerce(cls, value: RewardWeights | Mapping[str, float] | None) -> RewardWeights:
+        """A RewardWeights from None (defaults), an instance or a dict of its fields."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            known = {f.name for f in fields(cls)}
+            unknown = sorted(set(value) - known)
+            if unknown:
+                raise ValueError(f"unknown reward weight(s) {unknown}; known: {sorted(known)}")
+            return cls(**dict(value))
+        raise TypeError(f"reward_weights must be a dict or RewardWeights, got {type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class StepState:
+    """What the reward terms see of one control period.
+
+    roll_error_rad, pitch_error_rad: attitude minus setpoints in force [rad].
+    height_error_m: proprioceptive height minus h_d [m].
+    velocity_along_command_m_s: body velocity along the commanded direction [m/s].
+    command_speed_m_s: |(vx, vy)| of the command [m/s].
+    action: the policy's action (clipped to [-1, 1]).
+    energy_j: servo mechanical energy over the period [J], None where unknown.
+    dt_s: the control period [s]. fell: the period ended in a fall.
+    """
+
+    roll_error_rad: float
+    pitch_error_rad: float
+    height_error_m: float
+    velocity_along_command_m_s: float
+    command_speed_m_s: float
+    action: np.ndarray
+    energy_j: float | None
+    dt_s: float
+    fell: bool
+
+
+def _reward_progress(s: StepState, w: float, k: RewardWeights) -> float:
+    speed = s.command_speed_m_s
+    if speed > 0.0:
+        return w * min(2.0, max(-2.0, s.velocity_along_command_m_s / speed))
+    return 0.0
+
+
+def _reward_posture(s: StepState, w: float, k: RewardWeights) -> float:
+    e_r, e_p, sig = s.roll_error_rad, s.pitch_error_rad, k.posture_sigma_rad
+    return w * math.exp(-(e_r * e_r + e_p * e_p) / (sig * sig))
+
+
+def _reward_height(s: StepState, w: float, k: RewardWeights) -> float:
+    return w * math.exp(-(s.height_error_m / k.height_sigma_m) ** 2)
+
+
+def _reward_action(s: StepState, w: float, k: RewardWeights) -> float:
+    a = s.action
+    return -w * float(np.dot(a, a)) / a.size
+
+
+def _reward_energy(s: StepState, w: float, k: RewardWeights) -> float:
+    return -w * s.energy_j / s.dt_s if s.energy_j is not None else 0.0
+
+
+def _reward_alive(s: StepState, w: float, k: RewardWeights) -> float:
+    return 0.0 if s.fell else w
+
+
+def _reward_fall(s: StepState, w: float, k: RewardWeights) -> float:
+    return -w if s.fell else 0.0
+
+
+Term = Callable[[StepState, float, RewardWeights], float]
+#: Every term, in the order the reward sums them.
+REWARD_TERMS: dict[str, Term] = {
+    name: globals()[f"_reward_{name}"]
+    for name in ("progress", "posture", "height", "action", "energy", "alive", "fall")
+}
+
+
+class RewardFunction:
+    """The weighted sum of the terms with a non-zero weight."""
+
+    def __init__(self, weights: RewardWeights) -> None:
+        self.weights = weights
+        self.terms: list[tuple[str, Term, float]] = [
+            (name, fn, float(getattr(weights, name)))
+            for name, fn in REWARD_TERMS.items() if getattr(weights, name) != 0
+        ]
+
+    @property
+    def names(self) -> list[str]:
+        """The active terms."""
+        return [name for name, _, _ in self.terms]
+
+    def __call__(self, s: StepState) -> tuple[float, dict[str, float]]:
+        """(reward, {"reward_<name>": value} of every active term)."""
+        info: dict[str, float] = {}
+        total = 0.0
+        k = self.weights
+        for name, fn, w in self.terms:
+            v = fn(s, w, k)
+            info[f"reward_{name}"] = v
+            total += v
+        return total, info
