@@ -90,3 +90,59 @@ class ServoBackend(abc.ABC):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class GroundTruth(abc.ABC):
+    """What only a simulator knows: privileged state for rewards, metrics, tests and rendering.
+
+    A simulated backend implements it beside :class:`ServoBackend`; the real robot does not.
+    World frame z up; positions [m], velocities [m/s, rad/s], forces [N]; quaternions unit
+    (w, x, y, z); all values are those after the last physics step.
+    """
+
+    @abc.abstractmethod
+    def true_base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,) [m] of the {B} origin, orientation quaternion (4,) wxyz) in the world."""
+
+    @abc.abstractmethod
+    def true_body_state(self) -> tuple[np.ndarray, float, float, float]:
+        """(position (3,) [m] of the {B} origin, roll, pitch, yaw [rad], ZYX) - plain floats."""
+
+    @abc.abstractmethod
+    def true_base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """(linear (3,) [m/s] of the body's centre of mass, angular (3,) [rad/s]), world frame."""
+
+    @abc.abstractmethod
+    def true_joint_angles_rad(self) -> np.ndarray:
+        """The 18 joint angles [rad], leg-major (18,)."""
+
+    @abc.abstractmethod
+    def true_foot_forces_world_n(self) -> np.ndarray:
+        """Unfiltered contact force of the terrain on each foot, world frame (6, 3) [N]."""
+
+    @abc.abstractmethod
+    def true_sensor_axes_world(self) -> np.ndarray:
+        """Unit z axis of each foot force sensor's frame in the world frame (6, 3)."""
+
+    @abc.abstractmethod
+    def body_contacts(self) -> int:
+        """Number of contact points between the body link ({B}) and anything else."""
+
+    @abc.abstractmethod
+    def mechanical_energy_j(self) -> float:
+        """Servo motor work sum |tau omega| dt since the end of settling [J]."""
+
+    @abc.abstractmethod
+    def leg_contact_loads_n(self) -> tuple[float, float, float]:
+        """Vertical contact force on the robot [N]: (feet, other leg links, body)."""
+
+    @abc.abstractmethod
+    def camera_rgb(self, target_xyz, distance_m: float, yaw_deg: float, pitch_deg: float,
+                   width_px: int, height_px: int) -> np.ndarray:
+        """An RGB image (height_px, width_px, 3) uint8 from a camera orbiting ``target_xyz`` [m]
+        at ``distance_m`` [m], yaw and pitch [deg] (z up, roll 0)."""
+
+    @abc.abstractmethod
+    def follow_camera(self, target_xyz, distance_m: float, yaw_deg: float,
+                      pitch_deg: float) -> None:
+        """Point the GUI window's camera at ``target_xyz`` [m] (distance [m], yaw/pitch [deg])."""

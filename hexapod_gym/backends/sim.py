@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pybullet as p
 
-from hexapod_gym.backends.base import ImuReading, ServoBackend
+from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
 from hexapod_gym.backends.sensors import (
     FootForceDAQ,
     FootForceParams,
@@ -36,9 +36,11 @@ from hexapod_gym.backends.sensors import (
     ImuParams,
     quantise_ticks,
 )
+from hexapod_gym.backends.sim_terrain import build_terrain
 from hexapod_gym.robot import ax12
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import inverse_kinematics
+from hexapod_gym.robot.rotations import matrices_from_xyzw, rotate_xyzw, rpy_from_wxyz
 from hexapod_gym.robot.servo_map import radians_to_ticks
 from hexapod_gym.robot.urdf import FOOT_RADIUS_M, urdf_path
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
@@ -118,8 +120,9 @@ class SimConfig:
         )
 
 
-class SimBackend(ServoBackend):
-    """The simulated PhantomX: AX-12A servos, IMU and foot force sensors in PyBullet."""
+class SimBackend(ServoBackend, GroundTruth):
+    """The simulated PhantomX: AX-12A servos, IMU and foot force sensors in PyBullet, with the
+    simulator's ground truth (:class:`~hexapod_gym.backends.base.GroundTruth`)."""
 
     def __init__(
         self,
@@ -199,18 +202,21 @@ class SimBackend(ServoBackend):
             physicsClientId=c,
         )
         p.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=c)
-        self.terrain_ids = self.terrain.build(c)
+        self._built_terrain = build_terrain(self.terrain, c)
+        self.terrain_ids = self._built_terrain.body_ids
         self._dynamic_terrain = self.terrain.dynamic
         self.robot_id = p.loadURDF(
             str(urdf_path()), [0.0, 0.0, 1.0], flags=p.URDF_USE_INERTIA_FROM_FILE,
             physicsClientId=c,
         )
         rid = self.robot_id
-        names = [
-            p.getJointInfo(rid, i, physicsClientId=c)[1].decode()
-            for i in range(p.getNumJoints(rid, physicsClientId=c))
-        ]
-        index = {n: i for i, n in enumerate(names)}
+        infos = [p.getJointInfo(rid, i, physicsClientId=c)
+                 for i in range(p.getNumJoints(rid, physicsClientId=c))]
+        index = {info[1].decode(): i for i, info in enumerate(infos)}
+        link_names = [info[12].decode() for info in infos]
+        self._foot_links = frozenset(i for i, n in enumerate(link_names) if n.endswith("_foot"))
+        if len(self._foot_links) != g.N_LEGS:
+            raise RuntimeError(f"expected six *_foot links in the robot, found {link_names}")
         self._joint_ids = [index[f"{leg}_{j}_joint"] for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
         self._foot_ids = [index[f"{leg}_foot_joint"] for leg in g.LEG_NAMES]
         self._foot_of_link = {link: leg for leg, link in enumerate(self._foot_ids)}
@@ -251,8 +257,9 @@ class SimBackend(ServoBackend):
         # places the base by its centre of mass, not by the URDF link frame {B}.
         x0, y0 = cfg.initial_xy_m
         quat0 = p.getQuaternionFromEuler([0.0, 0.0, cfg.initial_yaw_rad])
-        rot0 = _rotations_from_xyzw(np.array([quat0]))[0]
+        rot0 = matrices_from_xyzw(np.array([quat0]))[0]
         self._base_com_local = np.array(p.getDynamicsInfo(rid, -1, physicsClientId=c)[3])
+        self._base_com_local_xyz = tuple(float(v) for v in self._base_com_local)
         probe_z = 1.0
         com0 = np.array([x0, y0, probe_z]) + rot0 @ self._base_com_local
         p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
@@ -316,7 +323,7 @@ class SimBackend(ServoBackend):
                 physicsClientId=c,
             )
         if self._dynamic_terrain:
-            self.terrain.update(c, self._time_s)
+            self._built_terrain.update(self._time_s)
         p.stepSimulation(physicsClientId=c)
         self._step_count += 1
         self._time_s = self._step_count * self._dt
@@ -394,7 +401,7 @@ class SimBackend(ServoBackend):
         _, quat_xyzw = p.getBasePositionAndOrientation(rid, physicsClientId=c)
         _, ang_world = p.getBaseVelocity(rid, physicsClientId=c)
         quat = np.array(quat_xyzw)
-        rot = _rotations_from_xyzw(quat[None])[0]
+        rot = matrices_from_xyzw(quat[None])[0]
         return np.array([quat[3], quat[0], quat[1], quat[2]]), rot.T @ np.asarray(ang_world)
 
     # ------------------------------------------------------------------ servo interface
@@ -448,9 +455,23 @@ class SimBackend(ServoBackend):
     def true_base_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World position [m] and wxyz orientation of {B} (sim only, privileged)."""
         com, quat = p.getBasePositionAndOrientation(self.robot_id, physicsClientId=self._client)
-        rot = _rotations_from_xyzw(np.array([quat]))[0]
+        rot = matrices_from_xyzw(np.array([quat]))[0]
         pos = np.array(com) - rot @ self._base_com_local
         return pos, np.array([quat[3], quat[0], quat[1], quat[2]])
+
+    def true_body_state(self) -> tuple[np.ndarray, float, float, float]:
+        """World position [m] of {B} and its roll, pitch, yaw [rad] (sim only, privileged).
+
+        Scalar arithmetic (this runs every control period): {B} origin = COM - R c, with R from
+        the xyzw quaternion (:func:`~hexapod_gym.robot.rotations.rotate_xyzw`) and c the base's
+        centre of mass in {B}; ZYX angles by :func:`~hexapod_gym.robot.rotations.rpy_from_wxyz`.
+        """
+        com, (x, y, z, w) = p.getBasePositionAndOrientation(self.robot_id,
+                                                            physicsClientId=self._client)
+        rx, ry, rz = rotate_xyzw(x, y, z, w, self._base_com_local_xyz)
+        pos = np.array([com[0] - rx, com[1] - ry, com[2] - rz])
+        roll, pitch, yaw = rpy_from_wxyz(w, x, y, z)
+        return pos, roll, pitch, yaw
 
     def true_base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear [m/s] and angular [rad/s] velocity of the body in the world frame (sim only).
@@ -483,18 +504,44 @@ class SimBackend(ServoBackend):
         """Number of contact points between the body link and the terrain (sim only)."""
         return len(p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=self._client))
 
+    def leg_contact_loads_n(self) -> tuple[float, float, float]:
+        """(feet, other leg links, body) vertical contact force on the robot [N] now (sim only).
 
-def _rotations_from_xyzw(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) of xyzw quaternions (n, 4)."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    r = np.empty((q.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - z * w)
-    r[:, 0, 2] = 2 * (x * z + y * w)
-    r[:, 1, 0] = 2 * (x * y + z * w)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - x * w)
-    r[:, 2, 0] = 2 * (x * z - y * w)
-    r[:, 2, 1] = 2 * (y * z + x * w)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
+        The z part of each contact's normal force (the normal on B points towards the robot),
+        summed per link class; shanks and femurs resting on block edges show as leg load.
+        """
+        feet = legs = body = 0.0
+        foot_links = self._foot_links
+        for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
+            fz = cp[9] * cp[7][2]  # normal force along the normal on B (towards A), z part
+            link = cp[3]
+            if link in foot_links:
+                feet += fz
+            elif link == -1:
+                body += fz
+            else:
+                legs += fz
+        return feet, legs, body
+
+    # ------------------------------------------------------------------ rendering
+    def camera_rgb(self, target_xyz, distance_m: float, yaw_deg: float, pitch_deg: float,
+                   width_px: int, height_px: int) -> np.ndarray:
+        """RGB image (height_px, width_px, 3) uint8 of PyBullet's tiny renderer: a 60 deg
+        field of view, clip planes 0.02 m and 10 m, camera orbiting ``target_xyz`` [m]."""
+        c, w, h = self._client, width_px, height_px
+        view = p.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=target_xyz, distance=distance_m,
+            yaw=yaw_deg, pitch=pitch_deg, roll=0.0, upAxisIndex=2,
+            physicsClientId=c)
+        proj = p.computeProjectionMatrixFOV(fov=60.0, aspect=w / h, nearVal=0.02, farVal=10.0,
+                                            physicsClientId=c)
+        _, _, px, _, _ = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER,
+                                          physicsClientId=c)
+        return np.asarray(px, dtype=np.uint8).reshape(h, w, 4)[:, :, :3].copy()
+
+    def follow_camera(self, target_xyz, distance_m: float, yaw_deg: float,
+                      pitch_deg: float) -> None:
+        """Point the GUI's debug camera at ``target_xyz`` [m] (no effect in DIRECT mode)."""
+        p.resetDebugVisualizerCamera(distance_m, yaw_deg, pitch_deg, target_xyz,
+                                     physicsClientId=self._client)
+

@@ -28,6 +28,7 @@ import numpy as np
 from hexapod_gym.control.params import PostureCalcParams
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import forward_kinematics
+from hexapod_gym.robot.rotations import roll_pitch_from_quaternion  # noqa: F401 (re-exported)
 from hexapod_gym.robot.servo_map import ticks_to_radians
 
 
@@ -52,28 +53,6 @@ class PostureEstimate:
     n_height_feet: int
     foot_positions_m: np.ndarray
     foot_force_z_n: np.ndarray
-
-
-def roll_pitch_from_quaternion(quaternion_wxyz: np.ndarray) -> tuple[float, float]:
-    """Roll phi and pitch theta [rad] of {B} from its orientation quaternion (w, x, y, z).
-
-    ZYX Euler angles, world z up: phi = atan2(2(wx + yz), 1 - 2(x^2 + y^2)),
-    theta = asin(2(wy - zx)). Positive pitch tilts the x axis (nose) down (§5.2.1); positive
-    roll tilts the y axis (left side) up. The quaternion is normalised first; raises
-    ValueError for a wrong shape, NaN/inf or a zero quaternion.
-    """
-    q = np.asarray(quaternion_wxyz, dtype=float)
-    if q.shape != (4,):
-        raise ValueError(f"quaternion_wxyz must have shape (4,), got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"quaternion_wxyz contains NaN or inf: {q}")
-    norm = float(np.linalg.norm(q))
-    if norm < 1e-9:
-        raise ValueError("quaternion_wxyz has zero norm")
-    w, x, y, z = q / norm
-    roll = float(np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)))
-    pitch = float(np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0)))
-    return roll, pitch
 
 
 def contact_mask(foot_force_z_n: np.ndarray, threshold_n: float = 0.5) -> np.ndarray:

@@ -28,6 +28,7 @@ from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.posture_controller import ControllerDiagnostics
 from hexapod_gym.envs import tasks as T
 from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.rotations import roll_pitch_wxyz
 
 #: Normalised ticks: a = ticks / HALF_TICK_RANGE - 1 maps 0..1023 onto [-1, 1].
 HALF_TICK_RANGE = (g.MAX_TICK - g.MIN_TICK) / 2.0
@@ -210,8 +211,7 @@ class ObservationBuilder:
         buf[i:i + 4] = q
         w, x, y, z = q
         i = self._i_rp
-        buf[i] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        buf[i + 1] = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+        buf[i], buf[i + 1] = roll_pitch_wxyz(w, x, y, z)
         i = self._i_rate
         buf[i:i + 3] = imu.angular_rate_rad_s
         i0, i1 = self._i_force

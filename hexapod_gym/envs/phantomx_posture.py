@@ -23,7 +23,6 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 from gymnasium import spaces
 
 from hexapod_gym.backends.base import ImuReading, ServoBackend
@@ -877,23 +876,17 @@ class PhantomXPostureEnv(gym.Env):
         return [float(pos[0]), float(pos[1]), float(pos[2]) - 0.05]
 
     def _rgb_array(self) -> np.ndarray:
-        c = self.backend.client_id
-        w, h = self.render_width, self.render_height
-        view = p.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=self._camera_target(), distance=self.camera_distance_m,
-            yaw=math.degrees(self.start_yaw_rad) + 35.0, pitch=-25.0, roll=0.0, upAxisIndex=2,
-            physicsClientId=c)
-        proj = p.computeProjectionMatrixFOV(fov=60.0, aspect=w / h, nearVal=0.02, farVal=10.0,
-                                            physicsClientId=c)
-        _, _, px, _, _ = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER,
-                                          physicsClientId=c)
-        return np.asarray(px, dtype=np.uint8).reshape(h, w, 4)[:, :, :3].copy()
+        if not hasattr(self.backend, "camera_rgb"):
+            raise RuntimeError(f"backend {self.backend_name!r} has no camera (sim only)")
+        return self.backend.camera_rgb(self._camera_target(), self.camera_distance_m,
+                                       math.degrees(self.start_yaw_rad) + 35.0, -25.0,
+                                       self.render_width, self.render_height)
 
     def _follow_camera(self) -> None:
-        p.resetDebugVisualizerCamera(self.camera_distance_m,
-                                     math.degrees(self.start_yaw_rad) + 35.0, -25.0,
-                                     self._camera_target(),
-                                     physicsClientId=self.backend.client_id)
+        if not hasattr(self.backend, "follow_camera"):
+            raise RuntimeError(f"backend {self.backend_name!r} has no GUI camera (sim only)")
+        self.backend.follow_camera(self._camera_target(), self.camera_distance_m,
+                                   math.degrees(self.start_yaw_rad) + 35.0, -25.0)
 
     def _pace(self) -> None:
         now = time.perf_counter()

@@ -4,7 +4,8 @@ The observation is always what the robot measures. The reward, the fall test and
 want the body's attitude, position and contacts, which only the simulator knows exactly. A
 *state source* answers those questions for one episode:
 
-* :class:`SimTruth` (``backend="sim"``) - the simulator's ground truth: {B} pose from PyBullet,
+* :class:`SimTruth` (``backend="sim"``) - the simulator's ground truth
+  (:class:`~hexapod_gym.backends.base.GroundTruth`): {B} pose,
   body-terrain contacts, the servos' mechanical energy.
 * :class:`RobotEstimate` (``backend="emulated"`` / ``"real"``) - the robot's own estimates:
   roll, pitch and yaw from the IMU, height from the forward kinematics of the present positions
@@ -17,41 +18,26 @@ called once per control period after the sensors were read.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.robot.rotations import rpy_from_wxyz
 
 
 class SimTruth:
-    """Simulator ground truth of a :class:`~hexapod_gym.backends.sim.SimBackend`."""
+    """Simulator ground truth of a backend that implements
+    :class:`~hexapod_gym.backends.base.GroundTruth` (the PyBullet SimBackend)."""
 
     ground_truth = True
 
     def __init__(self, backend) -> None:
-        import pybullet as p
-
-        self._p = p
         self.backend = backend
-        self._client, self._robot = backend.client_id, backend.robot_id
-        self._com_local = p.getDynamicsInfo(self._robot, -1, physicsClientId=self._client)[3]
+        self._body_state = backend.true_body_state
 
     def read(self, imu: ImuReading, height_m: float):
-        c, rid = self._client, self._robot
-        com, (x, y, z, w) = self._p.getBasePositionAndOrientation(rid, physicsClientId=c)
-        cx, cy, cz = self._com_local
-        # {B} origin = COM - R c (SimBackend.true_base_pose), R from the xyzw quaternion.
-        r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-        r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-        r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-        pos = np.array([com[0] - (r00 * cx + r01 * cy + r02 * cz),
-                        com[1] - (r10 * cx + r11 * cy + r12 * cz),
-                        com[2] - (r20 * cx + r21 * cy + r22 * cz)])
-        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        pos, roll, pitch, yaw = self._body_state()
         return pos, roll, pitch, yaw, self.backend.body_contacts()
 
     def energy_j(self) -> float | None:
@@ -72,9 +58,7 @@ class RobotEstimate:
 
     def read(self, imu: ImuReading, height_m: float):
         w, x, y, z = (float(v) for v in imu.quaternion_wxyz)
-        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        roll, pitch, yaw = rpy_from_wxyz(w, x, y, z)
         return np.array([self._x0, self._y0, float(height_m)]), roll, pitch, yaw, None
 
     def energy_j(self) -> float | None:

@@ -250,16 +250,6 @@ def quaternion_wxyz_from_matrix(r: np.ndarray) -> np.ndarray:
     return -qa if qa[0] < 0 else qa
 
 
-def matrix_from_quaternion_wxyz(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a (w, x, y, z) quaternion (normalised first)."""
-    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def validate_mounting(r_bi) -> np.ndarray:
     """Check that R_BI is a rotation (orthonormal, det +1); returns it as (3, 3) float."""
     r = np.asarray(r_bi, float)

@@ -30,21 +30,12 @@ from hexapod_gym.control.posture_controller import ControllerDiagnostics
 from hexapod_gym.metrics import PostureTrace, roll_pitch_from_quaternion
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import forward_kinematics
+from hexapod_gym.robot.rotations import matrix_from_quaternion_wxyz
 from hexapod_gym.scenarios.characterise import StepCharacterisation
 from hexapod_gym.scenarios.saturation import LegOscillation, saturation_sides
 
 #: True foot contact: contact force magnitude above this [N] (§7.2.1 threshold).
 TRUE_CONTACT_THRESHOLD_N = 0.5
-
-
-def rotation_from_wxyz(q: np.ndarray) -> np.ndarray:
-    """3x3 rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 def yaw_from_wxyz(q: np.ndarray) -> float:
@@ -83,7 +74,7 @@ class Recorder:
     ) -> None:
         """One sample: ground truth at ``t_s`` and the controller's step at the same instant."""
         roll, pitch = roll_pitch_from_quaternion(quat_wxyz)
-        rot = rotation_from_wxyz(quat_wxyz)
+        rot = matrix_from_quaternion_wxyz(quat_wxyz)
         feet_b = forward_kinematics(np.asarray(joint_angles_rad).reshape(g.N_LEGS, 3))
         feet_z = pos[2] + feet_b @ rot[2]  # world z of each foot tip
         true_force = np.linalg.norm(foot_forces_world_n, axis=1)

@@ -12,9 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import pybullet as p
-
-from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Terrain
+from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Terrain, TiltingBoard
 
 #: §6.2.3: tilt magnitudes and the largest tilting rate applied to the board.
 MAX_ROLL_RAD = np.deg2rad(10.5)
@@ -28,6 +26,11 @@ PIVOT_DEPTH_M = 0.03
 #: Board mass [kg] and joint drive limit [N m]: stiff enough to ignore the robot's load.
 BOARD_MASS_KG = 3.0
 DRIVE_TORQUE_NM = 500.0
+#: Position gain of the two board drives (PyBullet POSITION_CONTROL gain). Chosen for tracking.
+DRIVE_POSITION_GAIN = 0.5
+#: The small sphere link at the pivot that carries the roll joint [m], [kg]. Estimate.
+PIVOT_RADIUS_M = 0.005
+PIVOT_MASS_KG = 0.1
 
 #: Amplitude ramp at the start and end of each circle [s].
 RAMP_S = 2.0
@@ -97,7 +100,6 @@ class BalanceBoard(Terrain):
         self.profile = profile
         self.center_xy_m = center_xy_m
         self.friction = friction
-        self.board_id = -1
 
     def height_at(self, x_m: float, y_m: float) -> float:
         cx, cy = self.center_xy_m
@@ -105,45 +107,28 @@ class BalanceBoard(Terrain):
             return 0.0
         return -0.5  # the floor far below
 
-    def build(self, client_id: int) -> list[int]:
+    def bodies(self) -> list[TiltingBoard]:
         cx, cy = self.center_xy_m
-        half = [BOARD_SIZE_M / 2, BOARD_SIZE_M / 2, BOARD_THICKNESS_M / 2]
-        board_centre = [0.0, 0.0, PIVOT_DEPTH_M - BOARD_THICKNESS_M / 2]  # from the pivot
-        board_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half,
-                                           collisionFramePosition=board_centre,
-                                           physicsClientId=client_id)
-        board_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.7, 0.6, 0.4, 1],
-                                        visualFramePosition=board_centre,
-                                        physicsClientId=client_id)
-        small = p.createCollisionShape(p.GEOM_SPHERE, radius=0.005, physicsClientId=client_id)
-        self.board_id = p.createMultiBody(
-            baseMass=0.0,
-            baseCollisionShapeIndex=-1,
-            basePosition=[cx, cy, -PIVOT_DEPTH_M],
-            linkMasses=[0.1, BOARD_MASS_KG],
-            linkCollisionShapeIndices=[small, board_col],
-            linkVisualShapeIndices=[-1, board_vis],
-            linkPositions=[[0, 0, 0], [0, 0, 0]],
-            linkOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
-            linkInertialFramePositions=[[0, 0, 0], board_centre],
-            linkInertialFrameOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
-            linkParentIndices=[0, 1],
-            linkJointTypes=[p.JOINT_REVOLUTE, p.JOINT_REVOLUTE],
-            linkJointAxis=[[1, 0, 0], [0, 1, 0]],
-            physicsClientId=client_id,
-        )
-        self._client = client_id
-        self.update(client_id, 0.0)
-        return self._finish(client_id, [self.board_id])
+        return [TiltingBoard(
+            pivot_m=(cx, cy, -PIVOT_DEPTH_M),
+            pivot_radius_m=PIVOT_RADIUS_M,
+            pivot_mass_kg=PIVOT_MASS_KG,
+            half_extents_m=(BOARD_SIZE_M / 2, BOARD_SIZE_M / 2, BOARD_THICKNESS_M / 2),
+            board_centre_m=(0.0, 0.0, PIVOT_DEPTH_M - BOARD_THICKNESS_M / 2),
+            board_mass_kg=BOARD_MASS_KG,
+            rgba=(0.7, 0.6, 0.4, 1.0),
+            drive_torque_nm=DRIVE_TORQUE_NM,
+            position_gain=DRIVE_POSITION_GAIN,
+        )]
+
+    def drive_targets_rad(self, time_s: float) -> tuple[float, float]:
+        """Roll and pitch joint targets [rad]: the profile at ``max(time_s, 0)`` (level while
+        the robot settles)."""
+        return self.profile(max(time_s, 0.0))
 
     def tilt_rad(self) -> tuple[float, float]:
-        """The board's present roll and pitch joint angles [rad]."""
-        s = p.getJointStates(self.board_id, [0, 1], physicsClientId=self._client)
-        return s[0][0], s[1][0]
-
-    def update(self, client_id: int, time_s: float) -> None:
-        roll, pitch = self.profile(max(time_s, 0.0))
-        p.setJointMotorControlArray(
-            self.board_id, [0, 1], p.POSITION_CONTROL, targetPositions=[roll, pitch],
-            forces=[DRIVE_TORQUE_NM] * 2, positionGains=[0.5, 0.5], physicsClientId=client_id,
-        )
+        """The board's present roll and pitch joint angles [rad] in the backend that built it."""
+        reader = getattr(self, "_joint_reader", None)
+        if reader is None:
+            raise RuntimeError("the balance board has not been built by a backend yet")
+        return reader()

@@ -15,9 +15,7 @@ to 0..8 cm, from a seeded generator.
 from __future__ import annotations
 
 import numpy as np
-import pybullet as p
-
-from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Terrain
+from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, BoxCompound, Plane, Terrain
 
 #: Table E.1 [cm]: row i, column j.
 TABLE_E1_CM = np.array(
@@ -42,10 +40,6 @@ BASE_THICKNESS_M = 0.006  # bottom plywood sheet (Appendix E-2)
 PLATFORM_SIZE_M = (2.4, 1.2)  # Appendix E-2
 #: Random block fields: N(mu, sigma) in cm, rounded, clipped to 0..8 cm (Appendix E-2).
 RANDOM_MEAN_CM, RANDOM_STD_CM, MAX_HEIGHT_CM = 4.0, 1.8, 8.0
-
-
-#: PyBullet 3.2.7 silently drops the children of a compound shape past the 16th.
-_MAX_COMPOUND_CHILDREN = 16
 
 
 def random_heights_cm(seed: int, shape: tuple[int, int] = (10, 10)) -> np.ndarray:
@@ -116,7 +110,9 @@ class BlockField(Terrain):
             return 0.0
         return -(FRAME_DEPTH_M + BASE_THICKNESS_M)  # the floor beside the platform
 
-    def build(self, client_id: int) -> list[int]:
+    def bodies(self) -> list[BoxCompound | Plane]:
+        """The platform (bottom sheet and frame, one compound), the floor beside it, then one
+        compound of blocks per height level (Appendix E-2 geometry)."""
         cx, cy = self.center_xy_m
         px, py = PLATFORM_SIZE_M
         lx, ly = self.field_size_m
@@ -131,8 +127,8 @@ class BlockField(Terrain):
         side_y = (py - ly) / 2
         boxes.append(((lx / 2, side_y / 2, FRAME_DEPTH_M / 2), (cx, cy - ly / 2 - side_y / 2, fz)))
         boxes.append(((lx / 2, side_y / 2, FRAME_DEPTH_M / 2), (cx, cy + ly / 2 + side_y / 2, fz)))
-        ids = [self._static_compound(client_id, boxes, (0.55, 0.42, 0.3, 1.0))]
-        ids.append(_floor(client_id, floor_z))
+        out: list[BoxCompound | Plane] = [BoxCompound(tuple(boxes), (0.55, 0.42, 0.3, 1.0)),
+                                          Plane(floor_z)]
         tops = self.block_top_m()
         base = -FRAME_DEPTH_M
         for level in np.unique(self.heights_cm):
@@ -145,31 +141,5 @@ class BlockField(Terrain):
                 half_h = (tops[i, j] - base) / 2
                 blocks.append(((BLOCK_SIZE_M / 2, BLOCK_SIZE_M / 2, half_h), (x, y, base + half_h)))
             shade = 0.25 + 0.7 * level / MAX_HEIGHT_CM
-            rgba = (0.2, shade, 1.0 - 0.6 * shade, 1.0)
-            for k in range(0, len(blocks), _MAX_COMPOUND_CHILDREN):
-                ids.append(self._static_compound(
-                    client_id, blocks[k:k + _MAX_COMPOUND_CHILDREN], rgba))
-        return self._finish(client_id, ids)
-
-    @staticmethod
-    def _static_compound(client_id, boxes, rgba) -> int:
-        """One static body made of boxes (half extents, centre); a single colour."""
-        half = [list(b[0]) for b in boxes]
-        pos = [list(b[1]) for b in boxes]
-        col = p.createCollisionShapeArray(
-            [p.GEOM_BOX] * len(boxes), halfExtents=half, collisionFramePositions=pos,
-            physicsClientId=client_id,
-        )
-        # (createVisualShapeArray's rgbaColors argument crashes PyBullet 3.2.7: colour below.)
-        vis = p.createVisualShapeArray(
-            [p.GEOM_BOX] * len(boxes), halfExtents=half, visualFramePositions=pos,
-            physicsClientId=client_id,
-        )
-        body = p.createMultiBody(0.0, col, vis, physicsClientId=client_id)
-        p.changeVisualShape(body, -1, rgbaColor=list(rgba), physicsClientId=client_id)
-        return body
-
-
-def _floor(client_id: int, z_m: float) -> int:
-    shape = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client_id)
-    return p.createMultiBody(0.0, shape, basePosition=[0, 0, z_m], physicsClientId=client_id)
+            out.append(BoxCompound(tuple(blocks), (0.2, shade, 1.0 - 0.6 * shade, 1.0)))
+        return out

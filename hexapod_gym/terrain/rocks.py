@@ -9,10 +9,8 @@ heights span ``span_m``.
 from __future__ import annotations
 
 import numpy as np
-import pybullet as p
-
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Terrain
+from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Box, Plane, Terrain
 
 #: Side of each support's flat top [m]: room for the foot to move while the legs adjust. Estimate.
 SUPPORT_SIZE_M = 0.09
@@ -75,18 +73,13 @@ class RockTerrain(Terrain):
         i = self._support_at(x_m, y_m)
         return 0.0 if i is None else float(self.heights_m[i])
 
-    def build(self, client_id: int) -> list[int]:
-        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client_id)
-        ids = [p.createMultiBody(0.0, plane, physicsClientId=client_id)]
-        quat = p.getQuaternionFromEuler([0.0, 0.0, self.yaw_rad])
+    def bodies(self) -> list[Plane | Box]:
+        """The floor, then one box per support higher than the floor, turned by the robot's yaw."""
+        out: list[Plane | Box] = [Plane(0.0)]
         half_side = self.support_size_m / 2
         for (x, y), h in zip(self.support_xy_m, self.heights_m):
             if h <= 0.0:
                 continue
-            half = [half_side, half_side, h / 2]
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client_id)
-            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.5, 0.45, 0.4, 1],
-                                      physicsClientId=client_id)
-            ids.append(p.createMultiBody(0.0, col, vis, basePosition=[x, y, h / 2],
-                                         baseOrientation=quat, physicsClientId=client_id))
-        return self._finish(client_id, ids)
+            out.append(Box((half_side, half_side, h / 2), (x, y, h / 2), self.yaw_rad,
+                           (0.5, 0.45, 0.4, 1.0)))
+        return out

@@ -24,6 +24,7 @@ import numpy as np
 
 from hexapod_gym.real import imu as gx3
 from hexapod_gym.real.emulators.pty_device import PtyDevice
+from hexapod_gym.robot.rotations import matrix_from_quaternion_wxyz
 
 
 class Gx3Emulator(PtyDevice):
@@ -61,7 +62,7 @@ class Gx3Emulator(PtyDevice):
     ) -> None:
         """Set the orientation of {B} in {W} (and rate, acceleration in {B}); in pushed mode
         (``rate_hz=None``) also emit one reply to the stream."""
-        r_wb = gx3.matrix_from_quaternion_wxyz(quaternion_wxyz)
+        r_wb = matrix_from_quaternion_wxyz(quaternion_wxyz)
         m = gx3.imu_matrix_from_body_rotation(r_wb, self.mounting)
         with self._state_lock:
             self._m = m
