@@ -5,13 +5,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.base import ServoBackend
+from hexapod_gym.backends.base import GroundTruth, ServoBackend
 from hexapod_gym.backends.sensors import FootForceDAQ, FootForceParams
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot import kinematics as k
 from hexapod_gym.robot import servo_map as s
 from hexapod_gym.robot.ax12 import AX12AParams
+from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
 from hexapod_gym.robot.urdf import TOTAL_MASS_KG
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
 
@@ -30,6 +31,35 @@ def standing():
 def test_is_a_servo_backend(standing):
     assert isinstance(standing, ServoBackend)
     assert standing.time_s == pytest.approx(1.0)
+
+
+def test_ground_truth_body_state_agrees_with_the_base_pose(standing):
+    """true_body_state (scalar arithmetic, the reward's source) = true_base_pose (numpy)."""
+    assert isinstance(standing, GroundTruth)
+    pos, roll, pitch, yaw = standing.true_body_state()
+    pos_ref, quat = standing.true_base_pose()
+    np.testing.assert_allclose(pos, pos_ref, atol=1e-12)
+    assert (roll, pitch) == pytest.approx(roll_pitch_from_quaternion(quat), abs=1e-12)
+    w, x, y, z = quat
+    assert yaw == pytest.approx(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)), abs=1e-12)
+    assert all(type(v) is float for v in (roll, pitch, yaw))
+
+
+def test_leg_contact_loads_standing_are_all_on_the_feet(standing):
+    feet, legs, body = standing.leg_contact_loads_n()
+    assert feet == pytest.approx(TOTAL_MASS_KG * GRAVITY_M_S2, rel=0.05)
+    assert legs == 0.0 and body == 0.0
+    assert standing.body_contacts() == 0
+    assert feet == pytest.approx(standing.true_foot_forces_world_n()[:, 2].sum(), rel=0.02)
+
+
+def test_camera_renders_the_robot(standing):
+    pos, _ = standing.true_base_pose()
+    img = standing.camera_rgb(pos.tolist(), 0.6, 35.0, -25.0, 64, 48)
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8
+    away = standing.camera_rgb([pos[0], pos[1], pos[2] + 3.0], 0.6, 35.0, 90.0, 64, 48)
+    assert img.std() > 5.0 and not np.array_equal(img, away)
+    standing.follow_camera(pos.tolist(), 0.6, 35.0, -25.0)  # DIRECT: accepted, no window
 
 
 def test_standing_foot_forces_sum_to_weight(standing):

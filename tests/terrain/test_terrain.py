@@ -5,7 +5,9 @@ import pybullet as p
 import pytest
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.sim_terrain import build_terrain
 from hexapod_gym.terrain import balance_board as bb
+from hexapod_gym.terrain.base import Box, BoxCompound, FlatTerrain, Plane
 from hexapod_gym.terrain.blocks import BLOCK_SIZE_M, TABLE_E1_CM, BlockField, random_heights_cm
 from hexapod_gym.terrain.rocks import RockTerrain, random_support_heights
 from hexapod_gym.tools.converge import roll_pitch_deg
@@ -19,7 +21,7 @@ def test_table_e1_field_geometry_matches_appendix_e():
     field = BlockField.table_e1()
     c = p.connect(p.DIRECT)
     try:
-        field.build(c)
+        build_terrain(field, c)
         for i in range(10):
             for j in range(10):
                 x = -0.375 + (i + 0.5) * BLOCK_SIZE_M
@@ -95,3 +97,65 @@ def test_balance_board_follows_its_profile_under_the_robot():
     assert worst < np.deg2rad(0.5)
     # At t = 3 s the board is at +10.5 deg roll; the uncompensated robot tilts with it.
     assert roll == pytest.approx(np.degrees(bb.dissertation_tilt_profile(3.0)[0]), abs=1.5)
+
+
+def test_terrains_are_descriptions_the_builder_turns_into_bodies():
+    """Descriptions list the bodies in creation order; the PyBullet builder splits compounds
+    past its 16-child limit, keeps the order and puts the terrain's friction on every body."""
+    flat = np.full((10, 10), 4.0)  # one height level: 100 blocks in one compound
+    field = BlockField(flat, friction=0.6)
+    bodies = field.bodies()
+    assert [type(b) for b in bodies] == [BoxCompound, Plane, BoxCompound]
+    assert len(bodies[0].boxes) == 5 and len(bodies[2].boxes) == 100
+    assert bodies[1].z_m == pytest.approx(-0.022)
+    c = p.connect(p.DIRECT)
+    try:
+        built = build_terrain(field, c)
+        assert len(built.body_ids) == 2 + 7  # frame, floor, ceil(100 / 16) block bodies
+        assert all(p.getDynamicsInfo(b, -1, physicsClientId=c)[1] == pytest.approx(0.6)
+                   for b in built.body_ids)
+        for i, j in [(0, 0), (9, 9), (3, 7)]:  # every block survived the split
+            x, y = -0.375 + (i + 0.5) * BLOCK_SIZE_M, 0.375 - (j + 0.5) * BLOCK_SIZE_M
+            assert ray_height(c, x, y) == pytest.approx(0.04 - 0.016, abs=1e-6)
+        built.update(1.0)  # static: nothing to drive
+        with pytest.raises(RuntimeError, match="no driven joints"):
+            built.joint_angles_rad()
+    finally:
+        p.disconnect(c)
+
+
+def test_rock_supports_are_yawed_boxes_on_a_floor():
+    terrain = RockTerrain(np.array([0.0, 0.01, 0.02, 0.03, 0.04, 0.05]), robot_yaw_rad=0.4)
+    bodies = terrain.bodies()
+    assert isinstance(bodies[0], Plane) and len(bodies) == 6  # the 0 m support is the floor
+    assert all(isinstance(b, Box) and b.yaw_rad == 0.4 for b in bodies[1:])
+    assert [b.centre_m[2] * 2 for b in bodies[1:]] == pytest.approx([0.01, 0.02, 0.03, 0.04, 0.05])
+    c = p.connect(p.DIRECT)
+    try:
+        build_terrain(terrain, c)
+        for (x, y), h in zip(terrain.support_xy_m, terrain.heights_m):
+            assert ray_height(c, x, y) == pytest.approx(h, abs=1e-6)
+            assert terrain.height_at(x, y) == h
+    finally:
+        p.disconnect(c)
+
+
+def test_balance_board_needs_a_backend_to_report_its_tilt_and_rejects_bad_bodies():
+    board = bb.BalanceBoard(profile=lambda t: (0.1 * t, -0.05))
+    with pytest.raises(RuntimeError, match="not been built"):
+        board.tilt_rad()
+    assert board.drive_targets_rad(-0.3) == (0.0, -0.05)  # level in roll while settling
+    assert board.drive_targets_rad(2.0) == pytest.approx((0.2, -0.05))
+    with pytest.raises(NotImplementedError):
+        BlockField.table_e1().drive_targets_rad(0.0)
+
+    class Bad(FlatTerrain):
+        def bodies(self):
+            return ["not a body"]
+
+    c = p.connect(p.DIRECT)
+    try:
+        with pytest.raises(TypeError, match="unknown terrain body"):
+            build_terrain(Bad(), c)
+    finally:
+        p.disconnect(c)
