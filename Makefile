@@ -45,7 +45,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check hexapod_gym tests
 
 speed: $(STAMP)
-	$(BIN)/python -m hexapod_gym.tools.speed
+	$(BIN)/python -m hexapod_gym.perf.sim_speed
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -67,10 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     st.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
     st.set_defaults(func=cmd_stand)
     sp = sub.add_parser("speed", help="simulator speed benchmark", add_help=False)
-    sp.set_defaults(func=None, module="hexapod_gym.tools.speed")
+    sp.set_defaults(func=None, module="hexapod_gym.perf.sim_speed")
     es = sub.add_parser("env-speed", help="PhantomXPosture-v0 speed, layer by layer",
                         add_help=False)
-    es.set_defaults(func=None, module="hexapod_gym.tools.env_speed")
+    es.set_defaults(func=None, module="hexapod_gym.perf.env_speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
     ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)

@@ -1,15 +1,200 @@
-"""Nothing above the servo interface imports PyBullet: the controller must drive the real robot."""
+"""Layering of hexapod_gym, checked on the source: PyBullet stays behind the sim backend, and
+imports point only to the same or a lower floor, with no cycles between packages.
 
+Every module under hexapod_gym/ is parsed with ast; every import counts, at any depth (also
+the function-local ones), because a lazy import is still a dependency.
+"""
+
+import ast
 import subprocess
 import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1] / "hexapod_gym"
+
+#: The floors: a module may import from its own floor or below. Keys are the first component
+#: under hexapod_gym/ (a subpackage or a top-level module); "__init__" is hexapod_gym/__init__.py.
+FLOORS = {
+    "robot": 0,  # incl. rotations
+    "terrain": 1,
+    "backends": 2, "real": 2,  # real: drivers, config, emulators, hil, real backend, safety
+    "control": 3,
+    "metrics": 4, "episode": 4,
+    "envs": 5, "scenarios": 5,
+    "rl": 6,
+    "rollout": 7, "identification": 7, "benchmark": 7, "perf": 7, "tools": 7,
+    "cli": 8, "__init__": 8,
+}
+
+#: The only modules that may import PyBullet: the sim backend, its terrain builder, and the
+#: perf module that times bare PyBullet stepping.
+PYBULLET_ALLOWED = ("backends/sim*.py", "perf/bare_pybullet.py")
+
+
+def _modules() -> list[Path]:
+    return sorted(PACKAGE_ROOT.rglob("*.py"))
+
+
+def _rel(path: Path) -> str:
+    return path.relative_to(PACKAGE_ROOT).as_posix()
+
+
+def _module_name(path: Path) -> str:
+    parts = ["hexapod_gym", *path.relative_to(PACKAGE_ROOT).with_suffix("").parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path, module: str | None = None) -> list[tuple[int, str]]:
+    """(line, absolute dotted name) of every import in the file, at any depth. ``from a import
+    b`` yields ``a.b`` (b may be a submodule); relative imports are resolved against
+    ``module`` (default: the file's own dotted name)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    here = (module or _module_name(path)).split(".")
+    if path.name != "__init__.py":
+        here = here[:-1]  # the package a plain module lives in
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                pkg = here[:len(here) - (node.level - 1)]
+                base = ".".join([*pkg, base] if base else pkg)
+            out += [(node.lineno, f"{base}.{a.name}" if a.name != "*" else base)
+                    for a in node.names]
+    return out
+
+
+def _area(path: Path) -> str:
+    parts = path.relative_to(PACKAGE_ROOT).parts
+    return Path(parts[0]).stem if len(parts) == 1 else parts[0]
+
+
+def _target_area(dotted: str) -> str | None:
+    """The layer key a dotted hexapod_gym name belongs to (None: not hexapod_gym)."""
+    parts = dotted.split(".")
+    if parts[0] != "hexapod_gym":
+        return None
+    if len(parts) == 1:
+        return "__init__"
+    head = parts[1]
+    if (PACKAGE_ROOT / head).is_dir() or (PACKAGE_ROOT / f"{head}.py").is_file():
+        return head
+    return "__init__"  # a name defined in hexapod_gym/__init__.py (from hexapod_gym import X)
+
+
+def _edges() -> list[tuple[str, str, str, int, str]]:
+    """(from area, to area, file, line, imported name) of every cross-area import."""
+    out = []
+    for path in _modules():
+        src = _area(path)
+        for line, name in _imports(path):
+            dst = _target_area(name)
+            if dst is not None and dst != src:
+                out.append((src, dst, _rel(path), line, name))
+    return out
+
+
+EDGES = _edges()
+AREAS = sorted({_area(p) for p in _modules()})
+
+
+def test_every_area_has_a_floor():
+    missing = sorted({a for a in AREAS if a not in FLOORS}
+                     | {e[1] for e in EDGES if e[1] not in FLOORS})
+    assert not missing, f"add these to the layer table FLOORS: {missing}"
+
+
+def test_only_the_sim_backend_imports_pybullet():
+    bad = []
+    for path in _modules():
+        rel = _rel(path)
+        if any(Path(rel).match(pattern) for pattern in PYBULLET_ALLOWED):
+            continue
+        bad += [f"{rel}:{line} imports {name}" for line, name in _imports(path)
+                if name.split(".")[0] == "pybullet"]
+    assert not bad, "PyBullet outside the sim backend:\n" + "\n".join(bad)
+
+
+def test_the_import_parser_sees_lazy_and_relative_imports(tmp_path):
+    """The checks above are only as good as _imports: a function-local import and a relative
+    one must both be found."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("def f():\n    import pybullet\n    from ..robot import geometry\n"
+                     "    from . import tasks\n")
+    names = [n for _, n in _imports(probe, "hexapod_gym.envs.probe")]
+    assert names == ["pybullet", "hexapod_gym.robot.geometry", "hexapod_gym.envs.tasks"]
+    assert _target_area("hexapod_gym.robot.rotations.rpy_from_wxyz") == "robot"
+    assert _target_area("hexapod_gym.ENV_ID") == "__init__"
+    assert _target_area("hexapod_gym") == "__init__"
+
+
+@pytest.mark.parametrize("area", AREAS)
+def test_imports_point_to_the_same_or_a_lower_floor(area):
+    up = [f"{f}:{line} imports {name} ({dst}, floor {FLOORS.get(dst)} > {FLOORS.get(src)})"
+          for src, dst, f, line, name in EDGES
+          if src == area and FLOORS.get(dst, 99) > FLOORS.get(src, -1)]
+    assert not up, f"{area} imports from a higher floor:\n" + "\n".join(up)
+
+
+def _cycles() -> list[list[str]]:
+    """Strongly connected components of more than one area (Tarjan)."""
+    graph = defaultdict(set)
+    for src, dst, *_ in EDGES:
+        graph[src].add(dst)
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(set(graph) | {d for s in graph.values() for d in s}):
+        if v not in index:
+            visit(v)
+    return out
+
+
+@pytest.mark.parametrize("area", AREAS)
+def test_no_import_cycle_between_packages(area):
+    cycles = [c for c in _cycles() if area in c]
+    detail = [f"{f}:{line} imports {name}" for src, dst, f, line, name in EDGES
+              for c in cycles if src in c and dst in c and src == area]
+    assert not cycles, f"{area} is in an import cycle {cycles}:\n" + "\n".join(detail)
+
 
 ABOVE_THE_INTERFACE = [
     "hexapod_gym.robot.geometry",
     "hexapod_gym.robot.kinematics",
     "hexapod_gym.robot.servo_map",
     "hexapod_gym.robot.ax12",
+    "hexapod_gym.robot.rotations",
     "hexapod_gym.backends.base",
     "hexapod_gym.backends.sensors",
+    "hexapod_gym.terrain.base",
+    "hexapod_gym.terrain.blocks",
+    "hexapod_gym.terrain.rocks",
+    "hexapod_gym.terrain.balance_board",
     "hexapod_gym.control",
     "hexapod_gym.control.posture_controller",
     "hexapod_gym.metrics",

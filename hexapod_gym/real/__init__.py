@@ -11,7 +11,8 @@ Modules (one job each):
 * :mod:`~hexapod_gym.real.emulators` - the three devices behind pseudo-terminals;
 * :mod:`~hexapod_gym.real.hil` - the emulators driven by the PyBullet simulator;
 * :mod:`~hexapod_gym.real.safety` - goal clamping, slew limit, tilt cut-off, stand-up and
-  sit-down sequences; :mod:`~hexapod_gym.real.bench` - emulated-bus loop rate.
+  sit-down sequences (the emulated-bus loop rate is measured by
+  :mod:`hexapod_gym.perf.bus_speed`).
 
 The rollout that runs a policy on this stack safely is an application on top of it
 (:mod:`hexapod_gym.rollout`).

@@ -4,12 +4,12 @@ All rows but the first run the default env's scene - the Table E.1 block field, 
 parameter set, walking forward at 0.082 m/s from x = -0.7 m - for the same simulated time at
 the same physics rate (500 Hz) and control period (10 ms):
 
-* ``bare PyBullet, standing (flat)`` - the foundation benchmark of :mod:`hexapod_gym.tools.speed`
-  (flat floor, standing still);
+* ``bare PyBullet, standing (flat)`` - the foundation row of :mod:`hexapod_gym.perf.sim_speed`
+  (flat floor, standing still; :func:`hexapod_gym.perf.bare_pybullet.standing_flat`);
 * ``bare PyBullet, walking replay`` - ``stepSimulation`` only, the joints driven by PyBullet's
   built-in position motors through the joint angles of a recorded classical run: the physics of
   the same model doing the same motion on the same terrain, with no actuator model, sensors or
-  controller (the floor of what the env can cost);
+  controller (the floor of what the env can cost; :func:`~hexapod_gym.perf.bare_pybullet.walking_replay`);
 * ``SimBackend, goal replay`` - the servo interface (AX-12A torque law, foot-force contacts and
   DAQ filter, IMU, present positions) replaying the recorded goal ticks;
 * ``SimBackend + PostureController`` - the classical controller run directly on the backend;
@@ -21,7 +21,7 @@ Best of ``--repeats`` (the rows are interleaved in each repeat, so background lo
 alike), in wall time and in this process's CPU time (less sensitive to other jobs on a shared
 machine; the costs are compared in CPU time). ``--profile`` prints a cProfile of the env row.
 
-    python -m hexapod_gym.tools.env_speed [--seconds 10] [--repeats 5] [--profile]
+    python -m hexapod_gym.perf.env_speed [--seconds 10] [--repeats 5] [--profile]
     hexapod-gym env-speed [...]
 """
 
@@ -29,42 +29,18 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import os
-import platform
 import pstats
-import time
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 
-import hexapod_gym  # noqa: F401  (registers PhantomXPosture-v0)
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
-from hexapod_gym.robot.servo_map import ticks_to_radians
+from hexapod_gym.perf.bare_pybullet import standing_flat, walking_replay
+from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
+#: Registered by hexapod_gym/__init__.py, which runs with the first hexapod_gym import.
 ENV_ID = "PhantomXPosture-v0"
-
-
-def _clock() -> tuple[float, float]:
-    return time.perf_counter(), time.process_time()
-
-
-def _since(t0: tuple[float, float]) -> np.ndarray:
-    """(wall, CPU) seconds since ``t0``; speeds divide by both."""
-    return np.array([time.perf_counter() - t0[0], time.process_time() - t0[1]])
-
-
-def _pin_to_one_core() -> set[int] | None:
-    """Pin this process to one core; returns the previous affinity (None if unsupported)."""
-    if hasattr(os, "sched_setaffinity"):
-        try:
-            before = os.sched_getaffinity(0)
-            os.sched_setaffinity(0, {min(before)})
-            return before
-        except OSError:
-            pass
-    return None
 
 
 def _scene():
@@ -95,33 +71,20 @@ def bare_walking_replay(scene, goals: np.ndarray) -> np.ndarray:
 
     Each row returns (simulated s per wall s, simulated s per CPU s of this process)."""
     cfg, terrain, _, _ = scene
-    b = SimBackend(cfg.noiseless(), terrain=terrain, seed=0)
-    c, rid, joints = b.client_id, b.robot_id, b._joint_ids
-    targets = [ticks_to_radians(gl).tolist() for gl in goals]
-    forces = [b.config.actuator.stall_torque_nm] * len(joints)
-    substeps = b._substeps
-    t0 = _clock()
-    for q in targets:
-        p.setJointMotorControlArray(rid, joints, p.POSITION_CONTROL, targetPositions=q,
-                                    forces=forces, physicsClientId=c)
-        for _ in range(substeps):
-            p.stepSimulation(physicsClientId=c)
-    wall = _since(t0)
-    b.close()
-    return len(goals) * cfg.control_period_s / wall
+    return walking_replay(cfg, terrain, goals)
 
 
 def backend_replay(scene, goals: np.ndarray) -> np.ndarray:
     cfg, terrain, _, _ = scene
     b = SimBackend(cfg, terrain=terrain, seed=0)
-    t0 = _clock()
+    t0 = clock()
     for goal in goals:
         b.read_present_ticks()
         b.read_imu()
         b.read_foot_forces_n()
         b.write_goal_ticks(goal)
         b.step()
-    wall = _since(t0)
+    wall = since(t0)
     b.close()
     return len(goals) * cfg.control_period_s / wall
 
@@ -130,12 +93,12 @@ def backend_controller(scene, steps: int) -> np.ndarray:
     cfg, terrain, params, cmd = scene
     b = SimBackend(cfg, terrain=terrain, seed=0)
     ctrl = PostureController(params, "compensated", b.control_period_s)
-    t0 = _clock()
+    t0 = clock()
     for _ in range(steps):
         goal = ctrl.step(b.read_present_ticks(), b.read_imu(), b.read_foot_forces_n(), cmd)
         b.write_goal_ticks(goal)
         b.step()
-    wall = _since(t0)
+    wall = since(t0)
     b.close()
     return steps * cfg.control_period_s / wall
 
@@ -145,7 +108,7 @@ def env_residual(steps: int, profile: bool = False) -> np.ndarray:
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     prof = cProfile.Profile() if profile else None
-    t0 = _clock()
+    t0 = clock()
     if prof:
         prof.enable()
     for _ in range(steps):
@@ -154,7 +117,7 @@ def env_residual(steps: int, profile: bool = False) -> np.ndarray:
             raise RuntimeError("episode ended inside the benchmark: use fewer --seconds")
     if prof:
         prof.disable()
-    wall = _since(t0)
+    wall = since(t0)
     dt = env.unwrapped.control_period_s
     env.close()
     if prof:
@@ -166,12 +129,12 @@ def env_servo_classical(steps: int) -> np.ndarray:
     env = gym.make(ENV_ID, control_mode="servo")
     obs, _ = env.reset(seed=0)
     policy = env.unwrapped.classical_policy()
-    t0 = _clock()
+    t0 = clock()
     for _ in range(steps):
         obs, _, term, trunc, _ = env.step(policy(obs))
         if term or trunc:
             raise RuntimeError("episode ended inside the benchmark: use fewer --seconds")
-    wall = _since(t0)
+    wall = since(t0)
     dt = env.unwrapped.control_period_s
     env.close()
     return steps * dt / wall
@@ -182,38 +145,17 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def bare_standing_flat(seconds: float, physics_hz: float) -> np.ndarray:
-    """The foundation row of :func:`hexapod_gym.tools.speed.bare_pybullet`, also in CPU time."""
-    from hexapod_gym.backends.sim import SimConfig
-
-    backend = SimBackend(SimConfig(physics_hz=physics_hz).noiseless(), seed=0)
-    c, rid = backend.client_id, backend.robot_id
-    p.setJointMotorControlArray(rid, backend._joint_ids, p.POSITION_CONTROL,
-                                targetPositions=backend.true_joint_angles_rad().tolist(),
-                                forces=[1.39] * 18, physicsClientId=c)
-    n = int(seconds * physics_hz)
-    t0 = _clock()
-    for _ in range(n):
-        p.stepSimulation(physicsClientId=c)
-    wall = _since(t0)
-    backend.close()
-    return seconds / wall
-
-
 def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
     """Run the benchmark, print the table and return the best (wall, CPU) speed of each row."""
-    ap = argparse.ArgumentParser(description="PhantomXPosture-v0 speed, layer by layer")
+    ap = argparse.ArgumentParser(prog="hexapod-gym env-speed",
+                                 description="PhantomXPosture-v0 speed, layer by layer")
     ap.add_argument("--seconds", type=float, default=10.0,
                     help="simulated seconds per row (the default run crosses at ~13 s)")
     ap.add_argument("--repeats", type=int, default=5, help="best of N")
     ap.add_argument("--profile", action="store_true", help="cProfile the env row once")
     args = ap.parse_args(argv)
-    affinity = _pin_to_one_core()
-    try:
+    with one_core():
         return _measure(args)
-    finally:
-        if affinity is not None:
-            os.sched_setaffinity(0, affinity)
 
 
 def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
@@ -227,7 +169,7 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
         "env residual, zero action", "env servo + classical policy")}
     for _ in range(args.repeats):
         vals = [
-            bare_standing_flat(args.seconds, scene[0].physics_hz),
+            standing_flat(args.seconds, scene[0].physics_hz),
             bare_walking_replay(scene, goals),
             backend_replay(scene, goals),
             backend_controller(scene, steps),
@@ -238,8 +180,7 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
             rows[k].append(v)
     best = {k: np.max(np.array(v), axis=0) for k, v in rows.items()}
     bare = best["bare PyBullet, walking replay"]
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
-          f"(pinned to one), python {platform.python_version()}, physics "
+    print(f"machine: {machine_summary()} (pinned to one core), physics "
           f"{scene[0].physics_hz:g} Hz, control {1 / dt:g} Hz, "
           f"best of {args.repeats} x {args.seconds:g} simulated s")
     print("| what | sim s / wall s | sim s / CPU s | us (CPU) per control step | "
@@ -254,4 +195,4 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,6 +1,6 @@
 """The benchmark report's performance section: simulated seconds per wall second layer by layer
-(:mod:`hexapod_gym.tools.env_speed`), with a trained policy, the controller's cost per servo
-tick, and the scaling from 1 to 2 processes."""
+(:mod:`hexapod_gym.perf.env_speed`), with a trained policy, the controller's cost per servo
+tick, and the scaling from 1 to 2 processes (episodes run by the benchmark's job runner)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from typing import Any
 from hexapod_gym.benchmark.policies import PolicySpec
 from hexapod_gym.benchmark.runner import Job, run_jobs
 from hexapod_gym.benchmark.suites import Variant
+from hexapod_gym.perf import env_speed
 
 CONTROL_PERIOD_S = 0.01
 
@@ -20,8 +21,6 @@ CONTROL_PERIOD_S = 0.01
 def measure(seconds: float = 5.0, repeats: int = 2,
             trained: list[PolicySpec] | None = None) -> dict[str, Any]:
     """Speed rows (sim s per wall s and per CPU s, one core), controller cost, process scaling."""
-    from hexapod_gym.tools import env_speed
-
     with redirect_stdout(io.StringIO()):
         best = env_speed.measure(["--seconds", f"{seconds:g}", "--repeats", str(repeats)])
     rows = {name: {"sim_s_per_wall_s": float(v[0]), "sim_s_per_cpu_s": float(v[1])}
@@ -56,7 +55,7 @@ def markdown(perf: dict[str, Any]) -> str:
     lines = [
         (f"Simulated seconds per second on one core (best of {perf['repeats']} x "
         f"{perf['seconds']:g} s; the Table E.1 walk unless noted; "
-        "`python -m hexapod_gym.tools.env_speed` has the definitions)."),
+        "`python -m hexapod_gym.perf.env_speed` has the definitions)."),
         "",
         "| what | sim s / wall s | sim s / CPU s | cost vs bare walking replay (CPU) |",
         "|---|---|---|---|",

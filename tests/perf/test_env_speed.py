@@ -1,6 +1,6 @@
 """The env speed tool runs and reports every layer (the figures themselves are machine-bound)."""
 
-from hexapod_gym.tools import env_speed
+from hexapod_gym.perf import env_speed
 
 
 def test_env_speed_tool_reports_every_row(capsys):

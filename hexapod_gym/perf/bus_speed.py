@@ -1,4 +1,4 @@
-"""Loop rate the emulated bus sustains: ``python -m hexapod_gym.real.bench [--seconds 2]``.
+"""Loop rate the emulated bus sustains: ``python -m hexapod_gym.perf.bus_speed [--seconds 2]``.
 
 Measures, against the pty emulators of :mod:`hexapod_gym.real.emulators` in this process:
 
@@ -22,17 +22,12 @@ import time
 
 import numpy as np
 
+from hexapod_gym.perf.timing import loop_stats
 from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real.bus import BusConfig, DynamixelBus
 from hexapod_gym.real.emulators import ServoBusEmulator
 
 IDS = list(range(1, 19))
-
-
-def _stats(dts: list[float]) -> dict:
-    a = np.asarray(dts)
-    return {"iterations": int(a.size), "rate_hz": float(1.0 / a.mean()),
-            "mean_ms": 1e3 * float(a.mean()), "p99_ms": 1e3 * float(np.percentile(a, 99))}
 
 
 def bench_bus(seconds: float, *, adapter: str = "usb2ax", timing: bool = False,
@@ -53,7 +48,7 @@ def bench_bus(seconds: float, *, adapter: str = "usb2ax", timing: bool = False,
                 dts.append(time.perf_counter() - t0)
                 if not r.all_valid:
                     raise RuntimeError(f"invalid readings in the benchmark: {bus.stats}")
-            return _stats(dts)
+            return loop_stats(dts)
 
 
 class _NoWait:
@@ -100,7 +95,7 @@ def bench_backend(seconds: float, *, controller: bool = False) -> dict:
                 be.write_goal_ticks(goal)
                 be.step()
                 dts.append(time.perf_counter() - t0)
-            out = _stats(dts)
+            out = loop_stats(dts)
             out["invalid"] = be.status()["invalid"]
             return out
     finally:
@@ -109,7 +104,7 @@ def bench_backend(seconds: float, *, controller: bool = False) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.real.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.perf.bus_speed", description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="duration of each measurement [s]")
     args = ap.parse_args(argv)
     rows = [
