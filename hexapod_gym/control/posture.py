@@ -28,7 +28,7 @@ import numpy as np
 from hexapod_gym.control.params import PostureCalcParams
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import forward_kinematics
-from hexapod_gym.robot.rotations import roll_pitch_from_quaternion  # noqa: F401 (re-exported)
+from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
 from hexapod_gym.robot.servo_map import ticks_to_radians
 
 

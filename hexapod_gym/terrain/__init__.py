@@ -1,5 +1,6 @@
-"""Terrains (arenas) for the PyBullet backend."""
+"""Terrains (arenas): numpy-only descriptions of what the robot stands on, built by a backend
+(:mod:`hexapod_gym.backends.sim_terrain` for PyBullet)."""
 
-from hexapod_gym.terrain.base import FlatTerrain, Terrain
+from hexapod_gym.terrain.base import Box, BoxCompound, FlatTerrain, Plane, Terrain, TiltingBoard
 
-__all__ = ["FlatTerrain", "Terrain"]
+__all__ = ["Box", "BoxCompound", "FlatTerrain", "Plane", "Terrain", "TiltingBoard"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+
 from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Terrain, TiltingBoard
 
 #: §6.2.3: tilt magnitudes and the largest tilting rate applied to the board.

@@ -15,6 +15,7 @@ to 0..8 cm, from a seeded generator.
 from __future__ import annotations
 
 import numpy as np
+
 from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, BoxCompound, Plane, Terrain
 
 #: Table E.1 [cm]: row i, column j.

@@ -9,6 +9,7 @@ heights span ``span_m``.
 from __future__ import annotations
 
 import numpy as np
+
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Box, Plane, Terrain
 
