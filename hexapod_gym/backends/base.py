@@ -13,6 +13,11 @@ OptoForce foot force sensors. A backend exposes exactly that and nothing more:
 Nothing that uses this interface imports PyBullet; the controller and the environment drive
 the simulator and the real robot through the same calls. Servo arrays are leg-major (see
 :mod:`hexapod_gym.robot.geometry`).
+
+:class:`GroundTruth` is the second, simulator-only interface: the privileged state (true pose,
+velocities, joint angles, contact forces and loads, motor work) and the camera, for rewards,
+metrics, tests and rendering. A simulated backend implements both; the real robot only
+:class:`ServoBackend`.
 """
 
 from __future__ import annotations
