@@ -4,17 +4,23 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup bench report train evaluate stand test lint speed clean
+.PHONY: setup setup-cluster bench report train evaluate stand test lint speed clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	# torch first, pinned to the CPU wheel on local disk: any other request pulls a multi-GB CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[dev,rl,plot,real,cluster]'
+	$(BIN)/pip install -q -e '.[dev,rl,plot,real]'
 	touch $(STAMP)
 
 setup: $(STAMP)
+
+# Ray, for `hexapod-gym benchmark --ray-address` (the cluster extra); not part of `make setup`.
+setup-cluster: $(VENV)/.cluster
+$(VENV)/.cluster: $(STAMP)
+	$(BIN)/pip install -q -e '.[cluster]'
+	touch $@
 
 # The main job: the quick benchmark - uncompensated vs classical (vs the shipped residual
 # policy, when baselines/ has it) on the dissertation's experiments, report in results/.
@@ -48,4 +54,4 @@ speed: $(STAMP)
 	$(BIN)/python -m hexapod_gym.tools.speed
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build dist *.egg-info

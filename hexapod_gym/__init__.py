@@ -8,6 +8,8 @@ imports :mod:`hexapod_gym.envs.phantomx_posture` on first use.
 from gymnasium.envs.registration import register as _register
 from gymnasium.envs.registration import registry as _registry
 
+#: Package version (pyproject.toml reads it from here).
+__version__ = "0.1.0"
 #: Registered environment id.
 ENV_ID = "PhantomXPosture-v0"
 #: 20 s at the 10 ms control period: the headline walking run (tasks.task_spec("walk")).
@@ -20,4 +22,4 @@ if ENV_ID not in _registry:
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS"]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__"]

@@ -16,9 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym import resources
+
 BUILTIN = ("uncompensated", "classical")
-#: Where shipped policies live: the repository's ``baselines/`` folder.
-BASELINES_DIR = Path(__file__).resolve().parents[2] / "baselines"
+#: Where shipped policies live: the repository's ``baselines/`` folder (installed: package data).
+BASELINES_DIR = resources.baselines_dir()
 
 
 @dataclass(frozen=True)

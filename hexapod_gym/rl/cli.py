@@ -11,7 +11,7 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-DEFAULT_CONFIG_DIR = Path(__file__).resolve().parents[2] / "train"
+from hexapod_gym import resources
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", type=Path, default=None, help="checkpoint .zip to continue from")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
-    cfg_path = args.config or DEFAULT_CONFIG_DIR / f"{args.algo}.yml"
+    cfg_path = args.config or resources.training_config_path(args.algo)
     cfg = load_config(cfg_path, args.env, args.algo)
     if args.n_envs is not None:
         cfg = replace(cfg, n_envs=args.n_envs)

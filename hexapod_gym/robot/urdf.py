@@ -29,11 +29,11 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from hexapod_gym import resources
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.servo_map import joint_limits_rad
 
@@ -306,13 +306,7 @@ def sensor_tilt_rad() -> float:
 
 def urdf_path() -> Path:
     """Path of the installed URDF (works from a source checkout and from an installed wheel)."""
-    path = Path(str(resources.files("hexapod_gym.assets").joinpath("urdf", URDF_NAME)))
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"PhantomX URDF not found at {path}; regenerate it with "
-            "`python -m hexapod_gym.robot.urdf --write` or reinstall hexapod_gym"
-        )
-    return path
+    return resources.urdf_path()
 
 
 def format_mass_table() -> str:
@@ -337,7 +331,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--masses", action="store_true", help="print the mass/inertia table")
     args = ap.parse_args(argv)
     if args.write:
-        target = Path(__file__).resolve().parents[2] / "assets" / "urdf" / URDF_NAME
+        target = resources.data_root() / "assets" / "urdf" / URDF_NAME
         target.write_text(build_urdf())
         print(f"wrote {target}")
     if args.masses or not args.write:

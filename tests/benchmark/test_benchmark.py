@@ -65,7 +65,7 @@ def test_bad_names_fail_before_simulating(tmp_path, monkeypatch):
 
 
 def test_ray_runs_the_same_jobs_with_the_same_results():
-    import ray  # the cluster extra; make test installs it
+    ray = pytest.importorskip("ray", reason="needs the cluster extra (make setup-cluster)")
 
     variant = expand("quick", ["walk_flat"])[0]
     short = type(variant)(variant.scenario, variant.label,
