@@ -14,17 +14,36 @@ from typing import Any
 
 
 def git_commit(repo_dir: str | Path | None = None) -> dict[str, Any]:
-    """The git commit of the code and whether the work tree had uncommitted changes."""
-    cwd = str(repo_dir or Path(__file__).resolve().parents[2])
+    """The package version, and from a checkout its git commit and whether it had changes."""
+    from hexapod_gym import __version__, resources
+
+    record: dict[str, Any] = {"commit": None, "dirty": None, "version": __version__}
+    cwd = repo_dir or resources.source_root()
+    if cwd is None:  # an installed package: the version is all there is
+        return record
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True,
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=str(cwd), capture_output=True,
                                 text=True, check=True).stdout.strip()
         dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                                    cwd=cwd, capture_output=True, text=True,
+                                    cwd=str(cwd), capture_output=True, text=True,
                                     check=True).stdout.strip())
     except (OSError, subprocess.CalledProcessError):
-        return {"commit": None, "dirty": None}
-    return {"commit": commit, "dirty": dirty}
+        return record
+    return {**record, "commit": commit, "dirty": dirty}
+
+
+def relative_paths(value: Any, roots: list[Path]) -> Any:
+    """``value`` (nested dicts / lists / strings) with every ``root/`` prefix removed from paths."""
+    if isinstance(value, dict):
+        return {k: relative_paths(v, roots) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [relative_paths(v, roots) for v in value]
+    if isinstance(value, (str, Path)):
+        text = str(value)
+        for root in roots:
+            text = text.replace(f"{root}{os.sep}", "")
+        return text
+    return value
 
 
 def machine() -> dict[str, Any]:
@@ -51,8 +70,13 @@ def write_provenance(
     wall_time_s: float,
     extra: dict[str, Any] | None = None,
 ) -> Path:
-    """Write ``path`` (JSON): git commit, full command, config, seed, steps, wall time, machine."""
+    """Write ``path`` (JSON): git commit, full command, config, seed, steps, wall time, machine.
+
+    Paths inside the repository (installed: the package data) are recorded relative to it.
+    """
     import stable_baselines3
+
+    from hexapod_gym import resources
 
     record = {
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -66,6 +90,7 @@ def write_provenance(
         "stable_baselines3": stable_baselines3.__version__,
         **(extra or {}),
     }
+    record = relative_paths(record, [resources.data_root()])
     path = Path(path)
     path.write_text(json.dumps(record, indent=2, default=str) + "\n")
     return path
