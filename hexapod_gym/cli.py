@@ -8,16 +8,29 @@
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
 
-``hexapod-gym COMMAND --help`` gives each command's options.
+``hexapod-gym COMMAND --help`` gives each command's options; ``hexapod-gym --version`` the
+package version. A command whose optional dependencies are missing names the extra to install.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
+from collections.abc import Iterator
 
 import numpy as np
+
+from hexapod_gym import __version__
+
+#: Top-level module -> the extra of pyproject.toml that installs it.
+EXTRA_OF_MODULE = {
+    "stable_baselines3": "rl", "torch": "rl", "tensorboard": "rl", "tqdm": "rl", "rich": "rl",
+    "dynamixel_sdk": "real", "serial": "real", "mcap": "real",
+    "matplotlib": "plot",
+    "ray": "cluster",
+}
 
 
 def cmd_stand(args: argparse.Namespace) -> int:
@@ -58,8 +71,39 @@ def cmd_stand(args: argparse.Namespace) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _prog(prog: str) -> Iterator[None]:
+    """Run a command module's main with ``prog`` as ``sys.argv[0]``: argparse's default prog."""
+    saved = sys.argv[:1]
+    sys.argv[:1] = [prog]
+    try:
+        yield
+    finally:
+        sys.argv[:1] = saved
+
+
+def _run(args: argparse.Namespace, rest: list[str]) -> int:
+    """Dispatch to the command; a module the command needs that is missing -> its extra named."""
+    prog = f"hexapod-gym {args.command}"
+    try:
+        if args.func is not None:
+            return args.func(args)
+        import importlib
+
+        with _prog(prog):
+            return importlib.import_module(args.module).main(rest) or 0
+    except ModuleNotFoundError as exc:
+        extra = EXTRA_OF_MODULE.get((exc.name or "").partition(".")[0])
+        if extra is None:
+            raise
+        print(f"error: {prog} needs the {extra} extra: pip install 'hexapod_gym[{extra}]'",
+              file=sys.stderr)
+        return 2
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hexapod-gym", description=__doc__.splitlines()[0])
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     st = sub.add_parser("stand", help="standing rollout on the simulator")
     st.add_argument("--seconds", type=float, default=3.0)
@@ -91,13 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
     tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
     args, rest = ap.parse_known_args(argv)
-    if args.func is None:
-        import importlib
-
-        return importlib.import_module(args.module).main(rest) or 0
-    if rest:
+    if args.func is not None and rest:
         ap.error(f"unrecognized arguments: {' '.join(rest)}")
-    return args.func(args)
+    return _run(args, rest)
 
 
 if __name__ == "__main__":
