@@ -40,8 +40,8 @@ def _cli_without(module: str, *argv: str) -> subprocess.CompletedProcess:
     """Run the CLI in a fresh interpreter in which ``module`` cannot be imported."""
     code = (f"import sys; sys.modules[{module!r}] = None; from hexapod_gym.cli import main; "
             f"sys.exit(main({list(argv)!r}))")
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
+                          text=True, timeout=120)
 
 
 @pytest.mark.parametrize("missing", ["stable_baselines3", "torch"])

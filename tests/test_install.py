@@ -1,0 +1,142 @@
+"""The built wheel installed into a fresh venv behaves like the checkout (issue 14).
+
+The wheel is built with build isolation (setuptools from the configured index), installed with
+its core dependencies - from pip's configured index and cache, the local one on the project
+machines, ~10 s - into a venv without pip (this interpreter's pip drives it via ``--python``),
+and used from a folder outside the checkout. The rl-extra check installs torch and
+stable-baselines3 as well (~1.3 GB): it runs only with HEXAPOD_GYM_INSTALL_TEST=1.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import hexapod_gym
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Warnings the build printed before issue 14 (explicit package list vs data folders, remaps).
+BUILD_WARNINGS = ("BuildBackendWarning", "SetuptoolsDeprecationWarning", "SetuptoolsWarning",
+                  "Package would be ignored")
+
+
+def _run(cmd: list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    return subprocess.run([str(c) for c in cmd], check=False, cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _check(res: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
+    assert res.returncode == 0, f"{res.args} failed:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
+    return res
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """(wheel path, verbose build log)."""
+    out = tmp_path_factory.mktemp("wheel")
+    res = _check(_run([sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w", out, ROOT],
+                      cwd=out))
+    wheels = list(out.glob("hexapod_gym-*.whl"))
+    assert len(wheels) == 1, wheels
+    return wheels[0], res.stdout + res.stderr
+
+
+def _venv_with_wheel(tmp: Path, wheel: Path, *requirements: str) -> tuple[Path, Path]:
+    """A fresh venv (no system site-packages) holding ``requirements``; (python, work dir)."""
+    venv.create(tmp / "venv", with_pip=False, symlinks=os.name != "nt")
+    bindir = tmp / "venv" / ("Scripts" if os.name == "nt" else "bin")
+    python = bindir / ("python.exe" if os.name == "nt" else "python")
+    _check(_run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
+                 *(requirements or [wheel])], cwd=tmp, timeout=900))
+    work = tmp / "work"  # outside the checkout: nothing can come from the source tree
+    work.mkdir()
+    return python, work
+
+
+@pytest.fixture(scope="module")
+def installed(built, tmp_path_factory):
+    """(venv python, work dir) of a venv with the wheel and its core dependencies only."""
+    return _venv_with_wheel(tmp_path_factory.mktemp("core"), built[0])
+
+
+def test_build_is_warning_free_and_ships_the_data_in_the_package(built):
+    wheel, log = built
+    assert wheel.name == f"hexapod_gym-{hexapod_gym.__version__}-py3-none-any.whl"
+    for w in BUILD_WARNINGS:
+        assert w not in log, f"the build warns ({w}):\n{log[-4000:]}"
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for f in ("_data/assets/urdf/phantomx_mk2.urdf", "_data/baselines/ppo_residual/model.zip",
+              "_data/baselines/ppo_residual/vecnormalize.pkl",
+              "_data/baselines/ppo_residual/provenance.json", "_data/train/ppo.yml",
+              "_data/train/sac.yml", "real/configs/phantomx_mk2_tikam2018.yaml", "resources.py"):
+        assert f"hexapod_gym/{f}" in names, f
+    dist_info = f"hexapod_gym-{hexapod_gym.__version__}.dist-info/"
+    assert f"{dist_info}licenses/LICENSE" in names
+    # nothing but the package: no top-level baselines / train / assets importables
+    assert {n.split("/")[0] for n in names} == {"hexapod_gym", dist_info.rstrip("/")}
+    assert not any("__pycache__" in n for n in names)
+
+
+def test_installed_env_makes_and_resets(installed):
+    python, work = installed
+    code = ("import gymnasium as gym, hexapod_gym; env = gym.make('PhantomXPosture-v0'); "
+            "obs, info = env.reset(seed=0); print(hexapod_gym.__file__, obs.shape)")
+    out = _check(_run([python, "-c", code], cwd=work)).stdout
+    assert "site-packages" in out and str(ROOT) not in out
+
+
+def test_installed_version_cli(installed):
+    python, work = installed
+    exe = python.with_name("hexapod-gym.exe" if os.name == "nt" else "hexapod-gym")
+    res = _check(_run([exe, "--version"], cwd=work))
+    assert res.stdout == f"hexapod-gym {hexapod_gym.__version__}\n"
+
+
+def test_installed_resources_are_package_data(installed):
+    python, work = installed
+    code = ("from hexapod_gym import resources as r; "
+            "from hexapod_gym.benchmark.policies import resolve; "
+            "print(r.shipped_policy_dir('ppo_residual')); print(r.training_config_path('ppo')); "
+            "print(r.urdf_path()); print(resolve('ppo_residual').path); "
+            "print(r.source_root()); print(r.shipped_policy_names())")
+    lines = _check(_run([python, "-c", code], cwd=work)).stdout.splitlines()
+    policy, config, urdf, resolved, source, names = lines
+    site = Path(policy).parents[2]
+    assert site.name == "hexapod_gym" and site.parent.name == "site-packages"
+    assert Path(policy, "model.zip").is_file() and resolved == policy
+    for p in (config, urdf):
+        assert Path(p).is_file() and Path(p).is_relative_to(site / "_data")
+    assert source == "None" and names == "['ppo_residual']"
+
+
+def test_installed_train_without_rl_extra_names_the_extra(installed):
+    python, work = installed
+    res = _run([python.with_name("hexapod-gym"), "train", "--help"], cwd=work)
+    assert res.returncode == 2
+    assert res.stderr == ("error: hexapod-gym train needs the rl extra: "
+                          "pip install 'hexapod_gym[rl]'\n")
+
+
+@pytest.mark.slow_install
+@pytest.mark.skipif(os.environ.get("HEXAPOD_GYM_INSTALL_TEST") != "1",
+                    reason="installs torch + stable-baselines3 (~1.3 GB, ~30 s); "
+                           "set HEXAPOD_GYM_INSTALL_TEST=1 to run")
+def test_installed_rl_extra_trains_from_the_shipped_config(built, tmp_path):
+    # torch first, pinned to the local CPU wheel (as the Makefile does), then the wheel with [rl]
+    python, work = _venv_with_wheel(tmp_path, built[0], "torch==2.13.0")
+    _check(_run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
+                 f"{built[0]}[rl]"], cwd=work, timeout=900))
+    res = _check(_run([python.with_name("hexapod-gym"), "train", "--help"], cwd=work))
+    assert res.stdout.startswith("usage: hexapod-gym train [-h]")
+    code = ("from hexapod_gym import resources as r; from hexapod_gym.rl.hyperparams import "
+            "load_config; c = load_config(r.training_config_path('ppo'), 'PhantomXPosture-v0', "
+            "'ppo'); print(c.n_envs, c.source)")
+    n_envs, source = _check(_run([python, "-c", code], cwd=work)).stdout.split()
+    assert int(n_envs) >= 1 and "site-packages" in source
