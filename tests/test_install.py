@@ -128,7 +128,7 @@ def test_installed_train_without_rl_extra_names_the_extra(installed):
 @pytest.mark.skipif(os.environ.get("HEXAPOD_GYM_INSTALL_TEST") != "1",
                     reason="installs torch + stable-baselines3 (~1.3 GB, ~30 s); "
                            "set HEXAPOD_GYM_INSTALL_TEST=1 to run")
-def test_installed_rl_extra_trains_from_the_shipped_config(built, tmp_path):
+def test_installed_rl_extra_runs_train_and_reads_the_shipped_config(built, tmp_path):
     # torch first, pinned to the local CPU wheel (as the Makefile does), then the wheel with [rl]
     python, work = _venv_with_wheel(tmp_path, built[0], "torch==2.13.0")
     _check(_run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
