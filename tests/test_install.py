@@ -3,7 +3,8 @@
 The wheel is built with build isolation (setuptools from the configured index), installed with
 its core dependencies - from pip's configured index and cache, the local one on the project
 machines, ~10 s - into a venv without pip (this interpreter's pip drives it via ``--python``),
-and used from a folder outside the checkout. The rl-extra check installs torch and
+and used from a folder outside the checkout; an editable install finds the same data in the
+checkout. The rl-extra check installs torch and
 stable-baselines3 as well (~1.3 GB): it runs only with HEXAPOD_GYM_INSTALL_TEST=1.
 """
 
@@ -48,13 +49,13 @@ def built(tmp_path_factory):
     return wheels[0], res.stdout + res.stderr
 
 
-def _venv_with_wheel(tmp: Path, wheel: Path, *requirements: str) -> tuple[Path, Path]:
-    """A fresh venv (no system site-packages) holding ``requirements``; (python, work dir)."""
+def _venv(tmp: Path, *requirements: str | Path) -> tuple[Path, Path]:
+    """A fresh venv (no system site-packages) with ``requirements``; (python, work dir)."""
     venv.create(tmp / "venv", with_pip=False, symlinks=os.name != "nt")
     bindir = tmp / "venv" / ("Scripts" if os.name == "nt" else "bin")
     python = bindir / ("python.exe" if os.name == "nt" else "python")
     _check(_run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
-                 *(requirements or [wheel])], cwd=tmp, timeout=900))
+                 *requirements], cwd=tmp, timeout=900))
     work = tmp / "work"  # outside the checkout: nothing can come from the source tree
     work.mkdir()
     return python, work
@@ -63,7 +64,7 @@ def _venv_with_wheel(tmp: Path, wheel: Path, *requirements: str) -> tuple[Path, 
 @pytest.fixture(scope="module")
 def installed(built, tmp_path_factory):
     """(venv python, work dir) of a venv with the wheel and its core dependencies only."""
-    return _venv_with_wheel(tmp_path_factory.mktemp("core"), built[0])
+    return _venv(tmp_path_factory.mktemp("core"), built[0])
 
 
 def test_build_is_warning_free_and_ships_the_data_in_the_package(built):
@@ -124,13 +125,23 @@ def test_installed_train_without_rl_extra_names_the_extra(installed):
                           "pip install 'hexapod_gym[rl]'\n")
 
 
+def test_editable_install_finds_the_same_data_in_the_checkout(tmp_path):
+    python, work = _venv(tmp_path, "-e", ROOT)
+    code = ("from hexapod_gym import resources as r; print(r.shipped_policy_dir('ppo_residual')); "
+            "print(r.training_config_path('ppo')); print(r.urdf_path())")
+    policy, config, urdf = _check(_run([python, "-c", code], cwd=work)).stdout.splitlines()
+    assert Path(policy) == ROOT / "baselines" / "ppo_residual"
+    assert Path(config) == ROOT / "train" / "ppo.yml"
+    assert Path(urdf) == ROOT / "assets" / "urdf" / "phantomx_mk2.urdf"
+
+
 @pytest.mark.slow_install
 @pytest.mark.skipif(os.environ.get("HEXAPOD_GYM_INSTALL_TEST") != "1",
-                    reason="installs torch + stable-baselines3 (~1.3 GB, ~30 s); "
+                    reason="installs torch + stable-baselines3 (~1.3 GB, ~1 min); "
                            "set HEXAPOD_GYM_INSTALL_TEST=1 to run")
 def test_installed_rl_extra_runs_train_and_reads_the_shipped_config(built, tmp_path):
     # torch first, pinned to the local CPU wheel (as the Makefile does), then the wheel with [rl]
-    python, work = _venv_with_wheel(tmp_path, built[0], "torch==2.13.0")
+    python, work = _venv(tmp_path, "torch==2.13.0")
     _check(_run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
                  f"{built[0]}[rl]"], cwd=work, timeout=900))
     res = _check(_run([python.with_name("hexapod-gym"), "train", "--help"], cwd=work))
