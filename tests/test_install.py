@@ -11,6 +11,7 @@ stable-baselines3 as well (~1.3 GB): it runs only with HEXAPOD_GYM_INSTALL_TEST=
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -64,7 +65,16 @@ def _venv(tmp: Path, *requirements: str | Path) -> tuple[Path, Path]:
 @pytest.fixture(scope="module")
 def installed(built, tmp_path_factory):
     """(venv python, work dir) of a venv with the wheel and its core dependencies only."""
-    return _venv(tmp_path_factory.mktemp("core"), built[0])
+    tmp = tmp_path_factory.mktemp("core")
+    yield _venv(tmp, built[0])
+    shutil.rmtree(tmp / "venv")  # venvs are large: keep none of them in pytest's kept tmp dirs
+
+
+@pytest.fixture
+def scratch(tmp_path):
+    """tmp_path, its venv removed afterwards."""
+    yield tmp_path
+    shutil.rmtree(tmp_path / "venv", ignore_errors=True)
 
 
 def test_build_is_warning_free_and_ships_the_data_in_the_package(built):
@@ -125,8 +135,8 @@ def test_installed_train_without_rl_extra_names_the_extra(installed):
                           "pip install 'hexapod_gym[rl]'\n")
 
 
-def test_editable_install_finds_the_same_data_in_the_checkout(tmp_path):
-    python, work = _venv(tmp_path, "-e", ROOT)
+def test_editable_install_finds_the_same_data_in_the_checkout(scratch):
+    python, work = _venv(scratch, "-e", ROOT)
     code = ("from hexapod_gym import resources as r; print(r.shipped_policy_dir('ppo_residual')); "
             "print(r.training_config_path('ppo')); print(r.urdf_path())")
     policy, config, urdf = _check(_run([python, "-c", code], cwd=work)).stdout.splitlines()
@@ -139,9 +149,9 @@ def test_editable_install_finds_the_same_data_in_the_checkout(tmp_path):
 @pytest.mark.skipif(os.environ.get("HEXAPOD_GYM_INSTALL_TEST") != "1",
                     reason="installs torch + stable-baselines3 (~1.3 GB, ~1 min); "
                            "set HEXAPOD_GYM_INSTALL_TEST=1 to run")
-def test_installed_rl_extra_runs_train_and_reads_the_shipped_config(built, tmp_path):
+def test_installed_rl_extra_runs_train_and_reads_the_shipped_config(built, scratch):
     # torch first, pinned to the local CPU wheel (as the Makefile does), then the wheel with [rl]
-    python, work = _venv(tmp_path, "torch==2.13.0")
+    python, work = _venv(scratch, "torch==2.13.0")
     _check(_run([sys.executable, "-m", "pip", "--python", python, "install", "-q",
                  f"{built[0]}[rl]"], cwd=work, timeout=900))
     res = _check(_run([python.with_name("hexapod-gym"), "train", "--help"], cwd=work))
