@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import sys
 import time
 from collections.abc import Iterator
@@ -88,8 +89,6 @@ def _run(args: argparse.Namespace, rest: list[str]) -> int:
     try:
         if args.func is not None:
             return args.func(args)
-        import importlib
-
         with _prog(prog):
             return importlib.import_module(args.module).main(rest) or 0
     except ModuleNotFoundError as exc:
