@@ -9,6 +9,8 @@ imports :mod:`hexapod_gym.envs.phantomx_posture` on first use. The env owns its 
 from gymnasium.envs.registration import register as _register
 from gymnasium.envs.registration import registry as _registry
 
+#: Package version (pyproject.toml reads it from here).
+__version__ = "0.1.0"
 #: Registered environment id.
 ENV_ID = "PhantomXPosture-v0"
 if ENV_ID not in _registry:
@@ -17,4 +19,4 @@ if ENV_ID not in _registry:
         entry_point="hexapod_gym.envs.phantomx_posture:PhantomXPostureEnv",
     )
 
-__all__ = ["ENV_ID"]
+__all__ = ["ENV_ID", "__version__"]
