@@ -44,7 +44,8 @@ evaluate: $(STAMP)
 stand: $(STAMP)
 	$(BIN)/hexapod-gym stand --seconds 3
 
-test: $(STAMP)
+# The whole suite, Ray included (the cluster extra is installed for it).
+test: $(VENV)/.cluster
 	$(BIN)/python -m pytest -q tests
 
 lint: $(STAMP)
