@@ -9,8 +9,8 @@ imports :mod:`hexapod_gym.envs.phantomx_posture` on first use. The env owns its 
 from gymnasium.envs.registration import register as _register
 from gymnasium.envs.registration import registry as _registry
 
-#: Package version (pyproject.toml reads it from here).
-__version__ = "0.1.0"
+from hexapod_gym._version import __version__
+
 #: Registered environment id.
 ENV_ID = "PhantomXPosture-v0"
 if ENV_ID not in _registry:

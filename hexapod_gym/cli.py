@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     bm.set_defaults(func=None, module="hexapod_gym.benchmark.cli")
     ev = sub.add_parser("evaluate", help="trained residual policies vs the classical controller",
                         add_help=False)
-    ev.set_defaults(func=None, module="hexapod_gym.rl.evaluate")
+    ev.set_defaults(func=None, module="hexapod_gym.benchmark.evaluate")
     tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
     tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
     args, rest = ap.parse_known_args(argv)

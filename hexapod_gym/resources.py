@@ -12,6 +12,8 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+#: File name of the PhantomX MK-II URDF under assets/urdf/ (written by hexapod_gym.robot.urdf).
+URDF_NAME = "phantomx_mk2.urdf"
 #: Folder of the package data inside an installed wheel.
 INSTALLED_DATA = "_data"
 #: Files every shipped policy folder holds.
@@ -45,8 +47,6 @@ def data_root() -> Path:
 
 def urdf_path() -> Path:
     """Path of the PhantomX MK-II URDF (``assets/urdf/phantomx_mk2.urdf``)."""
-    from hexapod_gym.robot.urdf import URDF_NAME
-
     path = data_root() / "assets" / "urdf" / URDF_NAME
     if not path.is_file():
         raise FileNotFoundError(

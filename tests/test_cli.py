@@ -55,7 +55,7 @@ def test_missing_rl_extra_is_one_line_naming_the_extra(missing, argv):
 
 
 def test_a_missing_module_that_is_no_extra_still_raises():
-    res = _cli_without("hexapod_gym.tools.speed", "speed")
+    res = _cli_without("hexapod_gym.perf.sim_speed", "speed")
     assert res.returncode == 1
     assert "Traceback" in res.stderr and "ModuleNotFoundError" in res.stderr
     assert "extra" not in res.stderr

@@ -19,11 +19,11 @@ import sys
 import time
 from pathlib import Path
 
+from hexapod_gym.benchmark import perf as perf_mod
 from hexapod_gym.benchmark.policies import resolve
 from hexapod_gym.benchmark.report import summary_markdown, write_report
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
 from hexapod_gym.benchmark.suites import SUITES, expand
-from hexapod_gym.perf import report as perf_mod
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -56,52 +55,23 @@ def resolve(name: str) -> PolicySpec:
     )
 
 
-class LoadedPolicy:
-    """obs -> action for one episode; trained models apply their VecNormalize statistics."""
+class ZeroResidual:
+    """The built-in policies: the classical controller (or the uncompensated gait) with no
+    residual - the zero action."""
 
-    def __init__(self, spec: PolicySpec, action_shape: tuple[int, ...]) -> None:
-        self.spec = spec
-        self.action_shape = action_shape
-        self._model = None
-        self._obs_rms: Any = None
-        self._clip_obs = 10.0
-        self._epsilon = 1e-8
-        if spec.kind == "trained":
-            from stable_baselines3.common.vec_env import VecNormalize
-
-            from hexapod_gym.rl.training import ALGO_CLASSES, _algo_of
-
-            assert spec.path is not None
-            # A model folder (its model.zip) or a model .zip itself (e.g. best/best_model.zip);
-            # the VecNormalize statistics lie beside the zip.
-            model_path = spec.path if spec.path.suffix == ".zip" else spec.path / "model.zip"
-            self._model = ALGO_CLASSES[_algo_of(model_path)].load(str(model_path), device="cpu")
-            vn_path = model_path.with_name("vecnormalize.pkl")
-            if vn_path.is_file():
-                import pickle
-
-                with open(vn_path, "rb") as f:
-                    vn: VecNormalize = pickle.load(f)
-                self._obs_rms = vn.obs_rms
-                self._clip_obs = vn.clip_obs
-                self._epsilon = vn.epsilon
-
-    @property
-    def model(self):
-        """The stable-baselines3 model (None for the built-in policies)."""
-        return self._model
-
-    @property
-    def obs_rms(self):
-        """The VecNormalize observation statistics applied (None: none)."""
-        return self._obs_rms
+    def __init__(self, action_shape: tuple[int, ...]) -> None:
+        self.action_shape = tuple(action_shape)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        if self._model is None:
-            return np.zeros(self.action_shape, dtype=np.float32)
-        x = obs
-        if self._obs_rms is not None:
-            x = np.clip((obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._epsilon),
-                        -self._clip_obs, self._clip_obs).astype(np.float32)
-        action, _ = self._model.predict(x, deterministic=True)
-        return np.asarray(action, dtype=np.float32)
+        return np.zeros(self.action_shape, dtype=np.float32)
+
+
+def make_policy(spec: PolicySpec, action_shape: tuple[int, ...]):
+    """obs -> action for one episode of ``spec``: the zero residual for the built-ins, the
+    trained model (:func:`hexapod_gym.rl.policies.load_trained_policy`) otherwise."""
+    if spec.kind != "trained":
+        return ZeroResidual(action_shape)
+    from hexapod_gym.rl.policies import load_trained_policy
+
+    assert spec.path is not None
+    return load_trained_policy(spec.path)

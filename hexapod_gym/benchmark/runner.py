@@ -19,9 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
+from hexapod_gym.benchmark.policies import PolicySpec, make_policy
 from hexapod_gym.benchmark.suites import Variant
-
 
 
 @dataclass(frozen=True)
@@ -36,15 +35,13 @@ class Job:
 
 def run_job(job: Job) -> dict[str, Any]:
     """Run one episode; returns the row (metrics) and the posture trace arrays."""
-    import gymnasium as gym
-
-    import hexapod_gym  # noqa: F401 - registers the env
+    import gymnasium as gym  # the env is registered: importing this package registered it
 
     kw = dict(job.variant.env_kwargs)
     kw["controller_mode"] = job.policy.controller_mode
     env = gym.make("PhantomXPosture-v0", **kw)
     try:
-        policy = LoadedPolicy(job.policy, env.action_space.shape)
+        policy = make_policy(job.policy, env.action_space.shape)
         obs, _ = env.reset(seed=job.variant.seed)
         trace: dict[str, list[float]] = {k: [] for k in (
             "t_s", "roll_deg", "pitch_deg", "height_m", "height_setpoint_m",

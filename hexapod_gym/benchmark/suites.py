@@ -16,6 +16,7 @@ from typing import Any
 
 from hexapod_gym.envs.randomization import EVAL_TERRAIN_SEEDS
 from hexapod_gym.episode.experiments import FULL_SPEED_M_S, get_experiment
+
 #: Start of the block-field walks: the flat platform before (forward) or after (backward) the
 #: field [m] (the env's default start is -0.7 m).
 BLOCK_START_X_M = 0.7
@@ -108,7 +109,7 @@ def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
     names = list(table) if not only else list(only)
     unknown = [n for n in names if n not in table]
     if unknown:
-        raise ValueError(f"unknown scenario(s) {unknown}; known: {sorted(table)}")
+        raise ValueError(f"unknown experiment(s) {unknown} in suite {suite!r}; known: {sorted(table)}")
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     runs: list[Variant] = []

@@ -38,13 +38,12 @@ The controller is deterministic: no randomness anywhere.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-from hexapod_gym.backends.base import ImuReading, ServoBackend
+from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control.force_distribution import (
     DistributionCase,
     ForceDistributor,
@@ -423,49 +422,6 @@ class PostureController:
         if isinstance(self._leg, WalkingLegForceController):
             return self._leg.update(dt, f_set, f_meas, z_d, self._leg_swing)
         return self._leg.update(dt, f_set, f_meas, z_d)
-
-    # ------------------------------------------------------------------ loop
-    def run(
-        self,
-        backend: ServoBackend,
-        seconds: float,
-        command: CommandLike | Callable[[float], CommandLike] = None,
-        callback: Callable[[PostureController, ControllerDiagnostics], None] | None = None,
-    ) -> list[ControllerDiagnostics]:
-        """Run the loop for ``seconds`` [s]: read sensors, step, write goal ticks, backend.step().
-
-        command: a fixed command or a function of controller time [s] returning one.
-        callback: called after each step with (controller, diagnostics), e.g. to change the
-            setpoints for a step test.
-        Returns the diagnostics of every step. The backend's control period must equal
-        ``control_period_s``.
-        """
-        period = float(backend.control_period_s)
-        if not math.isclose(period, self.control_period_s, rel_tol=1e-9, abs_tol=1e-12):
-            raise ValueError(
-                f"backend control_period_s {period} != controller control_period_s "
-                f"{self.control_period_s}"
-            )
-        if not (seconds >= 0 and math.isfinite(seconds)):
-            raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
-        n_steps = round(seconds / self.control_period_s)
-        log: list[ControllerDiagnostics] = []
-        for _ in range(n_steps):
-            cmd = command(self.time_s) if callable(command) else command
-            goal = self.step(
-                backend.read_present_ticks(),
-                backend.read_imu(),
-                backend.read_foot_forces_n(),
-                cmd,
-            )
-            backend.write_goal_ticks(goal)
-            backend.step()
-            diag = self._diag
-            assert diag is not None
-            log.append(diag)
-            if callback is not None:
-                callback(self, diag)
-        return log
 
 
 def _check_array(x: np.ndarray, shape: tuple[int, ...], name: str) -> np.ndarray:

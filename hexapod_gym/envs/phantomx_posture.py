@@ -454,7 +454,7 @@ class PhantomXPostureEnv(gym.Env):
     @property
     def last_sensor_reading(self) -> tuple[np.ndarray, ImuReading, np.ndarray]:
         """Full-precision (present ticks, IMU reading, foot forces) behind the last observation."""
-        if self._episode is None or self._episode.sensors is None:
+        if self._episode is None:
             raise RuntimeError("call reset() first")
         s = self._episode.sensors
         return s.present_ticks.copy(), s.imu, s.foot_forces_n.copy()

@@ -15,9 +15,12 @@ One control period (:meth:`Episode.step`), the loop of every front-end:
 2. ``task.before_step``: the goal is known, the physics has not moved (what a recorder of the
    commanded state samples);
 3. the goals are written and the backend advances one control period;
-4. the sensors are read (present ticks, IMU, foot forces);
-5. ``task.after_step``: the task reads the new state, sets the next period's setpoints and
+4. ``task.after_step``: the task reads the new state, sets the next period's setpoints and
    command, and accumulates its metrics.
+
+The sensors (present ticks, IMU, foot forces) are read once per period, when first needed after
+the backend advanced: by the task through :attr:`Episode.sensors`, or else by the next step
+(so a bare loop makes exactly one reading per period, as the robot's SYNC_READ schedule does).
 
 The dissertation's own main loop (hexapod_ros' blocking interpolation, §6.1.4.2) has a variable
 period and lives in :mod:`hexapod_gym.control.hexapod_ros_loop`; the scenario runner drives it
@@ -26,6 +29,8 @@ with the same task hooks.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -102,8 +107,18 @@ class Episode:
         self.task = task if task is not None else Task()
         self.command = command
         self.tick = 0
-        self.sensors: SensorReading | None = None
+        self._sensors: SensorReading | None = None
+        self._stale = True
+        self._begun = False
         self.goal_ticks: np.ndarray | None = None
+
+    @property
+    def sensors(self) -> SensorReading:
+        """This period's sensor reading (read from the backend on first use after a step)."""
+        if self._stale:
+            self._sensors = read_sensors(self.backend)
+            self._stale = False
+        return self._sensors  # type: ignore[return-value]
 
     @property
     def control_period_s(self) -> float:
@@ -120,16 +135,19 @@ class Episode:
         """The controller's internal signals of the last period (None without a controller)."""
         return None if self.controller is None else self.controller.diagnostics
 
-    def begin(self) -> SensorReading:
-        """Start the episode on the backend as it is now: reset the controller, read the
-        sensors, then ``task.initialize_episode``. Returns the first reading."""
-        if self.controller is not None:
+    def begin(self, reset_controller: bool = True) -> SensorReading:
+        """Start the episode on the backend as it is now: reset the controller (unless
+        ``reset_controller`` is False: it goes on from its state), read the sensors, then
+        ``task.initialize_episode``. Returns the first reading."""
+        if self.controller is not None and reset_controller:
             self.controller.reset()
         self.tick = 0
         self.goal_ticks = None
-        self.sensors = read_sensors(self.backend)
+        self._stale = True
+        self._begun = True
+        first = self.sensors
         self.task.initialize_episode(self)
-        return self.sensors
+        return first
 
     def step(
         self,
@@ -143,9 +161,9 @@ class Episode:
         goal_ticks: (18,) goals to write instead of the controller's (servo mode; required
             when the episode has no controller).
         """
-        s = self.sensors
-        if s is None:
+        if not self._begun:
             raise RuntimeError("Episode.begin() before step()")
+        s = self.sensors
         if goal_ticks is None:
             if self.controller is None:
                 raise ValueError("an episode without a controller needs goal_ticks")
@@ -159,7 +177,7 @@ class Episode:
         self.backend.write_goal_ticks(goal_ticks)
         self.backend.step()
         self.tick += 1
-        self.sensors = read_sensors(self.backend)
+        self._stale = True
         self.task.after_step(self)
         return goal_ticks
 
@@ -174,3 +192,55 @@ class Episode:
             self.step()
             n += 1
         return n
+
+
+class _CallbackTask(Task):
+    """The bare loop's task: the command as a function of time, a callback after each period."""
+
+    def __init__(self, command: Any, callback: Callable | None) -> None:
+        self._command = command
+        self._callback = callback
+        self.log: list[ControllerDiagnostics] = []
+
+    def _set_command(self, episode: Episode) -> None:
+        c = self._command
+        episode.command = c(episode.controller.time_s) if callable(c) else c
+
+    def initialize_episode(self, episode: Episode) -> None:
+        self._set_command(episode)
+
+    def after_step(self, episode: Episode) -> None:
+        diag = episode.diagnostics
+        assert diag is not None
+        self.log.append(diag)
+        if self._callback is not None:
+            self._callback(episode.controller, diag)
+        self._set_command(episode)
+
+
+def run_controller(
+    controller: PostureController,
+    backend: ServoBackend,
+    seconds: float,
+    command: GaitCommand | Any | Callable[[float], Any] = None,
+    callback: Callable[[PostureController, ControllerDiagnostics], None] | None = None,
+) -> list[ControllerDiagnostics]:
+    """Run the controller on the backend for ``seconds`` [s], one :class:`Episode` from the
+    backend's present state; returns the diagnostics of every period.
+
+    command: a fixed gait command or a function of controller time [s] returning one.
+    callback(controller, diagnostics): after each period, e.g. to change setpoints.
+    The backend's control period must equal the controller's. The controller goes on from
+    its current state (it is not reset).
+    """
+    period = float(backend.control_period_s)
+    if not math.isclose(period, controller.control_period_s, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"backend control_period_s {period} != controller control_period_s "
+                         f"{controller.control_period_s}")
+    if not (seconds >= 0 and math.isfinite(seconds)):
+        raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
+    task = _CallbackTask(command, callback)
+    episode = Episode(backend, controller, task)
+    episode.begin(reset_controller=False)
+    episode.run(round(seconds / controller.control_period_s))
+    return task.log

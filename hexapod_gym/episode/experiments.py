@@ -47,17 +47,17 @@ from typing import Any, Literal
 from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.hexapod_ros_loop import MAX_WRITE_PERIOD_S
 from hexapod_gym.control.params import params_for
-from hexapod_gym.robot import geometry as g
-from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.episode import schedules
-from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator, walk_timeout_s
 from hexapod_gym.episode.options import (
     Option,
     non_negative,
     positive,
     resolve_options,
 )
+from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator, walk_timeout_s
 from hexapod_gym.metrics.saturation import DEFAULT_MAX_ALTERNATIONS, DEFAULT_WINDOW_S
+from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
 from hexapod_gym.terrain.balance_board import profile_duration_s as board_duration_s
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
@@ -509,4 +509,4 @@ def plan(name: str, seed: int = 0, **options: Any) -> tuple[Experiment, dict[str
     return spec, opts, run_plan
 
 
-__all__ = ["EXPERIMENTS", "RunPlan", "Experiment", "get_experiment", "plan", "experiment_names"]
+__all__ = ["EXPERIMENTS", "Experiment", "RunPlan", "experiment_names", "get_experiment", "plan"]

@@ -30,8 +30,9 @@ from typing import Literal
 
 import numpy as np
 
+from hexapod_gym.metrics.steps import AXES
+
 Axis = Literal["height", "roll", "pitch"]
-AXES: tuple[Axis, ...] = ("height", "roll", "pitch")
 
 #: Nominal standing height setpoint h_d [m] (Table 6.3).
 NOMINAL_HEIGHT_M = 0.123

@@ -21,19 +21,18 @@ import numpy as np
 
 from hexapod_gym.control.gait import GaitCommand, TripodGait
 from hexapod_gym.control.params import PostureParams
+from hexapod_gym.episode.bounds import (
+    MAX_ANGLE_SETPOINT_RAD,
+    MAX_HEIGHT_SETPOINT_M,
+    MAX_LINEAR_COMMAND_M_S,
+    MAX_YAW_COMMAND_RAD_S,
+)
 from hexapod_gym.episode.core import Episode, Task
 from hexapod_gym.episode.observation import ObservationBuilder
 from hexapod_gym.episode.rewards import RewardFunction, StepState
 from hexapod_gym.episode.schedules import StepSchedule
 from hexapod_gym.metrics import FALL_TILT_RAD, PostureTrace, RunningPostureSummary
 from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
-
-from hexapod_gym.episode.bounds import (  # noqa: E402 - re-exported: the checks below use them
-    MAX_ANGLE_SETPOINT_RAD,
-    MAX_HEIGHT_SETPOINT_M,
-    MAX_LINEAR_COMMAND_M_S,
-    MAX_YAW_COMMAND_RAD_S,
-)
 
 #: One schedule entry: from ``t_s`` on, the setpoints are (height [m], roll [rad], pitch [rad]).
 ScheduleEntry = tuple[float, float, float, float]

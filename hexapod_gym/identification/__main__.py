@@ -1,7 +1,7 @@
 """Identify the standing force loop's plant: ``hexapod-gym identify`` (= ``python -m hexapod_gym.identification``).
 
     python -m hexapod_gym.identification                       # the simulated factory AX-12A
-    python -m hexapod_gym.identification --slope 128 --response 0.05   # a plant hypothesis
+    python -m hexapod_gym.identification --compliance-slope-ticks 128 --response 0.05  # hypothesis
     python -m hexapod_gym.identification --backend real --config robot.yaml --record id.npz
     python -m hexapod_gym.identification --from-record id.npz  # re-analyse a saved record
 
@@ -24,12 +24,12 @@ import sys
 
 import numpy as np
 
+from hexapod_gym.control.params import params_for
 from hexapod_gym.identification import fit
 from hexapod_gym.identification import protocol as experiment
-from hexapod_gym.control.params import params_for
 
 
-def simulate(period_s: float, slope_ticks: float = 32.0, response_s: float = 0.0,
+def simulate(period_s: float, compliance_slope_ticks: float = 32.0, response_s: float = 0.0,
              latency_steps: int = 0, seed: int = 0,
              protocol: experiment.IdentificationProtocol | None = None) -> experiment.IdentificationRecord:
     """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs."""
@@ -38,13 +38,14 @@ def simulate(period_s: float, slope_ticks: float = 32.0, response_s: float = 0.0
 
     cfg = dataclasses.replace(
         SimConfig(control_period_s=period_s).noiseless(),
-        actuator=AX12AParams(compliance_slope_ticks=slope_ticks,
+        actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks,
                              setpoint_time_constant_s=response_s),
         command_latency_steps=latency_steps,
     )
     with SimBackend(cfg, seed=seed) as backend:
         rec = experiment.run_identification(backend, protocol)
-    rec.meta.update(slope_ticks=slope_ticks, response_s=response_s, latency_steps=latency_steps)
+    rec.meta.update(compliance_slope_ticks=compliance_slope_ticks, response_s=response_s,
+                    latency_steps=latency_steps)
     return rec
 
 
@@ -105,9 +106,9 @@ def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
         row("tripod-mode stiffness k [N/m]", "{:.0f}".format,
             lambda n: columns[n].tripod_stiffness_n_per_m),
         row("compliance slope, sag vs held torque fit [ticks]", "{:.0f}".format,
-            lambda n: columns[n].compliance.slope_ticks),
+            lambda n: columns[n].compliance.compliance_slope_ticks),
         row("... nearest register step (2-128) [ticks]", "{:.0f}".format,
-            lambda n: columns[n].compliance.snapped_slope_ticks),
+            lambda n: columns[n].compliance.snapped_compliance_slope_ticks),
         row("femur sag, goal - present under the standing load [ticks]", "{:.1f}".format, femur),
         row("tibia sag [ticks]", "{:.1f}".format, tibia),
         row("force step response: dead time [ms]", "{:.0f}".format,
@@ -133,7 +134,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="analyse a saved record instead of running the experiment")
     ap.add_argument("--period", type=float, default=0.01,
                     help="control period of the sim runs [s] (real: the config's)")
-    ap.add_argument("--slope", type=float, default=32.0, help="sim: AX-12A compliance slope")
+    ap.add_argument("--compliance-slope-ticks", type=float, default=32.0,
+                    help="sim: AX-12A compliance slope of every servo [ticks] (factory 32)")
     ap.add_argument("--response", type=float, default=0.0,
                     help="sim: servo first-order goal response [s]")
     ap.add_argument("--latency-steps", type=int, default=0, help="sim: command latency")
@@ -162,9 +164,9 @@ def main(argv: list[str] | None = None) -> int:
             rec = experiment.IdentificationRecord.load(args.from_record)
             name = f"record ({rec.source})"
         elif args.backend == "sim":
-            rec = simulate(args.period, args.slope, args.response, args.latency_steps, args.seed,
+            rec = simulate(args.period, args.compliance_slope_ticks, args.response, args.latency_steps, args.seed,
                            protocol)
-            name = (f"sim slope {args.slope:g}, response {1e3 * args.response:g} ms, "
+            name = (f"sim slope {args.compliance_slope_ticks:g}, response {1e3 * args.response:g} ms, "
                     f"latency {args.latency_steps}")
         else:
             rec = on_hardware(args.backend, args.config, protocol, args.seed)
@@ -176,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.record:
         rec.save(args.record)
     columns = {name: measured}
-    is_default_sim = (not args.from_record and args.backend == "sim" and args.slope == 32.0
+    is_default_sim = (not args.from_record and args.backend == "sim" and args.compliance_slope_ticks == 32.0
                       and args.response == 0.0 and args.latency_steps == 0)
     if not is_default_sim:
         try:

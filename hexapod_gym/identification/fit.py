@@ -120,13 +120,13 @@ def static_points(rec: IdentificationRecord) -> list[StaticPoint]:
 class ComplianceFit:
     """The compliance law fitted to the holds.
 
-    slope_ticks: the compliance slope the fit implies [ticks]; snapped_slope_ticks: the nearest
+    compliance_slope_ticks: the compliance slope the fit implies [ticks]; snapped_compliance_slope_ticks: the nearest
     register step (2..128, :data:`SLOPE_STEPS_TICKS`); ticks_per_nm: the regression slope;
     n_servos, n_points: servos and samples used; rms_ticks: residual [ticks].
     """
 
-    slope_ticks: float
-    snapped_slope_ticks: float
+    compliance_slope_ticks: float
+    snapped_compliance_slope_ticks: float
     ticks_per_nm: float
     n_servos: int
     n_points: int

@@ -18,12 +18,37 @@ All of them use :func:`hexapod_gym.metrics.step_response` for the arithmetic.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 import numpy as np
 
 from hexapod_gym.metrics import step_response
-from hexapod_gym.episode.schedules import AXES, StepSchedule
+
+#: The posture axes a step test can step: height [m], roll and pitch [rad].
+AXES = ("height", "roll", "pitch")
+
+
+class SetpointStepLike(Protocol):
+    """One step of a step test (:class:`hexapod_gym.episode.schedules.SetpointStep`)."""
+
+    index: int
+    t_s: float
+    t_end_s: float
+    before: float
+    value: float
+
+    @property
+    def size(self) -> float: ...
+
+
+class StepTest(Protocol):
+    """A one-axis step schedule (:class:`hexapod_gym.episode.schedules.StepSchedule`)."""
+
+    axis: str
+
+    def steps(self) -> Sequence[SetpointStepLike]: ...
 
 #: Mean of the signal over this long before a step gives its start value [s].
 PRE_WINDOW_S = 0.2
@@ -70,7 +95,7 @@ def _window_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
 
 
 def characterise_steps(
-    schedule: StepSchedule,
+    schedule: StepTest,
     t_s: np.ndarray,
     truth: dict[str, np.ndarray],
     setpoints: dict[str, np.ndarray],

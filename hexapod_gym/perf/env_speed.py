@@ -36,6 +36,7 @@ import numpy as np
 
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
+from hexapod_gym.episode.core import Episode
 from hexapod_gym.perf.bare_pybullet import standing_flat, walking_replay
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
@@ -56,13 +57,10 @@ def record_goals(scene, steps: int) -> np.ndarray:
     """Goal ticks of a classical run on the scene (not timed)."""
     cfg, terrain, params, cmd = scene
     with SimBackend(cfg, terrain=terrain, seed=0) as b:
-        ctrl = PostureController(params, "compensated", b.control_period_s)
-        goals = []
-        for _ in range(steps):
-            goal = ctrl.step(b.read_present_ticks(), b.read_imu(), b.read_foot_forces_n(), cmd)
-            b.write_goal_ticks(goal)
-            b.step()
-            goals.append(goal)
+        episode = Episode(b, PostureController(params, "compensated", b.control_period_s),
+                          command=cmd)
+        episode.begin()
+        goals = [episode.step() for _ in range(steps)]
     return np.array(goals)
 
 
@@ -92,12 +90,12 @@ def backend_replay(scene, goals: np.ndarray) -> np.ndarray:
 def backend_controller(scene, steps: int) -> np.ndarray:
     cfg, terrain, params, cmd = scene
     b = SimBackend(cfg, terrain=terrain, seed=0)
-    ctrl = PostureController(params, "compensated", b.control_period_s)
+    episode = Episode(b, PostureController(params, "compensated", b.control_period_s),
+                      command=cmd)
     t0 = clock()
+    episode.begin()
     for _ in range(steps):
-        goal = ctrl.step(b.read_present_ticks(), b.read_imu(), b.read_foot_forces_n(), cmd)
-        b.write_goal_ticks(goal)
-        b.step()
+        episode.step()
     wall = since(t0)
     b.close()
     return steps * cfg.control_period_s / wall

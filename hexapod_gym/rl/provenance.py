@@ -15,7 +15,8 @@ from typing import Any
 
 def git_commit(repo_dir: str | Path | None = None) -> dict[str, Any]:
     """The package version, and from a checkout its git commit and whether it had changes."""
-    from hexapod_gym import __version__, resources
+    from hexapod_gym import resources
+    from hexapod_gym._version import __version__
 
     record: dict[str, Any] = {"commit": None, "dirty": None, "version": __version__}
     cwd = repo_dir or resources.source_root()

@@ -14,7 +14,9 @@ import json
 import shutil
 from pathlib import Path
 
-from hexapod_gym.benchmark.policies import BASELINES_DIR
+from hexapod_gym import resources
+
+BASELINES_DIR = resources.baselines_dir()
 
 #: Shipped policies must stay small (issue 5: a few MB at most).
 MAX_SHIPPED_BYTES = 5 * 1024 * 1024

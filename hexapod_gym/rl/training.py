@@ -47,7 +47,7 @@ def make_vec_env(
     action_repeat: int = 1,
 ) -> VecEnv:
     """``n_envs`` copies of ``env_id`` (processes when ``subprocess`` and n_envs > 1)."""
-    import hexapod_gym  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
+    import hexapod_gym.envs  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
 
     vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if vec_cls is SubprocVecEnv else None
@@ -176,35 +176,8 @@ def learning_curve(out_dir: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndar
     return data["timesteps"], data["results"].mean(axis=1), data["results"].std(axis=1)
 
 
-def load_policy(model_dir: str | Path, env: VecEnv | None = None,
-                device: str = "cpu") -> tuple[BaseAlgorithm, VecNormalize | None]:
-    """Load ``model_dir/model.zip`` and, if present, its VecNormalize statistics (frozen)."""
-    folder = Path(model_dir)
-    model_path = folder / "model.zip" if folder.is_dir() else folder
-    if not model_path.is_file():
-        raise FileNotFoundError(f"no trained model at {model_path}")
-    model = ALGO_CLASSES[_algo_of(model_path)].load(str(model_path), device=device)
-    vn_path = model_path.with_name("vecnormalize.pkl")
-    vn = None
-    if vn_path.is_file() and env is not None:
-        vn = VecNormalize.load(str(vn_path), env)
-        vn.training = False
-        vn.norm_reward = False
-    return model, vn
-
-
-def _algo_of(model_path: Path) -> str:
-    """'ppo' or 'sac' for a saved model, from the policy class stored in the zip."""
-    from stable_baselines3.common.save_util import load_from_zip_file
-    from stable_baselines3.sac.policies import SACPolicy
-
-    data, _, _ = load_from_zip_file(str(model_path), device="cpu", load_data=True)
-    policy_class = (data or {}).get("policy_class")
-    return "sac" if isinstance(policy_class, type) and issubclass(policy_class, SACPolicy) else "ppo"
-
-
 def make_env(env_id: str, **kwargs: Any) -> gym.Env:
     """gym.make with hexapod_gym registered."""
-    import hexapod_gym  # noqa: F401
+    import hexapod_gym.envs  # noqa: F401
 
     return gym.make(env_id, **kwargs)

@@ -34,10 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from hexapod_gym import resources
+from hexapod_gym.resources import URDF_NAME
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.servo_map import joint_limits_rad
-
-URDF_NAME = "phantomx_mk2.urdf"
 
 #: Radius of the foot contact sphere [m]: the OptoForce OMD-20-SE-40N's sensing dome, 20 mm
 #: across (the sensor's name; dissertation §4.3.2.3).

@@ -1,6 +1,6 @@
 """Policies a rollout can run: the classical controller, its uncompensated variant, or a file.
 
-:func:`load_policy` is the one entry point. ``"classical"`` is the Figure 7.4 posture
+:func:`load_rollout_policy` is the one entry point. ``"classical"`` is the Figure 7.4 posture
 controller (:class:`~hexapod_gym.control.PostureController`, compensated), ``"uncompensated"``
 the same gait and IK with posture control off (SPEC §3). Anything else is a path; loaders are
 picked by file suffix from a registry (:func:`register_policy_loader`); a folder stands for its
@@ -79,7 +79,7 @@ class ResidualModelPolicy:
     Every tick: the :class:`~hexapod_gym.episode.observation.ObservationBuilder` takes the
     readings (the env's observation code, so the model sees what it saw in training); every
     ``action_repeat`` ticks the model decides (VecNormalize statistics applied, deterministic,
-    :class:`~hexapod_gym.benchmark.policies.LoadedPolicy`) from the observation of the command,
+    :func:`~hexapod_gym.rl.policies.load_trained_policy`) from the observation of the command,
     the setpoints and the controller's outputs of the last tick; the controller then steps with
     ``delta_z_residual_m = residual_limit_m * action`` (None for a zero action: a zero model is
     the classical controller bit for bit).
@@ -189,16 +189,16 @@ class ResidualModelPolicy:
 def _load_model(zip_path: Path, action_shape: tuple[int, ...], obs_size: int, repeat: int):
     """The model as obs -> action (VecNormalize applied, deterministic); checks its spaces."""
     try:
-        from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
+        from hexapod_gym.rl.policies import load_trained_policy
 
-        model = LoadedPolicy(PolicySpec(zip_path.stem, "trained", zip_path, repeat), action_shape)
+        model = load_trained_policy(zip_path)
     except ImportError as exc:
         raise PolicyLoadError(f"{zip_path}: loading a trained model needs stable-baselines3 "
                               f"(the rl extra): {exc}") from None
     except Exception as exc:  # noqa: BLE001 - a corrupt or foreign zip: say so, before anything moves
         raise PolicyLoadError(f"{zip_path}: cannot load the model: {exc}") from None
-    obs_shape = getattr(model.model.observation_space, "shape", None)
-    act_shape = getattr(model.model.action_space, "shape", None)
+    obs_shape = getattr(model.observation_space, "shape", None)
+    act_shape = getattr(model.action_space, "shape", None)
     if obs_shape != (obs_size,) or act_shape != action_shape:
         raise PolicyLoadError(
             f"{zip_path}: observation/action shapes {obs_shape}/{act_shape}, but the residual env "
@@ -217,7 +217,7 @@ def _load_residual_model(path: Path, params: str, control_period_s: float) -> Po
 register_policy_loader(".zip", _load_residual_model)
 
 
-def load_policy(spec: str, params: str = "standing", control_period_s: float = 0.01) -> Policy:
+def load_rollout_policy(spec: str, params: str = "standing", control_period_s: float = 0.01) -> Policy:
     """``"classical"``, ``"uncompensated"`` or the path of a trained model."""
     if params not in ("standing", "walking"):
         raise PolicyLoadError(f"params must be 'standing' or 'walking', got {params!r}")

@@ -51,9 +51,7 @@ from hexapod_gym.real.backend import RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config
 from hexapod_gym.real.imu import ImuError
-from hexapod_gym.rollout.log import McapLogger
 from hexapod_gym.real.optoforce import OptoForceError
-from hexapod_gym.rollout.policies import Policy, PolicyLoadError, load_policy
 from hexapod_gym.real.safety import (
     GoalGuard,
     LostCommunication,
@@ -65,6 +63,8 @@ from hexapod_gym.real.safety import (
     ramp,
 )
 from hexapod_gym.robot import geometry as g
+from hexapod_gym.rollout.log import McapLogger
+from hexapod_gym.rollout.policies import Policy, PolicyLoadError, load_rollout_policy
 
 #: Device failures that end a run as lost communication.
 DEVICE_ERRORS = (BusError, ImuError, OptoForceError, SensorError, OSError)
@@ -346,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = load_config(args.config) if (args.backend != "sim" or args.config) else None
         period = config.control_period_s if config else 0.01
-        policy = None if args.dry_run else load_policy(args.policy, params, period)
+        policy = None if args.dry_run else load_rollout_policy(args.policy, params, period)
     except (ConfigError, PolicyLoadError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -15,7 +15,7 @@ Modules: :mod:`~.schedules` (step-test setpoints), :mod:`~.drivers` (the walking
 :mod:`~.dissertation` (reference values and criteria), :mod:`~.report`.
 """
 
-from hexapod_gym.episode.experiments import EXPERIMENTS, get_experiment, experiment_names
+from hexapod_gym.episode.experiments import EXPERIMENTS, experiment_names, get_experiment
 from hexapod_gym.scenarios.result import ScenarioResult
 from hexapod_gym.scenarios.runner import RunRequest, plan_runs, run_many, run_scenario
 
@@ -23,9 +23,9 @@ __all__ = [
     "EXPERIMENTS",
     "RunRequest",
     "ScenarioResult",
+    "experiment_names",
     "get_experiment",
     "plan_runs",
     "run_many",
     "run_scenario",
-    "experiment_names",
 ]

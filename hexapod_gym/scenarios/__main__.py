@@ -17,8 +17,8 @@ import sys
 import time
 from pathlib import Path
 
-from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.episode.experiments import EXPERIMENTS, get_experiment
+from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.scenarios.runner import MAX_JOBS, plan_runs, run_many
 
 

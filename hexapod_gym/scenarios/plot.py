@@ -18,8 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
 from hexapod_gym.episode.experiments import get_experiment
+from hexapod_gym.robot import geometry as g
 from hexapod_gym.scenarios.result import ScenarioResult
 
 COLOURS = {"compensated": "tab:blue", "uncompensated": "tab:red"}

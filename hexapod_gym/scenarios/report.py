@@ -22,8 +22,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from hexapod_gym.episode.experiments import (
+    DEFAULT_CONTROL_PERIOD_S,
+    EXPERIMENTS,
+    experiment_names,
+    get_experiment,
+)
 from hexapod_gym.scenarios.dissertation import comparison_rows, loop_rate_rows, rows_markdown
-from hexapod_gym.episode.experiments import DEFAULT_CONTROL_PERIOD_S, EXPERIMENTS, get_experiment
 from hexapod_gym.scenarios.runner import MAX_JOBS, RunRequest, plan_runs, run_many
 
 #: Options of the quick report, per scenario (merged over the variants' own).
@@ -52,7 +57,7 @@ LOOP_RUNS: tuple[tuple[str, dict[str, Any], str], ...] = (
     ("walk_flat", {"servo_loop": "hexapod_ros"}, "both"),
     ("walk_table_e1", {"servo_loop": "hexapod_ros"}, "both"),
 )
-#: Height-step error budget at the lowest setpoint (:mod:`hexapod_gym.tools.force_sum`): servo
+#: Height-step error budget at the lowest setpoint (:mod:`hexapod_gym.scenarios.force_budget`): servo
 #: loop period [s] and foot friction (0 = frictionless reference) of each line.
 BUDGET_RUNS: tuple[tuple[float, float], ...] = ((0.01, 1.0), (0.002, 1.0), (0.01, 0.0))
 #: The lowest height setpoint of the step test (§6.2.1: 12.3 cm - 4.5 cm) [m].
@@ -63,7 +68,7 @@ def report_requests(seed: int = 0, quick: bool = False,
                     names: list[str] | None = None) -> list[RunRequest]:
     """Every run of the report, longest first (for the worker pool)."""
     reqs: list[RunRequest] = []
-    for name in names or list(EXPERIMENTS):
+    for name in names or experiment_names(reproduced_only=True):
         opts = QUICK_OPTIONS.get(name, {}) if quick else {}
         runs = plan_runs(name, "both", seed, opts)
         keep = QUICK_VARIANTS.get(name) if quick else None
@@ -89,10 +94,10 @@ def _expected_s(r: RunRequest) -> float:
 
 def error_budget_markdown(quick: bool = False, seed: int = 0) -> str:
     """The height-step error budget section: where the steady-state error at the lowest
-    setpoint comes from (:func:`hexapod_gym.tools.force_sum.hold_height`)."""
+    setpoint comes from (:func:`hexapod_gym.scenarios.force_budget.hold_height`)."""
     from hexapod_gym.robot.ax12 import AX12AParams
+    from hexapod_gym.scenarios.force_budget import HEADER, hold_height, table_row
     from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION
-    from hexapod_gym.tools.force_sum import HEADER, hold_height, table_row
 
     hold_s = 2.0 if quick else 5.0
     slope = AX12AParams().compliance_slope_ticks
@@ -106,7 +111,7 @@ def error_budget_markdown(quick: bool = False, seed: int = 0) -> str:
         "(f_s - sum of sensor-z forces) / K_z: each newton the sensors miss of the weight costs "
         "0.67 mm. Compensated standing, 3 s at 123 mm, then h_d stepped straight to "
         f"{1e3 * BUDGET_HEIGHT_M:.0f} mm and held {hold_s:g} s; means over the last second "
-        "(`python -m hexapod_gym.tools.force_sum`). 'Lost to tilt': vertical load the tilted "
+        "(`python -m hexapod_gym.scenarios.force_budget`). 'Lost to tilt': vertical load the tilted "
         "sensor axes miss (§6.3.1.1); 'lost to horizontal forces': leg-against-leg forces that "
         f"foot friction (x the ground's {DEFAULT_GROUND_FRICTION:g}) locks in, projected onto the "
         "tilted axes (negative: they add to the reading). With friction the 100 Hz loop's "

@@ -28,10 +28,10 @@ import numpy as np
 
 from hexapod_gym.control.posture_controller import ControllerDiagnostics
 from hexapod_gym.metrics import PostureTrace, roll_pitch_from_quaternion
-from hexapod_gym.robot import geometry as g
-from hexapod_gym.robot.kinematics import forward_kinematics
 from hexapod_gym.metrics.saturation import LegOscillation, saturation_sides
 from hexapod_gym.metrics.steps import StepCharacterisation
+from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot.kinematics import forward_kinematics
 from hexapod_gym.robot.rotations import matrix_from_quaternion_wxyz
 
 #: True foot contact: contact force magnitude above this [N] (§7.2.1 threshold).

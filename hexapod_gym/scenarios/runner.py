@@ -24,20 +24,20 @@ from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.episode.core import Episode, Task
-from hexapod_gym.metrics import PostureTrace
-from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
-from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
 from hexapod_gym.episode.experiments import (
     DEFAULT_CONTROL_PERIOD_S,
     HEXAPOD_ROS_LABEL,
     PERIOD_LABEL_PREFIX,
-    RunPlan,
     Experiment,
+    RunPlan,
     get_experiment,
     plan,
 )
-from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
+from hexapod_gym.metrics import PostureTrace
 from hexapod_gym.metrics.saturation import detect_oscillation
+from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
+from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
+from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
 
 MODES = ("compensated", "uncompensated")
 #: At most this many worker processes (the project machines have 2 cores, shared).

@@ -23,24 +23,24 @@ from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
+from hexapod_gym.episode.core import Episode
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 
-def stand(slope_ticks: float, seconds: float, seed: int = 0) -> dict[str, float]:
-    """Metrics of ``seconds`` of compensated standing with every servo at ``slope_ticks``."""
-    cfg = dataclasses.replace(SimConfig(), actuator=AX12AParams(compliance_slope_ticks=slope_ticks))
+def stand(compliance_slope_ticks: float, seconds: float, seed: int = 0) -> dict[str, float]:
+    """Metrics of ``seconds`` of compensated standing with every servo at ``compliance_slope_ticks``."""
+    cfg = dataclasses.replace(SimConfig(), actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks))
     backend = SimBackend(cfg, seed=seed)
     ctrl = PostureController("standing", "compensated", cfg.control_period_s)
     steps = round(seconds / cfg.control_period_s)
     forces, heights, tilts = [], [], []
     try:
+        episode = Episode(backend, ctrl)
+        episode.begin()
         for i in range(steps):
-            goal = ctrl.step(backend.read_present_ticks(), backend.read_imu(),
-                             backend.read_foot_forces_n())
-            backend.write_goal_ticks(goal)
-            backend.step()
+            episode.step()
             if i >= steps // 2:
                 pos, quat = backend.true_base_pose()
                 forces.append(backend.true_foot_forces_world_n()[:, 2])
@@ -57,9 +57,9 @@ def stand(slope_ticks: float, seconds: float, seed: int = 0) -> dict[str, float]
     }
 
 
-def tripod_stiffness_n_per_m(slope_ticks: float, delta_z_m: float = 0.002,
+def tripod_stiffness_n_per_m(compliance_slope_ticks: float, delta_z_m: float = 0.002,
                              hold_s: float = 1.5, seed: int = 0) -> float:
-    """Stiffness of the tripod see-saw mode [N/m] at compliance slope ``slope_ticks``.
+    """Stiffness of the tripod see-saw mode [N/m] at compliance slope ``compliance_slope_ticks``.
 
     Noiseless standing pose; the feet of tripod A (RR, RF, LM) are commanded ``delta_z_m``
     down and those of tripod B up, then the opposite; the mean change of the vertical foot
@@ -68,7 +68,7 @@ def tripod_stiffness_n_per_m(slope_ticks: float, delta_z_m: float = 0.002,
     if not (0 < delta_z_m <= 0.01):
         raise ValueError(f"delta_z_m must be in (0, 0.01] m, got {delta_z_m}")
     cfg = dataclasses.replace(SimConfig().noiseless(),
-                              actuator=AX12AParams(compliance_slope_ticks=slope_ticks))
+                              actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks))
     backend = SimBackend(cfg, seed=seed)
     sign = np.where(np.isin(np.arange(g.N_LEGS), g.TRIPOD_A), 1.0, -1.0)
     steps = round(hold_s / cfg.control_period_s)

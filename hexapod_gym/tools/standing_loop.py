@@ -38,8 +38,8 @@ from hexapod_gym.control import PostureController
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.control.posture import PostureEstimator
-from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.episode.experiments import HEXAPOD_ROS_WRITE_PERIOD_S
+from hexapod_gym.robot.ax12 import AX12AParams
 
 #: Plant hypotheses: name -> (AX12AParams changes, SimConfig changes).
 HYPOTHESES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {

@@ -55,7 +55,7 @@ def test_bad_names_fail_before_simulating(tmp_path, monkeypatch):
     from hexapod_gym.benchmark import runner
 
     monkeypatch.setattr(runner, "run_job", lambda job: pytest.fail("simulated"))
-    with pytest.raises(ValueError, match="unknown scenario"):
+    with pytest.raises(ValueError, match="unknown scenario|unknown experiment"):
         cli.main(["--only", "moon_walk", "--no-perf", "--out", str(tmp_path)])
     with pytest.raises(FileNotFoundError, match="no model.zip"):
         cli.main(["--policies", "classical", str(tmp_path / "missing_model"), "--no-perf",

@@ -9,6 +9,7 @@ from test_posture_controller import KinematicBackend
 from hexapod_gym.control import GaitCommand, PostureController, replace_nested
 from hexapod_gym.control.hexapod_ros_loop import MASTER_LOOP_RATE_HZ, run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for
+from hexapod_gym.episode.core import run_controller
 
 WRITE_S = 0.002  # one goal write per backend step (500 writes/s)
 
@@ -61,7 +62,7 @@ def test_gait_advances_one_iteration_per_pass():
     ref = PostureController(_params("walking"), "uncompensated",
                             _params("walking").gait.iteration_period_s)
     ref_backend = KinematicBackend(ref.standing_goal_ticks(), dt=ref.control_period_s)
-    ref_phases = [d.gait_phase for d in ref.run(ref_backend, len(phases) * ref.control_period_s,
+    ref_phases = [d.gait_phase for d in run_controller(ref, ref_backend, len(phases) * ref.control_period_s,
                                                 command=GaitCommand(0.082, 0.0, 0.0))]
     np.testing.assert_allclose(phases, ref_phases[: len(phases)], atol=1e-9)
 

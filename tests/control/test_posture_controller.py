@@ -24,6 +24,7 @@ import pytest
 
 from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.control import GaitCommand, PostureController, replace_nested, walking_params
+from hexapod_gym.episode.core import run_controller
 from hexapod_gym.robot import geometry as g
 from hexapod_gym.robot.kinematics import forward_kinematics, goal_ticks_for_feet
 from hexapod_gym.robot.servo_map import ticks_to_radians
@@ -146,7 +147,7 @@ def test_uncompensated_zero_command_gives_standing_goal_ticks_for_feet(params):
     expected = goal_ticks_for_feet(g.initial_foot_positions_body(body_height))
     np.testing.assert_array_equal(c.standing_goal_ticks(), expected)
     be = KinematicBackend(expected, forces_z=[0, 1, 5, 9, 0.2, 3])  # forces must not matter
-    log = c.run(be, 0.5)
+    log = run_controller(c, be, 0.5)
     assert len(log) == 50
     for goal in be.written:
         np.testing.assert_array_equal(goal, expected)
@@ -158,7 +159,7 @@ def test_uncompensated_zero_command_gives_standing_goal_ticks_for_feet(params):
 def test_goal_ticks_valid_while_walking():
     c = PostureController("walking", "compensated", DT)
     be = KinematicBackend(c.standing_goal_ticks())
-    log = c.run(be, 3.0, command=GaitCommand(vx_m_s=0.082))
+    log = run_controller(c, be, 3.0, command=GaitCommand(vx_m_s=0.082))
     for goal in be.written:
         assert goal.shape == (18,) and goal.dtype == np.int64
         assert goal.min() >= 0 and goal.max() <= 1023
@@ -169,7 +170,7 @@ def test_goal_ticks_valid_while_walking():
 def test_vmc_runs_at_20_hz_and_phases_are_held_between_updates():
     c = PostureController("walking", "compensated", DT)
     be = KinematicBackend(c.standing_goal_ticks())
-    log = c.run(be, 2.0, command=(0.082, 0, 0))
+    log = run_controller(c, be, 2.0, command=(0.082, 0, 0))
     updates = [d.tick for d in log if d.vmc_updated]
     assert updates[:4] == [0, 5, 10, 15] and len(updates) == 40
     last = None
@@ -183,14 +184,14 @@ def test_vmc_runs_at_20_hz_and_phases_are_held_between_updates():
     # a period that does not divide 0.05 s keeps a mean rate of 20 Hz
     c2 = PostureController("walking", "compensated", 0.02)
     be2 = KinematicBackend(c2.standing_goal_ticks(), dt=0.02)
-    log2 = c2.run(be2, 2.0)
+    log2 = run_controller(c2, be2, 2.0)
     assert sum(d.vmc_updated for d in log2) == 40
 
 
 def test_walking_distribution_uses_stance_tripod_and_zero_for_swing():
     c = PostureController("walking", "compensated", DT)
     be = KinematicBackend(c.standing_goal_ticks())
-    log = c.run(be, 3.0, command=(0.082, 0, 0))
+    log = run_controller(c, be, 3.0, command=(0.082, 0, 0))
     tripods = [d for d in log if d.vmc_updated and d.distribution_case == "tripod"]
     assert len(tripods) > 30
     for d in tripods:
@@ -245,7 +246,7 @@ def test_setpoints_changeable_and_reset_restores():
     c.set_setpoints(roll_rad=0.03)
     assert (c.setpoints.height_m, c.setpoints.roll_rad, c.setpoints.pitch_rad) == (0.133, 0.03, 0.0)
     be = KinematicBackend(c.standing_goal_ticks())
-    d = c.run(be, 0.01)[-1]
+    d = run_controller(c, be, 0.01)[-1]
     assert d.vmc_updated and d.setpoints.height_m == 0.133
     assert d.vmc_error[0] == pytest.approx(0.133 - d.posture.height_m)
     c.reset()
@@ -256,7 +257,7 @@ def test_deterministic():
     def go():
         c = PostureController("walking", "compensated", DT)
         be = QuasiStaticBackend(c.standing_goal_ticks(), servo_tau=0.05)
-        c.run(be, 1.5, command=(0.082, 0, 0.2))
+        run_controller(c, be, 1.5, command=(0.082, 0, 0.2))
         return c.diagnostics.goal_ticks
 
     np.testing.assert_array_equal(go(), go())
@@ -289,12 +290,12 @@ def test_bad_inputs_raise_value_error():
     with pytest.raises(ValueError, match="mode"):
         PostureController("walking", "on")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="control_period_s"):
-        c.run(KinematicBackend(t, dt=0.02), 1.0)
+        run_controller(c, KinematicBackend(t, dt=0.02), 1.0)
 
 
 # ---------------------------------------------------------------------------- closed loop
 def settle(c, be, seconds, command=None):
-    log = c.run(be, seconds, command)
+    log = run_controller(c, be, seconds, command)
     tail = np.array([[d.posture.height_m, d.posture.roll_rad, d.posture.pitch_rad] for d in log])
     return log, tail
 
@@ -364,7 +365,7 @@ def test_uncompensated_walking_keeps_delta_z_zero():
     p = replace_nested(walking_params(), leg__k_c=0.3)
     c = PostureController(p, "uncompensated", DT)
     be = QuasiStaticBackend(c.standing_goal_ticks(), servo_tau=0.05)
-    log = c.run(be, 2.0, command=(0.082, 0, 0))
+    log = run_controller(c, be, 2.0, command=(0.082, 0, 0))
     assert all(np.all(d.delta_z_m == 0) for d in log)
     np.testing.assert_allclose(
         log[-1].foot_targets_m, log[-1].gait_foot_positions_m, atol=0, rtol=0
@@ -377,7 +378,7 @@ def test_servo_driver_interpolation_limits_goal_slew():
     start = target.copy()
     start[[1, 7, 16]] += [40, -25, 12]
     be = KinematicBackend(start)
-    c.run(be, 0.2)
+    run_controller(c, be, 0.2)
     goals = np.array(be.written)
     steps = np.abs(np.diff(np.vstack([start, goals]), axis=0))
     assert steps.max() <= 6  # 550 ticks/s * 0.01 s = 5.5 ticks per step
@@ -388,5 +389,5 @@ def test_servo_driver_interpolation_limits_goal_slew():
     p = replace_nested(c.params, servo__interpolation_ticks_per_s=None)
     c2 = PostureController(p, "uncompensated", DT)
     be2 = KinematicBackend(start)
-    c2.run(be2, 0.01)
+    run_controller(c2, be2, 0.01)
     np.testing.assert_array_equal(be2.written[0], target)

@@ -15,8 +15,7 @@ from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.posture import PostureEstimator
 from hexapod_gym.control.posture_controller import PostureController
-from hexapod_gym.envs import PhantomXPostureEnv
-from hexapod_gym.envs import TASKS
+from hexapod_gym.envs import TASKS, PhantomXPostureEnv
 from hexapod_gym.robot import geometry as g
 
 ENV_ID = hexapod_gym.ENV_ID

@@ -89,7 +89,7 @@ def test_loop_spectral_radius_matches_the_closed_form():
 
 def test_features_follow_the_plant_knobs(factory):
     _, f32 = factory
-    soft = extract_features(simulate(0.01, slope_ticks=128.0))
+    soft = extract_features(simulate(0.01, compliance_slope_ticks=128.0))
     late = extract_features(simulate(0.01, latency_steps=2))
     slow = extract_features(simulate(0.01, response_s=0.05))
     assert soft.tripod_stiffness_n_per_m < f32.tripod_stiffness_n_per_m / 3
@@ -104,12 +104,12 @@ def test_compliance_fit_recovers_the_servos_slope(factory):
     """Servo error against the torque the measured 3-axis foot forces impose: the fit lands on
     the simulated servos' compliance slope register step (and within 25 % of it below 128)."""
     _, f32 = factory
-    assert f32.compliance.snapped_slope_ticks == 32
-    assert f32.compliance.slope_ticks == pytest.approx(32, rel=0.25)
+    assert f32.compliance.snapped_compliance_slope_ticks == 32
+    assert f32.compliance.compliance_slope_ticks == pytest.approx(32, rel=0.25)
     assert f32.compliance.n_servos >= 6 and f32.compliance.rms_ticks < 1.0
-    f64 = extract_features(simulate(0.01, slope_ticks=64.0))
-    assert f64.compliance.snapped_slope_ticks == 64
-    assert f64.compliance.slope_ticks == pytest.approx(64, rel=0.25)
+    f64 = extract_features(simulate(0.01, compliance_slope_ticks=64.0))
+    assert f64.compliance.snapped_compliance_slope_ticks == 64
+    assert f64.compliance.compliance_slope_ticks == pytest.approx(64, rel=0.25)
 
 
 def test_compliance_fit_needs_loaded_servos():
@@ -129,7 +129,7 @@ def test_prediction_agrees_with_the_standing_controller_on_the_sim(factory):
 
     k_p = 5e-3
     _, f32 = factory
-    soft = extract_features(simulate(0.01, slope_ticks=128.0))
+    soft = extract_features(simulate(0.01, compliance_slope_ticks=128.0))
     assert loop_prediction(f32, k_p)["spectral_radius"] > 1.5
     assert loop_prediction(soft, k_p)["spectral_radius"] < 1.0
     assert loop_prediction(f32, k_p)["max_stable_k_p_m_per_n"] < k_p

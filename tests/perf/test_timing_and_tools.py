@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from hexapod_gym import cli
-from hexapod_gym.perf import bare_pybullet, bus_speed, report, sim_speed, timing
+from hexapod_gym.benchmark import perf as report
+from hexapod_gym.perf import bare_pybullet, bus_speed, sim_speed, timing
 
 
 def test_since_measures_wall_and_cpu_time():

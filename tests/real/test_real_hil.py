@@ -27,6 +27,7 @@ import serial  # noqa: F401
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
+from hexapod_gym.episode.core import run_controller
 from hexapod_gym.real.hil import HilRig
 from hexapod_gym.robot import geometry as g
 
@@ -46,13 +47,13 @@ def test_hil_lockstep_matches_sim(params, command):
         sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
     with HilRig(sim_config=sc, seed=3) as rig:
         with rig.make_backend() as be:
-            hil_log = PostureController(params).run(be, SECONDS, command)
+            hil_log = run_controller(PostureController(params), be, SECONDS, command)
             status = be.status()
         hil_pos, hil_q = rig.sim.true_base_pose()
         assert rig.bus_emu.sync_reads == len(hil_log)  # one SYNC_READ per tick
         assert rig.bus_emu.goal_writes == 18 * len(hil_log)
     with SimBackend(sc, seed=3) as sim:
-        sim_log = PostureController(params).run(sim, SECONDS, command)
+        sim_log = run_controller(PostureController(params), sim, SECONDS, command)
         sim_pos, sim_q = sim.true_base_pose()
     assert status["invalid"] == {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
     assert status["bus"]["timeouts"] == 0 and status["bus"]["corrupt"] == 0
@@ -70,7 +71,7 @@ def test_hil_lockstep_matches_sim(params, command):
 def test_hil_realtime_stands():
     with HilRig(seed=1, mode="realtime") as rig:
         with rig.make_backend() as be:
-            log = PostureController("standing").run(be, 1.0)
+            log = run_controller(PostureController("standing"), be, 1.0)
             status = be.status()
         pos, q = rig.sim.true_base_pose()
     roll, pitch = np.degrees(roll_pitch_from_quaternion(q))

@@ -16,8 +16,8 @@ from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real import imu as gx3
 from hexapod_gym.real import optoforce as of
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config, parse_config
-from hexapod_gym.rollout.policies import PolicyLoadError, load_policy
 from hexapod_gym.real.safety import GoalGuard, LostCommunication, TiltCutoff, Watchdog, check_tilt
+from hexapod_gym.rollout.policies import PolicyLoadError, load_rollout_policy
 
 H = bytes.fromhex
 
@@ -267,7 +267,7 @@ def test_goal_guard_clamps_and_slews():
     for _ in range(200):
         out, _ = guard(np.full(18, 1023))
     assert (out <= hi).all() and (out == np.minimum(hi, 1023)).all()
-    standing = load_policy("classical").standing_goal_ticks()
+    standing = load_rollout_policy("classical").standing_goal_ticks()
     assert ((standing >= lo) & (standing <= hi)).all()
 
 
@@ -286,16 +286,16 @@ def test_watchdog_and_tilt():
 
 
 def test_policy_loading(tmp_path):
-    assert load_policy("classical").name == "classical"
-    assert load_policy("uncompensated", "walking").controller.mode == "uncompensated"
+    assert load_rollout_policy("classical").name == "classical"
+    assert load_rollout_policy("uncompensated", "walking").controller.mode == "uncompensated"
     with pytest.raises(PolicyLoadError, match="no such file"):
-        load_policy(str(tmp_path / "model.zip"))
+        load_rollout_policy(str(tmp_path / "model.zip"))
     (tmp_path / "model.zip").write_bytes(b"PK")  # .zip: a trained residual model (its own tests)
     with pytest.raises(PolicyLoadError, match="no provenance.json"):
-        load_policy(str(tmp_path / "model.zip"))
+        load_rollout_policy(str(tmp_path / "model.zip"))
     (tmp_path / "model.onnx").write_bytes(b"x")
     with pytest.raises(PolicyLoadError, match="unsupported policy file type"):
-        load_policy(str(tmp_path / "model.onnx"))
+        load_rollout_policy(str(tmp_path / "model.onnx"))
 
 
 def test_safety_section_replace_keeps_limits():

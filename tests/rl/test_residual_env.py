@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from hexapod_gym.benchmark.policies import LoadedPolicy, resolve
+from hexapod_gym.benchmark.policies import make_policy, resolve
 from hexapod_gym.benchmark.runner import Job, run_jobs
 from hexapod_gym.benchmark.suites import Variant
 from hexapod_gym.rl.hyperparams import load_config
@@ -23,7 +23,7 @@ PhantomXPosture-v0:
   n_eval_episodes: 1
   checkpoint_freq: 256
   env_kwargs:
-    task: walk
+    task: walk_table_e1
     terrain: random_blocks
     terrain_seeds: {range: [0, 10000]}
     episode_seconds: 1.5
@@ -63,8 +63,8 @@ def test_reloaded_model_is_deterministic_and_evaluates(smoke_run):
     spec = resolve(str(run))
     assert spec.kind == "trained" and spec.action_repeat == 5
     obs = np.random.default_rng(0).uniform(-1, 1, (82,)).astype(np.float32)
-    a1 = LoadedPolicy(spec, (6,))(obs)
-    a2 = LoadedPolicy(spec, (6,))(obs)
+    a1 = make_policy(spec, (6,))(obs)
+    a2 = make_policy(spec, (6,))(obs)
     np.testing.assert_array_equal(a1, a2)
     row = run_jobs([Job(spec, SHORT_WALK)], progress=False)[0]["row"]
     assert row["policy"] == spec.label and row["steps"] == 150 and row["fell"] == 0.0

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from hexapod_gym.rl.hyperparams import load_config
+from hexapod_gym.rl.policies import load_trained_policy
 from hexapod_gym.rl.residual_init import zero_action_layer
-from hexapod_gym.rl.training import learning_curve, load_policy, make_vec_env, train
+from hexapod_gym.rl.training import learning_curve, train
 
 YAML = """
 Pendulum-v1:
@@ -82,13 +83,16 @@ def test_training_writes_checkpoints_provenance_and_curve(trained):
 
 def test_reload_is_deterministic_and_resume_continues(trained):
     cfg, run, _ = trained
-    env = make_vec_env("Pendulum-v1", 1, 0, subprocess=False)
-    model, vn = load_policy(run, env)
-    obs = vn.normalize_obs(np.random.default_rng(1).uniform(-1, 1, (8, 3)).astype(np.float32))
-    a1, _ = model.predict(obs, deterministic=True)
-    model2, _ = load_policy(run, env)
-    a2, _ = model2.predict(obs, deterministic=True)
+    policy = load_trained_policy(run)
+    assert policy.vec_normalize is not None and not policy.vec_normalize.training
+    obs = np.random.default_rng(1).uniform(-1, 1, (8, 3)).astype(np.float32)
+    a1 = policy(obs)
+    a2 = load_trained_policy(run)(obs)
     np.testing.assert_array_equal(a1, a2)
+    # the statistics are applied: the model sees normalised observations
+    raw, _ = policy.model.predict(policy.vec_normalize.normalize_obs(obs), deterministic=True)
+    np.testing.assert_array_equal(a1, raw)
+    assert policy.action_repeat == cfg.action_repeat == policy.config["action_repeat"]
     checkpoint = max((run / "checkpoints").glob("*.zip"),
                      key=lambda p: int(p.stem.split("_")[-2]))
     resumed = train(cfg, run.parent / "resumed", seed=3, total_timesteps=512,
@@ -96,4 +100,4 @@ def test_reload_is_deterministic_and_resume_continues(trained):
     assert checkpoint.stem == "rl_model_1024_steps"
     assert resumed.num_timesteps >= 1024 + 512
     with pytest.raises(FileNotFoundError):
-        load_policy(run / "nope")
+        load_trained_policy(run / "nope")

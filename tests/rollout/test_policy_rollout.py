@@ -16,11 +16,11 @@ import serial  # noqa: F401
 
 import hexapod_gym
 from hexapod_gym.backends.sim import SimBackend
-from hexapod_gym.benchmark.policies import LoadedPolicy, PolicySpec
-from hexapod_gym.rollout.log import TICK_TOPIC, read_log
-from hexapod_gym.rollout.policies import PolicyLoadError, ResidualModelPolicy, load_policy
-from hexapod_gym.rollout.run import main as rollout_main
+from hexapod_gym.rl.policies import load_trained_policy
 from hexapod_gym.rl.residual_init import zero_action_layer
+from hexapod_gym.rollout.log import TICK_TOPIC, read_log
+from hexapod_gym.rollout.policies import PolicyLoadError, ResidualModelPolicy, load_rollout_policy
+from hexapod_gym.rollout.run import main as rollout_main
 
 ENV_ID = hexapod_gym.ENV_ID
 
@@ -95,7 +95,7 @@ def test_residual_policy_sees_the_envs_observations_and_decides_as_in_the_env(tm
     repeat, steps, seed = 5, 60, 7
     env = gym.make(ENV_ID, task="walk_table_e1")
     u = env.unwrapped
-    model = LoadedPolicy(PolicySpec("m", "trained", folder, repeat), (6,))
+    model = load_trained_policy(folder)
     obs, _ = env.reset(seed=seed)
     env_goals, env_obs = [], []
     for k in range(steps):
@@ -106,7 +106,7 @@ def test_residual_policy_sees_the_envs_observations_and_decides_as_in_the_env(tm
         env_goals.append(u.controller.diagnostics.goal_ticks)
         assert not (term or trunc)
 
-    policy = load_policy(str(folder), "walking", 0.01)
+    policy = load_rollout_policy(str(folder), "walking", 0.01)
     assert isinstance(policy, ResidualModelPolicy) and policy.action_repeat == repeat
     backend = SimBackend(u.sim_config, terrain=u.terrain, seed=seed)
     policy.reset()
@@ -146,7 +146,7 @@ def test_zero_model_on_the_emulated_robot(zero_model, tmp_path):
 
 def test_parameter_set_other_than_trained_warns(zero_model):
     with pytest.warns(UserWarning, match="trained with the walking parameter set"):
-        load_policy(str(zero_model), "standing")
+        load_rollout_policy(str(zero_model), "standing")
 
 
 def test_best_model_layout_loads(tmp_path):
@@ -155,7 +155,7 @@ def test_best_model_layout_loads(tmp_path):
     best.mkdir()
     (run / "model.zip").rename(best / "best_model.zip")
     (run / "vecnormalize.pkl").rename(best / "vecnormalize.pkl")
-    policy = load_policy(str(best / "best_model.zip"), "standing")
+    policy = load_rollout_policy(str(best / "best_model.zip"), "standing")
     assert policy.action_repeat == 2 and policy.model.obs_rms is not None
 
 
@@ -167,32 +167,32 @@ def _bad(tmp_path, name, **kwargs):
 def test_bad_model_paths_are_clear_errors(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(PolicyLoadError, match="holds no model.zip"):
-        load_policy(str(tmp_path / "empty"))
+        load_rollout_policy(str(tmp_path / "empty"))
     with pytest.raises(PolicyLoadError, match="no such file"):
-        load_policy(str(tmp_path / "nothing_here"))
+        load_rollout_policy(str(tmp_path / "nothing_here"))
     (tmp_path / "model.onnx").write_bytes(b"")
     with pytest.raises(PolicyLoadError, match="unsupported policy file type '.onnx'"):
-        load_policy(str(tmp_path / "model.onnx"))
+        load_rollout_policy(str(tmp_path / "model.onnx"))
     (tmp_path / "junk").mkdir()
     (tmp_path / "junk" / "model.zip").write_bytes(b"not a zip")
     (tmp_path / "junk" / "provenance.json").write_text('{"config": {"env_kwargs": {}}}')
     with pytest.raises(PolicyLoadError, match="cannot load the model"):
-        load_policy(str(tmp_path / "junk"), "walking")
+        load_rollout_policy(str(tmp_path / "junk"), "walking")
     no_prov = _bad(tmp_path, "no_prov", provenance=False)
     with pytest.raises(PolicyLoadError, match="no provenance.json"):
-        load_policy(str(no_prov))
+        load_rollout_policy(str(no_prov))
     no_vn = _bad(tmp_path, "no_vn")
     (no_vn / "vecnormalize.pkl").unlink()
     with pytest.raises(PolicyLoadError, match="no vecnormalize.pkl"):
-        load_policy(str(no_vn))
+        load_rollout_policy(str(no_vn))
     servo = _bad(tmp_path, "servo", env_kwargs={"task": "stand", "control_mode": "servo"})
     with pytest.raises(PolicyLoadError, match="residual models"):
-        load_policy(str(servo))
+        load_rollout_policy(str(servo))
     priv = _bad(tmp_path, "priv", env_kwargs={"task": "stand", "privileged_observations": True})
     with pytest.raises(PolicyLoadError, match="privileged"):
-        load_policy(str(priv))
+        load_rollout_policy(str(priv))
     with pytest.raises(PolicyLoadError, match="control period"):
-        load_policy(str(_bad(tmp_path, "ok")), "standing", 0.02)
+        load_rollout_policy(str(_bad(tmp_path, "ok")), "standing", 0.02)
 
 
 def test_foreign_model_is_rejected(tmp_path):
@@ -204,7 +204,7 @@ def test_foreign_model_is_rejected(tmp_path):
         batch_size=64).save(str(folder / "model.zip"))
     (folder / "provenance.json").write_text('{"config": {"env_kwargs": {"task": "stand"}}}')
     with pytest.raises(PolicyLoadError, match="not a PhantomXPosture-v0 residual model"):
-        load_policy(str(folder))
+        load_rollout_policy(str(folder))
 
 
 def test_cli_bad_model_exits_2_before_opening_a_backend(tmp_path, capsys, monkeypatch):

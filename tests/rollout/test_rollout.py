@@ -20,7 +20,7 @@ from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real.config import load_config
 from hexapod_gym.real.hil import HilRig
 from hexapod_gym.rollout.log import EVENT_TOPIC, TICK_TOPIC, McapLogger, plot_log, read_log
-from hexapod_gym.rollout.policies import load_policy
+from hexapod_gym.rollout.policies import load_rollout_policy
 from hexapod_gym.rollout.run import main as rollout_main
 from hexapod_gym.rollout.run import run_rollout
 
@@ -42,7 +42,7 @@ def _run(rig, tmp_path, seconds=1.0, on_tick=None, dry_run=False, name="run.mcap
     log = McapLogger(tmp_path / name)
     be = rig.make_backend()
     try:
-        res = run_rollout(be, None if dry_run else load_policy("classical"), seconds=seconds,
+        res = run_rollout(be, None if dry_run else load_rollout_policy("classical"), seconds=seconds,
                           log=log, dry_run=dry_run, on_tick=on_tick)
     finally:
         be.close()
@@ -160,7 +160,7 @@ def test_bus_disconnect_is_reported(rig, tmp_path):
 def test_tilt_cutoff():
     """A roll setpoint of 5 deg tilts the body past a 1 deg cut-off: the run stops, torque off."""
     with HilRig(_config(max_tilt_deg=1.0), seed=0) as rig:
-        policy = load_policy("classical")
+        policy = load_rollout_policy("classical")
 
         def step_setpoint(res):  # run_rollout resets the policy first, so set it in the loop
             if res.control_ticks == 1:

@@ -7,21 +7,21 @@ import json
 import numpy as np
 import pytest
 
-from hexapod_gym.scenarios import get_experiment, plan_runs, run_scenario, experiment_names
-from hexapod_gym.scenarios import runner as runner_mod
-from hexapod_gym.scenarios.__main__ import main as cli_main
-from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
-from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
-from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator
 from hexapod_gym.episode.options import parse_assignments
-from hexapod_gym.scenarios.output import write_outputs
-from hexapod_gym.scenarios.plot import plot_results
-from hexapod_gym.metrics.saturation import detect_oscillation, saturation_sides
 from hexapod_gym.episode.schedules import (
     alternating_offsets,
     angle_step_schedule,
     height_step_schedule,
 )
+from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator
+from hexapod_gym.metrics.saturation import detect_oscillation, saturation_sides
+from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
+from hexapod_gym.scenarios import experiment_names, get_experiment, plan_runs, run_scenario
+from hexapod_gym.scenarios import runner as runner_mod
+from hexapod_gym.scenarios.__main__ import main as cli_main
+from hexapod_gym.scenarios.dissertation import comparison_rows, rows_markdown
+from hexapod_gym.scenarios.output import write_outputs
+from hexapod_gym.scenarios.plot import plot_results
 
 
 # ---------------------------------------------------------------------------- schedules
@@ -130,7 +130,7 @@ def no_sim(monkeypatch):
 
 
 def test_bad_names_and_options_raise_before_simulating(no_sim):
-    with pytest.raises(ValueError, match="unknown scenario 'nope'.*height_step"):
+    with pytest.raises(ValueError, match="unknown experiment 'nope'.*height_step"):
         run_scenario("nope")
     with pytest.raises(ValueError, match="has no option.*'hold'"):
         run_scenario("height_step", hold=3)
@@ -167,7 +167,8 @@ def test_bad_names_and_options_raise_before_simulating(no_sim):
 
 
 def test_variants_and_string_options(no_sim):
-    assert experiment_names()[:3] == ["height_step", "roll_step", "pitch_step"]
+    assert experiment_names(reproduced_only=True)[:3] == ["height_step", "roll_step", "pitch_step"]
+    assert "stand" in experiment_names() and "stand" not in experiment_names(True)
     runs = plan_runs("walk_table_e1", "both", 0)
     assert len(runs) == 8  # four start positions x two modes (§7.3.2: three runs each)
     starts = {(r.options["start_dx_m"], r.options["start_dy_m"]) for r in runs}
@@ -321,7 +322,7 @@ def test_height_error_budget_locked_in_friction_forces():
     add more than 1 N back (the sensors then read more than the weight), which a frictionless
     foot does not; without friction the error follows eq 6.14 (with friction the 100 Hz loop's
     chatter makes the time mean depart from the static law)."""
-    from hexapod_gym.tools.force_sum import hold_height
+    from hexapod_gym.scenarios.force_budget import hold_height
 
     rough = hold_height(0.078, 0.01, 1.0, pre_s=1.0, hold_s=4.5, window_s=0.5)
     slick = hold_height(0.078, 0.01, 0.0, pre_s=1.0, hold_s=4.5, window_s=0.5)

@@ -1,7 +1,7 @@
 """The evaluation's goal check and variants (no simulation)."""
 
+from hexapod_gym.benchmark.evaluate import goal_check, variants
 from hexapod_gym.benchmark.policies import PolicySpec
-from hexapod_gym.rl.evaluate import goal_check, variants
 
 
 def _row(policy, roll, pitch, dist, fell=0.0, scenario="walk_table_e1"):

@@ -16,7 +16,7 @@ on the static law above; the frictionless reference does. This tool holds the co
 one height setpoint and splits the measured sum into those parts, for each servo-loop period,
 foot friction and compliance slope asked for:
 
-    python -m hexapod_gym.tools.force_sum [--height-m 0.078] [--periods 0.01 0.004 0.002]
+    python -m hexapod_gym.scenarios.force_budget [--height-m 0.078] [--periods 0.01 0.004 0.002]
         [--frictions 1.0 0.0] [--slopes 32] [--pre-s 3] [--hold-s 5]
 
 Friction is the foot's coefficient (PyBullet multiplies it with the ground's 0.8); 0 is a
@@ -36,6 +36,7 @@ import numpy as np
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
+from hexapod_gym.episode.core import Episode
 from hexapod_gym.robot.ax12 import AX12AParams
 
 #: Force below which a foot counts as unloaded (the contact threshold of §7.2.1) [N].
@@ -86,12 +87,11 @@ def hold_height(
     rows: list[list[float]] = []
     world_z: list[np.ndarray] = []
     try:
+        episode = Episode(backend, ctrl)
+        episode.begin()
         for i in range(n_pre + n_hold):
             ctrl.set_setpoints(height_m=nominal if i < n_pre else height_m)
-            goal = ctrl.step(backend.read_present_ticks(), backend.read_imu(),
-                             backend.read_foot_forces_n())
-            backend.write_goal_ticks(goal)
-            backend.step()
+            episode.step()
             if i >= n_pre + n_hold - n_window:
                 diag = ctrl.diagnostics
                 assert diag is not None
