@@ -11,12 +11,14 @@ from gymnasium.envs.registration import registry as _registry
 
 from hexapod_gym._version import __version__
 
-#: Registered environment id.
+#: Registered environment ids: the walking task family (default: across Table E.1) and the
+#: standing one (default: standing on flat ground; the step tests, rocks and the balance board
+#: through ``task=``). Both are :class:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv`.
 ENV_ID = "PhantomXPosture-v0"
-if ENV_ID not in _registry:
-    _register(
-        id=ENV_ID,
-        entry_point="hexapod_gym.envs.phantomx_posture:PhantomXPostureEnv",
-    )
+STAND_ENV_ID = "PhantomXStand-v0"
+_ENTRY_POINT = "hexapod_gym.envs.phantomx_posture:PhantomXPostureEnv"
+for _id, _kwargs in ((ENV_ID, {}), (STAND_ENV_ID, {"task": "stand"})):
+    if _id not in _registry:
+        _register(id=_id, entry_point=_ENTRY_POINT, kwargs=_kwargs)
 
-__all__ = ["ENV_ID", "__version__"]
+__all__ = ["ENV_ID", "STAND_ENV_ID", "__version__"]

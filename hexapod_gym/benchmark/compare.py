@@ -83,9 +83,11 @@ def _same(a: Any, b: Any) -> bool:
 
 
 def compare_rows(a: dict[Key, dict], b: dict[Key, dict],
-                 ignore: tuple[str, ...] = ()) -> list[str]:
+                 ignore: tuple[str, ...] = (), rename: dict[str, str] | None = None) -> list[str]:
     """Differences between two keyed row sets, one line each; fields starting with one of
-    ``ignore`` are left out."""
+    ``ignore`` are left out; ``rename`` maps A's scenario names (in the ``scenario`` and
+    ``name`` fields) to B's."""
+    rename = rename or {}
     out = []
     for key in sorted(set(a) | set(b), key=str):
         if key not in a or key not in b:
@@ -97,6 +99,8 @@ def compare_rows(a: dict[Key, dict], b: dict[Key, dict],
             if field in ("options.command", "command") or field.startswith(ignore):
                 continue
             va, vb = fa.get(field, "<missing>"), fb.get(field, "<missing>")
+            if field in ("scenario", "name") and isinstance(va, str):
+                va = rename.get(va, va)
             if not _same(va, vb):
                 out.append(f"{'/'.join(key)}: {field}: {va!r} != {vb!r}")
     return out
@@ -121,7 +125,7 @@ def compare(a_root: Path, b_root: Path, rename: dict[str, str] | None = None,
             continue
         matched.add(bname)
         diffs = compare_rows(keyed_rows(_load(fa[name]), rename), keyed_rows(_load(fb[bname]), {}),
-                             ignore)
+                             ignore, rename)
         out += [f"{name}: {d}" for d in diffs]
     out += [f"{name}: only in B" for name in sorted(set(fb) - matched)]
     return out

@@ -42,6 +42,7 @@ from hexapod_gym.robot import geometry as g
 from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, TERRAINS, make_terrain
+from hexapod_gym.terrain.seeds import parse_seeds
 
 __all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEnv",
            "RewardWeights"]
@@ -196,8 +197,9 @@ class PhantomXPostureEnv(gym.Env):
     terrain: "flat", "table_e1", "random_blocks", "rocks", "balance_board", or a
         :class:`Terrain`; None = the task's.
     terrain_seed: seed of "random_blocks" / "rocks" (default 0) when no pool is drawn from.
-    terrain_seeds: a pool of terrain seeds to draw one from per episode (e.g. training seeds;
-        evaluate on disjoint ones such as ``randomization.EVAL_TERRAIN_SEEDS``). With domain
+    terrain_seeds: a pool of terrain seeds to draw one from per episode - a list, a range or a
+        string like "0-9999,20000" (:func:`~hexapod_gym.terrain.seeds.parse_seeds`); e.g.
+        training seeds; evaluate on disjoint ones such as ``randomization.EVAL_TERRAIN_SEEDS``. With domain
         randomisation on and no pool, ``TRAIN_TERRAIN_SEEDS`` ([0, 10000)). ``reset(options=
         {"terrain_seed": s})`` picks one explicitly.
     command: (vx [m/s], vy [m/s], yaw rate [rad/s]); None = the task's.
@@ -358,9 +360,7 @@ class PhantomXPostureEnv(gym.Env):
             raise TypeError(f"terrain_seed must be an integer, got {terrain_seed!r}")
         self.terrain_seed = int(terrain_seed)
         if terrain_seeds is not None:
-            terrain_seeds = [int(s) for s in terrain_seeds]
-            if not terrain_seeds:
-                raise ValueError("terrain_seeds must not be empty")
+            terrain_seeds = parse_seeds(terrain_seeds)
         elif self.domain_randomization is not None and self.domain_randomization.terrain_seed:
             terrain_seeds = TRAIN_TERRAIN_SEEDS  # type: ignore[assignment]
         self.terrain_seeds = terrain_seeds if self._random_terrain else None

@@ -1,21 +1,34 @@
-"""rl-zoo style hyperparameter files: one YAML per algorithm, keyed by env id.
+"""Hyperparameter files that rl-baselines3-zoo reads too: one YAML per algorithm, keyed by env id.
 
-    PhantomXPosture-v0:
+    PhantomXPosture-v0:                       # what rl_zoo3 reads (and hexapod_gym.rl.train)
       n_envs: 2
-      n_timesteps: 200000
-      policy: MlpPolicy
-      normalize: true                 # VecNormalize (observations and rewards)
-      action_repeat: 5                # policy decides every 5 env steps (20 Hz)
-      max_wall_minutes: 60            # stop and save after an hour
-      env_kwargs: {...}               # gym.make keyword arguments for training;
-                                      # {range: [a, b]} stands for list(range(a, b))
-      eval_env_kwargs: {...}          # overrides for the evaluation env (held-out seeds)
+      n_timesteps: 3000000
+      policy: hexapod_gym.rl.residual_init.ResidualPPOPolicy   # starts at the classical controller
+      normalize: true                         # VecNormalize (observations and rewards)
+      env_wrapper:
+        - hexapod_gym.rl.wrappers.ActionRepeat: {repeat: 5}   # decide at 20 Hz
+      callback:
+        - hexapod_gym.rl.training.StopAfterWallTime: {minutes: 55}
+      env_kwargs: {terrain: random_blocks, terrain_seeds: "0-9999", ...}   # gym.make kwargs
       learning_rate: 3.0e-4
       policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
-      ...                             # any other keyword of the SB3 algorithm
+      ...                                     # any other keyword of the SB3 algorithm
+    hexapod_gym:                              # pipeline settings rl_zoo3 does not read
+      PhantomXPosture-v0:
+        eval_env_kwargs: {terrain_seeds: "10000-10099"}   # the validation pool
+        eval_freq: 16000
+        n_eval_episodes: 3
+        checkpoint_freq: 20000
 
-Like rl-zoo, ``policy_kwargs`` may be a string holding a Python ``dict(...)`` expression; it is
-evaluated with only ``dict`` and ``torch.nn`` activation names in scope.
+rl_zoo3 reads only the env id's entry, so ``python -m rl_zoo3.train --algo ppo --env
+PhantomXPosture-v0 --gym-packages hexapod_gym -conf train/ppo.yml`` trains the same
+configuration (its evaluation and checkpoints come from its own flags: ``--eval-freq``,
+``--eval-episodes``, ``--save-freq``, ``--eval-env-kwargs``). The older keys ``action_repeat``,
+``max_wall_minutes``, ``eval_env_kwargs``, ``eval_freq``, ``n_eval_episodes`` and
+``checkpoint_freq`` inside the entry are still read here, but rl_zoo3 would pass them to the
+algorithm and fail. ``policy_kwargs`` may be a string holding a Python ``dict(...)``
+expression (as in rl_zoo3); it is evaluated with only ``dict`` and ``torch.nn`` activation names
+in scope. ``{range: [a, b]}`` still stands for ``list(range(a, b))``.
 """
 
 from __future__ import annotations
@@ -31,6 +44,11 @@ ALGOS = ("ppo", "sac")
 _EXPERIMENT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs",
                     "eval_env_kwargs", "eval_freq", "n_eval_episodes", "checkpoint_freq",
                     "action_repeat", "max_wall_minutes")
+#: Top-level section of pipeline-only settings (rl_zoo3 reads only the env id's entry).
+PIPELINE_SECTION = "hexapod_gym"
+#: The rl_zoo3 env wrapper and callback this trainer understands, by dotted name.
+ACTION_REPEAT = "hexapod_gym.rl.wrappers.ActionRepeat"
+WALL_TIME_STOP = "hexapod_gym.rl.training.StopAfterWallTime"
 
 
 @dataclass
@@ -54,6 +72,20 @@ class ExperimentConfig:
     max_wall_minutes: float | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+
+    def policy_class_or_name(self) -> Any:
+        """``policy`` for the SB3 constructor: a dotted class path (rl_zoo3 style) imported to
+        its class, an SB3 alias ("MlpPolicy") as it is."""
+        if "." not in self.policy:
+            return self.policy
+        import importlib
+
+        module, _, name = self.policy.rpartition(".")
+        try:
+            return getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as exc:
+            raise ValueError(f"{self.source}: policy {self.policy!r} cannot be imported: "
+                             f"{exc}") from None
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-data form (for provenance files); long integer ranges written as "range(a, b)"."""
@@ -105,6 +137,12 @@ def load_config(path: str | Path, env_id: str, algo: str | None = None) -> Exper
     if env_id not in data:
         raise KeyError(f"{path} has no entry for {env_id!r} (entries: {sorted(data)})")
     entry = dict(data[env_id])
+    pipeline = dict((data.get(PIPELINE_SECTION) or {}).get(env_id) or {})
+    unknown = sorted(set(pipeline) - set(_EXPERIMENT_KEYS))
+    if unknown:
+        raise ValueError(f"{path}: unknown keys {unknown} in {PIPELINE_SECTION}.{env_id}")
+    entry.update(_zoo_entries(entry, path))
+    entry.update(pipeline)
     experiment = {k: entry.pop(k) for k in _EXPERIMENT_KEYS if k in entry}
     for key in ("env_kwargs", "eval_env_kwargs"):
         if key in experiment:
@@ -116,3 +154,33 @@ def load_config(path: str | Path, env_id: str, algo: str | None = None) -> Exper
     if cfg.n_envs < 1 or cfg.n_timesteps < 1:
         raise ValueError(f"n_envs and n_timesteps must be >= 1 in {path}")
     return cfg
+
+
+def _named(item: Any, what: str, path: Path) -> tuple[str, dict[str, Any]]:
+    """(dotted name, kwargs) of an rl_zoo3 wrapper/callback entry: "a.B" or {"a.B": {...}}."""
+    if isinstance(item, str):
+        return item, {}
+    if isinstance(item, dict) and len(item) == 1:
+        (name, kwargs), = item.items()
+        return name, dict(kwargs or {})
+    raise ValueError(f"{path}: {what} entries are 'module.Class' or {{module.Class: {{...}}}}, "
+                     f"got {item!r}")
+
+
+def _zoo_entries(entry: dict[str, Any], path: Path) -> dict[str, Any]:
+    """Turn rl_zoo3's ``env_wrapper`` and ``callback`` entries (popped from ``entry``) into this
+    trainer's ``action_repeat`` and ``max_wall_minutes``; anything else is a clear error."""
+    out: dict[str, Any] = {}
+    for key, known, field_name, arg in (("env_wrapper", ACTION_REPEAT, "action_repeat", "repeat"),
+                                        ("callback", WALL_TIME_STOP, "max_wall_minutes",
+                                         "minutes")):
+        if key not in entry:
+            continue
+        items = entry.pop(key)
+        for item in items if isinstance(items, list) else [items]:
+            name, kwargs = _named(item, key, path)
+            if name != known or set(kwargs) - {arg}:
+                raise ValueError(f"{path}: {key} {name} {kwargs}: hexapod_gym's trainer "
+                                 f"understands {known} ({arg}=...) only")
+            out[field_name] = kwargs.get(arg, 5 if field_name == "action_repeat" else None)
+    return out

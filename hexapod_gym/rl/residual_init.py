@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.sac.policies import SACPolicy
 
 
 def zero_action_layer(model: BaseAlgorithm) -> None:
@@ -22,6 +24,32 @@ def zero_action_layer(model: BaseAlgorithm) -> None:
         layer = getattr(policy.actor, "mu", None)
     if layer is None or not isinstance(layer, torch.nn.Linear):
         raise TypeError(f"don't know the action layer of {type(policy).__name__}")
+    _zero(layer)
+
+
+class ResidualPPOPolicy(ActorCriticPolicy):
+    """SB3's ``MlpPolicy`` for PPO with the action-mean layer zeroed at construction: the
+    deterministic action is 0, i.e. the classical controller, until training moves it. Usable by
+    dotted name in a hyperparameter file (``policy: hexapod_gym.rl.residual_init.
+    ResidualPPOPolicy``), which rl_zoo3 resolves to this class."""
+
+    def _build(self, lr_schedule) -> None:
+        super()._build(lr_schedule)
+        _zero(self.action_net)
+
+
+class ResidualSACPolicy(SACPolicy):
+    """SB3's SAC ``MlpPolicy`` with the pre-tanh action mean zeroed at construction (tanh(0) =
+    0: the classical controller); see :class:`ResidualPPOPolicy`."""
+
+    def _build(self, lr_schedule) -> None:
+        super()._build(lr_schedule)
+        _zero(self.actor.mu)
+
+
+def _zero(layer: torch.nn.Module) -> None:
+    if not isinstance(layer, torch.nn.Linear):
+        raise TypeError(f"expected the action layer to be a Linear, got {type(layer).__name__}")
     with torch.no_grad():
         layer.weight.zero_()
         layer.bias.zero_()

@@ -64,7 +64,14 @@ class StopAfterWallTime(BaseCallback):
 
     def __init__(self, minutes: float) -> None:
         super().__init__()
-        self.deadline = time.monotonic() + 60.0 * minutes
+        if not (minutes > 0):
+            raise ValueError(f"minutes must be > 0, got {minutes}")
+        self.minutes = float(minutes)
+        self.deadline = time.monotonic() + 60.0 * self.minutes
+
+    def _on_training_start(self) -> None:
+        # counted from the start of learning (rl_zoo3 builds its callbacks earlier)
+        self.deadline = time.monotonic() + 60.0 * self.minutes
 
     def _on_step(self) -> bool:
         return time.monotonic() < self.deadline
@@ -116,7 +123,7 @@ def train(
     else:
         if config.normalize:
             env = VecNormalize(env, norm_obs=True, norm_reward=True)
-        model = algo_cls(config.policy, env, seed=seed, device=device, verbose=0,
+        model = algo_cls(config.policy_class_or_name(), env, seed=seed, device=device, verbose=0,
                          tensorboard_log=str(out / "tb"), **config.algo_kwargs)
         zero_action_layer(model)
         reset_num_timesteps = True

@@ -1,0 +1,71 @@
+"""Terrain seed pools written as text: ``"0-9999"``, ``"10000-10049,20000"``.
+
+A pool is a list of seeds for the seeded terrains (random block fields, rocks); training,
+validation and test pools must be disjoint (``hexapod_gym.envs.randomization``). The text form
+is what command lines, rl_zoo3 ``env_kwargs`` and YAML files can carry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+
+def parse_seeds(spec: Any) -> list[int]:
+    """The seeds of ``spec``: an int, an iterable of ints (a range), a string of comma-separated
+    seeds and inclusive ranges ``A-B``, or the YAML form ``{range: [a, b]}`` (b excluded).
+
+    Raises ValueError naming the bad part for anything else (negative seeds, B < A, empty pools,
+    non-integers, repeats).
+    """
+    if isinstance(spec, bool):
+        raise ValueError(f"terrain seeds must be integers, got {spec!r}")
+    if isinstance(spec, int):
+        seeds = [spec]
+    elif isinstance(spec, str):
+        seeds = []
+        for part in spec.replace(" ", "").split(","):
+            if not part:
+                raise ValueError(f"empty entry in the seed list {spec!r}")
+            lo, sep, hi = part.partition("-")
+            try:
+                a = int(lo)
+                b = int(hi) if sep else a
+            except ValueError:
+                raise ValueError(f"{part!r} in {spec!r} is not a seed or a range A-B") from None
+            if b < a:
+                raise ValueError(f"range {part!r} in {spec!r} ends before it starts")
+            seeds += list(range(a, b + 1))
+    elif isinstance(spec, Mapping):
+        if set(spec) != {"range"}:
+            raise ValueError(f"a seed mapping must be {{range: [a, b]}}, got {dict(spec)!r}")
+        seeds = list(range(*[int(v) for v in spec["range"]]))
+    elif isinstance(spec, Iterable):
+        seeds = []
+        for s in spec:
+            if isinstance(s, bool) or not hasattr(s, "__index__"):
+                raise ValueError(f"terrain seeds must be integers, got {s!r}")
+            seeds.append(int(s))
+    else:
+        raise ValueError(f"terrain seeds must be an int, a list, a range or a string like "
+                         f"'0-9999', got {spec!r}")
+    if not seeds:
+        raise ValueError(f"the seed pool {spec!r} is empty")
+    if min(seeds) < 0:
+        raise ValueError(f"terrain seeds must be >= 0, got {min(seeds)} in {spec!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"the seed pool {spec!r} repeats a seed")
+    return seeds
+
+
+def format_seeds(seeds: Iterable[int]) -> str:
+    """The text form of a pool (consecutive runs as inclusive ranges): [0, 1, 2, 5] -> "0-2,5"."""
+    s = sorted(int(x) for x in seeds)
+    parts, i = [], 0
+    while i < len(s):
+        j = i
+        while j + 1 < len(s) and s[j + 1] == s[j] + 1:
+            j += 1
+        parts.append(str(s[i]) if i == j else f"{s[i]}-{s[j]}")
+        i = j + 1
+    return ",".join(parts)
