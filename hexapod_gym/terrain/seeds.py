@@ -15,11 +15,11 @@ def parse_seeds(spec: Any) -> list[int]:
     """The seeds of ``spec``: an int, an iterable of ints (a range), a string of comma-separated
     seeds and inclusive ranges ``A-B``, or the YAML form ``{range: [a, b]}`` (b excluded).
 
-    Raises ValueError naming the bad part for anything else (negative seeds, B < A, empty pools,
-    non-integers, repeats).
+    Raises TypeError for a non-integer seed or an unknown form, ValueError naming the bad part
+    for negative seeds, B < A, empty pools, repeats and unparsable text.
     """
     if isinstance(spec, bool):
-        raise ValueError(f"terrain seeds must be integers, got {spec!r}")
+        raise TypeError(f"terrain seeds must be integers, got {spec!r}")
     if isinstance(spec, int):
         seeds = [spec]
     elif isinstance(spec, str):
@@ -44,10 +44,10 @@ def parse_seeds(spec: Any) -> list[int]:
         seeds = []
         for s in spec:
             if isinstance(s, bool) or not hasattr(s, "__index__"):
-                raise ValueError(f"terrain seeds must be integers, got {s!r}")
+                raise TypeError(f"terrain seeds must be integers, got {s!r}")
             seeds.append(int(s))
     else:
-        raise ValueError(f"terrain seeds must be an int, a list, a range or a string like "
+        raise TypeError(f"terrain seeds must be an int, a list, a range or a string like "
                          f"'0-9999', got {spec!r}")
     if not seeds:
         raise ValueError(f"the seed pool {spec!r} is empty")

@@ -29,7 +29,8 @@ def test_rl_zoo3_trains_from_the_shipped_config(tmp_path):
            "-n", "128", "-f", str(tmp_path / "logs"), "--seed", "0", "--eval-freq", "-1",
            "--vec-env", "dummy", "--hyperparams", "n_steps:64", "batch_size:64", "n_epochs:1",
            "n_envs:1", "--env-kwargs", "episode_seconds:0.5"]
-    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                         check=False)
     assert res.returncode == 0, res.stderr[-3000:]
     models = list((tmp_path / "logs" / "ppo").glob("PhantomXPosture-v0_*/PhantomXPosture-v0.zip"))
     assert len(models) == 1
