@@ -21,7 +21,7 @@ from pathlib import Path
 
 from hexapod_gym.benchmark import perf as perf_mod
 from hexapod_gym.benchmark.policies import resolve
-from hexapod_gym.benchmark.report import summary_markdown, write_report
+from hexapod_gym.benchmark.report import verdicts, write_report
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
 from hexapod_gym.benchmark.suites import SUITES, expand
 
@@ -63,10 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     perf_md = None
     if not args.no_perf:
-        print("measuring performance ...", flush=True)
         trained = [s for s in specs if s.kind == "trained"]
-        perf_md = perf_mod.markdown(perf_mod.measure(trained=trained))
-    sim_s = sum(r["row"]["steps"] for r in results) * 0.01
+        perf_md = perf_mod.markdown(perf_mod.measure(
+            trained=trained, progress=lambda line: print(line, flush=True)))
+    sim_s = sum(r["row"]["duration_s"] for r in results)
     header = "\n".join([
         f"# Benchmark: {args.suite} suite",
         "",
@@ -75,10 +75,10 @@ def main(argv: list[str] | None = None) -> int:
         (f"{len(jobs)} runs, {sim_s:.0f} simulated s in {wall:.0f} s wall on {workers} "
         f"worker(s) ({platform.processor() or platform.machine()}, python "
         f"{platform.python_version()}). Metrics are ground truth from the simulator (the "
-        "dissertation used Vicon); SPEC §5 definitions in hexapod_gym/metrics.py."),
+        "dissertation used Vicon); definitions in hexapod_gym/metrics."),
     ])
     report = write_report(results, out, header, perf_md)
-    print(summary_markdown(results))
+    print("\n".join(line.replace("**", "") for line in verdicts(results)))
     print(f"\n{len(jobs)} runs in {wall:.0f} s wall; report: {report}")
     return 0
 

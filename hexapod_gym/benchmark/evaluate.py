@@ -1,140 +1,345 @@
-"""``hexapod-gym evaluate``: trained residual policies against the classical controller.
+"""``hexapod-gym evaluate``: policies against the classical controller on the test set, with
+statistics a reviewer can check.
 
-    hexapod-gym evaluate --policies ppo_residual [runs/ppo_seed0 ...] [--random-fields 10]
-                         [--out results/evaluation] [--workers 2]
+    hexapod-gym evaluate --policies ppo_residual                      # the shipped residual
+    hexapod-gym evaluate --groups ppo=runs/ppo_s0,runs/ppo_s1,runs/ppo_s2   # 3 training seeds
+    hexapod-gym evaluate --policies classical --terrain-seeds 20000-20009 --terrain-files my.csv
 
-For each policy (uncompensated, classical and every trained model) and each terrain - Table E.1
-forward and backward from three start positions, and held-out random block fields (seeds
-``EVAL_TERRAIN_SEEDS``, never trained on) - the SPEC §5 metrics with mean and spread over runs
-(the benchmark's runner and report), each model's learning curve, and the research question's
-goal check: RMS roll and RMS pitch at least 20 % lower than the classical controller, no more
-falls, distance walked at least 95 % of the classical controller's.
+The test set (:func:`test_variants`): random block fields of the *test* pool
+(:data:`hexapod_gym.terrain.seeds.TEST_SEEDS`, never trained on, never used to select a model;
+``--terrain-seeds`` picks others, and a seed of the training or validation pool is refused unless
+``--allow-non-test-seeds``), block fields from files (``--terrain-files``, CSV heights in cm),
+the Table E.1 field forward and backward from three starts and its mirrored, reversed and
+transposed variants, and the regression checks: walking on flat ground, standing, the height
+step test. Every policy runs on every variant with the same seeds, so each variant gives one
+*paired* difference to the baseline (``--baseline``, default ``classical``); the report gives
+their mean with a 95 % bootstrap interval per terrain group (:mod:`hexapod_gym.benchmark.stats`),
+falls, distance, and for groups of training seeds (``--groups``) the per-seed means with their
+mean and interquartile mean.
+
+The goal (the residual-RL question): on the random fields and on Table E.1, RMS roll and RMS
+pitch at least 20 % lower than the baseline with the interval below zero, no more falls, at
+least 95 % of its distance, and flat walking and standing no worse than it by more than 5 %.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import time
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hexapod_gym.benchmark.policies import PolicySpec, resolve
-from hexapod_gym.benchmark.report import grouped, write_report
+from hexapod_gym.benchmark.report import write_report
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
-from hexapod_gym.benchmark.suites import Variant, expand
-from hexapod_gym.envs.randomization import EVAL_TERRAIN_SEEDS
-from hexapod_gym.rl.training import learning_curve
+from hexapod_gym.benchmark.stats import (
+    Estimate,
+    bootstrap_mean,
+    iqm,
+    relative_paired_differences,
+)
+from hexapod_gym.benchmark.suites import SHORT_STEP_HOLDS, Variant, expand
+from hexapod_gym.terrain.blocks import BlockField
+from hexapod_gym.terrain.registry import TABLE_E1_VARIANTS
+from hexapod_gym.terrain.seeds import TEST_SEEDS, format_seeds, parse_seeds, pool_of
 
-#: The goal of the research question (issue 5).
+#: The goal of the research question.
 GOAL_RMS_REDUCTION = 0.20
 GOAL_DISTANCE_FRACTION = 0.95
+GOAL_REGRESSION = 0.05
+#: Random test fields by default: the first 50 of the test pool.
+DEFAULT_TEST_FIELDS = 50
+#: Terrain groups of the report: the uneven ones (the claim) and the regression checks.
+UNEVEN_GROUPS = ("random_fields", "table_e1")
+REGRESSION_GROUPS = ("flat_walk", "stand", "height_step")
+#: Metrics compared per group.
+WALK_METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg")
+STAND_METRICS = ("rms_roll_deg", "rms_pitch_deg", "rms_height_error_mm")
 
 
-def variants(n_random_fields: int) -> list[Variant]:
-    """Table E.1 forward and backward from three starts, and held-out random fields."""
-    out = [v for v in expand("full", ["walk_table_e1"])]
-    base = next(v for v in expand("full", ["walk_random_blocks"]))
-    for seed in list(EVAL_TERRAIN_SEEDS)[:n_random_fields]:
-        out.append(dataclasses.replace(base, label=f"terrain{seed}_fwd_dx0_dy0",
-                                       env_kwargs={**base.env_kwargs, "terrain_seed": seed}))
+def test_variants(terrain_seeds: list[int], terrain_files: list[Path] | None = None,
+                  table_e1: bool = True, regressions: bool = True,
+                  walk_s: float = 20.0) -> list[Variant]:
+    """The evaluation runs before the policy is chosen (see the module docstring); each
+    variant's ``scenario`` is its terrain group."""
+    out: list[Variant] = []
+    for s in terrain_seeds:
+        out.append(Variant("random_fields", f"field{s}", {
+            "task": "walk_random_blocks", "terrain_seed": int(s), "episode_seconds": walk_s}))
+    for f in terrain_files or []:
+        field = BlockField.from_csv(f)
+        out.append(Variant("random_fields", f"file_{Path(f).stem}", {
+            "task": "walk_table_e1", "terrain": field, "episode_seconds": walk_s}))
+    if table_e1:
+        base = expand("full", ["walk_table_e1"])  # forward and backward from three starts
+        out += [dataclasses.replace(v, scenario="table_e1") for v in base]
+        forward = [v for v in base if v.label.startswith("fwd")]
+        for terrain in TABLE_E1_VARIANTS:
+            out += [Variant("table_e1", f"{terrain.removeprefix('table_e1_')}_{v.label}",
+                            {**v.env_kwargs, "terrain": terrain}, v.seed) for v in forward]
+    if regressions:
+        out.append(Variant("flat_walk", "fwd", {"task": "walk_flat", "episode_seconds": walk_s}))
+        out.append(Variant("stand", "", {"task": "stand", "episode_seconds": 10.0}))
+        out.append(Variant("height_step", "", {"task": "height_step", "episode_seconds": 20.0,
+                                               "task_options": SHORT_STEP_HOLDS}))
     return out
 
 
-def goal_check(results: list[dict[str, Any]], trained: list[PolicySpec]) -> str:
-    """Markdown table: each trained policy vs classical on each terrain group."""
-    lines = [("| terrain | policy | RMS roll vs classical | RMS pitch vs classical | falls "
-             "(policy / classical) | distance vs classical | goal met |"),
-             "|---|---|---|---|---|---|---|"]
-    for scenario, by in grouped(results).items():
-        base = by.get("classical", [])
-        if not base:
+def _by_variant(results: list[dict[str, Any]]) -> dict[str, dict[tuple[str, str], dict]]:
+    """policy -> (group, variant) -> row."""
+    out: dict[str, dict[tuple[str, str], dict]] = defaultdict(dict)
+    for r in results:
+        row = r["row"]
+        out[row["policy"]][(row["scenario"], row["variant"])] = row
+    return out
+
+
+def paired(results: list[dict[str, Any]], policy: str, baseline: str, group: str,
+           metric: str) -> np.ndarray:
+    """Relative paired differences policy / baseline - 1 of ``metric`` over the variants of
+    ``group`` that both ran (variants where the baseline's value is 0 are left out)."""
+    rows = _by_variant(results)
+    keys = sorted(k for k in rows.get(policy, {}) if k[0] == group and k in rows.get(baseline, {}))
+    p = [rows[policy][k][metric] for k in keys]
+    b = [rows[baseline][k][metric] for k in keys]
+    keep = [i for i, v in enumerate(b) if v > 0]
+    return relative_paired_differences([p[i] for i in keep], [b[i] for i in keep])
+
+
+def _group_rows(results, policy: str, group: str) -> list[dict]:
+    return [r["row"] for r in results if r["row"]["policy"] == policy
+            and r["row"]["scenario"] == group]
+
+
+def compare_policy(results: list[dict[str, Any]], policy: str, baseline: str) -> dict[str, Any]:
+    """Every group's paired estimates, falls and distance of ``policy`` against ``baseline``."""
+    out: dict[str, Any] = {}
+    groups = {r["row"]["scenario"] for r in results}
+    for group in [g for g in (*UNEVEN_GROUPS, *REGRESSION_GROUPS) if g in groups]:
+        metrics = WALK_METRICS if group in (*UNEVEN_GROUPS, "flat_walk") else STAND_METRICS
+        est = {}
+        for m in metrics:
+            d = paired(results, policy, baseline, group, m)
+            if d.size:
+                est[m] = bootstrap_mean(d)
+        pol, base = _group_rows(results, policy, group), _group_rows(results, baseline, group)
+        dist_b = sum(r.get("walked_m", 0.0) for r in base)
+        out[group] = {
+            "estimates": est,
+            "falls": int(sum(r.get("fell", 0.0) for r in pol)),
+            "baseline_falls": int(sum(r.get("fell", 0.0) for r in base)),
+            "distance_fraction": (sum(r.get("walked_m", 0.0) for r in pol) / dist_b
+                                  if dist_b > 0 else float("nan")),
+            "runs": len(pol),
+        }
+    return out
+
+
+def goal_met(comparison: dict[str, Any]) -> tuple[bool, list[str]]:
+    """Whether the comparison meets the goal (module docstring), and what fails."""
+    why = []
+    for group in UNEVEN_GROUPS:
+        c = comparison.get(group)
+        if c is None:
             continue
-        b_roll = np.mean([r["rms_roll_deg"] for r in base])
-        b_pitch = np.mean([r["rms_pitch_deg"] for r in base])
-        b_dist = np.mean([r["walked_m"] for r in base])
-        b_falls = sum(r["fell"] for r in base)
-        for spec in trained:
-            rows = by.get(spec.label, [])
-            if not rows:
+        for m in ("rms_roll_deg", "rms_pitch_deg"):
+            e: Estimate | None = c["estimates"].get(m)
+            if e is None or e.mean > -GOAL_RMS_REDUCTION or not e.below_zero:
+                why.append(f"{group} {m} {e.percent() if e else 'n/a'} (goal <= -20 %, CI < 0)")
+        if c["falls"] > c["baseline_falls"]:
+            why.append(f"{group} falls {c['falls']} > {c['baseline_falls']}")
+        if not c["distance_fraction"] >= GOAL_DISTANCE_FRACTION:
+            why.append(f"{group} distance {100 * c['distance_fraction']:.1f} % < 95 %")
+    for group in REGRESSION_GROUPS:
+        c = comparison.get(group)
+        if c is None:
+            continue
+        for m, e in c["estimates"].items():
+            if m.startswith("rms") and e.mean > GOAL_REGRESSION:
+                why.append(f"{group} {m} {e.percent()} (regression > 5 %)")
+    return not why, why
+
+
+def comparison_markdown(name: str, baseline: str, comparison: dict[str, Any]) -> list[str]:
+    """One table per policy: groups x metrics, mean relative change [95 % CI]."""
+    lines = [f"### {name} vs {baseline}", "",
+             ("| group | runs | RMS roll | RMS pitch | max roll | max pitch | RMS height err | "
+             "falls (policy / baseline) | distance |"), "|---|---|---|---|---|---|---|---|---|"]
+    for group, c in comparison.items():
+        cells = [c["estimates"][m].percent() if m in c["estimates"] else "-"
+                 for m in (*WALK_METRICS, "rms_height_error_mm")]
+        dist = c["distance_fraction"]
+        lines.append(f"| {group} | {c['runs']} | " + " | ".join(cells)
+                     + f" | {c['falls']} / {c['baseline_falls']} | "
+                     + (f"{100 * dist:.1f} % |" if np.isfinite(dist) else "- |"))
+    ok, why = goal_met(comparison)
+    lines += ["", f"Goal met: **{'yes' if ok else 'no'}**" + ("" if ok else " - " + "; ".join(why)),
+              ""]
+    return lines
+
+
+def seed_group_markdown(name: str, members: list[str], baseline: str,
+                        results: list[dict[str, Any]]) -> list[str]:
+    """Across training seeds: per-seed mean relative change, their mean and IQM, and the
+    interval of all seeds' paired differences pooled."""
+    lines = [f"### {name}: {len(members)} training seeds vs {baseline}", "",
+             "| group | metric | per seed | mean | IQM | pooled [95 % CI] |", "|---|---|---|---|---|---|"]
+    for group in UNEVEN_GROUPS:
+        for m in ("rms_roll_deg", "rms_pitch_deg"):
+            per = [paired(results, s, baseline, group, m) for s in members]
+            per = [d for d in per if d.size]
+            if not per:
                 continue
-            roll = np.mean([r["rms_roll_deg"] for r in rows]) / b_roll - 1
-            pitch = np.mean([r["rms_pitch_deg"] for r in rows]) / b_pitch - 1
-            dist = np.mean([r["walked_m"] for r in rows]) / b_dist
-            falls = sum(r["fell"] for r in rows)
-            ok = (roll <= -GOAL_RMS_REDUCTION and pitch <= -GOAL_RMS_REDUCTION
-                  and falls <= b_falls and dist >= GOAL_DISTANCE_FRACTION)
-            lines.append(f"| {scenario} | {spec.label} | {100 * roll:+.1f} % | "
-                         f"{100 * pitch:+.1f} % | {falls:.0f} / {b_falls:.0f} | "
-                         f"{100 * dist:.1f} % | {'yes' if ok else 'no'} |")
-    return "\n".join(lines)
+            means = [float(d.mean()) for d in per]
+            pooled = bootstrap_mean(np.concatenate(per))
+            lines.append(f"| {group} | {m} | " + ", ".join(f"{100 * x:+.1f} %" for x in means)
+                         + f" | {100 * np.mean(means):+.1f} % | {100 * iqm(means):+.1f} % | "
+                         f"{pooled.percent()} |")
+    return lines + [""]
 
 
-def plot_learning_curves(trained: list[PolicySpec], out: Path) -> list[Path]:
-    """Mean evaluation return vs timesteps (EvalCallback's log) of each trained model."""
+def plot_learning_curves(specs: list[PolicySpec], out: Path) -> list[Path]:
+    """Mean validation return vs timesteps (EvalCallback's log) of each trained model, one
+    figure with every model that has one (the seeds of a group side by side)."""
+    from hexapod_gym.rl.training import learning_curve
+
+    curves = []
+    for spec in specs:
+        if spec.kind != "trained" or spec.path is None:
+            continue
+        try:
+            curves.append((spec.label, *learning_curve(spec.path)))
+        except FileNotFoundError:
+            continue
+    if not curves:
+        return []
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths = []
-    for spec in trained:
-        assert spec.path is not None
-        try:
-            steps, mean, std = learning_curve(spec.path)
-        except FileNotFoundError:
-            continue
-        fig, ax = plt.subplots(figsize=(7, 4))
-        ax.plot(steps, mean, marker="o")
-        ax.fill_between(steps, mean - std, mean + std, alpha=0.25)
-        ax.set_xlabel("policy steps")
-        ax.set_ylabel("mean evaluation return (held-out fields)")
-        ax.set_title(f"learning curve: {spec.label}")
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        path = out / f"learning_curve_{spec.label}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, steps, mean, std in curves:
+        ax.plot(steps, mean, marker="o", ms=3, label=label)
+        ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+    ax.set_xlabel("policy steps")
+    ax.set_ylabel("mean return on the validation pool")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "learning_curves.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
 
 
-def main(argv: list[str] | None = None) -> int:
+def _as_json(comparison: dict[str, Any]) -> dict[str, Any]:
+    return {g: {**c, "estimates": {m: dataclasses.asdict(e) for m, e in c["estimates"].items()}}
+            for g, c in comparison.items()}
+
+
+def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hexapod-gym evaluate", description=__doc__.splitlines()[0])
-    ap.add_argument("--policies", nargs="+", required=True, help="trained models to evaluate")
-    ap.add_argument("--random-fields", type=int, default=10, help="held-out random fields")
+    ap.add_argument("--policies", nargs="*", default=[],
+                    help="models (folders, zips, baselines/ names) or built-in policies")
+    ap.add_argument("--groups", nargs="*", default=[], metavar="NAME=PATH,PATH,...",
+                    help="training seeds of one configuration, reported together")
+    ap.add_argument("--baseline", default="classical", help="what every policy is compared to")
+    ap.add_argument("--terrain-seeds", default=None,
+                    help=f"random test fields, e.g. 20000-20049 (default: the first "
+                         f"{DEFAULT_TEST_FIELDS} of the test pool)")
+    ap.add_argument("--terrain-files", nargs="*", type=Path, default=[],
+                    help="block fields as CSV grids of heights [cm]")
+    ap.add_argument("--allow-non-test-seeds", action="store_true",
+                    help="accept seeds of the training or validation pool (then no test)")
+    ap.add_argument("--no-table-e1", action="store_true", help="leave out Table E.1")
+    ap.add_argument("--no-regressions", action="store_true",
+                    help="leave out flat walking, standing and the height step test")
+    ap.add_argument("--walk-seconds", type=float, default=20.0, help="length of each walk [s]")
     ap.add_argument("--out", type=Path, default=Path("results") / "evaluation")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--no-progress", action="store_true")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
-    trained = [resolve(p) for p in args.policies]
-    if any(s.kind != "trained" for s in trained):
-        raise SystemExit("error: --policies takes trained models; the baselines are always run")
-    specs = [resolve("uncompensated"), resolve("classical"), *trained]
-    vs = variants(args.random_fields)
-    jobs = [Job(s, v) for v in vs for s in specs]
+    try:
+        seeds = (list(TEST_SEEDS[:DEFAULT_TEST_FIELDS]) if args.terrain_seeds is None
+                 else parse_seeds(args.terrain_seeds))
+    except (TypeError, ValueError) as exc:
+        ap.error(f"--terrain-seeds: {exc}")
+    leaked = [s for s in seeds if pool_of(s) in ("train", "validation")]
+    if leaked and not args.allow_non_test_seeds:
+        ap.error(f"--terrain-seeds {format_seeds(leaked)} lie in the "
+                 f"{' and '.join(sorted({pool_of(s) for s in leaked}))} pool: a model was "
+                 "trained or selected on them (pass --allow-non-test-seeds to run anyway)")
+    if not args.walk_seconds > 0:
+        ap.error(f"--walk-seconds must be > 0, got {args.walk_seconds}")
+    if args.workers is not None and args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
+    try:
+        specs: dict[str, PolicySpec] = {}
+        for name in ["uncompensated", "classical", args.baseline, *args.policies]:
+            spec = resolve(name)
+            specs.setdefault(spec.label, spec)
+        groups: dict[str, list[str]] = {}
+        for g in args.groups:
+            gname, sep, paths = g.partition("=")
+            if not sep or not gname or not paths:
+                ap.error(f"--groups takes NAME=PATH,PATH,..., got {g!r}")
+            members = []
+            for i, path in enumerate(paths.split(",")):
+                spec = dataclasses.replace(resolve(path), label=f"{gname}#{i}")
+                specs[spec.label] = spec
+                members.append(spec.label)
+            groups[gname] = members
+        variants = test_variants(seeds, args.terrain_files, not args.no_table_e1,
+                                 not args.no_regressions, args.walk_seconds)
+    except (FileNotFoundError, ValueError) as exc:
+        ap.error(str(exc))
+    baseline = resolve(args.baseline).label
+    jobs = [Job(s, v) for v in variants for s in specs.values()]
     workers = args.workers or default_workers()
-    print(f"evaluate: {len(vs)} terrains/starts x {len(specs)} policies = {len(jobs)} runs",
+    print(f"evaluate: {len(variants)} variants x {len(specs)} policies = {len(jobs)} runs on "
+          f"{workers} worker(s); random fields {format_seeds(seeds) if seeds else 'none'}",
           flush=True)
     t0 = time.perf_counter()
     results = run_jobs(jobs, workers=workers, progress=not args.no_progress)
     wall = time.perf_counter() - t0
     args.out.mkdir(parents=True, exist_ok=True)
-    curves = plot_learning_curves(trained, args.out)
-    goals = goal_check(results, trained)
+    compared = [s for s in specs if s != baseline]
+    comparisons = {name: compare_policy(results, name, baseline) for name in compared}
+    body = []
+    for name in compared:
+        body += comparison_markdown(name, baseline, comparisons[name])
+    for gname, members in groups.items():
+        body += seed_group_markdown(gname, members, baseline, results)
+    curves = plot_learning_curves(list(specs.values()), args.out)
+    if curves:
+        body += ["## Learning curves (validation pool)", "",
+                 *[f"![{p.stem}]({p.name})" for p in curves], ""]
     header = "\n".join([
-        "# Evaluation: residual policies vs the classical controller", "",
-        (f"{len(jobs)} runs in {wall:.0f} s wall on {workers} worker(s). Terrains: Table E.1 "
-        "forward and backward from 3 starts; held-out random fields "
-        f"(seeds {min(EVAL_TERRAIN_SEEDS)}..., never trained on)."), "",
-        "## Goal check (RMS roll and pitch >= 20 % lower, no more falls, >= 95 % distance)", "",
-        goals, "", "## Learning curves", "",
-        *[f"![{p.stem}]({p.name})" for p in curves],
+        "# Evaluation on the test set", "",
+        (f"{len(jobs)} runs in {wall:.0f} s wall on {workers} worker(s). Random fields: "
+        f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
+        f"files: {', '.join(str(f) for f in args.terrain_files) or 'none'}; Table E.1 and its "
+        f"variants: {'no' if args.no_table_e1 else 'yes'}. Each cell: mean relative change of "
+        f"the paired runs against {baseline} with its 95 % bootstrap interval."), "",
+        "## Paired comparisons", "", *body,
     ])
     report = write_report(results, args.out, header)
-    print(goals)
+    (args.out / "evaluation.json").write_text(json.dumps({
+        "baseline": baseline, "terrain_seeds": seeds, "wall_s": wall,
+        "groups": groups, "comparisons": {n: _as_json(c) for n, c in comparisons.items()},
+    }, indent=1, default=float) + "\n")
+    print("\n".join(body))
     print(f"report: {report} ({wall:.0f} s wall)")
     return 0
 

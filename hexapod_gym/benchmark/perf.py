@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import math
 import time
+from collections.abc import Callable
 from contextlib import redirect_stdout
 from typing import Any
 
@@ -19,8 +20,14 @@ CONTROL_PERIOD_S = 0.01
 
 
 def measure(seconds: float = 5.0, repeats: int = 2,
-            trained: list[PolicySpec] | None = None) -> dict[str, Any]:
-    """Speed rows (sim s per wall s and per CPU s, one core), controller cost, process scaling."""
+            trained: list[PolicySpec] | None = None,
+            progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Speed rows (sim s per wall s and per CPU s, one core), controller cost, process scaling.
+    ``progress`` gets a line at the start of each phase."""
+    say = progress or (lambda line: None)
+    phases = 3 if trained else 2
+    say(f"measuring performance 1/{phases}: the layers from bare PyBullet to the env "
+        f"({repeats} x {seconds:g} s each) ...")
     with redirect_stdout(io.StringIO()):
         best = env_speed.measure(["--seconds", f"{seconds:g}", "--repeats", str(repeats)])
     rows = {name: {"sim_s_per_wall_s": float(v[0]), "sim_s_per_cpu_s": float(v[1])}
@@ -30,8 +37,10 @@ def measure(seconds: float = 5.0, repeats: int = 2,
     with_ctrl = rows["SimBackend + PostureController"]["sim_s_per_cpu_s"]
     replay = rows["SimBackend, goal replay"]["sim_s_per_cpu_s"]
     controller_us = 1e6 * CONTROL_PERIOD_S * (1.0 / with_ctrl - 1.0 / replay)
-    walk = Variant("walk_table_e1", "perf", {"task": "walk", "terrain": "table_e1",
+    walk = Variant("walk_table_e1", "perf", {"task": "walk_table_e1",
                                              "episode_seconds": seconds}, 0)
+    if trained:
+        say(f"measuring performance 2/{phases}: trained policies in the env ...")
     for spec in trained or []:
         res = run_jobs([Job(spec, walk)], workers=1, progress=False)[0]["row"]
         rows[f"env residual + trained policy {spec.label}"] = {
@@ -40,6 +49,7 @@ def measure(seconds: float = 5.0, repeats: int = 2,
     classical = PolicySpec("classical", "classical")
     jobs = [Job(classical, Variant("walk_table_e1", f"perf{i}", walk.env_kwargs, i))
             for i in range(4)]
+    say(f"measuring performance {phases}/{phases}: 4 walks in 1 and 2 processes ...")
     for workers in (1, 2):
         t0 = time.perf_counter()
         run_jobs(jobs, workers=workers, progress=False)

@@ -96,6 +96,64 @@ def summary_markdown(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _mean(rows: list[dict[str, Any]], key: str) -> float:
+    v = np.asarray([r.get(key, np.nan) for r in rows], dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
+
+
+def _change(new: float, old: float) -> str:
+    return f"{100 * (new / old - 1):+.0f} %" if old > 0 and np.isfinite(new) else "n/a"
+
+
+#: What a step test tracks: its tracking error is the verdict's metric (key, label, unit).
+TRACKED = {"height_step": ("rms_height_error_mm", "RMS height error", "mm"),
+           "rocks_height_step": ("rms_height_error_mm", "RMS height error", "mm"),
+           "roll_step": ("rms_roll_deg", "RMS roll error", "deg"),
+           "pitch_step": ("rms_pitch_deg", "RMS pitch error", "deg")}
+
+
+def verdicts(results: list[dict[str, Any]]) -> list[str]:
+    """One line per scenario, means over runs: the classical controller against the
+    uncompensated gait (step tests: the tracking error of the stepped variable; the others:
+    max |roll| and |pitch|), every other policy's RMS roll and pitch (step tests: the tracking
+    error) against the classical controller's, falls, and what the dissertation measured."""
+    lines = []
+    for scenario, by in grouped(results).items():
+        parts = []
+        base, unc = by.get("classical"), by.get("uncompensated")
+        tracked = TRACKED.get(scenario)
+        if base and unc:
+            if tracked:
+                key, label, unit = tracked
+                c, u = _mean(base, key), _mean(unc, key)
+                parts.append(f"classical {label} {c:.2f} {unit} vs uncompensated {u:.2f} "
+                             f"({_change(c, u)})")
+            else:
+                r, p = _mean(base, "max_abs_roll_deg"), _mean(base, "max_abs_pitch_deg")
+                ur, up = _mean(unc, "max_abs_roll_deg"), _mean(unc, "max_abs_pitch_deg")
+                parts.append(f"classical max roll/pitch {r:.2f}/{p:.2f} deg vs uncompensated "
+                             f"{ur:.2f}/{up:.2f} ({_change(r, ur)} / {_change(p, up)})")
+        for policy, rows in by.items():
+            if policy in ("classical", "uncompensated") or not base:
+                continue
+            falls = int(sum(x.get("fell", 0.0) for x in rows))
+            base_falls = int(sum(x.get("fell", 0.0) for x in base))
+            if tracked:
+                key, label, _ = tracked
+                change = f"{label} {_change(_mean(rows, key), _mean(base, key))}"
+            else:
+                r, p = _mean(rows, "rms_roll_deg"), _mean(rows, "rms_pitch_deg")
+                br, bp = _mean(base, "rms_roll_deg"), _mean(base, "rms_pitch_deg")
+                change = f"RMS roll/pitch {_change(r, br)} / {_change(p, bp)}"
+            parts.append(f"{policy} {change} vs classical, falls {falls} (classical "
+                         f"{base_falls})")
+        if scenario in MEASURED:
+            parts.append(f"dissertation: {MEASURED[scenario]}")
+        lines.append(f"- **{scenario}**: " + "; ".join(parts))
+    return lines
+
+
 def plot_posture(results: list[dict[str, Any]], out: Path) -> list[Path]:
     """Per scenario: height, roll and pitch vs time of every policy on the first variant (the
     same terrain and start), setpoints dashed - like the dissertation's Figures 7.11-7.14."""
@@ -188,8 +246,8 @@ def write_report(results: list[dict[str, Any]], out: Path, header: str,
     write_rows(results, out)
     posture = plot_posture(results, out)
     spread = plot_spread(results, out)
-    parts = [header, "", "## Summary", "", summary_markdown(results), "", "## Posture vs time",
-             ""]
+    parts = [header, "", "## Verdicts", "", *verdicts(results), "", "## Summary", "",
+             summary_markdown(results), "", "## Posture vs time", ""]
     parts += [f"![{p.stem}]({p.name})" for p in posture]
     parts += ["", "## Spread of tilt over runs", "", f"![spread]({spread.name})", ""]
     if perf_md:

@@ -4,9 +4,8 @@ run, in their episodic form, and in which variants - a ``quick`` and a ``full`` 
 A :class:`Scenario` names one experiment and lists its variants (episode length, the
 experiment's own options, start offsets, directions, terrain seeds); :func:`expand` turns a
 suite into concrete :class:`Variant` runs (repeats included). Everything else - parameter set,
-terrain, command, setpoint schedule - is the experiment's. Held-out random-field seeds come from
-``hexapod_gym.envs.randomization.EVAL_TERRAIN_SEEDS`` so that trained policies are never
-scored on their training terrains.
+terrain, command, setpoint schedule - is the experiment's. Random fields come from the test
+pool (``hexapod_gym.terrain.seeds.TEST_SEEDS``): never trained on, never used to select a model.
 """
 
 from __future__ import annotations
@@ -14,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from hexapod_gym.envs.randomization import EVAL_TERRAIN_SEEDS
+from hexapod_gym.envs.randomization import TEST_TERRAIN_SEEDS
 from hexapod_gym.episode.experiments import FULL_SPEED_M_S, get_experiment
 
 #: Start of the block-field walks: the flat platform before (forward) or after (backward) the
@@ -68,7 +67,7 @@ def scenarios(quick: bool) -> dict[str, Scenario]:
     walk_s = 20.0
     e1_offsets = ((0.0, 0.0),) if quick else ((0.0, 0.0), (0.025, 0.075), (0.05, -0.075))
     e1_dirs = (1,) if quick else (1, -1)
-    random_seeds = tuple(EVAL_TERRAIN_SEEDS[:1] if quick else EVAL_TERRAIN_SEEDS[:5])
+    random_seeds = tuple(TEST_TERRAIN_SEEDS[:1] if quick else TEST_TERRAIN_SEEDS[:5])
     rock_seeds = (0,) if quick else (0, 1, 2)
     out = [
         Scenario("height_step", _kw("height_step", step_s, **SHORT_STEP_HOLDS),

@@ -12,7 +12,9 @@ from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv, RewardWeights
 from hexapod_gym.envs.policies import ClassicalServoPolicy, ZeroResidualPolicy
 from hexapod_gym.envs.randomization import (
     EVAL_TERRAIN_SEEDS,
+    TEST_TERRAIN_SEEDS,
     TRAIN_TERRAIN_SEEDS,
+    VALIDATION_TERRAIN_SEEDS,
     DomainRandomization,
 )
 from hexapod_gym.episode.experiments import experiment_names
@@ -25,7 +27,9 @@ __all__ = [
     "EVAL_TERRAIN_SEEDS",
     "TASKS",
     "TERRAINS",
+    "TEST_TERRAIN_SEEDS",
     "TRAIN_TERRAIN_SEEDS",
+    "VALIDATION_TERRAIN_SEEDS",
     "ClassicalServoPolicy",
     "DomainRandomization",
     "PhantomXPostureEnv",

@@ -18,16 +18,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hexapod_gym.terrain.seeds import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
+
 if TYPE_CHECKING:
     from hexapod_gym.backends.sim import SimConfig
 
 Range = tuple[float, float] | None
 
 #: Terrain seeds of the training pool that random terrains draw from when domain randomisation is
-#: on and no ``terrain_seeds`` are given: [0, 10000). Evaluate on :data:`EVAL_TERRAIN_SEEDS`.
-TRAIN_TERRAIN_SEEDS = range(10_000)
-#: Held-out terrain seeds for evaluation (never drawn by default): [10000, 10100).
-EVAL_TERRAIN_SEEDS = range(10_000, 10_100)
+#: on and no ``terrain_seeds`` are given: [0, 10000) (:mod:`hexapod_gym.terrain.seeds`).
+TRAIN_TERRAIN_SEEDS = TRAIN_SEEDS
+#: The validation pool - model selection (EvalCallback), never reported: [10000, 10100).
+VALIDATION_TERRAIN_SEEDS = VALIDATION_SEEDS
+#: The old name of the validation pool.
+EVAL_TERRAIN_SEEDS = VALIDATION_SEEDS
+#: The test pool - reported results only: [20000, 21000).
+TEST_TERRAIN_SEEDS = TEST_SEEDS
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,8 @@ to 0..8 cm, from a seeded generator.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, BoxCompound, Plane, Terrain
@@ -74,9 +76,28 @@ class BlockField(Terrain):
         self.field_size_m = (rows * BLOCK_SIZE_M, cols * BLOCK_SIZE_M)
 
     @classmethod
-    def table_e1(cls, **kwargs) -> BlockField:
-        """The dissertation's field (Table E.1)."""
-        return cls(TABLE_E1_CM, **kwargs)
+    def table_e1(cls, variant: str = "original", **kwargs) -> BlockField:
+        """The dissertation's field (Table E.1), or a variant of it with the same height
+        statistics: "mirrored" (left-right), "reversed" (front-back), "transposed" (rows and
+        columns swapped)."""
+        grids = {"original": TABLE_E1_CM, "mirrored": TABLE_E1_CM[:, ::-1],
+                 "reversed": TABLE_E1_CM[::-1, :], "transposed": TABLE_E1_CM.T}
+        if variant not in grids:
+            raise ValueError(f"Table E.1 variant must be one of {sorted(grids)}, got {variant!r}")
+        return cls(np.ascontiguousarray(grids[variant]), **kwargs)
+
+    @classmethod
+    def from_csv(cls, path: str | Path, **kwargs) -> BlockField:
+        """A measured or designed field: a CSV grid of block heights [cm] in the dissertation's
+        convention (top = height - 1.6 cm above the platform), rows along +x."""
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"no block field file {p}")
+        try:
+            heights = np.loadtxt(p, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise ValueError(f"{p}: not a CSV grid of heights in cm ({exc})") from None
+        return cls(heights, **kwargs)
 
     @classmethod
     def random(cls, seed: int, **kwargs) -> BlockField:

@@ -5,6 +5,8 @@ name                      what                                                 s
 ========================  ===================================================  ==========
 ``flat``                  the infinite floor                                   no
 ``table_e1``              the Table E.1 block field (Appendix E-2)             no
+``table_e1_mirrored``     ... mirrored left-right (and ``_reversed``,          no
+                          front-back; ``_transposed``, rows and columns)
 ``random_blocks``         a seeded random block field (Appendix E-2 method)    yes
 ``rocks``                 six seeded supports under the standing feet          yes
 ``balance_board``         the driven §6.2.3 board                              no
@@ -23,11 +25,12 @@ from hexapod_gym.terrain.base import FlatTerrain, Terrain
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.rocks import RockTerrain
 
-TERRAINS = ("flat", "table_e1", "random_blocks", "rocks", "balance_board")
+TABLE_E1_VARIANTS = ("table_e1_mirrored", "table_e1_reversed", "table_e1_transposed")
+TERRAINS = ("flat", "table_e1", *TABLE_E1_VARIANTS, "random_blocks", "rocks", "balance_board")
 #: Terrains drawn from a seed (``terrain_seed``).
 SEEDED_TERRAINS = ("random_blocks", "rocks")
 #: Terrains that are block fields (walks start on the platform before them).
-BLOCK_FIELDS = ("table_e1", "random_blocks")
+BLOCK_FIELDS = ("table_e1", *TABLE_E1_VARIANTS, "random_blocks")
 
 
 def make_terrain(
@@ -49,6 +52,8 @@ def make_terrain(
         return FlatTerrain()
     if name == "table_e1":
         return BlockField.table_e1()
+    if name in TABLE_E1_VARIANTS:
+        return BlockField.table_e1(name.removeprefix("table_e1_"))
     if name == "random_blocks":
         return BlockField.random(seed)
     if name == "rocks":

@@ -1,14 +1,35 @@
-"""Terrain seed pools written as text: ``"0-9999"``, ``"10000-10049,20000"``.
+"""Terrain seed pools: the three disjoint pools of the evaluation protocol, and their text form.
 
-A pool is a list of seeds for the seeded terrains (random block fields, rocks); training,
-validation and test pools must be disjoint (``hexapod_gym.envs.randomization``). The text form
-is what command lines, rl_zoo3 ``env_kwargs`` and YAML files can carry.
+A pool is a list of seeds of the seeded terrains (random block fields, rocks).
+
+=================  ================  ==========================================================
+pool               seeds             used for
+=================  ================  ==========================================================
+TRAIN_SEEDS        0-9999            training (the env's default pool under domain randomisation)
+VALIDATION_SEEDS   10000-10099       model selection: EvalCallback, early stopping, tuning
+TEST_SEEDS         20000-20999       reported results only (benchmark, ``hexapod-gym evaluate``)
+=================  ================  ==========================================================
+
+Nothing may choose a model, a hyperparameter or a gain on the test pool. The text form
+(``"0-9999"``, ``"10000-10049,20000"``) is what command lines, rl_zoo3 ``env_kwargs`` and YAML
+files carry.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from typing import Any
+
+TRAIN_SEEDS = range(10_000)
+VALIDATION_SEEDS = range(10_000, 10_100)
+TEST_SEEDS = range(20_000, 21_000)
+#: The pools by name.
+POOLS = {"train": TRAIN_SEEDS, "validation": VALIDATION_SEEDS, "test": TEST_SEEDS}
+
+
+def pool_of(seed: int) -> str | None:
+    """The pool ``seed`` belongs to ("train", "validation", "test"), or None."""
+    return next((name for name, pool in POOLS.items() if seed in pool), None)
 
 
 def parse_seeds(spec: Any) -> list[int]:

@@ -1,28 +1,138 @@
-"""The evaluation's goal check and variants (no simulation)."""
+"""The evaluation protocol: disjoint pools, the test set, paired statistics, the CLI on custom
+seeds and files, and a zero residual equal to the classical controller through it."""
 
-from hexapod_gym.benchmark.evaluate import goal_check, variants
-from hexapod_gym.benchmark.policies import PolicySpec
+import copy
+import json
 
+import numpy as np
+import pytest
 
-def _row(policy, roll, pitch, dist, fell=0.0, scenario="walk_table_e1"):
-    return {"row": {"scenario": scenario, "policy": policy, "rms_roll_deg": roll,
-                    "rms_pitch_deg": pitch, "walked_m": dist, "fell": fell}}
-
-
-def test_goal_check_needs_all_four_conditions():
-    spec = PolicySpec("res", "trained")
-    good = [_row("classical", 1.0, 1.0, 1.0), _row("res", 0.7, 0.75, 0.96)]
-    assert goal_check(good, [spec]).splitlines()[-1].endswith("| yes |")
-    for bad in ([_row("classical", 1.0, 1.0, 1.0), _row("res", 0.85, 0.7, 1.0)],      # roll -15 %
-                [_row("classical", 1.0, 1.0, 1.0), _row("res", 0.7, 0.7, 0.9)],       # distance
-                [_row("classical", 1.0, 1.0, 1.0), _row("res", 0.7, 0.7, 1.0, 1.0)]):  # a fall
-        assert goal_check(bad, [spec]).splitlines()[-1].endswith("| no |")
+from hexapod_gym.benchmark import evaluate
+from hexapod_gym.benchmark.stats import bootstrap_mean, iqm, relative_paired_differences
+from hexapod_gym.terrain.seeds import POOLS, TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
 
 
-def test_evaluation_terrains_are_table_e1_and_held_out_fields():
-    vs = variants(4)
-    e1 = [v for v in vs if v.scenario == "walk_table_e1"]
-    rand = [v for v in vs if v.scenario == "walk_random_blocks"]
-    assert len(e1) == 6 and len(rand) == 4
-    assert all(v.env_kwargs["terrain_seed"] >= 10_000 for v in rand)
-    assert len({v.env_kwargs["terrain_seed"] for v in rand}) == 4
+def test_the_three_pools_are_disjoint_and_training_uses_its_own():
+    from pathlib import Path
+
+    from hexapod_gym.benchmark.suites import expand
+    from hexapod_gym.rl.hyperparams import load_config
+    from hexapod_gym.terrain.seeds import parse_seeds
+
+    sets = {k: set(v) for k, v in POOLS.items()}
+    assert not (sets["train"] & sets["validation"] or sets["train"] & sets["test"]
+                or sets["validation"] & sets["test"])
+    root = Path(__file__).resolve().parents[2]
+    for algo in ("ppo", "sac"):
+        cfg = load_config(root / "train" / f"{algo}.yml", "PhantomXPosture-v0")
+        assert set(parse_seeds(cfg.env_kwargs["terrain_seeds"])) <= sets["train"]
+        assert set(parse_seeds(cfg.eval_env_kwargs["terrain_seeds"])) <= sets["validation"]
+    bench = [v.env_kwargs["terrain_seed"] for v in expand("full")
+             if v.scenario == "walk_random_blocks"]
+    assert bench and set(bench) <= sets["test"]  # the benchmark reports on test fields only
+    default = [v.env_kwargs["terrain_seed"] for v in evaluate.test_variants(
+        list(TEST_SEEDS[:evaluate.DEFAULT_TEST_FIELDS]))
+        if v.scenario == "random_fields"]
+    assert len(default) == 50 and set(default) <= sets["test"]
+
+
+def test_test_variants_cover_table_e1_and_its_variants_and_the_regressions():
+    vs = evaluate.test_variants([20000, 20001])
+    groups = {}
+    for v in vs:
+        groups.setdefault(v.scenario, []).append(v)
+    assert len(groups["random_fields"]) == 2
+    e1 = groups["table_e1"]
+    assert len(e1) == 6 + 3 * 3  # fwd/back x 3 starts, and 3 variants forward from 3 starts
+    assert {v.env_kwargs.get("terrain", "table_e1") for v in e1} == {
+        "table_e1", "table_e1_mirrored", "table_e1_reversed", "table_e1_transposed"}
+    assert {"flat_walk", "stand", "height_step"} <= set(groups)
+    assert len({(v.scenario, v.label) for v in vs}) == len(vs)  # every variant pairs uniquely
+
+
+def test_bootstrap_iqm_and_paired_differences():
+    d = relative_paired_differences([0.8, 0.9, 0.7, 0.85], [1.0, 1.0, 1.0, 1.0])
+    e = bootstrap_mean(d)
+    assert e.mean == pytest.approx(-0.1875) and e.low <= e.mean <= e.high < 0 and e.below_zero
+    assert bootstrap_mean(d) == e  # seeded: reproducible
+    noisy = bootstrap_mean([-0.3, 0.4, -0.2, 0.3])
+    assert noisy.low < 0 < noisy.high and not noisy.below_zero
+    assert iqm([1, 2, 3, 100]) == 2.5 and iqm([1.0, 2.0]) == 1.5
+    with pytest.raises(ValueError, match="non-finite"):
+        bootstrap_mean([0.1, float("nan")])
+    with pytest.raises(ValueError, match="> 0"):
+        relative_paired_differences([1.0], [0.0])
+
+
+def test_goal_needs_both_axes_significant_no_falls_distance_and_no_regression():
+    def est(mean, lo, hi):
+        from hexapod_gym.benchmark.stats import Estimate
+
+        return Estimate(mean, lo, hi, 10)
+
+    good = {"random_fields": {"estimates": {"rms_roll_deg": est(-0.3, -0.4, -0.2),
+                                            "rms_pitch_deg": est(-0.25, -0.3, -0.2)},
+                              "falls": 0, "baseline_falls": 0, "distance_fraction": 0.99},
+            "flat_walk": {"estimates": {"rms_roll_deg": est(0.02, -0.1, 0.1)},
+                          "falls": 0, "baseline_falls": 0, "distance_fraction": 1.0}}
+    assert evaluate.goal_met(good)[0]
+    for group, key, value in (("random_fields", "rms_pitch_deg", est(-0.25, -0.5, 0.01)),
+                              ("random_fields", "rms_roll_deg", est(-0.1, -0.2, -0.05)),
+                              ("flat_walk", "rms_roll_deg", est(0.08, 0.0, 0.2))):
+        bad = copy.deepcopy(good)
+        bad[group]["estimates"][key] = value
+        ok, why = evaluate.goal_met(bad)
+        assert not ok and any(key in w for w in why)
+    falls = {**good, "random_fields": {**good["random_fields"], "falls": 1}}
+    assert not evaluate.goal_met(falls)[0]
+
+
+def test_evaluate_refuses_training_and_validation_seeds(capsys):
+    for seeds in (f"{TRAIN_SEEDS[5]}", f"{VALIDATION_SEEDS[0]}-{VALIDATION_SEEDS[2]}"):
+        with pytest.raises(SystemExit):
+            evaluate.main(["--policies", "classical", "--terrain-seeds", seeds])
+        assert "pool" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        evaluate.main(["--terrain-seeds", "5-2"])
+    assert "ends before" in capsys.readouterr().err
+
+
+def test_evaluate_cli_on_custom_seeds_and_a_terrain_file(tmp_path, capsys):
+    field = tmp_path / "field.csv"
+    np.savetxt(field, np.full((4, 4), 3.0), delimiter=",", fmt="%.0f")
+    out = tmp_path / "eval"
+    assert evaluate.main(["--policies", "classical", "--baseline", "uncompensated",
+                          "--terrain-seeds", "20007", "--terrain-files", str(field),
+                          "--no-table-e1", "--no-regressions", "--walk-seconds", "1.0",
+                          "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    data = json.loads((out / "evaluation.json").read_text())
+    assert data["terrain_seeds"] == [20007] and data["baseline"] == "uncompensated"
+    rows = json.loads((out / "runs.json").read_text())
+    assert {r["variant"] for r in rows} == {"field20007", "file_field"}
+    assert "### classical vs uncompensated" in (out / "report.md").read_text()
+
+
+def test_a_zero_residual_model_is_the_classical_controller_through_the_evaluation(tmp_path):
+    """A trained-model folder whose policy outputs exactly 0 gives paired differences of
+    exactly 0 against classical on every variant."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    import hexapod_gym  # noqa: F401
+    from hexapod_gym.rl.residual_init import ResidualPPOPolicy
+
+    env = gym.make("PhantomXPosture-v0", episode_seconds=0.1)
+    model = PPO(ResidualPPOPolicy, env, n_steps=8, batch_size=8, device="cpu")
+    folder = tmp_path / "zero"
+    folder.mkdir()
+    model.save(folder / "model.zip")
+    (folder / "provenance.json").write_text(json.dumps({"config": {"action_repeat": 1}}))
+    env.close()
+    out = tmp_path / "eval"
+    assert evaluate.main(["--policies", str(folder), "--terrain-seeds", "20003",
+                          "--no-table-e1", "--walk-seconds", "1.0", "--workers", "1",
+                          "--no-progress", "--out", str(out)]) == 0
+    comp = json.loads((out / "evaluation.json").read_text())["comparisons"]["zero"]
+    for group in ("random_fields", "flat_walk", "stand", "height_step"):
+        for m, e in comp[group]["estimates"].items():
+            assert e["mean"] == 0.0 and e["low"] == 0.0 and e["high"] == 0.0, (group, m)

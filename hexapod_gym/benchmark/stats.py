@@ -1,0 +1,85 @@
+"""Statistics of the evaluation: paired differences, bootstrap confidence intervals, the IQM.
+
+A claim that one policy holds the body flatter than another rests on per-terrain *paired*
+differences (the same field, start and seed under both policies), their mean with a 95 %
+percentile-bootstrap confidence interval, and, across training seeds, the interquartile mean
+(the aggregate rliable recommends: robust to one bad seed, less noisy than the median).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Bootstrap resamples (the percentile interval's Monte Carlo error is well below 1 % of it).
+N_RESAMPLES = 10_000
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A mean with its confidence interval ``[low, high]`` at ``confidence`` over ``n`` values."""
+
+    mean: float
+    low: float
+    high: float
+    n: int
+    confidence: float = 0.95
+
+    @property
+    def below_zero(self) -> bool:
+        """The whole interval is below 0 (a significant reduction)."""
+        return self.high < 0
+
+    def percent(self) -> str:
+        """'-12.3 % [-18.0, -6.1]' for relative changes."""
+        return f"{100 * self.mean:+.1f} % [{100 * self.low:+.1f}, {100 * self.high:+.1f}]"
+
+
+def bootstrap_mean(values: Sequence[float], confidence: float = 0.95,
+                   n_resamples: int = N_RESAMPLES, seed: int = 0) -> Estimate:
+    """Mean of ``values`` with a percentile-bootstrap interval (seeded: reproducible).
+
+    Non-finite values are an error (a metric that could not be computed must not be averaged
+    away silently); a single value gives an interval of zero width.
+    """
+    x = np.asarray(values, dtype=float)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"need a non-empty 1-D sequence of values, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"non-finite values in the sample: {x[~np.isfinite(x)]}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    m = float(x.mean())
+    if x.size == 1:
+        return Estimate(m, m, m, 1, confidence)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, x.size, size=(n_resamples, x.size))
+    means = x[idx].mean(axis=1)
+    a = (1 - confidence) / 2
+    lo, hi = np.quantile(means, [a, 1 - a])
+    return Estimate(m, float(lo), float(hi), int(x.size), confidence)
+
+
+def relative_paired_differences(policy: Sequence[float], baseline: Sequence[float]) -> np.ndarray:
+    """policy / baseline - 1 per pair (the same terrain, start and seed)."""
+    p, b = np.asarray(policy, dtype=float), np.asarray(baseline, dtype=float)
+    if p.shape != b.shape:
+        raise ValueError(f"paired samples differ in shape: {p.shape} vs {b.shape}")
+    if np.any(b <= 0):
+        raise ValueError("baseline values must be > 0 for relative differences")
+    return p / b - 1.0
+
+
+def iqm(values: Sequence[float]) -> float:
+    """Interquartile mean: the mean of the middle 50 % (sorted, the lowest and highest 25 %
+    trimmed; with fewer than 4 values, the plain mean)."""
+    x = np.sort(np.asarray(values, dtype=float))
+    if x.size == 0:
+        raise ValueError("iqm of an empty sample")
+    if x.size < 4:
+        return float(x.mean())
+    k = math.floor(0.25 * x.size)
+    return float(x[k:x.size - k].mean())
