@@ -34,6 +34,13 @@ EXTRA_OF_MODULE = {
 }
 
 
+def _positive_seconds(text: str) -> float:
+    v = float(text)
+    if not (v > 0 and np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
+    return v
+
+
 def cmd_stand(args: argparse.Namespace) -> int:
     """Stand the simulated robot at the Appendix C pose and print its posture and foot forces."""
     from dataclasses import replace
@@ -105,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     st = sub.add_parser("stand", help="standing rollout on the simulator")
-    st.add_argument("--seconds", type=float, default=3.0)
+    st.add_argument("--seconds", type=_positive_seconds, default=3.0, help="[s], > 0")
     st.add_argument("--seed", type=int, default=0)
     st.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
     st.set_defaults(func=cmd_stand)
@@ -123,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     idf = sub.add_parser("identify", help="plant identification: tripod see-saw on sim / "
                          "emulated / real robot", add_help=False)
     idf.set_defaults(func=None, module="hexapod_gym.identification.__main__")
-    sc = sub.add_parser("scenario", help="run a dissertation experiment (SPEC §4)", add_help=False)
+    sc = sub.add_parser("scenario", help="run an experiment of the registry (the dissertation's "
+                        "protocol)", add_help=False)
     sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
     bm = sub.add_parser("benchmark", help="compare policies on the dissertation's experiments",
                         add_help=False)

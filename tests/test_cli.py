@@ -16,7 +16,8 @@ def test_version(capsys):
     assert capsys.readouterr().out == f"hexapod-gym {hexapod_gym.__version__}\n"
 
 
-@pytest.mark.parametrize("command", ["speed", "env-speed", "converge", "train", "benchmark"])
+@pytest.mark.parametrize("command", ["speed", "env-speed", "converge", "train", "benchmark",
+                                     "scenario", "evaluate", "identify"])
 def test_subcommand_usage_names_the_subcommand(command, capsys):
     argv0 = sys.argv[0]
     with pytest.raises(SystemExit) as exc:
@@ -34,6 +35,19 @@ def test_bad_usage_exits_2(capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main([])
     assert exc.value.code == 2
+
+
+def test_out_of_range_values_and_unknown_policies_are_one_line_errors(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["stand", "--seconds", "-1"])
+    assert exc.value.code == 2
+    assert "--seconds: must be a positive number of seconds" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["benchmark", "--policies", "no_such_policy"])
+    assert str(exc.value.code).startswith("error: policy 'no_such_policy'")
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["benchmark", "--only", "swim"])
+    assert "unknown experiment" in str(exc.value.code)
 
 
 def _cli_without(module: str, *argv: str) -> subprocess.CompletedProcess:

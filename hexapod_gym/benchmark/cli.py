@@ -46,8 +46,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     # Validate everything before simulating anything.
-    variants = expand(args.suite, args.only, args.repeats, args.seed)
-    specs = [resolve(name) for name in args.policies]
+    try:
+        variants = expand(args.suite, args.only, args.repeats, args.seed)
+        specs = [resolve(name) for name in args.policies]
+    except (FileNotFoundError, ValueError) as exc:
+        raise SystemExit(f"error: {exc}") from None
     if len({s.label for s in specs}) != len(specs):
         raise SystemExit(f"error: duplicate policy names in {args.policies}")
     out = args.out or Path("results") / "benchmark" / args.suite

@@ -34,7 +34,7 @@ def describe_scenarios() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog="python -m hexapod_gym.scenarios",
+        prog="hexapod-gym scenario",
         description="Run a dissertation experiment (SPEC §4) in the simulator, compensated "
                     "and/or uncompensated, and write its metrics table and plot.",
     )
