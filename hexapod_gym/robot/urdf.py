@@ -69,8 +69,11 @@ BODY_BOX_M = (0.240, 0.160, 0.038)
 #: ``dynamixel_2r``) scaled to the AX-12A's 254:1 gear and ~5x smaller motor (rotor inertia
 #: ~ motor torque^(5/3)): 0.005 / 200^2 / 5^(5/3) * 254^2 = 5.5e-4. It dominates the swing
 #: dynamics of the light PhantomX links (tibia ~3e-4 about the knee). PyBullet has no armature,
-#: so it is added to the child link's inertia as a disc about the joint axis, which also adds to
-#: the body's rotation when the joint is still (~10 % of the whole robot's roll inertia).
+#: so it is added to the child link's inertia as a disc about the joint axis. That also adds to
+#: the whole robot's rotation when the joints are still: at the standing pose it raises the
+#: inertia about the COM by 30 % in roll, 25 % in pitch and 14 % in yaw (measured by
+#: tests/robot/test_urdf.py::test_armature_share_of_the_whole_body_inertia, which prints them) -
+#: a real rotor would not rotate with the body, so the body tilts ~10-15 % slower in the sim.
 ARMATURE_KG_M2 = 5.5e-4
 
 

@@ -1,5 +1,7 @@
 """The URDF: generated from the package geometry, loadable, physically sensible."""
 
+from pathlib import Path
+
 import numpy as np
 import pybullet as p
 import pytest
@@ -125,7 +127,6 @@ def test_installed_wheel_finds_its_urdf(tmp_path):
     """Build the wheel, install it into a bare folder and load the URDF from there."""
     import subprocess
     import sys
-    from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
     wheel_dir, target = tmp_path / "wheel", tmp_path / "site"
@@ -139,3 +140,61 @@ def test_installed_wheel_finds_its_urdf(tmp_path):
     out = subprocess.run([sys.executable, "-I", "-c", f"import sys; sys.path.insert(0, {str(target)!r}); {code}"],
                          cwd=tmp_path, check=True, capture_output=True, text=True)
     assert int(out.stdout) > 1000
+
+
+def _whole_body_inertia_at_standing(armature_kg_m2: float) -> np.ndarray:
+    """Inertia tensor about the COM [kg m^2] of the URDF built with ``armature_kg_m2``, at the
+    standing pose (PyBullet's link frames; the URDF's own inertias)."""
+    import tempfile
+
+
+    from hexapod_gym.robot import urdf as urdf_mod
+    from hexapod_gym.robot.geometry import initial_foot_positions_body
+    from hexapod_gym.robot.kinematics import inverse_kinematics
+
+    saved = urdf_mod.ARMATURE_KG_M2
+    urdf_mod.ARMATURE_KG_M2 = armature_kg_m2
+    try:
+        text = urdf_mod.build_urdf()
+    finally:
+        urdf_mod.ARMATURE_KG_M2 = saved
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "robot.urdf"
+        path.write_text(text)
+        c = p.connect(p.DIRECT)
+        try:
+            r = p.loadURDF(str(path), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
+                           physicsClientId=c)
+            q = inverse_kinematics(initial_foot_positions_body()).joint_angles_rad.reshape(-1)
+            revolute = [j for j in range(p.getNumJoints(r, physicsClientId=c))
+                        if p.getJointInfo(r, j, physicsClientId=c)[2] == p.JOINT_REVOLUTE]
+            for j, a in zip(revolute, q):
+                p.resetJointState(r, j, float(a), physicsClientId=c)
+            masses, centres, tensors = [], [], []
+            for link in [-1, *range(p.getNumJoints(r, physicsClientId=c))]:
+                info = p.getDynamicsInfo(r, link, physicsClientId=c)
+                if link == -1:
+                    pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+                else:
+                    pos, orn = p.getLinkState(r, link, computeForwardKinematics=True,
+                                              physicsClientId=c)[:2]
+                rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+                masses.append(info[0])
+                centres.append(np.array(pos))
+                tensors.append(rot @ np.diag(info[2]) @ rot.T)
+        finally:
+            p.disconnect(c)
+    m = np.array(masses)
+    com = (m[:, None] * np.array(centres)).sum(axis=0) / m.sum()
+    return sum(t + mi * ((d @ d) * np.eye(3) - np.outer(d, d))
+               for t, mi, d in zip(tensors, m, np.array(centres) - com))
+
+
+def test_armature_share_of_the_whole_body_inertia():
+    """The figures the ARMATURE_KG_M2 comment states: +30 / +25 / +14 % roll / pitch / yaw."""
+    from hexapod_gym.robot.urdf import ARMATURE_KG_M2
+
+    ratio = (np.diag(_whole_body_inertia_at_standing(ARMATURE_KG_M2))
+             / np.diag(_whole_body_inertia_at_standing(0.0)))
+    print("whole-body inertia with / without armature (roll, pitch, yaw):", ratio)
+    assert ratio == pytest.approx([1.30, 1.25, 1.14], abs=0.01)
