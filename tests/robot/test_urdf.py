@@ -147,7 +147,6 @@ def _whole_body_inertia_at_standing(armature_kg_m2: float) -> np.ndarray:
     standing pose (PyBullet's link frames; the URDF's own inertias)."""
     import tempfile
 
-
     from hexapod_gym.robot import urdf as urdf_mod
     from hexapod_gym.robot.geometry import initial_foot_positions_body
     from hexapod_gym.robot.kinematics import inverse_kinematics
