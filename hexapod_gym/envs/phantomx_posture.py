@@ -52,6 +52,9 @@ __all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEn
 CROSSED_MARGIN_M = 0.25
 #: Start of the walking runs on a block field: on the flat platform before the field [m].
 BLOCK_FIELD_START_XY_M = (-0.7, 0.0)
+#: Episodes up to this long keep their per-period trace by default (``keep_trace=None``); longer
+#: ones keep only the running metrics, so that memory stays flat [s].
+TRACE_LIMIT_S = 600.0
 #: Experiment options that shape the episodic form (the others belong to the scenario form or
 #: have env keyword arguments of their own).
 EPISODE_OPTIONS = ("hold_s", "lead_s", "max_offset", "first_offset", "increment",
@@ -222,6 +225,9 @@ class PhantomXPostureEnv(gym.Env):
         GUI, paced to real time). render_width, render_height [px], camera_distance_m.
     backend: "sim", "emulated" or "real" (see Backends). backend_config: the robot's YAML
         (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
+    keep_trace: keep every period's posture sample for the episode metrics (True), or only the
+        running metrics so memory stays flat on long episodes (False); None = True up to 10
+        min and for step tests. The step characterisation needs the trace.
 
     Deterministic: the same ``reset(seed=s)`` gives the same episode. Without domain
     randomisation the backend is seeded with ``s`` itself, so the zero-action residual
@@ -263,6 +269,7 @@ class PhantomXPostureEnv(gym.Env):
         backend: str = "sim",
         backend_config: Any = None,
         hil_mode: str = "lockstep",
+        keep_trace: bool | None = None,
     ) -> None:
         super().__init__()
         try:
@@ -434,9 +441,13 @@ class PhantomXPostureEnv(gym.Env):
             if control_mode == "residual" else None)
         ref_gait = (TripodGait(params.gait, params.distribution.stance_threshold_m)
                     if control_mode == "servo" else None)
+        if keep_trace is None:
+            keep_trace = step_schedule is not None or self.episode_seconds <= TRACE_LIMIT_S
+        if not isinstance(keep_trace, bool):
+            raise TypeError(f"keep_trace must be True, False or None, got {keep_trace!r}")
         self._task = PostureTask(params, self.command, self.setpoint_schedule, step_schedule,
                                  self._obs, RewardFunction(self.reward_weights),
-                                 self.episode_steps, ref_gait)
+                                 self.episode_steps, ref_gait, keep_trace)
         self._episode: Episode | None = None
         self._closed = False
         self.episode_index = -1

@@ -88,6 +88,10 @@ class PostureTask(Task):
     observation: the observation layout (its per-period state is updated here).
     reward: the reward function. episode_steps: the episode length [control periods].
     ref_gait: servo mode's reference gait engine (the gait phase observation), else None.
+    keep_trace: keep every period's sample (the episode metrics are then the trace's summary
+        and step tests get their characterisation); False keeps only the running metrics, so
+        memory stays flat however long the episode (the episode metrics are then the running
+        ones, equal to the summary's to rounding).
     """
 
     def __init__(
@@ -100,7 +104,11 @@ class PostureTask(Task):
         reward: RewardFunction,
         episode_steps: int,
         ref_gait: TripodGait | None = None,
+        keep_trace: bool = True,
     ) -> None:
+        if step_schedule is not None and not keep_trace:
+            raise ValueError("a step test's characterisation needs the trace: keep_trace=True")
+        self.keep_trace = bool(keep_trace)
         self.params = params
         self.command = command
         self._command_tuple = (command.vx_m_s, command.vy_m_s, command.yaw_rate_rad_s)
@@ -214,8 +222,9 @@ class PostureTask(Task):
         t = episode.tick * episode.control_period_s
         x, y = float(self.position_m[0]), float(self.position_m[1])
         on_ground = bool(self.body_contacts)
-        self.trace.append(t, roll, pitch, self.height_m, sp, self.feet_in_contact, (x, y),
-                          on_ground)
+        if self.keep_trace:
+            self.trace.append(t, roll, pitch, self.height_m, sp, self.feet_in_contact, (x, y),
+                              on_ground)
         self.running.add(t, roll - sp[1], pitch - sp[2], self.height_m - sp[0],
                          self.feet_in_contact, x, y,
                          abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD or on_ground)
@@ -224,7 +233,8 @@ class PostureTask(Task):
     def episode_metrics(self, episode: Episode) -> dict[str, Any]:
         """SPEC §5 over the episode, the steps, whether the field was crossed and, for a step
         test, its characterisation (§6.3.1, :mod:`hexapod_gym.metrics.steps`)."""
-        out: dict[str, Any] = dict(self.trace.summary())
+        out: dict[str, Any] = dict(self.trace.summary() if self.keep_trace
+                                   else self.running.metrics())
         out["steps"] = episode.tick
         out["crossed"] = bool(self.finish_x_m is not None and self.position_m[0] >= self.finish_x_m)
         out.update(self.step_metrics())

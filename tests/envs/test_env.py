@@ -470,3 +470,34 @@ def test_residual_action_moves_the_foot_z_references_within_the_bound():
     assert {"time_s", "roll_rad", "pitch_rad", "height_m", "setpoints", "base_position_m",
             "feet_in_contact", "body_contacts", "energy_j", "fell", "crossed", "metrics"} <= set(info)
     env.close()
+
+
+def test_long_episodes_keep_flat_memory_without_the_trace():
+    """keep_trace=False: no per-period sample is kept, the episode metrics are the running
+    ones (equal to the trace's to rounding), and memory does not grow with the episode."""
+    import tracemalloc
+
+    kw = {"task": "walk_flat", "episode_seconds": 12.0, "sim_config": SimConfig(settle_s=0.1)}
+    runs = {}
+    for keep in (True, False):
+        env = make(keep_trace=keep, **kw)
+        env.reset(seed=0)
+        tracemalloc.start()
+        n, done = 0, False
+        while not done:
+            _, _, term, trunc, info = env.step(np.zeros(6))
+            n += 1
+            if n == 200:
+                base = tracemalloc.get_traced_memory()[0]
+            done = term or trunc
+        grown = tracemalloc.get_traced_memory()[0] - base
+        tracemalloc.stop()
+        runs[keep] = (grown, info["episode_metrics"])
+        env.close()
+    assert runs[True][0] > 150 * 1000  # ~240 B per period with the trace, 1000 periods
+    assert runs[False][0] < 30 * 1000  # flat without it
+    for k in ("max_abs_roll_deg", "rms_pitch_deg", "rms_height_error_mm", "distance_x_m"):
+        assert runs[False][1][k] == pytest.approx(runs[True][1][k], rel=1e-9, abs=1e-12)
+    assert not make(task="walk_flat", episode_seconds=700.0).unwrapped._task.keep_trace
+    with pytest.raises(ValueError, match="needs the trace"):
+        make(task="height_step", keep_trace=False)
