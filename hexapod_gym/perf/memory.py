@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
     import numpy as np
 
-    import hexapod_gym  # noqa: F401 - registers the env
+    import hexapod_gym.envs  # noqa: F401 - registers the env
 
     keep = {"auto": None, "yes": True, "no": False}[args.keep_trace]
     env = gym.make("PhantomXPosture-v0", task="walk_flat", episode_seconds=args.seconds,

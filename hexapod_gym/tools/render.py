@@ -20,7 +20,7 @@ def render_frames(task: str, times_s: list[float], width_px: int, height_px: int
                   seed: int = 0, camera_distance_m: float = 0.9,
                   every_s: float | None = None) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """(frames at ``times_s``, frames every ``every_s`` [s] for an animation, or [])."""
-    import hexapod_gym  # noqa: F401 - registers the env
+    import hexapod_gym.envs  # noqa: F401 - registers the env
 
     if not times_s or min(times_s) < 0:
         raise ValueError(f"times must be >= 0 seconds, got {times_s}")

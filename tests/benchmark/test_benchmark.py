@@ -55,9 +55,9 @@ def test_bad_names_fail_before_simulating(tmp_path, monkeypatch):
     from hexapod_gym.benchmark import runner
 
     monkeypatch.setattr(runner, "run_job", lambda job: pytest.fail("simulated"))
-    with pytest.raises(ValueError, match="unknown scenario|unknown experiment"):
+    with pytest.raises(SystemExit, match="unknown experiment.*moon_walk"):
         cli.main(["--only", "moon_walk", "--no-perf", "--out", str(tmp_path)])
-    with pytest.raises(FileNotFoundError, match="no model.zip"):
+    with pytest.raises(SystemExit, match="no model.zip"):
         cli.main(["--policies", "classical", str(tmp_path / "missing_model"), "--no-perf",
                   "--out", str(tmp_path)])
     with pytest.raises(SystemExit):

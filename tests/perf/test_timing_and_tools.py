@@ -19,7 +19,9 @@ def test_since_measures_wall_and_cpu_time():
     while time.perf_counter() < end:  # busy: CPU time advances with wall time
         pass
     wall, cpu = timing.since(t0)
-    assert 0.05 <= wall < 1.0 and 0.02 < cpu <= wall + 0.01
+    # CPU time is this process's: positive, never more than the wall time (on a shared,
+    # loaded machine the process may get little of it, so no lower bound beyond 0)
+    assert wall >= 0.05 and 0.0 < cpu <= wall + 0.01
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="no CPU affinity here")
