@@ -61,6 +61,34 @@ EPISODE_OPTIONS = ("hold_s", "lead_s", "max_offset", "first_offset", "increment"
                    "duration_s", "rest_s")
 
 
+def _flag(name: str, value: Any) -> bool:
+    """A keyword that must be a bool (a string "False" is truthy: refuse it)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _number(name: str, value: Any, low: float | None = None, *, strict: bool = True) -> float:
+    """A keyword that must be a finite real number (above ``low``, or at least it when not
+    ``strict``)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                      np.floating)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or (low is not None and (v <= low if strict else v < low)):
+        bound = "" if low is None else f" and {'>' if strict else '>='} {low:g}"
+        raise ValueError(f"{name} must be finite{bound}, got {value!r}")
+    return v
+
+
+def _integer(name: str, value: Any, low: int) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+    return int(value)
+
+
 class PhantomXPostureEnv(gym.Env):
     """The PhantomX MK-II on uneven terrain, with the dissertation's posture controller inside.
 
@@ -199,7 +227,8 @@ class PhantomXPostureEnv(gym.Env):
         rocks), ``rest_s`` (balance board); e.g. ``{"hold_s": 1.75, "lead_s": 0.75}``.
     terrain: "flat", "table_e1", "random_blocks", "rocks", "balance_board", or a
         :class:`Terrain`; None = the task's.
-    terrain_seed: seed of "random_blocks" / "rocks" (default 0) when no pool is drawn from.
+    terrain_seed: seed of "random_blocks" / "rocks" (default 0) when no pool is drawn from; an
+        error with any other terrain.
     terrain_seeds: a pool of terrain seeds to draw one from per episode - a list, a range or a
         string like "0-9999,20000" (:func:`~hexapod_gym.terrain.seeds.parse_seeds`); e.g.
         training seeds; evaluate on disjoint ones such as ``randomization.EVAL_TERRAIN_SEEDS``. With domain
@@ -245,7 +274,7 @@ class PhantomXPostureEnv(gym.Env):
         *,
         task_options: Mapping[str, Any] | None = None,
         terrain: str | Terrain | None = None,
-        terrain_seed: int = 0,
+        terrain_seed: int | None = None,
         terrain_seeds: Sequence[int] | None = None,
         command: Sequence[float] | None = None,
         episode_seconds: float | None = None,
@@ -309,17 +338,15 @@ class PhantomXPostureEnv(gym.Env):
                 os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise RuntimeError("render_mode='human' opens a PyBullet GUI window and needs a "
                                "display; use render_mode='rgb_array' headless")
-        if not (math.isfinite(residual_limit_m) and residual_limit_m > 0):
-            raise ValueError(f"residual_limit_m must be finite and > 0, got {residual_limit_m}")
         self.control_mode = control_mode
         self.controller_mode = controller_mode
-        self.residual_limit_m = float(residual_limit_m)
+        self.residual_limit_m = _number("residual_limit_m", residual_limit_m, 0.0)
         self.render_mode = render_mode
-        self.render_width, self.render_height = int(render_width), int(render_height)
-        if self.render_width < 1 or self.render_height < 1:
-            raise ValueError("render_width and render_height must be >= 1")
-        self.camera_distance_m = float(camera_distance_m)
-        self.privileged_observations = bool(privileged_observations)
+        self.render_width = _integer("render_width", render_width, 1)
+        self.render_height = _integer("render_height", render_height, 1)
+        self.camera_distance_m = _number("camera_distance_m", camera_distance_m, 0.0)
+        self.privileged_observations = _flag("privileged_observations", privileged_observations)
+        sensor_noise = _flag("sensor_noise", sensor_noise)
         self.reward_weights = RewardWeights.coerce(reward_weights)
         self.domain_randomization = DomainRandomization.coerce(domain_randomization)
         if backend != "sim":
@@ -363,9 +390,10 @@ class PhantomXPostureEnv(gym.Env):
             self.terrain_name = name
             self._fixed_terrain = None
         self._random_terrain = self.terrain_name in SEEDED_TERRAINS
-        if isinstance(terrain_seed, bool) or not isinstance(terrain_seed, (int, np.integer)):
-            raise TypeError(f"terrain_seed must be an integer, got {terrain_seed!r}")
-        self.terrain_seed = int(terrain_seed)
+        if terrain_seed is not None and not self._random_terrain:
+            raise ValueError(f"terrain_seed applies to the seeded terrains {SEEDED_TERRAINS}, "
+                             f"not terrain {self.terrain_name!r}")
+        self.terrain_seed = 0 if terrain_seed is None else _integer("terrain_seed", terrain_seed, 0)
         if terrain_seeds is not None:
             terrain_seeds = parse_seeds(terrain_seeds)
         elif self.domain_randomization is not None and self.domain_randomization.terrain_seed:
@@ -374,12 +402,14 @@ class PhantomXPostureEnv(gym.Env):
         block_field = self.terrain_name in BLOCK_FIELDS or isinstance(terrain, BlockField)
         if start_xy_m is None:
             start_xy_m = BLOCK_FIELD_START_XY_M if block_field else (0.0, 0.0)
-        start = tuple(float(v) for v in start_xy_m)
-        if len(start) != 2 or not all(math.isfinite(v) for v in start) or not math.isfinite(
-                start_yaw_rad):
+        try:
+            start = tuple(_number("start_xy_m", v) for v in start_xy_m)
+        except TypeError:
+            raise TypeError(f"start_xy_m must be 2 finite numbers, got {start_xy_m!r}") from None
+        if len(start) != 2:
             raise ValueError(f"start_xy_m must be 2 finite numbers, got {start_xy_m!r}")
         self.start_xy_m = start
-        self.start_yaw_rad = float(start_yaw_rad)
+        self.start_yaw_rad = _number("start_yaw_rad", start_yaw_rad)
 
         # --- simulator configuration
         base_cfg = sim_config if sim_config is not None else SimConfig()
@@ -396,9 +426,10 @@ class PhantomXPostureEnv(gym.Env):
         self.control_period_s = self.base_sim_config.control_period_s
         self.dt = self.control_period_s
         seconds = (experiment.episode_seconds(self.task_options) if episode_seconds is None
-                   else float(episode_seconds))
-        if not (math.isfinite(seconds) and seconds > 0):
-            raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds}")
+                   else _number("episode_seconds", episode_seconds, 0.0))
+        if seconds < self.control_period_s - 1e-12:
+            raise ValueError(f"episode_seconds={seconds:g} is shorter than one control period "
+                             f"({self.control_period_s:g} s)")
         self.episode_steps = max(1, round(seconds / self.control_period_s))
         self.episode_seconds = self.episode_steps * self.control_period_s
         if setpoint_schedule is not None and entries and entries[-1][0] < self.episode_seconds:
@@ -450,6 +481,7 @@ class PhantomXPostureEnv(gym.Env):
                                  self.episode_steps, ref_gait, keep_trace)
         self._episode: Episode | None = None
         self._closed = False
+        self.clipped_actions = 0
         self.episode_index = -1
         self.elapsed_steps = 0
         self._needs_reset = True
@@ -515,7 +547,7 @@ class PhantomXPostureEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if self._closed:
-            raise RuntimeError("environment is closed")
+            raise RuntimeError("environment is closed: make a new one")
         options = dict(options or {})
         unknown = set(options) - {"terrain_seed"}
         if unknown:
@@ -556,6 +588,7 @@ class PhantomXPostureEnv(gym.Env):
         self._episode = Episode(self.backend, self.controller, task, self.command)
         self.episode_index += 1
         self.elapsed_steps = 0
+        self.clipped_actions = 0
         self._needs_reset = False
         self._episode.begin()
         self._wall_start = time.perf_counter()
@@ -583,6 +616,8 @@ class PhantomXPostureEnv(gym.Env):
 
     # ------------------------------------------------------------------ step
     def step(self, action):
+        if self._closed:
+            raise RuntimeError("environment is closed: make a new one")
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (the episode has ended or not begun)")
         a = self._check_action(action)
@@ -613,6 +648,7 @@ class PhantomXPostureEnv(gym.Env):
             "crossed": task.crossed,
             "ground_truth": task.state.ground_truth,
             "metrics": task.running.metrics(),
+            "clipped_actions": self.clipped_actions,
         }
         if terminated or truncated:
             self._needs_reset = True
@@ -623,11 +659,16 @@ class PhantomXPostureEnv(gym.Env):
         return obs, float(task.reward), terminated, truncated, info
 
     def _check_action(self, action) -> np.ndarray:
+        """The action as float (6,) / (18,): wrong shape, non-numbers, complex, NaN and inf
+        raise ValueError; values outside [-1, 1] are clipped, counted in
+        ``info["clipped_actions"]`` (steps with a clipped action this episode) and warned
+        about once per episode."""
         shape = self.action_space.shape
-        try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action must be numeric with shape {shape}: {exc}") from None
+        a = np.asarray(action)
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"action must be numeric (real numbers) with shape {shape}, got dtype "
+                             f"{a.dtype} ({action!r:.80})")
+        a = a.astype(float)
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape} ({self.control_mode} mode), "
                              f"got {a.shape}")
@@ -635,6 +676,10 @@ class PhantomXPostureEnv(gym.Env):
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ValueError(f"action contains NaN or inf: {a}")
         if lo < -1.0 or hi > 1.0:
+            if self.clipped_actions == 0:
+                gym.logger.warn(f"action outside [-1, 1] (min {lo:g}, max {hi:g}) clipped; "
+                                "info['clipped_actions'] counts the steps")
+            self.clipped_actions += 1
             a = np.clip(a, -1.0, 1.0)
         return a
 

@@ -501,3 +501,44 @@ def test_long_episodes_keep_flat_memory_without_the_trace():
     assert not make(task="walk_flat", episode_seconds=700.0).unwrapped._task.keep_trace
     with pytest.raises(ValueError, match="needs the trace"):
         make(task="height_step", keep_trace=False)
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"sensor_noise": "False"}, TypeError, "sensor_noise must be True or False"),
+    ({"privileged_observations": "False"}, TypeError, "privileged_observations"),
+    ({"task": "walk_random_blocks", "terrain_seed": 3.9}, TypeError, "terrain_seed"),
+    ({"task": "walk_flat", "terrain_seed": 3}, ValueError, "terrain_seed applies"),
+    ({"episode_seconds": 0.001}, ValueError, "shorter than one control period"),
+    ({"episode_seconds": "20"}, TypeError, "episode_seconds must be a number"),
+    ({"residual_limit_m": "0.01"}, TypeError, "residual_limit_m"),
+    ({"render_width": 0}, ValueError, "render_width"),
+    ({"start_xy_m": (0.0, float("nan"))}, ValueError, "start_xy_m"),
+    ({"reward_weights": {"postur": 1.0}}, ValueError, "unknown reward weight"),
+    ({"terrain_seeds": "5-2"}, ValueError, "ends before"),
+])
+def test_bad_keywords_name_the_keyword(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        make(**kwargs)
+
+
+def test_step_after_close_is_a_clear_error():
+    env = make(**FAST)
+    env.reset(seed=0)
+    env.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        env.step(np.zeros(6))
+
+
+def test_out_of_range_actions_are_clipped_and_counted_complex_ones_refused():
+    env = make(**{**FAST, "episode_seconds": 0.1})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="real numbers"):
+        env.step(np.zeros(6, complex))  # numeric, but complex
+    with pytest.warns(UserWarning, match="clipped"):
+        _, _, _, _, info = env.step(np.full(6, 1e9))
+    assert info["clipped_actions"] == 1
+    _, _, _, _, info = env.step(np.zeros(6))
+    assert info["clipped_actions"] == 1
+    d = env.unwrapped.controller.diagnostics
+    assert np.all(d.delta_z_residual_m == 0)  # the zero action passes no residual
+    env.close()
