@@ -69,8 +69,8 @@ def timestamp(t_s: float) -> dict[str, int]:
     """Foxglove ``Time`` of ``t_s`` [s] (>= 0)."""
     if not (t_s >= 0 and math.isfinite(t_s)):
         raise ValueError(f"timestamp must be finite and >= 0, got {t_s}")
-    sec = int(math.floor(t_s))
-    return {"sec": sec, "nsec": min(999_999_999, int(round((t_s - sec) * 1e9)))}
+    sec = math.floor(t_s)
+    return {"sec": sec, "nsec": min(999_999_999, round((t_s - sec) * 1e9))}
 
 
 def _quat_z(angle: float) -> tuple[float, float, float, float]:
