@@ -27,6 +27,7 @@ import select
 import termios
 import threading
 import time
+from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -36,6 +37,16 @@ from hexapod_gym.real import dynamixel_protocol as dp
 
 #: Baud rates the USB2AX must never be opened at: 1200 baud reboots it into its bootloader.
 FORBIDDEN_BAUDS = (1200,)
+
+#: Bytes per servo read by successive present-position SYNC_READs, cycled (registers 36..43 of
+#: the AX-12A control table: position, speed, load, voltage, temperature). Protocol 1.0 has no
+#: sequence number; the reply's length (n servos x L) tags its request, so a late reply is
+#: matched to the request it answers, never to a later one (unless it is a multiple of 7
+#: requests late and its request was forgotten, see OUTSTANDING_HORIZON_S).
+SYNC_READ_TAG_LENGTHS = (2, 3, 4, 5, 6, 7, 8)
+#: An unanswered request is forgotten after this long [s] (200 control ticks at 100 Hz; the
+#: rollout's watchdog stops a run after 10 ticks without valid readings).
+OUTSTANDING_HORIZON_S = 2.0
 
 
 class BusError(RuntimeError):
@@ -64,6 +75,7 @@ class BusStats:
     ff_slots: int = 0  # USB2AX SYNC_READ slots filled with 0xFF
     invalid_readings: int = 0  # servo readings reported invalid, all causes
     busy_recoveries: int = 0  # stuck port.is_using found and reset
+    stale: int = 0  # replies to an earlier request (late, or after a timeout), discarded
     servo_errors: dict[int, int] = field(default_factory=dict)  # id -> last nonzero ERR byte
 
     def as_dict(self) -> dict:
@@ -74,6 +86,7 @@ class BusStats:
             "ff_slots": self.ff_slots,
             "invalid_readings": self.invalid_readings,
             "busy_recoveries": self.busy_recoveries,
+            "stale": self.stale,
             "servo_errors": dict(self.servo_errors),
         }
 
@@ -182,6 +195,10 @@ class DynamixelBus:
         #: Bytes written to the port since it was opened (the lockstep HIL clock uses it).
         self.bytes_written = 0
         self._stop = threading.Event()
+        self._rx = bytearray()
+        #: Requests sent and not answered yet: ((id, n params) of the reply, monotonic s sent).
+        self._outstanding: deque = deque()
+        self._sync_read_seq = 0
         self._open()
 
     # ------------------------------------------------------------------ port
@@ -229,14 +246,104 @@ class DynamixelBus:
         return self._closed
 
     # ------------------------------------------------------------------ transactions
-    def _txrx(self, packet: bytes) -> tuple[dp.Packet | None, int]:
-        """Send one instruction packet and wait for its status packet (unless broadcast).
-
-        Returns (packet or None, SDK result code). Raises BusDisconnected when the device is
-        gone. Resets the SDK's ``is_using`` flag whatever happens.
-        """
+    def _read_some(self, wait_s: float) -> bytes:
+        """Bytes available now, waiting up to ``wait_s`` [s] in select() if none."""
         import serial
 
+        ser = self._port.ser
+        if ser is None or self._stop.is_set():
+            raise BusDisconnected(f"{self.config.port}: port closed")
+        try:
+            n = ser.in_waiting
+            if n == 0 and wait_s > 0:
+                select.select([ser.fileno()], [], [], wait_s)
+                n = ser.in_waiting
+            return ser.read(n) if n else b""
+        except (serial.SerialException, OSError, TypeError, ValueError, termios.error) as exc:
+            # TypeError: pyserial reads None from a port closed under it.
+            raise BusDisconnected(f"{self.config.port}: serial device lost ({exc})") from None
+
+    def _expire(self, now: float) -> None:
+        horizon = now - OUTSTANDING_HORIZON_S
+        while self._outstanding and self._outstanding[0][1] < horizon:
+            self._outstanding.popleft()
+
+    def _claim(self, sig: tuple[int, int]) -> tuple[tuple[int, int], float] | None:
+        """The oldest unanswered request a status packet with ``sig`` = (id, n params) answers.
+
+        Replies come back in request order (one serial line), so the requests before it were
+        never answered: they are forgotten too.
+        """
+        for k, req in enumerate(self._outstanding):
+            if req[0] == sig:
+                for _ in range(k + 1):
+                    self._outstanding.popleft()
+                return req
+        return None
+
+    def _take_packets(self, current, final: bool = False, lenient: bool = False):
+        """Parse the receive buffer; (packet for ``current`` or None, corrupt reply to
+        ``current`` seen). Packets answering an older request are discarded and counted in
+        :attr:`BusStats.stale`. ``final``: no more bytes will come (drop incomplete candidates).
+        ``lenient``: a late reply to an earlier request with the same signature (a retry of the
+        same ping or register read) answers ``current`` too."""
+        buf = self._rx
+        while True:
+            start = buf.find(dp.HEADER)
+            if start < 0:
+                del buf[: max(0, len(buf) - 1) if buf[-1:] == b"\xff" else len(buf)]
+                return None, False
+            while start + 2 < len(buf) and buf[start + 2] == 0xFF:
+                start += 1
+            del buf[:start]
+            if len(buf) < 4:
+                if final:
+                    buf.clear()
+                return None, False
+            n = buf[3] + 4
+            if len(buf) < n:
+                if not final:
+                    return None, False
+                del buf[:1]  # a candidate that will never complete: resynchronise
+                continue
+            raw = bytes(buf[:n])
+            try:
+                pkt = dp.parse_packet(raw)
+            except dp.ProtocolError:
+                self.stats.corrupt += 1
+                sig = (raw[2], max(0, raw[3] - 2))
+                del buf[:1]
+                if current is not None and sig == current[0] and self._oldest_with(sig) is current:
+                    self._claim(sig)
+                    return None, True
+                continue
+            del buf[:n]
+            req = self._claim((pkt.servo_id, len(pkt.params)))
+            if req is not None and req is current:
+                return pkt, False
+            if req is not None and current is not None and lenient and req[0] == current[0]:
+                self._claim(current[0])
+                return pkt, False
+            self.stats.stale += 1
+
+    def _oldest_with(self, sig):
+        for req in self._outstanding:
+            if req[0] == sig:
+                return req
+        return None
+
+    def _txrx(self, packet: bytes, expect: tuple[int, int] | None = None,
+              lenient: bool = True) -> tuple[dp.Packet | None, int]:
+        """Send one instruction packet and wait for the status packet that answers it.
+
+        expect: (id, number of parameters) of that status packet (default: the packet's id,
+        no parameters). lenient: see :meth:`_take_packets` (False for present positions, whose
+        late reply is an old value). Before sending, everything that has arrived is read and discarded
+        (late replies to earlier requests); while waiting, a packet that answers an older
+        request (matched in request order by id and length) is discarded too, so a reply that
+        arrives after its timeout is never taken as the answer to a later request.
+        Returns (packet or None, SDK result code). Raises BusDisconnected when the device is gone.
+        """
         if self._closed:
             raise BusError(f"{self.config.port}: bus is closed")
         sdk = self._sdk
@@ -245,31 +352,48 @@ class DynamixelBus:
             self.stats.busy_recoveries += 1
             port.is_using = False
         self.stats.transactions += 1
-        tx = list(packet)
+        now = time.monotonic()
+        self._expire(now)
+        self._rx += self._read_some(0.0)
+        self._take_packets(None, final=True)  # drain: all of it answers earlier requests
+        self._rx.clear()
+        sig = expect if expect is not None else (packet[2], 0)
+        current = (sig, now)
+        self._write_bytes(packet)
+        self._outstanding.append(current)
+        deadline = time.monotonic() + (len(packet) + sig[1] + 6) * port.tx_time_per_byte / 1000.0 \
+            + self.config.timeout_ms / 1000.0
+        while True:
+            remaining = deadline - time.monotonic()
+            data = self._read_some(min(0.0005, max(0.0, remaining)))
+            if data:
+                self._rx += data
+                pkt, corrupt = self._take_packets(current, lenient=lenient)
+                if pkt is not None:
+                    if pkt.error:
+                        self.stats.servo_errors[pkt.servo_id] = pkt.error
+                    return pkt, sdk.COMM_SUCCESS
+                if corrupt:
+                    return None, sdk.COMM_RX_CORRUPT
+            elif remaining <= 0:
+                pkt, corrupt = self._take_packets(current, final=True, lenient=lenient)
+                if pkt is not None:
+                    return pkt, sdk.COMM_SUCCESS
+                if corrupt:
+                    return None, sdk.COMM_RX_CORRUPT
+                self.stats.timeouts += 1
+                return None, sdk.COMM_RX_TIMEOUT
+
+    def _write_bytes(self, packet: bytes) -> None:
+        import serial
+
         self.bytes_written += len(packet)
         try:
-            rx, result, _err = self._ph.txRxPacket(port, tx)
-        except (serial.SerialException, OSError, TypeError, termios.error) as exc:
-            # TypeError: pyserial reads None from a port closed under it.
+            n = self._port.ser.write(bytes(packet))
+        except (serial.SerialException, OSError, TypeError, AttributeError, termios.error) as exc:
             raise BusDisconnected(f"{self.config.port}: serial device lost ({exc})") from None
-        finally:
-            port.is_using = False
-        if result == sdk.COMM_RX_TIMEOUT:
-            self.stats.timeouts += 1
-            return None, result
-        if result == sdk.COMM_RX_CORRUPT:
-            self.stats.corrupt += 1
-            return None, result
-        if result != sdk.COMM_SUCCESS or rx is None:
-            return None, result
-        try:
-            pkt = dp.parse_packet(bytes(rx))
-        except dp.ProtocolError:
-            self.stats.corrupt += 1
-            return None, sdk.COMM_RX_CORRUPT
-        if pkt.error:
-            self.stats.servo_errors[pkt.servo_id] = pkt.error
-        return pkt, result
+        if n != len(packet):
+            raise BusError(f"{self.config.port}: wrote {n} of {len(packet)} bytes")
 
     def _tx_only(self, packet: bytes) -> None:
         """Send a broadcast packet (no status packet comes back)."""
@@ -318,11 +442,14 @@ class DynamixelBus:
                 missing,
             )
 
-    def read(self, servo_id: int, address: int, length: int, retries: int = 0) -> bytes | None:
+    def read(self, servo_id: int, address: int, length: int, retries: int = 0,
+             fresh: bool = False) -> bytes | None:
         """READ ``length`` bytes from ``address``; None if the servo did not answer validly
-        (after ``retries`` more attempts)."""
+        (after ``retries`` more attempts). fresh: never accept the late reply of an earlier
+        read of the same register (present positions)."""
         for _ in range(retries + 1):
-            pkt, _ = self._txrx(dp.read_packet(servo_id, address, length))
+            pkt, _ = self._txrx(dp.read_packet(servo_id, address, length), (servo_id, length),
+                                lenient=not fresh)
             if pkt is not None and pkt.servo_id == servo_id and len(pkt.params) == length:
                 return pkt.params
             self.stats.invalid_readings += 1
@@ -386,13 +513,15 @@ class DynamixelBus:
 
     def _usb2ax_sync_read(self, ids: list[int], address: int, length: int):
         n = len(ids)
-        pkt, _ = self._txrx(dp.sync_read_packet(address, length, ids))
+        pkt, _ = self._txrx(dp.sync_read_packet(address, length, ids), (dp.USB2AX_ID, n * length),
+                            lenient=False)
         if pkt is None or pkt.servo_id != dp.USB2AX_ID or len(pkt.params) != n * length:
             if pkt is not None:
                 self.stats.corrupt += 1
             self.stats.invalid_readings += n
             return np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
         values, valid = dp.decode_sync_read(pkt.params, n, length)
+        values = np.where(valid, values, 0)
         n_ff = int(np.count_nonzero(~valid))
         self.stats.ff_slots += n_ff
         self.stats.invalid_readings += n_ff
@@ -402,15 +531,23 @@ class DynamixelBus:
         values = np.zeros(len(ids), dtype=np.int64)
         valid = np.zeros(len(ids), dtype=bool)
         for k, i in enumerate(ids):
-            d = self.read(i, address, length)
+            d = self.read(i, address, length, fresh=True)
             if d is not None:
-                values[k] = d[0] | (d[1] << 8) if length == 2 else d[0]
+                values[k] = d[0] | (d[1] << 8) if length >= 2 else d[0]
                 valid[k] = True
         return values, valid
 
     def read_present_positions(self, ids: Sequence[int]) -> BusReading:
-        """Present positions (register 36) [ticks] of the servos, in one transaction on a USB2AX."""
-        return self.sync_read(ids, dp.ADDR_PRESENT_POSITION, 2)
+        """Present positions (register 36) [ticks] of the servos, in one transaction on a USB2AX.
+
+        Successive reads cycle the number of bytes per servo through SYNC_READ_TAG_LENGTHS
+        (the value is the first word), so that every reply is matched to its request.
+        """
+        length = 2
+        if self.config.adapter == "usb2ax":
+            length = SYNC_READ_TAG_LENGTHS[self._sync_read_seq % len(SYNC_READ_TAG_LENGTHS)]
+            self._sync_read_seq += 1
+        return self.sync_read(ids, dp.ADDR_PRESENT_POSITION, length)
 
     # ------------------------------------------------------------------ configuration
     def set_torque(self, ids: Sequence[int], enable: bool) -> None:

@@ -233,17 +233,18 @@ def decode_sync_read(params: bytes, n_servos: int, length: int) -> tuple[np.ndar
 
     Returns (values int64 (n,), valid bool (n,)). A slot of all 0xFF bytes (a servo that did not
     answer or answered with a bad checksum) is invalid and its value 0 - never a number passed
-    on as valid. ``length`` is 1 or 2 (little-endian word).
+    on as valid. ``length`` is 1, or >= 2 for a little-endian word (the first two bytes of
+    each slot; a longer slot is a tagged read of the following registers).
     """
     if len(params) != n_servos * length:
         raise ProtocolError(
             f"SYNC_READ reply has {len(params)} data bytes, expected {n_servos} x {length}"
         )
-    if length not in (1, 2):
-        raise ProtocolError(f"SYNC_READ decode supports 1- or 2-byte registers, got {length}")
+    if length < 1:
+        raise ProtocolError(f"SYNC_READ decode needs >= 1 byte per servo, got {length}")
     raw = np.frombuffer(params, dtype=np.uint8).reshape(n_servos, length)
     valid = ~np.all(raw == 0xFF, axis=1)
-    if length == 2:
+    if length >= 2:
         values = raw[:, 0].astype(np.int64) | (raw[:, 1].astype(np.int64) << 8)
     else:
         values = raw[:, 0].astype(np.int64)

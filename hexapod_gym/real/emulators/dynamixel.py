@@ -199,6 +199,9 @@ class ServoBusEmulator(PtyDevice):
                 reply = reply[:-1] + bytes([(reply[-1] ^ 0x5A) & 0xFF])
             self._reply(reply, len(raw), usb=self.usb2ax, return_delay=table[dp.ADDR_RETURN_DELAY])
 
+    def noise_span(self, data: bytes) -> tuple[int, int]:
+        return 5, len(data) - 1  # the parameters; not FF FF ID LEN ERR or the checksum
+
     def _read(self, sid: int, addr: int, n: int) -> bytes | None:
         if addr + n > dp.CONTROL_TABLE_SIZE or n == 0:
             return None

@@ -88,7 +88,10 @@ class Gx3Emulator(PtyDevice):
 
     def _emit(self, cmd: int) -> None:
         self.frames_sent += 1
-        self.send_reply(self._frame(cmd))
+        self.send_frame(lambda: self._frame(cmd))
+
+    def noise_span(self, data: bytes) -> tuple[int, int]:
+        return 1, len(data) - 2  # floats and timer; not the command byte or the checksum
 
     # ------------------------------------------------------------------ protocol
     def on_bytes(self, data: bytes) -> None:

@@ -70,9 +70,16 @@ class OptoForceDaqEmulator(PtyDevice):
         return c - self._zero_counts
 
     def _emit(self) -> None:
-        self._counter = (self._counter + 1) & 0xFFFF
         self.frames_sent += 1
-        self.send_reply(of.encode_frame(self._counter, self.status, self._counts()))
+
+        def make() -> bytes:
+            self._counter = (self._counter + 1) & 0xFFFF
+            return of.encode_frame(self._counter, self.status, self._counts())
+
+        self.send_frame(make)
+
+    def noise_span(self, data: bytes) -> tuple[int, int]:
+        return 4, len(data) - 2  # counter, status, counts; not the header or the checksum
 
     def on_bytes(self, data: bytes) -> None:
         buf = self._buf

@@ -12,7 +12,11 @@ Subclasses implement :meth:`on_bytes` (bytes from the client) and optionally :me
 
 Faults shared by every device (:class:`Faults`): ``no_answer`` (drop every reply),
 ``bad_checksum`` (corrupt the last byte of every reply), ``late_s`` (delay every reply),
-``garbage`` (bytes prepended to every reply). Writes are non-blocking: when the client does not
+``garbage`` (bytes prepended to every reply), and random per-reply faults at a rate: lost,
+late (held back; later replies queue behind it as on a serial line), reordered (sent after the
+next reply), and line noise that keeps the checksum valid (two data bytes changed by +d and -d,
+which neither the 8-bit Dynamixel checksum nor the u16 sums of the GX3 and the DAQ can see).
+``stall`` makes a streaming device repeat its last frame (same counter / timer). Writes are non-blocking: when the client does not
 read and the pty buffer is full, output is dropped and counted (like a USB device whose host
 buffer overflows).
 """
@@ -30,15 +34,39 @@ import time
 import tty
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass
 class Faults:
-    """Fault injection switches; change them at any time from another thread."""
+    """Fault injection switches; change them at any time from another thread.
+
+    Rates are probabilities per reply (0..1), drawn from a generator seeded with ``seed``.
+    late_range_s: (min, max) [s] a late reply is held back (uniform).
+    """
 
     no_answer: bool = False
     bad_checksum: bool = False
     late_s: float = 0.0
     garbage: bytes = b""
+    drop_rate: float = 0.0
+    late_rate: float = 0.0
+    late_range_s: tuple[float, float] = (0.05, 0.2)
+    reorder_rate: float = 0.0
+    noise_rate: float = 0.0
+    stall: bool = False
+    seed: int = 0
+
+
+@dataclass
+class FaultCounts:
+    """How many replies each random fault hit (the ground truth of a fault-injection run)."""
+
+    dropped: int = 0
+    late: int = 0
+    reordered: int = 0
+    noisy: int = 0
+    stalled: int = 0
 
 
 class PtyDevice:
@@ -55,6 +83,10 @@ class PtyDevice:
         os.set_blocking(master, False)
         self.path = os.ttyname(slave)
         self.faults = Faults()
+        self.fault_counts = FaultCounts()
+        self._rng = None
+        self._rng_seed = None
+        self._held: bytes | None = None
         self.bytes_in = 0
         self.bytes_out = 0
         self.dropped_bytes = 0
@@ -129,18 +161,83 @@ class PtyDevice:
         """Monotonic time [s] of the next streaming event, or None."""
         return None
 
+    def noise_span(self, data: bytes) -> tuple[int, int]:
+        """[start, end) of the data bytes of a reply that line noise may change (subclasses:
+        the values, not the header or the checksum)."""
+        return 0, len(data) - 2
+
+    def _random(self):
+        if self._rng is None or self._rng_seed != self.faults.seed:
+            self._rng_seed = self.faults.seed
+            self._rng = np.random.default_rng(self.faults.seed)
+        return self._rng
+
+    def _add_noise(self, data: bytes) -> bytes:
+        """Change two data bytes by +d and -d (no wrap): every byte-sum checksum stays valid."""
+        rng = self._random()
+        lo, hi = self.noise_span(data)
+        if hi - lo < 2:
+            return data
+        b = bytearray(data)
+        for _ in range(20):
+            i, j = (int(x) for x in rng.choice(np.arange(lo, hi), 2, replace=False))
+            dmax = min(255 - b[i], b[j])
+            if dmax >= 1:
+                d = int(rng.integers(1, dmax + 1))
+                b[i] += d
+                b[j] -= d
+                return bytes(b)
+        return data
+
+    def send_frame(self, make) -> None:
+        """Send one streamed frame ``make()``; with ``faults.stall`` the last frame again."""
+        last = getattr(self, "_last_frame", None)
+        if self.faults.stall and last is not None:
+            self.fault_counts.stalled += 1
+            data = last
+        else:
+            data = make()
+            self._last_frame = data
+        self.send_reply(data)
+
     def send_reply(self, data: bytes) -> None:
         """Send a reply to a request, applying the reply faults."""
         f = self.faults
         if f.no_answer or not data:
             return
+        rates = (f.drop_rate, f.late_rate, f.reorder_rate, f.noise_rate)
+        late_s = f.late_s
+        reorder = False
+        if any(rates):
+            rng = self._random()
+            u = rng.random(4)
+            if u[0] < f.drop_rate:
+                self.fault_counts.dropped += 1
+                return
+            if u[3] < f.noise_rate:
+                noisy = self._add_noise(data)
+                if noisy != data:
+                    self.fault_counts.noisy += 1
+                    data = noisy
+            if u[1] < f.late_rate:
+                self.fault_counts.late += 1
+                late_s += float(rng.uniform(*f.late_range_s))
+            if u[2] < f.reorder_rate and self._held is None:
+                reorder = True
         if f.bad_checksum:
             data = data[:-1] + bytes([(data[-1] + 1) & 0xFF])
         if f.garbage:
             data = f.garbage + data
-        if f.late_s > 0:
-            time.sleep(f.late_s)
+        if late_s > 0:
+            time.sleep(late_s)
+        if reorder:
+            self.fault_counts.reordered += 1
+            self._held = data
+            return
         self.write(data)
+        if self._held is not None:
+            held, self._held = self._held, None
+            self.write(held)
 
     def write(self, data: bytes) -> int:
         """Write to the client without blocking; bytes that do not fit are dropped and counted."""
