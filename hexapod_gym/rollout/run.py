@@ -25,7 +25,15 @@ Safe on hardware, with a per-tick MCAP log.
 * ``--dry-run`` reads the sensors and logs them without torque and without writing a goal.
 * The log (:mod:`hexapod_gym.rollout.log`) gets every tick, incrementally.
 
-Exit codes: 0 completed, 1 error or safety stop, 2 bad arguments/config, 130 Ctrl-C.
+Every way out (normal end, a safety stop, lost communication, an exception, SIGINT, SIGTERM,
+SIGHUP, a second signal during shutdown, a signal during start-up) ends with torque off on
+every servo, a ``stop`` event naming the cause, a closed log and one line on stderr. Signals
+that arrive while torque is being switched off are deferred until it is.
+
+Exit codes: 0 completed, 1 safety stop (tilt, pre-flight), 2 bad arguments/config, 3 lost
+communication (a device failed or went away), 4 internal error (an exception unrelated to a
+device), 128 + signal number for a signal (130 SIGINT, 129 SIGHUP, 143 SIGTERM; the shell's
+convention).
 """
 
 from __future__ import annotations
@@ -69,6 +77,56 @@ from hexapod_gym.robot import geometry as g
 #: Device failures that end a run as lost communication.
 DEVICE_ERRORS = (BusError, ImuError, OptoForceError, SensorError, OSError)
 
+EXIT_OK = 0
+EXIT_SAFETY_STOP = 1
+EXIT_USAGE = 2
+EXIT_LOST_COMMUNICATION = 3
+EXIT_INTERNAL_ERROR = 4
+#: Signals that stop a rollout (the CLI installs handlers for them).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived (raised by the CLI's handler, like KeyboardInterrupt for
+    SIGINT; a BaseException so that no ``except Exception`` swallows it)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def signal_exit(exc: BaseException) -> tuple[str, int]:
+    """(stop reason, exit code) of a KeyboardInterrupt or Terminated."""
+    if isinstance(exc, Terminated):
+        name = signal.Signals(exc.signum).name
+        return f"interrupted ({name})", 128 + exc.signum
+    return "interrupted (Ctrl-C)", 128 + signal.SIGINT
+
+
+#: The CLI's signal state: the first stop signal (None: none yet) and the later ones, which
+#: are recorded, never raised (a second Ctrl-C must not interrupt the shutdown).
+_SIGNALS: dict = {"first": None, "later": []}
+
+
+def _on_stop_signal(signum, _frame) -> None:
+    if _SIGNALS["first"] is not None:
+        _SIGNALS["later"].append(signal.Signals(signum).name)
+        return
+    _SIGNALS["first"] = signum
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Terminated(signum)
+
+
+def install_signal_handlers() -> None:
+    """The first of SIGINT, SIGTERM, SIGHUP raises KeyboardInterrupt (SIGINT, even when the
+    shell started us with it ignored) or :class:`Terminated`; later ones are only recorded.
+    Main thread only."""
+    _SIGNALS["first"] = None
+    _SIGNALS["later"] = []
+    for s in STOP_SIGNALS:
+        signal.signal(s, _on_stop_signal)
+
 
 @dataclass
 class RolloutResult:
@@ -79,6 +137,8 @@ class RolloutResult:
     stop_reason: str = "completed"
     exit_code: int = 0
     torque_off_sent: bool = False
+    #: Signals that arrived during shutdown and were deferred (names).
+    deferred_signals: list[str] = field(default_factory=list)
     loop_dt_s: list[float] = field(default_factory=list)
     work_s: list[float] = field(default_factory=list)
     invalid: dict = field(default_factory=dict)
@@ -101,29 +161,39 @@ class RolloutResult:
 
 
 @contextmanager
-def _sigint_deferred():
-    """Hold off a second Ctrl-C while torque is being switched off (main thread only)."""
+def signals_deferred(record: list[str] | None = None):
+    """Hold off SIGINT, SIGTERM and SIGHUP while torque is being switched off (main thread
+    only): a signal that arrives meanwhile is recorded (its name appended to ``record``), not
+    raised."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    seen = record if record is not None else []
+
+    def defer(signum, _frame):
+        seen.append(signal.Signals(signum).name)
+
+    old = {s: signal.signal(s, defer) for s in STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 class _Loop:
     """One rollout's per-tick machinery: read, (act), guard, write, log, step."""
 
     def __init__(self, backend: ServoBackend, policy: Policy | None, safety: SafetySection,
-                 log: McapLogger | None, result: RolloutResult, hardware: bool) -> None:
+                 log: McapLogger | None, result: RolloutResult, hardware: bool,
+                 on_event=None) -> None:
         self.b = backend
         self.policy = policy
         self.safety = safety
         self.log = log
         self.r = result
         self.hardware = hardware
+        self.on_event = on_event
         self.guard = GoalGuard(safety, backend.control_period_s)
         self.watchdog = Watchdog(safety.max_invalid_ticks)
         self._t_prev: float | None = None
@@ -132,6 +202,8 @@ class _Loop:
     def event(self, name: str, detail: str = "") -> None:
         if self.log is not None:
             self.log.event(self.b.time_s, name, detail)
+        if self.on_event is not None:
+            self.on_event(name, detail)
 
     def read(self):
         present = self.b.read_present_ticks()
@@ -217,19 +289,21 @@ def run_rollout(
     stand_up: bool = True,
     sit_down: bool = True,
     on_tick=None,
+    on_event=None,
 ) -> RolloutResult:
     """Run ``policy`` on ``backend`` for ``seconds`` [s] (module docstring for the sequence).
 
     Hardware safety (pre-flight, torque, stand-up, sit-down, watchdog) applies when ``backend``
     is a :class:`RealBackend` (the real or the emulated robot). ``on_tick(result)`` is called
-    after every control tick (tests use it to inject a Ctrl-C or a fault). The log is closed
-    when the run ends. Device errors and safety stops end up in the result; other exceptions
-    are re-raised after the torque is off.
+    after every control tick (tests use it to inject a Ctrl-C or a fault); ``on_event(name,
+    detail)`` with every event (the CLI prints them). The log is closed when the run ends.
+    Whatever ends the run (module docstring) ends up in the result: stop reason, exit code;
+    nothing is raised, torque is off.
     """
     safety = safety or (backend.config.safety if isinstance(backend, RealBackend) else SafetySection())
     hardware = isinstance(backend, RealBackend)
     result = RolloutResult(log_path=str(log.path) if log is not None else None)
-    loop = _Loop(backend, policy, safety, log, result, hardware)
+    loop = _Loop(backend, policy, safety, log, result, hardware, on_event)
     period = backend.control_period_s
     cmd = tuple(float(c) for c in command) if command is not None else (0.0, 0.0, 0.0)
     try:
@@ -286,32 +360,48 @@ def run_rollout(
             last = loop.guard.last if loop.guard.last is not None else loop.present
             for goal in ramp(last, stand, n) + ramp(stand, sit, n):
                 loop.tick("sit_down", lambda *_a, _g=goal: _g)
-    except KeyboardInterrupt:
-        result.stop_reason = "interrupted (Ctrl-C)"
-        result.exit_code = 130
+    except (KeyboardInterrupt, Terminated) as exc:
+        result.stop_reason, result.exit_code = signal_exit(exc)
+    except LostCommunication as exc:
+        result.stop_reason = str(exc)
+        result.exit_code = EXIT_LOST_COMMUNICATION
     except (SafetyStop, ServoNotAnswering) as exc:
         result.stop_reason = str(exc)
-        result.exit_code = 1
+        result.exit_code = EXIT_SAFETY_STOP
     except DEVICE_ERRORS as exc:
         result.stop_reason = str(LostCommunication(f"lost communication: {exc}"))
-        result.exit_code = 1
+        result.exit_code = EXIT_LOST_COMMUNICATION
+    except Exception as exc:  # noqa: BLE001 - any other failure still ends safely, and says so
+        result.stop_reason = f"error: {type(exc).__name__}: {exc}"
+        result.exit_code = EXIT_INTERNAL_ERROR
     finally:
-        with _sigint_deferred():
-            if hardware:
-                try:
-                    backend.torque_off()
-                    result.torque_off_sent = True
-                    loop.event("torque_off")
-                except Exception as exc:  # noqa: BLE001 - the bus itself may be the failure
-                    loop.event("torque_off_failed", str(exc))
-                    if result.exit_code == 0:
-                        result.exit_code = 1
-            if isinstance(backend, RealBackend):
-                result.invalid = backend.status()
-            if log is not None:
-                log.event(backend.time_s, "stop", result.stop_reason)
-                log.close()
+        with signals_deferred(result.deferred_signals):
+            _shutdown(backend, hardware, loop, result, log)
     return result
+
+
+def _shutdown(backend, hardware: bool, loop: _Loop, result: RolloutResult, log) -> None:
+    """Torque off (hardware), counters, the stop event, close the log; each step runs even
+    when an earlier one fails."""
+    try:
+        if hardware:
+            try:
+                backend.torque_off()
+                result.torque_off_sent = True
+                loop.event("torque_off")
+            except Exception as exc:  # noqa: BLE001 - the bus itself may be the failure
+                loop.event("torque_off_failed", str(exc))
+                if result.exit_code == 0:
+                    result.exit_code = EXIT_LOST_COMMUNICATION
+                    result.stop_reason = f"torque off failed: {exc}"
+        if isinstance(backend, RealBackend):
+            result.invalid = backend.status()
+    finally:
+        if log is not None:
+            try:
+                log.event(backend.time_s, "stop", result.stop_reason)
+            finally:
+                log.close()
 
 
 # ---------------------------------------------------------------------- CLI
@@ -337,63 +427,90 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _progress(name: str, detail: str = "") -> None:
+    print(f"rollout: {name}" + (f": {detail}" if detail else ""), file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     params = args.params or ("walking" if args.command != 0.0 else "standing")
     if not (args.seconds >= 0 and math.isfinite(args.seconds)):
         print("error: --seconds must be >= 0", file=sys.stderr)
-        return 2
-    try:
-        config = load_config(args.config) if (args.backend != "sim" or args.config) else None
-        period = config.control_period_s if config else 0.01
-        policy = None if args.dry_run else load_policy(args.policy, params, period)
-    except (ConfigError, PolicyLoadError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    main_thread = threading.current_thread() is threading.main_thread()
+    if main_thread:
+        install_signal_handlers()
     rig = None
     backend: ServoBackend | None = None
+    log: McapLogger | None = None
+    res: RolloutResult | None = None
+    deferred: list[str] = []
+    code = EXIT_OK
     try:
-        if args.backend == "sim":
-            from dataclasses import replace
+        try:
+            config = load_config(args.config) if (args.backend != "sim" or args.config) else None
+            period = config.control_period_s if config else 0.01
+            policy = None if args.dry_run else load_policy(args.policy, params, period)
+        except (ConfigError, PolicyLoadError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        _progress("start-up", f"opening the {args.backend} robot")
+        try:
+            if args.backend == "sim":
+                from dataclasses import replace
 
-            from hexapod_gym.backends.sim import SimBackend, SimConfig
+                from hexapod_gym.backends.sim import SimBackend, SimConfig
 
-            sc = SimConfig(control_period_s=period)
-            if params == "walking":
-                sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
-            backend = SimBackend(sc, seed=args.seed)
-        elif args.backend == "emulated":
-            from dataclasses import replace
+                sc = SimConfig(control_period_s=period)
+                if params == "walking":
+                    sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+                backend = SimBackend(sc, seed=args.seed)
+            elif args.backend == "emulated":
+                from dataclasses import replace
 
-            from hexapod_gym.backends.sim import SimConfig
-            from hexapod_gym.real.hil import HilRig
+                from hexapod_gym.backends.sim import SimConfig
+                from hexapod_gym.real.hil import HilRig
 
-            sc = SimConfig()
-            if params == "walking":
-                sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
-            rig = HilRig(config, sim_config=sc, seed=args.seed,
-                         mode="lockstep" if args.lockstep else "realtime")
-            backend = rig.make_backend()
-        else:
-            backend = RealBackend(config)
-    except DEVICE_ERRORS + (ConfigError,) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        if rig is not None:
-            rig.close()
-        return 2
-    log = McapLogger(args.log) if args.log else None
-    if log is not None:
-        log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
-                 seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
-                 config=str(config.source) if config else None)
-    try:
+                sc = SimConfig()
+                if params == "walking":
+                    sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+                rig = HilRig(config, sim_config=sc, seed=args.seed,
+                             mode="lockstep" if args.lockstep else "realtime")
+                backend = rig.make_backend()
+            else:
+                backend = RealBackend(config)
+        except DEVICE_ERRORS + (ConfigError,) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        if args.log:
+            log = McapLogger(args.log)
+            log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
+                     seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
+                     config=str(config.source) if config else None)
         res = run_rollout(backend, policy, seconds=args.seconds, command=(args.command, 0.0, 0.0),
                           log=log, dry_run=args.dry_run, stand_up=not args.no_stand_up,
-                          sit_down=not args.no_sit_down)
+                          sit_down=not args.no_sit_down, on_event=_progress)
+        code = res.exit_code
+    except (KeyboardInterrupt, Terminated) as exc:
+        # Outside run_rollout: during start-up (or after the run had ended).
+        reason, code = signal_exit(exc)
+        if res is None:
+            reason += " during start-up, before torque on"
+            if log is not None:
+                with signals_deferred(deferred):
+                    log.event(backend.time_s if backend is not None else 0.0, "stop", reason)
+            print(f"stopped: {reason}", file=sys.stderr)
+        else:
+            code = res.exit_code
     finally:
-        backend.close()
-        if rig is not None:
-            rig.close()
+        with signals_deferred(deferred):
+            _close_all(backend, rig, log, res)
+    if res is None:
+        return code
+    later = res.deferred_signals + deferred + _SIGNALS["later"]
+    if later:
+        print(f"note: signal(s) {later} during shutdown ignored until torque was off",
+              file=sys.stderr)
     s = res.loop_summary()
     print(f"{args.backend} / {'dry run' if args.dry_run else args.policy}: {res.stop_reason}; "
           f"{res.ticks} ticks" + (f", {s['rate_hz']:.1f} Hz (dt p99 {s['dt_p99_ms']:.2f} ms)"
@@ -402,7 +519,29 @@ def main(argv: list[str] | None = None) -> int:
         print(f"invalid readings: {res.invalid.get('invalid')}, bus: {res.invalid.get('bus')}")
     if args.log:
         print(f"log: {args.log}")
-    return res.exit_code
+    if res.exit_code != EXIT_OK:
+        print(f"stopped: {res.stop_reason} (exit code {res.exit_code})", file=sys.stderr)
+    return code
+
+
+def _close_all(backend, rig, log, res) -> None:
+    """Close backend (torque off again, best effort), report the emulated servos' torque,
+    close the rig and the log; each runs even if another fails."""
+    try:
+        if backend is not None:
+            backend.close()
+    finally:
+        try:
+            if rig is not None:
+                emu = rig.bus_emu
+                emu.wait_drained(1.0, getattr(getattr(backend, "bus", None), "bytes_written", None))
+                on = [i for i, v in rig.torque_states().items() if v]
+                print(f"emulated servos: torque on for {len(on)} of {len(rig.torque_states())}"
+                      + (f" (ids {on})" if on else ""), file=sys.stderr)
+                rig.close()
+        finally:
+            if log is not None:
+                log.close()
 
 
 if __name__ == "__main__":

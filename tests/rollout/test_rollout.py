@@ -127,7 +127,7 @@ def test_imu_disconnect_leaves_torque_off_and_log_readable(rig, tmp_path):
             rig.imu_emu.disconnect()
 
     res, log = _run(rig, tmp_path, seconds=5.0, on_tick=on_tick)
-    assert res.exit_code == 1 and "lost communication" in res.stop_reason
+    assert res.exit_code == 3 and "lost communication" in res.stop_reason
     assert "IMU" in res.stop_reason
     _assert_torque_off(rig)
     assert len(log[TICK_TOPIC]) >= 25 and log[EVENT_TOPIC][-1]["event"] == "stop"
@@ -139,7 +139,7 @@ def test_servos_not_answering_trip_the_watchdog(rig, tmp_path):
             rig.bus_emu.silent_ids = set(rig.config.bus.servo_ids)  # return path broken
 
     res, log = _run(rig, tmp_path, seconds=5.0, on_tick=on_tick)
-    assert "10 consecutive ticks" in res.stop_reason and "servos" in res.stop_reason
+    assert res.exit_code == 3 and "10 consecutive ticks" in res.stop_reason and "servos" in res.stop_reason
     _assert_torque_off(rig)  # writes still reach the servos
     ticks = log[TICK_TOPIC]
     assert not any(ticks[-1]["present_valid"]) and ticks[-1]["invalid"]["servo_readings"] >= 18 * 9
@@ -151,7 +151,7 @@ def test_bus_disconnect_is_reported(rig, tmp_path):
             rig.bus_emu.disconnect()
 
     res, log = _run(rig, tmp_path, seconds=5.0, on_tick=on_tick)
-    assert res.exit_code == 1 and "lost communication" in res.stop_reason
+    assert res.exit_code == 3 and "lost communication" in res.stop_reason
     events = [e["event"] for e in log[EVENT_TOPIC]]
     assert "torque_off_failed" in events  # the bus itself is gone: said so, not hidden
     assert len(log[TICK_TOPIC]) == 5
