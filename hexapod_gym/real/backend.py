@@ -88,15 +88,20 @@ class SensorError(RuntimeError):
 
 @dataclass
 class Validity:
-    """Validity of this tick's readings."""
+    """Validity of this tick's readings. A sensor that the config does not have
+    (``imu_fitted`` / ``forces_fitted`` False) reads invalid; :attr:`all_valid` then judges the
+    fitted ones only (the rollout refuses torque on without the sensors its policy needs)."""
 
     servos: np.ndarray = field(default_factory=lambda: np.ones(g.N_SERVOS, dtype=bool))
     imu: bool = True
     forces: np.ndarray = field(default_factory=lambda: np.ones(g.N_LEGS, dtype=bool))
+    imu_fitted: bool = True
+    forces_fitted: bool = True
 
     @property
     def all_valid(self) -> bool:
-        return bool(np.all(self.servos) and self.imu and np.all(self.forces))
+        return bool(np.all(self.servos) and (self.imu or not self.imu_fitted)
+                    and (np.all(self.forces) or not self.forces_fitted))
 
 
 class RealBackend(ServoBackend):
@@ -123,7 +128,7 @@ class RealBackend(ServoBackend):
         self.clock: TickClock = clock if clock is not None else WallClock(cfg.control_period_s)
         self._sensor_time = getattr(self.clock, "sensor_time", time.monotonic)
         self.ids = list(cfg.bus.servo_ids)
-        self.validity = Validity()
+        self.validity = Validity(imu_fitted=cfg.imu is not None, forces_fitted=cfg.force is not None)
         self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
         self.torque_is_on = False
         self._closed = False
@@ -220,6 +225,14 @@ class RealBackend(ServoBackend):
                 problems.append(f"servo {i} ({name}): registers did not take: {bad} (wanted {want})")
         return problems
 
+    def missing_sensors(self, needed=("imu", "force")) -> list[str]:
+        """Which of ``needed`` ("imu", "force") the config does not have."""
+        have = {"imu": self.imu is not None, "force": bool(self.daqs)}
+        unknown = set(needed) - set(have)
+        if unknown:
+            raise ValueError(f"unknown sensor(s) {sorted(unknown)}; known: {sorted(have)}")
+        return [s for s in needed if not have[s]]
+
     def torque_on(self) -> None:
         """Set every goal to the present position, then enable torque (no jump)."""
         present = self.read_present_ticks()
@@ -266,8 +279,8 @@ class RealBackend(ServoBackend):
         return self._present.copy()
 
     def read_imu(self) -> ImuReading:
-        if self.imu is None:
-            self.validity.imu = True
+        if self.imu is None:  # not fitted: level, and flagged invalid (never taken as a reading)
+            self.validity.imu = False
             return ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), self.time_s)
         s = self.imu.poll()
         stale = self.config.imu.stale_s if self.config.imu else 0.1
@@ -285,8 +298,8 @@ class RealBackend(ServoBackend):
         return self._imu
 
     def read_foot_forces_n(self) -> np.ndarray:
-        if self.config.force is None:
-            self.validity.forces = np.ones(g.N_LEGS, dtype=bool)
+        if self.config.force is None:  # not fitted: zeros, flagged invalid
+            self.validity.forces = np.zeros(g.N_LEGS, dtype=bool)
             return self._forces.copy()
         valid = np.zeros(g.N_LEGS, dtype=bool)
         now = self._sensor_time()

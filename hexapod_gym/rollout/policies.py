@@ -37,6 +37,9 @@ class Policy(Protocol):
     """Sensors -> 18 goal ticks, once per control tick."""
 
     name: str
+    #: Sensors the policy reads ("imu", "force"); the rollout refuses torque on without them
+    #: (a policy without the attribute is taken to need both).
+    sensors: tuple[str, ...]
 
     def reset(self) -> None: ...
 
@@ -49,6 +52,9 @@ class Policy(Protocol):
 
 class ControllerPolicy:
     """A :class:`PostureController` as a policy; ``controller.diagnostics`` after each act."""
+
+    #: The posture controller reads roll/pitch (IMU) and the foot forces (contact, §6.1.4.1).
+    sensors = ("imu", "force")
 
     def __init__(self, mode: str, params: str, control_period_s: float) -> None:
         self.controller = PostureController(params, mode=mode, control_period_s=control_period_s)
@@ -74,6 +80,8 @@ def register_policy_loader(suffix: str, loader: Loader) -> None:
 
 
 class ResidualModelPolicy:
+    #: The classical controller's sensors, and the model's observation reads both too.
+    sensors = ("imu", "force")
     """A trained residual model on top of the classical controller, as the env runs it.
 
     Every tick: the :class:`~hexapod_gym.envs.observation.ObservationBuilder` takes the

@@ -95,6 +95,23 @@ class Terminated(BaseException):
         self.signum = signum
 
 
+def validate_rollout_command(command) -> tuple[float, float, float]:
+    """A gait command (vx [m/s], vy [m/s], yaw rate [rad/s]) checked before torque on: the
+    environment's bounds (:func:`hexapod_gym.envs.tasks.validate_command`: 3 finite numbers)
+    and, for vx and vy, the gait's full speed (``GaitParams.full_speed_m_s``, 0.082 m/s, the
+    MAX_METERS_PER_SEC of hexapod_ros): a faster command only drives every servo into the
+    slew limit. Raises ValueError naming the bound."""
+    from hexapod_gym.control.params import walking_gait
+    from hexapod_gym.envs.tasks import validate_command
+
+    vx, vy, wz = validate_command(command)
+    full = walking_gait().full_speed_m_s
+    if abs(vx) > full or abs(vy) > full:
+        raise ValueError(f"command (vx, vy) = ({vx:g}, {vy:g}) m/s exceeds the gait's full speed "
+                         f"{full:g} m/s")
+    return vx, vy, wz
+
+
 def signal_exit(exc: BaseException) -> tuple[str, int]:
     """(stop reason, exit code) of a KeyboardInterrupt or Terminated."""
     if isinstance(exc, Terminated):
@@ -305,10 +322,28 @@ def run_rollout(
     result = RolloutResult(log_path=str(log.path) if log is not None else None)
     loop = _Loop(backend, policy, safety, log, result, hardware, on_event)
     period = backend.control_period_s
-    cmd = tuple(float(c) for c in command) if command is not None else (0.0, 0.0, 0.0)
+    try:
+        cmd = validate_rollout_command(command if command is not None else (0.0, 0.0, 0.0))
+    except ValueError as exc:  # nothing has been written yet: no torque, no stop event needed
+        result.stop_reason = f"bad command: {exc}"
+        result.exit_code = EXIT_USAGE
+        if log is not None:
+            log.event(backend.time_s, "stop", result.stop_reason)
+            log.close()
+        return result
     try:
         if hardware:
             assert isinstance(backend, RealBackend)
+            if not dry_run:
+                # The tilt cut-off needs the IMU whatever the policy; the policy names its own.
+                needed = ("imu", *getattr(policy, "sensors", ("imu", "force")))
+                missing = backend.missing_sensors(tuple(dict.fromkeys(needed)))
+                if missing:
+                    raise PreflightFailed(
+                        f"the robot config has no {' / '.join(repr(m) for m in missing)} section, "
+                        f"but {'the tilt cut-off and ' if 'imu' in missing else ''}policy "
+                        f"{getattr(policy, 'name', '?')} need(s) it: refusing to turn torque on "
+                        "(add the section, or use --dry-run)")
             backend.bus.require_all(backend.ids)
             loop.event("ping", f"all {len(backend.ids)} servos answer")
             problems = backend.check_servos()
@@ -435,7 +470,15 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     params = args.params or ("walking" if args.command != 0.0 else "standing")
     if not (args.seconds >= 0 and math.isfinite(args.seconds)):
-        print("error: --seconds must be >= 0", file=sys.stderr)
+        print(f"error: --seconds must be a finite number >= 0, got {args.seconds}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.seed < 0:
+        print(f"error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        validate_rollout_command((args.command, 0.0, 0.0))
+    except ValueError as exc:
+        print(f"error: --command: {exc}", file=sys.stderr)
         return EXIT_USAGE
     main_thread = threading.current_thread() is threading.main_thread()
     if main_thread:
@@ -454,6 +497,16 @@ def main(argv: list[str] | None = None) -> int:
         except (ConfigError, PolicyLoadError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_USAGE
+        if args.log:
+            try:
+                log = McapLogger(args.log)
+            except OSError as exc:
+                print(f"error: --log: cannot write {args.log!r}: {exc.strerror or exc}",
+                      file=sys.stderr)
+                return EXIT_USAGE
+            log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
+                     seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
+                     config=str(config.source) if config else None)
         _progress("start-up", f"opening the {args.backend} robot")
         try:
             if args.backend == "sim":
@@ -481,12 +534,9 @@ def main(argv: list[str] | None = None) -> int:
                 backend = RealBackend(config)
         except DEVICE_ERRORS + (ConfigError,) as exc:
             print(f"error: {exc}", file=sys.stderr)
+            if log is not None:
+                log.event(0.0, "stop", f"start-up failed: {exc}")
             return EXIT_USAGE
-        if args.log:
-            log = McapLogger(args.log)
-            log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
-                     seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
-                     config=str(config.source) if config else None)
         res = run_rollout(backend, policy, seconds=args.seconds, command=(args.command, 0.0, 0.0),
                           log=log, dry_run=args.dry_run, stand_up=not args.no_stand_up,
                           sit_down=not args.no_sit_down, on_event=_progress)
