@@ -20,6 +20,7 @@ clock and the counters only. :meth:`RealBackend.close` switches the torque off.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,9 +32,22 @@ from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real.bus import BusConfig, BusError, DynamixelBus, ServoNotAnswering
 from hexapod_gym.real.config import RealConfig, load_config
-from hexapod_gym.real.imu import Gx3Imu, ImuError
+from hexapod_gym.real.imu import STALL_PERIODS, STREAM_RATE_HZ, Gx3Imu, ImuError
 from hexapod_gym.real.optoforce import OptoForceDaq, OptoForceError
 from hexapod_gym.robot import geometry as g
+
+
+#: AX-12A no-load speed: 59 rpm at 12 V (ROBOTIS e-manual) = 354 deg/s. A present position
+#: that moved faster than 1.5 x that (back-driven by the robot's weight, the 12.6 V top of the
+#: supply window) between two readings is not a reading [ticks/s].
+AX12A_MAX_TICKS_PER_S = 1.5 * math.radians(59.0 * 360.0 / 60.0) * g.TICKS_PER_RAD
+#: Position change always allowed on top of that [ticks] (quantisation and the servo's own
+#: +-1 tick dither; design choice).
+POSITION_SLACK_TICKS = 3
+#: Reads the first position read may take to find two consecutive consistent readings per
+#: servo (a bound, 80 ms at 100 Hz; design choice: enough at 20 % noisy replies in the fault
+#: suite).
+FIRST_READ_ATTEMPTS = 8
 
 
 class TickClock(Protocol):
@@ -129,7 +143,17 @@ class RealBackend(ServoBackend):
         self._sensor_time = getattr(self.clock, "sensor_time", time.monotonic)
         self.ids = list(cfg.bus.servo_ids)
         self.validity = Validity(imu_fitted=cfg.imu is not None, forces_fitted=cfg.force is not None)
-        self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
+        self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0,
+                               "implausible_positions": 0}
+        self._raw_ref: np.ndarray | None = None
+        self._raw_ref_t = np.zeros(len(self.ids))
+        self._raw_cand = np.zeros(len(self.ids))
+        self._raw_cand_t = np.zeros(len(self.ids))
+        self._cand_valid = np.zeros(len(self.ids), dtype=bool)
+        #: Sensor-clock time [s] of the last accepted reading of each servo, the IMU and each
+        #: leg's force (-inf: never); :attr:`ages` turns them into ages.
+        self.reading_stamps = {"servos": np.full(len(self.ids), -np.inf), "imu": -np.inf,
+                               "forces": np.full(g.N_LEGS, -np.inf)}
         self.torque_is_on = False
         self._closed = False
         self._present: np.ndarray | None = None
@@ -152,7 +176,8 @@ class RealBackend(ServoBackend):
                             sens[c] = ch.sensitivity
                     self.daqs.append(OptoForceDaq(d.port, sens, speed_hz=cfg.force.speed_hz,
                                                   filter_hz=cfg.force.filter_hz, stale_s=cfg.force.stale_s,
-                                                  clock=self._sensor_time))
+                                                  clock=self._sensor_time,
+                                                  used=tuple(ch is not None for ch in d.channels)))
             if start_sensors:
                 self.start_sensors()
         except BaseException:
@@ -260,16 +285,74 @@ class RealBackend(ServoBackend):
     def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
         self.bus.write_goal_positions(self.ids, self.config.to_raw_ticks(goal_ticks))
 
+    def _plausible_positions(self, raw: np.ndarray, valid: np.ndarray, t: float) -> np.ndarray:
+        """Valid readings that the servo can have reached (AX12A_MAX_TICKS_PER_S) from the last
+        accepted one; a reading consistent with the previous rejected one instead re-anchors
+        (so one wrong reference cannot lock a servo out)."""
+        ok = valid.copy()
+        if self._raw_ref is None:
+            return ok
+        ref, t_ref = self._raw_ref, self._raw_ref_t
+        bound = AX12A_MAX_TICKS_PER_S * np.maximum(t - t_ref, 0.0) + POSITION_SLACK_TICKS
+        near_ref = np.abs(raw - ref) <= bound
+        c, t_c = self._raw_cand, self._raw_cand_t
+        near_cand = (np.abs(raw - c) <= AX12A_MAX_TICKS_PER_S * np.maximum(t - t_c, 0.0)
+                     + POSITION_SLACK_TICKS) & self._cand_valid
+        ok = valid & (near_ref | near_cand)
+        rejected = valid & ~ok
+        self.invalid_counts["implausible_positions"] += int(rejected.sum())
+        self._raw_cand = np.where(rejected, raw, self._raw_cand)
+        self._raw_cand_t = np.where(rejected, t, self._raw_cand_t)
+        self._cand_valid = rejected
+        return ok
+
     def read_present_ticks(self) -> np.ndarray:
+        """Present positions (18,) [package ticks]. A servo that did not answer, answered
+        outside 0..1023 or moved implausibly fast holds its last accepted value and is flagged
+        in :attr:`validity`. The first read takes two consecutive reads that agree (per servo,
+        at most FIRST_READ_ATTEMPTS reads)."""
+        first = self._present is None
         r = self.bus.read_present_positions(self.ids)
-        ticks = self.config.from_raw_ticks(r.values)
-        valid = r.valid & (r.values >= g.MIN_TICK) & (r.values <= g.MAX_TICK)
-        if self._present is None:
+        t = self._sensor_time()
+        raw = r.values.astype(np.int64)
+        valid = r.valid & (raw >= g.MIN_TICK) & (raw <= g.MAX_TICK)
+        if first:
+            # No reference yet: the next read must agree (one noisy reply cannot set it);
+            # up to FIRST_READ_ATTEMPTS reads, each servo's last two consistent ones win.
+            agreed = np.zeros(len(self.ids), dtype=bool)
+            result = raw.copy()
+            prev, prev_ok, t_prev = raw, valid, t
+            for _ in range(FIRST_READ_ATTEMPTS - 1):
+                r2 = self.bus.read_present_positions(self.ids)
+                t2 = self._sensor_time()
+                raw2 = r2.values.astype(np.int64)
+                ok2 = r2.valid & (raw2 >= g.MIN_TICK) & (raw2 <= g.MAX_TICK)
+                bound = AX12A_MAX_TICKS_PER_S * max(t2 - t_prev, 0.0) + POSITION_SLACK_TICKS
+                now = ~agreed & prev_ok & ok2 & (np.abs(raw2 - prev) <= bound)
+                result = np.where(now, raw2, result)
+                agreed |= now
+                prev, prev_ok, t_prev = raw2, ok2, t2
+                if agreed.all():
+                    break
+            raw, t = result, t_prev
+            valid = agreed
             if not np.all(valid):
                 bad = [self.ids[k] for k in np.flatnonzero(~valid)]
                 raise ServoNotAnswering(
-                    f"{self.config.bus.port}: no present position from servo(s) {bad} on the first "
-                    "read (check ids, cables and power)", bad)
+                    f"{self.config.bus.port}: no consistent present position from servo(s) {bad} "
+                    f"in {FIRST_READ_ATTEMPTS} reads (two consecutive reads must agree; check "
+                    "ids, cables and power)", bad)
+        else:
+            valid = self._plausible_positions(raw, valid, t)
+        if self._raw_ref is None:
+            self._raw_ref = raw.astype(float)
+            self._raw_ref_t = np.full(len(raw), t)
+        else:
+            self._raw_ref = np.where(valid, raw, self._raw_ref)
+            self._raw_ref_t = np.where(valid, t, self._raw_ref_t)
+        self.reading_stamps["servos"] = np.where(valid, t, self.reading_stamps["servos"])
+        ticks = self.config.from_raw_ticks(np.clip(raw, g.MIN_TICK, g.MAX_TICK))
+        if first:
             self._present = ticks.copy()
         else:
             self._present = np.where(valid, ticks, self._present)
@@ -283,7 +366,7 @@ class RealBackend(ServoBackend):
             self.validity.imu = False
             return ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), self.time_s)
         s = self.imu.poll()
-        stale = self.config.imu.stale_s if self.config.imu else 0.1
+        stale = min(self.config.imu.stale_s, STALL_PERIODS / STREAM_RATE_HZ)
         if s is None:
             raise SensorError(f"IMU at {self.imu.port}: no sample received yet")
         fresh = self._sensor_time() - s.raw.host_stamp_s <= stale
@@ -334,6 +417,11 @@ class RealBackend(ServoBackend):
             "bus": self.bus.stats.as_dict(),
             "invalid": dict(self.invalid_counts),
             "imu_bad_frames": self.imu.bad_frames if self.imu else 0,
+            "imu_implausible": dict(self.imu.implausible) if self.imu else {},
+            "imu_repeated_frames": self.imu.repeated_frames if self.imu else 0,
+            "daq_implausible": [d.implausible for d in self.daqs],
+            "daq_disagreements": [d.disagreements for d in self.daqs],
+            "daq_repeated_frames": [d.repeated_frames for d in self.daqs],
             "daq_bad_frames": [d.bad_frames for d in self.daqs],
             "daq_error_frames": [d.error_frames for d in self.daqs],
         }

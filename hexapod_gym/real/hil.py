@@ -167,7 +167,8 @@ class HilRig:
         self.bus_emu.set_present(dict(zip(cfg.bus.servo_ids, raw.tolist())))
         imu = self.sim.read_imu()
         if self.imu_emu is not None:
-            self.imu_emu.set_body_state(imu.quaternion_wxyz, imu.angular_rate_rad_s)
+            self.imu_emu.set_body_state(imu.quaternion_wxyz, imu.angular_rate_rad_s,
+                                        stamp_s=self.sim.time_s if self.mode == "lockstep" else None)
         if cfg.force is not None:
             forces = self.sim.read_foot_forces_n()
             for e, d in zip(self.daq_emus, cfg.force.daqs):

@@ -58,7 +58,26 @@ STOP_CONTINUOUS = bytes([0xFA, 0x75, 0xB4])
 REPLY_LENGTH = {CMD_ORIENTATION: 43, CMD_ACCEL_RATE_ORIENTATION: 67, CMD_EULER: 19,
                 CMD_QUATERNION: 23, CMD_CONTINUOUS: 8}
 TIMER_HZ = 62500.0
+#: Continuous-mode rate [Hz] (protocols.md); a sample older than STALL_PERIODS periods is
+#: stale whatever the config's stale_s says (30 ms: three 100 Hz control ticks).
+STREAM_RATE_HZ = 100.0
+STALL_PERIODS = 3
 MIP_SYNC = bytes([0x75, 0x65])
+
+#: Plausibility bounds of a sample with a valid checksum (a two-byte error that cancels in the
+#: u16 sum passes the checksum). 3DM-GX3-25 data sheet, standard ranges: gyro +-300 deg/s,
+#: accelerometer +-5 g.
+GYRO_RANGE_RAD_S = math.radians(300.0)
+ACCEL_RANGE_G = 5.0
+#: max |M M^T - I|: the unit outputs an orthonormal float32 matrix (eps 6e-8); 2e-4 flags an
+#: element moved by more than ~0.01 deg worth (design choice, 3000 x float32 rounding).
+ORTHONORMAL_TOL = 2e-4
+#: Orientation change allowed between two samples beyond GYRO_RANGE_RAD_S x timer step [rad]
+#: (float32 rounding and the estimator's own steps; design choice).
+ORIENTATION_SLACK_RAD = math.radians(0.2)
+#: A timer step beyond this between two frames of the 100 Hz stream is not plausible [s]
+#: (a corrupted or backwards timer wraps to a huge step).
+MAX_TIMER_STEP_S = 1.0
 
 #: Stock mounting (§5.2.3): IMU x = left, y = forward, z = down, as columns in {B}.
 STOCK_R_BI = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -306,6 +325,42 @@ def to_body(sample: Gx3Sample, r_bi: np.ndarray = STOCK_R_BI) -> BodyImuSample:
     )
 
 
+def static_problem(sample: Gx3Sample) -> str | None:
+    """Why a sample cannot be a reading of the 3DM-GX3-25 (None: plausible): non-finite
+    values, M not a rotation, rate or acceleration beyond the sensor's range."""
+    m = sample.m
+    if not (np.all(np.isfinite(m)) and np.all(np.isfinite(sample.angular_rate_rad_s))
+            and np.all(np.isfinite(sample.accel_g))):
+        return "non-finite value"
+    if np.abs(m @ m.T - np.eye(3)).max() > ORTHONORMAL_TOL or np.linalg.det(m) < 0.5:
+        return "orientation matrix not a rotation"
+    if np.abs(sample.angular_rate_rad_s).max() > GYRO_RANGE_RAD_S:
+        return "angular rate beyond the gyro range"
+    if np.abs(sample.accel_g).max() > ACCEL_RANGE_G:
+        return "acceleration beyond the accelerometer range"
+    return None
+
+
+def timer_step_s(new: Gx3Sample, old: Gx3Sample) -> float:
+    """Device time between two samples [s] (the u32 timer wraps)."""
+    return ((new.timer_ticks - old.timer_ticks) % (1 << 32)) / TIMER_HZ
+
+
+def rotation_angle_rad(m_new: np.ndarray, m_old: np.ndarray) -> float:
+    """Angle of the rotation between two orientation matrices [rad]."""
+    c = (np.trace(m_new @ m_old.T) - 1.0) / 2.0
+    return float(math.acos(min(1.0, max(-1.0, c))))
+
+
+def consistent(new: Gx3Sample, old: Gx3Sample) -> bool:
+    """The orientation can have moved from ``old`` to ``new`` in their timer step at no more
+    than the gyro range (the timer must advance, by at most MAX_TIMER_STEP_S)."""
+    dt = timer_step_s(new, old)
+    if not 0 < dt <= MAX_TIMER_STEP_S:
+        return False
+    return rotation_angle_rad(new.m, old.m) <= GYRO_RANGE_RAD_S * dt + ORIENTATION_SLACK_RAD
+
+
 # ---------------------------------------------------------------------- driver
 class Gx3Imu:
     """The 3DM-GX3-25 on a serial port, streaming 0xC8 in continuous mode.
@@ -336,6 +391,12 @@ class Gx3Imu:
         self.parser = Gx3StreamParser(command)
         self.samples = 0
         self.latest: BodyImuSample | None = None
+        #: Frames with a valid checksum that cannot be true, by reason; and repeats of the last
+        #: frame's timer (a stalled stream): neither counts as a new sample.
+        self.implausible: dict[str, int] = {}
+        self.repeated_frames = 0
+        self._ref: Gx3Sample | None = None
+        self._candidate: Gx3Sample | None = None
         self._port = StreamPort(port, baudrate, self.timeout_s, "the IMU", ImuError,
                                 ImuDisconnected)
 
@@ -366,7 +427,9 @@ class Gx3Imu:
             )
 
     def start(self) -> None:
-        """Enter continuous mode and wait for the first sample."""
+        """Enter continuous mode and wait for the first sample (checked afresh: the plausibility
+        reference of the probe is dropped)."""
+        self._ref = self._candidate = None
         self._write(continuous_mode_command(self.command))
         if self.wait_sample(self.timeout_s) is None:
             raise ImuError(
@@ -374,14 +437,43 @@ class Gx3Imu:
                 "the continuous-mode command"
             )
 
+    def _reject(self, reason: str) -> None:
+        self.implausible[reason] = self.implausible.get(reason, 0) + 1
+
+    def _accept(self, s: Gx3Sample) -> bool:
+        """Plausibility of a checksum-valid frame (:func:`static_problem`, then
+        :func:`consistent` with the last accepted one; two consecutive frames consistent with
+        each other but not with it re-anchor, so one wrong frame cannot lock the stream out)."""
+        problem = static_problem(s)
+        if problem is not None:
+            self._reject(problem)
+            return False
+        ref = self._ref
+        if ref is not None and s.timer_ticks == ref.timer_ticks:
+            self.repeated_frames += 1
+            return False
+        if ref is None or consistent(s, ref):
+            self._ref, self._candidate = s, None
+            return True
+        cand = self._candidate
+        self._candidate = s
+        if cand is not None and consistent(s, cand):
+            self._ref, self._candidate = s, None
+            return True
+        self._reject("orientation jump faster than the gyro range")
+        return False
+
     def poll(self) -> BodyImuSample | None:
-        """Read whatever has arrived (never blocks); return the latest sample (None: none yet)."""
+        """Read whatever has arrived (never blocks); return the latest plausible sample
+        (None: none yet). A frame that fails the plausibility checks, or repeats the last
+        frame's timer, is counted (:attr:`implausible`, :attr:`repeated_frames`), not used."""
         data = self._read_available()
         if data:
             now = self.clock()
             for s in self.parser.feed(data, now):
-                self.samples += 1
-                self.latest = to_body(s, self.mounting)
+                if self._accept(s):
+                    self.samples += 1
+                    self.latest = to_body(s, self.mounting)
         return self.latest
 
     def wait_sample(self, timeout_s: float) -> BodyImuSample | None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import struct
 import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,22 @@ SPEED_CODES = {0: 0, 1000: 1, 333: 3, 100: 10, 30: 33}
 FILTER_CODES = {0: 0, 500: 1, 150: 2, 50: 3, 15: 4, 5: 5, 1.5: 6}
 SPEED_HZ = {v: k for k, v in SPEED_CODES.items()}
 FILTER_HZ = {v: k for k, v in FILTER_CODES.items()}
+
+#: OMD-20-SE-40N nominal capacity (Fx, Fy, Fz) [N] (OptoForce data sheet: 40 N compression,
+#: +-10 N shear). A reading beyond PLAUSIBLE_CAPACITY_FACTOR x capacity is not physical.
+OMD20_CAPACITY_N = (10.0, 10.0, 40.0)
+PLAUSIBLE_CAPACITY_FACTOR = 2.0
+#: A two-byte error that cancels in the u16 sum passes the checksum, so a reading is only
+#: taken when AGREE_MIN of the last AGREE_WINDOW frames (consecutive counters, 1 ms apart at
+#: 1000 Hz) agree within AGREE_TOL_N on every axis; it is their median. Design choice: 0.5 N
+#: (200 counts) is ~1 % of the capacity; through the 15 Hz filter (§4.3.2.3) consecutive frames
+#: differ by more only in the first ~20 ms of a hard touchdown (slope <= 2 pi 15 Hz x step).
+AGREE_WINDOW = 5
+AGREE_MIN = 4
+AGREE_TOL_N = 0.5
+#: A reading whose newest frame is older than this many frame periods is stale whatever
+#: ``stale_s`` says (the stream stalled: at 1000 Hz, 20 ms = two 100 Hz control ticks).
+STALL_FRAMES = 20
 
 STATUS_OVERLOAD_MASK = 0x03F0
 STATUS_SENSOR_ERROR_MASK = 0x1C00
@@ -162,6 +179,7 @@ class OptoForceDaq:
     stale_s: a reading older than this [s] is reported invalid.
     clock: what stamps the frames and judges staleness [s] (time.monotonic; the lockstep HIL
         rig passes the simulator's clock).
+    used: (4,) channels with a sensor; spare ones are not checked.
     """
 
     def __init__(
@@ -174,8 +192,11 @@ class OptoForceDaq:
         stale_s: float = 0.1,
         timeout_s: float = 0.5,
         clock=time.monotonic,
+        used: tuple[bool, ...] = (True,) * N_CHANNELS,
     ) -> None:
         self.clock = clock
+        #: Channels with a sensor (the plausibility checks ignore spare ones).
+        self.used = np.asarray(used, dtype=bool).reshape(N_CHANNELS)
         s = np.asarray(sensitivities, dtype=float)
         if s.shape != (N_CHANNELS, 3) or np.any(~np.isfinite(s)) or np.any(s == 0):
             raise ValueError(
@@ -186,12 +207,21 @@ class OptoForceDaq:
         self.speed_hz = speed_hz
         self.filter_hz = filter_hz
         self.stale_s = float(stale_s)
+        #: Age beyond which a reading is invalid [s]: stale_s, capped at STALL_FRAMES periods.
+        self.max_age_s = min(self.stale_s, STALL_FRAMES / speed_hz) if speed_hz else self.stale_s
         self.timeout_s = float(timeout_s)
         self.parser = DaqStreamParser()
         self.latest: DaqFrame | None = None
         self.frames = 0
         self.error_frames = 0
         self.tare_counts = np.zeros((N_CHANNELS, 3))
+        #: The last plausible reading: median counts of agreeing frames (None: none yet).
+        self.verified: DaqFrame | None = None
+        #: Frames repeating the last counter (a stalled stream) and windows that did not agree.
+        self.repeated_frames = 0
+        self.disagreements = 0
+        self.implausible = 0
+        self._window: deque[DaqFrame] = deque(maxlen=AGREE_WINDOW)
         self._config = config_frame(speed_hz, filter_hz, False)  # validates both
         self._port = StreamPort(port, BAUDRATE, self.timeout_s, "the OptoForce DAQ",
                                 OptoForceError, OptoForceDisconnected)
@@ -203,13 +233,51 @@ class OptoForceDaq:
         return self._port.read_available()
 
     def start(self, zero_in_daq: bool = False) -> None:
-        """Send the configuration (speed, filter, optional DAQ tare) and wait for a frame."""
+        """Send the configuration (speed, filter, optional DAQ tare) and wait for a frame and
+        a verified reading (AGREE_WINDOW frames)."""
         self._write(config_frame(self.speed_hz, self.filter_hz, zero_in_daq))
+        self._window.clear()
+        self.verified = None
+        t_end = time.monotonic() + self.timeout_s
         if self.wait_frame(self.timeout_s) is None:
             raise OptoForceError(
                 f"DAQ at {self.port}: no data frame within {self.timeout_s} s of the "
                 "configuration (check the port and the USB cable)"
             )
+        while self.verified is None and time.monotonic() < t_end:
+            self.wait_frame(max(0.0, t_end - time.monotonic()))
+        if self.verified is None:
+            raise OptoForceError(
+                f"DAQ at {self.port}: {self.frames} frames but no {AGREE_MIN} of {AGREE_WINDOW} "
+                f"consecutive ones agreeing within {AGREE_TOL_N} N in {self.timeout_s} s "
+                f"(repeated {self.repeated_frames}, error frames {self.error_frames})"
+            )
+
+    def _verify(self, f: DaqFrame) -> None:
+        """Add an error-free frame to the agreement window; update :attr:`verified`."""
+        w = self._window
+        if w and f.counter == w[-1].counter:
+            self.repeated_frames += 1
+            return
+        if w and f.counter != (w[-1].counter + 1) & 0xFFFF:
+            w.clear()  # a gap: the window must be consecutive frames
+        w.append(f)
+        if len(w) < AGREE_WINDOW:
+            return
+        stack = np.stack([x.counts for x in w]).astype(float)  # (W, 4, 3)
+        med = np.median(stack, axis=0)
+        tol = AGREE_TOL_N * np.abs(self.sensitivities)
+        agree = np.all((np.abs(stack - med) <= tol)[:, self.used], axis=(1, 2))
+        if int(agree.sum()) < AGREE_MIN:
+            self.disagreements += 1
+            return
+        forces = (med - self.tare_counts) / self.sensitivities
+        limit = PLAUSIBLE_CAPACITY_FACTOR * np.asarray(OMD20_CAPACITY_N)
+        if np.any(np.abs(forces[self.used]) > limit):
+            self.implausible += 1
+            return
+        newest = [x for x, a in zip(w, agree) if a][-1]  # the reading's frame: its counter, arrival
+        self.verified = DaqFrame(newest.counter, newest.status, med, newest.host_stamp_s)
 
     def poll(self) -> DaqFrame | None:
         """Read what has arrived (never blocks); the latest frame (None: none yet)."""
@@ -220,6 +288,9 @@ class OptoForceDaq:
                 self.frames += 1
                 if not f.ok:
                     self.error_frames += 1
+                    self._window.clear()
+                else:
+                    self._verify(f)
                 self.latest = f
         return self.latest
 
@@ -234,15 +305,29 @@ class OptoForceDaq:
                 return None
             time.sleep(0.0005)
 
+    def wait_reading(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` [s] for a new verified reading; False on timeout."""
+        v0 = self.verified
+        t_end = time.monotonic() + timeout_s
+        while True:
+            self.poll()
+            if self.verified is not None and self.verified is not v0:
+                return True
+            if time.monotonic() >= t_end:
+                return False
+            time.sleep(0.0005)
+
     def forces_n(self, now_s: float | None = None) -> tuple[np.ndarray, bool]:
-        """(forces (4, 3) [N] per channel, valid). Invalid: no frame yet, a stale frame or a
-        sensor/DAQ error in the status word; the forces are then NaN."""
+        """(forces (4, 3) [N] per channel, valid). Invalid: no verified reading yet (see
+        AGREE_WINDOW), the newest frame carrying a sensor/DAQ error, or a verified reading
+        whose newest frame arrived more than :attr:`max_age_s` ago (repeated counters do not
+        count as new frames); the forces are then NaN."""
         self.poll()
-        f = self.latest
+        f, v = self.latest, self.verified
         now = self.clock() if now_s is None else now_s
-        if f is None or not f.ok or now - f.host_stamp_s > self.stale_s:
+        if f is None or not f.ok or v is None or now - v.host_stamp_s > self.max_age_s:
             return np.full((N_CHANNELS, 3), np.nan), False
-        return (f.counts - self.tare_counts) / self.sensitivities, True
+        return (v.counts - self.tare_counts) / self.sensitivities, True
 
     def tare(self, duration_s: float = 0.2) -> np.ndarray:
         """Software tare: average the counts over ``duration_s`` [s] (feet in the air!) and

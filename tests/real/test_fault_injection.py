@@ -80,3 +80,167 @@ def test_generic_adapter_late_replies():
     out = run_bus({"late_rate": 0.05, "late_range_s": (0.006, 0.02), "seed": 4}, 20,
                   period_s=0.0, timeout_ms=5, timing=False, adapter="generic")
     assert out["faults"].late > 0 and out["wrong"] == 0, out
+
+
+# ---------------------------------------------------------------------- RealBackend, lockstep HIL
+def _quat_angle_deg(a, b) -> float:
+    return float(np.degrees(2 * np.arccos(min(1.0, abs(float(np.dot(a, b)))))))
+
+
+def run_backend(device: str, faults: dict, n: int, seed: int = 0) -> dict:
+    """n lockstep ticks of the RealBackend on the HIL rig, servos moving (+-15 ticks at 2 Hz),
+    with ``faults`` on one emulator ("servo", "imu", "daq": both DAQs). Every reading passed
+    as valid is compared with what the simulator pushed into the emulators for the sample it
+    claims to be (IMU: the device timer; DAQ: the frame counter; servos: this tick)."""
+    from hexapod_gym.real import imu as gx3
+    from hexapod_gym.real.hil import HilRig
+    from hexapod_gym.real.optoforce import AGREE_TOL_N
+
+    out = {"valid": {"servo": 0, "imu": 0, "force": 0},
+           "wrong": {"servo": 0, "imu": 0, "force": 0, "imu_rate": 0},
+           "max_err": {"servo": 0.0, "imu_deg": 0.0, "force_n": 0.0, "imu_rate": 0.0},
+           "max_age_s": {"imu": 0.0, "force": 0.0}}
+    with HilRig(seed=seed) as rig:
+        sim = rig.sim
+        imu_truth: dict[int, object] = {}
+        force_truth: dict[tuple[int, int], np.ndarray] = {}
+        last_forces = {}
+        unstreamed: dict[int, np.ndarray] = {}
+        orig_imu, orig_forces = sim.read_imu, sim.read_foot_forces_n
+
+        def rec_imu():
+            v = orig_imu()
+            imu_truth[int(round(sim.time_s * gx3.TIMER_HZ))] = v
+            return v
+
+        def rec_forces():
+            last_forces["f"] = orig_forces()
+            return last_forces["f"]
+
+        sim.read_imu, sim.read_foot_forces_n = rec_imu, rec_forces
+        for j, e in enumerate(rig.daq_emus):
+            orig_set = e.set_forces
+
+            def rec_set(f, _orig=orig_set, _e=e, _j=j):
+                c0 = _e._counter
+                _orig(f)
+                if _e._counter == c0:  # not streaming yet: the frames sent at configuration
+                    unstreamed.setdefault(_j, last_forces["f"].copy())
+                for c in range(c0 + 1, _e._counter + 1):
+                    force_truth[(_j, c & 0xFFFF)] = last_forces["f"].copy()
+
+            e.set_forces = rec_set
+        rig._push_state()
+        emus = {"servo": [rig.bus_emu], "imu": [rig.imu_emu], "daq": rig.daq_emus}[device]
+        with rig.make_backend() as be:
+            for e in emus:
+                for k, v in faults.items():
+                    setattr(e.faults, k, v)
+            goal0 = rig.sim.initial_goal_ticks.astype(float)
+            leg_daq = {ch.leg: j for j, d in enumerate(be.config.force.daqs) for ch in d.channels if ch}
+            for k in range(n):
+                tp = sim.read_present_ticks()  # what the emulated servos hold now
+                p = be.read_present_ticks()
+                imu = be.read_imu()
+                f = be.read_foot_forces_n()
+                v = be.validity
+                err = np.abs(p - tp)[v.servos]
+                out["valid"]["servo"] += int(v.servos.sum())
+                out["wrong"]["servo"] += int(np.count_nonzero(err))
+                out["max_err"]["servo"] = max(out["max_err"]["servo"], float(err.max(initial=0)))
+                if v.imu:
+                    out["valid"]["imu"] += 1
+                    # The timer is not passed on (only judged for plausibility): a timer moved
+                    # by noise within the checks is matched to the nearest pushed sample.
+                    tk = be.imu.latest.raw.timer_ticks
+                    ti = imu_truth[min(imu_truth, key=lambda x: abs(x - tk))]
+                    a = _quat_angle_deg(imu.quaternion_wxyz, ti.quaternion_wxyz)
+                    r = float(np.abs(imu.angular_rate_rad_s - ti.angular_rate_rad_s).max())
+                    out["wrong"]["imu"] += a > 0.1
+                    out["wrong"]["imu_rate"] += r > 0.01
+                    out["max_err"]["imu_deg"] = max(out["max_err"]["imu_deg"], a)
+                    out["max_err"]["imu_rate"] = max(out["max_err"]["imu_rate"], r)
+                    out["max_age_s"]["imu"] = max(out["max_age_s"]["imu"],
+                                                  sim.time_s - be.imu.latest.raw.timer_s)
+                for leg in np.flatnonzero(v.forces):
+                    j = leg_daq[leg]
+                    c = be.daqs[j].verified.counter
+                    e = float(np.abs(f[leg] - force_truth.get((j, c), unstreamed.get(j))[leg]).max())
+                    out["valid"]["force"] += 1
+                    out["wrong"]["force"] += e > AGREE_TOL_N  # beyond a verified reading's tolerance
+                    out["wrong"]["force_over_0.05N"] = out["wrong"].get("force_over_0.05N", 0) + (e > 0.05)
+                    out["max_err"]["force_n"] = max(out["max_err"]["force_n"], e)
+                be.write_goal_ticks(np.rint(goal0 + 15 * np.sin(2 * np.pi * 2.0 * k * 0.01)))
+                be.step()
+            out["status"] = be.status()
+        out["faults"] = [e.fault_counts for e in emus]
+    return out
+
+
+@pytest.mark.parametrize("rate", [0.05, 0.2])
+@pytest.mark.parametrize("device", ["imu", "daq"])
+def test_valid_checksum_noise_never_passes_a_wrong_sensor_value(device, rate):
+    out = run_backend(device, {"noise_rate": rate, "seed": 5}, 150)
+    assert sum(c.noisy for c in out["faults"]) > 0
+    key = "imu" if device == "imu" else "force"
+    assert out["wrong"][key] == 0, out  # IMU: > 0.1 deg; forces: > AGREE_TOL_N (0.5 N)
+    assert out["valid"][key] > 0.5 * 150 * (1 if device == "imu" else 6), out
+    if device == "imu":
+        assert sum(out["status"]["imu_implausible"].values()) > 0  # the checks caught some
+
+
+@pytest.mark.parametrize("rate", [0.05, 0.2])
+def test_valid_checksum_noise_on_servo_positions_is_bounded(rate):
+    """A two-byte error that cancels in the checksum and moves a position by less than an
+    AX-12A can move in one tick cannot be told from motion: it is bounded (counted), every
+    larger one is flagged invalid."""
+    from hexapod_gym.real.backend import AX12A_MAX_TICKS_PER_S, POSITION_SLACK_TICKS
+
+    out = run_backend("servo", {"noise_rate": rate, "seed": 6}, 150)
+    assert out["faults"][0].noisy > 0
+    assert out["max_err"]["servo"] <= AX12A_MAX_TICKS_PER_S * 0.01 + POSITION_SLACK_TICKS, out
+    assert out["status"]["invalid"]["implausible_positions"] > 0
+
+
+def test_stalled_streams_go_invalid():
+    """A stalled stream repeats its last frame (same timer / counter): the repeats are not new
+    samples, and the reading goes invalid within STALL_PERIODS / STALL_FRAMES (IMU 30 ms, DAQ
+    20 ms) instead of passing as fresh (old code: for ever; host arrival times kept it fresh)."""
+    for device, ticks_valid in (("imu", 3 + 1), ("daq", 2 + 1)):
+        out = run_backend(device, {"stall": True}, 40)
+        key = "imu" if device == "imu" else "force"
+        assert sum(c.stalled for c in out["faults"]) > 0
+        assert out["wrong"][key] == 0, (device, out)
+        n = out["valid"][key] / (1 if device == "imu" else 6)
+        assert n <= ticks_valid, (device, out)
+        rep = out["status"]["imu_repeated_frames" if device == "imu" else "daq_repeated_frames"]
+        assert (rep if device == "imu" else sum(rep)) > 0
+
+
+def test_imu_zero_and_nan_frames_are_flagged_not_level_or_raising():
+    from hexapod_gym.real import imu as gx3
+    from hexapod_gym.real.emulators import Gx3Emulator
+
+    zero = gx3.decode_reply(gx3.encode_c8([0, 0, -1], [0, 0, 0], np.zeros((3, 3)), 625))
+    assert gx3.static_problem(zero) == "orientation matrix not a rotation"
+    nan_m = np.eye(3)
+    nan_m[1, 1] = np.nan
+    nan = gx3.decode_reply(gx3.encode_c8([0, 0, -1], [0, 0, 0], nan_m, 625))
+    assert gx3.static_problem(nan) == "non-finite value"
+    with Gx3Emulator(rate_hz=None) as emu:
+        imu = gx3.Gx3Imu(emu.path, timeout_s=1.0)
+        try:
+            imu.probe()
+            imu.start()
+            good = imu.latest
+            emu.set_body_state(np.array([np.nan, 0, 0, 0]), stamp_s=0.01)  # a NaN frame
+            assert emu.wait_client_queued(1)
+            time.sleep(0.01)
+            assert imu.poll() is good  # no LinAlgError; the last plausible sample stays
+            assert imu.implausible == {"non-finite value": 1}
+            tilt = np.array([np.cos(np.radians(5)), np.sin(np.radians(5)), 0, 0])  # 10 deg roll
+            emu.set_body_state(tilt, stamp_s=0.02)  # a 10 deg jump in 10 ms (gyro: 3 deg max)
+            time.sleep(0.02)
+            assert imu.poll() is good and imu.implausible["orientation jump faster than the gyro range"] == 1
+        finally:
+            imu.close()

@@ -260,7 +260,7 @@ def test_daq_faults():
             f, ok = daq.forces_n()
             assert not ok and np.isnan(f).all() and daq.bad_frames > 0  # stale, then invalid
             emu.faults.bad_checksum = False
-            assert daq.wait_frame(1.0) is not None and daq.forces_n()[1]
+            assert daq.wait_reading(1.0) and daq.forces_n()[1]
             emu.disconnect()
             with pytest.raises(OptoForceDisconnected):
                 for _ in range(50):
@@ -308,9 +308,9 @@ def test_backend_reads_maps_and_flags(rig_devices):
         assert be.read_imu().quaternion_wxyz[0] == pytest.approx(1.0)
         assert be.validity.all_valid
         servos.silent_ids = {ids[4]}
-        servos.set_present(dict(zip(ids, range(600, 618))))
+        servos.set_present(dict(zip(ids, range(510, 528))))  # +10 ticks: an AX-12A can
         p = be.read_present_ticks()
-        assert p[4] == 504 and p[5] == 605  # the silent servo holds its last valid value
+        assert p[4] == 504 and p[5] == 515  # the silent servo holds its last valid value
         assert not be.validity.servos[4] and be.invalid_counts["servo_readings"] == 1
         servos.silent_ids = set()
         servos.set_register(ids[0], dp.ADDR_PRESENT_VOLTAGE, 80)
@@ -319,7 +319,7 @@ def test_backend_reads_maps_and_flags(rig_devices):
         assert be.configure_servos() == []
         be.torque_on()
         assert servos.wait_drained(1.0, be.bus.bytes_written) and servos.any_torque_on()
-        assert servos.goal(ids[0]) == 600  # goal set to the present position before torque on
+        assert servos.goal(ids[0]) == 510  # goal set to the present position before torque on
     assert servos.wait_drained(1.0, be.bus.bytes_written)
     assert not servos.any_torque_on()  # close() switched torque off
 

@@ -49,12 +49,14 @@ def test_hil_lockstep_matches_sim(params, command):
             hil_log = PostureController(params).run(be, SECONDS, command)
             status = be.status()
         hil_pos, hil_q = rig.sim.true_base_pose()
-        assert rig.bus_emu.sync_reads == len(hil_log)  # one SYNC_READ per tick
+        # One SYNC_READ per tick, and a second one on the first tick (two reads must agree).
+        assert rig.bus_emu.sync_reads == len(hil_log) + 1
         assert rig.bus_emu.goal_writes == 18 * len(hil_log)
     with SimBackend(sc, seed=3) as sim:
         sim_log = PostureController(params).run(sim, SECONDS, command)
         sim_pos, sim_q = sim.true_base_pose()
-    assert status["invalid"] == {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
+    assert status["invalid"] == {"servo_readings": 0, "imu_readings": 0, "force_readings": 0,
+                                 "implausible_positions": 0}
     assert status["bus"]["timeouts"] == 0 and status["bus"]["corrupt"] == 0
     hr, hp, hh = _trace(hil_log)
     sr, sp, sh = _trace(sim_log)

@@ -26,7 +26,7 @@ def _rollout(tmp_path, signals, marker, seconds=30.0, extra=(), timeout_s=90.0, 
     """Start the CLI, wait for ``marker`` on stderr, send ``signals`` (``gap_s`` apart); return
     (exit code, stderr, log path)."""
     log = tmp_path / "run.mcap"
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     cmd = [sys.executable, "-m", "hexapod_gym.rollout.run", "--backend", "emulated", "--lockstep",
            "--seconds", str(seconds), "--log", str(log), *extra]
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env,

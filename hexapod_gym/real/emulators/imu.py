@@ -51,6 +51,7 @@ class Gx3Emulator(PtyDevice):
         self._rate_i = np.zeros(3)
         self._accel_i = self.mounting.T @ np.array([0.0, 0.0, -1.0])  # gravity: 1 g, body z up
         self._t0 = time.monotonic()
+        self._timer_s: float | None = None
         self._next = 0.0
 
     def set_body_state(
@@ -58,9 +59,13 @@ class Gx3Emulator(PtyDevice):
         quaternion_wxyz: np.ndarray,
         angular_rate_body_rad_s: np.ndarray | None = None,
         accel_body_g: np.ndarray | None = None,
+        stamp_s: float | None = None,
     ) -> None:
         """Set the orientation of {B} in {W} (and rate, acceleration in {B}); in pushed mode
-        (``rate_hz=None``) also emit one reply to the stream."""
+        (``rate_hz=None``) also emit one reply to the stream. stamp_s: the device timer's time
+        [s] from now on (the HIL rig passes simulated time; default: the wall clock)."""
+        if stamp_s is not None:
+            self._timer_s = float(stamp_s)
         r_wb = gx3.matrix_from_quaternion_wxyz(quaternion_wxyz)
         m = gx3.imu_matrix_from_body_rotation(r_wb, self.mounting)
         with self._state_lock:
@@ -75,7 +80,8 @@ class Gx3Emulator(PtyDevice):
             self._emit(self.streaming)
 
     def _timer(self) -> int:
-        return int((time.monotonic() - self._t0) * gx3.TIMER_HZ)
+        t = self._timer_s if self._timer_s is not None else time.monotonic() - self._t0
+        return int(round(t * gx3.TIMER_HZ))
 
     def _frame(self, cmd: int) -> bytes:
         with self._state_lock:

@@ -105,7 +105,8 @@ class OptoForceDaqEmulator(PtyDevice):
             self.speed_hz, self.filter_hz = speed, filt
             self._next = time.monotonic()
             if self.pushed and speed:
-                self._emit()  # the current sample at once
+                for _ in range(self.frames_per_push):
+                    self._emit()  # the current sample at once
 
     def next_deadline(self) -> float | None:
         if self.pushed or not self.speed_hz:
