@@ -9,9 +9,13 @@ Every message is JSON (``message_encoding="json"``) with a JSON Schema per chann
   height, foot forces and their validity, cumulative invalid-reading counters, loop timing.
 * ``/hexapod/event`` - torque on/off, stand-up, sit-down, safety stops, errors.
 
-The log is written incrementally: the writer closes a chunk and flushes the file every
-``flush_every`` ticks (1 by default), so a run that dies (Ctrl-C, a disconnect, a crash) leaves
-a file readable up to the last flushed tick; :func:`read_log` reads such a file (no footer) too.
+The log is written incrementally and crash-safe: the writer closes a chunk every
+``flush_every`` ticks (1 by default) and writes it, followed by a provisional DataEnd + Footer
++ magic, in one ``pwrite`` at the end of the data (the next flush overwrites that tail). The
+file on disk is therefore always a complete MCAP, so a run killed at any point (SIGKILL
+included) leaves a log that the standard reader (``mcap.reader.make_reader``) opens up to its
+last flushed message. :func:`read_log` also skips a corrupt chunk (and says which) instead of
+stopping; ``hexapod-gym plot`` reports what it skipped.
 ``python -m hexapod_gym.rollout.log plot LOG.mcap -o fig.png`` (or ``hexapod-gym plot``) draws the
 posture against time.
 """
@@ -19,9 +23,11 @@ posture against time.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
-import struct
+import os
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -75,6 +81,64 @@ EVENT_SCHEMA: dict[str, Any] = {
 META_SCHEMA: dict[str, Any] = {"title": "hexapod_gym.Meta", "type": "object"}
 
 
+class LogReadError(ValueError):
+    """A file that is not an MCAP log (the message names the problem)."""
+
+
+class _CrashSafeFile:
+    """The MCAP writer's output stream: buffers records and, on :meth:`flush`, writes them and
+    a provisional end (DataEnd, Footer with no summary, magic) in one ``os.pwrite``, so the
+    file is a complete MCAP between any two system calls."""
+
+    def __init__(self, path: Path) -> None:
+        from mcap.records import DataEnd, Footer
+        from mcap.data_stream import RecordBuilder
+
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._pending = bytearray()
+        self._end = 0  # bytes of real data on disk
+        rb = RecordBuilder()
+        DataEnd(0).write(rb)
+        Footer(0, 0, 0).write(rb)
+        self._tail = bytes(rb.end()) + MCAP_MAGIC
+        self.closed = False
+
+    def write(self, data) -> int:
+        self._pending += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self._end + len(self._pending)
+
+    def _put(self, data: bytes, offset: int) -> None:
+        view = memoryview(data)
+        while view:
+            n = os.pwrite(self._fd, view, offset)
+            view, offset = view[n:], offset + n
+
+    def flush(self) -> None:
+        if self.closed or not self._pending:
+            return
+        self._put(bytes(self._pending) + self._tail, self._end)
+        self._end += len(self._pending)
+        self._pending.clear()
+
+    def finish(self) -> None:
+        """Write the rest (the writer's own summary and footer) and cut any provisional tail."""
+        if self.closed:
+            return
+        self._put(bytes(self._pending), self._end)
+        self._end += len(self._pending)
+        self._pending.clear()
+        os.ftruncate(self._fd, self._end)
+        os.close(self._fd)
+        self.closed = True
+
+
+#: MCAP file magic (MCAP specification).
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
 def _jsonable(x: Any) -> Any:
     """numpy -> lists, NaN/inf -> None (JSON has no NaN)."""
     if isinstance(x, np.ndarray):
@@ -103,7 +167,7 @@ class McapLogger:
             raise ImportError("MCAP logs need the mcap package: pip install 'hexapod_gym[real]'") from exc
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        self._f = _CrashSafeFile(self.path)
         self._w = Writer(self._f, chunk_size=256 * 1024)
         self._w.start(profile="", library="hexapod_gym")
         self._ch: dict[str, int] = {}
@@ -157,7 +221,7 @@ class McapLogger:
         try:
             self._w.finish()
         finally:
-            self._f.close()
+            self._f.finish()
 
     def __enter__(self) -> McapLogger:  # noqa: PYI034 (py3.10 has no typing.Self)
         return self
@@ -166,41 +230,83 @@ class McapLogger:
         self.close()
 
 
-def iter_log(path: str | Path) -> Iterator[tuple[str, dict]]:
-    """(topic, message) of every message in order; stops quietly at a truncated end."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message
-    from mcap.stream_reader import StreamReader
+def iter_log(path: str | Path, problems: list[str] | None = None) -> Iterator[tuple[str, dict]]:
+    """(topic, message) of every readable message in order.
 
+    Walks the records itself (opcode, length, body): a chunk or message that cannot be read
+    (bad CRC, bad compression, bad JSON) is skipped and described in ``problems``; a record
+    cut short (a run killed mid-write, with an old writer) ends the walk, also described.
+    Raises LogReadError if the file is not an MCAP file.
+    """
+    from mcap.data_stream import ReadDataStream
+    from mcap.opcode import Opcode
+    from mcap.records import Channel, Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+
+    problems = problems if problems is not None else []
+    data = Path(path).read_bytes()
+    if not data.startswith(MCAP_MAGIC):
+        raise LogReadError(f"{path}: not an MCAP file (no MCAP magic at the start)")
     channels: dict[int, str] = {}
-    with open(path, "rb") as f:
-        reader = StreamReader(f, record_size_limit=1 << 28)
+    pos = len(MCAP_MAGIC)
+
+    def decode(rec) -> tuple[str, dict] | None:
+        if isinstance(rec, Channel):
+            channels[rec.id] = rec.topic
+        elif isinstance(rec, Message):
+            return channels.get(rec.channel_id, "?"), json.loads(rec.data)
+        return None
+
+    while pos < len(data):
+        if len(data) - pos < 9:
+            problems.append(f"{len(data) - pos} trailing bytes at byte {pos} (a cut record)")
+            break
+        op = data[pos]
+        n = int.from_bytes(data[pos + 1 : pos + 9], "little")
+        if pos + 9 + n > len(data):
+            problems.append(f"record cut short at byte {pos} (run killed mid-write?)")
+            break
+        body = data[pos + 9 : pos + 9 + n]
+        if op == Opcode.FOOTER:
+            break
         try:
-            for rec in reader.records:
-                if isinstance(rec, Channel):
-                    channels[rec.id] = rec.topic
-                elif isinstance(rec, Message):
-                    yield channels.get(rec.channel_id, "?"), json.loads(rec.data)
-        except (McapError, EOFError, ValueError, OSError, struct.error):
-            return  # a truncated tail (run killed mid-write): what came before is complete
+            if op == Opcode.CHUNK:
+                out = []
+                for rec in breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(body))), validate_crc=True):
+                    m = decode(rec)
+                    if m is not None:
+                        out.append(m)
+                yield from out
+            elif op == Opcode.CHANNEL:
+                decode(Channel.read(ReadDataStream(io.BytesIO(body))))
+            elif op == Opcode.MESSAGE:
+                m = decode(Message.read(ReadDataStream(io.BytesIO(body)), n))
+                if m is not None:
+                    yield m
+        except Exception as exc:  # noqa: BLE001 - any damage to one record: skip it, say so
+            kind = {Opcode.CHUNK: "chunk", Opcode.MESSAGE: "message"}.get(op, f"record 0x{op:02x}")
+            problems.append(f"unreadable {kind} at byte {pos} skipped ({type(exc).__name__}: {exc})")
+        pos += 9 + n
 
 
-def read_log(path: str | Path) -> dict[str, list[dict]]:
-    """All messages of a log, by topic."""
+def read_log(path: str | Path, problems: list[str] | None = None) -> dict[str, list[dict]]:
+    """All readable messages of a log, by topic (``problems``: what was skipped)."""
     out: dict[str, list[dict]] = {TICK_TOPIC: [], EVENT_TOPIC: [], META_TOPIC: []}
-    for topic, msg in iter_log(path):
+    for topic, msg in iter_log(path, problems):
         out.setdefault(topic, []).append(msg)
     return out
 
 
-def plot_log(path: str | Path, out_png: str | Path | None = None) -> Path:
-    """Posture (roll, pitch, height) and foot forces against time, as a PNG (matplotlib Agg)."""
+def plot_log(path: str | Path, out_png: str | Path | None = None,
+             problems: list[str] | None = None) -> Path:
+    """Posture (roll, pitch, height) and foot forces against time, as a PNG (matplotlib Agg).
+    ``problems`` gets what could not be read (and was skipped)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    log = read_log(path)
+    log = read_log(path, problems)
     ticks = log[TICK_TOPIC]
     if not ticks:
         raise ValueError(f"{path}: no {TICK_TOPIC} messages to plot")
@@ -255,8 +361,17 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if not Path(args.log).is_file():
         ap.error(f"log file not found: {args.log}")
-    out = plot_log(args.log, args.out)
-    print(f"wrote {out}")
+    problems: list[str] = []
+    try:
+        out = plot_log(args.log, args.out, problems)
+    except (LogReadError, ValueError) as exc:
+        for p in problems:
+            print(f"warning: {args.log}: {p}", file=sys.stderr)
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for p in problems:
+        print(f"warning: {args.log}: {p}", file=sys.stderr)
+    print(f"wrote {out}" + (f" ({len(problems)} unreadable part(s) skipped)" if problems else ""))
     return 0
 
 
