@@ -201,10 +201,33 @@ def load_config(path: str | Path | None = None) -> RealConfig:
     if not p.is_file():
         raise ConfigError(f"configuration file not found: {p}")
     try:
-        data = yaml.safe_load(p.read_text())
+        data = yaml.load(p.read_text(), Loader=_unique_key_loader())  # noqa: S506 - a SafeLoader
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{p}: not valid YAML: {exc}") from None
     return parse_config(data, str(p))
+
+
+def _unique_key_loader():
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        """SafeLoader that refuses a key given twice in one mapping (YAML would keep the last)."""
+
+        def construct_mapping(self, node, deep=False):
+            seen: dict = {}
+            for key_node, _value in node.value:
+                key = self.construct_object(key_node, deep=deep)
+                if key in seen:
+                    raise ConfigError(
+                        f"duplicate key {key!r} at line {key_node.start_mark.line + 1} (first at "
+                        f"line {seen[key] + 1}); YAML would silently keep the last one")
+                seen[key] = key_node.start_mark.line
+            return super().construct_mapping(node, deep=deep)
+
+    return Loader
+
 
 
 def parse_config(data: Any, source: str = "<config>") -> RealConfig:
@@ -216,6 +239,18 @@ def parse_config(data: Any, source: str = "<config>") -> RealConfig:
     force = _force(r.sub("force")) if r.has("force") and r.get("force") is not None else None
     safety = _safety(r.sub("safety")) if r.has("safety") else SafetySection()
     r.no_unknown({"control_period_s", "bus", "imu", "force", "safety"})
+    ports = [("bus.port", bus.port)]
+    if imu is not None:
+        ports.append(("imu.port", imu.port))
+    if force is not None:
+        ports += [(f"force.daqs[{k}].port", d.port) for k, d in enumerate(force.daqs)]
+    first: dict[str, str] = {}
+    for key, port in ports:
+        real = str(Path(port).resolve()) if port.startswith("/") else port
+        if real in first:
+            raise ConfigError(f"{source}: {key}: port {port!r} is already {first[real]}; each "
+                              "device needs its own serial port")
+        first[real] = key
     return RealConfig(period, bus, imu, force, safety, source)
 
 
@@ -291,6 +326,33 @@ def _per_leg(r: _Reader, key: str, default: Any, kind: type, where: str) -> tupl
     return tuple(out)
 
 
+def _numbers(v: Any, n: int, where: str) -> list[float]:
+    """A YAML list of ``n`` numbers (not strings, not booleans), else ConfigError naming it."""
+    if not isinstance(v, list) or len(v) != n:
+        raise ConfigError(f"{where}: expected a list of {n} numbers, got {v!r}")
+    for x in v:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise ConfigError(f"{where}: expected numbers, got {x!r} in {v!r}"
+                              + (" (quoted: remove the quotes)" if isinstance(x, str) else ""))
+    return [float(x) for x in v]
+
+
+def _check_joint_range(joint: str, limits_deg: list[float], where: str) -> None:
+    """Joint limits [deg] must map into the AX-12A's 0..1023 ticks on every leg (both
+    sides' sign conventions): a limit beyond it would be clipped silently."""
+    k = g.JOINT_NAMES.index(joint)
+    idx = [leg * len(g.JOINT_NAMES) + k for leg in range(g.N_LEGS)]
+    for deg in limits_deg:
+        q = np.zeros(g.N_SERVOS)
+        q[idx] = np.deg2rad(deg)
+        t = radians_to_ticks_float(q)[idx]
+        if np.any(t < g.MIN_TICK) or np.any(t > g.MAX_TICK):
+            lo = [j for j in t if j < g.MIN_TICK or j > g.MAX_TICK]
+            raise ConfigError(
+                f"{where}: {deg:g} deg maps to {min(lo):.0f} ticks on some leg, outside the "
+                f"servo's {g.MIN_TICK}..{g.MAX_TICK} ticks (0..300 deg)")
+
+
 def _bus(r: _Reader) -> BusSection:
     w = r.where
     ids = _per_leg(r, "servo_ids", None, int, w)
@@ -344,7 +406,8 @@ def _imu(r: _Reader) -> ImuSection:
     if r.has("mounting"):
         m = r.sub("mounting")
         try:
-            cols = [m.req(k) for k in ("imu_x_in_body", "imu_y_in_body", "imu_z_in_body")]
+            cols = [_numbers(m.req(k), 3, f"{m.where}.{k}")
+                    for k in ("imu_x_in_body", "imu_y_in_body", "imu_z_in_body")]
             mat = np.array(cols, dtype=float).T
             validate_mounting(mat)
         except (ValueError, TypeError) as exc:
@@ -422,13 +485,14 @@ def _safety(r: _Reader) -> SafetySection:
         jl = r.sub("joint_limits_deg")
         for j in g.JOINT_NAMES:
             if jl.has(j):
-                v = jl.get(j)
-                if not isinstance(v, list) or len(v) != 2 or not v[0] < v[1]:
+                v = _numbers(jl.get(j), 2, f"{jl.where}.{j}")
+                if not v[0] < v[1]:
                     raise ConfigError(f"{jl.where}.{j}: expected [lower, upper] deg, got {v!r}")
+                _check_joint_range(j, v, f"{jl.where}.{j}")
                 limits[j] = (float(v[0]), float(v[1]))
         jl.no_unknown(set(g.JOINT_NAMES))
-    vr = r.get("voltage_range_v", list(d.voltage_range_v))
-    if not isinstance(vr, list) or len(vr) != 2 or not vr[0] < vr[1]:
+    vr = _numbers(r.get("voltage_range_v", list(d.voltage_range_v)), 2, f"{r.where}.voltage_range_v")
+    if not vr[0] < vr[1]:
         raise ConfigError(f"{r.where}.voltage_range_v: expected [low, high] V, got {vr!r}")
     r.no_unknown({"max_tilt_deg", "slew_ticks_per_s", "joint_limits_deg", "max_invalid_ticks",
                   "stand_up_s", "sit_down_s", "sit_body_height_m", "max_following_error_ticks",
