@@ -48,6 +48,9 @@ POSITION_SLACK_TICKS = 3
 #: servo (a bound, 80 ms at 100 Hz; design choice: enough at 20 % noisy replies in the fault
 #: suite).
 FIRST_READ_ATTEMPTS = 8
+#: More attempts each pre-flight ping / register read gets (a bound; design choice: a
+#: transaction fails all 8 at 20 % lost replies with probability 3e-6).
+PREFLIGHT_RETRIES = 7
 
 
 class TickClock(Protocol):
@@ -205,19 +208,20 @@ class RealBackend(ServoBackend):
         """Pre-flight: ping every servo (raises ServoNotAnswering naming the silent ones), then
         read model, status return level, voltage and temperature. Returns the problems found
         (empty: ready for torque on)."""
-        self.bus.require_all(self.ids)
+        self.bus.require_all(self.ids, retries=PREFLIGHT_RETRIES)
         problems = []
         safety = self.config.safety
         for leg_joint, i in zip(g.SERVO_NAMES, self.ids):
-            s = self.bus.read_settings(i)
+            s = self.bus.read_settings(i, retries=PREFLIGHT_RETRIES)
             if s is None:
-                problems.append(f"servo {i} ({leg_joint}): settings could not be read")
+                problems.append(f"servo {i} ({leg_joint}): settings could not be read twice alike "
+                                f"in {PREFLIGHT_RETRIES + 2} attempts ({self._bus_faults()})")
                 continue
             if s["model_number"] != dp.AX12A_MODEL_NUMBER:
                 problems.append(f"servo {i} ({leg_joint}): model {s['model_number']}, expected AX-12A (12)")
             if s["status_return_level"] < 1:
                 problems.append(f"servo {i} ({leg_joint}): status return level 0 (no replies to READ)")
-            h = self.bus.read_health(i, retries=2)
+            h = self.bus.read_health(i, retries=PREFLIGHT_RETRIES)
             lo, hi = safety.voltage_range_v
             if not lo <= h.voltage_v <= hi:
                 problems.append(f"servo {i} ({leg_joint}): supply {h.voltage_v:.1f} V outside {lo}-{hi} V")
@@ -241,14 +245,20 @@ class RealBackend(ServoBackend):
                 "ccw_compliance_slope": s.compliance_slope, "torque_limit": s.torque_limit,
                 "moving_speed": s.moving_speed}
         for name, i in zip(g.SERVO_NAMES, self.ids):
-            got = self.bus.read_settings(i)
+            got = self.bus.read_settings(i, retries=PREFLIGHT_RETRIES)
             if got is None:
-                problems.append(f"servo {i} ({name}): settings could not be read back")
+                problems.append(f"servo {i} ({name}): settings could not be read back twice "
+                                f"alike in {PREFLIGHT_RETRIES + 2} attempts ({self._bus_faults()})")
                 continue
             bad = {k: got[k] for k, v in want.items() if got[k] != v}
             if bad:
                 problems.append(f"servo {i} ({name}): registers did not take: {bad} (wanted {want})")
         return problems
+
+    def _bus_faults(self) -> str:
+        st = self.bus.stats
+        return (f"bus so far: {st.timeouts} timeouts, {st.corrupt} corrupt, {st.stale} stale "
+                f"replies of {st.transactions} transactions")
 
     def missing_sensors(self, needed=("imu", "force")) -> list[str]:
         """Which of ``needed`` ("imu", "force") the config does not have."""

@@ -437,8 +437,9 @@ class DynamixelBus:
         missing = [i for i, ok in answers.items() if not ok]
         if missing:
             raise ServoNotAnswering(
-                f"{self.config.port}: servo(s) {missing} do not answer a ping (of {ids}); check "
-                "the cables, the power hub and the servo ids in the config",
+                f"{self.config.port}: servo(s) {missing} do not answer a ping in {retries + 1} "
+                f"attempts (of {ids}; bus: {self.stats.timeouts} timeouts, {self.stats.corrupt} "
+                "corrupt replies); check the cables, the power hub and the servo ids in the config",
                 missing,
             )
 
@@ -453,6 +454,19 @@ class DynamixelBus:
             if pkt is not None and pkt.servo_id == servo_id and len(pkt.params) == length:
                 return pkt.params
             self.stats.invalid_readings += 1
+        return None
+
+    def read_agreed(self, servo_id: int, address: int, length: int, attempts: int) -> bytes | None:
+        """READ until two replies agree byte for byte (a reply can be wrong with a valid
+        checksum: two byte errors that cancel in the sum); None after ``attempts`` READs."""
+        seen: list[bytes] = []
+        for _ in range(attempts):
+            d = self.read(servo_id, address, length)
+            if d is None:
+                continue
+            if d in seen:
+                return d
+            seen.append(d)
         return None
 
     def read_word(self, servo_id: int, address: int) -> int | None:
@@ -581,18 +595,29 @@ class DynamixelBus:
         self.sync_write_words(dp.ADDR_MOVING_SPEED, {i: value for i in ids})
 
     def read_health(self, servo_id: int, retries: int = 0) -> ServoHealth:
-        """Present load, voltage and temperature (registers 40-43) of one servo, one READ."""
-        d = self.read(servo_id, dp.ADDR_PRESENT_LOAD, 4, retries)
-        if d is None:
-            return ServoHealth(servo_id, float("nan"), float("nan"), float("nan"))
-        load = dp.decode_load(d[0] | (d[1] << 8))
-        return ServoHealth(servo_id, load, d[2] / 10.0, float(d[3]))
+        """Present load, voltage and temperature (registers 40-43) of one servo.
+
+        A reply can be wrong with a valid checksum (two compensating byte errors), so the
+        result is taken only when two reads agree on voltage and temperature
+        within one unit (0.1 V, 1 deg C); at most ``retries`` + 2 READs. NaN otherwise."""
+        seen: list[bytes] = []
+        for _ in range(retries + 2):
+            d = self.read(servo_id, dp.ADDR_PRESENT_LOAD, 4)
+            if d is None:
+                continue
+            if any(abs(d[2] - p[2]) <= 1 and abs(d[3] - p[3]) <= 1 for p in seen):
+                load = dp.decode_load(d[0] | (d[1] << 8))
+                return ServoHealth(servo_id, load, d[2] / 10.0, float(d[3]))
+            seen.append(d)
+        return ServoHealth(servo_id, float("nan"), float("nan"), float("nan"))
 
     def read_settings(self, servo_id: int, retries: int = 2) -> dict[str, int] | None:
-        """The registers the backend checks before torque on, or None if the servo is silent
-        (each READ tried ``retries`` more times)."""
-        eeprom = self.read(servo_id, 0, 18, retries)
-        ram = self.read(servo_id, dp.ADDR_TORQUE_ENABLE, 12, retries)
+        """The registers the backend checks before torque on, or None if the servo is silent.
+
+        Each block (EEPROM 0-17, RAM 24-35) is taken only when two reads agree byte for byte
+        (:meth:`read_agreed`, at most ``retries`` + 2 READs each)."""
+        eeprom = self.read_agreed(servo_id, 0, 18, retries + 2)
+        ram = self.read_agreed(servo_id, dp.ADDR_TORQUE_ENABLE, 12, retries + 2) if eeprom else None
         if eeprom is None or ram is None:
             return None
         return {

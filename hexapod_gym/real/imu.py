@@ -62,6 +62,8 @@ TIMER_HZ = 62500.0
 #: stale whatever the config's stale_s says (30 ms: three 100 Hz control ticks).
 STREAM_RATE_HZ = 100.0
 STALL_PERIODS = 3
+#: Polls / continuous-mode commands before probe / start give up (a bound; design choice).
+START_ATTEMPTS = 3
 MIP_SYNC = bytes([0x75, 0x65])
 
 #: Plausibility bounds of a sample with a valid checksum (a two-byte error that cancels in the
@@ -407,35 +409,52 @@ class Gx3Imu:
     def _read_available(self) -> bytes:
         return self._port.read_available()
 
+    def _what_arrived(self) -> str:
+        bad = sum(self.implausible.values())
+        return (f"{self.parser.bad_frames} bad-checksum frames, {bad} implausible "
+                f"{dict(self.implausible) if bad else ''}, {self.repeated_frames} repeated")
+
     def probe(self) -> None:
-        """Stop any stream, poll one reply and check it; raise ImuError naming the problem."""
+        """Stop any stream, poll one reply and check it; up to START_ATTEMPTS polls, each
+        waiting timeout_s / START_ATTEMPTS. Raises ImuError naming the problem."""
+        per_try = self.timeout_s / START_ATTEMPTS
         self._write(STOP_CONTINUOUS)
         time.sleep(0.02)
         self._read_available()
         self.parser = Gx3StreamParser(self.command)
-        self._write(bytes([self.command]))
-        if self.wait_sample(self.timeout_s) is None:
+        for _ in range(START_ATTEMPTS):
+            self._write(bytes([self.command]))
+            if self.wait_sample(per_try) is not None:
+                return
             if self.parser.mip_bytes_seen:
                 raise ImuError(
                     f"IMU at {self.port} answers in the MIP protocol (75 65 packets), not the "
                     "single-byte protocol; switch the unit to single-byte mode with MicroStrain's "
                     "tool or use a MIP driver"
                 )
+        if self.parser.bad_frames or self.implausible or self.repeated_frames:
             raise ImuError(
-                f"IMU at {self.port} did not answer the 0x{self.command:02X} poll within "
-                f"{self.timeout_s} s (check the port, the 115200 baud setting and the power)"
-            )
+                f"IMU at {self.port} did not answer the 0x{self.command:02X} poll with a valid "
+                f"sample in {START_ATTEMPTS} attempts of {per_try:.2f} s: {self._what_arrived()} "
+                "(a noisy link or a faulty unit)")
+        raise ImuError(
+            f"IMU at {self.port} did not answer the 0x{self.command:02X} poll in {START_ATTEMPTS} "
+            f"attempts of {per_try:.2f} s (check the port, the 115200 baud setting and the power)"
+        )
 
     def start(self) -> None:
         """Enter continuous mode and wait for the first sample (checked afresh: the plausibility
-        reference of the probe is dropped)."""
-        self._ref = self._candidate = None
-        self._write(continuous_mode_command(self.command))
-        if self.wait_sample(self.timeout_s) is None:
-            raise ImuError(
-                f"IMU at {self.port}: no 0x{self.command:02X} stream within {self.timeout_s} s of "
-                "the continuous-mode command"
-            )
+        reference of the probe is dropped); up to START_ATTEMPTS commands."""
+        per_try = self.timeout_s / START_ATTEMPTS
+        for _ in range(START_ATTEMPTS):
+            self._ref = self._candidate = None
+            self._write(continuous_mode_command(self.command))
+            if self.wait_sample(per_try) is not None:
+                return
+        raise ImuError(
+            f"IMU at {self.port}: no valid 0x{self.command:02X} sample in {START_ATTEMPTS} "
+            f"continuous-mode commands of {per_try:.2f} s each ({self._what_arrived()})"
+        )
 
     def _reject(self, reason: str) -> None:
         self.implausible[reason] = self.implausible.get(reason, 0) + 1

@@ -55,6 +55,8 @@ AGREE_TOL_N = 0.5
 #: A reading whose newest frame is older than this many frame periods is stale whatever
 #: ``stale_s`` says (the stream stalled: at 1000 Hz, 20 ms = two 100 Hz control ticks).
 STALL_FRAMES = 20
+#: Configurations :meth:`OptoForceDaq.start` sends before it gives up (a bound; design choice).
+START_ATTEMPTS = 3
 
 STATUS_OVERLOAD_MASK = 0x03F0
 STATUS_SENSOR_ERROR_MASK = 0x1C00
@@ -233,25 +235,26 @@ class OptoForceDaq:
         return self._port.read_available()
 
     def start(self, zero_in_daq: bool = False) -> None:
-        """Send the configuration (speed, filter, optional DAQ tare) and wait for a frame and
-        a verified reading (AGREE_WINDOW frames)."""
-        self._write(config_frame(self.speed_hz, self.filter_hz, zero_in_daq))
-        self._window.clear()
-        self.verified = None
-        t_end = time.monotonic() + self.timeout_s
-        if self.wait_frame(self.timeout_s) is None:
+        """Send the configuration (speed, filter, optional DAQ tare) and wait for a verified
+        reading (AGREE_WINDOW consecutive frames); up to START_ATTEMPTS configurations, each
+        waiting timeout_s / START_ATTEMPTS. Raises OptoForceError saying what was received."""
+        per_try = self.timeout_s / START_ATTEMPTS
+        for _ in range(START_ATTEMPTS):
+            self._write(config_frame(self.speed_hz, self.filter_hz, zero_in_daq))
+            self._window.clear()
+            self.verified = None
+            if self.wait_reading(per_try):
+                return
+        if self.frames == 0:
             raise OptoForceError(
-                f"DAQ at {self.port}: no data frame within {self.timeout_s} s of the "
-                "configuration (check the port and the USB cable)"
-            )
-        while self.verified is None and time.monotonic() < t_end:
-            self.wait_frame(max(0.0, t_end - time.monotonic()))
-        if self.verified is None:
-            raise OptoForceError(
-                f"DAQ at {self.port}: {self.frames} frames but no {AGREE_MIN} of {AGREE_WINDOW} "
-                f"consecutive ones agreeing within {AGREE_TOL_N} N in {self.timeout_s} s "
-                f"(repeated {self.repeated_frames}, error frames {self.error_frames})"
-            )
+                f"DAQ at {self.port}: no data frame in {START_ATTEMPTS} attempts of "
+                f"{per_try:.2f} s after the configuration (check the port and the USB cable)")
+        raise OptoForceError(
+            f"DAQ at {self.port}: no {AGREE_MIN} of {AGREE_WINDOW} consecutive frames agreeing "
+            f"within {AGREE_TOL_N} N in {START_ATTEMPTS} attempts of {per_try:.2f} s: "
+            f"{self.frames} frames, {self.bad_frames} with a bad checksum, {self.error_frames} "
+            f"with an error status, {self.repeated_frames} repeated, {self.disagreements} "
+            "windows disagreeing (a noisy or lossy link, not the wiring)")
 
     def _verify(self, f: DaqFrame) -> None:
         """Add an error-free frame to the agreement window; update :attr:`verified`."""

@@ -55,7 +55,7 @@ from hexapod_gym.control.posture import (
     foot_positions_from_ticks,
     roll_pitch_from_quaternion,
 )
-from hexapod_gym.real.backend import RealBackend, SensorError
+from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config
 from hexapod_gym.real.imu import ImuError
@@ -344,7 +344,7 @@ def run_rollout(
                         f"but {'the tilt cut-off and ' if 'imu' in missing else ''}policy "
                         f"{getattr(policy, 'name', '?')} need(s) it: refusing to turn torque on "
                         "(add the section, or use --dry-run)")
-            backend.bus.require_all(backend.ids)
+            backend.bus.require_all(backend.ids, retries=PREFLIGHT_RETRIES)
             loop.event("ping", f"all {len(backend.ids)} servos answer")
             problems = backend.check_servos()
             for p in problems:
