@@ -380,6 +380,7 @@ class RealBackend(ServoBackend):
         if s is None:
             raise SensorError(f"IMU at {self.imu.port}: no sample received yet")
         fresh = self._sensor_time() - s.raw.host_stamp_s <= stale
+        self.reading_stamps["imu"] = s.raw.host_stamp_s
         if self.imu.samples != self._imu_seen:
             self._imu_seen = self.imu.samples
             self._imu = s.reading(self.time_s)
@@ -405,12 +406,28 @@ class RealBackend(ServoBackend):
                     self._forces[ch.leg] = f[c] * np.asarray(ch.axis_signs)
                     self._forces_seen[ch.leg] = True
                 valid[ch.leg] = ok
+                if daq.verified is not None:
+                    self.reading_stamps["forces"][ch.leg] = daq.verified.host_stamp_s
         if not np.all(self._forces_seen):
             missing = [g.LEG_NAMES[k] for k in np.flatnonzero(~self._forces_seen)]
             raise SensorError(f"no valid foot force reading yet for leg(s) {missing}")
         self.invalid_counts["force_readings"] += int(np.count_nonzero(~valid))
         self.validity.forces = valid
         return self._forces.copy()
+
+    @property
+    def last_validity(self) -> Validity:
+        """Validity of the readings of the last read_* calls (same object as :attr:`validity`)."""
+        return self.validity
+
+    @property
+    def ages(self) -> dict:
+        """Age [s] on the sensor clock of the value each reading returned last: "servos"
+        (18,), "imu" (float), "forces" (6,) (inf: never read). A held value's age grows; a
+        valid one is at most the device's staleness limit."""
+        now = self._sensor_time()
+        st = self.reading_stamps
+        return {"servos": now - st["servos"], "imu": now - st["imu"], "forces": now - st["forces"]}
 
     def step(self) -> None:
         if self._closed:

@@ -50,7 +50,7 @@ TICK_SCHEMA: dict[str, Any] = {
     "properties": {
         "tick": {"type": "integer"},
         "t": {"type": "number", "description": "backend clock [s]"},
-        "phase": {"type": "string", "description": "dry_run, stand_up, control, sit_down"},
+        "phase": {"type": "string", "description": "dry_run, stand_up, control, hold (a reading invalid: last goal held), sit_down"},
         "command": _NUM_ARRAY,
         "goal_ticks": {"type": ["array", "null"], "items": {"type": "integer"}},
         "policy_goal_ticks": {"type": ["array", "null"], "items": {"type": "integer"}},
@@ -66,6 +66,8 @@ TICK_SCHEMA: dict[str, Any] = {
         "foot_forces_n": {"type": "array", "items": _NUM_ARRAY},
         "forces_valid": _BOOL_ARRAY,
         "invalid": {"type": "object", "description": "cumulative invalid-reading counters"},
+        "ages_s": {"type": "object", "description": "age of the values used this tick [s]: "
+                   "servos_max, imu, forces_max (real / emulated robot)"},
         "loop": {"type": "object", "description": "dt_s (tick to tick), work_s, overrun_s"},
     },
 }

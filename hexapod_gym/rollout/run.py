@@ -16,7 +16,8 @@ Safe on hardware, with a per-tick MCAP log.
   policy's standing pose (skipped when the robot already stands within the following-error
   tolerance); every goal is clamped to the joint limits and slew-limited; a tilt beyond
   ``safety.max_tilt_deg`` or ``safety.max_invalid_ticks`` consecutive ticks with invalid readings
-  stops the run; the end of the run sits down. Torque goes off on every exit: normal end,
+  stops the run; on a control tick with an invalid reading the policy is not run on held
+  values: the last goal is held (phase ``hold`` in the log) until the readings return; the end of the run sits down. Torque goes off on every exit: normal end,
   Ctrl-C, an exception, a lost device. Ctrl-C switches torque off at once (no sit-down).
 * ``--policy MODEL``: a trained residual model of ``PhantomXPosture-v0`` (a training run's folder
   or its ``.zip``; :class:`~hexapod_gym.rollout.policies.ResidualModelPolicy`): the classical
@@ -154,6 +155,9 @@ class RolloutResult:
     stop_reason: str = "completed"
     exit_code: int = 0
     torque_off_sent: bool = False
+    #: Control ticks on which the policy was not run because a reading was invalid (the last
+    #: goal was held).
+    held_ticks: int = 0
     #: Signals that arrived during shutdown and were deferred (names).
     deferred_signals: list[str] = field(default_factory=list)
     loop_dt_s: list[float] = field(default_factory=list)
@@ -196,6 +200,15 @@ def signals_deferred(record: list[str] | None = None):
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def _ages(backend) -> dict:
+    """Max age [s] of the servo, IMU and force values this tick (RealBackend only)."""
+    ages = getattr(backend, "ages", None)
+    if ages is None:
+        return {}
+    return {"servos_max": float(np.max(ages["servos"])), "imu": float(ages["imu"]),
+            "forces_max": float(np.max(ages["forces"]))}
 
 
 class _Loop:
@@ -241,6 +254,14 @@ class _Loop:
         all_valid = True if validity is None else validity.all_valid
         want = sent = None
         n_clamped = 0
+        if goal_fn is not None and phase == "control" and not all_valid \
+                and self.guard.last is not None:
+            # Degrade: a reading the policy needs is missing (held values are not readings):
+            # do not run the policy on them; hold the last goal (the gait stops where it is,
+            # standing) until the readings return, or the watchdog stops the run.
+            phase = "hold"
+            self.r.held_ticks += 1
+            goal_fn = lambda *_a: self.guard.last  # noqa: E731
         if goal_fn is not None:
             want = goal_fn(present, imu, forces)
             sent, n_clamped = self.guard(want)
@@ -254,7 +275,8 @@ class _Loop:
                           f"imu {'ok' if validity.imu else 'invalid'}, forces "
                           f"{[n for n, v in zip(g.LEG_NAMES, validity.forces) if not v]}")
             self.watchdog.update(all_valid, detail)
-        if phase != "dry_run":
+        if phase != "dry_run" and (validity is None or validity.imu):
+            # A held IMU value is not checked again; the watchdog bounds how long it is held.
             check_tilt(roll, pitch, self.safety.max_tilt_deg)
         self.r.work_s.append(time.perf_counter() - t_start)
         self.b.step()
@@ -286,6 +308,7 @@ class _Loop:
             "foot_forces_n": forces,
             "forces_valid": np.ones(g.N_LEGS, bool) if validity is None else validity.forces,
             "invalid": status.get("invalid", {}),
+            "ages_s": _ages(self.b),
             "loop": {
                 "dt_s": self.r.loop_dt_s[-1] if self.r.loop_dt_s else 0.0,
                 "work_s": time.perf_counter() - self._t_prev if self._t_prev else 0.0,
