@@ -62,6 +62,11 @@ TIMER_HZ = 62500.0
 #: stale whatever the config's stale_s says (30 ms: three 100 Hz control ticks).
 STREAM_RATE_HZ = 100.0
 STALL_PERIODS = 3
+#: The timer step between two streamed frames is a whole number of stream periods (the unit
+#: stamps and sends on its own clock, 625 ticks at 100 Hz) within this many ticks (0.5 ms,
+#: 5 %; design choice). A timer moved by noise fails it.
+TIMER_GRID_TOL_TICKS = 31
+
 #: Polls / continuous-mode commands before probe / start give up (a bound; design choice).
 START_ATTEMPTS = 3
 MIP_SYNC = bytes([0x75, 0x65])
@@ -354,12 +359,18 @@ def rotation_angle_rad(m_new: np.ndarray, m_old: np.ndarray) -> float:
     return float(math.acos(min(1.0, max(-1.0, c))))
 
 
-def consistent(new: Gx3Sample, old: Gx3Sample) -> bool:
+def consistent(new: Gx3Sample, old: Gx3Sample, streamed: bool = True) -> bool:
     """The orientation can have moved from ``old`` to ``new`` in their timer step at no more
-    than the gyro range (the timer must advance, by at most MAX_TIMER_STEP_S)."""
+    than the gyro range (the timer must advance, by at most MAX_TIMER_STEP_S, and for two
+    streamed frames by whole stream periods, TIMER_GRID_TOL_TICKS)."""
     dt = timer_step_s(new, old)
     if not 0 < dt <= MAX_TIMER_STEP_S:
         return False
+    if streamed:
+        period = TIMER_HZ / STREAM_RATE_HZ
+        step = (new.timer_ticks - old.timer_ticks) % (1 << 32)
+        if abs(step - period * round(step / period)) > TIMER_GRID_TOL_TICKS:
+            return False
     return rotation_angle_rad(new.m, old.m) <= GYRO_RANGE_RAD_S * dt + ORIENTATION_SLACK_RAD
 
 

@@ -244,3 +244,108 @@ def test_imu_zero_and_nan_frames_are_flagged_not_level_or_raising():
             assert imu.poll() is good and imu.implausible["orientation jump faster than the gyro range"] == 1
         finally:
             imu.close()
+
+
+# ---------------------------------------------------------------------- drivers, real time
+def run_imu_realtime(faults: dict, seconds: float = 1.0) -> dict:
+    """The IMU streaming at 100 Hz on the wall clock, the body rolling +-10 deg at 0.5 Hz
+    (31 deg/s, within the gyro range); every sample the driver accepts is compared with the
+    emulator's truth for its timer (nearest, if noise moved the timer)."""
+    from hexapod_gym.real import imu as gx3
+    from hexapod_gym.real.emulators import Gx3Emulator
+
+    out = {"accepted": 0, "wrong": 0, "max_err_deg": 0.0}
+    with Gx3Emulator(rate_hz=100.0) as emu:
+        emu.truth = {}
+        imu = gx3.Gx3Imu(emu.path, timeout_s=1.0)
+        try:
+            imu.probe()
+            imu.start()
+            for k, v in faults.items():
+                setattr(emu.faults, k, v)
+            t0 = time.monotonic()
+            seen = imu.samples
+            while time.monotonic() - t0 < seconds:
+                a = np.radians(10) * np.sin(2 * np.pi * 0.5 * (time.monotonic() - t0))
+                emu.set_body_state(np.array([np.cos(a / 2), np.sin(a / 2), 0, 0]))
+                s = imu.poll()
+                if imu.samples != seen:
+                    seen = imu.samples
+                    tk = s.raw.timer_ticks
+                    m = emu.truth[min(emu.truth, key=lambda x: abs(x - tk))]
+                    err = np.degrees(gx3.rotation_angle_rad(s.raw.m, m))
+                    out["accepted"] += 1
+                    out["wrong"] += err > 0.1
+                    out["max_err_deg"] = max(out["max_err_deg"], float(err))
+                time.sleep(0.005)
+            out["implausible"] = dict(imu.implausible)
+            out["repeated"] = imu.repeated_frames
+        finally:
+            imu.close()
+        out["faults"] = emu.fault_counts
+    return out
+
+
+def run_daq_realtime(faults: dict, seconds: float = 1.0) -> dict:
+    """A DAQ streaming at 1000 Hz on the wall clock, Fz = 5 + 2 sin(pi t) N; every reading
+    passed as valid is compared with the emulator's truth for the reading's frame."""
+    from hexapod_gym.real.emulators import OptoForceDaqEmulator
+    from hexapod_gym.real.optoforce import AGREE_TOL_N, OptoForceDaq
+
+    sens = np.full((4, 3), 400.0)
+    out = {"valid": 0, "wrong": 0, "over_0.05N": 0, "max_err_n": 0.0}
+    with OptoForceDaqEmulator(sens) as emu:
+        emu.truth = {}
+        daq = OptoForceDaq(emu.path, sens, timeout_s=1.0)
+        try:
+            daq.start()
+            for k, v in faults.items():
+                setattr(emu.faults, k, v)
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < seconds:
+                fz = 5 + 2 * np.sin(np.pi * (time.monotonic() - t0))
+                emu.set_forces(np.tile([0.0, 0.0, fz], (4, 1)))
+                f, ok = daq.forces_n()
+                if ok:
+                    err = float(np.abs(f - emu.truth[daq.verified.counter] / sens).max())
+                    out["valid"] += 1
+                    out["wrong"] += err > AGREE_TOL_N
+                    out["over_0.05N"] += err > 0.05
+                    out["max_err_n"] = max(out["max_err_n"], err)
+                time.sleep(0.005)
+            out["disagreements"] = daq.disagreements
+        finally:
+            daq.close()
+        out["faults"] = emu.fault_counts
+    return out
+
+
+@pytest.mark.parametrize("faults", [
+    {"noise_rate": 0.05}, {"noise_rate": 0.2}, {"drop_rate": 0.2},
+    {"late_rate": 0.2, "late_range_s": (0.005, 0.03)}, {"reorder_rate": 0.2},
+], ids=lambda f: ",".join(f"{k}={v}" for k, v in f.items() if k != "late_range_s"))
+def test_realtime_imu_stream_faults(faults):
+    from hexapod_gym.real import imu as gx3
+
+    out = run_imu_realtime({**faults, "seed": 7}, 0.8)
+    assert out["accepted"] > 30, out
+    if "noise_rate" not in faults:
+        assert out["wrong"] == 0, out
+    else:
+        # Two compensating byte errors can move two same-binade elements of M by +d and -d:
+        # a small rotation that stays orthonormal. Such a sample is bounded by the motion
+        # check (the gyro range over one period), not excluded (seen: 2 of ~70 at 20 %,
+        # 0.29 deg); everything beyond that bound is rejected.
+        bound = np.degrees(gx3.GYRO_RANGE_RAD_S / gx3.STREAM_RATE_HZ + gx3.ORIENTATION_SLACK_RAD)
+        assert out["max_err_deg"] <= bound, out
+        assert sum(out["implausible"].values()) > 0
+
+
+@pytest.mark.parametrize("faults", [
+    {"noise_rate": 0.05}, {"noise_rate": 0.2}, {"drop_rate": 0.2},
+    {"late_rate": 0.05, "late_range_s": (0.002, 0.01)}, {"reorder_rate": 0.2},
+], ids=lambda f: ",".join(f"{k}={v}" for k, v in f.items() if k != "late_range_s"))
+def test_realtime_daq_stream_faults(faults):
+    out = run_daq_realtime({**faults, "seed": 8}, 0.8)
+    assert out["wrong"] == 0, out
+    assert out["valid"] > 30, out

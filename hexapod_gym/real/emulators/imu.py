@@ -17,6 +17,7 @@ replies too; ``mip=True`` makes the unit answer in MIP framing (75 65 ...) inste
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -44,6 +45,9 @@ class Gx3Emulator(PtyDevice):
         self.mip = mip
         self.streaming: int | None = None  # command being streamed
         self.frames_sent = 0
+        #: Set to a dict to record the ground truth: device timer -> the matrix M of each
+        #: frame as made, before any fault.
+        self.truth: dict[int, np.ndarray] | None = None
         self.commands: list[bytes] = []
         self._buf = bytearray()
         self._state_lock = threading.Lock()
@@ -52,6 +56,7 @@ class Gx3Emulator(PtyDevice):
         self._accel_i = self.mounting.T @ np.array([0.0, 0.0, -1.0])  # gravity: 1 g, body z up
         self._t0 = time.monotonic()
         self._timer_s: float | None = None
+        self._grid_s: float | None = None
         self._next = 0.0
 
     def set_body_state(
@@ -80,7 +85,12 @@ class Gx3Emulator(PtyDevice):
             self._emit(self.streaming)
 
     def _timer(self) -> int:
-        t = self._timer_s if self._timer_s is not None else time.monotonic() - self._t0
+        if self._timer_s is not None:
+            t = self._timer_s
+        elif self.streaming is not None and self._grid_s is not None:
+            t = self._grid_s
+        else:
+            t = time.monotonic() - self._t0
         return int(round(t * gx3.TIMER_HZ))
 
     def _frame(self, cmd: int) -> bytes:
@@ -94,7 +104,15 @@ class Gx3Emulator(PtyDevice):
 
     def _emit(self, cmd: int) -> None:
         self.frames_sent += 1
-        self.send_frame(lambda: self._frame(cmd))
+
+        def make() -> bytes:
+            frame = self._frame(cmd)
+            if self.truth is not None:  # the clean values, before any fault touches the frame
+                clean = gx3.decode_reply(frame)
+                self.truth[clean.timer_ticks] = clean.m
+            return frame
+
+        self.send_frame(make)
 
     def noise_span(self, data: bytes) -> tuple[int, int]:
         return 1, len(data) - 2  # floats and timer; not the command byte or the checksum
@@ -147,8 +165,11 @@ class Gx3Emulator(PtyDevice):
         if self.streaming is None or self.rate_hz is None:
             return
         if now >= self._next:
+            # The device clock: the frame's timer is its slot on the stream's grid, however
+            # late the host thread gets to it (the unit stamps and sends on its own clock).
+            self._grid_s = self._next - self._t0
             self._emit(self.streaming)
             period = 1.0 / self.rate_hz
             self._next += period
-            if self._next < now:  # fell behind (loaded machine): skip, do not burst
-                self._next = now + period
+            if self._next < now:  # fell behind (loaded machine): skip slots, do not burst
+                self._next += period * math.ceil((now - self._next) / period)

@@ -46,6 +46,8 @@ class OptoForceDaqEmulator(PtyDevice):
         self.speed_hz: float = 0
         self.filter_hz: float = 0
         self.frames_sent = 0
+        #: Set to a dict to record the ground truth: counter -> the counts (4, 3) sent.
+        self.truth: dict[int, np.ndarray] | None = None
         self._rng = np.random.default_rng(seed)
         self._forces = np.zeros((of.N_CHANNELS, 3))
         self._zero_counts = np.zeros((of.N_CHANNELS, 3))
@@ -74,7 +76,10 @@ class OptoForceDaqEmulator(PtyDevice):
 
         def make() -> bytes:
             self._counter = (self._counter + 1) & 0xFFFF
-            return of.encode_frame(self._counter, self.status, self._counts())
+            counts = self._counts()
+            if self.truth is not None:  # the clean counts, before any fault touches the frame
+                self.truth[self._counter] = np.clip(np.rint(counts), -32768, 32767)
+            return of.encode_frame(self._counter, self.status, counts)
 
         self.send_frame(make)
 
