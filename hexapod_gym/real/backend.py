@@ -6,11 +6,13 @@ DAQs (:mod:`~hexapod_gym.real.optoforce`). :func:`make_real_backend` is the fact
 Gymnasium environment calls for ``backend="real"``.
 
 Readings never pass a wrong number on as valid. The interface returns plain arrays, so an
-invalid reading (a servo that did not answer, a stale IMU sample, a DAQ error) repeats the last
-valid value and is flagged in :attr:`RealBackend.validity` (this tick) and counted in
-:attr:`RealBackend.invalid_counts`; a sensor that has never given a valid reading raises.
-:mod:`hexapod_gym.rollout.run` stops the run after ``safety.max_invalid_ticks`` consecutive
-ticks with an invalid reading.
+invalid reading (a servo that did not answer or moved faster than an AX-12A can, a stale or
+implausible IMU sample, a DAQ error or disagreeing frames, a sensor the config does not have)
+repeats the last valid value and is flagged in :attr:`RealBackend.validity` (this tick) and
+counted in :attr:`RealBackend.invalid_counts`; :attr:`RealBackend.ages` gives the age of each
+value. A sensor that has never given a valid reading raises. :mod:`hexapod_gym.rollout.run`
+holds the last goal on a tick with an invalid reading and stops the run after
+``safety.max_invalid_ticks`` consecutive ones.
 
 :meth:`RealBackend.step` waits for the next control period on the clock (:class:`WallClock`;
 the hardware-in-the-loop rig of :mod:`hexapod_gym.real.hil` substitutes one that advances the
@@ -35,7 +37,6 @@ from hexapod_gym.real.config import RealConfig, load_config
 from hexapod_gym.real.imu import STALL_PERIODS, STREAM_RATE_HZ, Gx3Imu, ImuError
 from hexapod_gym.real.optoforce import OptoForceDaq, OptoForceError
 from hexapod_gym.robot import geometry as g
-
 
 #: AX-12A no-load speed: 59 rpm at 12 V (ROBOTIS e-manual) = 354 deg/s. A present position
 #: that moved faster than 1.5 x that (back-driven by the robot's weight, the 12.6 V top of the

@@ -201,7 +201,7 @@ def load_config(path: str | Path | None = None) -> RealConfig:
     if not p.is_file():
         raise ConfigError(f"configuration file not found: {p}")
     try:
-        data = yaml.load(p.read_text(), Loader=_unique_key_loader())  # noqa: S506 - a SafeLoader
+        data = yaml.load(p.read_text(), Loader=_unique_key_loader())
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
     except yaml.YAMLError as exc:

@@ -14,7 +14,7 @@ Two clocks:
 * ``mode="lockstep"`` (default; tests): :meth:`RealBackend.step` advances the simulator by one
   control period after every byte the backend wrote has been handled by the servo emulator,
   then pushes the new sensor state into the emulators (one IMU reply, ``control_period x 1000``
-  DAQ frames). Sensor staleness is judged in simulated time and the bus timeout is raised to
+  DAQ frames; the IMU's timer field carries the simulated time). Sensor staleness is judged in simulated time and the bus timeout is raised to
   500 ms, so a loaded host does not change the result. Serial I/O is real, the simulated time is exact, so a run differs from the same
   run on the SimBackend only by what the wire does to the numbers: float32 IMU matrices,
   integer DAQ counts (1/400 N), and the SYNC_WRITE/SYNC_READ path.

@@ -354,9 +354,12 @@ def timer_step_s(new: Gx3Sample, old: Gx3Sample) -> float:
 
 
 def rotation_angle_rad(m_new: np.ndarray, m_old: np.ndarray) -> float:
-    """Angle of the rotation between two orientation matrices [rad]."""
-    c = (np.trace(m_new @ m_old.T) - 1.0) / 2.0
-    return float(math.acos(min(1.0, max(-1.0, c))))
+    """Angle of the rotation between two orientation matrices [rad] (atan2 of the skew and
+    symmetric parts: accurate for small angles, where acos of the trace is not)."""
+    r = np.asarray(m_new, float) @ np.asarray(m_old, float).T
+    s = 0.5 * math.sqrt((r[2, 1] - r[1, 2]) ** 2 + (r[0, 2] - r[2, 0]) ** 2 + (r[1, 0] - r[0, 1]) ** 2)
+    c = (np.trace(r) - 1.0) / 2.0
+    return float(math.atan2(s, c))
 
 
 def consistent(new: Gx3Sample, old: Gx3Sample, streamed: bool = True) -> bool:

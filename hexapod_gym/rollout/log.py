@@ -93,8 +93,8 @@ class _CrashSafeFile:
     file is a complete MCAP between any two system calls."""
 
     def __init__(self, path: Path) -> None:
-        from mcap.records import DataEnd, Footer
         from mcap.data_stream import RecordBuilder
+        from mcap.records import DataEnd, Footer
 
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         self._pending = bytearray()

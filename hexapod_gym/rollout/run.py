@@ -60,9 +60,7 @@ from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config
 from hexapod_gym.real.imu import ImuError
-from hexapod_gym.rollout.log import McapLogger
 from hexapod_gym.real.optoforce import OptoForceError
-from hexapod_gym.rollout.policies import Policy, PolicyLoadError, load_policy
 from hexapod_gym.real.safety import (
     GoalGuard,
     LostCommunication,
@@ -74,6 +72,8 @@ from hexapod_gym.real.safety import (
     ramp,
 )
 from hexapod_gym.robot import geometry as g
+from hexapod_gym.rollout.log import McapLogger
+from hexapod_gym.rollout.policies import Policy, PolicyLoadError, load_policy
 
 #: Device failures that end a run as lost communication.
 DEVICE_ERRORS = (BusError, ImuError, OptoForceError, SensorError, OSError)
@@ -261,7 +261,7 @@ class _Loop:
             # standing) until the readings return, or the watchdog stops the run.
             phase = "hold"
             self.r.held_ticks += 1
-            goal_fn = lambda *_a: self.guard.last  # noqa: E731
+            goal_fn = lambda *_a: self.guard.last
         if goal_fn is not None:
             want = goal_fn(present, imu, forces)
             sent, n_clamped = self.guard(want)

@@ -110,7 +110,7 @@ def run_backend(device: str, faults: dict, n: int, seed: int = 0) -> dict:
 
         def rec_imu():
             v = orig_imu()
-            imu_truth[int(round(sim.time_s * gx3.TIMER_HZ))] = v
+            imu_truth[round(sim.time_s * gx3.TIMER_HZ)] = v
             return v
 
         def rec_forces():

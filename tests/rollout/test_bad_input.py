@@ -3,8 +3,6 @@ arguments are refused before torque on, with one line naming the problem."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import dynamixel_sdk  # noqa: F401  (the real extra; make test installs it: no silent skip)
 import pytest
 import yaml
@@ -46,7 +44,7 @@ def test_missing_sensor_refuses_torque_on(tmp_path, section, word):
 
 
 def test_missing_imu_dry_run_flags_it_invalid(tmp_path):
-    res, writes, log = _run(_config(["imu"]), tmp_path, policy=None, dry_run=True)
+    res, _writes, log = _run(_config(["imu"]), tmp_path, policy=None, dry_run=True)
     assert res.exit_code == 0 and res.ticks == 30
     assert all(not t["imu_valid"] for t in log[TICK_TOPIC])  # never a level reading passed as valid
     assert all(all(t["present_valid"]) and all(t["forces_valid"]) for t in log[TICK_TOPIC])
@@ -66,7 +64,7 @@ def test_bad_command_never_turns_torque_on(tmp_path, command, match):
 
 
 def test_full_speed_command_is_accepted(tmp_path):
-    res, writes, _ = _run(_config(), tmp_path, command=(0.082, 0.0, 0.0))
+    res, _writes, _ = _run(_config(), tmp_path, command=(0.082, 0.0, 0.0))
     assert res.exit_code == 0, res.stop_reason
 
 

@@ -67,7 +67,7 @@ def test_short_imu_outage_holds_the_goal_and_resumes(tmp_path):
 
 
 def test_long_force_outage_stops_safely(tmp_path):
-    res, ticks, calls, torque_on = _run(tmp_path, 1000, device="daq")
+    res, ticks, _calls, torque_on = _run(tmp_path, 1000, device="daq")
     assert res.exit_code == 3 and "10 consecutive ticks" in res.stop_reason and "LR" in res.stop_reason
     assert not torque_on and res.torque_off_sent
     assert res.held_ticks == 10 and ticks[-1]["phase"] == "hold"

@@ -17,7 +17,7 @@ from pathlib import Path
 import mcap  # noqa: F401
 import pytest
 
-from hexapod_gym.rollout.log import EVENT_TOPIC, TICK_TOPIC, read_log
+from hexapod_gym.rollout.log import EVENT_TOPIC, read_log
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -86,10 +86,13 @@ def test_signal_while_running_turns_torque_off(tmp_path, sig, code, name):
     _check_closed_log(log)
 
 
-def test_signal_during_start_up(tmp_path):
-    rc, err, log = _rollout(tmp_path, [signal.SIGTERM], "rollout: start-up")
-    assert rc == 143, err[-2000:]
-    assert "stopped: interrupted (SIGTERM) during start-up, before torque on" in err
+@pytest.mark.parametrize(("sig", "code", "name"), [
+    (signal.SIGTERM, 143, "SIGTERM"), (signal.SIGHUP, 129, "SIGHUP"), (signal.SIGINT, 130, "Ctrl-C"),
+])
+def test_signal_during_start_up(tmp_path, sig, code, name):
+    rc, err, _log = _rollout(tmp_path, [sig], "rollout: start-up")
+    assert rc == code, err[-2000:]
+    assert f"stopped: interrupted ({name}) during start-up, before torque on" in err
     if "emulated servos" in err:  # the rig was up when the signal came
         assert "emulated servos: torque on for 0 of 18" in err
     assert "Traceback" not in err

@@ -91,7 +91,7 @@ class Gx3Emulator(PtyDevice):
             t = self._grid_s
         else:
             t = time.monotonic() - self._t0
-        return int(round(t * gx3.TIMER_HZ))
+        return round(t * gx3.TIMER_HZ)
 
     def _frame(self, cmd: int) -> bytes:
         with self._state_lock:

@@ -1,0 +1,51 @@
+"""Fault-injection sweep (issue 13): wrong values passed as valid per device, fault kind and
+rate, longer than the test suite runs. Uses the harness of tests/real/test_fault_injection.py.
+
+    PYTHONPATH=. python scripts/fault_sweep.py [--ticks 500] [--seconds 3]
+
+Prints one line per run: device, fault, rate, readings passed as valid, wrong ones (servos:
+any tick off; IMU: > 0.1 deg; forces: > 0.5 N), the largest error. Takes minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "real"))
+
+import test_fault_injection as fi
+
+RATES = (0.01, 0.05, 0.2)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ticks", type=int, default=500, help="lockstep ticks / bus reads per run")
+    ap.add_argument("--seconds", type=float, default=3.0, help="real-time stream runs [s]")
+    args = ap.parse_args(argv)
+    rows = []
+    for rate in RATES:
+        for kind, extra in (("late_rate", {"late_range_s": (0.036, 0.12)}), ("drop_rate", {}),
+                            ("reorder_rate", {})):
+            o = fi.run_bus({kind: rate, "seed": 1, **extra}, args.ticks)
+            rows.append(("servo bus, real time", kind, rate, o["valid"], o["wrong"], o["max_err"]))
+        for dev, key, err in (("servo", "servo", "servo"), ("imu", "imu", "imu_deg"),
+                              ("daq", "force", "force_n")):
+            o = fi.run_backend(dev, {"noise_rate": rate, "seed": 5}, args.ticks)
+            rows.append((f"{dev} backend, lockstep", "noise_rate", rate, o["valid"][key],
+                         o["wrong"][key], o["max_err"][err]))
+        for kind in ("noise_rate", "drop_rate", "reorder_rate"):
+            o = fi.run_imu_realtime({kind: rate, "seed": 7}, args.seconds)
+            rows.append(("imu stream, real time", kind, rate, o["accepted"], o["wrong"], o["max_err_deg"]))
+            o = fi.run_daq_realtime({kind: rate, "seed": 8}, args.seconds)
+            rows.append(("daq stream, real time", kind, rate, o["valid"], o["wrong"], o["max_err_n"]))
+        for r in rows[-12:]:
+            print(f"{r[0]:24s} {r[1]:13s} {r[2]:5.2f}  valid {r[3]:6d}  wrong {int(r[4]):4d}  "
+                  f"max err {r[5]:.3g}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
