@@ -167,7 +167,8 @@ class RealBackend(ServoBackend):
         self._forces_seen = np.zeros(g.N_LEGS, dtype=bool)
         self.imu: Gx3Imu | None = None
         self.daqs: list[OptoForceDaq] = []
-        self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter, cfg.bus.timeout_ms))
+        self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter,
+                                          cfg.bus.timeout_ms, cfg.bus.redundant_reads))
         try:
             if cfg.imu is not None:
                 self.imu = Gx3Imu(cfg.imu.port, np.array(cfg.imu.mounting), baudrate=cfg.imu.baudrate,

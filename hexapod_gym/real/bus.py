@@ -47,6 +47,9 @@ SYNC_READ_TAG_LENGTHS = (2, 3, 4, 5, 6, 7, 8)
 #: An unanswered request is forgotten after this long [s] (200 control ticks at 100 Hz; the
 #: rollout's watchdog stops a run after 10 ticks without valid readings).
 OUTSTANDING_HORIZON_S = 2.0
+#: With BusConfig.redundant_reads, the two readings of a servo (~0.2 ms apart on the bus) may
+#: differ by this much [ticks] (an AX-12A at full speed moves < 0.5 tick in that time).
+REDUNDANT_TOL_TICKS = 1
 
 
 class BusError(RuntimeError):
@@ -76,6 +79,7 @@ class BusStats:
     invalid_readings: int = 0  # servo readings reported invalid, all causes
     busy_recoveries: int = 0  # stuck port.is_using found and reset
     stale: int = 0  # replies to an earlier request (late, or after a timeout), discarded
+    disagreeing: int = 0  # redundant position reads whose two readings differed
     servo_errors: dict[int, int] = field(default_factory=dict)  # id -> last nonzero ERR byte
 
     def as_dict(self) -> dict:
@@ -87,6 +91,7 @@ class BusStats:
             "invalid_readings": self.invalid_readings,
             "busy_recoveries": self.busy_recoveries,
             "stale": self.stale,
+            "disagreeing": self.disagreeing,
             "servo_errors": dict(self.servo_errors),
         }
 
@@ -130,12 +135,19 @@ class BusConfig:
     baudrate: 1 000 000 (AX-12A factory setting, register 4 = 1).
     adapter: "usb2ax" (SYNC_READ 0x84) or "generic" (one READ per servo).
     timeout_ms: read timeout of one status packet [ms], plus the bytes' transmission time.
+    redundant_reads: read every present position twice per tick (each id twice in the
+        SYNC_READ, or two READs) and pass it as valid only if both agree within
+        REDUNDANT_TOL_TICKS: catches the valid-checksum errors that the motion bound cannot,
+        at twice the bus time (~6 ms instead of ~3 ms for 18 servos at 1 Mbps). Assumes the
+        USB2AX reads a repeated id again (its firmware loops over the id list); not yet tried
+        on the adapter.
     """
 
     port: str
     baudrate: int = 1_000_000
     adapter: str = "usb2ax"
     timeout_ms: float = 34.0
+    redundant_reads: bool = False
 
     def __post_init__(self) -> None:
         if self.baudrate in FORBIDDEN_BAUDS:
@@ -558,10 +570,20 @@ class DynamixelBus:
         (the value is the first word), so that every reply is matched to its request.
         """
         length = 2
+        ids = [int(i) for i in ids]
+        twice = self.config.redundant_reads
         if self.config.adapter == "usb2ax":
-            length = SYNC_READ_TAG_LENGTHS[self._sync_read_seq % len(SYNC_READ_TAG_LENGTHS)]
+            tags = [n for n in SYNC_READ_TAG_LENGTHS
+                    if n * len(ids) * (2 if twice else 1) <= dp.USB2AX_SYNC_READ_MAX_BYTES]
+            length = tags[self._sync_read_seq % len(tags)]
             self._sync_read_seq += 1
-        return self.sync_read(ids, dp.ADDR_PRESENT_POSITION, length)
+        if not twice:
+            return self.sync_read(ids, dp.ADDR_PRESENT_POSITION, length)
+        r = self.sync_read([i for i in ids for _ in (0, 1)], dp.ADDR_PRESENT_POSITION, length)
+        a, b = r.values[0::2], r.values[1::2]
+        agree = r.valid[0::2] & r.valid[1::2] & (np.abs(a - b) <= REDUNDANT_TOL_TICKS)
+        self.stats.disagreeing += int(np.count_nonzero(r.valid[0::2] & r.valid[1::2] & ~agree))
+        return BusReading(np.where(agree, b, 0), agree, r.stamp_s, r.duration_s)
 
     # ------------------------------------------------------------------ configuration
     def set_torque(self, ids: Sequence[int], enable: bool) -> None:

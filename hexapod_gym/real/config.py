@@ -56,6 +56,8 @@ class BusSection:
     baudrate: int = 1_000_000
     adapter: str = "usb2ax"
     timeout_ms: float = 34.0
+    #: Read every present position twice per tick (BusConfig.redundant_reads).
+    redundant_reads: bool = False
     #: (18,) bus ids, leg-major (RR, RM, RF, LR, LM, LF x coxa, femur, tibia).
     servo_ids: tuple[int, ...] = ()
     #: (18,) +1 / -1 relative to the package's tick convention.
@@ -385,12 +387,17 @@ def _bus(r: _Reader) -> BusSection:
     if r.get("baudrate") == 1200:
         raise ConfigError(f"{w}.baudrate: 1200 baud reboots the USB2AX into its bootloader")
     baud = r.integer("baudrate", 1_000_000, 9600, 4_500_000)
-    r.no_unknown({"port", "baudrate", "adapter", "timeout_ms", "servo_ids", "signs", "offsets_ticks", "settings"})
+    redundant = r.get("redundant_reads", False)
+    if not isinstance(redundant, bool):
+        raise ConfigError(f"{w}.redundant_reads: true or false, got {redundant!r}")
+    r.no_unknown({"port", "baudrate", "adapter", "timeout_ms", "redundant_reads", "servo_ids",
+                  "signs", "offsets_ticks", "settings"})
     return BusSection(
         port=r.text("port"),
         baudrate=baud,
         adapter=adapter,
         timeout_ms=r.num("timeout_ms", 34.0, 1.0, 1000.0),
+        redundant_reads=redundant,
         servo_ids=ids,
         signs=signs,
         offsets_ticks=offsets,

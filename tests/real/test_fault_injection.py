@@ -87,7 +87,7 @@ def _quat_angle_deg(a, b) -> float:
     return float(np.degrees(2 * np.arccos(min(1.0, abs(float(np.dot(a, b)))))))
 
 
-def run_backend(device: str, faults: dict, n: int, seed: int = 0) -> dict:
+def run_backend(device: str, faults: dict, n: int, seed: int = 0, config=None) -> dict:
     """n lockstep ticks of the RealBackend on the HIL rig, servos moving (+-15 ticks at 2 Hz),
     with ``faults`` on one emulator ("servo", "imu", "daq": both DAQs). Every reading passed
     as valid is compared with what the simulator pushed into the emulators for the sample it
@@ -100,7 +100,7 @@ def run_backend(device: str, faults: dict, n: int, seed: int = 0) -> dict:
            "wrong": {"servo": 0, "imu": 0, "force": 0, "imu_rate": 0},
            "max_err": {"servo": 0.0, "imu_deg": 0.0, "force_n": 0.0, "imu_rate": 0.0},
            "max_age_s": {"imu": 0.0, "force": 0.0}}
-    with HilRig(seed=seed) as rig:
+    with HilRig(config, seed=seed) as rig:
         sim = rig.sim
         imu_truth: dict[int, object] = {}
         force_truth: dict[tuple[int, int], np.ndarray] = {}
@@ -200,6 +200,25 @@ def test_valid_checksum_noise_on_servo_positions_is_bounded(rate):
     assert out["faults"][0].noisy > 0
     assert out["max_err"]["servo"] <= AX12A_MAX_TICKS_PER_S * 0.01 + POSITION_SLACK_TICKS, out
     assert out["status"]["invalid"]["implausible_positions"] > 0
+
+
+@pytest.mark.parametrize("rate", [0.05, 0.2])
+def test_redundant_position_reads_pass_no_wrong_position(rate):
+    """With bus.redundant_reads every position is read twice per tick and passed only if both
+    agree within REDUNDANT_TOL_TICKS: no position off by more than that (1 tick, the servo's
+    resolution; the motion bound alone lets 15-19 ticks through at 20 %)."""
+    from dataclasses import replace
+
+    from hexapod_gym.real.bus import REDUNDANT_TOL_TICKS
+    from hexapod_gym.real.config import load_config
+
+    cfg = load_config()
+    cfg = replace(cfg, bus=replace(cfg.bus, redundant_reads=True))
+    out = run_backend("servo", {"noise_rate": rate, "seed": 6}, 150, config=cfg)
+    assert out["faults"][0].noisy > 0
+    assert out["max_err"]["servo"] <= REDUNDANT_TOL_TICKS, out
+    assert out["valid"]["servo"] > 0.9 * 150 * 18
+    assert out["status"]["bus"]["disagreeing"] > 0
 
 
 def test_stalled_streams_go_invalid():
