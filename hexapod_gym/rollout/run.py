@@ -504,8 +504,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --command: {exc}", file=sys.stderr)
         return EXIT_USAGE
     main_thread = threading.current_thread() is threading.main_thread()
+    previous = {sg: signal.getsignal(sg) for sg in STOP_SIGNALS} if main_thread else {}
     if main_thread:
         install_signal_handlers()
+    try:
+        return _main(args, params)
+    finally:
+        for sg, h in previous.items():  # a caller's own handlers (tests, an embedding app)
+            signal.signal(sg, h if h is not None else signal.SIG_DFL)
+
+
+def _main(args, params: str) -> int:
     rig = None
     backend: ServoBackend | None = None
     log: McapLogger | None = None
