@@ -6,11 +6,13 @@ DAQs (:mod:`~hexapod_gym.real.optoforce`). :func:`make_real_backend` is the fact
 Gymnasium environment calls for ``backend="real"``.
 
 Readings never pass a wrong number on as valid. The interface returns plain arrays, so an
-invalid reading (a servo that did not answer, a stale IMU sample, a DAQ error) repeats the last
-valid value and is flagged in :attr:`RealBackend.validity` (this tick) and counted in
-:attr:`RealBackend.invalid_counts`; a sensor that has never given a valid reading raises.
-:mod:`hexapod_gym.rollout.run` stops the run after ``safety.max_invalid_ticks`` consecutive
-ticks with an invalid reading.
+invalid reading (a servo that did not answer or moved faster than an AX-12A can, a stale or
+implausible IMU sample, a DAQ error or disagreeing frames, a sensor the config does not have)
+repeats the last valid value and is flagged in :attr:`RealBackend.validity` (this tick) and
+counted in :attr:`RealBackend.invalid_counts`; :attr:`RealBackend.ages` gives the age of each
+value. A sensor that has never given a valid reading raises. :mod:`hexapod_gym.rollout.run`
+holds the last goal on a tick with an invalid reading and stops the run after
+``safety.max_invalid_ticks`` consecutive ones.
 
 :meth:`RealBackend.step` waits for the next control period on the clock (:class:`WallClock`;
 the hardware-in-the-loop rig of :mod:`hexapod_gym.real.hil` substitutes one that advances the
@@ -20,6 +22,7 @@ clock and the counters only. :meth:`RealBackend.close` switches the torque off.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,9 +34,24 @@ from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.real import dynamixel_protocol as dp
 from hexapod_gym.real.bus import BusConfig, BusError, DynamixelBus, ServoNotAnswering
 from hexapod_gym.real.config import RealConfig, load_config
-from hexapod_gym.real.imu import Gx3Imu, ImuError
+from hexapod_gym.real.imu import STALL_PERIODS, STREAM_RATE_HZ, Gx3Imu, ImuError
 from hexapod_gym.real.optoforce import OptoForceDaq, OptoForceError
 from hexapod_gym.robot import geometry as g
+
+#: AX-12A no-load speed: 59 rpm at 12 V (ROBOTIS e-manual) = 354 deg/s. A present position
+#: that moved faster than 1.5 x that (back-driven by the robot's weight, the 12.6 V top of the
+#: supply window) between two readings is not a reading [ticks/s].
+AX12A_MAX_TICKS_PER_S = 1.5 * math.radians(59.0 * 360.0 / 60.0) * g.TICKS_PER_RAD
+#: Position change always allowed on top of that [ticks] (quantisation and the servo's own
+#: +-1 tick dither; design choice).
+POSITION_SLACK_TICKS = 3
+#: Reads the first position read may take to find two consecutive consistent readings per
+#: servo (a bound, 80 ms at 100 Hz; design choice: enough at 20 % noisy replies in the fault
+#: suite).
+FIRST_READ_ATTEMPTS = 8
+#: More attempts each pre-flight ping / register read gets (a bound; design choice: a
+#: transaction fails all 8 at 20 % lost replies with probability 3e-6).
+PREFLIGHT_RETRIES = 7
 
 
 class TickClock(Protocol):
@@ -88,15 +106,20 @@ class SensorError(RuntimeError):
 
 @dataclass
 class Validity:
-    """Validity of this tick's readings."""
+    """Validity of this tick's readings. A sensor that the config does not have
+    (``imu_fitted`` / ``forces_fitted`` False) reads invalid; :attr:`all_valid` then judges the
+    fitted ones only (the rollout refuses torque on without the sensors its policy needs)."""
 
     servos: np.ndarray = field(default_factory=lambda: np.ones(g.N_SERVOS, dtype=bool))
     imu: bool = True
     forces: np.ndarray = field(default_factory=lambda: np.ones(g.N_LEGS, dtype=bool))
+    imu_fitted: bool = True
+    forces_fitted: bool = True
 
     @property
     def all_valid(self) -> bool:
-        return bool(np.all(self.servos) and self.imu and np.all(self.forces))
+        return bool(np.all(self.servos) and (self.imu or not self.imu_fitted)
+                    and (np.all(self.forces) or not self.forces_fitted))
 
 
 class RealBackend(ServoBackend):
@@ -123,8 +146,18 @@ class RealBackend(ServoBackend):
         self.clock: TickClock = clock if clock is not None else WallClock(cfg.control_period_s)
         self._sensor_time = getattr(self.clock, "sensor_time", time.monotonic)
         self.ids = list(cfg.bus.servo_ids)
-        self.validity = Validity()
-        self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0}
+        self.validity = Validity(imu_fitted=cfg.imu is not None, forces_fitted=cfg.force is not None)
+        self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0,
+                               "implausible_positions": 0}
+        self._raw_ref: np.ndarray | None = None
+        self._raw_ref_t = np.zeros(len(self.ids))
+        self._raw_cand = np.zeros(len(self.ids))
+        self._raw_cand_t = np.zeros(len(self.ids))
+        self._cand_valid = np.zeros(len(self.ids), dtype=bool)
+        #: Sensor-clock time [s] of the last accepted reading of each servo, the IMU and each
+        #: leg's force (-inf: never); :attr:`ages` turns them into ages.
+        self.reading_stamps = {"servos": np.full(len(self.ids), -np.inf), "imu": -np.inf,
+                               "forces": np.full(g.N_LEGS, -np.inf)}
         self.torque_is_on = False
         self._closed = False
         self._present: np.ndarray | None = None
@@ -134,7 +167,8 @@ class RealBackend(ServoBackend):
         self._forces_seen = np.zeros(g.N_LEGS, dtype=bool)
         self.imu: Gx3Imu | None = None
         self.daqs: list[OptoForceDaq] = []
-        self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter, cfg.bus.timeout_ms))
+        self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter,
+                                          cfg.bus.timeout_ms, cfg.bus.redundant_reads))
         try:
             if cfg.imu is not None:
                 self.imu = Gx3Imu(cfg.imu.port, np.array(cfg.imu.mounting), baudrate=cfg.imu.baudrate,
@@ -147,7 +181,8 @@ class RealBackend(ServoBackend):
                             sens[c] = ch.sensitivity
                     self.daqs.append(OptoForceDaq(d.port, sens, speed_hz=cfg.force.speed_hz,
                                                   filter_hz=cfg.force.filter_hz, stale_s=cfg.force.stale_s,
-                                                  clock=self._sensor_time))
+                                                  clock=self._sensor_time,
+                                                  used=tuple(ch is not None for ch in d.channels)))
             if start_sensors:
                 self.start_sensors()
         except BaseException:
@@ -175,19 +210,20 @@ class RealBackend(ServoBackend):
         """Pre-flight: ping every servo (raises ServoNotAnswering naming the silent ones), then
         read model, status return level, voltage and temperature. Returns the problems found
         (empty: ready for torque on)."""
-        self.bus.require_all(self.ids)
+        self.bus.require_all(self.ids, retries=PREFLIGHT_RETRIES)
         problems = []
         safety = self.config.safety
         for leg_joint, i in zip(g.SERVO_NAMES, self.ids):
-            s = self.bus.read_settings(i)
+            s = self.bus.read_settings(i, retries=PREFLIGHT_RETRIES)
             if s is None:
-                problems.append(f"servo {i} ({leg_joint}): settings could not be read")
+                problems.append(f"servo {i} ({leg_joint}): settings could not be read twice alike "
+                                f"in {PREFLIGHT_RETRIES + 2} attempts ({self._bus_faults()})")
                 continue
             if s["model_number"] != dp.AX12A_MODEL_NUMBER:
                 problems.append(f"servo {i} ({leg_joint}): model {s['model_number']}, expected AX-12A (12)")
             if s["status_return_level"] < 1:
                 problems.append(f"servo {i} ({leg_joint}): status return level 0 (no replies to READ)")
-            h = self.bus.read_health(i, retries=2)
+            h = self.bus.read_health(i, retries=PREFLIGHT_RETRIES)
             lo, hi = safety.voltage_range_v
             if not lo <= h.voltage_v <= hi:
                 problems.append(f"servo {i} ({leg_joint}): supply {h.voltage_v:.1f} V outside {lo}-{hi} V")
@@ -211,14 +247,28 @@ class RealBackend(ServoBackend):
                 "ccw_compliance_slope": s.compliance_slope, "torque_limit": s.torque_limit,
                 "moving_speed": s.moving_speed}
         for name, i in zip(g.SERVO_NAMES, self.ids):
-            got = self.bus.read_settings(i)
+            got = self.bus.read_settings(i, retries=PREFLIGHT_RETRIES)
             if got is None:
-                problems.append(f"servo {i} ({name}): settings could not be read back")
+                problems.append(f"servo {i} ({name}): settings could not be read back twice "
+                                f"alike in {PREFLIGHT_RETRIES + 2} attempts ({self._bus_faults()})")
                 continue
             bad = {k: got[k] for k, v in want.items() if got[k] != v}
             if bad:
                 problems.append(f"servo {i} ({name}): registers did not take: {bad} (wanted {want})")
         return problems
+
+    def _bus_faults(self) -> str:
+        st = self.bus.stats
+        return (f"bus so far: {st.timeouts} timeouts, {st.corrupt} corrupt, {st.stale} stale "
+                f"replies of {st.transactions} transactions")
+
+    def missing_sensors(self, needed=("imu", "force")) -> list[str]:
+        """Which of ``needed`` ("imu", "force") the config does not have."""
+        have = {"imu": self.imu is not None, "force": bool(self.daqs)}
+        unknown = set(needed) - set(have)
+        if unknown:
+            raise ValueError(f"unknown sensor(s) {sorted(unknown)}; known: {sorted(have)}")
+        return [s for s in needed if not have[s]]
 
     def torque_on(self) -> None:
         """Set every goal to the present position, then enable torque (no jump)."""
@@ -247,16 +297,74 @@ class RealBackend(ServoBackend):
     def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
         self.bus.write_goal_positions(self.ids, self.config.to_raw_ticks(goal_ticks))
 
+    def _plausible_positions(self, raw: np.ndarray, valid: np.ndarray, t: float) -> np.ndarray:
+        """Valid readings that the servo can have reached (AX12A_MAX_TICKS_PER_S) from the last
+        accepted one; a reading consistent with the previous rejected one instead re-anchors
+        (so one wrong reference cannot lock a servo out)."""
+        ok = valid.copy()
+        if self._raw_ref is None:
+            return ok
+        ref, t_ref = self._raw_ref, self._raw_ref_t
+        bound = AX12A_MAX_TICKS_PER_S * np.maximum(t - t_ref, 0.0) + POSITION_SLACK_TICKS
+        near_ref = np.abs(raw - ref) <= bound
+        c, t_c = self._raw_cand, self._raw_cand_t
+        near_cand = (np.abs(raw - c) <= AX12A_MAX_TICKS_PER_S * np.maximum(t - t_c, 0.0)
+                     + POSITION_SLACK_TICKS) & self._cand_valid
+        ok = valid & (near_ref | near_cand)
+        rejected = valid & ~ok
+        self.invalid_counts["implausible_positions"] += int(rejected.sum())
+        self._raw_cand = np.where(rejected, raw, self._raw_cand)
+        self._raw_cand_t = np.where(rejected, t, self._raw_cand_t)
+        self._cand_valid = rejected
+        return ok
+
     def read_present_ticks(self) -> np.ndarray:
+        """Present positions (18,) [package ticks]. A servo that did not answer, answered
+        outside 0..1023 or moved implausibly fast holds its last accepted value and is flagged
+        in :attr:`validity`. The first read takes two consecutive reads that agree (per servo,
+        at most FIRST_READ_ATTEMPTS reads)."""
+        first = self._present is None
         r = self.bus.read_present_positions(self.ids)
-        ticks = self.config.from_raw_ticks(r.values)
-        valid = r.valid & (r.values >= g.MIN_TICK) & (r.values <= g.MAX_TICK)
-        if self._present is None:
+        t = self._sensor_time()
+        raw = r.values.astype(np.int64)
+        valid = r.valid & (raw >= g.MIN_TICK) & (raw <= g.MAX_TICK)
+        if first:
+            # No reference yet: the next read must agree (one noisy reply cannot set it);
+            # up to FIRST_READ_ATTEMPTS reads, each servo's last two consistent ones win.
+            agreed = np.zeros(len(self.ids), dtype=bool)
+            result = raw.copy()
+            prev, prev_ok, t_prev = raw, valid, t
+            for _ in range(FIRST_READ_ATTEMPTS - 1):
+                r2 = self.bus.read_present_positions(self.ids)
+                t2 = self._sensor_time()
+                raw2 = r2.values.astype(np.int64)
+                ok2 = r2.valid & (raw2 >= g.MIN_TICK) & (raw2 <= g.MAX_TICK)
+                bound = AX12A_MAX_TICKS_PER_S * max(t2 - t_prev, 0.0) + POSITION_SLACK_TICKS
+                now = ~agreed & prev_ok & ok2 & (np.abs(raw2 - prev) <= bound)
+                result = np.where(now, raw2, result)
+                agreed |= now
+                prev, prev_ok, t_prev = raw2, ok2, t2
+                if agreed.all():
+                    break
+            raw, t = result, t_prev
+            valid = agreed
             if not np.all(valid):
                 bad = [self.ids[k] for k in np.flatnonzero(~valid)]
                 raise ServoNotAnswering(
-                    f"{self.config.bus.port}: no present position from servo(s) {bad} on the first "
-                    "read (check ids, cables and power)", bad)
+                    f"{self.config.bus.port}: no consistent present position from servo(s) {bad} "
+                    f"in {FIRST_READ_ATTEMPTS} reads (two consecutive reads must agree; check "
+                    "ids, cables and power)", bad)
+        else:
+            valid = self._plausible_positions(raw, valid, t)
+        if self._raw_ref is None:
+            self._raw_ref = raw.astype(float)
+            self._raw_ref_t = np.full(len(raw), t)
+        else:
+            self._raw_ref = np.where(valid, raw, self._raw_ref)
+            self._raw_ref_t = np.where(valid, t, self._raw_ref_t)
+        self.reading_stamps["servos"] = np.where(valid, t, self.reading_stamps["servos"])
+        ticks = self.config.from_raw_ticks(np.clip(raw, g.MIN_TICK, g.MAX_TICK))
+        if first:
             self._present = ticks.copy()
         else:
             self._present = np.where(valid, ticks, self._present)
@@ -266,14 +374,15 @@ class RealBackend(ServoBackend):
         return self._present.copy()
 
     def read_imu(self) -> ImuReading:
-        if self.imu is None:
-            self.validity.imu = True
+        if self.imu is None:  # not fitted: level, and flagged invalid (never taken as a reading)
+            self.validity.imu = False
             return ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), self.time_s)
         s = self.imu.poll()
-        stale = self.config.imu.stale_s if self.config.imu else 0.1
+        stale = min(self.config.imu.stale_s, STALL_PERIODS / STREAM_RATE_HZ)
         if s is None:
             raise SensorError(f"IMU at {self.imu.port}: no sample received yet")
         fresh = self._sensor_time() - s.raw.host_stamp_s <= stale
+        self.reading_stamps["imu"] = s.raw.host_stamp_s
         if self.imu.samples != self._imu_seen:
             self._imu_seen = self.imu.samples
             self._imu = s.reading(self.time_s)
@@ -285,8 +394,8 @@ class RealBackend(ServoBackend):
         return self._imu
 
     def read_foot_forces_n(self) -> np.ndarray:
-        if self.config.force is None:
-            self.validity.forces = np.ones(g.N_LEGS, dtype=bool)
+        if self.config.force is None:  # not fitted: zeros, flagged invalid
+            self.validity.forces = np.zeros(g.N_LEGS, dtype=bool)
             return self._forces.copy()
         valid = np.zeros(g.N_LEGS, dtype=bool)
         now = self._sensor_time()
@@ -299,12 +408,28 @@ class RealBackend(ServoBackend):
                     self._forces[ch.leg] = f[c] * np.asarray(ch.axis_signs)
                     self._forces_seen[ch.leg] = True
                 valid[ch.leg] = ok
+                if daq.verified is not None:
+                    self.reading_stamps["forces"][ch.leg] = daq.verified.host_stamp_s
         if not np.all(self._forces_seen):
             missing = [g.LEG_NAMES[k] for k in np.flatnonzero(~self._forces_seen)]
             raise SensorError(f"no valid foot force reading yet for leg(s) {missing}")
         self.invalid_counts["force_readings"] += int(np.count_nonzero(~valid))
         self.validity.forces = valid
         return self._forces.copy()
+
+    @property
+    def last_validity(self) -> Validity:
+        """Validity of the readings of the last read_* calls (same object as :attr:`validity`)."""
+        return self.validity
+
+    @property
+    def ages(self) -> dict:
+        """Age [s] on the sensor clock of the value each reading returned last: "servos"
+        (18,), "imu" (float), "forces" (6,) (inf: never read). A held value's age grows; a
+        valid one is at most the device's staleness limit."""
+        now = self._sensor_time()
+        st = self.reading_stamps
+        return {"servos": now - st["servos"], "imu": now - st["imu"], "forces": now - st["forces"]}
 
     def step(self) -> None:
         if self._closed:
@@ -321,6 +446,11 @@ class RealBackend(ServoBackend):
             "bus": self.bus.stats.as_dict(),
             "invalid": dict(self.invalid_counts),
             "imu_bad_frames": self.imu.bad_frames if self.imu else 0,
+            "imu_implausible": dict(self.imu.implausible) if self.imu else {},
+            "imu_repeated_frames": self.imu.repeated_frames if self.imu else 0,
+            "daq_implausible": [d.implausible for d in self.daqs],
+            "daq_disagreements": [d.disagreements for d in self.daqs],
+            "daq_repeated_frames": [d.repeated_frames for d in self.daqs],
             "daq_bad_frames": [d.bad_frames for d in self.daqs],
             "daq_error_frames": [d.error_frames for d in self.daqs],
         }

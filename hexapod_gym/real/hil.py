@@ -14,7 +14,7 @@ Two clocks:
 * ``mode="lockstep"`` (default; tests): :meth:`RealBackend.step` advances the simulator by one
   control period after every byte the backend wrote has been handled by the servo emulator,
   then pushes the new sensor state into the emulators (one IMU reply, ``control_period x 1000``
-  DAQ frames). Sensor staleness is judged in simulated time and the bus timeout is raised to
+  DAQ frames; the IMU's timer field carries the simulated time). Sensor staleness is judged in simulated time and the bus timeout is raised to
   500 ms, so a loaded host does not change the result. Serial I/O is real, the simulated time is exact, so a run differs from the same
   run on the SimBackend only by what the wire does to the numbers: float32 IMU matrices,
   integer DAQ counts (1/400 N), and the SYNC_WRITE/SYNC_READ path.
@@ -167,7 +167,8 @@ class HilRig:
         self.bus_emu.set_present(dict(zip(cfg.bus.servo_ids, raw.tolist())))
         imu = self.sim.read_imu()
         if self.imu_emu is not None:
-            self.imu_emu.set_body_state(imu.quaternion_wxyz, imu.angular_rate_rad_s)
+            self.imu_emu.set_body_state(imu.quaternion_wxyz, imu.angular_rate_rad_s,
+                                        stamp_s=self.sim.time_s if self.mode == "lockstep" else None)
         if cfg.force is not None:
             forces = self.sim.read_foot_forces_n()
             for e, d in zip(self.daq_emus, cfg.force.daqs):

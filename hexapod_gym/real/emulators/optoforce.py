@@ -46,6 +46,8 @@ class OptoForceDaqEmulator(PtyDevice):
         self.speed_hz: float = 0
         self.filter_hz: float = 0
         self.frames_sent = 0
+        #: Set to a dict to record the ground truth: counter -> the counts (4, 3) sent.
+        self.truth: dict[int, np.ndarray] | None = None
         self._rng = np.random.default_rng(seed)
         self._forces = np.zeros((of.N_CHANNELS, 3))
         self._zero_counts = np.zeros((of.N_CHANNELS, 3))
@@ -70,9 +72,19 @@ class OptoForceDaqEmulator(PtyDevice):
         return c - self._zero_counts
 
     def _emit(self) -> None:
-        self._counter = (self._counter + 1) & 0xFFFF
         self.frames_sent += 1
-        self.send_reply(of.encode_frame(self._counter, self.status, self._counts()))
+
+        def make() -> bytes:
+            self._counter = (self._counter + 1) & 0xFFFF
+            counts = self._counts()
+            if self.truth is not None:  # the clean counts, before any fault touches the frame
+                self.truth[self._counter] = np.clip(np.rint(counts), -32768, 32767)
+            return of.encode_frame(self._counter, self.status, counts)
+
+        self.send_frame(make)
+
+    def noise_span(self, data: bytes) -> tuple[int, int]:
+        return 4, len(data) - 2  # counter, status, counts; not the header or the checksum
 
     def on_bytes(self, data: bytes) -> None:
         buf = self._buf
@@ -98,7 +110,8 @@ class OptoForceDaqEmulator(PtyDevice):
             self.speed_hz, self.filter_hz = speed, filt
             self._next = time.monotonic()
             if self.pushed and speed:
-                self._emit()  # the current sample at once
+                for _ in range(self.frames_per_push):
+                    self._emit()  # the current sample at once
 
     def next_deadline(self) -> float | None:
         if self.pushed or not self.speed_hz:
