@@ -8,9 +8,18 @@ Every message is JSON (``message_encoding="json"``) with a JSON Schema per chann
   asked for, present ticks and their validity, IMU quaternion / rate / validity, roll, pitch and
   height, foot forces and their validity, cumulative invalid-reading counters, loop timing.
 * ``/hexapod/event`` - torque on/off, stand-up, sit-down, safety stops, errors.
+* Foxglove's own schemas (:mod:`hexapod_gym.rollout.foxglove`): ``/tf`` (a
+  ``foxglove.FrameTransforms`` per tick: the IMU attitude and every link from the present
+  positions), ``/robot`` (a ``foxglove.SceneUpdate`` drawing the links, once) and ``/log``
+  (``foxglove.Log`` per event), so the 3D panel shows the robot move and the log panel the
+  events.
+
+Log times: wall-clock time on the real robot (``time_source="wall"``); simulated time on the
+simulated and emulated ones (``time_source="sim"``: each message at its ``t``).
 
 The log is written incrementally and crash-safe: the writer closes a chunk every
-``flush_every`` ticks (1 by default) and writes it, followed by a provisional DataEnd + Footer
+``flush_every`` ticks (1 by default: a crash loses no finished tick; larger values make fewer,
+bigger chunks) and writes it, followed by a provisional DataEnd + Footer
 + magic, in one ``pwrite`` at the end of the data (the next flush overwrites that tail). The
 file on disk is therefore always a complete MCAP, so a run killed at any point (SIGKILL
 included) leaves a log that the standard reader (``mcap.reader.make_reader``) opens up to its
@@ -35,7 +44,15 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym.rollout import foxglove
+
 TICK_TOPIC = "/hexapod/tick"
+TF_TOPIC = "/tf"
+ROBOT_TOPIC = "/robot"
+LOG_TOPIC = "/log"
+#: Foxglove-native channels and their well-known schema names.
+FOXGLOVE_TOPICS = {TF_TOPIC: "foxglove.FrameTransforms", ROBOT_TOPIC: "foxglove.SceneUpdate",
+                   LOG_TOPIC: "foxglove.Log"}
 EVENT_TOPIC = "/hexapod/event"
 META_TOPIC = "/hexapod/meta"
 
@@ -162,7 +179,10 @@ def _jsonable(x: Any) -> Any:
 class McapLogger:
     """Writes the three channels to ``path``; use as a context manager or call :meth:`close`."""
 
-    def __init__(self, path: str | Path, flush_every: int = 1) -> None:
+    def __init__(self, path: str | Path, flush_every: int = 1, time_source: str = "wall") -> None:
+        if time_source not in ("wall", "sim"):
+            raise ValueError(f"time_source must be 'wall' or 'sim', got {time_source!r}")
+        self.time_source = time_source
         try:
             from mcap.writer import Writer
         except ImportError as exc:  # pragma: no cover
@@ -173,7 +193,9 @@ class McapLogger:
         self._w = Writer(self._f, chunk_size=256 * 1024)
         self._w.start(profile="", library="hexapod_gym")
         self._ch: dict[str, int] = {}
-        for topic, schema in ((TICK_TOPIC, TICK_SCHEMA), (EVENT_TOPIC, EVENT_SCHEMA), (META_TOPIC, META_SCHEMA)):
+        channels = ((TICK_TOPIC, TICK_SCHEMA), (EVENT_TOPIC, EVENT_SCHEMA), (META_TOPIC, META_SCHEMA),
+                    *((topic, foxglove.SCHEMAS[name]) for topic, name in FOXGLOVE_TOPICS.items()))
+        for topic, schema in channels:
             sid = self._w.register_schema(
                 name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()
             )
@@ -182,12 +204,19 @@ class McapLogger:
         self._n = 0
         self._seq = 0
         self._closed = False
+        t0 = 0.0 if time_source == "sim" else time.time_ns() / 1e9
+        self._write(ROBOT_TOPIC, foxglove.robot_scene_message(t0), 0.0)
         self._w.flush()
 
-    def _write(self, topic: str, msg: dict) -> None:
+    def _stamp_ns(self, t_s: float | None) -> int:
+        if self.time_source == "sim" and t_s is not None and math.isfinite(t_s) and t_s >= 0:
+            return round(t_s * 1e9)
+        return time.time_ns()
+
+    def _write(self, topic: str, msg: dict, t_s: float | None = None) -> None:
         if self._closed:
             return
-        now_ns = time.time_ns()
+        now_ns = self._stamp_ns(t_s)
         self._seq += 1
         self._w.add_message(
             channel_id=self._ch[topic],
@@ -202,11 +231,28 @@ class McapLogger:
         self._w.flush()
 
     def event(self, t_s: float, event: str, detail: str = "") -> None:
-        self._write(EVENT_TOPIC, {"t": t_s, "event": event, "detail": detail})
+        self._write(EVENT_TOPIC, {"t": t_s, "event": event, "detail": detail}, t_s)
+        level = ("error" if any(w in event for w in ("error", "failed", "lost"))
+                 else "warning" if (event in ("safety_stop", "preflight_problem", "hold")
+                                    or (event == "stop" and detail != "completed"))
+                 else "info")
+        text = f"{event}: {detail}" if detail else event
+        self._write(LOG_TOPIC, foxglove.log_message(max(0.0, self._log_t(t_s)), level, text), t_s)
         self._w.flush()
 
+    def _log_t(self, t_s: float) -> float:
+        """The time a Foxglove message carries: ``t_s`` itself on simulated time, the wall
+        clock on the real robot."""
+        if self.time_source == "sim":
+            return t_s if math.isfinite(t_s) else 0.0
+        return time.time_ns() / 1e9
+
     def tick(self, msg: dict) -> None:
-        self._write(TICK_TOPIC, msg)
+        t = msg.get("t")
+        self._write(TICK_TOPIC, msg, t)
+        tf = _transforms(msg, self._log_t(t) if t is not None else None)
+        if tf is not None:
+            self._write(TF_TOPIC, tf, t)
         self._n += 1
         if self._n % self.flush_every == 0:
             self._w.flush()
@@ -230,6 +276,21 @@ class McapLogger:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _transforms(msg: dict, t_s: float | None) -> dict | None:
+    """The tick's FrameTransforms (None when its present positions or IMU are missing)."""
+    from hexapod_gym.robot.servo_map import ticks_to_radians
+
+    ticks, quat = msg.get("present_ticks"), msg.get("imu_quaternion_wxyz")
+    if (t_s is None or ticks is None or quat is None or len(ticks) != 18 or len(quat) != 4
+            or any(v is None for v in quat)):
+        return None
+    q = ticks_to_radians(np.asarray(ticks, dtype=float))
+    height = msg.get("height_m")
+    return foxglove.frame_transforms_message(
+        max(0.0, t_s), np.asarray(quat, dtype=float),
+        float(height) if height is not None else 0.0, q)
 
 
 def iter_log(path: str | Path, problems: list[str] | None = None) -> Iterator[tuple[str, dict]]:

@@ -531,7 +531,9 @@ def _main(args, params: str) -> int:
             return EXIT_USAGE
         if args.log:
             try:
-                log = McapLogger(args.log)
+                # simulated and emulated robots: messages at simulated time
+                log = McapLogger(args.log, time_source="wall" if args.backend == "real"
+                                 else "sim")
             except OSError as exc:
                 print(f"error: --log: cannot write {args.log!r}: {exc.strerror or exc}",
                       file=sys.stderr)

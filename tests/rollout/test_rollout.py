@@ -216,7 +216,7 @@ def test_truncated_log_is_readable(tmp_path):
 
     with open(tmp_path / "a.mcap", "rb") as f:  # the finished file has a summary (Foxglove)
         summary = make_reader(f).get_summary()
-        assert summary.statistics.message_count == 8
+        assert summary.statistics.message_count == 9  # meta, 7 ticks, the robot scene
         assert {c.topic for c in summary.channels.values()} >= {TICK_TOPIC, EVENT_TOPIC}
         assert {s.encoding for s in summary.schemas.values()} == {"jsonschema"}
 
