@@ -91,6 +91,49 @@ def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
     return a
 
 
+# --------------------------------------------------------------------------- the laws
+# Pure functions of the controller state, elementwise: every array may carry leading batch axes
+# (shape (..., 6)), so the composite controller and the batched one
+# (:mod:`hexapod_gym.control.batch`) run the same arithmetic.
+
+
+def integrate(params: LegForceParams, dt_s: float, integral_m: np.ndarray,
+              e_f_prev_n: np.ndarray, e_c_prev_m: np.ndarray,
+              e_s_prev_m: np.ndarray) -> np.ndarray:
+    """I_k = I_{k-1} + dt (-K_I e_f,{k-1} - K_C e_c,{k-1} + e_s,{k-1} / T_t) [m] (eq 6.47 /
+    7.19; K_C e_c is 0 for the standing controller), shapes (..., 6); dt [s]."""
+    p = params
+    return integral_m + dt_s * (
+        -p.k_i * e_f_prev_n - p.k_c * e_c_prev_m + e_s_prev_m / p.tracking_time_s
+    )
+
+
+def standing_law(params: LegForceParams, integral_m: np.ndarray, f_set_n: np.ndarray,
+                 f_m_n: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Eq 6.48 after the integration: (e_f [N], Δp [m], Δz = clip(Δp) [m], e_s = Δz - Δp [m])."""
+    p = params
+    e_f = f_set_n - f_m_n
+    dp = -p.k_p * e_f + integral_m
+    dz = np.clip(dp, p.z_lower_m, p.z_upper_m)
+    return e_f, dp, dz, dz - dp
+
+
+def walking_law(params: LegForceParams, nominal_z_m: np.ndarray, integral_m: np.ndarray,
+                f_set_n: np.ndarray, f_m_n: np.ndarray, z_gait_m: np.ndarray,
+                swing: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Eq 7.21 after the integration: (e_f [N], Δp, z_t, z_r, e_s, e_c [m]); ``swing`` bool
+    sets K_S = 1 (compliance feedback e_c = Δp) for swing legs."""
+    p = params
+    e_f = f_set_n - f_m_n
+    dp = -p.k_p * e_f + integral_m
+    z_t = z_gait_m + dp
+    z_r = np.clip(z_t, nominal_z_m + p.z_lower_m, nominal_z_m + p.z_upper_m)
+    lim = p.tracking_error_limit_m
+    e_s = np.clip(z_r - z_t, -lim, lim)
+    e_c = np.where(swing, dp, 0.0)
+    return e_f, dp, z_t, z_r, e_s, e_c
+
+
 class _LegForceBase:
     def __init__(self, params: LegForceParams) -> None:
         self.params = params
@@ -111,10 +154,8 @@ class _LegForceBase:
     def _integrate(self, dt_s: float) -> None:
         if not (dt_s > 0 and np.isfinite(dt_s)):
             raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
-        p = self.params
-        self._i = self._i + dt_s * (
-            -p.k_i * self._e_f_prev - p.k_c * self._e_c_prev + self._e_s_prev / p.tracking_time_s
-        )
+        self._i = integrate(self.params, dt_s, self._i, self._e_f_prev, self._e_c_prev,
+                            self._e_s_prev)
 
 
 class StandingLegForceController(_LegForceBase):
@@ -133,10 +174,7 @@ class StandingLegForceController(_LegForceBase):
         z_d = _vec6(z_gait_m, "z_gait_m")
         p = self.params
         self._integrate(dt_s)  # I_k from the errors of t_{k-1} (eq 6.47)
-        e_f = f_set - f_m
-        dp = -p.k_p * e_f + self._i
-        dz = np.clip(dp, p.z_lower_m, p.z_upper_m)
-        e_s = dz - dp
+        e_f, dp, dz, e_s = standing_law(p, self._i, f_set, f_m)
         self._e_f_prev, self._e_s_prev = e_f, e_s
         return LegForceOutput(
             delta_z_m=dz,
@@ -176,13 +214,8 @@ class WalkingLegForceController(_LegForceBase):
             raise ValueError(f"swing must have shape (6,), got {k_s.shape}")
         p = self.params
         self._integrate(dt_s)  # eq 7.19 with the signals of t_{k-1}
-        e_f = f_set - f_m
-        dp = -p.k_p * e_f + self._i
-        z_t = z_d + dp
-        z_r = np.clip(z_t, self.nominal_z_m + p.z_lower_m, self.nominal_z_m + p.z_upper_m)
-        lim = p.tracking_error_limit_m
-        e_s = np.clip(z_r - z_t, -lim, lim)
-        e_c = np.where(k_s, dp, 0.0)
+        e_f, dp, z_t, z_r, e_s, e_c = walking_law(p, self.nominal_z_m, self._i, f_set, f_m,
+                                                  z_d, k_s)
         self._e_f_prev, self._e_s_prev, self._e_c_prev = e_f, e_s, e_c
         return LegForceOutput(
             delta_z_m=z_r - z_d,

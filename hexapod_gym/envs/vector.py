@@ -1,0 +1,364 @@
+"""``PhantomXVectorEnv``: N simulated PhantomX robots stepped in one process, a native
+:class:`gymnasium.vector.VectorEnv` (Gymnasium 1.x API).
+
+Each robot is a :class:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv` built from the
+same keyword arguments, with its own :class:`~hexapod_gym.backends.sim.SimBackend` (its own
+PyBullet world), terrain, task and observation builder: per robot, the observation, action,
+reward, termination, truncation and ``info`` are exactly the single env's, bit for bit (the
+vector env composes the single env's pieces rather than copying its logic). What the vector
+env adds is the batch: one action array (N, 6) or (N, 18) in, batched results out, one
+controller for all N robots (``controller="batch"``:
+:class:`~hexapod_gym.control.batch.BatchPostureController`, the Figure 7.4 blocks with a
+leading robot axis; ``controller="scalar"``: each robot's own PostureController), and an
+optional action repeat done for all robots in lock step.
+
+Seeds: ``reset(seed=s)`` seeds robot i with ``s + i`` (as :class:`gymnasium.vector.SyncVectorEnv`
+does); a list gives one seed per robot; None draws fresh ones. Each robot's terrain (random
+block fields), domain randomisation draws and backend seed come from its own seed, so robot i
+of a vector env reset with ``s`` runs exactly the single env reset with ``s + i``.
+
+Autoreset (``autoreset_mode``, ``metadata["autoreset_mode"]``)
+-------------------------------------------------------------
+``NEXT_STEP`` (default, Gymnasium 1.x's convention): when robot i's episode ends on a step
+(``terminations[i] or truncations[i]``), that step returns its last observation and info
+(with ``episode_metrics``) as usual; on the *next* ``step`` robot i is reset instead of stepped
+- its action is ignored, its reward is 0.0, terminated and truncated False, and its
+observation and info are those of ``reset()`` (no seed: its generator goes on). The other
+robots step normally.
+
+``SAME_STEP``: robot i is reset in the step that ends its episode; the step returns the new
+episode's first observation and reset info, with the last observation in
+``infos["final_obs"][i]`` and the last info in ``infos["final_info"]`` (masked by
+``infos["_final_obs"]``, ``infos["_final_info"]``), as SyncVectorEnv. The SB3 adapter
+(:mod:`hexapod_gym.rl.vec_env`) uses this mode.
+
+``DISABLED``: no autoreset; call ``reset(options={"reset_mask": mask})`` for the robots that
+are done (stepping a done robot raises RuntimeError).
+
+Infos are Gymnasium 1.x's dict of arrays: every key of the single env's info is an array over
+the robots with a boolean ``_key`` mask of the robots that have it (``episode_metrics`` only
+on the robots whose episode ended); nested dicts (``metrics``, ``episode_metrics``) likewise.
+
+Actions are checked for the whole batch before anything moves: a wrong shape or a NaN / inf
+entry raises ValueError naming the robot index (also for a robot about to be autoreset, whose
+action is otherwise ignored). Values outside [-1, 1] are clipped per robot, as the single env.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from copy import deepcopy
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+
+from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+
+__all__ = ["CONTROLLERS", "PhantomXVectorEnv"]
+
+#: Controller implementations of the vector env in residual mode.
+CONTROLLERS = ("batch", "scalar")
+
+
+class PhantomXVectorEnv(VectorEnv):
+    """N PhantomX robots in one process, a Gymnasium 1.x vector env.
+
+    num_envs: number of robots N >= 1.
+    autoreset_mode: ``AutoresetMode`` or its value ("NextStep" (default), "SameStep",
+        "Disabled"); see the module docstring.
+    action_repeat: control periods (10 ms each) per ``step``, the action held, rewards and the
+        ``reward_*`` info terms summed, stopping at a robot's episode end - exactly
+        :class:`hexapod_gym.rl.wrappers.ActionRepeat` on each robot, done in lock step.
+    controller: "batch" (default: one :class:`~hexapod_gym.control.batch.BatchPostureController`
+        for all robots) or "scalar" (each robot's own PostureController); residual mode only
+        (servo mode runs no controller). Both give the same results bit for bit.
+    copy: return copies of the observation buffer (True, default) or the buffer itself.
+    **env_kwargs: the keyword arguments of :class:`PhantomXPostureEnv`, the same for every
+        robot (``render_mode="human"`` only with N = 1).
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        action_repeat: int = 1,
+        controller: str = "batch",
+        copy: bool = True,
+        **env_kwargs: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or \
+                num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) \
+                or action_repeat < 1:
+            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+        try:
+            self.autoreset_mode = (autoreset_mode if isinstance(autoreset_mode, AutoresetMode)
+                                   else AutoresetMode(autoreset_mode))
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be one of "
+                             f"{[m.value for m in AutoresetMode]}, got {autoreset_mode!r}") \
+                from None
+        if env_kwargs.get("render_mode") == "human" and num_envs > 1:
+            raise ValueError("render_mode='human' opens one GUI window: only with num_envs=1; "
+                             "use render_mode='rgb_array' for N robots")
+        self.num_envs = int(num_envs)
+        self.action_repeat = int(action_repeat)
+        self.copy = bool(copy)
+        self.env_kwargs = dict(env_kwargs)
+        self.envs: list[PhantomXPostureEnv] = []
+        try:
+            for _ in range(self.num_envs):
+                self.envs.append(PhantomXPostureEnv(**env_kwargs))
+        except BaseException:
+            for env in self.envs:
+                env.close()
+            raise
+        first = self.envs[0]
+        self.control_mode = first.control_mode
+        self.metadata = dict(first.metadata)
+        self.metadata["autoreset_mode"] = self.autoreset_mode
+        self.render_mode = first.render_mode
+        self.observation_slices = first.observation_slices
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        #: Control period of one env step [s] (action_repeat periods of 10 ms).
+        self.dt = first.dt * self.action_repeat
+
+        self.controller_kind = controller if self.control_mode == "residual" else None
+        self.batch_controller = None
+        if self.controller_kind == "batch":
+            from hexapod_gym.control.batch import BatchPostureController
+
+            self.batch_controller = BatchPostureController(
+                first.controller_params, first.controller_mode, first.control_period_s,
+                self.num_envs)
+            for i, env in enumerate(self.envs):
+                env.controller = self.batch_controller.robot(i)
+
+        self._observations = create_empty_array(self.single_observation_space,
+                                                n=self.num_envs, fn=np.zeros)
+        self._env_obs: list[np.ndarray | None] = [None] * self.num_envs
+        self._rewards = np.zeros(self.num_envs, dtype=np.float64)
+        self._terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._autoreset_envs = np.zeros(self.num_envs, dtype=np.bool_)
+        self._needs_reset = np.ones(self.num_envs, dtype=np.bool_)
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ):
+        """Reset every robot (or those of ``options["reset_mask"]``, a (N,) bool array).
+
+        seed: None (fresh seeds), an int s (robot i gets s + i) or one seed per robot.
+        options: the single env's reset options, the same for every robot, except that
+            ``terrain_seed`` may also be a sequence of N terrain seeds (one per robot);
+            ``reset_mask`` selects the robots to reset.
+        Returns the batched observations (N, obs_dim) and the infos (dict of arrays).
+        """
+        self._check_open()
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed: one per robot: expected {n} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(n, dtype=np.bool_)
+        else:
+            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
+                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape "
+                                 f"({n},), got {mask!r}")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] selects no robot")
+        per_robot = [dict(options) for _ in range(n)]
+        ts = options.get("terrain_seed")
+        if ts is not None and not isinstance(ts, (int, np.integer)):
+            ts = list(ts)
+            if len(ts) != n:
+                raise ValueError(f"options['terrain_seed']: one per robot: expected {n}, "
+                                 f"got {len(ts)}")
+            for i in range(n):
+                per_robot[i]["terrain_seed"] = ts[i]
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            obs, info = self.envs[i].reset(seed=seeds[i], options=per_robot[i] or None)
+            self._env_obs[i] = obs
+            infos = self._add_info(infos, info, int(i))
+        self._terminations[mask] = False
+        self._truncations[mask] = False
+        self._autoreset_envs[mask] = False
+        self._needs_reset[mask] = False
+        self._observations = concatenate(self.single_observation_space,
+                                         self._obs_list(), self._observations)
+        return (deepcopy(self._observations) if self.copy else self._observations), infos
+
+    def _obs_list(self) -> list[np.ndarray]:
+        return [o if o is not None else np.zeros(self.single_observation_space.shape,
+                                                 self.single_observation_space.dtype)
+                for o in self._env_obs]
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions):
+        """One step of every robot (``action_repeat`` control periods); see the module
+        docstring for the autoreset convention. Returns (obs (N, obs_dim) float32, rewards (N,)
+        float64, terminations (N,) bool, truncations (N,) bool, infos)."""
+        self._check_open()
+        a = self._check_actions(actions)
+        n = self.num_envs
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.NEXT_STEP:
+            resetting = self._autoreset_envs.copy()
+        else:
+            resetting = np.zeros(n, dtype=np.bool_)
+        pending = self._needs_reset & ~resetting
+        if pending.any():
+            raise RuntimeError(
+                f"robot(s) {np.flatnonzero(pending).tolist()} need reset() before step() (not "
+                f"begun, or autoreset_mode={mode.value}: reset them with options['reset_mask'])")
+        stepping = [i for i in range(n) if not resetting[i]]
+        results = self._step_robots(stepping, a)
+        infos: dict[str, Any] = {}
+        for i in range(n):
+            if resetting[i]:
+                self._env_obs[i], info = self.envs[i].reset()
+                self._rewards[i] = 0.0
+                self._terminations[i] = False
+                self._truncations[i] = False
+                self._needs_reset[i] = False
+            else:
+                obs, reward, term, trunc, info = results[i]
+                self._env_obs[i] = obs
+                self._rewards[i] = reward
+                self._terminations[i] = term
+                self._truncations[i] = trunc
+                if term or trunc:
+                    self._needs_reset[i] = True
+                    if mode == AutoresetMode.SAME_STEP:
+                        infos = self._add_info(infos, {"final_obs": obs, "final_info": info}, i)
+                        self._env_obs[i], info = self.envs[i].reset()
+                        self._needs_reset[i] = False
+            infos = self._add_info(infos, info, i)
+        self._observations = concatenate(self.single_observation_space,
+                                         self._obs_list(), self._observations)
+        self._autoreset_envs = np.logical_or(self._terminations, self._truncations)
+        return ((deepcopy(self._observations) if self.copy else self._observations),
+                np.copy(self._rewards), np.copy(self._terminations), np.copy(self._truncations),
+                infos)
+
+    def _step_robots(self, robots: list[int], actions: np.ndarray) -> dict[int, tuple]:
+        """``action_repeat`` control periods of ``robots`` in lock step (those whose episode
+        ends stop there), as ActionRepeat on each: rewards and scalar ``reward_*`` terms summed,
+        the last period's info otherwise."""
+        totals = {i: 0.0 for i in robots}
+        sums: dict[int, dict[str, float]] = {i: {} for i in robots}
+        last: dict[int, tuple] = {}
+        active = list(robots)
+        for _ in range(self.action_repeat):
+            if not active:
+                break
+            if self.batch_controller is not None:
+                self.batch_controller.step_robots(
+                    active, [self.envs[i] for i in active], [actions[i] for i in active])
+            still = []
+            for i in active:
+                obs, reward, term, trunc, info = self.envs[i].step(actions[i])
+                last[i] = (obs, reward, term, trunc, info)
+                if self.action_repeat > 1:
+                    totals[i] += float(reward)
+                    s = sums[i]
+                    for k, v in info.items():
+                        if k.startswith("reward_") and np.isscalar(v):
+                            s[k] = s.get(k, 0.0) + float(v)
+                if not (term or trunc):
+                    still.append(i)
+            active = still
+        if self.action_repeat == 1:
+            return last
+        return {i: (obs, totals[i], term, trunc, {**info, **sums[i]})
+                for i, (obs, _, term, trunc, info) in last.items()}
+
+    def _check_actions(self, actions) -> np.ndarray:
+        shape = self.action_space.shape
+        try:
+            a = np.asarray(actions, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"actions must be numeric with shape {shape} "
+                             f"(num_envs, action size): {exc}") from None
+        if a.shape != shape:
+            hint = ""
+            if a.ndim == 2 and a.shape[0] == shape[0]:
+                hint = f" (every robot's action must have shape {shape[1:]})"
+            elif a.ndim >= 1 and a.shape[0] != shape[0]:
+                hint = f" (one row per robot: num_envs={shape[0]})"
+            raise ValueError(f"actions must have shape {shape} ({self.control_mode} mode), "
+                             f"got {a.shape}{hint}")
+        finite = np.isfinite(a).all(axis=1)
+        if not finite.all():
+            bad = np.flatnonzero(~finite).tolist()
+            raise ValueError(f"actions of robot {bad[0] if len(bad) == 1 else bad} contain NaN "
+                             f"or inf: {a[bad[0]]}")
+        return a
+
+    # ------------------------------------------------------------------ misc
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError("vector environment is closed")
+
+    def render(self):
+        """One frame per robot (``render_mode="rgb_array"``), or None."""
+        if self.render_mode is None:
+            return None
+        return tuple(env.render() for env in self.envs)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call (or read) attribute ``name`` of every robot's env."""
+        out = []
+        for env in self.envs:
+            attr = getattr(env, name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Attribute ``name`` of every robot's env."""
+        return tuple(getattr(env, name) for env in self.envs)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set attribute ``name`` on every robot's env (one value, or one per robot)."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr: expected {self.num_envs} values, got {len(values)}")
+        for env, v in zip(self.envs, values):
+            setattr(env, name, v)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+
+    @property
+    def np_random_seed(self) -> tuple[int, ...]:
+        return tuple(env.np_random_seed for env in self.envs)
+
+    def __repr__(self) -> str:
+        return (f"PhantomXVectorEnv(num_envs={self.num_envs}, "
+                f"autoreset_mode={self.autoreset_mode.value!r}, controller="
+                f"{self.controller_kind!r}, action_repeat={self.action_repeat}, "
+                f"{', '.join(f'{k}={v!r}' for k, v in self.env_kwargs.items())})")
+
