@@ -151,6 +151,14 @@ class PhantomXVectorEnv(VectorEnv):
         self._truncations = np.zeros(self.num_envs, dtype=np.bool_)
         self._autoreset_envs = np.zeros(self.num_envs, dtype=np.bool_)
         self._needs_reset = np.ones(self.num_envs, dtype=np.bool_)
+        #: Each robot's own info dict of the last reset / step (the single env's, unbatched),
+        #: and on the robots whose episode ended in the last SAME_STEP step their
+        #: (final observation, final info); None elsewhere.
+        self.robot_infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        self.robot_finals: list[tuple[np.ndarray, dict[str, Any]] | None] = [None] * self.num_envs
+        #: Build Gymnasium's batched infos (dict of arrays with masks); False returns {} and
+        #: leaves the per-robot infos in ``robot_infos`` only (what the SB3 adapter reads).
+        self.batch_infos = True
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -200,7 +208,10 @@ class PhantomXVectorEnv(VectorEnv):
         for i in np.flatnonzero(mask):
             obs, info = self.envs[i].reset(seed=seeds[i], options=per_robot[i] or None)
             self._env_obs[i] = obs
-            infos = self._add_info(infos, info, int(i))
+            self.robot_infos[i] = info
+            self.robot_finals[i] = None
+            if self.batch_infos:
+                infos = self._add_info(infos, info, int(i))
         self._terminations[mask] = False
         self._truncations[mask] = False
         self._autoreset_envs[mask] = False
@@ -235,7 +246,9 @@ class PhantomXVectorEnv(VectorEnv):
         stepping = [i for i in range(n) if not resetting[i]]
         results = self._step_robots(stepping, a)
         infos: dict[str, Any] = {}
+        build = self.batch_infos
         for i in range(n):
+            self.robot_finals[i] = None
             if resetting[i]:
                 self._env_obs[i], info = self.envs[i].reset()
                 self._rewards[i] = 0.0
@@ -251,10 +264,15 @@ class PhantomXVectorEnv(VectorEnv):
                 if term or trunc:
                     self._needs_reset[i] = True
                     if mode == AutoresetMode.SAME_STEP:
-                        infos = self._add_info(infos, {"final_obs": obs, "final_info": info}, i)
+                        self.robot_finals[i] = (obs, info)
+                        if build:
+                            infos = self._add_info(infos, {"final_obs": obs, "final_info": info},
+                                                   i)
                         self._env_obs[i], info = self.envs[i].reset()
                         self._needs_reset[i] = False
-            infos = self._add_info(infos, info, i)
+            self.robot_infos[i] = info
+            if build:
+                infos = self._add_info(infos, info, i)
         self._observations = concatenate(self.single_observation_space,
                                          self._obs_list(), self._observations)
         self._autoreset_envs = np.logical_or(self._terminations, self._truncations)

@@ -26,6 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timesteps", type=int, default=None, help="override n_timesteps")
     ap.add_argument("--n-envs", type=int, default=None, help="override n_envs")
+    ap.add_argument("--robots-per-process", type=int, default=None,
+                    help="override robots_per_process (robots stepped by one batched vector "
+                         "env per worker process)")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_seed<N>)")
     ap.add_argument("--resume", type=Path, default=None, help="checkpoint .zip to continue from")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -34,9 +37,13 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_config(cfg_path, args.env, args.algo)
     if args.n_envs is not None:
         cfg = replace(cfg, n_envs=args.n_envs)
+    if args.robots_per_process is not None:
+        if args.robots_per_process < 1:
+            ap.error(f"--robots-per-process must be >= 1, got {args.robots_per_process}")
+        cfg = replace(cfg, robots_per_process=args.robots_per_process)
     out = args.out or Path("runs") / f"{args.algo}_seed{args.seed}"
     print(f"training {cfg.algo} on {cfg.env_id} for {args.timesteps or cfg.n_timesteps} steps "
-          f"with {cfg.n_envs} envs, seed {args.seed} -> {out}", flush=True)
+          f"with {cfg.n_envs} envs ({cfg.robots_per_process} per process), seed {args.seed} -> {out}", flush=True)
     model = train(cfg, out, seed=args.seed, total_timesteps=args.timesteps,
                   resume_from=args.resume, progress_bar=not args.no_progress)
     print(f"done: {model.num_timesteps} steps; model, VecNormalize and provenance in {out}")

@@ -1,7 +1,8 @@
 """rl-zoo style hyperparameter files: one YAML per algorithm, keyed by env id.
 
     PhantomXPosture-v0:
-      n_envs: 2
+      n_envs: 16                      # robots in all
+      robots_per_process: 4           # PhantomXPosture-v0: 4 processes of 4 robots each
       n_timesteps: 200000
       policy: MlpPolicy
       normalize: true                 # VecNormalize (observations and rewards)
@@ -28,7 +29,7 @@ import yaml
 
 ALGOS = ("ppo", "sac")
 #: Keys that configure the experiment rather than the SB3 algorithm.
-_EXPERIMENT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs",
+_EXPERIMENT_KEYS = ("n_envs", "robots_per_process", "n_timesteps", "policy", "normalize", "env_kwargs",
                     "eval_env_kwargs", "eval_freq", "n_eval_episodes", "checkpoint_freq",
                     "action_repeat", "max_wall_minutes")
 
@@ -40,6 +41,10 @@ class ExperimentConfig:
     algo: str
     env_id: str
     n_envs: int = 1
+    #: PhantomXPosture-v0 with n_envs > 1: robots stepped by one batched vector env in each
+    #: worker process (hexapod_gym.rl.vec_env), ceil(n_envs / robots_per_process) processes;
+    #: 1 = one robot per process (the default layout), n_envs = all in one process.
+    robots_per_process: int = 1
     n_timesteps: int = 100_000
     policy: str = "MlpPolicy"
     normalize: bool = True
@@ -115,4 +120,8 @@ def load_config(path: str | Path, env_id: str, algo: str | None = None) -> Exper
                            **experiment)
     if cfg.n_envs < 1 or cfg.n_timesteps < 1:
         raise ValueError(f"n_envs and n_timesteps must be >= 1 in {path}")
+    if isinstance(cfg.robots_per_process, bool) or not isinstance(cfg.robots_per_process, int) \
+            or cfg.robots_per_process < 1:
+        raise ValueError(f"robots_per_process must be an integer >= 1 in {path}, got "
+                         f"{cfg.robots_per_process!r}")
     return cfg

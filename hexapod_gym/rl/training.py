@@ -30,6 +30,7 @@ from stable_baselines3.common.callbacks import (
 from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
+from hexapod_gym import ENV_ID
 from hexapod_gym.rl.hyperparams import ExperimentConfig
 from hexapod_gym.rl.provenance import write_provenance
 from hexapod_gym.rl.residual_init import zero_action_layer
@@ -45,10 +46,25 @@ def make_vec_env(
     env_kwargs: dict[str, Any] | None = None,
     subprocess: bool = True,
     action_repeat: int = 1,
+    robots_per_process: int = 1,
 ) -> VecEnv:
-    """``n_envs`` copies of ``env_id`` (processes when ``subprocess`` and n_envs > 1)."""
+    """``n_envs`` copies of ``env_id``.
+
+    PhantomXPosture-v0 with n_envs > 1: the robots are stepped by batched vector envs
+    (:func:`hexapod_gym.rl.vec_env.make_robot_vec_env`), ``robots_per_process`` robots in each
+    of ceil(n_envs / robots_per_process) worker processes (one process in all when
+    ``subprocess`` is False); robot j is seeded ``seed + j`` as SB3 seeds its envs, so each
+    robot runs the single env's trajectory whatever the layout. Any other env (or n_envs = 1):
+    SB3's SubprocVecEnv (processes when ``subprocess`` and n_envs > 1) or DummyVecEnv of
+    Monitor-wrapped ``gym.make`` envs.
+    """
     import hexapod_gym.envs  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
 
+    if env_id == ENV_ID and n_envs > 1:
+        from hexapod_gym.rl.vec_env import make_robot_vec_env
+
+        return make_robot_vec_env(n_envs, seed, env_kwargs, robots_per_process, subprocess,
+                                  action_repeat)
     vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if vec_cls is SubprocVecEnv else None
     wrapper = None
@@ -95,7 +111,7 @@ def train(
     algo_cls = ALGO_CLASSES[config.algo]
 
     env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess,
-                       config.action_repeat)
+                       config.action_repeat, config.robots_per_process)
     eval_kwargs = {**config.env_kwargs, **config.eval_env_kwargs}
     eval_env = make_vec_env(config.env_id, 1, seed + 10_000, eval_kwargs, subprocess=False,
                             action_repeat=config.action_repeat)

@@ -1,0 +1,341 @@
+"""stable-baselines3 VecEnvs on the batched vector env: robots per process x processes.
+
+* :class:`SB3VectorEnv` - an SB3 ``VecEnv`` on one
+  :class:`~hexapod_gym.envs.vector.PhantomXVectorEnv` (N robots in this process, one batched
+  controller). SB3's conventions: ``step`` returns (obs, rewards, dones, infos) with infos a
+  list of the robots' own info dicts; a robot whose episode ends is reset in the same step
+  (the vector env runs with ``autoreset_mode=SAME_STEP``), its info holds the last observation
+  as ``terminal_observation`` and ``TimeLimit.truncated`` (truncated and not terminated), and
+  the Monitor statistics ``episode`` = {"r": return, "l": length in control periods, "t": wall
+  seconds since the start}, which SB3's logger reads (the robots are not Monitor-wrapped).
+* :class:`MultiProcessVecEnv` - P worker processes, each an SB3VectorEnv of k robots,
+  concatenated into one VecEnv of P x k robots (:func:`make_robot_vec_env` builds either).
+
+Seeds follow SB3: ``seed(s)`` gives robot j (over all processes) the seed s + j at the next
+``reset``, as SB3's DummyVecEnv / SubprocVecEnv of single envs do; every robot's trajectory is
+then the single env's reset with that seed, whatever the split into processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import (
+    CloudpickleWrapper,
+    VecEnv,
+    VecEnvIndices,
+    VecEnvStepReturn,
+)
+
+from hexapod_gym.envs.vector import PhantomXVectorEnv
+
+__all__ = ["MultiProcessVecEnv", "SB3VectorEnv", "make_robot_vec_env", "split_robots"]
+
+
+class SB3VectorEnv(VecEnv):
+    """SB3 VecEnv of N robots stepped in this process by one PhantomXVectorEnv.
+
+    num_envs: robots N. action_repeat, controller: as PhantomXVectorEnv.
+    **env_kwargs: PhantomXPostureEnv keyword arguments (the same for every robot).
+    """
+
+    def __init__(self, num_envs: int, *, action_repeat: int = 1, controller: str = "batch",
+                 **env_kwargs: Any) -> None:
+        self.vec = PhantomXVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
+                                     action_repeat=action_repeat, controller=controller,
+                                     copy=False, **env_kwargs)
+        self.vec.batch_infos = False
+        self.render_mode = self.vec.render_mode
+        super().__init__(num_envs, self.vec.single_observation_space,
+                         self.vec.single_action_space)
+        self._returns = np.zeros(num_envs)
+        self._t0 = time.perf_counter()
+        self._actions: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self) -> np.ndarray:
+        opts = self._options
+        if all(o == opts[0] for o in opts):
+            options = dict(opts[0]) or None
+        elif all(set(o) == {"terrain_seed"} for o in opts):
+            options = {"terrain_seed": [o["terrain_seed"] for o in opts]}
+        else:
+            raise ValueError(f"reset options must be the same for every robot (or each only a "
+                             f"terrain_seed), got {opts}")
+        obs, _ = self.vec.reset(seed=list(self._seeds), options=options)
+        self.reset_infos = [dict(i) for i in self.vec.robot_infos]
+        self._returns[:] = 0.0
+        self._reset_seeds()
+        self._reset_options()
+        return obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._actions is None:
+            raise RuntimeError("step_async() before step_wait()")
+        actions, self._actions = self._actions, None
+        obs, rewards, terminated, truncated, _ = self.vec.step(actions)
+        dones = terminated | truncated
+        self._returns += rewards
+        infos: list[dict[str, Any]] = []
+        for i in range(self.num_envs):
+            final = self.vec.robot_finals[i]
+            if final is None:
+                info = dict(self.vec.robot_infos[i])
+                info["TimeLimit.truncated"] = False
+            else:
+                last_obs, last_info = final
+                info = dict(last_info)
+                info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                info["terminal_observation"] = last_obs
+                steps = round(last_info["time_s"] / self.vec.envs[i].dt)
+                info["episode"] = {"r": round(float(self._returns[i]), 6), "l": int(steps),
+                                   "t": round(time.perf_counter() - self._t0, 6)}
+                self.reset_infos[i] = dict(self.vec.robot_infos[i])
+                self._returns[i] = 0.0
+            infos.append(info)
+        return obs.copy(), rewards, dones, infos
+
+    def close(self) -> None:
+        self.vec.close()
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        frames = self.vec.render()
+        return list(frames) if frames is not None else [None] * self.num_envs
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self.vec.envs[i], attr_name) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for i in self._get_indices(indices):
+            setattr(self.vec.envs[i], attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
+                   **method_kwargs) -> list[Any]:
+        return [getattr(self.vec.envs[i], method_name)(*method_args, **method_kwargs)
+                for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
+                       indices: VecEnvIndices = None) -> list[bool]:
+        # The robots are bare PhantomXPostureEnvs (the action repeat is the vector env's).
+        return [False for _ in self._get_indices(indices)]
+
+
+# ---------------------------------------------------------------------- processes
+def _worker(remote, parent_remote, fn_wrapper: CloudpickleWrapper) -> None:
+    parent_remote.close()
+    env: SB3VectorEnv = fn_wrapper.var()
+    try:
+        while True:
+            try:
+                cmd, data = remote.recv()
+            except EOFError:
+                break
+            try:
+                if cmd == "step":
+                    env.step_async(data)
+                    remote.send(("ok", (*env.step_wait(), env.reset_infos)))
+                elif cmd == "reset":
+                    seeds, options = data
+                    env._seeds, env._options = list(seeds), list(options)
+                    remote.send(("ok", (env.reset(), env.reset_infos)))
+                elif cmd == "get_spaces":
+                    remote.send(("ok", (env.observation_space, env.action_space, env.num_envs,
+                                        env.render_mode)))
+                elif cmd == "get_attr":
+                    remote.send(("ok", env.get_attr(data[0], data[1])))
+                elif cmd == "set_attr":
+                    remote.send(("ok", env.set_attr(data[0], data[1], data[2])))
+                elif cmd == "env_method":
+                    name, args, kwargs, idx = data
+                    remote.send(("ok", env.env_method(name, *args, indices=idx, **kwargs)))
+                elif cmd == "get_images":
+                    remote.send(("ok", env.get_images()))
+                elif cmd == "close":
+                    remote.send(("ok", None))
+                    break
+                else:
+                    raise NotImplementedError(f"worker command {cmd!r}")
+            except Exception as exc:  # noqa: BLE001 - sent back and re-raised in the parent
+                remote.send(("error", exc))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        env.close()
+        remote.close()
+
+
+class MultiProcessVecEnv(VecEnv):
+    """One VecEnv of several worker processes, each stepping an SB3VectorEnv of its robots.
+
+    robots_per_process: robots in each process, e.g. [4, 4, 4, 4] (:func:`split_robots`).
+    start_method: multiprocessing start method ("forkserver" default, as training uses).
+    action_repeat, controller, **env_kwargs: for every SB3VectorEnv.
+    The robots are numbered process by process; an exception in a worker is re-raised here.
+    """
+
+    def __init__(self, robots_per_process: Sequence[int], *, start_method: str = "forkserver",
+                 action_repeat: int = 1, controller: str = "batch", **env_kwargs: Any) -> None:
+        counts = [int(k) for k in robots_per_process]
+        if not counts or min(counts) < 1:
+            raise ValueError(f"robots_per_process must list >= 1 robots per process, "
+                             f"got {robots_per_process!r}")
+        self.counts = counts
+        self.offsets = np.cumsum([0, *counts])
+        self.waiting = False
+        self.closed = False
+        ctx = mp.get_context(start_method)
+        self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in counts], strict=True)
+        self.processes = []
+        for work, remote, k in zip(work_remotes, self.remotes, counts, strict=True):
+            fn = _SB3VectorEnvFactory(k, action_repeat, controller, env_kwargs)
+            proc = ctx.Process(target=_worker, args=(work, remote, CloudpickleWrapper(fn)),
+                               daemon=True)
+            proc.start()
+            self.processes.append(proc)
+            work.close()
+        obs_space, act_space, _, render_mode = self._call(0, "get_spaces", None)
+        self.render_mode = render_mode
+        super().__init__(int(sum(counts)), obs_space, act_space)
+
+    def _recv(self, p: int) -> Any:
+        status, value = self.remotes[p].recv()
+        if status == "error":
+            raise value
+        return value
+
+    def _call(self, p: int, cmd: str, data: Any) -> Any:
+        self.remotes[p].send((cmd, data))
+        return self._recv(p)
+
+    def _split(self, indices: VecEnvIndices) -> dict[int, list[int]]:
+        out: dict[int, list[int]] = {}
+        for j in self._get_indices(indices):
+            p = int(np.searchsorted(self.offsets, j, side="right") - 1)
+            out.setdefault(p, []).append(int(j - self.offsets[p]))
+        return out
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self) -> np.ndarray:
+        for p, remote in enumerate(self.remotes):
+            a, b = self.offsets[p], self.offsets[p + 1]
+            remote.send(("reset", (self._seeds[a:b], self._options[a:b])))
+        results = [self._recv(p) for p in range(len(self.remotes))]
+        self.reset_infos = [i for _, infos in results for i in infos]
+        self._reset_seeds()
+        self._reset_options()
+        return np.concatenate([obs for obs, _ in results])
+
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions)
+        for p, remote in enumerate(self.remotes):
+            remote.send(("step", actions[self.offsets[p]:self.offsets[p + 1]]))
+        self.waiting = True
+
+    def step_wait(self) -> VecEnvStepReturn:
+        results = [self._recv(p) for p in range(len(self.remotes))]
+        self.waiting = False
+        obs = np.concatenate([r[0] for r in results])
+        rewards = np.concatenate([r[1] for r in results])
+        dones = np.concatenate([r[2] for r in results])
+        infos = [i for r in results for i in r[3]]
+        self.reset_infos = [i for r in results for i in r[4]]
+        return obs, rewards, dones, infos
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        if self.waiting:
+            for p in range(len(self.remotes)):
+                try:
+                    self._recv(p)
+                except Exception:  # noqa: BLE001 - closing anyway
+                    pass
+        for p, remote in enumerate(self.remotes):
+            try:
+                self._call(p, "close", None)
+            except (EOFError, BrokenPipeError, OSError):
+                pass
+        for proc in self.processes:
+            proc.join(timeout=30)
+        for remote in self.remotes:
+            remote.close()
+        self.closed = True
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [f for p in range(len(self.remotes)) for f in self._call(p, "get_images", None)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [v for p, idx in self._split(indices).items()
+                for v in self._call(p, "get_attr", (attr_name, idx))]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for p, idx in self._split(indices).items():
+            self._call(p, "set_attr", (attr_name, value, idx))
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
+                   **method_kwargs) -> list[Any]:
+        return [v for p, idx in self._split(indices).items()
+                for v in self._call(p, "env_method", (method_name, method_args, method_kwargs,
+                                                      idx))]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
+                       indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+class _SB3VectorEnvFactory:
+    """Picklable constructor of a worker's SB3VectorEnv."""
+
+    def __init__(self, n: int, action_repeat: int, controller: str,
+                 env_kwargs: dict[str, Any]) -> None:
+        self.n, self.action_repeat, self.controller = n, action_repeat, controller
+        self.env_kwargs = env_kwargs
+
+    def __call__(self) -> SB3VectorEnv:
+        return SB3VectorEnv(self.n, action_repeat=self.action_repeat,
+                            controller=self.controller, **self.env_kwargs)
+
+
+def split_robots(n_envs: int, robots_per_process: int) -> list[int]:
+    """Robots of each process: ``n_envs`` robots, at most ``robots_per_process`` per process,
+    spread as evenly as possible (e.g. 10, 4 -> [4, 3, 3])."""
+    if n_envs < 1 or robots_per_process < 1:
+        raise ValueError(f"n_envs and robots_per_process must be >= 1, got {n_envs}, "
+                         f"{robots_per_process}")
+    processes = -(-n_envs // robots_per_process)
+    base, extra = divmod(n_envs, processes)
+    return [base + (1 if p < extra else 0) for p in range(processes)]
+
+
+def make_robot_vec_env(
+    n_envs: int,
+    seed: int | None,
+    env_kwargs: dict[str, Any] | None = None,
+    robots_per_process: int | None = None,
+    subprocess: bool = True,
+    action_repeat: int = 1,
+    controller: str = "batch",
+) -> VecEnv:
+    """``n_envs`` PhantomX robots as one SB3 VecEnv: ``robots_per_process`` robots per worker
+    process (None: all in one), or all in this process when ``subprocess`` is False or one
+    process would do. Robot j is seeded ``seed + j`` at the first reset."""
+    kwargs = dict(env_kwargs or {})
+    k = n_envs if robots_per_process is None else int(robots_per_process)
+    counts = split_robots(n_envs, k)
+    if subprocess and len(counts) > 1:
+        venv: VecEnv = MultiProcessVecEnv(counts, action_repeat=action_repeat,
+                                          controller=controller, **kwargs)
+    else:
+        venv = SB3VectorEnv(n_envs, action_repeat=action_repeat, controller=controller,
+                            **kwargs)
+    venv.seed(seed)
+    return venv
