@@ -30,7 +30,6 @@ from stable_baselines3.common.callbacks import (
 from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-from hexapod_gym import ENV_ID
 from hexapod_gym.rl.hyperparams import ExperimentConfig
 from hexapod_gym.rl.provenance import write_provenance
 from hexapod_gym.rl.residual_init import zero_action_layer
@@ -60,7 +59,7 @@ def make_vec_env(
     """
     import hexapod_gym.envs  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
 
-    if env_id == ENV_ID and n_envs > 1:
+    if n_envs > 1 and _has_robot_vector_env(env_id):
         from hexapod_gym.rl.vec_env import make_robot_vec_env
 
         return make_robot_vec_env(n_envs, seed, env_kwargs, robots_per_process, subprocess,
@@ -73,6 +72,19 @@ def make_vec_env(
     return sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {},
                             vec_env_cls=vec_cls, vec_env_kwargs=kwargs, wrapper_class=wrapper,
                             wrapper_kwargs=wrapper_kwargs if wrapper else None)
+
+
+#: The vector entry point of PhantomXPosture-v0 (hexapod_gym/__init__.py registers it).
+ROBOT_VECTOR_ENTRY_POINT = "hexapod_gym.envs.vector:PhantomXVectorEnv"
+
+
+def _has_robot_vector_env(env_id: str) -> bool:
+    """True for env ids registered with the batched robot vector env (PhantomXPosture-v0)."""
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error:
+        return False
+    return spec.vector_entry_point == ROBOT_VECTOR_ENTRY_POINT
 
 
 class StopAfterWallTime(BaseCallback):

@@ -1,0 +1,112 @@
+"""The SB3 adapter of the vector env: the same data as SB3's own VecEnvs of single envs, in one
+process or several, and the training pipeline on it."""
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import hexapod_gym
+from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.envs import PhantomXPostureEnv
+from hexapod_gym.rl.vec_env import (
+    MultiProcessVecEnv,
+    SB3VectorEnv,
+    make_robot_vec_env,
+    split_robots,
+)
+from hexapod_gym.rl.wrappers import ActionRepeat
+
+KW = dict(sim_config=SimConfig(settle_s=0.1), episode_seconds=0.06)
+
+
+def _reference(n, repeat=1):
+    def make():
+        env = PhantomXPostureEnv(**KW)
+        return ActionRepeat(env, repeat) if repeat > 1 else env
+    return DummyVecEnv([make] * n)
+
+
+def _run(venv, n, steps, seed=4):
+    venv.seed(seed)
+    out = [venv.reset()]
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        venv.step_async(rng.uniform(-1, 1, (n, 6)).astype(np.float32))
+        out.append(venv.step_wait())
+    return out
+
+
+def _compare(got, ref):
+    np.testing.assert_array_equal(got[0], ref[0])
+    dones_seen = 0
+    for (obs, rew, done, infos), (obs_r, rew_r, done_r, infos_r) in zip(got[1:], ref[1:],
+                                                                      strict=True):
+        np.testing.assert_array_equal(obs, obs_r)
+        # DummyVecEnv keeps float32 rewards, SubprocVecEnv and the adapter float64
+        np.testing.assert_array_equal(rew.astype(np.float32), rew_r.astype(np.float32))
+        np.testing.assert_array_equal(done, done_r)
+        for info, info_r in zip(infos, infos_r, strict=True):
+            assert info["TimeLimit.truncated"] == info_r["TimeLimit.truncated"]
+            assert ("terminal_observation" in info) == ("terminal_observation" in info_r)
+            if "terminal_observation" in info:
+                dones_seen += 1
+                np.testing.assert_array_equal(info["terminal_observation"],
+                                              info_r["terminal_observation"])
+                assert info["TimeLimit.truncated"]  # time limit, not a fall
+                assert info["episode"]["l"] == 6 and "episode_metrics" in info
+            assert info["time_s"] == info_r["time_s"]
+    return dones_seen
+
+
+def test_sb3_vector_env_matches_dummy_vec_env_of_single_envs():
+    n = 3
+    venv = SB3VectorEnv(n, **KW)
+    ref = _reference(n)
+    try:
+        assert venv.observation_space == ref.observation_space
+        assert venv.action_space == ref.action_space
+        assert _compare(_run(venv, n, 14), _run(ref, n, 14)) == 2 * n
+        assert venv.get_attr("episode_steps") == [6] * n
+        assert venv.env_method("ticks_to_action", np.full(18, 512), indices=[0])[0].shape == (18,)
+    finally:
+        venv.close()
+        ref.close()
+
+
+def test_processes_of_robots_match_one_process_with_action_repeat():
+    assert split_robots(10, 4) == [4, 3, 3] and split_robots(4, 4) == [4]
+    with pytest.raises(ValueError):
+        split_robots(0, 1)
+    n = 4
+    venv = make_robot_vec_env(n, None, KW, robots_per_process=2, action_repeat=2)
+    ref = _reference(n, repeat=2)
+    try:
+        assert isinstance(venv, MultiProcessVecEnv) and venv.counts == [2, 2]
+        assert venv.num_envs == n
+        assert _compare(_run(venv, n, 7), _run(ref, n, 7)) == 2 * n
+        assert venv.get_attr("episode_steps", indices=[1, 2]) == [6, 6]
+        with pytest.raises(AttributeError):
+            venv.get_attr("no_such_attribute")  # a worker's error comes back here
+        assert venv.get_attr("episode_steps") == [6] * n  # and the workers go on
+    finally:
+        venv.close()
+        ref.close()
+
+
+def test_training_on_the_vector_env(tmp_path):
+    from hexapod_gym.rl.hyperparams import ExperimentConfig
+    from hexapod_gym.rl.training import make_vec_env, train
+
+    env = make_vec_env(hexapod_gym.ENV_ID, 2, 0, KW, subprocess=False, robots_per_process=2)
+    try:
+        assert isinstance(env, SB3VectorEnv) and env.num_envs == 2
+    finally:
+        env.close()
+    cfg = ExperimentConfig(algo="ppo", env_id=hexapod_gym.ENV_ID, n_envs=2,
+                           robots_per_process=2, n_timesteps=64, env_kwargs=KW,
+                           eval_freq=64, n_eval_episodes=1, checkpoint_freq=64,
+                           algo_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1,
+                                        "policy_kwargs": {"net_arch": [8]}})
+    model = train(cfg, tmp_path / "run", seed=1, progress_bar=False, subprocess=False)
+    assert model.num_timesteps >= 64 and (tmp_path / "run" / "model.zip").is_file()
+    assert len(model.ep_info_buffer) > 0  # the adapter's Monitor statistics reach SB3
