@@ -40,7 +40,6 @@ from hexapod_gym.control.posture_controller import (
     ControllerDiagnostics,
     ControlMode,
     _check_array,
-    _check_imu,
 )
 from hexapod_gym.control.vmc import VirtualModelController
 from hexapod_gym.robot import geometry as g
@@ -195,21 +194,53 @@ class BatchPostureController:
             if len(dz) != r:
                 raise ValueError(f"delta_z_residual_m: one per robot: expected {r}, "
                                  f"got {len(dz)}")
+        # Validation on the stacked arrays (the scalar controller's checks, once per batch);
+        # a failure is reported for the first robot it concerns.
+        def fail(bad: np.ndarray, what: str) -> None:
+            k = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"robot {idx[k]}: {what}")
+
+        bad = ~np.isfinite(ticks).all(axis=1)
+        if bad.any():
+            fail(bad, f"present_ticks contains NaN or inf: {ticks[np.flatnonzero(bad)[0]]}")
+        bad = ((ticks < g.MIN_TICK) | (ticks > g.MAX_TICK)).any(axis=1)
+        if bad.any():
+            fail(bad, f"present_ticks outside 0..1023: {ticks[np.flatnonzero(bad)[0]]}")
+        bad = ~np.isfinite(forces).all(axis=(1, 2))
+        if bad.any():
+            fail(bad, f"foot_forces_n contains NaN or inf: {forces[np.flatnonzero(bad)[0]]}")
+        quats = []
+        for k, imu in enumerate(imus):
+            q = getattr(imu, "quaternion_wxyz", None)
+            if q is None:
+                raise ValueError(f"robot {idx[k]}: imu must be an ImuReading with "
+                                 f"quaternion_wxyz, got {type(imu)!r}")
+            quats.append(q)
+        try:
+            quat = np.asarray(quats, dtype=float)
+        except (TypeError, ValueError):
+            quat = np.zeros((0,))
+        if quat.shape != (r, 4):
+            for k, q in enumerate(quats):
+                if np.shape(q) != (4,):
+                    raise ValueError(f"robot {idx[k]}: imu.quaternion_wxyz must have shape "
+                                     f"(4,), got {np.shape(q)}")
+        bad = ~np.isfinite(quat).all(axis=1)
+        if bad.any():
+            fail(bad, f"imu.quaternion_wxyz contains NaN or inf: {quat[np.flatnonzero(bad)[0]]}")
+        bad = np.linalg.norm(quat, axis=1) < 1e-9
+        if bad.any():
+            fail(bad, "imu.quaternion_wxyz has zero norm")
         inputs = []
         for k, i in enumerate(idx):
             try:
-                t_k = _check_array(ticks[k], (g.N_SERVOS,), "present_ticks")
-                if np.any((t_k < g.MIN_TICK) | (t_k > g.MAX_TICK)):
-                    raise ValueError(f"present_ticks outside 0..1023: {t_k}")
-                quat = _check_imu(imus[k])
-                f_k = _check_array(forces[k], (g.N_LEGS, 3), "foot_forces_n")
                 cmd = GaitCommand.coerce(cmds[k])
                 res = (None if dz[k] is None
                        else _check_array(dz[k], (g.N_LEGS,), "delta_z_residual_m"))
             except ValueError as exc:
                 raise ValueError(f"robot {i}: {exc}") from None
-            inputs.append((t_k, quat, f_k, cmd, res))
-        return self._compute(idx, inputs)
+            inputs.append((None, quat[k], None, cmd, res))
+        return self._compute(idx, inputs, ticks, forces)
 
     def step_robots(self, rows: Sequence[int], envs: Sequence[Any],
                     actions: Sequence[np.ndarray]) -> None:
@@ -235,7 +266,10 @@ class BatchPostureController:
         for k, i in enumerate(rows):
             self._pending[i] = (readings[k], goals[k], dz[k])
 
-    def _compute(self, idx: list[int], inputs: list[tuple]) -> np.ndarray:
+    def _compute(self, idx: list[int], inputs: list[tuple], ticks: np.ndarray,
+                 forces: np.ndarray) -> np.ndarray:
+        """The batched tick: ``inputs`` per robot (-, quaternion, -, GaitCommand, residual or
+        None), ``ticks`` (R, 18) and ``forces`` (R, 6, 3) float, all checked."""
         p = self.params
         dt = self.control_period_s
         r = len(idx)
@@ -247,8 +281,6 @@ class BatchPostureController:
         gait_swing = np.stack([o.swing for o in gaits])  # (R, 6)
         z_d = feet_d[:, :, 2]
         # --- posture estimation, batched: FK of the present ticks, contacts, height
-        ticks = np.stack([inp[0] for inp in inputs])
-        forces = np.stack([inp[2] for inp in inputs])
         feet_m = forward_kinematics(ticks_to_radians(ticks).reshape(r, g.N_LEGS, 3))
         fz = forces[:, :, 2].copy()
         contact = fz > p.posture.contact_threshold_n

@@ -204,14 +204,13 @@ class PhantomXVectorEnv(VectorEnv):
                                  f"got {len(ts)}")
             for i in range(n):
                 per_robot[i]["terrain_seed"] = ts[i]
-        infos: dict[str, Any] = {}
+        got: list[dict[str, Any] | None] = [None] * n
         for i in np.flatnonzero(mask):
             obs, info = self.envs[i].reset(seed=seeds[i], options=per_robot[i] or None)
             self._env_obs[i] = obs
-            self.robot_infos[i] = info
+            self.robot_infos[i] = got[i] = info
             self.robot_finals[i] = None
-            if self.batch_infos:
-                infos = self._add_info(infos, info, int(i))
+        infos = self._batch_infos(got) if self.batch_infos else {}
         self._terminations[mask] = False
         self._truncations[mask] = False
         self._autoreset_envs[mask] = False
@@ -245,8 +244,8 @@ class PhantomXVectorEnv(VectorEnv):
                 f"begun, or autoreset_mode={mode.value}: reset them with options['reset_mask'])")
         stepping = [i for i in range(n) if not resetting[i]]
         results = self._step_robots(stepping, a)
-        infos: dict[str, Any] = {}
-        build = self.batch_infos
+        step_infos: list[dict[str, Any] | None] = [None] * n
+        finals: list[dict[str, Any] | None] = [None] * n
         for i in range(n):
             self.robot_finals[i] = None
             if resetting[i]:
@@ -265,14 +264,15 @@ class PhantomXVectorEnv(VectorEnv):
                     self._needs_reset[i] = True
                     if mode == AutoresetMode.SAME_STEP:
                         self.robot_finals[i] = (obs, info)
-                        if build:
-                            infos = self._add_info(infos, {"final_obs": obs, "final_info": info},
-                                                   i)
+                        finals[i] = {"final_obs": obs, "final_info": info}
                         self._env_obs[i], info = self.envs[i].reset()
                         self._needs_reset[i] = False
-            self.robot_infos[i] = info
-            if build:
-                infos = self._add_info(infos, info, i)
+            self.robot_infos[i] = step_infos[i] = info
+        infos: dict[str, Any] = {}
+        if self.batch_infos:
+            if any(f is not None for f in finals):
+                infos = self._batch_infos(finals)
+            infos.update(self._batch_infos(step_infos))
         self._observations = concatenate(self.single_observation_space,
                                          self._obs_list(), self._observations)
         self._autoreset_envs = np.logical_or(self._terminations, self._truncations)
@@ -333,6 +333,49 @@ class PhantomXVectorEnv(VectorEnv):
             raise ValueError(f"actions of robot {bad[0] if len(bad) == 1 else bad} contain NaN "
                              f"or inf: {a[bad[0]]}")
         return a
+
+    # ------------------------------------------------------------------ infos
+    def _batch_infos(self, infos: Sequence[dict[str, Any] | None]) -> dict[str, Any]:
+        """Gymnasium 1.x's batched infos of the robots' info dicts (None: that robot has none)
+        - what ``VectorEnv._add_info`` builds robot by robot, built key by key: one array per
+        key (typed by the first robot that has it: bool, int, float, numpy scalar -> that
+        dtype; array -> (N, *shape) of its dtype; else object; ``final_obs`` always object),
+        a ``_key`` bool mask, nested dicts batched alike."""
+        n = self.num_envs
+        keys: dict[str, None] = {}
+        for info in infos:
+            if info is not None:
+                keys.update(dict.fromkeys(info))
+        out: dict[str, Any] = {}
+        for key in keys:
+            mask = np.array([info is not None and key in info for info in infos], dtype=np.bool_)
+            have = np.flatnonzero(mask)
+            first = infos[have[0]][key]  # type: ignore[index]
+            if key == "final_obs":
+                array: Any = np.full(n, fill_value=None, dtype=object)
+                for i in have:
+                    array[i] = infos[i][key]  # type: ignore[index]
+            elif isinstance(first, dict):
+                array = self._batch_infos([infos[i][key] if mask[i] else None  # type: ignore
+                                           for i in range(n)])
+            elif type(first) in (int, float, bool) or issubclass(type(first), np.number):
+                if len(have) == n:
+                    array = np.array([info[key] for info in infos],  # type: ignore[index]
+                                     dtype=type(first))
+                else:
+                    array = np.zeros(n, dtype=type(first))
+                    for i in have:
+                        array[i] = infos[i][key]  # type: ignore[index]
+            elif isinstance(first, np.ndarray):
+                array = np.zeros((n, *first.shape), dtype=first.dtype)
+                for i in have:
+                    array[i] = infos[i][key]  # type: ignore[index]
+            else:
+                array = np.full(n, fill_value=None, dtype=object)
+                for i in have:
+                    array[i] = infos[i][key]  # type: ignore[index]
+            out[key], out[f"_{key}"] = array, mask
+        return out
 
     # ------------------------------------------------------------------ misc
     def _check_open(self) -> None:

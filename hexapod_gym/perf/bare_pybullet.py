@@ -11,6 +11,7 @@ import numpy as np
 import pybullet as p
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.robot.urdf import urdf_path
 from hexapod_gym.perf.timing import clock, since
 from hexapod_gym.robot.servo_map import ticks_to_radians
 
@@ -52,3 +53,72 @@ def walking_replay(config: SimConfig, terrain, goals: np.ndarray) -> np.ndarray:
     wall = since(t0)
     b.close()
     return len(goals) * config.control_period_s / wall
+
+
+def _hold(c: int, rid: int, joints: list[int], angles: list[float]) -> None:
+    p.setJointMotorControlArray(rid, joints, p.POSITION_CONTROL, targetPositions=angles,
+                                forces=[HOLD_TORQUE_NM] * len(joints), physicsClientId=c)
+
+
+def robots_per_world(n: int, seconds: float, spacing_m: float = 2.0) -> dict:
+    """Several robots in one PyBullet world against one world per robot (flat floor, standing,
+    held by position motors with a small joint wobble so contacts change; physics only).
+
+    Layout "worlds": n SimBackend worlds of one robot, each stepped in turn. Layout "one
+    world": the first world with n - 1 more copies of the URDF, ``spacing_m`` apart in y,
+    stepped once per physics step. Returns the per-robot sim s per wall s and per CPU s of
+    both (2-arrays) and ``identical``: whether robot 0's final base pose and joint states are
+    bit for bit the same in both layouts (the one-world solver sees more bodies).
+    """
+    cfg = SimConfig().noiseless()
+    steps = int(seconds * cfg.physics_hz)
+
+    def wobble(k: int, q0: list[float]) -> list[float]:
+        return [q + 0.05 * np.sin(2 * np.pi * 2.0 * k / cfg.physics_hz + j)
+                for j, q in enumerate(q0)]
+
+    def state(c: int, rid: int, joints: list[int]) -> np.ndarray:
+        pos, orn = p.getBasePositionAndOrientation(rid, physicsClientId=c)
+        js = [s[:2] for s in p.getJointStates(rid, joints, physicsClientId=c)]
+        return np.concatenate([pos, orn, np.ravel(js)])
+
+    # --- one world per robot
+    worlds = [SimBackend(cfg, seed=0) for _ in range(n)]
+    q0 = worlds[0].true_joint_angles_rad().tolist()
+    t0 = clock()
+    for k in range(steps):
+        q = wobble(k, q0)
+        for b in worlds:
+            _hold(b.client_id, b.robot_id, b._joint_ids, q)
+            p.stepSimulation(physicsClientId=b.client_id)
+    sep = since(t0)
+    ref = state(worlds[0].client_id, worlds[0].robot_id, worlds[0]._joint_ids)
+    for b in worlds:
+        b.close()
+
+    # --- n robots in one world
+    b = SimBackend(cfg, seed=0)
+    c, joints = b.client_id, b._joint_ids
+    base_pos, base_orn = p.getBasePositionAndOrientation(b.robot_id, physicsClientId=c)
+    robots = [b.robot_id]
+    for i in range(1, n):
+        rid = p.loadURDF(str(urdf_path()), [0.0, spacing_m * i, 1.0],
+                         flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        for j, qj in zip(joints, q0):
+            p.resetJointState(rid, j, float(qj), 0.0, physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            rid, [base_pos[0], base_pos[1] + spacing_m * i, base_pos[2]], base_orn,
+            physicsClientId=c)
+        robots.append(rid)
+    # the first robot's world was settled by SimBackend; re-create the others' start
+    t0 = clock()
+    for k in range(steps):
+        q = wobble(k, q0)
+        for rid in robots:
+            _hold(c, rid, joints, q)
+        p.stepSimulation(physicsClientId=c)
+    one = since(t0)
+    identical = bool(np.array_equal(state(c, robots[0], joints), ref))
+    b.close()
+    sim = n * steps / cfg.physics_hz
+    return {"worlds": sim / sep, "one_world": sim / one, "identical": identical}

@@ -35,12 +35,14 @@ def _assert_infos_equal(a, b, path="infos"):
         if isinstance(va, dict):
             _assert_infos_equal(va, vb, f"{path}[{k}]")
         elif isinstance(va, np.ndarray) and va.dtype == object:
+            assert vb.dtype == object, (path, k)
             for x, y in zip(va, vb, strict=True):
                 if isinstance(x, np.ndarray):
                     np.testing.assert_array_equal(x, y, err_msg=f"{path}[{k}]")
                 else:
                     assert x == y or (x is None and y is None), (path, k, x, y)
         else:
+            assert va.dtype == vb.dtype and va.shape == vb.shape, (path, k, va.dtype, vb.dtype)
             np.testing.assert_array_equal(va, vb, err_msg=f"{path}[{k}]")
 
 

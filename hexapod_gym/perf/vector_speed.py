@@ -1,0 +1,133 @@
+"""Speed of the batched vector env against the single env: per-robot simulated seconds per
+wall second and per CPU second on one core, the classical controller in the loop.
+
+Rows (interleaved in each repeat, so background load hits them alike; best of ``--repeats``):
+
+* ``single env`` - ``gym.make("PhantomXPosture-v0")``, zero action (the classical controller);
+* ``vector N, scalar controllers`` - :class:`~hexapod_gym.envs.vector.PhantomXVectorEnv` of N
+  robots, each with its own PostureController;
+* ``vector N, batched controller`` - the same with one
+  :class:`~hexapod_gym.control.batch.BatchPostureController` for all N robots.
+
+Every row runs the same scene (``--task``, default the env's walk across Table E.1; seed 0,
+robot i seed i) for ``--seconds`` simulated seconds per robot after a short warm-up, pinned to
+one core; the ratio column is the per-robot CPU speed over the single env's. ``--one-world``
+adds the physics-only comparison of N robots in one PyBullet world against one world per
+robot (:func:`hexapod_gym.perf.bare_pybullet.robots_per_world`).
+
+    python -m hexapod_gym.perf.vector_speed [--ns 1 4 16] [--seconds 2] [--repeats 3]
+                                            [--action zero|random] [--one-world]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+
+from hexapod_gym.envs.vector import PhantomXVectorEnv
+from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
+
+#: Registered by hexapod_gym/__init__.py, which runs with the first hexapod_gym import.
+ENV_ID = "PhantomXPosture-v0"
+#: Control periods stepped before the timing starts (first-step allocations, caches).
+WARMUP_STEPS = 10
+
+
+class _Row:
+    """One measured configuration: a stepping function over (num robots, steps)."""
+
+    def __init__(self, name: str, robots: int, env, action: str, seed: int = 0) -> None:
+        self.name, self.robots, self.env = name, robots, env
+        self.rng = np.random.default_rng(seed)
+        self.action = action
+        self.vector = isinstance(env, PhantomXVectorEnv)
+        env.reset(seed=seed)
+        self.best = np.zeros(2)
+
+    def _actions(self) -> np.ndarray:
+        shape = (self.robots, 6) if self.vector else (6,)
+        if self.action == "zero":
+            return np.zeros(shape, np.float32)
+        return self.rng.uniform(-1, 1, shape).astype(np.float32)
+
+    def run(self, steps: int) -> np.ndarray:
+        """Step ``steps`` control periods; returns per-robot (sim s / wall s, sim s / CPU s)."""
+        env = self.env
+        acts = [self._actions() for _ in range(steps)]
+        t0 = clock()
+        for a in acts:
+            out = env.step(a)
+            if not self.vector and (out[2] or out[3]):
+                env.reset()
+        dt = since(t0)
+        return steps * 0.01 * self.robots / dt
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def measure(ns: list[int], seconds: float, repeats: int, action: str = "zero",
+            task: str | None = None, controllers: tuple[str, ...] = ("scalar", "batch"),
+            ) -> list[dict]:
+    """Best-of-``repeats`` per-robot speeds of the single env and the vector env rows."""
+    kwargs = {} if task is None else {"task": task}
+    steps = max(1, round(seconds / 0.01))
+    rows = [_Row("single env", 1, gym.make(ENV_ID, **kwargs), action)]
+    for n in ns:
+        for ctl in controllers:
+            rows.append(_Row(f"vector {n}, {ctl} controller{'s' if ctl == 'scalar' else ''}",
+                             n, PhantomXVectorEnv(n, controller=ctl, **kwargs), action))
+    try:
+        with one_core():
+            for row in rows:
+                row.run(WARMUP_STEPS)
+            for _ in range(repeats):
+                for row in rows:
+                    row.best = np.maximum(row.best, row.run(steps))
+    finally:
+        for row in rows:
+            row.close()
+    base = rows[0].best
+    return [{"row": r.name, "robots": r.robots, "sim_s_per_wall_s": float(r.best[0]),
+             "sim_s_per_cpu_s": float(r.best[1]), "ratio_cpu": float(r.best[1] / base[1]),
+             "ratio_wall": float(r.best[0] / base[0])} for r in rows]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.perf.vector_speed",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--ns", type=int, nargs="+", default=[1, 4, 16], help="robots per vector env")
+    ap.add_argument("--seconds", type=float, default=2.0,
+                    help="simulated seconds per robot per repeat")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--action", choices=["zero", "random"], default="zero",
+                    help="zero: the classical controller; random: residuals every step")
+    ap.add_argument("--task", default=None, help="env task (default the env's)")
+    ap.add_argument("--one-world", action="store_true",
+                    help="also: N robots in one PyBullet world vs one world each (physics)")
+    args = ap.parse_args(argv)
+    if min(args.ns) < 1 or args.seconds <= 0 or args.repeats < 1:
+        ap.error("--ns must be >= 1, --seconds > 0 and --repeats >= 1")
+    print(f"# {machine_summary()}; pinned to one core; best of {args.repeats} x "
+          f"{args.seconds} s per robot; action {args.action}")
+    print(f"{'row':<34} {'sim s/wall s':>13} {'sim s/CPU s':>12} {'x single (CPU)':>15}")
+    for r in measure(args.ns, args.seconds, args.repeats, args.action, args.task):
+        print(f"{r['row']:<34} {r['sim_s_per_wall_s']:>13.2f} {r['sim_s_per_cpu_s']:>12.2f} "
+              f"{r['ratio_cpu']:>15.3f}")
+    if args.one_world:
+        from hexapod_gym.perf.bare_pybullet import robots_per_world
+
+        print("\n# physics only (flat, standing, position motors): per-robot sim s per CPU s")
+        print(f"{'robots':>6} {'one world each':>15} {'all in one world':>17} {'robot 0 same':>13}")
+        with one_core():
+            for n in args.ns:
+                r = robots_per_world(n, args.seconds)
+                print(f"{n:>6} {r['worlds'][1]:>15.2f} {r['one_world'][1]:>17.2f} "
+                      f"{str(r['identical']):>13}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
