@@ -342,39 +342,49 @@ class PhantomXVectorEnv(VectorEnv):
         dtype; array -> (N, *shape) of its dtype; else object; ``final_obs`` always object),
         a ``_key`` bool mask, nested dicts batched alike."""
         n = self.num_envs
+        present = [info for info in infos if info is not None]
+        if len(present) == n and all(info.keys() == present[0].keys() for info in present):
+            return self._batch_full(present)  # every robot, the same keys: the common case
         keys: dict[str, None] = {}
-        for info in infos:
-            if info is not None:
-                keys.update(dict.fromkeys(info))
+        for info in present:
+            keys.update(dict.fromkeys(info))
         out: dict[str, Any] = {}
         for key in keys:
             mask = np.array([info is not None and key in info for info in infos], dtype=np.bool_)
             have = np.flatnonzero(mask)
             first = infos[have[0]][key]  # type: ignore[index]
-            if key == "final_obs":
-                array: Any = np.full(n, fill_value=None, dtype=object)
-                for i in have:
-                    array[i] = infos[i][key]  # type: ignore[index]
-            elif isinstance(first, dict):
-                array = self._batch_infos([infos[i][key] if mask[i] else None  # type: ignore
-                                           for i in range(n)])
-            elif type(first) in (int, float, bool) or issubclass(type(first), np.number):
-                if len(have) == n:
-                    array = np.array([info[key] for info in infos],  # type: ignore[index]
-                                     dtype=type(first))
-                else:
-                    array = np.zeros(n, dtype=type(first))
-                    for i in have:
-                        array[i] = infos[i][key]  # type: ignore[index]
-            elif isinstance(first, np.ndarray):
-                array = np.zeros((n, *first.shape), dtype=first.dtype)
-                for i in have:
-                    array[i] = infos[i][key]  # type: ignore[index]
+            if isinstance(first, dict) and key != "final_obs":
+                array: Any = self._batch_infos([infos[i][key] if mask[i] else None  # type: ignore
+                                                for i in range(n)])
             else:
-                array = np.full(n, fill_value=None, dtype=object)
+                array = _empty_like_info(key, first, n)
                 for i in have:
                     array[i] = infos[i][key]  # type: ignore[index]
             out[key], out[f"_{key}"] = array, mask
+        return out
+
+    def _batch_full(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
+        """:meth:`_batch_infos` when every robot has an info with the same keys."""
+        n = len(infos)
+        ones = np.ones(n, dtype=np.bool_)
+        out: dict[str, Any] = {}
+        for key, first in infos[0].items():
+            tp = type(first)
+            if tp is float or tp is bool or tp is int:
+                array: Any = np.array([info[key] for info in infos], dtype=tp)
+            elif key != "final_obs" and tp is dict:
+                sub = [info[key] for info in infos]
+                if all(type(d) is dict and d.keys() == first.keys() for d in sub):
+                    array = self._batch_full(sub)
+                else:
+                    array = self._batch_infos(sub)
+            elif key != "final_obs" and isinstance(first, dict):
+                array = self._batch_infos([info[key] for info in infos])
+            else:
+                array = _empty_like_info(key, first, n)
+                for i, info in enumerate(infos):
+                    array[i] = info[key]
+            out[key], out[f"_{key}"] = array, ones.copy()
         return out
 
     # ------------------------------------------------------------------ misc
@@ -423,3 +433,14 @@ class PhantomXVectorEnv(VectorEnv):
                 f"{self.controller_kind!r}, action_repeat={self.action_repeat}, "
                 f"{', '.join(f'{k}={v!r}' for k, v in self.env_kwargs.items())})")
 
+
+def _empty_like_info(key: str, first: Any, n: int) -> np.ndarray:
+    """The array ``VectorEnv._add_info`` makes for ``key`` when its first value is ``first``."""
+    if key == "final_obs":
+        return np.full(n, fill_value=None, dtype=object)
+    tp = type(first)
+    if tp in (int, float, bool) or issubclass(tp, np.number):
+        return np.zeros(n, dtype=tp)
+    if isinstance(first, np.ndarray):
+        return np.zeros((n, *first.shape), dtype=first.dtype)
+    return np.full(n, fill_value=None, dtype=object)
