@@ -5,6 +5,8 @@
 # the Table E.1 field.
 PhantomXPosture-v0:
   n_envs: 2
+  robots_per_process: 1       # robots per worker process (batched vector env); 16 cores: e.g.
+                              # n_envs 32, robots_per_process 2
   n_timesteps: 3000000
   max_wall_minutes: 55
   policy: MlpPolicy

@@ -7,10 +7,14 @@ PyBullet world), terrain, task and observation builder: per robot, the observati
 reward, termination, truncation and ``info`` are exactly the single env's, bit for bit (the
 vector env composes the single env's pieces rather than copying its logic). What the vector
 env adds is the batch: one action array (N, 6) or (N, 18) in, batched results out, one
-controller for all N robots (``controller="batch"``:
+controller for all N robots (``controller="batch"``, the default for N > 1:
 :class:`~hexapod_gym.control.batch.BatchPostureController`, the Figure 7.4 blocks with a
 leading robot axis; ``controller="scalar"``: each robot's own PostureController), and an
 optional action repeat done for all robots in lock step.
+
+One PyBullet world per robot: N robots in one world step no faster per robot (PyBullet's cost
+is per body and contact, ``python -m hexapod_gym.perf.vector_speed --one-world``), and the
+backend builds one robot per world.
 
 Seeds: ``reset(seed=s)`` seeds robot i with ``s + i`` (as :class:`gymnasium.vector.SyncVectorEnv`
 does); a list gives one seed per robot; None draws fresh ones. Each robot's terrain (random
@@ -58,8 +62,8 @@ from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
 
 __all__ = ["CONTROLLERS", "PhantomXVectorEnv"]
 
-#: Controller implementations of the vector env in residual mode.
-CONTROLLERS = ("batch", "scalar")
+#: Controller implementations of the vector env in residual mode ("auto": batch for N > 1).
+CONTROLLERS = ("auto", "batch", "scalar")
 
 
 class PhantomXVectorEnv(VectorEnv):
@@ -71,9 +75,11 @@ class PhantomXVectorEnv(VectorEnv):
     action_repeat: control periods (10 ms each) per ``step``, the action held, rewards and the
         ``reward_*`` info terms summed, stopping at a robot's episode end - exactly
         :class:`hexapod_gym.rl.wrappers.ActionRepeat` on each robot, done in lock step.
-    controller: "batch" (default: one :class:`~hexapod_gym.control.batch.BatchPostureController`
-        for all robots) or "scalar" (each robot's own PostureController); residual mode only
-        (servo mode runs no controller). Both give the same results bit for bit.
+    controller: "batch" (one :class:`~hexapod_gym.control.batch.BatchPostureController` for
+        all robots), "scalar" (each robot's own PostureController) or "auto" (default: batch
+        for N > 1, scalar for N = 1, where the batch has nothing to amortise its per-call
+        cost over); residual mode only (servo mode runs no controller). All give the same
+        results bit for bit.
     copy: return copies of the observation buffer (True, default) or the buffer itself.
     **env_kwargs: the keyword arguments of :class:`PhantomXPostureEnv`, the same for every
         robot (``render_mode="human"`` only with N = 1).
@@ -85,7 +91,7 @@ class PhantomXVectorEnv(VectorEnv):
         *,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         action_repeat: int = 1,
-        controller: str = "batch",
+        controller: str = "auto",
         copy: bool = True,
         **env_kwargs: Any,
     ) -> None:
@@ -132,6 +138,8 @@ class PhantomXVectorEnv(VectorEnv):
         #: Control period of one env step [s] (action_repeat periods of 10 ms).
         self.dt = first.dt * self.action_repeat
 
+        if controller == "auto":
+            controller = "batch" if self.num_envs > 1 else "scalar"
         self.controller_kind = controller if self.control_mode == "residual" else None
         self.batch_controller = None
         if self.controller_kind == "batch":

@@ -13,15 +13,21 @@ Every row runs the same scene (``--task``, default the env's walk across Table E
 robot i seed i) for ``--seconds`` simulated seconds per robot after a short warm-up, pinned to
 one core; the ratio column is the per-robot CPU speed over the single env's. ``--one-world``
 adds the physics-only comparison of N robots in one PyBullet world against one world per
-robot (:func:`hexapod_gym.perf.bare_pybullet.robots_per_world`).
+robot (:func:`hexapod_gym.perf.bare_pybullet.robots_per_world`). ``--layouts N`` times the
+training layouts of N robots on all cores (not pinned): SB3's SubprocVecEnv of N single envs
+against :func:`hexapod_gym.rl.vec_env.make_robot_vec_env` with 1, 2, 4, ... robots per process
+(total simulated robot-seconds per wall second; needs the ``rl`` extra).
 
     python -m hexapod_gym.perf.vector_speed [--ns 1 4 16] [--seconds 2] [--repeats 3]
                                             [--action zero|random] [--one-world]
+                                            [--layouts N]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -95,6 +101,49 @@ def measure(ns: list[int], seconds: float, repeats: int, action: str = "zero",
              "ratio_wall": float(r.best[0] / base[0])} for r in rows]
 
 
+def layouts(n: int, seconds: float, task: str | None = None) -> list[dict]:
+    """Total robot-sim-seconds per wall second of n robots as SB3 VecEnvs on every core:
+    SubprocVecEnv of n single envs, then n robots with k = 1, 2, 4, ... per process (zero
+    actions, ``seconds`` simulated per robot after a warm-up; processes start outside the
+    timing)."""
+    import time
+
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    import hexapod_gym.envs  # noqa: F401 - registers the env for the workers
+    from hexapod_gym.rl.vec_env import make_robot_vec_env, split_robots
+
+    kwargs = {} if task is None else {"task": task}
+    steps = max(1, round(seconds / 0.01))
+    configs: list[tuple[str, Any]] = [(
+        f"SubprocVecEnv, {n} single envs",
+        lambda: make_vec_env(ENV_ID, n_envs=n, seed=0, env_kwargs=kwargs,
+                             vec_env_cls=SubprocVecEnv,
+                             vec_env_kwargs={"start_method": "forkserver"}))]
+    k = 1
+    while k <= n:
+        configs.append((f"{len(split_robots(n, k))} processes x {k} robots (batched)",
+                        lambda k=k: make_robot_vec_env(n, 0, kwargs, robots_per_process=k)))
+        k *= 2
+    out = []
+    for name, make in configs:
+        venv = make()
+        try:
+            venv.reset()
+            zeros = np.zeros((n, 6), np.float32)
+            for _ in range(WARMUP_STEPS):
+                venv.step(zeros)
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                venv.step(zeros)
+            wall = time.perf_counter() - t0
+        finally:
+            venv.close()
+        out.append({"layout": name, "robot_sim_s_per_wall_s": steps * 0.01 * n / wall})
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hexapod_gym.perf.vector_speed",
                                  description=__doc__.splitlines()[0])
@@ -105,6 +154,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--action", choices=["zero", "random"], default="zero",
                     help="zero: the classical controller; random: residuals every step")
     ap.add_argument("--task", default=None, help="env task (default the env's)")
+    ap.add_argument("--layouts", type=int, default=None, metavar="N",
+                    help="also: N robots as SB3 VecEnvs on every core, by processes x robots")
     ap.add_argument("--one-world", action="store_true",
                     help="also: N robots in one PyBullet world vs one world each (physics)")
     args = ap.parse_args(argv)
@@ -126,6 +177,10 @@ def main(argv: list[str] | None = None) -> int:
                 r = robots_per_world(n, args.seconds)
                 print(f"{n:>6} {r['worlds'][1]:>15.2f} {r['one_world'][1]:>17.2f} "
                       f"{str(r['identical']):>13}")
+    if args.layouts is not None:
+        print(f"\n# {args.layouts} robots on all cores ({os.cpu_count()}): robot-sim-s per wall s")
+        for r in layouts(args.layouts, args.seconds, args.task):
+            print(f"{r['layout']:<40} {r['robot_sim_s_per_wall_s']:>8.2f}")
     return 0
 
 

@@ -45,7 +45,7 @@ class SB3VectorEnv(VecEnv):
     **env_kwargs: PhantomXPostureEnv keyword arguments (the same for every robot).
     """
 
-    def __init__(self, num_envs: int, *, action_repeat: int = 1, controller: str = "batch",
+    def __init__(self, num_envs: int, *, action_repeat: int = 1, controller: str = "auto",
                  **env_kwargs: Any) -> None:
         self.vec = PhantomXVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
                                      action_repeat=action_repeat, controller=controller,
@@ -183,7 +183,7 @@ class MultiProcessVecEnv(VecEnv):
     """
 
     def __init__(self, robots_per_process: Sequence[int], *, start_method: str = "forkserver",
-                 action_repeat: int = 1, controller: str = "batch", **env_kwargs: Any) -> None:
+                 action_repeat: int = 1, controller: str = "auto", **env_kwargs: Any) -> None:
         counts = [int(k) for k in robots_per_process]
         if not counts or min(counts) < 1:
             raise ValueError(f"robots_per_process must list >= 1 robots per process, "
@@ -323,7 +323,7 @@ def make_robot_vec_env(
     robots_per_process: int | None = None,
     subprocess: bool = True,
     action_repeat: int = 1,
-    controller: str = "batch",
+    controller: str = "auto",
 ) -> VecEnv:
     """``n_envs`` PhantomX robots as one SB3 VecEnv: ``robots_per_process`` robots per worker
     process (None: all in one), or all in this process when ``subprocess`` is False or one

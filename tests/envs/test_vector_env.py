@@ -105,10 +105,12 @@ def test_same_step_autoreset_matches_sync_vector_env_with_final_obs():
         ref.close()
 
 
-@pytest.mark.parametrize("control_mode", ["residual", "servo"])
-def test_one_robot_equals_the_single_env(control_mode):
+@pytest.mark.parametrize("control_mode,controller", [("residual", "batch"),
+                                                     ("residual", "scalar"), ("servo", "auto")])
+def test_one_robot_equals_the_single_env(control_mode, controller):
     kw = {**KW, "episode_seconds": 0.12, "control_mode": control_mode}
-    vec = PhantomXVectorEnv(1, **kw)
+    vec = PhantomXVectorEnv(1, controller=controller, **kw)
+    assert vec.controller_kind == (None if control_mode == "servo" else controller)
     env = PhantomXPostureEnv(**kw)
     try:
         obs, info = vec.reset(seed=5)
