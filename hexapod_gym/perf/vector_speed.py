@@ -13,14 +13,16 @@ Every row runs the same scene (``--task``, default the env's walk across Table E
 robot i seed i) for ``--seconds`` simulated seconds per robot after a short warm-up, pinned to
 one core; the ratio column is the per-robot CPU speed over the single env's. ``--one-world``
 adds the physics-only comparison of N robots in one PyBullet world against one world per
-robot (:func:`hexapod_gym.perf.bare_pybullet.robots_per_world`). ``--layouts N`` times the
+robot (:func:`hexapod_gym.perf.bare_pybullet.robots_per_world`); ``--controller-only`` the
+controller alone (N PostureControllers vs one BatchPostureController on a recorded walk's
+readings, :func:`controller_cost`). ``--layouts N`` times the
 training layouts of N robots on all cores (not pinned): SB3's SubprocVecEnv of N single envs
 against :func:`hexapod_gym.rl.vec_env.make_robot_vec_env` with 1, 2, 4, ... robots per process
 (total simulated robot-seconds per wall second; needs the ``rl`` extra).
 
     python -m hexapod_gym.perf.vector_speed [--ns 1 4 16] [--seconds 2] [--repeats 3]
-                                            [--action zero|random] [--one-world]
-                                            [--layouts N]
+                                            [--action zero|random] [--controller-only]
+                                            [--one-world] [--layouts N]
 """
 
 from __future__ import annotations
@@ -101,6 +103,49 @@ def measure(ns: list[int], seconds: float, repeats: int, action: str = "zero",
              "ratio_wall": float(r.best[0] / base[0])} for r in rows]
 
 
+def controller_cost(ns: list[int], steps: int = 200, repeats: int = 3) -> list[dict]:
+    """CPU microseconds per robot and control period of the controller alone: N single
+    PostureControllers against one BatchPostureController of N, on the sensor readings of a
+    recorded classical walk (the default env's scene; every robot gets the same readings,
+    with a small per-robot foot z residual), best of ``repeats``."""
+    import time
+
+    from hexapod_gym.control.batch import BatchPostureController
+    from hexapod_gym.control.posture_controller import PostureController
+
+    env = gym.make(ENV_ID).unwrapped
+    env.reset(seed=0)
+    readings = []
+    for _ in range(steps):
+        readings.append(env.last_sensor_reading)
+        env.step(np.zeros(6, np.float32))
+    params, mode, period, cmd = (env.controller_params, env.controller_mode,
+                                 env.control_period_s, env.command)
+    env.close()
+    out = []
+    for n in ns:
+        res = [np.full(6, 1e-3 * i) for i in range(n)]
+        best = {"scalar": np.inf, "batch": np.inf}
+        for _ in range(repeats):
+            scalars = [PostureController(params, mode, period) for _ in range(n)]
+            t = time.process_time()
+            for ticks, imu, forces in readings:
+                for i, c in enumerate(scalars):
+                    c.step(ticks, imu, forces, cmd, delta_z_residual_m=res[i])
+            best["scalar"] = min(best["scalar"], time.process_time() - t)
+            batch = BatchPostureController(params, mode, period, n)
+            t = time.process_time()
+            for ticks, imu, forces in readings:
+                batch.step(np.broadcast_to(ticks, (n, 18)), [imu] * n,
+                           np.broadcast_to(forces, (n, 6, 3)), [cmd] * n,
+                           delta_z_residual_m=res)
+            best["batch"] = min(best["batch"], time.process_time() - t)
+        us = {k: 1e6 * v / (steps * n) for k, v in best.items()}
+        out.append({"robots": n, "scalar_us": us["scalar"], "batch_us": us["batch"],
+                    "speedup": us["scalar"] / us["batch"]})
+    return out
+
+
 def layouts(n: int, seconds: float, task: str | None = None) -> list[dict]:
     """Total robot-sim-seconds per wall second of n robots as SB3 VecEnvs on every core:
     SubprocVecEnv of n single envs, then n robots with k = 1, 2, 4, ... per process (zero
@@ -156,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", default=None, help="env task (default the env's)")
     ap.add_argument("--layouts", type=int, default=None, metavar="N",
                     help="also: N robots as SB3 VecEnvs on every core, by processes x robots")
+    ap.add_argument("--controller-only", action="store_true",
+                    help="also: the controller alone, scalar vs batched, us per robot-period")
     ap.add_argument("--one-world", action="store_true",
                     help="also: N robots in one PyBullet world vs one world each (physics)")
     args = ap.parse_args(argv)
@@ -167,6 +214,14 @@ def main(argv: list[str] | None = None) -> int:
     for r in measure(args.ns, args.seconds, args.repeats, args.action, args.task):
         print(f"{r['row']:<34} {r['sim_s_per_wall_s']:>13.2f} {r['sim_s_per_cpu_s']:>12.2f} "
               f"{r['ratio_cpu']:>15.3f}")
+    if args.controller_only:
+        print("\n# controller alone (CPU us per robot and control period, recorded walk)")
+        print(f"{'robots':>6} {'N PostureControllers':>21} {'BatchPostureController':>23} "
+              f"{'speed-up':>9}")
+        with one_core():
+            for r in controller_cost(args.ns, repeats=args.repeats):
+                print(f"{r['robots']:>6} {r['scalar_us']:>21.1f} {r['batch_us']:>23.1f} "
+                      f"{r['speedup']:>9.2f}")
     if args.one_world:
         from hexapod_gym.perf.bare_pybullet import robots_per_world
 

@@ -19,3 +19,9 @@ def test_robots_per_world_reports_both_layouts():
     r = bare_pybullet.robots_per_world(2, 0.05)
     assert r["worlds"].shape == (2,) and r["one_world"].shape == (2,)
     assert isinstance(r["identical"], bool)
+
+
+def test_controller_cost_compares_scalar_and_batched():
+    rows = vector_speed.controller_cost([1, 3], steps=5, repeats=1)
+    assert [r["robots"] for r in rows] == [1, 3]
+    assert all(r["scalar_us"] > 0 and r["batch_us"] > 0 for r in rows)
