@@ -43,6 +43,9 @@ Infos are Gymnasium 1.x's dict of arrays: every key of the single env's info is 
 the robots with a boolean ``_key`` mask of the robots that have it (``episode_metrics`` only
 on the robots whose episode ended); nested dicts (``metrics``, ``episode_metrics``) likewise.
 
+``episode_metrics["sim_s_per_wall_s"]`` is each robot's simulated time over the wall time since
+its reset, so in the vector env it counts the other robots' share of the process too.
+
 Actions are checked for the whole batch before anything moves: a wrong shape or a NaN / inf
 entry raises ValueError naming the robot index (also for a robot about to be autoreset, whose
 action is otherwise ignored). Values outside [-1, 1] are clipped per robot, as the single env.

@@ -132,7 +132,12 @@ class SB3VectorEnv(VecEnv):
 # ---------------------------------------------------------------------- processes
 def _worker(remote, parent_remote, fn_wrapper: CloudpickleWrapper) -> None:
     parent_remote.close()
-    env: SB3VectorEnv = fn_wrapper.var()
+    try:
+        env: SB3VectorEnv = fn_wrapper.var()
+    except Exception as exc:  # noqa: BLE001 - a bad env kwarg: re-raised in the parent
+        remote.send(("error", exc))
+        remote.close()
+        return
     try:
         while True:
             try:
@@ -202,7 +207,17 @@ class MultiProcessVecEnv(VecEnv):
             proc.start()
             self.processes.append(proc)
             work.close()
-        obs_space, act_space, _, render_mode = self._call(0, "get_spaces", None)
+        try:
+            obs_space, act_space, _, render_mode = self._call(0, "get_spaces", None)
+        except BaseException:
+            for remote in self.remotes:
+                remote.close()
+            for proc in self.processes:
+                proc.join(timeout=30)
+                if proc.is_alive():
+                    proc.terminate()
+            self.closed = True
+            raise
         self.render_mode = render_mode
         super().__init__(int(sum(counts)), obs_space, act_space)
 

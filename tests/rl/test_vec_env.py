@@ -91,6 +91,8 @@ def test_processes_of_robots_match_one_process_with_action_repeat():
     finally:
         venv.close()
         ref.close()
+    with pytest.raises(ValueError, match="task="):  # a worker's constructor error too
+        MultiProcessVecEnv([1, 1], task="fly", **KW)
 
 
 def test_training_on_the_vector_env(tmp_path):
