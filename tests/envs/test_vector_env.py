@@ -4,6 +4,7 @@ and the single env itself, bit for bit; autoreset; seeds; bad actions."""
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode
 
 import hexapod_gym
@@ -46,6 +47,16 @@ def _assert_infos_equal(a, b, path="infos"):
             np.testing.assert_array_equal(va, vb, err_msg=f"{path}[{k}]")
 
 
+def _without_wall_clock(infos):
+    """A copy of batched infos without the wall-clock dependent entries."""
+    out = {}
+    for k, v in infos.items():
+        if k in ("sim_s_per_wall_s", "_sim_s_per_wall_s"):
+            continue
+        out[k] = _without_wall_clock(v) if isinstance(v, dict) else v
+    return out
+
+
 def _sync(n, **kw):
     return gym.vector.SyncVectorEnv([lambda: gym.make(ENV_ID, **{**KW, **kw})] * n,
                                     autoreset_mode=kw.pop("autoreset_mode",
@@ -74,11 +85,46 @@ def test_matches_sync_vector_env_bit_for_bit_with_autoresets(controller):
                 assert x.dtype == y.dtype and x.shape == y.shape
                 np.testing.assert_array_equal(x, y)
             _assert_infos_equal(out[4], out_r[4])
+            assert data_equivalence(_without_wall_clock(out[4]), _without_wall_clock(out_r[4]),
+                                    exact=True)
             done_seen += int(np.sum(out[2] | out[3]))
         assert done_seen == 2 * n
     finally:
         vec.close()
         ref.close()
+
+
+def test_domain_randomisation_draws_per_robot_match_sync_vector_env():
+    kw = {"domain_randomization": True}
+    vec = PhantomXVectorEnv(2, **KW, **kw)
+    ref = _sync(2, **kw)
+    try:
+        obs, infos = vec.reset(seed=31)
+        obs_r, infos_r = ref.reset(seed=31)
+        np.testing.assert_array_equal(obs, obs_r)
+        assert data_equivalence(infos, infos_r, exact=True)
+        draws = infos["domain_randomization"]
+        assert any(not np.array_equal(v[0], v[1]) for k, v in draws.items()
+                   if not k.startswith("_"))  # the robots drew differently
+        for a in _actions(np.random.default_rng(6), 2, 6, 10):
+            out, out_r = vec.step(a), ref.step(a)
+            for x, y in zip(out[:4], out_r[:4], strict=True):
+                np.testing.assert_array_equal(x, y)
+    finally:
+        vec.close()
+        ref.close()
+
+
+def test_returned_observations_are_not_reused():
+    vec = PhantomXVectorEnv(2, **KW)
+    try:
+        obs0, _ = vec.reset(seed=0)
+        keep = obs0.copy()
+        obs1 = vec.step(np.zeros((2, 6)))[0]
+        assert obs1 is not obs0 and not np.shares_memory(obs0, obs1)
+        np.testing.assert_array_equal(obs0, keep)
+    finally:
+        vec.close()
 
 
 def test_same_step_autoreset_matches_sync_vector_env_with_final_obs():
