@@ -104,6 +104,11 @@ def test_training_on_the_vector_env(tmp_path):
         assert isinstance(env, SB3VectorEnv) and env.num_envs == 2
     finally:
         env.close()
+    env = make_vec_env(hexapod_gym.ENV_ID, 2, 0, KW)  # the default layout: a robot a process
+    try:
+        assert isinstance(env, MultiProcessVecEnv) and env.counts == [1, 1]
+    finally:
+        env.close()
     cfg = ExperimentConfig(algo="ppo", env_id=hexapod_gym.ENV_ID, n_envs=2,
                            robots_per_process=2, n_timesteps=64, env_kwargs=KW,
                            eval_freq=64, n_eval_episodes=1, checkpoint_freq=64,
@@ -112,3 +117,17 @@ def test_training_on_the_vector_env(tmp_path):
     model = train(cfg, tmp_path / "run", seed=1, progress_bar=False, subprocess=False)
     assert model.num_timesteps >= 64 and (tmp_path / "run" / "model.zip").is_file()
     assert len(model.ep_info_buffer) > 0  # the adapter's Monitor statistics reach SB3
+
+
+def test_robots_per_process_config_key(tmp_path):
+    from hexapod_gym.rl.hyperparams import load_config
+
+    p = tmp_path / "ppo.yml"
+    p.write_text("PhantomXPosture-v0:\n  n_envs: 8\n  robots_per_process: 4\n")
+    cfg = load_config(p, "PhantomXPosture-v0")
+    assert cfg.robots_per_process == 4 and "robots_per_process" not in cfg.algo_kwargs
+    assert load_config(tmp_path / "ppo.yml", "PhantomXPosture-v0").as_dict()[
+        "robots_per_process"] == 4
+    p.write_text("PhantomXPosture-v0:\n  n_envs: 8\n  robots_per_process: 0\n")
+    with pytest.raises(ValueError, match="robots_per_process must be an integer >= 1"):
+        load_config(p, "PhantomXPosture-v0")
