@@ -116,6 +116,9 @@ class PhantomXVectorEnv(VectorEnv):
         if env_kwargs.get("render_mode") == "human" and num_envs > 1:
             raise ValueError("render_mode='human' opens one GUI window: only with num_envs=1; "
                              "use render_mode='rgb_array' for N robots")
+        if env_kwargs.get("backend") == "real" and num_envs > 1:
+            raise ValueError("backend='real' is the one robot of backend_config: only with "
+                             "num_envs=1")
         self.num_envs = int(num_envs)
         self.action_repeat = int(action_repeat)
         self.copy = bool(copy)

@@ -339,6 +339,10 @@ def test_bad_constructor_arguments():
         PhantomXVectorEnv(1, controller="gpu", **KW)
     with pytest.raises(ValueError, match="action_repeat"):
         PhantomXVectorEnv(1, action_repeat=0, **KW)
+    with pytest.raises(ValueError, match="backend='real'.*num_envs=1"):
+        PhantomXVectorEnv(2, backend="real")
+    with pytest.raises(ValueError, match="render_mode='human'"):
+        PhantomXVectorEnv(2, render_mode="human")
     with pytest.raises(ValueError, match="task="):  # the single env's own validation
         PhantomXVectorEnv(2, task="fly", **KW)
 
