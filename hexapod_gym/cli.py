@@ -7,6 +7,7 @@
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
+    hexapod-gym vector-speed [--ns 1 4 16] ...           the batched vector env vs the single env
 
 ``hexapod-gym COMMAND --help`` gives each command's options; ``hexapod-gym --version`` the
 package version. A command whose optional dependencies are missing names the extra to install.
@@ -114,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     es = sub.add_parser("env-speed", help="PhantomXPosture-v0 speed, layer by layer",
                         add_help=False)
     es.set_defaults(func=None, module="hexapod_gym.perf.env_speed")
+    vs = sub.add_parser("vector-speed", help="batched vector env vs single env, per robot",
+                        add_help=False)
+    vs.set_defaults(func=None, module="hexapod_gym.perf.vector_speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
     ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)

@@ -16,7 +16,8 @@ def test_version(capsys):
     assert capsys.readouterr().out == f"hexapod-gym {hexapod_gym.__version__}\n"
 
 
-@pytest.mark.parametrize("command", ["speed", "env-speed", "converge", "train", "benchmark"])
+@pytest.mark.parametrize("command", ["speed", "env-speed", "vector-speed", "converge", "train",
+                                     "benchmark"])
 def test_subcommand_usage_names_the_subcommand(command, capsys):
     argv0 = sys.argv[0]
     with pytest.raises(SystemExit) as exc:

@@ -6,6 +6,8 @@ rate of the emulated serial bus.
   module here that calls PyBullet directly);
 * :mod:`~.sim_speed` - ``hexapod-gym speed``: bare PyBullet vs the servo interface;
 * :mod:`~.env_speed` - ``hexapod-gym env-speed``: ``PhantomXPosture-v0`` layer by layer;
+* :mod:`~.vector_speed` - ``hexapod-gym vector-speed``: the batched vector env of N robots
+  (scalar and batched controllers) against the single env, per robot;
 * :mod:`~.bus_speed` - ``python -m hexapod_gym.perf.bus_speed``: the emulated Dynamixel bus;
 * :mod:`~.report` - the benchmark report's performance section.
 """

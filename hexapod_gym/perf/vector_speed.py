@@ -23,6 +23,7 @@ against :func:`hexapod_gym.rl.vec_env.make_robot_vec_env` with 1, 2, 4, ... robo
     python -m hexapod_gym.perf.vector_speed [--ns 1 4 16] [--seconds 2] [--repeats 3]
                                             [--action zero|random] [--controller-only]
                                             [--one-world] [--layouts N]
+    hexapod-gym vector-speed [...]
 """
 
 from __future__ import annotations
@@ -190,8 +191,7 @@ def layouts(n: int, seconds: float, task: str | None = None) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.perf.vector_speed",
-                                 description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ns", type=int, nargs="+", default=[1, 4, 16], help="robots per vector env")
     ap.add_argument("--seconds", type=float, default=2.0,
                     help="simulated seconds per robot per repeat")
