@@ -31,6 +31,8 @@ PhantomXPosture-v0:
 # Settings of hexapod_gym's own training pipeline (rl_zoo3 reads only the entry above).
 hexapod_gym:
   PhantomXPosture-v0:
+    robots_per_process: 1      # robots per worker process (batched vector env); 16 cores: e.g.
+                               # n_envs 32, robots_per_process 2
     eval_env_kwargs:
       terrain_seeds: "10000-10099"                          # held out: model selection
     eval_freq: 16000

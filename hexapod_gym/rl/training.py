@@ -45,10 +45,25 @@ def make_vec_env(
     env_kwargs: dict[str, Any] | None = None,
     subprocess: bool = True,
     action_repeat: int = 1,
+    robots_per_process: int = 1,
 ) -> VecEnv:
-    """``n_envs`` copies of ``env_id`` (processes when ``subprocess`` and n_envs > 1)."""
+    """``n_envs`` copies of ``env_id``.
+
+    PhantomXPosture-v0 with n_envs > 1: the robots are stepped by batched vector envs
+    (:func:`hexapod_gym.rl.vec_env.make_robot_vec_env`), ``robots_per_process`` robots in each
+    of ceil(n_envs / robots_per_process) worker processes (one process in all when
+    ``subprocess`` is False); robot j is seeded ``seed + j`` as SB3 seeds its envs, so each
+    robot runs the single env's trajectory whatever the layout. Any other env (or n_envs = 1):
+    SB3's SubprocVecEnv (processes when ``subprocess`` and n_envs > 1) or DummyVecEnv of
+    Monitor-wrapped ``gym.make`` envs.
+    """
     import hexapod_gym.envs  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
 
+    if n_envs > 1 and _has_robot_vector_env(env_id):
+        from hexapod_gym.rl.vec_env import make_robot_vec_env
+
+        return make_robot_vec_env(n_envs, seed, env_kwargs, robots_per_process, subprocess,
+                                  action_repeat)
     vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if vec_cls is SubprocVecEnv else None
     wrapper = None
@@ -57,6 +72,19 @@ def make_vec_env(
     return sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {},
                             vec_env_cls=vec_cls, vec_env_kwargs=kwargs, wrapper_class=wrapper,
                             wrapper_kwargs=wrapper_kwargs if wrapper else None)
+
+
+#: The vector entry point of PhantomXPosture-v0 (hexapod_gym/__init__.py registers it).
+ROBOT_VECTOR_ENTRY_POINT = "hexapod_gym.envs.vector:PhantomXVectorEnv"
+
+
+def _has_robot_vector_env(env_id: str) -> bool:
+    """True for env ids registered with the batched robot vector env (PhantomXPosture-v0)."""
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error:
+        return False
+    return spec.vector_entry_point == ROBOT_VECTOR_ENTRY_POINT
 
 
 class StopAfterWallTime(BaseCallback):
@@ -102,7 +130,7 @@ def train(
     algo_cls = ALGO_CLASSES[config.algo]
 
     env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess,
-                       config.action_repeat)
+                       config.action_repeat, config.robots_per_process)
     eval_kwargs = {**config.env_kwargs, **config.eval_env_kwargs}
     eval_env = make_vec_env(config.env_id, 1, seed + 10_000, eval_kwargs, subprocess=False,
                             action_repeat=config.action_repeat)
