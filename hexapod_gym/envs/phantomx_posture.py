@@ -620,7 +620,7 @@ class PhantomXPostureEnv(gym.Env):
             raise RuntimeError("environment is closed: make a new one")
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (the episode has ended or not begun)")
-        a = self._check_action(action)
+        a = self._check_action(action, count=True)
         ep, task = self._episode, self._task
         assert ep is not None
         task.action = a
@@ -658,11 +658,11 @@ class PhantomXPostureEnv(gym.Env):
             self._pace()
         return obs, float(task.reward), terminated, truncated, info
 
-    def _check_action(self, action) -> np.ndarray:
+    def _check_action(self, action, count: bool = False) -> np.ndarray:
         """The action as float (6,) / (18,): wrong shape, non-numbers, complex, NaN and inf
-        raise ValueError; values outside [-1, 1] are clipped, counted in
-        ``info["clipped_actions"]`` (steps with a clipped action this episode) and warned
-        about once per episode."""
+        raise ValueError; values outside [-1, 1] are clipped. With ``count`` (the env's own
+        step) a clipped action is counted in ``info["clipped_actions"]`` (steps with a clipped
+        action this episode) and warned about once per episode."""
         shape = self.action_space.shape
         a = np.asarray(action)
         if a.dtype.kind not in "biuf":
@@ -676,10 +676,11 @@ class PhantomXPostureEnv(gym.Env):
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ValueError(f"action contains NaN or inf: {a}")
         if lo < -1.0 or hi > 1.0:
-            if self.clipped_actions == 0:
-                gym.logger.warn(f"action outside [-1, 1] (min {lo:g}, max {hi:g}) clipped; "
-                                "info['clipped_actions'] counts the steps")
-            self.clipped_actions += 1
+            if count:
+                if self.clipped_actions == 0:
+                    gym.logger.warn(f"action outside [-1, 1] (min {lo:g}, max {hi:g}) clipped; "
+                                    "info['clipped_actions'] counts the steps")
+                self.clipped_actions += 1
             a = np.clip(a, -1.0, 1.0)
         return a
 
