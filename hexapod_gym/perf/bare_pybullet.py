@@ -11,9 +11,9 @@ import numpy as np
 import pybullet as p
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
-from hexapod_gym.robot.urdf import urdf_path
 from hexapod_gym.perf.timing import clock, since
 from hexapod_gym.robot.servo_map import ticks_to_radians
+from hexapod_gym.robot.urdf import urdf_path
 
 #: Force limit of the holding motors of the standing rows [N m]: the AX-12A stall torque
 #: (1.3875 N m at the model's supply voltage, robot.ax12.AX12AParams.stall_torque_nm), rounded.

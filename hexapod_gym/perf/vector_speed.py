@@ -231,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
             for n in args.ns:
                 r = robots_per_world(n, args.seconds)
                 print(f"{n:>6} {r['worlds'][1]:>15.2f} {r['one_world'][1]:>17.2f} "
-                      f"{str(r['identical']):>13}")
+                      f"{r['identical']!s:>13}")
     if args.layouts is not None:
         print(f"\n# {args.layouts} robots on all cores ({os.cpu_count()}): robot-sim-s per wall s")
         for r in layouts(args.layouts, args.seconds, args.task):

@@ -18,6 +18,7 @@ then the single env's reset with that seed, whatever the split into processes.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import time
 from collections.abc import Sequence
@@ -270,10 +271,8 @@ class MultiProcessVecEnv(VecEnv):
             return
         if self.waiting:
             for p in range(len(self.remotes)):
-                try:
+                with contextlib.suppress(Exception):  # closing anyway: a failed worker too
                     self._recv(p)
-                except Exception:  # noqa: BLE001 - closing anyway
-                    pass
         for p, remote in enumerate(self.remotes):
             try:
                 self._call(p, "close", None)

@@ -16,8 +16,8 @@ from hexapod_gym.rl.wrappers import ActionRepeat
 
 ENV_ID = hexapod_gym.ENV_ID
 # 8 control periods per episode: a 20-step run sees two autoresets per robot.
-KW = dict(sim_config=SimConfig(settle_s=0.1), episode_seconds=0.08, terrain="random_blocks",
-          terrain_seeds=list(range(50)))
+KW = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.08, "terrain": "random_blocks",
+          "terrain_seeds": list(range(50))}
 
 
 def _actions(rng, n, size, steps):
@@ -181,7 +181,7 @@ def test_one_robot_equals_the_single_env(control_mode, controller):
         m, m_s = info["episode_metrics"], info_s["episode_metrics"]
         for k, v in m_s.items():
             if k != "sim_s_per_wall_s" and np.isscalar(v):
-                assert m[k][0] == v or (v != v and m[k][0] != m[k][0]), k
+                assert m[k][0] == v or (np.isnan(v) and np.isnan(m[k][0])), k
         if control_mode == "residual":
             d, d_s = vec.envs[0].last_diagnostics, env.last_diagnostics
             for field in ("goal_ticks", "delta_z_m", "force_setpoints_n", "ik_targets_m",
@@ -309,7 +309,7 @@ def test_action_repeat_matches_action_repeat_wrapper():
 def test_bad_actions_are_rejected_naming_the_robot():
     vec = PhantomXVectorEnv(3, **KW)
     try:
-        obs0, _ = vec.reset(seed=0)
+        _obs0, _ = vec.reset(seed=0)
         with pytest.raises(ValueError, match=r"shape \(3, 6\).*got \(3, 5\).*\(6,\)"):
             vec.step(np.zeros((3, 5)))
         with pytest.raises(ValueError, match=r"shape \(3, 6\).*got \(2, 6\).*num_envs=3"):

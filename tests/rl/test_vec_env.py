@@ -16,7 +16,7 @@ from hexapod_gym.rl.vec_env import (
 )
 from hexapod_gym.rl.wrappers import ActionRepeat
 
-KW = dict(sim_config=SimConfig(settle_s=0.1), episode_seconds=0.06)
+KW = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.06}
 
 
 def _reference(n, repeat=1):
