@@ -40,6 +40,7 @@ from hexapod_gym.control.posture_controller import (
     ControllerDiagnostics,
     ControlMode,
     _check_array,
+    foot_z_residual,
 )
 from hexapod_gym.control.vmc import VirtualModelController
 from hexapod_gym.robot import geometry as g
@@ -260,7 +261,7 @@ class BatchPostureController:
             forces.append(s.foot_forces_n)
             cmds.append(ep.command)
             a = env._check_action(a)
-            dz.append(env.residual_limit_m * a if a.any() else None)
+            dz.append(foot_z_residual(a, env.residual_limit_m))
         goals = self.step(np.stack(ticks), imus, np.stack(forces), cmds,
                           delta_z_residual_m=dz, rows=rows)
         for k, i in enumerate(rows):

@@ -126,6 +126,14 @@ class ControllerDiagnostics:
     goal_ticks: np.ndarray
 
 
+def foot_z_residual(action: np.ndarray, limit_m: float) -> np.ndarray | None:
+    """The controller's residual hook for a residual-mode action in [-1, 1]: ``limit_m *
+    action`` [m] per leg, or None for an all-zero action (so a zero action is the classical
+    controller bit for bit). The env, the batched controller and the rollout's trained-model
+    policy all turn actions into residuals here."""
+    return limit_m * action if action.any() else None
+
+
 class PostureController:
     """Figure 7.4 posture controller: sensors (ticks, IMU, foot forces) -> 18 goal ticks.
 

@@ -32,7 +32,7 @@ from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
 from hexapod_gym.episode.backends import BACKENDS, BackendSlot
-from hexapod_gym.episode.core import Episode
+from hexapod_gym.episode.core import Episode, foot_z_residual
 from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
 from hexapod_gym.episode.rewards import RewardFunction, RewardWeights
@@ -625,7 +625,7 @@ class PhantomXPostureEnv(gym.Env):
         assert ep is not None
         task.action = a
         if self.controller is not None:
-            ep.step(delta_z_residual_m=self.residual_limit_m * a if a.any() else None)
+            ep.step(delta_z_residual_m=foot_z_residual(a, self.residual_limit_m))
         else:
             ep.step(goal_ticks=self.action_to_ticks(a))
         self.elapsed_steps = ep.tick

@@ -38,7 +38,11 @@ import numpy as np
 
 from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.control.gait import GaitCommand
-from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
+from hexapod_gym.control.posture_controller import (  # noqa: F401 - foot_z_residual re-exported
+    ControllerDiagnostics,
+    PostureController,
+    foot_z_residual,
+)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ import numpy as np
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.episode.core import foot_z_residual
 from hexapod_gym.robot import geometry as g
 
 
@@ -182,7 +183,7 @@ class ResidualModelPolicy:
                 raise ValueError(f"{self.name}: non-finite action {a}")
             a = np.clip(a, -1.0, 1.0)  # as the env clips its action
             self.last_observation, self.last_action = obs, a
-            self._dz = self.residual_limit_m * a if a.any() else None
+            self._dz = foot_z_residual(a, self.residual_limit_m)
         goal = self.controller.step(present_ticks, imu, foot_forces_n, command,
                                     delta_z_residual_m=self._dz)
         d = self._diag = self.controller.diagnostics
