@@ -1,0 +1,151 @@
+"""The speed work changes no float: short seeded episodes hash to the values recorded before it.
+
+Each case runs a short episode and hashes (sha256) every observation (float32 bytes), reward
+(float64), termination flag and the final episode metrics, or - for the backend cases - every
+present-tick, IMU, foot-force, joint-angle and energy reading. The reference digests were
+recorded with the code as it was before the hot-path rewrite (commit c6a2c22); a change of
+arithmetic order anywhere in the backend, sensors, actuator law, controller or observation
+shows up as a different digest.
+
+Regenerate (only for an intended change of behaviour, and say so in the commit):
+
+    python tests/perf/test_bit_identity.py
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from dataclasses import replace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hexapod_gym
+from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.robot import ax12
+from hexapod_gym.terrain.registry import make_terrain
+
+#: Simulated seconds per env case (100 control periods), after a 0.2 s settle.
+SECONDS = 1.0
+SETTLE_S = 0.2
+
+#: name -> (gym.make kwargs, action kind: "zero", "random" or "classical")
+ENV_CASES: dict[str, tuple[dict, str]] = {
+    "walk_table_e1_zero": ({"task": "walk_table_e1"}, "zero"),
+    "walk_table_e1_random": ({"task": "walk_table_e1"}, "random"),
+    "balance_board_zero": ({"task": "balance_board"}, "zero"),
+    "balance_board_random": ({"task": "balance_board"}, "random"),
+    "rocks_zero": ({"task": "rocks"}, "zero"),
+    "rocks_random": ({"task": "rocks"}, "random"),
+    "walk_table_e1_servo_classical": ({"task": "walk_table_e1", "control_mode": "servo"},
+                                      "classical"),
+    "walk_random_blocks_privileged_dr": ({"task": "walk_random_blocks",
+                                          "privileged_observations": True,
+                                          "domain_randomization": True}, "random"),
+}
+
+#: name -> (SimConfig changes, actuator changes, terrain name): the backend's non-default paths
+BACKEND_CASES: dict[str, tuple[dict, dict, str]] = {
+    "default_flat": ({}, {}, "flat"),
+    "slew_lag_load_friction_latency": (
+        {"command_latency_steps": 2, "payload_kg": 0.1, "link_mass_scale": 1.05},
+        {"moving_speed": 150.0, "setpoint_time_constant_s": 0.02, "load_friction_ratio": 0.1,
+         "viscous_friction_nm_s": 0.01, "compliance_margin_ticks": 2.0},
+        "table_e1"),
+    "balance_board": ({}, {}, "balance_board"),
+}
+
+#: Recorded with commit c6a2c22 (before the speed work).
+REFERENCE: dict[str, str] = {
+    "walk_table_e1_zero":
+        "6806e8d08005fff3cc86f028ffe1a96f7f611b0873728136fcc24d7e1baa7a50",
+    "walk_table_e1_random":
+        "49d8480ddca98e891d2052bbc2f2f5ec9f344ee21f6f54d07f818ad2354ca01d",
+    "balance_board_zero":
+        "5a8f6ee3a299f4bf44eb034f02d7892cfedd6f43888199229af245bda2488791",
+    "balance_board_random":
+        "6e0d2eed71b578951a996ee31df71c15bfc6061126614ca859d4862284ea7d94",
+    "rocks_zero":
+        "8b782fc8751e09b27795df3b5df7b9bcc1122401e3c4fa73daae089dea806297",
+    "rocks_random":
+        "15e45de00405afffc29e015b6c343d6d9eedf9897d3681b6fb34086e42bd55a1",
+    "walk_table_e1_servo_classical":
+        "e5bc8ed8ac79638eca337cd95226c591cc931dd47fc41884d1a888f573f96d7d",
+    "walk_random_blocks_privileged_dr":
+        "2f159404add50117e544b1d74997009bd5f353446ad773b7b4067563fcc5f60f",
+    "default_flat":
+        "493484e45581e5ddb804626291f2524b2e374d743a032b98707a8fb0cf6076d1",
+    "slew_lag_load_friction_latency":
+        "55f1680775eb12296144531027021000ccd01fa5ffceafd2f68b03a94a08f119",
+    "balance_board":
+        "7e2bddca00bf5c6061b183d2ac3f6ca0816dec9928ac8c54b97a1d8063d736cb",
+}
+
+
+def _update(h, *arrays) -> None:
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+
+
+def env_digest(name: str) -> str:
+    kwargs, kind = ENV_CASES[name]
+    env = gym.make(hexapod_gym.ENV_ID, sim_config=SimConfig(settle_s=SETTLE_S),
+                   episode_seconds=SECONDS + 1.0, **kwargs)
+    h = hashlib.sha256()
+    obs, info = env.reset(seed=3)
+    _update(h, obs)
+    rng = np.random.default_rng(7)
+    policy = env.unwrapped.classical_policy() if kind == "classical" else None
+    shape = env.action_space.shape
+    for _ in range(round(SECONDS / env.unwrapped.control_period_s)):
+        if kind == "zero":
+            action = np.zeros(shape, np.float32)
+        elif kind == "random":
+            action = rng.uniform(-0.3, 0.3, shape).astype(np.float32)
+        else:
+            action = policy(obs)
+        obs, reward, term, trunc, info = env.step(action)
+        _update(h, obs, np.float64(reward), np.array([term, trunc]))
+        if term or trunc:
+            break
+    pos, quat = env.unwrapped.backend.true_base_pose()
+    _update(h, pos, quat, np.float64(env.unwrapped.backend.mechanical_energy_j()))
+    env.close()
+    return h.hexdigest()
+
+
+def backend_digest(name: str) -> str:
+    cfg_changes, act_changes, terrain = BACKEND_CASES[name]
+    cfg = replace(SimConfig(settle_s=SETTLE_S), **cfg_changes)
+    cfg = replace(cfg, actuator=replace(ax12.AX12AParams(), **act_changes))
+    h = hashlib.sha256()
+    with SimBackend(cfg, terrain=make_terrain(terrain), seed=5) as b:
+        goal0 = b.initial_goal_ticks.astype(float)
+        for k in range(100):
+            phase = 2 * np.pi * k / 50.0
+            goal = np.rint(goal0 + 25.0 * np.sin(phase + np.arange(18))).astype(np.int64)
+            b.write_goal_ticks(goal)
+            b.step()
+            imu = b.read_imu()
+            _update(h, b.read_present_ticks(), imu.quaternion_wxyz, imu.angular_rate_rad_s,
+                    np.float64(imu.stamp_s), b.read_foot_forces_n(), b.true_joint_angles_rad(),
+                    np.float64(b.mechanical_energy_j()), np.float64(b.time_s),
+                    b.true_foot_forces_world_n())
+    return h.hexdigest()
+
+
+def digest(name: str) -> str:
+    return env_digest(name) if name in ENV_CASES else backend_digest(name)
+
+
+@pytest.mark.parametrize("name", [*ENV_CASES, *BACKEND_CASES])
+def test_bit_identical_to_reference(name):
+    assert digest(name) == REFERENCE[name], f"{name}: trajectory differs from the reference"
+
+
+if __name__ == "__main__":
+    print(json.dumps({n: digest(n) for n in [*ENV_CASES, *BACKEND_CASES]}, indent=4))
+    sys.exit(0)
