@@ -19,9 +19,12 @@ the same physics rate (500 Hz) and control period (10 ms):
 
 Best of ``--repeats`` (the rows are interleaved in each repeat, so background load hits them
 alike), in wall time and in this process's CPU time (less sensitive to other jobs on a shared
-machine; the costs are compared in CPU time). ``--profile`` prints a cProfile of the env row.
+machine; the costs are compared in CPU time). ``--profile`` adds the env row's breakdown into
+exclusive timed sections (CPU time) per control tick (physics, the backend's Python per physics
+step, controller, observation, env layer; :mod:`hexapod_gym.perf.profile`) against the bare
+walking replay of the same run; ``--cprofile`` prints a cProfile of the env row.
 
-    python -m hexapod_gym.perf.env_speed [--seconds 10] [--repeats 5] [--profile]
+    python -m hexapod_gym.perf.env_speed [--seconds 10] [--repeats 5] [--profile] [--cprofile]
     hexapod-gym env-speed [...]
 """
 
@@ -38,6 +41,7 @@ from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.episode.core import Episode
 from hexapod_gym.perf.bare_pybullet import standing_flat, walking_replay
+from hexapod_gym.perf.profile import format_breakdown, section_breakdown
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
 #: Registered by hexapod_gym/__init__.py, which runs with the first hexapod_gym import.
@@ -150,7 +154,9 @@ def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
     ap.add_argument("--seconds", type=float, default=10.0,
                     help="simulated seconds per row (the default run crosses at ~13 s)")
     ap.add_argument("--repeats", type=int, default=5, help="best of N")
-    ap.add_argument("--profile", action="store_true", help="cProfile the env row once")
+    ap.add_argument("--profile", action="store_true",
+                    help="break the env row into perf_counter sections per control tick")
+    ap.add_argument("--cprofile", action="store_true", help="cProfile the env row once")
     args = ap.parse_args(argv)
     with one_core():
         return _measure(args)
@@ -188,6 +194,13 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
         print(f"| {name} | {wall:.2f} | {cpu:.2f} | {1e6 * dt / cpu:.0f} | "
               f"{bare[1] / cpu:.2f}x |")
     if args.profile:
+        # best of the repeats of each section (the wrapped run is repeated like the rows)
+        runs = [section_breakdown(steps) for _ in range(args.repeats)]
+        breakdown = {k: min(r[k] for r in runs) for k in runs[0]}
+        print()
+        print(f"env residual, zero action, in sections (CPU time, best of {args.repeats}):")
+        print(format_breakdown(breakdown, steps, 1e6 * dt / bare[1]))
+    if args.cprofile:
         env_residual(steps, profile=True)
     return best
 

@@ -1,0 +1,159 @@
+"""Where the env's time goes: exclusive timed sections per control tick (this process's CPU time,
+``time.process_time``, like the CPU columns of :mod:`hexapod_gym.perf.env_speed`).
+
+:func:`section_breakdown` runs ``PhantomXPosture-v0`` (residual mode, zero action, the default
+Table E.1 walk) with timing wrappers around
+
+* PyBullet's ``stepSimulation`` (the physics) and every other PyBullet function (split by
+  whether it is called inside a physics step of the backend or elsewhere: the ground-truth
+  reads of the task, the IMU read);
+* the backend's physics step (``SimBackend._physics_step``: the AX-12A law, contact forces,
+  DAQ, sensor sampling) and its control step (``SimBackend.step``);
+* the controller (``PostureController.step``: gait, posture estimate, VMC, force distribution,
+  leg force control, inverse kinematics);
+* the observation (``ObservationBuilder.read_sensors``, ``update_gait``, ``observe``);
+* the env's own ``step`` (task hooks, rewards, metrics, info) and what lies outside it (the
+  Gymnasium wrappers and the loop).
+
+Each section's time is exclusive: a wrapped call inside another is subtracted from its caller,
+so the rows add up to the loop's total. The wrappers themselves cost about 0.3 us per call
+(some 15-20 calls per physics step), which lands in the callers' rows: compare the rows, not
+the total, with an unwrapped run (:mod:`hexapod_gym.perf.env_speed` prints both).
+
+    python -m hexapod_gym.perf.env_speed --profile
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+
+import gymnasium as gym
+import numpy as np
+
+#: Registered by hexapod_gym/__init__.py.
+ENV_ID = "PhantomXPosture-v0"
+
+PHYSICS = "PyBullet stepSimulation (physics)"
+API_IN_STEP = "PyBullet queries/commands inside the backend's physics step"
+API_OTHER = "PyBullet queries outside the physics step (IMU, ground truth)"
+BACKEND_STEP = "backend Python per physics step (torque law, contacts, DAQ, sampling)"
+BACKEND_TICK = "backend Python per control tick (goal latency, loop)"
+CONTROLLER = "controller (PostureController.step)"
+OBSERVATION = "observation (ObservationBuilder)"
+ENV = "env step: task, rewards, metrics, info"
+OUTSIDE = "Gymnasium wrappers + benchmark loop"
+ROWS = (PHYSICS, API_IN_STEP, BACKEND_STEP, BACKEND_TICK, API_OTHER, CONTROLLER, OBSERVATION,
+        ENV, OUTSIDE)
+
+
+class _Sections:
+    """Exclusive time per section from nested wrapped calls."""
+
+    def __init__(self) -> None:
+        self.exclusive: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+        self._stack: list[list] = []
+
+    def wrap(self, name: str | Callable[[list[list]], str], fn: Callable) -> Callable:
+        stack, excl, calls, pc = self._stack, self.exclusive, self.calls, time.process_time
+
+        def timed(*args, **kwargs):
+            label = name if isinstance(name, str) else name(stack)
+            frame = [label, pc(), 0.0]
+            stack.append(frame)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                total = pc() - frame[1]
+                stack.pop()
+                excl[label] += total - frame[2]
+                calls[label] += 1
+                if stack:
+                    stack[-1][2] += total
+
+        timed.__wrapped__ = fn
+        return timed
+
+
+def _api_label(stack: list[list]) -> str:
+    return API_IN_STEP if stack and stack[-1][0] == BACKEND_STEP else API_OTHER
+
+
+@contextlib.contextmanager
+def _patched(sections: _Sections) -> Iterator[None]:
+    from hexapod_gym.backends.sim import SimBackend
+    from hexapod_gym.control.posture_controller import PostureController
+    from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+    from hexapod_gym.episode.observation import ObservationBuilder
+
+    # The backend's own PyBullet module (this module does not import PyBullet itself: the
+    # layering test keeps it behind the sim backend).
+    from hexapod_gym.backends.sim import p
+
+    saved: list[tuple[object, str, object]] = []
+
+    def patch(owner, attr, label) -> None:
+        fn = getattr(owner, attr, None)
+        if fn is None:
+            return
+        saved.append((owner, attr, fn))
+        setattr(owner, attr, sections.wrap(label, fn))
+
+    patch(p, "stepSimulation", PHYSICS)
+    for attr in dir(p):
+        if attr[:1].islower() and attr != "stepSimulation" and callable(getattr(p, attr)):
+            patch(p, attr, _api_label)
+    patch(SimBackend, "_physics_step", BACKEND_STEP)
+    patch(SimBackend, "step", BACKEND_TICK)
+    patch(PostureController, "step", CONTROLLER)
+    for attr in ("read_sensors", "update_gait", "observe"):
+        patch(ObservationBuilder, attr, OBSERVATION)
+    patch(PhantomXPostureEnv, "step", ENV)
+    try:
+        yield
+    finally:
+        for owner, attr, fn in reversed(saved):
+            setattr(owner, attr, fn)
+
+
+def section_breakdown(steps: int, warmup_steps: int = 20) -> dict[str, float]:
+    """Exclusive seconds per section (:data:`ROWS`) over ``steps`` env steps, and "total"."""
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(warmup_steps):
+        env.step(action)
+    sections = _Sections()
+    with _patched(sections):
+        t0 = time.process_time()
+        run = sections.wrap(OUTSIDE, lambda: env.step(action))
+        for _ in range(steps):
+            _, _, term, trunc, _ = run()
+            if term or trunc:
+                raise RuntimeError("episode ended inside the profile: use fewer --seconds")
+        total = time.process_time() - t0
+    env.close()
+    out = {row: sections.exclusive.get(row, 0.0) for row in ROWS}
+    out["total"] = total
+    return out
+
+
+def format_breakdown(breakdown: dict[str, float], steps: int, bare_us_per_tick: float) -> str:
+    """Markdown table: us per control tick per section and as a fraction of the bare replay."""
+    lines = [
+        f"| section | us per control tick | x bare walking replay ({bare_us_per_tick:.0f} us) "
+        "| share |",
+        "|---|---|---|---|",
+    ]
+    total = breakdown["total"]
+    for row in ROWS:
+        us = 1e6 * breakdown[row] / steps
+        lines.append(f"| {row} | {us:.0f} | {us / bare_us_per_tick:.2f}x | "
+                     f"{100 * breakdown[row] / total:.1f} % |")
+    us = 1e6 * total / steps
+    lines.append(f"| total (with the wrappers' own cost) | {us:.0f} | "
+                 f"{us / bare_us_per_tick:.2f}x | 100 % |")
+    return "\n".join(lines)
