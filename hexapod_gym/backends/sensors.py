@@ -45,18 +45,47 @@ class FootForceDAQ:
         self.filtered_n = np.zeros((6, 3))
         self._bias_n = np.zeros((6, 3))
         self._rng = np.random.default_rng(0)
+        self._tmp = np.empty((6, 3))
+        self._noise: np.ndarray | None = None
+        self._noise_next = 0
 
     def reset(self, rng: np.random.Generator, initial_n: np.ndarray | None = None) -> None:
         self._rng = rng
         self._bias_n = rng.normal(0.0, self.params.bias_std_n, (6, 3)) if self.params.bias_std_n else np.zeros((6, 3))
         self.filtered_n = np.zeros((6, 3)) if initial_n is None else np.array(initial_n, float)
+        self._noise = None
+        self._noise_next = 0
 
-    def sample(self, raw_sensor_frame_n: np.ndarray) -> None:
-        """Feed one raw sample (6, 3) [N] in the sensor frames."""
+    def draw_noise(self, n_samples: int) -> None:
+        """Draw the noise of the next ``n_samples`` samples now, in one call.
+
+        ``rng.normal`` fills its output element by element from the generator's stream, so one
+        draw of (n, 6, 3) gives the same numbers as n draws of (6, 3): the trajectory is the
+        same as long as nothing else draws from the generator before those samples are taken
+        (the caller's condition; the backend checks it against the IMU's draws).
+        """
+        if self.params.noise_std_n:
+            self._noise = self._rng.normal(0.0, self.params.noise_std_n, (n_samples, 6, 3))
+            self._noise_next = 0
+
+    def sample(self, raw_sensor_frame_n) -> None:
+        """Feed one raw sample (6, 3) [N] in the sensor frames (an array or nested lists)."""
         x = raw_sensor_frame_n
         if self.params.noise_std_n:
-            x = x + self._rng.normal(0.0, self.params.noise_std_n, (6, 3))
-        self.filtered_n += self._alpha * (x - self.filtered_n)
+            noise = self._noise
+            if noise is not None:
+                i = self._noise_next
+                x = np.add(x, noise[i], out=self._tmp)
+                i += 1
+                if i == noise.shape[0]:
+                    self._noise = None
+                self._noise_next = i
+            else:
+                x = x + self._rng.normal(0.0, self.params.noise_std_n, (6, 3))
+        # filtered += alpha * (x - filtered), in place
+        tmp = np.subtract(x, self.filtered_n, out=self._tmp)
+        tmp *= self._alpha
+        self.filtered_n += tmp
 
     def read(self) -> np.ndarray:
         """The DAQ's latest output (6, 3) [N], with bias and range saturation."""

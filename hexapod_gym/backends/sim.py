@@ -49,6 +49,21 @@ from hexapod_gym.terrain.base import FlatTerrain, Terrain
 GRAVITY_M_S2 = 9.81
 
 
+def bullet_matrix_from_quaternion(quat_xyzw) -> tuple[float, ...]:
+    """Row-major rotation matrix of an xyzw quaternion, exactly as Bullet computes it
+    (``btMatrix3x3::setRotation``, behind ``pybullet.getMatrixFromQuaternion``): the same
+    floats, on plain Python floats, without the call."""
+    x, y, z, w = quat_xyzw
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    return (1.0 - (yy + zz), xy - wz, xz + wy,
+            xy + wz, 1.0 - (xx + zz), yz - wx,
+            xz - wy, yz + wx, 1.0 - (xx + yy))
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Configuration of :class:`SimBackend`. All rates in Hz, times in s."""
@@ -140,6 +155,14 @@ class SimBackend(ServoBackend, GroundTruth):
         self._energy_j = 0.0
         self._sign = g.servo_side_sign()
         self._offset = g.servo_offsets_rad()
+        # tick = CENTER + sign (q - offset) TICKS_PER_RAD, computed as CENTER + (q - offset)
+        # (sign TICKS_PER_RAD): sign is +-1, so both round to the same float.
+        self._sign_tpr = self._sign * g.TICKS_PER_RAD
+        self._ticks_buf = np.empty(g.N_SERVOS)
+        self._speed_buf = np.empty(g.N_SERVOS)
+        self._abs_tau = np.empty(g.N_SERVOS)
+        self._abs_speed = np.empty(g.N_SERVOS)
+        self._forces_buf = np.empty(g.N_SERVOS)
         self._rng = np.random.default_rng(seed)
         self.robot_id = -1
         self.reset(seed)
@@ -154,6 +177,11 @@ class SimBackend(ServoBackend, GroundTruth):
         self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
         self._daq = FootForceDAQ(cfg.foot_force, self._dt)
         self._imu_model = ImuModel(cfg.imu)
+        act = cfg.actuator
+        # Fast-path constants of the physics step (_physics_step).
+        self._torque_law = ax12.ServoTorque(act, g.N_SERVOS)
+        self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
+        self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
 
     def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
         """Replace the configuration and/or the terrain; both take effect at the next reset().
@@ -300,18 +328,33 @@ class SimBackend(ServoBackend, GroundTruth):
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:
+        """One physics step. The arithmetic is that of the plain numpy expressions in the
+        comments, done in preallocated buffers (the same ufuncs on the same operands, so the
+        same floats; tests/perf/test_bit_identity.py pins the trajectories)."""
         c, rid, cfg = self._client, self.robot_id, self.config
         states = p.getJointStates(rid, self._joint_ids, physicsClientId=c)
-        q = np.fromiter((s[0] for s in states), float, g.N_SERVOS)
-        qd = np.fromiter((s[1] for s in states), float, g.N_SERVOS)
+        q_list, qd_list, _, _ = zip(*states)
+        q, qd = np.array(q_list), np.array(qd_list)
         self._q, self._qd = q, qd
-        ticks = g.CENTER_TICK + self._sign * (q - self._offset) * g.TICKS_PER_RAD
-        self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt, cfg.actuator)
-        speed_ticks = self._sign * qd
-        tau_ticks = ax12.servo_torque_nm(self._setpoint, np.rint(ticks), speed_ticks, cfg.actuator)
-        self._energy_j += self._dt * float(np.abs(tau_ticks) @ np.abs(speed_ticks))
+        # ticks = rint(CENTER_TICK + sign * (q - offset) * TICKS_PER_RAD): the servo's own
+        # potentiometer reading, kept for the present-position sample of this step
+        ticks = np.subtract(q, self._offset, out=self._ticks_buf)
+        ticks *= self._sign_tpr
+        ticks += g.CENTER_TICK
+        np.rint(ticks, out=ticks)
+        if self._slewing:
+            self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
+                                                cfg.actuator)
+        else:
+            self._setpoint = self._goal  # slew_setpoint's pass-through (the same array)
+        speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
+        tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
+        # energy += dt * |tau| . |omega|
+        self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
+                                           @ np.abs(speed_ticks, out=self._abs_speed))
         p.setJointMotorControlArray(
-            rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._sign * tau_ticks,
+            rid, self._joint_ids, p.TORQUE_CONTROL,
+            forces=np.multiply(self._sign, tau_ticks, out=self._forces_buf).tolist(),
             physicsClientId=c,
         )
         if cfg.actuator.load_friction_ratio > 0:
@@ -328,7 +371,12 @@ class SimBackend(ServoBackend, GroundTruth):
         self._step_count += 1
         self._time_s = self._step_count * self._dt
         self._daq.sample(self._foot_forces_sensor_frame())
-        self._sample_sensors()
+        n = self._step_count
+        if n % self._pp_every == 0:
+            # quantise_ticks(CENTER + sign (q - offset) TPR) of the q read at this step's start
+            self._present = np.clip(ticks, 0, 1023).astype(np.int64)
+        if n % self._imu_every == 0:
+            self._sample_imu()
 
     def _foot_force_lists(self) -> list[list[float]]:
         """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""
@@ -360,27 +408,31 @@ class SimBackend(ServoBackend, GroundTruth):
         """Contact force of the terrain on each foot sphere, world frame (6, 3) [N]."""
         return np.array(self._foot_force_lists())
 
-    def _foot_forces_sensor_frame(self) -> np.ndarray:
-        """Contact forces rotated into each foot's sensor frame (6, 3) [N]: R^T f.
+    def _foot_forces_sensor_frame(self) -> list[list[float]]:
+        """Contact forces rotated into each foot's sensor frame, 6 x [x, y, z] [N]: R^T f.
 
         Plain-Python arithmetic on the few loaded feet: this runs every physics step, where
-        numpy's per-call overhead on 3-vectors costs more than the arithmetic.
+        numpy's per-call overhead on 3-vectors costs more than the arithmetic. R is Bullet's
+        own quaternion-to-matrix (btMatrix3x3::setRotation, what getMatrixFromQuaternion
+        returns), written out: the same floats without a PyBullet call per foot
+        (tests/backends/test_sim_backend.py checks it against getMatrixFromQuaternion).
         """
         acc = self._foot_force_lists()
+        foot_ids = self._foot_ids
         loaded = [i for i, f in enumerate(acc) if f[0] or f[1] or f[2]]
         if loaded:
             states = p.getLinkStates(
-                self.robot_id, [self._foot_ids[i] for i in loaded], physicsClientId=self._client
+                self.robot_id, [foot_ids[i] for i in loaded], physicsClientId=self._client
             )
             for leg, st in zip(loaded, states):
-                m = p.getMatrixFromQuaternion(st[5])  # row-major world-from-sensor rotation
+                m = bullet_matrix_from_quaternion(st[5])  # row-major world-from-sensor
                 fx, fy, fz = acc[leg]
                 acc[leg] = [
                     m[0] * fx + m[3] * fy + m[6] * fz,
                     m[1] * fx + m[4] * fy + m[7] * fz,
                     m[2] * fx + m[5] * fy + m[8] * fz,
                 ]
-        return np.array(acc)
+        return acc
 
     def _sample_sensors(self, force_all: bool = False) -> None:
         n = self._step_count
@@ -392,17 +444,28 @@ class SimBackend(ServoBackend, GroundTruth):
             ticks = g.CENTER_TICK + self._sign * (self._q - self._offset) * g.TICKS_PER_RAD
             self._present = quantise_ticks(ticks)
         if force_all or n % self._imu_every == 0:
-            quat_wxyz, rate_body = self._true_imu()
-            q, w = self._imu_model.measure(quat_wxyz, rate_body)
-            self._imu_reading = ImuReading(q, w, self._time_s)
+            self._sample_imu()
+
+    def _sample_imu(self) -> None:
+        quat_wxyz, rate_body = self._true_imu()
+        q, w = self._imu_model.measure(quat_wxyz, rate_body)
+        self._imu_reading = ImuReading(q, w, self._time_s)
 
     def _true_imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """True wxyz orientation of the base and its angular rate in the body frame, R^T w.
+
+        R is :func:`~hexapod_gym.robot.rotations.matrices_from_xyzw`'s expressions on plain
+        floats (the same floats); the product stays numpy's (its summation order).
+        """
         c, rid = self._client, self.robot_id
-        _, quat_xyzw = p.getBasePositionAndOrientation(rid, physicsClientId=c)
+        _, (x, y, z, w) = p.getBasePositionAndOrientation(rid, physicsClientId=c)
         _, ang_world = p.getBaseVelocity(rid, physicsClientId=c)
-        quat = np.array(quat_xyzw)
-        rot = matrices_from_xyzw(quat[None])[0]
-        return np.array([quat[3], quat[0], quat[1], quat[2]]), rot.T @ np.asarray(ang_world)
+        rot = np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
+        return np.array([w, x, y, z]), rot.T @ np.array(ang_world)
 
     # ------------------------------------------------------------------ servo interface
     def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
@@ -428,8 +491,20 @@ class SimBackend(ServoBackend, GroundTruth):
         while self._pending and self._pending[0][0] <= self._control_steps:
             self._goal = self._pending.popleft()[1]
         self._control_steps += 1
-        for _ in range(self._substeps):
+        n = self._substeps
+        if n > 1 and self._daq_noise_batchable(n):
+            self._daq.draw_noise(n)
+        for _ in range(n):
             self._physics_step()
+
+    def _daq_noise_batchable(self, n_steps: int) -> bool:
+        """Whether the DAQ noise of the next ``n_steps`` physics steps can be drawn at once:
+        the IMU, the only other user of the generator, draws nothing before the last of them
+        (it samples after the DAQ within a step)."""
+        if not self._imu_draws:
+            return True
+        first = self._step_count + 1
+        return all((first + i) % self._imu_every for i in range(n_steps - 1))
 
     @property
     def time_s(self) -> float:

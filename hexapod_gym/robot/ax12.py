@@ -178,3 +178,54 @@ def slew_setpoint(
         return target
     step = params.moving_speed_rad_s * TICKS_PER_RAD * dt_s
     return s + np.clip(target - s, -step, step)
+
+
+class ServoTorque:
+    """:func:`servo_torque_nm` (and :func:`slew_setpoint`'s pass-through case) for a fixed number
+    of servos, with the parameters hoisted and the buffers preallocated: the physics step's
+    fast path.
+
+    The same ufuncs in the same order on the same operands (``a + b`` and ``b + a``, ``a * b``
+    and ``b * a`` round alike), so the torques are the same floats as
+    ``servo_torque_nm(setpoint, present, speed, params)``; ``tests/robot`` pins it. The returned
+    array is a buffer that the next call overwrites.
+    """
+
+    def __init__(self, params: AX12AParams, n: int) -> None:
+        self.params = params
+        self._margin = float(params.compliance_margin_ticks)
+        self._punch = float(params.punch_duty)
+        self._ramp = float(params.ramp_duty)
+        self._inv_slope = float(params.inverse_slope)
+        self._stall = float(params.stall_torque_nm)
+        self._damping = float(params.speed_damping)
+        self._e = np.empty(n)
+        self._beyond = np.empty(n)
+        self._duty = np.empty(n)
+        self._off = np.empty(n, dtype=bool)
+        self._tau = np.empty(n)
+        self._tmp = np.empty(n)
+
+    def __call__(self, setpoint_ticks: np.ndarray, present_ticks: np.ndarray,
+                 speed_rad_s: np.ndarray) -> np.ndarray:
+        """Output torque [N m] (tick direction); all arguments float64 arrays of length n."""
+        e, beyond, duty, off, tau, tmp = (self._e, self._beyond, self._duty, self._off,
+                                          self._tau, self._tmp)
+        np.subtract(setpoint_ticks, present_ticks, out=e)
+        # compliance_duty: beyond = |e| - margin; ramp = punch + ramp * min(beyond / slope, 1)
+        np.abs(e, out=beyond)
+        beyond -= self._margin
+        np.multiply(beyond, self._inv_slope, out=duty)
+        np.minimum(duty, 1.0, out=duty)
+        duty *= self._ramp
+        duty += self._punch
+        np.copysign(duty, e, out=duty)
+        # np.where(beyond > 0, ramp, 0.0): +0.0 where the drive is off (not beyond > 0, NaN too)
+        np.greater(beyond, 0.0, out=off)
+        np.logical_not(off, out=off)
+        np.copyto(duty, 0.0, where=off)
+        # motor_torque_nm: tau_stall * duty - damping * omega
+        np.multiply(duty, self._stall, out=tau)
+        np.multiply(speed_rad_s, self._damping, out=tmp)
+        tau -= tmp
+        return tau
