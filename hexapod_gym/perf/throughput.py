@@ -1,0 +1,173 @@
+"""Throughput of the simulator and the env: simulated s per wall s and decisions per s, one core.
+
+Every row runs the default env's scene (the Table E.1 block field, the walking parameter set,
+walking forward at 0.082 m/s; 500 Hz physics, 10 ms control period) for the same simulated
+time, and is reported as a ratio to the first row, measured side by side in the same run: each
+repeat runs every row once, in turn (interleaved), and each row keeps its best repeat, so
+background load on a shared machine hits the rows alike.
+
+* ``bare PyBullet, torque-only floor`` - the backend's world with its friction motors off and a
+  Python P-D law on the 18 joints at 500 Hz (:func:`~hexapod_gym.perf.bare_pybullet.torque_p_law`):
+  what PyBullet costs with no constraint motors and the least Python a torque-driven robot needs;
+* ``bare PyBullet, walking replay`` - PyBullet's position motors following the joint angles of
+  a recorded classical walk (:func:`~hexapod_gym.perf.bare_pybullet.walking_replay`);
+* ``SimBackend, goal replay`` - the servo interface replaying the recorded goal ticks;
+* ``env residual, zero action`` - ``gym.make("PhantomXPosture-v0")``, the classical controller
+  inside (one decision = one ``env.step``);
+* ``env servo + classical policy`` - servo mode, ``env.classical_policy()`` deciding;
+* ``batched env, N = 1, 4, 16`` - ``hexapod_gym.envs.vector.PhantomXVectorEnv`` (N robots in one
+  process, zero action; N decisions per step) where that module imports, else skipped;
+* ``2 processes, env residual`` - two processes, each pinned to its own core, each running the
+  env row's timed loop from a common start; throughput = the sum of their speeds, and its ratio
+  to one process of the same run (run after the one-core rows) (the goal is >= 1.85x; it needs two idle cores).
+
+Decisions per s are control periods per wall second (env steps, or per robot summed for the
+batched env); for the bare and backend rows, the control periods they replay.
+
+    python -m hexapod_gym.perf.throughput [--seconds 5] [--repeats 3] [--no-processes]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+
+import numpy as np
+
+from hexapod_gym.perf import env_speed
+from hexapod_gym.perf.bare_pybullet import torque_p_law
+from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
+
+FLOOR = "bare PyBullet, torque-only floor (Python P-D law, 18 joints, 500 Hz)"
+BATCH_SIZES = (1, 4, 16)
+
+
+def _vector_env_class():
+    try:
+        from hexapod_gym.envs.vector import PhantomXVectorEnv
+    except ImportError:
+        return None
+    return PhantomXVectorEnv
+
+
+def batched_env(cls, n: int, steps: int, dt: float) -> np.ndarray:
+    """(sim s per wall s, per CPU s) summed over the N robots of the batched env."""
+    env = cls(num_envs=n)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    t0 = clock()
+    for _ in range(steps):
+        env.step(action)
+    took = since(t0)
+    env.close()
+    return n * steps * dt / took
+
+
+def _worker(core: int, steps: int, barrier, queue) -> None:
+    if hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, {core})
+        except OSError:
+            pass
+    import hexapod_gym  # noqa: F401  (registers the env in the spawned process)
+
+    env_speed.env_residual(20)  # warm up imports and caches
+    barrier.wait()  # both processes start their timed runs together
+    queue.put(env_speed.env_residual(steps))
+
+
+def two_processes(steps: int) -> float | None:
+    """Simulated s per wall s of two env-residual processes on two cores, summed (None: fewer
+    than 2 cores). Each runs the env row's timed loop after a common start."""
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if len(cores) < 2:
+        return None
+    ctx = mp.get_context("spawn")
+    queue, barrier = ctx.Queue(), ctx.Barrier(2)
+    procs = [ctx.Process(target=_worker, args=(core, steps, barrier, queue))
+             for core in cores[:2]]
+    for proc in procs:
+        proc.start()
+    speeds = [queue.get()[0] for _ in procs]
+    for proc in procs:
+        proc.join()
+    return float(sum(speeds))
+
+
+def main(argv: list[str] | None = None) -> int:
+    measure(argv)
+    return 0
+
+
+def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
+    """Run the rows, print the table, return each row's best (wall, CPU) sim s per s."""
+    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.perf.throughput",
+                                 description="simulator and env throughput, one core")
+    ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per row")
+    ap.add_argument("--repeats", type=int, default=3, help="best of N, rows interleaved")
+    ap.add_argument("--no-processes", action="store_true", help="skip the 2-process row")
+    args = ap.parse_args(argv)
+    with one_core():
+        best, vector_note = _measure(args)
+    scene_dt = 0.01
+    two = None
+    one_wall = best["env residual, zero action"][0]
+    if not args.no_processes:
+        runs = [two_processes(round(args.seconds / scene_dt))
+                for _ in range(args.repeats)]
+        runs = [r for r in runs if r is not None]
+        two = max(runs) if runs else None
+    floor = best[FLOOR]
+    print(f"machine: {machine_summary()}; one core (rows 1-{len(best)}), best of "
+          f"{args.repeats} x {args.seconds:g} simulated s, rows interleaved")
+    print("| what | sim s / wall s | decisions / s | sim s / CPU s | cost vs torque-only floor "
+          "(CPU) | cost vs floor (wall) |")
+    print("|---|---|---|---|---|---|")
+    for name, (wall, cpu) in best.items():
+        print(f"| {name} | {wall:.2f} | {wall / scene_dt:.0f} | {cpu:.2f} | "
+              f"{floor[1] / cpu:.2f}x | {floor[0] / wall:.2f}x |")
+    if vector_note:
+        print(f"| batched env, N = {', '.join(map(str, BATCH_SIZES))} | - | - | - | - | "
+              f"- ({vector_note}) |")
+    if args.no_processes:
+        print("| 2 processes, env residual | - | - | - | - | - (skipped: --no-processes) |")
+    elif two is None:
+        print("| 2 processes, env residual | - | - | - | - | - (fewer than 2 cores) |")
+    else:
+        print(f"| 2 processes, env residual (2 cores) | {two:.2f} | {two / scene_dt:.0f} | - | "
+              f"- | {two / one_wall:.2f}x one process (goal >= 1.85x) |")
+    return best
+
+
+def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | None]:
+    scene = env_speed._scene()
+    cfg, terrain = scene[0], scene[1]
+    dt = cfg.control_period_s
+    steps = round(args.seconds / dt)
+    goals = env_speed.record_goals(scene, steps)
+    cls = _vector_env_class()
+    note = None if cls is not None else "hexapod_gym.envs.vector does not import here: skipped"
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in (
+        FLOOR, "bare PyBullet, walking replay", "SimBackend, goal replay",
+        "env residual, zero action", "env servo + classical policy")}
+    if cls is not None:
+        for n in BATCH_SIZES:
+            rows[f"batched env, N = {n}, zero action"] = []
+    for _ in range(args.repeats):
+        vals = [
+            torque_p_law(cfg, terrain, goals),
+            env_speed.bare_walking_replay(scene, goals),
+            env_speed.backend_replay(scene, goals),
+            env_speed.env_residual(steps),
+            env_speed.env_servo_classical(steps),
+        ]
+        if cls is not None:
+            vals += [batched_env(cls, n, max(1, steps // n), dt) for n in BATCH_SIZES]
+        for k, v in zip(rows, vals):
+            rows[k].append(v)
+    return {k: np.max(np.array(v), axis=0) for k, v in rows.items()}, note
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
