@@ -356,3 +356,32 @@ def test_foot_contact_force_equals_the_foot_joint_reaction(terrain):
             np.testing.assert_allclose(contact[leg], expected, atol=0.02)
     finally:
         b.close()
+
+
+def test_bullet_matrix_from_quaternion_is_pybullets_to_the_bit():
+    """The foot sensor rotation written out in Python equals getMatrixFromQuaternion exactly."""
+    import pybullet as pb
+
+    from hexapod_gym.backends.sim import bullet_matrix_from_quaternion
+
+    rng = np.random.default_rng(1)
+    for q in rng.normal(size=(2000, 4)):
+        q = tuple((q / np.linalg.norm(q) * rng.uniform(0.9, 1.1)).tolist())  # not quite unit too
+        assert bullet_matrix_from_quaternion(q) == tuple(pb.getMatrixFromQuaternion(q))
+
+
+def test_daq_noise_drawn_per_period_equals_per_sample_draws():
+    """FootForceDAQ.draw_noise(n) then n samples gives the filter state of n per-sample draws."""
+    params = FootForceParams(noise_std_n=0.5)
+    a, b = FootForceDAQ(params, 0.002), FootForceDAQ(params, 0.002)
+    a.reset(np.random.default_rng(3))
+    b.reset(np.random.default_rng(3))
+    raw = np.random.default_rng(4).normal(0.0, 5.0, (12, 6, 3))
+    b.draw_noise(5)
+    for x in raw[:5]:
+        a.sample(x)
+        b.sample(x.tolist())
+    for x in raw[5:]:  # after the batch: back to per-sample draws
+        a.sample(x)
+        b.sample(x)
+    assert np.array_equal(a.filtered_n, b.filtered_n)

@@ -77,3 +77,24 @@ def test_setpoint_time_constant_is_a_first_order_response():
 def test_bad_register_values_raise(field, value):
     with pytest.raises(ValueError, match=field):
         ax12.AX12AParams(**{field: value})
+
+
+def test_servo_torque_fast_path_is_bit_identical_to_the_law():
+    """ax12.ServoTorque (the physics step's buffers) gives the very floats of servo_torque_nm,
+    over errors inside, across and beyond the margin and slope, both signs, NaN-free, for the
+    factory registers and a changed set."""
+    from hexapod_gym.robot.ax12 import AX12AParams, ServoTorque, servo_torque_nm
+
+    rng = np.random.default_rng(0)
+    for params in (AX12AParams(), AX12AParams(compliance_margin_ticks=3, compliance_slope_ticks=64,
+                                              punch=100, torque_limit=700,
+                                              viscous_friction_nm_s=0.02)):
+        law = ServoTorque(params, 18)
+        for _ in range(500):
+            setpoint = rng.integers(0, 1024, 18).astype(float)
+            present = setpoint + rng.integers(-80, 81, 18)
+            present[:4] = setpoint[:4] + np.array([0.0, 1.0, -1.0, params.compliance_margin_ticks])
+            speed = rng.normal(0.0, 3.0, 18)
+            expected = servo_torque_nm(setpoint, present, speed, params)
+            got = law(setpoint, present, speed)
+            assert np.array_equal(got.view(np.int64), expected.view(np.int64))  # incl. sign of 0
