@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -159,13 +160,29 @@ class ImuModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(quaternion_wxyz, angular_rate_rad_s) as the IMU reports them."""
         p = self.params
-        err = self._orientation_bias.copy()
+        err = self._orientation_bias
         if p.orientation_noise_std_rad:
             err = err + self._rng.normal(0.0, p.orientation_noise_std_rad, 3)
         q = true_quaternion_wxyz
-        if np.any(err):
-            q = quat_multiply_wxyz(q, small_rotation_wxyz(err))
-            q = q / np.linalg.norm(q)
+        ex, ey, ez = err.tolist()
+        if ex or ey or ez:  # np.any(err)
+            # quat_multiply_wxyz(q, small_rotation_wxyz(err)) / its norm, on plain floats (the
+            # same IEEE operations; norms as np.linalg.norm takes them, sqrt(x . x))
+            angle = math.sqrt(float(err.dot(err)))
+            if angle < 1e-12:
+                r = small_rotation_wxyz(err)
+            else:
+                s = np.sin(angle / 2)
+                r = (np.cos(angle / 2), s * (ex / angle), s * (ey / angle), s * (ez / angle))
+            aw, ax, ay, az = q.tolist()
+            bw, bx, by, bz = (float(v) for v in r)
+            q = np.array([
+                aw * bw - ax * bx - ay * by - az * bz,
+                aw * bx + ax * bw + ay * bz - az * by,
+                aw * by - ax * bz + ay * bw + az * bx,
+                aw * bz + ax * by - ay * bx + az * bw,
+            ])
+            q = q / math.sqrt(float(q.dot(q)))
         rate = true_rate_body_rad_s + self._rate_bias
         if p.rate_noise_std_rad_s:
             rate = rate + self._rng.normal(0.0, p.rate_noise_std_rad_s, 3)
