@@ -102,6 +102,19 @@ class SimConfig:
     #: Extra mass rigidly fixed at the body's centre of mass [kg] (a point mass: the body's
     #: inertia is unchanged). Domain randomisation; 0 = none.
     payload_kg: float = 0.0
+    #: How the gear train's Coulomb friction (``actuator.coulomb_friction_nm``, plus
+    #: ``load_friction_ratio`` x |motor torque|) acts. "constraint" (the default): PyBullet
+    #: velocity motors with target 0 and the friction as their force bound, an implicit
+    #: constraint solved with the contacts, which holds a joint still under smaller torques
+    #: (stiction) but costs the solver ~2.4x of torque control alone. "explicit": a regularised
+    #: Coulomb torque -F_c clip(omega / explicit_friction_speed_rad_s, -1, 1) added to the
+    #: motor torque each physics step, the motors off: no true stiction (below that speed it
+    #: is a viscous damper), cheaper physics. A speed option; it changes the trajectories.
+    gear_friction: str = "constraint"
+    #: Joint speed at which the explicit friction reaches F_c [rad/s]. Estimate: F_c / 0.15 =
+    #: 0.2 N m s/rad, below the back-EMF damping (0.24 N m s/rad at 11.1 V, ax12
+    #: speed_damping) that the same explicit 2 ms step already integrates stably.
+    explicit_friction_speed_rad_s: float = 0.15
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s * self.physics_hz
@@ -119,6 +132,11 @@ class SimConfig:
             raise ValueError(f"link_mass_scale must be positive and finite, got {self.link_mass_scale}")
         if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise ValueError(f"payload_kg must be finite and >= 0, got {self.payload_kg}")
+        if self.gear_friction not in ("constraint", "explicit"):
+            raise ValueError(f"gear_friction must be 'constraint' or 'explicit', "
+                             f"got {self.gear_friction!r}")
+        if not self.explicit_friction_speed_rad_s > 0:
+            raise ValueError("explicit_friction_speed_rad_s must be > 0")
 
     def noiseless(self) -> SimConfig:
         """The same configuration with all sensor noise and bias switched off."""
@@ -182,6 +200,7 @@ class SimBackend(ServoBackend, GroundTruth):
         self._torque_law = ax12.ServoTorque(act, g.N_SERVOS)
         self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
         self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
+        self._explicit_friction = cfg.gear_friction == "explicit"
 
     def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
         """Replace the configuration and/or the terrain; both take effect at the next reset().
@@ -253,11 +272,14 @@ class SimBackend(ServoBackend, GroundTruth):
         # Replace the default velocity motors by the gear train's Coulomb friction, applied as an
         # implicit velocity constraint (target 0, bounded force): it holds a joint still under
         # small torques without the chatter of an explicit sign(omega) term.
+        # (SimConfig.gear_friction = "explicit": the motors are switched off, force bound 0, and
+        # the friction is a torque of the physics step.)
         self._zero_velocities = [0.0] * g.N_SERVOS
+        bound = 0.0 if self._explicit_friction else self.config.actuator.coulomb_friction_nm
         p.setJointMotorControlArray(
             rid, self._joint_ids, p.VELOCITY_CONTROL,
             targetVelocities=self._zero_velocities,
-            forces=[self.config.actuator.coulomb_friction_nm] * g.N_SERVOS,
+            forces=[bound] * g.N_SERVOS,
             physicsClientId=c,
         )
 
@@ -352,12 +374,17 @@ class SimBackend(ServoBackend, GroundTruth):
         # energy += dt * |tau| . |omega|
         self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
                                            @ np.abs(speed_ticks, out=self._abs_speed))
+        forces = np.multiply(self._sign, tau_ticks, out=self._forces_buf)
+        if self._explicit_friction:
+            act = cfg.actuator
+            f_c = act.coulomb_friction_nm
+            if act.load_friction_ratio > 0:
+                f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
+            forces -= f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
         p.setJointMotorControlArray(
-            rid, self._joint_ids, p.TORQUE_CONTROL,
-            forces=np.multiply(self._sign, tau_ticks, out=self._forces_buf).tolist(),
-            physicsClientId=c,
+            rid, self._joint_ids, p.TORQUE_CONTROL, forces=forces.tolist(), physicsClientId=c,
         )
-        if cfg.actuator.load_friction_ratio > 0:
+        if cfg.actuator.load_friction_ratio > 0 and not self._explicit_friction:
             # gear friction grows with the transmitted torque (AX12AParams.load_friction_ratio)
             p.setJointMotorControlArray(
                 rid, self._joint_ids, p.VELOCITY_CONTROL, targetVelocities=self._zero_velocities,

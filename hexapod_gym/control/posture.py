@@ -27,7 +27,7 @@ import numpy as np
 
 from hexapod_gym.control.params import PostureCalcParams
 from hexapod_gym.robot import geometry as g
-from hexapod_gym.robot.kinematics import forward_kinematics
+from hexapod_gym.robot.kinematics import _forward_kinematics, forward_kinematics
 from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
 from hexapod_gym.robot.servo_map import ticks_to_radians
 
@@ -99,16 +99,20 @@ class PostureEstimator:
         self, present_ticks: np.ndarray, quaternion_wxyz: np.ndarray, foot_forces_n: np.ndarray
     ) -> PostureEstimate:
         """Posture from present ticks (18,), IMU quaternion (4,) and foot forces (6, 3) [N]."""
-        feet = foot_positions_from_ticks(present_ticks)
+        # ticks_to_radians checks the ticks finite, so FK skips its own check
+        feet = _forward_kinematics(
+            ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(g.N_LEGS, 3))
         fz = np.asarray(foot_forces_n, dtype=float)[:, 2].copy()
-        contact = contact_mask(fz, self.params.contact_threshold_n)
+        contact = fz > self.params.contact_threshold_n  # contact_mask
         if self.params.height_from_contact_feet:
-            use = contact
+            n = int(np.count_nonzero(contact))
+            z = feet[:, 2][contact]
         else:
-            use = np.ones(g.N_LEGS, dtype=bool)
-        n = int(np.count_nonzero(use))
+            n = g.N_LEGS
+            z = feet[:, 2]
         if n > 0:
-            h = body_height(feet, use)
+            # body_height: -np.mean(z), which is add.reduce(z) / n
+            h = -(float(np.add.reduce(z)) / n)
         elif self._last_height is not None:
             h = self._last_height
         else:

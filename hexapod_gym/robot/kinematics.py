@@ -57,14 +57,19 @@ def leg_plane_positions(joint_angles_rad: np.ndarray) -> tuple[np.ndarray, np.nd
     """Foot position in each leg's vertical plane: (r, z) from the coxa joint [m], (..., 6) each."""
     q = np.asarray(joint_angles_rad, dtype=float)
     qf, qt = q[..., 1], q[..., 2]
-    r = g.COXA_LENGTH_M + g.FEMUR_LENGTH_M * np.cos(qf) - g.TIBIA_LENGTH_M * np.sin(qf + qt)
-    z = -g.FEMUR_LENGTH_M * np.sin(qf) - g.TIBIA_LENGTH_M * np.cos(qf + qt)
+    knee = qf + qt
+    r = g.COXA_LENGTH_M + g.FEMUR_LENGTH_M * np.cos(qf) - g.TIBIA_LENGTH_M * np.sin(knee)
+    z = -g.FEMUR_LENGTH_M * np.sin(qf) - g.TIBIA_LENGTH_M * np.cos(knee)
     return r, z
 
 
 def forward_kinematics(joint_angles_rad: np.ndarray) -> np.ndarray:
     """Foot (tibia tip) positions in {B} [m], shape (..., 6, 3), from joint angles (..., 6, 3)."""
-    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    return _forward_kinematics(_check_leg_array(joint_angles_rad, "joint_angles_rad"))
+
+
+def _forward_kinematics(q: np.ndarray) -> np.ndarray:
+    """:func:`forward_kinematics` of a float array (..., 6, 3) already checked finite."""
     r, z = leg_plane_positions(q)
     azimuth = g.SIDE_SIGN * q[..., 0]  # angle from the mount's neutral direction, CCW about z
     u = r * np.cos(azimuth)
@@ -96,24 +101,15 @@ def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
     r = horizontal - g.COXA_LENGTH_M  # femur joint to foot, horizontal (hexapod_ros femur_to_tarsus)
     down = -dz  # foot below the coxa plane (hexapod_ros feet_pos_z)
 
-    reachable = np.ones(r.shape, dtype=bool)
     # A foot behind the femur joint cannot be handled by the planar law; push it out.
     too_close = r < MIN_HORIZONTAL_REACH_M
-    reachable &= ~too_close
-    r = np.where(too_close, MIN_HORIZONTAL_REACH_M, r)
     c = np.hypot(r, down)
-    scale = np.ones_like(c)
-    far = c > _MAX_REACH
-    near = c < _MIN_REACH
-    scale = np.where(far, _MAX_REACH / np.maximum(c, 1e-12), scale)
-    # For a degenerate direction (c == 0) point the leg straight down.
-    near_down = np.where(c > 1e-12, down, 1.0)
-    near_r = np.where(c > 1e-12, r, 0.0)
-    c_near = np.maximum(np.hypot(near_r, near_down), 1e-12)
-    r = np.where(near, near_r * _MIN_REACH / c_near, r * scale)
-    down = np.where(near, near_down * _MIN_REACH / c_near, down * scale)
-    reachable &= ~(far | near)
-    c = np.hypot(r, down)
+    if too_close.any() or (c > _MAX_REACH).any() or (c < _MIN_REACH).any():
+        r, down, c, reachable = _clamp_to_workspace(r, down, too_close)
+    else:
+        # every target in reach: the clamping below would leave r, down and c as they are
+        # (r * 1.0, down * 1.0 and the same hypot), so skip it (the same floats)
+        reachable = np.ones(r.shape, dtype=bool)
 
     F, T = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M
     angle_b = np.arccos(np.clip((F * F - T * T + c * c) / (2.0 * F * c), -1.0, 1.0))
@@ -129,6 +125,27 @@ def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
     else:
         clamped = forward_kinematics(q)
     return IKResult(q, clamped, reachable)
+
+
+def _clamp_to_workspace(r: np.ndarray, down: np.ndarray, too_close: np.ndarray):
+    """(r, down, c, reachable) of :func:`inverse_kinematics` with out-of-reach targets moved to
+    the nearest point of the workspace along the same direction."""
+    reachable = ~too_close
+    r = np.where(too_close, MIN_HORIZONTAL_REACH_M, r)
+    c = np.hypot(r, down)
+    scale = np.ones_like(c)
+    far = c > _MAX_REACH
+    near = c < _MIN_REACH
+    scale = np.where(far, _MAX_REACH / np.maximum(c, 1e-12), scale)
+    # For a degenerate direction (c == 0) point the leg straight down.
+    near_down = np.where(c > 1e-12, down, 1.0)
+    near_r = np.where(c > 1e-12, r, 0.0)
+    c_near = np.maximum(np.hypot(near_r, near_down), 1e-12)
+    r = np.where(near, near_r * _MIN_REACH / c_near, r * scale)
+    down = np.where(near, near_down * _MIN_REACH / c_near, down * scale)
+    reachable &= ~(far | near)
+    c = np.hypot(r, down)
+    return r, down, c, reachable
 
 
 def hexapod_ros_local_to_body(local_m: np.ndarray) -> np.ndarray:
