@@ -385,3 +385,22 @@ def test_daq_noise_drawn_per_period_equals_per_sample_draws():
         a.sample(x)
         b.sample(x)
     assert np.array_equal(a.filtered_n, b.filtered_n)
+
+
+def test_explicit_gear_friction_option_stands_and_differs_from_the_constraint():
+    """SimConfig.gear_friction='explicit' switches the friction motors off for a torque term:
+    the robot still stands on its initial goal (height within 2 mm of the default model's),
+    and the trajectory is not the default one."""
+    with pytest.raises(ValueError):
+        SimConfig(gear_friction="viscous")
+    heights = {}
+    for mode in ("constraint", "explicit"):
+        with SimBackend(SimConfig(gear_friction=mode).noiseless(), seed=0) as b:
+            for _ in range(50):
+                b.write_goal_ticks(b.initial_goal_ticks)
+                b.step()
+            heights[mode] = b.true_base_pose()[0][2]
+            q = b.true_joint_angles_rad()
+            heights[mode + "_q"] = q
+    assert abs(heights["explicit"] - heights["constraint"]) < 2e-3
+    assert not np.array_equal(heights["explicit_q"], heights["constraint_q"])
