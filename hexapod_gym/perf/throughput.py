@@ -70,8 +70,7 @@ def _worker(core: int, steps: int, barrier, queue) -> None:
             os.sched_setaffinity(0, {core})
         except OSError:
             pass
-    import hexapod_gym  # noqa: F401  (registers the env in the spawned process)
-
+    # (unpickling this function imported hexapod_gym, whose __init__ registered the env)
     env_speed.env_residual(20)  # warm up imports and caches
     barrier.wait()  # both processes start their timed runs together
     queue.put(env_speed.env_residual(steps))
