@@ -323,6 +323,7 @@ class SimBackend(ServoBackend, GroundTruth):
         com0[2] -= gap - 1e-4
         p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
         self._goal = self.initial_goal_ticks.astype(float)
+        self._whole_tick_goal = True
         self._setpoint = self._goal.copy()
         self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
         self._control_steps = 0
@@ -370,7 +371,10 @@ class SimBackend(ServoBackend, GroundTruth):
         else:
             self._setpoint = self._goal  # slew_setpoint's pass-through (the same array)
         speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
-        tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
+        if self._whole_tick_goal and not self._slewing:
+            tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
+        else:
+            tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
         # energy += dt * |tau| . |omega|
         self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
                                            @ np.abs(speed_ticks, out=self._abs_speed))
@@ -497,10 +501,15 @@ class SimBackend(ServoBackend, GroundTruth):
     # ------------------------------------------------------------------ servo interface
     def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
         if self.config.command_latency_steps == 0:
-            self._goal = goal_ticks.astype(float)
+            self._set_goal(goal_ticks.astype(float))
         else:
             due = self._control_steps + self.config.command_latency_steps
             self._pending.append((due, goal_ticks.astype(float)))
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        self._goal = goal
+        # whole ticks (always, from int goal ticks): the torque law's table lookup applies
+        self._whole_tick_goal = bool(np.array_equal(goal, np.rint(goal)))
 
     def read_present_ticks(self) -> np.ndarray:
         return self._present.copy()
@@ -516,7 +525,7 @@ class SimBackend(ServoBackend, GroundTruth):
             raise RuntimeError("backend is closed")
         # A goal written ``command_latency_steps`` control periods ago becomes active now.
         while self._pending and self._pending[0][0] <= self._control_steps:
-            self._goal = self._pending.popleft()[1]
+            self._set_goal(self._pending.popleft()[1])
         self._control_steps += 1
         n = self._substeps
         if n > 1 and self._daq_noise_batchable(n):

@@ -205,12 +205,25 @@ class ServoTorque:
         self._off = np.empty(n, dtype=bool)
         self._tau = np.empty(n)
         self._tmp = np.empty(n)
+        # tau_stall * duty(e) for the integer errors -span..span (the duty formula of __call__
+        # on those errors, so the same floats); beyond them the drive is saturated at
+        # +-(punch + ramp) (|e| - margin >= slope + 2 gives min(., 1) = 1 exactly), which the
+        # table's ends hold, so a clipped lookup serves every integer error.
+        self._span = int(np.ceil(self._margin + params.compliance_slope_ticks)) + 2
+        e = np.arange(-self._span, self._span + 1, dtype=float)
+        zero = np.zeros_like(e)
+        self._table = self.__call__(e, zero, zero, _n=e.size).copy()
+        self._idx = np.empty(n, dtype=np.intp)
 
     def __call__(self, setpoint_ticks: np.ndarray, present_ticks: np.ndarray,
-                 speed_rad_s: np.ndarray) -> np.ndarray:
+                 speed_rad_s: np.ndarray, _n: int | None = None) -> np.ndarray:
         """Output torque [N m] (tick direction); all arguments float64 arrays of length n."""
-        e, beyond, duty, off, tau, tmp = (self._e, self._beyond, self._duty, self._off,
-                                          self._tau, self._tmp)
+        if _n is None:
+            e, beyond, duty, off, tau, tmp = (self._e, self._beyond, self._duty, self._off,
+                                              self._tau, self._tmp)
+        else:  # building the table: fresh buffers of that length
+            e, beyond, duty, tau, tmp = (np.empty(_n) for _ in range(5))
+            off = np.empty(_n, dtype=bool)
         np.subtract(setpoint_ticks, present_ticks, out=e)
         # compliance_duty: beyond = |e| - margin; ramp = punch + ramp * min(beyond / slope, 1)
         np.abs(e, out=beyond)
@@ -226,6 +239,19 @@ class ServoTorque:
         np.copyto(duty, 0.0, where=off)
         # motor_torque_nm: tau_stall * duty - damping * omega
         np.multiply(duty, self._stall, out=tau)
+        np.multiply(speed_rad_s, self._damping, out=tmp)
+        tau -= tmp
+        return tau
+
+    def integer_error(self, setpoint_ticks: np.ndarray, present_ticks: np.ndarray,
+                      speed_rad_s: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` for whole-tick setpoints and readings (any integer error): the
+        static torque from the table, then the speed term; the same floats."""
+        e, idx, tau, tmp = self._e, self._idx, self._tau, self._tmp
+        np.subtract(setpoint_ticks, present_ticks, out=e)
+        e += self._span
+        np.copyto(idx, e, casting="unsafe")
+        np.take(self._table, idx, mode="clip", out=tau)
         np.multiply(speed_rad_s, self._damping, out=tmp)
         tau -= tmp
         return tau

@@ -98,3 +98,25 @@ def test_servo_torque_fast_path_is_bit_identical_to_the_law():
             expected = servo_torque_nm(setpoint, present, speed, params)
             got = law(setpoint, present, speed)
             assert np.array_equal(got.view(np.int64), expected.view(np.int64))  # incl. sign of 0
+
+
+@pytest.mark.parametrize("registers", [{}, {"compliance_slope_ticks": 49.0},
+                                       {"compliance_margin_ticks": 0.0, "punch": 0.0},
+                                       {"compliance_margin_ticks": 1.5, "torque_limit": 300.0}])
+def test_servo_torque_table_lookup_equals_the_law_for_every_integer_error(registers):
+    """ServoTorque.integer_error (the lookup the backend uses for whole-tick goals) gives the
+    law's floats for every integer error, inside the table and far beyond it (saturation)."""
+    from hexapod_gym.robot.ax12 import AX12AParams, ServoTorque
+
+    params = AX12AParams(**registers)
+    law = ServoTorque(params, 18)
+    rng = np.random.default_rng(1)
+    errors = np.concatenate([np.arange(-400, 401), [-5000, -1023, 1023, 5000]]).astype(float)
+    for chunk in np.array_split(errors, len(errors) // 18 + 1):
+        e = np.resize(chunk, 18)
+        setpoint = np.full(18, 512.0) + e
+        present = np.full(18, 512.0)
+        speed = rng.normal(0.0, 3.0, 18)
+        expected = law(setpoint, present, speed).copy()
+        got = law.integer_error(setpoint, present, speed)
+        assert np.array_equal(got.view(np.int64), expected.view(np.int64))
