@@ -424,15 +424,16 @@ class SimBackend(ServoBackend, GroundTruth):
             # way round they are: +1 -> they are the directions of the force on A (the foot).
             # Checked against the foot joint's reaction force on every terrain
             # (tests/test_sim_backend.py).
-            n, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
-            h = (n[0] * (d1[1] * d2[2] - d1[2] * d2[1]) + n[1] * (d1[2] * d2[0] - d1[0] * d2[2])
-                 + n[2] * (d1[0] * d2[1] - d1[1] * d2[0]))
+            (n0, n1, n2), fn, f1, (a0, a1, a2), f2, (b0, b1, b2) = cp[7], *cp[9:14]
+            # n = cp[7], d1 = (a0, a1, a2), d2 = (b0, b1, b2)
+            h = (n0 * (a1 * b2 - a2 * b1) + n1 * (a2 * b0 - a0 * b2)
+                 + n2 * (a0 * b1 - a1 * b0))
             if h < 0.0:
                 f1, f2 = -f1, -f2
             a = acc[leg]
-            a[0] += fn * n[0] + f1 * d1[0] + f2 * d2[0]
-            a[1] += fn * n[1] + f1 * d1[1] + f2 * d2[1]
-            a[2] += fn * n[2] + f1 * d1[2] + f2 * d2[2]
+            a[0] += fn * n0 + f1 * a0 + f2 * b0
+            a[1] += fn * n1 + f1 * a1 + f2 * b1
+            a[2] += fn * n2 + f1 * a2 + f2 * b2
         return acc
 
     def _foot_forces_world(self) -> np.ndarray:
