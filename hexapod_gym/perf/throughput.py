@@ -15,6 +15,9 @@ background load on a shared machine hits the rows alike.
 * ``env residual, zero action`` - ``gym.make("PhantomXPosture-v0")``, the classical controller
   inside (one decision = one ``env.step``);
 * ``env servo + classical policy`` - servo mode, ``env.classical_policy()`` deciding;
+* ``env residual, explicit gear friction`` - the env row with ``SimConfig(gear_friction=
+  "explicit")``: the friction as a torque instead of PyBullet's velocity-constraint motors
+  (a different physics, off by default; what the solver's friction constraints cost);
 * ``batched env, N = 1, 4, 16`` - ``hexapod_gym.envs.vector.PhantomXVectorEnv`` (N robots in one
   process, zero action; N decisions per step) where that module imports, else skipped;
 * ``2 processes, env residual`` - two processes, each pinned to its own core, each running the
@@ -41,6 +44,26 @@ from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
 FLOOR = "bare PyBullet, torque-only floor (Python P-D law, 18 joints, 500 Hz)"
 BATCH_SIZES = (1, 4, 16)
+
+
+def env_residual_explicit_friction(steps: int) -> np.ndarray:
+    """The env row with the explicit gear-friction option (other trajectories)."""
+    import gymnasium as gym
+
+    from hexapod_gym.backends.sim import SimConfig
+
+    env = gym.make(env_speed.ENV_ID, sim_config=SimConfig(gear_friction="explicit"))
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    t0 = clock()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            raise RuntimeError("episode ended inside the benchmark: use fewer --seconds")
+    took = since(t0)
+    dt = env.unwrapped.control_period_s
+    env.close()
+    return steps * dt / took
 
 
 def _vector_env_class():
@@ -149,7 +172,8 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
     note = None if cls is not None else "hexapod_gym.envs.vector does not import here: skipped"
     rows: dict[str, list[np.ndarray]] = {k: [] for k in (
         FLOOR, "bare PyBullet, walking replay", "SimBackend, goal replay",
-        "env residual, zero action", "env servo + classical policy")}
+        "env residual, zero action", "env servo + classical policy",
+        "env residual, zero action, explicit gear friction (not the default physics)")}
     if cls is not None:
         for n in BATCH_SIZES:
             rows[f"batched env, N = {n}, zero action"] = []
@@ -160,6 +184,7 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
             env_speed.backend_replay(scene, goals),
             env_speed.env_residual(steps),
             env_speed.env_servo_classical(steps),
+            env_residual_explicit_friction(steps),
         ]
         if cls is not None:
             vals += [batched_env(cls, n, max(1, steps // n), dt) for n in BATCH_SIZES]
