@@ -51,6 +51,7 @@ def _mount_z() -> float:
 
 _COS_YAW = np.cos(g.MOUNT_YAW_RAD)
 _SIN_YAW = np.sin(g.MOUNT_YAW_RAD)
+_NEG_SIN_YAW = -_SIN_YAW  # (exact: a sign flip)
 
 
 def leg_plane_positions(joint_angles_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +96,7 @@ def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
     dz = p[..., 2] - _mount_z()
     # Rotate into the leg's mount frame (u along the neutral direction, v CCW-perpendicular).
     u = _COS_YAW * dx + _SIN_YAW * dy
-    v = -_SIN_YAW * dx + _COS_YAW * dy
+    v = _NEG_SIN_YAW * dx + _COS_YAW * dy
     azimuth = np.arctan2(v, u)
     horizontal = np.hypot(u, v)
     r = horizontal - g.COXA_LENGTH_M  # femur joint to foot, horizontal (hexapod_ros femur_to_tarsus)
@@ -104,23 +105,26 @@ def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
     # A foot behind the femur joint cannot be handled by the planar law; push it out.
     too_close = r < MIN_HORIZONTAL_REACH_M
     c = np.hypot(r, down)
-    if too_close.any() or (c > _MAX_REACH).any() or (c < _MIN_REACH).any():
-        r, down, c, reachable = _clamp_to_workspace(r, down, too_close)
-    else:
-        # every target in reach: the clamping below would leave r, down and c as they are
+    all_reachable = not (too_close.any() or (c > _MAX_REACH).any() or (c < _MIN_REACH).any())
+    if all_reachable:
+        # every target in reach: the clamping would leave r, down and c as they are
         # (r * 1.0, down * 1.0 and the same hypot), so skip it (the same floats)
         reachable = np.ones(r.shape, dtype=bool)
+    else:
+        r, down, c, reachable = _clamp_to_workspace(r, down, too_close)
 
     F, T = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M
-    angle_b = np.arccos(np.clip((F * F - T * T + c * c) / (2.0 * F * c), -1.0, 1.0))
-    angle_c = np.arccos(np.clip((F * F + T * T - c * c) / (2.0 * F * T), -1.0, 1.0))
+    # np.clip(x, -1, 1) as maximum then minimum: the same floats (NaN too), less overhead
+    cc = c * c
+    angle_b = np.arccos(np.minimum(np.maximum((F * F - T * T + cc) / (2.0 * F * c), -1.0), 1.0))
+    angle_c = np.arccos(np.minimum(np.maximum((F * F + T * T - cc) / (2.0 * F * T), -1.0), 1.0))
     theta = np.arctan2(r, down)
     q = np.empty(p.shape)
     q[..., 0] = g.SIDE_SIGN * azimuth
     q[..., 1] = np.pi / 2 - (theta + angle_b)
     q[..., 2] = np.pi / 2 - angle_c
 
-    if np.all(reachable):
+    if all_reachable or reachable.all():
         clamped = p.copy()
     else:
         clamped = forward_kinematics(q)
@@ -167,7 +171,7 @@ def _check_leg_array(x: np.ndarray, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.shape[-2:] != (g.N_LEGS, 3):
         raise ValueError(f"{name} must have shape (..., 6, 3), got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} contains NaN or inf: {a}")
     return a
 

@@ -137,6 +137,40 @@ def backend_digest(name: str) -> str:
     return h.hexdigest()
 
 
+def kinematics_digest() -> str:
+    """IK (in reach, near its edges, clamped far out of reach), FK of its result, and the
+    posture estimate (contact-feet and all-feet height, feet out of contact)."""
+    from hexapod_gym.control.params import PostureCalcParams
+    from hexapod_gym.control.posture import PostureEstimator
+    from hexapod_gym.robot import geometry as g
+    from hexapod_gym.robot.kinematics import forward_kinematics, inverse_kinematics
+
+    h = hashlib.sha256()
+    rng = np.random.default_rng(11)
+    nominal = g.initial_foot_positions_body(g.STANDING_BODY_HEIGHT_M)
+    for scale in (0.01, 0.05, 0.2):
+        for _ in range(200):
+            ik = inverse_kinematics(nominal + rng.normal(0.0, scale, (6, 3)))
+            _update(h, ik.joint_angles_rad, ik.foot_positions_m, ik.reachable,
+                    forward_kinematics(ik.joint_angles_rad))
+    for contact_feet in (True, False):
+        est = PostureEstimator(PostureCalcParams(height_from_contact_feet=contact_feet))
+        for _ in range(300):
+            e = est.update(rng.integers(300, 700, 18), rng.normal(size=4),
+                           rng.normal(0.5, 1.0, (6, 3)))
+            _update(h, np.array([e.height_m, e.roll_rad, e.pitch_rad, e.n_height_feet]),
+                    e.contact, e.foot_positions_m, e.foot_force_z_n)
+    return h.hexdigest()
+
+
+#: kinematics_digest() at c6a2c22
+KINEMATICS_REFERENCE = "abd76159d8474935461a5441260d63af6fba81d4d0e2512030be435a33beb5f1"
+
+
+def test_kinematics_and_posture_estimate_bit_identical():
+    assert kinematics_digest() == KINEMATICS_REFERENCE
+
+
 def digest(name: str) -> str:
     return env_digest(name) if name in ENV_CASES else backend_digest(name)
 
