@@ -156,8 +156,9 @@ def kinematics_digest() -> str:
     for contact_feet in (True, False):
         est = PostureEstimator(PostureCalcParams(height_from_contact_feet=contact_feet))
         for _ in range(300):
-            e = est.update(rng.integers(300, 700, 18), rng.normal(size=4),
-                           rng.normal(0.5, 1.0, (6, 3)))
+            ticks = rng.integers(300, 700, 18)
+            forces = rng.normal(0.5, 1.0, (6, 3))
+            e = est.update(ticks, rng.normal(size=4), forces)
             _update(h, np.array([e.height_m, e.roll_rad, e.pitch_rad, e.n_height_feet]),
                     e.contact, e.foot_positions_m, e.foot_force_z_n)
     return h.hexdigest()
