@@ -295,6 +295,7 @@ class SimBackend(ServoBackend, GroundTruth):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._build_world()
+        self._body_contacts_at = (None, 0)
         cfg = self.config
         feet = g.initial_foot_positions_body(cfg.initial_body_height_gait_m)
         ik = inverse_kinematics(feet)
@@ -413,9 +414,12 @@ class SimBackend(ServoBackend, GroundTruth):
         """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""
         acc = [[0.0, 0.0, 0.0] for _ in range(g.N_LEGS)]
         foot_of_link = self._foot_of_link
+        n_body = 0
         for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
             leg = foot_of_link.get(cp[3])
             if leg is None:
+                if cp[3] == -1:
+                    n_body += 1
                 continue
             # PyBullet: the normal on B points towards A, but the friction directions d1, d2
             # keep the orientation of its internal contact manifold, whose body order varies
@@ -434,6 +438,8 @@ class SimBackend(ServoBackend, GroundTruth):
             a[0] += fn * n0 + f1 * a0 + f2 * b0
             a[1] += fn * n1 + f1 * a1 + f2 * b1
             a[2] += fn * n2 + f1 * a2 + f2 * b2
+        # the body's contact points of this world state, for body_contacts()
+        self._body_contacts_at = (self._step_count, n_body)
         return acc
 
     def _foot_forces_world(self) -> np.ndarray:
@@ -614,6 +620,9 @@ class SimBackend(ServoBackend, GroundTruth):
 
     def body_contacts(self) -> int:
         """Number of contact points between the body link and the terrain (sim only)."""
+        step, n = getattr(self, "_body_contacts_at", (None, 0))
+        if step == self._step_count:  # counted by this physics step's contact pass
+            return n
         return len(p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=self._client))
 
     def leg_contact_loads_n(self) -> tuple[float, float, float]:

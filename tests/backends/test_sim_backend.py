@@ -404,3 +404,23 @@ def test_explicit_gear_friction_option_stands_and_differs_from_the_constraint():
             heights[mode + "_q"] = q
     assert abs(heights["explicit"] - heights["constraint"]) < 2e-3
     assert not np.array_equal(heights["explicit_q"], heights["constraint_q"])
+
+
+def test_body_contacts_from_the_physics_steps_contact_pass_equal_the_direct_query():
+    """body_contacts() reuses the count of the physics step's contact pass: it equals PyBullet's
+    own base-link query, with the body resting on the ground (servos limp) and not."""
+    import pybullet as pb
+
+    limp = SimConfig(actuator=AX12AParams(torque_limit=0.0, coulomb_friction_nm=0.0),
+                     settle_s=0.1).noiseless()
+    counts = []
+    for cfg in (limp, SimConfig(settle_s=0.1).noiseless()):
+        with SimBackend(cfg, seed=0) as b:
+            for _ in range(150):
+                b.write_goal_ticks(b.initial_goal_ticks)
+                b.step()
+                direct = len(pb.getContactPoints(bodyA=b.robot_id, linkIndexA=-1,
+                                                 physicsClientId=b.client_id))
+                assert b.body_contacts() == direct
+                counts.append(direct)
+    assert max(counts) > 0 and min(counts) == 0
