@@ -5,7 +5,8 @@ Each physics step the backend
 1. reads the joint angles and speeds and turns them into each servo's own potentiometer tick,
 2. computes the AX-12A compliance-controller torque (:mod:`hexapod_gym.robot.ax12`) and applies
    it as explicit joint torque (PyBullet's default velocity motors are replaced by an implicit
-   Coulomb-friction constraint of the gear train),
+   Coulomb-friction constraint of the gear train; ``SimConfig.gear_friction="explicit"`` makes
+   that friction a torque term instead, a cheaper physics that is off by default),
 3. steps PyBullet,
 4. sums the contact forces on each foot, rotates them into the foot's sensor frame and feeds
    the DAQ model (15 Hz filter, noise).
