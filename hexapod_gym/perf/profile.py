@@ -16,9 +16,10 @@ Table E.1 walk) with timing wrappers around
   Gymnasium wrappers and the loop).
 
 Each section's time is exclusive: a wrapped call inside another is subtracted from its caller,
-so the rows add up to the loop's total. The wrappers themselves cost about 0.3 us per call
-(some 15-20 calls per physics step), which lands in the callers' rows: compare the rows, not
-the total, with an unwrapped run (:mod:`hexapod_gym.perf.env_speed` prints both).
+so the rows add up to the loop's total. The wrappers themselves cost about 0.8 us per call
+(two CPU-clock reads; 6 wrapped calls per physics step, some 40 per control tick, so ~35 us per
+tick), which lands partly in the callers' rows (most in the backend's): compare the rows, and
+the total only with an unwrapped run (:mod:`hexapod_gym.perf.env_speed` prints both).
 
     python -m hexapod_gym.perf.env_speed --profile
 """
