@@ -47,6 +47,7 @@ class FootForceDAQ:
         self._bias_n = np.zeros((6, 3))
         self._rng = np.random.default_rng(0)
         self._tmp = np.empty((6, 3))
+        self._raw = np.empty((6, 3))
         self._noise: np.ndarray | None = None
         self._noise_next = 0
 
@@ -72,6 +73,9 @@ class FootForceDAQ:
     def sample(self, raw_sensor_frame_n) -> None:
         """Feed one raw sample (6, 3) [N] in the sensor frames (an array or nested lists)."""
         x = raw_sensor_frame_n
+        if isinstance(x, list):  # copying into a buffer is cheaper than numpy's list discovery
+            self._raw[:] = x
+            x = self._raw
         if self.params.noise_std_n:
             noise = self._noise
             if noise is not None:
