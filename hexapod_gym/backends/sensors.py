@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,18 +46,51 @@ class FootForceDAQ:
         self.filtered_n = np.zeros((6, 3))
         self._bias_n = np.zeros((6, 3))
         self._rng = np.random.default_rng(0)
+        self._tmp = np.empty((6, 3))
+        self._raw = np.empty((6, 3))
+        self._noise: np.ndarray | None = None
+        self._noise_next = 0
 
     def reset(self, rng: np.random.Generator, initial_n: np.ndarray | None = None) -> None:
         self._rng = rng
         self._bias_n = rng.normal(0.0, self.params.bias_std_n, (6, 3)) if self.params.bias_std_n else np.zeros((6, 3))
         self.filtered_n = np.zeros((6, 3)) if initial_n is None else np.array(initial_n, float)
+        self._noise = None
+        self._noise_next = 0
 
-    def sample(self, raw_sensor_frame_n: np.ndarray) -> None:
-        """Feed one raw sample (6, 3) [N] in the sensor frames."""
-        x = raw_sensor_frame_n
+    def draw_noise(self, n_samples: int) -> None:
+        """Draw the noise of the next ``n_samples`` samples now, in one call.
+
+        ``rng.normal`` fills its output element by element from the generator's stream, so one
+        draw of (n, 6, 3) gives the same numbers as n draws of (6, 3): the trajectory is the
+        same as long as nothing else draws from the generator before those samples are taken
+        (the caller's condition; the backend checks it against the IMU's draws).
+        """
         if self.params.noise_std_n:
-            x = x + self._rng.normal(0.0, self.params.noise_std_n, (6, 3))
-        self.filtered_n += self._alpha * (x - self.filtered_n)
+            self._noise = self._rng.normal(0.0, self.params.noise_std_n, (n_samples, 6, 3))
+            self._noise_next = 0
+
+    def sample(self, raw_sensor_frame_n) -> None:
+        """Feed one raw sample (6, 3) [N] in the sensor frames (an array or nested lists)."""
+        x = raw_sensor_frame_n
+        if isinstance(x, list):  # copying into a buffer is cheaper than numpy's list discovery
+            self._raw[:] = x
+            x = self._raw
+        if self.params.noise_std_n:
+            noise = self._noise
+            if noise is not None:
+                i = self._noise_next
+                x = np.add(x, noise[i], out=self._tmp)
+                i += 1
+                if i == noise.shape[0]:
+                    self._noise = None
+                self._noise_next = i
+            else:
+                x = x + self._rng.normal(0.0, self.params.noise_std_n, (6, 3))
+        # filtered += alpha * (x - filtered), in place
+        tmp = np.subtract(x, self.filtered_n, out=self._tmp)
+        tmp *= self._alpha
+        self.filtered_n += tmp
 
     def read(self) -> np.ndarray:
         """The DAQ's latest output (6, 3) [N], with bias and range saturation."""
@@ -130,13 +164,29 @@ class ImuModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(quaternion_wxyz, angular_rate_rad_s) as the IMU reports them."""
         p = self.params
-        err = self._orientation_bias.copy()
+        err = self._orientation_bias
         if p.orientation_noise_std_rad:
             err = err + self._rng.normal(0.0, p.orientation_noise_std_rad, 3)
         q = true_quaternion_wxyz
-        if np.any(err):
-            q = quat_multiply_wxyz(q, small_rotation_wxyz(err))
-            q = q / np.linalg.norm(q)
+        ex, ey, ez = err.tolist()
+        if ex or ey or ez:  # np.any(err)
+            # quat_multiply_wxyz(q, small_rotation_wxyz(err)) / its norm, on plain floats (the
+            # same IEEE operations; norms as np.linalg.norm takes them, sqrt(x . x))
+            angle = math.sqrt(float(err.dot(err)))
+            if angle < 1e-12:
+                r = small_rotation_wxyz(err)
+            else:
+                s = np.sin(angle / 2)
+                r = (np.cos(angle / 2), s * (ex / angle), s * (ey / angle), s * (ez / angle))
+            aw, ax, ay, az = q.tolist()
+            bw, bx, by, bz = (float(v) for v in r)
+            q = np.array([
+                aw * bw - ax * bx - ay * by - az * bz,
+                aw * bx + ax * bw + ay * bz - az * by,
+                aw * by - ax * bz + ay * bw + az * bx,
+                aw * bz + ax * by - ay * bx + az * bw,
+            ])
+            q = q / math.sqrt(float(q.dot(q)))
         rate = true_rate_body_rad_s + self._rate_bias
         if p.rate_noise_std_rad_s:
             rate = rate + self._rng.normal(0.0, p.rate_noise_std_rad_s, 3)

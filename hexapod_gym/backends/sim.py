@@ -5,7 +5,8 @@ Each physics step the backend
 1. reads the joint angles and speeds and turns them into each servo's own potentiometer tick,
 2. computes the AX-12A compliance-controller torque (:mod:`hexapod_gym.robot.ax12`) and applies
    it as explicit joint torque (PyBullet's default velocity motors are replaced by an implicit
-   Coulomb-friction constraint of the gear train),
+   Coulomb-friction constraint of the gear train; ``SimConfig.gear_friction="explicit"`` makes
+   that friction a torque term instead, a cheaper physics that is off by default),
 3. steps PyBullet,
 4. sums the contact forces on each foot, rotates them into the foot's sensor frame and feeds
    the DAQ model (15 Hz filter, noise).
@@ -49,6 +50,21 @@ from hexapod_gym.terrain.base import FlatTerrain, Terrain
 GRAVITY_M_S2 = 9.81
 
 
+def bullet_matrix_from_quaternion(quat_xyzw) -> tuple[float, ...]:
+    """Row-major rotation matrix of an xyzw quaternion, exactly as Bullet computes it
+    (``btMatrix3x3::setRotation``, behind ``pybullet.getMatrixFromQuaternion``): the same
+    floats, on plain Python floats, without the call."""
+    x, y, z, w = quat_xyzw
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    return (1.0 - (yy + zz), xy - wz, xz + wy,
+            xy + wz, 1.0 - (xx + zz), yz - wx,
+            xz - wy, yz + wx, 1.0 - (xx + yy))
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Configuration of :class:`SimBackend`. All rates in Hz, times in s."""
@@ -87,6 +103,19 @@ class SimConfig:
     #: Extra mass rigidly fixed at the body's centre of mass [kg] (a point mass: the body's
     #: inertia is unchanged). Domain randomisation; 0 = none.
     payload_kg: float = 0.0
+    #: How the gear train's Coulomb friction (``actuator.coulomb_friction_nm``, plus
+    #: ``load_friction_ratio`` x |motor torque|) acts. "constraint" (the default): PyBullet
+    #: velocity motors with target 0 and the friction as their force bound, an implicit
+    #: constraint solved with the contacts, which holds a joint still under smaller torques
+    #: (stiction) but costs the solver ~2.4x of torque control alone. "explicit": a regularised
+    #: Coulomb torque -F_c clip(omega / explicit_friction_speed_rad_s, -1, 1) added to the
+    #: motor torque each physics step, the motors off: no true stiction (below that speed it
+    #: is a viscous damper), cheaper physics. A speed option; it changes the trajectories.
+    gear_friction: str = "constraint"
+    #: Joint speed at which the explicit friction reaches F_c [rad/s]. Estimate: F_c / 0.15 =
+    #: 0.2 N m s/rad, below the back-EMF damping (0.24 N m s/rad at 11.1 V, ax12
+    #: speed_damping) that the same explicit 2 ms step already integrates stably.
+    explicit_friction_speed_rad_s: float = 0.15
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s * self.physics_hz
@@ -104,6 +133,11 @@ class SimConfig:
             raise ValueError(f"link_mass_scale must be positive and finite, got {self.link_mass_scale}")
         if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise ValueError(f"payload_kg must be finite and >= 0, got {self.payload_kg}")
+        if self.gear_friction not in ("constraint", "explicit"):
+            raise ValueError(f"gear_friction must be 'constraint' or 'explicit', "
+                             f"got {self.gear_friction!r}")
+        if not self.explicit_friction_speed_rad_s > 0:
+            raise ValueError("explicit_friction_speed_rad_s must be > 0")
 
     def noiseless(self) -> SimConfig:
         """The same configuration with all sensor noise and bias switched off."""
@@ -140,6 +174,14 @@ class SimBackend(ServoBackend, GroundTruth):
         self._energy_j = 0.0
         self._sign = g.servo_side_sign()
         self._offset = g.servo_offsets_rad()
+        # tick = CENTER + sign (q - offset) TICKS_PER_RAD, computed as CENTER + (q - offset)
+        # (sign TICKS_PER_RAD): sign is +-1, so both round to the same float.
+        self._sign_tpr = self._sign * g.TICKS_PER_RAD
+        self._ticks_buf = np.empty(g.N_SERVOS)
+        self._speed_buf = np.empty(g.N_SERVOS)
+        self._abs_tau = np.empty(g.N_SERVOS)
+        self._abs_speed = np.empty(g.N_SERVOS)
+        self._forces_buf = np.empty(g.N_SERVOS)
         self._rng = np.random.default_rng(seed)
         self.robot_id = -1
         self.reset(seed)
@@ -154,6 +196,12 @@ class SimBackend(ServoBackend, GroundTruth):
         self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
         self._daq = FootForceDAQ(cfg.foot_force, self._dt)
         self._imu_model = ImuModel(cfg.imu)
+        act = cfg.actuator
+        # Fast-path constants of the physics step (_physics_step).
+        self._torque_law = ax12.ServoTorque(act, g.N_SERVOS)
+        self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
+        self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
+        self._explicit_friction = cfg.gear_friction == "explicit"
 
     def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
         """Replace the configuration and/or the terrain; both take effect at the next reset().
@@ -225,11 +273,14 @@ class SimBackend(ServoBackend, GroundTruth):
         # Replace the default velocity motors by the gear train's Coulomb friction, applied as an
         # implicit velocity constraint (target 0, bounded force): it holds a joint still under
         # small torques without the chatter of an explicit sign(omega) term.
+        # (SimConfig.gear_friction = "explicit": the motors are switched off, force bound 0, and
+        # the friction is a torque of the physics step.)
         self._zero_velocities = [0.0] * g.N_SERVOS
+        bound = 0.0 if self._explicit_friction else self.config.actuator.coulomb_friction_nm
         p.setJointMotorControlArray(
             rid, self._joint_ids, p.VELOCITY_CONTROL,
             targetVelocities=self._zero_velocities,
-            forces=[self.config.actuator.coulomb_friction_nm] * g.N_SERVOS,
+            forces=[bound] * g.N_SERVOS,
             physicsClientId=c,
         )
 
@@ -245,6 +296,7 @@ class SimBackend(ServoBackend, GroundTruth):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._build_world()
+        self._body_contacts_at = (None, 0)
         cfg = self.config
         feet = g.initial_foot_positions_body(cfg.initial_body_height_gait_m)
         ik = inverse_kinematics(feet)
@@ -273,6 +325,7 @@ class SimBackend(ServoBackend, GroundTruth):
         com0[2] -= gap - 1e-4
         p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
         self._goal = self.initial_goal_ticks.astype(float)
+        self._whole_tick_goal = True
         self._setpoint = self._goal.copy()
         self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
         self._control_steps = 0
@@ -300,21 +353,44 @@ class SimBackend(ServoBackend, GroundTruth):
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:
+        """One physics step. The arithmetic is that of the plain numpy expressions in the
+        comments, done in preallocated buffers (the same ufuncs on the same operands, so the
+        same floats; tests/perf/test_bit_identity.py pins the trajectories)."""
         c, rid, cfg = self._client, self.robot_id, self.config
         states = p.getJointStates(rid, self._joint_ids, physicsClientId=c)
-        q = np.fromiter((s[0] for s in states), float, g.N_SERVOS)
-        qd = np.fromiter((s[1] for s in states), float, g.N_SERVOS)
+        q_list, qd_list, _, _ = zip(*states)
+        q, qd = np.array(q_list), np.array(qd_list)
         self._q, self._qd = q, qd
-        ticks = g.CENTER_TICK + self._sign * (q - self._offset) * g.TICKS_PER_RAD
-        self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt, cfg.actuator)
-        speed_ticks = self._sign * qd
-        tau_ticks = ax12.servo_torque_nm(self._setpoint, np.rint(ticks), speed_ticks, cfg.actuator)
-        self._energy_j += self._dt * float(np.abs(tau_ticks) @ np.abs(speed_ticks))
+        # ticks = rint(CENTER_TICK + sign * (q - offset) * TICKS_PER_RAD): the servo's own
+        # potentiometer reading, kept for the present-position sample of this step
+        ticks = np.subtract(q, self._offset, out=self._ticks_buf)
+        ticks *= self._sign_tpr
+        ticks += g.CENTER_TICK
+        np.rint(ticks, out=ticks)
+        if self._slewing:
+            self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
+                                                cfg.actuator)
+        else:
+            self._setpoint = self._goal  # slew_setpoint's pass-through (the same array)
+        speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
+        if self._whole_tick_goal and not self._slewing:
+            tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
+        else:
+            tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
+        # energy += dt * |tau| . |omega|
+        self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
+                                           @ np.abs(speed_ticks, out=self._abs_speed))
+        forces = np.multiply(self._sign, tau_ticks, out=self._forces_buf)
+        if self._explicit_friction:
+            act = cfg.actuator
+            f_c = act.coulomb_friction_nm
+            if act.load_friction_ratio > 0:
+                f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
+            forces -= f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
         p.setJointMotorControlArray(
-            rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._sign * tau_ticks,
-            physicsClientId=c,
+            rid, self._joint_ids, p.TORQUE_CONTROL, forces=forces.tolist(), physicsClientId=c,
         )
-        if cfg.actuator.load_friction_ratio > 0:
+        if cfg.actuator.load_friction_ratio > 0 and not self._explicit_friction:
             # gear friction grows with the transmitted torque (AX12AParams.load_friction_ratio)
             p.setJointMotorControlArray(
                 rid, self._joint_ids, p.VELOCITY_CONTROL, targetVelocities=self._zero_velocities,
@@ -328,15 +404,23 @@ class SimBackend(ServoBackend, GroundTruth):
         self._step_count += 1
         self._time_s = self._step_count * self._dt
         self._daq.sample(self._foot_forces_sensor_frame())
-        self._sample_sensors()
+        n = self._step_count
+        if n % self._pp_every == 0:
+            # quantise_ticks(CENTER + sign (q - offset) TPR) of the q read at this step's start
+            self._present = np.clip(ticks, 0, 1023).astype(np.int64)
+        if n % self._imu_every == 0:
+            self._sample_imu()
 
     def _foot_force_lists(self) -> list[list[float]]:
         """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""
         acc = [[0.0, 0.0, 0.0] for _ in range(g.N_LEGS)]
         foot_of_link = self._foot_of_link
+        n_body = 0
         for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
             leg = foot_of_link.get(cp[3])
             if leg is None:
+                if cp[3] == -1:
+                    n_body += 1
                 continue
             # PyBullet: the normal on B points towards A, but the friction directions d1, d2
             # keep the orientation of its internal contact manifold, whose body order varies
@@ -345,42 +429,49 @@ class SimBackend(ServoBackend, GroundTruth):
             # way round they are: +1 -> they are the directions of the force on A (the foot).
             # Checked against the foot joint's reaction force on every terrain
             # (tests/test_sim_backend.py).
-            n, fn, f1, d1, f2, d2 = cp[7], cp[9], cp[10], cp[11], cp[12], cp[13]
-            h = (n[0] * (d1[1] * d2[2] - d1[2] * d2[1]) + n[1] * (d1[2] * d2[0] - d1[0] * d2[2])
-                 + n[2] * (d1[0] * d2[1] - d1[1] * d2[0]))
+            (n0, n1, n2), fn, f1, (a0, a1, a2), f2, (b0, b1, b2) = cp[7], *cp[9:14]
+            # n = cp[7], d1 = (a0, a1, a2), d2 = (b0, b1, b2)
+            h = (n0 * (a1 * b2 - a2 * b1) + n1 * (a2 * b0 - a0 * b2)
+                 + n2 * (a0 * b1 - a1 * b0))
             if h < 0.0:
                 f1, f2 = -f1, -f2
             a = acc[leg]
-            a[0] += fn * n[0] + f1 * d1[0] + f2 * d2[0]
-            a[1] += fn * n[1] + f1 * d1[1] + f2 * d2[1]
-            a[2] += fn * n[2] + f1 * d1[2] + f2 * d2[2]
+            a[0] += fn * n0 + f1 * a0 + f2 * b0
+            a[1] += fn * n1 + f1 * a1 + f2 * b1
+            a[2] += fn * n2 + f1 * a2 + f2 * b2
+        # the body's contact points of this world state, for body_contacts()
+        self._body_contacts_at = (self._step_count, n_body)
         return acc
 
     def _foot_forces_world(self) -> np.ndarray:
         """Contact force of the terrain on each foot sphere, world frame (6, 3) [N]."""
         return np.array(self._foot_force_lists())
 
-    def _foot_forces_sensor_frame(self) -> np.ndarray:
-        """Contact forces rotated into each foot's sensor frame (6, 3) [N]: R^T f.
+    def _foot_forces_sensor_frame(self) -> list[list[float]]:
+        """Contact forces rotated into each foot's sensor frame, 6 x [x, y, z] [N]: R^T f.
 
         Plain-Python arithmetic on the few loaded feet: this runs every physics step, where
-        numpy's per-call overhead on 3-vectors costs more than the arithmetic.
+        numpy's per-call overhead on 3-vectors costs more than the arithmetic. R is Bullet's
+        own quaternion-to-matrix (btMatrix3x3::setRotation, what getMatrixFromQuaternion
+        returns), written out: the same floats without a PyBullet call per foot
+        (tests/backends/test_sim_backend.py checks it against getMatrixFromQuaternion).
         """
         acc = self._foot_force_lists()
+        foot_ids = self._foot_ids
         loaded = [i for i, f in enumerate(acc) if f[0] or f[1] or f[2]]
         if loaded:
             states = p.getLinkStates(
-                self.robot_id, [self._foot_ids[i] for i in loaded], physicsClientId=self._client
+                self.robot_id, [foot_ids[i] for i in loaded], physicsClientId=self._client
             )
             for leg, st in zip(loaded, states):
-                m = p.getMatrixFromQuaternion(st[5])  # row-major world-from-sensor rotation
+                m = bullet_matrix_from_quaternion(st[5])  # row-major world-from-sensor
                 fx, fy, fz = acc[leg]
                 acc[leg] = [
                     m[0] * fx + m[3] * fy + m[6] * fz,
                     m[1] * fx + m[4] * fy + m[7] * fz,
                     m[2] * fx + m[5] * fy + m[8] * fz,
                 ]
-        return np.array(acc)
+        return acc
 
     def _sample_sensors(self, force_all: bool = False) -> None:
         n = self._step_count
@@ -392,25 +483,41 @@ class SimBackend(ServoBackend, GroundTruth):
             ticks = g.CENTER_TICK + self._sign * (self._q - self._offset) * g.TICKS_PER_RAD
             self._present = quantise_ticks(ticks)
         if force_all or n % self._imu_every == 0:
-            quat_wxyz, rate_body = self._true_imu()
-            q, w = self._imu_model.measure(quat_wxyz, rate_body)
-            self._imu_reading = ImuReading(q, w, self._time_s)
+            self._sample_imu()
+
+    def _sample_imu(self) -> None:
+        quat_wxyz, rate_body = self._true_imu()
+        q, w = self._imu_model.measure(quat_wxyz, rate_body)
+        self._imu_reading = ImuReading(q, w, self._time_s)
 
     def _true_imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """True wxyz orientation of the base and its angular rate in the body frame, R^T w.
+
+        R is :func:`~hexapod_gym.robot.rotations.matrices_from_xyzw`'s expressions on plain
+        floats (the same floats); the product stays numpy's (its summation order).
+        """
         c, rid = self._client, self.robot_id
-        _, quat_xyzw = p.getBasePositionAndOrientation(rid, physicsClientId=c)
+        _, (x, y, z, w) = p.getBasePositionAndOrientation(rid, physicsClientId=c)
         _, ang_world = p.getBaseVelocity(rid, physicsClientId=c)
-        quat = np.array(quat_xyzw)
-        rot = matrices_from_xyzw(quat[None])[0]
-        return np.array([quat[3], quat[0], quat[1], quat[2]]), rot.T @ np.asarray(ang_world)
+        rot = np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
+        return np.array([w, x, y, z]), rot.T @ np.array(ang_world)
 
     # ------------------------------------------------------------------ servo interface
     def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
         if self.config.command_latency_steps == 0:
-            self._goal = goal_ticks.astype(float)
+            self._set_goal(goal_ticks.astype(float))
         else:
             due = self._control_steps + self.config.command_latency_steps
             self._pending.append((due, goal_ticks.astype(float)))
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        self._goal = goal
+        # whole ticks (always, from int goal ticks): the torque law's table lookup applies
+        self._whole_tick_goal = bool(np.array_equal(goal, np.rint(goal)))
 
     def read_present_ticks(self) -> np.ndarray:
         return self._present.copy()
@@ -426,10 +533,22 @@ class SimBackend(ServoBackend, GroundTruth):
             raise RuntimeError("backend is closed")
         # A goal written ``command_latency_steps`` control periods ago becomes active now.
         while self._pending and self._pending[0][0] <= self._control_steps:
-            self._goal = self._pending.popleft()[1]
+            self._set_goal(self._pending.popleft()[1])
         self._control_steps += 1
-        for _ in range(self._substeps):
+        n = self._substeps
+        if n > 1 and self._daq_noise_batchable(n):
+            self._daq.draw_noise(n)
+        for _ in range(n):
             self._physics_step()
+
+    def _daq_noise_batchable(self, n_steps: int) -> bool:
+        """Whether the DAQ noise of the next ``n_steps`` physics steps can be drawn at once:
+        the IMU, the only other user of the generator, draws nothing before the last of them
+        (it samples after the DAQ within a step)."""
+        if not self._imu_draws:
+            return True
+        first = self._step_count + 1
+        return all((first + i) % self._imu_every for i in range(n_steps - 1))
 
     @property
     def time_s(self) -> float:
@@ -502,6 +621,9 @@ class SimBackend(ServoBackend, GroundTruth):
 
     def body_contacts(self) -> int:
         """Number of contact points between the body link and the terrain (sim only)."""
+        step, n = getattr(self, "_body_contacts_at", (None, 0))
+        if step == self._step_count:  # counted by this physics step's contact pass
+            return n
         return len(p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=self._client))
 
     def leg_contact_loads_n(self) -> tuple[float, float, float]:

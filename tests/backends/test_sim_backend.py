@@ -356,3 +356,71 @@ def test_foot_contact_force_equals_the_foot_joint_reaction(terrain):
             np.testing.assert_allclose(contact[leg], expected, atol=0.02)
     finally:
         b.close()
+
+
+def test_bullet_matrix_from_quaternion_is_pybullets_to_the_bit():
+    """The foot sensor rotation written out in Python equals getMatrixFromQuaternion exactly."""
+    import pybullet as pb
+
+    from hexapod_gym.backends.sim import bullet_matrix_from_quaternion
+
+    rng = np.random.default_rng(1)
+    for q in rng.normal(size=(2000, 4)):
+        q = tuple((q / np.linalg.norm(q) * rng.uniform(0.9, 1.1)).tolist())  # not quite unit too
+        assert bullet_matrix_from_quaternion(q) == tuple(pb.getMatrixFromQuaternion(q))
+
+
+def test_daq_noise_drawn_per_period_equals_per_sample_draws():
+    """FootForceDAQ.draw_noise(n) then n samples gives the filter state of n per-sample draws."""
+    params = FootForceParams(noise_std_n=0.5)
+    a, b = FootForceDAQ(params, 0.002), FootForceDAQ(params, 0.002)
+    a.reset(np.random.default_rng(3))
+    b.reset(np.random.default_rng(3))
+    raw = np.random.default_rng(4).normal(0.0, 5.0, (12, 6, 3))
+    b.draw_noise(5)
+    for x in raw[:5]:
+        a.sample(x)
+        b.sample(x.tolist())
+    for x in raw[5:]:  # after the batch: back to per-sample draws
+        a.sample(x)
+        b.sample(x)
+    assert np.array_equal(a.filtered_n, b.filtered_n)
+
+
+def test_explicit_gear_friction_option_stands_and_differs_from_the_constraint():
+    """SimConfig.gear_friction='explicit' switches the friction motors off for a torque term:
+    the robot still stands on its initial goal (height within 2 mm of the default model's),
+    and the trajectory is not the default one."""
+    with pytest.raises(ValueError):
+        SimConfig(gear_friction="viscous")
+    heights = {}
+    for mode in ("constraint", "explicit"):
+        with SimBackend(SimConfig(gear_friction=mode).noiseless(), seed=0) as b:
+            for _ in range(50):
+                b.write_goal_ticks(b.initial_goal_ticks)
+                b.step()
+            heights[mode] = b.true_base_pose()[0][2]
+            q = b.true_joint_angles_rad()
+            heights[mode + "_q"] = q
+    assert abs(heights["explicit"] - heights["constraint"]) < 2e-3
+    assert not np.array_equal(heights["explicit_q"], heights["constraint_q"])
+
+
+def test_body_contacts_from_the_physics_steps_contact_pass_equal_the_direct_query():
+    """body_contacts() reuses the count of the physics step's contact pass: it equals PyBullet's
+    own base-link query, with the body resting on the ground (servos limp) and not."""
+    import pybullet as pb
+
+    limp = SimConfig(actuator=AX12AParams(torque_limit=0.0, coulomb_friction_nm=0.0),
+                     settle_s=0.1).noiseless()
+    counts = []
+    for cfg in (limp, SimConfig(settle_s=0.1).noiseless()):
+        with SimBackend(cfg, seed=0) as b:
+            for _ in range(150):
+                b.write_goal_ticks(b.initial_goal_ticks)
+                b.step()
+                direct = len(pb.getContactPoints(bodyA=b.robot_id, linkIndexA=-1,
+                                                 physicsClientId=b.client_id))
+                assert b.body_contacts() == direct
+                counts.append(direct)
+    assert max(counts) > 0 and min(counts) == 0
