@@ -95,7 +95,7 @@ def env_digest(name: str) -> str:
     env = gym.make(hexapod_gym.ENV_ID, sim_config=SimConfig(settle_s=SETTLE_S),
                    episode_seconds=SECONDS + 1.0, **kwargs)
     h = hashlib.sha256()
-    obs, info = env.reset(seed=3)
+    obs, _ = env.reset(seed=3)
     _update(h, obs)
     rng = np.random.default_rng(7)
     policy = env.unwrapped.classical_policy() if kind == "classical" else None
@@ -107,7 +107,7 @@ def env_digest(name: str) -> str:
             action = rng.uniform(-0.3, 0.3, shape).astype(np.float32)
         else:
             action = policy(obs)
-        obs, reward, term, trunc, info = env.step(action)
+        obs, reward, term, trunc, _info = env.step(action)
         _update(h, obs, np.float64(reward), np.array([term, trunc]))
         if term or trunc:
             break
