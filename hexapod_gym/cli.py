@@ -48,7 +48,7 @@ def cmd_stand(args: argparse.Namespace) -> int:
 
     from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
     from hexapod_gym.control.posture import roll_pitch_from_quaternion
-    from hexapod_gym.robot import geometry as g
+    from hexapod_gym.robot import geometry
     from hexapod_gym.robot.kinematics import forward_kinematics
     from hexapod_gym.robot.servo_map import ticks_to_radians
     from hexapod_gym.robot.urdf import TOTAL_MASS_KG
@@ -61,7 +61,7 @@ def cmd_stand(args: argparse.Namespace) -> int:
               f"physics {cfg.physics_hz:g} Hz, control {1 / cfg.control_period_s:g} Hz")
         print(f"goal ticks (RR RM RF LR LM LF x coxa femur tibia): {goal.tolist()}")
         header = "  t [s]  height [mm]  roll [deg]  pitch [deg]  " + "  ".join(
-            f"F_{n} [N]" for n in g.LEG_NAMES) + "  sum [N]"
+            f"F_{n} [N]" for n in geometry.LEG_NAMES) + "  sum [N]"
         print(header)
         steps = round(args.seconds / cfg.control_period_s)
         every = max(1, round(0.5 / cfg.control_period_s))

@@ -38,8 +38,7 @@ from hexapod_gym.backends.sensors import (
     quantise_ticks,
 )
 from hexapod_gym.backends.sim_terrain import build_terrain
-from hexapod_gym.robot import ax12
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import ax12, geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.rotations import matrices_from_xyzw, rotate_xyzw, rpy_from_wxyz
 from hexapod_gym.robot.servo_map import radians_to_ticks
@@ -89,7 +88,7 @@ class SimConfig:
     #: Time the robot stands on its initial goal before the clock starts at 0 [s].
     settle_s: float = 0.5
     #: Gait body height of the initial stance [m] (Appendix C standing value 0.042).
-    initial_body_height_gait_m: float = g.STANDING_BODY_HEIGHT_M
+    initial_body_height_gait_m: float = geometry.STANDING_BODY_HEIGHT_M
     #: Initial (x, y) of {B} in the world [m] and yaw [rad].
     initial_xy_m: tuple[float, float] = (0.0, 0.0)
     initial_yaw_rad: float = 0.0
@@ -172,16 +171,16 @@ class SimBackend(ServoBackend, GroundTruth):
             raise RuntimeError("could not connect to PyBullet")
         self._closed = False
         self._energy_j = 0.0
-        self._sign = g.servo_side_sign()
-        self._offset = g.servo_offsets_rad()
+        self._sign = geometry.servo_side_sign()
+        self._offset = geometry.servo_offsets_rad()
         # tick = CENTER + sign (q - offset) TICKS_PER_RAD, computed as CENTER + (q - offset)
         # (sign TICKS_PER_RAD): sign is +-1, so both round to the same float.
-        self._sign_tpr = self._sign * g.TICKS_PER_RAD
-        self._ticks_buf = np.empty(g.N_SERVOS)
-        self._speed_buf = np.empty(g.N_SERVOS)
-        self._abs_tau = np.empty(g.N_SERVOS)
-        self._abs_speed = np.empty(g.N_SERVOS)
-        self._forces_buf = np.empty(g.N_SERVOS)
+        self._sign_tpr = self._sign * geometry.TICKS_PER_RAD
+        self._ticks_buf = np.empty(geometry.N_SERVOS)
+        self._speed_buf = np.empty(geometry.N_SERVOS)
+        self._abs_tau = np.empty(geometry.N_SERVOS)
+        self._abs_speed = np.empty(geometry.N_SERVOS)
+        self._forces_buf = np.empty(geometry.N_SERVOS)
         self._rng = np.random.default_rng(seed)
         self.robot_id = -1
         self.reset(seed)
@@ -198,7 +197,7 @@ class SimBackend(ServoBackend, GroundTruth):
         self._imu_model = ImuModel(cfg.imu)
         act = cfg.actuator
         # Fast-path constants of the physics step (_physics_step).
-        self._torque_law = ax12.ServoTorque(act, g.N_SERVOS)
+        self._torque_law = ax12.ServoTorque(act, geometry.N_SERVOS)
         self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
         self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
         self._explicit_friction = cfg.gear_friction == "explicit"
@@ -263,10 +262,11 @@ class SimBackend(ServoBackend, GroundTruth):
         index = {info[1].decode(): i for i, info in enumerate(infos)}
         link_names = [info[12].decode() for info in infos]
         self._foot_links = frozenset(i for i, n in enumerate(link_names) if n.endswith("_foot"))
-        if len(self._foot_links) != g.N_LEGS:
+        if len(self._foot_links) != geometry.N_LEGS:
             raise RuntimeError(f"expected six *_foot links in the robot, found {link_names}")
-        self._joint_ids = [index[f"{leg}_{j}_joint"] for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
-        self._foot_ids = [index[f"{leg}_foot_joint"] for leg in g.LEG_NAMES]
+        self._joint_ids = [index[f"{leg}_{j}_joint"] for leg in geometry.LEG_NAMES
+                           for j in geometry.JOINT_NAMES]
+        self._foot_ids = [index[f"{leg}_foot_joint"] for leg in geometry.LEG_NAMES]
         self._foot_of_link = {link: leg for leg, link in enumerate(self._foot_ids)}
         self._set_foot_friction(self.config.foot_friction)
         self._apply_mass_overrides()
@@ -275,12 +275,12 @@ class SimBackend(ServoBackend, GroundTruth):
         # small torques without the chatter of an explicit sign(omega) term.
         # (SimConfig.gear_friction = "explicit": the motors are switched off, force bound 0, and
         # the friction is a torque of the physics step.)
-        self._zero_velocities = [0.0] * g.N_SERVOS
+        self._zero_velocities = [0.0] * geometry.N_SERVOS
         bound = 0.0 if self._explicit_friction else self.config.actuator.coulomb_friction_nm
         p.setJointMotorControlArray(
             rid, self._joint_ids, p.VELOCITY_CONTROL,
             targetVelocities=self._zero_velocities,
-            forces=[bound] * g.N_SERVOS,
+            forces=[bound] * geometry.N_SERVOS,
             physicsClientId=c,
         )
 
@@ -298,7 +298,7 @@ class SimBackend(ServoBackend, GroundTruth):
         self._build_world()
         self._body_contacts_at = (None, 0)
         cfg = self.config
-        feet = g.initial_foot_positions_body(cfg.initial_body_height_gait_m)
+        feet = geometry.initial_foot_positions_body(cfg.initial_body_height_gait_m)
         ik = inverse_kinematics(feet)
         q0 = ik.joint_angles_rad.reshape(-1)
         self.initial_goal_ticks = radians_to_ticks(q0).goal_ticks
@@ -365,7 +365,7 @@ class SimBackend(ServoBackend, GroundTruth):
         # potentiometer reading, kept for the present-position sample of this step
         ticks = np.subtract(q, self._offset, out=self._ticks_buf)
         ticks *= self._sign_tpr
-        ticks += g.CENTER_TICK
+        ticks += geometry.CENTER_TICK
         np.rint(ticks, out=ticks)
         if self._slewing:
             self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
@@ -413,7 +413,7 @@ class SimBackend(ServoBackend, GroundTruth):
 
     def _foot_force_lists(self) -> list[list[float]]:
         """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""
-        acc = [[0.0, 0.0, 0.0] for _ in range(g.N_LEGS)]
+        acc = [[0.0, 0.0, 0.0] for _ in range(geometry.N_LEGS)]
         foot_of_link = self._foot_of_link
         n_body = 0
         for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
@@ -480,7 +480,8 @@ class SimBackend(ServoBackend, GroundTruth):
                 states = p.getJointStates(self.robot_id, self._joint_ids, physicsClientId=self._client)
                 self._q = np.array([s[0] for s in states])
                 self._qd = np.array([s[1] for s in states])
-            ticks = g.CENTER_TICK + self._sign * (self._q - self._offset) * g.TICKS_PER_RAD
+            ticks = (geometry.CENTER_TICK
+                     + self._sign * (self._q - self._offset) * geometry.TICKS_PER_RAD)
             self._present = quantise_ticks(ticks)
         if force_all or n % self._imu_every == 0:
             self._sample_imu()

@@ -43,7 +43,7 @@ from hexapod_gym.control.posture_controller import (
     foot_z_residual,
 )
 from hexapod_gym.control.vmc import VirtualModelController
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import forward_kinematics, inverse_kinematics
 from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
 from hexapod_gym.robot.servo_map import radians_to_ticks, ticks_to_radians
@@ -93,7 +93,7 @@ class BatchPostureController:
         self._distributors = [ForceDistributor(params.distribution, params.mode)
                               for _ in range(n)]
         self._walking = params.mode == "walking"
-        self._nominal_z = np.full(g.N_LEGS, self._gaits[0].nominal_foot_z_m, dtype=float)
+        self._nominal_z = np.full(geometry.N_LEGS, self._gaits[0].nominal_foot_z_m, dtype=float)
         self._views = [RobotController(self, i) for i in range(n)]
         # per-robot state, (N, ...) arrays and lists
         self._tick = np.zeros(n, dtype=np.int64)
@@ -103,15 +103,15 @@ class BatchPostureController:
         self._vmc_out = np.zeros((n, 3))
         self._vmc_err = np.zeros((n, 3))
         self._case: list[str] = [self._initial_case()] * n
-        self._dist_legs = np.ones((n, g.N_LEGS), dtype=bool)
-        self._base_setpoints = np.zeros((n, g.N_LEGS))
-        self._leg_swing = np.zeros((n, g.N_LEGS), dtype=bool)
-        self._servo_goal = np.zeros((n, g.N_SERVOS))
+        self._dist_legs = np.ones((n, geometry.N_LEGS), dtype=bool)
+        self._base_setpoints = np.zeros((n, geometry.N_LEGS))
+        self._leg_swing = np.zeros((n, geometry.N_LEGS), dtype=bool)
+        self._servo_goal = np.zeros((n, geometry.N_SERVOS))
         self._servo_goal_set = np.zeros(n, dtype=bool)
-        self._i = np.zeros((n, g.N_LEGS))
-        self._e_f_prev = np.zeros((n, g.N_LEGS))
-        self._e_s_prev = np.zeros((n, g.N_LEGS))
-        self._e_c_prev = np.zeros((n, g.N_LEGS))
+        self._i = np.zeros((n, geometry.N_LEGS))
+        self._e_f_prev = np.zeros((n, geometry.N_LEGS))
+        self._e_s_prev = np.zeros((n, geometry.N_LEGS))
+        self._e_c_prev = np.zeros((n, geometry.N_LEGS))
         self._diag: list[ControllerDiagnostics | None] = [None] * n
         self._pending: list[tuple | None] = [None] * n
 
@@ -179,9 +179,9 @@ class BatchPostureController:
             raise ValueError(f"rows must be distinct robot indices, got {idx}")
         ticks = np.asarray(present_ticks, dtype=float)
         forces = np.asarray(foot_forces_n, dtype=float)
-        if ticks.shape != (r, g.N_SERVOS):
+        if ticks.shape != (r, geometry.N_SERVOS):
             raise ValueError(f"present_ticks must have shape ({r}, 18), got {ticks.shape}")
-        if forces.shape != (r, g.N_LEGS, 3):
+        if forces.shape != (r, geometry.N_LEGS, 3):
             raise ValueError(f"foot_forces_n must have shape ({r}, 6, 3), got {forces.shape}")
         if len(imus) != r:
             raise ValueError(f"imus: one per robot: expected {r}, got {len(imus)}")
@@ -204,7 +204,7 @@ class BatchPostureController:
         bad = ~np.isfinite(ticks).all(axis=1)
         if bad.any():
             fail(bad, f"present_ticks contains NaN or inf: {ticks[np.flatnonzero(bad)[0]]}")
-        bad = ((ticks < g.MIN_TICK) | (ticks > g.MAX_TICK)).any(axis=1)
+        bad = ((ticks < geometry.MIN_TICK) | (ticks > geometry.MAX_TICK)).any(axis=1)
         if bad.any():
             fail(bad, f"present_ticks outside 0..1023: {ticks[np.flatnonzero(bad)[0]]}")
         bad = ~np.isfinite(forces).all(axis=(1, 2))
@@ -237,7 +237,7 @@ class BatchPostureController:
             try:
                 cmd = GaitCommand.coerce(cmds[k])
                 res = (None if dz[k] is None
-                       else _check_array(dz[k], (g.N_LEGS,), "delta_z_residual_m"))
+                       else _check_array(dz[k], (geometry.N_LEGS,), "delta_z_residual_m"))
             except ValueError as exc:
                 raise ValueError(f"robot {i}: {exc}") from None
             inputs.append((None, quat[k], None, cmd, res))
@@ -282,7 +282,7 @@ class BatchPostureController:
         gait_swing = np.stack([o.swing for o in gaits])  # (R, 6)
         z_d = feet_d[:, :, 2]
         # --- posture estimation, batched: FK of the present ticks, contacts, height
-        feet_m = forward_kinematics(ticks_to_radians(ticks).reshape(r, g.N_LEGS, 3))
+        feet_m = forward_kinematics(ticks_to_radians(ticks).reshape(r, geometry.N_LEGS, 3))
         fz = forces[:, :, 2].copy()
         contact = fz > p.posture.contact_threshold_n
         use = contact if p.posture.height_from_contact_feet else np.ones_like(contact)
@@ -311,7 +311,7 @@ class BatchPostureController:
                     vmc_updated[k] = True
                     self._update_vmc(i, t, postures[k], gait_swing[k])
         # --- leg force controllers, batched
-        zeros = np.zeros((r, g.N_LEGS))
+        zeros = np.zeros((r, geometry.N_LEGS))
         res = np.stack([zeros[0] if inp[4] is None else inp[4] for inp in inputs])
         if compensated:
             f_set = limit_setpoints(self._base_setpoints[rows], p.distribution)
@@ -332,7 +332,7 @@ class BatchPostureController:
         else:
             f_set = zeros.copy()
             delta_z, delta_p = zeros.copy(), zeros.copy()
-            saturated = np.zeros((r, g.N_LEGS), dtype=bool)
+            saturated = np.zeros((r, geometry.N_LEGS), dtype=bool)
         # --- IK and ticks, batched
         z_ref = z_d + delta_z
         has_res = np.array([inp[4] is not None for inp in inputs])
@@ -375,8 +375,8 @@ class BatchPostureController:
                 ik_targets_m=ik_targets[k],
                 ik_reachable=ik.reachable[k],
                 joint_angles_rad=ik.joint_angles_rad[k],
-                ik_goal_ticks=tick_res.goal_ticks.reshape(r, g.N_SERVOS)[k],
-                ticks_in_range=tick_res.in_range.reshape(r, g.N_SERVOS)[k],
+                ik_goal_ticks=tick_res.goal_ticks.reshape(r, geometry.N_SERVOS)[k],
+                ticks_in_range=tick_res.in_range.reshape(r, geometry.N_SERVOS)[k],
                 goal_ticks=goals[k],
             )
             self._tick[i] += 1
@@ -413,7 +413,7 @@ class BatchPostureController:
         goal = self._servo_goal[rows]
         goal = goal + np.clip(ik_ticks - goal, -max_step, max_step)
         self._servo_goal[rows] = goal
-        return np.clip(np.rint(goal), g.MIN_TICK, g.MAX_TICK).astype(np.int64)
+        return np.clip(np.rint(goal), geometry.MIN_TICK, geometry.MAX_TICK).astype(np.int64)
 
     # ------------------------------------------------------------------ one robot
     def _take_pending(self, i: int, present_ticks: np.ndarray, imu: ImuReading,

@@ -39,12 +39,12 @@ from typing import Literal
 import numpy as np
 
 from hexapod_gym.control.params import DistributionParams
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 DistributionCase = Literal["standing", "tripod", "all_six", "reuse_previous"]
 
-_MIDDLE = np.zeros(g.N_LEGS, dtype=bool)
-_MIDDLE[list(g.MIDDLE_LEGS)] = True
+_MIDDLE = np.zeros(geometry.N_LEGS, dtype=bool)
+_MIDDLE[list(geometry.MIDDLE_LEGS)] = True
 #: Below this |coordinate| [m] a foot is treated as lying on an axis in eq 6.35 (its share of
 #: that moment would be unbounded); the share is then zero.
 _MIN_LEVER_M = 1e-3
@@ -92,7 +92,7 @@ def tripod_distribution(vmc: np.ndarray, foot_xy_m: np.ndarray, legs: np.ndarray
         sol = np.linalg.solve(p, rhs)
     except np.linalg.LinAlgError:
         sol = np.linalg.lstsq(p, rhs, rcond=None)[0]
-    out = np.zeros(g.N_LEGS)
+    out = np.zeros(geometry.N_LEGS)
     out[sel] = sol
     return out
 
@@ -136,7 +136,7 @@ class ForceDistributor:
 
     def reset(self) -> None:
         """The previous set of legs starts as all six."""
-        self._previous_legs = np.ones(g.N_LEGS, dtype=bool)
+        self._previous_legs = np.ones(geometry.N_LEGS, dtype=bool)
 
     @property
     def previous_legs(self) -> np.ndarray:
@@ -151,9 +151,9 @@ class ForceDistributor:
     ) -> DistributionResult:
         """Six setpoints from vmc = [F_VMC, M_phi, M_theta], feet (6, 2) [m], stance (6,) bool."""
         stance = np.asarray(stance, dtype=bool).copy()
-        if stance.shape != (g.N_LEGS,):
+        if stance.shape != (geometry.N_LEGS,):
             raise ValueError(f"stance must have shape (6,), got {stance.shape}")
-        all_legs = np.ones(g.N_LEGS, dtype=bool)
+        all_legs = np.ones(geometry.N_LEGS, dtype=bool)
         case: DistributionCase
         if self.mode == "standing":
             legs, case = all_legs, "standing"

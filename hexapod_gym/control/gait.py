@@ -55,10 +55,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexapod_gym.control.params import GaitParams
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
-_TRIPOD_A_MASK = np.zeros(g.N_LEGS, dtype=bool)
-_TRIPOD_A_MASK[list(g.TRIPOD_A)] = True
+_TRIPOD_A_MASK = np.zeros(geometry.N_LEGS, dtype=bool)
+_TRIPOD_A_MASK[list(geometry.TRIPOD_A)] = True
 
 
 @dataclass(frozen=True)
@@ -140,7 +140,7 @@ class TripodGait:
     def __init__(self, params: GaitParams, stance_threshold_m: float = 0.001) -> None:
         self.params = params
         self.stance_threshold_m = float(stance_threshold_m)
-        self._nominal = g.initial_foot_positions_body(params.body_height_m)
+        self._nominal = geometry.initial_foot_positions_body(params.body_height_m)
         self.reset()
 
     @property
@@ -161,9 +161,9 @@ class TripodGait:
         self._active = False
         self._stopping = False
         self._half_cycles = 0
-        self._xy_offset = np.zeros((g.N_LEGS, 2))
-        self._yaw_offset = np.zeros(g.N_LEGS)
-        self._lift = np.zeros(g.N_LEGS)
+        self._xy_offset = np.zeros((geometry.N_LEGS, 2))
+        self._yaw_offset = np.zeros(geometry.N_LEGS)
+        self._lift = np.zeros(geometry.N_LEGS)
 
     def _swing_group(self) -> np.ndarray:
         return _TRIPOD_A_MASK.copy() if self._swing_a else ~_TRIPOD_A_MASK
@@ -225,7 +225,7 @@ class TripodGait:
         nom = self._nominal
         xy = nom[:, :2] + self._xy_offset
         cy, sy = np.cos(self._yaw_offset), np.sin(self._yaw_offset)
-        pos = np.empty((g.N_LEGS, 3))
+        pos = np.empty((geometry.N_LEGS, 3))
         pos[:, 0] = cy * xy[:, 0] - sy * xy[:, 1]
         pos[:, 1] = sy * xy[:, 0] + cy * xy[:, 1]
         pos[:, 2] = nom[:, 2] + self._lift

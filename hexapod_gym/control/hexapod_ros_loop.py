@@ -28,7 +28,7 @@ import numpy as np
 from hexapod_gym.backends.base import ServoBackend
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 #: hexapod_ros MASTER_LOOP_RATE for the PhantomX (§6.1.4.2: "limit the maximum loop execution
 #: rate to 500 Hz"): the main loop's upper bound [Hz].
@@ -87,7 +87,7 @@ def run_hexapod_ros_loop(
     if initial_written_ticks is None:
         initial_written_ticks = backend.read_present_ticks()
     written = np.asarray(initial_written_ticks, dtype=np.int64).copy()
-    if written.shape != (g.N_SERVOS,):
+    if written.shape != (geometry.N_SERVOS,):
         raise ValueError(f"initial_written_ticks must have shape (18,), got {written.shape}")
     min_period = 1.0 / MASTER_LOOP_RATE_HZ
     # gait.cpp advances one iteration per main-loop pass, however long the pass took.

@@ -59,7 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexapod_gym.control.params import LegForceParams
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ class LegForceOutput:
 
 
 def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(x, dtype=float), (g.N_LEGS,)).copy()
+    a = np.broadcast_to(np.asarray(x, dtype=float), (geometry.N_LEGS,)).copy()
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or inf: {a}")
     return a
@@ -141,10 +141,10 @@ class _LegForceBase:
 
     def reset(self) -> None:
         """Zero integrators and the stored errors of the previous sample."""
-        self._i = np.zeros(g.N_LEGS)
-        self._e_f_prev = np.zeros(g.N_LEGS)
-        self._e_s_prev = np.zeros(g.N_LEGS)
-        self._e_c_prev = np.zeros(g.N_LEGS)
+        self._i = np.zeros(geometry.N_LEGS)
+        self._e_f_prev = np.zeros(geometry.N_LEGS)
+        self._e_s_prev = np.zeros(geometry.N_LEGS)
+        self._e_c_prev = np.zeros(geometry.N_LEGS)
 
     @property
     def integral_m(self) -> np.ndarray:
@@ -210,7 +210,7 @@ class WalkingLegForceController(_LegForceBase):
         f_m = _vec6(force_measured_n, "force_measured_n")
         z_d = _vec6(z_gait_m, "z_gait_m")
         k_s = np.asarray(swing, dtype=bool)
-        if k_s.shape != (g.N_LEGS,):
+        if k_s.shape != (geometry.N_LEGS,):
             raise ValueError(f"swing must have shape (6,), got {k_s.shape}")
         p = self.params
         self._integrate(dt_s)  # eq 7.19 with the signals of t_{k-1}

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 #: The two controller variants of the dissertation.
 Mode = Literal["standing", "walking"]
@@ -217,7 +217,7 @@ class GaitParams:
     @property
     def nominal_foot_z_m(self) -> float:
         """Nominal (standing) foot z in {B} [m]: -(0.026 + 0.055 + body height)."""
-        return float(g.initial_foot_positions_body(self.body_height_m)[0, 2])
+        return float(geometry.initial_foot_positions_body(self.body_height_m)[0, 2])
 
     @property
     def half_cycle_s(self) -> float:
@@ -281,12 +281,12 @@ class PostureParams:
 
 def standing_gait() -> GaitParams:
     """Gait settings of the standing tests (Appendix C: body height 0.042 m, lift 0.038 m)."""
-    return GaitParams(body_height_m=g.STANDING_BODY_HEIGHT_M, leg_lift_m=0.038)
+    return GaitParams(body_height_m=geometry.STANDING_BODY_HEIGHT_M, leg_lift_m=0.038)
 
 
 def walking_gait() -> GaitParams:
     """Gait settings of the walking tests (Appendix C end: body height 0.072 m, lift 0.075 m)."""
-    return GaitParams(body_height_m=g.WALKING_BODY_HEIGHT_M, leg_lift_m=0.075)
+    return GaitParams(body_height_m=geometry.WALKING_BODY_HEIGHT_M, leg_lift_m=0.075)
 
 
 def standing_params() -> PostureParams:

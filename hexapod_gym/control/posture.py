@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexapod_gym.control.params import PostureCalcParams
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import _forward_kinematics, forward_kinematics
 from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
 from hexapod_gym.robot.servo_map import ticks_to_radians
@@ -76,7 +76,7 @@ def body_height(foot_positions_m: np.ndarray, use: np.ndarray | None = None) -> 
 
 def foot_positions_from_ticks(present_ticks: np.ndarray) -> np.ndarray:
     """Measured foot positions in {B} [m], (6, 3), from 18 present positions [ticks]."""
-    q = ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(g.N_LEGS, 3)
+    q = ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(geometry.N_LEGS, 3)
     return forward_kinematics(q)
 
 
@@ -101,14 +101,14 @@ class PostureEstimator:
         """Posture from present ticks (18,), IMU quaternion (4,) and foot forces (6, 3) [N]."""
         # ticks_to_radians checks the ticks finite, so FK skips its own check
         feet = _forward_kinematics(
-            ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(g.N_LEGS, 3))
+            ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(geometry.N_LEGS, 3))
         fz = np.asarray(foot_forces_n, dtype=float)[:, 2].copy()
         contact = fz > self.params.contact_threshold_n  # contact_mask
         if self.params.height_from_contact_feet:
             n = int(np.count_nonzero(contact))
             z = feet[:, 2][contact]
         else:
-            n = g.N_LEGS
+            n = geometry.N_LEGS
             z = feet[:, 2]
         if n > 0:
             # body_height: -np.mean(z), which is add.reduce(z) / n

@@ -58,7 +58,7 @@ from hexapod_gym.control.leg_force import (
 from hexapod_gym.control.params import PostureParams, Setpoints, params_for
 from hexapod_gym.control.posture import PostureEstimate, PostureEstimator
 from hexapod_gym.control.vmc import VirtualModelController
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.servo_map import radians_to_ticks
 
@@ -190,11 +190,11 @@ class PostureController:
         self._vmc_out = np.zeros(3)
         self._vmc_err = np.zeros(3)
         self._case: DistributionCase = "standing" if self.params.mode == "standing" else "all_six"
-        self._dist_legs = np.ones(g.N_LEGS, dtype=bool)
-        self._base_setpoints = np.zeros(g.N_LEGS)  # distributed, before the limits
-        self._leg_swing = np.zeros(g.N_LEGS, dtype=bool)
+        self._dist_legs = np.ones(geometry.N_LEGS, dtype=bool)
+        self._base_setpoints = np.zeros(geometry.N_LEGS)  # distributed, before the limits
+        self._leg_swing = np.zeros(geometry.N_LEGS, dtype=bool)
         self._servo_goal: np.ndarray | None = None  # interpolated goal [ticks], float
-        self._last_gait_swing = np.zeros(g.N_LEGS, dtype=bool)
+        self._last_gait_swing = np.zeros(geometry.N_LEGS, dtype=bool)
         self._diag: ControllerDiagnostics | None = None
 
     @property
@@ -267,21 +267,22 @@ class PostureController:
             passes ``params.gait.iteration_period_s`` here.
         Raises ValueError (with the offending input named) for wrong shapes or NaN/inf.
         """
-        ticks = _check_array(present_ticks, (g.N_SERVOS,), "present_ticks")
-        if np.any((ticks < g.MIN_TICK) | (ticks > g.MAX_TICK)):
+        ticks = _check_array(present_ticks, (geometry.N_SERVOS,), "present_ticks")
+        if np.any((ticks < geometry.MIN_TICK) | (ticks > geometry.MAX_TICK)):
             raise ValueError(f"present_ticks outside 0..1023: {ticks}")
         quat = _check_imu(imu)
-        forces = _check_array(foot_forces_n, (g.N_LEGS, 3), "foot_forces_n")
+        forces = _check_array(foot_forces_n, (geometry.N_LEGS, 3), "foot_forces_n")
         cmd = GaitCommand.coerce(command)
         dz_res = (
             None
             if delta_z_residual_m is None
-            else _check_array(delta_z_residual_m, (g.N_LEGS,), "delta_z_residual_m")
+            else _check_array(delta_z_residual_m, (geometry.N_LEGS,), "delta_z_residual_m")
         )
         f_res = (
             None
             if force_setpoint_residual_n is None
-            else _check_array(force_setpoint_residual_n, (g.N_LEGS,), "force_setpoint_residual_n")
+            else _check_array(force_setpoint_residual_n, (geometry.N_LEGS,),
+                              "force_setpoint_residual_n")
         )
 
         if dt_s is None:
@@ -306,7 +307,7 @@ class PostureController:
         if vmc_updated:
             self._update_vmc(t, posture, gait.swing)
 
-        zeros6 = np.zeros(g.N_LEGS)
+        zeros6 = np.zeros(geometry.N_LEGS)
         if compensated:
             f_base = self._base_setpoints if f_res is None else self._base_setpoints + f_res
             f_set = limit_setpoints(f_base, self.params.distribution)
@@ -315,7 +316,7 @@ class PostureController:
         else:
             f_set = zeros6.copy()
             delta_z, delta_p = zeros6.copy(), zeros6.copy()
-            saturated = np.zeros(g.N_LEGS, dtype=bool)
+            saturated = np.zeros(geometry.N_LEGS, dtype=bool)
 
         z_ref = z_d + delta_z
         if dz_res is not None:
@@ -383,9 +384,9 @@ class PostureController:
         """
         if self.mode != "compensated" or not self.vmc_due(time_s):
             return False
-        ticks = _check_array(present_ticks, (g.N_SERVOS,), "present_ticks")
+        ticks = _check_array(present_ticks, (geometry.N_SERVOS,), "present_ticks")
         posture = self._estimator.update(ticks, _check_imu(imu),
-                                         _check_array(foot_forces_n, (g.N_LEGS, 3),
+                                         _check_array(foot_forces_n, (geometry.N_LEGS, 3),
                                                       "foot_forces_n"))
         self._update_vmc(time_s, posture, self._last_gait_swing)
         return True
@@ -422,7 +423,8 @@ class PostureController:
         self._servo_goal = self._servo_goal + np.clip(
             ik_ticks - self._servo_goal, -max_step, max_step
         )
-        return np.clip(np.rint(self._servo_goal), g.MIN_TICK, g.MAX_TICK).astype(np.int64)
+        return np.clip(np.rint(self._servo_goal), geometry.MIN_TICK,
+                       geometry.MAX_TICK).astype(np.int64)
 
     def _update_legs(
         self, dt: float, f_set: np.ndarray, f_meas: np.ndarray, z_d: np.ndarray

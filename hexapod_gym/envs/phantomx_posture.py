@@ -38,7 +38,7 @@ from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, O
 from hexapod_gym.episode.rewards import RewardFunction, RewardWeights
 from hexapod_gym.episode.schedules import StepSchedule
 from hexapod_gym.episode.tasks import PostureTask, validate_command, validate_schedule
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, TERRAINS, make_terrain
@@ -455,7 +455,7 @@ class PhantomXPostureEnv(gym.Env):
                     f"{self.control_period_s} s (sim_config.control_period_s)")
 
         # --- spaces
-        n_act = g.N_LEGS if control_mode == "residual" else g.N_SERVOS
+        n_act = geometry.N_LEGS if control_mode == "residual" else geometry.N_SERVOS
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
         self._obs = ObservationBuilder(control_mode, params,
                                        force_range_n=self.base_sim_config.foot_force.range_n,
@@ -529,7 +529,8 @@ class PhantomXPostureEnv(gym.Env):
     def action_to_ticks(action: np.ndarray) -> np.ndarray:
         """Goal ticks (18,) int64 of a servo-mode action in [-1, 1]."""
         a = np.asarray(action, dtype=float)
-        return np.clip(np.rint((a + 1.0) * HALF_TICK_RANGE), g.MIN_TICK, g.MAX_TICK).astype(
+        return np.clip(np.rint((a + 1.0) * HALF_TICK_RANGE), geometry.MIN_TICK,
+                       geometry.MAX_TICK).astype(
             np.int64)
 
     # ------------------------------------------------------------------ terrain

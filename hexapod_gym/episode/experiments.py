@@ -56,7 +56,7 @@ from hexapod_gym.episode.options import (
 )
 from hexapod_gym.episode.walking_operator import Stand, Walk, WalkingOperator, walk_timeout_s
 from hexapod_gym.metrics.saturation import DEFAULT_MAX_ALTERNATIONS, DEFAULT_WINDOW_S
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
 from hexapod_gym.terrain.balance_board import profile_duration_s as board_duration_s
@@ -362,7 +362,7 @@ def _build_walk_flat(opts: dict[str, Any], seed: int) -> RunPlan:
     segs = _segments(opts, Walk(1, seconds=opts["walk_s"]), Walk(-1, seconds=opts["walk_s"]))
     driver = WalkingOperator(segs, opts["speed_m_s"], 0.0, opts["lateral_gain_1_s"],
                         opts["max_lateral_m_s"])
-    cfg = _sim(opts, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+    cfg = _sim(opts, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
     return RunPlan("walking", FlatTerrain(), cfg, _cap(opts, driver.planned_duration_s),
                    driver=driver)
 
@@ -382,7 +382,8 @@ def _build_walk_field(field_: BlockField, opts: dict[str, Any]) -> RunPlan:
     driver = WalkingOperator(_segments(opts, fwd, back), opts["speed_m_s"], y0,
                         opts["lateral_gain_1_s"], opts["max_lateral_m_s"])
     x0 = x_end if opts["directions"] == "back" else x_start
-    cfg = _sim(opts, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M, initial_xy_m=(x0, y0))
+    cfg = _sim(opts, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M,
+               initial_xy_m=(x0, y0))
     return RunPlan("walking", field_, cfg, _cap(opts, driver.planned_duration_s), driver=driver)
 
 

@@ -27,11 +27,11 @@ from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.posture_controller import ControllerDiagnostics
 from hexapod_gym.episode import bounds
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.rotations import roll_pitch_wxyz
 
 #: Normalised ticks: a = ticks / HALF_TICK_RANGE - 1 maps 0..1023 onto [-1, 1].
-HALF_TICK_RANGE = (g.MAX_TICK - g.MIN_TICK) / 2.0
+HALF_TICK_RANGE = (geometry.MAX_TICK - geometry.MIN_TICK) / 2.0
 #: Gyro range of the MicroStrain 3DM-GX3-25 (+-300 deg/s): the angular-rate observation bound.
 GYRO_RANGE_RAD_S = float(np.deg2rad(300.0))
 #: Foot force bound of the observation when none is given: SimConfig's default sensor range [N].
@@ -56,8 +56,10 @@ class ObservationBuilder:
         self.privileged = bool(privileged)
         self._build_layout(float(force_range_n))
         # Fast paths (constants of the posture estimate, eq 5.19 / 7.1).
-        self._offset_f, self._offset_t = float(g.SERVO_OFFSET_RAD[1]), float(g.SERVO_OFFSET_RAD[2])
-        self._inv_sign_tpr_list = (1.0 / (g.servo_side_sign() * g.TICKS_PER_RAD)).tolist()
+        self._offset_f = float(geometry.SERVO_OFFSET_RAD[1])
+        self._offset_t = float(geometry.SERVO_OFFSET_RAD[2])
+        self._inv_sign_tpr_list = (
+            1.0 / (geometry.servo_side_sign() * geometry.TICKS_PER_RAD)).tolist()
         self._contact_threshold = params.posture.contact_threshold_n
         self._height_from_contact = params.posture.height_from_contact_feet
         self.reset()
@@ -132,7 +134,7 @@ class ObservationBuilder:
         self._gait_parity = 0
         self._gait_prev_phase = 0.0
         self._gait_obs = (0.0, 1.0, 0.0)
-        self._swing_obs = np.zeros(g.N_LEGS)
+        self._swing_obs = np.zeros(geometry.N_LEGS)
         self._last_height: float | None = None
         self._sensors: tuple[np.ndarray, ImuReading, np.ndarray] | None = None
         self.height = math.nan
@@ -150,27 +152,28 @@ class ObservationBuilder:
         k, off_f, off_t = self._inv_sign_tpr_list, self._offset_f, self._offset_t
         thr = self._contact_threshold
         sin, cos = math.sin, math.cos
-        lf, lt, z0 = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M, -g.IMU_ABOVE_COXA_PLANE_M
+        lf, lt = geometry.FEMUR_LENGTH_M, geometry.TIBIA_LENGTH_M
+        z0 = -geometry.IMU_ABOVE_COXA_PLANE_M
         z_all = 0.0
         z_contact = 0.0
         n_contact = 0
-        for leg in range(g.N_LEGS):
+        for leg in range(geometry.N_LEGS):
             j = 3 * leg
-            qf = off_f + (t[j + 1] - g.CENTER_TICK) * k[j + 1]
-            qt = off_t + (t[j + 2] - g.CENTER_TICK) * k[j + 2]
+            qf = off_f + (t[j + 1] - geometry.CENTER_TICK) * k[j + 1]
+            qt = off_t + (t[j + 2] - geometry.CENTER_TICK) * k[j + 2]
             z = z0 - lf * sin(qf) - lt * cos(qf + qt)
             z_all += z
             if fz[leg] > thr:
                 n_contact += 1
                 z_contact += z
         if not self._height_from_contact:
-            h = -z_all / g.N_LEGS
+            h = -z_all / geometry.N_LEGS
         elif n_contact:
             h = -z_contact / n_contact
         elif self._last_height is not None:
             h = self._last_height
         else:
-            h = -z_all / g.N_LEGS
+            h = -z_all / geometry.N_LEGS
         self._last_height = h
         self.height = h
         self.feet_in_contact = n_contact

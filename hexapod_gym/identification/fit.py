@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from hexapod_gym.identification.protocol import IdentificationRecord, tripod_signs
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.robot.kinematics import forward_kinematics
 from hexapod_gym.robot.servo_map import ticks_to_radians
@@ -44,9 +44,9 @@ MIN_LOADED_N = 1.0
 
 def leg_jacobians(joint_angles_rad: np.ndarray, eps_rad: float = 1e-6) -> np.ndarray:
     """(6, 3, 3) foot-position Jacobians d p_foot / d q [m/rad] in {B} (finite differences)."""
-    q = np.asarray(joint_angles_rad, dtype=float).reshape(g.N_LEGS, 3)
+    q = np.asarray(joint_angles_rad, dtype=float).reshape(geometry.N_LEGS, 3)
     p0 = forward_kinematics(q)
-    jac = np.zeros((g.N_LEGS, 3, 3))
+    jac = np.zeros((geometry.N_LEGS, 3, 3))
     for j in range(3):
         dq = q.copy()
         dq[:, j] += eps_rad
@@ -61,11 +61,11 @@ def sensor_rotations_body(joint_angles_rad: np.ndarray) -> np.ndarray:
     ``SIDE_SIGN``) from the mount yaw, femur and tibia about the leg's y, and the sensor sits
     tilted by ``sensor_tilt_rad`` about the same y: R = Rz(yaw + side q_c) Ry(q_f + q_t + beta).
     """
-    q = np.asarray(joint_angles_rad, dtype=float).reshape(g.N_LEGS, 3)
-    yaw = np.asarray(g.MOUNT_YAW_RAD) + np.asarray(g.SIDE_SIGN) * q[:, 0]
+    q = np.asarray(joint_angles_rad, dtype=float).reshape(geometry.N_LEGS, 3)
+    yaw = np.asarray(geometry.MOUNT_YAW_RAD) + np.asarray(geometry.SIDE_SIGN) * q[:, 0]
     pitch = q[:, 1] + q[:, 2] + sensor_tilt_rad()
     cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
-    rot = np.zeros((g.N_LEGS, 3, 3))
+    rot = np.zeros((geometry.N_LEGS, 3, 3))
     rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = cy * cp, -sy, cy * sp
     rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = sy * cp, cy, sy * sp
     rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = -sp, 0.0, cp
@@ -83,7 +83,7 @@ def servo_torques_nm(present_ticks: np.ndarray, foot_forces_n: np.ndarray) -> np
     q = ticks_to_radians(np.asarray(present_ticks, dtype=float))
     f = np.einsum("lij,lj->li", sensor_rotations_body(q), np.asarray(foot_forces_n, dtype=float))
     tau_ext = np.einsum("lij,li->lj", leg_jacobians(q), f).reshape(-1)
-    return -g.servo_side_sign() * tau_ext
+    return -geometry.servo_side_sign() * tau_ext
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,7 @@ def fit_compliance_slope(points: list[StaticPoint], params: AX12AParams | None =
     tau = np.array([servo_torques_nm(pt.present_ticks, pt.forces_n) for pt in points])  # (H, 18)
     err = np.array([pt.goal_ticks - pt.present_ticks for pt in points])
     d_tau, d_err = [], []
-    for j in range(g.N_SERVOS):
+    for j in range(geometry.N_SERVOS):
         t, e = tau[:, j], err[:, j]
         use = (np.abs(t) >= min_torque_nm) & (np.abs(e) > params.compliance_margin_ticks)
         use &= np.sign(e) == np.sign(t)
@@ -184,7 +184,7 @@ def fit_tripod_stiffness(points: list[StaticPoint], min_load_n: float = MIN_LOAD
     d = np.array([pt.offset_m for pt in loaded])
     f = np.array([pt.force_z_n for pt in loaded])  # (n, 6)
     push = d[:, None] * tripod_signs()[None, :]  # how far each foot was pushed down [m]
-    ks = [np.polyfit(push[:, i], f[:, i], 1)[0] for i in range(g.N_LEGS)]
+    ks = [np.polyfit(push[:, i], f[:, i], 1)[0] for i in range(geometry.N_LEGS)]
     return float(np.mean(ks))
 
 

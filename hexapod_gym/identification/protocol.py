@@ -1,6 +1,7 @@
 """The plant-identification experiment: a scripted tripod see-saw through the servo interface.
 
-The robot stands at the Appendix C pose (:func:`hexapod_gym.robot.geometry.initial_foot_positions_body`)
+The robot stands at the Appendix C pose
+(:func:`hexapod_gym.robot.geometry.initial_foot_positions_body`)
 with posture control off. The feet of tripod A (RR, RF, LM) are then commanded ``d`` down and
 those of tripod B ``d`` up, for a staircase of offsets ``d`` (default 0, +1, +2, -1, -2, 0 mm),
 each held ``hold_s``. Every control tick records the present positions and the sensor forces.
@@ -31,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading, ServoBackend
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 #: Largest see-saw offset the protocol accepts [m]. Each foot carries f_s / 6 ~ 3.5 N; with
@@ -43,7 +44,7 @@ MAX_OFFSET_M = 0.005
 
 def tripod_signs() -> np.ndarray:
     """(6,) +1 for the tripod-A legs (RR, RF, LM), -1 for tripod B."""
-    return np.where(np.isin(np.arange(g.N_LEGS), g.TRIPOD_A), 1.0, -1.0)
+    return np.where(np.isin(np.arange(geometry.N_LEGS), geometry.TRIPOD_A), 1.0, -1.0)
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,7 @@ class IdentificationProtocol:
 
     def goal_ticks(self, offset_m: float) -> np.ndarray:
         """(18,) goal ticks of the standing pose with see-saw offset ``offset_m`` [m]."""
-        feet = g.initial_foot_positions_body()
+        feet = geometry.initial_foot_positions_body()
         feet[:, 2] -= offset_m * tripod_signs()
         return goal_ticks_for_feet(feet)
 
@@ -119,7 +120,7 @@ class IdentificationRecord:
     def append(self, t_s: float, offset_m: float, goal: np.ndarray, present: np.ndarray,
                forces: np.ndarray) -> None:
         forces = np.asarray(forces, dtype=float)
-        if forces.shape != (g.N_LEGS, 3) or not np.all(np.isfinite(forces)):
+        if forces.shape != (geometry.N_LEGS, 3) or not np.all(np.isfinite(forces)):
             raise ValueError(f"foot forces must be finite with shape (6, 3), got {forces!r}")
         self.t_s.append(float(t_s))
         self.offset_m.append(float(offset_m))
@@ -131,9 +132,11 @@ class IdentificationRecord:
         """Turn the rows into arrays (idempotent)."""
         self.t_s = np.asarray(self.t_s, dtype=float)
         self.offset_m = np.asarray(self.offset_m, dtype=float)
-        self.goal_ticks = np.asarray(self.goal_ticks, dtype=float).reshape(-1, g.N_SERVOS)
-        self.present_ticks = np.asarray(self.present_ticks, dtype=float).reshape(-1, g.N_SERVOS)
-        self.foot_forces_n = np.asarray(self.foot_forces_n, dtype=float).reshape(-1, g.N_LEGS, 3)
+        self.goal_ticks = np.asarray(self.goal_ticks, dtype=float).reshape(-1, geometry.N_SERVOS)
+        self.present_ticks = np.asarray(self.present_ticks, dtype=float).reshape(
+            -1, geometry.N_SERVOS)
+        self.foot_forces_n = np.asarray(self.foot_forces_n, dtype=float).reshape(
+            -1, geometry.N_LEGS, 3)
         return self
 
     def save(self, path) -> None:

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 #: Default window [s] and the alternation count it may hold without being an oscillation.
 DEFAULT_WINDOW_S = 2.0
@@ -136,7 +136,7 @@ def detect_oscillation(
             j = np.searchsorted(alt, alt - window_s, side="left")
             over = np.flatnonzero(np.arange(alt.size) - j + 1 > max_alternations)
             first = float(alt[over[0]])
-        name = g.LEG_NAMES[leg] if leg < len(g.LEG_NAMES) else str(leg)
+        name = geometry.LEG_NAMES[leg] if leg < len(geometry.LEG_NAMES) else str(leg)
         out.append(LegOscillation(
             leg=leg,
             leg_name=name,

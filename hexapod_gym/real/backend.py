@@ -36,12 +36,12 @@ from hexapod_gym.real.bus import BusConfig, BusError, DynamixelBus, ServoNotAnsw
 from hexapod_gym.real.config import RealConfig, load_config
 from hexapod_gym.real.imu import STALL_PERIODS, STREAM_RATE_HZ, Gx3Imu, ImuError
 from hexapod_gym.real.optoforce import OptoForceDaq, OptoForceError
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 #: AX-12A no-load speed: 59 rpm at 12 V (ROBOTIS e-manual) = 354 deg/s. A present position
 #: that moved faster than 1.5 x that (back-driven by the robot's weight, the 12.6 V top of the
 #: supply window) between two readings is not a reading [ticks/s].
-AX12A_MAX_TICKS_PER_S = 1.5 * math.radians(59.0 * 360.0 / 60.0) * g.TICKS_PER_RAD
+AX12A_MAX_TICKS_PER_S = 1.5 * math.radians(59.0 * 360.0 / 60.0) * geometry.TICKS_PER_RAD
 #: Position change always allowed on top of that [ticks] (quantisation and the servo's own
 #: +-1 tick dither; design choice).
 POSITION_SLACK_TICKS = 3
@@ -110,9 +110,9 @@ class Validity:
     (``imu_fitted`` / ``forces_fitted`` False) reads invalid; :attr:`all_valid` then judges the
     fitted ones only (the rollout refuses torque on without the sensors its policy needs)."""
 
-    servos: np.ndarray = field(default_factory=lambda: np.ones(g.N_SERVOS, dtype=bool))
+    servos: np.ndarray = field(default_factory=lambda: np.ones(geometry.N_SERVOS, dtype=bool))
     imu: bool = True
-    forces: np.ndarray = field(default_factory=lambda: np.ones(g.N_LEGS, dtype=bool))
+    forces: np.ndarray = field(default_factory=lambda: np.ones(geometry.N_LEGS, dtype=bool))
     imu_fitted: bool = True
     forces_fitted: bool = True
 
@@ -157,14 +157,14 @@ class RealBackend(ServoBackend):
         #: Sensor-clock time [s] of the last accepted reading of each servo, the IMU and each
         #: leg's force (-inf: never); :attr:`ages` turns them into ages.
         self.reading_stamps = {"servos": np.full(len(self.ids), -np.inf), "imu": -np.inf,
-                               "forces": np.full(g.N_LEGS, -np.inf)}
+                               "forces": np.full(geometry.N_LEGS, -np.inf)}
         self.torque_is_on = False
         self._closed = False
         self._present: np.ndarray | None = None
         self._imu: ImuReading | None = None
         self._imu_seen = -1
-        self._forces = np.zeros((g.N_LEGS, 3))
-        self._forces_seen = np.zeros(g.N_LEGS, dtype=bool)
+        self._forces = np.zeros((geometry.N_LEGS, 3))
+        self._forces_seen = np.zeros(geometry.N_LEGS, dtype=bool)
         self.imu: Gx3Imu | None = None
         self.daqs: list[OptoForceDaq] = []
         self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter,
@@ -213,7 +213,7 @@ class RealBackend(ServoBackend):
         self.bus.require_all(self.ids, retries=PREFLIGHT_RETRIES)
         problems = []
         safety = self.config.safety
-        for leg_joint, i in zip(g.SERVO_NAMES, self.ids):
+        for leg_joint, i in zip(geometry.SERVO_NAMES, self.ids):
             s = self.bus.read_settings(i, retries=PREFLIGHT_RETRIES)
             if s is None:
                 problems.append(f"servo {i} ({leg_joint}): settings could not be read twice alike "
@@ -246,7 +246,7 @@ class RealBackend(ServoBackend):
                 "ccw_compliance_margin": s.compliance_margin, "cw_compliance_slope": s.compliance_slope,
                 "ccw_compliance_slope": s.compliance_slope, "torque_limit": s.torque_limit,
                 "moving_speed": s.moving_speed}
-        for name, i in zip(g.SERVO_NAMES, self.ids):
+        for name, i in zip(geometry.SERVO_NAMES, self.ids):
             got = self.bus.read_settings(i, retries=PREFLIGHT_RETRIES)
             if got is None:
                 problems.append(f"servo {i} ({name}): settings could not be read back twice "
@@ -327,7 +327,7 @@ class RealBackend(ServoBackend):
         r = self.bus.read_present_positions(self.ids)
         t = self._sensor_time()
         raw = r.values.astype(np.int64)
-        valid = r.valid & (raw >= g.MIN_TICK) & (raw <= g.MAX_TICK)
+        valid = r.valid & (raw >= geometry.MIN_TICK) & (raw <= geometry.MAX_TICK)
         if first:
             # No reference yet: the next read must agree (one noisy reply cannot set it);
             # up to FIRST_READ_ATTEMPTS reads, each servo's last two consistent ones win.
@@ -338,7 +338,7 @@ class RealBackend(ServoBackend):
                 r2 = self.bus.read_present_positions(self.ids)
                 t2 = self._sensor_time()
                 raw2 = r2.values.astype(np.int64)
-                ok2 = r2.valid & (raw2 >= g.MIN_TICK) & (raw2 <= g.MAX_TICK)
+                ok2 = r2.valid & (raw2 >= geometry.MIN_TICK) & (raw2 <= geometry.MAX_TICK)
                 bound = AX12A_MAX_TICKS_PER_S * max(t2 - t_prev, 0.0) + POSITION_SLACK_TICKS
                 now = ~agreed & prev_ok & ok2 & (np.abs(raw2 - prev) <= bound)
                 result = np.where(now, raw2, result)
@@ -363,7 +363,7 @@ class RealBackend(ServoBackend):
             self._raw_ref = np.where(valid, raw, self._raw_ref)
             self._raw_ref_t = np.where(valid, t, self._raw_ref_t)
         self.reading_stamps["servos"] = np.where(valid, t, self.reading_stamps["servos"])
-        ticks = self.config.from_raw_ticks(np.clip(raw, g.MIN_TICK, g.MAX_TICK))
+        ticks = self.config.from_raw_ticks(np.clip(raw, geometry.MIN_TICK, geometry.MAX_TICK))
         if first:
             self._present = ticks.copy()
         else:
@@ -395,9 +395,9 @@ class RealBackend(ServoBackend):
 
     def read_foot_forces_n(self) -> np.ndarray:
         if self.config.force is None:  # not fitted: zeros, flagged invalid
-            self.validity.forces = np.zeros(g.N_LEGS, dtype=bool)
+            self.validity.forces = np.zeros(geometry.N_LEGS, dtype=bool)
             return self._forces.copy()
-        valid = np.zeros(g.N_LEGS, dtype=bool)
+        valid = np.zeros(geometry.N_LEGS, dtype=bool)
         now = self._sensor_time()
         for daq, section in zip(self.daqs, self.config.force.daqs):
             f, ok = daq.forces_n(now)
@@ -411,7 +411,7 @@ class RealBackend(ServoBackend):
                 if daq.verified is not None:
                     self.reading_stamps["forces"][ch.leg] = daq.verified.host_stamp_s
         if not np.all(self._forces_seen):
-            missing = [g.LEG_NAMES[k] for k in np.flatnonzero(~self._forces_seen)]
+            missing = [geometry.LEG_NAMES[k] for k in np.flatnonzero(~self._forces_seen)]
             raise SensorError(f"no valid foot force reading yet for leg(s) {missing}")
         self.invalid_counts["force_readings"] += int(np.count_nonzero(~valid))
         self.validity.forces = valid

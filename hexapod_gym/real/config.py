@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.servo_map import radians_to_ticks_float
 
 #: Example configuration shipped with the package (package data).
@@ -61,9 +61,9 @@ class BusSection:
     #: (18,) bus ids, leg-major (RR, RM, RF, LR, LM, LF x coxa, femur, tibia).
     servo_ids: tuple[int, ...] = ()
     #: (18,) +1 / -1 relative to the package's tick convention.
-    signs: tuple[int, ...] = (1,) * g.N_SERVOS
+    signs: tuple[int, ...] = (1,) * geometry.N_SERVOS
     #: (18,) calibration trims [raw ticks].
-    offsets_ticks: tuple[int, ...] = (0,) * g.N_SERVOS
+    offsets_ticks: tuple[int, ...] = (0,) * geometry.N_SERVOS
     settings: ServoSettings = field(default_factory=ServoSettings)
 
 
@@ -133,12 +133,14 @@ class SafetySection:
 
     def tick_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper goal limits (18,) [package ticks] from ``joint_limits_deg``."""
-        lo = np.array([self.joint_limits_deg[j][0] for j in g.JOINT_NAMES] * g.N_LEGS)
-        hi = np.array([self.joint_limits_deg[j][1] for j in g.JOINT_NAMES] * g.N_LEGS)
+        lo = np.array([self.joint_limits_deg[j][0] for j in geometry.JOINT_NAMES] * geometry.N_LEGS)
+        hi = np.array([self.joint_limits_deg[j][1] for j in geometry.JOINT_NAMES] * geometry.N_LEGS)
         a = radians_to_ticks_float(np.deg2rad(lo))
         b = radians_to_ticks_float(np.deg2rad(hi))
-        lo_t = np.clip(np.ceil(np.minimum(a, b)), g.MIN_TICK, g.MAX_TICK).astype(np.int64)
-        hi_t = np.clip(np.floor(np.maximum(a, b)), g.MIN_TICK, g.MAX_TICK).astype(np.int64)
+        lo_t = np.clip(np.ceil(np.minimum(a, b)), geometry.MIN_TICK,
+                       geometry.MAX_TICK).astype(np.int64)
+        hi_t = np.clip(np.floor(np.maximum(a, b)), geometry.MIN_TICK,
+                       geometry.MAX_TICK).astype(np.int64)
         return lo_t, hi_t
 
 
@@ -178,15 +180,15 @@ class RealConfig:
         """Package ticks (18,) -> raw bus ticks (18,), clipped to 0..1023."""
         s = np.asarray(self.bus.signs)
         o = np.asarray(self.bus.offsets_ticks)
-        raw = g.CENTER_TICK + s * (np.asarray(ticks, np.int64) - g.CENTER_TICK) + o
-        return np.clip(raw, g.MIN_TICK, g.MAX_TICK).astype(np.int64)
+        raw = geometry.CENTER_TICK + s * (np.asarray(ticks, np.int64) - geometry.CENTER_TICK) + o
+        return np.clip(raw, geometry.MIN_TICK, geometry.MAX_TICK).astype(np.int64)
 
     def from_raw_ticks(self, raw: np.ndarray) -> np.ndarray:
         """Raw bus ticks (18,) -> package ticks (18,), clipped to 0..1023."""
         s = np.asarray(self.bus.signs)
         o = np.asarray(self.bus.offsets_ticks)
-        t = g.CENTER_TICK + s * (np.asarray(raw, np.int64) - o - g.CENTER_TICK)
-        return np.clip(t, g.MIN_TICK, g.MAX_TICK).astype(np.int64)
+        t = geometry.CENTER_TICK + s * (np.asarray(raw, np.int64) - o - geometry.CENTER_TICK)
+        return np.clip(t, geometry.MIN_TICK, geometry.MAX_TICK).astype(np.int64)
 
 
 # ---------------------------------------------------------------------- loading
@@ -314,10 +316,11 @@ def _per_leg(r: _Reader, key: str, default: Any, kind: type, where: str) -> tupl
             raise ConfigError(f"{where}: missing '{key}' (one [coxa, femur, tibia] list per leg)")
         return tuple(default)
     m = r.get(key)
-    if not isinstance(m, dict) or set(m) != set(g.LEG_NAMES):
-        raise ConfigError(f"{where}.{key}: needs exactly the legs {list(g.LEG_NAMES)}, got {m!r}")
+    if not isinstance(m, dict) or set(m) != set(geometry.LEG_NAMES):
+        raise ConfigError(f"{where}.{key}: needs exactly the legs {list(geometry.LEG_NAMES)}, "
+                          f"got {m!r}")
     out = []
-    for leg in g.LEG_NAMES:
+    for leg in geometry.LEG_NAMES:
         v = m[leg]
         if not isinstance(v, list) or len(v) != 3:
             raise ConfigError(f"{where}.{key}.{leg}: expected [coxa, femur, tibia], got {v!r}")
@@ -342,17 +345,17 @@ def _numbers(v: Any, n: int, where: str) -> list[float]:
 def _check_joint_range(joint: str, limits_deg: list[float], where: str) -> None:
     """Joint limits [deg] must map into the AX-12A's 0..1023 ticks on every leg (both
     sides' sign conventions): a limit beyond it would be clipped silently."""
-    k = g.JOINT_NAMES.index(joint)
-    idx = [leg * len(g.JOINT_NAMES) + k for leg in range(g.N_LEGS)]
+    k = geometry.JOINT_NAMES.index(joint)
+    idx = [leg * len(geometry.JOINT_NAMES) + k for leg in range(geometry.N_LEGS)]
     for deg in limits_deg:
-        q = np.zeros(g.N_SERVOS)
+        q = np.zeros(geometry.N_SERVOS)
         q[idx] = np.deg2rad(deg)
         t = radians_to_ticks_float(q)[idx]
-        if np.any(t < g.MIN_TICK) or np.any(t > g.MAX_TICK):
-            lo = [j for j in t if j < g.MIN_TICK or j > g.MAX_TICK]
+        if np.any(t < geometry.MIN_TICK) or np.any(t > geometry.MAX_TICK):
+            lo = [j for j in t if j < geometry.MIN_TICK or j > geometry.MAX_TICK]
             raise ConfigError(
                 f"{where}: {deg:g} deg maps to {min(lo):.0f} ticks on some leg, outside the "
-                f"servo's {g.MIN_TICK}..{g.MAX_TICK} ticks (0..300 deg)")
+                f"servo's {geometry.MIN_TICK}..{geometry.MAX_TICK} ticks (0..300 deg)")
 
 
 def _bus(r: _Reader) -> BusSection:
@@ -364,10 +367,10 @@ def _bus(r: _Reader) -> BusSection:
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise ConfigError(f"{w}.servo_ids: duplicate id(s) {dup}")
-    signs = _per_leg(r, "signs", (1,) * g.N_SERVOS, int, w)
+    signs = _per_leg(r, "signs", (1,) * geometry.N_SERVOS, int, w)
     if any(s not in (1, -1) for s in signs):
         raise ConfigError(f"{w}.signs: each sign must be +1 or -1, got {signs}")
-    offsets = _per_leg(r, "offsets_ticks", (0,) * g.N_SERVOS, int, w)
+    offsets = _per_leg(r, "offsets_ticks", (0,) * geometry.N_SERVOS, int, w)
     if any(abs(o) > 100 for o in offsets):
         raise ConfigError(f"{w}.offsets_ticks: trims beyond +-100 ticks (29 deg) look wrong: {offsets}")
     settings = ServoSettings()
@@ -451,9 +454,10 @@ def _force(r: _Reader) -> ForceSection:
                 continue
             cr = _Reader(ch, f"{dr.where}.channels[{c}]")
             leg_name = cr.text("leg")
-            if leg_name not in g.LEG_NAMES:
-                raise ConfigError(f"{cr.where}.leg: one of {list(g.LEG_NAMES)}, got {leg_name!r}")
-            leg = g.LEG_NAMES.index(leg_name)
+            if leg_name not in geometry.LEG_NAMES:
+                raise ConfigError(f"{cr.where}.leg: one of {list(geometry.LEG_NAMES)}, "
+                                  f"got {leg_name!r}")
+            leg = geometry.LEG_NAMES.index(leg_name)
             if leg in legs_seen:
                 raise ConfigError(f"{cr.where}: leg {leg_name} already on {legs_seen[leg]}")
             legs_seen[leg] = cr.where
@@ -469,7 +473,7 @@ def _force(r: _Reader) -> ForceSection:
                                     tuple(float(x) for x in sens), tuple(float(s) for s in signs)))
         dr.no_unknown({"port", "channels"})
         daqs.append(DaqSection(dr.text("port"), tuple(out)))
-    missing = [g.LEG_NAMES[i] for i in range(g.N_LEGS) if i not in legs_seen]
+    missing = [geometry.LEG_NAMES[i] for i in range(geometry.N_LEGS) if i not in legs_seen]
     if missing:
         raise ConfigError(f"{w}.daqs: no force sensor channel for leg(s) {missing}")
     speed = r.num("speed_hz", 1000)
@@ -490,14 +494,14 @@ def _safety(r: _Reader) -> SafetySection:
     limits = dict(d.joint_limits_deg)
     if r.has("joint_limits_deg"):
         jl = r.sub("joint_limits_deg")
-        for j in g.JOINT_NAMES:
+        for j in geometry.JOINT_NAMES:
             if jl.has(j):
                 v = _numbers(jl.get(j), 2, f"{jl.where}.{j}")
                 if not v[0] < v[1]:
                     raise ConfigError(f"{jl.where}.{j}: expected [lower, upper] deg, got {v!r}")
                 _check_joint_range(j, v, f"{jl.where}.{j}")
                 limits[j] = (float(v[0]), float(v[1]))
-        jl.no_unknown(set(g.JOINT_NAMES))
+        jl.no_unknown(set(geometry.JOINT_NAMES))
     vr = _numbers(r.get("voltage_range_v", list(d.voltage_range_v)), 2, f"{r.where}.voltage_range_v")
     if not vr[0] < vr[1]:
         raise ConfigError(f"{r.where}.voltage_range_v: expected [low, high] V, got {vr!r}")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_gym.real.config import SafetySection
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.servo_map import radians_to_ticks
 
@@ -58,7 +58,7 @@ class GoalGuard:
         clamped = np.clip(want, self.lo, self.hi)
         if self._last is not None:
             clamped = np.clip(clamped, self._last - self.max_step, self._last + self.max_step)
-        out = np.clip(np.rint(clamped), g.MIN_TICK, g.MAX_TICK).astype(np.int64)
+        out = np.clip(np.rint(clamped), geometry.MIN_TICK, geometry.MAX_TICK).astype(np.int64)
         self._last = out.astype(float)
         return out, int(np.count_nonzero(out != np.rint(want)))
 
@@ -88,7 +88,7 @@ def check_tilt(roll_rad: float, pitch_rad: float, max_tilt_deg: float) -> None:
 
 def pose_ticks(body_height_gait_m: float) -> np.ndarray:
     """(18,) goal ticks of the gait's nominal feet at a gait body height [m] (IK, clamped)."""
-    ik = inverse_kinematics(g.initial_foot_positions_body(body_height_gait_m))
+    ik = inverse_kinematics(geometry.initial_foot_positions_body(body_height_gait_m))
     return radians_to_ticks(ik.joint_angles_rad).goal_ticks
 
 

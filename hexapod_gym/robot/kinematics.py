@@ -19,13 +19,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.servo_map import radians_to_ticks
 
 #: Margin kept from the fully stretched / fully folded leg when clamping targets [m].
 REACH_MARGIN_M = 1e-4
-_MAX_REACH = g.FEMUR_LENGTH_M + g.TIBIA_LENGTH_M - REACH_MARGIN_M
-_MIN_REACH = abs(g.TIBIA_LENGTH_M - g.FEMUR_LENGTH_M) + REACH_MARGIN_M
+_MAX_REACH = geometry.FEMUR_LENGTH_M + geometry.TIBIA_LENGTH_M - REACH_MARGIN_M
+_MIN_REACH = abs(geometry.TIBIA_LENGTH_M - geometry.FEMUR_LENGTH_M) + REACH_MARGIN_M
 #: Smallest horizontal distance of the femur joint to the foot allowed [m]; a target closer to
 #: (or behind) the coxa axis is pushed out to this radius.
 MIN_HORIZONTAL_REACH_M = 0.0
@@ -46,11 +46,11 @@ class IKResult(NamedTuple):
 
 
 def _mount_z() -> float:
-    return -g.IMU_ABOVE_COXA_PLANE_M
+    return -geometry.IMU_ABOVE_COXA_PLANE_M
 
 
-_COS_YAW = np.cos(g.MOUNT_YAW_RAD)
-_SIN_YAW = np.sin(g.MOUNT_YAW_RAD)
+_COS_YAW = np.cos(geometry.MOUNT_YAW_RAD)
+_SIN_YAW = np.sin(geometry.MOUNT_YAW_RAD)
 _NEG_SIN_YAW = -_SIN_YAW  # (exact: a sign flip)
 
 
@@ -59,8 +59,9 @@ def leg_plane_positions(joint_angles_rad: np.ndarray) -> tuple[np.ndarray, np.nd
     q = np.asarray(joint_angles_rad, dtype=float)
     qf, qt = q[..., 1], q[..., 2]
     knee = qf + qt
-    r = g.COXA_LENGTH_M + g.FEMUR_LENGTH_M * np.cos(qf) - g.TIBIA_LENGTH_M * np.sin(knee)
-    z = -g.FEMUR_LENGTH_M * np.sin(qf) - g.TIBIA_LENGTH_M * np.cos(knee)
+    r = (geometry.COXA_LENGTH_M + geometry.FEMUR_LENGTH_M * np.cos(qf)
+         - geometry.TIBIA_LENGTH_M * np.sin(knee))
+    z = -geometry.FEMUR_LENGTH_M * np.sin(qf) - geometry.TIBIA_LENGTH_M * np.cos(knee)
     return r, z
 
 
@@ -72,12 +73,13 @@ def forward_kinematics(joint_angles_rad: np.ndarray) -> np.ndarray:
 def _forward_kinematics(q: np.ndarray) -> np.ndarray:
     """:func:`forward_kinematics` of a float array (..., 6, 3) already checked finite."""
     r, z = leg_plane_positions(q)
-    azimuth = g.SIDE_SIGN * q[..., 0]  # angle from the mount's neutral direction, CCW about z
+    # angle from the mount's neutral direction, CCW about z
+    azimuth = geometry.SIDE_SIGN * q[..., 0]
     u = r * np.cos(azimuth)
     v = r * np.sin(azimuth)
     out = np.empty(q.shape)
-    out[..., 0] = g.COXA_MOUNT_XY_M[:, 0] + _COS_YAW * u - _SIN_YAW * v
-    out[..., 1] = g.COXA_MOUNT_XY_M[:, 1] + _SIN_YAW * u + _COS_YAW * v
+    out[..., 0] = geometry.COXA_MOUNT_XY_M[:, 0] + _COS_YAW * u - _SIN_YAW * v
+    out[..., 1] = geometry.COXA_MOUNT_XY_M[:, 1] + _SIN_YAW * u + _COS_YAW * v
     out[..., 2] = _mount_z() + z
     return out
 
@@ -91,15 +93,16 @@ def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
     Raises ValueError for a wrong shape or non-finite input.
     """
     p = _check_leg_array(foot_positions_m, "foot_positions_m")
-    dx = p[..., 0] - g.COXA_MOUNT_XY_M[:, 0]
-    dy = p[..., 1] - g.COXA_MOUNT_XY_M[:, 1]
+    dx = p[..., 0] - geometry.COXA_MOUNT_XY_M[:, 0]
+    dy = p[..., 1] - geometry.COXA_MOUNT_XY_M[:, 1]
     dz = p[..., 2] - _mount_z()
     # Rotate into the leg's mount frame (u along the neutral direction, v CCW-perpendicular).
     u = _COS_YAW * dx + _SIN_YAW * dy
     v = _NEG_SIN_YAW * dx + _COS_YAW * dy
     azimuth = np.arctan2(v, u)
     horizontal = np.hypot(u, v)
-    r = horizontal - g.COXA_LENGTH_M  # femur joint to foot, horizontal (hexapod_ros femur_to_tarsus)
+    # femur joint to foot, horizontal (hexapod_ros femur_to_tarsus)
+    r = horizontal - geometry.COXA_LENGTH_M
     down = -dz  # foot below the coxa plane (hexapod_ros feet_pos_z)
 
     # A foot behind the femur joint cannot be handled by the planar law; push it out.
@@ -113,14 +116,14 @@ def inverse_kinematics(foot_positions_m: np.ndarray) -> IKResult:
     else:
         r, down, c, reachable = _clamp_to_workspace(r, down, too_close)
 
-    F, T = g.FEMUR_LENGTH_M, g.TIBIA_LENGTH_M
+    F, T = geometry.FEMUR_LENGTH_M, geometry.TIBIA_LENGTH_M
     # np.clip(x, -1, 1) as maximum then minimum: the same floats (NaN too), less overhead
     cc = c * c
     angle_b = np.arccos(np.minimum(np.maximum((F * F - T * T + cc) / (2.0 * F * c), -1.0), 1.0))
     angle_c = np.arccos(np.minimum(np.maximum((F * F + T * T - cc) / (2.0 * F * T), -1.0), 1.0))
     theta = np.arctan2(r, down)
     q = np.empty(p.shape)
-    q[..., 0] = g.SIDE_SIGN * azimuth
+    q[..., 0] = geometry.SIDE_SIGN * azimuth
     q[..., 1] = np.pi / 2 - (theta + angle_b)
     q[..., 2] = np.pi / 2 - angle_c
 
@@ -161,15 +164,15 @@ def hexapod_ros_local_to_body(local_m: np.ndarray) -> np.ndarray:
     """
     loc = _check_leg_array(local_m, "local_m")
     out = np.empty(loc.shape)
-    out[..., 0] = g.COXA_MOUNT_XY_M[:, 0] - loc[..., 0]
-    out[..., 1] = g.COXA_MOUNT_XY_M[:, 1] + g.SIDE_SIGN * loc[..., 1]
+    out[..., 0] = geometry.COXA_MOUNT_XY_M[:, 0] - loc[..., 0]
+    out[..., 1] = geometry.COXA_MOUNT_XY_M[:, 1] + geometry.SIDE_SIGN * loc[..., 1]
     out[..., 2] = _mount_z() - loc[..., 2]
     return out
 
 
 def _check_leg_array(x: np.ndarray, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
-    if a.shape[-2:] != (g.N_LEGS, 3):
+    if a.shape[-2:] != (geometry.N_LEGS, 3):
         raise ValueError(f"{name} must have shape (..., 6, 3), got {a.shape}")
     if not np.isfinite(a).all():
         raise ValueError(f"{name} contains NaN or inf: {a}")

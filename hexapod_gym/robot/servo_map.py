@@ -12,10 +12,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
-_SIGN = g.servo_side_sign()
-_OFFSET = g.servo_offsets_rad()
+_SIGN = geometry.servo_side_sign()
+_OFFSET = geometry.servo_offsets_rad()
 
 
 class TickResult(NamedTuple):
@@ -28,7 +28,7 @@ class TickResult(NamedTuple):
 def radians_to_ticks_float(joint_angles_rad: np.ndarray) -> np.ndarray:
     """Continuous (unrounded, unclipped) tick value of each servo, shape (..., 18)."""
     q = _flat18(joint_angles_rad, "joint_angles_rad")
-    return g.CENTER_TICK + _SIGN * (q - _OFFSET) * g.TICKS_PER_RAD
+    return geometry.CENTER_TICK + _SIGN * (q - _OFFSET) * geometry.TICKS_PER_RAD
 
 
 def radians_to_ticks(joint_angles_rad: np.ndarray) -> TickResult:
@@ -37,24 +37,24 @@ def radians_to_ticks(joint_angles_rad: np.ndarray) -> TickResult:
     Out-of-range angles are clipped and reported in ``in_range`` (never wrapped).
     """
     t = np.rint(radians_to_ticks_float(joint_angles_rad))
-    in_range = (t >= g.MIN_TICK) & (t <= g.MAX_TICK)
-    return TickResult(np.clip(t, g.MIN_TICK, g.MAX_TICK).astype(np.int64), in_range)
+    in_range = (t >= geometry.MIN_TICK) & (t <= geometry.MAX_TICK)
+    return TickResult(np.clip(t, geometry.MIN_TICK, geometry.MAX_TICK).astype(np.int64), in_range)
 
 
 def ticks_to_radians(ticks: np.ndarray) -> np.ndarray:
     """Joint angles [rad], shape (..., 18), of tick values (..., 18) (int or float)."""
     t = np.asarray(ticks, dtype=float)
-    if t.shape[-1:] != (g.N_SERVOS,):
+    if t.shape[-1:] != (geometry.N_SERVOS,):
         raise ValueError(f"ticks must have shape (..., 18), got {t.shape}")
     if not np.all(np.isfinite(t)):
         raise ValueError("ticks contain NaN or inf")
-    return _OFFSET + (t - g.CENTER_TICK) / (_SIGN * g.TICKS_PER_RAD)
+    return _OFFSET + (t - geometry.CENTER_TICK) / (_SIGN * geometry.TICKS_PER_RAD)
 
 
 def joint_limits_rad() -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper joint angle of each servo [rad], (18,) each: the 0..1023 tick range."""
-    a = ticks_to_radians(np.full(g.N_SERVOS, float(g.MIN_TICK)))
-    b = ticks_to_radians(np.full(g.N_SERVOS, float(g.MAX_TICK)))
+    a = ticks_to_radians(np.full(geometry.N_SERVOS, float(geometry.MIN_TICK)))
+    b = ticks_to_radians(np.full(geometry.N_SERVOS, float(geometry.MAX_TICK)))
     return np.minimum(a, b), np.maximum(a, b)
 
 
@@ -65,28 +65,28 @@ def validate_ticks(ticks: np.ndarray, name: str = "goal_ticks") -> np.ndarray:
     outside 0..1023.
     """
     a = np.asarray(ticks)
-    if a.shape != (g.N_SERVOS,):
+    if a.shape != (geometry.N_SERVOS,):
         raise ValueError(f"{name} must have shape (18,), got {a.shape}")
     if a.dtype.kind not in "iuf":
         raise ValueError(f"{name} must be numeric, got dtype {a.dtype}")
     if a.dtype.kind == "f":
         if not np.all(np.isfinite(a)):
-            bad = [g.SERVO_NAMES[i] for i in np.flatnonzero(~np.isfinite(a))]
+            bad = [geometry.SERVO_NAMES[i] for i in np.flatnonzero(~np.isfinite(a))]
             raise ValueError(f"{name} contains NaN or inf for servos {bad}")
         if not np.all(a == np.rint(a)):
             raise ValueError(f"{name} must be whole ticks, got {a}")
-    out_of_range = (a < g.MIN_TICK) | (a > g.MAX_TICK)
+    out_of_range = (a < geometry.MIN_TICK) | (a > geometry.MAX_TICK)
     if np.any(out_of_range):
-        bad = {g.SERVO_NAMES[i]: int(a[i]) for i in np.flatnonzero(out_of_range)}
+        bad = {geometry.SERVO_NAMES[i]: int(a[i]) for i in np.flatnonzero(out_of_range)}
         raise ValueError(f"{name} outside 0..1023: {bad}")
     return a.astype(np.int64)
 
 
 def _flat18(x: np.ndarray, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
-    if a.shape[-2:] == (g.N_LEGS, 3):
-        a = a.reshape(a.shape[:-2] + (g.N_SERVOS,))
-    if a.shape[-1:] != (g.N_SERVOS,):
+    if a.shape[-2:] == (geometry.N_LEGS, 3):
+        a = a.reshape(a.shape[:-2] + (geometry.N_SERVOS,))
+    if a.shape[-1:] != (geometry.N_SERVOS,):
         raise ValueError(f"{name} must have shape (..., 18) or (..., 6, 3), got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or inf")

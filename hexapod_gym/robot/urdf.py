@@ -35,7 +35,7 @@ import numpy as np
 
 from hexapod_gym import resources
 from hexapod_gym.resources import URDF_NAME
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.servo_map import joint_limits_rad
 
 #: Radius of the foot contact sphere [m]: the OptoForce OMD-20-SE-40N's sensing dome, 20 mm
@@ -126,17 +126,17 @@ def composite_inertia(parts: list[Primitive]) -> LinkInertia:
 
 def body_parts() -> list[Primitive]:
     """Primitives of the body (base_link, frame {B})."""
-    z = -g.IMU_ABOVE_COXA_PLANE_M
+    z = -geometry.IMU_ABOVE_COXA_PLANE_M
     parts = [
         Primitive("box", BODY_FRAME_MASS_KG, BODY_BOX_M, (0.0, 0.0, z)),
         Primitive("box", BATTERY_MASS_KG, (0.105, 0.034, 0.022), (0.0, 0.0, z)),
     ]
-    for leg in range(g.N_LEGS):
-        yaw = g.MOUNT_YAW_RAD[leg]
+    for leg in range(geometry.N_LEGS):
+        yaw = geometry.MOUNT_YAW_RAD[leg]
         # The coxa servo body sits just inside its joint, its long side along the leg.
         inward = 0.015
-        cx = g.COXA_MOUNT_XY_M[leg, 0] - inward * np.cos(yaw)
-        cy = g.COXA_MOUNT_XY_M[leg, 1] - inward * np.sin(yaw)
+        cx = geometry.COXA_MOUNT_XY_M[leg, 0] - inward * np.cos(yaw)
+        cy = geometry.COXA_MOUNT_XY_M[leg, 1] - inward * np.sin(yaw)
         w, h, d = AX12A_SIZE_M
         parts.append(Primitive("box", AX12A_MASS_KG, (h, w, d), (cx, cy, z), yaw))
     return parts
@@ -145,25 +145,25 @@ def body_parts() -> list[Primitive]:
 def coxa_parts() -> list[Primitive]:
     w, h, d = AX12A_SIZE_M
     return [
-        Primitive("box", COXA_BRACKET_MASS_KG, (g.COXA_LENGTH_M, 0.030, 0.030),
-                  (g.COXA_LENGTH_M / 2, 0.0, 0.0)),
+        Primitive("box", COXA_BRACKET_MASS_KG, (geometry.COXA_LENGTH_M, 0.030, 0.030),
+                  (geometry.COXA_LENGTH_M / 2, 0.0, 0.0)),
         # The femur servo, centred a little inside the femur joint.
-        Primitive("box", AX12A_MASS_KG, (h, w, d), (g.COXA_LENGTH_M - 0.015, 0.0, 0.0)),
+        Primitive("box", AX12A_MASS_KG, (h, w, d), (geometry.COXA_LENGTH_M - 0.015, 0.0, 0.0)),
     ]
 
 
 def femur_parts() -> list[Primitive]:
     w, h, d = AX12A_SIZE_M
     return [
-        Primitive("box", FEMUR_BRACKET_MASS_KG, (g.FEMUR_LENGTH_M, 0.025, 0.030),
-                  (g.FEMUR_LENGTH_M / 2, 0.0, 0.0)),
+        Primitive("box", FEMUR_BRACKET_MASS_KG, (geometry.FEMUR_LENGTH_M, 0.025, 0.030),
+                  (geometry.FEMUR_LENGTH_M / 2, 0.0, 0.0)),
         # The tibia servo, whose horn is the knee.
-        Primitive("box", AX12A_MASS_KG, (h, w, d), (g.FEMUR_LENGTH_M - 0.015, 0.0, 0.0)),
+        Primitive("box", AX12A_MASS_KG, (h, w, d), (geometry.FEMUR_LENGTH_M - 0.015, 0.0, 0.0)),
     ]
 
 
 _TIBIA_BOX_TOP_M = -0.005
-_TIBIA_BOX_BOTTOM_M = -(g.TIBIA_LENGTH_M - 2 * FOOT_RADIUS_M - 0.001)
+_TIBIA_BOX_BOTTOM_M = -(geometry.TIBIA_LENGTH_M - 2 * FOOT_RADIUS_M - 0.001)
 
 
 def tibia_parts() -> list[Primitive]:
@@ -250,22 +250,23 @@ def build_urdf() -> str:
         '  <material name="bracket"><color rgba="0.75 0.75 0.78 1"/></material>\n',
         '  <material name="foot"><color rgba="0.9 0.4 0.1 1"/></material>\n',
     ]
-    body_shapes = [Primitive("box", 0.0, BODY_BOX_M, (0.0, 0.0, -g.IMU_ABOVE_COXA_PLANE_M))]
+    body_shapes = [Primitive("box", 0.0, BODY_BOX_M, (0.0, 0.0, -geometry.IMU_ABOVE_COXA_PLANE_M))]
     out.append(_link_xml("base_link", table["base_link"], body_shapes, "body"))
-    for leg, name in enumerate(g.LEG_NAMES):
-        side = g.SIDE_SIGN[leg]
+    for leg, name in enumerate(geometry.LEG_NAMES):
+        side = geometry.SIDE_SIGN[leg]
         j = 3 * leg
         out.append(_link_xml(f"{name}_coxa", table["coxa"], coxa_parts()[:1], "servo"))
         out.append(_link_xml(f"{name}_femur", table["femur"], femur_parts()[:1], "bracket"))
         out.append(_link_xml(f"{name}_tibia", table["tibia"], tibia_parts(), "bracket"))
         out.append(_link_xml(f"{name}_foot", table["foot"], foot_parts(), "foot"))
-        mx, my = g.COXA_MOUNT_XY_M[leg]
+        mx, my = geometry.COXA_MOUNT_XY_M[leg]
         joints = [
             ("coxa", "base_link", f"{name}_coxa",
-             (mx, my, -g.IMU_ABOVE_COXA_PLANE_M), g.MOUNT_YAW_RAD[leg], (0.0, 0.0, side)),
-            ("femur", f"{name}_coxa", f"{name}_femur", (g.COXA_LENGTH_M, 0.0, 0.0), 0.0,
+             (mx, my, -geometry.IMU_ABOVE_COXA_PLANE_M), geometry.MOUNT_YAW_RAD[leg],
+             (0.0, 0.0, side)),
+            ("femur", f"{name}_coxa", f"{name}_femur", (geometry.COXA_LENGTH_M, 0.0, 0.0), 0.0,
              (0.0, 1.0, 0.0)),
-            ("tibia", f"{name}_femur", f"{name}_tibia", (g.FEMUR_LENGTH_M, 0.0, 0.0), 0.0,
+            ("tibia", f"{name}_femur", f"{name}_tibia", (geometry.FEMUR_LENGTH_M, 0.0, 0.0), 0.0,
              (0.0, 1.0, 0.0)),
         ]
         for k, (jn, parent, child, xyz, yaw, axis) in enumerate(joints):
@@ -279,7 +280,8 @@ def build_urdf() -> str:
                 f'    <dynamics damping="0" friction="0"/>\n  </joint>\n'
             )
         beta = sensor_tilt_rad()
-        centre = (FOOT_RADIUS_M * np.sin(beta), 0.0, -g.TIBIA_LENGTH_M + FOOT_RADIUS_M * np.cos(beta))
+        centre = (FOOT_RADIUS_M * np.sin(beta), 0.0,
+                  -geometry.TIBIA_LENGTH_M + FOOT_RADIUS_M * np.cos(beta))
         out.append(
             f'  <joint name="{name}_foot_joint" type="fixed">\n'
             f'    <parent link="{name}_tibia"/>\n    <child link="{name}_foot"/>\n'
@@ -302,7 +304,8 @@ def sensor_tilt_rad() -> float:
     """
     from hexapod_gym.robot.kinematics import inverse_kinematics
 
-    q = inverse_kinematics(g.initial_foot_positions_body(g.STANDING_BODY_HEIGHT_M)).joint_angles_rad
+    q = inverse_kinematics(
+        geometry.initial_foot_positions_body(geometry.STANDING_BODY_HEIGHT_M)).joint_angles_rad
     return float(-(q[1, 1] + q[1, 2]))
 
 

@@ -27,7 +27,7 @@ from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.episode.core import foot_z_residual
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 
 class PolicyLoadError(ValueError):
@@ -157,7 +157,7 @@ class ResidualModelPolicy:
         self.controller = PostureController(params, mode=mode, control_period_s=control_period_s)
         self.observation = ObservationBuilder("residual", self.controller.params,
                                               force_range_n=SimConfig().foot_force.range_n)
-        self.model = _load_model(zip_path, (g.N_LEGS,), self.observation.size, repeat)
+        self.model = _load_model(zip_path, (geometry.N_LEGS,), self.observation.size, repeat)
         self.model_path = zip_path
         self.name = f"residual model {zip_path}"
         self.reset()
@@ -169,7 +169,7 @@ class ResidualModelPolicy:
         self._diag = None
         self._dz: np.ndarray | None = None
         self.last_observation: np.ndarray | None = None
-        self.last_action = np.zeros(g.N_LEGS)
+        self.last_action = np.zeros(geometry.N_LEGS)
 
     def act(self, present_ticks, imu, foot_forces_n, command) -> np.ndarray:
         ob = self.observation
@@ -178,7 +178,7 @@ class ResidualModelPolicy:
             s = self.controller.setpoints
             obs = ob.observe(GaitCommand.coerce(command).as_array(),
                              (s.height_m, s.roll_rad, s.pitch_rad), self._diag)
-            a = np.asarray(self.model(obs), dtype=float).reshape(g.N_LEGS)
+            a = np.asarray(self.model(obs), dtype=float).reshape(geometry.N_LEGS)
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{self.name}: non-finite action {a}")
             a = np.clip(a, -1.0, 1.0)  # as the env clips its action

@@ -71,7 +71,7 @@ from hexapod_gym.real.safety import (
     pose_ticks,
     ramp,
 )
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.rollout.log import McapLogger
 from hexapod_gym.rollout.policies import Policy, PolicyLoadError, load_rollout_policy
 
@@ -227,7 +227,7 @@ class _Loop:
         self.guard = GoalGuard(safety, backend.control_period_s)
         self.watchdog = Watchdog(safety.max_invalid_ticks)
         self._t_prev: float | None = None
-        self.present = np.full(g.N_SERVOS, g.CENTER_TICK, dtype=np.int64)
+        self.present = np.full(geometry.N_SERVOS, geometry.CENTER_TICK, dtype=np.int64)
 
     def event(self, name: str, detail: str = "") -> None:
         if self.log is not None:
@@ -271,9 +271,10 @@ class _Loop:
         if self.hardware:
             detail = ""
             if validity is not None and not validity.all_valid:
-                detail = (f"servos {[n for n, v in zip(g.SERVO_NAMES, validity.servos) if not v]}, "
+                bad = [n for n, v in zip(geometry.SERVO_NAMES, validity.servos) if not v]
+                detail = (f"servos {bad}, "
                           f"imu {'ok' if validity.imu else 'invalid'}, forces "
-                          f"{[n for n, v in zip(g.LEG_NAMES, validity.forces) if not v]}")
+                          f"{[n for n, v in zip(geometry.LEG_NAMES, validity.forces) if not v]}")
             self.watchdog.update(all_valid, detail)
         if phase != "dry_run" and (validity is None or validity.imu):
             # A held IMU value is not checked again; the watchdog bounds how long it is held.
@@ -298,7 +299,8 @@ class _Loop:
             "policy_goal_ticks": None if want is None else np.asarray(want, np.int64),
             "goal_clamped": n_clamped,
             "present_ticks": present,
-            "present_valid": np.ones(g.N_SERVOS, bool) if validity is None else validity.servos,
+            "present_valid": (np.ones(geometry.N_SERVOS, bool) if validity is None
+                              else validity.servos),
             "imu_quaternion_wxyz": imu.quaternion_wxyz,
             "imu_rate_rad_s": imu.angular_rate_rad_s,
             "imu_valid": True if validity is None else bool(validity.imu),
@@ -306,7 +308,7 @@ class _Loop:
             "pitch_deg": math.degrees(pitch),
             "height_m": h,
             "foot_forces_n": forces,
-            "forces_valid": np.ones(g.N_LEGS, bool) if validity is None else validity.forces,
+            "forces_valid": np.ones(geometry.N_LEGS, bool) if validity is None else validity.forces,
             "invalid": status.get("invalid", {}),
             "ages_s": _ages(self.b),
             "loop": {
@@ -550,7 +552,7 @@ def _main(args, params: str) -> int:
 
                 sc = SimConfig(control_period_s=period)
                 if params == "walking":
-                    sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+                    sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
                 backend = SimBackend(sc, seed=args.seed)
             elif args.backend == "emulated":
                 from dataclasses import replace
@@ -560,7 +562,7 @@ def _main(args, params: str) -> int:
 
                 sc = SimConfig()
                 if params == "walking":
-                    sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+                    sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
                 rig = HilRig(config, sim_config=sc, seed=args.seed,
                              mode="lockstep" if args.lockstep else "realtime")
                 backend = rig.make_backend()

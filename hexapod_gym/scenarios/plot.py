@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hexapod_gym.episode.experiments import get_experiment
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.scenarios.result import ScenarioResult
 
 COLOURS = {"compensated": "tab:blue", "uncompensated": "tab:red"}
@@ -78,14 +78,14 @@ def plot_variant(results: Sequence[ScenarioResult], path: str | Path) -> Path:
 def _saturation_panel(ax, r: ScenarioResult) -> None:
     t = r.signals["t_s"]
     side = r.saturation_side
-    for leg in range(g.N_LEGS):
+    for leg in range(geometry.N_LEGS):
         up = side[:, leg] > 0
         lo = side[:, leg] < 0
         ax.plot(t[up], np.full(up.sum(), leg + 0.15), "^", ms=2.5, color="tab:orange", ls="")
         ax.plot(t[lo], np.full(lo.sum(), leg - 0.15), "v", ms=2.5, color="tab:purple", ls="")
     osc = [s.leg_name for s in r.saturation if s.oscillating]
-    ax.set_yticks(range(g.N_LEGS), g.LEG_NAMES)
-    ax.set_ylim(-0.6, g.N_LEGS - 0.4)
+    ax.set_yticks(range(geometry.N_LEGS), geometry.LEG_NAMES)
+    ax.set_ylim(-0.6, geometry.N_LEGS - 0.4)
     ax.set_ylabel(f"saturated\n({r.mode})")
     ax.set_title("leg saturation: ^ upper, v lower limit"
                  + (f"; oscillating: {', '.join(osc)}" if osc else ""), fontsize=9)

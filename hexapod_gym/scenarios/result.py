@@ -30,7 +30,7 @@ from hexapod_gym.control.posture_controller import ControllerDiagnostics
 from hexapod_gym.metrics import PostureTrace, roll_pitch_from_quaternion
 from hexapod_gym.metrics.saturation import LegOscillation, saturation_sides
 from hexapod_gym.metrics.steps import StepCharacterisation
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import forward_kinematics
 from hexapod_gym.robot.rotations import matrix_from_quaternion_wxyz
 
@@ -75,11 +75,11 @@ class Recorder:
         """One sample: ground truth at ``t_s`` and the controller's step at the same instant."""
         roll, pitch = roll_pitch_from_quaternion(quat_wxyz)
         rot = matrix_from_quaternion_wxyz(quat_wxyz)
-        feet_b = forward_kinematics(np.asarray(joint_angles_rad).reshape(g.N_LEGS, 3))
+        feet_b = forward_kinematics(np.asarray(joint_angles_rad).reshape(geometry.N_LEGS, 3))
         feet_z = pos[2] + feet_b @ rot[2]  # world z of each foot tip
         true_force = np.linalg.norm(foot_forces_world_n, axis=1)
         contact = true_force > TRUE_CONTACT_THRESHOLD_N
-        use = contact if self.height_from_contact_feet else np.ones(g.N_LEGS, dtype=bool)
+        use = contact if self.height_from_contact_feet else np.ones(geometry.N_LEGS, dtype=bool)
         height = float(pos[2] - feet_z[use].mean()) if use.any() else float("nan")
         sp = diag.setpoints
         setpoints = (sp.height_m, sp.roll_rad, sp.pitch_rad)
@@ -116,7 +116,7 @@ class Recorder:
         out = {}
         for k, v in self._cols.items():
             if k in self._LEG:
-                out[k] = np.asarray(v).reshape(-1, g.N_LEGS)
+                out[k] = np.asarray(v).reshape(-1, geometry.N_LEGS)
             else:
                 out[k] = np.asarray(v, dtype=float)
         out["saturated"] = out["saturated"].astype(bool)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, Box, Plane, Terrain
 
 #: Side of each support's flat top [m]: room for the foot to move while the legs adjust. Estimate.
@@ -22,7 +22,7 @@ DEFAULT_SPAN_M = 0.07
 def random_support_heights(seed: int, span_m: float = DEFAULT_SPAN_M) -> np.ndarray:
     """Six support heights [m] (RR..LF) with min 0 and max ``span_m``, from ``seed``."""
     rng = np.random.default_rng(seed)
-    h = rng.uniform(0.0, 1.0, g.N_LEGS)
+    h = rng.uniform(0.0, 1.0, geometry.N_LEGS)
     h = (h - h.min()) / (h.max() - h.min())
     return span_m * h
 
@@ -40,17 +40,17 @@ class RockTerrain(Terrain):
         heights_m: np.ndarray,
         robot_xy_m: tuple[float, float] = (0.0, 0.0),
         robot_yaw_rad: float = 0.0,
-        body_height_gait_m: float = g.STANDING_BODY_HEIGHT_M,
+        body_height_gait_m: float = geometry.STANDING_BODY_HEIGHT_M,
         support_size_m: float = SUPPORT_SIZE_M,
         friction: float = DEFAULT_GROUND_FRICTION,
     ) -> None:
         h = np.asarray(heights_m, dtype=float)
-        if h.shape != (g.N_LEGS,) or not np.all(np.isfinite(h)) or h.min() < 0:
+        if h.shape != (geometry.N_LEGS,) or not np.all(np.isfinite(h)) or h.min() < 0:
             raise ValueError(f"heights_m must be 6 non-negative heights, got {heights_m}")
         self.heights_m = h
         self.support_size_m = support_size_m
         self.friction = friction
-        feet = g.initial_foot_positions_body(body_height_gait_m)[:, :2]
+        feet = geometry.initial_foot_positions_body(body_height_gait_m)[:, :2]
         c, s = np.cos(robot_yaw_rad), np.sin(robot_yaw_rad)
         self.support_xy_m = np.stack(
             [robot_xy_m[0] + c * feet[:, 0] - s * feet[:, 1],

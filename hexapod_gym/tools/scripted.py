@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 
@@ -16,9 +16,9 @@ def shuffle_goal_ticks(t_s: float, period_s: float = 1.0, lift_m: float = 0.03,
     the robot, and the stance feet sway the body sideways by ``sway_m``: a motion that exercises
     the servos, contacts making and breaking and the body's roll, without any controller.
     """
-    feet = g.initial_foot_positions_body(g.STANDING_BODY_HEIGHT_M)
+    feet = geometry.initial_foot_positions_body(geometry.STANDING_BODY_HEIGHT_M)
     phase = (t_s / period_s) % 2.0
-    lifted = g.TRIPOD_A if phase < 1.0 else g.TRIPOD_B
+    lifted = geometry.TRIPOD_A if phase < 1.0 else geometry.TRIPOD_B
     h = np.sin(np.pi * (phase % 1.0))
     feet[list(lifted), 2] += lift_m * h
     feet[:, 1] += sway_m * np.sin(2 * np.pi * t_s / (2 * period_s))

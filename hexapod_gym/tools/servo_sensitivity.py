@@ -24,7 +24,7 @@ from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.episode.core import Episode
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
@@ -70,12 +70,12 @@ def tripod_stiffness_n_per_m(compliance_slope_ticks: float, delta_z_m: float = 0
     cfg = dataclasses.replace(SimConfig().noiseless(),
                               actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks))
     backend = SimBackend(cfg, seed=seed)
-    sign = np.where(np.isin(np.arange(g.N_LEGS), g.TRIPOD_A), 1.0, -1.0)
+    sign = np.where(np.isin(np.arange(geometry.N_LEGS), geometry.TRIPOD_A), 1.0, -1.0)
     steps = round(hold_s / cfg.control_period_s)
     mean_fz = []
     try:
         for direction in (1.0, -1.0):
-            feet = g.initial_foot_positions_body()
+            feet = geometry.initial_foot_positions_body()
             feet[:, 2] -= direction * delta_z_m * sign
             goal = goal_ticks_for_feet(feet)
             fz = []

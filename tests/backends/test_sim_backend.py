@@ -8,7 +8,7 @@ import pytest
 from hexapod_gym.backends.base import GroundTruth, ServoBackend
 from hexapod_gym.backends.sensors import FootForceDAQ, FootForceParams
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot import kinematics as k
 from hexapod_gym.robot import servo_map as s
 from hexapod_gym.robot.ax12 import AX12AParams
@@ -163,30 +163,30 @@ def test_reset_with_seed_repeats_the_run():
 
 def test_lifted_tripod_unloads_its_feet():
     b = SimBackend(SimConfig().noiseless(), seed=0)
-    feet = g.initial_foot_positions_body()
-    feet[list(g.TRIPOD_A), 2] += 0.03
+    feet = geometry.initial_foot_positions_body()
+    feet[list(geometry.TRIPOD_A), 2] += 0.03
     goal = k.goal_ticks_for_feet(feet)
     for _ in range(60):
         b.write_goal_ticks(goal)
         b.step()
     f = b.read_foot_forces_n()[:, 2]
-    assert np.all(np.abs(f[list(g.TRIPOD_A)]) < 0.2)
-    assert f[list(g.TRIPOD_B)].sum() == pytest.approx(TOTAL_MASS_KG * GRAVITY_M_S2, rel=0.05)
+    assert np.all(np.abs(f[list(geometry.TRIPOD_A)]) < 0.2)
+    assert f[list(geometry.TRIPOD_B)].sum() == pytest.approx(TOTAL_MASS_KG * GRAVITY_M_S2, rel=0.05)
     # A lifted leg's servos hold their goal within a few ticks (compliance margin + slope).
-    lifted = np.concatenate([np.arange(3 * leg, 3 * leg + 3) for leg in g.TRIPOD_A])
+    lifted = np.concatenate([np.arange(3 * leg, 3 * leg + 3) for leg in geometry.TRIPOD_A])
     assert np.abs(b.read_present_ticks()[lifted] - goal[lifted]).max() <= 3
     b.close()
 
 
 def test_servo_speed_is_bounded_by_the_torque_speed_line():
     b = SimBackend(SimConfig().noiseless(), seed=0)
-    feet = g.initial_foot_positions_body()
-    feet[list(g.TRIPOD_A), 2] += 0.03
+    feet = geometry.initial_foot_positions_body()
+    feet[list(geometry.TRIPOD_A), 2] += 0.03
     goal = k.goal_ticks_for_feet(feet)
     for _ in range(50):
         b.write_goal_ticks(goal)
         b.step()
-    coxa = 3 * g.TRIPOD_A[0]
+    coxa = 3 * geometry.TRIPOD_A[0]
     goal2 = goal.copy()
     goal2[coxa] += 200  # a 59 deg step of a lifted coxa
     speeds = []
@@ -322,7 +322,7 @@ def _terrain_case(name: str):
     field = BlockField.table_e1()
     lo, hi = field.x_range_m
     return field, dataclasses.replace(cfg, initial_xy_m=((lo + hi) / 2, field.center_xy_m[1]),
-                                      initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+                                      initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
 
 
 @pytest.mark.parametrize("terrain", ["flat", "rocks", "board", "blocks"])

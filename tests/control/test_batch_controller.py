@@ -8,7 +8,7 @@ import pytest
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.batch import BatchPostureController
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 
 def _readings(rng, n, stand_ticks, t):
@@ -115,4 +115,4 @@ def test_bad_inputs_name_the_robot():
     with pytest.raises(ValueError, match="n_robots"):
         BatchPostureController("standing", n_robots=0)
     assert all(d is None for d in (batch.robot(i).diagnostics for i in range(3)))
-    assert g.N_LEGS == 6
+    assert geometry.N_LEGS == 6

@@ -13,7 +13,7 @@ from hexapod_gym.control.force_distribution import (
     tripod_distribution,
 )
 from hexapod_gym.control.params import DistributionParams, walking_params
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 RNG = np.random.default_rng(0)  # test data only; the controller has no randomness
 
@@ -24,7 +24,7 @@ def symmetric_layout(a, b, c):
 
 
 def test_standing_reproduces_vmc_exactly_on_symmetric_layouts():
-    layouts = [g.initial_foot_positions_body(0.042)[:, :2]]
+    layouts = [geometry.initial_foot_positions_body(0.042)[:, :2]]
     layouts += [
         symmetric_layout(*RNG.uniform([0.1, 0.08, 0.15], [0.3, 0.2, 0.3])) for _ in range(20)
     ]
@@ -40,9 +40,9 @@ def test_standing_reproduces_vmc_exactly_on_symmetric_layouts():
 
 
 def test_standing_middle_legs_take_no_pitch_moment():
-    xy = g.initial_foot_positions_body(0.042)[:, :2]
+    xy = geometry.initial_foot_positions_body(0.042)[:, :2]
     f = standing_distribution([0.0, 0.0, 4.0], xy)
-    mid = list(g.MIDDLE_LEGS)
+    mid = list(geometry.MIDDLE_LEGS)
     np.testing.assert_allclose(f[mid], 0.0)
     # positive pitch moment (nose down) loads the rear feet: -sum f x > 0
     rear = xy[:, 0] < 0
@@ -56,8 +56,8 @@ def test_standing_middle_legs_take_no_pitch_moment():
 
 
 def test_tripod_matches_numpy_solve():
-    xy = g.initial_foot_positions_body(0.072)[:, :2] + RNG.uniform(-0.04, 0.04, (6, 2))
-    for legs in (g.TRIPOD_A, g.TRIPOD_B):
+    xy = geometry.initial_foot_positions_body(0.072)[:, :2] + RNG.uniform(-0.04, 0.04, (6, 2))
+    for legs in (geometry.TRIPOD_A, geometry.TRIPOD_B):
         sel = np.zeros(6, bool)
         sel[list(legs)] = True
         for _ in range(10):
@@ -88,7 +88,7 @@ def stance_mask(legs):
 def test_walking_fallbacks_pick_the_sets_of_7_2_3_2():
     p = walking_params().distribution
     d = ForceDistributor(p, "walking")
-    xy = g.initial_foot_positions_body(0.072)[:, :2]
+    xy = geometry.initial_foot_positions_body(0.072)[:, :2]
     vmc = np.array([20.9, 0.3, -0.2])
 
     # n = 6 (start/stop): all six with the standing rule
@@ -97,19 +97,20 @@ def test_walking_fallbacks_pick_the_sets_of_7_2_3_2():
     np.testing.assert_allclose(r.setpoints_n, standing_distribution(vmc, xy))
 
     # n = 3: the stance tripod, eq 7.2
-    r = d.distribute(vmc, xy, stance_mask(g.TRIPOD_B))
+    r = d.distribute(vmc, xy, stance_mask(geometry.TRIPOD_B))
     assert r.case == "tripod"
-    np.testing.assert_array_equal(r.legs, stance_mask(g.TRIPOD_B))
-    np.testing.assert_allclose(r.setpoints_n, tripod_distribution(vmc, xy, stance_mask(g.TRIPOD_B)))
+    np.testing.assert_array_equal(r.legs, stance_mask(geometry.TRIPOD_B))
+    np.testing.assert_allclose(r.setpoints_n, tripod_distribution(vmc, xy,
+                                                                  stance_mask(geometry.TRIPOD_B)))
 
     # n < 3: the previous set (tripod B) once more, with the current F_VMC
     vmc2 = np.array([25.0, -0.1, 0.4])
     for n_stance in (2, 1, 0):
-        r = d.distribute(vmc2, xy, stance_mask(list(g.TRIPOD_A)[:n_stance]))
+        r = d.distribute(vmc2, xy, stance_mask(list(geometry.TRIPOD_A)[:n_stance]))
         assert r.case == "reuse_previous"
-        np.testing.assert_array_equal(r.legs, stance_mask(g.TRIPOD_B))
+        np.testing.assert_array_equal(r.legs, stance_mask(geometry.TRIPOD_B))
         np.testing.assert_allclose(
-            r.setpoints_n, tripod_distribution(vmc2, xy, stance_mask(g.TRIPOD_B))
+            r.setpoints_n, tripod_distribution(vmc2, xy, stance_mask(geometry.TRIPOD_B))
         )
 
     # 3 < n < 6: all six legs, standing rule, including the leg the gait has in swing
@@ -129,7 +130,7 @@ def test_walking_fallbacks_pick_the_sets_of_7_2_3_2():
 
 def test_non_tripod_three_legs_are_solved_directly():
     d = ForceDistributor(walking_params().distribution, "walking")
-    xy = g.initial_foot_positions_body(0.072)[:, :2]
+    xy = geometry.initial_foot_positions_body(0.072)[:, :2]
     sel = stance_mask((0, 1, 5))  # RR, RM, LF: not a gait tripod, but n = 3
     r = d.distribute([20.9, 0, 0], xy, sel)
     assert r.case == "tripod"
@@ -138,8 +139,8 @@ def test_non_tripod_three_legs_are_solved_directly():
 
 def test_setpoint_limits_table_7_3():
     d = ForceDistributor(walking_params().distribution, "walking")
-    xy = g.initial_foot_positions_body(0.072)[:, :2]
-    r = d.distribute([200.0, 30.0, 0.0], xy, stance_mask(g.TRIPOD_A))
+    xy = geometry.initial_foot_positions_body(0.072)[:, :2]
+    r = d.distribute([200.0, 30.0, 0.0], xy, stance_mask(geometry.TRIPOD_A))
     assert r.unlimited_n.max() > 45 or r.unlimited_n.min() < -5
     assert r.setpoints_n.max() <= 45.0 and r.setpoints_n.min() >= -5.0
     np.testing.assert_allclose(r.setpoints_n, np.clip(r.unlimited_n, -5, 45))

@@ -7,7 +7,7 @@ import pytest
 
 from hexapod_gym.control.gait import GaitCommand, TripodGait, stance_from_z
 from hexapod_gym.control.params import standing_gait, walking_gait
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 DT = 0.01
 FULL = 0.082  # MAX_METERS_PER_SEC
@@ -20,7 +20,7 @@ def run(gait, seconds, command):
 def test_zero_command_is_standing():
     gait = TripodGait(standing_gait())
     outs = run(gait, 1.0, None)
-    nominal = g.initial_foot_positions_body(0.042)
+    nominal = geometry.initial_foot_positions_body(0.042)
     for o in outs:
         np.testing.assert_array_equal(o.foot_positions_m, nominal)
         assert not o.swing.any() and not o.active
@@ -77,7 +77,7 @@ def test_half_cycle_duration_and_tripods_alternate():
     assert len(durations) >= 5
     np.testing.assert_allclose(durations, 0.8, atol=DT + 1e-9)  # §7.4.2: ~0.8 s per phase
     tripod_a = np.zeros(6, bool)
-    tripod_a[list(g.TRIPOD_A)] = True
+    tripod_a[list(geometry.TRIPOD_A)] = True
     assert np.array_equal(outs[5].swing_group, tripod_a)  # RR, RF, LM swing first
     groups = [outs[i + 3].swing_group for i in swap_idx]
     for g0, g1 in itertools.pairwise(groups):
@@ -106,7 +106,8 @@ def test_stop_puts_all_feet_down():
     assert not last.active and not last.swing.any()
     np.testing.assert_allclose(last.foot_positions_m[:, 2], gait.nominal_foot_z_m)
     np.testing.assert_allclose(
-        last.foot_positions_m[:, :2], g.initial_foot_positions_body(0.072)[:, :2], atol=1.5e-3
+        last.foot_positions_m[:, :2], geometry.initial_foot_positions_body(0.072)[:, :2],
+        atol=1.5e-3
     )
     # no foot drops: lift decreases continuously at the end (no jump > one step's worth)
     lifts = np.array([o.lift_m for o in outs])

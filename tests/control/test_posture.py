@@ -11,7 +11,7 @@ from hexapod_gym.control.posture import (
     foot_positions_from_ticks,
     roll_pitch_from_quaternion,
 )
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.servo_map import radians_to_ticks
 
@@ -83,7 +83,7 @@ def ticks_for(feet):
 
 
 def test_height_from_fk_of_measured_ticks():
-    feet = g.initial_foot_positions_body(0.042)
+    feet = geometry.initial_foot_positions_body(0.042)
     feet[[0, 3], 2] += 0.02  # two feet 2 cm higher
     ticks = ticks_for(feet)
     fk = foot_positions_from_ticks(ticks)
@@ -102,13 +102,13 @@ def test_height_from_fk_of_measured_ticks():
 
 
 def test_no_contact_holds_previous_height():
-    ticks = ticks_for(g.initial_foot_positions_body(0.042))
+    ticks = ticks_for(geometry.initial_foot_positions_body(0.042))
     est = PostureEstimator(PostureCalcParams())
     f = np.zeros((6, 3))
     f[:, 2] = 5.0
     h0 = est.update(ticks, [1.0, 0, 0, 0], f).height_m
     assert h0 == pytest.approx(0.123, abs=1.5e-3)
-    ticks2 = ticks_for(g.initial_foot_positions_body(0.06))
+    ticks2 = ticks_for(geometry.initial_foot_positions_body(0.06))
     out = est.update(ticks2, [1.0, 0, 0, 0], np.zeros((6, 3)))
     assert out.n_height_feet == 0 and out.height_m == h0
 

@@ -25,7 +25,7 @@ import pytest
 from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.control import GaitCommand, PostureController, replace_nested, walking_params
 from hexapod_gym.episode.core import run_controller
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import forward_kinematics, goal_ticks_for_feet
 from hexapod_gym.robot.servo_map import ticks_to_radians
 
@@ -144,7 +144,7 @@ class QuasiStaticBackend(ServoBackend):
 def test_uncompensated_zero_command_gives_standing_goal_ticks_for_feet(params):
     c = PostureController(params, "uncompensated", DT)
     body_height = 0.042 if params == "standing" else 0.072
-    expected = goal_ticks_for_feet(g.initial_foot_positions_body(body_height))
+    expected = goal_ticks_for_feet(geometry.initial_foot_positions_body(body_height))
     np.testing.assert_array_equal(c.standing_goal_ticks(), expected)
     be = KinematicBackend(expected, forces_z=[0, 1, 5, 9, 0.2, 3])  # forces must not matter
     log = run_controller(c, be, 0.5)
@@ -202,7 +202,7 @@ def test_walking_distribution_uses_stance_tripod_and_zero_for_swing():
 
 def test_residual_hooks():
     p = walking_params()
-    feet0 = g.initial_foot_positions_body(0.072)
+    feet0 = geometry.initial_foot_positions_body(0.072)
     ticks0 = goal_ticks_for_feet(feet0)
     forces = np.zeros((6, 3))
     forces[:, 2] = 3.0

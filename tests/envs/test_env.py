@@ -16,7 +16,7 @@ from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.posture import PostureEstimator
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.envs import TASKS, PhantomXPostureEnv
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 ENV_ID = hexapod_gym.ENV_ID
 #: Short settle and episodes keep the API checks fast (the physics is the same).
@@ -341,7 +341,7 @@ def test_gait_phase_observation_cycles_through_both_tripods():
         sw = tuple(np.flatnonzero(obs[env.unwrapped.observation_slices["gait_swing"]] > 0.5))
         if sw:
             swing_sets.add(sw)
-    assert swing_sets == {g.TRIPOD_A, g.TRIPOD_B}
+    assert swing_sets == {geometry.TRIPOD_A, geometry.TRIPOD_B}
     assert max(angles) > 1.5 * math.pi and min(angles) < 0.5 * math.pi  # full cycle covered
     env.close()
 

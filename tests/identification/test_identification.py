@@ -18,7 +18,7 @@ from hexapod_gym.identification import (
 from hexapod_gym.identification.__main__ import loop_prediction, main, simulate
 from hexapod_gym.identification.fit import fit_first_order_step
 from hexapod_gym.identification.protocol import tripod_signs
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import forward_kinematics
 from hexapod_gym.robot.servo_map import ticks_to_radians
 
@@ -174,4 +174,4 @@ def test_emulated_robot_rollout_measures_what_the_sim_does(factory):
     assert rec.source == "emulated" and rec.t_s.size == round(IdentificationProtocol().duration_s / 0.01)
     assert got.tripod_stiffness_n_per_m == pytest.approx(f.tripod_stiffness_n_per_m, rel=0.02)
     assert got.dead_time_s == pytest.approx(f.dead_time_s)
-    assert g.N_LEGS == rec.foot_forces_n.shape[1]
+    assert geometry.N_LEGS == rec.foot_forces_n.shape[1]

@@ -142,12 +142,12 @@ def kinematics_digest() -> str:
     posture estimate (contact-feet and all-feet height, feet out of contact)."""
     from hexapod_gym.control.params import PostureCalcParams
     from hexapod_gym.control.posture import PostureEstimator
-    from hexapod_gym.robot import geometry as g
+    from hexapod_gym.robot import geometry
     from hexapod_gym.robot.kinematics import forward_kinematics, inverse_kinematics
 
     h = hashlib.sha256()
     rng = np.random.default_rng(11)
-    nominal = g.initial_foot_positions_body(g.STANDING_BODY_HEIGHT_M)
+    nominal = geometry.initial_foot_positions_body(geometry.STANDING_BODY_HEIGHT_M)
     for scale in (0.01, 0.05, 0.2):
         for _ in range(200):
             ik = inverse_kinematics(nominal + rng.normal(0.0, scale, (6, 3)))

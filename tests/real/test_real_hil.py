@@ -29,7 +29,7 @@ from hexapod_gym.control import PostureController
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.episode.core import run_controller
 from hexapod_gym.real.hil import HilRig
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 
 SECONDS = 2.0
 
@@ -44,7 +44,7 @@ def _trace(log):
 def test_hil_lockstep_matches_sim(params, command):
     sc = SimConfig()
     if params == "walking":
-        sc = replace(sc, initial_body_height_gait_m=g.WALKING_BODY_HEIGHT_M)
+        sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
     with HilRig(sim_config=sc, seed=3) as rig:
         with rig.make_backend() as be:
             hil_log = run_controller(PostureController(params), be, SECONDS, command)

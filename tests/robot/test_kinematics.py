@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot import kinematics as k
 from hexapod_gym.robot import servo_map as s
 
@@ -18,13 +18,13 @@ def random_reachable_angles(rng, n):
         c[..., 1] = rng.uniform(-1.2, 0.8, (n, 6))
         c[..., 2] = rng.uniform(-1.2, 1.2, (n, 6))
         r, _ = k.leg_plane_positions(c)
-        ok = np.all(r - g.COXA_LENGTH_M > 0.005, axis=1)
+        ok = np.all(r - geometry.COXA_LENGTH_M > 0.005, axis=1)
         q = np.concatenate([q, c[ok]])
     return q[:n]
 
 
 def test_standing_pose_is_symmetric_and_at_h_d():
-    feet = g.initial_foot_positions_body(g.STANDING_BODY_HEIGHT_M)
+    feet = geometry.initial_foot_positions_body(geometry.STANDING_BODY_HEIGHT_M)
     # h_d = 0.042 + 0.055 + 0.026 = 0.123 m (Table 6.3, SPEC §2).
     np.testing.assert_allclose(feet[:, 2], -0.123)
     q = k.inverse_kinematics(feet).joint_angles_rad
@@ -42,15 +42,17 @@ def test_fk_known_configuration():
     p = k.forward_kinematics(q)
     lm = 4  # left middle leg points along +y
     np.testing.assert_allclose(
-        p[lm], [0.0, 0.100 + g.COXA_LENGTH_M + g.FEMUR_LENGTH_M, -0.026 - g.TIBIA_LENGTH_M],
+        p[lm], [0.0, 0.100 + geometry.COXA_LENGTH_M + geometry.FEMUR_LENGTH_M,
+                -0.026 - geometry.TIBIA_LENGTH_M],
         atol=1e-12,
     )
     rm = 1
-    np.testing.assert_allclose(p[rm, 1], -(0.100 + g.COXA_LENGTH_M + g.FEMUR_LENGTH_M))
+    np.testing.assert_allclose(p[rm, 1],
+                               -(0.100 + geometry.COXA_LENGTH_M + geometry.FEMUR_LENGTH_M))
 
 
 def test_positive_coxa_swings_feet_backwards_on_both_sides():
-    q0 = k.inverse_kinematics(g.initial_foot_positions_body()).joint_angles_rad
+    q0 = k.inverse_kinematics(geometry.initial_foot_positions_body()).joint_angles_rad
     q1 = q0.copy()
     q1[:, 0] += 0.1
     dx = k.forward_kinematics(q1)[:, 0] - k.forward_kinematics(q0)[:, 0]
@@ -58,7 +60,7 @@ def test_positive_coxa_swings_feet_backwards_on_both_sides():
 
 
 def test_positive_femur_lowers_the_foot_positive_tibia_pulls_it_in():
-    q0 = k.inverse_kinematics(g.initial_foot_positions_body()).joint_angles_rad
+    q0 = k.inverse_kinematics(geometry.initial_foot_positions_body()).joint_angles_rad
     qf = q0.copy()
     qf[:, 1] += 0.05
     assert np.all(k.forward_kinematics(qf)[:, 2] < k.forward_kinematics(q0)[:, 2])
@@ -79,7 +81,7 @@ def test_ik_of_fk_round_trip():
 
 def test_fk_of_ik_round_trip_for_reachable_points():
     rng = np.random.default_rng(2)
-    feet = g.initial_foot_positions_body() + rng.uniform(-0.03, 0.03, (100, 6, 3))
+    feet = geometry.initial_foot_positions_body() + rng.uniform(-0.03, 0.03, (100, 6, 3))
     res = k.inverse_kinematics(feet)
     assert res.reachable.all()
     np.testing.assert_allclose(k.forward_kinematics(res.joint_angles_rad), feet, atol=1e-12)
@@ -87,7 +89,7 @@ def test_fk_of_ik_round_trip_for_reachable_points():
 
 
 def test_unreachable_targets_are_clamped_and_reported():
-    feet = g.initial_foot_positions_body()
+    feet = geometry.initial_foot_positions_body()
     far = feet.copy()
     far[0] += [-0.5, -0.5, -0.5]  # far beyond RR's reach
     far[4, 2] = -0.026 - 0.0  # LM foot in the coxa plane at 0.142 m: reachable
@@ -103,8 +105,9 @@ def test_unreachable_targets_are_clamped_and_reported():
     # The far target lands on the outer reach sphere around the femur joint.
     res = k.inverse_kinematics(far)
     r, z = k.leg_plane_positions(res.joint_angles_rad)
-    reach = np.hypot(r[0] - g.COXA_LENGTH_M, z[0])
-    assert reach == pytest.approx(g.FEMUR_LENGTH_M + g.TIBIA_LENGTH_M - k.REACH_MARGIN_M)
+    reach = np.hypot(r[0] - geometry.COXA_LENGTH_M, z[0])
+    assert reach == pytest.approx(geometry.FEMUR_LENGTH_M + geometry.TIBIA_LENGTH_M
+                                  - k.REACH_MARGIN_M)
 
 
 def test_kinematics_reject_bad_input():
@@ -118,16 +121,18 @@ def test_kinematics_reject_bad_input():
 
 def test_hexapod_ros_local_frame_conversion():
     local = np.stack(
-        [-g.INIT_FOOT_POS_X_M, g.INIT_FOOT_POS_Y_M, np.full(6, g.INIT_FOOT_POS_Z_M + 0.042)], axis=1
+        [-geometry.INIT_FOOT_POS_X_M, geometry.INIT_FOOT_POS_Y_M,
+         np.full(6, geometry.INIT_FOOT_POS_Z_M + 0.042)], axis=1
     )
-    np.testing.assert_allclose(k.hexapod_ros_local_to_body(local), g.initial_foot_positions_body())
+    np.testing.assert_allclose(k.hexapod_ros_local_to_body(local),
+                               geometry.initial_foot_positions_body())
     # hexapod_ros: coxa = atan2(fx, fy) + INIT_COXA_ANGLE must equal our coxa angle.
     rng = np.random.default_rng(3)
-    feet = g.initial_foot_positions_body() + rng.uniform(-0.03, 0.03, (6, 3))
+    feet = geometry.initial_foot_positions_body() + rng.uniform(-0.03, 0.03, (6, 3))
     q = k.inverse_kinematics(feet).joint_angles_rad
-    loc_xy = np.stack([-(feet[:, 0] - g.COXA_MOUNT_XY_M[:, 0]),
-                       g.SIDE_SIGN * (feet[:, 1] - g.COXA_MOUNT_XY_M[:, 1])], axis=1)
-    coxa_ros = np.arctan2(loc_xy[:, 0], loc_xy[:, 1]) + g.INIT_COXA_ANGLE_RAD
+    loc_xy = np.stack([-(feet[:, 0] - geometry.COXA_MOUNT_XY_M[:, 0]),
+                       geometry.SIDE_SIGN * (feet[:, 1] - geometry.COXA_MOUNT_XY_M[:, 1])], axis=1)
+    coxa_ros = np.arctan2(loc_xy[:, 0], loc_xy[:, 1]) + geometry.INIT_COXA_ANGLE_RAD
     np.testing.assert_allclose(q[:, 0], coxa_ros, atol=1e-12)
 
 
@@ -135,7 +140,7 @@ def test_hexapod_ros_local_frame_conversion():
 
 
 def test_standing_pose_ticks():
-    q = k.inverse_kinematics(g.initial_foot_positions_body()).joint_angles_rad
+    q = k.inverse_kinematics(geometry.initial_foot_positions_body()).joint_angles_rad
     ticks = s.radians_to_ticks(q).goal_ticks.reshape(6, 3)
     # femur: q = -34.43 deg; (q - 13.09) * 1023/300 = -162.0 -> right 512 + 162, left 512 - 162.
     # tibia: q = 19.68 deg; (q + 57.6) * 1023/300 = 263.5 -> right 248, left 776.
@@ -151,11 +156,11 @@ def test_ticks_radians_round_trip():
     assert back.in_range.all()
     q = np.random.default_rng(4).uniform(-1.0, 1.0, 18)
     err = s.ticks_to_radians(s.radians_to_ticks(q).goal_ticks) - q
-    assert np.abs(err).max() <= 0.5 / g.TICKS_PER_RAD + 1e-12  # half a tick
+    assert np.abs(err).max() <= 0.5 / geometry.TICKS_PER_RAD + 1e-12  # half a tick
 
 
 def test_tick_signs_and_offsets():
-    q = np.tile(g.SERVO_OFFSET_RAD, 6)
+    q = np.tile(geometry.SERVO_OFFSET_RAD, 6)
     np.testing.assert_array_equal(s.radians_to_ticks(q).goal_ticks, 512)
     q2 = q + np.deg2rad(300.0 / 1023.0) * 10
     t = s.radians_to_ticks(q2).goal_ticks.reshape(6, 3)
@@ -174,7 +179,7 @@ def test_out_of_range_angles_are_clipped_and_reported():
 def test_joint_limits_are_the_servo_range():
     lo, hi = s.joint_limits_rad()
     np.testing.assert_allclose(hi - lo, np.deg2rad(300.0))
-    assert np.all(lo < g.servo_offsets_rad()) and np.all(hi > g.servo_offsets_rad())
+    assert np.all(lo < geometry.servo_offsets_rad()) and np.all(hi > geometry.servo_offsets_rad())
 
 
 @pytest.mark.parametrize(

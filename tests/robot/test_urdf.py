@@ -6,9 +6,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from hexapod_gym.robot import geometry as g
+from hexapod_gym.robot import geometry, urdf
 from hexapod_gym.robot import kinematics as k
-from hexapod_gym.robot import urdf
 from hexapod_gym.robot.servo_map import joint_limits_rad
 
 
@@ -66,7 +65,7 @@ def bullet_robot():
 
 def test_pybullet_loads_with_expected_joints_and_limits(bullet_robot):
     c, rid, names = bullet_robot
-    joints = [f"{leg}_{j}_joint" for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
+    joints = [f"{leg}_{j}_joint" for leg in geometry.LEG_NAMES for j in geometry.JOINT_NAMES]
     assert all(j in names for j in joints)
     lo, hi = joint_limits_rad()
     for i, j in enumerate(joints):
@@ -83,8 +82,9 @@ def test_pybullet_loads_with_expected_joints_and_limits(bullet_robot):
 def test_pybullet_fk_matches_package_fk(bullet_robot):
     """Foot tips from PyBullet link poses agree with forward_kinematics to < 0.5 mm."""
     c, rid, names = bullet_robot
-    joint_ids = [names.index(f"{leg}_{j}_joint") for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
-    foot_ids = [names.index(f"{leg}_foot_joint") for leg in g.LEG_NAMES]
+    joint_ids = [names.index(f"{leg}_{j}_joint") for leg in geometry.LEG_NAMES
+                 for j in geometry.JOINT_NAMES]
+    foot_ids = [names.index(f"{leg}_foot_joint") for leg in geometry.LEG_NAMES]
     rng = np.random.default_rng(0)
     worst = 0.0
     for _ in range(50):
@@ -102,9 +102,10 @@ def test_pybullet_fk_matches_package_fk(bullet_robot):
 
 def test_sensor_axis_vertical_at_standing_pose(bullet_robot):
     c, rid, names = bullet_robot
-    joint_ids = [names.index(f"{leg}_{j}_joint") for leg in g.LEG_NAMES for j in g.JOINT_NAMES]
-    foot_ids = [names.index(f"{leg}_foot_joint") for leg in g.LEG_NAMES]
-    q = k.inverse_kinematics(g.initial_foot_positions_body()).joint_angles_rad
+    joint_ids = [names.index(f"{leg}_{j}_joint") for leg in geometry.LEG_NAMES
+                 for j in geometry.JOINT_NAMES]
+    foot_ids = [names.index(f"{leg}_foot_joint") for leg in geometry.LEG_NAMES]
+    q = k.inverse_kinematics(geometry.initial_foot_positions_body()).joint_angles_rad
     for j, qj in zip(joint_ids, q.ravel()):
         p.resetJointState(rid, j, qj, physicsClientId=c)
     for s in p.getLinkStates(rid, foot_ids, computeForwardKinematics=1, physicsClientId=c):
@@ -120,7 +121,8 @@ def test_second_urdf_tool_loads_it():
     robot.update_cfg(dict(zip(robot.actuated_joint_names, cfg)))
     tf = robot.get_transform("LM_foot", "base_link")
     # All joints zero: LM foot centre below the knee at (0, 0.2182, ...) in {B}.
-    assert tf[1, 3] == pytest.approx(0.100 + g.COXA_LENGTH_M + g.FEMUR_LENGTH_M, abs=0.003)
+    assert tf[1, 3] == pytest.approx(0.100 + geometry.COXA_LENGTH_M + geometry.FEMUR_LENGTH_M,
+                                     abs=0.003)
 
 
 def test_installed_wheel_finds_its_urdf(tmp_path):
