@@ -73,7 +73,7 @@ def summary_markdown(results: list[dict[str, Any]]) -> str:
                      for k, _, fmt in SUMMARY]
             lines.append(f"| {scenario} | {policy} | {len(rows)} | {falls} | "
                          + " | ".join(cells) + " |")
-    lines += ["", "What the dissertation measured (SPEC §4):", ""]
+    lines += ["", "What the dissertation measured:", ""]
     lines += [f"- **{name}**: {text}" for name, text in MEASURED.items()
               if name in grouped(results)]
     steps = [(r["row"]["scenario"], r["row"]["policy"], s) for r in results

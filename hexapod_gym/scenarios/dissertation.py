@@ -46,7 +46,7 @@ MEASURED = {
     "balance_board": "body roll/pitch < 4 deg (board +-10.5/11.5 deg)",
     "walk_flat": "max roll/pitch 1.8/1.4 deg uncompensated, 1.4/1.5 deg compensated",
     "walk_table_e1": "max roll/pitch 8.4/8.9 deg uncompensated, 6.0/6.4 deg compensated",
-    "walk_random_blocks": "- (held-out seeded fields, Appendix E-2 method)",
+    "walk_random_blocks": "- (seeded fields of the test pool, made the Appendix E-2 way)",
 }
 #: Rise times must lie within this factor of the dissertation's (issue 3).
 RISE_FACTOR = 2.0
