@@ -253,7 +253,11 @@ class SimBackend(ServoBackend, GroundTruth):
         self.terrain_ids = self._built_terrain.body_ids
         self._dynamic_terrain = self.terrain.dynamic
         self.robot_id = p.loadURDF(
-            str(urdf_path()), [0.0, 0.0, 1.0], flags=p.URDF_USE_INERTIA_FROM_FILE,
+            # self-collision between links that are not parent and child: a servo-mode policy
+            # cannot fold a leg through another leg or the body
+            str(urdf_path()), [0.0, 0.0, 1.0],
+            flags=(p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_SELF_COLLISION
+                   | p.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT),
             physicsClientId=c,
         )
         rid = self.robot_id
@@ -419,7 +423,7 @@ class SimBackend(ServoBackend, GroundTruth):
         for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
             leg = foot_of_link.get(cp[3])
             if leg is None:
-                if cp[3] == -1:
+                if cp[3] == -1 and cp[2] != self.robot_id:  # the body on the terrain, not a leg
                     n_body += 1
                 continue
             # PyBullet: the normal on B points towards A, but the friction directions d1, d2
@@ -625,7 +629,9 @@ class SimBackend(ServoBackend, GroundTruth):
         step, n = getattr(self, "_body_contacts_at", (None, 0))
         if step == self._step_count:  # counted by this physics step's contact pass
             return n
-        return len(p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=self._client))
+        return sum(1 for cp in p.getContactPoints(bodyA=self.robot_id, linkIndexA=-1,
+                                                  physicsClientId=self._client)
+                   if cp[2] != self.robot_id)  # a leg folded onto the body is no fall
 
     def leg_contact_loads_n(self) -> tuple[float, float, float]:
         """(feet, other leg links, body) vertical contact force on the robot [N] now (sim only).
@@ -636,6 +642,8 @@ class SimBackend(ServoBackend, GroundTruth):
         feet = legs = body = 0.0
         foot_links = self._foot_links
         for cp in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self._client):
+            if cp[2] == self.robot_id:
+                continue  # self-collision: internal, not a load from the terrain
             fz = cp[9] * cp[7][2]  # normal force along the normal on B (towards A), z part
             link = cp[3]
             if link in foot_links:

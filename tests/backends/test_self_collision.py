@@ -1,0 +1,28 @@
+"""Self-collision: legs that are swung into each other touch (a servo-mode policy cannot fold a
+leg through another), and such contacts are no fall and no terrain load."""
+
+import numpy as np
+import pybullet as p
+
+from hexapod_gym.backends.sim import SimBackend, SimConfig
+
+
+def _pose(b: SimBackend, q: np.ndarray) -> list:
+    for jid, a in zip(b._joint_ids, q):
+        p.resetJointState(b.robot_id, jid, float(a), physicsClientId=b.client_id)
+    p.performCollisionDetection(physicsClientId=b.client_id)
+    return p.getContactPoints(b.robot_id, b.robot_id, physicsClientId=b.client_id)
+
+
+def test_legs_swung_into_each_other_collide_adjacent_links_do_not():
+    with SimBackend(SimConfig(settle_s=0.1), seed=0) as b:
+        q = b.true_joint_angles_rad().copy()
+        assert _pose(b, q) == ()  # the standing pose: no self contact (coxa-body excluded)
+        crossed = q.copy()
+        crossed[6] += 1.0  # RF coxa towards RM
+        crossed[3] -= 1.0  # RM coxa towards RF
+        pts = _pose(b, crossed)
+        legs = {p.getJointInfo(b.robot_id, cp[k], physicsClientId=b.client_id)[12].decode()[:2]
+                for cp in pts for k in (3, 4)}
+        assert pts and legs == {"RF", "RM"}
+        assert b.body_contacts() == 0  # self contacts are no body-on-terrain contact
