@@ -1,0 +1,73 @@
+"""The walking robot under faults (issue 13's goal): RMS tilt of a classical walk on the
+emulated robot with ``--rate`` of the replies of every device hit by valid-checksum line noise
+and dropped, against the same walk fault-free, both in lockstep (deterministic).
+
+    PYTHONPATH=. python scripts/fault_walk.py [--seconds 8] [--rate 0.05]
+
+Prints, per run, the simulator's true RMS and max roll/pitch over the control phase, the ticks
+held because a reading was invalid, and the ratio to the fault-free run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.real.config import load_config
+from hexapod_gym.real.hil import HilRig
+from hexapod_gym.robot import geometry
+from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
+from hexapod_gym.rollout.policies import load_rollout_policy
+from hexapod_gym.rollout.run import run_rollout
+
+
+def walk(seconds: float, rate: float, seed: int = 0) -> dict:
+    cfg = load_config()
+    cfg = replace(cfg, safety=replace(cfg.safety, sit_down_s=0.1))
+    sc = replace(SimConfig(), initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
+    tilt: list[tuple[float, float]] = []
+    with HilRig(cfg, sim_config=sc, seed=seed) as rig:
+        for k, emu in enumerate([rig.bus_emu, rig.imu_emu, *rig.daq_emus]):
+            emu.faults.noise_rate = rate
+            emu.faults.drop_rate = rate
+            emu.faults.seed = 100 + k
+
+        def on_tick(res):
+            if res.control_ticks > 0:
+                tilt.append(roll_pitch_from_quaternion(rig.sim.true_base_pose()[1]))
+
+        be = rig.make_backend()
+        try:
+            res = run_rollout(be, load_rollout_policy("classical", "walking"), seconds=seconds,
+                              command=(0.08, 0.0, 0.0), on_tick=on_tick)
+        finally:
+            be.close()
+    t = np.degrees(np.asarray(tilt))
+    return {"rate": rate, "ticks": len(t), "held": res.held_ticks, "stop": res.stop_reason,
+            "rms_roll": math.sqrt(np.mean(t[:, 0] ** 2)), "rms_pitch": math.sqrt(np.mean(t[:, 1] ** 2)),
+            "max_roll": float(np.abs(t[:, 0]).max()), "max_pitch": float(np.abs(t[:, 1]).max())}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--rate", type=float, default=0.05)
+    args = ap.parse_args(argv)
+    base = walk(args.seconds, 0.0)
+    hit = walk(args.seconds, args.rate)
+    for r in (base, hit):
+        print(f"faults {100 * r['rate']:4.1f} %: {r['ticks']} control ticks, {r['held']} held, "
+              f"stop {r['stop']}; RMS roll/pitch {r['rms_roll']:.3f}/{r['rms_pitch']:.3f} deg, "
+              f"max {r['max_roll']:.2f}/{r['max_pitch']:.2f} deg")
+    print(f"RMS roll x{hit['rms_roll'] / base['rms_roll']:.3f}, RMS pitch "
+          f"x{hit['rms_pitch'] / base['rms_pitch']:.3f} of the fault-free walk "
+          f"(goal: within 10 %)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
