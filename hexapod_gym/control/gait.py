@@ -91,7 +91,7 @@ class GaitCommand:
             raise ValueError(
                 f"command must be a GaitCommand or shape (3,) [vx, vy, yaw_rate], got {a.shape}"
             )
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"command contains NaN or inf: {a}")
         return cls(float(a[0]), float(a[1]), float(a[2]))
 

@@ -85,8 +85,11 @@ class LegForceOutput:
 
 
 def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(x, dtype=float), (geometry.N_LEGS,)).copy()
-    if not np.all(np.isfinite(a)):
+    if type(x) is np.ndarray and x.shape == (geometry.N_LEGS,) and x.dtype == np.float64:
+        a = x.copy()  # the common case: the same copy, without broadcasting
+    else:
+        a = np.broadcast_to(np.asarray(x, dtype=float), (geometry.N_LEGS,)).copy()
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} contains NaN or inf: {a}")
     return a
 

@@ -69,7 +69,7 @@ def body_height(foot_positions_m: np.ndarray, use: np.ndarray | None = None) -> 
     if use is None:
         return float(-np.mean(z))
     sel = np.asarray(use, dtype=bool)
-    if not np.any(sel):
+    if not sel.any():
         return float("nan")
     return float(-np.mean(z[sel]))
 

@@ -268,7 +268,7 @@ class PostureController:
         Raises ValueError (with the offending input named) for wrong shapes or NaN/inf.
         """
         ticks = _check_array(present_ticks, (geometry.N_SERVOS,), "present_ticks")
-        if np.any((ticks < geometry.MIN_TICK) | (ticks > geometry.MAX_TICK)):
+        if ((ticks < geometry.MIN_TICK) | (ticks > geometry.MAX_TICK)).any():
             raise ValueError(f"present_ticks outside 0..1023: {ticks}")
         quat = _check_imu(imu)
         forces = _check_array(foot_forces_n, (geometry.N_LEGS, 3), "foot_forces_n")
@@ -441,7 +441,7 @@ def _check_array(x: np.ndarray, shape: tuple[int, ...], name: str) -> np.ndarray
         raise ValueError(f"{name} must be numeric with shape {shape}: {exc}") from None
     if a.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} contains NaN or inf: {a}")
     return a
 

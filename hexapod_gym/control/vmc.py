@@ -129,7 +129,7 @@ class VirtualModelController:
     ) -> VmcOutput:
         """F_VMC, M_phi, M_theta from the setpoints and the posture estimate (eq 6.14)."""
         y = np.array([height_m, roll_rad, pitch_rad], dtype=float)
-        if not np.all(np.isfinite(y)):
+        if not np.isfinite(y).all():
             raise ValueError(f"posture estimate contains NaN or inf: {y}")
         r = np.array([setpoints.height_m, setpoints.roll_rad, setpoints.pitch_rad])
         u, p, d, e = self._pd.update(r, y)

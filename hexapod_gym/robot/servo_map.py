@@ -46,7 +46,7 @@ def ticks_to_radians(ticks: np.ndarray) -> np.ndarray:
     t = np.asarray(ticks, dtype=float)
     if t.shape[-1:] != (geometry.N_SERVOS,):
         raise ValueError(f"ticks must have shape (..., 18), got {t.shape}")
-    if not np.all(np.isfinite(t)):
+    if not np.isfinite(t).all():
         raise ValueError("ticks contain NaN or inf")
     return _OFFSET + (t - geometry.CENTER_TICK) / (_SIGN * geometry.TICKS_PER_RAD)
 
@@ -88,6 +88,6 @@ def _flat18(x: np.ndarray, name: str) -> np.ndarray:
         a = a.reshape(a.shape[:-2] + (geometry.N_SERVOS,))
     if a.shape[-1:] != (geometry.N_SERVOS,):
         raise ValueError(f"{name} must have shape (..., 18) or (..., 6, 3), got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} contains NaN or inf")
     return a
