@@ -1,4 +1,5 @@
-"""Training: vectorised envs, VecNormalize, evaluation on held-out seeds, checkpoints, resume.
+"""Training: vectorised envs, VecNormalize, model selection on the validation pool, checkpoints,
+resume.
 
 ``train(config, out_dir, seed)`` writes::
 

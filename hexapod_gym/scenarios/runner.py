@@ -100,14 +100,14 @@ class ScenarioTask(Task):
     controller's step, before the physics advances); the operator ends a walk."""
 
     def __init__(self, rp: RunPlan, recorder: Recorder, probe: LegContactProbe, tag: str,
-                 progress: Progress | None) -> None:
+                 progress: Progress | None, wall0: float) -> None:
         self.rp = rp
         self.rec = recorder
         self.probe = probe
         self.tag = tag
         self.progress = progress
         self.next_report_s = PROGRESS_EVERY_S
-        self.wall0 = time.perf_counter()
+        self.wall0 = wall0  # wall clock at the run's start [s], for the progress lines
         self._axis_kw = None if rp.schedule is None else {
             "height": "height_m", "roll": "roll_rad", "pitch": "pitch_rad"}[rp.schedule.axis]
 
@@ -177,8 +177,7 @@ def _execute(
         if rp.servo_loop == "hexapod_ros":
             params = replace_nested(params, servo__interpolation_ticks_per_s=None)
         ctrl = PostureController(params, mode, backend.control_period_s)  # type: ignore[arg-type]
-        task = ScenarioTask(rp, rec, probe, tag, progress)
-        task.wall0 = wall0
+        task = ScenarioTask(rp, rec, probe, tag, progress, wall0)
         episode = Episode(backend, ctrl, task)
         moving: list[bool] = []  # per main-loop iteration: a non-zero gait command
         if rp.servo_loop == "hexapod_ros":
