@@ -6,7 +6,8 @@
     hexapod-gym train / evaluate ...                     residual RL (SB3) and its evaluation
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
-    hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
+    hexapod-gym speed / env-speed / throughput ...       simulator and env speed
+    hexapod-gym converge ...                             physics-rate convergence study
     hexapod-gym vector-speed [--ns 1 4 16] ...           the batched vector env vs the single env
 
 ``hexapod-gym COMMAND --help`` gives each command's options; ``hexapod-gym --version`` the
@@ -16,15 +17,14 @@ package version. A command whose optional dependencies are missing names the ext
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import sys
 import time
-from collections.abc import Iterator
 
 import numpy as np
 
 from hexapod_gym import __version__
+from hexapod_gym._command import execute, non_negative_int, positive_float
 
 #: Top-level module -> the extra of pyproject.toml that installs it.
 EXTRA_OF_MODULE = {
@@ -35,11 +35,11 @@ EXTRA_OF_MODULE = {
 }
 
 
-def _positive_seconds(text: str) -> float:
-    v = float(text)
-    if not (v > 0 and np.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
-    return v
+def add_stand_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym stand``."""
+    ap.add_argument("--seconds", type=positive_float, default=3.0, help="[s], > 0")
+    ap.add_argument("--seed", type=non_negative_int, default=0)
+    ap.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
 
 
 def cmd_stand(args: argparse.Namespace) -> int:
@@ -80,75 +80,87 @@ def cmd_stand(args: argparse.Namespace) -> int:
     return 0
 
 
-@contextlib.contextmanager
-def _prog(prog: str) -> Iterator[None]:
-    """Run a command module's main with ``prog`` as ``sys.argv[0]``: argparse's default prog."""
-    saved = sys.argv[:1]
-    sys.argv[:1] = [prog]
-    try:
-        yield
-    finally:
-        sys.argv[:1] = saved
+#: command -> (module with add_arguments and run, one-line help). Only the module of the
+#: command given is imported (a command's heavy or optional dependencies cost nothing to the
+#: others); "" is this module (``stand``).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "stand": ("", "standing rollout on the simulator"),
+    "benchmark": ("hexapod_gym.benchmark.cli", "compare policies on the dissertation's experiments"),
+    "evaluate": ("hexapod_gym.benchmark.evaluate",
+                 "trained residual policies vs the classical controller on the test set"),
+    "scenario": ("hexapod_gym.scenarios.__main__",
+                 "run an experiment of the registry (the dissertation's protocol)"),
+    "train": ("hexapod_gym.rl.cli", "train a residual policy (SB3)"),
+    "rollout": ("hexapod_gym.rollout.run", "run a policy on sim / emulated / real robot"),
+    "plot": ("hexapod_gym.rollout.log", "posture-vs-time figure of an MCAP rollout log"),
+    "identify": ("hexapod_gym.identification.__main__",
+                 "plant identification: tripod see-saw on sim / emulated / real robot"),
+    "speed": ("hexapod_gym.perf.sim_speed", "simulator speed benchmark"),
+    "env-speed": ("hexapod_gym.perf.env_speed", "PhantomXPosture-v0 speed, layer by layer"),
+    "throughput": ("hexapod_gym.perf.throughput",
+                   "sim s / wall s and decisions / s, bare PyBullet to the batched env"),
+    "vector-speed": ("hexapod_gym.perf.vector_speed",
+                     "batched vector env vs single env, per robot"),
+    "converge": ("hexapod_gym.tools.converge", "physics-rate convergence study"),
+}
 
 
-def _run(args: argparse.Namespace, rest: list[str]) -> int:
-    """Dispatch to the command; a module the command needs that is missing -> its extra named."""
-    prog = f"hexapod-gym {args.command}"
-    try:
-        if args.func is not None:
-            return args.func(args)
-        with _prog(prog):
-            return importlib.import_module(args.module).main(rest) or 0
-    except ModuleNotFoundError as exc:
-        extra = EXTRA_OF_MODULE.get((exc.name or "").partition(".")[0])
-        if extra is None:
-            raise
-        print(f"error: {prog} needs the {extra} extra: pip install 'hexapod_gym[{extra}]'",
-              file=sys.stderr)
-        return 2
+def _missing_extra(exc: ModuleNotFoundError, prog: str) -> int:
+    """One line naming the extra that installs the missing module (exit 2); else re-raise."""
+    extra = EXTRA_OF_MODULE.get((exc.name or "").partition(".")[0])
+    if extra is None:
+        raise exc
+    print(f"error: {prog} needs the {extra} extra: pip install 'hexapod_gym[{extra}]'",
+          file=sys.stderr)
+    return 2
+
+
+def _chosen_command(argv: list[str]) -> str | None:
+    """The command named in ``argv`` (the first argument that is not an option)."""
+    for a in argv:
+        if not a.startswith("-"):
+            return a if a in COMMANDS else None
+    return None
+
+
+def build_parser(command: str | None = None) -> tuple[argparse.ArgumentParser, dict]:
+    """The ``hexapod-gym`` parser with a subparser per command; ``command``'s is filled by its
+    module's ``add_arguments`` (the others only carry their help line). Returns the parser and
+    the subparsers by name. Raises ModuleNotFoundError when ``command``'s module needs a
+    missing extra."""
+    ap = argparse.ArgumentParser(prog="hexapod-gym", description=__doc__.splitlines()[0])
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    # dest is no option name of any command (rollout has --command)
+    sub = ap.add_subparsers(dest="hexapod_gym_command", required=True, metavar="COMMAND")
+    parsers = {name: sub.add_parser(name, help=help_, description=help_)
+               for name, (_, help_) in COMMANDS.items()}
+    if command is not None:
+        module_name = COMMANDS[command][0]
+        if module_name:
+            module = importlib.import_module(module_name)
+            add_arguments, run = module.add_arguments, module.run
+        else:
+            add_arguments, run = add_stand_arguments, cmd_stand
+        add_arguments(parsers[command])
+        parsers[command].set_defaults(run=run)
+    return ap, parsers
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexapod-gym", description=__doc__.splitlines()[0])
-    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True)
-    st = sub.add_parser("stand", help="standing rollout on the simulator")
-    st.add_argument("--seconds", type=_positive_seconds, default=3.0, help="[s], > 0")
-    st.add_argument("--seed", type=int, default=0)
-    st.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
-    st.set_defaults(func=cmd_stand)
-    sp = sub.add_parser("speed", help="simulator speed benchmark", add_help=False)
-    sp.set_defaults(func=None, module="hexapod_gym.perf.sim_speed")
-    es = sub.add_parser("env-speed", help="PhantomXPosture-v0 speed, layer by layer",
-                        add_help=False)
-    es.set_defaults(func=None, module="hexapod_gym.perf.env_speed")
-    vs = sub.add_parser("vector-speed", help="batched vector env vs single env, per robot",
-                        add_help=False)
-    vs.set_defaults(func=None, module="hexapod_gym.perf.vector_speed")
-    cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
-    cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
-    ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)
-    ro.set_defaults(func=None, module="hexapod_gym.rollout.run")
-    pl = sub.add_parser("plot", help="posture-vs-time figure of an MCAP rollout log", add_help=False)
-    pl.set_defaults(func=None, module="hexapod_gym.rollout.log")
-    idf = sub.add_parser("identify", help="plant identification: tripod see-saw on sim / "
-                         "emulated / real robot", add_help=False)
-    idf.set_defaults(func=None, module="hexapod_gym.identification.__main__")
-    sc = sub.add_parser("scenario", help="run an experiment of the registry (the dissertation's "
-                        "protocol)", add_help=False)
-    sc.set_defaults(func=None, module="hexapod_gym.scenarios.__main__")
-    bm = sub.add_parser("benchmark", help="compare policies on the dissertation's experiments",
-                        add_help=False)
-    bm.set_defaults(func=None, module="hexapod_gym.benchmark.cli")
-    ev = sub.add_parser("evaluate", help="trained residual policies vs the classical controller",
-                        add_help=False)
-    ev.set_defaults(func=None, module="hexapod_gym.benchmark.evaluate")
-    tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
-    tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
-    args, rest = ap.parse_known_args(argv)
-    if args.func is not None and rest:
-        ap.error(f"unrecognized arguments: {' '.join(rest)}")
-    return _run(args, rest)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = _chosen_command(argv)
+    prog = f"hexapod-gym {command}"
+    try:
+        ap, parsers = build_parser(command)
+    except ModuleNotFoundError as exc:
+        return _missing_extra(exc, prog)
+    args = ap.parse_args(argv)
+    name = args.hexapod_gym_command
+    own = argv[argv.index(name) + 1:]
+    try:
+        return execute(parsers[name], args.run, args, own)
+    except ModuleNotFoundError as exc:
+        return _missing_extra(exc, prog)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+from hexapod_gym._command import UsageError, positive_int, standalone
 from hexapod_gym.benchmark import perf as perf_mod
 from hexapod_gym.benchmark.policies import resolve
 from hexapod_gym.benchmark.report import verdicts, write_report
@@ -27,32 +28,44 @@ from hexapod_gym.benchmark.suites import SUITES, expand
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The standalone parser (``python -m hexapod_gym.benchmark.cli``)."""
     ap = argparse.ArgumentParser(prog="hexapod-gym benchmark", description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    return ap
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym benchmark``."""
     ap.add_argument("--suite", choices=SUITES, default="quick")
     ap.add_argument("--policies", nargs="+", default=["uncompensated", "classical"],
                     help="uncompensated, classical, model folders or baselines/ names")
     ap.add_argument("--only", nargs="+", default=None, help="run only these scenarios")
-    ap.add_argument("--repeats", type=int, default=1, help="seeds per variant")
+    ap.add_argument("--repeats", type=positive_int, default=1, help="seeds per variant")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--workers", type=positive_int, default=None, help="processes (default: all cores)")
     ap.add_argument("--out", type=Path, default=None, help="results folder")
     ap.add_argument("--no-perf", action="store_true", help="skip the performance section")
     ap.add_argument("--ray-address", default=None,
                     help="run the jobs on this Ray cluster (pip install 'hexapod_gym[cluster]')")
     ap.add_argument("--no-progress", action="store_true")
-    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """``python -m hexapod_gym.benchmark.cli``: the same as ``hexapod-gym benchmark``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym benchmark",
+                      description=__doc__.splitlines()[0])
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym benchmark``: run the suite, write the report, print the verdicts."""
     # Validate everything before simulating anything.
     try:
         variants = expand(args.suite, args.only, args.repeats, args.seed)
         specs = [resolve(name) for name in args.policies]
     except (FileNotFoundError, ValueError) as exc:
-        raise SystemExit(f"error: {exc}") from None
+        raise UsageError(str(exc)) from None
     if len({s.label for s in specs}) != len(specs):
-        raise SystemExit(f"error: duplicate policy names in {args.policies}")
+        raise UsageError(f"duplicate policy names in {args.policies}")
     out = args.out or Path("results") / "benchmark" / args.suite
     out.mkdir(parents=True, exist_ok=True)
     workers = args.workers or default_workers()
@@ -73,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     header = "\n".join([
         f"# Benchmark: {args.suite} suite",
         "",
-        f"Command: `{shlex.join(['hexapod-gym', 'benchmark', *(argv if argv is not None else sys.argv[1:])])}`",
+        f"Command: `{shlex.join(['hexapod-gym', 'benchmark', *args.command_argv])}`",
         "",
         (f"{len(jobs)} runs, {sim_s:.0f} simulated s in {wall:.0f} s wall on {workers} "
         f"worker(s) ({platform.processor() or platform.machine()}, python "

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._command import UsageError, standalone
 from hexapod_gym.benchmark.policies import PolicySpec, resolve
 from hexapod_gym.benchmark.report import write_report
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
@@ -244,7 +245,14 @@ def _as_json(comparison: dict[str, Any]) -> dict[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The standalone parser (``python -m hexapod_gym.benchmark.evaluate``)."""
     ap = argparse.ArgumentParser(prog="hexapod-gym evaluate", description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    return ap
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym evaluate``."""
     ap.add_argument("--policies", nargs="*", default=[],
                     help="models (folders, zips, baselines/ names) or built-in policies")
     ap.add_argument("--groups", nargs="*", default=[], metavar="NAME=PATH,PATH,...",
@@ -264,26 +272,30 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--out", type=Path, default=Path("results") / "evaluation")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--no-progress", action="store_true")
-    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
+    """``python -m hexapod_gym.benchmark.evaluate``: the same as ``hexapod-gym evaluate``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym evaluate",
+                      description=__doc__.splitlines()[0])
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym evaluate``: run the test set, write the report, print the verdicts."""
     try:
         seeds = (list(TEST_SEEDS[:DEFAULT_TEST_FIELDS]) if args.terrain_seeds is None
                  else parse_seeds(args.terrain_seeds))
     except (TypeError, ValueError) as exc:
-        ap.error(f"--terrain-seeds: {exc}")
+        raise UsageError(f"--terrain-seeds: {exc}")
     leaked = [s for s in seeds if pool_of(s) in ("train", "validation")]
     if leaked and not args.allow_non_test_seeds:
-        ap.error(f"--terrain-seeds {format_seeds(leaked)} lie in the "
+        raise UsageError(f"--terrain-seeds {format_seeds(leaked)} lie in the "
                  f"{' and '.join(sorted({pool_of(s) for s in leaked}))} pool: a model was "
                  "trained or selected on them (pass --allow-non-test-seeds to run anyway)")
     if not args.walk_seconds > 0:
-        ap.error(f"--walk-seconds must be > 0, got {args.walk_seconds}")
+        raise UsageError(f"--walk-seconds must be > 0, got {args.walk_seconds}")
     if args.workers is not None and args.workers < 1:
-        ap.error(f"--workers must be >= 1, got {args.workers}")
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
     try:
         specs: dict[str, PolicySpec] = {}
         for name in ["uncompensated", "classical", args.baseline, *args.policies]:
@@ -293,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
         for g in args.groups:
             gname, sep, paths = g.partition("=")
             if not sep or not gname or not paths:
-                ap.error(f"--groups takes NAME=PATH,PATH,..., got {g!r}")
+                raise UsageError(f"--groups takes NAME=PATH,PATH,..., got {g!r}")
             members = []
             for i, path in enumerate(paths.split(",")):
                 spec = dataclasses.replace(resolve(path), label=f"{gname}#{i}")
@@ -303,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         variants = test_variants(seeds, args.terrain_files, not args.no_table_e1,
                                  not args.no_regressions, args.walk_seconds)
     except (FileNotFoundError, ValueError) as exc:
-        ap.error(str(exc))
+        raise UsageError(str(exc)) from None
     baseline = resolve(args.baseline).label
     jobs = [Job(s, v) for v in variants for s in specs.values()]
     workers = args.workers or default_workers()

@@ -24,6 +24,7 @@ import sys
 
 import numpy as np
 
+from hexapod_gym._command import standalone
 from hexapod_gym.control.params import params_for
 from hexapod_gym.identification import fit
 from hexapod_gym.identification import protocol as experiment
@@ -125,9 +126,8 @@ def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
     return "\n".join(lines)
 
 
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="hexapod-gym identify",
-                                 description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym identify``."""
     ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
     ap.add_argument("--config", default=None, help="robot YAML (real / emulated)")
     ap.add_argument("--from-record", default=None, metavar="NPZ",
@@ -148,11 +148,16 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--record", default=None, metavar="NPZ", help="save the record")
     ap.add_argument("--json", default=None, metavar="JSON", help="save the features")
     ap.add_argument("--seed", type=int, default=0)
-    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    """``python -m hexapod_gym.identification``: the same as ``hexapod-gym identify``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym identify",
+                      description=__doc__.splitlines()[0])
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym identify``: print the feature table; 2 on bad input or a failed run."""
     try:
         kw = {}
         if args.offsets_mm is not None:

@@ -8,7 +8,7 @@ rate of the emulated serial bus.
 * :mod:`~.sim_speed` - ``hexapod-gym speed``: bare PyBullet vs the servo interface;
 * :mod:`~.env_speed` - ``hexapod-gym env-speed``: ``PhantomXPosture-v0`` layer by layer;
   ``--profile`` breaks the env row into timed sections per control tick (:mod:`~.profile`);
-* :mod:`~.throughput` - ``python -m hexapod_gym.perf.throughput``: sim s / wall s and decisions
+* :mod:`~.throughput` - ``hexapod-gym throughput``: sim s / wall s and decisions
   / s of every layer as a ratio to the torque-only floor, the batched env, 2-process scaling;
 * :mod:`~.vector_speed` - ``hexapod-gym vector-speed``: the batched vector env of N robots
   (scalar and batched controllers) against the single env, per robot;

@@ -37,6 +37,7 @@ import pstats
 import gymnasium as gym
 import numpy as np
 
+from hexapod_gym._command import positive_float, positive_int, standalone
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.episode.core import Episode
@@ -142,21 +143,33 @@ def env_servo_classical(steps: int) -> np.ndarray:
     return steps * dt / wall
 
 
-def main(argv: list[str] | None = None) -> int:
-    measure(argv)
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym env-speed``."""
+    ap.add_argument("--seconds", type=positive_float, default=10.0,
+                    help="simulated seconds per row (the default run crosses at ~13 s)")
+    ap.add_argument("--repeats", type=positive_int, default=5, help="best of N")
+    ap.add_argument("--profile", action="store_true",
+                    help="break the env row into perf_counter sections per control tick")
+    ap.add_argument("--cprofile", action="store_true", help="cProfile the env row once")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym env-speed``: print the table (pinned to one core), exit status 0."""
+    with one_core():
+        _measure(args)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.perf.env_speed``: the same as ``hexapod-gym env-speed``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym env-speed",
+                      description="PhantomXPosture-v0 speed, layer by layer")
 
 
 def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
     """Run the benchmark, print the table and return the best (wall, CPU) speed of each row."""
-    ap = argparse.ArgumentParser(prog="hexapod-gym env-speed",
-                                 description="PhantomXPosture-v0 speed, layer by layer")
-    ap.add_argument("--seconds", type=float, default=10.0,
-                    help="simulated seconds per row (the default run crosses at ~13 s)")
-    ap.add_argument("--repeats", type=int, default=5, help="best of N")
-    ap.add_argument("--profile", action="store_true",
-                    help="break the env row into perf_counter sections per control tick")
-    ap.add_argument("--cprofile", action="store_true", help="cProfile the env row once")
+    ap = argparse.ArgumentParser(prog="hexapod-gym env-speed")
+    add_arguments(ap)
     args = ap.parse_args(argv)
     with one_core():
         return _measure(args)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 
+from hexapod_gym._command import positive_float, positive_int, standalone
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.perf.bare_pybullet import standing_flat
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
@@ -45,19 +46,33 @@ def sim_backend(seconds: float, physics_hz: float) -> float:
     return seconds / wall
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command-line entry (``hexapod-gym speed``): print the table, exit status 0."""
-    measure(argv)
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym speed``."""
+    ap.add_argument("--seconds", type=positive_float, default=20.0, help="simulated seconds per row")
+    ap.add_argument("--physics-hz", type=positive_float, default=SimConfig().physics_hz)
+    ap.add_argument("--repeats", type=positive_int, default=3, help="best of N")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym speed``: print the table, exit status 0."""
+    _measure(args)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.perf.sim_speed``: the same as ``hexapod-gym speed``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym speed",
+                      description="simulator speed benchmark")
 
 
 def measure(argv: list[str] | None = None) -> dict[str, float]:
     """Run the benchmark, print the table and return the speed of each row [sim s / wall s]."""
-    ap = argparse.ArgumentParser(prog="hexapod-gym speed", description="simulator speed benchmark")
-    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per row")
-    ap.add_argument("--physics-hz", type=float, default=SimConfig().physics_hz)
-    ap.add_argument("--repeats", type=int, default=3, help="best of N")
-    args = ap.parse_args(argv)
+    ap = argparse.ArgumentParser(prog="hexapod-gym speed")
+    add_arguments(ap)
+    return _measure(ap.parse_args(argv))
+
+
+def _measure(args: argparse.Namespace) -> dict[str, float]:
     with one_core():
         rows = {
             "bare PyBullet stepping": max(bare_pybullet(args.seconds, args.physics_hz)

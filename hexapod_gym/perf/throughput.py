@@ -38,6 +38,7 @@ import os
 
 import numpy as np
 
+from hexapod_gym._command import positive_float, positive_int, standalone
 from hexapod_gym.perf import env_speed
 from hexapod_gym.perf.bare_pybullet import torque_p_law
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
@@ -117,19 +118,34 @@ def two_processes(steps: int) -> float | None:
     return float(sum(speeds))
 
 
-def main(argv: list[str] | None = None) -> int:
-    measure(argv)
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym throughput``."""
+    ap.add_argument("--seconds", type=positive_float, default=5.0, help="simulated seconds per row")
+    ap.add_argument("--repeats", type=positive_int, default=3, help="best of N, rows interleaved")
+    ap.add_argument("--no-processes", action="store_true", help="skip the 2-process row")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym throughput``: print the table, exit status 0."""
+    table(args)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.perf.throughput``: the same as ``hexapod-gym throughput``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym throughput",
+                      description="simulator and env throughput, one core")
 
 
 def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
     """Run the rows, print the table, return each row's best (wall, CPU) sim s per s."""
-    ap = argparse.ArgumentParser(prog="python -m hexapod_gym.perf.throughput",
-                                 description="simulator and env throughput, one core")
-    ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per row")
-    ap.add_argument("--repeats", type=int, default=3, help="best of N, rows interleaved")
-    ap.add_argument("--no-processes", action="store_true", help="skip the 2-process row")
-    args = ap.parse_args(argv)
+    ap = argparse.ArgumentParser(prog="hexapod-gym throughput")
+    add_arguments(ap)
+    return table(ap.parse_args(argv))
+
+
+def table(args: argparse.Namespace) -> dict[str, np.ndarray]:
+    """The rows for parsed ``args``: print the table, return each row's best (wall, CPU)."""
     with one_core():
         best, vector_note = _measure(args)
     scene_dt = 0.01

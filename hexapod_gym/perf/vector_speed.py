@@ -35,6 +35,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from hexapod_gym._command import positive_float, positive_int, standalone
 from hexapod_gym.envs.vector import PhantomXVectorEnv
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
@@ -190,24 +191,32 @@ def layouts(n: int, seconds: float, task: str | None = None) -> list[dict]:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--ns", type=int, nargs="+", default=[1, 4, 16], help="robots per vector env")
-    ap.add_argument("--seconds", type=float, default=2.0,
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym vector-speed``."""
+    ap.add_argument("--ns", type=positive_int, nargs="+", default=[1, 4, 16],
+                    help="robots per vector env")
+    ap.add_argument("--seconds", type=positive_float, default=2.0,
                     help="simulated seconds per robot per repeat")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=positive_int, default=3)
     ap.add_argument("--action", choices=["zero", "random"], default="zero",
                     help="zero: the classical controller; random: residuals every step")
     ap.add_argument("--task", default=None, help="env task (default the env's)")
-    ap.add_argument("--layouts", type=int, default=None, metavar="N",
+    ap.add_argument("--layouts", type=positive_int, default=None, metavar="N",
                     help="also: N robots as SB3 VecEnvs on every core, by processes x robots")
     ap.add_argument("--controller-only", action="store_true",
                     help="also: the controller alone, scalar vs batched, us per robot-period")
     ap.add_argument("--one-world", action="store_true",
                     help="also: N robots in one PyBullet world vs one world each (physics)")
-    args = ap.parse_args(argv)
-    if min(args.ns) < 1 or args.seconds <= 0 or args.repeats < 1:
-        ap.error("--ns must be >= 1, --seconds > 0 and --repeats >= 1")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.perf.vector_speed``: the same as ``hexapod-gym vector-speed``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym vector-speed",
+                      description=__doc__.splitlines()[0])
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym vector-speed``: print the tables, exit status 0."""
     print(f"# {machine_summary()}; pinned to one core; best of {args.repeats} x "
           f"{args.seconds} s per robot; action {args.action}")
     print(f"{'row':<34} {'sim s/wall s':>13} {'sim s/CPU s':>12} {'x single (CPU)':>15}")

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._command import UsageError, standalone
 from hexapod_gym.rollout import foxglove
 
 TICK_TOPIC = "/hexapod/tick"
@@ -416,14 +417,22 @@ def plot_log(path: str | Path, out_png: str | Path | None = None,
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``hexapod-gym plot LOG.mcap [-o out.png]``."""
-    ap = argparse.ArgumentParser(prog="hexapod-gym plot", description="posture-vs-time figure of an MCAP rollout log")
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym plot``."""
     ap.add_argument("log", help="MCAP log written by hexapod-gym rollout --log")
     ap.add_argument("-o", "--out", help="PNG path (default: the log's name with .png)")
-    args = ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``hexapod-gym plot LOG.mcap [-o out.png]``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym plot",
+                      description="posture-vs-time figure of an MCAP rollout log")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym plot``: write the PNG; 1 when nothing of the log could be read."""
     if not Path(args.log).is_file():
-        ap.error(f"log file not found: {args.log}")
+        raise UsageError(f"log file not found: {args.log}")
     problems: list[str] = []
     try:
         out = plot_log(args.log, args.out, problems)

@@ -465,8 +465,8 @@ def _shutdown(backend, hardware: bool, loop: _Loop, result: RolloutResult, log) 
 
 
 # ---------------------------------------------------------------------- CLI
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="hexapod-gym rollout", description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym rollout``."""
     ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
     ap.add_argument("--policy", default="classical",
                     help="classical | uncompensated | a trained residual model: its folder "
@@ -484,6 +484,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-stand-up", action="store_true")
     ap.add_argument("--no-sit-down", action="store_true")
     ap.add_argument("--seed", type=int, default=0, help="simulator seed (sim, emulated)")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="hexapod-gym rollout", description=__doc__.splitlines()[0])
+    add_arguments(ap)
     return ap
 
 
@@ -492,7 +497,12 @@ def _progress(name: str, detail: str = "") -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    """``python -m hexapod_gym.rollout.run``: the same as ``hexapod-gym rollout``."""
+    return run(_parser().parse_args(argv))
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym rollout``: the exit codes of :data:`EXIT_OK` and its siblings."""
     params = args.params or ("walking" if args.command != 0.0 else "standing")
     if not (args.seconds >= 0 and math.isfinite(args.seconds)):
         print(f"error: --seconds must be a finite number >= 0, got {args.seconds}", file=sys.stderr)

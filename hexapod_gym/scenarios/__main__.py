@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+from hexapod_gym._command import UsageError, standalone
 from hexapod_gym.episode.experiments import EXPERIMENTS, get_experiment
 from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.scenarios.runner import MAX_JOBS, plan_runs, run_many
@@ -32,12 +33,19 @@ def describe_scenarios() -> str:
     return "\n".join(lines)
 
 
+DESCRIPTION = ("Run an experiment of the registry (the dissertation's protocol) in the "
+               "simulator, compensated and/or uncompensated, and write its metrics table and plot.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="hexapod-gym scenario",
-        description="Run a dissertation experiment (SPEC §4) in the simulator, compensated "
-                    "and/or uncompensated, and write its metrics table and plot.",
-    )
+    """The standalone parser (``python -m hexapod_gym.scenarios``)."""
+    ap = argparse.ArgumentParser(prog="hexapod-gym scenario", description=DESCRIPTION)
+    add_arguments(ap)
+    return ap
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym scenario``."""
     ap.add_argument("name", nargs="?", help=f"scenario: {', '.join(EXPERIMENTS)}")
     ap.add_argument("--mode", default="both", choices=["both", "compensated", "uncompensated"])
     ap.add_argument("--seed", type=int, default=0, help="run seed (sensor noise; default rock "
@@ -51,17 +59,21 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     ap.add_argument("--list", action="store_true", help="list scenarios and options, then exit")
-    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
+    """``python -m hexapod_gym.scenarios``: the same as ``hexapod-gym scenario``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym scenario",
+                      description=DESCRIPTION)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym scenario``: run, write the outputs, print the metrics table."""
     if args.list:
         print(describe_scenarios())
         return 0
     if not args.name:
-        ap.error("a scenario NAME is required (or --list)")
+        raise UsageError("a scenario NAME is required (or --list)")
     try:
         get_experiment(args.name)
         options = parse_assignments(args.opt)
@@ -70,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         if not 1 <= args.jobs <= MAX_JOBS:
             raise ValueError(f"--jobs must be in 1..{MAX_JOBS}, got {args.jobs}")
     except ValueError as exc:
-        ap.error(str(exc))
+        raise UsageError(str(exc)) from None
     out = args.out or Path("results") / args.name
     if not args.quiet:
         print(f"{args.name}: {len(requests)} run(s), {args.jobs} job(s) -> {out}",

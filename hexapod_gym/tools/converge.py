@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from hexapod_gym._command import positive_float, standalone
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
@@ -47,11 +48,21 @@ def run(physics_hz: float, seconds: float, seed: int = 0) -> tuple[dict[str, np.
     return {"height": h, "tilt": rp, "force": f}, seconds / wall
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description="physics-rate convergence study")
-    ap.add_argument("--seconds", type=float, default=4.0)
-    ap.add_argument("--rates", type=float, nargs="+", default=[200, 500, 1000, 2000, 4000])
-    args = ap.parse_args(argv)
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym converge``."""
+    ap.add_argument("--seconds", type=positive_float, default=4.0, help="simulated s per rate")
+    ap.add_argument("--rates", type=positive_float, nargs="+",
+                    default=[200, 500, 1000, 2000, 4000], help="physics rates [Hz]")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.tools.converge``: the same as ``hexapod-gym converge``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym converge",
+                      description="physics-rate convergence study")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym converge``: one tripod shuffle per rate, RMS differences to the fastest."""
     rates = sorted(args.rates)
     results = {}
     for hz in rates:
@@ -71,7 +82,8 @@ def main(argv: list[str] | None = None) -> None:
         df = np.sqrt(np.mean((r["force"] - ref["force"]) ** 2))
         ok = dh < THRESHOLDS["height_mm"] and dt < THRESHOLDS["tilt_deg"] and df < THRESHOLDS["force_n"]
         print(f"| {hz:.0f} | {dh:.3f} | {dt:.3f} | {df:.3f} | {speed:.2f} |{' converged' if ok else ''}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

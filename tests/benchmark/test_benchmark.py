@@ -3,6 +3,8 @@
 import csv
 import json
 
+import re
+
 import pytest
 
 from hexapod_gym.benchmark import cli
@@ -51,17 +53,20 @@ def test_suites_expand_to_the_dissertation_variants():
                                           "walk_random_blocks"}
 
 
-def test_bad_names_fail_before_simulating(tmp_path, monkeypatch):
+def test_bad_names_fail_before_simulating(tmp_path, monkeypatch, capsys):
     from hexapod_gym.benchmark import runner
 
     monkeypatch.setattr(runner, "run_job", lambda job: pytest.fail("simulated"))
-    with pytest.raises(SystemExit, match="unknown experiment.*moon_walk"):
-        cli.main(["--only", "moon_walk", "--no-perf", "--out", str(tmp_path)])
-    with pytest.raises(SystemExit, match="no model.zip"):
-        cli.main(["--policies", "classical", str(tmp_path / "missing_model"), "--no-perf",
-                  "--out", str(tmp_path)])
-    with pytest.raises(SystemExit):
-        cli.main(["--suite", "huge"])
+    for argv, message in [
+        (["--only", "moon_walk"], "unknown experiment.*moon_walk"),
+        (["--policies", "classical", str(tmp_path / "missing_model")], "no model.zip"),
+        (["--suite", "huge"], "invalid choice: 'huge'"),
+    ]:
+        with pytest.raises(SystemExit) as exc:
+            cli.main([*argv, "--no-perf", "--out", str(tmp_path)])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert re.search(f"hexapod-gym benchmark: error: .*{message}", err), err
 
 
 def test_ray_runs_the_same_jobs_with_the_same_results():
