@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from hexapod_gym._command import positive_float, standalone
+from hexapod_gym._command import UsageError, positive_float, standalone
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
@@ -30,7 +30,10 @@ def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
     return float(np.degrees(roll)), float(np.degrees(pitch))
 
 
-def run(physics_hz: float, seconds: float, seed: int = 0) -> tuple[dict[str, np.ndarray], float]:
+def shuffle_at_rate(physics_hz: float, seconds: float,
+                    seed: int = 0) -> tuple[dict[str, np.ndarray], float]:
+    """The tripod shuffle at ``physics_hz``: body height [m], roll/pitch [deg] and foot z forces
+    [N] per control tick, and the simulated s per wall s."""
     cfg = SimConfig(physics_hz=physics_hz).noiseless()
     backend = SimBackend(cfg, seed=seed)
     n = round(seconds / cfg.control_period_s)
@@ -64,10 +67,15 @@ def main(argv: list[str] | None = None) -> int:
 def run(args: argparse.Namespace) -> int:
     """``hexapod-gym converge``: one tripod shuffle per rate, RMS differences to the fastest."""
     rates = sorted(args.rates)
+    for hz in rates:  # bad rates fail before anything runs
+        try:
+            SimConfig(physics_hz=hz)
+        except ValueError as exc:
+            raise UsageError(f"--rates: {exc}") from None
     results = {}
     for hz in rates:
         print(f"running {hz:.0f} Hz ...", flush=True)
-        results[hz] = run(hz, args.seconds)
+        results[hz] = shuffle_at_rate(hz, args.seconds)
     ref = results[rates[-1]][0]
     print(f"\nreference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
     print("| physics [Hz] | height [mm] | roll/pitch [deg] | foot force z [N] | sim s / wall s |")
