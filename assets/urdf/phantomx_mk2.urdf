@@ -90,7 +90,7 @@
     <child link="RR_coxa"/>
     <origin xyz="-0.12 -0.06 -0.026" rpy="0 0 -2.35619449"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-2.61543474" upper="2.62055301" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.41371669" upper="1.41371669" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RR_femur_joint" type="revolute">
@@ -98,7 +98,7 @@
     <child link="RR_femur"/>
     <origin xyz="0.052 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.38697115" upper="2.84901661" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.72787596" upper="1.83259571" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RR_tibia_joint" type="revolute">
@@ -106,7 +106,7 @@
     <child link="RR_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.62074439" upper="1.61524336" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RR_foot_joint" type="fixed">
@@ -183,7 +183,7 @@
     <child link="RM_coxa"/>
     <origin xyz="0 -0.1 -0.026" rpy="0 0 -1.57079633"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-2.61543474" upper="2.62055301" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.41371669" upper="1.41371669" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RM_femur_joint" type="revolute">
@@ -191,7 +191,7 @@
     <child link="RM_femur"/>
     <origin xyz="0.052 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.38697115" upper="2.84901661" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.72787596" upper="1.83259571" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RM_tibia_joint" type="revolute">
@@ -199,7 +199,7 @@
     <child link="RM_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.62074439" upper="1.61524336" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RM_foot_joint" type="fixed">
@@ -276,7 +276,7 @@
     <child link="RF_coxa"/>
     <origin xyz="0.12 -0.06 -0.026" rpy="0 0 -0.785398163"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-2.61543474" upper="2.62055301" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.41371669" upper="1.41371669" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RF_femur_joint" type="revolute">
@@ -284,7 +284,7 @@
     <child link="RF_femur"/>
     <origin xyz="0.052 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.38697115" upper="2.84901661" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.72787596" upper="1.83259571" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RF_tibia_joint" type="revolute">
@@ -292,7 +292,7 @@
     <child link="RF_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.62074439" upper="1.61524336" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RF_foot_joint" type="fixed">
@@ -369,7 +369,7 @@
     <child link="LR_coxa"/>
     <origin xyz="-0.12 0.06 -0.026" rpy="0 0 2.35619449"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.62055301" upper="2.61543474" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.41371669" upper="1.41371669" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LR_femur_joint" type="revolute">
@@ -377,7 +377,7 @@
     <child link="LR_femur"/>
     <origin xyz="0.052 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.39208941" upper="2.84389834" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.72787596" upper="1.83259571" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LR_tibia_joint" type="revolute">
@@ -385,7 +385,7 @@
     <child link="LR_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.62586266" upper="1.6101251" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LR_foot_joint" type="fixed">
@@ -462,7 +462,7 @@
     <child link="LM_coxa"/>
     <origin xyz="0 0.1 -0.026" rpy="0 0 1.57079633"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.62055301" upper="2.61543474" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.41371669" upper="1.41371669" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LM_femur_joint" type="revolute">
@@ -470,7 +470,7 @@
     <child link="LM_femur"/>
     <origin xyz="0.052 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.39208941" upper="2.84389834" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.72787596" upper="1.83259571" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LM_tibia_joint" type="revolute">
@@ -478,7 +478,7 @@
     <child link="LM_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.62586266" upper="1.6101251" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LM_foot_joint" type="fixed">
@@ -555,7 +555,7 @@
     <child link="LF_coxa"/>
     <origin xyz="0.12 0.06 -0.026" rpy="0 0 0.785398163"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.62055301" upper="2.61543474" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.41371669" upper="1.41371669" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LF_femur_joint" type="revolute">
@@ -563,7 +563,7 @@
     <child link="LF_femur"/>
     <origin xyz="0.052 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.39208941" upper="2.84389834" effort="1.5" velocity="6.18"/>
+    <limit lower="-1.72787596" upper="1.83259571" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LF_tibia_joint" type="revolute">
@@ -571,7 +571,7 @@
     <child link="LF_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.62586266" upper="1.6101251" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LF_foot_joint" type="fixed">

@@ -51,11 +51,37 @@ def ticks_to_radians(ticks: np.ndarray) -> np.ndarray:
     return _OFFSET + (t - geometry.CENTER_TICK) / (_SIGN * geometry.TICKS_PER_RAD)
 
 
-def joint_limits_rad() -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper joint angle of each servo [rad], (18,) each: the 0..1023 tick range."""
+#: Mechanical range of each joint of a PhantomX MK-II leg [deg], in this package's joint
+#: convention (hexapod_ros: coxa yaw, femur ``qf``, tibia ``qt``; same for every leg).
+#: Source: hase111111/phantomx-leg-display (GitHub), ``phantom_cross/hexapod_param.py``, the
+#: PhantomX Mk-2 ranges theta1 -81..81, theta2 -105..99, theta3 -145..25.5 deg, in a leg-plane
+#: convention (x out, z up, theta3 = 0 with the tibia in line with the femur) whose forward
+#: kinematics equal :func:`hexapod_gym.robot.kinematics.leg_plane_positions` with
+#: ``qf = -theta2`` and ``qt = -theta3 - 90 deg`` (tested). The dissertation gives no ranges;
+#: legs folding through each other or the body are stopped by the model's self-collision, this
+#: stops each link against its own neighbour (the brackets' hard stops).
+MECHANICAL_RANGE_DEG: dict[str, tuple[float, float]] = {
+    "coxa": (-81.0, 81.0),
+    "femur": (-99.0, 105.0),
+    "tibia": (-115.5, 55.0),
+}
+
+
+def servo_range_rad() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint angle of each servo's 0..1023 tick range [rad], (18,) each."""
     a = ticks_to_radians(np.full(geometry.N_SERVOS, float(geometry.MIN_TICK)))
     b = ticks_to_radians(np.full(geometry.N_SERVOS, float(geometry.MAX_TICK)))
     return np.minimum(a, b), np.maximum(a, b)
+
+
+def joint_limits_rad() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint angle of each servo [rad], (18,) each: the mechanical range of
+    the joint (:data:`MECHANICAL_RANGE_DEG`) within the servo's tick range."""
+    lo, hi = servo_range_rad()
+    mech = np.deg2rad(np.array([MECHANICAL_RANGE_DEG[j] for j in geometry.JOINT_NAMES]))
+    mech_lo = np.tile(mech[:, 0], geometry.N_LEGS)
+    mech_hi = np.tile(mech[:, 1], geometry.N_LEGS)
+    return np.maximum(lo, mech_lo), np.minimum(hi, mech_hi)
 
 
 def validate_ticks(ticks: np.ndarray, name: str = "goal_ticks") -> np.ndarray:

@@ -26,3 +26,26 @@ def test_legs_swung_into_each_other_collide_adjacent_links_do_not():
                 for cp in pts for k in (3, 4)}
         assert pts and legs == {"RF", "RM"}
         assert b.body_contacts() == 0  # self contacts are no body-on-terrain contact
+
+
+def test_goals_past_a_joints_mechanical_range_stop_at_it():
+    """The URDF carries the legs' mechanical ranges (servo_map.MECHANICAL_RANGE_DEG): a goal
+    tick beyond the RF tibia's range (still inside the servo's 0..1023) is stopped at the limit
+    instead of folding the tibia into the femur."""
+    from hexapod_gym.robot import geometry
+    from hexapod_gym.robot.servo_map import joint_limits_rad, radians_to_ticks_float
+
+    lo, hi = joint_limits_rad()
+    with SimBackend(SimConfig(settle_s=0.1), seed=0) as b:
+        goal = b.initial_goal_ticks.copy()
+        rf_tibia = geometry.SERVO_NAMES.index("RF_tibia")
+        q = b.true_joint_angles_rad().copy()
+        q[rf_tibia] = hi[rf_tibia] + np.deg2rad(25)  # 25 deg past the fold limit
+        target = radians_to_ticks_float(q)[rf_tibia]
+        assert 0 <= target <= 1023  # the servo could go there; the bracket cannot
+        goal[rf_tibia] = int(round(target))
+        for _ in range(100):
+            b.write_goal_ticks(goal)
+            b.step()
+        reached = b.true_joint_angles_rad()[rf_tibia]
+        assert hi[rf_tibia] - np.deg2rad(3) < reached < hi[rf_tibia] + np.deg2rad(1.5)

@@ -176,10 +176,43 @@ def test_out_of_range_angles_are_clipped_and_reported():
     assert 0 <= res.goal_ticks[5] <= 1023
 
 
-def test_joint_limits_are_the_servo_range():
-    lo, hi = s.joint_limits_rad()
+def test_servo_range_is_300_degrees_around_the_offsets():
+    lo, hi = s.servo_range_rad()
     np.testing.assert_allclose(hi - lo, np.deg2rad(300.0))
     assert np.all(lo < geometry.servo_offsets_rad()) and np.all(hi > geometry.servo_offsets_rad())
+
+
+def test_joint_limits_are_the_mechanical_range_inside_the_servo_range():
+    lo, hi = s.joint_limits_rad()
+    slo, shi = s.servo_range_rad()
+    assert np.all(lo >= slo) and np.all(hi <= shi) and np.all(hi > lo)
+    deg = np.rad2deg(np.stack([lo, hi], axis=1)).reshape(6, 3, 2)
+    for j, joint in enumerate(geometry.JOINT_NAMES):
+        np.testing.assert_allclose(deg[:, j], np.tile(s.MECHANICAL_RANGE_DEG[joint], (6, 1)))
+    # every pose the controller commands (standing and walking heights) lies inside
+    for height in (0.042, geometry.WALKING_BODY_HEIGHT_M):
+        q = k.inverse_kinematics(geometry.initial_foot_positions_body(height)).joint_angles_rad
+        assert np.all(q.reshape(18) > lo + np.deg2rad(20)) and np.all(q.reshape(18) < hi - np.deg2rad(20))
+
+
+def test_mechanical_range_source_convention_maps_onto_ours():
+    """The source's leg-plane kinematics (x = C + F cos t2 + T cos(t2 + t3),
+    z = F sin t2 + T sin(t2 + t3)) equal ours with qf = -t2, qt = -t3 - 90 deg, so its ranges
+    map as MECHANICAL_RANGE_DEG states."""
+    from hexapod_gym.robot.kinematics import leg_plane_positions
+
+    rng = np.random.default_rng(0)
+    t2, t3 = rng.uniform(-2, 2, 50), rng.uniform(-2.5, 0.5, 50)
+    x = geometry.COXA_LENGTH_M + geometry.FEMUR_LENGTH_M * np.cos(t2) + geometry.TIBIA_LENGTH_M * np.cos(t2 + t3)
+    z = geometry.FEMUR_LENGTH_M * np.sin(t2) + geometry.TIBIA_LENGTH_M * np.sin(t2 + t3)
+    q = np.zeros((50, 6, 3))
+    q[..., 1], q[..., 2] = -t2[:, None], (-t3 - np.pi / 2)[:, None]
+    r, zz = leg_plane_positions(q)
+    np.testing.assert_allclose(r[:, 0], x, atol=1e-12)
+    np.testing.assert_allclose(zz[:, 0], z, atol=1e-12)
+    src = {"femur": (-105.0, 99.0), "tibia": (-145.0, 25.5)}  # theta2, theta3 [deg]
+    assert s.MECHANICAL_RANGE_DEG["femur"] == (-src["femur"][1], -src["femur"][0])
+    assert s.MECHANICAL_RANGE_DEG["tibia"] == (-src["tibia"][1] - 90.0, -src["tibia"][0] - 90.0)
 
 
 @pytest.mark.parametrize(
