@@ -35,7 +35,7 @@ def test_goals_past_a_joints_mechanical_range_stop_at_it():
     from hexapod_gym.robot import geometry
     from hexapod_gym.robot.servo_map import joint_limits_rad, radians_to_ticks_float
 
-    lo, hi = joint_limits_rad()
+    _lo, hi = joint_limits_rad()
     with SimBackend(SimConfig(settle_s=0.1), seed=0) as b:
         goal = b.initial_goal_ticks.copy()
         rf_tibia = geometry.SERVO_NAMES.index("RF_tibia")
@@ -43,7 +43,7 @@ def test_goals_past_a_joints_mechanical_range_stop_at_it():
         q[rf_tibia] = hi[rf_tibia] + np.deg2rad(25)  # 25 deg past the fold limit
         target = radians_to_ticks_float(q)[rf_tibia]
         assert 0 <= target <= 1023  # the servo could go there; the bracket cannot
-        goal[rf_tibia] = int(round(target))
+        goal[rf_tibia] = round(target)
         for _ in range(100):
             b.write_goal_ticks(goal)
             b.step()
