@@ -13,6 +13,14 @@ progress          w * clip(v_along / |v_cmd|, -2, 2): velocity along the command
                   over the commanded speed, 1 at full speed; 0 when standing
 posture           w * exp(-((phi - phi_d)^2 + (theta - theta_d)^2) / sigma^2), sigma =
                   ``posture_sigma_rad`` (2 deg)
+tilt              -w * ((phi - phi_d)^2 + (theta - theta_d)^2) / ``tilt_scale_rad``^2 (1 deg): a
+                  quadratic tilt cost whose slope does not vanish near level, where the
+                  Gaussian ``posture`` kernel is flat (at 0.7-0.9 deg RMS tilt it changes by
+                  ~0.3 w per step against ~0.02 w for ``posture``)
+tilt_rate         -w * (d(phi)/dt^2 + d(theta)/dt^2) / ``tilt_rate_scale_rad_s``^2 (10 deg/s),
+                  the attitude's change over the period
+progress_deficit  -w * max(0, ``progress_target`` - v_along / |v_cmd|): progress as a constraint
+                  (no reward for speed, a cost below 95 % of the commanded speed); 0 standing
 height            w * exp(-((h - h_d) / ``height_sigma_m``)^2), h the proprioceptive estimate
 action            -w * mean(a^2) of the policy's action
 energy            -w * servo mechanical power [W] over the period (0 where unknown)
@@ -47,6 +55,15 @@ class RewardWeights:
     posture_sigma_rad: float = float(WITHIN_BAND_RAD)
     #: Width of the height kernel [m].
     height_sigma_m: float = 0.01
+    tilt: float = 0.0
+    tilt_rate: float = 0.0
+    progress_deficit: float = 0.0
+    #: Tilt at which the quadratic ``tilt`` cost is w per step [rad] (1 deg).
+    tilt_scale_rad: float = float(np.deg2rad(1.0))
+    #: Tilt rate at which the ``tilt_rate`` cost is w per step [rad/s] (10 deg/s).
+    tilt_rate_scale_rad_s: float = float(np.deg2rad(10.0))
+    #: Fraction of the commanded speed below which ``progress_deficit`` costs [-].
+    progress_target: float = 0.95
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -55,8 +72,9 @@ class RewardWeights:
                 raise TypeError(f"reward weight {f.name} must be a number, got {v!r}")
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v}")
-        if self.posture_sigma_rad <= 0 or self.height_sigma_m <= 0:
-            raise ValueError("reward kernel widths must be > 0")
+        if min(self.posture_sigma_rad, self.height_sigma_m, self.tilt_scale_rad,
+               self.tilt_rate_scale_rad_s) <= 0:
+            raise ValueError("reward kernel widths and scales must be > 0")
 
     @classmethod
     def coerce(cls, value: RewardWeights | Mapping[str, float] | None) -> RewardWeights:
@@ -85,6 +103,7 @@ class StepState:
     action: the policy's action (clipped to [-1, 1]).
     energy_j: servo mechanical energy over the period [J], None where unknown.
     dt_s: the control period [s]. fell: the period ended in a fall.
+    roll_rate_rad_s, pitch_rate_rad_s: change of roll and pitch over the period / dt [rad/s].
     """
 
     roll_error_rad: float
@@ -96,6 +115,8 @@ class StepState:
     energy_j: float | None
     dt_s: float
     fell: bool
+    roll_rate_rad_s: float = 0.0
+    pitch_rate_rad_s: float = 0.0
 
 
 def _reward_progress(s: StepState, w: float, k: RewardWeights) -> float:
@@ -108,6 +129,23 @@ def _reward_progress(s: StepState, w: float, k: RewardWeights) -> float:
 def _reward_posture(s: StepState, w: float, k: RewardWeights) -> float:
     e_r, e_p, sig = s.roll_error_rad, s.pitch_error_rad, k.posture_sigma_rad
     return w * math.exp(-(e_r * e_r + e_p * e_p) / (sig * sig))
+
+
+def _reward_tilt(s: StepState, w: float, k: RewardWeights) -> float:
+    e_r, e_p, c = s.roll_error_rad, s.pitch_error_rad, k.tilt_scale_rad
+    return -w * (e_r * e_r + e_p * e_p) / (c * c)
+
+
+def _reward_tilt_rate(s: StepState, w: float, k: RewardWeights) -> float:
+    r_r, r_p, c = s.roll_rate_rad_s, s.pitch_rate_rad_s, k.tilt_rate_scale_rad_s
+    return -w * (r_r * r_r + r_p * r_p) / (c * c)
+
+
+def _reward_progress_deficit(s: StepState, w: float, k: RewardWeights) -> float:
+    speed = s.command_speed_m_s
+    if speed > 0.0:
+        return -w * max(0.0, k.progress_target - s.velocity_along_command_m_s / speed)
+    return 0.0
 
 
 def _reward_height(s: StepState, w: float, k: RewardWeights) -> float:
@@ -135,7 +173,8 @@ Term = Callable[[StepState, float, RewardWeights], float]
 #: Every term, in the order the reward sums them.
 REWARD_TERMS: dict[str, Term] = {
     name: globals()[f"_reward_{name}"]
-    for name in ("progress", "posture", "height", "action", "energy", "alive", "fall")
+    for name in ("progress", "posture", "height", "action", "energy", "alive", "fall", "tilt",
+                 "tilt_rate", "progress_deficit")
 }
 
 

@@ -134,6 +134,7 @@ class PostureTask(Task):
         self.observation.reset()
         self._sense(episode)
         self._prev_xy = (self.position_m[0], self.position_m[1])
+        self._prev_roll_pitch = self.roll_pitch_rad
         self._last_energy = self.state.energy_j()
         self.trace = PostureTrace()
         self.running = RunningPostureSummary()
@@ -173,9 +174,11 @@ class PostureTask(Task):
         energy = self.state.energy_j()
         d_energy = energy - self._last_energy if energy is not None else None
         self._last_energy = energy
+        prev_roll, prev_pitch = self._prev_roll_pitch
+        self._prev_roll_pitch = (roll, pitch)
         self.reward, self.reward_info = self.reward_function(StepState(
             roll - sp_r, pitch - sp_p, self.height_m - sp_h, v_along, speed, self.action,
-            d_energy, dt, fell))
+            d_energy, dt, fell, (roll - prev_roll) / dt, (pitch - prev_pitch) / dt))
         self.velocity_along_command_m_s = v_along
         self.energy_j = d_energy
         self.fell = bool(fell)
