@@ -25,7 +25,7 @@ def test_tilt_cost_has_slope_where_the_gaussian_kernel_is_flat():
     d_quad = quad(_state(0.7))[0] - quad(_state(0.9))[0]
     d_gauss = gauss(_state(0.7))[0] - gauss(_state(0.9))[0]
     assert d_quad == pytest.approx(0.9**2 - 0.7**2)  # 0.32 per step at scale 1 deg
-    assert d_gauss < 0.03 < 0.3 < d_quad  # ~0.02: the figure
+    assert d_gauss < 0.03 and d_quad > 10 * d_gauss  # gauss ~0.02: the figure
     assert quad(_state(1.0, 0.0))[0] == pytest.approx(-1.0)
     assert quad(_state(0.6, 0.8))[0] == pytest.approx(-1.0)
 
