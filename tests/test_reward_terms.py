@@ -35,7 +35,7 @@ def test_tilt_rate_and_progress_deficit():
                       tilt_rate=2.0, progress_deficit=3.0)
     f = RewardFunction(w)
     assert f.names == ["tilt_rate", "progress_deficit"]
-    r, info = f(_state(roll_rate=math.radians(10.0), v=0.08))
+    _, info = f(_state(roll_rate=math.radians(10.0), v=0.08))
     assert info["reward_tilt_rate"] == pytest.approx(-2.0)
     assert info["reward_progress_deficit"] == 0.0  # at the commanded speed: no cost, no bonus
     _, info = f(_state(v=0.04))  # half speed: 0.95 - 0.5 below the target
