@@ -99,6 +99,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "env-speed": ("hexapod_gym.perf.env_speed", "PhantomXPosture-v0 speed, layer by layer"),
     "throughput": ("hexapod_gym.perf.throughput",
                    "sim s / wall s and decisions / s, bare PyBullet to the batched env"),
+    "training-speed": ("hexapod_gym.perf.training_speed",
+                       "PPO training throughput: decisions per wall second while learning"),
     "vector-speed": ("hexapod_gym.perf.vector_speed",
                      "batched vector env vs single env, per robot"),
     "converge": ("hexapod_gym.tools.converge", "physics-rate convergence study"),

@@ -1,0 +1,134 @@
+"""PPO training throughput: env steps (decisions) per wall second *while learning*.
+
+``hexapod-gym training-speed [--steps 4096] [--config train/ppo.yml]`` runs PPO with the
+hyperparameters of the training config (``n_steps``, ``batch_size``, ``n_epochs``, network, the
+residual policy class, VecNormalize, ActionRepeat 5) for ``--steps`` env steps per row, one row
+after another in the same run, and prints decisions per wall second and the ratio to the first
+row. Rows (2 robots unless said):
+
+* ``SubprocVecEnv of single envs`` - how the shipped policy was trained (``gym.make`` per
+  process through SB3's SubprocVecEnv; 354k decisions in 55 min on 2 cores, 107 / s);
+* ``pipeline default`` - ``train/`` today: ``MultiProcessVecEnv``, 1 robot per process
+  (:func:`hexapod_gym.rl.training.make_vec_env`);
+* ``one process, batched`` - both robots in one batched vector env (the controller batched over
+  the robots, :class:`hexapod_gym.envs.vector.PhantomXVectorEnv`) and PPO in the same process;
+* ``2 processes x 2 robots`` - 4 robots (``n_envs`` 4 with the same ``n_steps``: a rollout
+  holds twice the samples).
+
+No evaluation or checkpoint callbacks: the time is rollouts and gradient updates only. The
+machine is shared and noisy: compare rows of one run, not runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from hexapod_gym import resources
+from hexapod_gym._command import positive_int, standalone
+from hexapod_gym.perf.timing import machine_summary
+
+#: (row name, n_envs, robots per process, SB3's SubprocVecEnv of single envs)
+LAYOUTS: tuple[tuple[str, int, int, bool], ...] = (
+    ("SubprocVecEnv of single envs (how ppo_residual was trained)", 2, 1, True),
+    ("pipeline default: MultiProcessVecEnv, 1 robot per process", 2, 1, False),
+    ("one process, batched vector env of 2 robots", 2, 2, False),
+    ("2 processes x 2 robots (batched)", 4, 2, False),
+)
+
+
+def _vec_env(cfg, n_envs: int, robots_per_process: int, single_envs: bool, seed: int):
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from hexapod_gym.rl.training import make_vec_env
+    from hexapod_gym.rl.wrappers import ActionRepeat
+
+    if single_envs:
+        import hexapod_gym.envs  # noqa: F401 - registers the env ids
+
+        return sb3_make_vec_env(cfg.env_id, n_envs=n_envs, seed=seed, env_kwargs=cfg.env_kwargs,
+                                vec_env_cls=SubprocVecEnv,
+                                vec_env_kwargs={"start_method": "forkserver"},
+                                wrapper_class=ActionRepeat,
+                                wrapper_kwargs={"repeat": cfg.action_repeat})
+    return make_vec_env(cfg.env_id, n_envs, seed, cfg.env_kwargs, True, cfg.action_repeat,
+                        robots_per_process)
+
+
+def measure_row(cfg, n_envs: int, robots_per_process: int, single_envs: bool, steps: int,
+                seed: int = 0) -> float:
+    """Decisions per wall second of PPO learning ``steps`` env steps on this layout."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from hexapod_gym.rl.residual_init import zero_action_layer
+
+    env = _vec_env(cfg, n_envs, robots_per_process, single_envs, seed)
+    try:
+        if cfg.normalize:
+            env = VecNormalize(env, norm_obs=True, norm_reward=True)
+        model = PPO(cfg.policy_class_or_name(), env, seed=seed, device="cpu", verbose=0,
+                    **cfg.algo_kwargs)
+        zero_action_layer(model)
+        model.learn(total_timesteps=1)  # warm-up: process start-up and one rollout + update
+        done0, t0 = model.num_timesteps, time.perf_counter()
+        model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        # whole rollouts: learn() runs until num_timesteps >= its target
+        return (model.num_timesteps - done0) / (time.perf_counter() - t0)
+    finally:
+        env.close()
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym training-speed``."""
+    ap.add_argument("--steps", type=positive_int, default=4096,
+                    help="env steps (decisions) per row, after a warm-up")
+    ap.add_argument("--config", type=Path, default=None,
+                    help="hyperparameter YAML (default: the shipped train/ppo.yml)")
+    ap.add_argument("--n-steps", type=positive_int, default=None,
+                    help="override the config's n_steps per env (and cap batch_size by it)")
+    ap.add_argument("--rows", type=positive_int, nargs="+", default=None, metavar="K",
+                    help=f"only these rows (1..{len(LAYOUTS)})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym training-speed``: print the table, exit status 0."""
+    from hexapod_gym._command import UsageError
+    from hexapod_gym.rl.hyperparams import load_config
+
+    rows = args.rows or list(range(1, len(LAYOUTS) + 1))
+    bad = [k for k in rows if not 1 <= k <= len(LAYOUTS)]
+    if bad:
+        raise UsageError(f"--rows {bad}: rows are 1..{len(LAYOUTS)}")
+    cfg = load_config(args.config or resources.training_config_path("ppo"), "PhantomXPosture-v0",
+                      "ppo")
+    if args.n_steps is not None:
+        kw = dict(cfg.algo_kwargs, n_steps=args.n_steps)
+        kw["batch_size"] = min(int(kw.get("batch_size", 64)), args.n_steps)
+        cfg = replace(cfg, algo_kwargs=kw)
+    source = "/".join(Path(cfg.source).parts[-2:])  # e.g. train/ppo.yml: no machine path
+    print(f"machine: {machine_summary()}; PPO ({source}, n_steps "
+          f"{cfg.algo_kwargs.get('n_steps')}), {args.steps} env steps per row "
+          f"after a warm-up, ActionRepeat {cfg.action_repeat}", flush=True)
+    print("| layout | robots | decisions / wall s | x row 1 |")
+    print("|---|---|---|---|")
+    first = None
+    for k in rows:
+        name, n_envs, rpp, single = LAYOUTS[k - 1]
+        rate = measure_row(cfg, n_envs, rpp, single, args.steps)
+        first = first or rate
+        print(f"| {name} | {n_envs} | {rate:.0f} | {rate / first:.2f}x |", flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.perf.training_speed``: the same as ``hexapod-gym training-speed``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym training-speed",
+                      description=__doc__.splitlines()[0])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

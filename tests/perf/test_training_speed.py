@@ -1,0 +1,21 @@
+"""hexapod-gym training-speed: PPO learning on a layout, decisions per wall second."""
+
+from hexapod_gym import cli
+
+
+def test_training_speed_rows_run_and_report_whole_rollouts(capsys):
+    assert cli.main(["training-speed", "--steps", "16", "--n-steps", "8", "--rows", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "train/ppo.yml, n_steps 8" in out and "/work" not in out
+    row = [line for line in out.splitlines() if line.startswith("| one process")][0]
+    rate = float(row.split("|")[3])
+    assert rate > 0
+
+
+def test_training_speed_rejects_unknown_rows(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["training-speed", "--rows", "9"])
+    assert exc.value.code == 2
+    assert "rows are 1..4" in capsys.readouterr().err
