@@ -7,7 +7,7 @@ def test_training_speed_rows_run_and_report_whole_rollouts(capsys):
     assert cli.main(["training-speed", "--steps", "16", "--n-steps", "8", "--rows", "3"]) == 0
     out = capsys.readouterr().out
     assert "train/ppo.yml, n_steps 8" in out and "/work" not in out
-    row = [line for line in out.splitlines() if line.startswith("| one process")][0]
+    row = next(line for line in out.splitlines() if line.startswith("| one process"))
     rate = float(row.split("|")[3])
     assert rate > 0
 
