@@ -64,3 +64,19 @@ def test_env_reports_the_posture_terms_from_its_own_attitude():
         assert info["reward_progress_deficit"] <= 0
         assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
     env.close()
+
+
+def test_posture_recipe_config_loads_and_its_env_runs():
+    from hexapod_gym import resources
+    from hexapod_gym.rl.hyperparams import load_config
+
+    cfg = load_config(resources.training_config_path("ppo_posture"), "PhantomXPosture-v0", "ppo")
+    assert cfg.env_kwargs["reward_weights"]["tilt"] > 0 and cfg.env_kwargs["reward_weights"]["progress"] == 0
+    assert cfg.eval_env_kwargs["terrain_seeds"] == "10000-10099"  # selection on validation
+    env = gym.make("PhantomXPosture-v0", **{**cfg.env_kwargs, "episode_seconds": 0.2})
+    _, info = env.reset(seed=0)
+    assert 32 <= info["domain_randomization"]["compliance_slope_ticks"] <= 128
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert {"reward_tilt", "reward_tilt_rate", "reward_progress_deficit"} <= set(info)
+    assert "reward_progress" not in info and "reward_posture" not in info
+    env.close()
