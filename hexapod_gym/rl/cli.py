@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from hexapod_gym import resources
-from hexapod_gym._command import non_negative_int, positive_int, standalone
+from hexapod_gym._command import non_negative_int, positive_float, positive_int, standalone
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
@@ -27,6 +27,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--robots-per-process", type=positive_int, default=None,
                     help="override robots_per_process (robots stepped by one batched vector "
                          "env per worker process)")
+    ap.add_argument("--max-wall-minutes", type=positive_float, default=None,
+                    help="override the wall-time stop (StopAfterWallTime) [min]")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_seed<N>)")
     ap.add_argument("--resume", type=Path, default=None, help="checkpoint .zip to continue from")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -47,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(cfg_path, args.env, args.algo)
     if args.n_envs is not None:
         cfg = replace(cfg, n_envs=args.n_envs)
+    if args.max_wall_minutes is not None:
+        cfg = replace(cfg, max_wall_minutes=args.max_wall_minutes)
     if args.robots_per_process is not None:
         cfg = replace(cfg, robots_per_process=args.robots_per_process)
     out = args.out or Path("runs") / f"{args.algo}_seed{args.seed}"
