@@ -130,7 +130,9 @@ def build_parser(command: str | None = None) -> tuple[argparse.ArgumentParser, d
     module's ``add_arguments`` (the others only carry their help line). Returns the parser and
     the subparsers by name. Raises ModuleNotFoundError when ``command``'s module needs a
     missing extra."""
-    ap = argparse.ArgumentParser(prog="hexapod-gym", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="hexapod-gym", description="PhantomX MK-II posture control: simulate, benchmark, train, "
+        "evaluate and run on the robot. hexapod-gym COMMAND --help gives the options of each.")
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     # dest is no option name of any command (rollout has --command)
     sub = ap.add_subparsers(dest="hexapod_gym_command", required=True, metavar="COMMAND")
