@@ -129,7 +129,9 @@ def test_installed_resources_are_package_data(installed):
 
 def test_installed_train_without_rl_extra_names_the_extra(installed):
     python, work = installed
-    res = _run([python.with_name("hexapod-gym"), "train", "--help"], cwd=work)
+    helped = _run([python.with_name("hexapod-gym"), "train", "--help"], cwd=work)
+    assert helped.returncode == 0 and helped.stdout.startswith("usage: hexapod-gym train")
+    res = _run([python.with_name("hexapod-gym"), "train", "--seed", "0"], cwd=work)
     assert res.returncode == 2
     assert res.stderr == ("error: hexapod-gym train needs the rl extra: "
                           "pip install 'hexapod_gym[rl]'\n")
