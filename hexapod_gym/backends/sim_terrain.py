@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import pybullet as p
 
-from hexapod_gym.terrain.base import Box, BoxCompound, Plane, Terrain, TiltingBoard
+import numpy as np
+
+from hexapod_gym.terrain.base import Box, BoxCompound, Heightfield, Plane, Terrain, TiltingBoard
 
 #: PyBullet 3.2.7 silently drops the children of a compound shape past the 16th.
 _MAX_COMPOUND_CHILDREN = 16
@@ -59,6 +61,14 @@ def build_terrain(terrain: Terrain, client_id: int) -> BuiltTerrain:
             for k in range(0, len(boxes), _MAX_COMPOUND_CHILDREN):
                 built.body_ids.append(
                     _static_compound(client_id, boxes[k:k + _MAX_COMPOUND_CHILDREN], body.rgba))
+                if body.contact_stiffness_n_m is not None:
+                    # A compliant (foam) surface: PyBullet's soft contact on this body.
+                    p.changeDynamics(built.body_ids[-1], -1,
+                                     contactStiffness=body.contact_stiffness_n_m,
+                                     contactDamping=body.contact_damping_n_s_m,
+                                     physicsClientId=client_id)
+        elif isinstance(body, Heightfield):
+            built.body_ids.append(_heightfield(client_id, body))
         elif isinstance(body, TiltingBoard):
             if built._board is not None:
                 raise ValueError("a terrain can have at most one TiltingBoard")
@@ -90,6 +100,24 @@ def _box(client_id: int, box: Box) -> int:
     quat = p.getQuaternionFromEuler([0.0, 0.0, box.yaw_rad])
     return p.createMultiBody(0.0, col, vis, basePosition=list(box.centre_m),
                              baseOrientation=quat, physicsClientId=client_id)
+
+
+def _heightfield(client_id: int, hf: Heightfield) -> int:
+    """A GEOM_HEIGHTFIELD body. PyBullet's heightfield data runs x fastest (rows along x) and
+    the shape is centred on its grid's middle in x and y and on its mid height in z, so the
+    body is placed there (checked by ray tests in tests/terrain/test_more_terrains.py)."""
+    h = hf.heights_m
+    nx, ny = h.shape
+    col = p.createCollisionShape(
+        p.GEOM_HEIGHTFIELD, meshScale=[hf.spacing_m, hf.spacing_m, 1.0],
+        heightfieldData=np.asarray(h, dtype=float).ravel(order="F").tolist(),
+        numHeightfieldRows=nx, numHeightfieldColumns=ny, physicsClientId=client_id)
+    x0, y0 = hf.origin_xy_m
+    centre = [x0 + (nx - 1) * hf.spacing_m / 2, y0 + (ny - 1) * hf.spacing_m / 2,
+              (float(h.min()) + float(h.max())) / 2]
+    body = p.createMultiBody(0.0, col, basePosition=centre, physicsClientId=client_id)
+    p.changeVisualShape(body, -1, rgbaColor=list(hf.rgba), physicsClientId=client_id)
+    return body
 
 
 def _static_compound(client_id: int, boxes, rgba) -> int:

@@ -13,6 +13,8 @@ from __future__ import annotations
 import abc
 from dataclasses import dataclass
 
+import numpy as np
+
 Vec3 = tuple[float, float, float]
 Rgba = tuple[float, float, float, float]
 
@@ -46,6 +48,31 @@ class BoxCompound:
 
     boxes: tuple[tuple[Vec3, Vec3], ...]
     rgba: Rgba
+    #: A compliant surface (foam blocks): PyBullet contact stiffness [N/m] and damping [N s/m]
+    #: of this body; None: the engine's rigid contact.
+    contact_stiffness_n_m: float | None = None
+    contact_damping_n_s_m: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Heightfield:
+    """A static height grid: ``heights_m[i, j]`` [m] is the surface height at world
+    x = origin_x + i * spacing_m, y = origin_y + j * spacing_m, linear in between (two triangles
+    per cell); ``origin_xy_m`` [m], ``spacing_m`` [m] > 0, at least 2 x 2 samples."""
+
+    heights_m: np.ndarray
+    spacing_m: float
+    origin_xy_m: tuple[float, float]
+    rgba: Rgba = (0.6, 0.55, 0.45, 1.0)
+
+    def __post_init__(self) -> None:
+        h = np.asarray(self.heights_m, dtype=float)
+        if h.ndim != 2 or min(h.shape) < 2 or not np.all(np.isfinite(h)):
+            raise ValueError(f"heights_m must be a finite 2-D grid of at least 2 x 2, "
+                             f"got shape {h.shape}")
+        if not (np.isfinite(self.spacing_m) and self.spacing_m > 0):
+            raise ValueError(f"spacing_m must be > 0, got {self.spacing_m}")
+        object.__setattr__(self, "heights_m", h)
 
 
 @dataclass(frozen=True)
@@ -79,7 +106,7 @@ class Terrain(abc.ABC):
     dynamic: bool = False
 
     @abc.abstractmethod
-    def bodies(self) -> list[Plane | Box | BoxCompound | TiltingBoard]:
+    def bodies(self) -> list[Plane | Box | BoxCompound | Heightfield | TiltingBoard]:
         """The bodies to build, in creation order; each gets :attr:`friction` on its base."""
 
     @abc.abstractmethod

@@ -56,6 +56,11 @@ class BlockField(Terrain):
 
     ``heights_cm``: (rows, cols) block heights [cm]; rows along +x, columns along -y.
     ``center_xy_m``: world position of the field's centre (default: the platform's centre).
+    ``block_size_m``: side of each square block [m] (default Appendix E-2's 7.5 cm; the terrain
+    ladder scales it with the robot's leg length).
+    ``contact_stiffness_n_m``, ``contact_damping_n_s_m``: a compliant block surface (foam),
+    PyBullet's ``changeDynamics(contactStiffness, contactDamping)`` on the blocks only
+    (:mod:`hexapod_gym.terrain.compliance`); None (default): rigid blocks.
     """
 
     def __init__(
@@ -63,17 +68,32 @@ class BlockField(Terrain):
         heights_cm: np.ndarray | None = None,
         center_xy_m: tuple[float, float] = (0.0, 0.0),
         friction: float = DEFAULT_GROUND_FRICTION,
+        block_size_m: float = BLOCK_SIZE_M,
+        contact_stiffness_n_m: float | None = None,
+        contact_damping_n_s_m: float | None = None,
     ) -> None:
         h = TABLE_E1_CM if heights_cm is None else np.asarray(heights_cm, dtype=float)
         if h.ndim != 2 or not np.all(np.isfinite(h)) or h.min() < 0:
             raise ValueError(f"heights_cm must be a 2-D array of non-negative heights, got {h}")
         rows, cols = h.shape
-        if rows * BLOCK_SIZE_M > PLATFORM_SIZE_M[0] or cols * BLOCK_SIZE_M > PLATFORM_SIZE_M[1]:
+        if not (np.isfinite(block_size_m) and block_size_m > 0):
+            raise ValueError(f"block_size_m must be > 0, got {block_size_m}")
+        if rows * block_size_m > PLATFORM_SIZE_M[0] or cols * block_size_m > PLATFORM_SIZE_M[1]:
             raise ValueError(f"a {rows} x {cols} field does not fit the platform")
+        if (contact_stiffness_n_m is None) != (contact_damping_n_s_m is None):
+            raise ValueError("contact_stiffness_n_m and contact_damping_n_s_m go together "
+                             f"(got {contact_stiffness_n_m}, {contact_damping_n_s_m})")
+        if contact_stiffness_n_m is not None and not (
+                contact_stiffness_n_m > 0 and contact_damping_n_s_m >= 0):
+            raise ValueError(f"contact_stiffness_n_m must be > 0 and contact_damping_n_s_m >= 0, "
+                             f"got {contact_stiffness_n_m}, {contact_damping_n_s_m}")
         self.heights_cm = h
         self.center_xy_m = center_xy_m
         self.friction = friction
-        self.field_size_m = (rows * BLOCK_SIZE_M, cols * BLOCK_SIZE_M)
+        self.block_size_m = float(block_size_m)
+        self.contact_stiffness_n_m = contact_stiffness_n_m
+        self.contact_damping_n_s_m = contact_damping_n_s_m
+        self.field_size_m = (rows * self.block_size_m, cols * self.block_size_m)
 
     @classmethod
     def table_e1(cls, variant: str = "original", **kwargs) -> BlockField:
@@ -119,7 +139,7 @@ class BlockField(Terrain):
         lx, ly = self.field_size_m
         u, v = x_m - (cx - lx / 2), (cy + ly / 2) - y_m
         if 0.0 <= u < lx and 0.0 <= v < ly:
-            return int(u // BLOCK_SIZE_M), int(v // BLOCK_SIZE_M)
+            return int(u // self.block_size_m), int(v // self.block_size_m)
         return None
 
     def height_at(self, x_m: float, y_m: float) -> float:
@@ -158,10 +178,18 @@ class BlockField(Terrain):
                 continue  # a 0 cm block is the cavity floor itself
             blocks = []
             for i, j in zip(*np.nonzero(self.heights_cm == level)):
-                x = cx - lx / 2 + (i + 0.5) * BLOCK_SIZE_M
-                y = cy + ly / 2 - (j + 0.5) * BLOCK_SIZE_M
+                x, y = self.block_centre_xy_m(i, j)
                 half_h = (tops[i, j] - base) / 2
-                blocks.append(((BLOCK_SIZE_M / 2, BLOCK_SIZE_M / 2, half_h), (x, y, base + half_h)))
-            shade = 0.25 + 0.7 * level / MAX_HEIGHT_CM
-            out.append(BoxCompound(tuple(blocks), (0.2, shade, 1.0 - 0.6 * shade, 1.0)))
+                blocks.append(((self.block_size_m / 2, self.block_size_m / 2, half_h),
+                               (x, y, base + half_h)))
+            shade = 0.25 + 0.7 * min(level / MAX_HEIGHT_CM, 1.0)
+            out.append(BoxCompound(tuple(blocks), (0.2, shade, 1.0 - 0.6 * shade, 1.0),
+                                   self.contact_stiffness_n_m, self.contact_damping_n_s_m))
         return out
+
+    def block_centre_xy_m(self, i: int, j: int) -> tuple[float, float]:
+        """World (x, y) of the centre of block (row i, column j) [m]."""
+        cx, cy = self.center_xy_m
+        lx, ly = self.field_size_m
+        return (cx - lx / 2 + (i + 0.5) * self.block_size_m,
+                cy + ly / 2 - (j + 0.5) * self.block_size_m)

@@ -10,7 +10,18 @@ name                      what                                                 s
 ``random_blocks``         a seeded random block field (Appendix E-2 method)    yes
 ``rocks``                 six seeded supports under the standing feet          yes
 ``balance_board``         the driven §6.2.3 board                              no
+``ladder_0`` .. ``_9``    the terrain ladder's block field of that level       yes
+                          (:mod:`~hexapod_gym.terrain.ladder`)
+``slope_up``              a 10 deg ramp up (``_down``: down; ``_side``: the    no
+                          ground tilted sideways) (:mod:`.slopes`)
+``step_up``               a 3 cm step up (``step_down``: down)                 no
+``smooth_random``         a seeded band-limited heightfield (:mod:`.heightfield`) yes
+``table_e1_foam``         Table E.1 with SPX 45 foam contact (:mod:`.compliance`) no
 ========================  ===================================================  ==========
+
+:func:`terrain_from_spec` also reads parameterised specs for the command line:
+``slope_up:15`` (angle [deg]), ``step_down:0.05`` (height [m]), ``ladder:LEVEL`` (with a seed),
+a ``.csv`` block field (heights [cm], the Table E.1 convention) and a ``.png`` heightmap.
 
 Adding a terrain: its class in this package and one entry in :func:`make_terrain`.
 """
@@ -23,14 +34,27 @@ from functools import partial
 from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
 from hexapod_gym.terrain.blocks import BlockField
+from hexapod_gym.terrain.compliance import spx45_contact
+from hexapod_gym.terrain.heightfield import HeightfieldTerrain
+from hexapod_gym.terrain.ladder import N_LEVELS, ladder_field
 from hexapod_gym.terrain.rocks import RockTerrain
+from hexapod_gym.terrain.slopes import SlopeTerrain, StepTerrain
 
 TABLE_E1_VARIANTS = ("table_e1_mirrored", "table_e1_reversed", "table_e1_transposed")
-TERRAINS = ("flat", "table_e1", *TABLE_E1_VARIANTS, "random_blocks", "rocks", "balance_board")
+LADDER_TERRAINS = tuple(f"ladder_{k}" for k in range(N_LEVELS))
+#: Defaults of the named slopes [deg] and steps [m] (a step below the 7.5 cm walking leg lift,
+#: Appendix C).
+DEFAULT_SLOPE_DEG = 10.0
+DEFAULT_STEP_M = 0.03
+SLOPES = ("slope_up", "slope_down", "slope_side")
+STEPS = ("step_up", "step_down")
+TERRAINS = ("flat", "table_e1", *TABLE_E1_VARIANTS, "random_blocks", "rocks", "balance_board",
+            *LADDER_TERRAINS, *SLOPES, *STEPS, "smooth_random", "table_e1_foam")
 #: Terrains drawn from a seed (``terrain_seed``).
-SEEDED_TERRAINS = ("random_blocks", "rocks")
+SEEDED_TERRAINS = ("random_blocks", "rocks", *LADDER_TERRAINS, "smooth_random")
 #: Terrains that are block fields (walks start on the platform before them).
-BLOCK_FIELDS = ("table_e1", *TABLE_E1_VARIANTS, "random_blocks")
+BLOCK_FIELDS = ("table_e1", *TABLE_E1_VARIANTS, "random_blocks", *LADDER_TERRAINS,
+                "table_e1_foam")
 
 
 def make_terrain(
@@ -65,4 +89,51 @@ def make_terrain(
         if board_rest_s is None:
             return BalanceBoard()
         return BalanceBoard(profile=partial(dissertation_tilt_profile, rest_s=board_rest_s))
+    if name in LADDER_TERRAINS:
+        return ladder_field(int(name.removeprefix("ladder_")), seed)
+    if name in SLOPES:
+        return SlopeTerrain(DEFAULT_SLOPE_DEG, name.removeprefix("slope_"))
+    if name in STEPS:
+        return StepTerrain(DEFAULT_STEP_M, name.removeprefix("step_"))
+    if name == "smooth_random":
+        return HeightfieldTerrain.smooth_random(seed)
+    if name == "table_e1_foam":
+        return BlockField.table_e1(**spx45_contact())
     raise ValueError(f"terrain must be one of {TERRAINS}, got {name!r}")
+
+
+def terrain_from_spec(spec: str, seed: int = 0, height_scale_m: float | None = None) -> Terrain:
+    """A terrain from a command-line spec: a name of :data:`TERRAINS` (``rocks`` under the
+    standing pose at the origin), ``slope_up:ANGLE_DEG`` (``_down``, ``_side``),
+    ``step_up:HEIGHT_M`` (``_down``), ``ladder:LEVEL``, a ``.csv`` block field [cm] or a
+    ``.png`` heightmap (``height_scale_m`` [m] for full white). ValueError naming a bad spec."""
+    from pathlib import Path
+
+    from hexapod_gym.robot import geometry
+
+    name, sep, arg = spec.partition(":")
+    suffix = Path(spec).suffix.lower()
+    if suffix == ".csv":
+        return BlockField.from_csv(spec)
+    if suffix in (".png", ".tif", ".tiff", ".bmp"):
+        if height_scale_m is None:
+            raise ValueError(f"a heightmap image ({spec}) needs a height scale [m]")
+        return HeightfieldTerrain.from_image(spec, height_scale_m)
+    if not sep:
+        if name == "rocks":
+            return make_terrain(name, seed, body_height_gait_m=geometry.STANDING_BODY_HEIGHT_M)
+        return make_terrain(name, seed)
+    try:
+        value = float(arg)
+    except ValueError:
+        raise ValueError(f"terrain spec {spec!r}: {arg!r} is not a number") from None
+    if name in SLOPES:
+        return SlopeTerrain(value, name.removeprefix("slope_"))
+    if name in STEPS:
+        return StepTerrain(value, name.removeprefix("step_"))
+    if name == "ladder":
+        if value != int(value):
+            raise ValueError(f"terrain spec {spec!r}: the ladder level must be an integer")
+        return ladder_field(int(value), seed)
+    raise ValueError(f"terrain spec {spec!r}: parameterised specs are slope_up|down|side:DEG, "
+                     f"step_up|down:M and ladder:LEVEL")
