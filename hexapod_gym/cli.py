@@ -4,6 +4,8 @@
     hexapod-gym benchmark [--suite quick|full] ...       policies on the dissertation's experiments
     hexapod-gym scenario NAME [--mode both] ...          one dissertation experiment
     hexapod-gym train / evaluate ...                     residual RL (SB3) and its evaluation
+    hexapod-gym ladder --levels 0-7 ...                  policies over the terrain ladder
+    hexapod-gym terrain export|info NAME ...             STL / cut list / roughness of a terrain
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / throughput ...       simulator and env speed
@@ -104,6 +106,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "vector-speed": ("hexapod_gym.perf.vector_speed",
                      "batched vector env vs single env, per robot"),
     "converge": ("hexapod_gym.tools.converge", "physics-rate convergence study"),
+    "ladder": ("hexapod_gym.benchmark.ladder", "policies over the terrain ladder, level by level"),
+    "terrain": ("hexapod_gym.terrain.cli", "terrain export (STL, cut list) and roughness info"),
 }
 
 
