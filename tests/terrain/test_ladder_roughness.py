@@ -108,8 +108,8 @@ def test_a_sinusoid_has_its_psd_peak_at_its_wavenumber():
     s = grid_statistics(h, spacing)
     assert s.rms_height_m == pytest.approx(amp / np.sqrt(2), rel=1e-6)
     assert s.height_range_m == pytest.approx(2 * amp, rel=0.01)
-    # RMS slope of A sin(2 pi x / L): A 2 pi / L / sqrt(2) (finite differences: within 1 %)
-    assert s.rms_slope == pytest.approx(amp * 2 * np.pi / wavelength / np.sqrt(2), rel=0.01)
+    # RMS slope of A sin(2 pi x / L): A 2 pi / L / sqrt(2) (forward differences: ~1 % low)
+    assert s.rms_slope == pytest.approx(amp * 2 * np.pi / wavelength / np.sqrt(2), rel=0.02)
     # the same field scaled with the robot has the same relative spectrum
     k2, psd2 = radial_psd(2 * h, 2 * spacing, length_scale_m=2 * LEG_LENGTH_M)
     assert np.allclose(k2, k) and np.allclose(psd2, psd)
