@@ -7,9 +7,8 @@ lists them, sets its friction on each body's base, and returns a :class:`BuiltTe
 
 from __future__ import annotations
 
-import pybullet as p
-
 import numpy as np
+import pybullet as p
 
 from hexapod_gym.terrain.base import Box, BoxCompound, Heightfield, Plane, Terrain, TiltingBoard
 

@@ -51,8 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _info_text(spec: str, d: dict) -> str:
     s, r = d["statistics"], d["relative"]
-    lines = [f"{spec}: height grid at {100 * s['spacing_m']:g} cm, leg length "
-             f"{100 * s['length_scale_m']:.2f} cm",
+    lines = [(f"{spec}: height grid at {100 * s['spacing_m']:g} cm, leg length "
+              f"{100 * s['length_scale_m']:.2f} cm"),
              f"  RMS height   {100 * s['rms_height_m']:8.3f} cm  ({r['rms_height']:.4f} leg)",
              f"  height range {100 * s['height_range_m']:8.3f} cm  ({r['height_range']:.4f} leg)",
              f"  max step     {100 * s['max_step_m']:8.3f} cm  ({r['max_step']:.4f} leg)",

@@ -122,7 +122,7 @@ def terrain_triangles(terrain: Terrain, gap_m: float = DEFAULT_GAP_M) -> np.ndar
         elif isinstance(body, Plane):
             continue  # infinite
         else:
-            raise ValueError(f"{type(terrain).__name__}: cannot export a {type(body).__name__}")
+            raise TypeError(f"{type(terrain).__name__}: cannot export a {type(body).__name__}")
     if not parts:
         raise ValueError(f"{type(terrain).__name__} has only infinite planes: nothing to export")
     return np.concatenate(parts)
@@ -179,10 +179,11 @@ def write_cut_list(field: BlockField, path: str | Path) -> Path:
     p = Path(path)
     h = field.heights_cm
     lines = [
-        "# hexapod_gym block field cut list: block heights [cm], rows along +x (walking "
-        "direction), columns along -y (column 1 on the left)",
-        f"# square blocks of {100 * field.block_size_m:g} cm, set in a {100 * FRAME_DEPTH_M:g} cm "
-        "deep cavity: block top = height - 1.6 cm above the platform (Appendix E-2)",
+        ("# hexapod_gym block field cut list: block heights [cm], rows along +x (walking "
+         "direction), columns along -y (column 1 on the left)"),
+        (f"# square blocks of {100 * field.block_size_m:g} cm, set in a "
+         f"{100 * FRAME_DEPTH_M:g} cm deep cavity: block top = height - 1.6 cm above the "
+         "platform (Appendix E-2)"),
     ]
     values, counts = np.unique(h[h > 0], return_counts=True)
     for v, n in zip(values, counts):

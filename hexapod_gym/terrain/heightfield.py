@@ -85,8 +85,8 @@ class HeightfieldTerrain(Terrain):
 
 
 def _grid_shape(x_range_m, y_range_m, spacing_m) -> tuple[int, int]:
-    return (int(round((x_range_m[1] - x_range_m[0]) / spacing_m)) + 1,
-            int(round((y_range_m[1] - y_range_m[0]) / spacing_m)) + 1)
+    return (round((x_range_m[1] - x_range_m[0]) / spacing_m) + 1,
+            round((y_range_m[1] - y_range_m[0]) / spacing_m) + 1)
 
 
 def grid_axes(x_range_m=DEFAULT_X_RANGE_M, y_range_m=DEFAULT_Y_RANGE_M,

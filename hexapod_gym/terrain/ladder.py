@@ -54,9 +54,9 @@ FIELD_SHAPE = (10, 10)
 
 
 def check_level(level: int) -> int:
-    """``level`` as an int in 0..N_LEVELS-1; ValueError naming it otherwise."""
+    """``level`` as an int in 0..N_LEVELS-1; ValueError (TypeError for a non-integer)."""
     if isinstance(level, bool) or not isinstance(level, (int, np.integer)):
-        raise ValueError(f"ladder level must be an integer in 0..{N_LEVELS - 1}, got {level!r}")
+        raise TypeError(f"ladder level must be an integer in 0..{N_LEVELS - 1}, got {level!r}")
     if not 0 <= level < N_LEVELS:
         raise ValueError(f"ladder level must be in 0..{N_LEVELS - 1}, got {level}")
     return int(level)

@@ -1,5 +1,7 @@
 """The terrain ladder (levels, determinism, curriculum) and the roughness figures."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -29,8 +31,8 @@ def test_ladder_difficulty_rises_with_level_for_every_seed():
                  for lv in range(ladder.N_LEVELS)]
         rms = [s.rms_height_m for s in stats]
         rng = [s.height_range_m for s in stats]
-        assert all(b > a for a, b in zip(rms, rms[1:])), rms
-        assert all(b > a for a, b in zip(rng, rng[1:])), rng
+        assert all(b > a for a, b in itertools.pairwise(rms)), rms
+        assert all(b > a for a, b in itertools.pairwise(rng)), rng
     h0 = ladder.ladder_heights_cm(0, 3)
     h9 = ladder.ladder_heights_cm(ladder.N_LEVELS - 1, 3)
     assert np.ptp(h0) <= 0.5 + 1e-9 and h0.min() >= 0
@@ -93,7 +95,7 @@ def test_roughness_of_a_flat_grid_is_zero():
     s = grid_statistics(np.full((20, 20), 0.3), 0.01)
     assert s.rms_height_m == pytest.approx(0, abs=1e-15)
     assert (s.height_range_m, s.max_step_m, s.rms_slope) == (0, 0, 0)
-    k, psd = radial_psd(np.full((32, 32), 0.3), 0.01)
+    _, psd = radial_psd(np.full((32, 32), 0.3), 0.01)
     assert np.all(psd < 1e-25)
 
 

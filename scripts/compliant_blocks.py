@@ -1,0 +1,63 @@
+"""What SPX 45 foam blocks (compliant contact) change on the classical controller's Table E.1
+walks, against the default rigid blocks.
+
+Runs the benchmark's Table E.1 walks (forward and back from three starts,
+``expand("full", ["walk_table_e1"])``) with the classical controller on terrain ``table_e1``
+(rigid) and ``table_e1_foam`` (contact stiffness 16.2 kN/m, damping 21 N s/m: the reasoning is
+in :mod:`hexapod_gym.terrain.compliance`), and prints the max and RMS roll/pitch of each walk,
+their means, and the paired change foam - rigid with its 95 % bootstrap interval.
+
+    PYTHONPATH=. python scripts/compliant_blocks.py [--policy classical]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import numpy as np
+
+from hexapod_gym.benchmark.policies import resolve
+from hexapod_gym.benchmark.runner import Job, run_job
+from hexapod_gym.benchmark.stats import bootstrap_mean
+from hexapod_gym.benchmark.suites import expand
+from hexapod_gym.terrain.compliance import (
+    SPX45_CONTACT_DAMPING_N_S_M,
+    SPX45_CONTACT_STIFFNESS_N_M,
+)
+
+KEYS = ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg", "fell")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", default="classical")
+    args = ap.parse_args(argv)
+    spec = resolve(args.policy)
+    variants = expand("full", ["walk_table_e1"])
+    rows: dict[str, list[list[float]]] = {"table_e1": [], "table_e1_foam": []}
+    print(f"{args.policy} on Table E.1, rigid vs SPX 45 foam "
+          f"(k = {SPX45_CONTACT_STIFFNESS_N_M:.0f} N/m, c = {SPX45_CONTACT_DAMPING_N_S_M:.1f} "
+          "N s/m)")
+    print(f"{'walk':18s} {'terrain':14s} " + " ".join(f"{k:>18s}" for k in KEYS))
+    for v in variants:
+        for terrain, walks in rows.items():
+            var = dataclasses.replace(v, env_kwargs={**v.env_kwargs, "terrain": terrain})
+            row = run_job(Job(spec, var))["row"]
+            walks.append([float(row[k]) for k in KEYS])
+            print(f"{v.label:18s} {terrain:14s} "
+                  + " ".join(f"{row[k]:18.3f}" for k in KEYS), flush=True)
+    rigid, foam = (np.array(rows[t]) for t in ("table_e1", "table_e1_foam"))
+    print("\nmean over the walks:")
+    for name, a in (("rigid", rigid), ("foam", foam)):
+        print(f"  {name:6s} " + " ".join(f"{k}={m:.3f}" for k, m in zip(KEYS, a.mean(axis=0))))
+    print("\npaired change foam - rigid [deg], mean [95 % bootstrap interval]:")
+    for i, k in enumerate(KEYS[:4]):
+        e = bootstrap_mean(foam[:, i] - rigid[:, i])
+        print(f"  {k:18s} {e.mean:+.3f} [{e.low:+.3f}, {e.high:+.3f}]  "
+              f"({100 * e.mean / rigid[:, i].mean():+.1f} % of rigid)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
