@@ -9,8 +9,8 @@ fields here). Outside the grid the height is the nearest edge's.
 :func:`smooth_random_heights` is band-limited noise: white Gaussian noise filtered in the
 Fourier domain to the wavelengths between ``min_wavelength_m`` and ``max_wavelength_m`` and
 scaled to ``rms_height_m``; seeded, so the same seed gives the same field. The defaults
-(wavelengths of two to eight leg lengths, 1.5 cm RMS) give rolling ground whose slopes stay
-within a few degrees, a terrain between the flat floor and the block fields.
+(wavelengths of two to eight leg lengths, 1.5 cm RMS) give rolling ground with an RMS slope
+of about 0.14 (8 deg), a terrain between the flat floor and the block fields.
 """
 
 from __future__ import annotations

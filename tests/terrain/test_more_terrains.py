@@ -106,3 +106,25 @@ def test_compliant_blocks_get_the_foam_contact_and_rigid_stays_rigid():
         BlockField(contact_stiffness_n_m=1e4)
     with pytest.raises(ValueError, match="contact_stiffness_n_m must be > 0"):
         BlockField(**{**spx45_contact(), "contact_stiffness_n_m": -1.0})
+
+
+@pytest.mark.parametrize("terrain, kw", [("slope_up", {}), ("ladder_2", {"terrain_seed": 20000}),
+                                         ("smooth_random", {"terrain_seed": 3})])
+def test_the_env_takes_the_new_terrains_by_name(terrain, kw):
+    import gymnasium as gym
+
+    import hexapod_gym.envs  # noqa: F401  (registers the env)
+
+    env = gym.make("PhantomXPosture-v0", task="walk_flat", terrain=terrain, episode_seconds=0.3,
+                   **kw)
+    try:
+        env.reset(seed=0)
+        done, n = False, 0
+        while not done:
+            _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape,
+                                                                  np.float32))
+            done, n = terminated or truncated, n + 1
+        assert not terminated and n == 30
+        assert env.unwrapped.terrain_name == terrain
+    finally:
+        env.close()
