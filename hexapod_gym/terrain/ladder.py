@@ -9,7 +9,7 @@ made harder by their height range, and scaled to the robot (§8.3.4: "scaled to 
 relative terrain unevenness to legged robots of different sizes"):
 
 * level ``L`` sets the height range ``HEIGHT_RANGE_LEG_FRACTIONS[L] x leg_length_m``: from
-  0.5 cm (level 0) to 20 cm (level 9) for the PhantomX's 0.257 m leg. Table E.1 (range 8 cm,
+  0.5 cm (level 0) to 20 cm (level 11) for the PhantomX's 0.257 m leg. Table E.1 (range 8 cm,
   std 1.8 cm) lies at level 6; above the walking leg lift (7.5 cm, Appendix C) feet catch on
   block edges, and at 20 cm the blocks stand higher than the walking body (7.2 cm) is held,
   beyond what the robot can cross.
@@ -40,7 +40,7 @@ from hexapod_gym.terrain.blocks import (
 from hexapod_gym.terrain.roughness import LEG_LENGTH_M
 
 #: Height range of each level for the PhantomX [cm]: 0.5 cm up to 20 cm (module docstring).
-PHANTOMX_RANGES_CM = np.array([0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0])
+PHANTOMX_RANGES_CM = np.array([0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 17.0, 20.0])
 #: The same ranges as fractions of the leg length (what scales to another robot).
 HEIGHT_RANGE_LEG_FRACTIONS = PHANTOMX_RANGES_CM / 100.0 / LEG_LENGTH_M
 N_LEVELS = len(PHANTOMX_RANGES_CM)

@@ -10,7 +10,7 @@ name                      what                                                 s
 ``random_blocks``         a seeded random block field (Appendix E-2 method)    yes
 ``rocks``                 six seeded supports under the standing feet          yes
 ``balance_board``         the driven §6.2.3 board                              no
-``ladder_0`` .. ``_9``    the terrain ladder's block field of that level       yes
+``ladder_0`` .. ``_11``   the terrain ladder's block field of that level       yes
                           (:mod:`~hexapod_gym.terrain.ladder`)
 ``slope_up``              a 10 deg ramp up (``_down``: down; ``_side``: the    no
                           ground tilted sideways) (:mod:`.slopes`)

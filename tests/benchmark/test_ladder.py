@@ -13,26 +13,26 @@ from hexapod_gym.cli import main as cli_main
 
 def test_ladder_cli_end_to_end_on_a_tiny_budget(tmp_path, capsys):
     out = tmp_path / "ladder"
-    assert cli_main(["ladder", "--policies", "uncompensated", "classical", "--levels", "0,9",
+    assert cli_main(["ladder", "--policies", "uncompensated", "classical", "--levels", "0,11",
                      "--seeds", "20000", "--walk-seconds", "2.5", "--out", str(out),
                      "--workers", "1", "--no-progress"]) == 0
     text = (out / "ladder.md").read_text()
     assert "Highest level crossed without a fall" in text and "test pool" in text
     assert (out / "ladder.png").stat().st_size > 1000
     data = json.loads((out / "ladder.json").read_text())
-    assert data["levels"] == [0, 9] and data["seeds"] == [20000]
+    assert data["levels"] == [0, 11] and data["seeds"] == [20000]
     runs = data["runs"]
     assert len(runs) == 2 * 2
-    assert {r["scenario"] for r in runs} == {"level0", "level9"}
+    assert {r["scenario"] for r in runs} == {"level0", "level11"}
     # 2.5 s is too short to cross: no level counts as crossed
     assert data["summary"]["classical"]["highest_level_crossed"] == -1
     s = data["summary"]
     for pol in ("uncompensated", "classical"):
-        for lv in ("0", "9"):
+        for lv in ("0", "11"):
             e = s[pol]["levels"][lv]["rms_pitch_deg"]
             assert e["n"] == 1 and np.isfinite(e["mean"]) and e["mean"] > 0
-    assert "| 9 | 20.0 | classical |" in text
-    assert s["uncompensated"]["vs_baseline"]["9"]["rms_roll_deg"]["n"] == 1
+    assert "| 11 | 20.0 | classical |" in text
+    assert s["uncompensated"]["vs_baseline"]["11"]["rms_roll_deg"]["n"] == 1
     assert "highest level crossed without a fall" in capsys.readouterr().out
 
 
@@ -63,7 +63,7 @@ def test_level_summary_and_paired_change():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--levels", "0-10"], "ladder level must be in 0..9"),
+    (["--levels", "0-12"], "ladder level must be in 0..11"),
     (["--levels", "x"], "not a level"),
     (["--seeds", "0-2"], "train pool"),
     (["--seeds", "10000"], "validation pool"),

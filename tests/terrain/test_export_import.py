@@ -110,7 +110,7 @@ def test_terrain_cli_export_and_info(tmp_path, capsys):
     assert "RMS slope" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         cli_main(["terrain", "info", "ladder:12"])
-    assert "ladder level must be in 0..9" in capsys.readouterr().err
+    assert "ladder level must be in 0..11" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli_main(["terrain", "export", "slope_up", "--cut-list", str(cut)])
     assert "not a block field" in capsys.readouterr().err

@@ -54,15 +54,15 @@ def test_ladder_scales_with_the_leg_length():
 
 
 def test_ladder_rejects_bad_levels_and_seeds():
-    with pytest.raises(ValueError, match="ladder level must be in 0..9"):
-        ladder.ladder_field(10, 0)
+    with pytest.raises(ValueError, match="ladder level must be in 0..11"):
+        ladder.ladder_field(12, 0)
     with pytest.raises(ValueError, match="ladder level"):
         ladder.ladder_field(-1, 0)
     with pytest.raises(ValueError, match="ladder seed"):
         ladder.ladder_heights_cm(2, -3)
     with pytest.raises(ValueError, match="levels"):
         ladder.parse_levels("3-1")
-    with pytest.raises(ValueError, match="0..9"):
+    with pytest.raises(ValueError, match="0..11"):
         ladder.parse_levels("0-12")
     assert ladder.parse_levels("0-2,5") == [0, 1, 2, 5]
     assert len(LADDER_TERRAINS) == ladder.N_LEVELS
