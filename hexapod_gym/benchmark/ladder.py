@@ -16,8 +16,8 @@ Per level and policy the report gives falls, crossings, max and RMS roll and pit
 distance walked (means with 95 % bootstrap intervals, :mod:`hexapod_gym.benchmark.stats`); the
 paired relative change of RMS roll and pitch against ``--baseline`` (significant when the
 interval excludes 0); and the headline: the highest level up to which every walk crossed
-without a fall. ``ladder.md``, ``ladder.json`` and ``ladder.png`` (falls and RMS tilt vs level)
-go to ``--out``.
+without a fall. ``ladder.md``, ``ladder.json`` and ``ladder.png``
+(falls, walks that did not cross, and RMS tilt vs level) go to ``--out``.
 """
 
 from __future__ import annotations
@@ -177,7 +177,8 @@ def report_markdown(summary: dict[str, Any], baseline: str, seeds: list[int], wa
 
 
 def plot_ladder(summary: dict[str, Any], path: Path) -> Path:
-    """Falls (fraction of walks) and RMS roll / pitch (means with 95 % intervals) vs level."""
+    """Falls and walks that did not cross (fractions), and RMS roll / pitch (means with 95 %
+    intervals) vs level."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,13 +189,16 @@ def plot_ladder(summary: dict[str, Any], path: Path) -> Path:
         lv = sorted(s["levels"])
         x = np.asarray(lv, dtype=float)
         falls = [s["levels"][k]["falls"] / s["levels"][k]["runs"] for k in lv]
-        axes[0].plot(x, falls, marker="o", label=pol)
+        stuck = [1 - s["levels"][k]["crossed"] / s["levels"][k]["runs"] for k in lv]
+        line, = axes[0].plot(x, falls, marker="o", label=f"{pol}: fell")
+        axes[0].plot(x, stuck, marker="x", ls="--", color=line.get_color(),
+                     label=f"{pol}: not crossed")
         for ax, m in zip(axes[1:], ("rms_roll_deg", "rms_pitch_deg")):
             e = [s["levels"][k][m] for k in lv]
             mean = np.array([v.mean for v in e])
             err = np.array([[v.mean - v.low for v in e], [v.high - v.mean for v in e]])
             ax.errorbar(x, mean, yerr=err, marker="o", capsize=3, label=pol)
-    axes[0].set_ylabel("falls / walks")
+    axes[0].set_ylabel("fraction of walks")
     axes[0].set_ylim(-0.05, 1.05)
     axes[1].set_ylabel("RMS roll [deg]")
     axes[2].set_ylabel("RMS pitch [deg]")
