@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._command import UsageError, standalone
 from hexapod_gym.benchmark.policies import PolicySpec, resolve
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
 from hexapod_gym.benchmark.stats import Estimate, bootstrap_mean, relative_paired_differences
@@ -243,44 +244,38 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return ap
 
 
-def build_parser() -> argparse.ArgumentParser:
-    return add_arguments(argparse.ArgumentParser(prog="hexapod-gym ladder",
-                                                 description=__doc__.splitlines()[0]))
-
-
-def run(args: argparse.Namespace, ap: argparse.ArgumentParser | None = None) -> int:
-    """Run the ladder for parsed ``args``; bad options -> ``ap.error`` (exit 2)."""
-    ap = ap or build_parser()
+def run(args: argparse.Namespace) -> int:
+    """Run the ladder for parsed ``args``; bad options raise UsageError (exit 2)."""
     try:
         levels = parse_levels(args.levels)
     except ValueError as exc:
-        ap.error(f"--levels: {exc}")
+        raise UsageError(f"--levels: {exc}")
     if args.seeds is not None:
         try:
             seeds = parse_seeds(args.seeds)
         except (TypeError, ValueError) as exc:
-            ap.error(f"--seeds: {exc}")
+            raise UsageError(f"--seeds: {exc}")
     else:
         if not 1 <= args.seeds_per_level <= len(TEST_SEEDS):
-            ap.error(f"--seeds-per-level must be in 1..{len(TEST_SEEDS)}, "
+            raise UsageError(f"--seeds-per-level must be in 1..{len(TEST_SEEDS)}, "
                      f"got {args.seeds_per_level}")
         seeds = list(TEST_SEEDS[:args.seeds_per_level])
     leaked = [s for s in seeds if pool_of(s) in ("train", "validation")]
     if leaked and not args.allow_non_test_seeds:
-        ap.error(f"--seeds {format_seeds(leaked)} lie in the "
+        raise UsageError(f"--seeds {format_seeds(leaked)} lie in the "
                  f"{' and '.join(sorted({pool_of(s) for s in leaked}))} pool: a model was "
                  "trained or selected on them (pass --allow-non-test-seeds to run anyway)")
     if not (args.walk_seconds > 0 and np.isfinite(args.walk_seconds)):
-        ap.error(f"--walk-seconds must be > 0, got {args.walk_seconds}")
+        raise UsageError(f"--walk-seconds must be > 0, got {args.walk_seconds}")
     if args.workers is not None and args.workers < 1:
-        ap.error(f"--workers must be >= 1, got {args.workers}")
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
     try:
         specs: dict[str, PolicySpec] = {}
         for name in [*args.policies, args.baseline]:
             spec = resolve(name)
             specs.setdefault(spec.label, spec)
     except FileNotFoundError as exc:
-        ap.error(str(exc))
+        raise UsageError(str(exc))
     baseline = resolve(args.baseline).label
     variants = ladder_variants(levels, seeds, args.walk_seconds)
     jobs = [Job(s, v) for v in variants for s in specs.values()]
@@ -308,8 +303,8 @@ def run(args: argparse.Namespace, ap: argparse.ArgumentParser | None = None) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    return run(ap.parse_args(argv), ap)
+    return standalone(add_arguments, run, argv, prog="hexapod-gym ladder",
+                      description=__doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

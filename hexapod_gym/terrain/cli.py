@@ -19,6 +19,7 @@ import argparse
 import json
 from pathlib import Path
 
+from hexapod_gym._command import UsageError, standalone
 from hexapod_gym.terrain import export, roughness
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.registry import terrain_from_spec
@@ -44,11 +45,6 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return ap
 
 
-def build_parser() -> argparse.ArgumentParser:
-    return add_arguments(argparse.ArgumentParser(prog="hexapod-gym terrain",
-                                                 description=__doc__.splitlines()[0]))
-
-
 def _info_text(spec: str, d: dict) -> str:
     s, r = d["statistics"], d["relative"]
     lines = [(f"{spec}: height grid at {100 * s['spacing_m']:g} cm, leg length "
@@ -63,12 +59,12 @@ def _info_text(spec: str, d: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace, ap: argparse.ArgumentParser | None = None) -> int:
-    ap = ap or build_parser()
+def run(args: argparse.Namespace) -> int:
+    """Export or describe the terrain of ``args``; bad input raises UsageError (exit 2)."""
     try:
         terrain = terrain_from_spec(args.terrain, args.seed, args.height_scale)
     except (FileNotFoundError, ValueError) as exc:
-        ap.error(f"terrain {args.terrain!r}: {exc}")
+        raise UsageError(f"terrain {args.terrain!r}: {exc}")
     if args.action == "info":
         d = roughness.describe(terrain)
         print(_info_text(args.terrain, d))
@@ -76,9 +72,9 @@ def run(args: argparse.Namespace, ap: argparse.ArgumentParser | None = None) -> 
             args.json.write_text(json.dumps(d, indent=1) + "\n")
         return 0
     if args.stl is None and args.cut_list is None:
-        ap.error("terrain export: give --stl and/or --cut-list")
+        raise UsageError("terrain export: give --stl and/or --cut-list")
     if args.cut_list is not None and not isinstance(terrain, BlockField):
-        ap.error(f"--cut-list: {args.terrain!r} is a {type(terrain).__name__}, not a block field")
+        raise UsageError(f"--cut-list: {args.terrain!r} is a {type(terrain).__name__}, not a block field")
     try:
         if args.stl is not None:
             tris = export.terrain_triangles(terrain, args.gap)
@@ -89,13 +85,13 @@ def run(args: argparse.Namespace, ap: argparse.ArgumentParser | None = None) -> 
             print(f"wrote {args.cut_list} ({terrain.heights_cm.shape[0]} x "
                   f"{terrain.heights_cm.shape[1]} blocks)")
     except ValueError as exc:
-        ap.error(str(exc))
+        raise UsageError(str(exc))
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    return run(ap.parse_args(argv), ap)
+    return standalone(add_arguments, run, argv, prog="hexapod-gym terrain",
+                      description=__doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

@@ -121,7 +121,7 @@ def test_the_env_takes_the_new_terrains_by_name(terrain, kw):
         env.reset(seed=0)
         done, n = False, 0
         while not done:
-            _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape,
+            _, _, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape,
                                                                   np.float32))
             done, n = terminated or truncated, n + 1
         assert not terminated and n == 30
