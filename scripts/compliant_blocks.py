@@ -9,13 +9,13 @@ their means, and the paired change foam - rigid with its 95 % bootstrap interval
 
     PYTHONPATH=. python scripts/compliant_blocks.py [--policy classical]
 
-Result (this commit, classical, 6 walks): rigid mean max roll / pitch 4.93 / 5.16 deg, RMS
-0.99 / 1.08 deg; foam 4.52 / 4.77 deg, RMS 0.90 / 1.03 deg. Paired change foam - rigid: max
-roll -0.41 deg [-0.80, -0.05] (-8 %), max pitch -0.40 [-0.91, +0.08], RMS roll -0.09
-[-0.21, +0.01], RMS pitch -0.05 [-0.14, +0.05]; no falls either way. The foam's ~0.4 mm
-indentation softens the foot impacts a little; only the max roll change is outside its
-interval over these 6 walks, and single walks move both ways (a perturbation this small
-already changes where the feet land), so the rigid default is a fair stand-in for the foam.
+Result (this commit, on main with the URDF joint limits; classical, 6 walks): rigid mean max
+roll / pitch 4.92 / 5.13 deg, RMS 0.99 / 1.08 deg; foam 4.51 / 4.76 deg, RMS 0.90 / 1.06 deg.
+Paired change foam - rigid: max roll -0.41 deg [-0.79, -0.06] (-8 %), max pitch -0.38
+[-0.83, +0.07], RMS roll -0.09 [-0.21, +0.01], RMS pitch -0.03 [-0.10, +0.06]; no falls
+either way. The foam's ~0.4 mm indentation softens the foot impacts a little; only the max
+roll change is outside its interval over these 6 walks, and single walks move both ways (a
+perturbation this small already changes where the feet land), so the rigid default is a fair stand-in for the foam.
 """
 
 from __future__ import annotations
