@@ -15,7 +15,8 @@ Paired change foam - rigid: max roll -0.41 deg [-0.79, -0.06] (-8 %), max pitch 
 [-0.83, +0.07], RMS roll -0.09 [-0.21, +0.01], RMS pitch -0.03 [-0.10, +0.06]; no falls
 either way. The foam's ~0.4 mm indentation softens the foot impacts a little; only the max
 roll change is outside its interval over these 6 walks, and single walks move both ways (a
-perturbation this small already changes where the feet land), so the rigid default is a fair stand-in for the foam.
+perturbation this small already changes where the feet land), so the rigid default is a fair
+stand-in for the foam.
 """
 
 from __future__ import annotations
