@@ -7,6 +7,8 @@ OptoForce foot force sensors. A backend exposes exactly that and nothing more:
 * :meth:`ServoBackend.read_present_ticks` - 18 present positions (register 36),
 * :meth:`ServoBackend.read_imu` - orientation quaternion and angular rate,
 * :meth:`ServoBackend.read_foot_forces_n` - six 3-axis foot forces in the sensor frames,
+* :meth:`ServoBackend.read_present_load` - optional: 18 present loads (register 40), the
+  servos' drive, for estimating the foot forces without sensors,
 * :meth:`ServoBackend.step` - advance (sim) or wait (real) one control period,
 * :meth:`ServoBackend.reset` and :meth:`ServoBackend.close`.
 
@@ -77,6 +79,16 @@ class ServoBackend(abc.ABC):
         The sensor frame's z axis is the force sensor's axis, along the tibia pointing from the
         foot towards the knee, so a foot pressed on the ground reads a positive z force.
         """
+
+    #: Whether :meth:`read_present_load` is implemented (an optional capability).
+    has_present_load: bool = False
+
+    def read_present_load(self) -> np.ndarray:
+        """Optional: the 18 servos' Present Load (AX-12A register 40-41) as a signed fraction
+        of full drive in [-1, 1], in each servo's tick direction (positive: driving towards
+        increasing ticks), leg-major, shape (18,). Backends that cannot read it raise
+        NotImplementedError (:attr:`has_present_load` False)."""
+        raise NotImplementedError(f"{type(self).__name__} does not read the servos' present load")
 
     @abc.abstractmethod
     def step(self) -> None:

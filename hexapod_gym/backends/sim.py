@@ -157,6 +157,8 @@ class SimBackend(ServoBackend, GroundTruth):
     """The simulated PhantomX: AX-12A servos, IMU and foot force sensors in PyBullet, with the
     simulator's ground truth (:class:`~hexapod_gym.backends.base.GroundTruth`)."""
 
+    has_present_load = True
+
     def __init__(
         self,
         config: SimConfig | None = None,
@@ -532,6 +534,24 @@ class SimBackend(ServoBackend, GroundTruth):
 
     def read_foot_forces_n(self) -> np.ndarray:
         return self._daq.read()
+
+    def read_present_load(self) -> np.ndarray:
+        """Present Load (register 40-41) of the 18 servos, signed fraction in [-1, 1] (tick
+        direction), leg-major: the compliance-law drive of the last physics step
+        (:func:`hexapod_gym.robot.ax12.present_load` of its setpoint minus the servo's own
+        potentiometer tick), quantised as the register is. Computed on request from the
+        stored state, so reading it changes nothing of the simulation."""
+        ticks = np.rint(geometry.CENTER_TICK
+                        + (self._q - self._offset) * self._sign_tpr)
+        return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
+                                 self.config.actuator)
+
+    def true_motor_torques_nm(self) -> np.ndarray:
+        """Torque [N m] (18,) the last physics step applied to the joints as torque control,
+        joint-angle direction: the AX-12A model's motor torque, drive and back-EMF (with
+        ``gear_friction="explicit"`` minus that friction; the constraint friction of the
+        default is not in it) (sim only)."""
+        return self._forces_buf.copy()
 
     def step(self) -> None:
         if self._closed:

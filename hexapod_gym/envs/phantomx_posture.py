@@ -34,6 +34,11 @@ from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomizat
 from hexapod_gym.episode.backends import BACKENDS, BackendSlot
 from hexapod_gym.episode.core import Episode, foot_z_residual
 from hexapod_gym.episode.experiments import get_experiment
+from hexapod_gym.episode.force_source import (
+    ESTIMATED_SOURCES,
+    check_force_source,
+    make_force_source,
+)
 from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
 from hexapod_gym.episode.rewards import RewardFunction, RewardWeights
 from hexapod_gym.episode.schedules import StepSchedule
@@ -254,6 +259,15 @@ class PhantomXPostureEnv(gym.Env):
         GUI, paced to real time). render_width, render_height [px], camera_distance_m.
     backend: "sim", "emulated" or "real" (see Backends). backend_config: the robot's YAML
         (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
+    force_source: where the controller's foot forces come from
+        (:mod:`hexapod_gym.episode.force_source`): "sensor" (the 3-axis foot sensors, the
+        default), "sensor_z" (their z axis only; the controller uses only z, so the same
+        episode), "estimated_load" (no foot sensors: the servos' Present Load through the leg
+        Jacobians) or "estimated_position" (no foot sensors: goal minus present position
+        through the AX-12A compliance law). ValueError for another value.
+    force_source_options: for an estimated source: ``filter_hz`` (first-order low-pass of the
+        estimate [Hz], default none) and ``weight_calibration`` (scale to the robot's weight at
+        the first, standing reading, default False).
     keep_trace: keep every period's posture sample for the episode metrics (True), or only the
         running metrics so memory stays flat on long episodes (False); None = True up to 10
         min and for step tests. The step characterisation needs the trace.
@@ -299,8 +313,18 @@ class PhantomXPostureEnv(gym.Env):
         backend_config: Any = None,
         hil_mode: str = "lockstep",
         keep_trace: bool | None = None,
+        force_source: str = "sensor",
+        force_source_options: Mapping[str, Any] | None = None,
     ) -> None:
         super().__init__()
+        self.force_source = check_force_source(force_source)
+        fs_opts = dict(force_source_options or {})
+        bad_fs = sorted(set(fs_opts) - {"filter_hz", "weight_calibration"})
+        if bad_fs or (fs_opts and force_source not in ESTIMATED_SOURCES):
+            raise ValueError(f"force_source_options {sorted(fs_opts)}: only filter_hz and "
+                             f"weight_calibration, and only with an estimated force_source "
+                             f"{ESTIMATED_SOURCES}")
+        self.force_source_options = fs_opts
         try:
             experiment = get_experiment(task)
         except ValueError as exc:
@@ -586,7 +610,9 @@ class PhantomXPostureEnv(gym.Env):
         # Crossing is judged on the true position: sim only (the estimate has no x, y).
         task.finish_x_m = self._resolve_finish_x() if state.ground_truth else None
         task.action = np.zeros(self.action_space.shape)
-        self._episode = Episode(self.backend, self.controller, task, self.command)
+        self._episode = Episode(self.backend, self.controller, task, self.command,
+                                force_source=make_force_source(
+                                    self.force_source, self.backend, **self.force_source_options))
         self.episode_index += 1
         self.elapsed_steps = 0
         self.clipped_actions = 0

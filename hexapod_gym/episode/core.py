@@ -97,6 +97,9 @@ class Episode:
     task: the task; None runs the bare loop.
     command: the gait command of the next period (vx, vy [m/s], yaw rate [rad/s]); tasks may
         change it between periods. None stands.
+    force_source: where the controller's foot forces come from
+        (:class:`~hexapod_gym.episode.force_source.ForceSource`: z only, or estimated from the
+        servos); None = the backend's foot sensors, unchanged.
     """
 
     def __init__(
@@ -105,8 +108,12 @@ class Episode:
         controller: PostureController | None,
         task: Task | None = None,
         command: GaitCommand | Any = None,
+        force_source: Any = None,
     ) -> None:
         self.backend = backend
+        self.force_source = force_source
+        if force_source is not None:
+            force_source.check_backend(backend)
         self.controller = controller
         self.task = task if task is not None else Task()
         self.command = command
@@ -120,7 +127,10 @@ class Episode:
     def sensors(self) -> SensorReading:
         """This period's sensor reading (read from the backend on first use after a step)."""
         if self._stale:
-            self._sensors = read_sensors(self.backend)
+            reading = read_sensors(self.backend)
+            if self.force_source is not None:
+                reading = self.force_source.substitute(self, reading)
+            self._sensors = reading
             self._stale = False
         return self._sensors  # type: ignore[return-value]
 
@@ -149,6 +159,8 @@ class Episode:
         self.goal_ticks = None
         self._stale = True
         self._begun = True
+        if self.force_source is not None:
+            self.force_source.reset()
         first = self.sensors
         self.task.initialize_episode(self)
         return first

@@ -255,3 +255,50 @@ class ServoTorque:
         np.multiply(speed_rad_s, self._damping, out=tmp)
         tau -= tmp
         return tau
+
+
+# ------------------------------------------------------------------ present load (reg. 40-41)
+#: Full scale of the Present Load magnitude (register 40-41, bits 0-9): 1023 = 100 % of the
+#: maximum drive (ROBOTIS AX-12A e-manual; ``reference/protocols.md``: "0..1023 x 0.1 %").
+PRESENT_LOAD_FULL_SCALE = 1023
+#: Direction bit of Present Load (bit 10): set = clockwise drive, i.e. towards decreasing
+#: position ticks (ROBOTIS e-manual: CW = lower goal positions).
+PRESENT_LOAD_DIRECTION_BIT = 0x400
+
+
+def encode_present_load(duty: np.ndarray) -> np.ndarray:
+    """Raw Present Load register words (int64, 0..2047) of signed drives ``duty`` in [-1, 1].
+
+    The AX-12A reports as its load the drive its compliance law puts on the motor: ROBOTIS
+    describes Present Load as an approximation of the drive's magnitude and direction, not a
+    torque measurement (so §8.3.2's "joint current feedback" is, on an AX-12A, this drive). It
+    is a magnitude in 1/1023 steps (bits 0-9, rounded, capped at 1023) and the
+    direction in bit 10 (set for a drive towards decreasing ticks). Zero drive reads 0.
+    """
+    d = np.asarray(duty, dtype=float)
+    if not np.all(np.isfinite(d)):
+        raise ValueError(f"duty contains NaN or inf: {d}")
+    mag = np.minimum(np.rint(np.abs(d) * PRESENT_LOAD_FULL_SCALE), PRESENT_LOAD_FULL_SCALE)
+    mag = mag.astype(np.int64)
+    return np.where((d < 0) & (mag > 0), mag | PRESENT_LOAD_DIRECTION_BIT, mag)
+
+
+def decode_present_load(raw: np.ndarray) -> np.ndarray:
+    """Signed load fraction in [-1, 1] (tick direction) of raw Present Load words 0..2047.
+
+    The vectorised :func:`hexapod_gym.real.dynamixel_protocol.decode_load` (bit 10 set ->
+    negative). Raises ValueError for words outside 0..2047.
+    """
+    r = np.asarray(raw, dtype=np.int64)
+    if np.any((r < 0) | (r > 2047)):
+        raise ValueError(f"Present Load words must be in 0..2047, got {r}")
+    mag = (r & 0x3FF) / float(PRESENT_LOAD_FULL_SCALE)
+    return np.where(r & PRESENT_LOAD_DIRECTION_BIT, -mag, mag)
+
+
+def present_load(error_ticks: np.ndarray, params: AX12AParams) -> np.ndarray:
+    """What the servo's Present Load register reads, as a signed fraction in [-1, 1], for
+    position errors ``setpoint - present`` [ticks]: the compliance-law drive
+    (:func:`compliance_duty`: 0 inside the compliance margin, the dead band; punch then the
+    slope beyond it; capped by the torque limit), quantised to 1/1023 with its direction bit."""
+    return decode_present_load(encode_present_load(compliance_duty(error_ticks, params)))

@@ -184,3 +184,107 @@ def goal_ticks_for_feet(foot_positions_m: np.ndarray) -> np.ndarray:
     :func:`inverse_kinematics` then the tick mapping (targets out of reach are clamped, as the
     IK does)."""
     return radians_to_ticks(inverse_kinematics(foot_positions_m).joint_angles_rad).goal_ticks
+
+
+# ------------------------------------------------------------------ differential kinematics
+#: |cos q_tibia| below which a leg counts as straight (femur and tibia in line, the planar
+#: Jacobian's determinant -L_f L_t cos q_t vanishes): within ~2.9 deg of fully stretched.
+SINGULAR_COS_TIBIA = 0.05
+#: Horizontal reach of the foot from the coxa axis [m] below which the coxa column of the
+#: Jacobian vanishes (foot on the coxa axis).
+SINGULAR_REACH_M = 0.01
+
+
+def leg_jacobians(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """Analytic Jacobians d(foot position in {B}) / d(joint angles), shape (..., 6, 3, 3) [m/rad].
+
+    ``J[..., leg, i, j] = d p_i / d q_j`` of :func:`forward_kinematics` (i: x, y, z of {B};
+    j: coxa, femur, tibia). With psi = mount yaw + side * q_c the azimuth of the leg plane and
+    (r, z) of :func:`leg_plane_positions`:
+
+        dp/dq_c = side r (-sin psi, cos psi, 0)
+        dp/dq_f = (dr/dq_f cos psi, dr/dq_f sin psi, dz/dq_f)
+        dp/dq_t = (dr/dq_t cos psi, dr/dq_t sin psi, dz/dq_t)
+
+    with dr/dq_f = -L_f sin q_f - L_t cos(q_f + q_t), dz/dq_f = -L_f cos q_f + L_t sin(q_f + q_t),
+    dr/dq_t = -L_t cos(q_f + q_t), dz/dq_t = L_t sin(q_f + q_t). Its determinant is
+    ``-side r L_f L_t cos q_t``: singular for a straight leg or a foot on the coxa axis
+    (:func:`singular_legs`).
+    """
+    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    F, T = geometry.FEMUR_LENGTH_M, geometry.TIBIA_LENGTH_M
+    qf, qt = q[..., 1], q[..., 2]
+    knee = qf + qt
+    r, _ = leg_plane_positions(q)
+    psi = geometry.MOUNT_YAW_RAD + geometry.SIDE_SIGN * q[..., 0]
+    c, s = np.cos(psi), np.sin(psi)
+    dr_f = -F * np.sin(qf) - T * np.cos(knee)
+    dz_f = -F * np.cos(qf) + T * np.sin(knee)
+    dr_t = -T * np.cos(knee)
+    dz_t = T * np.sin(knee)
+    J = np.zeros(q.shape + (3,))
+    J[..., 0, 0] = -geometry.SIDE_SIGN * r * s
+    J[..., 1, 0] = geometry.SIDE_SIGN * r * c
+    J[..., 0, 1], J[..., 1, 1], J[..., 2, 1] = dr_f * c, dr_f * s, dz_f
+    J[..., 0, 2], J[..., 1, 2], J[..., 2, 2] = dr_t * c, dr_t * s, dz_t
+    return J
+
+
+def singular_legs(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """(..., 6) bool: legs whose Jacobian is (near) singular - a straight knee
+    (|cos q_t| < SINGULAR_COS_TIBIA) or the foot within SINGULAR_REACH_M of the coxa axis."""
+    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    r, _ = leg_plane_positions(q)
+    return (np.abs(np.cos(q[..., 2])) < SINGULAR_COS_TIBIA) | (np.abs(r) < SINGULAR_REACH_M)
+
+
+def _rot_z(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def _rot_y(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (3, 3))
+    out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2] = c, s, -s, c
+    out[..., 1, 1] = 1.0
+    return out
+
+
+def link_rotations(joint_angles_rad: np.ndarray) -> dict[str, np.ndarray]:
+    """Orientations in {B} of each leg's link frames (the URDF's, :mod:`hexapod_gym.robot.urdf`),
+    (..., 6, 3, 3) each: "coxa" = Rz(psi), "femur" = Rz(psi) Ry(q_f), "tibia" =
+    Rz(psi) Ry(q_f + q_t), with psi = mount yaw + side q_c (columns: the link axes in {B})."""
+    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    rz = _rot_z(geometry.MOUNT_YAW_RAD + geometry.SIDE_SIGN * q[..., 0])
+    return {"coxa": rz, "femur": rz @ _rot_y(q[..., 1]), "tibia": rz @ _rot_y(q[..., 1] + q[..., 2])}
+
+
+def joint_origins_m(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """Origins in {B} of the coxa, femur and tibia (knee) joints [m], shape (..., 6, 3, 3)
+    (axis -2: the joint, axis -1: x, y, z)."""
+    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    rot = link_rotations(q)
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, :2] = geometry.COXA_MOUNT_XY_M
+    out[..., 0, 2] = _mount_z()
+    out[..., 1, :] = out[..., 0, :] + geometry.COXA_LENGTH_M * rot["coxa"][..., :, 0]
+    out[..., 2, :] = out[..., 1, :] + geometry.FEMUR_LENGTH_M * rot["femur"][..., :, 0]
+    return out
+
+
+def joint_axes_body(joint_angles_rad: np.ndarray) -> np.ndarray:
+    """Unit joint axes in {B}, (..., 6, 3, 3) (axis -2: coxa, femur, tibia), oriented as the
+    URDF's (0, 0, side) coxa axis and (0, 1, 0) femur and tibia axes, so that a positive joint
+    torque about them is positive in the joint-angle direction."""
+    q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
+    rz = link_rotations(q)["coxa"]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, :] = 0.0
+    out[..., 0, 2] = geometry.SIDE_SIGN
+    out[..., 1, :] = rz[..., :, 1]
+    out[..., 2, :] = rz[..., :, 1]
+    return out
