@@ -37,6 +37,7 @@ from hexapod_gym.real.config import RealConfig, load_config
 from hexapod_gym.real.imu import STALL_PERIODS, STREAM_RATE_HZ, Gx3Imu, ImuError
 from hexapod_gym.real.optoforce import OptoForceDaq, OptoForceError
 from hexapod_gym.robot import geometry
+from hexapod_gym.robot.ax12 import decode_present_load
 
 #: AX-12A no-load speed: 59 rpm at 12 V (ROBOTIS e-manual) = 354 deg/s. A present position
 #: that moved faster than 1.5 x that (back-driven by the robot's weight, the 12.6 V top of the
@@ -45,6 +46,10 @@ AX12A_MAX_TICKS_PER_S = 1.5 * math.radians(59.0 * 360.0 / 60.0) * geometry.TICKS
 #: Position change always allowed on top of that [ticks] (quantisation and the servo's own
 #: +-1 tick dither; design choice).
 POSITION_SLACK_TICKS = 3
+#: Bytes a servo of the present-load SYNC_READ (registers 40..48): longer than every
+#: present-position tag length (bus.SYNC_READ_TAG_LENGTHS, 2..8), so the replies cannot be
+#: confused; 18 x 9 = 162 bytes, within the USB2AX's 229.
+LOAD_READ_LENGTH = 9
 #: Reads the first position read may take to find two consecutive consistent readings per
 #: servo (a bound, 80 ms at 100 Hz; design choice: enough at 20 % noisy replies in the fault
 #: suite).
@@ -148,7 +153,7 @@ class RealBackend(ServoBackend):
         self.ids = list(cfg.bus.servo_ids)
         self.validity = Validity(imu_fitted=cfg.imu is not None, forces_fitted=cfg.force is not None)
         self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0,
-                               "implausible_positions": 0}
+                               "implausible_positions": 0, "load_readings": 0}
         self._raw_ref: np.ndarray | None = None
         self._raw_ref_t = np.zeros(len(self.ids))
         self._raw_cand = np.zeros(len(self.ids))
@@ -161,6 +166,9 @@ class RealBackend(ServoBackend):
         self.torque_is_on = False
         self._closed = False
         self._present: np.ndarray | None = None
+        self._load: np.ndarray | None = None
+        #: Validity (18,) of the last :meth:`read_present_load`.
+        self.load_validity = np.zeros(len(self.ids), dtype=bool)
         self._imu: ImuReading | None = None
         self._imu_seen = -1
         self._forces = np.zeros((geometry.N_LEGS, 3))
@@ -416,6 +424,28 @@ class RealBackend(ServoBackend):
         self.invalid_counts["force_readings"] += int(np.count_nonzero(~valid))
         self.validity.forces = valid
         return self._forces.copy()
+
+    #: The AX-12A's Present Load is read on request (:meth:`read_present_load`).
+    has_present_load = True
+
+    def read_present_load(self) -> np.ndarray:
+        """Present Load (register 40-41) of the 18 servos as signed fractions in [-1, 1] of full
+        drive, package tick direction (the bus direction times the config's servo sign),
+        leg-major. One SYNC_READ of registers 40..48 (9 bytes a servo: a length no
+        present-position read uses, so its reply cannot be taken for one of theirs; the load is
+        its first word). A servo that did not answer, or answered a word outside 0..2047, holds
+        its last valid value (0 before any) and is flagged False in :attr:`load_validity`."""
+        r = self.bus.sync_read(self.ids, dp.ADDR_PRESENT_LOAD, LOAD_READ_LENGTH)
+        raw = r.values.astype(np.int64)
+        valid = r.valid & (raw >= 0) & (raw <= 2047)
+        load = np.asarray(self.config.bus.signs, dtype=float) * decode_present_load(
+            np.where(valid, raw, 0))
+        if self._load is None:
+            self._load = np.zeros(len(self.ids))
+        self._load = np.where(valid, load, self._load)
+        self.load_validity = valid
+        self.invalid_counts["load_readings"] += int(np.count_nonzero(~valid))
+        return self._load.copy()
 
     @property
     def last_validity(self) -> Validity:

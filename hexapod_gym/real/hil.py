@@ -39,6 +39,7 @@ from hexapod_gym.real import optoforce as of
 from hexapod_gym.real.backend import RealBackend, WallClock
 from hexapod_gym.real.config import RealConfig, load_config
 from hexapod_gym.real.emulators import Gx3Emulator, OptoForceDaqEmulator, ServoBusEmulator
+from hexapod_gym.robot.ax12 import encode_present_load
 from hexapod_gym.terrain.base import Terrain
 
 
@@ -165,6 +166,9 @@ class HilRig:
         cfg = self.config
         raw = cfg.to_raw_ticks(self.sim.read_present_ticks())
         self.bus_emu.set_present(dict(zip(cfg.bus.servo_ids, raw.tolist())))
+        # Present Load (register 40-41): the simulated servos' drive, in the bus direction
+        words = encode_present_load(np.asarray(cfg.bus.signs) * self.sim.read_present_load())
+        self.bus_emu.set_present_load(dict(zip(cfg.bus.servo_ids, words.tolist())))
         imu = self.sim.read_imu()
         if self.imu_emu is not None:
             self.imu_emu.set_body_state(imu.quaternion_wxyz, imu.angular_rate_rad_s,

@@ -188,7 +188,7 @@ def goal_ticks_for_feet(foot_positions_m: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------ differential kinematics
 #: |cos q_tibia| below which a leg counts as straight (femur and tibia in line, the planar
-#: Jacobian's determinant -L_f L_t cos q_t vanishes): within ~2.9 deg of fully stretched.
+#: Jacobian's determinant side r L_f L_t cos q_t vanishes): within ~2.9 deg of fully stretched.
 SINGULAR_COS_TIBIA = 0.05
 #: Horizontal reach of the foot from the coxa axis [m] below which the coxa column of the
 #: Jacobian vanishes (foot on the coxa axis).
@@ -208,7 +208,7 @@ def leg_jacobians(joint_angles_rad: np.ndarray) -> np.ndarray:
 
     with dr/dq_f = -L_f sin q_f - L_t cos(q_f + q_t), dz/dq_f = -L_f cos q_f + L_t sin(q_f + q_t),
     dr/dq_t = -L_t cos(q_f + q_t), dz/dq_t = L_t sin(q_f + q_t). Its determinant is
-    ``-side r L_f L_t cos q_t``: singular for a straight leg or a foot on the coxa axis
+    ``side r L_f L_t cos q_t``: singular for a straight leg or a foot on the coxa axis
     (:func:`singular_legs`).
     """
     q = _check_leg_array(joint_angles_rad, "joint_angles_rad")

@@ -116,6 +116,17 @@ class ServoBusEmulator(PtyDevice):
                     t[dp.ADDR_PRESENT_POSITION] = v & 0xFF
                     t[dp.ADDR_PRESENT_POSITION + 1] = v >> 8
 
+    def set_present_load(self, words: Mapping[int, int]) -> None:
+        """Set Present Load (register 40-41) raw words 0..2047 by servo id (bits 0-9 the
+        magnitude in 1/1023 of full drive, bit 10 the direction: set = clockwise)."""
+        with self._state_lock:
+            for i, v in words.items():
+                t = self._tables.get(int(i))
+                if t is not None:
+                    v = min(max(int(v), 0), 2047)
+                    t[dp.ADDR_PRESENT_LOAD] = v & 0xFF
+                    t[dp.ADDR_PRESENT_LOAD + 1] = v >> 8
+
     def set_register(self, servo_id: int, address: int, value: int, size: int = 1) -> None:
         """Poke a register (e.g. an EEPROM value, a load or a temperature) of one servo."""
         with self._state_lock:
