@@ -56,6 +56,8 @@ from hexapod_gym.control.posture import (
     foot_positions_from_ticks,
     roll_pitch_from_quaternion,
 )
+from hexapod_gym.episode.core import SensorReading
+from hexapod_gym.episode.force_source import FORCE_SOURCES, make_force_source
 from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
 from hexapod_gym.real.config import ConfigError, SafetySection, load_config
@@ -216,8 +218,10 @@ class _Loop:
 
     def __init__(self, backend: ServoBackend, policy: Policy | None, safety: SafetySection,
                  log: McapLogger | None, result: RolloutResult, hardware: bool,
-                 on_event=None) -> None:
+                 on_event=None, force_source: str = "sensor") -> None:
         self.b = backend
+        # where the policy's foot forces come from (episode.force_source; None = the sensors)
+        self.force_source = make_force_source(force_source, backend)
         self.policy = policy
         self.safety = safety
         self.log = log
@@ -239,6 +243,9 @@ class _Loop:
         present = self.b.read_present_ticks()
         imu = self.b.read_imu()
         forces = self.b.read_foot_forces_n()
+        if self.force_source is not None:
+            forces = self.force_source.estimate(self.b, SensorReading(present, imu, forces),
+                                                self.guard.last)
         self.present = present
         return present, imu, forces
 
@@ -332,6 +339,7 @@ def run_rollout(
     sit_down: bool = True,
     on_tick=None,
     on_event=None,
+    force_source: str = "sensor",
 ) -> RolloutResult:
     """Run ``policy`` on ``backend`` for ``seconds`` [s] (module docstring for the sequence).
 
@@ -340,12 +348,13 @@ def run_rollout(
     after every control tick (tests use it to inject a Ctrl-C or a fault); ``on_event(name,
     detail)`` with every event (the CLI prints them). The log is closed when the run ends.
     Whatever ends the run (module docstring) ends up in the result: stop reason, exit code;
-    nothing is raised, torque is off.
+    nothing is raised, torque is off. ``force_source`` (:mod:`hexapod_gym.episode.force_source`):
+    where the policy's foot forces come from, "sensor" (default) or an estimate from the servos.
     """
     safety = safety or (backend.config.safety if isinstance(backend, RealBackend) else SafetySection())
     hardware = isinstance(backend, RealBackend)
     result = RolloutResult(log_path=str(log.path) if log is not None else None)
-    loop = _Loop(backend, policy, safety, log, result, hardware, on_event)
+    loop = _Loop(backend, policy, safety, log, result, hardware, on_event, force_source)
     period = backend.control_period_s
     try:
         cmd = validate_rollout_command(command if command is not None else (0.0, 0.0, 0.0))
@@ -484,6 +493,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-stand-up", action="store_true")
     ap.add_argument("--no-sit-down", action="store_true")
     ap.add_argument("--seed", type=int, default=0, help="simulator seed (sim, emulated)")
+    ap.add_argument("--force-source", choices=FORCE_SOURCES, default="sensor",
+                    help="the policy's foot forces: the sensors (default), their z axis only, "
+                         "or estimated from the servos' present load / position error")
     return ap
 
 
@@ -575,7 +587,8 @@ def _main(args, params: str) -> int:
             return EXIT_USAGE
         res = run_rollout(backend, policy, seconds=args.seconds, command=(args.command, 0.0, 0.0),
                           log=log, dry_run=args.dry_run, stand_up=not args.no_stand_up,
-                          sit_down=not args.no_sit_down, on_event=_progress)
+                          sit_down=not args.no_sit_down, on_event=_progress,
+                          force_source=args.force_source)
         code = res.exit_code
     except (KeyboardInterrupt, Terminated) as exc:
         # Outside run_rollout: during start-up (or after the run had ended).
