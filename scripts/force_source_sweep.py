@@ -4,7 +4,8 @@ against the sensor-based controller and the uncompensated one, on the step tests
     PYTHONPATH=. python scripts/force_source_sweep.py [--scenarios ...] [--sources ...]
         [--seeds 20000 20001 20002] [--filter-hz 15] [--jobs 2] [--seconds S]
 
-Runs ``PhantomXPostureEnv(task, force_source=..., controller_mode=...)`` with zero residual
+A source ``NAME@HZ`` (e.g. ``estimated_load@15``) is that estimated source with a HZ low-pass
+(``force_source_options={"filter_hz": HZ}``). Runs ``PhantomXPostureEnv(task, force_source=..., controller_mode=...)`` with zero residual
 (the classical controller) and records the ground truth every period: roll and pitch (the
 simulator's), and the body height from the present ticks over all six feet (independent of the
 force source; the step tests stand on flat ground). Per source and scenario it prints max and
@@ -45,7 +46,9 @@ def run_one(job: tuple) -> dict:
     from hexapod_gym.robot.kinematics import forward_kinematics
     from hexapod_gym.robot.servo_map import ticks_to_radians
 
-    scenario, source, seed, filter_hz, weight_cal, seconds = job
+    scenario, label, seed, filter_hz, weight_cal, seconds = job
+    source, _, hz = label.partition("@")  # "estimated_load@15": that source, 15 Hz low-pass
+    filter_hz = float(hz) if hz else filter_hz
     kw: dict = {"controller_mode": "uncompensated" if source == "uncompensated" else "compensated",
                 "force_source": "sensor" if source == "uncompensated" else source}
     if kw["force_source"].startswith("estimated") and (filter_hz or weight_cal):
@@ -75,7 +78,7 @@ def run_one(job: tuple) -> dict:
     e = np.asarray(rows)
     roll, pitch, dh = np.degrees(e[:, 0]), np.degrees(e[:, 1]), 1e3 * e[:, 2]
     return {
-        "scenario": scenario, "source": source, "seed": seed, "fell": fell, "steps": len(e),
+        "scenario": scenario, "source": label, "seed": seed, "fell": fell, "steps": len(e),
         "max_roll_err_deg": float(np.abs(roll).max()), "rms_roll_err_deg": float(np.sqrt(np.mean(roll**2))),
         "max_pitch_err_deg": float(np.abs(pitch).max()),
         "rms_pitch_err_deg": float(np.sqrt(np.mean(pitch**2))),
@@ -130,7 +133,8 @@ def table(agg: dict, scenarios, sources) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", nargs="+", default=list(STEP_TESTS + WALKS))
-    ap.add_argument("--sources", nargs="+", default=list(SOURCES))
+    ap.add_argument("--sources", nargs="+", default=list(SOURCES),
+                    help="force sources; NAME@HZ gives an estimated source a HZ low-pass")
     ap.add_argument("--seeds", nargs="+", type=int, default=[20000, 20001, 20002],
                     help="TEST terrain seeds of walk_random_blocks")
     ap.add_argument("--filter-hz", type=float, default=None,
@@ -147,8 +151,13 @@ def main(argv=None) -> int:
         for so in args.sources:
             for sd in seeds:
                 jobs.append((sc, so, sd, args.filter_hz, args.weight_calibration, args.seconds))
+    runs = []
     with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-        runs = list(ex.map(run_one, jobs))
+        for r in ex.map(run_one, jobs):
+            runs.append(r)
+            print(f"  {r['scenario']} {r['source']} seed={r['seed']}: {PRIMARY[r['scenario']]} "
+                  f"{r[PRIMARY[r['scenario']]]:.3f}, fell {r['fell']} ({r['wall_s']:.0f} s)",
+                  flush=True)
     agg = aggregate(runs)
     text = table(agg, args.scenarios, args.sources)
     note = (f"filter_hz={args.filter_hz}, weight_calibration={args.weight_calibration}, "

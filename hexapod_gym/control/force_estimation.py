@@ -111,15 +111,19 @@ def _foot_frame() -> tuple[np.ndarray, np.ndarray]:
     return centre, np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def sensor_rotations(joint_angles_rad: np.ndarray) -> np.ndarray:
-    """Orientation of each foot's sensor frame in {B}, (..., 6, 3, 3) (columns: its axes)."""
+def sensor_rotations(joint_angles_rad: np.ndarray,
+                     rotations: dict[str, np.ndarray] | None = None) -> np.ndarray:
+    """Orientation of each foot's sensor frame in {B}, (..., 6, 3, 3) (columns: its axes).
+    ``rotations``: :func:`~hexapod_gym.robot.kinematics.link_rotations` if already computed."""
     _, r_tf = _foot_frame()
-    return kinematics.link_rotations(joint_angles_rad)["tibia"] @ r_tf
+    rot = kinematics.link_rotations(joint_angles_rad) if rotations is None else rotations
+    return rot["tibia"] @ r_tf
 
 
-def body_to_sensor_frame(joint_angles_rad: np.ndarray, forces_body_n: np.ndarray) -> np.ndarray:
+def body_to_sensor_frame(joint_angles_rad: np.ndarray, forces_body_n: np.ndarray,
+                         rotations: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """Forces (..., 6, 3) in {B} -> each foot's sensor frame: R^T f."""
-    rot = sensor_rotations(joint_angles_rad)
+    rot = sensor_rotations(joint_angles_rad, rotations)
     return np.einsum("...ji,...j->...i", rot, np.asarray(forces_body_n, dtype=float))
 
 
@@ -134,35 +138,41 @@ def gravity_body(quaternion_wxyz: np.ndarray | None) -> np.ndarray:
 
 
 def gravity_joint_torques(joint_angles_rad: np.ndarray,
-                          gravity_body_m_s2: np.ndarray | None = None) -> np.ndarray:
+                          gravity_body_m_s2: np.ndarray | None = None,
+                          rotations: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """Generalised force of the legs' own weight on each joint, (6, 3) [N m], joint-angle
-    direction: ``Q_j = a_j . sum_l (c_l - o_j) x m_l g`` over the links distal of joint j.
+    direction: ``Q_j = a_j . sum_l (c_l - o_j) x m_l g`` over the links l distal of joint j
+    (coxa, femur, tibia, foot), computed as ``a_j . ((S_j - M_j o_j) x g)`` with S_j the sum of
+    m_l c_l and M_j of m_l.
 
-    joint_angles_rad: (6, 3); gravity_body_m_s2: (3,) gravity in {B} (None: level, -9.81 z).
+    joint_angles_rad: (6, 3); gravity_body_m_s2: (3,) gravity in {B} (None: level, -9.81 z);
+    rotations: :func:`~hexapod_gym.robot.kinematics.link_rotations` if already computed.
     """
     q = kinematics._check_leg_array(joint_angles_rad, "joint_angles_rad")
     g = np.array([0.0, 0.0, -GRAVITY_M_S2]) if gravity_body_m_s2 is None else np.asarray(
         gravity_body_m_s2, dtype=float)
-    rot = kinematics.link_rotations(q)
-    origins = kinematics.joint_origins_m(q)  # (6, 3 joints, 3)
-    axes = kinematics.joint_axes_body(q)
+    rot = kinematics.link_rotations(q) if rotations is None else rotations
+    origins = kinematics.joint_origins_m(q, rot)  # (6, 3 joints, 3)
+    axes = kinematics.joint_axes_body(q, rot)
     (m_c, c_c), (m_f, c_f), (m_t, c_t), (m_s, c_s) = _link_masses()
     centre, r_tf = _foot_frame()
-    coms = np.stack([
-        origins[:, 0] + rot["coxa"] @ c_c,
-        origins[:, 1] + rot["femur"] @ c_f,
-        origins[:, 2] + rot["tibia"] @ c_t,
-        origins[:, 2] + rot["tibia"] @ (centre + r_tf @ c_s),
-    ], axis=1)  # (6, 4 links, 3)
-    masses = np.array([m_c, m_f, m_t, m_s])
-    weights = masses[:, None] * g  # (4, 3)
-    out = np.zeros((geometry.N_LEGS, 3))
-    for j in range(3):
-        # links distal of joint j: coxa joint -> all four, femur -> 1.., knee -> 2..
-        arm = coms[:, j:, :] - origins[:, j, None, :]
-        moment = np.cross(arm, weights[None, j:, :]).sum(axis=1)  # (6, 3)
-        out[:, j] = np.einsum("li,li->l", axes[:, j], moment)
-    return out
+    c_s_tibia = centre + r_tf @ c_s
+    # m_l c_l of each link in {B}
+    mc_coxa = m_c * (origins[:, 0] + rot["coxa"] @ c_c)
+    mc_femur = m_f * (origins[:, 1] + rot["femur"] @ c_f)
+    mc_distal = m_t * (origins[:, 2] + rot["tibia"] @ c_t) + m_s * (
+        origins[:, 2] + rot["tibia"] @ c_s_tibia)
+    s2 = mc_distal
+    s1 = s2 + mc_femur
+    s0 = s1 + mc_coxa
+    lever = np.stack([s0 - (m_c + m_f + m_t + m_s) * origins[:, 0],
+                      s1 - (m_f + m_t + m_s) * origins[:, 1],
+                      s2 - (m_t + m_s) * origins[:, 2]], axis=1)  # (6, 3 joints, 3)
+    moment = np.empty_like(lever)  # lever x g
+    moment[..., 0] = lever[..., 1] * g[2] - lever[..., 2] * g[1]
+    moment[..., 1] = lever[..., 2] * g[0] - lever[..., 0] * g[2]
+    moment[..., 2] = lever[..., 0] * g[1] - lever[..., 1] * g[0]
+    return np.einsum("lji,lji->lj", axes, moment)
 
 
 def foot_forces_from_joint_torques(
@@ -184,14 +194,15 @@ def foot_forces_from_joint_torques(
         raise ValueError(f"joint_torques_nm contains NaN or inf: {tau}")
     J = kinematics.leg_jacobians(q)
     singular = kinematics.singular_legs(q)
+    rot = kinematics.link_rotations(q)
     rhs = -tau
     if compensate_gravity:
-        rhs = rhs - gravity_joint_torques(q, gravity_body_m_s2)
+        rhs = rhs - gravity_joint_torques(q, gravity_body_m_s2, rot)
     jt = np.swapaxes(J, -1, -2).copy()
     jt[singular] = np.eye(3)  # solved, then discarded: no inf from a singular matrix
     f = np.linalg.solve(jt, rhs[..., None])[..., 0]
     f[singular] = 0.0
-    return ForceEstimate(f, body_to_sensor_frame(q, f), tau, singular)
+    return ForceEstimate(f, body_to_sensor_frame(q, f, rot), tau, singular)
 
 
 def estimate_from_load(present_ticks: np.ndarray, load_fraction: np.ndarray,

@@ -263,11 +263,13 @@ def link_rotations(joint_angles_rad: np.ndarray) -> dict[str, np.ndarray]:
     return {"coxa": rz, "femur": rz @ _rot_y(q[..., 1]), "tibia": rz @ _rot_y(q[..., 1] + q[..., 2])}
 
 
-def joint_origins_m(joint_angles_rad: np.ndarray) -> np.ndarray:
+def joint_origins_m(joint_angles_rad: np.ndarray,
+                    rotations: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """Origins in {B} of the coxa, femur and tibia (knee) joints [m], shape (..., 6, 3, 3)
-    (axis -2: the joint, axis -1: x, y, z)."""
+    (axis -2: the joint, axis -1: x, y, z). ``rotations``: :func:`link_rotations` of the same
+    angles if already computed."""
     q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
-    rot = link_rotations(q)
+    rot = link_rotations(q) if rotations is None else rotations
     out = np.empty(q.shape[:-1] + (3, 3))
     out[..., 0, :2] = geometry.COXA_MOUNT_XY_M
     out[..., 0, 2] = _mount_z()
@@ -276,12 +278,14 @@ def joint_origins_m(joint_angles_rad: np.ndarray) -> np.ndarray:
     return out
 
 
-def joint_axes_body(joint_angles_rad: np.ndarray) -> np.ndarray:
+def joint_axes_body(joint_angles_rad: np.ndarray,
+                    rotations: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """Unit joint axes in {B}, (..., 6, 3, 3) (axis -2: coxa, femur, tibia), oriented as the
     URDF's (0, 0, side) coxa axis and (0, 1, 0) femur and tibia axes, so that a positive joint
-    torque about them is positive in the joint-angle direction."""
+    torque about them is positive in the joint-angle direction. ``rotations``: as
+    :func:`joint_origins_m`."""
     q = _check_leg_array(joint_angles_rad, "joint_angles_rad")
-    rz = link_rotations(q)["coxa"]
+    rz = (link_rotations(q) if rotations is None else rotations)["coxa"]
     out = np.empty(q.shape[:-1] + (3, 3))
     out[..., 0, :] = 0.0
     out[..., 0, 2] = geometry.SIDE_SIGN
