@@ -14,6 +14,9 @@ trajectory) and every control period compares, per leg, the foot force along the
 * ``load``: the estimate from the Present Load register (quantised drive, no back-EMF);
 * ``position``: the estimate from goal - present through the compliance law;
 * ``load_lp``: ``load`` through the first-order low-pass of ``--filter-hz``;
+* ``load_emf``: ``load`` less the back-EMF of the speed from successive present ticks;
+* ``load_emf_speed``: ``load`` less the back-EMF of the servo's speed quantised as the AX-12A's
+  Present Speed register (0.111 rpm; the simulator's joint speed);
 
 against ``truth``: RMS and max error, bias (mean error) and correlation, per leg and over the
 stance samples (truth > 0.5 N) and all samples. Prints the tables, writes
@@ -30,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 SCENARIOS = ("stand", "height_step", "roll_step", "pitch_step", "walk_table_e1")
-ESTIMATES = ("sensor", "motor", "load", "position", "load_lp")
+ESTIMATES = ("sensor", "motor", "load", "position", "load_lp", "load_emf", "load_emf_speed")
 LEGS = ("RR", "RM", "RF", "LR", "LM", "LF")
 STANCE_N = 0.5
 
@@ -39,6 +42,7 @@ def collect(scenario: str, seconds: float | None, filter_hz: float) -> dict[str,
     """Per-period (T, 6) z forces of truth and each estimate for one scenario."""
     from hexapod_gym.control import force_estimation as fe
     from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+    from hexapod_gym.robot import ax12
 
     kw = {} if seconds is None else {"episode_seconds": seconds}
     env = PhantomXPostureEnv(scenario, **kw)
@@ -49,6 +53,7 @@ def collect(scenario: str, seconds: float | None, filter_hz: float) -> dict[str,
         act = b.config.actuator
         alpha = -math.expm1(-2 * math.pi * filter_hz * b.control_period_s)
         lp = None
+        prev = None
         zero = np.zeros(env.action_space.shape)
         done = False
         while not done:
@@ -64,6 +69,18 @@ def collect(scenario: str, seconds: float | None, filter_hz: float) -> dict[str,
             load = fe.estimate_from_load(ticks, b.read_present_load(), quat, act)
             pos = fe.estimate_from_position(ticks, env.last_diagnostics.goal_ticks, quat, act)
             fz_load = load.foot_forces_sensor_n[:, 2]
+            # back-EMF from the present-tick difference over the period (what any backend has)
+            speed = None if prev is None else (ticks - prev) / b.control_period_s
+            prev = ticks.copy()
+            emf = fe.estimate_from_load(ticks, b.read_present_load(), quat, act, speed)
+            # ... and from the servo's speed (AX-12A Present Speed, register 38: 0.111 rpm
+            # units; here the simulator's joint speed quantised to them), tick direction
+            w = b._sign * b._qd * ax12.TICKS_PER_RAD
+            unit = ax12.MOVING_SPEED_UNIT_RAD_S * ax12.TICKS_PER_RAD
+            emf_s = fe.estimate_from_load(ticks, b.read_present_load(), quat, act,
+                                          np.rint(w / unit) * unit)
+            out["load_emf"].append(emf.foot_forces_sensor_n[:, 2])
+            out["load_emf_speed"].append(emf_s.foot_forces_sensor_n[:, 2])
             lp = fz_load.copy() if lp is None else lp + alpha * (fz_load - lp)
             out["truth"].append(truth)
             out["sensor"].append(b.read_foot_forces_n()[:, 2])

@@ -144,6 +144,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=None, help="cut every episode [s]")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="results/force_source_sweep")
+    ap.add_argument("--baseline", default=None, metavar="JSON",
+                    help="take the runs of sources not in --sources (e.g. uncompensated, "
+                         "sensor) from an earlier sweep's JSON with the same scenarios/seeds")
     args = ap.parse_args(argv)
     jobs = []
     for sc in args.scenarios:
@@ -158,8 +161,15 @@ def main(argv=None) -> int:
             print(f"  {r['scenario']} {r['source']} seed={r['seed']}: {PRIMARY[r['scenario']]} "
                   f"{r[PRIMARY[r['scenario']]]:.3f}, fell {r['fell']} ({r['wall_s']:.0f} s)",
                   flush=True)
+    if args.baseline:
+        old = json.loads(Path(args.baseline).read_text())["runs"]
+        runs += [r for r in old if r["source"] not in args.sources
+                 and r["scenario"] in args.scenarios]
     agg = aggregate(runs)
-    text = table(agg, args.scenarios, args.sources)
+    sources = list(dict.fromkeys([r["source"] for r in runs if r["source"] == "uncompensated"]
+                                 + [r["source"] for r in runs if r["source"] == "sensor"]
+                                 + [r["source"] for r in runs]))
+    text = table(agg, args.scenarios, sources)
     note = (f"filter_hz={args.filter_hz}, weight_calibration={args.weight_calibration}, "
             f"seeds={args.seeds}, seconds={args.seconds}")
     print(note)

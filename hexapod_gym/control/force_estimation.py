@@ -64,21 +64,42 @@ class ForceEstimate:
     singular: np.ndarray
 
 
+def _back_emf_nm(speed_ticks_per_s: np.ndarray | None, params: ax12.AX12AParams) -> np.ndarray:
+    """Torque the motor loses to its speed [N m] (tick direction): ``speed_damping x omega``
+    (the torque-speed line of :func:`hexapod_gym.robot.ax12.motor_torque_nm`); 0 without a
+    speed."""
+    if speed_ticks_per_s is None:
+        return np.zeros(geometry.N_SERVOS)
+    w = np.asarray(speed_ticks_per_s, dtype=float)
+    if w.shape != (geometry.N_SERVOS,) or not np.all(np.isfinite(w)):
+        raise ValueError(f"speed_ticks_per_s must be 18 finite values, got {w!r}")
+    return params.speed_damping * (w / ax12.TICKS_PER_RAD)
+
+
 def joint_torques_from_load(load_fraction: np.ndarray,
-                            params: ax12.AX12AParams | None = None) -> np.ndarray:
+                            params: ax12.AX12AParams | None = None,
+                            speed_ticks_per_s: np.ndarray | None = None) -> np.ndarray:
     """Motor torques [N m] (18,) in the joint-angle direction from Present Load fractions (18,)
-    in [-1, 1] (servo tick direction): ``side_sign x load x tau_stall(V)``."""
+    in [-1, 1] (servo tick direction): ``side_sign x (load x tau_stall(V) - back-EMF)``.
+
+    speed_ticks_per_s: (18,) servo speeds [ticks/s] (tick direction) for the back-EMF term
+    ``tau_stall omega / omega_0``: the drive is not the torque of a moving motor (a swinging
+    leg's drive is mostly spent on its speed); None = a still motor.
+    """
     params = params or ax12.AX12AParams()
     load = np.asarray(load_fraction, dtype=float)
     if load.shape != (geometry.N_SERVOS,) or not np.all(np.isfinite(load)):
         raise ValueError(f"load_fraction must be 18 finite values, got {load!r}")
-    return geometry.servo_side_sign() * load * params.stall_torque_nm
+    return geometry.servo_side_sign() * (load * params.stall_torque_nm
+                                         - _back_emf_nm(speed_ticks_per_s, params))
 
 
 def joint_torques_from_position(goal_ticks: np.ndarray, present_ticks: np.ndarray,
-                                params: ax12.AX12AParams | None = None) -> np.ndarray:
+                                params: ax12.AX12AParams | None = None,
+                                speed_ticks_per_s: np.ndarray | None = None) -> np.ndarray:
     """Motor torques [N m] (18,) in the joint-angle direction from goal and present positions
-    [ticks] (18,) through the compliance law (:func:`hexapod_gym.robot.ax12.compliance_duty`)."""
+    [ticks] (18,) through the compliance law (:func:`hexapod_gym.robot.ax12.compliance_duty`),
+    less the back-EMF of ``speed_ticks_per_s`` as in :func:`joint_torques_from_load`."""
     params = params or ax12.AX12AParams()
     goal = np.asarray(goal_ticks, dtype=float)
     present = np.asarray(present_ticks, dtype=float)
@@ -86,7 +107,8 @@ def joint_torques_from_position(goal_ticks: np.ndarray, present_ticks: np.ndarra
         if a.shape != (geometry.N_SERVOS,) or not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be 18 finite values, got {a!r}")
     duty = ax12.compliance_duty(goal - present, params)
-    return geometry.servo_side_sign() * duty * params.stall_torque_nm
+    return geometry.servo_side_sign() * (duty * params.stall_torque_nm
+                                         - _back_emf_nm(speed_ticks_per_s, params))
 
 
 @lru_cache(maxsize=1)
@@ -207,17 +229,21 @@ def foot_forces_from_joint_torques(
 
 def estimate_from_load(present_ticks: np.ndarray, load_fraction: np.ndarray,
                        quaternion_wxyz: np.ndarray | None = None,
-                       params: ax12.AX12AParams | None = None) -> ForceEstimate:
-    """Foot forces from present positions (18,) [ticks] and Present Load fractions (18,)."""
+                       params: ax12.AX12AParams | None = None,
+                       speed_ticks_per_s: np.ndarray | None = None) -> ForceEstimate:
+    """Foot forces from present positions (18,) [ticks] and Present Load fractions (18,)
+    (speeds [ticks/s] for the back-EMF, optional)."""
     q = ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(geometry.N_LEGS, 3)
-    return foot_forces_from_joint_torques(q, joint_torques_from_load(load_fraction, params),
-                                          gravity_body(quaternion_wxyz))
+    tau = joint_torques_from_load(load_fraction, params, speed_ticks_per_s)
+    return foot_forces_from_joint_torques(q, tau, gravity_body(quaternion_wxyz))
 
 
 def estimate_from_position(present_ticks: np.ndarray, goal_ticks: np.ndarray,
                            quaternion_wxyz: np.ndarray | None = None,
-                           params: ax12.AX12AParams | None = None) -> ForceEstimate:
-    """Foot forces from present and goal positions (18,) [ticks] through the compliance law."""
+                           params: ax12.AX12AParams | None = None,
+                           speed_ticks_per_s: np.ndarray | None = None) -> ForceEstimate:
+    """Foot forces from present and goal positions (18,) [ticks] through the compliance law
+    (speeds [ticks/s] for the back-EMF, optional)."""
     q = ticks_to_radians(np.asarray(present_ticks, dtype=float)).reshape(geometry.N_LEGS, 3)
-    tau = joint_torques_from_position(goal_ticks, present_ticks, params)
+    tau = joint_torques_from_position(goal_ticks, present_ticks, params, speed_ticks_per_s)
     return foot_forces_from_joint_torques(q, tau, gravity_body(quaternion_wxyz))

@@ -266,8 +266,9 @@ class PhantomXPostureEnv(gym.Env):
         Jacobians) or "estimated_position" (no foot sensors: goal minus present position
         through the AX-12A compliance law). ValueError for another value.
     force_source_options: for an estimated source: ``filter_hz`` (first-order low-pass of the
-        estimate [Hz], default none) and ``weight_calibration`` (scale to the robot's weight at
-        the first, standing reading, default False).
+        estimate [Hz], default none), ``weight_calibration`` (scale to the robot's weight at
+        the first, standing reading, default False) and ``back_emf`` (subtract the motors'
+        back-EMF, speed from the present ticks, default True).
     keep_trace: keep every period's posture sample for the episode metrics (True), or only the
         running metrics so memory stays flat on long episodes (False); None = True up to 10
         min and for step tests. The step characterisation needs the trace.
@@ -319,11 +320,11 @@ class PhantomXPostureEnv(gym.Env):
         super().__init__()
         self.force_source = check_force_source(force_source)
         fs_opts = dict(force_source_options or {})
-        bad_fs = sorted(set(fs_opts) - {"filter_hz", "weight_calibration"})
+        bad_fs = sorted(set(fs_opts) - {"filter_hz", "weight_calibration", "back_emf"})
         if bad_fs or (fs_opts and force_source not in ESTIMATED_SOURCES):
-            raise ValueError(f"force_source_options {sorted(fs_opts)}: only filter_hz and "
-                             f"weight_calibration, and only with an estimated force_source "
-                             f"{ESTIMATED_SOURCES}")
+            raise ValueError(f"force_source_options {sorted(fs_opts)}: only filter_hz, "
+                             f"weight_calibration and back_emf, and only with an estimated "
+                             f"force_source {ESTIMATED_SOURCES}")
         self.force_source_options = fs_opts
         try:
             experiment = get_experiment(task)

@@ -20,7 +20,11 @@ axis, up the leg, positive when pressed on the ground).
   goal written and the present position through the compliance law
   (:func:`hexapod_gym.control.force_estimation.estimate_from_position`).
 
-The estimates can be low-pass filtered (``filter_hz``: a first-order filter at the control rate,
+The estimates subtract the motors' back-EMF torque (``back_emf``, on by default), with each
+servo's speed from the change of its present position over the last period: the AX-12A's drive
+is not the torque of a moving motor, and without it the estimate of a swinging leg is wrong by
+tens of newtons (walking on Table E.1: 13.9 N RMS error without, 2.8 N with,
+``scripts/force_estimation_error.py``). The estimates can be low-pass filtered (``filter_hz``: a first-order filter at the control rate,
 like the OptoForce DAQ's 15 Hz filter that the sensor path has, §4.3.2.3) and scaled by a standing
 calibration (``weight_calibration``: at the first reading, all six feet down on a standing robot,
 the gain that makes the estimated vertical forces add up to the robot's weight, 20.9 N of §6.1.2.1
@@ -66,11 +70,16 @@ class ForceSourceConfig:
     filter_hz: cut-off of a first-order low-pass on the estimate [Hz]; None = unfiltered.
     weight_calibration: scale the estimate so that the first reading's z forces sum to
         ROBOT_WEIGHT_N (take it standing on all six feet).
+    back_emf: subtract the motor's back-EMF torque, with each servo's speed from the change of
+        its present position over the last period (the drive of a moving motor is not its
+        torque: without this a swinging leg reads tens of newtons,
+        scripts/force_estimation_error.py). On by default.
     """
 
     actuator: ax12.AX12AParams = ax12.AX12AParams()
     filter_hz: float | None = None
     weight_calibration: bool = False
+    back_emf: bool = True
 
     def __post_init__(self) -> None:
         if self.filter_hz is not None and not (self.filter_hz > 0 and math.isfinite(self.filter_hz)):
@@ -101,6 +110,7 @@ class ForceSource:
     def reset(self) -> None:
         """Forget the filter state, the calibration gain and the last estimate."""
         self._filtered: np.ndarray | None = None
+        self._prev_ticks: np.ndarray | None = None
         self.gain = 1.0
         self._calibrated = False
         #: The last :class:`~hexapod_gym.control.force_estimation.ForceEstimate` (None before
@@ -122,13 +132,17 @@ class ForceSource:
             return out
         quat = reading.imu.quaternion_wxyz
         act = self.config.actuator
+        ticks = np.asarray(reading.present_ticks, dtype=float)
+        speed = None
+        if self.config.back_emf and self._prev_ticks is not None:
+            speed = (ticks - self._prev_ticks) / self.control_period_s  # [ticks/s]
+        self._prev_ticks = ticks.copy()
         if self.name == "estimated_load":
-            est = fe.estimate_from_load(reading.present_ticks, backend.read_present_load(),
-                                        quat, act)
+            est = fe.estimate_from_load(ticks, backend.read_present_load(), quat, act, speed)
         else:
             if goal_ticks is None:  # before the first write: the backend's standing goal
                 goal_ticks = getattr(backend, "initial_goal_ticks", reading.present_ticks)
-            est = fe.estimate_from_position(reading.present_ticks, goal_ticks, quat, act)
+            est = fe.estimate_from_position(ticks, goal_ticks, quat, act, speed)
         self.last_estimate = est
         f = est.foot_forces_sensor_n
         if self.config.weight_calibration and not self._calibrated:
@@ -150,6 +164,7 @@ class ForceSource:
 
 def make_force_source(name: str, backend: ServoBackend | None = None, *,
                       filter_hz: float | None = None, weight_calibration: bool = False,
+                      back_emf: bool = True,
                       actuator: ax12.AX12AParams | None = None) -> ForceSource | None:
     """The force source ``name`` for ``backend`` (None for "sensor": no substitution).
 
@@ -163,7 +178,8 @@ def make_force_source(name: str, backend: ServoBackend | None = None, *,
         if not isinstance(actuator, ax12.AX12AParams):
             actuator = ax12.AX12AParams()
     period = float(getattr(backend, "control_period_s", 0.01)) if backend is not None else 0.01
-    src = ForceSource(name, ForceSourceConfig(actuator, filter_hz, weight_calibration), period)
+    src = ForceSource(name, ForceSourceConfig(actuator, filter_hz, weight_calibration, back_emf),
+                      period)
     if backend is not None:
         src.check_backend(backend)
     return src

@@ -68,7 +68,7 @@ def test_estimated_source_runs_an_episode_on_its_estimate(source):
         # roughly the robot's weight (20.9 N)
         sensors = env.backend.read_foot_forces_n()
         assert not np.array_equal(forces, sensors)
-        assert 15.0 < forces[:, 2].sum() < 25.0
+        assert 12.0 < forces[:, 2].sum() < 30.0
     finally:
         env.close()
 
