@@ -8,7 +8,7 @@ import pytest
 
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import force_estimation as fe
-from hexapod_gym.robot import geometry, kinematics
+from hexapod_gym.robot import ax12, geometry, kinematics
 from hexapod_gym.robot.rotations import matrices_from_xyzw
 
 
@@ -107,3 +107,22 @@ def test_sim_present_load_is_the_drive_and_pure(standing):
     tau = fe.joint_torques_from_load(load, b.config.actuator)
     # the drive's torque is the motor torque up to the quantum and the (zero) speed term
     np.testing.assert_allclose(tau, b.true_motor_torques_nm(), atol=0.01)
+
+
+def test_back_emf_turns_the_drive_into_the_motor_torque():
+    p = ax12.AX12AParams()
+    full = np.ones(18)
+    still = fe.joint_torques_from_load(full, p)
+    np.testing.assert_allclose(np.abs(still), p.stall_torque_nm)
+    # full drive at the no-load speed: no torque left (the torque-speed line)
+    w0 = np.full(18, p.no_load_speed_rad_s * ax12.TICKS_PER_RAD)
+    np.testing.assert_allclose(fe.joint_torques_from_load(full, p, w0), 0.0, atol=1e-12)
+    # the same as the simulator's motor law on the same drive and speed
+    e = np.linspace(-40, 40, 18)
+    w = np.linspace(-300, 300, 18)  # [ticks/s]
+    tau_model = ax12.servo_torque_nm(e, np.zeros(18), w / ax12.TICKS_PER_RAD, p)
+    np.testing.assert_allclose(
+        fe.joint_torques_from_position(e, np.zeros(18), p, w),
+        geometry.servo_side_sign() * tau_model, atol=1e-12)
+    with pytest.raises(ValueError, match="speed_ticks_per_s"):
+        fe.joint_torques_from_load(full, p, np.zeros(3))

@@ -47,6 +47,9 @@ def test_bad_force_source_is_named():
         PhantomXPostureEnv(**KW, force_source="sensor", force_source_options={"filter_hz": 5})
     with pytest.raises(ValueError, match="force_source_options"):
         PhantomXPostureEnv(**KW, force_source="estimated_load", force_source_options={"gain": 2})
+    env = PhantomXPostureEnv(**KW, force_source="estimated_position",
+                             force_source_options={"back_emf": False, "weight_calibration": True})
+    env.close()
 
 
 @pytest.mark.parametrize("source", ["estimated_load", "estimated_position"])
