@@ -34,7 +34,7 @@ the gain that makes the estimated vertical forces add up to the robot's weight, 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -76,7 +76,7 @@ class ForceSourceConfig:
         scripts/force_estimation_error.py). On by default.
     """
 
-    actuator: ax12.AX12AParams = ax12.AX12AParams()
+    actuator: ax12.AX12AParams = field(default_factory=ax12.AX12AParams)
     filter_hz: float | None = None
     weight_calibration: bool = False
     back_emf: bool = True

@@ -10,9 +10,9 @@ import pytest
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
+from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
 from hexapod_gym.episode.core import Episode
 from hexapod_gym.episode.force_source import ForceSource, make_force_source
-from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
 
 KW = {"task": "roll_step", "episode_seconds": 0.6}
 
@@ -32,11 +32,11 @@ def _run(**kw):
 
 
 def test_sensor_is_bit_identical_and_sensor_z_gives_the_same_goals():
-    base, goal0, env0 = _run()
-    same, goal1, env1 = _run(force_source="sensor")
+    base, goal0, _ = _run()
+    same, _, env1 = _run(force_source="sensor")
     assert env1.force_source == "sensor" and env1._episode.force_source is None
     np.testing.assert_array_equal(base, same)
-    z, goal2, _ = _run(force_source="sensor_z")
+    _, goal2, _ = _run(force_source="sensor_z")
     np.testing.assert_array_equal(goal0, goal2)
 
 
