@@ -35,6 +35,11 @@ SOURCES = ("uncompensated", "sensor", "sensor_z", "estimated_load", "estimated_p
 PRIMARY = {"height_step": "rms_height_err_mm", "roll_step": "rms_roll_err_deg",
            "pitch_step": "rms_pitch_err_deg", "walk_table_e1": "rms_tilt_deg",
            "walk_random_blocks": "rms_tilt_deg"}
+#: The same on the largest error: max height error, max roll / pitch error, and for the walks
+#: the mean of max |roll| and max |pitch|.
+PRIMARY_MAX = {"height_step": "max_height_err_mm", "roll_step": "max_roll_err_deg",
+               "pitch_step": "max_pitch_err_deg", "walk_table_e1": "max_tilt_mean_deg",
+               "walk_random_blocks": "max_tilt_mean_deg"}
 GOAL = {"height_step": 0.5, "roll_step": 0.5, "pitch_step": 0.5, "walk_table_e1": 0.7,
         "walk_random_blocks": 0.7}
 
@@ -84,6 +89,7 @@ def run_one(job: tuple) -> dict:
         "rms_pitch_err_deg": float(np.sqrt(np.mean(pitch**2))),
         "max_height_err_mm": float(np.abs(dh).max()), "rms_height_err_mm": float(np.sqrt(np.mean(dh**2))),
         "rms_tilt_deg": float(np.sqrt(np.mean(roll**2 + pitch**2))),
+        "max_tilt_mean_deg": float(0.5 * (np.abs(roll).max() + np.abs(pitch).max())),
         "wall_s": time.perf_counter() - t0,
     }
 
@@ -102,8 +108,8 @@ def aggregate(runs: list[dict]) -> dict:
     return agg
 
 
-def kept(agg: dict, scenario: str, source: str) -> float:
-    m = PRIMARY[scenario]
+def kept(agg: dict, scenario: str, source: str, metric: dict = PRIMARY) -> float:
+    m = metric[scenario]
     u = agg[(scenario, "uncompensated")][m]
     s = agg[(scenario, "sensor")][m]
     return float((u - agg[(scenario, source)][m]) / (u - s)) if u != s else float("nan")
@@ -111,8 +117,8 @@ def kept(agg: dict, scenario: str, source: str) -> float:
 
 def table(agg: dict, scenarios, sources) -> str:
     head = ("| scenario | source | max roll [deg] | RMS roll [deg] | max pitch [deg] | RMS pitch "
-            "[deg] | RMS height [mm] | primary | kept | goal | falls |")
-    lines = [head, "|" + "---|" * 11]
+            "[deg] | RMS height [mm] | primary | kept | goal | kept (max) | falls |")
+    lines = [head, "|" + "---|" * 12]
     for sc in scenarios:
         for so in sources:
             a = agg.get((sc, so))
@@ -120,13 +126,14 @@ def table(agg: dict, scenarios, sources) -> str:
                 continue
             k = kept(agg, sc, so) if so not in ("uncompensated",) and (sc, "sensor") in agg \
                 and (sc, "uncompensated") in agg else float("nan")
+            km = kept(agg, sc, so, PRIMARY_MAX) if np.isfinite(k) else float("nan")
             ok = "" if so in ("uncompensated", "sensor") or not np.isfinite(k) else (
                 "met" if k >= GOAL[sc] else "NOT met")
             lines.append(
                 f"| {sc} | {so} | {a['max_roll_err_deg']:.2f} | {a['rms_roll_err_deg']:.3f} | "
                 f"{a['max_pitch_err_deg']:.2f} | {a['rms_pitch_err_deg']:.3f} | "
                 f"{a['rms_height_err_mm']:.2f} | {a[PRIMARY[sc]]:.3f} | {k:.2f} | "
-                f"{GOAL[sc]:.0%} {ok} | {a['fell']}/{a['n']} |")
+                f"{GOAL[sc]:.0%} {ok} | {km:.2f} | {a['fell']}/{a['n']} |")
     return "\n".join(lines)
 
 
@@ -144,6 +151,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=None, help="cut every episode [s]")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="results/force_source_sweep")
+    ap.add_argument("--from-json", default=None, metavar="JSON",
+                    help="tabulate the runs of an earlier sweep's JSON instead of simulating")
     ap.add_argument("--baseline", default=None, metavar="JSON",
                     help="take the runs of sources not in --sources (e.g. uncompensated, "
                          "sensor) from an earlier sweep's JSON with the same scenarios/seeds")
@@ -155,6 +164,11 @@ def main(argv=None) -> int:
             for sd in seeds:
                 jobs.append((sc, so, sd, args.filter_hz, args.weight_calibration, args.seconds))
     runs = []
+    if args.from_json:  # re-tabulate earlier runs, no simulation
+        runs = json.loads(Path(args.from_json).read_text())["runs"]
+        for r in runs:
+            r.setdefault("max_tilt_mean_deg", 0.5 * (r["max_roll_err_deg"] + r["max_pitch_err_deg"]))
+        jobs = []
     with ProcessPoolExecutor(max_workers=args.jobs) as ex:
         for r in ex.map(run_one, jobs):
             runs.append(r)
@@ -162,9 +176,10 @@ def main(argv=None) -> int:
                   f"{r[PRIMARY[r['scenario']]]:.3f}, fell {r['fell']} ({r['wall_s']:.0f} s)",
                   flush=True)
     if args.baseline:
+        # only the sources whose code this sweep cannot have changed
         old = json.loads(Path(args.baseline).read_text())["runs"]
-        runs += [r for r in old if r["source"] not in args.sources
-                 and r["scenario"] in args.scenarios]
+        runs += [r for r in old if r["source"] in ("uncompensated", "sensor", "sensor_z")
+                 and r["source"] not in args.sources and r["scenario"] in args.scenarios]
     agg = aggregate(runs)
     sources = list(dict.fromkeys([r["source"] for r in runs if r["source"] == "uncompensated"]
                                  + [r["source"] for r in runs if r["source"] == "sensor"]
@@ -172,6 +187,10 @@ def main(argv=None) -> int:
     text = table(agg, args.scenarios, sources)
     note = (f"filter_hz={args.filter_hz}, weight_calibration={args.weight_calibration}, "
             f"seeds={args.seeds}, seconds={args.seconds}")
+    if args.from_json:
+        o = json.loads(Path(args.from_json).read_text())["options"]
+        note = (f"runs of {args.from_json}: seeds={o.get('seeds')}, seconds={o.get('seconds')}; "
+                f"NAME@HZ = that source with a HZ low-pass")
     print(note)
     print(text)
     out = Path(args.out)
