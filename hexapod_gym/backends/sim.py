@@ -11,6 +11,10 @@ Each physics step the backend
 4. sums the contact forces on each foot, rotates them into the foot's sensor frame and feeds
    the DAQ model (15 Hz filter, noise).
 
+The servos' Present Load (register 40-41, :meth:`SimBackend.read_present_load`) is the AX-12A
+compliance-law drive of the last physics step, quantised as the register is; it is computed
+on request and changes nothing of the simulation.
+
 Present positions are sampled at ``present_position_hz`` (100 Hz, the USB2AX SYNC_READ rate of
 §4.3.2.1), the IMU at ``imu.rate_hz`` (100 Hz). Goal positions written through
 :meth:`write_goal_ticks` act from the next physics step (after ``command_latency_steps`` control
