@@ -153,7 +153,7 @@ class RealBackend(ServoBackend):
         self.ids = list(cfg.bus.servo_ids)
         self.validity = Validity(imu_fitted=cfg.imu is not None, forces_fitted=cfg.force is not None)
         self.invalid_counts = {"servo_readings": 0, "imu_readings": 0, "force_readings": 0,
-                               "implausible_positions": 0, "load_readings": 0}
+                               "implausible_positions": 0}
         self._raw_ref: np.ndarray | None = None
         self._raw_ref_t = np.zeros(len(self.ids))
         self._raw_cand = np.zeros(len(self.ids))
@@ -167,8 +167,10 @@ class RealBackend(ServoBackend):
         self._closed = False
         self._present: np.ndarray | None = None
         self._load: np.ndarray | None = None
-        #: Validity (18,) of the last :meth:`read_present_load`.
+        #: Validity (18,) of the last :meth:`read_present_load`, and the invalid load
+        #: readings so far (kept apart from ``invalid_counts``: loads are an optional read).
         self.load_validity = np.zeros(len(self.ids), dtype=bool)
+        self.invalid_load_readings = 0
         self._imu: ImuReading | None = None
         self._imu_seen = -1
         self._forces = np.zeros((geometry.N_LEGS, 3))
@@ -444,7 +446,7 @@ class RealBackend(ServoBackend):
             self._load = np.zeros(len(self.ids))
         self._load = np.where(valid, load, self._load)
         self.load_validity = valid
-        self.invalid_counts["load_readings"] += int(np.count_nonzero(~valid))
+        self.invalid_load_readings += int(np.count_nonzero(~valid))
         return self._load.copy()
 
     @property

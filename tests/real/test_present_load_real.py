@@ -43,7 +43,7 @@ def test_backend_reads_load_with_signs_and_validity(servo_only):
         load2 = be.read_present_load()
         assert load2[3] == load[3] and not be.load_validity[3]
         assert np.all(load2[np.arange(18) != 3] == 0)
-        assert be.invalid_counts["load_readings"] == 1
+        assert be.invalid_load_readings == 1
 
 
 def test_emulated_env_estimates_from_the_loads_on_the_bus():
