@@ -474,8 +474,8 @@ def _shutdown(backend, hardware: bool, loop: _Loop, result: RolloutResult, log) 
 
 
 # ---------------------------------------------------------------------- CLI
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="hexapod-gym rollout", description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym rollout``."""
     ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim")
     ap.add_argument("--policy", default="classical",
                     help="classical | uncompensated | a trained residual model: its folder "
@@ -496,6 +496,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--force-source", choices=FORCE_SOURCES, default="sensor",
                     help="the policy's foot forces: the sensors (default), their z axis only, "
                          "or estimated from the servos' present load / position error")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="hexapod-gym rollout", description=__doc__.splitlines()[0])
+    add_arguments(ap)
     return ap
 
 
@@ -504,7 +509,12 @@ def _progress(name: str, detail: str = "") -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    """``python -m hexapod_gym.rollout.run``: the same as ``hexapod-gym rollout``."""
+    return run(_parser().parse_args(argv))
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym rollout``: the exit codes of :data:`EXIT_OK` and its siblings."""
     params = args.params or ("walking" if args.command != 0.0 else "standing")
     if not (args.seconds >= 0 and math.isfinite(args.seconds)):
         print(f"error: --seconds must be a finite number >= 0, got {args.seconds}", file=sys.stderr)
