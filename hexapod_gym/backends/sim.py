@@ -11,6 +11,10 @@ Each physics step the backend
 4. sums the contact forces on each foot, rotates them into the foot's sensor frame and feeds
    the DAQ model (15 Hz filter, noise).
 
+The servos' Present Load (register 40-41, :meth:`SimBackend.read_present_load`) is the AX-12A
+compliance-law drive of the last physics step, quantised as the register is; it is computed
+on request and changes nothing of the simulation.
+
 Present positions are sampled at ``present_position_hz`` (100 Hz, the USB2AX SYNC_READ rate of
 §4.3.2.1), the IMU at ``imu.rate_hz`` (100 Hz). Goal positions written through
 :meth:`write_goal_ticks` act from the next physics step (after ``command_latency_steps`` control
@@ -156,6 +160,8 @@ class SimConfig:
 class SimBackend(ServoBackend, GroundTruth):
     """The simulated PhantomX: AX-12A servos, IMU and foot force sensors in PyBullet, with the
     simulator's ground truth (:class:`~hexapod_gym.backends.base.GroundTruth`)."""
+
+    has_present_load = True
 
     def __init__(
         self,
@@ -532,6 +538,24 @@ class SimBackend(ServoBackend, GroundTruth):
 
     def read_foot_forces_n(self) -> np.ndarray:
         return self._daq.read()
+
+    def read_present_load(self) -> np.ndarray:
+        """Present Load (register 40-41) of the 18 servos, signed fraction in [-1, 1] (tick
+        direction), leg-major: the compliance-law drive of the last physics step
+        (:func:`hexapod_gym.robot.ax12.present_load` of its setpoint minus the servo's own
+        potentiometer tick), quantised as the register is. Computed on request from the
+        stored state, so reading it changes nothing of the simulation."""
+        ticks = np.rint(geometry.CENTER_TICK
+                        + (self._q - self._offset) * self._sign_tpr)
+        return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
+                                 self.config.actuator)
+
+    def true_motor_torques_nm(self) -> np.ndarray:
+        """Torque [N m] (18,) the last physics step applied to the joints as torque control,
+        joint-angle direction: the AX-12A model's motor torque, drive and back-EMF (with
+        ``gear_friction="explicit"`` minus that friction; the constraint friction of the
+        default is not in it) (sim only)."""
+        return self._forces_buf.copy()
 
     def step(self) -> None:
         if self._closed:
