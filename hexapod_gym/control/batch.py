@@ -31,8 +31,8 @@ import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control.force_distribution import ForceDistributor, limit_setpoints
-from hexapod_gym.control.gait import GaitCommand, TripodGait
-from hexapod_gym.control.leg_force import integrate, standing_law, walking_law
+from hexapod_gym.control.gait import GaitCommand, make_gait
+from hexapod_gym.control.leg_force import hold_invalid, integrate, standing_law, walking_law
 from hexapod_gym.control.params import PostureParams, Setpoints, params_for
 from hexapod_gym.control.posture import PostureEstimate, body_height
 from hexapod_gym.control.posture_controller import (
@@ -40,6 +40,8 @@ from hexapod_gym.control.posture_controller import (
     ControllerDiagnostics,
     ControlMode,
     _check_array,
+    check_force_valid,
+    degraded_support,
     foot_z_residual,
 )
 from hexapod_gym.control.vmc import VirtualModelController
@@ -87,7 +89,7 @@ class BatchPostureController:
         self.mode: ControlMode = mode
         self.control_period_s = float(control_period_s)
         self.n_robots = n = int(n_robots)
-        self._gaits = [TripodGait(params.gait, params.distribution.stance_threshold_m)
+        self._gaits = [make_gait(params.gait, params.distribution.stance_threshold_m)
                        for _ in range(n)]
         self._vmcs = [VirtualModelController(params.vmc) for _ in range(n)]
         self._distributors = [ForceDistributor(params.distribution, params.mode)
@@ -112,6 +114,9 @@ class BatchPostureController:
         self._e_f_prev = np.zeros((n, geometry.N_LEGS))
         self._e_s_prev = np.zeros((n, geometry.N_LEGS))
         self._e_c_prev = np.zeros((n, geometry.N_LEGS))
+        self._dp_last = np.zeros((n, geometry.N_LEGS))
+        self._dz_last = np.zeros((n, geometry.N_LEGS))
+        self._force_valid: list[np.ndarray | None] = [None] * n
         self._diag: list[ControllerDiagnostics | None] = [None] * n
         self._pending: list[tuple | None] = [None] * n
 
@@ -152,6 +157,9 @@ class BatchPostureController:
             self._e_f_prev[i] = 0.0
             self._e_s_prev[i] = 0.0
             self._e_c_prev[i] = 0.0
+            self._dp_last[i] = 0.0
+            self._dz_last[i] = 0.0
+            self._force_valid[i] = None
             self._diag[i] = None
             self._pending[i] = None
 
@@ -165,12 +173,15 @@ class BatchPostureController:
         *,
         delta_z_residual_m: Sequence[np.ndarray | None] | np.ndarray | None = None,
         rows: Sequence[int] | None = None,
+        force_valid: Sequence[np.ndarray | None] | np.ndarray | None = None,
     ) -> np.ndarray:
         """One servo-loop tick of robots ``rows``: sensors -> (R, 18) int64 goal ticks.
 
         present_ticks: (R, 18) [ticks]; imus: R ImuReadings; foot_forces_n: (R, 6, 3) [N];
         commands: R gait commands (None: all stand); delta_z_residual_m: None, an (R, 6) array
-        [m], or R entries each (6,) or None (no residual for that robot).
+        [m], or R entries each (6,) or None (no residual for that robot); force_valid: None
+        (all valid), an (R, 6) bool array or R entries each (6,) bool or None (as
+        PostureController.step's ``force_valid``).
         Raises ValueError naming the robot for a wrong shape or NaN/inf.
         """
         idx = list(range(self.n_robots)) if rows is None else [self._row(r) for r in rows]
@@ -195,6 +206,12 @@ class BatchPostureController:
             if len(dz) != r:
                 raise ValueError(f"delta_z_residual_m: one per robot: expected {r}, "
                                  f"got {len(dz)}")
+        if force_valid is None:
+            fv: list = [None] * r
+        else:
+            fv = list(force_valid)
+            if len(fv) != r:
+                raise ValueError(f"force_valid: one per robot: expected {r}, got {len(fv)}")
         # Validation on the stacked arrays (the scalar controller's checks, once per batch);
         # a failure is reported for the first robot it concerns.
         def fail(bad: np.ndarray, what: str) -> None:
@@ -235,6 +252,7 @@ class BatchPostureController:
         inputs = []
         for k, i in enumerate(idx):
             try:
+                self._force_valid[i] = check_force_valid(fv[k])
                 cmd = GaitCommand.coerce(cmds[k])
                 res = (None if dz[k] is None
                        else _check_array(dz[k], (geometry.N_LEGS,), "delta_z_residual_m"))
@@ -325,9 +343,28 @@ class BatchPostureController:
             else:
                 e_f, dp, dz, e_s = standing_law(p.leg, integral, f_set, fz)
                 delta_z, saturated = dz, dz != dp
+            valid_rows = [self._force_valid[i] for i in idx]
+            if any(v is not None for v in valid_rows):
+                valid = np.stack([np.ones(geometry.N_LEGS, dtype=bool) if v is None else v
+                                  for v in valid_rows])
+                old = [self._i[rows], self._e_f_prev[rows], self._e_s_prev[rows],
+                       self._dp_last[rows], self._dz_last[rows]]
+                new = [integral, e_f, e_s, dp, delta_z]
+                if self._walking:
+                    old.append(self._e_c_prev[rows])
+                    new.append(e_c)
+                held = hold_invalid(valid, tuple(new), tuple(old))
+                integral, e_f, e_s, dp, delta_z = held[:5]
+                if self._walking:
+                    self._e_c_prev[rows] = held[5]
+                    saturated = np.where(valid, saturated, False)
+                else:
+                    saturated = delta_z != dp
             self._i[rows] = integral
             self._e_f_prev[rows] = e_f
             self._e_s_prev[rows] = e_s
+            self._dp_last[rows] = dp
+            self._dz_last[rows] = delta_z
             delta_p = dp
         else:
             f_set = zeros.copy()
@@ -378,6 +415,9 @@ class BatchPostureController:
                 ik_goal_ticks=tick_res.goal_ticks.reshape(r, geometry.N_SERVOS)[k],
                 ticks_in_range=tick_res.in_range.reshape(r, geometry.N_SERVOS)[k],
                 goal_ticks=goals[k],
+                force_valid=(np.ones(geometry.N_LEGS, dtype=bool) if self._force_valid[i] is None
+                             else self._force_valid[i].copy()),
+                degraded=degraded_support(gk.swing, self._force_valid[i]),
             )
             self._tick[i] += 1
         return goals.copy()
@@ -393,7 +433,8 @@ class BatchPostureController:
         self._vmc_out[i] = out.as_array()
         self._vmc_err[i] = out.error
         dist = self._distributors[i].distribute(self._vmc_out[i].copy(),
-                                                posture.foot_positions_m[:, :2], ~gait_swing)
+                                                posture.foot_positions_m[:, :2], ~gait_swing,
+                                                self._force_valid[i])
         self._case[i] = dist.case
         self._dist_legs[i] = dist.legs
         self._base_setpoints[i] = dist.unlimited_n
@@ -418,12 +459,17 @@ class BatchPostureController:
     # ------------------------------------------------------------------ one robot
     def _take_pending(self, i: int, present_ticks: np.ndarray, imu: ImuReading,
                       foot_forces_n: np.ndarray, residual: np.ndarray | None,
-                      command: CommandLike) -> np.ndarray:
+                      command: CommandLike,
+                      force_valid: np.ndarray | None = None) -> np.ndarray:
         pending = self._pending[i]
         if pending is None:
             return self.step(np.asarray(present_ticks, dtype=float)[None],
                              [imu], np.asarray(foot_forces_n, dtype=float)[None], [command],
-                             delta_z_residual_m=[residual], rows=[i])[0]
+                             delta_z_residual_m=[residual], rows=[i],
+                             force_valid=[force_valid])[0]
+        if check_force_valid(force_valid) is not None:
+            raise RuntimeError(f"robot {i}: the batched controller step was computed with all "
+                               f"force readings valid; step the batch with force_valid")
         self._pending[i] = None
         reading, goal, res = pending
         same = (present_ticks is reading.present_ticks and imu is reading.imu
@@ -503,6 +549,7 @@ class RobotController:
         force_setpoint_residual_n: np.ndarray | None = None,
         dt_s: float | None = None,
         gait_dt_s: float | None = None,
+        force_valid: np.ndarray | None = None,
     ) -> np.ndarray:
         """One tick of this robot: its precomputed batched result (see
         :meth:`BatchPostureController.step_robots`), or its row computed alone."""
@@ -511,5 +558,5 @@ class RobotController:
                              "or gait_dt_s (fixed-period loop, foot z residual only); use "
                              "PostureController")
         return self.batch._take_pending(self.index, present_ticks, imu, foot_forces_n,
-                                        delta_z_residual_m, command)
+                                        delta_z_residual_m, command, force_valid)
 

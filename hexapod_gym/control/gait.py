@@ -239,3 +239,171 @@ class TripodGait:
             active=self._active,
             half_cycles=self._half_cycles,
         )
+
+
+# --------------------------------------------------------------------------- phase gaits
+#: The phase gaits of §8.3.1 ("implementing additional gaits"; not in the dissertation):
+#: name -> (duty factor, swing start phase per leg RR, RM, RF, LR, LM, LF, swing period [s]).
+#: Each side is a back-to-front (metachronal) wave. wave: one leg swings at a time (5 in stance);
+#: ripple: the sides half a cycle apart, two legs swing with overlapping swings (4 in stance);
+#: tetrapod: the diagonal pairs RR+LF, RM+LR, RF+LM swing in turn (4 in stance). Swing periods:
+#: 0.4 s, half the tripod's 0.8 s swing (§7.4.2), so that at duty 2/3 the stance lasts the
+#: tripod's 0.8 s and the stride equals the tripod's at the same command.
+PHASE_GAITS: dict[str, tuple[float, tuple[float, ...], float]] = {
+    "ripple": (2.0 / 3.0, (0.0, 2.0 / 3.0, 1.0 / 3.0, 0.5, 1.0 / 6.0, 5.0 / 6.0), 0.4),
+    "wave": (5.0 / 6.0, (0.0, 1.0 / 6.0, 2.0 / 6.0, 3.0 / 6.0, 4.0 / 6.0, 5.0 / 6.0), 0.4),
+    "tetrapod": (2.0 / 3.0, (0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0, 0.0), 0.4),
+}
+
+
+class PhaseGait:
+    """A phase gait generalising the hexapod_ros sinusoid (§8.3.1; ripple, wave, tetrapod).
+
+    Leg i's local phase u = (psi - phase_offset_i) mod 1 over a cycle of
+    T_c = swing_period / (1 - duty) seconds: swing while u < 1 - duty, stance after. In {B},
+    with s the progress through the phase (0..1) and A the smoothed stride amplitude:
+
+    * swing: xy = -A cos(pi s) (from behind to in front, as TripodGait),
+      z = g * LEG_LIFT_HEIGHT * sin(pi s);
+    * stance: xy = A (1 - 2 s), linear, so every stance foot moves at the same velocity
+      (legs in stance at different phases must not push against each other; the tripod's
+      cosine stance works only because its three stance legs share one phase).
+
+    Amplitude: the tripod's low-pass of the command (gait.cpp), scaled by
+    T_stance / T_half-cycle of the tripod, so that the stroke per stance time - the body speed -
+    matches the tripod's at the same command; bounded by ``max_stride_amplitude_m`` (a command
+    asking more walks slower, see GaitParams). The same rule is applied to y and yaw.
+
+    Start and stop with all feet down: a lift gain g ramps 0 -> 1 over one swing period when
+    the gait starts travelling and 1 -> 0 when the command returns to zero (the smoothed
+    amplitude below the travel threshold, as gait.cpp), so a leg that is mid-swing at the
+    start or stop lifts from / sets down on the ground continuously; at g = 0 on a stop the
+    gait stops with every lift 0 (xy offsets, < the 1 mm travel threshold, are held), and the
+    cycle restarts at psi = 0.
+
+    The stance of a leg is inferred from its z command as for the tripod (§7.2.3.1,
+    :func:`stance_from_z`). ``phase`` of the output is the cycle phase psi in [0, 1);
+    ``half_cycles`` counts completed cycles.
+    """
+
+    def __init__(self, params: GaitParams, stance_threshold_m: float = 0.001) -> None:
+        if params.gait not in PHASE_GAITS:
+            raise ValueError(f"PhaseGait gaits are {tuple(PHASE_GAITS)}, got {params.gait!r} "
+                             f"(the tripod is TripodGait)")
+        self.params = params
+        self.stance_threshold_m = float(stance_threshold_m)
+        duty, offsets, swing_s = PHASE_GAITS[params.gait]
+        self.duty_factor = float(duty if params.duty_factor is None else params.duty_factor)
+        self.phase_offsets = np.array(offsets if params.phase_offsets is None
+                                      else params.phase_offsets, dtype=float)
+        self.swing_period_s = float(swing_s if params.swing_period_s is None
+                                    else params.swing_period_s)
+        self.cycle_s = self.swing_period_s / (1.0 - self.duty_factor)
+        #: stance time over the tripod's half cycle: the command -> stride scale
+        self.stride_scale = self.duty_factor * self.cycle_s / params.half_cycle_s
+        self._nominal = geometry.initial_foot_positions_body(params.body_height_m)
+        self.reset()
+
+    @property
+    def nominal_foot_positions_m(self) -> np.ndarray:
+        """(6, 3) standing foot positions in {B} [m]."""
+        return self._nominal.copy()
+
+    @property
+    def nominal_foot_z_m(self) -> float:
+        """Nominal standing foot z in {B} [m]."""
+        return float(self._nominal[0, 2])
+
+    def reset(self) -> None:
+        """Back to standing: zero amplitudes, cycle phase 0, lift gain 0."""
+        self._smooth = np.zeros(3)
+        self._psi = 0.0
+        self._gain = 0.0
+        self._active = False
+        self._stopping = False
+        self._cycles = 0
+        self._xy_offset = np.zeros((geometry.N_LEGS, 2))
+        self._yaw_offset = np.zeros(geometry.N_LEGS)
+        self._lift = np.zeros(geometry.N_LEGS)
+        self._swing_group = np.zeros(geometry.N_LEGS, dtype=bool)
+
+    def step(self, dt_s: float, command: GaitCommand | np.ndarray | None = None) -> GaitOutput:
+        """Advance by ``dt_s`` [s] under ``command`` and return the new foot commands."""
+        if not (dt_s > 0 and math.isfinite(dt_s)):
+            raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
+        p = self.params
+        cmd = GaitCommand.coerce(command).as_array()
+        r = dt_s / p.iteration_period_s
+        base = cmd * p.velocity_division_s * float(p.cycle_length) / math.pi
+        alpha = 1.0 - (1.0 - p.smoothing) ** r
+        self._smooth = alpha * base + (1.0 - alpha) * self._smooth
+        travelling = bool(
+            abs(self._smooth[0]) > p.travel_threshold_m
+            or abs(self._smooth[1]) > p.travel_threshold_m
+            or abs(self._smooth[2]) > p.travel_threshold_rad
+        )
+        if travelling:
+            self._active = True
+            self._stopping = False
+        elif self._active:
+            self._stopping = True
+        if self._active:
+            ramp = dt_s / self.swing_period_s
+            self._gain = max(0.0, self._gain - ramp) if self._stopping \
+                else min(1.0, self._gain + ramp)
+            self._psi += dt_s / self.cycle_s
+            if self._psi >= 1.0:
+                self._psi = math.fmod(self._psi, 1.0)
+                self._cycles += 1
+            if self._stopping and self._gain <= 0.0:
+                self._active = False
+                self._stopping = False
+                self._psi = 0.0
+                self._lift[:] = 0.0
+                self._swing_group[:] = False
+            else:
+                self._evaluate()
+        return self._output()
+
+    def _evaluate(self) -> None:
+        swing_frac = 1.0 - self.duty_factor
+        u = np.mod(self._psi - self.phase_offsets, 1.0)
+        swing = u < swing_frac
+        s = np.where(swing, u / swing_frac, (u - swing_frac) / self.duty_factor)
+        amp = self._smooth * self.stride_scale
+        lim = self.params.max_stride_amplitude_m
+        amp[:2] = np.clip(amp[:2], -lim, lim)
+        shape = np.where(swing, -np.cos(np.pi * s), 1.0 - 2.0 * s)
+        self._xy_offset = shape[:, None] * amp[None, :2]
+        self._yaw_offset = shape * amp[2]
+        self._lift = np.where(swing, self._gain * self.params.leg_lift_m * np.sin(np.pi * s), 0.0)
+        self._swing_group = swing
+
+    def _output(self) -> GaitOutput:
+        nom = self._nominal
+        xy = nom[:, :2] + self._xy_offset
+        cy, sy = np.cos(self._yaw_offset), np.sin(self._yaw_offset)
+        pos = np.empty((geometry.N_LEGS, 3))
+        pos[:, 0] = cy * xy[:, 0] - sy * xy[:, 1]
+        pos[:, 1] = sy * xy[:, 0] + cy * xy[:, 1]
+        pos[:, 2] = nom[:, 2] + self._lift
+        stance = stance_from_z(pos[:, 2], self.nominal_foot_z_m, self.stance_threshold_m)
+        return GaitOutput(
+            foot_positions_m=pos,
+            lift_m=self._lift.copy(),
+            swing=~stance,
+            swing_group=self._swing_group.copy(),
+            phase=self._psi,
+            active=self._active,
+            half_cycles=self._cycles,
+        )
+
+
+Gait = TripodGait | PhaseGait
+
+
+def make_gait(params: GaitParams, stance_threshold_m: float = 0.001) -> Gait:
+    """The gait engine of ``params.gait``: TripodGait ("tripod") or PhaseGait (the others)."""
+    if params.gait == "tripod":
+        return TripodGait(params, stance_threshold_m)
+    return PhaseGait(params, stance_threshold_m)

@@ -41,6 +41,12 @@ z_nom is the nominal standing foot z ("relative to the vertical position of the 
 robot stands at its nominal height", §7.3.2). A swing leg (setpoint 0) pressed with a force f
 settles at Δp = (K_I / K_C) f (eq 7.10).
 
+Invalid force readings (not in the dissertation)
+------------------------------------------------
+``force_valid`` (6,) bool (None = all valid): a leg whose reading is invalid (a sensor fault)
+holds its Δz and its integrator and stored errors - no integration on a wrong reading - until
+its reading is valid again (:func:`hold_invalid`).
+
 Note on the proportional path (standing gains)
 ----------------------------------------------
 A change of the force setpoints moves the feet at once through -K_P e_f. If the body followed
@@ -137,6 +143,23 @@ def walking_law(params: LegForceParams, nominal_z_m: np.ndarray, integral_m: np.
     return e_f, dp, z_t, z_r, e_s, e_c
 
 
+def hold_invalid(valid: np.ndarray, new: tuple[np.ndarray, ...],
+                 old: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """Elementwise ``where(valid, new, old)`` over matching tuples of (..., 6) arrays: legs
+    with an invalid force reading keep their previous state (see the module docstring)."""
+    return tuple(np.where(valid, a, b) for a, b in zip(new, old, strict=True))
+
+
+def _valid6(force_valid: np.ndarray | None) -> np.ndarray | None:
+    """(6,) bool or None (None also when every reading is valid: the unchanged path)."""
+    if force_valid is None:
+        return None
+    v = np.asarray(force_valid, dtype=bool)
+    if v.shape != (geometry.N_LEGS,):
+        raise ValueError(f"force_valid must have shape (6,), got {v.shape}")
+    return None if v.all() else v
+
+
 class _LegForceBase:
     def __init__(self, params: LegForceParams) -> None:
         self.params = params
@@ -148,6 +171,8 @@ class _LegForceBase:
         self._e_f_prev = np.zeros(geometry.N_LEGS)
         self._e_s_prev = np.zeros(geometry.N_LEGS)
         self._e_c_prev = np.zeros(geometry.N_LEGS)
+        self._dz_last = np.zeros(geometry.N_LEGS)
+        self._dp_last = np.zeros(geometry.N_LEGS)
 
     @property
     def integral_m(self) -> np.ndarray:
@@ -170,15 +195,22 @@ class StandingLegForceController(_LegForceBase):
         force_setpoint_n: np.ndarray,
         force_measured_n: np.ndarray,
         z_gait_m: np.ndarray,
+        force_valid: np.ndarray | None = None,
     ) -> LegForceOutput:
-        """One servo-loop sample: dt [s], setpoints and sensor z forces (6,) [N], z_d (6,) [m]."""
+        """One servo-loop sample: dt [s], setpoints and sensor z forces (6,) [N], z_d (6,) [m];
+        ``force_valid`` (6,) bool: invalid legs hold (module docstring)."""
         f_set = _vec6(force_setpoint_n, "force_setpoint_n")
         f_m = _vec6(force_measured_n, "force_measured_n")
         z_d = _vec6(z_gait_m, "z_gait_m")
+        valid = _valid6(force_valid)
         p = self.params
+        old = (self._i, self._e_f_prev, self._e_s_prev, self._dp_last, self._dz_last)
         self._integrate(dt_s)  # I_k from the errors of t_{k-1} (eq 6.47)
         e_f, dp, dz, e_s = standing_law(p, self._i, f_set, f_m)
+        if valid is not None:
+            self._i, e_f, e_s, dp, dz = hold_invalid(valid, (self._i, e_f, e_s, dp, dz), old)
         self._e_f_prev, self._e_s_prev = e_f, e_s
+        self._dp_last, self._dz_last = dp, dz
         return LegForceOutput(
             delta_z_m=dz,
             delta_p_m=dp,
@@ -207,21 +239,33 @@ class WalkingLegForceController(_LegForceBase):
         force_measured_n: np.ndarray,
         z_gait_m: np.ndarray,
         swing: np.ndarray,
+        force_valid: np.ndarray | None = None,
     ) -> LegForceOutput:
-        """One servo-loop sample; ``swing`` (6,) bool sets K_S = 1 (compliance) for swing legs."""
+        """One servo-loop sample; ``swing`` (6,) bool sets K_S = 1 (compliance) for swing legs;
+        ``force_valid`` (6,) bool: invalid legs hold their Δz (module docstring)."""
         f_set = _vec6(force_setpoint_n, "force_setpoint_n")
         f_m = _vec6(force_measured_n, "force_measured_n")
         z_d = _vec6(z_gait_m, "z_gait_m")
         k_s = np.asarray(swing, dtype=bool)
         if k_s.shape != (geometry.N_LEGS,):
             raise ValueError(f"swing must have shape (6,), got {k_s.shape}")
+        valid = _valid6(force_valid)
         p = self.params
+        old = (self._i, self._e_f_prev, self._e_s_prev, self._e_c_prev, self._dp_last,
+               self._dz_last)
         self._integrate(dt_s)  # eq 7.19 with the signals of t_{k-1}
         e_f, dp, z_t, z_r, e_s, e_c = walking_law(p, self.nominal_z_m, self._i, f_set, f_m,
                                                   z_d, k_s)
+        dz = z_r - z_d
+        if valid is not None:
+            self._i, e_f, e_s, e_c, dp, dz = hold_invalid(
+                valid, (self._i, e_f, e_s, e_c, dp, dz), old)
+            z_r = np.where(valid, z_r, z_d + dz)
+            z_t = np.where(valid, z_t, z_r)
         self._e_f_prev, self._e_s_prev, self._e_c_prev = e_f, e_s, e_c
+        self._dp_last, self._dz_last = dp, dz
         return LegForceOutput(
-            delta_z_m=z_r - z_d,
+            delta_z_m=dz,
             delta_p_m=dp,
             z_ref_m=z_r,
             force_error_n=e_f,

@@ -33,6 +33,13 @@ from hexapod_gym.robot import geometry
 
 #: The two controller variants of the dissertation.
 Mode = Literal["standing", "walking"]
+#: Foot force distribution methods: "dissertation" (eq 6.35 / eq 7.2 with the §7.2.3.2 cases,
+#: the default) or "general" (any support set, limits inside the solution, §8.3.3; see
+#: :func:`hexapod_gym.control.force_distribution.general_distribution`).
+DISTRIBUTION_METHODS = ("dissertation", "general")
+#: Gaits of the gait engine: the hexapod_ros tripod (the dissertation's, TripodGait) and the
+#: phase gaits of §8.3.1 (PhaseGait, :data:`PHASE_GAITS`).
+GAITS = ("tripod", "ripple", "wave", "tetrapod")
 
 
 @dataclass(frozen=True)
@@ -136,15 +143,32 @@ class DistributionParams:
         standing controller had none, ±inf).
     stance_threshold_m: a leg is in stance when its gait z command is below the nominal
         z + this threshold [m] (§7.2.3.1: 0.001 m).
+    method: "dissertation" (default: eq 6.35 standing, eq 7.2 / the §7.2.3.2 cases walking,
+        then clipped to the limits) or "general" (§8.3.3 recommendation: any support set of
+        the stance legs, the limits inside the solution; not in the dissertation).
+    force_priority: "general" only: weight of the F_z residual [1/N] against the moment
+        residuals [1/(N m)] x lever_ref_m when the wrench cannot be realised (F_z first).
+    lever_ref_m: "general" only: lever [m] that makes a moment residual comparable to a
+        force residual (0.1 m ~ half the walking stance width, Appendix C geometry).
     """
 
     setpoint_min_n: float = -math.inf
     setpoint_max_n: float = math.inf
     stance_threshold_m: float = 0.001
+    method: str = "dissertation"
+    force_priority: float = 1000.0
+    lever_ref_m: float = 0.1
 
     def __post_init__(self) -> None:
         if not self.setpoint_min_n < self.setpoint_max_n:
             raise ValueError("setpoint_min_n must be < setpoint_max_n")
+        if self.method not in DISTRIBUTION_METHODS:
+            raise ValueError(f"distribution method must be one of {DISTRIBUTION_METHODS}, "
+                             f"got {self.method!r}")
+        if not (self.force_priority > 0 and math.isfinite(self.force_priority)):
+            raise ValueError(f"force_priority must be finite and > 0, got {self.force_priority}")
+        if not (self.lever_ref_m > 0 and math.isfinite(self.lever_ref_m)):
+            raise ValueError(f"lever_ref_m must be finite and > 0, got {self.lever_ref_m}")
 
 
 @dataclass(frozen=True)
@@ -192,6 +216,15 @@ class GaitParams:
     travel_threshold_m: |smoothed amplitude| above which the gait travels (gait.cpp: 1 mm).
     travel_threshold_rad: same for yaw (gait.cpp: 0.25 deg).
     full_speed_m_s: MAX_METERS_PER_SEC (phantomX.yaml: 0.082), the "full speed" of §7.3.2.
+    gait: "tripod" (default, the dissertation's hexapod_ros tripod, TripodGait) or a phase
+        gait of §8.3.1 - "ripple", "wave", "tetrapod" (PhaseGait, not in the dissertation).
+    duty_factor: phase gaits: fraction of the cycle each leg is in stance; None = the gait's
+        own (:data:`hexapod_gym.control.gait.PHASE_GAITS`: ripple/tetrapod 2/3, wave 5/6).
+    phase_offsets: phase gaits: (6,) cycle phase [0, 1) at which each leg's swing starts,
+        leg order RR, RM, RF, LR, LM, LF; None = the gait's own.
+    swing_period_s: phase gaits: duration of one swing [s]; None = the gait's own.
+    max_stride_amplitude_m: phase gaits: bound of the stride amplitude (half the stroke) [m]
+        (the tripod at full speed uses 0.043 m); a command asking more walks slower.
     """
 
     body_height_m: float
@@ -203,8 +236,29 @@ class GaitParams:
     travel_threshold_m: float = 0.001
     travel_threshold_rad: float = math.radians(0.25)
     full_speed_m_s: float = 0.082
+    gait: str = "tripod"
+    duty_factor: float | None = None
+    phase_offsets: tuple[float, ...] | None = None
+    swing_period_s: float | None = None
+    max_stride_amplitude_m: float = 0.06
 
     def __post_init__(self) -> None:
+        if self.gait not in GAITS:
+            raise ValueError(f"gait must be one of {GAITS}, got {self.gait!r}")
+        if self.duty_factor is not None and not 0.5 <= self.duty_factor < 1:
+            raise ValueError(f"duty_factor must be in [0.5, 1), got {self.duty_factor}")
+        if self.phase_offsets is not None:
+            offs = tuple(float(v) for v in self.phase_offsets)
+            if len(offs) != geometry.N_LEGS or not all(0 <= v < 1 for v in offs):
+                raise ValueError(f"phase_offsets must be 6 values in [0, 1), got "
+                                 f"{self.phase_offsets!r}")
+            object.__setattr__(self, "phase_offsets", offs)
+        if self.swing_period_s is not None and not (
+                self.swing_period_s > 0 and math.isfinite(self.swing_period_s)):
+            raise ValueError(f"swing_period_s must be finite and > 0, got {self.swing_period_s}")
+        if not self.max_stride_amplitude_m > 0:
+            raise ValueError(f"max_stride_amplitude_m must be > 0, got "
+                             f"{self.max_stride_amplitude_m}")
         if self.cycle_length < 2:
             raise ValueError(f"cycle_length must be >= 2, got {self.cycle_length}")
         if not self.iteration_period_s > 0:
@@ -349,8 +403,11 @@ def walking_params() -> PostureParams:
     )
 
 
-def params_for(mode: Mode) -> PostureParams:
-    """The default parameter set of a mode ("standing" or "walking")."""
+def params_for(mode: Mode | PostureParams) -> PostureParams:
+    """The default parameter set of a mode ("standing" or "walking"); a PostureParams is
+    returned as it is (so a run plan may carry a modified set, e.g. another gait)."""
+    if isinstance(mode, PostureParams):
+        return mode
     if mode == "standing":
         return standing_params()
     if mode == "walking":

@@ -32,6 +32,17 @@ the Table 7.3 limits; ``delta_z_residual_m`` (6,) [m] is added to the foot z ref
 the leg force controllers (not saturated again; IK still clamps). Bounding them is the
 caller's job.
 
+Foot force validity (not in the dissertation): ``step(..., force_valid=m)`` with m (6,) bool
+marks legs whose force reading is invalid (a sensor fault on the real robot). Such a leg is
+left out of the force distribution set (:class:`~hexapod_gym.control.force_distribution.
+ForceDistributor`) and its leg force controller holds its Δz (no integration on a wrong
+reading). ``diagnostics.degraded`` is True when fewer than 3 legs are both in stance (this
+tick's gait z) and valid: the support cannot be controlled; a caller should stop the gait and
+stand. None (default) = all valid, the unchanged controller.
+
+The gait engine is ``params.gait.gait`` (:func:`~hexapod_gym.control.gait.make_gait`: the
+tripod, default, or a phase gait) and the distribution method ``params.distribution.method``.
+
 The controller is deterministic: no randomness anywhere.
 """
 
@@ -49,7 +60,7 @@ from hexapod_gym.control.force_distribution import (
     ForceDistributor,
     limit_setpoints,
 )
-from hexapod_gym.control.gait import GaitCommand, TripodGait
+from hexapod_gym.control.gait import GaitCommand, make_gait
 from hexapod_gym.control.leg_force import (
     LegForceOutput,
     StandingLegForceController,
@@ -93,6 +104,10 @@ class ControllerDiagnostics:
     joint_angles_rad: (6, 3); ik_goal_ticks: (18,) int64 ticks of the IK solution;
     ticks_in_range: (18,) bool (IK ticks within 0..1023);
     goal_ticks: (18,) int64 sent to the servos (after the ServoDriver interpolation).
+    force_valid: (6,) bool, the force readings the controller trusted this step (all True
+        unless ``step(force_valid=...)`` said otherwise).
+    degraded: True when fewer than 3 legs are in stance (gait_swing False) with a valid
+        reading: a caller should stop the gait and stand.
     """
 
     tick: int
@@ -124,6 +139,31 @@ class ControllerDiagnostics:
     ik_goal_ticks: np.ndarray
     ticks_in_range: np.ndarray
     goal_ticks: np.ndarray
+    force_valid: np.ndarray | None = None
+    degraded: bool = False
+
+
+def degraded_support(gait_swing: np.ndarray, force_valid: np.ndarray | None) -> bool:
+    """True when fewer than 3 legs are in stance with a valid force reading."""
+    stance = ~np.asarray(gait_swing, dtype=bool)
+    if force_valid is not None:
+        stance = stance & force_valid
+    return int(np.count_nonzero(stance)) < 3
+
+
+def check_force_valid(force_valid: np.ndarray | None) -> np.ndarray | None:
+    """(6,) bool copy of a force validity mask, or None (None or all valid: the unchanged
+    controller). ValueError for a wrong shape or a non-boolean array."""
+    if force_valid is None:
+        return None
+    v = np.asarray(force_valid)
+    if v.shape != (geometry.N_LEGS,):
+        raise ValueError(f"force_valid must have shape (6,), got {v.shape}")
+    if v.dtype != bool:
+        if not np.isin(v, (0, 1)).all():
+            raise ValueError(f"force_valid must be booleans, got {v}")
+        v = v.astype(bool)
+    return None if v.all() else v.copy()
 
 
 def foot_z_residual(action: np.ndarray, limit_m: float) -> np.ndarray | None:
@@ -162,7 +202,7 @@ class PostureController:
         self.mode: ControlMode = mode
         self.control_period_s = float(control_period_s)
 
-        self._gait = TripodGait(params.gait, params.distribution.stance_threshold_m)
+        self._gait = make_gait(params.gait, params.distribution.stance_threshold_m)
         self._estimator = PostureEstimator(params.posture)
         self._vmc = VirtualModelController(params.vmc)
         self._distributor = ForceDistributor(params.distribution, params.mode)
@@ -195,6 +235,7 @@ class PostureController:
         self._leg_swing = np.zeros(geometry.N_LEGS, dtype=bool)
         self._servo_goal: np.ndarray | None = None  # interpolated goal [ticks], float
         self._last_gait_swing = np.zeros(geometry.N_LEGS, dtype=bool)
+        self._force_valid: np.ndarray | None = None
         self._diag: ControllerDiagnostics | None = None
 
     @property
@@ -250,6 +291,7 @@ class PostureController:
         force_setpoint_residual_n: np.ndarray | None = None,
         dt_s: float | None = None,
         gait_dt_s: float | None = None,
+        force_valid: np.ndarray | None = None,
     ) -> np.ndarray:
         """One servo-loop tick: sensors -> (18,) int64 goal ticks in 0..1023.
 
@@ -265,6 +307,8 @@ class PostureController:
         gait_dt_s: how far the gait advances [s] if not by dt: hexapod_ros advances its gait one
             iteration per main-loop pass whatever the pass took (gait.cpp), so a variable loop
             passes ``params.gait.iteration_period_s`` here.
+        force_valid: (6,) bool, False for a leg whose force reading is invalid (module
+            docstring); None = all valid (unchanged behaviour).
         Raises ValueError (with the offending input named) for wrong shapes or NaN/inf.
         """
         ticks = _check_array(present_ticks, (geometry.N_SERVOS,), "present_ticks")
@@ -273,6 +317,8 @@ class PostureController:
         quat = _check_imu(imu)
         forces = _check_array(foot_forces_n, (geometry.N_LEGS, 3), "foot_forces_n")
         cmd = GaitCommand.coerce(command)
+        valid = check_force_valid(force_valid)
+        self._force_valid = valid
         dz_res = (
             None
             if delta_z_residual_m is None
@@ -311,7 +357,7 @@ class PostureController:
         if compensated:
             f_base = self._base_setpoints if f_res is None else self._base_setpoints + f_res
             f_set = limit_setpoints(f_base, self.params.distribution)
-            leg_out = self._update_legs(dt, f_set, posture.foot_force_z_n, z_d)
+            leg_out = self._update_legs(dt, f_set, posture.foot_force_z_n, z_d, valid)
             delta_z, delta_p, saturated = leg_out.delta_z_m, leg_out.delta_p_m, leg_out.saturated
         else:
             f_set = zeros6.copy()
@@ -357,6 +403,8 @@ class PostureController:
             ik_goal_ticks=tick_res.goal_ticks,
             ticks_in_range=tick_res.in_range,
             goal_ticks=goal,
+            force_valid=np.ones(geometry.N_LEGS, dtype=bool) if valid is None else valid,
+            degraded=degraded_support(gait.swing, valid),
         )
         self._tick += 1
         return goal.copy()
@@ -404,7 +452,7 @@ class PostureController:
         self._vmc_out = out.as_array()
         self._vmc_err = out.error.copy()
         dist = self._distributor.distribute(
-            self._vmc_out, posture.foot_positions_m[:, :2], ~gait_swing
+            self._vmc_out, posture.foot_positions_m[:, :2], ~gait_swing, self._force_valid
         )
         self._case = dist.case
         self._dist_legs = dist.legs.copy()
@@ -427,11 +475,12 @@ class PostureController:
                        geometry.MAX_TICK).astype(np.int64)
 
     def _update_legs(
-        self, dt: float, f_set: np.ndarray, f_meas: np.ndarray, z_d: np.ndarray
+        self, dt: float, f_set: np.ndarray, f_meas: np.ndarray, z_d: np.ndarray,
+        valid: np.ndarray | None = None,
     ) -> LegForceOutput:
         if isinstance(self._leg, WalkingLegForceController):
-            return self._leg.update(dt, f_set, f_meas, z_d, self._leg_swing)
-        return self._leg.update(dt, f_set, f_meas, z_d)
+            return self._leg.update(dt, f_set, f_meas, z_d, self._leg_swing, valid)
+        return self._leg.update(dt, f_set, f_meas, z_d, valid)
 
 
 def _check_array(x: np.ndarray, shape: tuple[int, ...], name: str) -> np.ndarray:
