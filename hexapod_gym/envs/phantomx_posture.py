@@ -27,8 +27,8 @@ from gymnasium import spaces
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.backends.sim import SimConfig
-from hexapod_gym.control.gait import GaitCommand, TripodGait
-from hexapod_gym.control.params import PostureParams, params_for
+from hexapod_gym.control.gait import GaitCommand, make_gait
+from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
 from hexapod_gym.episode.backends import BACKENDS, BackendSlot
@@ -240,6 +240,11 @@ class PhantomXPostureEnv(gym.Env):
     setpoint_schedule: [(t_s, h_m, roll_rad, pitch_rad), ...] from t on; None = the task's.
     control_mode: "residual" or "servo". controller_mode: "compensated" or "uncompensated".
     controller_params: a PostureParams or "standing"/"walking"; None = the task's set.
+    gait: the gait engine, "tripod" (the dissertation's hexapod_ros tripod), "ripple", "wave"
+        or "tetrapod" (phase gaits, §8.3.1, :class:`~hexapod_gym.control.gait.PhaseGait`);
+        None = the parameter set's (tripod). Sets ``controller_params.gait.gait``; the force
+        distribution stays the set's (for 4-5 stance legs the dissertation's rule uses all six;
+        ``distribution__method="general"`` in the parameter set uses the stance legs).
     residual_limit_m: bound of the foot z residual [m] (default 0.01).
     sensor_noise: False gives noiseless sensors (SimConfig.noiseless()); domain randomisation's
         noise and bias draws replace the configured values.
@@ -282,6 +287,7 @@ class PhantomXPostureEnv(gym.Env):
         control_mode: str = "residual",
         controller_mode: str = "compensated",
         controller_params: PostureParams | str | None = None,
+        gait: str | None = None,
         residual_limit_m: float = 0.01,
         sensor_noise: bool = True,
         domain_randomization: bool | DomainRandomization | Mapping[str, Any] = False,
@@ -365,6 +371,11 @@ class PhantomXPostureEnv(gym.Env):
         if not isinstance(params, PostureParams):
             raise TypeError(f"controller_params must be a PostureParams or 'standing'/'walking', "
                             f"got {controller_params!r}")
+        if gait is not None:
+            if gait not in GAITS:
+                raise ValueError(f"gait must be one of {GAITS} or None, got {gait!r}")
+            if gait != params.gait.gait:
+                params = replace_nested(params, gait__gait=gait)
         self.controller_params = params
         self.command = GaitCommand(*validate_command(
             spec.command if command is None else command))
@@ -470,7 +481,7 @@ class PhantomXPostureEnv(gym.Env):
         self.controller: PostureController | None = (
             PostureController(params, controller_mode, self.control_period_s)
             if control_mode == "residual" else None)
-        ref_gait = (TripodGait(params.gait, params.distribution.stance_threshold_m)
+        ref_gait = (make_gait(params.gait, params.distribution.stance_threshold_m)
                     if control_mode == "servo" else None)
         if keep_trace is None:
             keep_trace = step_schedule is not None or self.episode_seconds <= TRACE_LIMIT_S

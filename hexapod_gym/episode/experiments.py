@@ -46,7 +46,13 @@ from typing import Any, Literal
 
 from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.hexapod_ros_loop import MAX_WRITE_PERIOD_S
-from hexapod_gym.control.params import params_for
+from hexapod_gym.control.params import (
+    DISTRIBUTION_METHODS,
+    GAITS,
+    PostureParams,
+    params_for,
+    replace_nested,
+)
 from hexapod_gym.episode import schedules
 from hexapod_gym.episode.options import (
     Option,
@@ -100,7 +106,8 @@ HEXAPOD_ROS_WRITE_PERIOD_S = 0.002
 class RunPlan:
     """Everything one run needs (built without simulating).
 
-    params: "standing" or "walking" parameter set (Tables 6.1-6.3 / 7.1-7.4).
+    params: "standing" or "walking" parameter set (Tables 6.1-6.3 / 7.1-7.4), or a
+        PostureParams (a walk with the ``gait`` / ``distribution`` options off their defaults).
     terrain, sim_config: the world; duration_s: hard length of the run [s].
     schedule: setpoint schedule of a step test, or None.
     driver: walking operator, or None (standing).
@@ -111,7 +118,7 @@ class RunPlan:
         blocking-interpolation main loop, :mod:`hexapod_gym.control.hexapod_ros_loop`).
     """
 
-    params: str
+    params: str | PostureParams
     terrain: Terrain
     sim_config: SimConfig
     duration_s: float
@@ -264,6 +271,14 @@ def _walk_options(walk_s: float | None, lateral_gain: float) -> dict[str, Option
                                    non_negative, ">= 0"),
         "max_lateral_m_s": Option(0.01, float, "bound of the lane-keeping velocity [m/s]",
                                   non_negative, ">= 0"),
+        "gait": Option("tripod", str,
+                       "gait engine: tripod (the dissertation's), ripple, wave or tetrapod "
+                       "(phase gaits, §8.3.1)", lambda v: v in GAITS, f"one of {', '.join(GAITS)}"),
+        "distribution": Option(
+            "dissertation", str,
+            "foot force distribution: dissertation (eq 7.2 / §7.2.3.2) or general (the stance "
+            "legs of any gait, limits inside the solution, §8.3.3)",
+            lambda v: v in DISTRIBUTION_METHODS, f"one of {', '.join(DISTRIBUTION_METHODS)}"),
     }
     if walk_s is not None:
         opts["walk_s"] = Option(walk_s, float, "duration of each walk [s]", positive, "> 0")
@@ -358,13 +373,22 @@ def _segments(opts: dict[str, Any], forward: Walk, back: Walk) -> list:
     return seg
 
 
+def _walk_params(opts: dict[str, Any]) -> str | PostureParams:
+    """The walking parameter set of the ``gait`` / ``distribution`` options ("walking" itself
+    at their defaults, so the default plan is unchanged)."""
+    if opts["gait"] == "tripod" and opts["distribution"] == "dissertation":
+        return "walking"
+    return replace_nested(params_for("walking"), gait__gait=opts["gait"],
+                          distribution__method=opts["distribution"])
+
+
 def _build_walk_flat(opts: dict[str, Any], seed: int) -> RunPlan:
     segs = _segments(opts, Walk(1, seconds=opts["walk_s"]), Walk(-1, seconds=opts["walk_s"]))
     driver = WalkingOperator(segs, opts["speed_m_s"], 0.0, opts["lateral_gain_1_s"],
                         opts["max_lateral_m_s"])
     cfg = _sim(opts, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
-    return RunPlan("walking", FlatTerrain(), cfg, _cap(opts, driver.planned_duration_s),
-                   driver=driver)
+    return RunPlan(_walk_params(opts), FlatTerrain(), cfg,
+                   _cap(opts, driver.planned_duration_s), driver=driver)
 
 
 def _build_walk_field(field_: BlockField, opts: dict[str, Any]) -> RunPlan:
@@ -384,7 +408,8 @@ def _build_walk_field(field_: BlockField, opts: dict[str, Any]) -> RunPlan:
     x0 = x_end if opts["directions"] == "back" else x_start
     cfg = _sim(opts, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M,
                initial_xy_m=(x0, y0))
-    return RunPlan("walking", field_, cfg, _cap(opts, driver.planned_duration_s), driver=driver)
+    return RunPlan(_walk_params(opts), field_, cfg, _cap(opts, driver.planned_duration_s),
+                   driver=driver)
 
 
 def _build_walk_table_e1(opts: dict[str, Any], seed: int) -> RunPlan:
@@ -396,8 +421,17 @@ def _build_walk_random(opts: dict[str, Any], seed: int) -> RunPlan:
     return _build_walk_field(BlockField.random(fs), opts)
 
 
+def _gait_suffix(opts: dict[str, Any]) -> str:
+    """"" at the default gait and distribution, else e.g. "_ripple_general" (variant labels)."""
+    parts = [p for p, default in ((opts.get("gait", "tripod"), "tripod"),
+                                  (opts.get("distribution", "dissertation"), "dissertation"))
+             if p != default]
+    return "".join(f"_{p}" for p in parts)
+
+
 def _start_label(opts: dict[str, Any], seed: int) -> str:
-    return f"dx{100 * opts['start_dx_m']:g}cm_dy{100 * opts['start_dy_m']:+g}cm"
+    return (f"dx{100 * opts['start_dx_m']:g}cm_dy{100 * opts['start_dy_m']:+g}cm"
+            f"{_gait_suffix(opts)}")
 
 
 def _rocks_label(opts: dict[str, Any], seed: int) -> str:
@@ -453,7 +487,8 @@ def _make_specs() -> dict[str, Experiment]:
         ),
         Experiment("walk_flat", "Walking on flat ground", "§7.3.2, §7.4.1", "walk",
                    {**_walk_options(26.0, 0.0), **c()}, _build_walk_flat,
-                   Episodic("walking", "flat", forward, EPISODE_WALK_S)),
+                   Episodic("walking", "flat", forward, EPISODE_WALK_S),
+                   label=lambda o, seed: _gait_suffix(o).lstrip("_")),
         Experiment(
             "walk_table_e1", "Walking across the Table E.1 block field", "§7.3.2, §7.4.2, E-2",
             "walk", {**_walk_options(None, 0.5), **_block_options(), **c()},
@@ -470,7 +505,8 @@ def _make_specs() -> dict[str, Experiment]:
              **_walk_options(None, 0.5), **_block_options(), **c()},
             _build_walk_random, Episodic("walking", "random_blocks", forward, EPISODE_WALK_S),
             variants=lambda seed: [{"field_seed": seed + k} for k in range(3)],
-            label=lambda o, seed: f"field{seed if o['field_seed'] is None else o['field_seed']}",
+            label=lambda o, seed: (f"field{seed if o['field_seed'] is None else o['field_seed']}"
+                                   f"{_gait_suffix(o)}"),
         ),
     ]
     return {s.name: s for s in specs}
