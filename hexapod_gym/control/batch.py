@@ -333,8 +333,9 @@ class BatchPostureController:
         res = np.stack([zeros[0] if inp[4] is None else inp[4] for inp in inputs])
         if compensated:
             f_set = limit_setpoints(self._base_setpoints[rows], p.distribution)
+            e_c_old = self._e_c_prev[rows]  # (a copy: fancy indexing) for held legs
             integral = integrate(p.leg, dt, self._i[rows], self._e_f_prev[rows],
-                                 self._e_c_prev[rows], self._e_s_prev[rows])
+                                 e_c_old, self._e_s_prev[rows])
             if self._walking:
                 e_f, dp, z_t, z_r, e_s, e_c = walking_law(
                     p.leg, self._nominal_z, integral, f_set, fz, z_d, self._leg_swing[rows])
@@ -351,7 +352,7 @@ class BatchPostureController:
                        self._dp_last[rows], self._dz_last[rows]]
                 new = [integral, e_f, e_s, dp, delta_z]
                 if self._walking:
-                    old.append(self._e_c_prev[rows])
+                    old.append(e_c_old)
                     new.append(e_c)
                 held = hold_invalid(valid, tuple(new), tuple(old))
                 integral, e_f, e_s, dp, delta_z = held[:5]
