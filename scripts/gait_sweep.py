@@ -82,15 +82,17 @@ def _one(job: tuple) -> dict:
 def _summary(rows: list[dict], gaits: list[str]) -> list[str]:
     lines = ["| gait | distribution | runs | no fall (unc / cls) | crossed (unc / cls) | "
              "max roll deg mean, worst (unc / cls) | max pitch deg mean, worst (unc / cls) | "
-             "roll reduction | pitch reduction | flat 6 s distance, vs tripod |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "roll reduction | pitch reduction | runs with both >= 20 % lower | "
+             "flat 6 s distance, vs tripod |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     dist_tripod = None
     for g in gaits:
         gr = [r for r in rows if r["gait"] == g]
         if not gr:
             continue
-        u = [r for r in gr if r["mode"] == "uncompensated"]
-        c = [r for r in gr if r["mode"] == "compensated"]
+        flat = [r for r in gr if r["mode"] == "compensated" and r["terrain"] == "flat"]
+        u = [r for r in gr if r["mode"] == "uncompensated" and r["terrain"] != "flat"]
+        c = [r for r in gr if r["mode"] == "compensated" and r["terrain"] != "flat"]
 
         def stat(rs: list[dict], k: str) -> tuple[float, float]:
             v = np.array([r[k] for r in rs], dtype=float)
@@ -98,10 +100,12 @@ def _summary(rows: list[dict], gaits: list[str]) -> list[str]:
 
         ru, rc = stat(u, "max_abs_roll_deg"), stat(c, "max_abs_roll_deg")
         pu, pc = stat(u, "max_abs_pitch_deg"), stat(c, "max_abs_pitch_deg")
-        flat = [r for r in c if r["terrain"] == "flat"]
         d = float(flat[0]["distance_x_m"]) if flat else np.nan
-        u = [r for r in u if r["terrain"] != "flat"]
-        c = [r for r in c if r["terrain"] != "flat"]
+        pairs = {(r["terrain"], str(r["seed"])): r for r in u}
+        both = [r for r in c if (r["terrain"], str(r["seed"])) in pairs]
+        n20 = sum(r["max_abs_roll_deg"] <= 0.8 * pairs[(r["terrain"], str(r["seed"]))][
+            "max_abs_roll_deg"] and r["max_abs_pitch_deg"] <= 0.8 * pairs[
+            (r["terrain"], str(r["seed"]))]["max_abs_pitch_deg"] for r in both)
         if g == "tripod":
             dist_tripod = d
         ratio = d / dist_tripod if dist_tripod else np.nan
@@ -116,7 +120,7 @@ def _summary(rows: list[dict], gaits: list[str]) -> list[str]:
             f"{ru[0]:.2f}, {ru[1]:.2f} / {rc[0]:.2f}, {rc[1]:.2f} | "
             f"{pu[0]:.2f}, {pu[1]:.2f} / {pc[0]:.2f}, {pc[1]:.2f} | "
             f"{100 * (1 - rc[0] / ru[0]):.0f} % | {100 * (1 - pc[0] / pu[0]):.0f} % | "
-            f"{d:.3f} m, {ratio:.3f} |")
+            f"{n20}/{len(both)} | {d:.3f} m, {ratio:.3f} |")
     return lines
 
 
@@ -135,7 +139,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noiseless", action="store_true")
     ap.add_argument("--jobs", type=int, default=1, help="parallel processes")
     ap.add_argument("--out", default="results/gait_sweep", help="output path without suffix")
+    ap.add_argument("--summarize", nargs="+", metavar="CSV",
+                    help="only print the table of earlier sweeps' CSV files (merged)")
     args = ap.parse_args(argv)
+    if args.summarize:
+        rows = []
+        for path in args.summarize:
+            with open(path, newline="") as fh:
+                for r in csv.DictReader(fh):
+                    for k, v in r.items():
+                        if k in METRICS or k.startswith("crossed") or k == "wall_s":
+                            r[k] = float(v) if v not in ("", None) else np.nan
+                    rows.append(r)
+        print("\n".join(_summary(rows, args.gaits)))
+        return 0
     seeds = list(parse_seeds(args.fields)) if args.fields else []
     terrains = [("flat", 0)] + ([] if args.no_table_e1 else [("table_e1", 0)]) + \
         [("random_blocks", s) for s in seeds]
@@ -145,21 +162,38 @@ def main(argv: list[str] | None = None) -> int:
     if args.noiseless:
         extra["noiseless"] = True
     jobs = []
-    for g in args.gaits:
-        dist = args.distribution
-        if dist == "auto":
-            dist = "dissertation" if g == "tripod" else "general"
-        for terrain, seed in terrains:
+    for terrain, seed in terrains:  # terrain-major: a partial sweep covers every gait
+        for g in args.gaits:
+            dist = args.distribution
+            if dist == "auto":
+                dist = "dissertation" if g == "tripod" else "general"
             for mode in ("uncompensated", "compensated"):
                 jobs.append((g, terrain, seed, mode, dist, extra))
     rows: list[dict] = []
     keys = ["gait", "terrain", "seed", "mode", "distribution", *METRICS, "wall_s"]
     print(" ".join(f"{k:>14s}" for k in keys), flush=True)
 
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = "python scripts/gait_sweep.py " + " ".join(argv if argv is not None else sys.argv[1:])
+
+    def write() -> list[str]:
+        fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in keys, k))
+        with out.with_suffix(".csv").open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=fields)
+            w.writeheader()
+            w.writerows(rows)
+        summary = _summary(rows, args.gaits)
+        done = f"{len(rows)}/{len(jobs)} runs"
+        out.with_suffix(".md").write_text(
+            "# Gait sweep\n\n`" + cmd.strip() + f"` ({done})\n\n" + "\n".join(summary) + "\n")
+        return summary
+
     def show(row: dict) -> None:
         rows.append(row)
         print(" ".join(f"{row[k]:>14.3f}" if isinstance(row[k], float) else f"{row[k]!s:>14s}"
                        for k in keys), flush=True)
+        write()  # after every run: an interrupted sweep keeps what it measured
 
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as ex:
@@ -168,18 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         for job in jobs:
             show(_one(job))
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in keys, k))
-    with out.with_suffix(".csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        w.writerows(rows)
-    summary = _summary(rows, args.gaits)
-    cmd = "python scripts/gait_sweep.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    out.with_suffix(".md").write_text(
-        "# Gait sweep\n\n`" + cmd.strip() + "`\n\n" + "\n".join(summary) + "\n")
-    print("\n".join(summary))
+    print("\n".join(write()))
     return 0
 
 

@@ -3,7 +3,11 @@ run, in their episodic form, and in which variants - a ``quick`` and a ``full`` 
 
 A :class:`Scenario` names one experiment and lists its variants (episode length, the
 experiment's own options, start offsets, directions, terrain seeds); :func:`expand` turns a
-suite into concrete :class:`Variant` runs (repeats included). Everything else - parameter set,
+suite into concrete :class:`Variant` runs (repeats included). The ``gaits`` suite (issue 18,
+§8.3.1) walks Table E.1 (forward and back) and three held-out random fields with every gait of
+the gait engine (the phase gaits with the general foot force distribution over their 4-5
+stance legs, the tripod with the dissertation's); it leaves ``quick`` and ``full`` as they were.
+Everything else - parameter set,
 terrain, command, setpoint schedule - is the experiment's. Random fields come from the test
 pool (``hexapod_gym.terrain.seeds.TEST_SEEDS``): never trained on, never used to select a model.
 """
@@ -13,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from hexapod_gym.control.params import GAITS, replace_nested, walking_params
 from hexapod_gym.envs.randomization import TEST_TERRAIN_SEEDS
 from hexapod_gym.episode.experiments import FULL_SPEED_M_S, get_experiment
 
@@ -91,7 +96,26 @@ def scenarios(quick: bool) -> dict[str, Scenario]:
     return {s.name: s for s in out}
 
 
-SUITES = ("quick", "full")
+def gait_scenarios() -> dict[str, Scenario]:
+    """The ``gaits`` suite: ``walk_table_e1_<gait>`` (forward and back) and
+    ``walk_random_blocks_<gait>`` (three test-pool fields) per gait of :data:`GAITS`."""
+    general = replace_nested(walking_params(), distribution__method="general")
+    out = []
+    for gait in GAITS:
+        extra: dict[str, Any] = {"gait": gait}
+        if gait != "tripod":
+            extra["controller_params"] = general
+        out.append(Scenario(f"walk_table_e1_{gait}", {**_kw("walk_table_e1", 20.0), **extra},
+                            directions=(1, -1),
+                            description=f"Table E.1 with the {gait} gait (§8.3.1)"))
+        out.append(Scenario(f"walk_random_blocks_{gait}",
+                            {**_kw("walk_random_blocks", 20.0), **extra},
+                            terrain_seeds=tuple(TEST_TERRAIN_SEEDS[:3]),
+                            description=f"held-out random fields with the {gait} gait"))
+    return {s.name: s for s in out}
+
+
+SUITES = ("quick", "full", "gaits")
 #: The walks across a block field: from the platform before it, or back from beyond it.
 BLOCK_FIELD_WALKS = ("walk_table_e1", "walk_random_blocks")
 
@@ -104,7 +128,7 @@ def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
     """
     if suite not in SUITES:
         raise ValueError(f"unknown suite {suite!r}; choose one of {SUITES}")
-    table = scenarios(quick=suite == "quick")
+    table = gait_scenarios() if suite == "gaits" else scenarios(quick=suite == "quick")
     names = list(table) if not only else list(only)
     unknown = [n for n in names if n not in table]
     if unknown:
@@ -124,7 +148,7 @@ def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
                         if terrain_seed is not None:
                             kw["terrain_seed"] = int(terrain_seed)
                             parts.append(f"terrain{terrain_seed}")
-                        if name in BLOCK_FIELD_WALKS:
+                        if kw["task"] in BLOCK_FIELD_WALKS:
                             x0 = -BLOCK_START_X_M if direction > 0 else BLOCK_START_X_M
                             kw["start_xy_m"] = (x0 + direction * dx, dy)
                             kw["command"] = (direction * FULL_SPEED_M_S, 0.0, 0.0)
