@@ -180,7 +180,9 @@ def general_distribution(
     lo, hi = params.setpoint_min_n, params.setpoint_max_n
     if n >= 3:
         ppt = p @ p.T
-        if np.linalg.cond(ppt) < 1e10:
+        # rank 3: det / (trace / 3)^3 (product over cube of the mean of the eigenvalues) is
+        # ~1e-2 for the robot's feet and 0 for collinear ones; cheaper than a condition number
+        if np.linalg.det(ppt) > _RANK_TOL * (np.trace(ppt) / 3.0) ** 3:
             f = f_rule + p.T @ np.linalg.solve(ppt, w - p @ f_rule)
             if np.all(f >= lo) and np.all(f <= hi):
                 out[sel] = f
@@ -190,6 +192,8 @@ def general_distribution(
 
 
 _EPS_RULE = 1e-6
+#: Below this det(P P^T) / (trace / 3)^3 the support is treated as rank deficient.
+_RANK_TOL = 1e-9
 
 
 def _box_least_squares(p: np.ndarray, w: np.ndarray, f_rule: np.ndarray, lo: float, hi: float,
