@@ -116,6 +116,7 @@ class BatchPostureController:
         self._e_c_prev = np.zeros((n, geometry.N_LEGS))
         self._dp_last = np.zeros((n, geometry.N_LEGS))
         self._dz_last = np.zeros((n, geometry.N_LEGS))
+        self._swing_prev = np.zeros((n, geometry.N_LEGS), dtype=bool)
         self._force_valid: list[np.ndarray | None] = [None] * n
         self._diag: list[ControllerDiagnostics | None] = [None] * n
         self._pending: list[tuple | None] = [None] * n
@@ -159,6 +160,7 @@ class BatchPostureController:
             self._e_c_prev[i] = 0.0
             self._dp_last[i] = 0.0
             self._dz_last[i] = 0.0
+            self._swing_prev[i] = False
             self._force_valid[i] = None
             self._diag[i] = None
             self._pending[i] = None
@@ -335,7 +337,10 @@ class BatchPostureController:
             f_set = limit_setpoints(self._base_setpoints[rows], p.distribution)
             e_c_old = self._e_c_prev[rows]  # (a copy: fancy indexing) for held legs
             integral = integrate(p.leg, dt, self._i[rows], self._e_f_prev[rows],
-                                 e_c_old, self._e_s_prev[rows])
+                                 e_c_old, self._e_s_prev[rows],
+                                 self._swing_prev[rows] if self._walking else None)
+            if self._walking:
+                self._swing_prev[rows] = self._leg_swing[rows]
             if self._walking:
                 e_f, dp, z_t, z_r, e_s, e_c = walking_law(
                     p.leg, self._nominal_z, integral, f_set, fz, z_d, self._leg_swing[rows])

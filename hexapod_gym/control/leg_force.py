@@ -41,6 +41,10 @@ z_nom is the nominal standing foot z ("relative to the vertical position of the 
 robot stands at its nominal height", §7.3.2). A swing leg (setpoint 0) pressed with a force f
 settles at Δp = (K_I / K_C) f (eq 7.10).
 
+Stance/swing gain scheduling (§8.3.3, not in the dissertation; off by default): with
+``LegForceParams.k_p_swing`` / ``k_i_swing`` set, a swing leg uses those K_P / K_I (K_I by
+the phase of the sample whose error it integrates); None keeps the stance values.
+
 Invalid force readings (not in the dissertation)
 ------------------------------------------------
 ``force_valid`` (6,) bool (None = all valid): a leg whose reading is invalid (a sensor fault)
@@ -108,12 +112,16 @@ def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
 
 def integrate(params: LegForceParams, dt_s: float, integral_m: np.ndarray,
               e_f_prev_n: np.ndarray, e_c_prev_m: np.ndarray,
-              e_s_prev_m: np.ndarray) -> np.ndarray:
+              e_s_prev_m: np.ndarray, swing_prev: np.ndarray | None = None) -> np.ndarray:
     """I_k = I_{k-1} + dt (-K_I e_f,{k-1} - K_C e_c,{k-1} + e_s,{k-1} / T_t) [m] (eq 6.47 /
-    7.19; K_C e_c is 0 for the standing controller), shapes (..., 6); dt [s]."""
+    7.19; K_C e_c is 0 for the standing controller), shapes (..., 6); dt [s]. With gain
+    scheduling (``params.k_i_swing`` set) K_I is the swing value where ``swing_prev`` (the
+    phase of sample k-1, bool (..., 6)) is True."""
     p = params
+    k_i = p.k_i if p.k_i_swing is None or swing_prev is None else \
+        np.where(swing_prev, p.k_i_swing, p.k_i)
     return integral_m + dt_s * (
-        -p.k_i * e_f_prev_n - p.k_c * e_c_prev_m + e_s_prev_m / p.tracking_time_s
+        -k_i * e_f_prev_n - p.k_c * e_c_prev_m + e_s_prev_m / p.tracking_time_s
     )
 
 
@@ -131,10 +139,12 @@ def walking_law(params: LegForceParams, nominal_z_m: np.ndarray, integral_m: np.
                 f_set_n: np.ndarray, f_m_n: np.ndarray, z_gait_m: np.ndarray,
                 swing: np.ndarray) -> tuple[np.ndarray, ...]:
     """Eq 7.21 after the integration: (e_f [N], Δp, z_t, z_r, e_s, e_c [m]); ``swing`` bool
-    sets K_S = 1 (compliance feedback e_c = Δp) for swing legs."""
+    sets K_S = 1 (compliance feedback e_c = Δp) for swing legs (and K_P = ``k_p_swing`` there
+    with gain scheduling)."""
     p = params
     e_f = f_set_n - f_m_n
-    dp = -p.k_p * e_f + integral_m
+    k_p = p.k_p if p.k_p_swing is None else np.where(swing, p.k_p_swing, p.k_p)
+    dp = -k_p * e_f + integral_m
     z_t = z_gait_m + dp
     z_r = np.clip(z_t, nominal_z_m + p.z_lower_m, nominal_z_m + p.z_upper_m)
     lim = p.tracking_error_limit_m
@@ -173,17 +183,18 @@ class _LegForceBase:
         self._e_c_prev = np.zeros(geometry.N_LEGS)
         self._dz_last = np.zeros(geometry.N_LEGS)
         self._dp_last = np.zeros(geometry.N_LEGS)
+        self._swing_prev = np.zeros(geometry.N_LEGS, dtype=bool)
 
     @property
     def integral_m(self) -> np.ndarray:
         """(6,) integrator state I [m]."""
         return self._i.copy()
 
-    def _integrate(self, dt_s: float) -> None:
+    def _integrate(self, dt_s: float, swing_prev: np.ndarray | None = None) -> None:
         if not (dt_s > 0 and np.isfinite(dt_s)):
             raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
         self._i = integrate(self.params, dt_s, self._i, self._e_f_prev, self._e_c_prev,
-                            self._e_s_prev)
+                            self._e_s_prev, swing_prev)
 
 
 class StandingLegForceController(_LegForceBase):
@@ -253,7 +264,8 @@ class WalkingLegForceController(_LegForceBase):
         p = self.params
         old = (self._i, self._e_f_prev, self._e_s_prev, self._e_c_prev, self._dp_last,
                self._dz_last)
-        self._integrate(dt_s)  # eq 7.19 with the signals of t_{k-1}
+        self._integrate(dt_s, self._swing_prev)  # eq 7.19 with the signals of t_{k-1}
+        self._swing_prev = k_s.copy()
         e_f, dp, z_t, z_r, e_s, e_c = walking_law(p, self.nominal_z_m, self._i, f_set, f_m,
                                                   z_d, k_s)
         dz = z_r - z_d

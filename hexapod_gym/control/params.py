@@ -84,6 +84,10 @@ class VmcParams:
     height, roll, pitch: per-axis gains (Table 6.1 / Table 7.1).
     static_force_n: f_s, gravity feedforward on the height law [N] (§6.1.2.1: 20.9 N).
     period_s: VMC update period and the fixed Δt used in eq 6.29 [s] (§6.1.2.2: 20 Hz).
+    integral_gains: K_I of an integral term per axis (height [N/(m s)], roll, pitch
+        [N m/(rad s)]) - §8.3.3 suggests "the addition of an integral term in the VMC
+        strategy"; not in the dissertation's controller: (0, 0, 0) = off (default).
+    integral_limits: bound of each axis' integral term [N, N m, N m] (anti-windup).
     """
 
     height: AxisGains
@@ -91,10 +95,18 @@ class VmcParams:
     pitch: AxisGains
     static_force_n: float = 20.9
     period_s: float = 0.05
+    integral_gains: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    integral_limits: tuple[float, float, float] = (10.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         if not (self.period_s > 0 and math.isfinite(self.period_s)):
             raise ValueError(f"VMC period must be > 0, got {self.period_s}")
+        for name in ("integral_gains", "integral_limits"):
+            v = tuple(float(x) for x in getattr(self, name))
+            if len(v) != 3 or not all(x >= 0 and math.isfinite(x) for x in v):
+                raise ValueError(f"VMC {name} must be 3 finite values >= 0, got "
+                                 f"{getattr(self, name)!r}")
+            object.__setattr__(self, name, v)
 
 
 @dataclass(frozen=True)
@@ -109,6 +121,10 @@ class LegForceParams:
         itself (±0.05 m, §6.1.4.1). Walking: limits on the adjusted reference z_r relative to
         the nominal standing foot z (+0.08 / -0.02 m, §7.3.2). ``z_lower_m`` is negative.
     tracking_error_limit_m: bound on |e_s| (Table 7.3: 0.015 m; inf for standing).
+    k_p_swing, k_i_swing: walking only: K_P [m/N] and K_I [m/(N s)] while a leg is in swing
+        (stance/swing gain scheduling, §8.3.3: "change the parameter values when switching
+        between stance and swing phases"; not in the dissertation's controller); None = the
+        stance values k_p, k_i (default).
     """
 
     k_p: float
@@ -118,10 +134,14 @@ class LegForceParams:
     z_upper_m: float
     z_lower_m: float
     tracking_error_limit_m: float = math.inf
+    k_p_swing: float | None = None
+    k_i_swing: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("k_p", "k_i", "k_c"):
+        for name in ("k_p", "k_i", "k_c", "k_p_swing", "k_i_swing"):
             v = getattr(self, name)
+            if v is None and name.endswith("_swing"):
+                continue
             if not (v >= 0 and math.isfinite(v)):
                 raise ValueError(f"leg force {name} must be finite and >= 0, got {v}")
         if not (self.tracking_time_s > 0):

@@ -17,6 +17,11 @@ discretised with a backward difference (eq 6.27-6.29):
 with the fixed dt = 0.05 s of §6.1.2.2. On the first update there is no previous measurement
 and D = 0.
 
+Optional integral term (§8.3.3 recommendation, off by default; not in the dissertation's
+controller): with ``VmcParams.integral_gains`` K_I non-zero,
+``I(t_k) = clip(I(t_{k-1}) + K_I e_k dt, +-integral_limits)`` is added to u (forward Euler,
+clamped against windup). With K_I = 0 the law above is computed unchanged.
+
 Sign conventions of the outputs (eq 6.30): F_VMC is the upward force on the body, the sum of
 the foot z forces; M_phi = sum f_i * y_i is the moment about +x (positive raises the left
 side, i.e. increases roll); M_theta = -sum f_i * x_i is the moment about +y (positive pushes
@@ -119,10 +124,20 @@ class VirtualModelController:
             feedforward=np.array([params.static_force_n, 0.0, 0.0]),
             dt_s=params.period_s,
         )
+        self._ki = np.asarray(params.integral_gains, dtype=float)
+        self._i_lim = np.asarray(params.integral_limits, dtype=float)
+        self._integral_on = bool(np.any(self._ki > 0))
+        self._integral = np.zeros(3)
 
     def reset(self) -> None:
-        """Clear the derivative filters."""
+        """Clear the derivative filters and the integral term."""
         self._pd.reset()
+        self._integral = np.zeros(3)
+
+    @property
+    def integral(self) -> np.ndarray:
+        """(3,) the integral term [N, N m, N m] (zeros when off)."""
+        return self._integral.copy()
 
     def update(
         self, setpoints: Setpoints, height_m: float, roll_rad: float, pitch_rad: float
@@ -133,6 +148,10 @@ class VirtualModelController:
             raise ValueError(f"posture estimate contains NaN or inf: {y}")
         r = np.array([setpoints.height_m, setpoints.roll_rad, setpoints.pitch_rad])
         u, p, d, e = self._pd.update(r, y)
+        if self._integral_on:
+            self._integral = np.clip(self._integral + self._ki * e * self.params.period_s,
+                                     -self._i_lim, self._i_lim)
+            u = u + self._integral
         return VmcOutput(
             force_n=float(u[0]),
             roll_moment_nm=float(u[1]),
