@@ -74,16 +74,16 @@ def _one(job: tuple) -> dict:
     for k in METRICS:
         row[k] = float(m.get(k, np.nan))
     for k, v in m.items():
-        if k.startswith("crossed_") or k.startswith("reached_"):
+        if k.startswith(("crossed_", "reached_")):
             row[k] = float(v)
     return row
 
 
 def _summary(rows: list[dict], gaits: list[str]) -> list[str]:
-    lines = ["| gait | distribution | runs | no fall (unc / cls) | crossed (unc / cls) | "
+    lines = [("| gait | distribution | runs | no fall (unc / cls) | crossed (unc / cls) | "
              "max roll deg mean, worst (unc / cls) | max pitch deg mean, worst (unc / cls) | "
              "roll reduction | pitch reduction | runs with both >= 20 % lower | "
-             "flat 6 s distance, vs tripod |",
+             "flat 6 s distance, vs tripod |"),
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     dist_tripod = None
     for g in gaits:

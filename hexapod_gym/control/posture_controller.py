@@ -88,7 +88,8 @@ class ControllerDiagnostics:
     vmc_updated: True if the VMC and distribution ran on this step.
     vmc_output: (3,) [F_VMC [N], M_phi [N·m], M_theta [N·m]] (held between VMC updates).
     vmc_error: (3,) [e_z [m], e_phi, e_theta [rad]] of the last VMC update.
-    distribution_case: "standing" / "tripod" / "all_six" / "reuse_previous" (last update).
+    distribution_case: "standing" / "tripod" / "all_six" / "reuse_previous" (last update;
+        with the general distribution or an invalid force reading "general" / "none").
     distribution_legs: (6,) bool, legs the forces were distributed over.
     force_setpoints_n: (6,) setpoints used by the leg controllers, residual and limits applied.
     gait_swing: (6,) bool, phases inferred from this step's gait z command.

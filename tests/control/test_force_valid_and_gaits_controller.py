@@ -17,7 +17,7 @@ from hexapod_gym.control.leg_force import WalkingLegForceController
 from hexapod_gym.control.params import replace_nested, walking_params
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_batch_controller import _diag_equal, _readings  # noqa: E402
+from test_batch_controller import _diag_equal, _readings
 
 LEVEL = ImuReading(np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), 0.0)
 

@@ -127,10 +127,10 @@ def test_infeasible_wrench_is_the_documented_optimum_f_first(legs, w):
     assert f.min() >= -5 - 1e-12 and f.max() <= 45 + 1e-12
     p = equilibrium_matrix(feet[sel])
     obj = _objective(p, w, restricted_rule(w, feet, sel)[sel], GENERAL)
-    best = min((minimize(obj, x0, bounds=[(-5, 45)] * len(legs), method="L-BFGS-B",
+    best = min(minimize(obj, x0, bounds=[(-5, 45)] * len(legs), method="L-BFGS-B",
                          options={"ftol": 1e-15, "gtol": 1e-12}).fun
                 for x0 in (np.full(len(legs), 10.0), np.full(len(legs), -4.0),
-                           np.full(len(legs), 44.0))))
+                           np.full(len(legs), 44.0)))
     assert obj(f[sel]) <= best * (1 + 1e-6) + 1e-9
     err = resultant(f, feet) - w
     f_ach = min(w[0], 45.0 * len(legs))

@@ -20,7 +20,7 @@ from hexapod_gym.control.params import (
 from hexapod_gym.control.vmc import VirtualModelController
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_batch_controller import _diag_equal, _readings  # noqa: E402
+from test_batch_controller import _diag_equal, _readings
 
 
 def test_vmc_integral_accumulates_and_is_clamped():
