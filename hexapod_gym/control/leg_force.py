@@ -41,6 +41,16 @@ z_nom is the nominal standing foot z ("relative to the vertical position of the 
 robot stands at its nominal height", §7.3.2). A swing leg (setpoint 0) pressed with a force f
 settles at Δp = (K_I / K_C) f (eq 7.10).
 
+Stance/swing gain scheduling (§8.3.3, not in the dissertation; off by default): with
+``LegForceParams.k_p_swing`` / ``k_i_swing`` set, a swing leg uses those K_P / K_I (K_I by
+the phase of the sample whose error it integrates); None keeps the stance values.
+
+Invalid force readings (not in the dissertation)
+------------------------------------------------
+``force_valid`` (6,) bool (None = all valid): a leg whose reading is invalid (a sensor fault)
+holds its Δz and its integrator and stored errors - no integration on a wrong reading - until
+its reading is valid again (:func:`hold_invalid`).
+
 Note on the proportional path (standing gains)
 ----------------------------------------------
 A change of the force setpoints moves the feet at once through -K_P e_f. If the body followed
@@ -102,12 +112,16 @@ def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
 
 def integrate(params: LegForceParams, dt_s: float, integral_m: np.ndarray,
               e_f_prev_n: np.ndarray, e_c_prev_m: np.ndarray,
-              e_s_prev_m: np.ndarray) -> np.ndarray:
+              e_s_prev_m: np.ndarray, swing_prev: np.ndarray | None = None) -> np.ndarray:
     """I_k = I_{k-1} + dt (-K_I e_f,{k-1} - K_C e_c,{k-1} + e_s,{k-1} / T_t) [m] (eq 6.47 /
-    7.19; K_C e_c is 0 for the standing controller), shapes (..., 6); dt [s]."""
+    7.19; K_C e_c is 0 for the standing controller), shapes (..., 6); dt [s]. With gain
+    scheduling (``params.k_i_swing`` set) K_I is the swing value where ``swing_prev`` (the
+    phase of sample k-1, bool (..., 6)) is True."""
     p = params
+    k_i = p.k_i if p.k_i_swing is None or swing_prev is None else \
+        np.where(swing_prev, p.k_i_swing, p.k_i)
     return integral_m + dt_s * (
-        -p.k_i * e_f_prev_n - p.k_c * e_c_prev_m + e_s_prev_m / p.tracking_time_s
+        -k_i * e_f_prev_n - p.k_c * e_c_prev_m + e_s_prev_m / p.tracking_time_s
     )
 
 
@@ -125,16 +139,35 @@ def walking_law(params: LegForceParams, nominal_z_m: np.ndarray, integral_m: np.
                 f_set_n: np.ndarray, f_m_n: np.ndarray, z_gait_m: np.ndarray,
                 swing: np.ndarray) -> tuple[np.ndarray, ...]:
     """Eq 7.21 after the integration: (e_f [N], Δp, z_t, z_r, e_s, e_c [m]); ``swing`` bool
-    sets K_S = 1 (compliance feedback e_c = Δp) for swing legs."""
+    sets K_S = 1 (compliance feedback e_c = Δp) for swing legs (and K_P = ``k_p_swing`` there
+    with gain scheduling)."""
     p = params
     e_f = f_set_n - f_m_n
-    dp = -p.k_p * e_f + integral_m
+    k_p = p.k_p if p.k_p_swing is None else np.where(swing, p.k_p_swing, p.k_p)
+    dp = -k_p * e_f + integral_m
     z_t = z_gait_m + dp
     z_r = np.clip(z_t, nominal_z_m + p.z_lower_m, nominal_z_m + p.z_upper_m)
     lim = p.tracking_error_limit_m
     e_s = np.clip(z_r - z_t, -lim, lim)
     e_c = np.where(swing, dp, 0.0)
     return e_f, dp, z_t, z_r, e_s, e_c
+
+
+def hold_invalid(valid: np.ndarray, new: tuple[np.ndarray, ...],
+                 old: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """Elementwise ``where(valid, new, old)`` over matching tuples of (..., 6) arrays: legs
+    with an invalid force reading keep their previous state (see the module docstring)."""
+    return tuple(np.where(valid, a, b) for a, b in zip(new, old, strict=True))
+
+
+def _valid6(force_valid: np.ndarray | None) -> np.ndarray | None:
+    """(6,) bool or None (None also when every reading is valid: the unchanged path)."""
+    if force_valid is None:
+        return None
+    v = np.asarray(force_valid, dtype=bool)
+    if v.shape != (geometry.N_LEGS,):
+        raise ValueError(f"force_valid must have shape (6,), got {v.shape}")
+    return None if v.all() else v
 
 
 class _LegForceBase:
@@ -148,17 +181,20 @@ class _LegForceBase:
         self._e_f_prev = np.zeros(geometry.N_LEGS)
         self._e_s_prev = np.zeros(geometry.N_LEGS)
         self._e_c_prev = np.zeros(geometry.N_LEGS)
+        self._dz_last = np.zeros(geometry.N_LEGS)
+        self._dp_last = np.zeros(geometry.N_LEGS)
+        self._swing_prev = np.zeros(geometry.N_LEGS, dtype=bool)
 
     @property
     def integral_m(self) -> np.ndarray:
         """(6,) integrator state I [m]."""
         return self._i.copy()
 
-    def _integrate(self, dt_s: float) -> None:
+    def _integrate(self, dt_s: float, swing_prev: np.ndarray | None = None) -> None:
         if not (dt_s > 0 and np.isfinite(dt_s)):
             raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
         self._i = integrate(self.params, dt_s, self._i, self._e_f_prev, self._e_c_prev,
-                            self._e_s_prev)
+                            self._e_s_prev, swing_prev)
 
 
 class StandingLegForceController(_LegForceBase):
@@ -170,15 +206,22 @@ class StandingLegForceController(_LegForceBase):
         force_setpoint_n: np.ndarray,
         force_measured_n: np.ndarray,
         z_gait_m: np.ndarray,
+        force_valid: np.ndarray | None = None,
     ) -> LegForceOutput:
-        """One servo-loop sample: dt [s], setpoints and sensor z forces (6,) [N], z_d (6,) [m]."""
+        """One servo-loop sample: dt [s], setpoints and sensor z forces (6,) [N], z_d (6,) [m];
+        ``force_valid`` (6,) bool: invalid legs hold (module docstring)."""
         f_set = _vec6(force_setpoint_n, "force_setpoint_n")
         f_m = _vec6(force_measured_n, "force_measured_n")
         z_d = _vec6(z_gait_m, "z_gait_m")
+        valid = _valid6(force_valid)
         p = self.params
+        old = (self._i, self._e_f_prev, self._e_s_prev, self._dp_last, self._dz_last)
         self._integrate(dt_s)  # I_k from the errors of t_{k-1} (eq 6.47)
         e_f, dp, dz, e_s = standing_law(p, self._i, f_set, f_m)
+        if valid is not None:
+            self._i, e_f, e_s, dp, dz = hold_invalid(valid, (self._i, e_f, e_s, dp, dz), old)
         self._e_f_prev, self._e_s_prev = e_f, e_s
+        self._dp_last, self._dz_last = dp, dz
         return LegForceOutput(
             delta_z_m=dz,
             delta_p_m=dp,
@@ -207,21 +250,34 @@ class WalkingLegForceController(_LegForceBase):
         force_measured_n: np.ndarray,
         z_gait_m: np.ndarray,
         swing: np.ndarray,
+        force_valid: np.ndarray | None = None,
     ) -> LegForceOutput:
-        """One servo-loop sample; ``swing`` (6,) bool sets K_S = 1 (compliance) for swing legs."""
+        """One servo-loop sample; ``swing`` (6,) bool sets K_S = 1 (compliance) for swing legs;
+        ``force_valid`` (6,) bool: invalid legs hold their Δz (module docstring)."""
         f_set = _vec6(force_setpoint_n, "force_setpoint_n")
         f_m = _vec6(force_measured_n, "force_measured_n")
         z_d = _vec6(z_gait_m, "z_gait_m")
         k_s = np.asarray(swing, dtype=bool)
         if k_s.shape != (geometry.N_LEGS,):
             raise ValueError(f"swing must have shape (6,), got {k_s.shape}")
+        valid = _valid6(force_valid)
         p = self.params
-        self._integrate(dt_s)  # eq 7.19 with the signals of t_{k-1}
+        old = (self._i, self._e_f_prev, self._e_s_prev, self._e_c_prev, self._dp_last,
+               self._dz_last)
+        self._integrate(dt_s, self._swing_prev)  # eq 7.19 with the signals of t_{k-1}
+        self._swing_prev = k_s.copy()
         e_f, dp, z_t, z_r, e_s, e_c = walking_law(p, self.nominal_z_m, self._i, f_set, f_m,
                                                   z_d, k_s)
+        dz = z_r - z_d
+        if valid is not None:
+            self._i, e_f, e_s, e_c, dp, dz = hold_invalid(
+                valid, (self._i, e_f, e_s, e_c, dp, dz), old)
+            z_r = np.where(valid, z_r, z_d + dz)
+            z_t = np.where(valid, z_t, z_r)
         self._e_f_prev, self._e_s_prev, self._e_c_prev = e_f, e_s, e_c
+        self._dp_last, self._dz_last = dp, dz
         return LegForceOutput(
-            delta_z_m=z_r - z_d,
+            delta_z_m=dz,
             delta_p_m=dp,
             z_ref_m=z_r,
             force_error_n=e_f,
