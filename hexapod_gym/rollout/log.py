@@ -68,7 +68,7 @@ TICK_SCHEMA: dict[str, Any] = {
     "properties": {
         "tick": {"type": "integer"},
         "t": {"type": "number", "description": "backend clock [s]"},
-        "phase": {"type": "string", "description": "dry_run, stand_up, control, hold (a reading invalid: last goal held), sit_down"},
+        "phase": {"type": "string", "description": "dry_run, stand_up, control, control_masked (some foot forces invalid: those legs left out), hold (a servo or IMU reading invalid: last goal held), sit_down"},
         "command": _NUM_ARRAY,
         "goal_ticks": {"type": ["array", "null"], "items": {"type": "integer"}},
         "policy_goal_ticks": {"type": ["array", "null"], "items": {"type": "integer"}},

@@ -45,8 +45,17 @@ class Policy(Protocol):
     def reset(self) -> None: ...
 
     def act(
-        self, present_ticks: np.ndarray, imu: ImuReading, foot_forces_n: np.ndarray, command
-    ) -> np.ndarray: ...
+        self, present_ticks: np.ndarray, imu: ImuReading, foot_forces_n: np.ndarray, command,
+        force_valid: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Goal ticks (18,); ``force_valid`` (6,) bool marks the legs whose force reading is
+        invalid this tick (None: all valid), which the controller leaves out."""
+        ...
+
+    @property
+    def degraded(self) -> bool:
+        """True when the last act could not control the support (too few valid stance legs)."""
+        ...
 
     def standing_goal_ticks(self) -> np.ndarray: ...
 
@@ -64,8 +73,14 @@ class ControllerPolicy:
     def reset(self) -> None:
         self.controller.reset()
 
-    def act(self, present_ticks, imu, foot_forces_n, command) -> np.ndarray:
-        return self.controller.step(present_ticks, imu, foot_forces_n, command)
+    def act(self, present_ticks, imu, foot_forces_n, command, force_valid=None) -> np.ndarray:
+        return self.controller.step(present_ticks, imu, foot_forces_n, command,
+                                    force_valid=force_valid)
+
+    @property
+    def degraded(self) -> bool:
+        d = self.controller.diagnostics
+        return bool(d is not None and d.degraded)
 
     def standing_goal_ticks(self) -> np.ndarray:
         return self.controller.standing_goal_ticks()
@@ -171,7 +186,7 @@ class ResidualModelPolicy:
         self.last_observation: np.ndarray | None = None
         self.last_action = np.zeros(geometry.N_LEGS)
 
-    def act(self, present_ticks, imu, foot_forces_n, command) -> np.ndarray:
+    def act(self, present_ticks, imu, foot_forces_n, command, force_valid=None) -> np.ndarray:
         ob = self.observation
         ob.read_sensors(present_ticks, imu, foot_forces_n)
         if self._tick % self.action_repeat == 0:
@@ -185,7 +200,7 @@ class ResidualModelPolicy:
             self.last_observation, self.last_action = obs, a
             self._dz = foot_z_residual(a, self.residual_limit_m)
         goal = self.controller.step(present_ticks, imu, foot_forces_n, command,
-                                    delta_z_residual_m=self._dz)
+                                    delta_z_residual_m=self._dz, force_valid=force_valid)
         d = self._diag = self.controller.diagnostics
         ob.update_gait(d.gait_phase, d.gait_active, d.gait_swing)
         self._tick += 1
@@ -193,6 +208,11 @@ class ResidualModelPolicy:
 
     def standing_goal_ticks(self) -> np.ndarray:
         return self.controller.standing_goal_ticks()
+
+    @property
+    def degraded(self) -> bool:
+        d = self.controller.diagnostics
+        return bool(d is not None and d.degraded)
 
 
 def _load_model(zip_path: Path, action_shape: tuple[int, ...], obs_size: int, repeat: int):

@@ -16,8 +16,14 @@ Safe on hardware, with a per-tick MCAP log.
   policy's standing pose (skipped when the robot already stands within the following-error
   tolerance); every goal is clamped to the joint limits and slew-limited; a tilt beyond
   ``safety.max_tilt_deg`` or ``safety.max_invalid_ticks`` consecutive ticks with invalid readings
-  stops the run; on a control tick with an invalid reading the policy is not run on held
-  values: the last goal is held (phase ``hold`` in the log) until the readings return; the end of the run sits down. Torque goes off on every exit: normal end,
+  stops the run; on a control tick with an invalid servo or IMU reading the policy is not run
+  on held values: the last goal is held (phase ``hold`` in the log) until the readings return;
+  a tick whose only invalid readings are foot forces runs the controller with those legs left
+  out of the force distribution and their leg force controllers holding (``control_masked``;
+  the policy's ``act(..., force_valid=)``), and while fewer than 3 stance legs have a valid
+  reading (``policy.degraded``) the gait stops and the robot stands (events
+  ``degraded_stand`` / ``degraded_resume``, :data:`DEGRADED_STAND_S`); the end of the run sits
+  down. Torque goes off on every exit: normal end,
   Ctrl-C, an exception, a lost device. Ctrl-C switches torque off at once (no sit-down).
 * ``--policy MODEL``: a trained residual model of ``PhantomXPosture-v0`` (a training run's folder
   or its ``.zip``; :class:`~hexapod_gym.rollout.policies.ResidualModelPolicy`): the classical
@@ -85,6 +91,14 @@ EXIT_SAFETY_STOP = 1
 EXIT_USAGE = 2
 EXIT_LOST_COMMUNICATION = 3
 EXIT_INTERNAL_ERROR = 4
+#: After a tick on which the controller could not control the support (too few valid stance
+#: feet), the gait stands this long [s] before the command applies again (a hysteresis: a
+#: flickering force reading does not start and stop the gait every tick).
+DEGRADED_STAND_S = 0.5
+#: A masked control tick (some foot forces invalid, left out) still counts as a tick without
+#: usable readings for the watchdog when fewer legs than this have a valid force (a dead DAQ
+#: stops the run like any lost device, after safety.max_invalid_ticks).
+MIN_VALID_FORCE_LEGS = 3
 #: Signals that stop a rollout (the CLI installs handlers for them).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -157,9 +171,14 @@ class RolloutResult:
     stop_reason: str = "completed"
     exit_code: int = 0
     torque_off_sent: bool = False
-    #: Control ticks on which the policy was not run because a reading was invalid (the last
-    #: goal was held).
+    #: Control ticks on which the policy was not run because a servo or IMU reading was
+    #: invalid (the last goal was held).
     held_ticks: int = 0
+    #: Control ticks run with some legs' foot forces left out (their readings invalid).
+    masked_ticks: int = 0
+    #: Control ticks on which the controller could not control the support (fewer than 3
+    #: valid stance legs); the gait then stands for DEGRADED_STAND_S.
+    degraded_ticks: int = 0
     #: Signals that arrived during shutdown and were deferred (names).
     deferred_signals: list[str] = field(default_factory=list)
     loop_dt_s: list[float] = field(default_factory=list)
@@ -249,8 +268,10 @@ class _Loop:
         self.present = present
         return present, imu, forces
 
-    def tick(self, phase: str, goal_fn=None, command=(0.0, 0.0, 0.0)) -> None:
-        """One tick. goal_fn(present, imu, forces) -> wanted goal, or None (dry run)."""
+    def tick(self, phase: str, goal_fn=None, command=(0.0, 0.0, 0.0), masks: bool = False) -> None:
+        """One tick. goal_fn(present, imu, forces) -> wanted goal, or None (dry run); with
+        ``masks``, goal_fn(present, imu, forces, force_valid) in the control phase (force_valid
+        (6,) bool or None = all valid)."""
         t_start = time.perf_counter()
         if self._t_prev is not None:
             self.r.loop_dt_s.append(t_start - self._t_prev)
@@ -261,16 +282,26 @@ class _Loop:
         all_valid = True if validity is None else validity.all_valid
         want = sent = None
         n_clamped = 0
-        if goal_fn is not None and phase == "control" and not all_valid \
-                and self.guard.last is not None:
-            # Degrade: a reading the policy needs is missing (held values are not readings):
-            # do not run the policy on them; hold the last goal (the gait stops where it is,
-            # standing) until the readings return, or the watchdog stops the run.
-            phase = "hold"
-            self.r.held_ticks += 1
-            goal_fn = lambda *_a: self.guard.last
+        force_valid = None
+        if goal_fn is not None and phase == "control" and not all_valid:
+            servos_imu_ok = bool(np.all(validity.servos)) and bool(validity.imu)
+            if servos_imu_ok and masks and self.guard.last is not None:
+                # Degrade by leg (issue 13 item 6): only foot forces are missing, so the
+                # controller runs with their legs left out of the distribution (their leg
+                # force controllers hold); the held values are never used as readings.
+                force_valid = np.asarray(validity.forces, dtype=bool).copy()
+                phase = "control_masked"
+                self.r.masked_ticks += 1
+            elif self.guard.last is not None:
+                # A servo position or the IMU is missing (held values are not readings): do
+                # not run the policy on them; hold the last goal (the gait stops where it is,
+                # standing) until the readings return, or the watchdog stops the run.
+                phase = "hold"
+                self.r.held_ticks += 1
+                goal_fn = lambda *_a, **_k: self.guard.last
         if goal_fn is not None:
-            want = goal_fn(present, imu, forces)
+            want = (goal_fn(present, imu, forces, force_valid) if masks and phase in (
+                "control", "control_masked") else goal_fn(present, imu, forces))
             sent, n_clamped = self.guard(want)
             self.b.write_goal_ticks(sent)
         self._log_tick(phase, command, want, sent, n_clamped, present, imu, forces, roll, pitch, validity)
@@ -282,7 +313,15 @@ class _Loop:
                 detail = (f"servos {bad}, "
                           f"imu {'ok' if validity.imu else 'invalid'}, forces "
                           f"{[n for n, v in zip(geometry.LEG_NAMES, validity.forces) if not v]}")
-            self.watchdog.update(all_valid, detail)
+            usable = all_valid
+            if validity is not None and not all_valid and phase in (
+                    "control_masked", "stand_up", "sit_down"):
+                # Foot forces: left out by leg while controlling (enough must remain), not
+                # used by the scripted stand-up / sit-down ramps.
+                usable = bool(np.all(validity.servos)) and bool(validity.imu) and (
+                    phase != "control_masked"
+                    or int(np.count_nonzero(validity.forces)) >= MIN_VALID_FORCE_LEGS)
+            self.watchdog.update(usable, detail)
         if phase != "dry_run" and (validity is None or validity.imu):
             # A held IMU value is not checked again; the watchdog bounds how long it is held.
             check_tilt(roll, pitch, self.safety.max_tilt_deg)
@@ -416,8 +455,29 @@ def run_rollout(
         else:
             loop.guard.reset(backend.read_present_ticks())
         loop.event("control", f"policy {getattr(policy, 'name', '?')}, command {cmd}")
-        for _ in range(round(seconds / period)):
-            loop.tick("control", lambda p, i, f: policy.act(p, i, f, cmd), cmd)
+        # A policy that reports `degraded` takes force masks; while it cannot control the
+        # support (too few valid stance legs) the gait is stopped: command zero (stand) until
+        # DEGRADED_STAND_S after the last degraded tick.
+        masks = hasattr(policy, "degraded")
+        stand_until = -math.inf
+        standing = False
+        for k in range(round(seconds / period)):
+            now = k * period
+            want_stand = now < stand_until
+            if want_stand != standing:
+                standing = want_stand
+                loop.event("degraded_stand" if standing else "degraded_resume",
+                           "too few valid stance feet: the gait stops, standing" if standing
+                           else f"command {cmd} again")
+            tick_cmd = (0.0, 0.0, 0.0) if standing else cmd
+            if masks:
+                loop.tick("control", lambda p, i, f, v, _c=tick_cmd: policy.act(
+                    p, i, f, _c, force_valid=v), tick_cmd, masks=True)
+                if policy.degraded:
+                    stand_until = now + DEGRADED_STAND_S
+                    result.degraded_ticks += 1
+            else:
+                loop.tick("control", lambda p, i, f: policy.act(p, i, f, cmd), cmd)
             result.control_ticks += 1
             if on_tick is not None:
                 on_tick(result)

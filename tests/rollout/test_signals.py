@@ -134,7 +134,7 @@ def test_exception_unrelated_to_a_device_is_named(tmp_path):
     act = policy.act
     calls = []
 
-    def broken(*a):
+    def broken(*a, **k):
         calls.append(1)
         if len(calls) == 5:
             raise ZeroDivisionError("division by zero")
