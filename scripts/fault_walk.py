@@ -40,14 +40,17 @@ def walk(seconds: float, rate: float, seed: int = 0) -> dict:
             if res.control_ticks > 0:
                 tilt.append(roll_pitch_from_quaternion(rig.sim.true_base_pose()[1]))
 
+        x0 = rig.sim.true_base_pose()[0][0]
         be = rig.make_backend()
         try:
             res = run_rollout(be, load_rollout_policy("classical", "walking"), seconds=seconds,
                               command=(0.08, 0.0, 0.0), on_tick=on_tick)
         finally:
             be.close()
+        walked = float(rig.sim.true_base_pose()[0][0] - x0)
     t = np.degrees(np.asarray(tilt))
     return {"rate": rate, "ticks": len(t), "held": res.held_ticks, "stop": res.stop_reason,
+            "masked": res.masked_ticks, "degraded": res.degraded_ticks, "walked_m": walked,
             "rms_roll": math.sqrt(np.mean(t[:, 0] ** 2)), "rms_pitch": math.sqrt(np.mean(t[:, 1] ** 2)),
             "max_roll": float(np.abs(t[:, 0]).max()), "max_pitch": float(np.abs(t[:, 1]).max())}
 
@@ -61,6 +64,8 @@ def main(argv=None) -> int:
     hit = walk(args.seconds, args.rate)
     for r in (base, hit):
         print(f"faults {100 * r['rate']:4.1f} %: {r['ticks']} control ticks, {r['held']} held, "
+              f"{r['masked']} with legs left out, {r['degraded']} degraded, walked "
+              f"{r['walked_m']:.3f} m, "
               f"stop {r['stop']}; RMS roll/pitch {r['rms_roll']:.3f}/{r['rms_pitch']:.3f} deg, "
               f"max {r['max_roll']:.2f}/{r['max_pitch']:.2f} deg")
     print(f"RMS roll x{hit['rms_roll'] / base['rms_roll']:.3f}, RMS pitch "
