@@ -33,6 +33,8 @@ FLOORS = {
 #: The only modules that may import PyBullet: the sim backend, its terrain builder, and the
 #: perf module that times bare PyBullet stepping.
 PYBULLET_ALLOWED = ("backends/sim*.py", "perf/bare_pybullet.py")
+#: The only modules that may import MuJoCo (the optional second engine).
+MUJOCO_ALLOWED = ("backends/mujoco*.py",)
 
 
 def _modules() -> list[Path]:
@@ -119,6 +121,17 @@ def test_only_the_sim_backend_imports_pybullet():
         bad += [f"{rel}:{line} imports {name}" for line, name in _imports(path)
                 if name.split(".")[0] == "pybullet"]
     assert not bad, "PyBullet outside the sim backend:\n" + "\n".join(bad)
+
+
+def test_only_the_mujoco_backend_imports_mujoco():
+    bad = []
+    for path in _modules():
+        rel = _rel(path)
+        if any(Path(rel).match(pattern) for pattern in MUJOCO_ALLOWED):
+            continue
+        bad += [f"{rel}:{line} imports {name}" for line, name in _imports(path)
+                if name.split(".")[0] == "mujoco"]
+    assert not bad, "MuJoCo outside backends/mujoco*.py:\n" + "\n".join(bad)
 
 
 def test_the_import_parser_sees_lazy_and_relative_imports(tmp_path):

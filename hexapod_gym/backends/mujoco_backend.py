@@ -1,0 +1,518 @@
+"""MuJoCo backend: the simulated PhantomX in a second physics engine, behind the same interface.
+
+:class:`MujocoBackend` implements :class:`~hexapod_gym.backends.base.ServoBackend` and
+:class:`~hexapod_gym.backends.base.GroundTruth` like the PyBullet
+:class:`~hexapod_gym.backends.sim.SimBackend`, and takes the same :class:`SimConfig`. PyBullet
+stays the reference and the default; this engine cross-validates it
+(``hexapod-gym sim2sim``) and is faster.
+
+The same model
+    The MJCF is generated from the committed URDF (:func:`hexapod_gym.robot.mjcf.
+    build_robot_mjcf`): the same masses, inertias (with the rotor armature folded into the links
+    as in PyBullet, ``MujocoOptions.armature="link"``), joint axes and limits, collision boxes,
+    foot spheres and sensor frames (sites). Terrains come from the same numpy descriptions
+    (:mod:`hexapod_gym.backends.mujoco_terrain`).
+
+The same servo and sensor code
+    Each physics step the AX-12A law (:mod:`hexapod_gym.robot.ax12`, the same
+    :class:`~hexapod_gym.robot.ax12.ServoTorque`) is evaluated in Python on the servo's own
+    potentiometer ticks and written as joint torque (``qfrc_applied``; no MuJoCo actuators, so
+    nothing to prove equivalent). Foot forces are the contact solver's forces on each foot
+    sphere, rotated into the foot's sensor frame and fed to the same
+    :class:`~hexapod_gym.backends.sensors.FootForceDAQ`; the IMU is the same
+    :class:`~hexapod_gym.backends.sensors.ImuModel`. Sampling rates, settling (frictionless
+    first 80 %), placement, latency and the clock are those of SimBackend.
+
+Gear friction (``SimConfig.gear_friction``)
+    "constraint": PyBullet's velocity motors with target 0 and force bound F_c are an implicit
+    Coulomb friction; MuJoCo's joint ``frictionloss`` is the same thing (a dry-friction
+    constraint with bound F_c, solved with the contacts): ``frictionloss = coulomb_friction_nm
+    + load_friction_ratio x |tau_motor|``, updated every step when the load term is on.
+    "explicit": frictionloss 0 and the same regularised torque as SimBackend.
+
+Contacts
+    Elliptic friction cones (the physical cone; PyBullet's two independent friction directions
+    make a box), friction coefficient the product foot x ground as in PyBullet
+    (``mujoco_terrain`` explains how, MuJoCo combines by max). Contact stiffness
+    ``MujocoOptions.contact_solref`` (time constant 2 physics steps, the stiffest MuJoCo
+    recommends; PyBullet's contacts are rigid with ERP correction).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
+from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_mjcf
+from hexapod_gym.backends.sensors import FootForceDAQ, ImuModel, quantise_ticks
+from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
+from hexapod_gym.robot import ax12, geometry
+from hexapod_gym.robot.kinematics import inverse_kinematics
+from hexapod_gym.robot.mjcf import ARMATURE_MODES, build_robot_mjcf
+from hexapod_gym.robot.rotations import rpy_from_wxyz
+from hexapod_gym.robot.servo_map import radians_to_ticks
+from hexapod_gym.robot.urdf import FOOT_RADIUS_M
+from hexapod_gym.terrain.base import FlatTerrain, Terrain
+
+#: PyBullet's lateral friction of a URDF link without a <contact> tag (the robot's non-foot
+#: links), which it multiplies with the ground's.
+PYBULLET_DEFAULT_LINK_FRICTION = 0.5
+
+
+@dataclass(frozen=True)
+class MujocoOptions:
+    """MuJoCo-only modelling choices (everything shared is in :class:`SimConfig`).
+
+    armature: "link" (rotor inertia folded into the links, as the URDF and PyBullet) or
+        "joint" (MuJoCo's joint armature: the rotor does not turn with the body).
+    contact_solref: (time constant [s], damping ratio) of the contacts; a time constant <= 0
+        means 2 physics steps.
+    cone: "elliptic" or "pyramidal" friction cones.
+    """
+
+    armature: str = "link"
+    contact_solref: tuple[float, float] = (0.0, 1.0)
+    cone: str = "elliptic"
+
+    def __post_init__(self) -> None:
+        if self.armature not in ARMATURE_MODES:
+            raise ValueError(f"armature must be one of {ARMATURE_MODES}, got {self.armature!r}")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise ValueError(f"cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
+        if len(self.contact_solref) != 2 or not self.contact_solref[1] > 0:
+            raise ValueError(f"contact_solref must be (timeconst, dampratio>0), "
+                             f"got {self.contact_solref}")
+
+
+def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions) -> str:
+    """The whole MJCF document: options, the terrain and the robot."""
+    dt = 1.0 / config.physics_hz
+    tc = options.contact_solref[0] if options.contact_solref[0] > 0 else 2.0 * dt
+    scale = np.asarray(config.link_mass_scale, dtype=float)
+    robot = build_robot_mjcf(
+        armature=options.armature,
+        frictionloss_nm=(0.0 if config.gear_friction == "explicit"
+                         else config.actuator.coulomb_friction_nm),
+        foot_friction=config.foot_friction * terrain.friction,
+        link_friction=PYBULLET_DEFAULT_LINK_FRICTION * terrain.friction,
+        link_mass_scale=None if scale.ndim == 0 and scale == 1.0 else scale,
+        payload_kg=config.payload_kg,
+    )
+    return (
+        '<mujoco model="phantomx_mk2">'
+        f'<option timestep="{dt:.12g}" gravity="0 0 {-GRAVITY_M_S2:.12g}" '
+        f'cone="{options.cone}" integrator="Euler"/>'
+        '<compiler angle="radian" inertiafromgeom="false" boundmass="0" boundinertia="0"/>'
+        f'<default><geom condim="3" solref="{tc:.12g} {options.contact_solref[1]:.12g}"/>'
+        '</default>'
+        '<visual><global offwidth="1280" offheight="960"/></visual>'
+        f"<worldbody>{terrain_mjcf(terrain)}{robot}</worldbody>"
+        "</mujoco>"
+    )
+
+
+class MujocoBackend(ServoBackend, GroundTruth):
+    """The simulated PhantomX in MuJoCo (see the module docstring); same constructor as
+    :class:`~hexapod_gym.backends.sim.SimBackend` plus MuJoCo's :class:`MujocoOptions`."""
+
+    #: Engine name (for reports).
+    engine = "mujoco"
+
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        terrain: Terrain | None = None,
+        seed: int | None = None,
+        options: MujocoOptions | None = None,
+    ) -> None:
+        self.config = config or SimConfig()
+        if self.config.gui:
+            raise ValueError("MujocoBackend has no GUI window (gui=True is PyBullet's); "
+                             "use camera_rgb")
+        self.terrain = terrain or FlatTerrain()
+        self.options = options or MujocoOptions()
+        self._closed = False
+        self._energy_j = 0.0
+        self._sign = geometry.servo_side_sign()
+        self._offset = geometry.servo_offsets_rad()
+        self._sign_tpr = self._sign * geometry.TICKS_PER_RAD
+        self._rng = np.random.default_rng(seed)
+        self._model_key = None
+        self._renderer = None
+        self._derive_from_config()
+        self.reset(seed)
+
+    def _derive_from_config(self) -> None:
+        cfg = self.config
+        self.control_period_s = cfg.control_period_s
+        self._dt = 1.0 / cfg.physics_hz
+        self._substeps = round(cfg.control_period_s * cfg.physics_hz)
+        self._pp_every = max(1, round(cfg.physics_hz / cfg.present_position_hz))
+        self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
+        self._daq = FootForceDAQ(cfg.foot_force, self._dt)
+        self._imu_model = ImuModel(cfg.imu)
+        act = cfg.actuator
+        self._torque_law = ax12.ServoTorque(act, geometry.N_SERVOS)
+        self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
+        self._explicit_friction = cfg.gear_friction == "explicit"
+        self._load_friction = act.load_friction_ratio > 0 and not self._explicit_friction
+
+    def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
+        """Replace the configuration and/or the terrain; both take effect at the next reset()."""
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        if config is not None:
+            if config.gui:
+                raise ValueError("MujocoBackend has no GUI window")
+            self.config = config
+            self._derive_from_config()
+        if terrain is not None:
+            self.terrain = terrain
+
+    # ------------------------------------------------------------------ world
+    def _build_world(self) -> None:
+        cfg = self.config
+        key = (id(self.terrain), self.terrain, cfg.physics_hz, cfg.link_mass_scale,
+               cfg.payload_kg, cfg.foot_friction, cfg.gear_friction,
+               cfg.actuator.coulomb_friction_nm, self.options)
+        if key != self._model_key:
+            xml = build_model_xml(cfg, self.terrain, self.options)
+            self.model = mujoco.MjModel.from_xml_string(xml)
+            self.data = mujoco.MjData(self.model)
+            self._model_key = key
+            self._index_model()
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+        else:
+            mujoco.mj_resetData(self.model, self.data)
+        self._built_terrain = MujocoTerrain(self.terrain, self.model, self.data)
+        self._dynamic_terrain = self.terrain.dynamic
+        m = self.model
+        m.dof_frictionloss[self._dofs] = (0.0 if self._explicit_friction
+                                          else cfg.actuator.coulomb_friction_nm)
+
+    def _index_model(self) -> None:
+        m = self.model
+        names = [f"{leg}_{j}_joint" for leg in geometry.LEG_NAMES for j in geometry.JOINT_NAMES]
+        jids = [m.joint(n).id for n in names]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
+        self._dofs = np.array([m.jnt_dofadr[j] for j in jids])
+        self._base = m.body("base_link").id
+        free = m.joint("base_link_free").id
+        self._free_q = int(m.jnt_qposadr[free])
+        self._free_v = int(m.jnt_dofadr[free])
+        self._foot_sites = np.array([m.site(f"{leg}_foot_site").id for leg in geometry.LEG_NAMES])
+        self._foot_bodies = [m.body(f"{leg}_foot").id for leg in geometry.LEG_NAMES]
+        # geom classes: -1 not the robot, 0 foot, 1 other leg link, 2 body
+        robot_bodies = {b for b in range(m.nbody) if self._in_robot(b)}
+        self._geom_class = np.full(m.ngeom, -1, dtype=np.int64)
+        self._geom_leg = np.full(m.ngeom, -1, dtype=np.int64)
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            if b not in robot_bodies:
+                continue
+            if b in self._foot_bodies:
+                self._geom_class[g] = 0
+                self._geom_leg[g] = self._foot_bodies.index(b)
+            else:
+                self._geom_class[g] = 2 if b == self._base else 1
+        self._foot_geoms = np.flatnonzero(self._geom_class == 0)
+        if len(self._foot_geoms) != geometry.N_LEGS:
+            raise RuntimeError(f"expected six foot geoms, found {len(self._foot_geoms)}")
+        self._foot_geoms = self._foot_geoms[np.argsort(self._geom_leg[self._foot_geoms])]
+        self._base_com_local = np.array(m.body_ipos[self._base])
+
+    def _in_robot(self, body: int) -> bool:
+        m = self.model
+        while body != 0:
+            if body == self._base:
+                return True
+            body = int(m.body_parentid[body])
+        return False
+
+    def _set_foot_friction(self, mu: float) -> None:
+        self.model.geom_friction[self._foot_geoms, 0] = mu * self.terrain.friction
+
+    def reset(self, seed: int | None = None) -> None:
+        """Rebuild (or reuse) the model, stand the robot at the initial pose and let it settle."""
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._build_world()
+        cfg, m, d = self.config, self.model, self.data
+        feet = geometry.initial_foot_positions_body(cfg.initial_body_height_gait_m)
+        q0 = inverse_kinematics(feet).joint_angles_rad.reshape(-1)
+        self.initial_goal_ticks = radians_to_ticks(q0).goal_ticks
+        d.qpos[self._qadr] = q0
+        x0, y0 = cfg.initial_xy_m
+        half = 0.5 * cfg.initial_yaw_rad
+        fq = self._free_q
+        d.qpos[fq:fq + 3] = (x0, y0, 1.0)
+        d.qpos[fq + 3:fq + 7] = (math.cos(half), 0.0, 0.0, math.sin(half))
+        mujoco.mj_kinematics(m, d)
+        centres = d.site_xpos[self._foot_sites]
+        gap = min(cz - FOOT_RADIUS_M - self.terrain.height_at(cx, cy) for cx, cy, cz in centres)
+        d.qpos[fq + 2] -= gap - 1e-4
+        mujoco.mj_forward(m, d)
+        self._goal = self.initial_goal_ticks.astype(float)
+        self._whole_tick_goal = True
+        self._setpoint = self._goal.copy()
+        self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
+        self._control_steps = 0
+        self._daq.reset(self._rng)
+        self._imu_model.reset(self._rng)
+        n_settle = round(cfg.settle_s * cfg.physics_hz)
+        self._step_count = -n_settle
+        self._time_s = self._step_count * self._dt
+        self._q = d.qpos[self._qadr].copy()
+        self._qd = d.qvel[self._dofs].copy()
+        self._sample_sensors(force_all=True)
+        frictionless = (4 * n_settle) // 5
+        self._set_foot_friction(0.0)
+        for _ in range(frictionless):
+            self._physics_step()
+        self._set_foot_friction(cfg.foot_friction)
+        for _ in range(n_settle - frictionless):
+            self._physics_step()
+        self._energy_j = 0.0
+        self._sample_sensors(force_all=True)
+
+    # ------------------------------------------------------------------ physics
+    def _physics_step(self) -> None:
+        """One physics step: the AX-12A law on the present ticks, torques, mj_step, sensors."""
+        cfg, m, d = self.config, self.model, self.data
+        q = d.qpos[self._qadr]
+        qd = d.qvel[self._dofs]
+        self._q, self._qd = q, qd
+        ticks = np.rint(geometry.CENTER_TICK + (q - self._offset) * self._sign_tpr)
+        if self._slewing:
+            self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
+                                                cfg.actuator)
+        else:
+            self._setpoint = self._goal
+        speed_ticks = self._sign * qd
+        if self._whole_tick_goal and not self._slewing:
+            tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
+        else:
+            tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
+        self._energy_j += self._dt * float(np.abs(tau_ticks) @ np.abs(speed_ticks))
+        forces = self._sign * tau_ticks
+        act = cfg.actuator
+        if self._explicit_friction:
+            f_c = act.coulomb_friction_nm
+            if act.load_friction_ratio > 0:
+                f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
+            forces = forces - f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
+        elif self._load_friction:
+            m.dof_frictionloss[self._dofs] = (act.coulomb_friction_nm
+                                              + act.load_friction_ratio * np.abs(tau_ticks))
+        d.qfrc_applied[self._dofs] = forces
+        if self._dynamic_terrain:
+            self._built_terrain.update(self._time_s)
+        mujoco.mj_step(m, d)
+        self._step_count += 1
+        self._time_s = self._step_count * self._dt
+        self._daq.sample(self._foot_forces_sensor_frame())
+        n = self._step_count
+        if n % self._pp_every == 0:
+            self._present = np.clip(ticks, 0, 1023).astype(np.int64)
+        if n % self._imu_every == 0:
+            self._sample_imu()
+
+    def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Active contacts: (geom pairs (n, 2), world force on geom 2 (n, 3) [N], normals (n, 3)).
+
+        The contact frame's first row is the normal, pointing from geom 1 to geom 2; the
+        solver's force in that frame (normal, tangent 1, tangent 2) acts on geom 2 (and its
+        opposite on geom 1). Elliptic cones: efc_force holds those components directly;
+        pyramidal ones go through mj_contactForce.
+        """
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return np.empty((0, 2), int), np.empty((0, 3)), np.empty((0, 3))
+        con = d.contact
+        addr = con.efc_address[:n]
+        active = addr >= 0
+        geoms = con.geom[:n][active]
+        frames = con.frame[:n][active].reshape(-1, 3, 3)
+        if self.options.cone == "elliptic" and np.all(con.dim[:n][active] == 3):
+            local = d.efc_force[addr[active][:, None] + np.arange(3)]
+        else:
+            local = np.empty((int(active.sum()), 3))
+            buf = np.empty(6)
+            for k, i in enumerate(np.flatnonzero(active)):
+                mujoco.mj_contactForce(self.model, d, int(i), buf)
+                local[k] = buf[:3]
+        world = np.einsum("ki,kij->kj", local, frames)
+        return geoms, world, frames[:, 0, :]
+
+    def _foot_forces_world(self) -> np.ndarray:
+        """Contact force of anything else on each foot sphere, world frame (6, 3) [N]."""
+        geoms, world, _ = self._contacts()
+        acc = np.zeros((geometry.N_LEGS, 3))
+        if len(geoms):
+            cls = self._geom_class
+            on2 = cls[geoms[:, 1]] == 0
+            on1 = (cls[geoms[:, 0]] == 0) & (geoms[:, 0] != geoms[:, 1])
+            if on2.any():
+                np.add.at(acc, self._geom_leg[geoms[on2, 1]], world[on2])
+            if on1.any():
+                np.add.at(acc, self._geom_leg[geoms[on1, 0]], -world[on1])
+        return acc
+
+    def _foot_forces_sensor_frame(self) -> np.ndarray:
+        """Contact forces rotated into each foot's sensor frame (6, 3) [N]: R^T f."""
+        f = self._foot_forces_world()
+        rot = self.data.site_xmat[self._foot_sites].reshape(-1, 3, 3)  # world-from-sensor
+        return np.einsum("kji,kj->ki", rot, f)
+
+    def _sample_sensors(self, force_all: bool = False) -> None:
+        n = self._step_count
+        if force_all or n % self._pp_every == 0:
+            if force_all:
+                self._q = self.data.qpos[self._qadr].copy()
+                self._qd = self.data.qvel[self._dofs].copy()
+            ticks = (geometry.CENTER_TICK
+                     + self._sign * (self._q - self._offset) * geometry.TICKS_PER_RAD)
+            self._present = quantise_ticks(ticks)
+        if force_all or n % self._imu_every == 0:
+            self._sample_imu()
+
+    def _sample_imu(self) -> None:
+        d, fv = self.data, self._free_v
+        quat = np.array(d.qpos[self._free_q + 3:self._free_q + 7])
+        rate_body = np.array(d.qvel[fv + 3:fv + 6])  # a free joint's angular velocity is local
+        q, w = self._imu_model.measure(quat, rate_body)
+        self._imu_reading = ImuReading(q, w, self._time_s)
+
+    # ------------------------------------------------------------------ servo interface
+    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
+        if self.config.command_latency_steps == 0:
+            self._set_goal(goal_ticks.astype(float))
+        else:
+            due = self._control_steps + self.config.command_latency_steps
+            self._pending.append((due, goal_ticks.astype(float)))
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        self._goal = goal
+        self._whole_tick_goal = bool(np.array_equal(goal, np.rint(goal)))
+
+    def read_present_ticks(self) -> np.ndarray:
+        return self._present.copy()
+
+    def read_imu(self) -> ImuReading:
+        return self._imu_reading
+
+    def read_foot_forces_n(self) -> np.ndarray:
+        return self._daq.read()
+
+    def step(self) -> None:
+        if self._closed:
+            raise RuntimeError("backend is closed")
+        while self._pending and self._pending[0][0] <= self._control_steps:
+            self._set_goal(self._pending.popleft()[1])
+        self._control_steps += 1
+        for _ in range(self._substeps):
+            self._physics_step()
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+
+    # ------------------------------------------------------------------ ground truth
+    def true_joint_angles_rad(self) -> np.ndarray:
+        return np.array(self._q)
+
+    def true_base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        fq = self._free_q
+        return np.array(self.data.qpos[fq:fq + 3]), np.array(self.data.qpos[fq + 3:fq + 7])
+
+    def true_body_state(self) -> tuple[np.ndarray, float, float, float]:
+        fq = self._free_q
+        pos = np.array(self.data.qpos[fq:fq + 3])
+        w, x, y, z = (float(v) for v in self.data.qpos[fq + 3:fq + 7])
+        roll, pitch, yaw = rpy_from_wxyz(w, x, y, z)
+        return pos, roll, pitch, yaw
+
+    def true_base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear velocity of the body's centre of mass [m/s] and angular velocity [rad/s],
+        world frame (the free joint's are the {B} origin's, world, and body-local)."""
+        d, fv = self.data, self._free_v
+        rot = d.xmat[self._base].reshape(3, 3)
+        ang = rot @ d.qvel[fv + 3:fv + 6]
+        lin = np.array(d.qvel[fv:fv + 3]) + np.cross(ang, rot @ self._base_com_local)
+        return lin, ang
+
+    def mechanical_energy_j(self) -> float:
+        return self._energy_j
+
+    def true_foot_forces_world_n(self) -> np.ndarray:
+        return self._foot_forces_world()
+
+    def true_sensor_axes_world(self) -> np.ndarray:
+        return np.array(self.data.site_xmat[self._foot_sites].reshape(-1, 3, 3)[:, :, 2])
+
+    def body_contacts(self) -> int:
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return 0
+        g = d.contact.geom[:n][d.contact.efc_address[:n] >= 0]
+        c0, c1 = self._geom_class[g[:, 0]], self._geom_class[g[:, 1]]
+        return int(np.sum(((c0 == 2) & (c1 == -1)) | ((c1 == 2) & (c0 == -1))))
+
+    def leg_contact_loads_n(self) -> tuple[float, float, float]:
+        """(feet, other leg links, body) vertical contact force from the terrain [N]."""
+        geoms, world, normals = self._contacts()
+        out = [0.0, 0.0, 0.0]
+        if len(geoms):
+            cls = self._geom_class
+            c0, c1 = cls[geoms[:, 0]], cls[geoms[:, 1]]
+            normal_force = np.einsum("kj,kj->k", world, normals)  # along n, on geom 2
+            fz = normal_force * normals[:, 2]
+            for k in range(len(geoms)):
+                if c1[k] >= 0 and c0[k] == -1:
+                    out[c1[k]] += float(fz[k])
+                elif c0[k] >= 0 and c1[k] == -1:
+                    out[c0[k]] -= float(fz[k])
+        return out[0], out[1], out[2]
+
+    # ------------------------------------------------------------------ rendering
+    def camera_rgb(self, target_xyz, distance_m: float, yaw_deg: float, pitch_deg: float,
+                   width_px: int, height_px: int) -> np.ndarray:
+        """RGB image (height_px, width_px, 3) uint8 from MuJoCo's renderer (needs an OpenGL
+        context: MUJOCO_GL=egl or osmesa headless). The camera orbits ``target_xyz`` [m]:
+        azimuth = PyBullet yaw - 90 deg, elevation = pitch."""
+        if self._renderer is None or (self._renderer.height, self._renderer.width) != (
+                height_px, width_px):
+            if self._renderer is not None:
+                self._renderer.close()
+            try:
+                self._renderer = mujoco.Renderer(self.model, height_px, width_px)
+            except Exception as exc:  # no GL context on this machine
+                raise RuntimeError(f"MuJoCo rendering needs OpenGL (set MUJOCO_GL=egl or "
+                                   f"osmesa): {exc}") from exc
+        cam = mujoco.MjvCamera()
+        cam.lookat[:] = target_xyz
+        cam.distance, cam.azimuth, cam.elevation = distance_m, yaw_deg - 90.0, pitch_deg
+        self._renderer.update_scene(self.data, cam)
+        return self._renderer.render().copy()
+
+    def follow_camera(self, target_xyz, distance_m: float, yaw_deg: float,
+                      pitch_deg: float) -> None:
+        """No GUI window in this backend: nothing to point (a no-op, like PyBullet DIRECT)."""

@@ -1,0 +1,132 @@
+"""MuJoCo builder of the terrain descriptions in :mod:`hexapod_gym.terrain`.
+
+The counterpart of :mod:`hexapod_gym.backends.sim_terrain` (PyBullet) for the same numpy
+descriptions: :func:`terrain_mjcf` writes a terrain's bodies as MJCF (static geoms in the world
+body; the :class:`~hexapod_gym.terrain.base.TiltingBoard` as a body on two hinges, roll then
+pitch), and :class:`MujocoTerrain` drives the board every physics step.
+
+Friction. PyBullet multiplies the two bodies' lateral frictions (foot 1.0 x ground 0.8);
+MuJoCo takes the larger of the two geoms' values. The terrain geoms therefore carry friction 0
+and the robot's geoms the product (``robot friction x terrain.friction``, set by the backend),
+which gives the same friction coefficient on every robot-terrain pair.
+
+The board's drive. PyBullet's POSITION_CONTROL motor (gain ``position_gain`` = kp, force bound
+500 N m that the robot's load never reaches) is a velocity constraint
+``qd = kp (q_target - q) / dt`` per step. Here each board hinge has a very large armature
+(:data:`BOARD_ARMATURE_KG_M2`, so the robot's load and the board's weight do not move it, as the
+500 N m drive does not yield) and :meth:`MujocoTerrain.update` sets that same joint velocity
+before each step: the same first-order tracking of the profile, with the contacts seeing the
+board's true surface velocity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from hexapod_gym.terrain.base import Box, BoxCompound, Plane, Terrain, TiltingBoard
+
+#: Armature of the board's hinges [kg m^2]: ~1e5 x the board's own 0.12 kg m^2, so the
+#: robot's load (< 10 N m) changes the board's speed by < 1e-6 rad/s per step.
+BOARD_ARMATURE_KG_M2 = 1.0e4
+#: Joint names of the board's hinges.
+BOARD_JOINTS = ("board_roll", "board_pitch")
+#: Name prefix of every terrain geom.
+TERRAIN_GEOM_PREFIX = "terrain_"
+
+
+def _f(v) -> str:
+    return " ".join(f"{float(x):.12g}" for x in np.atleast_1d(v))
+
+
+def _rgba(rgba) -> str:
+    return _f(rgba)
+
+
+def terrain_mjcf(terrain: Terrain) -> str:
+    """MJCF elements (for the ``<worldbody>``) of ``terrain``'s bodies, in its order."""
+    out: list[str] = []
+    boards = 0
+    for k, body in enumerate(terrain.bodies()):
+        name = f"{TERRAIN_GEOM_PREFIX}{k}"
+        if isinstance(body, Plane):
+            out.append(f'<geom name="{name}" type="plane" size="0 0 1" pos="0 0 {body.z_m:.12g}" '
+                       f'friction="0 0 0" rgba="0.8 0.8 0.8 1"/>')
+        elif isinstance(body, Box):
+            half = body.yaw_rad / 2
+            out.append(f'<geom name="{name}" type="box" size="{_f(body.half_extents_m)}" '
+                       f'pos="{_f(body.centre_m)}" quat="{math.cos(half):.12g} 0 0 '
+                       f'{math.sin(half):.12g}" friction="0 0 0" rgba="{_rgba(body.rgba)}"/>')
+        elif isinstance(body, BoxCompound):
+            for i, (half_extents, centre) in enumerate(body.boxes):
+                out.append(f'<geom name="{name}_{i}" type="box" size="{_f(half_extents)}" '
+                           f'pos="{_f(centre)}" friction="0 0 0" rgba="{_rgba(body.rgba)}"/>')
+        elif isinstance(body, TiltingBoard):
+            boards += 1
+            if boards > 1:
+                raise ValueError("a terrain can have at most one TiltingBoard")
+            out.append(_board(name, body))
+        else:
+            raise TypeError(f"unknown terrain body {body!r} in {type(terrain).__name__}")
+    return "".join(out)
+
+
+def _board(name: str, b: TiltingBoard) -> str:
+    """Pivot body (the small sphere, roll hinge about x), the board (pitch hinge about y)."""
+    arm = f'armature="{BOARD_ARMATURE_KG_M2:.12g}" damping="0" limited="false"'
+    r = b.pivot_radius_m
+    x, y, z = (2 * h for h in b.half_extents_m)
+    m = b.board_mass_kg
+    board_inertia = [m / 12 * (y * y + z * z), m / 12 * (x * x + z * z), m / 12 * (x * x + y * y)]
+    return (
+        f'<body name="{name}_pivot" pos="{_f(b.pivot_m)}">'
+        f'<joint name="{BOARD_JOINTS[0]}" type="hinge" axis="1 0 0" {arm}/>'
+        f'<inertial pos="0 0 0" mass="{b.pivot_mass_kg:.12g}" '
+        f'diaginertia="{_f([0.4 * b.pivot_mass_kg * r * r] * 3)}"/>'
+        f'<geom name="{name}_sphere" type="sphere" size="{r:.12g}" friction="0 0 0" '
+        f'rgba="0.3 0.3 0.3 1"/>'
+        f'<body name="{name}_board">'
+        f'<joint name="{BOARD_JOINTS[1]}" type="hinge" axis="0 1 0" {arm}/>'
+        f'<inertial pos="{_f(b.board_centre_m)}" mass="{m:.12g}" '
+        f'diaginertia="{_f(board_inertia)}"/>'
+        f'<geom name="{name}_box" type="box" size="{_f(b.half_extents_m)}" '
+        f'pos="{_f(b.board_centre_m)}" friction="0 0 0" '
+        f'rgba="{_rgba(b.rgba)}"/>'
+        f"</body></body>"
+    )
+
+
+class MujocoTerrain:
+    """A built terrain in one MuJoCo model: drives the board (if any) each physics step."""
+
+    def __init__(self, terrain: Terrain, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.terrain = terrain
+        self.model, self.data = model, data
+        self._board: TiltingBoard | None = next(
+            (b for b in terrain.bodies() if isinstance(b, TiltingBoard)), None)
+        self.geom_ids = np.array([g for g in range(model.ngeom)
+                                  if (model.geom(g).name or "").startswith(TERRAIN_GEOM_PREFIX)],
+                                 dtype=int)
+        if self._board is not None:
+            ids = [model.joint(n).id for n in BOARD_JOINTS]
+            self._qpos = np.array([model.jnt_qposadr[i] for i in ids])
+            self._dof = np.array([model.jnt_dofadr[i] for i in ids])
+            self._dt = float(model.opt.timestep)
+            terrain.bind_joint_reader(self.joint_angles_rad)
+
+    def update(self, time_s: float) -> None:
+        """Board joint velocities for backend time ``time_s`` [s]: kp (target - q) / dt."""
+        if self._board is None:
+            return
+        target = np.asarray(self.terrain.drive_targets_rad(time_s), dtype=float)
+        q = self.data.qpos[self._qpos]
+        self.data.qvel[self._dof] = self._board.position_gain * (target - q) / self._dt
+
+    def joint_angles_rad(self) -> tuple[float, float]:
+        """Present (roll, pitch) joint angles [rad] of the driven board."""
+        if self._board is None:
+            raise RuntimeError("this terrain has no driven joints")
+        q = self.data.qpos[self._qpos]
+        return float(q[0]), float(q[1])

@@ -1,0 +1,233 @@
+"""The MuJoCo backend: the generated model, standing, sensor conventions, terrains, determinism.
+
+Skipped with a reason where the optional ``mujoco`` package is not installed.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
+                             "'hexapod_gym[mujoco]') is not installed")
+
+from hexapod_gym.backends.base import GroundTruth, ServoBackend  # noqa: E402
+from hexapod_gym.backends.mujoco_backend import (  # noqa: E402
+    MujocoBackend,
+    MujocoOptions,
+    build_model_xml,
+)
+from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig  # noqa: E402
+from hexapod_gym.robot import geometry  # noqa: E402
+from hexapod_gym.robot.mjcf import armature_disc, parse_urdf  # noqa: E402
+from hexapod_gym.robot.urdf import ARMATURE_KG_M2, TOTAL_MASS_KG, urdf_path  # noqa: E402
+from hexapod_gym.terrain.base import FlatTerrain  # noqa: E402
+from hexapod_gym.terrain.registry import BLOCK_FIELDS, TERRAINS, make_terrain  # noqa: E402
+from hexapod_gym.tools.scripted import shuffle_goal_ticks  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def standing():
+    """A robot standing for 1 s on its initial goal (noise on, seed 0)."""
+    b = MujocoBackend(SimConfig(), seed=0)
+    for _ in range(100):
+        b.write_goal_ticks(b.initial_goal_ticks)
+        b.step()
+    yield b
+    b.close()
+
+
+def _model(options=MujocoOptions()):
+    return mujoco.MjModel.from_xml_string(build_model_xml(SimConfig(), FlatTerrain(), options))
+
+
+def _full_inertia(m, body):
+    """A body's inertia tensor about its COM in the body frame."""
+    q = m.body_iquat[body]
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, q)
+    rot = rot.reshape(3, 3)
+    return rot @ np.diag(m.body_inertia[body]) @ rot.T
+
+
+def test_generated_model_has_the_urdf_masses_inertias_and_limits():
+    links, joints = parse_urdf(urdf_path().read_text())
+    m = _model()
+    for name, li in links.items():
+        b = m.body(name).id
+        assert m.body_mass[b] == pytest.approx(li.mass_kg, rel=1e-9)
+        np.testing.assert_allclose(m.body_ipos[b], li.com_m, atol=1e-12)
+        np.testing.assert_allclose(_full_inertia(m, b), li.inertia_kg_m2, atol=1e-12)
+    assert sum(m.body_mass) == pytest.approx(TOTAL_MASS_KG, rel=1e-9)
+    revolute = [j for j in joints if j.kind == "revolute"]
+    assert m.njnt == len(revolute) + 1  # + the free joint
+    for j in revolute:
+        mj = m.joint(j.name)
+        np.testing.assert_allclose(mj.range, [j.lower, j.upper], atol=1e-12)
+        np.testing.assert_allclose(mj.axis, j.axis, atol=1e-12)
+        assert m.dof_armature[m.jnt_dofadr[mj.id]] == 0.0  # folded into the link, as PyBullet
+
+
+def test_joint_armature_moves_the_rotor_out_of_the_link():
+    links, joints = parse_urdf(urdf_path().read_text())
+    m = _model(MujocoOptions(armature="joint"))
+    for j in (j for j in joints if j.kind == "revolute"):
+        mj = m.joint(j.name)
+        assert m.dof_armature[m.jnt_dofadr[mj.id]] == ARMATURE_KG_M2
+        np.testing.assert_allclose(_full_inertia(m, m.body(j.child).id),
+                                   links[j.child].inertia_kg_m2 - armature_disc(j.axis),
+                                   atol=1e-12)
+
+
+def test_kinematics_match_pybullet_at_the_same_joint_angles():
+    """Same URDF: at the same joint angles the foot sensor frames (position and axis) in {B}
+    coincide in both engines."""
+    import pybullet as p
+
+    cfg = SimConfig().noiseless()
+    mj, pb = MujocoBackend(cfg, seed=0), SimBackend(cfg, seed=0)
+    try:
+        q = np.linspace(-0.4, 0.4, geometry.N_SERVOS)
+        for j, qj in zip(pb._joint_ids, q):
+            p.resetJointState(pb.robot_id, j, float(qj), 0.0, physicsClientId=pb.client_id)
+        mj.data.qpos[mj._qadr] = q
+        mujoco.mj_kinematics(mj.model, mj.data)
+        states = p.getLinkStates(pb.robot_id, pb._foot_ids, computeForwardKinematics=1,
+                                 physicsClientId=pb.client_id)
+        base_pos, (w, x, y, z) = pb.true_base_pose()  # {B}, not PyBullet's COM base frame
+        inv = p.invertTransform(base_pos.tolist(), [x, y, z, w])
+        for leg, st in enumerate(states):
+            pos_b, quat_b = p.multiplyTransforms(*inv, st[4], st[5])
+            axis_b = np.array(p.getMatrixFromQuaternion(quat_b)).reshape(3, 3)[:, 2]
+            rot_base = mj.data.xmat[mj._base].reshape(3, 3)
+            site = mj._foot_sites[leg]
+            pos_mj = rot_base.T @ (mj.data.site_xpos[site] - mj.data.xpos[mj._base])
+            axis_mj = rot_base.T @ mj.data.site_xmat[site].reshape(3, 3)[:, 2]
+            np.testing.assert_allclose(pos_mj, pos_b, atol=1e-6)  # PyBullet: float32
+            np.testing.assert_allclose(axis_mj, axis_b, atol=1e-6)
+    finally:
+        mj.close()
+        pb.close()
+
+
+def test_is_a_servo_backend_with_ground_truth(standing):
+    assert isinstance(standing, ServoBackend) and isinstance(standing, GroundTruth)
+    assert standing.time_s == pytest.approx(1.0)
+    pos, roll, pitch, yaw = standing.true_body_state()
+    pos_ref, quat = standing.true_base_pose()
+    np.testing.assert_allclose(pos, pos_ref)
+    assert abs(roll) < np.deg2rad(0.5) and abs(pitch) < np.deg2rad(0.5)
+
+
+def test_standing_feet_carry_the_weight_with_z_up_positive(standing):
+    weight = TOTAL_MASS_KG * GRAVITY_M_S2
+    world = standing.true_foot_forces_world_n()
+    assert world[:, 2].sum() == pytest.approx(weight, rel=0.02)
+    assert np.all(world[:, 2] > 1.0)
+    daq = standing.read_foot_forces_n()
+    assert np.all(daq[:, 2] > 1.0)  # pressed on the ground -> positive sensor z (as PyBullet)
+    assert daq[:, 2].sum() == pytest.approx(weight, rel=0.03)
+    feet, legs, body = standing.leg_contact_loads_n()
+    assert feet == pytest.approx(world[:, 2].sum(), rel=1e-6) and legs == 0 and body == 0
+    assert standing.body_contacts() == 0
+
+
+def test_contact_forces_agree_with_mj_contact_force(standing):
+    """The vectorised efc_force read = mj_contactForce, contact by contact."""
+    d, m = standing.data, standing.model
+    geoms, world, _ = standing._contacts()
+    assert len(geoms) >= 6
+    buf = np.empty(6)
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, buf)
+        ref = d.contact.frame[i].reshape(3, 3).T @ buf[:3]
+        np.testing.assert_allclose(world[i], ref, atol=1e-9)
+
+
+def test_present_ticks_imu_and_velocity_are_consistent(standing):
+    ticks = standing.read_present_ticks()
+    assert ticks.dtype == np.int64 and np.all(np.abs(ticks - standing.initial_goal_ticks) <= 8)  # servo sag
+    imu = standing.read_imu()
+    np.testing.assert_allclose(imu.quaternion_wxyz, standing.true_base_pose()[1], atol=0.01)
+    lin, ang = standing.true_base_velocity()
+    assert np.linalg.norm(lin) < 5e-3 and np.linalg.norm(ang) < 0.05
+
+
+def _shuffle(b, n=150):
+    out = []
+    for _ in range(n):
+        b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+        b.step()
+        out.append(np.concatenate([b.true_base_pose()[0], b.read_foot_forces_n().ravel(),
+                                   b.read_imu().quaternion_wxyz]))
+    return np.array(out)
+
+
+def test_same_seed_same_trajectory_and_reset_reproduces():
+    cfg = SimConfig()
+    a, b = MujocoBackend(cfg, seed=3), MujocoBackend(cfg, seed=3)
+    ta = _shuffle(a)
+    np.testing.assert_array_equal(ta, _shuffle(b))
+    a.reset(seed=3)  # the reused model gives the same trajectory again
+    np.testing.assert_array_equal(ta, _shuffle(a))
+    c = MujocoBackend(cfg, seed=4)
+    assert not np.array_equal(ta, _shuffle(c))  # sensor noise follows the seed
+    for x in (a, b, c):
+        x.close()
+
+
+def test_latency_and_explicit_friction_and_load_friction_run():
+    base = SimConfig().noiseless()
+    act = dataclasses.replace(base.actuator, load_friction_ratio=0.1)
+    for cfg in (dataclasses.replace(base, command_latency_steps=2),
+                dataclasses.replace(base, gear_friction="explicit"),
+                dataclasses.replace(base, actuator=act)):
+        b = MujocoBackend(cfg, seed=0)
+        traj = _shuffle(b, 50)
+        assert np.all(np.isfinite(traj)) and 0.09 < traj[-1, 2] < 0.14
+        b.close()
+
+
+def test_mass_scale_and_payload_change_the_weight():
+    cfg = dataclasses.replace(SimConfig().noiseless(), link_mass_scale=1.1, payload_kg=0.2)
+    b = MujocoBackend(cfg, seed=0)
+    for _ in range(50):
+        b.write_goal_ticks(b.initial_goal_ticks)
+        b.step()
+    weight = (1.1 * TOTAL_MASS_KG + 0.2) * GRAVITY_M_S2
+    assert b.true_foot_forces_world_n()[:, 2].sum() == pytest.approx(weight, rel=0.03)
+    with pytest.raises(ValueError, match="gui"):
+        MujocoBackend(dataclasses.replace(SimConfig(), gui=True))
+    with pytest.raises(ValueError, match="armature"):
+        MujocoOptions(armature="both")
+
+
+@pytest.mark.parametrize("name", TERRAINS)
+def test_every_terrain_builds_and_the_robot_stands_on_it(name):
+    xy = (-0.7, 0.0) if name in BLOCK_FIELDS else (0.0, 0.0)  # the env's start on block fields
+    terrain = make_terrain(name, seed=1, body_height_gait_m=geometry.STANDING_BODY_HEIGHT_M,
+                           robot_xy_m=xy)
+    cfg = dataclasses.replace(SimConfig().noiseless(), initial_xy_m=xy)
+    b = MujocoBackend(cfg, terrain=terrain, seed=0)
+    for _ in range(30):
+        b.write_goal_ticks(b.initial_goal_ticks)
+        b.step()
+    pos, roll, pitch, _ = b.true_body_state()
+    assert np.isfinite(pos).all() and abs(roll) < 0.3 and abs(pitch) < 0.3
+    assert b.true_foot_forces_world_n()[:, 2].sum() > 0.5 * TOTAL_MASS_KG * GRAVITY_M_S2
+    if name == "balance_board":
+        assert terrain.tilt_rad() == pytest.approx((0.0, 0.0), abs=1e-9)
+    b.close()
+
+
+def test_the_balance_board_follows_its_profile():
+    from hexapod_gym.terrain.balance_board import BalanceBoard
+
+    terrain = BalanceBoard(profile=lambda t: (0.1 * min(t, 1.0), -0.05 * min(t, 1.0)))
+    b = MujocoBackend(SimConfig(settle_s=0.1).noiseless(), terrain=terrain, seed=0)
+    for _ in range(150):
+        b.write_goal_ticks(b.initial_goal_ticks)
+        b.step()
+    roll, pitch = terrain.tilt_rad()
+    assert roll == pytest.approx(0.1, abs=2e-3) and pitch == pytest.approx(-0.05, abs=2e-3)
+    b.close()
