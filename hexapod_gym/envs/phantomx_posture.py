@@ -31,7 +31,7 @@ from hexapod_gym.control.gait import GaitCommand, TripodGait
 from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
-from hexapod_gym.episode.backends import BACKENDS, BackendSlot
+from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, BackendSlot
 from hexapod_gym.episode.core import Episode, foot_z_residual
 from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
@@ -187,6 +187,10 @@ class PhantomXPostureEnv(gym.Env):
     ``backend="sim"`` (default): the :class:`SimBackend`; everything above, with simulator
     ground truth (``info["ground_truth"]`` True).
 
+    ``backend="mujoco"``: the same simulated robot in MuJoCo (:class:`~hexapod_gym.backends.
+    mujoco_backend.MujocoBackend`, the optional ``mujoco`` extra; same SimConfig, terrains,
+    ground truth and randomisation; rendering rgb_array only).
+
     ``backend="emulated"``: the real robot's stack - :class:`~hexapod_gym.real.backend.
     RealBackend`, dynamixel-sdk and the IMU/DAQ drivers - over the pty emulators driven by the
     simulator (:class:`~hexapod_gym.real.hil.HilRig`, ``hil_mode`` "lockstep" (default: the
@@ -252,8 +256,8 @@ class PhantomXPostureEnv(gym.Env):
     reward_weights: RewardWeights or dict. privileged_observations: append ground truth.
     render_mode: None, "rgb_array" (ER_TINY_RENDERER, works headless) or "human" (PyBullet
         GUI, paced to real time). render_width, render_height [px], camera_distance_m.
-    backend: "sim", "emulated" or "real" (see Backends). backend_config: the robot's YAML
-        (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
+    backend: "sim" (PyBullet), "mujoco", "emulated" or "real" (see Backends). backend_config:
+        the robot's YAML (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
     keep_trace: keep every period's posture sample for the episode metrics (True), or only the
         running metrics so memory stays flat on long episodes (False); None = True up to 10
         min and for step tests. The step characterisation needs the trace.
@@ -319,7 +323,7 @@ class PhantomXPostureEnv(gym.Env):
         spec = experiment.episodic
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        if backend == "sim" and backend_config is not None:
+        if backend in SIM_BACKENDS and backend_config is not None:
             raise ValueError("backend_config is the robot's YAML for backend='emulated' or "
                              "'real'; backend='sim' takes sim_config")
         if hil_mode not in ("lockstep", "realtime"):
@@ -349,7 +353,10 @@ class PhantomXPostureEnv(gym.Env):
         sensor_noise = _flag("sensor_noise", sensor_noise)
         self.reward_weights = RewardWeights.coerce(reward_weights)
         self.domain_randomization = DomainRandomization.coerce(domain_randomization)
-        if backend != "sim":
+        if backend == "mujoco" and render_mode == "human":
+            raise ValueError("render_mode='human' is PyBullet's GUI window; backend='mujoco' "
+                             "renders with render_mode='rgb_array'")
+        if backend not in SIM_BACKENDS:
             for what, asked in (("rendering (render_mode)", render_mode is not None),
                                 ("domain randomisation", self.domain_randomization is not None),
                                 ("privileged observations", self.privileged_observations)):
@@ -443,7 +450,7 @@ class PhantomXPostureEnv(gym.Env):
         # --- robot configuration of the emulated / real backend (read now: a missing or bad
         # file is an error at construction; the devices are opened at the first reset)
         self.real_config = None
-        if backend != "sim":
+        if backend not in SIM_BACKENDS:
             from hexapod_gym.real.config import RealConfig, load_config
 
             self.real_config = (backend_config if isinstance(backend_config, RealConfig)

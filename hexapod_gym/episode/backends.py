@@ -4,6 +4,8 @@
 
 * ``"sim"``: one :class:`~hexapod_gym.backends.sim.SimBackend`, reconfigured and reset for each
   episode (simulator ground truth: :class:`~hexapod_gym.episode.state.SimTruth`);
+* ``"mujoco"``: the same in MuJoCo (:class:`~hexapod_gym.backends.mujoco_backend.
+  MujocoBackend`, the optional second engine), with the same ground truth;
 * ``"emulated"``: a fresh hardware-in-the-loop rig per episode (:class:`~hexapod_gym.real.hil.
   HilRig`: the real robot's stack over the pty emulators, driven by the simulator), since a
   :class:`~hexapod_gym.real.backend.RealBackend` cannot be put back;
@@ -20,12 +22,15 @@ from collections.abc import Sequence
 from typing import Any
 
 from hexapod_gym.backends.base import ServoBackend
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.engines import make_sim_backend
+from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.episode.state import RobotEstimate, SimTruth
 from hexapod_gym.terrain.base import Terrain
 
 #: What a backend name may be.
-BACKENDS = ("sim", "emulated", "real")
+BACKENDS = ("sim", "mujoco", "emulated", "real")
+#: The simulated ones, and their physics engine (:data:`hexapod_gym.backends.engines.ENGINES`).
+SIM_BACKENDS = {"sim": "pybullet", "mujoco": "mujoco"}
 #: How the emulated robot's rig advances: with each step, or in real time.
 HIL_MODES = ("lockstep", "realtime")
 
@@ -43,7 +48,7 @@ class BackendSlot:
             raise ValueError(f"backend must be one of {BACKENDS}, got {kind!r}")
         if hil_mode not in HIL_MODES:
             raise ValueError(f"hil_mode must be one of {HIL_MODES}, got {hil_mode!r}")
-        if kind != "sim" and real_config is None:
+        if kind not in SIM_BACKENDS and real_config is None:
             raise ValueError(f"backend={kind!r} needs the robot's config")
         self.kind = kind
         self.real_config = real_config
@@ -55,9 +60,9 @@ class BackendSlot:
              start_xy_m: Sequence[float]) -> tuple[ServoBackend, SimTruth | RobotEstimate]:
         """Create (first episode) or reset the backend; returns it and the episode's state
         source. cfg, terrain, seed: the simulator's (behind the emulators, on "emulated")."""
-        if self.kind == "sim":
+        if self.kind in SIM_BACKENDS:
             if self.backend is None:
-                self.backend = SimBackend(cfg, terrain=terrain, seed=seed)
+                self.backend = make_sim_backend(SIM_BACKENDS[self.kind], cfg, terrain, seed)
             else:
                 self.backend.reconfigure(cfg, terrain)
                 self.backend.reset(seed)

@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 
 import hexapod_gym
+from hexapod_gym.backends.engines import make_sim_backend
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.posture import PostureEstimator
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.envs import TASKS, PhantomXPostureEnv
+from hexapod_gym.episode.backends import SIM_BACKENDS
 from hexapod_gym.robot import geometry
 
 ENV_ID = hexapod_gym.ENV_ID
@@ -65,11 +67,11 @@ def test_defaults_are_the_headline_experiment():
 
 @pytest.mark.parametrize("mode", ["residual", "servo"])
 @pytest.mark.parametrize("task", TASKS)
-def test_check_env_gymnasium_and_sb3(task, mode):
+def test_check_env_gymnasium_and_sb3(task, mode, backend):
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
-    env = make(task=task, control_mode=mode, **FAST)
+    env = make(task=task, control_mode=mode, backend=backend, **FAST)
     with warnings.catch_warnings():
         warnings.simplefilter("error", category=UserWarning)  # no checker warnings either
         gym_check(env.unwrapped, skip_render_check=True)
@@ -102,8 +104,8 @@ def rollout(env, seed, steps, actions=None):
     return np.array(out), np.array(rewards)
 
 
-def test_same_seed_same_trajectory_and_different_seeds_differ():
-    env = make(episode_seconds=1.0)
+def test_same_seed_same_trajectory_and_different_seeds_differ(backend):
+    env = make(episode_seconds=1.0, backend=backend)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (60, 6))
     o1, r1 = rollout(env, 7, 60, actions)
@@ -121,9 +123,9 @@ def test_same_seed_same_trajectory_and_different_seeds_differ():
 
 
 def direct_run(env, seed, steps, schedule=()):
-    """PostureController on a fresh SimBackend with the env's configuration and seed."""
+    """PostureController on a fresh backend (the env's engine) with its configuration and seed."""
     u = env.unwrapped
-    backend = SimBackend(u.sim_config, terrain=u.terrain, seed=seed)
+    backend = make_sim_backend(SIM_BACKENDS[u.backend_name], u.sim_config, u.terrain, seed)
     ctrl = PostureController(u.controller_params, u.controller_mode, backend.control_period_s)
     sched = list(schedule)
     log = []
@@ -167,9 +169,9 @@ def env_run(env, seed, steps, policy=None):
     {"task": "height_step", "setpoint_schedule": [(0.1, 0.133, 0.0, 0.0), (0.5, 0.113, 0, 0)]},
     {"controller_mode": "uncompensated", "terrain": "random_blocks", "terrain_seed": 3},
 ])
-def test_zero_residual_equals_the_direct_controller_bit_for_bit(kwargs):
+def test_zero_residual_equals_the_direct_controller_bit_for_bit(kwargs, backend):
     steps = 120
-    env = make(**kwargs)
+    env = make(backend=backend, **kwargs)
     env_run(env, 99, 10)  # a reused env (reconfigure + reset) equals a fresh backend too
     log, _, _ = env_run(env, 11, steps)
     schedule = env.unwrapped.setpoint_schedule
@@ -347,7 +349,9 @@ def test_gait_phase_observation_cycles_through_both_tripods():
 
 
 def test_fall_terminates_with_the_fall_penalty():
-    # Servo mode, every servo at its centre tick: the legs fold and the body hits the ground.
+    # Servo mode, every servo at its centre tick: the tibias press into their joint limits.
+    # (PyBullet only: there the limit constraints against the servo torque propel the robot
+    # off the ground without any contact until it tips; MuJoCo's robot stands on that pose.)
     env = make(control_mode="servo", task="stand", episode_seconds=3.0)
     env.reset(seed=0)
     for _ in range(300):
@@ -385,9 +389,10 @@ def test_crossing_truncates_and_rewards_add_up():
     env.close()
 
 
-def test_step_test_metrics():
+def test_step_test_metrics(backend):
     schedule = [(0.3, 0.133, 0.0, 0.0), (1.8, 0.123, 0.0, 0.0)]
-    env = make(task="height_step", setpoint_schedule=schedule, episode_seconds=3.3)
+    env = make(task="height_step", setpoint_schedule=schedule, episode_seconds=3.3,
+               backend=backend)
     env.reset(seed=0)
     while True:
         _, _, term, trunc, info = env.step(np.zeros(6))

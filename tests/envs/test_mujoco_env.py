@@ -1,0 +1,46 @@
+"""backend="mujoco" everywhere the env goes: vector env, randomisation, rendering errors."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
+                    "'hexapod_gym[mujoco]') is not installed")
+
+from hexapod_gym.backends.sim import SimConfig  # noqa: E402
+from hexapod_gym.envs import PhantomXPostureEnv  # noqa: E402
+from hexapod_gym.envs.vector import PhantomXVectorEnv  # noqa: E402
+
+FAST = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.2}
+
+
+def test_vector_env_runs_mujoco_robots_like_the_single_env():
+    vec = PhantomXVectorEnv(2, task="stand", backend="mujoco", **FAST)
+    single = PhantomXPostureEnv(task="stand", backend="mujoco", **FAST)
+    obs, infos = vec.reset(seed=5)
+    o1, info1 = single.reset(seed=6)
+    assert info1["backend"] == "mujoco" and type(vec.envs[0].backend).__name__ == "MujocoBackend"
+    np.testing.assert_array_equal(obs[1], o1)
+    for _ in range(5):
+        obs, *_ = vec.step(np.zeros((2, 6), np.float32))
+        o1, *_ = single.step(np.zeros(6, np.float32))
+    # the batch controller is bit-identical to the scalar one for each robot
+    np.testing.assert_array_equal(obs[1], o1)
+    vec.close()
+    single.close()
+
+
+def test_domain_randomisation_and_terrain_pools_run_on_mujoco():
+    env = PhantomXPostureEnv(task="walk_random_blocks", backend="mujoco",
+                             domain_randomization=True, terrain_seeds=[1, 2], **FAST)
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        for _ in range(3):
+            _, _, term, trunc, step_info = env.step(np.zeros(6, np.float32))
+        assert step_info["ground_truth"] and np.isfinite(step_info["roll_rad"])
+    env.close()
+
+
+def test_human_render_is_pybullets_only(monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":0")  # past the no-display check
+    with pytest.raises(ValueError, match="rgb_array"):
+        PhantomXPostureEnv(backend="mujoco", render_mode="human")
