@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+from hexapod_gym.backends.engines import ENGINES
 from hexapod_gym.episode.experiments import EXPERIMENTS, get_experiment
 from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.scenarios.runner import MAX_JOBS, plan_runs, run_many
@@ -47,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="scenario option, repeatable (see --list)")
     ap.add_argument("--single", action="store_true",
                     help="run only the default variant, not every variant")
+    ap.add_argument("--engine", default="pybullet", choices=ENGINES,
+                    help="physics engine (default pybullet, the reference)")
     ap.add_argument("--jobs", type=int, default=MAX_JOBS, help=f"worker processes (1..{MAX_JOBS})")
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -66,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         get_experiment(args.name)
         options = parse_assignments(args.opt)
         requests = plan_runs(args.name, args.mode, args.seed, options,
-                             all_variants=not args.single)
+                             all_variants=not args.single, engine=args.engine)
         if not 1 <= args.jobs <= MAX_JOBS:
             raise ValueError(f"--jobs must be in 1..{MAX_JOBS}, got {args.jobs}")
     except ValueError as exc:

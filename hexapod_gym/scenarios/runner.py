@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym.backends.engines import check_engine, make_sim_backend
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
@@ -71,16 +72,19 @@ def run_scenario(
     seed: int = 0,
     *,
     progress: Progress | None = None,
+    engine: str = "pybullet",
     **options: Any,
 ) -> ScenarioResult:
     """Run scenario ``name`` once in ``mode`` with ``seed`` and ``options``.
 
     All names, modes and options are checked (ValueError) before the simulator starts.
-    ``progress`` receives a line every 10 simulated seconds and at the end.
+    ``progress`` receives a line every 10 simulated seconds and at the end. ``engine``: the
+    physics engine (:data:`hexapod_gym.backends.engines.ENGINES`; PyBullet by default).
     """
     spec, opts, run_plan = plan(name, seed, **options)
     check_mode(mode)
-    return _execute(spec, opts, run_plan, mode, seed, progress)
+    check_engine(engine)
+    return _execute(spec, opts, run_plan, mode, seed, progress, engine)
 
 
 def variant_label(spec: Experiment, opts: dict[str, Any], seed: int) -> str:
@@ -165,11 +169,13 @@ def _execute(
     mode: str,
     seed: int,
     progress: Progress | None,
+    engine: str = "pybullet",
 ) -> ScenarioResult:
     label = variant_label(spec, opts, seed)
-    tag = f"[{spec.name}{'/' + label if label else ''} {mode}]"
+    suffix = "" if engine == "pybullet" else f" {engine}"
+    tag = f"[{spec.name}{'/' + label if label else ''} {mode}{suffix}]"
     wall0 = time.perf_counter()
-    backend = SimBackend(rp.sim_config, terrain=rp.terrain, seed=seed)
+    backend = make_sim_backend(engine, rp.sim_config, rp.terrain, seed)
     rec = Recorder(height_from_contact_feet=params_for(rp.params).posture.height_from_contact_feet)
     try:
         probe = LegContactProbe(backend)
@@ -321,12 +327,13 @@ def compute_metrics(
 # ------------------------------------------------------------------ batches
 @dataclass(frozen=True)
 class RunRequest:
-    """One run of a batch: scenario, mode, seed and (unresolved) options."""
+    """One run of a batch: scenario, mode, seed, (unresolved) options and physics engine."""
 
     name: str
     mode: str
     seed: int = 0
     options: dict[str, Any] = field(default_factory=dict)
+    engine: str = "pybullet"
 
 
 def plan_runs(
@@ -335,6 +342,7 @@ def plan_runs(
     seed: int = 0,
     options: dict[str, Any] | None = None,
     all_variants: bool = True,
+    engine: str = "pybullet",
 ) -> list[RunRequest]:
     """The runs of scenario ``name``: each variant (the user's ``options`` override the
     variant's own) in each mode. Every request is resolved here, so that a bad option raises
@@ -351,13 +359,14 @@ def plan_runs(
         if key in seen:
             continue
         seen.add(key)
-        out += [RunRequest(name, m, seed, merged) for m in modes]
+        out += [RunRequest(name, m, seed, merged, check_engine(engine)) for m in modes]
     return out
 
 
 def _run_request(req: RunRequest, progress: bool) -> ScenarioResult:
     say = _stderr if progress else None
-    return run_scenario(req.name, req.mode, req.seed, progress=say, **req.options)
+    return run_scenario(req.name, req.mode, req.seed, progress=say, engine=req.engine,
+                        **req.options)
 
 
 def _stderr(line: str) -> None:
@@ -377,6 +386,7 @@ def run_many(
     for r in reqs:  # everything is checked before the first run
         plan(r.name, r.seed, **r.options)
         check_mode(r.mode)
+        check_engine(r.engine)
     if jobs == 1 or len(reqs) <= 1:
         return [_run_request(r, progress) for r in reqs]
     results: list[ScenarioResult | None] = [None] * len(reqs)
