@@ -8,6 +8,7 @@
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
     hexapod-gym vector-speed [--ns 1 4 16] ...           the batched vector env vs the single env
+    hexapod-gym sim2sim [--quick] [--single] ...         the scenarios in PyBullet vs MuJoCo
 
 ``hexapod-gym COMMAND --help`` gives each command's options; ``hexapod-gym --version`` the
 package version. A command whose optional dependencies are missing names the extra to install.
@@ -32,6 +33,7 @@ EXTRA_OF_MODULE = {
     "dynamixel_sdk": "real", "serial": "real", "mcap": "real",
     "matplotlib": "plot",
     "ray": "cluster",
+    "mujoco": "mujoco",
 }
 
 
@@ -126,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
                         add_help=False)
     vs.set_defaults(func=None, module="hexapod_gym.perf.vector_speed")
     cv = sub.add_parser("converge", help="physics-rate convergence study", add_help=False)
+    s2s = sub.add_parser("sim2sim", help="the scenarios in PyBullet and MuJoCo side by side",
+                         add_help=False)
+    s2s.set_defaults(func=None, module="hexapod_gym.benchmark.sim2sim")
     cv.set_defaults(func=None, module="hexapod_gym.tools.converge")
     ro = sub.add_parser("rollout", help="run a policy on sim / emulated / real robot", add_help=False)
     ro.set_defaults(func=None, module="hexapod_gym.rollout.run")

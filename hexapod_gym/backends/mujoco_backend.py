@@ -34,8 +34,12 @@ Contacts
     Elliptic friction cones (the physical cone; PyBullet's two independent friction directions
     make a box), friction coefficient the product foot x ground as in PyBullet
     (``mujoco_terrain`` explains how, MuJoCo combines by max). Contact stiffness
-    ``MujocoOptions.contact_solref`` (time constant 2 physics steps, the stiffest MuJoCo
-    recommends; PyBullet's contacts are rigid with ERP correction).
+    ``MujocoOptions.contact_solref`` (time constant 4 ms; PyBullet's contacts are rigid with
+    ERP correction), so MuJoCo's feet sink ~0.5 mm into the ground under the standing load.
+
+Divergence
+    MuJoCo resets a simulation whose accelerations blow up (with a warning) instead of
+    returning NaN; :meth:`MujocoBackend.step` raises RuntimeError then (``diverged``).
 """
 
 from __future__ import annotations
@@ -70,13 +74,14 @@ class MujocoOptions:
 
     armature: "link" (rotor inertia folded into the links, as the URDF and PyBullet) or
         "joint" (MuJoCo's joint armature: the rotor does not turn with the body).
-    contact_solref: (time constant [s], damping ratio) of the contacts; a time constant <= 0
-        means 2 physics steps.
+    contact_solref: (time constant [s], damping ratio) of the contacts. 4 ms: 2 physics steps
+        at the default 500 Hz, the stiffest MuJoCo recommends; fixed in seconds so that the
+        physics-rate study compares one model (MuJoCo raises it to 2 steps at coarser rates).
     cone: "elliptic" or "pyramidal" friction cones.
     """
 
     armature: str = "link"
-    contact_solref: tuple[float, float] = (0.0, 1.0)
+    contact_solref: tuple[float, float] = (0.004, 1.0)
     cone: str = "elliptic"
 
     def __post_init__(self) -> None:
@@ -84,7 +89,8 @@ class MujocoOptions:
             raise ValueError(f"armature must be one of {ARMATURE_MODES}, got {self.armature!r}")
         if self.cone not in ("elliptic", "pyramidal"):
             raise ValueError(f"cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
-        if len(self.contact_solref) != 2 or not self.contact_solref[1] > 0:
+        if len(self.contact_solref) != 2 or not (self.contact_solref[0] > 0
+                                                 and self.contact_solref[1] > 0):
             raise ValueError(f"contact_solref must be (timeconst, dampratio>0), "
                              f"got {self.contact_solref}")
 
@@ -92,7 +98,7 @@ class MujocoOptions:
 def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions) -> str:
     """The whole MJCF document: options, the terrain and the robot."""
     dt = 1.0 / config.physics_hz
-    tc = options.contact_solref[0] if options.contact_solref[0] > 0 else 2.0 * dt
+    tc = options.contact_solref[0]
     scale = np.asarray(config.link_mass_scale, dtype=float)
     robot = build_robot_mjcf(
         armature=options.armature,
@@ -422,6 +428,14 @@ class MujocoBackend(ServoBackend, GroundTruth):
         self._control_steps += 1
         for _ in range(self._substeps):
             self._physics_step()
+        if self.diverged:
+            raise RuntimeError(f"the MuJoCo simulation diverged at t = {self._time_s:.3f} s "
+                               f"(physics_hz={self.config.physics_hz:g}); MuJoCo reset it")
+
+    @property
+    def diverged(self) -> bool:
+        """Whether MuJoCo found unstable accelerations (and reset the state) since the reset."""
+        return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
 
     @property
     def time_s(self) -> float:

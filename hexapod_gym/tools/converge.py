@@ -7,6 +7,7 @@ The default physics rate of :class:`hexapod_gym.backends.sim.SimConfig` is the c
 errors stay below 0.5 mm, 0.1 deg and 0.2 N.
 
     python -m hexapod_gym.tools.converge [--seconds 4] [--rates 200 500 1000 2000 4000]
+                                         [--engine pybullet|mujoco]
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import time
 
 import numpy as np
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.engines import ENGINES, make_sim_backend
+from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
 
@@ -29,15 +31,20 @@ def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
     return float(np.degrees(roll)), float(np.degrees(pitch))
 
 
-def run(physics_hz: float, seconds: float, seed: int = 0) -> tuple[dict[str, np.ndarray], float]:
+def run(physics_hz: float, seconds: float, seed: int = 0,
+        engine: str = "pybullet") -> tuple[dict[str, np.ndarray], float]:
     cfg = SimConfig(physics_hz=physics_hz).noiseless()
-    backend = SimBackend(cfg, seed=seed)
+    backend = make_sim_backend(engine, cfg, seed=seed)
     n = round(seconds / cfg.control_period_s)
     h, rp, f = np.empty(n), np.empty((n, 2)), np.empty((n, 6))
     t0 = time.perf_counter()
+    h[:], rp[:], f[:] = np.nan, np.nan, np.nan
     for i in range(n):
         backend.write_goal_ticks(shuffle_goal_ticks(backend.time_s))
-        backend.step()
+        try:
+            backend.step()
+        except RuntimeError:  # MuJoCo: the state blew up (and was reset): diverged
+            break
         pos, quat = backend.true_base_pose()
         h[i] = pos[2]
         rp[i] = roll_pitch_deg(quat)
@@ -51,14 +58,15 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="physics-rate convergence study")
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--rates", type=float, nargs="+", default=[200, 500, 1000, 2000, 4000])
+    ap.add_argument("--engine", choices=ENGINES, default="pybullet", help="physics engine")
     args = ap.parse_args(argv)
     rates = sorted(args.rates)
     results = {}
     for hz in rates:
         print(f"running {hz:.0f} Hz ...", flush=True)
-        results[hz] = run(hz, args.seconds)
+        results[hz] = run(hz, args.seconds, engine=args.engine)
     ref = results[rates[-1]][0]
-    print(f"\nreference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
+    print(f"\n{args.engine}, reference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
     print("| physics [Hz] | height [mm] | roll/pitch [deg] | foot force z [N] | sim s / wall s |")
     print("|---|---|---|---|---|")
     for hz in rates:
