@@ -118,8 +118,16 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         '</default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
         f"<worldbody>{terrain_mjcf(terrain)}{robot}</worldbody>"
+        f"<sensor>{foot_contact_sensors_mjcf()}</sensor>"
         "</mujoco>"
     )
+
+
+def foot_contact_sensors_mjcf() -> str:
+    """One contact sensor per foot body: the net force of all its contacts, world frame
+    (MuJoCo's ``reduce="netforce"``; the force the foot exerts, i.e. minus the force on it)."""
+    return "".join(f'<contact name="{leg}_foot_contact" body1="{leg}_foot" data="force" '
+                   f'reduce="netforce" num="1"/>' for leg in geometry.LEG_NAMES)
 
 
 class MujocoBackend(ServoBackend, GroundTruth):
@@ -197,6 +205,20 @@ class MujocoBackend(ServoBackend, GroundTruth):
                 self._renderer = None
         else:
             mujoco.mj_resetData(self.model, self.data)
+        d = self.data
+        # views into MjData (valid while it lives): no attribute lookups in the physics step
+        self._v_qpos, self._v_qvel, self._v_qfrc = d.qpos, d.qvel, d.qfrc_applied
+        self._v_sensor = d.sensordata[self._foot_sensor].reshape(geometry.N_LEGS, 3)
+        self._v_site_xmat = d.site_xmat
+        self._v_frictionloss = self.model.dof_frictionloss
+        self._q_buf = np.empty(geometry.N_SERVOS)
+        self._qd_buf = np.empty(geometry.N_SERVOS)
+        self._ticks_buf = np.empty(geometry.N_SERVOS)
+        self._speed_buf = np.empty(geometry.N_SERVOS)
+        self._abs_tau = np.empty(geometry.N_SERVOS)
+        self._abs_speed = np.empty(geometry.N_SERVOS)
+        self._forces_buf = np.empty(geometry.N_SERVOS)
+        self._sensor_buf = np.empty((geometry.N_LEGS, 3))
         self._built_terrain = MujocoTerrain(self.terrain, self.model, self.data)
         self._dynamic_terrain = self.terrain.dynamic
         m = self.model
@@ -233,6 +255,10 @@ class MujocoBackend(ServoBackend, GroundTruth):
             raise RuntimeError(f"expected six foot geoms, found {len(self._foot_geoms)}")
         self._foot_geoms = self._foot_geoms[np.argsort(self._geom_leg[self._foot_geoms])]
         self._base_com_local = np.array(m.body_ipos[self._base])
+        adr = [int(m.sensor_adr[m.sensor(f"{leg}_foot_contact").id]) for leg in geometry.LEG_NAMES]
+        if adr != list(range(adr[0], adr[0] + 3 * geometry.N_LEGS, 3)):
+            raise RuntimeError("the foot contact sensors must be consecutive")
+        self._foot_sensor = slice(adr[0], adr[0] + 3 * geometry.N_LEGS)
 
     def _in_robot(self, body: int) -> bool:
         m = self.model
@@ -292,34 +318,42 @@ class MujocoBackend(ServoBackend, GroundTruth):
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:
-        """One physics step: the AX-12A law on the present ticks, torques, mj_step, sensors."""
+        """One physics step: the AX-12A law on the present ticks, torques, mj_step, sensors.
+
+        The arithmetic of SimBackend's physics step (the same ufuncs, in preallocated buffers).
+        """
         cfg, m, d = self.config, self.model, self.data
-        q = d.qpos[self._qadr]
-        qd = d.qvel[self._dofs]
+        q = np.take(self._v_qpos, self._qadr, out=self._q_buf)
+        qd = np.take(self._v_qvel, self._dofs, out=self._qd_buf)
         self._q, self._qd = q, qd
-        ticks = np.rint(geometry.CENTER_TICK + (q - self._offset) * self._sign_tpr)
+        ticks = np.subtract(q, self._offset, out=self._ticks_buf)
+        ticks *= self._sign_tpr
+        ticks += geometry.CENTER_TICK
+        np.rint(ticks, out=ticks)
         if self._slewing:
             self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
                                                 cfg.actuator)
         else:
             self._setpoint = self._goal
-        speed_ticks = self._sign * qd
+        speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
         if self._whole_tick_goal and not self._slewing:
             tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
         else:
             tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
-        self._energy_j += self._dt * float(np.abs(tau_ticks) @ np.abs(speed_ticks))
-        forces = self._sign * tau_ticks
-        act = cfg.actuator
+        self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
+                                           @ np.abs(speed_ticks, out=self._abs_speed))
+        forces = np.multiply(self._sign, tau_ticks, out=self._forces_buf)
         if self._explicit_friction:
+            act = cfg.actuator
             f_c = act.coulomb_friction_nm
             if act.load_friction_ratio > 0:
                 f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
-            forces = forces - f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
+            forces -= f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
         elif self._load_friction:
-            m.dof_frictionloss[self._dofs] = (act.coulomb_friction_nm
-                                              + act.load_friction_ratio * np.abs(tau_ticks))
-        d.qfrc_applied[self._dofs] = forces
+            act = cfg.actuator
+            self._v_frictionloss[self._dofs] = (act.coulomb_friction_nm
+                                                + act.load_friction_ratio * np.abs(tau_ticks))
+        self._v_qfrc[self._dofs] = forces
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
         mujoco.mj_step(m, d)
@@ -361,24 +395,23 @@ class MujocoBackend(ServoBackend, GroundTruth):
         return geoms, world, frames[:, 0, :]
 
     def _foot_forces_world(self) -> np.ndarray:
-        """Contact force of anything else on each foot sphere, world frame (6, 3) [N]."""
-        geoms, world, _ = self._contacts()
-        acc = np.zeros((geometry.N_LEGS, 3))
-        if len(geoms):
-            cls = self._geom_class
-            on2 = cls[geoms[:, 1]] == 0
-            on1 = (cls[geoms[:, 0]] == 0) & (geoms[:, 0] != geoms[:, 1])
-            if on2.any():
-                np.add.at(acc, self._geom_leg[geoms[on2, 1]], world[on2])
-            if on1.any():
-                np.add.at(acc, self._geom_leg[geoms[on1, 0]], -world[on1])
-        return acc
+        """Contact force of anything else on each foot sphere, world frame (6, 3) [N]: minus
+        the foot contact sensors' net force (what the foot exerts), all of the foot's contacts
+        summed (tests/backends/test_mujoco_backend.py checks it against the solver's
+        per-contact forces)."""
+        return np.negative(self._v_sensor)
 
     def _foot_forces_sensor_frame(self) -> np.ndarray:
-        """Contact forces rotated into each foot's sensor frame (6, 3) [N]: R^T f."""
-        f = self._foot_forces_world()
-        rot = self.data.site_xmat[self._foot_sites].reshape(-1, 3, 3)  # world-from-sensor
-        return np.einsum("kji,kj->ki", rot, f)
+        """Contact forces rotated into each foot's sensor frame (6, 3) [N]: R^T f.
+
+        The contacts, their forces and the site frames are those mj_step solved at the step's
+        start (MuJoCo integrates the positions after the solve); the frames turn by < 0.01 deg
+        in one 2 ms step.
+        """
+        rot = self._v_site_xmat[self._foot_sites].reshape(-1, 3, 3)  # world-from-sensor
+        # R^T (-s) per foot: -(s_x R[0, :] + s_y R[1, :] + s_z R[2, :])
+        out = np.einsum("kji,kj->ki", rot, self._v_sensor, out=self._sensor_buf)
+        return np.negative(out, out=out)
 
     def _sample_sensors(self, force_all: bool = False) -> None:
         n = self._step_count

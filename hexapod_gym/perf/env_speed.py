@@ -15,7 +15,10 @@ the same physics rate (500 Hz) and control period (10 ms):
 * ``SimBackend + PostureController`` - the classical controller run directly on the backend;
 * ``env residual, zero action`` - ``gym.make("PhantomXPosture-v0")`` with its wrappers, the
   controller inside, observation, reward, metrics and info every step;
-* ``env servo + classical policy`` - servo mode driven by ``env.classical_policy()``.
+* ``env servo + classical policy`` - servo mode driven by ``env.classical_policy()``;
+* ``MujocoBackend, goal replay`` and ``env residual, zero action, MuJoCo`` - the same two rows on
+  the MuJoCo engine (``backend="mujoco"``), where the optional package imports, with their ratio
+  to the PyBullet rows of the same run.
 
 Best of ``--repeats`` (the rows are interleaved in each repeat, so background load hits them
 alike), in wall time and in this process's CPU time (less sensitive to other jobs on a shared
@@ -37,6 +40,7 @@ import pstats
 import gymnasium as gym
 import numpy as np
 
+from hexapod_gym.backends.engines import make_sim_backend
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.episode.core import Episode
@@ -46,6 +50,21 @@ from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
 #: Registered by hexapod_gym/__init__.py, which runs with the first hexapod_gym import.
 ENV_ID = "PhantomXPosture-v0"
+
+
+#: The MuJoCo rows (same scene, same goals).
+MJ_REPLAY = "MujocoBackend, goal replay"
+MJ_ENV = "env residual, zero action, MuJoCo"
+
+
+def engine_ratio_line(best: dict[str, np.ndarray]) -> str:
+    """MuJoCo over PyBullet, same run: backend replay and env (CPU and wall)."""
+    parts = []
+    for mj, pb in ((MJ_REPLAY, "SimBackend, goal replay"), (MJ_ENV, "env residual, zero action")):
+        if mj in best and pb in best:
+            r = best[mj] / best[pb]
+            parts.append(f"{mj} / {pb}: {r[1]:.2f}x CPU, {r[0]:.2f}x wall")
+    return "MuJoCo vs PyBullet (same run): " + "; ".join(parts)
 
 
 def _scene():
@@ -76,9 +95,18 @@ def bare_walking_replay(scene, goals: np.ndarray) -> np.ndarray:
     return walking_replay(cfg, terrain, goals)
 
 
-def backend_replay(scene, goals: np.ndarray) -> np.ndarray:
+def mujoco_available() -> bool:
+    """Whether the optional MuJoCo engine imports here (its rows are skipped otherwise)."""
+    try:
+        import hexapod_gym.backends.mujoco_backend  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def backend_replay(scene, goals: np.ndarray, engine: str = "pybullet") -> np.ndarray:
     cfg, terrain, _, _ = scene
-    b = SimBackend(cfg, terrain=terrain, seed=0)
+    b = make_sim_backend(engine, cfg, terrain, seed=0)
     t0 = clock()
     for goal in goals:
         b.read_present_ticks()
@@ -105,8 +133,8 @@ def backend_controller(scene, steps: int) -> np.ndarray:
     return steps * cfg.control_period_s / wall
 
 
-def env_residual(steps: int, profile: bool = False) -> np.ndarray:
-    env = gym.make(ENV_ID)
+def env_residual(steps: int, profile: bool = False, backend: str = "sim") -> np.ndarray:
+    env = gym.make(ENV_ID, backend=backend)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     prof = cProfile.Profile() if profile else None
@@ -171,6 +199,9 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
         "bare PyBullet, standing (flat)", "bare PyBullet, walking replay",
         "SimBackend, goal replay", "SimBackend + PostureController",
         "env residual, zero action", "env servo + classical policy")}
+    mujoco = mujoco_available()
+    if mujoco:
+        rows.update({MJ_REPLAY: [], MJ_ENV: []})
     for _ in range(args.repeats):
         vals = [
             standing_flat(args.seconds, scene[0].physics_hz),
@@ -180,6 +211,8 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
             env_residual(steps),
             env_servo_classical(steps),
         ]
+        if mujoco:
+            vals += [backend_replay(scene, goals, "mujoco"), env_residual(steps, backend="mujoco")]
         for k, v in zip(rows, vals):
             rows[k].append(v)
     best = {k: np.max(np.array(v), axis=0) for k, v in rows.items()}
@@ -193,6 +226,10 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
     for name, (wall, cpu) in best.items():
         print(f"| {name} | {wall:.2f} | {cpu:.2f} | {1e6 * dt / cpu:.0f} | "
               f"{bare[1] / cpu:.2f}x |")
+    if mujoco:
+        print(engine_ratio_line(best))
+    else:
+        print("(MuJoCo rows skipped: the optional mujoco package does not import)")
     if args.profile:
         # best of the repeats of each section (the wrapped run is repeated like the rows)
         runs = [section_breakdown(steps) for _ in range(args.repeats)]

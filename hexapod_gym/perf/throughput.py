@@ -20,6 +20,10 @@ background load on a shared machine hits the rows alike.
   (a different physics, off by default; what the solver's friction constraints cost);
 * ``batched env, N = 1, 4, 16`` - ``hexapod_gym.envs.vector.PhantomXVectorEnv`` (N robots in one
   process, zero action; N decisions per step) where that module imports, else skipped;
+* ``MuJoCo: ...`` - the backend replay, the env row and the batched env (N = 16) on the MuJoCo
+  engine (``backend="mujoco"``), where the optional package imports, with the ratio of the
+  MuJoCo env to the PyBullet env row of the same run (goals: >= 3x; batched >= 40 sim s per
+  wall s on one core);
 * ``2 processes, env residual`` - two processes, each pinned to its own core, each running the
   env row's timed loop from a common start; throughput = the sum of their speeds, and its ratio
   to one process of the same run (run after the one-core rows) (the goal is >= 1.85x; it needs two idle cores).
@@ -42,6 +46,9 @@ from hexapod_gym.perf import env_speed
 from hexapod_gym.perf.bare_pybullet import torque_p_law
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
+MJ_ENV = env_speed.MJ_ENV
+MJ_BATCH = 16
+MJ_BATCHED = f"MuJoCo: batched env, N = {MJ_BATCH}, zero action"
 FLOOR = "bare PyBullet, torque-only floor (Python P-D law, 18 joints, 500 Hz)"
 BATCH_SIZES = (1, 4, 16)
 
@@ -74,9 +81,9 @@ def _vector_env_class():
     return PhantomXVectorEnv
 
 
-def batched_env(cls, n: int, steps: int, dt: float) -> np.ndarray:
+def batched_env(cls, n: int, steps: int, dt: float, backend: str = "sim") -> np.ndarray:
     """(sim s per wall s, per CPU s) summed over the N robots of the batched env."""
-    env = cls(num_envs=n)
+    env = cls(num_envs=n, backend=backend)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     t0 = clock()
@@ -152,6 +159,14 @@ def measure(argv: list[str] | None = None) -> dict[str, np.ndarray]:
     if vector_note:
         print(f"| batched env, N = {', '.join(map(str, BATCH_SIZES))} | - | - | - | - | "
               f"- ({vector_note}) |")
+    if MJ_ENV in best:
+        print(env_speed.engine_ratio_line(best))
+        r = best[MJ_ENV] / best["env residual, zero action"]
+        print(f"MuJoCo env / PyBullet env: {r[1]:.2f}x CPU, {r[0]:.2f}x wall (goal >= 3x); "
+              f"MuJoCo batched N = {MJ_BATCH}: {best[MJ_BATCHED][0]:.1f} sim s / wall s "
+              f"(goal >= 40)")
+    else:
+        print("(MuJoCo rows skipped: the optional mujoco package does not import)")
     if args.no_processes:
         print("| 2 processes, env residual | - | - | - | - | - (skipped: --no-processes) |")
     elif two is None:
@@ -177,6 +192,11 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
     if cls is not None:
         for n in BATCH_SIZES:
             rows[f"batched env, N = {n}, zero action"] = []
+    mujoco = env_speed.mujoco_available()
+    if mujoco:
+        rows.update({env_speed.MJ_REPLAY: [], MJ_ENV: []})
+        if cls is not None:
+            rows[MJ_BATCHED] = []
     for _ in range(args.repeats):
         vals = [
             torque_p_law(cfg, terrain, goals),
@@ -188,6 +208,11 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
         ]
         if cls is not None:
             vals += [batched_env(cls, n, max(1, steps // n), dt) for n in BATCH_SIZES]
+        if mujoco:
+            vals += [env_speed.backend_replay(scene, goals, "mujoco"),
+                     env_speed.env_residual(steps, backend="mujoco")]
+            if cls is not None:
+                vals.append(batched_env(cls, MJ_BATCH, max(1, steps // MJ_BATCH), dt, "mujoco"))
         for k, v in zip(rows, vals):
             rows[k].append(v)
     return {k: np.max(np.array(v), axis=0) for k, v in rows.items()}, note

@@ -132,8 +132,27 @@ def test_standing_feet_carry_the_weight_with_z_up_positive(standing):
     assert standing.body_contacts() == 0
 
 
+def _per_contact_foot_forces(b):
+    """Foot forces summed from the solver's contacts one by one (mj_contactForce)."""
+    d, m = b.data, b.model
+    acc = np.zeros((6, 3))
+    buf = np.empty(6)
+    for i in range(d.ncon):
+        g1, g2 = d.contact.geom[i]
+        if d.contact.efc_address[i] < 0:
+            continue
+        mujoco.mj_contactForce(m, d, i, buf)
+        on_g2 = d.contact.frame[i].reshape(3, 3).T @ buf[:3]  # normal from geom 1 to geom 2
+        if b._geom_class[g2] == 0:
+            acc[b._geom_leg[g2]] += on_g2
+        if b._geom_class[g1] == 0:
+            acc[b._geom_leg[g1]] -= on_g2
+    return acc
+
+
 def test_contact_forces_agree_with_mj_contact_force(standing):
-    """The vectorised efc_force read = mj_contactForce, contact by contact."""
+    """The contact path (efc_force) = mj_contactForce contact by contact, and the foot contact
+    sensors (the per-step path) = their sums per foot."""
     d, m = standing.data, standing.model
     geoms, world, _ = standing._contacts()
     assert len(geoms) >= 6
@@ -142,6 +161,23 @@ def test_contact_forces_agree_with_mj_contact_force(standing):
         mujoco.mj_contactForce(m, d, i, buf)
         ref = d.contact.frame[i].reshape(3, 3).T @ buf[:3]
         np.testing.assert_allclose(world[i], ref, atol=1e-9)
+    np.testing.assert_allclose(standing.true_foot_forces_world_n(),
+                               _per_contact_foot_forces(standing), atol=1e-9)
+
+
+def test_foot_sensors_sum_every_contact_on_rocks_and_blocks():
+    """Feet on edges (several contacts per foot, boxes): sensors = per-contact sums."""
+    for name, xy in (("rocks", (0.0, 0.0)), ("table_e1", (-0.45, 0.0))):
+        terrain = make_terrain(name, seed=2, body_height_gait_m=geometry.STANDING_BODY_HEIGHT_M,
+                               robot_xy_m=xy)
+        b = MujocoBackend(dataclasses.replace(SimConfig().noiseless(), initial_xy_m=xy),
+                          terrain=terrain, seed=0)
+        for _ in range(20):
+            b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
+            b.step()
+            np.testing.assert_allclose(b.true_foot_forces_world_n(),
+                                       _per_contact_foot_forces(b), atol=1e-9)
+        b.close()
 
 
 def test_present_ticks_imu_and_velocity_are_consistent(standing):
