@@ -78,11 +78,18 @@ class MujocoOptions:
         at the default 500 Hz, the stiffest MuJoCo recommends; fixed in seconds so that the
         physics-rate study compares one model (MuJoCo raises it to 2 steps at coarser rates).
     cone: "elliptic" or "pyramidal" friction cones.
+    friction_solref, friction_solimp: the gear-friction (``frictionloss``) constraint's
+        stiffness and impedance. MuJoCo's defaults (20 ms, 0.9-0.95) make dry friction soft: a
+        joint under a torque below F_c creeps, and the standing robot sags 0.1 deg per joint
+        (0.45 mm of body height) more than PyBullet, whose friction motors are a hard
+        velocity constraint. 4 ms and 0.99-0.999 hold it like PyBullet (0.1 mm, 0.04 deg).
     """
 
     armature: str = "link"
     contact_solref: tuple[float, float] = (0.004, 1.0)
     cone: str = "elliptic"
+    friction_solref: tuple[float, float] = (0.004, 1.0)
+    friction_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
 
     def __post_init__(self) -> None:
         if self.armature not in ARMATURE_MODES:
@@ -93,6 +100,10 @@ class MujocoOptions:
                                                  and self.contact_solref[1] > 0):
             raise ValueError(f"contact_solref must be (timeconst, dampratio>0), "
                              f"got {self.contact_solref}")
+
+
+def _f(v) -> str:
+    return " ".join(f"{float(x):.12g}" for x in v)
 
 
 def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions) -> str:
@@ -115,7 +126,8 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         f'cone="{options.cone}" integrator="Euler"/>'
         '<compiler angle="radian" inertiafromgeom="false" boundmass="0" boundinertia="0"/>'
         f'<default><geom condim="3" solref="{tc:.12g} {options.contact_solref[1]:.12g}"/>'
-        '</default>'
+        f'<joint solreffriction="{_f(options.friction_solref)}" '
+        f'solimpfriction="{_f(options.friction_solimp)}"/></default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
         f"<worldbody>{terrain_mjcf(terrain)}{robot}</worldbody>"
         f"<sensor>{foot_contact_sensors_mjcf()}</sensor>"
