@@ -3,6 +3,7 @@
     hexapod-gym benchmark [--suite quick|full] [--policies uncompensated classical MODEL ...]
                           [--only SCENARIO ...] [--repeats N] [--workers N] [--seed S]
                           [--out results/benchmark] [--no-perf] [--ray-address ADDR]
+                          [--backend sim|mujoco]
 
 ``quick`` (the default) finishes in a few minutes on a 2-core machine; ``full`` runs every start
 position, direction and held-out terrain. Policies: ``uncompensated``, ``classical`` and trained
@@ -17,6 +18,7 @@ import platform
 import shlex
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from hexapod_gym.benchmark import perf as perf_mod
@@ -40,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--ray-address", default=None,
                     help="run the jobs on this Ray cluster (pip install 'hexapod_gym[cluster]')")
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--backend", choices=("sim", "mujoco"), default="sim",
+                    help="simulated backend of every run: sim (PyBullet, the default) or mujoco")
     return ap
 
 
@@ -48,6 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     # Validate everything before simulating anything.
     try:
         variants = expand(args.suite, args.only, args.repeats, args.seed)
+        if args.backend != "sim":
+            variants = [replace(v, env_kwargs={**v.env_kwargs, "backend": args.backend})
+                        for v in variants]
         specs = [resolve(name) for name in args.policies]
     except (FileNotFoundError, ValueError) as exc:
         raise SystemExit(f"error: {exc}") from None
