@@ -33,9 +33,10 @@ Gear friction (``SimConfig.gear_friction``)
 Contacts
     Elliptic friction cones (the physical cone; PyBullet's two independent friction directions
     make a box), friction coefficient the product foot x ground as in PyBullet
-    (``mujoco_terrain`` explains how, MuJoCo combines by max). Contact stiffness
-    ``MujocoOptions.contact_solref`` (time constant 4 ms; PyBullet's contacts are rigid with
-    ERP correction), so MuJoCo's feet sink ~0.5 mm into the ground under the standing load.
+    (``mujoco_terrain`` explains how, MuJoCo combines by max). MuJoCo's constraints are soft;
+    the contacts and the gear friction are set near-rigid (:class:`MujocoOptions`), as
+    PyBullet's are: the standing feet sink 0.006 mm, and the standing pose agrees with
+    PyBullet's to 0.02 mm of height.
 
 Divergence
     MuJoCo resets a simulation whose accelerations blow up (with a warning) instead of
@@ -74,6 +75,11 @@ class MujocoOptions:
 
     armature: "link" (rotor inertia folded into the links, as the URDF and PyBullet) or
         "joint" (MuJoCo's joint armature: the rotor does not turn with the body).
+    contact_solimp: the contacts' impedance (MuJoCo's default 0.9-0.95 lets 5-10 % of each
+        contact give, normal and friction alike: the feet micro-slip and shed the lateral
+        forces the compliant servos lock in, and hold contact more (feet in contact 5.8 vs
+        PyBullet's 5.1 on the pitch step, pitch rise 28 % faster); 0.99-0.999 is near-rigid,
+        as PyBullet's contacts (5.4, rise within 3 %).
     contact_solref: (time constant [s], damping ratio) of the contacts. 4 ms: 2 physics steps
         at the default 500 Hz, the stiffest MuJoCo recommends; fixed in seconds so that the
         physics-rate study compares one model (MuJoCo raises it to 2 steps at coarser rates).
@@ -88,6 +94,7 @@ class MujocoOptions:
     armature: str = "link"
     contact_solref: tuple[float, float] = (0.004, 1.0)
     cone: str = "elliptic"
+    contact_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
     friction_solref: tuple[float, float] = (0.004, 1.0)
     friction_solimp: tuple[float, float, float] = (0.99, 0.999, 0.001)
 
@@ -125,7 +132,8 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         f'<option timestep="{dt:.12g}" gravity="0 0 {-GRAVITY_M_S2:.12g}" '
         f'cone="{options.cone}" integrator="Euler"/>'
         '<compiler angle="radian" inertiafromgeom="false" boundmass="0" boundinertia="0"/>'
-        f'<default><geom condim="3" solref="{tc:.12g} {options.contact_solref[1]:.12g}"/>'
+        f'<default><geom condim="3" solref="{tc:.12g} {options.contact_solref[1]:.12g}" '
+        f'solimp="{_f(options.contact_solimp)}"/>'
         f'<joint solreffriction="{_f(options.friction_solref)}" '
         f'solimpfriction="{_f(options.friction_solimp)}"/></default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
