@@ -23,8 +23,12 @@ from __future__ import annotations
 
 import math
 
-import mujoco
-import numpy as np
+import os
+
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (camera_rgb), before import
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 from hexapod_gym.terrain.base import Box, BoxCompound, Plane, Terrain, TiltingBoard
 

@@ -5,8 +5,13 @@ Skipped with a reason where the optional ``mujoco`` package is not installed.
 
 import dataclasses
 
+import os
+
 import numpy as np
 import pytest
+
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; read when mujoco imports
 
 mujoco = pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
                              "'hexapod_gym[mujoco]') is not installed")

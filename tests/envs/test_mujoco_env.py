@@ -1,7 +1,12 @@
 """backend="mujoco" everywhere the env goes: vector env, randomisation, rendering errors."""
 
+import os
+
 import numpy as np
 import pytest
+
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; read when mujoco imports
 
 pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
                     "'hexapod_gym[mujoco]') is not installed")
@@ -44,3 +49,18 @@ def test_human_render_is_pybullets_only(monkeypatch):
     monkeypatch.setenv("DISPLAY", ":0")  # past the no-display check
     with pytest.raises(ValueError, match="rgb_array"):
         PhantomXPostureEnv(backend="mujoco", render_mode="human")
+
+
+def test_rgb_array_render_with_mujoco():
+    env = PhantomXPostureEnv(task="stand", backend="mujoco", render_mode="rgb_array",
+                             render_width=64, render_height=48, **FAST)
+    env.reset(seed=0)
+    try:
+        img = env.render()
+    except RuntimeError as exc:
+        if "OpenGL" in str(exc):
+            pytest.skip(f"no OpenGL context for MuJoCo's renderer here: {exc}")
+        raise
+    finally:
+        env.close()
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8 and img.std() > 1.0
