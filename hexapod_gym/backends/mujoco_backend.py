@@ -215,9 +215,10 @@ class MujocoBackend(ServoBackend, GroundTruth):
     # ------------------------------------------------------------------ world
     def _build_world(self) -> None:
         cfg = self.config
+        # what the compiled model depends on (foot friction and the gear friction's
+        # frictionloss are set on the model at every reset)
         key = (id(self.terrain), self.terrain, cfg.physics_hz, cfg.link_mass_scale,
-               cfg.payload_kg, cfg.foot_friction, cfg.gear_friction,
-               cfg.actuator.coulomb_friction_nm, self.options)
+               cfg.payload_kg, self.options)
         if key != self._model_key:
             xml = build_model_xml(cfg, self.terrain, self.options)
             self.model = mujoco.MjModel.from_xml_string(xml)

@@ -272,3 +272,18 @@ def test_the_balance_board_follows_its_profile():
     roll, pitch = terrain.tilt_rad()
     assert roll == pytest.approx(0.1, abs=2e-3) and pitch == pytest.approx(-0.05, abs=2e-3)
     b.close()
+
+
+def test_reconfigured_backend_equals_a_fresh_one():
+    """The compiled model is reused across resets: a reconfigure (friction, gear friction)
+    then reset runs exactly as a fresh backend with that configuration."""
+    base = SimConfig()
+    other = dataclasses.replace(base, foot_friction=0.7, gear_friction="explicit")
+    b = MujocoBackend(base, seed=1)
+    _shuffle(b, 20)
+    b.reconfigure(other)
+    b.reset(seed=2)
+    fresh = MujocoBackend(other, seed=2)
+    np.testing.assert_array_equal(_shuffle(b, 60), _shuffle(fresh, 60))
+    b.close()
+    fresh.close()
