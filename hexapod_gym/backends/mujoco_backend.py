@@ -47,14 +47,13 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass
-
 import os
+from dataclasses import dataclass
 
 if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (camera_rgb), before import
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
 from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_mjcf

@@ -22,13 +22,12 @@ board's true surface velocity.
 from __future__ import annotations
 
 import math
-
 import os
 
 if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering (camera_rgb), before import
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
 from hexapod_gym.terrain.base import Box, BoxCompound, Plane, Terrain, TiltingBoard
 

@@ -163,8 +163,8 @@ def _fmt(v: float | None) -> str:
 
 
 def agreement_markdown(rows: Sequence[Agreement]) -> str:
-    out = ["| scenario | variant | mode | metric | PyBullet | MuJoCo | MuJoCo - PyBullet | rel | "
-           "goal |", "|---|---|---|---|---|---|---|---|---|"]
+    out = [("| scenario | variant | mode | metric | PyBullet | MuJoCo | MuJoCo - PyBullet | rel | "
+            "goal |"), "|---|---|---|---|---|---|---|---|---|"]
     for a in rows:
         verdict = "" if a.ok is None else ("ok" if a.ok else f"**off** (tol {_fmt(a.tolerance)})")
         rel = "-" if not a.pybullet else f"{100 * a.rel:+.0f} %"
@@ -177,8 +177,8 @@ def criteria_markdown(results: Sequence[ScenarioResult], engines: Sequence[str])
     """The dissertation's criteria rows as met in each engine (classical and uncompensated)."""
     rows = {e: comparison_rows([r for r, x in zip(results, engines) if x == e])
             for e in ("pybullet", "mujoco")}
-    out = ["| scenario | metric | dissertation | PyBullet comp. | MuJoCo comp. | PyBullet unc. | "
-           "MuJoCo unc. | PyBullet | MuJoCo |", "|---|---|---|---|---|---|---|---|---|"]
+    out = [("| scenario | metric | dissertation | PyBullet comp. | MuJoCo comp. | PyBullet unc. | "
+            "MuJoCo unc. | PyBullet | MuJoCo |"), "|---|---|---|---|---|---|---|---|---|"]
     for a, b in zip(rows["pybullet"], rows["mujoco"]):
         out.append(f"| {a.scenario} | {a.metric} | {a.dissertation} | {_fmt(a.compensated)} | "
                    f"{_fmt(b.compensated)} | {_fmt(a.uncompensated)} | {_fmt(b.uncompensated)} | "

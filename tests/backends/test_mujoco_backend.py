@@ -4,7 +4,6 @@ Skipped with a reason where the optional ``mujoco`` package is not installed.
 """
 
 import dataclasses
-
 import os
 
 import numpy as np
@@ -16,19 +15,19 @@ if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
 mujoco = pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
                              "'hexapod_gym[mujoco]') is not installed")
 
-from hexapod_gym.backends.base import GroundTruth, ServoBackend  # noqa: E402
-from hexapod_gym.backends.mujoco_backend import (  # noqa: E402
+from hexapod_gym.backends.base import GroundTruth, ServoBackend
+from hexapod_gym.backends.mujoco_backend import (
     MujocoBackend,
     MujocoOptions,
     build_model_xml,
 )
-from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig  # noqa: E402
-from hexapod_gym.robot import geometry  # noqa: E402
-from hexapod_gym.robot.mjcf import armature_disc, parse_urdf  # noqa: E402
-from hexapod_gym.robot.urdf import ARMATURE_KG_M2, TOTAL_MASS_KG, urdf_path  # noqa: E402
-from hexapod_gym.terrain.base import FlatTerrain  # noqa: E402
-from hexapod_gym.terrain.registry import BLOCK_FIELDS, TERRAINS, make_terrain  # noqa: E402
-from hexapod_gym.tools.scripted import shuffle_goal_ticks  # noqa: E402
+from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+from hexapod_gym.robot import geometry
+from hexapod_gym.robot.mjcf import armature_disc, parse_urdf
+from hexapod_gym.robot.urdf import ARMATURE_KG_M2, TOTAL_MASS_KG, urdf_path
+from hexapod_gym.terrain.base import FlatTerrain
+from hexapod_gym.terrain.registry import BLOCK_FIELDS, TERRAINS, make_terrain
+from hexapod_gym.tools.scripted import shuffle_goal_ticks
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +41,8 @@ def standing():
     b.close()
 
 
-def _model(options=MujocoOptions()):
+def _model(options=None):
+    options = options or MujocoOptions()
     return mujoco.MjModel.from_xml_string(build_model_xml(SimConfig(), FlatTerrain(), options))
 
 
@@ -118,8 +118,8 @@ def test_kinematics_match_pybullet_at_the_same_joint_angles():
 def test_is_a_servo_backend_with_ground_truth(standing):
     assert isinstance(standing, ServoBackend) and isinstance(standing, GroundTruth)
     assert standing.time_s == pytest.approx(1.0)
-    pos, roll, pitch, yaw = standing.true_body_state()
-    pos_ref, quat = standing.true_base_pose()
+    pos, roll, pitch, _ = standing.true_body_state()
+    pos_ref, _ = standing.true_base_pose()
     np.testing.assert_allclose(pos, pos_ref)
     assert abs(roll) < np.deg2rad(0.5) and abs(pitch) < np.deg2rad(0.5)
 

@@ -11,9 +11,9 @@ if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
 pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
                     "'hexapod_gym[mujoco]') is not installed")
 
-from hexapod_gym.backends.sim import SimConfig  # noqa: E402
-from hexapod_gym.envs import PhantomXPostureEnv  # noqa: E402
-from hexapod_gym.envs.vector import PhantomXVectorEnv  # noqa: E402
+from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.envs import PhantomXPostureEnv
+from hexapod_gym.envs.vector import PhantomXVectorEnv
 
 FAST = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.2}
 
@@ -21,7 +21,7 @@ FAST = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.2}
 def test_vector_env_runs_mujoco_robots_like_the_single_env():
     vec = PhantomXVectorEnv(2, task="stand", backend="mujoco", **FAST)
     single = PhantomXPostureEnv(task="stand", backend="mujoco", **FAST)
-    obs, infos = vec.reset(seed=5)
+    obs, _ = vec.reset(seed=5)
     o1, info1 = single.reset(seed=6)
     assert info1["backend"] == "mujoco" and type(vec.envs[0].backend).__name__ == "MujocoBackend"
     np.testing.assert_array_equal(obs[1], o1)
@@ -38,9 +38,9 @@ def test_domain_randomisation_and_terrain_pools_run_on_mujoco():
     env = PhantomXPostureEnv(task="walk_random_blocks", backend="mujoco",
                              domain_randomization=True, terrain_seeds=[1, 2], **FAST)
     for seed in (0, 1):
-        _, info = env.reset(seed=seed)
+        env.reset(seed=seed)
         for _ in range(3):
-            _, _, term, trunc, step_info = env.step(np.zeros(6, np.float32))
+            step_info = env.step(np.zeros(6, np.float32))[4]
         assert step_info["ground_truth"] and np.isfinite(step_info["roll_rad"])
     env.close()
 
