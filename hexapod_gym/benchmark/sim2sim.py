@@ -1,7 +1,7 @@
 """Sim-to-sim: the dissertation's scenarios in PyBullet and MuJoCo, side by side.
 
     hexapod-gym sim2sim [--quick] [--single] [--names height_step rocks ...] [--seed 0]
-                        [--mode both] [--jobs 2] [--out results/sim2sim]
+                        [--repeats 1] [--mode both] [--jobs 2] [--out results/sim2sim]
 
 Runs every reproduced scenario (:mod:`hexapod_gym.episode.experiments`) uncompensated and with
 the classical controller in both engines, from the same terrain descriptions, configuration
@@ -17,7 +17,9 @@ and seeds, and prints (and writes to ``<out>/sim2sim.md`` and ``sim2sim.json``):
 
 PyBullet is the reference: the relative differences are relative to its values. ``--quick``
 uses the reproduction report's shortened scenarios (:data:`hexapod_gym.scenarios.report.
-QUICK_OPTIONS`); ``--single`` runs only each scenario's default variant.
+QUICK_OPTIONS`); ``--single`` runs only each scenario's default variant. ``--repeats N`` runs
+N run seeds (sensor noise; the terrain stays that of ``--seed``) and compares the engines' means
+over them: a single run's rise time on the rocks moves by ~25 % with the noise seed alone.
 """
 
 from __future__ import annotations
@@ -77,12 +79,15 @@ def extra_metrics(result: ScenarioResult) -> dict[str, float]:
 
 
 def requests(seed: int = 0, quick: bool = False, single: bool = False,
-             names: Sequence[str] | None = None, mode: str = "both") -> list[RunRequest]:
+             names: Sequence[str] | None = None, mode: str = "both",
+             repeats: int = 1) -> list[RunRequest]:
     """Every run of the comparison: each scenario's variants (``single``: the default one) in
-    each mode and each engine, PyBullet first."""
+    each mode and each engine, PyBullet first; ``repeats`` run seeds from ``seed`` on."""
     from hexapod_gym.scenarios.report import QUICK_OPTIONS, QUICK_VARIANTS
 
     expand_modes(mode)
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
     out: list[RunRequest] = []
     for name in names or experiment_names(reproduced_only=True):
         opts = QUICK_OPTIONS.get(name, {}) if quick else {}
@@ -90,8 +95,20 @@ def requests(seed: int = 0, quick: bool = False, single: bool = False,
         keep = QUICK_VARIANTS.get(name) if quick and not single else None
         if keep is not None:
             runs = runs[: len(expand_modes(mode)) * keep]
+        # the variants' resolved terrain seeds stay those of ``seed``; only the run seed moves
+        runs = [replace(r, seed=seed + k, options={**_terrain_seed_of(r, seed), **r.options})
+                for k in range(repeats) for r in runs]
         out += [replace(r, engine=e) for e in ENGINES for r in runs]
     return out
+
+
+def _terrain_seed_of(r: RunRequest, seed: int) -> dict[str, Any]:
+    """The options that pin a run's terrain to the one of run seed ``seed``."""
+    from hexapod_gym.episode.experiments import plan
+
+    opts = plan(r.name, seed, **r.options)[1]
+    return {k: seed if opts[k] is None else opts[k] for k in ("rock_seed", "field_seed")
+            if k in opts}
 
 
 @dataclass(frozen=True)
@@ -137,21 +154,27 @@ class Agreement:
 
 def agreements(results: Sequence[ScenarioResult], engines: Sequence[str]) -> list[Agreement]:
     """Per (scenario, variant, mode) pair of runs, every metric of :data:`METRICS` both have."""
-    by_key: dict[tuple[str, str, str], dict[str, ScenarioResult]] = {}
+    by_key: dict[tuple[str, str, str], dict[str, list[ScenarioResult]]] = {}
     for r, e in zip(results, engines):
-        by_key.setdefault((r.name, r.variant, r.mode), {})[e] = r
+        by_key.setdefault((r.name, r.variant, r.mode), {}).setdefault(e, []).append(r)
     out = []
     for (name, variant, mode), pair in by_key.items():
         if set(pair) != {"pybullet", "mujoco"}:
             continue
-        m_pb = {**pair["pybullet"].metrics, **extra_metrics(pair["pybullet"])}
-        m_mj = {**pair["mujoco"].metrics, **extra_metrics(pair["mujoco"])}
+        m_pb, m_mj = _mean_metrics(pair["pybullet"]), _mean_metrics(pair["mujoco"])
         for key, goal in METRICS:
             if key in m_pb and key in m_mj:
                 a, b = float(m_pb[key]), float(m_mj[key])
                 if math.isfinite(a) and math.isfinite(b):
                     out.append(Agreement(name, variant, mode, key, a, b, goal))
     return out
+
+
+def _mean_metrics(runs: Sequence[ScenarioResult]) -> dict[str, float]:
+    """Each metric's mean over the runs (the repeats of one variant)."""
+    each = [{**r.metrics, **extra_metrics(r)} for r in runs]
+    keys = set.intersection(*(set(m) for m in each))
+    return {k: float(np.mean([float(m[k]) for m in each])) for k in keys}
 
 
 def _fmt(v: float | None) -> str:
@@ -203,6 +226,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                     help="scenarios (default: every reproduced one)")
     ap.add_argument("--mode", default="both", choices=["both", "compensated", "uncompensated"])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="run seeds per variant (sensor noise; metrics averaged)")
     ap.add_argument("--jobs", type=int, default=MAX_JOBS, help=f"worker processes (1..{MAX_JOBS})")
     ap.add_argument("--out", type=Path, default=Path("results") / "sim2sim")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -214,7 +239,8 @@ def main(argv: list[str] | None = None) -> int:
                                                description=__doc__.splitlines()[0]))
     args = ap.parse_args(argv)
     try:
-        reqs = requests(args.seed, args.quick, args.single, args.names, args.mode)
+        reqs = requests(args.seed, args.quick, args.single, args.names, args.mode,
+                        args.repeats)
     except ValueError as exc:
         ap.error(str(exc))
     if not args.quiet:

@@ -28,6 +28,15 @@ def test_requests_run_every_scenario_in_both_engines():
     assert reqs[0].options == reqs[1].options
     with pytest.raises(ValueError, match="mode"):
         requests(mode="sideways")
+    with pytest.raises(ValueError, match="repeats"):
+        requests(repeats=0)
+
+
+def test_repeats_move_the_run_seed_not_the_terrain():
+    reqs = requests(seed=3, quick=True, single=True, names=["rocks"], mode="compensated",
+                    repeats=2)
+    assert [(r.seed, r.engine, r.options["rock_seed"]) for r in reqs] == [
+        (3, "pybullet", 3), (4, "pybullet", 3), (3, "mujoco", 3), (4, "mujoco", 3)]
 
 
 def test_see_saw_is_the_tripod_difference():
@@ -58,7 +67,9 @@ def test_agreements_pair_the_engines_runs():
                                                 "rise_time_median_s": 1.0}, f)
     mj = _result("height_step", "compensated", {"max_abs_roll_deg": 2.0,
                                                 "rise_time_median_s": 1.1}, f)
-    rows = agreements([pb, mj], ["pybullet", "mujoco"])
+    pb2 = _result("height_step", "compensated", {"max_abs_roll_deg": 1.0,
+                                                 "rise_time_median_s": 1.0}, f)
+    rows = agreements([pb, pb2, mj], ["pybullet", "pybullet", "mujoco"])  # repeats: means
     by = {a.metric: a for a in rows}
     assert by["max_abs_roll_deg"].diff == pytest.approx(1.0) and not by["max_abs_roll_deg"].ok
     assert by["rise_time_median_s"].ok
