@@ -16,8 +16,11 @@ The same model
 The same servo and sensor code
     Each physics step the AX-12A law (:mod:`hexapod_gym.robot.ax12`, the same
     :class:`~hexapod_gym.robot.ax12.ServoTorque`) is evaluated in Python on the servo's own
-    potentiometer ticks and written as joint torque (``qfrc_applied``; no MuJoCo actuators, so
-    nothing to prove equivalent). Foot forces are the contact solver's forces on each foot
+    potentiometer ticks and written as joint torque (``qfrc_applied``). No MuJoCo actuators are
+    used anywhere (a ``<motor>`` with gear 1 and no control range would add the same
+    generalised force; the board is driven by setting its joint velocity, see
+    :mod:`~hexapod_gym.backends.mujoco_terrain`). ``SimConfig.solver_iterations`` is
+    PyBullet's; MuJoCo's Newton solver runs to its own tolerance. Foot forces are the contact solver's forces on each foot
     sphere, rotated into the foot's sensor frame and fed to the same
     :class:`~hexapod_gym.backends.sensors.FootForceDAQ`; the IMU is the same
     :class:`~hexapod_gym.backends.sensors.ImuModel`. Sampling rates, settling (frictionless
