@@ -6,7 +6,7 @@ from hexapod_gym.perf import env_speed
 def test_env_speed_tool_reports_every_row(capsys):
     best = env_speed.measure(["--seconds", "0.2", "--repeats", "1"])
     out = capsys.readouterr().out
-    assert len(best) == 6
+    assert len(best) == 6 + (2 if env_speed.mujoco_available() else 0)  # + the MuJoCo rows
     for name, (wall, cpu) in best.items():
         assert name in out
         assert wall > 0 and cpu > 0
@@ -36,3 +36,5 @@ def test_throughput_reports_every_row_against_the_floor(capsys):
     for name, (wall, cpu) in best.items():
         assert name in out and wall > 0 and cpu > 0
     assert "2 processes" in out and "batched env" in out
+    if env_speed.mujoco_available():
+        assert env_speed.MJ_ENV in best and "MuJoCo env / PyBullet env" in out
