@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._command import UsageError, positive_int, standalone
 from hexapod_gym.backends.engines import ENGINES
 from hexapod_gym.episode.experiments import experiment_names
 from hexapod_gym.robot import geometry
@@ -218,7 +219,8 @@ def summary_line(rows: Sequence[Agreement]) -> str:
                 f"{_fmt(a.mujoco)})" for a in bad)))
 
 
-def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym sim2sim``."""
     ap.add_argument("--quick", action="store_true",
                     help="the reproduction report's shortened scenarios (a smoke run)")
     ap.add_argument("--single", action="store_true", help="only each scenario's default variant")
@@ -226,23 +228,27 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                     help="scenarios (default: every reproduced one)")
     ap.add_argument("--mode", default="both", choices=["both", "compensated", "uncompensated"])
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--repeats", type=int, default=1,
+    ap.add_argument("--repeats", type=positive_int, default=1,
                     help="run seeds per variant (sensor noise; metrics averaged)")
-    ap.add_argument("--jobs", type=int, default=MAX_JOBS, help=f"worker processes (1..{MAX_JOBS})")
+    ap.add_argument("--jobs", type=int, default=MAX_JOBS, choices=range(1, MAX_JOBS + 1),
+                    help=f"worker processes (1..{MAX_JOBS})")
     ap.add_argument("--out", type=Path, default=Path("results") / "sim2sim")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
-    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = add_arguments(argparse.ArgumentParser(prog="hexapod-gym sim2sim",
-                                               description=__doc__.splitlines()[0]))
-    args = ap.parse_args(argv)
+    """``python -m hexapod_gym.benchmark.sim2sim``: the same as ``hexapod-gym sim2sim``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym sim2sim",
+                      description=__doc__.splitlines()[0])
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym sim2sim``: every run in both engines, the tables, the files."""
     try:
         reqs = requests(args.seed, args.quick, args.single, args.names, args.mode,
                         args.repeats)
     except ValueError as exc:
-        ap.error(str(exc))
+        raise UsageError(str(exc)) from None
     if not args.quiet:
         print(f"sim2sim: {len(reqs)} runs ({', '.join(ENGINES)}), {args.jobs} job(s)",
               file=sys.stderr, flush=True)
@@ -252,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = agreements(results, engines)
     speed = {e: [r.metrics["sim_s_per_wall_s"] for r, x in zip(results, engines) if x == e]
              for e in ENGINES}
-    cmd = "hexapod-gym sim2sim " + " ".join(argv if argv is not None else sys.argv[1:])
+    cmd = "hexapod-gym sim2sim " + " ".join(getattr(args, "command_argv", []))
     text = (f"# Sim-to-sim: PyBullet (reference) vs MuJoCo\n\n`{cmd.strip()}`\n\n"
             f"{summary_line(rows)}\n\n## Agreement of every metric\n\n"
             f"Goal (classical): tilts within {100 * TILT_REL:.0f} % or {TILT_ABS_DEG} deg, "

@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 
+from hexapod_gym._command import UsageError, positive_float, standalone
 from hexapod_gym.backends.engines import ENGINES, make_sim_backend
 from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
@@ -31,14 +32,16 @@ def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
     return float(np.degrees(roll)), float(np.degrees(pitch))
 
 
-def run(physics_hz: float, seconds: float, seed: int = 0,
-        engine: str = "pybullet") -> tuple[dict[str, np.ndarray], float]:
+def shuffle_at_rate(physics_hz: float, seconds: float, seed: int = 0,
+                    engine: str = "pybullet") -> tuple[dict[str, np.ndarray], float]:
+    """The tripod shuffle at ``physics_hz``: body height [m], roll/pitch [deg] and foot z forces
+    [N] per control tick, and the simulated s per wall s."""
     cfg = SimConfig(physics_hz=physics_hz).noiseless()
     backend = make_sim_backend(engine, cfg, seed=seed)
     n = round(seconds / cfg.control_period_s)
     h, rp, f = np.empty(n), np.empty((n, 2)), np.empty((n, 6))
-    t0 = time.perf_counter()
     h[:], rp[:], f[:] = np.nan, np.nan, np.nan
+    t0 = time.perf_counter()
     for i in range(n):
         backend.write_goal_ticks(shuffle_goal_ticks(backend.time_s))
         try:
@@ -54,17 +57,32 @@ def run(physics_hz: float, seconds: float, seed: int = 0,
     return {"height": h, "tilt": rp, "force": f}, seconds / wall
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description="physics-rate convergence study")
-    ap.add_argument("--seconds", type=float, default=4.0)
-    ap.add_argument("--rates", type=float, nargs="+", default=[200, 500, 1000, 2000, 4000])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym converge``."""
+    ap.add_argument("--seconds", type=positive_float, default=4.0, help="simulated s per rate")
+    ap.add_argument("--rates", type=positive_float, nargs="+",
+                    default=[200, 500, 1000, 2000, 4000], help="physics rates [Hz]")
     ap.add_argument("--engine", choices=ENGINES, default="pybullet", help="physics engine")
-    args = ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.tools.converge``: the same as ``hexapod-gym converge``."""
+    return standalone(add_arguments, run, argv, prog="hexapod-gym converge",
+                      description="physics-rate convergence study")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hexapod-gym converge``: one tripod shuffle per rate, RMS differences to the fastest."""
     rates = sorted(args.rates)
+    for hz in rates:  # bad rates fail before anything runs
+        try:
+            SimConfig(physics_hz=hz)
+        except ValueError as exc:
+            raise UsageError(f"--rates: {exc}") from None
     results = {}
     for hz in rates:
         print(f"running {hz:.0f} Hz ...", flush=True)
-        results[hz] = run(hz, args.seconds, engine=args.engine)
+        results[hz] = shuffle_at_rate(hz, args.seconds, engine=args.engine)
     ref = results[rates[-1]][0]
     print(f"\n{args.engine}, reference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
     print("| physics [Hz] | height [mm] | roll/pitch [deg] | foot force z [N] | sim s / wall s |")
@@ -79,7 +97,8 @@ def main(argv: list[str] | None = None) -> None:
         df = np.sqrt(np.mean((r["force"] - ref["force"]) ** 2))
         ok = dh < THRESHOLDS["height_mm"] and dt < THRESHOLDS["tilt_deg"] and df < THRESHOLDS["force_n"]
         print(f"| {hz:.0f} | {dh:.3f} | {dt:.3f} | {df:.3f} | {speed:.2f} |{' converged' if ok else ''}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
