@@ -349,9 +349,10 @@ def test_gait_phase_observation_cycles_through_both_tripods():
 
 
 def test_fall_terminates_with_the_fall_penalty():
-    # Servo mode, every servo at its centre tick: the tibias press into their joint limits.
-    # (PyBullet only: there the limit constraints against the servo torque propel the robot
-    # off the ground without any contact until it tips; MuJoCo's robot stands on that pose.)
+    # Servo mode, every servo at its centre tick. PyBullet only: there the robot leaves the
+    # ground and drifts ~0.9 m in 2 s with no contact point reported at all (internal forces
+    # cannot move the centre of mass: an engine artefact) until it tips; MuJoCo's robot
+    # stands on that pose (height 0.136 m, the feet carrying its weight).
     env = make(control_mode="servo", task="stand", episode_seconds=3.0)
     env.reset(seed=0)
     for _ in range(300):
