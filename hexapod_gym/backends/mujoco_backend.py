@@ -59,7 +59,7 @@ import mujoco
 import numpy as np
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
-from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_mjcf
+from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_assets_mjcf, terrain_mjcf
 from hexapod_gym.backends.sensors import FootForceDAQ, ImuModel, quantise_ticks
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.robot import ax12, geometry
@@ -143,6 +143,7 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         f'<joint solreffriction="{_f(options.friction_solref)}" '
         f'solimpfriction="{_f(options.friction_solimp)}"/></default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
+        f"<asset>{terrain_assets_mjcf(terrain)}</asset>"
         f"<worldbody>{terrain_mjcf(terrain)}{robot}</worldbody>"
         f"<sensor>{foot_contact_sensors_mjcf()}</sensor>"
         "</mujoco>"
@@ -479,6 +480,22 @@ class MujocoBackend(ServoBackend, GroundTruth):
 
     def read_foot_forces_n(self) -> np.ndarray:
         return self._daq.read()
+
+    #: Present Load (register 40-41) is simulated, as in SimBackend.
+    has_present_load = True
+
+    def read_present_load(self) -> np.ndarray:
+        """Present Load of the 18 servos, signed fraction in [-1, 1] (tick direction): the
+        compliance-law drive of the last physics step, as :meth:`SimBackend.read_present_load`
+        (:func:`hexapod_gym.robot.ax12.present_load`)."""
+        ticks = np.rint(geometry.CENTER_TICK + (self._q - self._offset) * self._sign_tpr)
+        return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
+                                 self.config.actuator)
+
+    def true_motor_torques_nm(self) -> np.ndarray:
+        """Torque [N m] (18,) the last physics step applied to the joints (joint direction),
+        as :meth:`SimBackend.true_motor_torques_nm` (sim only)."""
+        return self._forces_buf.copy()
 
     def step(self) -> None:
         if self._closed:

@@ -29,7 +29,7 @@ if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
 import mujoco
 import numpy as np
 
-from hexapod_gym.terrain.base import Box, BoxCompound, Plane, Terrain, TiltingBoard
+from hexapod_gym.terrain.base import Box, BoxCompound, Heightfield, Plane, Terrain, TiltingBoard
 
 #: Armature of the board's hinges [kg m^2]: ~1e5 x the board's own 0.12 kg m^2, so the
 #: robot's load (< 10 N m) changes the board's speed by < 1e-6 rad/s per step.
@@ -48,8 +48,31 @@ def _rgba(rgba) -> str:
     return _f(rgba)
 
 
+def terrain_assets_mjcf(terrain: Terrain) -> str:
+    """MJCF ``<asset>`` elements of ``terrain`` (its height fields), named as its geoms."""
+    out = []
+    for k, body in enumerate(terrain.bodies()):
+        if isinstance(body, Heightfield):
+            h = body.heights_m
+            nx, ny = h.shape
+            lo, hi = float(h.min()), float(h.max())
+            span = max(hi - lo, 1e-6)
+            # MuJoCo: rows along y (the first at the largest y), columns along x, elevations
+            # scaled into [0, size z]; tests/backends/test_mujoco_backend.py casts rays
+            elevation = " ".join(f"{v:.9g}" for v in ((h.T[::-1] - lo) / span).ravel())
+            rx, ry = (nx - 1) * body.spacing_m / 2, (ny - 1) * body.spacing_m / 2
+            out.append(f'<hfield name="{TERRAIN_GEOM_PREFIX}{k}_hf" nrow="{ny}" ncol="{nx}" '
+                       f'size="{rx:.12g} {ry:.12g} {span:.12g} 0.05" elevation="{elevation}"/>')
+    return "".join(out)
+
+
 def terrain_mjcf(terrain: Terrain) -> str:
-    """MJCF elements (for the ``<worldbody>``) of ``terrain``'s bodies, in its order."""
+    """MJCF elements (for the ``<worldbody>``) of ``terrain``'s bodies, in its order.
+
+    A :class:`Heightfield` becomes a ``hfield`` geom over the same grid
+    (:func:`terrain_assets_mjcf`); a compliant :class:`BoxCompound` (foam) raises ValueError
+    (PyBullet-only for now).
+    """
     out: list[str] = []
     boards = 0
     for k, body in enumerate(terrain.bodies()):
@@ -63,9 +86,23 @@ def terrain_mjcf(terrain: Terrain) -> str:
                        f'pos="{_f(body.centre_m)}" quat="{math.cos(half):.12g} 0 0 '
                        f'{math.sin(half):.12g}" friction="0 0 0" rgba="{_rgba(body.rgba)}"/>')
         elif isinstance(body, BoxCompound):
+            if body.contact_stiffness_n_m is not None:
+                # PyBullet's contactStiffness is a spring [N/m]; MuJoCo's direct solref is an
+                # acceleration per metre of penetration (divided by the contact's effective
+                # mass), so a faithful mapping needs that mass per contact: not built yet.
+                raise ValueError(f"{type(terrain).__name__}: compliant (foam) boxes "
+                                 f"(contact_stiffness_n_m) are PyBullet-only for now")
             for i, (half_extents, centre) in enumerate(body.boxes):
                 out.append(f'<geom name="{name}_{i}" type="box" size="{_f(half_extents)}" '
                            f'pos="{_f(centre)}" friction="0 0 0" rgba="{_rgba(body.rgba)}"/>')
+        elif isinstance(body, Heightfield):
+            h = body.heights_m
+            nx, ny = h.shape
+            x0, y0 = body.origin_xy_m
+            cx, cy = x0 + (nx - 1) * body.spacing_m / 2, y0 + (ny - 1) * body.spacing_m / 2
+            out.append(f'<geom name="{name}" type="hfield" hfield="{name}_hf" '
+                       f'pos="{cx:.12g} {cy:.12g} {float(h.min()):.12g}" friction="0 0 0" '
+                       f'rgba="{_rgba(body.rgba)}"/>')
         elif isinstance(body, TiltingBoard):
             boards += 1
             if boards > 1:

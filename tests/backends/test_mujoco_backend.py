@@ -243,7 +243,7 @@ def test_mass_scale_and_payload_change_the_weight():
         MujocoOptions(armature="both")
 
 
-@pytest.mark.parametrize("name", TERRAINS)
+@pytest.mark.parametrize("name", [n for n in TERRAINS if not n.endswith("_foam")])
 def test_every_terrain_builds_and_the_robot_stands_on_it(name):
     xy = (-0.7, 0.0) if name in BLOCK_FIELDS else (0.0, 0.0)  # the env's start on block fields
     terrain = make_terrain(name, seed=1, body_height_gait_m=geometry.STANDING_BODY_HEIGHT_M,
@@ -287,3 +287,24 @@ def test_reconfigured_backend_equals_a_fresh_one():
     np.testing.assert_array_equal(_shuffle(b, 60), _shuffle(fresh, 60))
     b.close()
     fresh.close()
+
+
+def test_compliant_foam_is_a_clear_error():
+    with pytest.raises(ValueError, match="foam"):
+        MujocoBackend(terrain=make_terrain("table_e1_foam"))
+
+
+def test_heightfield_surface_is_the_descriptions():
+    """Rays down onto the MuJoCo height field hit the description's height_at (to 0.5 mm:
+    the two engines may split a cell into its two triangles along different diagonals)."""
+    terrain = make_terrain("smooth_random", seed=1)
+    m = mujoco.MjModel.from_xml_string(build_model_xml(SimConfig(), terrain, MujocoOptions()))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    geomid = np.array([-1], dtype=np.int32)
+    rng = np.random.default_rng(0)
+    for x, y in rng.uniform(-0.4, 0.4, (12, 2)):
+        dist = mujoco.mj_ray(m, d, np.array([x, y, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1,
+                             m.body("base_link").id, geomid)
+        assert m.geom(geomid[0]).name.startswith("terrain_")
+        assert 1.0 - dist == pytest.approx(terrain.height_at(x, y), abs=5e-4)
