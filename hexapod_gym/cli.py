@@ -11,6 +11,7 @@
     hexapod-gym speed / env-speed / throughput ...       simulator and env speed
     hexapod-gym converge ...                             physics-rate convergence study
     hexapod-gym vector-speed [--ns 1 4 16] ...           the batched vector env vs the single env
+    hexapod-gym sim2sim [--quick] [--single] ...         the scenarios in PyBullet vs MuJoCo
 
 ``hexapod-gym COMMAND --help`` gives each command's options; ``hexapod-gym --version`` the
 package version. A command whose optional dependencies are missing names the extra to install.
@@ -34,6 +35,7 @@ EXTRA_OF_MODULE = {
     "dynamixel_sdk": "real", "serial": "real", "mcap": "real",
     "matplotlib": "plot",
     "ray": "cluster",
+    "mujoco": "mujoco",
 }
 
 
@@ -108,6 +110,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "converge": ("hexapod_gym.tools.converge", "physics-rate convergence study"),
     "ladder": ("hexapod_gym.benchmark.ladder", "policies over the terrain ladder, level by level"),
     "terrain": ("hexapod_gym.terrain.cli", "terrain export (STL, cut list) and roughness info"),
+    "sim2sim": ("hexapod_gym.benchmark.sim2sim",
+                "the dissertation's scenarios in PyBullet and MuJoCo side by side"),
 }
 
 

@@ -3,6 +3,7 @@
     hexapod-gym benchmark [--suite quick|full] [--policies uncompensated classical MODEL ...]
                           [--only SCENARIO ...] [--repeats N] [--workers N] [--seed S]
                           [--out results/benchmark] [--no-perf] [--ray-address ADDR]
+                          [--backend sim|mujoco]
 
 ``quick`` (the default) finishes in a few minutes on a 2-core machine; ``full`` runs every start
 position, direction and held-out terrain. Policies: ``uncompensated``, ``classical`` and trained
@@ -16,6 +17,7 @@ import argparse
 import platform
 import shlex
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from hexapod_gym._command import UsageError, positive_int, standalone
@@ -47,6 +49,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--ray-address", default=None,
                     help="run the jobs on this Ray cluster (pip install 'hexapod_gym[cluster]')")
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--backend", choices=("sim", "mujoco"), default="sim",
+                    help="simulated backend of every run: sim (PyBullet, the default) or mujoco")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,6 +64,9 @@ def run(args: argparse.Namespace) -> int:
     # Validate everything before simulating anything.
     try:
         variants = expand(args.suite, args.only, args.repeats, args.seed)
+        if args.backend != "sim":
+            variants = [replace(v, env_kwargs={**v.env_kwargs, "backend": args.backend})
+                        for v in variants]
         specs = [resolve(name) for name in args.policies]
     except (FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc)) from None

@@ -31,7 +31,7 @@ from hexapod_gym.control.gait import GaitCommand, make_gait
 from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
-from hexapod_gym.episode.backends import BACKENDS, BackendSlot
+from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, BackendSlot
 from hexapod_gym.episode.core import Episode, foot_z_residual
 from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.force_source import (
@@ -192,6 +192,10 @@ class PhantomXPostureEnv(gym.Env):
     ``backend="sim"`` (default): the :class:`SimBackend`; everything above, with simulator
     ground truth (``info["ground_truth"]`` True).
 
+    ``backend="mujoco"``: the same simulated robot in MuJoCo (:class:`~hexapod_gym.backends.
+    mujoco_backend.MujocoBackend`, the optional ``mujoco`` extra; same SimConfig, terrains,
+    ground truth and randomisation; rendering rgb_array only).
+
     ``backend="emulated"``: the real robot's stack - :class:`~hexapod_gym.real.backend.
     RealBackend`, dynamixel-sdk and the IMU/DAQ drivers - over the pty emulators driven by the
     simulator (:class:`~hexapod_gym.real.hil.HilRig`, ``hil_mode`` "lockstep" (default: the
@@ -262,8 +266,8 @@ class PhantomXPostureEnv(gym.Env):
     reward_weights: RewardWeights or dict. privileged_observations: append ground truth.
     render_mode: None, "rgb_array" (ER_TINY_RENDERER, works headless) or "human" (PyBullet
         GUI, paced to real time). render_width, render_height [px], camera_distance_m.
-    backend: "sim", "emulated" or "real" (see Backends). backend_config: the robot's YAML
-        (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
+    backend: "sim" (PyBullet), "mujoco", "emulated" or "real" (see Backends). backend_config:
+        the robot's YAML (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
     force_source: where the controller's foot forces come from
         (:mod:`hexapod_gym.episode.force_source`): "sensor" (the 3-axis foot sensors, the
         default), "sensor_z" (their z axis only; the controller uses only z, so the same
@@ -350,7 +354,7 @@ class PhantomXPostureEnv(gym.Env):
         spec = experiment.episodic
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        if backend == "sim" and backend_config is not None:
+        if backend in SIM_BACKENDS and backend_config is not None:
             raise ValueError("backend_config is the robot's YAML for backend='emulated' or "
                              "'real'; backend='sim' takes sim_config")
         if hil_mode not in ("lockstep", "realtime"):
@@ -380,7 +384,10 @@ class PhantomXPostureEnv(gym.Env):
         sensor_noise = _flag("sensor_noise", sensor_noise)
         self.reward_weights = RewardWeights.coerce(reward_weights)
         self.domain_randomization = DomainRandomization.coerce(domain_randomization)
-        if backend != "sim":
+        if backend == "mujoco" and render_mode == "human":
+            raise ValueError("render_mode='human' is PyBullet's GUI window; backend='mujoco' "
+                             "renders with render_mode='rgb_array'")
+        if backend not in SIM_BACKENDS:
             for what, asked in (("rendering (render_mode)", render_mode is not None),
                                 ("domain randomisation", self.domain_randomization is not None),
                                 ("privileged observations", self.privileged_observations)):
@@ -479,7 +486,7 @@ class PhantomXPostureEnv(gym.Env):
         # --- robot configuration of the emulated / real backend (read now: a missing or bad
         # file is an error at construction; the devices are opened at the first reset)
         self.real_config = None
-        if backend != "sim":
+        if backend not in SIM_BACKENDS:
             from hexapod_gym.real.config import RealConfig, load_config
 
             self.real_config = (backend_config if isinstance(backend_config, RealConfig)

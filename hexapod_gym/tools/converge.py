@@ -7,6 +7,7 @@ The default physics rate of :class:`hexapod_gym.backends.sim.SimConfig` is the c
 errors stay below 0.5 mm, 0.1 deg and 0.2 N.
 
     python -m hexapod_gym.tools.converge [--seconds 4] [--rates 200 500 1000 2000 4000]
+                                         [--engine pybullet|mujoco]
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import time
 import numpy as np
 
 from hexapod_gym._command import UsageError, positive_float, standalone
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.engines import ENGINES, make_sim_backend
+from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
 
@@ -30,18 +32,22 @@ def roll_pitch_deg(quat_wxyz: np.ndarray) -> tuple[float, float]:
     return float(np.degrees(roll)), float(np.degrees(pitch))
 
 
-def shuffle_at_rate(physics_hz: float, seconds: float,
-                    seed: int = 0) -> tuple[dict[str, np.ndarray], float]:
+def shuffle_at_rate(physics_hz: float, seconds: float, seed: int = 0,
+                    engine: str = "pybullet") -> tuple[dict[str, np.ndarray], float]:
     """The tripod shuffle at ``physics_hz``: body height [m], roll/pitch [deg] and foot z forces
     [N] per control tick, and the simulated s per wall s."""
     cfg = SimConfig(physics_hz=physics_hz).noiseless()
-    backend = SimBackend(cfg, seed=seed)
+    backend = make_sim_backend(engine, cfg, seed=seed)
     n = round(seconds / cfg.control_period_s)
     h, rp, f = np.empty(n), np.empty((n, 2)), np.empty((n, 6))
+    h[:], rp[:], f[:] = np.nan, np.nan, np.nan
     t0 = time.perf_counter()
     for i in range(n):
         backend.write_goal_ticks(shuffle_goal_ticks(backend.time_s))
-        backend.step()
+        try:
+            backend.step()
+        except RuntimeError:  # MuJoCo: the state blew up (and was reset): diverged
+            break
         pos, quat = backend.true_base_pose()
         h[i] = pos[2]
         rp[i] = roll_pitch_deg(quat)
@@ -56,6 +62,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--seconds", type=positive_float, default=4.0, help="simulated s per rate")
     ap.add_argument("--rates", type=positive_float, nargs="+",
                     default=[200, 500, 1000, 2000, 4000], help="physics rates [Hz]")
+    ap.add_argument("--engine", choices=ENGINES, default="pybullet", help="physics engine")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,9 +82,9 @@ def run(args: argparse.Namespace) -> int:
     results = {}
     for hz in rates:
         print(f"running {hz:.0f} Hz ...", flush=True)
-        results[hz] = shuffle_at_rate(hz, args.seconds)
+        results[hz] = shuffle_at_rate(hz, args.seconds, engine=args.engine)
     ref = results[rates[-1]][0]
-    print(f"\nreference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
+    print(f"\n{args.engine}, reference: {rates[-1]:.0f} Hz; RMS differences over {args.seconds:g} s of tripod shuffle")
     print("| physics [Hz] | height [mm] | roll/pitch [deg] | foot force z [N] | sim s / wall s |")
     print("|---|---|---|---|---|")
     for hz in rates:
