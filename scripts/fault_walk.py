@@ -48,7 +48,9 @@ def walk(seconds: float, rate: float, seed: int = 0) -> dict:
         finally:
             be.close()
         walked = float(rig.sim.true_base_pose()[0][0] - x0)
-    t = np.degrees(np.asarray(tilt))
+    t = np.degrees(np.asarray(tilt)).reshape(-1, 2)
+    if len(t) == 0:
+        t = np.full((1, 2), np.nan)  # stopped before the control phase: see "stop"
     return {"rate": rate, "ticks": len(t), "held": res.held_ticks, "stop": res.stop_reason,
             "masked": res.masked_ticks, "degraded": res.degraded_ticks, "walked_m": walked,
             "rms_roll": math.sqrt(np.mean(t[:, 0] ** 2)), "rms_pitch": math.sqrt(np.mean(t[:, 1] ** 2)),
