@@ -6,7 +6,9 @@ experiment's own options, start offsets, directions, terrain seeds); :func:`expa
 suite into concrete :class:`Variant` runs (repeats included). The ``gaits`` suite (issue 18,
 §8.3.1) walks Table E.1 (forward and back) and three held-out random fields with every gait of
 the gait engine (the phase gaits with the general foot force distribution over their 4-5
-stance legs, the tripod with the dissertation's); it leaves ``quick`` and ``full`` as they were.
+stance legs, the tripod with the dissertation's); the ``force_sources`` suite runs the step
+tests and the block-field walks on each foot force source; both leave ``quick`` and ``full`` as
+they were.
 Everything else - parameter set,
 terrain, command, setpoint schedule - is the experiment's. Random fields come from the test
 pool (``hexapod_gym.terrain.seeds.TEST_SEEDS``): never trained on, never used to select a model.
@@ -115,7 +117,30 @@ def gait_scenarios() -> dict[str, Scenario]:
     return {s.name: s for s in out}
 
 
-SUITES = ("quick", "full", "gaits")
+def force_source_scenarios() -> dict[str, Scenario]:
+    """The ``force_sources`` suite (issue 18, §8.3.2/§8.3.3): the standing step tests, Table
+    E.1 (forward) and three test-pool fields per foot force source of
+    :data:`~hexapod_gym.episode.force_source.FORCE_SOURCES` (``<experiment>_<source>``): the
+    3-axis sensors, their z axis only, and the two estimates from the servos' own registers."""
+    from hexapod_gym.episode.force_source import FORCE_SOURCES
+
+    out = []
+    for source in FORCE_SOURCES:
+        extra = {"force_source": source}
+        for name in ("height_step", "roll_step", "pitch_step"):
+            out.append(Scenario(f"{name}_{source}",
+                                {**_kw(name, 20.0, **SHORT_STEP_HOLDS), **extra},
+                                description=f"{name} on force source {source}"))
+        out.append(Scenario(f"walk_table_e1_{source}", {**_kw("walk_table_e1", 20.0), **extra},
+                            description=f"Table E.1 on force source {source}"))
+        out.append(Scenario(f"walk_random_blocks_{source}",
+                            {**_kw("walk_random_blocks", 20.0), **extra},
+                            terrain_seeds=tuple(TEST_TERRAIN_SEEDS[:3]),
+                            description=f"held-out random fields on force source {source}"))
+    return {s.name: s for s in out}
+
+
+SUITES = ("quick", "full", "gaits", "force_sources")
 #: The walks across a block field: from the platform before it, or back from beyond it.
 BLOCK_FIELD_WALKS = ("walk_table_e1", "walk_random_blocks")
 
@@ -128,7 +153,8 @@ def expand(suite: str, only: list[str] | None = None, repeats: int = 1,
     """
     if suite not in SUITES:
         raise ValueError(f"unknown suite {suite!r}; choose one of {SUITES}")
-    table = gait_scenarios() if suite == "gaits" else scenarios(quick=suite == "quick")
+    table = {"gaits": gait_scenarios, "force_sources": force_source_scenarios}.get(
+        suite, lambda: scenarios(quick=suite == "quick"))()
     names = list(table) if not only else list(only)
     unknown = [n for n in names if n not in table]
     if unknown:

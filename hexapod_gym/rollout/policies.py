@@ -25,6 +25,7 @@ import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
+from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.episode.core import foot_z_residual
 from hexapod_gym.robot import geometry
@@ -66,8 +67,10 @@ class ControllerPolicy:
     #: The posture controller reads roll/pitch (IMU) and the foot forces (contact, §6.1.4.1).
     sensors = ("imu", "force")
 
-    def __init__(self, mode: str, params: str, control_period_s: float) -> None:
-        self.controller = PostureController(params, mode=mode, control_period_s=control_period_s)
+    def __init__(self, mode: str, params: str, control_period_s: float,
+                 gait: str = "tripod") -> None:
+        self.controller = PostureController(controller_params(params, gait), mode=mode,
+                                            control_period_s=control_period_s)
         self.name = "classical" if mode == "compensated" else "uncompensated"
 
     def reset(self) -> None:
@@ -84,6 +87,18 @@ class ControllerPolicy:
 
     def standing_goal_ticks(self) -> np.ndarray:
         return self.controller.standing_goal_ticks()
+
+
+def controller_params(params: str, gait: str = "tripod") -> PostureParams:
+    """The ``params`` set ("standing" / "walking") with ``gait``; a phase gait (ripple, wave,
+    tetrapod: 4-5 stance legs) distributes over its actual stance legs (the general
+    distribution, as the benchmark's ``gaits`` suite), the tripod keeps the dissertation's."""
+    if gait not in GAITS:
+        raise PolicyLoadError(f"gait must be one of {GAITS}, got {gait!r}")
+    base = params_for(params)
+    if gait == "tripod":
+        return base
+    return replace_nested(base, gait__gait=gait, distribution__method="general")
 
 
 Loader = Callable[[Path, str, float], Policy]
@@ -246,14 +261,18 @@ def _load_residual_model(path: Path, params: str, control_period_s: float) -> Po
 register_policy_loader(".zip", _load_residual_model)
 
 
-def load_rollout_policy(spec: str, params: str = "standing", control_period_s: float = 0.01) -> Policy:
+def load_rollout_policy(spec: str, params: str = "standing", control_period_s: float = 0.01,
+                        gait: str = "tripod") -> Policy:
     """``"classical"``, ``"uncompensated"`` or the path of a trained model."""
     if params not in ("standing", "walking"):
         raise PolicyLoadError(f"params must be 'standing' or 'walking', got {params!r}")
     if spec == "classical":
-        return ControllerPolicy("compensated", params, control_period_s)
+        return ControllerPolicy("compensated", params, control_period_s, gait)
     if spec == "uncompensated":
-        return ControllerPolicy("uncompensated", params, control_period_s)
+        return ControllerPolicy("uncompensated", params, control_period_s, gait)
+    if gait != "tripod":
+        raise PolicyLoadError(f"--gait {gait}: a trained model runs the gait it was trained "
+                              "with (the tripod)")
     path = Path(spec)
     if not path.exists():
         raise PolicyLoadError(

@@ -63,6 +63,7 @@ from hexapod_gym.control.posture import (
     roll_pitch_from_quaternion,
 )
 from hexapod_gym.episode.core import SensorReading
+from hexapod_gym.control.params import GAITS
 from hexapod_gym.episode.force_source import FORCE_SOURCES, make_force_source
 from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
@@ -553,6 +554,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--no-stand-up", action="store_true")
     ap.add_argument("--no-sit-down", action="store_true")
     ap.add_argument("--seed", type=int, default=0, help="simulator seed (sim, emulated)")
+    ap.add_argument("--gait", choices=GAITS, default="tripod",
+                    help="gait of the classical / uncompensated controller (phase gaits use the "
+                         "general force distribution over their stance legs)")
     ap.add_argument("--force-source", choices=FORCE_SOURCES, default="sensor",
                     help="the policy's foot forces: the sensors (default), their z axis only, "
                          "or estimated from the servos' present load / position error")
@@ -609,7 +613,8 @@ def _main(args, params: str) -> int:
         try:
             config = load_config(args.config) if (args.backend != "sim" or args.config) else None
             period = config.control_period_s if config else 0.01
-            policy = None if args.dry_run else load_rollout_policy(args.policy, params, period)
+            policy = None if args.dry_run else load_rollout_policy(args.policy, params, period,
+                                                                   args.gait)
         except (ConfigError, PolicyLoadError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_USAGE
@@ -623,6 +628,7 @@ def _main(args, params: str) -> int:
                       file=sys.stderr)
                 return EXIT_USAGE
             log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
+                     gait=args.gait, force_source=args.force_source,
                      seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
                      config=str(config.source) if config else None)
         _progress("start-up", f"opening the {args.backend} robot")

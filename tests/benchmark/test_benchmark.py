@@ -84,3 +84,23 @@ def test_ray_runs_the_same_jobs_with_the_same_results():
     for a, b in zip(on_ray, local):
         assert a["row"]["max_abs_roll_deg"] == b["row"]["max_abs_roll_deg"]
         assert a["row"]["distance_x_m"] == b["row"]["distance_x_m"]
+
+
+def test_force_sources_suite_runs_every_source_through_the_benchmark_runner():
+    from dataclasses import replace as dc_replace
+
+    from hexapod_gym.episode.force_source import FORCE_SOURCES
+
+    runs = expand("force_sources")
+    assert {v.env_kwargs["force_source"] for v in runs} == set(FORCE_SOURCES)
+    assert all(v.scenario.endswith(v.env_kwargs["force_source"]) for v in runs)
+    assert all(20000 <= v.env_kwargs["terrain_seed"] < 21000
+               for v in runs if "terrain_seed" in v.env_kwargs)  # test pool only
+    short = [dc_replace(v, env_kwargs={**v.env_kwargs, "episode_seconds": 0.5})
+             for v in runs if v.scenario.startswith("height_step_")]
+    out = run_jobs([Job(resolve("classical"), v) for v in short], workers=1, progress=False)
+    rows = {r["row"]["scenario"]: r["row"] for r in out}
+    assert set(rows) == {f"height_step_{s}" for s in FORCE_SOURCES}
+    # z-only: the controller reads only z, so the same run; the estimates are other runs
+    assert rows["height_step_sensor_z"]["rms_height_error_mm"] == rows["height_step_sensor"]["rms_height_error_mm"]
+    assert rows["height_step_estimated_load"]["rms_height_error_mm"] != rows["height_step_sensor"]["rms_height_error_mm"]

@@ -17,3 +17,28 @@ def test_unknown_force_source_is_refused():
     with pytest.raises(SystemExit) as exc:
         main(["--backend", "sim", "--force-source", "strain_gauge"])
     assert exc.value.code == 2
+
+
+def test_rollout_gait_option_walks_the_phase_gait(tmp_path):
+    """`hexapod-gym rollout --gait ripple`: the classical controller on the ripple gait with the
+    general distribution; the log records the gait; a model with another gait is refused."""
+    from hexapod_gym.cli import main as cli_main
+    from hexapod_gym.control.gait import PhaseGait
+    from hexapod_gym.resources import shipped_policy_dir
+    from hexapod_gym.rollout.log import META_TOPIC, read_log
+    from hexapod_gym.rollout.policies import PolicyLoadError, load_rollout_policy
+
+    pol = load_rollout_policy("classical", "walking", 0.01, gait="ripple")
+    assert isinstance(pol.controller._gait, PhaseGait)
+    assert pol.controller.params.distribution.method == "general"
+    assert load_rollout_policy("classical", "walking").controller.params.distribution.method \
+        != "general"
+    with pytest.raises(PolicyLoadError, match="gait must be one of"):
+        load_rollout_policy("classical", "walking", 0.01, gait="gallop")
+    with pytest.raises(PolicyLoadError, match="trained with"):
+        load_rollout_policy(str(shipped_policy_dir("ppo_residual")), "walking", 0.01, gait="wave")
+    out = tmp_path / "ripple.mcap"
+    assert cli_main(["rollout", "--seconds", "0.3", "--command", "0.05", "--gait", "ripple",
+                     "--log", str(out)]) == 0
+    meta = read_log(out)[META_TOPIC][0]
+    assert meta["gait"] == "ripple" and meta["force_source"] == "sensor"
