@@ -25,8 +25,8 @@ import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
-from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
 from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
 from hexapod_gym.episode.core import foot_z_residual
 from hexapod_gym.robot import geometry
 

@@ -57,13 +57,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hexapod_gym.backends.base import ServoBackend
+from hexapod_gym.control.params import GAITS
 from hexapod_gym.control.posture import (
     body_height,
     foot_positions_from_ticks,
     roll_pitch_from_quaternion,
 )
 from hexapod_gym.episode.core import SensorReading
-from hexapod_gym.control.params import GAITS
 from hexapod_gym.episode.force_source import FORCE_SOURCES, make_force_source
 from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
 from hexapod_gym.real.bus import BusError, ServoNotAnswering
