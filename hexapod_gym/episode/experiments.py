@@ -54,6 +54,7 @@ from hexapod_gym.control.params import (
     replace_nested,
 )
 from hexapod_gym.episode import schedules
+from hexapod_gym.episode.force_source import FORCE_SOURCES
 from hexapod_gym.episode.options import (
     Option,
     non_negative,
@@ -116,6 +117,7 @@ class RunPlan:
     settle_window_s: steady value window of the step characterisation [s].
     servo_loop: "fixed" (one controller step per control period) or "hexapod_ros" (the
         blocking-interpolation main loop, :mod:`hexapod_gym.control.hexapod_ros_loop`).
+    force_source: the controller's foot forces (:mod:`hexapod_gym.episode.force_source`).
     """
 
     params: str | PostureParams
@@ -128,6 +130,8 @@ class RunPlan:
     steady_window_s: float | None = None
     settle_window_s: float = 1.0
     servo_loop: str = "fixed"
+    #: Foot force source of the controller (option ``force_source``).
+    force_source: str = "sensor"
 
 
 @dataclass(frozen=True)
@@ -221,6 +225,12 @@ def _common() -> dict[str, Option]:
             "time constant of the AX-12A's first-order response to a new goal [s] (0 = "
             "immediate, the default; unpublished) - a plant-sensitivity knob",
             lambda v: 0 <= v <= 1, "in [0, 1]"),
+        "force_source": Option(
+            "sensor", str,
+            "where the controller's foot forces come from: sensor (the 3-axis OptoForce, the "
+            "dissertation's), sensor_z, estimated_load or estimated_position (no foot sensors: "
+            "the servos' own registers, §8.3.2; hexapod_gym.episode.force_source)",
+            lambda v: v in FORCE_SOURCES, f"one of {', '.join(FORCE_SOURCES)}"),
         "max_duration_s": Option(None, float, "cut the run after this many seconds [s]",
                                  positive, "> 0", allow_none=True),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
@@ -543,6 +553,7 @@ def plan(name: str, seed: int = 0, **options: Any) -> tuple[Experiment, dict[str
     opts = spec.resolve(options)
     run_plan = spec.build(opts, seed)
     run_plan.servo_loop = opts["servo_loop"]
+    run_plan.force_source = opts["force_source"]
     return spec, opts, run_plan
 
 

@@ -64,6 +64,64 @@ BUDGET_RUNS: tuple[tuple[float, float], ...] = ((0.01, 1.0), (0.002, 1.0), (0.01
 BUDGET_HEIGHT_M = 0.078
 
 
+#: ``--beyond``: the dissertation's criteria re-judged on what §8.3 recommends (issue 18), per
+#: group of runs: (scenario, extra options). The general distribution on the tripod must keep
+#: every walking criterion of the dissertation's distribution; the phase gaits use the general
+#: distribution over their 4-5 stance legs; the force sources replace the 3-axis sensors.
+BEYOND_GROUPS: dict[str, tuple[tuple[str, dict[str, Any]], ...]] = {
+    "tripod, general distribution": tuple(
+        (n, {"distribution": "general"}) for n in ("walk_flat", "walk_table_e1",
+                                                   "walk_random_blocks")),
+    **{f"{gait} gait (general distribution)": (
+        ("walk_table_e1", {"gait": gait, "distribution": "general"}),)
+       for gait in ("ripple", "tetrapod", "wave")},
+    **{f"force source {source}": tuple(
+        (n, {"force_source": source}) for n in ("height_step", "roll_step", "pitch_step",
+                                                "walk_table_e1"))
+       for source in ("sensor_z", "estimated_load", "estimated_position")},
+}
+
+
+def beyond_requests(seed: int = 0, quick: bool = False) -> dict[str, list[RunRequest]]:
+    """The runs of each :data:`BEYOND_GROUPS` group (both modes, every variant)."""
+    out: dict[str, list[RunRequest]] = {}
+    for group, runs in BEYOND_GROUPS.items():
+        reqs: list[RunRequest] = []
+        for name, extra in runs:
+            opts = {**(QUICK_OPTIONS.get(name, {}) if quick else {}), **extra}
+            planned = plan_runs(name, "both", seed, opts)
+            keep = QUICK_VARIANTS.get(name) if quick else None
+            reqs += planned[: 2 * keep] if keep is not None else planned
+        out[group] = reqs
+    return out
+
+
+def beyond_markdown(groups: dict[str, list[Any]], reference: list[Any]) -> str:
+    """Per group: the dissertation criteria of its scenarios against the same criteria of the
+    reference (default) runs - verdict counts and every criterion whose verdict changed."""
+    ref_rows = {(r.scenario, r.metric): r for r in comparison_rows(reference)}
+    lines = ["## Beyond the dissertation: its criteria on §8.3's recommendations", "",
+             "Each group re-runs some scenarios with one recommendation of §8.3 switched on "
+             "(`--beyond`); the criteria are the dissertation's, judged as in the table above. "
+             "`kept` counts criteria with the default's verdict.", "",
+             "| group | runs | criteria PASS / FAIL | kept the default's verdict | changed |",
+             "|---|---|---|---|---|"]
+    details = []
+    for group, results in groups.items():
+        rows = [r for r in comparison_rows(results) if r.verdict in ("PASS", "FAIL")]
+        n_pass = sum(r.verdict == "PASS" for r in rows)
+        same = [r for r in rows if (r.scenario, r.metric) in ref_rows
+                and ref_rows[(r.scenario, r.metric)].verdict == r.verdict]
+        changed = [r for r in rows if (r.scenario, r.metric) in ref_rows
+                   and ref_rows[(r.scenario, r.metric)].verdict != r.verdict]
+        lines.append(f"| {group} | {len(results)} | {n_pass} / {len(rows) - n_pass} | "
+                     f"{len(same)} / {len(rows)} | "
+                     + ("; ".join(f"{r.scenario} {r.metric}: {ref_rows[(r.scenario, r.metric)].verdict}"
+                                  f" -> {r.verdict}" for r in changed) or "-") + " |")
+        details.append(f"### {group}\n\n" + rows_markdown(comparison_rows(results)))
+    return "\n".join(lines) + "\n\n" + "\n\n".join(details) + "\n"
+
+
 def report_requests(seed: int = 0, quick: bool = False,
                     names: list[str] | None = None) -> list[RunRequest]:
     """Every run of the report, longest first (for the worker pool)."""
@@ -140,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="+", default=None, metavar="NAME",
                     help="run only these scenarios")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("--beyond", action="store_true",
+                    help="also re-judge the criteria with §8.3's recommendations: the general "
+                         "distribution on the tripod, the phase gaits, the force sources")
     args = ap.parse_args(argv)
     try:
         for n in args.only or []:
@@ -154,6 +215,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(reqs)} runs, {args.jobs} job(s)", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     results = run_many(reqs, jobs=args.jobs, progress=not args.quiet)
+    beyond = {}
+    if args.beyond:
+        groups = beyond_requests(args.seed, args.quick)
+        flat = [r for g in groups.values() for r in g]
+        print(f"--beyond: {len(flat)} more runs", file=sys.stderr, flush=True)
+        done = iter(run_many(flat, jobs=args.jobs, progress=not args.quiet))
+        beyond = {g: [next(done) for _ in rs] for g, rs in groups.items()}
     wall_runs = time.perf_counter() - t0
 
     from hexapod_gym.scenarios.output import fmt, markdown_table, results_markdown, write_outputs
@@ -208,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
         "`hexapod_gym.metrics.saturation` (oscillation between saturation limits).\n\n"
     )
     report = head + "## Sim vs dissertation\n\n" + table + "\n" + "\n".join(sections)
+    if beyond:
+        report += "\n" + beyond_markdown(beyond, results)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "report.md").write_text(report)
     (args.out / "report.json").write_text(json.dumps(

@@ -34,6 +34,7 @@ from hexapod_gym.episode.experiments import (
     get_experiment,
     plan,
 )
+from hexapod_gym.episode.force_source import make_force_source
 from hexapod_gym.metrics import PostureTrace
 from hexapod_gym.metrics.saturation import detect_oscillation
 from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
@@ -95,7 +96,9 @@ def variant_label(spec: Experiment, opts: dict[str, Any], seed: int) -> str:
         suffix = HEXAPOD_ROS_LABEL
     elif abs(period - DEFAULT_CONTROL_PERIOD_S) > 1e-12:
         suffix = f"{PERIOD_LABEL_PREFIX}{1e3 * period:g}ms"
-    return "_".join(part for part in (spec.label(opts, seed), suffix) if part)
+    source = opts.get("force_source", "sensor")
+    forces = "" if source == "sensor" else f"forces_{source}"
+    return "_".join(part for part in (spec.label(opts, seed), suffix, forces) if part)
 
 
 class ScenarioTask(Task):
@@ -184,7 +187,8 @@ def _execute(
             params = replace_nested(params, servo__interpolation_ticks_per_s=None)
         ctrl = PostureController(params, mode, backend.control_period_s)  # type: ignore[arg-type]
         task = ScenarioTask(rp, rec, probe, tag, progress, wall0)
-        episode = Episode(backend, ctrl, task)
+        episode = Episode(backend, ctrl, task,
+                          force_source=make_force_source(rp.force_source, backend))
         moving: list[bool] = []  # per main-loop iteration: a non-zero gait command
         if rp.servo_loop == "hexapod_ros":
             # One trace sample per goal write (the backend's fixed rate), stamped with the
