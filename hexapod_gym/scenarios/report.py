@@ -101,9 +101,9 @@ def beyond_markdown(groups: dict[str, list[Any]], reference: list[Any]) -> str:
     reference (default) runs - verdict counts and every criterion whose verdict changed."""
     ref_rows = {(r.scenario, r.metric): r for r in comparison_rows(reference)}
     lines = ["## Beyond the dissertation: its criteria on §8.3's recommendations", "",
-             "Each group re-runs some scenarios with one recommendation of §8.3 switched on "
+             ("Each group re-runs some scenarios with one recommendation of §8.3 switched on "
              "(`--beyond`); the criteria are the dissertation's, judged as in the table above. "
-             "`kept` counts criteria with the default's verdict.", "",
+             "`kept` counts criteria with the default's verdict."), "",
              "| group | runs | criteria PASS / FAIL | kept the default's verdict | changed |",
              "|---|---|---|---|---|"]
     details = []
