@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/pip install -q --upgrade pip
 	# torch first, pinned to the CPU wheel on local disk: any other request pulls a multi-GB CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[dev,rl,plot,real,video,zoo]'
+	$(BIN)/pip install -q -e '.[dev,rl,plot,real,video,zoo,tune]'
 	touch $(STAMP)
 
 setup: $(STAMP)

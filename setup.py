@@ -18,6 +18,7 @@ TOP_LEVEL_DATA = (
     "baselines/*/model.zip",
     "baselines/*/vecnormalize.pkl",
     "baselines/*/provenance.json",
+    "baselines/*/params.json",  # tuned classical gain sets (hexapod-gym tune)
     "baselines/*/eval/evaluations.npz",
     "train/*.yml",
 )

@@ -4,6 +4,7 @@
     hexapod-gym benchmark [--suite quick|full] ...       policies on the dissertation's experiments
     hexapod-gym scenario NAME [--mode both] ...          one dissertation experiment
     hexapod-gym train / evaluate ...                     residual RL (SB3) and its evaluation
+    hexapod-gym tune [--n-trials 100] [--workers 2] ...  Optuna tuning of the classical gains
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / converge ...         simulator speed and convergence
@@ -32,6 +33,7 @@ EXTRA_OF_MODULE = {
     "dynamixel_sdk": "real", "serial": "real", "mcap": "real",
     "matplotlib": "plot",
     "ray": "cluster",
+    "optuna": "tune", "cmaes": "tune",
 }
 
 
@@ -145,6 +147,11 @@ def main(argv: list[str] | None = None) -> int:
     ev.set_defaults(func=None, module="hexapod_gym.benchmark.evaluate")
     tr = sub.add_parser("train", help="train a residual policy (SB3)", add_help=False)
     tr.set_defaults(func=None, module="hexapod_gym.rl.cli")
+    from hexapod_gym import tuning
+
+    tu = sub.add_parser("tune", help="tune the classical controller's gains (Optuna)")
+    tuning.add_arguments(tu)
+    tu.set_defaults(func=tuning.main)
     args, rest = ap.parse_known_args(argv)
     if args.func is not None and rest:
         ap.error(f"unrecognized arguments: {' '.join(rest)}")

@@ -27,6 +27,7 @@ FLOORS = {
     "envs": 5, "scenarios": 5,
     "rl": 6,
     "rollout": 7, "identification": 7, "benchmark": 7, "perf": 7, "tools": 7,
+    "tuning": 7,  # Optuna tuning of the classical gains (issue 19)
     "cli": 8, "__init__": 8,
 }
 

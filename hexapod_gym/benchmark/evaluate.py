@@ -250,6 +250,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--groups", nargs="*", default=[], metavar="NAME=PATH,PATH,...",
                     help="training seeds of one configuration, reported together")
     ap.add_argument("--baseline", default="classical", help="what every policy is compared to")
+    ap.add_argument("--reference", nargs="+", default=None, metavar="POLICY",
+                    help="references every policy is compared to, each in its own tables "
+                         "(e.g. classical classical_tuned: the learned residuals against the "
+                         "dissertation's and the tuned gains); the first is the baseline of the "
+                         "goal check (default: --baseline alone)")
     ap.add_argument("--terrain-seeds", default=None,
                     help=f"random test fields, e.g. 20000-20049 (default: the first "
                          f"{DEFAULT_TEST_FIELDS} of the test pool)")
@@ -286,7 +291,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--workers must be >= 1, got {args.workers}")
     try:
         specs: dict[str, PolicySpec] = {}
-        for name in ["uncompensated", "classical", args.baseline, *args.policies]:
+        references = [args.baseline] if args.reference is None else list(args.reference)
+        for name in ["uncompensated", "classical", *references, *args.policies]:
             spec = resolve(name)
             specs.setdefault(spec.label, spec)
         groups: dict[str, list[str]] = {}
@@ -304,7 +310,8 @@ def main(argv: list[str] | None = None) -> int:
                                  not args.no_regressions, args.walk_seconds)
     except (FileNotFoundError, ValueError) as exc:
         ap.error(str(exc))
-    baseline = resolve(args.baseline).label
+    ref_labels = list(dict.fromkeys(resolve(r).label for r in references))
+    baseline = ref_labels[0]
     jobs = [Job(s, v) for v in variants for s in specs.values()]
     workers = args.workers or default_workers()
     print(f"evaluate: {len(variants)} variants x {len(specs)} policies = {len(jobs)} runs on "
@@ -321,6 +328,16 @@ def main(argv: list[str] | None = None) -> int:
         body += comparison_markdown(name, baseline, comparisons[name])
     for gname, members in groups.items():
         body += seed_group_markdown(gname, members, baseline, results)
+    # Further references (--reference): every other policy against each, in its own tables.
+    extra: dict[str, dict[str, Any]] = {}
+    for ref in ref_labels[1:]:
+        body += [f"## Against {ref}", ""]
+        extra[ref] = {}
+        for name in [s for s in specs if s != ref]:
+            extra[ref][name] = compare_policy(results, name, ref)
+            body += comparison_markdown(name, ref, extra[ref][name])
+        for gname, members in groups.items():
+            body += seed_group_markdown(gname, members, ref, results)
     curves = plot_learning_curves(list(specs.values()), args.out)
     if curves:
         body += ["## Learning curves (validation pool)", "",
@@ -331,13 +348,16 @@ def main(argv: list[str] | None = None) -> int:
         f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
         f"files: {', '.join(str(f) for f in args.terrain_files) or 'none'}; Table E.1 and its "
         f"variants: {'no' if args.no_table_e1 else 'yes'}. Each cell: mean relative change of "
-        f"the paired runs against {baseline} with its 95 % bootstrap interval."), "",
+        f"the paired runs against {baseline} with its 95 % bootstrap interval"
+        + (f" (and against {', '.join(ref_labels[1:])} below)" if extra else "") + "."), "",
         "## Paired comparisons", "", *body,
     ])
     report = write_report(results, args.out, header)
     (args.out / "evaluation.json").write_text(json.dumps({
         "baseline": baseline, "terrain_seeds": seeds, "wall_s": wall,
         "groups": groups, "comparisons": {n: _as_json(c) for n, c in comparisons.items()},
+        **({"references": {ref: {n: _as_json(c) for n, c in by.items()}
+                           for ref, by in extra.items()}} if extra else {}),
     }, indent=1, default=float) + "\n")
     print("\n".join(body))
     print(f"report: {report} ({wall:.0f} s wall)")

@@ -38,7 +38,7 @@ def run_job(job: Job) -> dict[str, Any]:
     import gymnasium as gym  # the env is registered: importing this package registered it
 
     kw = dict(job.variant.env_kwargs)
-    kw["controller_mode"] = job.policy.controller_mode
+    kw.update(job.policy.env_overrides(kw))
     env = gym.make("PhantomXPosture-v0", **kw)
     try:
         policy = make_policy(job.policy, env.action_space.shape)

@@ -26,6 +26,7 @@ import numpy as np
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.gait import GaitCommand
+from hexapod_gym.control.params import PostureParams
 from hexapod_gym.episode.core import foot_z_residual
 from hexapod_gym.robot import geometry
 
@@ -57,9 +58,10 @@ class ControllerPolicy:
     #: The posture controller reads roll/pitch (IMU) and the foot forces (contact, §6.1.4.1).
     sensors = ("imu", "force")
 
-    def __init__(self, mode: str, params: str, control_period_s: float) -> None:
+    def __init__(self, mode: str, params: str | PostureParams, control_period_s: float,
+                 name: str | None = None) -> None:
         self.controller = PostureController(params, mode=mode, control_period_s=control_period_s)
-        self.name = "classical" if mode == "compensated" else "uncompensated"
+        self.name = name or ("classical" if mode == "compensated" else "uncompensated")
 
     def reset(self) -> None:
         self.controller.reset()
@@ -227,13 +229,24 @@ register_policy_loader(".zip", _load_residual_model)
 
 
 def load_rollout_policy(spec: str, params: str = "standing", control_period_s: float = 0.01) -> Policy:
-    """``"classical"``, ``"uncompensated"`` or the path of a trained model."""
+    """``"classical"``, ``"uncompensated"``, a tuned classical policy (``classical_tuned`` or
+    any folder with a ``params.json`` of ``hexapod-gym tune``: the classical controller with
+    that folder's ``params`` set) or the path of a trained model."""
     if params not in ("standing", "walking"):
         raise PolicyLoadError(f"params must be 'standing' or 'walking', got {params!r}")
     if spec == "classical":
         return ControllerPolicy("compensated", params, control_period_s)
     if spec == "uncompensated":
         return ControllerPolicy("uncompensated", params, control_period_s)
+    from hexapod_gym.tuning.params_io import read_params_file, tuned_policy_dir
+
+    tuned = tuned_policy_dir(spec)
+    if tuned is not None:
+        try:
+            sets = read_params_file(tuned / "params.json")
+        except ValueError as exc:
+            raise PolicyLoadError(str(exc)) from None
+        return ControllerPolicy("compensated", sets[params], control_period_s, tuned.name)
     path = Path(spec)
     if not path.exists():
         raise PolicyLoadError(

@@ -1,0 +1,5 @@
+"""``python -m hexapod_gym.tuning`` = ``hexapod-gym tune``."""
+
+from hexapod_gym.tuning.cli import cli
+
+raise SystemExit(cli())

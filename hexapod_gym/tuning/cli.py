@@ -1,0 +1,152 @@
+"""``hexapod-gym tune``: tune the classical controller's gains with Optuna (a fair baseline for
+the learned residuals; dissertation §8.3.3: gains by "Monte Carlo simulation with varying
+parameters").
+
+    hexapod-gym tune --n-trials 200 --timeout 3000             # TPE, SQLite study, resumable
+    hexapod-gym tune --n-trials 200 --workers 2                # two processes, one storage
+    hexapod-gym tune --no-run --ship baselines/classical_tuned # validate the best, ship it
+    hexapod-gym tune --no-run --robustness 20                  # Monte Carlo over DR plants
+
+Trials run on the TRAINING pool (:mod:`hexapod_gym.tuning.objective`), the best trials are
+checked on the VALIDATION pool before one is shipped, and the test pool is left to
+``hexapod-gym evaluate --policies classical_tuned``. Re-running the same command continues the
+study in its storage (``--storage``, ``--study-name``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from hexapod_gym.tuning import objective as obj
+from hexapod_gym.tuning import study as st
+
+DEFAULT_OUT = Path("results") / "tune"
+DEFAULT_STORAGE = "sqlite:///results/tune/study.db"
+DEFAULT_STUDY = "classical_tuned"
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options of ``hexapod-gym tune``."""
+    g = ap.add_argument_group("study")
+    g.add_argument("--storage", default=DEFAULT_STORAGE,
+                   help=f"Optuna RDB storage URL (default {DEFAULT_STORAGE}); the study resumes "
+                        "from it")
+    g.add_argument("--study-name", default=DEFAULT_STUDY)
+    g.add_argument("--sampler", choices=st.SAMPLERS, default="tpe",
+                   help="tpe (default), cmaes (needs the cmaes package) or random")
+    g.add_argument("--seed", type=int, default=0, help="sampler seed")
+    g.add_argument("--n-trials", type=int, default=100,
+                   help="trials to add in this run (over all workers)")
+    g.add_argument("--timeout", type=float, default=None,
+                   help="wall budget of this run [s]: no trial starts after it")
+    g.add_argument("--workers", type=int, default=1, help="worker processes (or Ray tasks)")
+    g.add_argument("--ray-address", default=None,
+                   help="run the workers as tasks on this Ray cluster (e.g. auto)")
+    g.add_argument("--no-run", action="store_true",
+                   help="run no trials; only validate/ship/report/robustness")
+    g.add_argument("--no-progress", action="store_true")
+    o = ap.add_argument_group("objective (fixed at the study's creation)")
+    d = obj.ObjectiveConfig()
+    o.add_argument("--walk-episodes", type=int, default=d.walk_episodes,
+                   help="random block fields of the training pool per trial")
+    o.add_argument("--walk-seconds", type=float, default=d.walk_seconds)
+    o.add_argument("--step-tests", nargs="*", default=list(d.step_tests),
+                   help="standing step tests per trial")
+    o.add_argument("--step-hold", type=float, default=d.step_hold_s, help="hold of each step [s]")
+    o.add_argument("--step-lead", type=float, default=d.step_lead_s)
+    o.add_argument("--pool-seed", type=int, default=d.pool_seed,
+                   help="seed of the draw of training fields")
+    o.add_argument("--w-walk", type=float, default=d.w_walk, help="weight of the walking score")
+    o.add_argument("--w-max", type=float, default=d.w_max, help="weight of the max tilt in it")
+    s = ap.add_argument_group("outputs")
+    s.add_argument("--out", type=Path, default=DEFAULT_OUT, help="reports folder")
+    s.add_argument("--ship", type=Path, default=None, metavar="DIR",
+                   help="validate the best trials and write the winner there as a policy "
+                        "folder (params.json + provenance.json), e.g. baselines/classical_tuned")
+    s.add_argument("--validate-top", type=int, default=3,
+                   help="best feasible training trials checked on the validation pool")
+    s.add_argument("--validation-fields", type=int, default=10,
+                   help="random fields of the validation pool in that check")
+    s.add_argument("--no-report", action="store_true",
+                   help="skip the sensitivity report (importances, slice plots)")
+    s.add_argument("--robustness", type=int, default=0, metavar="K",
+                   help="Monte Carlo: run classical and the shipped set on K random plants of "
+                        "the domain-randomised family")
+    s.add_argument("--robustness-seconds", type=float, default=12.0)
+    s.add_argument("--robustness-policy", default=None,
+                   help="tuned policy (folder or baselines/ name) for --robustness "
+                        "(default: --ship, else classical_tuned)")
+
+
+def _config(args: argparse.Namespace) -> obj.ObjectiveConfig:
+    return obj.ObjectiveConfig(walk_episodes=args.walk_episodes, walk_seconds=args.walk_seconds,
+                               step_tests=tuple(args.step_tests), step_hold_s=args.step_hold,
+                               step_lead_s=args.step_lead, pool_seed=args.pool_seed,
+                               w_walk=args.w_walk, w_max=args.w_max)
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """ValueError naming the first bad option."""
+    if isinstance(args.n_trials, bool) or args.n_trials < 1:
+        raise ValueError(f"--n-trials must be an integer >= 1, got {args.n_trials}")
+    if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise ValueError(f"--timeout must be > 0 seconds, got {args.timeout}")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.validate_top < 1 or args.validation_fields < 1:
+        raise ValueError("--validate-top and --validation-fields must be >= 1")
+    if args.robustness < 0 or not args.robustness_seconds > 0:
+        raise ValueError("--robustness must be >= 0 and --robustness-seconds > 0")
+    st.check_storage_url(args.storage)
+    _config(args)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``hexapod-gym tune`` with parsed ``args``; 2 on a bad option."""
+    try:
+        check_args(args)
+    except ValueError as exc:
+        print(f"hexapod-gym tune: error: {exc}", file=sys.stderr)
+        return 2
+    spec = st.StudySpec(args.storage, args.study_name, args.sampler, args.seed)
+    progress = not args.no_progress
+    if args.no_run:
+        study, cfg = st.open_study(spec, None, progress=progress)
+    else:
+        study = st.run_study(spec, _config(args), args.n_trials, args.timeout, args.workers,
+                             args.ray_address, progress)
+        cfg = obj.ObjectiveConfig.from_dict(study.user_attrs["objective"])
+    from hexapod_gym.tuning import export
+
+    print(export.summary(study), flush=True)
+    shipped = None
+    if args.ship is not None:
+        shipped = export.validate_and_ship(study, spec, cfg, args.ship, args.validate_top,
+                                           args.validation_fields, progress)
+    if not args.no_report:
+        from hexapod_gym.tuning import sensitivity
+
+        path = sensitivity.write_report(study, args.out)
+        print(f"tune: sensitivity report {path}", flush=True)
+    if args.robustness:
+        from hexapod_gym.tuning import robustness
+
+        policy = args.robustness_policy or (str(shipped) if shipped else "classical_tuned")
+        path = robustness.write_report(policy, args.robustness, args.robustness_seconds,
+                                       args.out, workers=args.workers, progress=progress)
+        print(f"tune: robustness report {path}", flush=True)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="hexapod-gym tune", description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    return ap
+
+
+def cli(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m hexapod_gym.tuning``."""
+    return main(build_parser().parse_args(argv))

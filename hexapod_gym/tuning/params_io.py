@@ -1,0 +1,142 @@
+"""Parameter sets as plain data: :class:`~hexapod_gym.control.params.PostureParams` to and from
+JSON-ready dicts, and the ``params.json`` file of a tuned classical controller.
+
+A params file holds one parameter set per controller mode::
+
+    {"format": 1, "sets": {"standing": {...PostureParams fields...}, "walking": {...}}}
+
+Infinite limits (the standing set's unlimited force setpoints, §6.1.3) are written as the
+strings ``"inf"`` / ``"-inf"`` so the file stays strict JSON. Loading rebuilds the frozen
+dataclasses, so every value passes the same checks (``__post_init__``) as the hand-written sets;
+a missing or unknown field is a ValueError naming its path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import typing
+from pathlib import Path
+from typing import Any
+
+from hexapod_gym.control import params as P
+
+#: Version of the params file layout.
+FORMAT = 1
+#: Name of the parameter file in a tuned policy folder.
+PARAMS_FILE = "params.json"
+MODES = ("standing", "walking")
+
+
+def _encode(v: Any) -> Any:
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return v
+
+
+def params_to_dict(params: P.PostureParams) -> dict[str, Any]:
+    """Nested dict of every field of ``params`` (JSON-ready: inf as "inf")."""
+    def walk(obj: Any) -> Any:
+        if dataclasses.is_dataclass(obj):
+            return {f.name: walk(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return _encode(obj)
+    return walk(params)
+
+
+def _decode(cls: type, data: Any, path: str) -> Any:
+    if not isinstance(data, dict):
+        raise ValueError(  # noqa: TRY004 - a bad file is a ValueError naming its key
+            f"{path}: expected an object of {cls.__name__} fields, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"{path}: unknown field(s) {unknown} of {cls.__name__}")
+    missing = sorted(f.name for f in dataclasses.fields(cls)
+                     if f.name not in data and f.default is dataclasses.MISSING
+                     and f.default_factory is dataclasses.MISSING)
+    if missing:
+        raise ValueError(f"{path}: missing field(s) {missing} of {cls.__name__}")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        hint = hints[name]
+        sub = f"{path}.{name}"
+        if dataclasses.is_dataclass(hint):
+            kwargs[name] = _decode(hint, value, sub)
+        elif value in ("inf", "-inf"):
+            kwargs[name] = float(value)
+        elif hint is bool or hint is str or name == "mode":
+            kwargs[name] = value
+        elif hint is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{sub}: expected an integer, got {value!r}")
+            kwargs[name] = value
+        elif value is None:
+            kwargs[name] = None
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{sub}: expected a number, got {value!r}")
+            kwargs[name] = float(value)
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+def params_from_dict(data: dict[str, Any], path: str = "params") -> P.PostureParams:
+    """The :class:`PostureParams` of a dict written by :func:`params_to_dict`."""
+    return _decode(P.PostureParams, data, path)
+
+
+def write_params_file(path: Path, sets: dict[str, P.PostureParams]) -> Path:
+    """Write ``{mode: PostureParams}`` (both modes) to ``path`` (JSON)."""
+    bad = sorted(set(sets) ^ set(MODES))
+    if bad:
+        raise ValueError(f"a params file holds exactly the modes {MODES}; got {sorted(sets)}")
+    for mode, p in sets.items():
+        if p.mode != mode:
+            raise ValueError(f"sets[{mode!r}] is a {p.mode!r} parameter set")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"format": FORMAT,
+                                "sets": {m: params_to_dict(sets[m]) for m in MODES}},
+                               indent=1) + "\n")
+    return path
+
+
+def read_params_file(path: Path) -> dict[str, P.PostureParams]:
+    """``{mode: PostureParams}`` of a params file; ValueError naming what is wrong."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT or "sets" not in data:
+        raise ValueError(f"{path}: not a params file (format {FORMAT} with 'sets')")
+    sets = data["sets"]
+    if not isinstance(sets, dict) or sorted(sets) != sorted(MODES):
+        raise ValueError(f"{path}: 'sets' must hold exactly {MODES}")
+    out = {m: params_from_dict(sets[m], f"{path.name}:sets.{m}") for m in MODES}
+    for m, p in out.items():
+        if p.mode != m:
+            raise ValueError(f"{path}: sets.{m}.mode is {p.mode!r}")
+    return out
+
+
+def tuned_policy_dir(name: str | Path) -> Path | None:
+    """The folder of a tuned classical policy named ``name``: a folder holding ``params.json``
+    given by path, or the name of one under ``baselines/`` (:func:`resources.baselines_dir`,
+    the checkout's or the installed package data). None when there is none."""
+    from hexapod_gym import resources
+
+    candidates = [Path(name)]
+    try:
+        candidates.append(resources.baselines_dir() / str(name))
+    except FileNotFoundError:  # pragma: no cover - no data at all
+        pass
+    for c in candidates:
+        folder = c.parent if c.name == PARAMS_FILE else c
+        if folder.is_dir() and (folder / PARAMS_FILE).is_file():
+            return folder
+    return None
