@@ -241,3 +241,19 @@ def test_evaluate_compares_to_a_second_reference(tiny_study, tmp_path):
     one = tmp_path / "one"
     assert evaluate.main([*common, "--out", str(one)]) == 0
     assert "references" not in json.loads((one / "evaluation.json").read_text())
+
+
+def test_criteria_swap_the_scenario_sets_only_inside_the_block():
+    from hexapod_gym.scenarios import runner
+    from hexapod_gym.tuning import criteria
+
+    tuned = {m: space.apply(m, {f"{m}.tilt_stiffness": 120.0}) for m in space.MODES}
+    with criteria.tuned_sets(tuned):
+        assert runner.params_for("walking") == tuned["walking"]
+    assert runner.params_for("walking") == params_for("walking")
+    classical, same = criteria.run({m: params_for(m) for m in space.MODES}, ("roll_step",),
+                                   options={"max_duration_s": 0.6})
+    assert [r.mode for r in classical] == ["compensated", "uncompensated"]
+    assert classical[0].metrics["rms_roll_deg"] == same[1].metrics["rms_roll_deg"]
+    rows, lost = criteria.compare(classical, same)
+    assert lost == [] and rows and all(r[5] == r[6] for r in rows)

@@ -77,8 +77,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                         "the domain-randomised family")
     s.add_argument("--robustness-seconds", type=float, default=12.0)
     s.add_argument("--robustness-policy", default=None,
-                   help="tuned policy (folder or baselines/ name) for --robustness "
-                        "(default: --ship, else classical_tuned)")
+                   help="tuned policy (folder or baselines/ name) for --robustness and "
+                        "--criteria (default: --ship, else classical_tuned)")
+    s.add_argument("--criteria", nargs="*", default=None, metavar="SCENARIO",
+                   help="check the dissertation's criteria with the tuned set (full scenario "
+                        "protocol) on these scenarios (none given: the standing ones)")
 
 
 def _config(args: argparse.Namespace) -> obj.ObjectiveConfig:
@@ -102,6 +105,11 @@ def check_args(args: argparse.Namespace) -> None:
         raise ValueError("--robustness must be >= 0 and --robustness-seconds > 0")
     st.check_storage_url(args.storage)
     _config(args)
+    if args.criteria:
+        from hexapod_gym.episode.experiments import get_experiment
+
+        for name in args.criteria:
+            get_experiment(name)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -131,13 +139,21 @@ def main(args: argparse.Namespace) -> int:
 
         path = sensitivity.write_report(study, args.out)
         print(f"tune: sensitivity report {path}", flush=True)
+    policy = args.robustness_policy or (str(shipped) if shipped else "classical_tuned")
     if args.robustness:
         from hexapod_gym.tuning import robustness
 
-        policy = args.robustness_policy or (str(shipped) if shipped else "classical_tuned")
         path = robustness.write_report(policy, args.robustness, args.robustness_seconds,
                                        args.out, workers=args.workers, progress=progress)
         print(f"tune: robustness report {path}", flush=True)
+    if args.criteria is not None:
+        from hexapod_gym.tuning import criteria
+
+        names = tuple(args.criteria) or criteria.STANDING
+        path, lost = criteria.write_report(policy, args.out, names, workers=args.workers,
+                                           progress=progress)
+        print(f"tune: criteria report {path}: {len(lost)} lost"
+              + (" (" + "; ".join(lost) + ")" if lost else ""), flush=True)
     return 0
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -52,12 +53,22 @@ def check_storage_url(url: str) -> str:
     return url
 
 
+#: Worker heartbeat [s] and the silence after which a RUNNING trial counts as dead (a killed
+#: run's trials are then marked FAIL, so a resumed study counts them right).
+HEARTBEAT_S = 60
+GRACE_S = 600
+
+
 def make_storage(url: str):
-    """Optuna RDBStorage of ``url`` (SQLite waits up to 60 s for a lock held by a worker)."""
+    """Optuna RDBStorage of ``url`` with worker heartbeats (SQLite waits up to 60 s for a lock
+    held by another worker)."""
     optuna = _optuna()
     check_storage_url(url)
     kwargs = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
-    return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+    with warnings.catch_warnings():  # heartbeats are marked experimental
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs,
+                                          heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S)
 
 
 def make_sampler(name: str, seed: int | None):
@@ -217,9 +228,10 @@ def run_study(spec: StudySpec, cfg: obj.ObjectiveConfig | None, n_trials: int,
     study, _ = open_study(spec, cfg, 0, progress)
     states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL,
               optuna.trial.TrialState.PRUNED)
-    # Trials a killed run left RUNNING will never finish: mark them failed so the count is right.
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+    # Trials a killed run left RUNNING are failed by the heartbeat check once GRACE_S passed.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        optuna.storages.fail_stale_trials(study)
     start = _finished(study, states)
     target = start + n_trials
     deadline = time.time() + (timeout_s if timeout_s is not None else 10 * 365 * 86400)
