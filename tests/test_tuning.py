@@ -257,3 +257,20 @@ def test_criteria_swap_the_scenario_sets_only_inside_the_block():
     assert classical[0].metrics["rms_roll_deg"] == same[1].metrics["rms_roll_deg"]
     rows, lost = criteria.compare(classical, same)
     assert lost == [] and rows and all(r[5] == r[6] for r in rows)
+
+
+def test_benchmark_verdicts_add_the_tuned_reference_only_when_it_ran():
+    from hexapod_gym.benchmark.report import verdicts
+
+    def row(policy, rms):
+        return {"row": {"scenario": "walk_flat", "variant": "", "policy": policy,
+                        "rms_roll_deg": rms, "rms_pitch_deg": rms, "max_abs_roll_deg": rms,
+                        "max_abs_pitch_deg": rms, "fell": 0.0}}
+
+    base = [row("uncompensated", 2.0), row("classical", 1.0), row("ppo", 0.9)]
+    line = verdicts(base)[0]
+    assert "ppo RMS roll/pitch -10 % / -10 % vs classical" in line
+    assert "classical_tuned" not in line
+    line = verdicts([*base, row("classical_tuned", 0.6)])[0]
+    assert "ppo RMS roll/pitch +50 % / +50 % vs classical_tuned" in line
+    assert "classical_tuned RMS roll/pitch -40 % / -40 % vs classical" in line

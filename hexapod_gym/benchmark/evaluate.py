@@ -12,7 +12,9 @@ The test set (:func:`test_variants`): random block fields of the *test* pool
 the Table E.1 field forward and backward from three starts and its mirrored, reversed and
 transposed variants, and the regression checks: walking on flat ground, standing, the height
 step test. Every policy runs on every variant with the same seeds, so each variant gives one
-*paired* difference to the baseline (``--baseline``, default ``classical``); the report gives
+*paired* difference to the baseline (``--baseline``, default ``classical``; ``--reference
+classical classical_tuned`` adds tables against further references, e.g. the tuned classical
+gains of ``hexapod-gym tune``); the report gives
 their mean with a 95 % bootstrap interval per terrain group (:mod:`hexapod_gym.benchmark.stats`),
 falls, distance, and for groups of training seeds (``--groups``) the per-seed means with their
 mean and interquartile mean.

@@ -13,6 +13,9 @@ import numpy as np
 
 from hexapod_gym.scenarios.dissertation import MEASURED
 
+#: The tuned classical baseline (hexapod-gym tune): when it ran, the verdicts compare the other
+#: policies against it too.
+TUNED_REFERENCE = "classical_tuned"
 #: Summary columns: (row key, heading, format).
 SUMMARY = (
     ("max_abs_roll_deg", "max roll [deg]", "{:.2f}"),
@@ -148,6 +151,16 @@ def verdicts(results: list[dict[str, Any]]) -> list[str]:
                 change = f"RMS roll/pitch {_change(r, br)} / {_change(p, bp)}"
             parts.append(f"{policy} {change} vs classical, falls {falls} (classical "
                          f"{base_falls})")
+            tuned = by.get(TUNED_REFERENCE)
+            if tuned and policy != TUNED_REFERENCE:  # the second reference, when it ran
+                if tracked:
+                    key, label, _ = tracked
+                    vs = f"{label} {_change(_mean(rows, key), _mean(tuned, key))}"
+                else:
+                    r, p = _mean(rows, "rms_roll_deg"), _mean(rows, "rms_pitch_deg")
+                    tr, tp = _mean(tuned, "rms_roll_deg"), _mean(tuned, "rms_pitch_deg")
+                    vs = f"RMS roll/pitch {_change(r, tr)} / {_change(p, tp)}"
+                parts.append(f"{policy} {vs} vs {TUNED_REFERENCE}")
         if scenario in MEASURED:
             parts.append(f"dissertation: {MEASURED[scenario]}")
         lines.append(f"- **{scenario}**: " + "; ".join(parts))
