@@ -133,7 +133,7 @@ def main(args: argparse.Namespace) -> int:
     shipped = None
     if args.ship is not None:
         shipped = export.validate_and_ship(study, spec, cfg, args.ship, args.validate_top,
-                                           args.validation_fields, progress)
+                                           args.validation_fields, progress, args.workers)
     if not args.no_report:
         from hexapod_gym.tuning import sensitivity
 

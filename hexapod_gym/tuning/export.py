@@ -7,6 +7,8 @@ import json
 import math
 import subprocess
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -92,11 +94,16 @@ def _relative(url: str) -> str:
     return url.split("@")[-1]  # no credentials
 
 
+def _run_set(job) -> dict[str, dict]:
+    episodes, sets = job
+    return obj.run_set(episodes, sets)
+
+
 def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: int = 3,
-                      n_fields: int = 10, progress: bool = True) -> Path:
+                      n_fields: int = 10, progress: bool = True, workers: int = 1) -> Path:
     """Check the ``top`` best feasible trials (and the classical gains) on ``n_fields`` fields
-    of the VALIDATION pool and the step tests, and write the feasible one with the lowest
-    validation score to ``folder``. Returns the folder."""
+    of the VALIDATION pool and the step tests (in ``workers`` processes), and write the
+    feasible one with the lowest validation score to ``folder``. Returns the folder."""
     candidates = ranked(study)[:top]
     if not candidates:
         raise RuntimeError(f"study {study.study_name!r} has no feasible complete trial to ship")
@@ -105,10 +112,16 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
         print(f"tune: validating trials {[t.number for t in candidates]} on {len(episodes)} "
               f"validation episodes ...", flush=True)
     t0 = time.time()
-    reference = obj.run_set(episodes, None)
+    jobs = [(episodes, None)] + [(episodes, sets_of(t)) for t in candidates]
+    if workers <= 1:
+        runs = [_run_set(j) for j in jobs]
+    else:
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=get_context("spawn")) as pool:
+            runs = list(pool.map(_run_set, jobs))
+    reference = runs[0]
     checked = []
-    for t in candidates:
-        s = obj.score(cfg, episodes, obj.run_set(episodes, sets_of(t)), reference)
+    for t, metrics in zip(candidates, runs[1:]):
+        s = obj.score(cfg, episodes, metrics, reference)
         checked.append((t, s))
         if progress:
             print(f"  trial {t.number}: training {t.value:.4f} validation {s.value:.4f} "
