@@ -274,3 +274,27 @@ def test_benchmark_verdicts_add_the_tuned_reference_only_when_it_ran():
     line = verdicts([*base, row("classical_tuned", 0.6)])[0]
     assert "ppo RMS roll/pitch +50 % / +50 % vs classical_tuned" in line
     assert "classical_tuned RMS roll/pitch -40 % / -40 % vs classical" in line
+
+
+def test_tuned_policy_loads_from_installed_package_data(tmp_path, monkeypatch):
+    from hexapod_gym import resources
+
+    pkg = tmp_path / "site-packages" / "hexapod_gym"
+    folder = pkg / "_data" / "baselines" / "classical_tuned"
+    sets = {m: space.apply(m, {f"{m}.tilt_damping": 2.0}) for m in space.MODES}
+    params_io.write_params_file(folder / "params.json", sets)
+    monkeypatch.setattr(resources, "package_dir", lambda: pkg)
+    monkeypatch.chdir(tmp_path)  # no checkout folder named classical_tuned either
+    assert params_io.tuned_policy_dir("classical_tuned") == folder
+    pol = resolve("classical_tuned")
+    assert pol.env_overrides({"task": "roll_step"})["controller_params"] == sets["standing"]
+    assert "classical_tuned" not in resources.shipped_policy_names()  # no model.zip: not RL
+    with pytest.raises(FileNotFoundError, match="no model.zip or params.json"):
+        resolve("nothing_here")
+
+
+def test_setup_ships_params_files_as_package_data():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "setup.py").read_text()
+    assert '"baselines/*/params.json"' in text
