@@ -134,12 +134,12 @@ def main(args: argparse.Namespace) -> int:
     if args.ship is not None:
         shipped = export.validate_and_ship(study, spec, cfg, args.ship, args.validate_top,
                                            args.validation_fields, progress, args.workers)
+    policy = args.robustness_policy or (str(shipped) if shipped else "classical_tuned")
     if not args.no_report:
         from hexapod_gym.tuning import sensitivity
 
-        path = sensitivity.write_report(study, args.out)
+        path = sensitivity.write_report(study, args.out, export.shipped_trial(policy, study))
         print(f"tune: sensitivity report {path}", flush=True)
-    policy = args.robustness_policy or (str(shipped) if shipped else "classical_tuned")
     if args.robustness:
         from hexapod_gym.tuning import robustness
 

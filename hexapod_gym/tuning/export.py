@@ -163,3 +163,19 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
         print(f"tune: shipped trial {winner.number} (validation score {wscore.value:.4f}, "
               f"classical 1.0) to {folder}", flush=True)
     return folder
+
+
+def shipped_trial(policy: str, study) -> int | None:
+    """The trial of ``study`` that the tuned ``policy`` (folder or baselines/ name) ships, if
+    its provenance names this study."""
+    from hexapod_gym.tuning.params_io import tuned_policy_dir
+
+    folder = tuned_policy_dir(policy)
+    prov = None if folder is None else folder / PROVENANCE_FILE
+    if prov is None or not prov.is_file():
+        return None
+    data = json.loads(prov.read_text())
+    if data.get("study_name") != study.study_name or not 0 <= data.get("trial", -1) < len(
+            study.trials):
+        return None
+    return int(data["trial"])

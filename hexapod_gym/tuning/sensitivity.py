@@ -83,8 +83,9 @@ def _classical(mode: str):
     return params_for(mode)  # type: ignore[arg-type]
 
 
-def write_report(study, out: Path) -> Path:
-    """Write ``sensitivity.md``, ``importances.json`` and the slice plots into ``out``."""
+def write_report(study, out: Path, shipped_trial: int | None = None) -> Path:
+    """Write ``sensitivity.md``, ``importances.json`` and the slice plots into ``out``
+    (``shipped_trial``: the trial shipped as the tuned policy, shown in its own column)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     imp, evaluator = importances(study)
@@ -96,18 +97,26 @@ def write_report(study, out: Path) -> Path:
              (f"Importances: {evaluator} over the feasible trials (no fall, >= 95 % distance), "
              "normalised to sum 1. Score: 1 = the dissertation's gains, lower is better "
              "(hexapod_gym.tuning.objective)."), "",
-             "| knob | unit | bounds | dissertation | best trial | importance |",
-             "|---|---|---|---|---|---|"]
+             (f"| knob | unit | bounds | dissertation | best training trial "
+             f"({'-' if b is None else b.number}) | shipped trial "
+             f"({'-' if shipped_trial is None else shipped_trial}) | importance |"),
+             "|---|---|---|---|---|---|---|"]
+    ship = None if shipped_trial is None else study.trials[shipped_trial]
+
+    def cell(t, name: str) -> str:
+        return f"{t.params[name]:.4g}" if t is not None and name in t.params else "-"
+
     for k in sorted(space.knobs(), key=lambda k: -imp.get(k.name, -1.0)):
-        best_v = f"{b.params[k.name]:.4g}" if b is not None and k.name in b.params else "-"
         lines.append(f"| {k.name} | {k.unit or '-'} | [{k.low:g}, {k.high:g}]"
-                     f"{' log' if k.log else ''} | {k.get(_classical(k.mode)):.4g} | {best_v} | "
+                     f"{' log' if k.log else ''} | {k.get(_classical(k.mode)):.4g} | "
+                     f"{cell(b, k.name)} | {cell(ship, k.name)} | "
                      + (f"{imp[k.name]:.3f} |" if k.name in imp else "- |"))
     lines += ["", *[f"![{p.stem}]({p.name})" for p in plots], ""]
     path = out / "sensitivity.md"
     path.write_text("\n".join(lines))
     payload: dict[str, Any] = {"study": study.study_name, "evaluator": evaluator,
                                "importances": imp,
-                               "best_trial": None if b is None else b.number}
+                               "best_trial": None if b is None else b.number,
+                               "shipped_trial": shipped_trial}
     (out / "importances.json").write_text(json.dumps(payload, indent=1) + "\n")
     return path
