@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -294,7 +295,16 @@ def test_tuned_policy_loads_from_installed_package_data(tmp_path, monkeypatch):
 
 
 def test_setup_ships_params_files_as_package_data():
-    from pathlib import Path
-
     text = (Path(__file__).resolve().parents[1] / "setup.py").read_text()
     assert '"baselines/*/params.json"' in text
+
+
+def test_ship_modes_keep_the_dissertation_set_of_the_other_mode(tiny_study):
+    _, study, _ = tiny_study
+    trial = study.trials[1]
+    sets = export.sets_of(trial, ("walking",))
+    assert sets["standing"] == params_for("standing")
+    assert sets["walking"] == space.apply("walking", trial.params) != params_for("walking")
+    with pytest.raises(ValueError, match="non-empty subset"):
+        export.validate_and_ship(study, st.StudySpec("sqlite:///x.db", "tiny"), TINY,
+                                 Path("unused"), modes=("flying",), progress=False)

@@ -66,6 +66,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     s.add_argument("--ship", type=Path, default=None, metavar="DIR",
                    help="validate the best trials and write the winner there as a policy "
                         "folder (params.json + provenance.json), e.g. baselines/classical_tuned")
+    s.add_argument("--ship-modes", nargs="+", choices=("standing", "walking"),
+                   default=["standing", "walking"],
+                   help="parameter sets shipped from the trial; the others stay the "
+                        "dissertation's (e.g. walking, when the tuned standing set loses a "
+                        "criterion of --criteria)")
     s.add_argument("--validate-top", type=int, default=3,
                    help="best feasible training trials checked on the validation pool")
     s.add_argument("--validation-fields", type=int, default=10,
@@ -133,7 +138,8 @@ def main(args: argparse.Namespace) -> int:
     shipped = None
     if args.ship is not None:
         shipped = export.validate_and_ship(study, spec, cfg, args.ship, args.validate_top,
-                                           args.validation_fields, progress, args.workers)
+                                           args.validation_fields, progress, args.workers,
+                                           tuple(args.ship_modes))
     policy = args.robustness_policy or (str(shipped) if shipped else "classical_tuned")
     if not args.no_report:
         from hexapod_gym.tuning import sensitivity

@@ -14,7 +14,7 @@ from typing import Any
 
 from hexapod_gym import resources
 from hexapod_gym._version import __version__
-from hexapod_gym.control.params import PostureParams
+from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.tuning import objective as obj
 from hexapod_gym.tuning import space
 from hexapod_gym.tuning.params_io import PARAMS_FILE, write_params_file
@@ -59,11 +59,13 @@ def summary(study) -> str:
     return "\n".join(lines)
 
 
-def sets_of(trial) -> dict[str, PostureParams]:
-    """The two parameter sets of a trial's knob values."""
+def sets_of(trial, modes: tuple[str, ...] = space.MODES) -> dict[str, PostureParams]:
+    """The two parameter sets of a trial's knob values; modes not in ``modes`` keep the
+    dissertation's set."""
     values = {k: float(v) for k, v in trial.params.items()}
     space.check_bounds(values)
-    return {m: space.apply(m, values) for m in space.MODES}
+    return {m: space.apply(m, values) if m in modes else params_for(m)  # type: ignore[arg-type]
+            for m in space.MODES}
 
 
 def _git_commit() -> str | None:
@@ -100,10 +102,17 @@ def _run_set(job) -> dict[str, dict]:
 
 
 def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: int = 3,
-                      n_fields: int = 10, progress: bool = True, workers: int = 1) -> Path:
+                      n_fields: int = 10, progress: bool = True, workers: int = 1,
+                      modes: tuple[str, ...] = space.MODES) -> Path:
     """Check the ``top`` best feasible trials (and the classical gains) on ``n_fields`` fields
     of the VALIDATION pool and the step tests (in ``workers`` processes), and write the
-    feasible one with the lowest validation score to ``folder``. Returns the folder."""
+    feasible one with the lowest validation score to ``folder``. Only the sets of ``modes``
+    are the trial's; the others stay the dissertation's (e.g. ``("walking",)`` when the tuned
+    standing set loses a dissertation criterion, :mod:`hexapod_gym.tuning.criteria`).
+    Returns the folder."""
+    bad = [m for m in modes if m not in space.MODES]
+    if bad or not modes:
+        raise ValueError(f"modes must be a non-empty subset of {space.MODES}, got {modes}")
     candidates = ranked(study)[:top]
     if not candidates:
         raise RuntimeError(f"study {study.study_name!r} has no feasible complete trial to ship")
@@ -112,7 +121,7 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
         print(f"tune: validating trials {[t.number for t in candidates]} on {len(episodes)} "
               f"validation episodes ...", flush=True)
     t0 = time.time()
-    jobs = [(episodes, None)] + [(episodes, sets_of(t)) for t in candidates]
+    jobs = [(episodes, None)] + [(episodes, sets_of(t, modes)) for t in candidates]
     if workers <= 1:
         runs = [_run_set(j) for j in jobs]
     else:
@@ -130,7 +139,7 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
     feasible = [(t, s) for t, s in checked if s.feasible] or checked
     winner, wscore = min(feasible, key=lambda ts: (ts[1].value, ts[0].number))
     folder = Path(folder)
-    write_params_file(folder / PARAMS_FILE, sets_of(winner))
+    write_params_file(folder / PARAMS_FILE, sets_of(winner, modes))
     prov: dict[str, Any] = {
         "policy": "classical_tuned",
         "kind": "classical",
@@ -143,6 +152,7 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
         "trials": len(study.trials),
         "complete_trials": len(_complete(study)),
         "trial": winner.number,
+        "tuned_modes": list(modes),
         "training_score": winner.value,
         "classical_training_score": getattr(classical_trial(study), "value", None),
         "objective": cfg.to_dict(),
@@ -152,7 +162,7 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
                         "walking": s.walking, "standing": s.standing, "falls": s.falls,
                         "distance_fraction": s.distance_fraction} for t, s in checked],
         "validation_score": wscore.value,
-        "values": dict(winner.params),
+        "values": {k: v for k, v in winner.params.items() if k.split(".", 1)[0] in modes},
         "classical_values": space.classical_values(),
         "commit": _git_commit(),
         "hexapod_gym_version": __version__,
