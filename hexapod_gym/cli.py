@@ -6,6 +6,7 @@
     hexapod-gym train / evaluate ...                     residual RL (SB3) and its evaluation
     hexapod-gym ladder --levels 0-7 ...                  policies over the terrain ladder
     hexapod-gym terrain export|info NAME ...             STL / cut list / roughness of a terrain
+    hexapod-gym tune [--n-trials 100] [--workers 2] ...  Optuna tuning of the classical gains
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
     hexapod-gym speed / env-speed / throughput ...       simulator and env speed
@@ -36,6 +37,7 @@ EXTRA_OF_MODULE = {
     "matplotlib": "plot",
     "ray": "cluster",
     "mujoco": "mujoco",
+    "optuna": "tune", "cmaes": "tune",
 }
 
 
@@ -103,6 +105,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "env-speed": ("hexapod_gym.perf.env_speed", "PhantomXPosture-v0 speed, layer by layer"),
     "throughput": ("hexapod_gym.perf.throughput",
                    "sim s / wall s and decisions / s, bare PyBullet to the batched env"),
+    "tune": ("hexapod_gym.tuning.cli",
+             "tune the classical controller's gains (Optuna, on the training terrain pool)"),
     "training-speed": ("hexapod_gym.perf.training_speed",
                        "PPO training throughput: decisions per wall second while learning"),
     "vector-speed": ("hexapod_gym.perf.vector_speed",

@@ -12,7 +12,9 @@ The test set (:func:`test_variants`): random block fields of the *test* pool
 the Table E.1 field forward and backward from three starts and its mirrored, reversed and
 transposed variants, and the regression checks: walking on flat ground, standing, the height
 step test. Every policy runs on every variant with the same seeds, so each variant gives one
-*paired* difference to the baseline (``--baseline``, default ``classical``); the report gives
+*paired* difference to the baseline (``--baseline``, default ``classical``; ``--reference
+classical classical_tuned`` adds tables against further references, e.g. the tuned classical
+gains of ``hexapod-gym tune``); the report gives
 their mean with a 95 % bootstrap interval per terrain group (:mod:`hexapod_gym.benchmark.stats`),
 falls, distance, and for groups of training seeds (``--groups``) the per-seed means with their
 mean and interquartile mean.
@@ -258,6 +260,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--groups", nargs="*", default=[], metavar="NAME=PATH,PATH,...",
                     help="training seeds of one configuration, reported together")
     ap.add_argument("--baseline", default="classical", help="what every policy is compared to")
+    ap.add_argument("--reference", nargs="+", default=None, metavar="POLICY",
+                    help="references every policy is compared to, each in its own tables "
+                         "(e.g. classical classical_tuned: the learned residuals against the "
+                         "dissertation's and the tuned gains); the first is the baseline of the "
+                         "goal check (default: --baseline alone)")
     ap.add_argument("--terrain-seeds", default=None,
                     help=f"random test fields, e.g. 20000-20049 (default: the first "
                          f"{DEFAULT_TEST_FIELDS} of the test pool)")
@@ -298,7 +305,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     try:
         specs: dict[str, PolicySpec] = {}
-        for name in ["uncompensated", "classical", args.baseline, *args.policies]:
+        references = [args.baseline] if args.reference is None else list(args.reference)
+        for name in ["uncompensated", "classical", *references, *args.policies]:
             spec = resolve(name)
             specs.setdefault(spec.label, spec)
         groups: dict[str, list[str]] = {}
@@ -316,7 +324,8 @@ def run(args: argparse.Namespace) -> int:
                                  not args.no_regressions, args.walk_seconds)
     except (FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    baseline = resolve(args.baseline).label
+    ref_labels = list(dict.fromkeys(resolve(r).label for r in references))
+    baseline = ref_labels[0]
     jobs = [Job(s, v) for v in variants for s in specs.values()]
     workers = args.workers or default_workers()
     print(f"evaluate: {len(variants)} variants x {len(specs)} policies = {len(jobs)} runs on "
@@ -333,6 +342,16 @@ def run(args: argparse.Namespace) -> int:
         body += comparison_markdown(name, baseline, comparisons[name])
     for gname, members in groups.items():
         body += seed_group_markdown(gname, members, baseline, results)
+    # Further references (--reference): every other policy against each, in its own tables.
+    extra: dict[str, dict[str, Any]] = {}
+    for ref in ref_labels[1:]:
+        body += [f"## Against {ref}", ""]
+        extra[ref] = {}
+        for name in [s for s in specs if s != ref]:
+            extra[ref][name] = compare_policy(results, name, ref)
+            body += comparison_markdown(name, ref, extra[ref][name])
+        for gname, members in groups.items():
+            body += seed_group_markdown(gname, members, ref, results)
     curves = plot_learning_curves(list(specs.values()), args.out)
     if curves:
         body += ["## Learning curves (validation pool)", "",
@@ -343,13 +362,16 @@ def run(args: argparse.Namespace) -> int:
         f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
         f"files: {', '.join(str(f) for f in args.terrain_files) or 'none'}; Table E.1 and its "
         f"variants: {'no' if args.no_table_e1 else 'yes'}. Each cell: mean relative change of "
-        f"the paired runs against {baseline} with its 95 % bootstrap interval."), "",
+        f"the paired runs against {baseline} with its 95 % bootstrap interval"
+        + (f" (and against {', '.join(ref_labels[1:])} below)" if extra else "") + "."), "",
         "## Paired comparisons", "", *body,
     ])
     report = write_report(results, args.out, header)
     (args.out / "evaluation.json").write_text(json.dumps({
         "baseline": baseline, "terrain_seeds": seeds, "wall_s": wall,
         "groups": groups, "comparisons": {n: _as_json(c) for n, c in comparisons.items()},
+        **({"references": {ref: {n: _as_json(c) for n, c in by.items()}
+                           for ref, by in extra.items()}} if extra else {}),
     }, indent=1, default=float) + "\n")
     print("\n".join(body))
     print(f"report: {report} ({wall:.0f} s wall)")

@@ -67,11 +67,11 @@ class ControllerPolicy:
     #: The posture controller reads roll/pitch (IMU) and the foot forces (contact, §6.1.4.1).
     sensors = ("imu", "force")
 
-    def __init__(self, mode: str, params: str, control_period_s: float,
-                 gait: str = "tripod") -> None:
+    def __init__(self, mode: str, params: str | PostureParams, control_period_s: float,
+                 gait: str = "tripod", name: str | None = None) -> None:
         self.controller = PostureController(controller_params(params, gait), mode=mode,
                                             control_period_s=control_period_s)
-        self.name = "classical" if mode == "compensated" else "uncompensated"
+        self.name = name or ("classical" if mode == "compensated" else "uncompensated")
 
     def reset(self) -> None:
         self.controller.reset()
@@ -89,10 +89,10 @@ class ControllerPolicy:
         return self.controller.standing_goal_ticks()
 
 
-def controller_params(params: str, gait: str = "tripod") -> PostureParams:
-    """The ``params`` set ("standing" / "walking") with ``gait``; a phase gait (ripple, wave,
-    tetrapod: 4-5 stance legs) distributes over its actual stance legs (the general
-    distribution, as the benchmark's ``gaits`` suite), the tripod keeps the dissertation's."""
+def controller_params(params: str | PostureParams, gait: str = "tripod") -> PostureParams:
+    """The ``params`` set ("standing" / "walking" or a PostureParams) with ``gait``; a phase
+    gait (ripple, wave, tetrapod: 4-5 stance legs) distributes over its actual stance legs (the
+    general distribution, as the benchmark's ``gaits`` suite), the tripod keeps the set's."""
     if gait not in GAITS:
         raise PolicyLoadError(f"gait must be one of {GAITS}, got {gait!r}")
     base = params_for(params)
@@ -263,13 +263,25 @@ register_policy_loader(".zip", _load_residual_model)
 
 def load_rollout_policy(spec: str, params: str = "standing", control_period_s: float = 0.01,
                         gait: str = "tripod") -> Policy:
-    """``"classical"``, ``"uncompensated"`` or the path of a trained model."""
+    """``"classical"``, ``"uncompensated"``, a tuned classical policy (``classical_tuned`` or
+    any folder with a ``params.json`` of ``hexapod-gym tune``: the classical controller with
+    that folder's ``params`` set) or the path of a trained model; ``gait`` for the classical
+    ones (:func:`controller_params`)."""
     if params not in ("standing", "walking"):
         raise PolicyLoadError(f"params must be 'standing' or 'walking', got {params!r}")
     if spec == "classical":
         return ControllerPolicy("compensated", params, control_period_s, gait)
     if spec == "uncompensated":
         return ControllerPolicy("uncompensated", params, control_period_s, gait)
+    from hexapod_gym.tuning.params_io import read_params_file, tuned_policy_dir
+
+    tuned = tuned_policy_dir(spec)
+    if tuned is not None:
+        try:
+            sets = read_params_file(tuned / "params.json")
+        except ValueError as exc:
+            raise PolicyLoadError(str(exc)) from None
+        return ControllerPolicy("compensated", sets[params], control_period_s, gait, tuned.name)
     if gait != "tripod":
         raise PolicyLoadError(f"--gait {gait}: a trained model runs the gait it was trained "
                               "with (the tripod)")
