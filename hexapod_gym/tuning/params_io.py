@@ -32,6 +32,8 @@ MODES = ("standing", "walking")
 def _encode(v: Any) -> Any:
     if isinstance(v, float) and math.isinf(v):
         return "inf" if v > 0 else "-inf"
+    if isinstance(v, tuple):
+        return [_encode(x) for x in v]
     return v
 
 
@@ -66,8 +68,13 @@ def _decode(cls: type, data: Any, path: str) -> Any:
             kwargs[name] = _decode(hint, value, sub)
         elif value in ("inf", "-inf"):
             kwargs[name] = float(value)
-        elif hint is bool or hint is str or name == "mode":
-            kwargs[name] = value
+        elif hint is bool or hint is str or name == "mode" or isinstance(value, str):
+            kwargs[name] = value  # names (gait, distribution method): the dataclass checks them
+        elif isinstance(value, list):  # a tuple of numbers (e.g. the VMC's integral gains)
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                       or v in ("inf", "-inf") for v in value):
+                raise ValueError(f"{sub}: expected a list of numbers, got {value!r}")
+            kwargs[name] = tuple(float(v) for v in value)
         elif hint is int:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{sub}: expected an integer, got {value!r}")
