@@ -60,8 +60,9 @@ import numpy as np
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
 from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_assets_mjcf, terrain_mjcf
-from hexapod_gym.backends.sensors import FootForceDAQ, ImuModel, quantise_ticks
+from hexapod_gym.backends.sensors import FootForceDAQ, ImuModel
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
+from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.robot import ax12, geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.mjcf import ARMATURE_MODES, build_robot_mjcf
@@ -157,7 +158,7 @@ def foot_contact_sensors_mjcf() -> str:
                    f'reduce="netforce" num="1"/>' for leg in geometry.LEG_NAMES)
 
 
-class MujocoBackend(ServoBackend, GroundTruth):
+class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     """The simulated PhantomX in MuJoCo (see the module docstring); same constructor as
     :class:`~hexapod_gym.backends.sim.SimBackend` plus MuJoCo's :class:`MujocoOptions`."""
 
@@ -441,17 +442,8 @@ class MujocoBackend(ServoBackend, GroundTruth):
         out = np.einsum("kji,kj->ki", rot, self._v_sensor, out=self._sensor_buf)
         return np.negative(out, out=out)
 
-    def _sample_sensors(self, force_all: bool = False) -> None:
-        n = self._step_count
-        if force_all or n % self._pp_every == 0:
-            if force_all:
-                self._q = self.data.qpos[self._qadr].copy()
-                self._qd = self.data.qvel[self._dofs].copy()
-            ticks = (geometry.CENTER_TICK
-                     + self._sign * (self._q - self._offset) * geometry.TICKS_PER_RAD)
-            self._present = quantise_ticks(ticks)
-        if force_all or n % self._imu_every == 0:
-            self._sample_imu()
+    def _read_joint_states(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.qpos[self._qadr].copy(), self.data.qvel[self._dofs].copy()
 
     def _sample_imu(self) -> None:
         d, fv = self.data, self._free_v
@@ -461,36 +453,6 @@ class MujocoBackend(ServoBackend, GroundTruth):
         self._imu_reading = ImuReading(q, w, self._time_s)
 
     # ------------------------------------------------------------------ servo interface
-    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
-        if self.config.command_latency_steps == 0:
-            self._set_goal(goal_ticks.astype(float))
-        else:
-            due = self._control_steps + self.config.command_latency_steps
-            self._pending.append((due, goal_ticks.astype(float)))
-
-    def _set_goal(self, goal: np.ndarray) -> None:
-        self._goal = goal
-        self._whole_tick_goal = bool(np.array_equal(goal, np.rint(goal)))
-
-    def read_present_ticks(self) -> np.ndarray:
-        return self._present.copy()
-
-    def read_imu(self) -> ImuReading:
-        return self._imu_reading
-
-    def read_foot_forces_n(self) -> np.ndarray:
-        return self._daq.read()
-
-    #: Present Load (register 40-41) is simulated, as in SimBackend.
-    has_present_load = True
-
-    def read_present_load(self) -> np.ndarray:
-        """Present Load of the 18 servos, signed fraction in [-1, 1] (tick direction): the
-        compliance-law drive of the last physics step, as :meth:`SimBackend.read_present_load`
-        (:func:`hexapod_gym.robot.ax12.present_load`)."""
-        ticks = np.rint(geometry.CENTER_TICK + (self._q - self._offset) * self._sign_tpr)
-        return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
-                                 self.config.actuator)
 
     def true_motor_torques_nm(self) -> np.ndarray:
         """Torque [N m] (18,) the last physics step applied to the joints (joint direction),
@@ -500,9 +462,7 @@ class MujocoBackend(ServoBackend, GroundTruth):
     def step(self) -> None:
         if self._closed:
             raise RuntimeError("backend is closed")
-        while self._pending and self._pending[0][0] <= self._control_steps:
-            self._set_goal(self._pending.popleft()[1])
-        self._control_steps += 1
+        self._activate_due_goals()
         for _ in range(self._substeps):
             self._physics_step()
         if self.diverged:
@@ -513,10 +473,6 @@ class MujocoBackend(ServoBackend, GroundTruth):
     def diverged(self) -> bool:
         """Whether MuJoCo found unstable accelerations (and reset the state) since the reset."""
         return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
-
-    @property
-    def time_s(self) -> float:
-        return self._time_s
 
     def close(self) -> None:
         if not self._closed:

@@ -39,8 +39,8 @@ from hexapod_gym.backends.sensors import (
     FootForceParams,
     ImuModel,
     ImuParams,
-    quantise_ticks,
 )
+from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.backends.sim_terrain import build_terrain
 from hexapod_gym.robot import ax12, geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
@@ -157,11 +157,9 @@ class SimConfig:
         )
 
 
-class SimBackend(ServoBackend, GroundTruth):
+class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
     """The simulated PhantomX: AX-12A servos, IMU and foot force sensors in PyBullet, with the
     simulator's ground truth (:class:`~hexapod_gym.backends.base.GroundTruth`)."""
-
-    has_present_load = True
 
     def __init__(
         self,
@@ -483,18 +481,9 @@ class SimBackend(ServoBackend, GroundTruth):
                 ]
         return acc
 
-    def _sample_sensors(self, force_all: bool = False) -> None:
-        n = self._step_count
-        if force_all or n % self._pp_every == 0:
-            if force_all:
-                states = p.getJointStates(self.robot_id, self._joint_ids, physicsClientId=self._client)
-                self._q = np.array([s[0] for s in states])
-                self._qd = np.array([s[1] for s in states])
-            ticks = (geometry.CENTER_TICK
-                     + self._sign * (self._q - self._offset) * geometry.TICKS_PER_RAD)
-            self._present = quantise_ticks(ticks)
-        if force_all or n % self._imu_every == 0:
-            self._sample_imu()
+    def _read_joint_states(self) -> tuple[np.ndarray, np.ndarray]:
+        states = p.getJointStates(self.robot_id, self._joint_ids, physicsClientId=self._client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def _sample_imu(self) -> None:
         quat_wxyz, rate_body = self._true_imu()
@@ -518,38 +507,6 @@ class SimBackend(ServoBackend, GroundTruth):
         return np.array([w, x, y, z]), rot.T @ np.array(ang_world)
 
     # ------------------------------------------------------------------ servo interface
-    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
-        if self.config.command_latency_steps == 0:
-            self._set_goal(goal_ticks.astype(float))
-        else:
-            due = self._control_steps + self.config.command_latency_steps
-            self._pending.append((due, goal_ticks.astype(float)))
-
-    def _set_goal(self, goal: np.ndarray) -> None:
-        self._goal = goal
-        # whole ticks (always, from int goal ticks): the torque law's table lookup applies
-        self._whole_tick_goal = bool(np.array_equal(goal, np.rint(goal)))
-
-    def read_present_ticks(self) -> np.ndarray:
-        return self._present.copy()
-
-    def read_imu(self) -> ImuReading:
-        return self._imu_reading
-
-    def read_foot_forces_n(self) -> np.ndarray:
-        return self._daq.read()
-
-    def read_present_load(self) -> np.ndarray:
-        """Present Load (register 40-41) of the 18 servos, signed fraction in [-1, 1] (tick
-        direction), leg-major: the compliance-law drive of the last physics step
-        (:func:`hexapod_gym.robot.ax12.present_load` of its setpoint minus the servo's own
-        potentiometer tick), quantised as the register is. Computed on request from the
-        stored state, so reading it changes nothing of the simulation."""
-        ticks = np.rint(geometry.CENTER_TICK
-                        + (self._q - self._offset) * self._sign_tpr)
-        return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
-                                 self.config.actuator)
-
     def true_motor_torques_nm(self) -> np.ndarray:
         """Torque [N m] (18,) the last physics step applied to the joints as torque control,
         joint-angle direction: the AX-12A model's motor torque, drive and back-EMF (with
@@ -560,10 +517,7 @@ class SimBackend(ServoBackend, GroundTruth):
     def step(self) -> None:
         if self._closed:
             raise RuntimeError("backend is closed")
-        # A goal written ``command_latency_steps`` control periods ago becomes active now.
-        while self._pending and self._pending[0][0] <= self._control_steps:
-            self._set_goal(self._pending.popleft()[1])
-        self._control_steps += 1
+        self._activate_due_goals()
         n = self._substeps
         if n > 1 and self._daq_noise_batchable(n):
             self._daq.draw_noise(n)
@@ -578,10 +532,6 @@ class SimBackend(ServoBackend, GroundTruth):
             return True
         first = self._step_count + 1
         return all((first + i) % self._imu_every for i in range(n_steps - 1))
-
-    @property
-    def time_s(self) -> float:
-        return self._time_s
 
     def close(self) -> None:
         if not self._closed:

@@ -1,0 +1,88 @@
+"""The engine-independent half of a simulated robot's servo interface, shared by the PyBullet
+(:class:`~hexapod_gym.backends.sim.SimBackend`) and MuJoCo
+(:class:`~hexapod_gym.backends.mujoco_backend.MujocoBackend`) backends: the goal latency queue,
+the 100 Hz present-position sampling (AX-12A potentiometer quantisation), and the readings the
+servo interface returns. No physics engine here.
+
+An engine provides, besides its own physics step and IMU sampling (``_sample_imu``):
+``_read_joint_states() -> (q, qd)`` [rad, rad/s] (18,) each, and the attributes the methods
+below use (``config``, ``_pending``, ``_control_steps``, ``_step_count``, ``_pp_every``,
+``_imu_every``, ``_sign``, ``_offset``, ``_sign_tpr``, ``_q``, ``_qd``, ``_setpoint``,
+``_present``, ``_imu_reading``, ``_daq``, ``_time_s``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.backends.sensors import quantise_ticks
+from hexapod_gym.robot import ax12, geometry
+
+
+class SimulatedServos:
+    """Goal writes with command latency, present-position sampling and the sensor reads of a
+    simulated PhantomX (mixed into each engine's backend)."""
+
+    def _read_joint_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q [rad], qd [rad/s]) of the 18 joints from the engine (its own implementation)."""
+        raise NotImplementedError
+
+    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
+        if self.config.command_latency_steps == 0:
+            self._set_goal(goal_ticks.astype(float))
+        else:
+            due = self._control_steps + self.config.command_latency_steps
+            self._pending.append((due, goal_ticks.astype(float)))
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        self._goal = goal
+        # whole ticks (always, from int goal ticks): the torque law's table lookup applies
+        self._whole_tick_goal = bool(np.array_equal(goal, np.rint(goal)))
+
+    def _activate_due_goals(self) -> None:
+        """A goal written ``command_latency_steps`` control periods ago becomes active now;
+        counts the control period."""
+        while self._pending and self._pending[0][0] <= self._control_steps:
+            self._set_goal(self._pending.popleft()[1])
+        self._control_steps += 1
+
+    def _sample_sensors(self, force_all: bool = False) -> None:
+        """Present positions every ``_pp_every`` physics steps (quantised potentiometer ticks of
+        the joint angles), the IMU every ``_imu_every``; ``force_all`` re-reads the joints."""
+        n = self._step_count
+        if force_all or n % self._pp_every == 0:
+            if force_all:
+                self._q, self._qd = self._read_joint_states()
+            ticks = (geometry.CENTER_TICK
+                     + self._sign * (self._q - self._offset) * geometry.TICKS_PER_RAD)
+            self._present = quantise_ticks(ticks)
+        if force_all or n % self._imu_every == 0:
+            self._sample_imu()
+
+    def read_present_ticks(self) -> np.ndarray:
+        return self._present.copy()
+
+    def read_imu(self) -> ImuReading:
+        return self._imu_reading
+
+    def read_foot_forces_n(self) -> np.ndarray:
+        return self._daq.read()
+
+    #: Present Load (register 40-41) is simulated.
+    has_present_load = True
+
+    def read_present_load(self) -> np.ndarray:
+        """Present Load (register 40-41) of the 18 servos, signed fraction in [-1, 1] (tick
+        direction), leg-major: the compliance-law drive of the last physics step
+        (:func:`hexapod_gym.robot.ax12.present_load` of its setpoint minus the servo's own
+        potentiometer tick), quantised as the register is. Computed on request from the
+        stored state, so reading it changes nothing of the simulation."""
+        ticks = np.rint(geometry.CENTER_TICK
+                        + (self._q - self._offset) * self._sign_tpr)
+        return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
+                                 self.config.actuator)
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
