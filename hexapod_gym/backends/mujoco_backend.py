@@ -60,7 +60,6 @@ import numpy as np
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
 from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_assets_mjcf, terrain_mjcf
-from hexapod_gym.backends.sensors import FootForceDAQ, ImuModel
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.robot import ax12, geometry
@@ -190,18 +189,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         self.reset(seed)
 
     def _derive_from_config(self) -> None:
-        cfg = self.config
-        self.control_period_s = cfg.control_period_s
-        self._dt = 1.0 / cfg.physics_hz
-        self._substeps = round(cfg.control_period_s * cfg.physics_hz)
-        self._pp_every = max(1, round(cfg.physics_hz / cfg.present_position_hz))
-        self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
-        self._daq = FootForceDAQ(cfg.foot_force, self._dt)
-        self._imu_model = ImuModel(cfg.imu)
-        act = cfg.actuator
-        self._torque_law = ax12.ServoTorque(act, geometry.N_SERVOS)
-        self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
-        self._explicit_friction = cfg.gear_friction == "explicit"
+        self._derive_servo_rates()
+        act = self.config.actuator
         self._load_friction = act.load_friction_ratio > 0 and not self._explicit_friction
 
     def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:

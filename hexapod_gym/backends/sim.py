@@ -35,9 +35,7 @@ import pybullet as p
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
 from hexapod_gym.backends.sensors import (
-    FootForceDAQ,
     FootForceParams,
-    ImuModel,
     ImuParams,
 )
 from hexapod_gym.backends.sim_common import SimulatedServos
@@ -191,20 +189,7 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
 
     def _derive_from_config(self) -> None:
         """Rates, step counts and sensor models that follow from ``self.config``."""
-        cfg = self.config
-        self.control_period_s = cfg.control_period_s
-        self._dt = 1.0 / cfg.physics_hz
-        self._substeps = round(cfg.control_period_s * cfg.physics_hz)
-        self._pp_every = max(1, round(cfg.physics_hz / cfg.present_position_hz))
-        self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
-        self._daq = FootForceDAQ(cfg.foot_force, self._dt)
-        self._imu_model = ImuModel(cfg.imu)
-        act = cfg.actuator
-        # Fast-path constants of the physics step (_physics_step).
-        self._torque_law = ax12.ServoTorque(act, geometry.N_SERVOS)
-        self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
-        self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
-        self._explicit_friction = cfg.gear_friction == "explicit"
+        self._derive_servo_rates()
 
     def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
         """Replace the configuration and/or the terrain; both take effect at the next reset().

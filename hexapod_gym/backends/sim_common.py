@@ -16,13 +16,31 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.backends.sensors import quantise_ticks
+from hexapod_gym.backends.sensors import FootForceDAQ, ImuModel, quantise_ticks
 from hexapod_gym.robot import ax12, geometry
 
 
 class SimulatedServos:
     """Goal writes with command latency, present-position sampling and the sensor reads of a
     simulated PhantomX (mixed into each engine's backend)."""
+
+    def _derive_servo_rates(self) -> None:
+        """Rates, step counts, sensor models and the torque law that follow from
+        ``self.config`` (a :class:`~hexapod_gym.backends.sim.SimConfig`), whatever the engine."""
+        cfg = self.config
+        self.control_period_s = cfg.control_period_s
+        self._dt = 1.0 / cfg.physics_hz
+        self._substeps = round(cfg.control_period_s * cfg.physics_hz)
+        self._pp_every = max(1, round(cfg.physics_hz / cfg.present_position_hz))
+        self._imu_every = max(1, round(cfg.physics_hz / cfg.imu.rate_hz))
+        self._daq = FootForceDAQ(cfg.foot_force, self._dt)
+        self._imu_model = ImuModel(cfg.imu)
+        act = cfg.actuator
+        # Fast-path constants of the physics step (_physics_step).
+        self._torque_law = ax12.ServoTorque(act, geometry.N_SERVOS)
+        self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
+        self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
+        self._explicit_friction = cfg.gear_friction == "explicit"
 
     def _read_joint_states(self) -> tuple[np.ndarray, np.ndarray]:
         """(q [rad], qd [rad/s]) of the 18 joints from the engine (its own implementation)."""
