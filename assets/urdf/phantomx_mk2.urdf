@@ -106,7 +106,7 @@
     <child link="RR_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="1.61524336" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RR_foot_joint" type="fixed">
@@ -199,7 +199,7 @@
     <child link="RM_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="1.61524336" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RM_foot_joint" type="fixed">
@@ -292,7 +292,7 @@
     <child link="RF_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="1.61524336" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="RF_foot_joint" type="fixed">
@@ -385,7 +385,7 @@
     <child link="LR_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="1.6101251" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LR_foot_joint" type="fixed">
@@ -478,7 +478,7 @@
     <child link="LM_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="1.6101251" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LM_foot_joint" type="fixed">
@@ -571,7 +571,7 @@
     <child link="LF_tibia"/>
     <origin xyz="0.0662 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.01585529" upper="0.959931089" effort="1.5" velocity="6.18"/>
+    <limit lower="-2.01585529" upper="1.6101251" effort="1.5" velocity="6.18"/>
     <dynamics damping="0" friction="0"/>
   </joint>
   <joint name="LF_foot_joint" type="fixed">

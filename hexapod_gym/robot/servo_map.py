@@ -52,18 +52,23 @@ def ticks_to_radians(ticks: np.ndarray) -> np.ndarray:
 
 
 #: Mechanical range of each joint of a PhantomX MK-II leg [deg], in this package's joint
-#: convention (hexapod_ros: coxa yaw, femur ``qf``, tibia ``qt``; same for every leg).
+#: convention (hexapod_ros: coxa yaw, femur ``qf``, tibia ``qt``; same for every leg); None: the
+#: servo's own range bounds that side.
 #: Source: hase111111/phantomx-leg-display (GitHub), ``phantom_cross/hexapod_param.py``, the
 #: PhantomX Mk-2 ranges theta1 -81..81, theta2 -105..99, theta3 -145..25.5 deg, in a leg-plane
 #: convention (x out, z up, theta3 = 0 with the tibia in line with the femur) whose forward
 #: kinematics equal :func:`hexapod_gym.robot.kinematics.leg_plane_positions` with
-#: ``qf = -theta2`` and ``qt = -theta3 - 90 deg`` (tested). The dissertation gives no ranges;
-#: legs folding through each other or the body are stopped by the model's self-collision, this
-#: stops each link against its own neighbour (the brackets' hard stops).
-MECHANICAL_RANGE_DEG: dict[str, tuple[float, float]] = {
+#: ``qf = -theta2`` and ``qt = -theta3 - 90 deg`` (tested). The dissertation gives no ranges.
+#: The tibia's fold side (theta3 = -145, qt = 55 deg) is *not* used: the classical controller
+#: folds the tibia to 62 deg crossing Table E.1 (§7.4.2), and stopped at 55 deg the forward walk
+#: tilts 10.3 / 12.7 deg (roll / pitch) instead of 5.0 / 3.4, failing the dissertation's Table
+#: E.1 criteria that the real robot met - the source's figure (or its convention on that
+#: side) contradicts the dissertation's own experiment, which has the final word.
+#: Legs folding through each other or the body are stopped by the model's self-collision.
+MECHANICAL_RANGE_DEG: dict[str, tuple[float | None, float | None]] = {
     "coxa": (-81.0, 81.0),
     "femur": (-99.0, 105.0),
-    "tibia": (-115.5, 55.0),
+    "tibia": (-115.5, None),
 }
 
 
@@ -78,10 +83,12 @@ def joint_limits_rad() -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper joint angle of each servo [rad], (18,) each: the mechanical range of
     the joint (:data:`MECHANICAL_RANGE_DEG`) within the servo's tick range."""
     lo, hi = servo_range_rad()
-    mech = np.deg2rad(np.array([MECHANICAL_RANGE_DEG[j] for j in geometry.JOINT_NAMES]))
+    mech = np.deg2rad(np.array([[np.nan if v is None else v for v in MECHANICAL_RANGE_DEG[j]]
+                                for j in geometry.JOINT_NAMES]))
     mech_lo = np.tile(mech[:, 0], geometry.N_LEGS)
     mech_hi = np.tile(mech[:, 1], geometry.N_LEGS)
-    return np.maximum(lo, mech_lo), np.minimum(hi, mech_hi)
+    return (np.where(np.isnan(mech_lo), lo, np.maximum(lo, mech_lo)),
+            np.where(np.isnan(mech_hi), hi, np.minimum(hi, mech_hi)))
 
 
 def validate_ticks(ticks: np.ndarray, name: str = "goal_ticks") -> np.ndarray:

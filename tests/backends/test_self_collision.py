@@ -30,22 +30,22 @@ def test_legs_swung_into_each_other_collide_adjacent_links_do_not():
 
 def test_goals_past_a_joints_mechanical_range_stop_at_it():
     """The URDF carries the legs' mechanical ranges (servo_map.MECHANICAL_RANGE_DEG): a goal
-    tick beyond the RF tibia's range (still inside the servo's 0..1023) is stopped at the limit
-    instead of folding the tibia into the femur."""
+    tick beyond the RF coxa's range (still inside the servo's 0..1023, +-150 deg) is stopped at
+    the limit instead of swinging the leg round."""
     from hexapod_gym.robot import geometry
     from hexapod_gym.robot.servo_map import joint_limits_rad, radians_to_ticks_float
 
     _lo, hi = joint_limits_rad()
     with SimBackend(SimConfig(settle_s=0.1), seed=0) as b:
         goal = b.initial_goal_ticks.copy()
-        rf_tibia = geometry.SERVO_NAMES.index("RF_tibia")
+        rf_coxa = geometry.SERVO_NAMES.index("RF_coxa")
         q = b.true_joint_angles_rad().copy()
-        q[rf_tibia] = hi[rf_tibia] + np.deg2rad(25)  # 25 deg past the fold limit
-        target = radians_to_ticks_float(q)[rf_tibia]
+        q[rf_coxa] = hi[rf_coxa] + np.deg2rad(25)  # 25 deg past the bracket's stop
+        target = radians_to_ticks_float(q)[rf_coxa]
         assert 0 <= target <= 1023  # the servo could go there; the bracket cannot
-        goal[rf_tibia] = round(target)
-        for _ in range(100):
+        goal[rf_coxa] = round(target)
+        for _ in range(150):
             b.write_goal_ticks(goal)
             b.step()
-        reached = b.true_joint_angles_rad()[rf_tibia]
-        assert hi[rf_tibia] - np.deg2rad(3) < reached < hi[rf_tibia] + np.deg2rad(1.5)
+        reached = b.true_joint_angles_rad()[rf_coxa]
+        assert hi[rf_coxa] - np.deg2rad(3) < reached < hi[rf_coxa] + np.deg2rad(1.5)

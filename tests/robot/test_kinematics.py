@@ -187,8 +187,12 @@ def test_joint_limits_are_the_mechanical_range_inside_the_servo_range():
     slo, shi = s.servo_range_rad()
     assert np.all(lo >= slo) and np.all(hi <= shi) and np.all(hi > lo)
     deg = np.rad2deg(np.stack([lo, hi], axis=1)).reshape(6, 3, 2)
+    sdeg = np.rad2deg(np.stack([slo, shi], axis=1)).reshape(6, 3, 2)
     for j, joint in enumerate(geometry.JOINT_NAMES):
-        np.testing.assert_allclose(deg[:, j], np.tile(s.MECHANICAL_RANGE_DEG[joint], (6, 1)))
+        for side, v in enumerate(s.MECHANICAL_RANGE_DEG[joint]):
+            want = sdeg[:, j, side] if v is None else np.full(6, v)  # None: the servo's range
+            np.testing.assert_allclose(deg[:, j, side], want)
+    assert s.MECHANICAL_RANGE_DEG["tibia"][1] is None  # the fold side: see the constant's note
     # every pose the controller commands (standing and walking heights) lies inside
     for height in (0.042, geometry.WALKING_BODY_HEIGHT_M):
         q = k.inverse_kinematics(geometry.initial_foot_positions_body(height)).joint_angles_rad
@@ -212,7 +216,10 @@ def test_mechanical_range_source_convention_maps_onto_ours():
     np.testing.assert_allclose(zz[:, 0], z, atol=1e-12)
     src = {"femur": (-105.0, 99.0), "tibia": (-145.0, 25.5)}  # theta2, theta3 [deg]
     assert s.MECHANICAL_RANGE_DEG["femur"] == (-src["femur"][1], -src["femur"][0])
-    assert s.MECHANICAL_RANGE_DEG["tibia"] == (-src["tibia"][1] - 90.0, -src["tibia"][0] - 90.0)
+    # the tibia's extension side maps from theta3's upper bound; its fold side (theta3 = -145,
+    # qt = 55 deg) is not used (the Table E.1 walk folds it to 62 deg)
+    assert s.MECHANICAL_RANGE_DEG["tibia"][0] == -src["tibia"][1] - 90.0
+    assert -src["tibia"][0] - 90.0 == 55.0
 
 
 @pytest.mark.parametrize(
