@@ -97,7 +97,9 @@ def test_episode_hook_and_backend_check():
     try:
         with pytest.raises(ValueError, match="present load"):
             Episode(b2, None, force_source=ForceSource("estimated_load"))
-        with pytest.raises(NotImplementedError):
-            super(SimBackend, b2).read_present_load()
+        from hexapod_gym.backends.base import ServoBackend
+
+        with pytest.raises(NotImplementedError):  # the protocol's default for other backends
+            ServoBackend.read_present_load(b2)
     finally:
         b2.close()
