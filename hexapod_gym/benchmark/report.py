@@ -116,6 +116,16 @@ TRACKED = {"height_step": ("rms_height_error_mm", "RMS height error", "mm"),
            "pitch_step": ("rms_pitch_deg", "RMS pitch error", "deg")}
 
 
+def _versus(rows: list[dict[str, Any]], ref: list[dict[str, Any]], tracked) -> str:
+    """The change of the tracked metric (or RMS roll / pitch) of ``rows`` against ``ref``."""
+    if tracked:
+        key, label, _ = tracked
+        return f"{label} {_change(_mean(rows, key), _mean(ref, key))}"
+    r, p = _mean(rows, "rms_roll_deg"), _mean(rows, "rms_pitch_deg")
+    rr, rp = _mean(ref, "rms_roll_deg"), _mean(ref, "rms_pitch_deg")
+    return f"RMS roll/pitch {_change(r, rr)} / {_change(p, rp)}"
+
+
 def verdicts(results: list[dict[str, Any]]) -> list[str]:
     """One line per scenario, means over runs: the classical controller against the
     uncompensated gait (step tests: the tracking error of the stepped variable; the others:
@@ -142,25 +152,11 @@ def verdicts(results: list[dict[str, Any]]) -> list[str]:
                 continue
             falls = int(sum(x.get("fell", 0.0) for x in rows))
             base_falls = int(sum(x.get("fell", 0.0) for x in base))
-            if tracked:
-                key, label, _ = tracked
-                change = f"{label} {_change(_mean(rows, key), _mean(base, key))}"
-            else:
-                r, p = _mean(rows, "rms_roll_deg"), _mean(rows, "rms_pitch_deg")
-                br, bp = _mean(base, "rms_roll_deg"), _mean(base, "rms_pitch_deg")
-                change = f"RMS roll/pitch {_change(r, br)} / {_change(p, bp)}"
-            parts.append(f"{policy} {change} vs classical, falls {falls} (classical "
-                         f"{base_falls})")
+            parts.append(f"{policy} {_versus(rows, base, tracked)} vs classical, falls {falls} "
+                         f"(classical {base_falls})")
             tuned = by.get(TUNED_REFERENCE)
             if tuned and policy != TUNED_REFERENCE:  # the second reference, when it ran
-                if tracked:
-                    key, label, _ = tracked
-                    vs = f"{label} {_change(_mean(rows, key), _mean(tuned, key))}"
-                else:
-                    r, p = _mean(rows, "rms_roll_deg"), _mean(rows, "rms_pitch_deg")
-                    tr, tp = _mean(tuned, "rms_roll_deg"), _mean(tuned, "rms_pitch_deg")
-                    vs = f"RMS roll/pitch {_change(r, tr)} / {_change(p, tp)}"
-                parts.append(f"{policy} {vs} vs {TUNED_REFERENCE}")
+                parts.append(f"{policy} {_versus(rows, tuned, tracked)} vs {TUNED_REFERENCE}")
         if scenario in MEASURED:
             parts.append(f"dissertation: {MEASURED[scenario]}")
         lines.append(f"- **{scenario}**: " + "; ".join(parts))

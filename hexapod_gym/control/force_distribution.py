@@ -320,13 +320,7 @@ class ForceDistributor:
             f = general_distribution(vmc, foot_xy_m, legs, self.params)
             if legs.any():
                 self._previous_legs = legs.copy()
-            return DistributionResult(
-                setpoints_n=limit_setpoints(f, self.params),
-                unlimited_n=f,
-                legs=legs,
-                stance=stance,
-                case=case,
-            )
+            return self._result(f, legs, stance, case)
         if self.mode == "standing":
             legs, case = all_legs, "standing"
         else:
@@ -342,10 +336,9 @@ class ForceDistributor:
         else:
             f = tripod_distribution(vmc, foot_xy_m, legs)
         self._previous_legs = legs.copy()
-        return DistributionResult(
-            setpoints_n=limit_setpoints(f, self.params),
-            unlimited_n=f,
-            legs=legs,
-            stance=stance,
-            case=case,
-        )
+        return self._result(f, legs, stance, case)
+
+    def _result(self, f: np.ndarray, legs: np.ndarray, stance: np.ndarray,
+                case: DistributionCase) -> DistributionResult:
+        return DistributionResult(setpoints_n=limit_setpoints(f, self.params), unlimited_n=f,
+                                  legs=legs, stance=stance, case=case)

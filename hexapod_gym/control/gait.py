@@ -130,7 +130,23 @@ def stance_from_z(
     return z < np.asarray(nominal_z_m, dtype=float) + threshold_m
 
 
-class TripodGait:
+class _NominalFeet:
+    """The gaits' standing feet: ``self._nominal`` (6, 3) [m] in {B}, set by the gait."""
+
+    _nominal: np.ndarray
+
+    @property
+    def nominal_foot_positions_m(self) -> np.ndarray:
+        """(6, 3) standing foot positions in {B} [m] (geometry.initial_foot_positions_body)."""
+        return self._nominal.copy()
+
+    @property
+    def nominal_foot_z_m(self) -> float:
+        """Nominal standing foot z in {B} [m]."""
+        return float(self._nominal[0, 2])
+
+
+class TripodGait(_NominalFeet):
     """hexapod_ros tripod gait with explicit state (see the module docstring).
 
     ``step(dt, command)`` advances the gait by ``dt`` seconds and returns a :class:`GaitOutput`.
@@ -142,16 +158,6 @@ class TripodGait:
         self.stance_threshold_m = float(stance_threshold_m)
         self._nominal = geometry.initial_foot_positions_body(params.body_height_m)
         self.reset()
-
-    @property
-    def nominal_foot_positions_m(self) -> np.ndarray:
-        """(6, 3) standing foot positions in {B} [m] (geometry.initial_foot_positions_body)."""
-        return self._nominal.copy()
-
-    @property
-    def nominal_foot_z_m(self) -> float:
-        """Nominal standing foot z in {B} [m]."""
-        return float(self._nominal[0, 2])
 
     def reset(self) -> None:
         """Back to standing: zero amplitudes, phase 0, tripod A swings first."""
@@ -256,7 +262,7 @@ PHASE_GAITS: dict[str, tuple[float, tuple[float, ...], float]] = {
 }
 
 
-class PhaseGait:
+class PhaseGait(_NominalFeet):
     """A phase gait generalising the hexapod_ros sinusoid (§8.3.1; ripple, wave, tetrapod).
 
     Leg i's local phase u = (psi - phase_offset_i) mod 1 over a cycle of
@@ -303,16 +309,6 @@ class PhaseGait:
         self.stride_scale = self.duty_factor * self.cycle_s / params.half_cycle_s
         self._nominal = geometry.initial_foot_positions_body(params.body_height_m)
         self.reset()
-
-    @property
-    def nominal_foot_positions_m(self) -> np.ndarray:
-        """(6, 3) standing foot positions in {B} [m]."""
-        return self._nominal.copy()
-
-    @property
-    def nominal_foot_z_m(self) -> float:
-        """Nominal standing foot z in {B} [m]."""
-        return float(self._nominal[0, 2])
 
     def reset(self) -> None:
         """Back to standing: zero amplitudes, cycle phase 0, lift gain 0."""
