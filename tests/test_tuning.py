@@ -19,7 +19,8 @@ from hexapod_gym.benchmark.runner import Job, run_job
 from hexapod_gym.benchmark.suites import Variant
 from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.tuning import cli as tune_cli
-from hexapod_gym.tuning import export, objective, params_io, space
+from hexapod_gym.control import params_io
+from hexapod_gym.tuning import export, objective, space
 from hexapod_gym.tuning import study as st
 
 #: A tiny objective: one 0.6 s walk on a training field, the roll step test with 0.1 s holds.

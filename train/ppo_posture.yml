@@ -36,10 +36,10 @@ PhantomXPosture-v0:
 # Settings of hexapod_gym's own training pipeline (rl_zoo3 reads only the entry above).
 hexapod_gym:
   PhantomXPosture-v0:
-    robots_per_process: 1
+    robots_per_process: 2                 # both robots in one batched worker (the fastest 1-core layout)
     eval_env_kwargs:
       terrain_seeds: "10000-10099"                          # held out: model selection
       domain_randomization: false                           # select on the nominal plant
-    eval_freq: 16000
-    n_eval_episodes: 3
+    eval_freq: 20000
+    n_eval_episodes: 5
     checkpoint_freq: 20000

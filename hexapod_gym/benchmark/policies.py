@@ -21,7 +21,7 @@ import numpy as np
 
 from hexapod_gym import resources
 from hexapod_gym.episode.experiments import get_experiment
-from hexapod_gym.tuning.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
+from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 
 BUILTIN = ("uncompensated", "classical")
 #: Where shipped policies live: the repository's ``baselines/`` folder (installed: package data).
@@ -57,11 +57,6 @@ def resolve(name: str) -> PolicySpec:
     """Turn a policy name or path into a :class:`PolicySpec`; FileNotFoundError if missing."""
     if name in BUILTIN:
         return PolicySpec(name, name)
-    tuned = tuned_policy_dir(name)
-    if tuned is not None:
-        params_file = tuned / PARAMS_FILE
-        read_params_file(params_file)  # checked now, before anything is simulated
-        return PolicySpec(tuned.name, "classical", tuned, params_file=params_file)
     candidates = [Path(name), BASELINES_DIR / name]
     for c in candidates:
         folder = c if c.is_dir() else (c.parent if c.suffix == ".zip" and c.is_file() else None)
@@ -70,7 +65,16 @@ def resolve(name: str) -> PolicySpec:
             prov = folder / "provenance.json"
             if prov.is_file():
                 repeat = int(json.loads(prov.read_text())["config"].get("action_repeat", 1))
-            return PolicySpec(folder.name, "trained", folder, repeat)
+            # a residual trained on tuned gains carries them (rl.training copies params.json)
+            params_file = folder / PARAMS_FILE if (folder / PARAMS_FILE).is_file() else None
+            if params_file is not None:
+                read_params_file(params_file)
+            return PolicySpec(folder.name, "trained", folder, repeat, params_file=params_file)
+    tuned = tuned_policy_dir(name)
+    if tuned is not None:
+        params_file = tuned / PARAMS_FILE
+        read_params_file(params_file)  # checked now, before anything is simulated
+        return PolicySpec(tuned.name, "classical", tuned, params_file=params_file)
     raise FileNotFoundError(
         f"policy {name!r}: not 'uncompensated' or 'classical', and no model.zip or params.json "
         f"at {candidates[0]} or {candidates[1]}"

@@ -28,7 +28,8 @@ from gymnasium import spaces
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.gait import GaitCommand, make_gait
-from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
+from hexapod_gym.control.params import GAITS, PostureParams, replace_nested
+from hexapod_gym.control.params_io import named_params
 from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
 from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, BackendSlot
@@ -248,7 +249,9 @@ class PhantomXPostureEnv(gym.Env):
         schedule's duration, the balance board its profile's 26.1 s, stand and rocks 10 s).
     setpoint_schedule: [(t_s, h_m, roll_rad, pitch_rad), ...] from t on; None = the task's.
     control_mode: "residual" or "servo". controller_mode: "compensated" or "uncompensated".
-    controller_params: a PostureParams or "standing"/"walking"; None = the task's set.
+    controller_params: a PostureParams, "standing"/"walking", or a tuned classical policy
+        (a name under ``baselines/`` such as "classical_tuned", or a folder / params.json of
+        ``hexapod-gym tune``: its set for the task's mode); None = the task's set.
     gait: the gait engine, "tripod" (the dissertation's hexapod_ros tripod), "ripple", "wave"
         or "tetrapod" (phase gaits, §8.3.1, :class:`~hexapod_gym.control.gait.PhaseGait`);
         None = the parameter set's (tripod). Sets ``controller_params.gait.gait``; the force
@@ -398,11 +401,14 @@ class PhantomXPostureEnv(gym.Env):
         # --- controller parameters, command, schedule
         if controller_params is None:
             controller_params = spec.params
-        params = params_for(controller_params) if isinstance(controller_params, str) \
-            else controller_params
+        if isinstance(controller_params, (str, os.PathLike)):
+            # a mode's own set, or the task mode's set of a tuned policy (params.json)
+            params = named_params(controller_params, spec.params)
+        else:
+            params = controller_params
         if not isinstance(params, PostureParams):
-            raise TypeError(f"controller_params must be a PostureParams or 'standing'/'walking', "
-                            f"got {controller_params!r}")
+            raise TypeError(f"controller_params must be a PostureParams, 'standing'/'walking' or "
+                            f"a tuned policy's name or folder, got {controller_params!r}")
         if gait is not None:
             if gait not in GAITS:
                 raise ValueError(f"gait must be one of {GAITS} or None, got {gait!r}")

@@ -39,6 +39,9 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model, dest / "model.zip")
     shutil.copyfile(vecnorm, dest / "vecnormalize.pkl")
+    base = run_dir / "params.json"  # the tuned gains a residual was trained on (rl.training)
+    if base.is_file():
+        shutil.copyfile(base, dest / "params.json")
     curve = run_dir / "eval" / "evaluations.npz"  # the learning curve, for `hexapod-gym evaluate`
     if curve.is_file():
         (dest / "eval").mkdir(exist_ok=True)

@@ -130,6 +130,7 @@ def train(
     steps = int(total_timesteps or config.n_timesteps)
     algo_cls = ALGO_CLASSES[config.algo]
 
+    base_params = copy_base_params(config.env_kwargs, out)
     env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess,
                        config.action_repeat, config.robots_per_process)
     eval_kwargs = {**config.env_kwargs, **config.eval_env_kwargs}
@@ -168,6 +169,7 @@ def train(
                      n_eval_episodes=config.n_eval_episodes, deterministic=True,
                      callback_on_new_best=_SaveVecNormalize(out / "best") if config.normalize
                      else None),
+        EpisodeTermsLogger(),
         *(callbacks or []),
     ]
     if config.max_wall_minutes is not None:
@@ -182,10 +184,73 @@ def train(
     write_provenance(out / "provenance.json", config=config.as_dict(), seed=seed,
                      total_timesteps=model.num_timesteps, wall_time_s=wall,
                      extra={"resumed_from": str(resume_from) if resume_from else None,
-                            "steps_this_run": steps})
+                            "steps_this_run": steps,
+                            "base_params": base_params})
     env.close()
     eval_env.close()
     return model
+
+
+def copy_base_params(env_kwargs: dict[str, Any], out: Path) -> str | None:
+    """A residual trained on tuned gains (``controller_params`` naming a tuned classical policy,
+    e.g. "classical_tuned"): copy its ``params.json`` into the run folder, so that the model
+    folder says which controller it corrects (evaluate, ship and the rollout read it there).
+    Returns where the gains came from (for the provenance), None for the dissertation's sets."""
+    import shutil
+
+    from hexapod_gym import resources
+    from hexapod_gym.control.params_io import MODES, PARAMS_FILE, tuned_policy_dir
+
+    base = env_kwargs.get("controller_params")
+    if base is None or (isinstance(base, str) and base in MODES):
+        return None
+    if not isinstance(base, (str, Path)):
+        raise TypeError(f"env_kwargs controller_params must be 'standing'/'walking' or a tuned "
+                        f"policy's name or folder to be recorded, got {base!r}")
+    folder = tuned_policy_dir(base)
+    if folder is None:
+        raise FileNotFoundError(f"controller_params {base!r}: no params.json at that path or "
+                                f"under baselines/")
+    shutil.copyfile(folder / PARAMS_FILE, out / PARAMS_FILE)
+    try:
+        return str(folder.resolve().relative_to(resources.data_root().resolve()))
+    except (ValueError, FileNotFoundError):
+        return folder.name
+
+
+class EpisodeTermsLogger(BaseCallback):
+    """TensorBoard beside SB3's defaults: every reward term and the posture metrics per episode.
+
+    For each finished training episode: ``reward_terms/<term>`` (the term's sum over the episode,
+    from the ``reward_*`` entries of the step infos - the env reports every active term) and
+    ``posture/<metric>`` (each numeric scalar of the episode's ``episode_metrics``: RMS / max
+    roll and pitch [deg], height error [m], fall, distance [m], ...). Values are averaged over
+    the episodes that ended since the last dump and written with SB3's logger at its next dump
+    (``record_mean``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._sums: list[dict[str, float]] = []
+
+    def _on_training_start(self) -> None:
+        self._sums = [{} for _ in range(self.training_env.num_envs)]
+
+    def _on_step(self) -> bool:
+        infos = self.locals.get("infos") or []
+        dones = self.locals.get("dones")
+        for i, info in enumerate(infos):
+            sums = self._sums[i]
+            for k, v in info.items():
+                if k.startswith("reward_") and np.isscalar(v):
+                    sums[k] = sums.get(k, 0.0) + float(v)
+            if dones is not None and bool(dones[i]):
+                for k, v in sums.items():
+                    self.logger.record_mean(f"reward_terms/{k[len('reward_'):]}", v)
+                for k, v in (info.get("episode_metrics") or {}).items():
+                    if isinstance(v, (bool, int, float, np.number)) and np.isfinite(float(v)):
+                        self.logger.record_mean(f"posture/{k}", float(v))
+                self._sums[i] = {}
+        return True
 
 
 class _SaveVecNormalize(BaseCallback):

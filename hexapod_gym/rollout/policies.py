@@ -27,6 +27,7 @@ from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
+from hexapod_gym.control.params_io import PARAMS_FILE, named_params, read_params_file, tuned_policy_dir
 from hexapod_gym.episode.core import foot_z_residual
 from hexapod_gym.robot import geometry
 
@@ -163,13 +164,20 @@ class ResidualModelPolicy:
         if mode not in ("compensated", "uncompensated"):
             raise PolicyLoadError(f"{prov_path}: controller_mode {mode!r}")
         try:
-            trained_params = (kw.get("controller_params")
-                              or get_experiment(kw.get("task", "walk_table_e1")).episodic.params)
+            task_params = get_experiment(kw.get("task", "walk_table_e1")).episodic.params
         except ValueError as exc:
             raise PolicyLoadError(f"{prov_path}: {exc}") from None
-        if trained_params not in ("standing", "walking"):
-            raise PolicyLoadError(f"{prov_path}: custom controller_params {trained_params!r} are "
-                                  "not supported by the rollout ('standing' or 'walking')")
+        base = kw.get("controller_params")
+        trained_params = base if base in ("standing", "walking") else task_params
+        controller_params: str | PostureParams = params
+        if base not in (None, "standing", "walking"):
+            # a residual on tuned gains: the model folder's copy of them (rl.training writes
+            # it), else the name it was trained with
+            local = prov_path.parent / PARAMS_FILE
+            try:
+                controller_params = named_params(local if local.is_file() else str(base), params)
+            except ValueError as exc:
+                raise PolicyLoadError(f"{prov_path}: controller_params: {exc}") from None
         if trained_params != params:
             warnings.warn(f"{zip_path} was trained with the {trained_params} parameter set; "
                           f"running it with {params}", stacklevel=2)
@@ -184,7 +192,8 @@ class ResidualModelPolicy:
         if not self.residual_limit_m > 0:
             raise PolicyLoadError(f"{prov_path}: residual_limit_m {self.residual_limit_m}")
         self.action_repeat = repeat
-        self.controller = PostureController(params, mode=mode, control_period_s=control_period_s)
+        self.controller = PostureController(controller_params, mode=mode,
+                                            control_period_s=control_period_s)
         self.observation = ObservationBuilder("residual", self.controller.params,
                                               force_range_n=SimConfig().foot_force.range_n)
         self.model = _load_model(zip_path, (geometry.N_LEGS,), self.observation.size, repeat)
@@ -273,9 +282,7 @@ def load_rollout_policy(spec: str, params: str = "standing", control_period_s: f
         return ControllerPolicy("compensated", params, control_period_s, gait)
     if spec == "uncompensated":
         return ControllerPolicy("uncompensated", params, control_period_s, gait)
-    from hexapod_gym.tuning.params_io import read_params_file, tuned_policy_dir
-
-    tuned = tuned_policy_dir(spec)
+    tuned = None if (Path(spec) / "model.zip").is_file() else tuned_policy_dir(spec)
     if tuned is not None:
         try:
             sets = read_params_file(tuned / "params.json")

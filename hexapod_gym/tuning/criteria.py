@@ -18,7 +18,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from hexapod_gym.control.params import PostureParams
-from hexapod_gym.tuning.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
+from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 
 #: The standing experiments (Chapter 6) and the walks with a criterion or a reference.
 STANDING = ("height_step", "roll_step", "pitch_step", "rocks", "rocks_height_step",

@@ -17,7 +17,7 @@ from hexapod_gym._version import __version__
 from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.tuning import objective as obj
 from hexapod_gym.tuning import space
-from hexapod_gym.tuning.params_io import PARAMS_FILE, write_params_file
+from hexapod_gym.control.params_io import PARAMS_FILE, write_params_file
 
 PROVENANCE_FILE = "provenance.json"
 
@@ -178,7 +178,7 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
 def shipped_trial(policy: str, study) -> int | None:
     """The trial of ``study`` that the tuned ``policy`` (folder or baselines/ name) ships, if
     its provenance names this study."""
-    from hexapod_gym.tuning.params_io import tuned_policy_dir
+    from hexapod_gym.control.params_io import tuned_policy_dir
 
     folder = tuned_policy_dir(policy)
     prov = None if folder is None else folder / PROVENANCE_FILE

@@ -147,3 +147,20 @@ def tuned_policy_dir(name: str | Path) -> Path | None:
         if folder.is_dir() and (folder / PARAMS_FILE).is_file():
             return folder
     return None
+
+
+def named_params(name: str | Path, mode: str) -> P.PostureParams:
+    """The parameter set a name stands for in controller ``mode`` ("standing" / "walking"):
+    the dissertation's set for "standing" / "walking" (Tables 7.1-7.4, the name must then be
+    ``mode`` itself or the other mode's set is meant), else the ``mode`` set of a tuned policy
+    (:func:`tuned_policy_dir`: a folder holding ``params.json``, the file itself, or a name
+    under ``baselines/`` such as "classical_tuned"). ValueError naming what is missing."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if str(name) in MODES:
+        return P.params_for(str(name))  # type: ignore[arg-type]
+    folder = tuned_policy_dir(name)
+    if folder is None:
+        raise ValueError(f"controller parameters {str(name)!r}: not 'standing'/'walking' and no "
+                         f"params.json at that path or under baselines/")
+    return read_params_file(folder / PARAMS_FILE)[mode]
