@@ -10,7 +10,8 @@ The test set (:func:`test_variants`): random block fields of the *test* pool
 ``--terrain-seeds`` picks others, and a seed of the training or validation pool is refused unless
 ``--allow-non-test-seeds``), block fields from files (``--terrain-files``, CSV heights in cm),
 the Table E.1 field forward and backward from three starts and its mirrored, reversed and
-transposed variants, and the regression checks: walking on flat ground, standing, the height
+transposed variants, the first random fields again on domain-randomised plants
+(``--randomized-plants``), and the regression checks: walking on flat ground, standing, the height
 step test. Every policy runs on every variant with the same seeds, so each variant gives one
 *paired* difference to the baseline (``--baseline``, default ``classical``; ``--reference
 classical classical_tuned`` adds tables against further references, e.g. the tuned classical
@@ -19,7 +20,8 @@ their mean with a 95 % bootstrap interval per terrain group (:mod:`hexapod_gym.b
 falls, distance, and for groups of training seeds (``--groups``) the per-seed means with their
 mean and interquartile mean.
 
-The goal (the residual-RL question): on the random fields and on Table E.1, RMS roll and RMS
+The goal (the residual-RL question): on the random fields (nominal and randomised plants) and on
+Table E.1, RMS roll and RMS
 pitch at least 20 % lower than the baseline with the interval below zero, no more falls, at
 least 95 % of its distance, and flat walking and standing no worse than it by more than 5 %.
 """
@@ -57,8 +59,17 @@ GOAL_DISTANCE_FRACTION = 0.95
 GOAL_REGRESSION = 0.05
 #: Random test fields by default: the first 50 of the test pool.
 DEFAULT_TEST_FIELDS = 50
+#: Random test fields walked again on domain-randomised plants, by default (the first ones).
+DEFAULT_RANDOMIZED_PLANTS = 20
+#: The plant family of those runs: the training recipe's (train/ppo_posture*.yml) - the AX-12A
+#: compliance slope over 32-128 ticks and 20-50 ms command-to-motion latency (the 17-50 ms
+#: Smith & Jivraj measured), with the default ranges of
+#: :class:`~hexapod_gym.envs.randomization.DomainRandomization` for masses, payload, friction,
+#: torque limit, supply voltage and sensor noise; the field stays the variant's own.
+RANDOMIZED_PLANT = {"compliance_slope_ticks": [32, 128], "command_latency_steps": [2, 5],
+                    "terrain_seed": False}
 #: Terrain groups of the report: the uneven ones (the claim) and the regression checks.
-UNEVEN_GROUPS = ("random_fields", "table_e1")
+UNEVEN_GROUPS = ("random_fields", "table_e1", "random_fields_dr")
 REGRESSION_GROUPS = ("flat_walk", "stand", "height_step")
 #: Metrics compared per group.
 WALK_METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg")
@@ -67,13 +78,21 @@ STAND_METRICS = ("rms_roll_deg", "rms_pitch_deg", "rms_height_error_mm")
 
 def test_variants(terrain_seeds: list[int], terrain_files: list[Path] | None = None,
                   table_e1: bool = True, regressions: bool = True,
-                  walk_s: float = 20.0) -> list[Variant]:
+                  walk_s: float = 20.0, randomized_plants: int = 0) -> list[Variant]:
     """The evaluation runs before the policy is chosen (see the module docstring); each
-    variant's ``scenario`` is its terrain group."""
+    variant's ``scenario`` is its terrain group. ``randomized_plants``: the first that many
+    random fields once more on a domain-randomised plant (:data:`RANDOMIZED_PLANT`, group
+    ``random_fields_dr``), drawn from the variant's seed: every policy meets the same plant."""
+    if randomized_plants < 0:
+        raise ValueError(f"randomized_plants must be >= 0, got {randomized_plants}")
     out: list[Variant] = []
     for s in terrain_seeds:
         out.append(Variant("random_fields", f"field{s}", {
             "task": "walk_random_blocks", "terrain_seed": int(s), "episode_seconds": walk_s}))
+    for s in terrain_seeds[:randomized_plants]:
+        out.append(Variant("random_fields_dr", f"field{s}_dr", {
+            "task": "walk_random_blocks", "terrain_seed": int(s), "episode_seconds": walk_s,
+            "domain_randomization": dict(RANDOMIZED_PLANT)}, int(s)))
     for f in terrain_files or []:
         field = BlockField.from_csv(f)
         out.append(Variant("random_fields", f"file_{Path(f).stem}", {
@@ -203,7 +222,34 @@ def seed_group_markdown(name: str, members: list[str], baseline: str,
             lines.append(f"| {group} | {m} | " + ", ".join(f"{100 * x:+.1f} %" for x in means)
                          + f" | {100 * np.mean(means):+.1f} % | {100 * iqm(means):+.1f} % | "
                          f"{pooled.percent()} |")
-    return lines + [""]
+    ok, why = group_goal_met(results, members, baseline)
+    return lines + ["", f"Goal met across the {len(members)} seeds (seed-mean RMS roll and pitch "
+                    f"<= -20 % with the pooled CI < 0; each seed: no more falls, >= 95 % of the "
+                    f"distance, no regression > 5 %): **{'yes' if ok else 'no'}**"
+                    + ("" if ok else " - " + "; ".join(why)), ""]
+
+
+def group_goal_met(results: list[dict[str, Any]], members: list[str],
+                   baseline: str) -> tuple[bool, list[str]]:
+    """The goal for training seeds of one configuration: on every uneven group the mean over
+    seeds of each seed's mean RMS roll / pitch change is <= -20 % and the bootstrap interval of
+    all seeds' paired differences pooled lies below zero; falls, distance and the regression
+    checks as :func:`goal_met` for each seed."""
+    why: list[str] = []
+    groups = {r["row"]["scenario"] for r in results}
+    for group in [g for g in UNEVEN_GROUPS if g in groups]:
+        for m in ("rms_roll_deg", "rms_pitch_deg"):
+            per = [d for d in (paired(results, s, baseline, group, m) for s in members) if d.size]
+            if not per:
+                continue
+            mean = float(np.mean([d.mean() for d in per]))
+            pooled = bootstrap_mean(np.concatenate(per))
+            if mean > -GOAL_RMS_REDUCTION or not pooled.below_zero:
+                why.append(f"{group} {m} seed mean {100 * mean:+.1f} %, pooled {pooled.percent()}")
+    for s in members:
+        _, member_why = goal_met(compare_policy(results, s, baseline))
+        why += [f"{s}: {w}" for w in member_why if "goal <= -20 %" not in w]
+    return not why, why
 
 
 def plot_learning_curves(specs: list[PolicySpec], out: Path) -> list[Path]:
@@ -275,6 +321,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--no-table-e1", action="store_true", help="leave out Table E.1")
     ap.add_argument("--no-regressions", action="store_true",
                     help="leave out flat walking, standing and the height step test")
+    ap.add_argument("--randomized-plants", type=int, default=DEFAULT_RANDOMIZED_PLANTS,
+                    metavar="N", help="walk the first N random fields once more on domain-"
+                    "randomised plants (group random_fields_dr; 0: none)")
     ap.add_argument("--walk-seconds", type=float, default=20.0, help="length of each walk [s]")
     ap.add_argument("--out", type=Path, default=Path("results") / "evaluation")
     ap.add_argument("--workers", type=int, default=None)
@@ -301,6 +350,8 @@ def run(args: argparse.Namespace) -> int:
                  "trained or selected on them (pass --allow-non-test-seeds to run anyway)")
     if not args.walk_seconds > 0:
         raise UsageError(f"--walk-seconds must be > 0, got {args.walk_seconds}")
+    if args.randomized_plants < 0:
+        raise UsageError(f"--randomized-plants must be >= 0, got {args.randomized_plants}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     try:
@@ -321,7 +372,8 @@ def run(args: argparse.Namespace) -> int:
                 members.append(spec.label)
             groups[gname] = members
         variants = test_variants(seeds, args.terrain_files, not args.no_table_e1,
-                                 not args.no_regressions, args.walk_seconds)
+                                 not args.no_regressions, args.walk_seconds,
+                                 args.randomized_plants)
     except (FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     ref_labels = list(dict.fromkeys(resolve(r).label for r in references))

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from hexapod_gym import resources
-from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
+from hexapod_gym.episode.experiments import get_experiment
 
 BUILTIN = ("uncompensated", "classical")
 #: Where shipped policies live: the repository's ``baselines/`` folder (installed: package data).

@@ -27,7 +27,12 @@ from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
-from hexapod_gym.control.params_io import PARAMS_FILE, named_params, read_params_file, tuned_policy_dir
+from hexapod_gym.control.params_io import (
+    PARAMS_FILE,
+    named_params,
+    read_params_file,
+    tuned_policy_dir,
+)
 from hexapod_gym.episode.core import foot_z_residual
 from hexapod_gym.robot import geometry
 

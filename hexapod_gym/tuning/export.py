@@ -15,9 +15,9 @@ from typing import Any
 from hexapod_gym import resources
 from hexapod_gym._version import __version__
 from hexapod_gym.control.params import PostureParams, params_for
+from hexapod_gym.control.params_io import PARAMS_FILE, write_params_file
 from hexapod_gym.tuning import objective as obj
 from hexapod_gym.tuning import space
-from hexapod_gym.control.params_io import PARAMS_FILE, write_params_file
 
 PROVENANCE_FILE = "provenance.json"
 

@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from hexapod_gym.control.params import PostureParams
+from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 from hexapod_gym.terrain.seeds import TEST_SEEDS
 from hexapod_gym.tuning import objective as obj
-from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 
 #: The plant family: the env's default randomisation ranges, terrain fixed per episode.
 PLANT_FAMILY = {"terrain_seed": False}

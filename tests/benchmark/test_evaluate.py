@@ -3,11 +3,14 @@ seeds and files, and a zero residual equal to the classical controller through i
 
 import copy
 import json
+import shutil
 
 import numpy as np
 import pytest
 
+from hexapod_gym import resources
 from hexapod_gym.benchmark import evaluate
+from hexapod_gym.benchmark.policies import resolve
 from hexapod_gym.benchmark.stats import bootstrap_mean, iqm, relative_paired_differences
 from hexapod_gym.terrain.seeds import POOLS, TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
 
@@ -104,11 +107,16 @@ def test_evaluate_cli_on_custom_seeds_and_a_terrain_file(tmp_path, capsys):
     assert evaluate.main(["--policies", "classical", "--baseline", "uncompensated",
                           "--terrain-seeds", "20007", "--terrain-files", str(field),
                           "--no-table-e1", "--no-regressions", "--walk-seconds", "1.0",
+                          "--randomized-plants", "1",
                           "--workers", "1", "--no-progress", "--out", str(out)]) == 0
     data = json.loads((out / "evaluation.json").read_text())
     assert data["terrain_seeds"] == [20007] and data["baseline"] == "uncompensated"
     rows = json.loads((out / "runs.json").read_text())
-    assert {r["variant"] for r in rows} == {"field20007", "file_field"}
+    assert {r["variant"] for r in rows} == {"field20007", "field20007_dr", "file_field"}
+    by = {(r["policy"], r["variant"]): r for r in rows}
+    # the randomised plant is another plant on the same field
+    assert by["classical", "field20007_dr"]["rms_roll_deg"] != by["classical", "field20007"]["rms_roll_deg"]
+    assert "random_fields_dr" in data["comparisons"]["classical"]
     assert "### classical vs uncompensated" in (out / "report.md").read_text()
 
 
@@ -136,3 +144,51 @@ def test_a_zero_residual_model_is_the_classical_controller_through_the_evaluatio
     for group in ("random_fields", "flat_walk", "stand", "height_step"):
         for m, e in comp[group]["estimates"].items():
             assert e["mean"] == 0.0 and e["low"] == 0.0 and e["high"] == 0.0, (group, m)
+
+
+def test_randomized_plant_variants_pair_every_policy_on_one_plant():
+    """The domain-randomised runs: the first N fields once more, seeded by the field (so every
+    policy meets the same draw), with the training family's plant and the field kept."""
+    vs = evaluate.test_variants([20001, 20002, 20003], table_e1=False, regressions=False,
+                                randomized_plants=2)
+    dr = [v for v in vs if v.scenario == "random_fields_dr"]
+    assert [v.label for v in dr] == ["field20001_dr", "field20002_dr"]
+    assert [v.seed for v in dr] == [20001, 20002]
+    assert all(v.env_kwargs["domain_randomization"]["terrain_seed"] is False for v in dr)
+    assert dr[0].env_kwargs["terrain_seed"] == 20001
+    with pytest.raises(ValueError, match="randomized_plants"):
+        evaluate.test_variants([20001], randomized_plants=-1)
+
+
+def test_a_zero_residual_on_tuned_gains_is_classical_tuned_through_the_evaluation(tmp_path):
+    """A model folder that carries params.json (a residual trained on tuned gains) runs on those
+    gains: with a zero policy it is classical_tuned exactly, and not classical."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    import hexapod_gym  # noqa: F401
+    from hexapod_gym.rl.residual_init import ResidualPPOPolicy, zero_action_layer
+
+    env = gym.make("PhantomXPosture-v0", episode_seconds=0.1)
+    model = PPO(ResidualPPOPolicy, env, n_steps=8, batch_size=8, device="cpu")
+    zero_action_layer(model)
+    folder = tmp_path / "zero_tuned"
+    folder.mkdir()
+    model.save(folder / "model.zip")
+    (folder / "provenance.json").write_text(json.dumps({"config": {
+        "action_repeat": 1, "env_kwargs": {"controller_params": "classical_tuned"}}}))
+    shutil.copyfile(resources.baselines_dir() / "classical_tuned" / "params.json",
+                    folder / "params.json")
+    env.close()
+    spec = resolve(str(folder))
+    assert spec.kind == "trained" and spec.params_file == folder / "params.json"
+    out = tmp_path / "eval"
+    assert evaluate.main(["--policies", str(folder), "--reference", "classical", "classical_tuned",
+                          "--terrain-seeds", "20003", "--no-table-e1", "--no-regressions",
+                          "--randomized-plants", "0", "--walk-seconds", "1.5", "--workers", "1",
+                          "--no-progress", "--out", str(out)]) == 0
+    data = json.loads((out / "evaluation.json").read_text())
+    vs_tuned = data["references"]["classical_tuned"]["zero_tuned"]["random_fields"]["estimates"]
+    assert all(e["mean"] == 0.0 for e in vs_tuned.values())
+    vs_classical = data["comparisons"]["zero_tuned"]["random_fields"]["estimates"]
+    assert any(e["mean"] != 0.0 for e in vs_classical.values())

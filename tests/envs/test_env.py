@@ -548,3 +548,22 @@ def test_out_of_range_actions_are_clipped_and_counted_complex_ones_refused():
     d = env.unwrapped.controller.diagnostics
     assert np.all(d.delta_z_residual_m == 0)  # the zero action passes no residual
     env.close()
+
+
+def test_controller_params_names_a_tuned_policy():
+    """controller_params="classical_tuned" runs the task mode's set of baselines/classical_tuned
+    (a residual can be trained on the tuned gains); a name that is nothing is a clear error."""
+    from hexapod_gym.control.params_io import read_params_file
+    from hexapod_gym.resources import baselines_dir
+
+    sets = read_params_file(baselines_dir() / "classical_tuned" / "params.json")
+    walk = PhantomXPostureEnv(controller_params="classical_tuned")
+    assert walk.controller_params == sets["walking"] != PhantomXPostureEnv().controller_params
+    walk.close()
+    stand = PhantomXPostureEnv(task="stand", controller_params="classical_tuned")
+    assert stand.controller_params == sets["standing"]
+    stand.close()
+    with pytest.raises(ValueError, match="no_such_gains.*params.json"):
+        PhantomXPostureEnv(controller_params="no_such_gains")
+    with pytest.raises(TypeError, match="controller_params"):
+        PhantomXPostureEnv(controller_params=3)

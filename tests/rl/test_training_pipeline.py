@@ -101,3 +101,61 @@ def test_reload_is_deterministic_and_resume_continues(trained):
     assert resumed.num_timesteps >= 1024 + 512
     with pytest.raises(FileNotFoundError):
         load_trained_policy(run / "nope")
+
+
+class _TermsPendulum(gym.Wrapper):
+    """Pendulum reporting its reward as two terms and episode metrics at the end, as the
+    posture env does."""
+
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(action)
+        info = {**info, "reward_upright": float(r), "reward_constant": 1.0}
+        if term or trunc:
+            info["episode_metrics"] = {"rms_roll_deg": 2.0, "fell": False, "label": "x",
+                                       "nan_metric": float("nan")}
+        return obs, r, term, trunc, info
+
+
+def test_tensorboard_gets_every_reward_term_and_the_episode_metrics(tmp_path):
+    import csv
+
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import configure
+
+    from hexapod_gym.rl.training import EpisodeTermsLogger
+
+    env = _TermsPendulum(gym.wrappers.TimeLimit(gym.make("Pendulum-v1").unwrapped, 50))
+    model = PPO("MlpPolicy", env, n_steps=200, batch_size=100, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(400, callback=EpisodeTermsLogger())
+    rows = list(csv.DictReader((tmp_path / "progress.csv").open()))
+    last = rows[-1]
+    # 50-step episodes: the constant term sums to 50 per episode, the metrics pass through
+    assert float(last["reward_terms/constant"]) == 50.0
+    assert float(last["reward_terms/upright"]) < 0.0
+    assert float(last["posture/rms_roll_deg"]) == 2.0 and float(last["posture/fell"]) == 0.0
+    assert "posture/label" not in last and "posture/nan_metric" not in last
+
+
+def test_a_residual_on_tuned_gains_records_them_in_the_run_folder(tmp_path):
+    from hexapod_gym import resources
+    from hexapod_gym.rl.ship import ship
+    from hexapod_gym.rl.training import copy_base_params
+
+    assert copy_base_params({"controller_params": "walking"}, tmp_path) is None
+    assert copy_base_params({}, tmp_path) is None
+    assert not (tmp_path / "params.json").exists()
+    src = copy_base_params({"controller_params": "classical_tuned"}, tmp_path)
+    assert src == "baselines/classical_tuned"
+    assert (tmp_path / "params.json").read_bytes() == (
+        resources.baselines_dir() / "classical_tuned" / "params.json").read_bytes()
+    with pytest.raises(FileNotFoundError, match="no_such_gains"):
+        copy_base_params({"controller_params": "no_such_gains"}, tmp_path)
+    # shipping keeps them beside the model
+    run = tmp_path
+    (run / "best").mkdir()
+    for f in ("best/best_model.zip", "best/vecnormalize.pkl"):
+        (run / f).write_bytes(b"x")
+    (run / "provenance.json").write_text(json.dumps({"config": {}}))
+    dest = ship(run, "tuned_residual", dest_root=tmp_path / "baselines")
+    assert (dest / "params.json").read_bytes() == (run / "params.json").read_bytes()

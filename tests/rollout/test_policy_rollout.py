@@ -217,3 +217,25 @@ def test_cli_bad_model_exits_2_before_opening_a_backend(tmp_path, capsys, monkey
     (tmp_path / "empty").mkdir()
     assert rollout_main(["--backend", "emulated", "--policy", str(tmp_path / "empty")]) == 2
     assert "holds no model.zip" in capsys.readouterr().err
+
+
+def test_zero_model_on_tuned_gains_is_the_tuned_rollout(tmp_path):
+    """A model trained on classical_tuned (params.json in its folder) rolls out on those gains:
+    zero residual = the classical_tuned rollout, not the classical one."""
+    import shutil
+
+    from hexapod_gym import resources
+
+    folder = save_model(tmp_path / "tuned", env_kwargs={"task": "walk_table_e1",
+                                                         "controller_params": "classical_tuned"})
+    shutil.copyfile(resources.baselines_dir() / "classical_tuned" / "params.json",
+                    folder / "params.json")
+    common = ["--backend", "sim", "--seconds", "1.0", "--command", "0.082", "--seed", "4"]
+    runs = {}
+    for name, policy in (("classical", "classical"), ("tuned", "classical_tuned"),
+                         ("model", str(folder))):
+        log = tmp_path / f"{name}.mcap"
+        assert rollout_main([*common, "--policy", policy, "--log", str(log)]) == 0
+        runs[name], _ = _log_arrays(log)
+    np.testing.assert_array_equal(runs["model"]["goal_ticks"], runs["tuned"]["goal_ticks"])
+    assert not np.array_equal(runs["model"]["goal_ticks"], runs["classical"]["goal_ticks"])
