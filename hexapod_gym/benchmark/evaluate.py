@@ -287,6 +287,50 @@ def plot_learning_curves(specs: list[PolicySpec], out: Path) -> list[Path]:
     return [path]
 
 
+def plot_training_curves(specs: list[PolicySpec], out: Path,
+                         window: int = 10) -> list[Path]:
+    """The posture of the training episodes (TensorBoard's ``posture/rms_roll_deg`` and
+    ``posture/rms_pitch_deg``, kept by ``hexapod_gym.rl.ship`` in ``eval/training_curves.json``)
+    vs timesteps for every trained model that has them, a running mean over ``window`` logged
+    points; the training plants are domain-randomised and the policy explores, so the levels are
+    not the test set's - the trend is what it shows."""
+    from hexapod_gym.rl.ship import TRAINING_CURVES
+
+    found = []
+    for spec in specs:
+        if spec.kind != "trained" or spec.path is None:
+            continue
+        f = spec.path / "eval" / TRAINING_CURVES
+        if f.is_file():
+            found.append((spec.label, json.loads(f.read_text())))
+    if not found:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tags = ("posture/rms_roll_deg", "posture/rms_pitch_deg", "reward_terms/tilt")
+    fig, axes = plt.subplots(1, len(tags), figsize=(4.2 * len(tags), 3.6))
+    for ax, tag in zip(axes, tags):
+        for label, curves in found:
+            pts = np.asarray(curves.get(tag, []), dtype=float)
+            if len(pts) == 0:
+                continue
+            k = max(1, min(window, len(pts)))
+            smooth = np.convolve(pts[:, 1], np.ones(k) / k, mode="valid")
+            ax.plot(pts[k - 1:, 0], smooth, label=label)
+        ax.set_title(tag, fontsize=9)
+        ax.set_xlabel("policy steps")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    path = out / "training_curves.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
 def _as_json(comparison: dict[str, Any]) -> dict[str, Any]:
     return {g: {**c, "estimates": {m: dataclasses.asdict(e) for m, e in c["estimates"].items()}}
             for g, c in comparison.items()}
@@ -408,6 +452,10 @@ def run(args: argparse.Namespace) -> int:
     if curves:
         body += ["## Learning curves (validation pool)", "",
                  *[f"![{p.stem}]({p.name})" for p in curves], ""]
+    train_curves = plot_training_curves(list(specs.values()), args.out)
+    if train_curves:
+        body += ["## Training episodes (domain-randomised training pool, exploring policy)", "",
+                 *[f"![{p.stem}]({p.name})" for p in train_curves], ""]
     header = "\n".join([
         "# Evaluation on the test set", "",
         (f"{len(jobs)} runs in {wall:.0f} s wall on {workers} worker(s). Random fields: "

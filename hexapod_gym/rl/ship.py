@@ -22,6 +22,34 @@ BASELINES_DIR = resources.baselines_dir()
 MAX_SHIPPED_BYTES = 5 * 1024 * 1024
 
 
+#: The training scalars a shipped folder keeps (from the run's TensorBoard log), beside the
+#: validation curve: the reward terms, the episode posture metrics and SB3's mean return.
+TRAINING_CURVES = "training_curves.json"
+CURVE_TAGS = ("rollout/ep_rew_mean", "reward_terms/", "posture/rms_", "posture/max_abs_",
+              "posture/fell", "posture/distance_x_m")
+
+
+def training_curves(run_dir: Path) -> dict[str, list[list[float]]]:
+    """``{tag: [[step, value], ...]}`` of the :data:`CURVE_TAGS` scalars in ``run_dir/tb``
+    (every event file, in step order); {} when there is no log or no TensorBoard."""
+    files = sorted((Path(run_dir) / "tb").glob("*/events.out.tfevents.*"))
+    if not files:
+        return {}
+    try:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    except ImportError:  # pragma: no cover - the rl extra brings tensorboard
+        return {}
+    out: dict[str, list[list[float]]] = {}
+    for f in files:
+        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
+        acc.Reload()
+        for tag in acc.Tags().get("scalars", []):
+            if tag.startswith(CURVE_TAGS):
+                out.setdefault(tag, []).extend([float(e.step), float(e.value)]
+                                               for e in acc.Scalars(tag))
+    return {t: sorted(v) for t, v in sorted(out.items())}
+
+
 def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELINES_DIR) -> Path:
     """Copy ``run_dir``'s best (or final) model into ``dest_root/name``; returns that folder."""
     run_dir = Path(run_dir)
@@ -46,6 +74,10 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
     if curve.is_file():
         (dest / "eval").mkdir(exist_ok=True)
         shutil.copyfile(curve, dest / "eval" / "evaluations.npz")
+    curves = training_curves(run_dir)
+    if curves:
+        (dest / "eval").mkdir(exist_ok=True)
+        (dest / "eval" / TRAINING_CURVES).write_text(json.dumps(curves) + "\n")
     prov = json.loads(prov_path.read_text())
     prov["shipped"] = {"name": name, "source_run": str(run_dir),
                        "selected": "final model" if final else

@@ -159,3 +159,23 @@ def test_a_residual_on_tuned_gains_records_them_in_the_run_folder(tmp_path):
     (run / "provenance.json").write_text(json.dumps({"config": {}}))
     dest = ship(run, "tuned_residual", dest_root=tmp_path / "baselines")
     assert (dest / "params.json").read_bytes() == (run / "params.json").read_bytes()
+
+
+def test_ship_keeps_the_training_curves_and_evaluate_plots_them(trained, tmp_path):
+    from hexapod_gym.benchmark.evaluate import plot_training_curves
+    from hexapod_gym.benchmark.policies import PolicySpec
+    from hexapod_gym.rl.ship import TRAINING_CURVES, ship, training_curves
+
+    _, run, model = trained
+    curves = training_curves(run)
+    steps = [s for s, _ in curves["rollout/ep_rew_mean"]]
+    assert steps == sorted(steps) and steps[-1] <= model.num_timesteps
+    dest = ship(run, "pendulum", dest_root=tmp_path)
+    assert json.loads((dest / "eval" / TRAINING_CURVES).read_text()) == curves
+    assert training_curves(tmp_path / "no_run") == {}
+    # the plot draws what the folder kept (here a posture curve written by hand)
+    (dest / "eval" / TRAINING_CURVES).write_text(json.dumps(
+        {"posture/rms_roll_deg": [[0, 2.0], [100, 1.5], [200, 1.0]]}))
+    paths = plot_training_curves([PolicySpec("pendulum", "trained", dest)], tmp_path)
+    assert [p.name for p in paths] == ["training_curves.png"] and paths[0].stat().st_size > 1000
+    assert plot_training_curves([PolicySpec("classical", "classical")], tmp_path) == []
