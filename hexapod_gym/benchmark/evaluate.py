@@ -369,6 +369,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     metavar="N", help="walk the first N random fields once more on domain-"
                     "randomised plants (group random_fields_dr; 0: none)")
     ap.add_argument("--walk-seconds", type=float, default=20.0, help="length of each walk [s]")
+    ap.add_argument("--backend", choices=("sim", "mujoco"), default="sim",
+                    help="engine of every run: sim (PyBullet, where the models train) or mujoco "
+                         "(a policy trained in one engine tested in the other)")
     ap.add_argument("--out", type=Path, default=Path("results") / "evaluation")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--no-progress", action="store_true")
@@ -418,6 +421,10 @@ def run(args: argparse.Namespace) -> int:
         variants = test_variants(seeds, args.terrain_files, not args.no_table_e1,
                                  not args.no_regressions, args.walk_seconds,
                                  args.randomized_plants)
+        if args.backend != "sim":
+            variants = [dataclasses.replace(v, env_kwargs={**v.env_kwargs,
+                                                           "backend": args.backend})
+                        for v in variants]
     except (FileNotFoundError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     ref_labels = list(dict.fromkeys(resolve(r).label for r in references))
@@ -458,7 +465,8 @@ def run(args: argparse.Namespace) -> int:
                  *[f"![{p.stem}]({p.name})" for p in train_curves], ""]
     header = "\n".join([
         "# Evaluation on the test set", "",
-        (f"{len(jobs)} runs in {wall:.0f} s wall on {workers} worker(s). Random fields: "
+        (f"{len(jobs)} runs in {wall:.0f} s wall on {workers} worker(s), engine "
+        f"{'PyBullet' if args.backend == 'sim' else args.backend}. Random fields: "
         f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
         f"files: {', '.join(str(f) for f in args.terrain_files) or 'none'}; Table E.1 and its "
         f"variants: {'no' if args.no_table_e1 else 'yes'}. Each cell: mean relative change of "
@@ -468,7 +476,7 @@ def run(args: argparse.Namespace) -> int:
     ])
     report = write_report(results, args.out, header)
     (args.out / "evaluation.json").write_text(json.dumps({
-        "baseline": baseline, "terrain_seeds": seeds, "wall_s": wall,
+        "baseline": baseline, "terrain_seeds": seeds, "wall_s": wall, "backend": args.backend,
         "groups": groups, "comparisons": {n: _as_json(c) for n, c in comparisons.items()},
         **({"references": {ref: {n: _as_json(c) for n, c in by.items()}
                            for ref, by in extra.items()}} if extra else {}),

@@ -192,3 +192,21 @@ def test_a_zero_residual_on_tuned_gains_is_classical_tuned_through_the_evaluatio
     assert all(e["mean"] == 0.0 for e in vs_tuned.values())
     vs_classical = data["comparisons"]["zero_tuned"]["random_fields"]["estimates"]
     assert any(e["mean"] != 0.0 for e in vs_classical.values())
+
+
+def test_evaluate_in_the_other_engine(tmp_path):
+    """--backend mujoco runs the same test set in MuJoCo (a policy trained in PyBullet tested in
+    the other engine): other numbers than PyBullet's on the same field."""
+    import mujoco  # noqa: F401 - the mujoco extra (make test installs it): no silent skip
+    rows = {}
+    for backend in ("sim", "mujoco"):
+        out = tmp_path / backend
+        assert evaluate.main(["--policies", "classical", "--baseline", "uncompensated",
+                              "--terrain-seeds", "20004", "--no-table-e1", "--no-regressions",
+                              "--randomized-plants", "0", "--walk-seconds", "1.0",
+                              "--backend", backend, "--workers", "1", "--no-progress",
+                              "--out", str(out)]) == 0
+        assert json.loads((out / "evaluation.json").read_text())["backend"] == backend
+        rows[backend] = {r["policy"]: r for r in json.loads((out / "runs.json").read_text())}
+    assert rows["sim"]["classical"]["rms_roll_deg"] != rows["mujoco"]["classical"]["rms_roll_deg"]
+    assert rows["mujoco"]["classical"]["distance_x_m"] > 0.03
