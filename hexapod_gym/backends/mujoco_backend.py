@@ -62,7 +62,7 @@ from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
 from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_assets_mjcf, terrain_mjcf
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
-from hexapod_gym.robot import ax12, geometry
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.mjcf import ARMATURE_MODES, build_robot_mjcf
 from hexapod_gym.robot.rotations import rpy_from_wxyz
@@ -343,31 +343,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         cfg, m, d = self.config, self.model, self.data
         q = np.take(self._v_qpos, self._qadr, out=self._q_buf)
         qd = np.take(self._v_qvel, self._dofs, out=self._qd_buf)
-        self._q, self._qd = q, qd
-        ticks = np.subtract(q, self._offset, out=self._ticks_buf)
-        ticks *= self._sign_tpr
-        ticks += geometry.CENTER_TICK
-        np.rint(ticks, out=ticks)
-        if self._slewing:
-            self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
-                                                cfg.actuator)
-        else:
-            self._setpoint = self._goal
-        speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
-        if self._whole_tick_goal and not self._slewing:
-            tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
-        else:
-            tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
-        self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
-                                           @ np.abs(speed_ticks, out=self._abs_speed))
-        forces = np.multiply(self._sign, tau_ticks, out=self._forces_buf)
-        if self._explicit_friction:
-            act = cfg.actuator
-            f_c = act.coulomb_friction_nm
-            if act.load_friction_ratio > 0:
-                f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
-            forces -= f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
-        elif self._load_friction:
+        ticks, tau_ticks, forces = self._servo_drive(q, qd)
+        if self._load_friction:
             act = cfg.actuator
             self._v_frictionloss[self._dofs] = (act.coulomb_friction_nm
                                                 + act.load_friction_ratio * np.abs(tau_ticks))
@@ -375,14 +352,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
         mujoco.mj_step(m, d)
-        self._step_count += 1
-        self._time_s = self._step_count * self._dt
-        self._daq.sample(self._foot_forces_sensor_frame())
-        n = self._step_count
-        if n % self._pp_every == 0:
-            self._present = np.clip(ticks, 0, 1023).astype(np.int64)
-        if n % self._imu_every == 0:
-            self._sample_imu()
+        self._after_physics_step(ticks)
 
     def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Active contacts: (geom pairs (n, 2), world force on geom 2 (n, 3) [N], normals (n, 3)).

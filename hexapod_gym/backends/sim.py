@@ -352,34 +352,7 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
         c, rid, cfg = self._client, self.robot_id, self.config
         states = p.getJointStates(rid, self._joint_ids, physicsClientId=c)
         q_list, qd_list, _, _ = zip(*states)
-        q, qd = np.array(q_list), np.array(qd_list)
-        self._q, self._qd = q, qd
-        # ticks = rint(CENTER_TICK + sign * (q - offset) * TICKS_PER_RAD): the servo's own
-        # potentiometer reading, kept for the present-position sample of this step
-        ticks = np.subtract(q, self._offset, out=self._ticks_buf)
-        ticks *= self._sign_tpr
-        ticks += geometry.CENTER_TICK
-        np.rint(ticks, out=ticks)
-        if self._slewing:
-            self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
-                                                cfg.actuator)
-        else:
-            self._setpoint = self._goal  # slew_setpoint's pass-through (the same array)
-        speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
-        if self._whole_tick_goal and not self._slewing:
-            tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
-        else:
-            tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
-        # energy += dt * |tau| . |omega|
-        self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
-                                           @ np.abs(speed_ticks, out=self._abs_speed))
-        forces = np.multiply(self._sign, tau_ticks, out=self._forces_buf)
-        if self._explicit_friction:
-            act = cfg.actuator
-            f_c = act.coulomb_friction_nm
-            if act.load_friction_ratio > 0:
-                f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
-            forces -= f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
+        ticks, tau_ticks, forces = self._servo_drive(np.array(q_list), np.array(qd_list))
         p.setJointMotorControlArray(
             rid, self._joint_ids, p.TORQUE_CONTROL, forces=forces.tolist(), physicsClientId=c,
         )
@@ -394,15 +367,7 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
         p.stepSimulation(physicsClientId=c)
-        self._step_count += 1
-        self._time_s = self._step_count * self._dt
-        self._daq.sample(self._foot_forces_sensor_frame())
-        n = self._step_count
-        if n % self._pp_every == 0:
-            # quantise_ticks(CENTER + sign (q - offset) TPR) of the q read at this step's start
-            self._present = np.clip(ticks, 0, 1023).astype(np.int64)
-        if n % self._imu_every == 0:
-            self._sample_imu()
+        self._after_physics_step(ticks)
 
     def _foot_force_lists(self) -> list[list[float]]:
         """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""

@@ -42,6 +42,56 @@ class SimulatedServos:
         self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
         self._explicit_friction = cfg.gear_friction == "explicit"
 
+    def _servo_drive(self, q: np.ndarray, qd: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The 18 servos' side of one physics step, whatever the engine: from the joint angles
+        ``q`` [rad] and rates ``qd`` [rad/s] read at the step's start, the potentiometer ticks
+        ``rint(CENTER_TICK + sign (q - offset) TICKS_PER_RAD)``, the slewed setpoint, the AX-12A
+        compliance-law torque in tick direction ``tau_ticks`` [N m] (:mod:`hexapod_gym.robot.
+        ax12`), the energy ``+= dt |tau| . |omega|`` and the joint torques ``forces`` [N m]
+        (minus the explicit gear friction with ``gear_friction="explicit"``). Returns (ticks,
+        tau_ticks, forces) in preallocated buffers: the same ufuncs on the same operands as the
+        plain expressions, so the same floats (tests/perf/test_bit_identity.py)."""
+        cfg = self.config
+        self._q, self._qd = q, qd
+        ticks = np.subtract(q, self._offset, out=self._ticks_buf)
+        ticks *= self._sign_tpr
+        ticks += geometry.CENTER_TICK
+        np.rint(ticks, out=ticks)
+        if self._slewing:
+            self._setpoint = ax12.slew_setpoint(self._setpoint, self._goal, self._dt,
+                                                cfg.actuator)
+        else:
+            self._setpoint = self._goal  # slew_setpoint's pass-through (the same array)
+        speed_ticks = np.multiply(self._sign, qd, out=self._speed_buf)
+        if self._whole_tick_goal and not self._slewing:
+            tau_ticks = self._torque_law.integer_error(self._setpoint, ticks, speed_ticks)
+        else:
+            tau_ticks = self._torque_law(self._setpoint, ticks, speed_ticks)
+        self._energy_j += self._dt * float(np.abs(tau_ticks, out=self._abs_tau)
+                                           @ np.abs(speed_ticks, out=self._abs_speed))
+        forces = np.multiply(self._sign, tau_ticks, out=self._forces_buf)
+        if self._explicit_friction:
+            act = cfg.actuator
+            f_c = act.coulomb_friction_nm
+            if act.load_friction_ratio > 0:
+                f_c = f_c + act.load_friction_ratio * np.abs(tau_ticks)
+            forces -= f_c * np.clip(qd / cfg.explicit_friction_speed_rad_s, -1.0, 1.0)
+        return ticks, tau_ticks, forces
+
+    def _after_physics_step(self, ticks: np.ndarray) -> None:
+        """Count the step the engine has just taken and sample what it measured: the foot
+        forces every step (DAQ), the present positions every ``_pp_every`` steps (the ticks of
+        the q read at the step's start, clipped to 0..1023), the IMU every ``_imu_every``."""
+        self._step_count += 1
+        self._time_s = self._step_count * self._dt
+        self._daq.sample(self._foot_forces_sensor_frame())
+        n = self._step_count
+        if n % self._pp_every == 0:
+            self._present = np.clip(ticks, 0, 1023).astype(np.int64)
+        if n % self._imu_every == 0:
+            self._sample_imu()
+
     def _read_joint_states(self) -> tuple[np.ndarray, np.ndarray]:
         """(q [rad], qd [rad/s]) of the 18 joints from the engine (its own implementation)."""
         raise NotImplementedError
