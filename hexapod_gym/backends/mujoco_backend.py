@@ -48,7 +48,6 @@ Divergence
 
 from __future__ import annotations
 
-import collections
 import math
 import os
 from dataclasses import dataclass
@@ -311,28 +310,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         gap = min(cz - FOOT_RADIUS_M - self.terrain.height_at(cx, cy) for cx, cy, cz in centres)
         d.qpos[fq + 2] -= gap - 1e-4
         mujoco.mj_forward(m, d)
-        self._goal = self.initial_goal_ticks.astype(float)
-        self._whole_tick_goal = True
-        self._setpoint = self._goal.copy()
-        self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
-        self._control_steps = 0
-        self._daq.reset(self._rng)
-        self._imu_model.reset(self._rng)
-        n_settle = round(cfg.settle_s * cfg.physics_hz)
-        self._step_count = -n_settle
-        self._time_s = self._step_count * self._dt
-        self._q = d.qpos[self._qadr].copy()
-        self._qd = d.qvel[self._dofs].copy()
-        self._sample_sensors(force_all=True)
-        frictionless = (4 * n_settle) // 5
-        self._set_foot_friction(0.0)
-        for _ in range(frictionless):
-            self._physics_step()
-        self._set_foot_friction(cfg.foot_friction)
-        for _ in range(n_settle - frictionless):
-            self._physics_step()
-        self._energy_j = 0.0
-        self._sample_sensors(force_all=True)
+        self._start_servos_and_settle()
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:

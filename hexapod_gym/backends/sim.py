@@ -27,7 +27,6 @@ same trajectory for the same sequence of goal writes.
 
 from __future__ import annotations
 
-import collections
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -317,32 +316,7 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
         )
         com0[2] -= gap - 1e-4
         p.resetBasePositionAndOrientation(rid, com0.tolist(), quat0, physicsClientId=c)
-        self._goal = self.initial_goal_ticks.astype(float)
-        self._whole_tick_goal = True
-        self._setpoint = self._goal.copy()
-        self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
-        self._control_steps = 0
-        self._daq.reset(self._rng)
-        self._imu_model.reset(self._rng)
-        n_settle = round(cfg.settle_s * cfg.physics_hz)
-        # The clock runs from -settle_s, so that t = 0 is the end of settling.
-        self._step_count = -n_settle
-        self._time_s = self._step_count * self._dt
-        self._sample_sensors(force_all=True)
-        # Settle. During the first 80 % the feet are frictionless, so they slide to a stance
-        # free of internal (leg-against-leg) forces; with friction from the first touchdown the
-        # compliant servos' sag would lock ~1 N of outward friction into every foot, a state
-        # that depends only on how the robot was put down (the real robot's stand-up slides its
-        # feet). Then the configured friction holds the settled stance.
-        frictionless = (4 * n_settle) // 5
-        self._set_foot_friction(0.0)
-        for _ in range(frictionless):
-            self._physics_step()
-        self._set_foot_friction(cfg.foot_friction)
-        for _ in range(n_settle - frictionless):
-            self._physics_step()
-        self._energy_j = 0.0
-        self._sample_sensors(force_all=True)
+        self._start_servos_and_settle()
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:

@@ -13,6 +13,8 @@ below use (``config``, ``_pending``, ``_control_steps``, ``_step_count``, ``_pp_
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
@@ -41,6 +43,38 @@ class SimulatedServos:
         self._slewing = act.moving_speed != 0 or act.setpoint_time_constant_s != 0
         self._imu_draws = bool(cfg.imu.orientation_noise_std_rad or cfg.imu.rate_noise_std_rad_s)
         self._explicit_friction = cfg.gear_friction == "explicit"
+
+    def _start_servos_and_settle(self) -> None:
+        """After the engine has placed the robot (feet just touching the terrain): the servos
+        hold ``initial_goal_ticks``, no goal pending, fresh sensor states, and the robot settles
+        for ``settle_s`` with the clock running from -settle_s, so that t = 0 is the end of
+        settling. During the first 80 % the feet are frictionless, so they slide to a stance
+        free of internal (leg-against-leg) forces; with friction from the first touchdown the
+        compliant servos' sag would lock ~1 N of outward friction into every foot, a state that
+        depends only on how the robot was put down (the real robot's stand-up slides its
+        feet). Then the configured friction holds the settled stance. The engine provides
+        ``_set_foot_friction`` and ``_physics_step``."""
+        cfg = self.config
+        self._goal = self.initial_goal_ticks.astype(float)
+        self._whole_tick_goal = True
+        self._setpoint = self._goal.copy()
+        self._pending: collections.deque[tuple[int, np.ndarray]] = collections.deque()
+        self._control_steps = 0
+        self._daq.reset(self._rng)
+        self._imu_model.reset(self._rng)
+        n_settle = round(cfg.settle_s * cfg.physics_hz)
+        self._step_count = -n_settle
+        self._time_s = self._step_count * self._dt
+        self._sample_sensors(force_all=True)
+        frictionless = (4 * n_settle) // 5
+        self._set_foot_friction(0.0)
+        for _ in range(frictionless):
+            self._physics_step()
+        self._set_foot_friction(cfg.foot_friction)
+        for _ in range(n_settle - frictionless):
+            self._physics_step()
+        self._energy_j = 0.0
+        self._sample_sensors(force_all=True)
 
     def _servo_drive(self, q: np.ndarray, qd: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
