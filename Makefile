@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup setup-cluster bench report train evaluate stand test lint speed clean
+.PHONY: setup setup-cluster bench report train evaluate evaluate-transfer stand test lint speed clean
 
 $(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -33,13 +33,29 @@ bench: $(STAMP)
 report: $(STAMP)
 	$(BIN)/python -m hexapod_gym.scenarios.report
 
-# Train the residual policy from scratch (train/ppo.yml; ~1 h on 2 cores) and evaluate the
-# shipped one against the classical controller.
+# Train the shipped residual's recipe (train/ppo_posture_tuned.yml) from scratch, one run per
+# seed in SEEDS, all at once (one process each; the shipped seeds ran 4 runs on 2 cores for
+# 105 min each): make train SEEDS="0 1 2". Ship with python -m hexapod_gym.rl.ship.
+SEEDS ?= 0
+MINUTES ?= 105
 train: $(STAMP)
-	$(BIN)/python train/train.py --algo ppo --seed 0
+	mkdir -p runs/logs
+	for s in $(SEEDS); do OMP_NUM_THREADS=1 $(BIN)/hexapod-gym train --config train/ppo_posture_tuned.yml \
+		--seed $$s --max-wall-minutes $(MINUTES) --out runs/posture_tuned_seed$$s --no-progress \
+		> runs/logs/posture_tuned_seed$$s.log 2>&1 & done; wait
 
+# The test report in docs/evaluation/ (issue 16): the residual on the tuned gains (3 training
+# seeds), the posture recipe on the dissertation's gains and the first shipped residual, against
+# classical and classical_tuned (about 20 min on 2 cores).
+TUNED_SEEDS := baselines/ppo_residual_tuned/seeds/seed0,baselines/ppo_residual_tuned/seeds/seed1,baselines/ppo_residual_tuned/seeds/seed2
+EVAL_ARGS := --policies ppo_residual ppo_residual_posture --groups ppo_residual_tuned=$(TUNED_SEEDS) --reference classical classical_tuned
 evaluate: $(STAMP)
-	$(BIN)/hexapod-gym evaluate --policies $(SHIPPED)
+	$(BIN)/hexapod-gym evaluate $(EVAL_ARGS) --out docs/evaluation
+
+# Transfer: the same policies, trained in PyBullet, on 15 test fields in MuJoCo (issue 17).
+evaluate-transfer: $(STAMP)
+	$(BIN)/hexapod-gym evaluate $(EVAL_ARGS) --backend mujoco --terrain-seeds 20000-20014 \
+		--no-table-e1 --no-regressions --randomized-plants 0 --out docs/evaluation_mujoco
 
 stand: $(STAMP)
 	$(BIN)/hexapod-gym stand --seconds 3

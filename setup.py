@@ -18,8 +18,9 @@ TOP_LEVEL_DATA = (
     "baselines/*/model.zip",
     "baselines/*/vecnormalize.pkl",
     "baselines/*/provenance.json",
-    "baselines/*/params.json",  # tuned classical gain sets (hexapod-gym tune)
+    "baselines/*/params.json",  # tuned gain sets (hexapod-gym tune; the gains a residual corrects)
     "baselines/*/eval/evaluations.npz",
+    "baselines/*/eval/training_curves.json",
     "train/*.yml",
 )
 
