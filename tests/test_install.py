@@ -86,6 +86,10 @@ def test_build_is_warning_free_and_ships_the_data_in_the_package(built):
     for f in ("_data/assets/urdf/phantomx_mk2.urdf", "_data/baselines/ppo_residual/model.zip",
               "_data/baselines/ppo_residual/vecnormalize.pkl",
               "_data/baselines/ppo_residual/provenance.json", "_data/train/ppo.yml",
+              "_data/baselines/ppo_residual_tuned/model.zip",
+              "_data/baselines/ppo_residual_tuned/params.json",  # the gains it corrects
+              "_data/baselines/ppo_residual_tuned/eval/training_curves.json",
+              "_data/train/ppo_posture_tuned.yml",
               "_data/train/sac.yml", "real/configs/phantomx_mk2_tikam2018.yaml", "resources.py"):
         assert f"hexapod_gym/{f}" in names, f
     dist_info = f"hexapod_gym-{hexapod_gym.__version__}.dist-info/"
@@ -124,7 +128,25 @@ def test_installed_resources_are_package_data(installed):
     assert Path(policy, "model.zip").is_file() and resolved == policy
     for p in (config, urdf):
         assert Path(p).is_file() and Path(p).is_relative_to(site / "_data")
-    assert source == "None" and names == "['ppo_residual']"
+    assert source == "None"
+    assert names == "['ppo_residual', 'ppo_residual_posture', 'ppo_residual_tuned']"
+
+
+def test_installed_residual_on_tuned_gains_loads_by_name_with_its_gains(installed):
+    """The shipped residual on classical_tuned resolves by name from site-packages with the
+    params.json it corrects (the training seeds of a checkout are not package data)."""
+    python, work = installed
+    code = ("from hexapod_gym.benchmark.policies import resolve; s = resolve('ppo_residual_tuned'); "
+            "print(s.kind, s.path, s.params_file, s.action_repeat); "
+            "print(s.env_overrides({'task': 'walk_random_blocks'})['controller_params'].leg.k_p)")
+    lines = _check(_run([python, "-c", code], cwd=work)).stdout.splitlines()
+    kind, path, params, repeat = lines[0].split()
+    assert kind == "trained" and int(repeat) == 5 and "site-packages" in path
+    assert Path(params) == Path(path) / "params.json" and not (Path(path) / "seeds").exists()
+    from hexapod_gym.control.params_io import read_params_file
+
+    tuned = read_params_file(ROOT / "baselines" / "classical_tuned" / "params.json")["walking"]
+    assert float(lines[1]) == tuned.leg.k_p
 
 
 def test_installed_train_without_rl_extra_names_the_extra(installed):

@@ -24,7 +24,8 @@ def test_checkout_data_is_the_top_level_folders():
 def test_missing_resources_list_what_exists():
     with pytest.raises(FileNotFoundError, match=r"no shipped policy 'nope' .*shipped: .*ppo_resid"):
         resources.shipped_policy_dir("nope")
-    with pytest.raises(FileNotFoundError, match=r"no training config 'td3' .*available: ppo, ppo_posture, sac"):
+    with pytest.raises(FileNotFoundError,
+                       match=r"no training config .td3. .*available: ppo, ppo_posture, ppo_posture_tuned, sac"):
         resources.training_config_path("td3")
 
 

@@ -70,10 +70,13 @@ def write_provenance(
     total_timesteps: int,
     wall_time_s: float,
     extra: dict[str, Any] | None = None,
+    git: dict[str, Any] | None = None,
 ) -> Path:
     """Write ``path`` (JSON): git commit, full command, config, seed, steps, wall time, machine.
 
     Paths inside the repository (installed: the package data) are recorded relative to it.
+    ``git``: the :func:`git_commit` taken when the run started (the code that trained; the
+    checkout may have moved on by the time the model is saved); None takes it now.
     """
     import stable_baselines3
 
@@ -81,7 +84,7 @@ def write_provenance(
 
     record = {
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "git": git_commit(),
+        "git": git if git is not None else git_commit(),
         "command": shlex.join([sys.executable, *sys.argv]),
         "config": config,
         "seed": seed,

@@ -32,7 +32,7 @@ from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 from hexapod_gym.rl.hyperparams import ExperimentConfig
-from hexapod_gym.rl.provenance import write_provenance
+from hexapod_gym.rl.provenance import git_commit, write_provenance
 from hexapod_gym.rl.residual_init import zero_action_layer
 from hexapod_gym.rl.wrappers import ActionRepeat
 
@@ -130,6 +130,7 @@ def train(
     steps = int(total_timesteps or config.n_timesteps)
     algo_cls = ALGO_CLASSES[config.algo]
 
+    started_at = git_commit()  # the code that trains, whatever the checkout is at the end
     base_params = copy_base_params(config.env_kwargs, out)
     env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess,
                        config.action_repeat, config.robots_per_process)
@@ -185,7 +186,8 @@ def train(
                      total_timesteps=model.num_timesteps, wall_time_s=wall,
                      extra={"resumed_from": str(resume_from) if resume_from else None,
                             "steps_this_run": steps,
-                            "base_params": base_params})
+                            "base_params": base_params},
+                     git=started_at)
     env.close()
     eval_env.close()
     return model

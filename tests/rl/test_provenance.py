@@ -50,3 +50,16 @@ def test_committed_provenance_has_no_absolute_paths():
     for name in resources.shipped_policy_names():
         text = (resources.shipped_policy_dir(name) / "provenance.json").read_text()
         assert '"/' not in text and " /" not in text, f"{name}: absolute path in provenance.json"
+
+
+def test_provenance_keeps_the_commit_the_run_started_from(tmp_path):
+    """A run records the code it started from: the checkout may move on while it trains."""
+    from hexapod_gym.rl.provenance import write_provenance
+
+    started = {"commit": "0" * 40, "dirty": False, "version": "x"}
+    path = write_provenance(tmp_path / "p.json", config={}, seed=0, total_timesteps=1,
+                            wall_time_s=1.0, git=started)
+    assert json.loads(path.read_text())["git"] == started
+    now = json.loads(write_provenance(tmp_path / "q.json", config={}, seed=0, total_timesteps=1,
+                                      wall_time_s=1.0).read_text())["git"]
+    assert now["commit"] != started["commit"]
