@@ -131,7 +131,9 @@ def stance_from_z(
 
 
 class _NominalFeet:
-    """The gaits' standing feet: ``self._nominal`` (6, 3) [m] in {B}, set by the gait."""
+    """The gaits' common part: the standing feet ``self._nominal`` (6, 3) [m] in {B}, set by
+    the gait, and the command smoothing that starts each step (``params``, ``_smooth``,
+    ``_active``, ``_stopping``: the gait's state)."""
 
     _nominal: np.ndarray
 
@@ -144,6 +146,32 @@ class _NominalFeet:
     def nominal_foot_z_m(self) -> float:
         """Nominal standing foot z in {B} [m]."""
         return float(self._nominal[0, 2])
+
+    def _update_command(self, dt_s: float, command: GaitCommand | np.ndarray | None) -> float:
+        """The step's common start (hexapod_ros' command smoothing): check ``dt_s`` [s], low-pass
+        the command towards ``cmd * velocity_division * cycle_length / pi`` at the
+        per-iteration ``smoothing`` (scaled to ``dt_s``), and start travelling / begin stopping
+        when the smoothed command crosses the travel thresholds. Returns the gait iterations in
+        this step, ``dt_s / iteration_period_s``."""
+        if not (dt_s > 0 and math.isfinite(dt_s)):
+            raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
+        p = self.params
+        cmd = GaitCommand.coerce(command).as_array()
+        r = dt_s / p.iteration_period_s
+        base = cmd * p.velocity_division_s * float(p.cycle_length) / math.pi
+        alpha = 1.0 - (1.0 - p.smoothing) ** r
+        self._smooth = alpha * base + (1.0 - alpha) * self._smooth
+        travelling = bool(
+            abs(self._smooth[0]) > p.travel_threshold_m
+            or abs(self._smooth[1]) > p.travel_threshold_m
+            or abs(self._smooth[2]) > p.travel_threshold_rad
+        )
+        if travelling:
+            self._active = True
+            self._stopping = False
+        elif self._active:
+            self._stopping = True
+        return r
 
 
 class TripodGait(_NominalFeet):
@@ -176,27 +204,9 @@ class TripodGait(_NominalFeet):
 
     def step(self, dt_s: float, command: GaitCommand | np.ndarray | None = None) -> GaitOutput:
         """Advance by ``dt_s`` [s] under ``command`` and return the new foot commands."""
-        if not (dt_s > 0 and math.isfinite(dt_s)):
-            raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
+        r = self._update_command(dt_s, command)  # gait iterations in this step
         p = self.params
-        cmd = GaitCommand.coerce(command).as_array()
         n = float(p.cycle_length)
-        r = dt_s / p.iteration_period_s  # gait iterations in this step
-
-        base = cmd * p.velocity_division_s * n / math.pi
-        alpha = 1.0 - (1.0 - p.smoothing) ** r
-        self._smooth = alpha * base + (1.0 - alpha) * self._smooth
-
-        travelling = bool(
-            abs(self._smooth[0]) > p.travel_threshold_m
-            or abs(self._smooth[1]) > p.travel_threshold_m
-            or abs(self._smooth[2]) > p.travel_threshold_rad
-        )
-        if travelling:
-            self._active = True
-            self._stopping = False
-        elif self._active:
-            self._stopping = True
 
         if self._active:
             self._phase_k += r
@@ -325,24 +335,7 @@ class PhaseGait(_NominalFeet):
 
     def step(self, dt_s: float, command: GaitCommand | np.ndarray | None = None) -> GaitOutput:
         """Advance by ``dt_s`` [s] under ``command`` and return the new foot commands."""
-        if not (dt_s > 0 and math.isfinite(dt_s)):
-            raise ValueError(f"dt_s must be finite and > 0, got {dt_s}")
-        p = self.params
-        cmd = GaitCommand.coerce(command).as_array()
-        r = dt_s / p.iteration_period_s
-        base = cmd * p.velocity_division_s * float(p.cycle_length) / math.pi
-        alpha = 1.0 - (1.0 - p.smoothing) ** r
-        self._smooth = alpha * base + (1.0 - alpha) * self._smooth
-        travelling = bool(
-            abs(self._smooth[0]) > p.travel_threshold_m
-            or abs(self._smooth[1]) > p.travel_threshold_m
-            or abs(self._smooth[2]) > p.travel_threshold_rad
-        )
-        if travelling:
-            self._active = True
-            self._stopping = False
-        elif self._active:
-            self._stopping = True
+        self._update_command(dt_s, command)
         if self._active:
             ramp = dt_s / self.swing_period_s
             self._gain = max(0.0, self._gain - ramp) if self._stopping \
