@@ -15,6 +15,26 @@ from hexapod_gym.terrain.base import Terrain
 ENGINES = ("pybullet", "mujoco")
 
 
+#: The distribution that provides each engine (for :func:`engine_versions`).
+ENGINE_DISTRIBUTIONS = {"pybullet": "pybullet", "mujoco": "mujoco"}
+
+
+def engine_versions() -> dict[str, str]:
+    """Installed version of each engine's package ("not installed" where absent), read from the
+    package metadata without importing the engine. Results of chaotic runs (a foot on a block
+    edge) move with the engine's version: mujoco 4.1.0 -> 4.2.0 moved one random field's max
+    pitch from 5.16 to 5.18 deg (docs/sim2sim/disagreements.md), so reports record it."""
+    from importlib import metadata
+
+    out = {}
+    for engine, dist in ENGINE_DISTRIBUTIONS.items():
+        try:
+            out[engine] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[engine] = "not installed"
+    return out
+
+
 def check_engine(engine: str) -> str:
     """``engine`` if it is one of :data:`ENGINES`; else ValueError naming it."""
     if engine not in ENGINES:

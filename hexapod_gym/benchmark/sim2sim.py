@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from hexapod_gym._command import UsageError, positive_int, standalone
-from hexapod_gym.backends.engines import ENGINES
+from hexapod_gym.backends.engines import ENGINES, engine_versions
 from hexapod_gym.episode.experiments import experiment_names
 from hexapod_gym.robot import geometry
 from hexapod_gym.scenarios.dissertation import comparison_rows
@@ -259,7 +259,9 @@ def run(args: argparse.Namespace) -> int:
     speed = {e: [r.metrics["sim_s_per_wall_s"] for r, x in zip(results, engines) if x == e]
              for e in ENGINES}
     cmd = "hexapod-gym sim2sim " + " ".join(getattr(args, "command_argv", []))
+    versions = ", ".join(f"{e} {v}" for e, v in engine_versions().items())
     text = (f"# Sim-to-sim: PyBullet (reference) vs MuJoCo\n\n`{cmd.strip()}`\n\n"
+            f"Engines: {versions}.\n\n"
             f"{summary_line(rows)}\n\n## Agreement of every metric\n\n"
             f"Goal (classical): tilts within {100 * TILT_REL:.0f} % or {TILT_ABS_DEG} deg, "
             f"rise times within {100 * RISE_REL:.0f} %.\n\n{agreement_markdown(rows)}\n\n"

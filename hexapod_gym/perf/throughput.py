@@ -18,7 +18,7 @@ background load on a shared machine hits the rows alike.
 * ``env residual, explicit gear friction`` - the env row with ``SimConfig(gear_friction=
   "explicit")``: the friction as a torque instead of PyBullet's velocity-constraint motors
   (a different physics, off by default; what the solver's friction constraints cost);
-* ``batched env, N = 1, 4, 16`` - ``hexapod_gym.envs.vector.PhantomXVectorEnv`` (N robots in one
+* ``batched env, N = 1, 4, 16, 64`` - ``hexapod_gym.envs.vector.PhantomXVectorEnv`` (N robots in one
   process, zero action; N decisions per step) where that module imports, else skipped;
 * ``MuJoCo: ...`` - the backend replay, the env row and the batched env (N = 16) on the MuJoCo
   engine (``backend="mujoco"``), where the optional package imports, with the ratio of the
@@ -32,6 +32,7 @@ Decisions per s are control periods per wall second (env steps, or per robot sum
 batched env); for the bare and backend rows, the control periods they replay.
 
     python -m hexapod_gym.perf.throughput [--seconds 5] [--repeats 3] [--no-processes]
+        [--ns 1 4 16 64]
 """
 
 from __future__ import annotations
@@ -51,7 +52,9 @@ MJ_ENV = env_speed.MJ_ENV
 MJ_BATCH = 16
 MJ_BATCHED = f"MuJoCo: batched env, N = {MJ_BATCH}, zero action"
 FLOOR = "bare PyBullet, torque-only floor (Python P-D law, 18 joints, 500 Hz)"
-BATCH_SIZES = (1, 4, 16)
+BATCH_SIZES = (1, 4, 16, 64)
+#: Fewest control periods a batched row steps per robot (N = 64 would get 7 at 5 s).
+MIN_BATCH_STEPS = 20
 
 
 def env_residual_explicit_friction(steps: int) -> np.ndarray:
@@ -130,6 +133,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--seconds", type=positive_float, default=5.0, help="simulated seconds per row")
     ap.add_argument("--repeats", type=positive_int, default=3, help="best of N, rows interleaved")
     ap.add_argument("--no-processes", action="store_true", help="skip the 2-process row")
+    ap.add_argument("--ns", type=positive_int, nargs="+", default=list(BATCH_SIZES),
+                    metavar="N", help="robots per batched-env row (PyBullet)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -173,7 +178,7 @@ def table(args: argparse.Namespace) -> dict[str, np.ndarray]:
         print(f"| {name} | {wall:.2f} | {wall / scene_dt:.0f} | {cpu:.2f} | "
               f"{floor[1] / cpu:.2f}x | {floor[0] / wall:.2f}x |")
     if vector_note:
-        print(f"| batched env, N = {', '.join(map(str, BATCH_SIZES))} | - | - | - | - | "
+        print(f"| batched env, N = {', '.join(map(str, args.ns))} | - | - | - | - | "
               f"- ({vector_note}) |")
     if MJ_ENV in best:
         print(env_speed.engine_ratio_line(best))
@@ -206,7 +211,7 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
         "env residual, zero action", "env servo + classical policy",
         "env residual, zero action, explicit gear friction (not the default physics)")}
     if cls is not None:
-        for n in BATCH_SIZES:
+        for n in args.ns:
             rows[f"batched env, N = {n}, zero action"] = []
     mujoco = env_speed.mujoco_available()
     if mujoco:
@@ -223,12 +228,14 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
             env_residual_explicit_friction(steps),
         ]
         if cls is not None:
-            vals += [batched_env(cls, n, max(1, steps // n), dt) for n in BATCH_SIZES]
+            vals += [batched_env(cls, n, max(MIN_BATCH_STEPS, steps // n), dt)
+                     for n in args.ns]
         if mujoco:
             vals += [env_speed.backend_replay(scene, goals, "mujoco"),
                      env_speed.env_residual(steps, backend="mujoco")]
             if cls is not None:
-                vals.append(batched_env(cls, MJ_BATCH, max(1, steps // MJ_BATCH), dt, "mujoco"))
+                vals.append(batched_env(cls, MJ_BATCH, max(MIN_BATCH_STEPS, steps // MJ_BATCH), dt,
+                                        "mujoco"))
         for k, v in zip(rows, vals):
             rows[k].append(v)
     return {k: np.max(np.array(v), axis=0) for k, v in rows.items()}, note

@@ -13,7 +13,11 @@ row. Rows (2 robots unless said):
 * ``one process, batched`` - both robots in one batched vector env (the controller batched over
   the robots, :class:`hexapod_gym.envs.vector.PhantomXVectorEnv`) and PPO in the same process;
 * ``2 processes x 2 robots`` - 4 robots (``n_envs`` 4 with the same ``n_steps``: a rollout
-  holds twice the samples).
+  holds twice the samples);
+* ``2 runs at once`` - two independent PPO runs (seeds 0 and 1) started together, each with the
+  one-process batched layout of the shipped recipe (``train/ppo_posture_tuned.yml``:
+  ``robots_per_process: 2``); the row is their summed decisions per wall second, the research
+  loop's throughput when training seeds side by side (``make train SEEDS="0 1 2"``).
 
 No evaluation or checkpoint callbacks: the time is rollouts and gradient updates only. The
 machine is shared and noisy: compare rows of one run, not runs.
@@ -30,12 +34,13 @@ from hexapod_gym import resources
 from hexapod_gym._command import positive_int, standalone
 from hexapod_gym.perf.timing import machine_summary
 
-#: (row name, n_envs, robots per process, SB3's SubprocVecEnv of single envs)
-LAYOUTS: tuple[tuple[str, int, int, bool], ...] = (
-    ("SubprocVecEnv of single envs (how ppo_residual was trained)", 2, 1, True),
-    ("pipeline default: MultiProcessVecEnv, 1 robot per process", 2, 1, False),
-    ("one process, batched vector env of 2 robots", 2, 2, False),
-    ("2 processes x 2 robots (batched)", 4, 2, False),
+#: (row name, n_envs, robots per process, SB3's SubprocVecEnv of single envs, runs at once)
+LAYOUTS: tuple[tuple[str, int, int, bool, int], ...] = (
+    ("SubprocVecEnv of single envs (how ppo_residual was trained)", 2, 1, True, 1),
+    ("pipeline default: MultiProcessVecEnv, 1 robot per process", 2, 1, False, 1),
+    ("one process, batched vector env of 2 robots", 2, 2, False, 1),
+    ("2 processes x 2 robots (batched)", 4, 2, False, 1),
+    ("2 runs at once (seeds 0, 1), each a batched worker of 2 robots", 2, 2, False, 2),
 )
 
 
@@ -82,6 +87,39 @@ def measure_row(cfg, n_envs: int, robots_per_process: int, single_envs: bool, st
         env.close()
 
 
+def _run_worker(cfg, n_envs: int, robots_per_process: int, single_envs: bool, steps: int,
+                seed: int, barrier, queue) -> None:
+    """One of several PPO runs measured at once: wait for the others, measure, report."""
+    barrier.wait()
+    queue.put(measure_row(cfg, n_envs, robots_per_process, single_envs, steps, seed))
+
+
+def measure_concurrent(cfg, n_envs: int, robots_per_process: int, single_envs: bool,
+                       steps: int, runs: int) -> float:
+    """Summed decisions per wall second of ``runs`` PPO runs (seeds 0..runs-1) learning at the
+    same time, each in its own (non-daemonic: it starts env workers) process."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, queue = ctx.Barrier(runs), ctx.Queue()
+    procs = [ctx.Process(target=_run_worker, daemon=False,
+                         args=(cfg, n_envs, robots_per_process, single_envs, steps, k,
+                               barrier, queue)) for k in range(runs)]
+    for p in procs:
+        p.start()
+    try:
+        rates = [queue.get(timeout=3600) for _ in procs]
+    finally:
+        for p in procs:
+            p.join(timeout=60)
+            if p.is_alive():
+                p.terminate()
+    bad = [p.exitcode for p in procs if p.exitcode]
+    if bad:
+        raise RuntimeError(f"a concurrent training run failed (exit codes {bad})")
+    return float(sum(rates))
+
+
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The options of ``hexapod-gym training-speed``."""
     ap.add_argument("--steps", type=positive_int, default=4096,
@@ -113,12 +151,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"machine: {machine_summary()}; PPO ({source}, n_steps "
           f"{cfg.algo_kwargs.get('n_steps')}), {args.steps} env steps per row "
           f"after a warm-up, ActionRepeat {cfg.action_repeat}", flush=True)
-    print("| layout | robots | decisions / wall s | x row 1 |")
+    print("| layout | robots per run | decisions / wall s | x row 1 |")
     print("|---|---|---|---|")
     first = None
     for k in rows:
-        name, n_envs, rpp, single = LAYOUTS[k - 1]
-        rate = measure_row(cfg, n_envs, rpp, single, args.steps)
+        name, n_envs, rpp, single, runs = LAYOUTS[k - 1]
+        if runs == 1:
+            rate = measure_row(cfg, n_envs, rpp, single, args.steps)
+        else:
+            rate = measure_concurrent(cfg, n_envs, rpp, single, args.steps, runs)
         first = first or rate
         print(f"| {name} | {n_envs} | {rate:.0f} | {rate / first:.2f}x |", flush=True)
     return 0

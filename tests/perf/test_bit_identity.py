@@ -7,9 +7,20 @@ recorded with the code as it was before the hot-path rewrite (commit c6a2c22); a
 arithmetic order anywhere in the backend, sensors, actuator law, controller or observation
 shows up as a different digest.
 
+The digests depend on the machine's float library as well as on the code: numpy picks its
+transcendental kernels (sin, cos, arctan2, ...) by the CPU's SIMD features at run time, so the
+same code hashes differently on an x86-64 machine with AVX-512 than on one with AVX2 only.
+Each platform the project has run on has its own reference set, recorded from c6a2c22 *on that
+machine*; a digest must equal the one of a known platform. (c6a2c22 and HEAD give the same
+digests on both machines seen so far.)
+
 Regenerate (only for an intended change of behaviour, and say so in the commit):
 
     python tests/perf/test_bit_identity.py
+
+Add a platform (a machine whose digests match no set): check out c6a2c22 beside the tree, run
+this file's digests on that code (``PYTHONPATH=<c6a2c22 checkout> python -c "import
+test_bit_identity as t; print(t.kinematics_digest(), ...)"``) and add them as a new set.
 """
 
 from __future__ import annotations
@@ -58,7 +69,9 @@ BACKEND_CASES: dict[str, tuple[dict, dict, str]] = {
     "balance_board": ({}, {}, "balance_board"),
 }
 
-#: Recorded with commit c6a2c22 (before the speed work).
+#: Recorded with commit c6a2c22 (before the speed work) on the first machine (the one the speed
+#: work was measured on; presumably AVX-512: the same code and package versions hash
+#: differently on the AVX2 machine below).
 REFERENCE: dict[str, str] = {
     "walk_table_e1_zero":
         "6806e8d08005fff3cc86f028ffe1a96f7f611b0873728136fcc24d7e1baa7a50",
@@ -137,6 +150,40 @@ def backend_digest(name: str) -> str:
     return h.hexdigest()
 
 
+#: Recorded with commit c6a2c22 on an x86-64-v3 machine (AVX2, no AVX-512; numpy 2.4.6,
+#: pybullet 3.2.7), 2026-12-21. Five of the eleven cases hash the same on both machines.
+REFERENCE_X86_V3: dict[str, str] = {
+    "walk_table_e1_zero":
+        "76997811a29b7eead1cfad6541869a887b4f7c1e2d95fc32fc263cd05598f8c1",
+    "walk_table_e1_random":
+        "49d8480ddca98e891d2052bbc2f2f5ec9f344ee21f6f54d07f818ad2354ca01d",
+    "balance_board_zero":
+        "5a8f6ee3a299f4bf44eb034f02d7892cfedd6f43888199229af245bda2488791",
+    "balance_board_random":
+        "f444c8365638a6687821180a8b73b3dec83db11a2f528286ea5c64e76ee3d036",
+    "rocks_zero":
+        "8b782fc8751e09b27795df3b5df7b9bcc1122401e3c4fa73daae089dea806297",
+    "rocks_random":
+        "15e45de00405afffc29e015b6c343d6d9eedf9897d3681b6fb34086e42bd55a1",
+    "walk_table_e1_servo_classical":
+        "26578953b6b81c40b188b0a16d8bf153dbc4d345d3599a96b615bf8baf1b727e",
+    "walk_random_blocks_privileged_dr":
+        "2f159404add50117e544b1d74997009bd5f353446ad773b7b4067563fcc5f60f",
+    "default_flat":
+        "ad5b0d08f5de98ccb12bbb929fdf88b73a42fe60c63622727bc3c8b89c6cea49",
+    "slew_lag_load_friction_latency":
+        "3571202c1cb3c487c784a1827c6137339359423dc16b16086e23593345dd2675",
+    "balance_board":
+        "59fed1ed984a057b31a1294a088ffbc68808cef1e32dd551f76aa808b7aa3f08",
+}
+
+#: Every platform's reference set: a digest must match one of them.
+REFERENCES: dict[str, dict[str, str]] = {
+    "first machine (AVX-512)": REFERENCE,
+    "x86-64-v3 (AVX2)": REFERENCE_X86_V3,
+}
+
+
 def kinematics_digest() -> str:
     """IK (in reach, near its edges, clamped far out of reach), FK of its result, and the
     posture estimate (contact-feet and all-feet height, feet out of contact)."""
@@ -164,12 +211,28 @@ def kinematics_digest() -> str:
     return h.hexdigest()
 
 
-#: kinematics_digest() at c6a2c22
-KINEMATICS_REFERENCE = "abd76159d8474935461a5441260d63af6fba81d4d0e2512030be435a33beb5f1"
+#: kinematics_digest() at c6a2c22, per platform (as :data:`REFERENCES`)
+KINEMATICS_REFERENCES: dict[str, str] = {
+    "first machine (AVX-512)":
+        "abd76159d8474935461a5441260d63af6fba81d4d0e2512030be435a33beb5f1",
+    "x86-64-v3 (AVX2)":
+        "13c8710fcaddb9d2b1521c989fabbe130f87c9b805dc1d4f38cb1675d80225a8",
+}
+
+
+def _platform_note() -> str:
+    """numpy's version and the SIMD features it dispatches on here (for a failure message)."""
+    from numpy._core._multiarray_umath import __cpu_features__ as features
+
+    simd = [k for k in ("AVX2", "FMA3", "AVX512F", "AVX512_SKX") if features.get(k)]
+    return f"numpy {np.__version__}, SIMD {'/'.join(simd) or 'baseline'}"
 
 
 def test_kinematics_and_posture_estimate_bit_identical():
-    assert kinematics_digest() == KINEMATICS_REFERENCE
+    got = kinematics_digest()
+    assert got in KINEMATICS_REFERENCES.values(), (
+        f"kinematics digest {got[:12]} matches no platform's reference ({_platform_note()}); "
+        f"see the module docstring")
 
 
 def digest(name: str) -> str:
@@ -178,7 +241,19 @@ def digest(name: str) -> str:
 
 @pytest.mark.parametrize("name", [*ENV_CASES, *BACKEND_CASES])
 def test_bit_identical_to_reference(name):
-    assert digest(name) == REFERENCE[name], f"{name}: trajectory differs from the reference"
+    got = digest(name)
+    known = {platform: refs[name] for platform, refs in REFERENCES.items()}
+    assert got in known.values(), (f"{name}: trajectory differs from every platform's reference "
+                                   f"({_platform_note()})")
+
+
+def test_reference_sets_are_complete_and_differ_where_the_float_library_matters():
+    """Each platform has every case; the two machines seen differ on the cases that take a sine
+    of a float64 array (the backend cases' goal wave), so the sets are not copies."""
+    for refs in REFERENCES.values():
+        assert set(refs) == set(ENV_CASES) | set(BACKEND_CASES)
+    assert REFERENCE["default_flat"] != REFERENCE_X86_V3["default_flat"]
+    assert len(set(KINEMATICS_REFERENCES.values())) == len(KINEMATICS_REFERENCES)
 
 
 if __name__ == "__main__":

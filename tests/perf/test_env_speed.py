@@ -30,11 +30,13 @@ def test_profile_sections_add_up_and_name_every_layer(capsys):
 def test_throughput_reports_every_row_against_the_floor(capsys):
     from hexapod_gym.perf import throughput
 
-    best = throughput.measure(["--seconds", "0.1", "--repeats", "1", "--no-processes"])
+    best = throughput.measure(["--seconds", "0.1", "--repeats", "1", "--no-processes",
+                               "--ns", "1", "2"])
     out = capsys.readouterr().out
     assert throughput.FLOOR in best and "env residual, zero action" in best
     for name, (wall, cpu) in best.items():
         assert name in out and wall > 0 and cpu > 0
     assert "2 processes" in out and "batched env" in out
+    assert "batched env, N = 2, zero action" in best
     if env_speed.mujoco_available():
         assert env_speed.MJ_ENV in best and "MuJoCo env / PyBullet env" in out

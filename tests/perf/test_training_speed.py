@@ -18,4 +18,12 @@ def test_training_speed_rejects_unknown_rows(capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(["training-speed", "--rows", "9"])
     assert exc.value.code == 2
-    assert "rows are 1..4" in capsys.readouterr().err
+    assert "rows are 1..5" in capsys.readouterr().err
+
+
+def test_training_speed_concurrent_runs_sum_two_learners(capsys):
+    """Row 5 runs two PPO learners in their own processes at once and sums their rates."""
+    assert cli.main(["training-speed", "--steps", "16", "--n-steps", "8", "--rows", "5"]) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("| 2 runs at once"))
+    assert float(row.split("|")[3]) > 0
