@@ -4,7 +4,9 @@ rate, longer than the test suite runs. Uses the harness of tests/real/test_fault
     PYTHONPATH=. python scripts/fault_sweep.py [--ticks 500] [--seconds 3]
 
 Prints one line per run: device, fault, rate, readings passed as valid, wrong ones (servos:
-any tick off; IMU: > 0.1 deg; forces: > 0.5 N), the largest error. Takes minutes.
+any tick off; IMU: > 0.1 deg; forces: > 0.5 N), the largest error. The backend rows run the
+shipped config (``redundant_reads: auto``, which reads twice in lockstep); "servo backend, 1
+read" runs the servo bus with ``redundant_reads: false``. Takes minutes.
 """
 
 from __future__ import annotations
@@ -25,6 +27,12 @@ def main(argv=None) -> int:
     ap.add_argument("--ticks", type=int, default=500, help="lockstep ticks / bus reads per run")
     ap.add_argument("--seconds", type=float, default=3.0, help="real-time stream runs [s]")
     args = ap.parse_args(argv)
+    from dataclasses import replace
+
+    from hexapod_gym.real.config import load_config
+
+    base = load_config()
+    one_read = replace(base, bus=replace(base.bus, redundant_reads=False))
     rows = []
     for rate in RATES:
         for kind, extra in (("late_rate", {"late_range_s": (0.036, 0.12)}), ("drop_rate", {}),
@@ -36,12 +44,17 @@ def main(argv=None) -> int:
             o = fi.run_backend(dev, {"noise_rate": rate, "seed": 5}, args.ticks)
             rows.append((f"{dev} backend, lockstep", "noise_rate", rate, o["valid"][key],
                          o["wrong"][key], o["max_err"][err]))
+        # the servo bus with one read per tick (redundant_reads: false; what "auto" falls
+        # back to when the bus has no time for two)
+        o = fi.run_backend("servo", {"noise_rate": rate, "seed": 5}, args.ticks, config=one_read)
+        rows.append(("servo backend, 1 read", "noise_rate", rate, o["valid"]["servo"],
+                     o["wrong"]["servo"], o["max_err"]["servo"]))
         for kind in ("noise_rate", "drop_rate", "reorder_rate"):
             o = fi.run_imu_realtime({kind: rate, "seed": 7}, args.seconds)
             rows.append(("imu stream, real time", kind, rate, o["accepted"], o["wrong"], o["max_err_deg"]))
             o = fi.run_daq_realtime({kind: rate, "seed": 8}, args.seconds)
             rows.append(("daq stream, real time", kind, rate, o["valid"], o["wrong"], o["max_err_n"]))
-        for r in rows[-12:]:
+        for r in rows[-13:]:
             print(f"{r[0]:24s} {r[1]:13s} {r[2]:5.2f}  valid {r[3]:6d}  wrong {int(r[4]):4d}  "
                   f"max err {r[5]:.3g}", flush=True)
     return 0

@@ -57,6 +57,12 @@ FIRST_READ_ATTEMPTS = 8
 #: More attempts each pre-flight ping / register read gets (a bound; design choice: a
 #: transaction fails all 8 at 20 % lost replies with probability 3e-6).
 PREFLIGHT_RETRIES = 7
+#: Share of the control period the two present-position reads of ``redundant_reads: auto`` may
+#: take (design choice: the rest is for the goal SYNC_WRITE, the IMU and DAQ reads and the
+#: controller, ~1-2 ms together on this project's machines).
+REDUNDANT_READ_BUDGET = 0.6
+#: Doubled reads timed by :meth:`RealBackend.choose_redundant_reads` (their median counts).
+REDUNDANT_READ_PROBES = 5
 
 
 class TickClock(Protocol):
@@ -177,8 +183,11 @@ class RealBackend(ServoBackend):
         self._forces_seen = np.zeros(geometry.N_LEGS, dtype=bool)
         self.imu: Gx3Imu | None = None
         self.daqs: list[OptoForceDaq] = []
+        # "auto" reads twice until choose_redundant_reads() has timed the bus (the safe side)
         self.bus = DynamixelBus(BusConfig(cfg.bus.port, cfg.bus.baudrate, cfg.bus.adapter,
-                                          cfg.bus.timeout_ms, cfg.bus.redundant_reads))
+                                          cfg.bus.timeout_ms, cfg.bus.redundant_reads is not False))
+        #: What choose_redundant_reads() decided (None: not yet).
+        self.redundant_reads_choice: str | None = None
         try:
             if cfg.imu is not None:
                 self.imu = Gx3Imu(cfg.imu.port, np.array(cfg.imu.mounting), baudrate=cfg.imu.baudrate,
@@ -266,6 +275,40 @@ class RealBackend(ServoBackend):
             if bad:
                 problems.append(f"servo {i} ({name}): registers did not take: {bad} (wanted {want})")
         return problems
+
+    def choose_redundant_reads(self) -> str:
+        """Resolve ``bus.redundant_reads: auto`` on the bus as it is now (after
+        :meth:`configure_servos` has set the return delay): time
+        :data:`REDUNDANT_READ_PROBES` doubled present-position reads and keep them when their
+        median fits :data:`REDUNDANT_READ_BUDGET` of the control period; otherwise read once
+        per tick (valid-checksum errors within the motion bound can then pass). True / false
+        in the config are kept as they are. Returns the decision as a line for the log."""
+        setting = self.config.bus.redundant_reads
+        period_ms = 1e3 * self.control_period_s
+        if setting != "auto":
+            on = bool(setting)
+            self.bus.set_redundant_reads(on)
+            self.redundant_reads_choice = f"redundant position reads {'on' if on else 'off'} (config)"
+            return self.redundant_reads_choice
+        self.bus.set_redundant_reads(True)
+        took = [self.bus.read_present_positions(self.ids).duration_s
+                for _ in range(REDUNDANT_READ_PROBES)]
+        two_ms = 1e3 * float(np.median(took))
+        budget_ms = REDUNDANT_READ_BUDGET * period_ms
+        on = two_ms <= budget_ms
+        self.bus.set_redundant_reads(on)
+        if on:
+            self.redundant_reads_choice = (
+                f"redundant position reads on (auto): both reads take {two_ms:.1f} ms of the "
+                f"{period_ms:g} ms period (budget {budget_ms:.1f} ms)")
+        else:
+            self.redundant_reads_choice = (
+                f"redundant position reads off (auto): both reads take {two_ms:.1f} ms, over "
+                f"the budget of {budget_ms:.1f} ms ({100 * REDUNDANT_READ_BUDGET:.0f} % of the "
+                f"{period_ms:g} ms period); one read per tick, so a valid-checksum error within "
+                f"the motion bound can pass. control_period_s >= "
+                f"{two_ms / REDUNDANT_READ_BUDGET / 1e3:.3f} would leave room for both")
+        return self.redundant_reads_choice
 
     def _bus_faults(self) -> str:
         st = self.bus.stats
@@ -476,6 +519,7 @@ class RealBackend(ServoBackend):
         """Counters for the log: bus statistics, invalid readings, IMU/DAQ frame counts."""
         return {
             "bus": self.bus.stats.as_dict(),
+            "redundant_reads": bool(self.bus.config.redundant_reads),
             "invalid": dict(self.invalid_counts),
             "imu_bad_frames": self.imu.bad_frames if self.imu else 0,
             "imu_implausible": dict(self.imu.implausible) if self.imu else {},

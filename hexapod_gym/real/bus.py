@@ -29,7 +29,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -562,6 +562,10 @@ class DynamixelBus:
                 values[k] = d[0] | (d[1] << 8) if length >= 2 else d[0]
                 valid[k] = True
         return values, valid
+
+    def set_redundant_reads(self, on: bool) -> None:
+        """Switch :attr:`BusConfig.redundant_reads` (from the next read on)."""
+        self.config = replace(self.config, redundant_reads=bool(on))
 
     def read_present_positions(self, ids: Sequence[int]) -> BusReading:
         """Present positions (register 36) [ticks] of the servos, in one transaction on a USB2AX.

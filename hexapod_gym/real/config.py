@@ -56,8 +56,11 @@ class BusSection:
     baudrate: int = 1_000_000
     adapter: str = "usb2ax"
     timeout_ms: float = 34.0
-    #: Read every present position twice per tick (BusConfig.redundant_reads).
-    redundant_reads: bool = False
+    #: Read every present position twice per tick (BusConfig.redundant_reads): True, False,
+    #: or "auto" (the default): measured at pre-flight, on when the two reads fit the bus
+    #: budget of the control period (:meth:`~hexapod_gym.real.backend.RealBackend.
+    #: choose_redundant_reads`), on until then.
+    redundant_reads: bool | str = "auto"
     #: (18,) bus ids, leg-major (RR, RM, RF, LR, LM, LF x coxa, femur, tibia).
     servo_ids: tuple[int, ...] = ()
     #: (18,) +1 / -1 relative to the package's tick convention.
@@ -390,9 +393,9 @@ def _bus(r: _Reader) -> BusSection:
     if r.get("baudrate") == 1200:
         raise ConfigError(f"{w}.baudrate: 1200 baud reboots the USB2AX into its bootloader")
     baud = r.integer("baudrate", 1_000_000, 9600, 4_500_000)
-    redundant = r.get("redundant_reads", False)
-    if not isinstance(redundant, bool):
-        raise ConfigError(f"{w}.redundant_reads: true or false, got {redundant!r}")
+    redundant = r.get("redundant_reads", "auto")
+    if not isinstance(redundant, bool) and redundant != "auto":
+        raise ConfigError(f"{w}.redundant_reads: true, false or auto, got {redundant!r}")
     r.no_unknown({"port", "baudrate", "adapter", "timeout_ms", "redundant_reads", "servo_ids",
                   "signs", "offsets_ticks", "settings"})
     return BusSection(

@@ -235,7 +235,8 @@ class McapLogger:
         self._write(EVENT_TOPIC, {"t": t_s, "event": event, "detail": detail}, t_s)
         level = ("error" if any(w in event for w in ("error", "failed", "lost"))
                  else "warning" if (event in ("safety_stop", "preflight_problem", "hold")
-                                    or (event == "stop" and detail != "completed"))
+                                    or (event == "stop" and detail != "completed")
+                                    or (event == "bus_reads" and "off (auto)" in detail))
                  else "info")
         text = f"{event}: {detail}" if detail else event
         self._write(LOG_TOPIC, foxglove.log_message(max(0.0, self._log_t(t_s)), level, text), t_s)

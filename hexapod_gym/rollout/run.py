@@ -430,6 +430,7 @@ def run_rollout(
                 if problems:
                     raise PreflightFailed("servo configuration failed: " + "; ".join(problems))
                 loop.event("configured", "return delay, compliance, torque limit, moving speed")
+            loop.event("bus_reads", backend.choose_redundant_reads())
         if dry_run:
             loop.event("dry_run", "reading sensors only: no torque, no goals")
             for _ in range(round(seconds / period)):

@@ -133,6 +133,7 @@ def run_backend(device: str, faults: dict, n: int, seed: int = 0, config=None) -
         rig._push_state()
         emus = {"servo": [rig.bus_emu], "imu": [rig.imu_emu], "daq": rig.daq_emus}[device]
         with rig.make_backend() as be:
+            be.choose_redundant_reads()  # as the rollout's pre-flight (auto: on in lockstep)
             for e in emus:
                 for k, v in faults.items():
                     setattr(e.faults, k, v)
@@ -194,27 +195,35 @@ def test_valid_checksum_noise_on_servo_positions_is_bounded(rate):
     """A two-byte error that cancels in the checksum and moves a position by less than an
     AX-12A can move in one tick cannot be told from motion: it is bounded (counted), every
     larger one is flagged invalid."""
-    from hexapod_gym.real.backend import AX12A_MAX_TICKS_PER_S, POSITION_SLACK_TICKS
+    from dataclasses import replace
 
-    out = run_backend("servo", {"noise_rate": rate, "seed": 6}, 150)
+    from hexapod_gym.real.backend import AX12A_MAX_TICKS_PER_S, POSITION_SLACK_TICKS
+    from hexapod_gym.real.config import load_config
+
+    cfg = load_config()
+    cfg = replace(cfg, bus=replace(cfg.bus, redundant_reads=False))  # one read per tick
+    out = run_backend("servo", {"noise_rate": rate, "seed": 6}, 150, config=cfg)
     assert out["faults"][0].noisy > 0
     assert out["max_err"]["servo"] <= AX12A_MAX_TICKS_PER_S * 0.01 + POSITION_SLACK_TICKS, out
     assert out["status"]["invalid"]["implausible_positions"] > 0
 
 
+@pytest.mark.parametrize("setting", [True, "auto"])
 @pytest.mark.parametrize("rate", [0.05, 0.2])
-def test_redundant_position_reads_pass_no_wrong_position(rate):
+def test_redundant_position_reads_pass_no_wrong_position(rate, setting):
     """With bus.redundant_reads every position is read twice per tick and passed only if both
     agree within REDUNDANT_TOL_TICKS: no position off by more than that (1 tick, the servo's
-    resolution; the motion bound alone lets 15-19 ticks through at 20 %)."""
+    resolution; the motion bound alone lets 15-19 ticks through at 20 %). "auto" (the default)
+    does the same where the bus has the time, as in lockstep."""
     from dataclasses import replace
 
     from hexapod_gym.real.bus import REDUNDANT_TOL_TICKS
     from hexapod_gym.real.config import load_config
 
     cfg = load_config()
-    cfg = replace(cfg, bus=replace(cfg.bus, redundant_reads=True))
+    cfg = replace(cfg, bus=replace(cfg.bus, redundant_reads=setting))
     out = run_backend("servo", {"noise_rate": rate, "seed": 6}, 150, config=cfg)
+    assert out["status"]["redundant_reads"] is True
     assert out["faults"][0].noisy > 0
     assert out["max_err"]["servo"] <= REDUNDANT_TOL_TICKS, out
     assert out["valid"]["servo"] > 0.9 * 150 * 18

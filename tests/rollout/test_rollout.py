@@ -77,7 +77,11 @@ def test_completed_run_stands_controls_sits_and_logs(rig, tmp_path):
     phases = {t["phase"] for t in ticks}
     assert phases == {"control", "sit_down"}  # the sim robot already stands: no stand-up
     events = [e["event"] for e in log[EVENT_TOPIC]]
-    assert events[:3] == ["ping", "configured", "torque_on"] and events[-2:] == ["torque_off", "stop"]
+    assert events[:4] == ["ping", "configured", "bus_reads", "torque_on"]
+    assert events[-2:] == ["torque_off", "stop"]
+    # lockstep rig, no bus time: both position reads fit the period, so auto reads twice
+    reads = next(e["detail"] for e in log[EVENT_TOPIC] if e["event"] == "bus_reads")
+    assert reads.startswith("redundant position reads on (auto)")
     t0 = ticks[50]
     assert len(t0["present_ticks"]) == 18 and all(t0["present_valid"]) and t0["imu_valid"]
     assert abs(t0["roll_deg"]) < 1 and abs(t0["height_m"] - 0.123) < 0.005

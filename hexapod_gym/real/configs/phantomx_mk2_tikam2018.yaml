@@ -12,8 +12,10 @@ bus:
   baudrate: 1000000        # AX-12A factory setting (register 4 = 1). Never 1200 (USB2AX bootloader).
   adapter: usb2ax          # usb2ax: one SYNC_READ (0x84) per tick; generic: one READ per servo
   timeout_ms: 34           # status packet timeout (dynamixel-sdk default 2 x 16 + 2 ms)
-  redundant_reads: false   # true: read each position twice per tick, valid only if both agree
-                           # (catches valid-checksum line errors; doubles the SYNC_READ time)
+  redundant_reads: auto    # true: read each position twice per tick, valid only if both agree
+                           # (catches valid-checksum line errors; doubles the SYNC_READ time);
+                           # auto: on when pre-flight measures that both reads fit 60 % of the
+                           # control period; false: one read (errors within the motion bound pass)
   # Stock hexapod_ros servo map (reference/platform.md). A rebuilt robot may differ: check
   # with `hexapod-gym rollout --backend real --dry-run`, which pings every id first.
   servo_ids:
