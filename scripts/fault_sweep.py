@@ -39,6 +39,11 @@ def main(argv=None) -> int:
                             ("reorder_rate", {})):
             o = fi.run_bus({kind: rate, "seed": 1, **extra}, args.ticks)
             rows.append(("servo bus, real time", kind, rate, o["valid"], o["wrong"], o["max_err"]))
+        # line noise in real time with two reads, at 50 Hz (where "auto" keeps them)
+        o = fi.run_bus({"noise_rate": rate, "seed": 1}, args.ticks // 2, period_s=0.02,
+                       redundant=True)
+        rows.append(("servo bus, 2 reads 50 Hz", "noise_rate", rate, o["valid"], o["wrong"],
+                     o["max_err"]))
         for dev, key, err in (("servo", "servo", "servo"), ("imu", "imu", "imu_deg"),
                               ("daq", "force", "force_n")):
             o = fi.run_backend(dev, {"noise_rate": rate, "seed": 5}, args.ticks)
@@ -54,7 +59,7 @@ def main(argv=None) -> int:
             rows.append(("imu stream, real time", kind, rate, o["accepted"], o["wrong"], o["max_err_deg"]))
             o = fi.run_daq_realtime({kind: rate, "seed": 8}, args.seconds)
             rows.append(("daq stream, real time", kind, rate, o["valid"], o["wrong"], o["max_err_n"]))
-        for r in rows[-13:]:
+        for r in rows[-14:]:
             print(f"{r[0]:24s} {r[1]:13s} {r[2]:5.2f}  valid {r[3]:6d}  wrong {int(r[4]):4d}  "
                   f"max err {r[5]:.3g}", flush=True)
     return 0

@@ -1,6 +1,9 @@
 """The benchmark report's performance section: simulated seconds per wall second layer by layer
-(:mod:`hexapod_gym.perf.env_speed`), with a trained policy, the controller's cost per servo
-tick, and the scaling from 1 to 2 processes (episodes run by the benchmark's job runner)."""
+(:mod:`hexapod_gym.perf.env_speed`), the batched vector env of :data:`BATCH_N` robots in each
+engine (:func:`batched_rows`, as :mod:`hexapod_gym.perf.throughput`), with a trained policy,
+the controller's cost per servo tick, and the scaling from 1 to 2 processes (episodes run by the
+benchmark's job runner). PPO training throughput takes minutes: ``hexapod-gym
+training-speed``, not part of the report."""
 
 from __future__ import annotations
 
@@ -17,6 +20,30 @@ from hexapod_gym.benchmark.suites import Variant
 from hexapod_gym.perf import env_speed
 
 CONTROL_PERIOD_S = 0.01
+#: Robots of the batched-env rows (the throughput issue's N = 16).
+BATCH_N = 16
+
+
+def batched_rows(seconds: float, n: int = BATCH_N) -> dict[str, dict[str, float]]:
+    """The batched vector env of ``n`` robots, zero action, per engine (MuJoCo where it
+    imports), on one core: summed sim s per wall s and per CPU s over the robots, for about
+    ``seconds`` simulated in all (at least 20 control periods per robot)."""
+    from hexapod_gym.perf import throughput
+    from hexapod_gym.perf.timing import one_core
+
+    cls = throughput._vector_env_class()
+    if cls is None:
+        return {}
+    steps = max(throughput.MIN_BATCH_STEPS, round(seconds / CONTROL_PERIOD_S) // n)
+    engines = [("sim", f"batched env, N = {n}, zero action")]
+    if env_speed.mujoco_available():
+        engines.append(("mujoco", f"MuJoCo: batched env, N = {n}, zero action"))
+    out = {}
+    with one_core():
+        for backend, name in engines:
+            wall, cpu = throughput.batched_env(cls, n, steps, CONTROL_PERIOD_S, backend)
+            out[name] = {"sim_s_per_wall_s": float(wall), "sim_s_per_cpu_s": float(cpu)}
+    return out
 
 
 def measure(seconds: float = 5.0, repeats: int = 2,
@@ -32,6 +59,7 @@ def measure(seconds: float = 5.0, repeats: int = 2,
         best = env_speed.measure(["--seconds", f"{seconds:g}", "--repeats", str(repeats)])
     rows = {name: {"sim_s_per_wall_s": float(v[0]), "sim_s_per_cpu_s": float(v[1])}
             for name, v in best.items()}
+    rows.update(batched_rows(seconds))
     # The controller's cost per servo tick: backend + controller minus the backend replaying
     # the same goals, in CPU time per 10 ms control period.
     with_ctrl = rows["SimBackend + PostureController"]["sim_s_per_cpu_s"]

@@ -50,6 +50,11 @@ OUTSTANDING_HORIZON_S = 2.0
 #: With BusConfig.redundant_reads, the two readings of a servo (~0.2 ms apart on the bus) may
 #: differ by this much [ticks] (an AX-12A at full speed moves < 0.5 tick in that time).
 REDUNDANT_TOL_TICKS = 1
+#: Two readings that differ by 1..REDUNDANT_TOL_TICKS are motion, dither or a line error the
+#: checksum missed: a third read of those servos decides (its value must equal one of the two).
+#: At most this many servos per tick get it (~1 ms of USB latency + 0.2 ms per servo on a
+#: USB2AX; design choice); with more the second reading is taken, as within the tolerance.
+TIE_BREAK_MAX_SERVOS = 6
 
 
 class BusError(RuntimeError):
@@ -80,6 +85,7 @@ class BusStats:
     busy_recoveries: int = 0  # stuck port.is_using found and reset
     stale: int = 0  # replies to an earlier request (late, or after a timeout), discarded
     disagreeing: int = 0  # redundant position reads whose two readings differed
+    tie_breaks: int = 0  # third reads of the servos whose two readings differed by a tick
     servo_errors: dict[int, int] = field(default_factory=dict)  # id -> last nonzero ERR byte
 
     def as_dict(self) -> dict:
@@ -92,6 +98,7 @@ class BusStats:
             "busy_recoveries": self.busy_recoveries,
             "stale": self.stale,
             "disagreeing": self.disagreeing,
+            "tie_breaks": self.tie_breaks,
             "servo_errors": dict(self.servo_errors),
         }
 
@@ -585,9 +592,41 @@ class DynamixelBus:
             return self.sync_read(ids, dp.ADDR_PRESENT_POSITION, length)
         r = self.sync_read([i for i in ids for _ in (0, 1)], dp.ADDR_PRESENT_POSITION, length)
         a, b = r.values[0::2], r.values[1::2]
-        agree = r.valid[0::2] & r.valid[1::2] & (np.abs(a - b) <= REDUNDANT_TOL_TICKS)
-        self.stats.disagreeing += int(np.count_nonzero(r.valid[0::2] & r.valid[1::2] & ~agree))
-        return BusReading(np.where(agree, b, 0), agree, r.stamp_s, r.duration_s)
+        both = r.valid[0::2] & r.valid[1::2]
+        diff = np.abs(a - b)
+        valid = both & (diff == 0)
+        values = np.where(valid, b, 0)
+        near = np.flatnonzero(both & (diff > 0) & (diff <= REDUNDANT_TOL_TICKS))
+        self.stats.disagreeing += int(np.count_nonzero(both & (diff > 0)))
+        stamp, took = r.stamp_s, r.duration_s
+        if len(near):
+            third = self._tie_break_length(len(near), 2 * len(ids))
+            if third is not None and len(near) <= TIE_BREAK_MAX_SERVOS:
+                t = self.sync_read([ids[j] for j in near], dp.ADDR_PRESENT_POSITION, third)
+                self.stats.tie_breaks += 1
+                c = t.values
+                ok = t.valid & ((c == a[near]) | (c == b[near]))
+                values[near] = np.where(ok, c, 0)
+                valid[near] = ok
+                stamp, took = t.stamp_s, took + t.duration_s
+            else:
+                values[near] = b[near]
+                valid[near] = True
+        return BusReading(values, valid, stamp, took)
+
+    def _tie_break_length(self, k: int, n_double: int) -> int | None:
+        """Bytes per servo of a tie-break SYNC_READ of ``k`` servos: the shortest tag length
+        whose reply size differs from every doubled read's (``n_double`` slots), so that a late
+        reply of either kind cannot answer the other; None if there is none; 2 for one READ
+        per servo (no USB2AX)."""
+        if self.config.adapter != "usb2ax":
+            return 2
+        doubled = {n_double * t for t in SYNC_READ_TAG_LENGTHS}
+        tags = [t for t in SYNC_READ_TAG_LENGTHS
+                if k * t not in doubled and k * t <= dp.USB2AX_SYNC_READ_MAX_BYTES]
+        # the shortest: with 2 bytes a line error that keeps the checksum must change a high
+        # byte when one servo is read, so the value cannot repeat a one-tick error
+        return min(tags) if tags else None
 
     # ------------------------------------------------------------------ configuration
     def set_torque(self, ids: Sequence[int], enable: bool) -> None:

@@ -75,3 +75,12 @@ def test_performance_section_markdown():
     assert "| env residual + trained policy p | 6.00 | - | - |" in md
     assert "123 us of CPU" in md and "| 2 | 19.00 | 1.90x |" in md
     assert np.isfinite(perf["controller_us_per_tick"])
+
+
+def test_performance_section_has_the_batched_env_in_each_engine():
+    from hexapod_gym.perf import env_speed
+
+    rows = report.batched_rows(0.2, n=2)
+    assert rows["batched env, N = 2, zero action"]["sim_s_per_cpu_s"] > 0
+    if env_speed.mujoco_available():
+        assert rows["MuJoCo: batched env, N = 2, zero action"]["sim_s_per_wall_s"] > 0

@@ -25,7 +25,7 @@ def _truth(k: int) -> dict[int, int]:
 
 
 def run_bus(faults: dict, n: int, *, period_s: float = 0.01, timeout_ms: float = 34.0,
-            timing: bool = True, adapter: str = "usb2ax") -> dict:
+            timing: bool = True, adapter: str = "usb2ax", redundant: bool = False) -> dict:
     """n reads at ``period_s`` on the wall clock; counts of valid, wrong and invalid readings."""
     emu = ServoBusEmulator(IDS, timing=timing, usb2ax=True).start()
     for k, v in faults.items():
@@ -33,7 +33,8 @@ def run_bus(faults: dict, n: int, *, period_s: float = 0.01, timeout_ms: float =
     wrong = valid = 0
     max_err = 0
     try:
-        with DynamixelBus(BusConfig(emu.path, timeout_ms=timeout_ms, adapter=adapter)) as bus:
+        with DynamixelBus(BusConfig(emu.path, timeout_ms=timeout_ms, adapter=adapter,
+                                    redundant_reads=redundant)) as bus:
             nxt = time.monotonic()
             for k in range(n):
                 truth = _truth(k)
@@ -60,6 +61,15 @@ def test_late_servo_replies_never_pass_an_old_position(rate):
     assert out["wrong"] == 0, out
     assert out["faults"].late > 0 and out["stats"]["stale"] > 0
     assert out["valid"] > (0.5 if rate < 0.1 else 0.2) * out["of"]  # still reads most ticks
+
+
+def test_line_noise_in_real_time_with_two_reads_at_a_period_that_fits_them():
+    """With the USB2AX timing model two reads (+ the tie-breaks) fit a 20 ms period: at 20 %
+    valid-checksum line noise no wrong position passes in real time either."""
+    out = run_bus({"noise_rate": 0.2, "seed": 9}, 60, period_s=0.02, redundant=True)
+    assert out["faults"].noisy > 0
+    assert out["wrong"] == 0, out
+    assert out["valid"] > 0.7 * out["of"]
 
 
 def test_late_reply_fault_without_timing_in_lockstep_order():
@@ -211,13 +221,12 @@ def test_valid_checksum_noise_on_servo_positions_is_bounded(rate):
 @pytest.mark.parametrize("setting", [True, "auto"])
 @pytest.mark.parametrize("rate", [0.05, 0.2])
 def test_redundant_position_reads_pass_no_wrong_position(rate, setting):
-    """With bus.redundant_reads every position is read twice per tick and passed only if both
-    agree within REDUNDANT_TOL_TICKS: no position off by more than that (1 tick, the servo's
-    resolution; the motion bound alone lets 15-19 ticks through at 20 %). "auto" (the default)
-    does the same where the bus has the time, as in lockstep."""
+    """With bus.redundant_reads every position is read twice per tick; equal readings pass,
+    readings a tick apart go to a third read that must equal one of them: no position off by
+    even one tick passes (the motion bound alone lets 15-19 ticks through at 20 %). "auto"
+    (the default) does the same where the bus has the time, as in lockstep."""
     from dataclasses import replace
 
-    from hexapod_gym.real.bus import REDUNDANT_TOL_TICKS
     from hexapod_gym.real.config import load_config
 
     cfg = load_config()
@@ -225,9 +234,11 @@ def test_redundant_position_reads_pass_no_wrong_position(rate, setting):
     out = run_backend("servo", {"noise_rate": rate, "seed": 6}, 150, config=cfg)
     assert out["status"]["redundant_reads"] is True
     assert out["faults"][0].noisy > 0
-    assert out["max_err"]["servo"] <= REDUNDANT_TOL_TICKS, out
+    assert out["wrong"]["servo"] == 0 and out["max_err"]["servo"] == 0, out
     assert out["valid"]["servo"] > 0.9 * 150 * 18
     assert out["status"]["bus"]["disagreeing"] > 0
+    if rate == 0.2:
+        assert out["status"]["bus"]["tie_breaks"] > 0  # one-tick errors were read a third time
 
 
 def test_stalled_streams_go_invalid():
@@ -377,3 +388,40 @@ def test_realtime_daq_stream_faults(faults):
     out = run_daq_realtime({**faults, "seed": 8}, 0.8)
     assert out["wrong"] == 0, out
     assert out["valid"] > 30, out
+
+
+class _MovingServos(ServoBusEmulator):
+    """Servo 1 moves a tick on every read of it; servo 2 moves once, between the first two."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.reads = {1: 0, 2: 0}
+
+    def _read(self, sid, addr, n):
+        if sid in self.reads and addr == 36:
+            k = self.reads[sid]
+            self.reads[sid] += 1
+            step = k if sid == 1 else min(k, 1)
+            pos = 500 + step
+            with self._state_lock:
+                t = self._tables[sid]
+                t[36], t[37] = pos & 0xFF, pos >> 8
+        return super()._read(sid, addr, n)
+
+
+def test_a_tick_of_disagreement_is_settled_by_a_third_read():
+    """Readings a tick apart are read once more: the servo that moved once (500, 501, 501)
+    reads 501; the one still moving (500, 501, 502) is invalid for this tick; the others
+    agree at once and get no third read."""
+    emu = _MovingServos(IDS, usb2ax=True).start()
+    try:
+        emu.set_present({i: 300 for i in IDS})
+        with DynamixelBus(BusConfig(emu.path, redundant_reads=True)) as bus:
+            r = bus.read_present_positions(IDS)
+            assert r.values[1] == 501 and r.valid[1]
+            assert not r.valid[0]
+            assert r.valid[2:].all() and (r.values[2:] == 300).all()
+            assert bus.stats.tie_breaks == 1 and bus.stats.disagreeing == 2
+            assert emu.reads == {1: 3, 2: 3}
+    finally:
+        emu.close()
