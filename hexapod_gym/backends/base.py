@@ -150,6 +150,11 @@ class GroundTruth(abc.ABC):
         """Servo motor work sum |tau omega| dt since the end of settling [J]."""
 
     @abc.abstractmethod
+    def link_masses_kg(self) -> dict[str, float]:
+        """Mass [kg] of each of the robot's links in the engine, by URDF link name (the body,
+        ``base_link``, includes ``SimConfig.payload_kg``): what domain randomisation set."""
+
+    @abc.abstractmethod
     def leg_contact_loads_n(self) -> tuple[float, float, float]:
         """Vertical contact force on the robot [N]: (feet, other leg links, body)."""
 

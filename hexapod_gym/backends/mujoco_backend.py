@@ -442,6 +442,12 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         lin = np.array(d.qvel[fv:fv + 3]) + np.cross(ang, rot @ self._base_com_local)
         return lin, ang
 
+    def link_masses_kg(self) -> dict[str, float]:
+        """Mass [kg] of the body (``base_link``, payload included) and every link, by name."""
+        m = self.model
+        return {m.body(b).name: float(m.body_mass[b]) for b in range(m.nbody)
+                if self._in_robot(b)}
+
     def mechanical_energy_j(self) -> float:
         return self._energy_j
 

@@ -503,6 +503,16 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
         lin, ang = p.getBaseVelocity(self.robot_id, physicsClientId=self._client)
         return np.array(lin), np.array(ang)
 
+    def link_masses_kg(self) -> dict[str, float]:
+        """Mass [kg] of the body (``base_link``, payload included) and every link, by name."""
+        c, rid = self._client, self.robot_id
+        out = {p.getBodyInfo(rid, physicsClientId=c)[0].decode():
+               float(p.getDynamicsInfo(rid, -1, physicsClientId=c)[0])}
+        for j in range(p.getNumJoints(rid, physicsClientId=c)):
+            name = p.getJointInfo(rid, j, physicsClientId=c)[12].decode()
+            out[name] = float(p.getDynamicsInfo(rid, j, physicsClientId=c)[0])
+        return out
+
     def mechanical_energy_j(self) -> float:
         """Motor work sum |tau * omega| dt of the 18 servos since the end of settling [J] (sim only).
 

@@ -79,8 +79,8 @@ def test_check_env_gymnasium_and_sb3(task, mode, backend):
     env.close()
 
 
-def test_servo_and_privileged_spaces():
-    env = make(control_mode="servo", privileged_observations=True, **FAST)
+def test_servo_and_privileged_spaces(backend):
+    env = make(backend=backend, control_mode="servo", privileged_observations=True, **FAST)
     assert env.action_space.shape == (18,)
     assert env.observation_space.shape == (61 + 11,)
     obs, _ = env.reset(seed=1)
@@ -192,10 +192,10 @@ def common_obs(env, obs):
     {},
     {"task": "roll_step", "setpoint_schedule": [(0.2, 0.123, 0.06, 0.0)]},
 ])
-def test_servo_classical_policy_equals_zero_residual(kwargs):
+def test_servo_classical_policy_equals_zero_residual(kwargs, backend):
     steps = 120
-    res = make(**kwargs)
-    servo = make(control_mode="servo", **kwargs)
+    res = make(backend=backend, **kwargs)
+    servo = make(backend=backend, control_mode="servo", **kwargs)
     policy = servo.unwrapped.classical_policy()
     log_r, obs_r, info_r = env_run(res, 4, steps)
     log_s, obs_s, info_s = env_run(servo, 4, steps, policy)
@@ -212,8 +212,8 @@ def test_servo_classical_policy_equals_zero_residual(kwargs):
     servo.close()
 
 
-def test_classical_policy_misuse_raises():
-    env = make(control_mode="servo", **FAST)
+def test_classical_policy_misuse_raises(backend):
+    env = make(backend=backend, control_mode="servo", **FAST)
     policy = env.unwrapped.classical_policy()
     obs, _ = env.reset(seed=0)
     with pytest.raises(ValueError, match="latest observation"):
@@ -222,7 +222,7 @@ def test_classical_policy_misuse_raises():
     with pytest.raises(RuntimeError, match="once per env step"):
         policy(obs)
     env.step(a)
-    residual = make(**FAST)
+    residual = make(backend=backend, **FAST)
     assert np.array_equal(residual.unwrapped.classical_policy()(obs), np.zeros(6, np.float32))
     env.close()
     residual.close()
@@ -236,8 +236,8 @@ def test_servo_action_round_trips_every_tick():
 
 
 @pytest.mark.parametrize("mode,good", [("residual", 6), ("servo", 18)])
-def test_bad_actions_raise_clear_errors(mode, good):
-    env = make(control_mode=mode, **FAST)
+def test_bad_actions_raise_clear_errors(mode, good, backend):
+    env = make(backend=backend, control_mode=mode, **FAST)
     env.reset(seed=0)
     u = env.unwrapped
     with pytest.raises(ValueError, match="shape"):
@@ -258,13 +258,13 @@ def test_bad_actions_raise_clear_errors(mode, good):
     env.close()
 
 
-def test_step_before_reset_close_twice_and_step_after_close():
-    env = PhantomXPostureEnv(**FAST)
+def test_step_before_reset_close_twice_and_step_after_close(backend):
+    env = PhantomXPostureEnv(backend=backend, **FAST)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(6))
     env.close()  # before any reset: nothing to release
     env.close()
-    env = make(**FAST)
+    env = make(backend=backend, **FAST)
     env.reset(seed=0)
     env.close()
     env.close()
@@ -314,8 +314,8 @@ def test_bad_configuration_raises():
         e.reset(seed=0, options={"terain_seed": 1})
 
 
-def test_observation_holds_the_sensor_readings():
-    env = make(task="stand", sensor_noise=False, **FAST)
+def test_observation_holds_the_sensor_readings(backend):
+    env = make(backend=backend, task="stand", sensor_noise=False, **FAST)
     obs, _ = env.reset(seed=0)
     u = env.unwrapped
     sl = u.observation_slices
@@ -330,8 +330,8 @@ def test_observation_holds_the_sensor_readings():
     env.close()
 
 
-def test_gait_phase_observation_cycles_through_both_tripods():
-    env = make(task="walk_flat", episode_seconds=2.0)
+def test_gait_phase_observation_cycles_through_both_tripods(backend):
+    env = make(backend=backend, task="walk_flat", episode_seconds=2.0)
     obs, _ = env.reset(seed=0)
     sl = env.unwrapped.observation_slices["gait_phase"]
     angles, swing_sets = [], set()
@@ -367,8 +367,8 @@ def test_fall_terminates_with_the_fall_penalty():
     env.close()
 
 
-def test_crossing_truncates_and_rewards_add_up():
-    env = make(finish_x_m=-0.62, episode_seconds=10.0)  # 8 cm of walking
+def test_crossing_truncates_and_rewards_add_up(backend):
+    env = make(backend=backend, finish_x_m=-0.62, episode_seconds=10.0)  # 8 cm of walking
     env.reset(seed=0)
     total_terms = 0.0
     total = 0.0
@@ -425,10 +425,10 @@ def test_task_defaults_come_from_the_experiment_registry(task):
     env.close()
 
 
-def test_episode_length_is_the_env_time_limit():
+def test_episode_length_is_the_env_time_limit(backend):
     """The last step of an episode of any length is truncated by the env itself and carries
     the episode metrics (no TimeLimit cuts it short)."""
-    env = make(task="stand", episode_seconds=25.0, sim_config=SimConfig(settle_s=0.1))
+    env = make(backend=backend, task="stand", episode_seconds=25.0, sim_config=SimConfig(settle_s=0.1))
     env.reset(seed=0)
     n, done = 0, False
     while not done:
@@ -460,8 +460,8 @@ def test_old_task_name_still_works_with_a_warning():
     env.close()
 
 
-def test_residual_action_moves_the_foot_z_references_within_the_bound():
-    env = make(residual_limit_m=0.005, **FAST)
+def test_residual_action_moves_the_foot_z_references_within_the_bound(backend):
+    env = make(backend=backend, residual_limit_m=0.005, **FAST)
     env.reset(seed=0)
     a = np.array([1.0, -1.0, 0.5, 0.0, 0.0, 2.0], np.float32)  # the last one is clipped to 1
     _, _, _, _, info = env.step(a)
@@ -527,16 +527,16 @@ def test_bad_keywords_name_the_keyword(kwargs, error, match):
         make(**kwargs)
 
 
-def test_step_after_close_is_a_clear_error():
-    env = make(**FAST)
+def test_step_after_close_is_a_clear_error(backend):
+    env = make(backend=backend, **FAST)
     env.reset(seed=0)
     env.close()
     with pytest.raises(RuntimeError, match="closed"):
         env.step(np.zeros(6))
 
 
-def test_out_of_range_actions_are_clipped_and_counted_complex_ones_refused():
-    env = make(**{**FAST, "episode_seconds": 0.1})
+def test_out_of_range_actions_are_clipped_and_counted_complex_ones_refused(backend):
+    env = make(backend=backend, **{**FAST, "episode_seconds": 0.1})
     env.reset(seed=0)
     with pytest.raises(ValueError, match="real numbers"):
         env.step(np.zeros(6, complex))  # numeric, but complex

@@ -22,8 +22,8 @@ def test_bad_gait_is_a_clear_value_error():
         plan("walk_flat", distribution="optimal")
 
 
-def test_default_gait_is_the_tripod_and_the_plan_unchanged():
-    env = PhantomXPostureEnv(**FAST)
+def test_default_gait_is_the_tripod_and_the_plan_unchanged(backend):
+    env = PhantomXPostureEnv(backend=backend, **FAST)
     assert env.controller_params.gait.gait == "tripod"
     assert isinstance(env.controller._gait, TripodGait)
     env.close()
@@ -46,9 +46,9 @@ def test_gait_option_of_the_experiments():
 
 
 @pytest.mark.parametrize("gait", ["ripple", "tetrapod"])
-def test_env_walks_with_a_phase_gait_deterministically(gait):
+def test_env_walks_with_a_phase_gait_deterministically(gait, backend):
     def run():
-        env = PhantomXPostureEnv(gait=gait, task="walk_flat", **FAST)
+        env = PhantomXPostureEnv(backend=backend, gait=gait, task="walk_flat", **FAST)
         assert isinstance(env.controller._gait, PhaseGait)
         obs, _ = env.reset(seed=3)
         out = [obs]
@@ -65,11 +65,11 @@ def test_env_walks_with_a_phase_gait_deterministically(gait):
     assert not info["fell"]
 
 
-def test_servo_mode_reference_gait_and_vector_env_follow_the_gait():
-    env = PhantomXPostureEnv(gait="wave", control_mode="servo", **FAST)
+def test_servo_mode_reference_gait_and_vector_env_follow_the_gait(backend):
+    env = PhantomXPostureEnv(backend=backend, gait="wave", control_mode="servo", **FAST)
     assert isinstance(env._task.ref_gait, PhaseGait)
     env.close()
-    venv = PhantomXVectorEnv(2, gait="wave", **FAST)
+    venv = PhantomXVectorEnv(2, backend=backend, gait="wave", **FAST)
     assert venv.batch_controller.params.gait.gait == "wave"
     assert all(isinstance(g, PhaseGait) for g in venv.batch_controller._gaits)
     venv.close()

@@ -20,9 +20,7 @@ FAST = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.05}
 
 
 def total_mass(backend):
-    c, rid = backend.client_id, backend.robot_id
-    return sum(p.getDynamicsInfo(rid, i, physicsClientId=c)[0]
-               for i in range(-1, p.getNumJoints(rid, physicsClientId=c)))
+    return sum(backend.link_masses_kg().values())
 
 
 def standing_load(backend, seconds=0.5):
@@ -32,8 +30,8 @@ def standing_load(backend, seconds=0.5):
     return backend.read_foot_forces_n()[:, 2].sum()
 
 
-def test_randomisation_is_off_by_default():
-    env = gym.make(ENV_ID, **FAST)
+def test_randomisation_is_off_by_default(backend):
+    env = gym.make(ENV_ID, backend=backend, **FAST)
     u = env.unwrapped
     assert u.domain_randomization is None
     _, info1 = env.reset(seed=0)
@@ -45,8 +43,8 @@ def test_randomisation_is_off_by_default():
     env.close()
 
 
-def test_randomisation_changes_the_physics_between_episodes():
-    env = gym.make(ENV_ID, task="stand", domain_randomization=True,
+def test_randomisation_changes_the_physics_between_episodes(backend):
+    env = gym.make(ENV_ID, backend=backend, task="stand", domain_randomization=True,
                    sim_config=SimConfig(settle_s=0.3), episode_seconds=1.0)
     u = env.unwrapped
     dr = DomainRandomization()
@@ -68,9 +66,8 @@ def test_randomisation_changes_the_physics_between_episodes():
         assert cfg.foot_friction == pytest.approx(d["friction_scale"] * 1.0)
         assert cfg.command_latency_steps == d["command_latency_steps"]
         assert cfg.imu.orientation_bias_std_rad == d["imu_orientation_bias_std_rad"]
-        c, rid = u.backend.client_id, u.backend.robot_id
-        assert p.getDynamicsInfo(rid, 3, physicsClientId=c)[0] == pytest.approx(
-            0.01 * d["link_mass_scale"][4])  # RR foot: link 3, the 5th factor
+        assert u.backend.link_masses_kg()["RR_foot"] == pytest.approx(
+            0.01 * d["link_mass_scale"][4])  # RR foot: the 5th factor (body, then the links)
         m = total_mass(u.backend)
         masses.append(m)
         loads.append(standing_load(u.backend))
@@ -81,8 +78,8 @@ def test_randomisation_changes_the_physics_between_episodes():
     env.close()
 
 
-def test_randomised_resets_are_reproducible_from_the_seed():
-    env = gym.make(ENV_ID, domain_randomization=True, **FAST)
+def test_randomised_resets_are_reproducible_from_the_seed(backend):
+    env = gym.make(ENV_ID, backend=backend, domain_randomization=True, **FAST)
     o1, i1 = env.reset(seed=42)
     s1 = env.step(np.zeros(6))[0]
     o2, i2 = env.reset(seed=42)
@@ -93,10 +90,10 @@ def test_randomised_resets_are_reproducible_from_the_seed():
     env.close()
 
 
-def test_partial_ranges_and_bad_ranges():
+def test_partial_ranges_and_bad_ranges(backend):
     dr = DomainRandomization.coerce({"payload_kg": (0.5, 0.5), "link_mass_scale": None})
     assert dr.payload_kg == (0.5, 0.5) and dr.link_mass_scale is None
-    env = gym.make(ENV_ID, task="stand", domain_randomization={
+    env = gym.make(ENV_ID, backend=backend, task="stand", domain_randomization={
         f.name: None for f in dataclasses.fields(DomainRandomization) if f.name != "terrain_seed"
     } | {"payload_kg": (0.5, 0.5)}, **FAST)
     _, info = env.reset(seed=0)
@@ -113,8 +110,8 @@ def test_partial_ranges_and_bad_ranges():
         DomainRandomization.coerce("yes")
 
 
-def test_random_terrain_seed_per_episode_and_separate_evaluation_seeds():
-    train = gym.make(ENV_ID, terrain="random_blocks", domain_randomization=True, **FAST)
+def test_random_terrain_seed_per_episode_and_separate_evaluation_seeds(backend):
+    train = gym.make(ENV_ID, backend=backend, terrain="random_blocks", domain_randomization=True, **FAST)
     seeds = {train.reset(seed=s)[1]["terrain_seed"] for s in range(4)}
     assert len(seeds) > 1 and all(s in TRAIN_TERRAIN_SEEDS for s in seeds)
     heights = train.unwrapped.terrain.heights_cm.copy()
@@ -122,15 +119,15 @@ def test_random_terrain_seed_per_episode_and_separate_evaluation_seeds():
     assert info["terrain_seed"] == 10_005
     assert not np.array_equal(train.unwrapped.terrain.heights_cm, heights)
     train.close()
-    evaluation = gym.make(ENV_ID, terrain="random_blocks", terrain_seeds=EVAL_TERRAIN_SEEDS,
+    evaluation = gym.make(ENV_ID, backend=backend, terrain="random_blocks", terrain_seeds=EVAL_TERRAIN_SEEDS,
                           **FAST)
     seeds = {evaluation.reset(seed=s)[1]["terrain_seed"] for s in range(4)}
     assert all(s in EVAL_TERRAIN_SEEDS for s in seeds)
     evaluation.close()
-    fixed = gym.make(ENV_ID, terrain="random_blocks", terrain_seed=7, **FAST)
+    fixed = gym.make(ENV_ID, backend=backend, terrain="random_blocks", terrain_seed=7, **FAST)
     assert {fixed.reset(seed=s)[1]["terrain_seed"] for s in range(3)} == {7}
     fixed.close()
-    table = gym.make(ENV_ID, domain_randomization=True, **FAST)  # Table E.1 stays Table E.1
+    table = gym.make(ENV_ID, backend=backend, domain_randomization=True, **FAST)  # Table E.1 stays Table E.1
     _, info = table.reset(seed=0)
     assert info["terrain_seed"] is None
     assert np.array_equal(table.unwrapped.terrain.heights_cm, BlockField.table_e1().heights_cm)

@@ -9,17 +9,17 @@ from hexapod_gym.backends.sim import SimConfig
 ENV_ID = hexapod_gym.ENV_ID
 
 
-def make_env(**kwargs):
+def make_env(backend="sim", **kwargs):
     def thunk():
         import hexapod_gym  # noqa: F401  (registers the env in the worker)
 
         return gym.make(ENV_ID, sim_config=SimConfig(settle_s=0.1), episode_seconds=0.05,
-                        **kwargs)
+                        backend=backend, **kwargs)
     return thunk
 
 
-def test_async_vector_env():
-    envs = gym.vector.AsyncVectorEnv([make_env(), make_env(control_mode="residual")])
+def test_async_vector_env(backend):
+    envs = gym.vector.AsyncVectorEnv([make_env(backend), make_env(backend, control_mode="residual")])
     try:
         obs, infos = envs.reset(seed=[0, 1])
         assert obs.shape == (2, 82) and obs.dtype == np.float32
@@ -34,10 +34,10 @@ def test_async_vector_env():
         envs.close()
 
 
-def test_sb3_subproc_vec_env():
+def test_sb3_subproc_vec_env(backend):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = SubprocVecEnv([make_env(control_mode="servo"), make_env(control_mode="servo")])
+    venv = SubprocVecEnv([make_env(backend, control_mode="servo"), make_env(backend, control_mode="servo")])
     try:
         venv.seed(3)
         obs = venv.reset()

@@ -1,5 +1,6 @@
 """PhantomXVectorEnv: N robots in one process against Gymnasium's SyncVectorEnv of single envs
-and the single env itself, bit for bit; autoreset; seeds; bad actions."""
+and the single env itself, bit for bit; autoreset; seeds; bad actions. Every test that steps
+robots runs on each simulated engine (the ``backend`` fixture of conftest.py)."""
 
 import gymnasium as gym
 import numpy as np
@@ -16,8 +17,8 @@ from hexapod_gym.rl.wrappers import ActionRepeat
 
 ENV_ID = hexapod_gym.ENV_ID
 # 8 control periods per episode: a 20-step run sees two autoresets per robot.
-KW = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.08, "terrain": "random_blocks",
-          "terrain_seeds": list(range(50))}
+BASE_KW = {"sim_config": SimConfig(settle_s=0.1), "episode_seconds": 0.08,
+           "terrain": "random_blocks", "terrain_seeds": list(range(50))}
 
 
 def _actions(rng, n, size, steps):
@@ -57,17 +58,19 @@ def _without_wall_clock(infos):
     return out
 
 
-def _sync(n, **kw):
-    return gym.vector.SyncVectorEnv([lambda: gym.make(ENV_ID, **{**KW, **kw})] * n,
+def _sync(n, base, **kw):
+    """SyncVectorEnv of n single envs made with ``base`` and ``kw``."""
+    return gym.vector.SyncVectorEnv([lambda: gym.make(ENV_ID, **{**base, **kw})] * n,
                                     autoreset_mode=kw.pop("autoreset_mode",
                                                           AutoresetMode.NEXT_STEP))
 
 
 @pytest.mark.parametrize("controller", ["batch", "scalar"])
-def test_matches_sync_vector_env_bit_for_bit_with_autoresets(controller):
+def test_matches_sync_vector_env_bit_for_bit_with_autoresets(controller, backend):
+    KW = {**BASE_KW, "backend": backend}
     n, steps = 3, 20
     vec = PhantomXVectorEnv(n, controller=controller, **KW)
-    ref = _sync(n)
+    ref = _sync(n, KW)
     try:
         assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
         assert vec.single_observation_space == ref.single_observation_space
@@ -94,10 +97,11 @@ def test_matches_sync_vector_env_bit_for_bit_with_autoresets(controller):
         ref.close()
 
 
-def test_domain_randomisation_draws_per_robot_match_sync_vector_env():
+def test_domain_randomisation_draws_per_robot_match_sync_vector_env(backend):
+    KW = {**BASE_KW, "backend": backend}
     kw = {"domain_randomization": True}
     vec = PhantomXVectorEnv(2, **KW, **kw)
-    ref = _sync(2, **kw)
+    ref = _sync(2, KW, **kw)
     try:
         obs, infos = vec.reset(seed=31)
         obs_r, infos_r = ref.reset(seed=31)
@@ -115,7 +119,8 @@ def test_domain_randomisation_draws_per_robot_match_sync_vector_env():
         ref.close()
 
 
-def test_returned_observations_are_not_reused():
+def test_returned_observations_are_not_reused(backend):
+    KW = {**BASE_KW, "backend": backend}
     vec = PhantomXVectorEnv(2, **KW)
     try:
         obs0, _ = vec.reset(seed=0)
@@ -127,10 +132,11 @@ def test_returned_observations_are_not_reused():
         vec.close()
 
 
-def test_same_step_autoreset_matches_sync_vector_env_with_final_obs():
+def test_same_step_autoreset_matches_sync_vector_env_with_final_obs(backend):
+    KW = {**BASE_KW, "backend": backend}
     n = 2
     vec = PhantomXVectorEnv(n, autoreset_mode="SameStep", **KW)
-    ref = _sync(n, autoreset_mode=AutoresetMode.SAME_STEP)
+    ref = _sync(n, KW, autoreset_mode=AutoresetMode.SAME_STEP)
     try:
         assert vec.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
         vec.reset(seed=3)
@@ -153,7 +159,8 @@ def test_same_step_autoreset_matches_sync_vector_env_with_final_obs():
 
 @pytest.mark.parametrize("control_mode,controller", [("residual", "batch"),
                                                      ("residual", "scalar"), ("servo", "auto")])
-def test_one_robot_equals_the_single_env(control_mode, controller):
+def test_one_robot_equals_the_single_env(control_mode, controller, backend):
+    KW = {**BASE_KW, "backend": backend}
     kw = {**KW, "episode_seconds": 0.12, "control_mode": control_mode}
     vec = PhantomXVectorEnv(1, controller=controller, **kw)
     assert vec.controller_kind == (None if control_mode == "servo" else controller)
@@ -192,7 +199,8 @@ def test_one_robot_equals_the_single_env(control_mode, controller):
         env.close()
 
 
-def test_per_robot_seeds_terrains_and_determinism():
+def test_per_robot_seeds_terrains_and_determinism(backend):
+    KW = {**BASE_KW, "backend": backend}
     n = 3
     runs = []
     for _ in range(2):
@@ -227,7 +235,8 @@ def test_per_robot_seeds_terrains_and_determinism():
         vec.close()
 
 
-def test_next_step_autoreset_resets_only_the_robot_that_ended():
+def test_next_step_autoreset_resets_only_the_robot_that_ended(backend):
+    KW = {**BASE_KW, "backend": backend}
     kw = {**KW, "episode_seconds": 0.05}  # 5 periods
     vec = PhantomXVectorEnv(2, **kw)
     try:
@@ -268,7 +277,8 @@ def test_next_step_autoreset_resets_only_the_robot_that_ended():
         vec.close()
 
 
-def test_disabled_autoreset_needs_masked_reset():
+def test_disabled_autoreset_needs_masked_reset(backend):
+    KW = {**BASE_KW, "backend": backend}
     vec = PhantomXVectorEnv(2, autoreset_mode=AutoresetMode.DISABLED,
                             **{**KW, "episode_seconds": 0.02})
     try:
@@ -288,7 +298,8 @@ def test_disabled_autoreset_needs_masked_reset():
         vec.close()
 
 
-def test_action_repeat_matches_action_repeat_wrapper():
+def test_action_repeat_matches_action_repeat_wrapper(backend):
+    KW = {**BASE_KW, "backend": backend}
     n, repeat = 2, 3
     vec = PhantomXVectorEnv(n, action_repeat=repeat, **KW)
     ref = gym.vector.SyncVectorEnv(
@@ -306,7 +317,8 @@ def test_action_repeat_matches_action_repeat_wrapper():
         ref.close()
 
 
-def test_bad_actions_are_rejected_naming_the_robot():
+def test_bad_actions_are_rejected_naming_the_robot(backend):
+    KW = {**BASE_KW, "backend": backend}
     vec = PhantomXVectorEnv(3, **KW)
     try:
         _obs0, _ = vec.reset(seed=0)
@@ -331,6 +343,7 @@ def test_bad_actions_are_rejected_naming_the_robot():
 
 
 def test_bad_constructor_arguments():
+    KW = BASE_KW
     with pytest.raises(ValueError, match="num_envs"):
         PhantomXVectorEnv(0, **KW)
     with pytest.raises(ValueError, match="autoreset_mode"):
@@ -347,7 +360,8 @@ def test_bad_constructor_arguments():
         PhantomXVectorEnv(2, task="fly", **KW)
 
 
-def test_make_vec_builds_the_vector_env():
+def test_make_vec_builds_the_vector_env(backend):
+    KW = {**BASE_KW, "backend": backend}
     vec = gym.make_vec(ENV_ID, num_envs=2, **KW)
     try:
         assert isinstance(vec.unwrapped, PhantomXVectorEnv) and vec.num_envs == 2
