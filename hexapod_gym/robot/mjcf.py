@@ -165,8 +165,12 @@ def build_robot_mjcf(
     if len(roots) != 1:
         raise ValueError(f"URDF must have one root link, found {roots}")
     order = [roots[0]] + [j.child for j in joints]
-    scales = (np.ones(len(order)) if link_mass_scale is None
-              else np.broadcast_to(np.asarray(link_mass_scale, float), (len(order),)))
+    scale = None if link_mass_scale is None else np.asarray(link_mass_scale, float)
+    if scale is not None and scale.ndim != 0 and scale.shape != (len(order),):
+        raise ValueError(f"link_mass_scale needs 1 or {len(order)} factors (body + links), "
+                         f"got {scale.size}")
+    scales = (np.ones(len(order)) if scale is None
+              else np.broadcast_to(scale, (len(order),)))
     scale_of = dict(zip(order, scales))
     joint_of = {j.child: j for j in joints}
 

@@ -31,12 +31,12 @@ def _run(**kw):
         env.close()
 
 
-def test_sensor_is_bit_identical_and_sensor_z_gives_the_same_goals():
-    base, goal0, _ = _run()
-    same, _, env1 = _run(force_source="sensor")
+def test_sensor_is_bit_identical_and_sensor_z_gives_the_same_goals(backend):
+    base, goal0, _ = _run(backend=backend)
+    same, _, env1 = _run(backend=backend, force_source="sensor")
     assert env1.force_source == "sensor" and env1._episode.force_source is None
     np.testing.assert_array_equal(base, same)
-    _, goal2, _ = _run(force_source="sensor_z")
+    _, goal2, _ = _run(backend=backend, force_source="sensor_z")
     np.testing.assert_array_equal(goal0, goal2)
 
 
@@ -53,8 +53,9 @@ def test_bad_force_source_is_named():
 
 
 @pytest.mark.parametrize("source", ["estimated_load", "estimated_position"])
-def test_estimated_source_runs_an_episode_on_its_estimate(source):
-    env = PhantomXPostureEnv(**KW, force_source=source, force_source_options={"filter_hz": 15.0})
+def test_estimated_source_runs_an_episode_on_its_estimate(source, backend):
+    env = PhantomXPostureEnv(**KW, backend=backend, force_source=source,
+                             force_source_options={"filter_hz": 15.0})
     try:
         env.reset(seed=0)
         done, n = False, 0
