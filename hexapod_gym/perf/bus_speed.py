@@ -64,14 +64,20 @@ class _NoWait:
         return time.monotonic() - self._t0
 
 
-def bench_backend(seconds: float, *, controller: bool = False) -> dict:
-    """Unthrottled RealBackend ticks against free-running emulators (static robot)."""
+def bench_backend(seconds: float, *, controller: bool = False,
+                  redundant_reads: bool | str = "auto") -> dict:
+    """Unthrottled RealBackend ticks against free-running emulators (static robot), with the
+    config's ``bus.redundant_reads`` set to ``redundant_reads`` and resolved as the rollout's
+    pre-flight does (auto: two reads here, where the emulator adds no bus time)."""
+    from dataclasses import replace
+
     from hexapod_gym.control import PostureController
     from hexapod_gym.real.backend import RealBackend
     from hexapod_gym.real.config import load_config
     from hexapod_gym.real.emulators import Gx3Emulator, OptoForceDaqEmulator
 
     cfg = load_config()
+    cfg = replace(cfg, bus=replace(cfg.bus, redundant_reads=redundant_reads))
     ctrl = PostureController("standing") if controller else None
     stand = (ctrl or PostureController("standing")).standing_goal_ticks()
     emus = [ServoBusEmulator(cfg.bus.servo_ids), Gx3Emulator(rate_hz=100.0),
@@ -84,6 +90,7 @@ def bench_backend(seconds: float, *, controller: bool = False) -> dict:
             d.set_forces(np.tile([0.0, 0.0, 3.5], (4, 1)))
         cfg = cfg.with_ports(bus=emus[0].path, imu=emus[1].path, daqs=[emus[2].path, emus[3].path])
         with RealBackend(cfg, clock=_NoWait()) as be:
+            be.choose_redundant_reads()
             dts = []
             t_end = time.perf_counter() + seconds
             while time.perf_counter() < t_end:
@@ -112,8 +119,9 @@ def main(argv: list[str] | None = None) -> int:
         ("bus usb2ax, bus time, return delay 0", bench_bus(args.seconds, timing=True)),
         ("bus usb2ax, bus time, return delay 250", bench_bus(args.seconds, timing=True, return_delay=250)),
         ("bus generic (READ per servo), no bus time", bench_bus(args.seconds, adapter="generic")),
-        ("backend tick (servos+IMU+2 DAQs)", bench_backend(args.seconds)),
-        ("backend tick + classical controller", bench_backend(args.seconds, controller=True)),
+        ("backend tick (servos+IMU+2 DAQs), auto: 2 reads", bench_backend(args.seconds)),
+        ("backend tick, 1 read", bench_backend(args.seconds, redundant_reads=False)),
+        ("backend tick + classical controller, auto", bench_backend(args.seconds, controller=True)),
     ]
     print(f"{'loop (18 servos: SYNC_READ + SYNC_WRITE)':48s} {'rate [Hz]':>10s} {'mean [ms]':>10s} {'p99 [ms]':>9s}")
     for name, s in rows:

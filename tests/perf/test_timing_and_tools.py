@@ -84,3 +84,10 @@ def test_performance_section_has_the_batched_env_in_each_engine():
     assert rows["batched env, N = 2, zero action"]["sim_s_per_cpu_s"] > 0
     if env_speed.mujoco_available():
         assert rows["MuJoCo: batched env, N = 2, zero action"]["sim_s_per_wall_s"] > 0
+
+
+def test_backend_loop_rate_with_one_and_two_position_reads():
+    one = bus_speed.bench_backend(0.3, redundant_reads=False)
+    two = bus_speed.bench_backend(0.3)  # auto: two reads where the emulator adds no bus time
+    assert one["rate_hz"] > 20 and two["rate_hz"] > 20
+    assert one["invalid"]["servo_readings"] == two["invalid"]["servo_readings"] == 0
