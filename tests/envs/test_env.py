@@ -478,12 +478,13 @@ def test_residual_action_moves_the_foot_z_references_within_the_bound(backend):
     env.close()
 
 
-def test_long_episodes_keep_flat_memory_without_the_trace():
+def test_long_episodes_keep_flat_memory_without_the_trace(backend):
     """keep_trace=False: no per-period sample is kept, the episode metrics are the running
     ones (equal to the trace's to rounding), and memory does not grow with the episode."""
     import tracemalloc
 
-    kw = {"task": "walk_flat", "episode_seconds": 12.0, "sim_config": SimConfig(settle_s=0.1)}
+    kw = {"task": "walk_flat", "episode_seconds": 12.0, "sim_config": SimConfig(settle_s=0.1),
+          "backend": backend}
     runs = {}
     for keep in (True, False):
         env = make(keep_trace=keep, **kw)

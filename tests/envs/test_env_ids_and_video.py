@@ -20,11 +20,11 @@ def test_stand_env_id_is_the_standing_task_family():
     env.close()
 
 
-def test_record_video_writes_an_mp4(tmp_path):
+def test_record_video_writes_an_mp4(tmp_path, backend):
     from gymnasium.wrappers import RecordVideo
 
     env = gym.make(hexapod_gym.ENV_ID, render_mode="rgb_array", episode_seconds=0.3,
-                   render_width=96, render_height=72, **FAST)
+                   render_width=96, render_height=72, backend=backend, **FAST)
     env = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda i: True, disable_logger=True)
     env.reset(seed=0)
     done = False
