@@ -105,18 +105,26 @@ def measure_concurrent(cfg, n_envs: int, robots_per_process: int, single_envs: b
     procs = [ctx.Process(target=_run_worker, daemon=False,
                          args=(cfg, n_envs, robots_per_process, single_envs, steps, k,
                                barrier, queue)) for k in range(runs)]
+    import queue as queue_module
+
     for p in procs:
         p.start()
+    rates: list[float] = []
     try:
-        rates = [queue.get(timeout=3600) for _ in procs]
+        while len(rates) < runs:
+            try:
+                rates.append(queue.get(timeout=1.0))
+            except queue_module.Empty:
+                # a run that died cannot report: stop at once instead of waiting for it
+                bad = [p.exitcode for p in procs if p.exitcode not in (None, 0)]
+                if bad or all(p.exitcode is not None for p in procs):
+                    raise RuntimeError(f"a concurrent training run failed (exit codes "
+                                       f"{[p.exitcode for p in procs]})") from None
     finally:
         for p in procs:
             p.join(timeout=60)
             if p.is_alive():
                 p.terminate()
-    bad = [p.exitcode for p in procs if p.exitcode]
-    if bad:
-        raise RuntimeError(f"a concurrent training run failed (exit codes {bad})")
     return float(sum(rates))
 
 

@@ -27,3 +27,13 @@ def test_training_speed_concurrent_runs_sum_two_learners(capsys):
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("| 2 runs at once"))
     assert float(row.split("|")[3]) > 0
+
+
+def test_a_concurrent_run_that_dies_is_an_error_not_a_hang():
+    """A run whose process fails cannot report its rate: measure_concurrent raises at once."""
+    import pytest
+
+    from hexapod_gym.perf import training_speed
+
+    with pytest.raises(RuntimeError, match="concurrent training run failed"):
+        training_speed.measure_concurrent(None, 2, 2, False, 16, 2)  # no config: both die
