@@ -18,3 +18,16 @@ SIM_BACKENDS = [
 def backend(request) -> str:
     """A simulated backend name of PhantomXPostureEnv (``backend=``)."""
     return request.param
+
+
+@pytest.fixture
+def make_backend(backend):
+    """A factory for the fixture's engine's backend itself: ``make_backend(config, seed=,
+    terrain=)`` (the env backend name mapped through ``SIM_BACKENDS`` to its engine)."""
+    from hexapod_gym.backends.engines import make_sim_backend
+    from hexapod_gym.episode.backends import SIM_BACKENDS as ENGINE_OF
+
+    def make(config=None, seed=None, terrain=None):
+        return make_sim_backend(ENGINE_OF[backend], config, terrain=terrain, seed=seed)
+
+    return make

@@ -14,7 +14,7 @@ import serial  # noqa: F401
 
 import hexapod_gym
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.episode.state import RobotEstimate, SimTruth
 from hexapod_gym.real.bus import BusError
 from hexapod_gym.real.config import ConfigError, load_config
@@ -104,8 +104,8 @@ def test_emulated_passes_the_gymnasium_checker():
     env.close()
 
 
-def test_robot_estimate_matches_the_truth_on_a_noiseless_imu():
-    be = SimBackend(SimConfig(settle_s=0.1).noiseless(), seed=0)
+def test_robot_estimate_matches_the_truth_on_a_noiseless_imu(make_backend):
+    be = make_backend(SimConfig(settle_s=0.1).noiseless(), seed=0)
     try:
         truth = SimTruth(be)
         est = RobotEstimate((0.0, 0.0))

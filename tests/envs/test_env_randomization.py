@@ -23,13 +23,6 @@ def total_mass(backend):
     return sum(backend.link_masses_kg().values())
 
 
-def sim_backend(backend, config, seed):
-    """The engine's backend for an env ``backend`` name of the fixture ("sim", "mujoco")."""
-    from hexapod_gym.backends.engines import make_sim_backend
-
-    return make_sim_backend({"sim": "pybullet"}.get(backend, backend), config, seed=seed)
-
-
 def standing_load(backend, seconds=0.5):
     for _ in range(round(seconds / backend.control_period_s)):
         backend.write_goal_ticks(backend.initial_goal_ticks)
@@ -143,9 +136,9 @@ def test_random_terrain_seed_per_episode_and_separate_evaluation_seeds(backend):
     table.close()
 
 
-def test_unit_mass_scales_leave_the_trajectory_unchanged(backend):
+def test_unit_mass_scales_leave_the_trajectory_unchanged(make_backend):
     def run(cfg):
-        b = sim_backend(backend, cfg, seed=2)
+        b = make_backend(cfg, seed=2)
         log = []
         for _ in range(30):
             b.write_goal_ticks(shuffle_goal_ticks(b.time_s))
@@ -157,8 +150,8 @@ def test_unit_mass_scales_leave_the_trajectory_unchanged(backend):
     assert np.array_equal(run(SimConfig()), run(SimConfig(link_mass_scale=(1.0,) * 25)))
 
 
-def test_mass_overrides_payload_and_validation(backend):
-    b = sim_backend(backend, SimConfig(payload_kg=0.4, link_mass_scale=1.1), seed=0)
+def test_mass_overrides_payload_and_validation(make_backend):
+    b = make_backend(SimConfig(payload_kg=0.4, link_mass_scale=1.1), seed=0)
     assert total_mass(b) == pytest.approx(1.1 * TOTAL_MASS_KG + 0.4, abs=1e-6)
     assert standing_load(b) == pytest.approx(total_mass(b) * GRAVITY_M_S2, rel=0.05)
     with pytest.raises(ValueError, match="1 or 25"):
@@ -171,10 +164,10 @@ def test_mass_overrides_payload_and_validation(backend):
         SimConfig(payload_kg=-0.1)
 
 
-def test_reconfigure_takes_effect_at_reset(backend):
+def test_reconfigure_takes_effect_at_reset(backend, make_backend):
     """A new config and terrain take effect at the next reset; PyBullet keeps its connection
     (client and world are reused), MuJoCo recompiles its model for the new terrain."""
-    b = sim_backend(backend, SimConfig(), seed=0)
+    b = make_backend(SimConfig(), seed=0)
     client = getattr(b, "client_id", None)
     b.reconfigure(SimConfig(command_latency_steps=2, foot_friction=0.5),
                   terrain=BlockField.table_e1())
@@ -196,8 +189,8 @@ def test_reconfigure_takes_effect_at_reset(backend):
         b.reconfigure(SimConfig())
 
 
-def test_motor_energy_accumulates_from_zero(backend):
-    b = sim_backend(backend, SimConfig(), seed=0)
+def test_motor_energy_accumulates_from_zero(make_backend):
+    b = make_backend(SimConfig(), seed=0)
     assert b.mechanical_energy_j() == 0.0
     for _ in range(50):
         b.write_goal_ticks(shuffle_goal_ticks(b.time_s))

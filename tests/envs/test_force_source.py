@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
@@ -77,8 +77,8 @@ def test_estimated_source_runs_an_episode_on_its_estimate(source, backend):
         env.close()
 
 
-def test_episode_hook_and_backend_check():
-    b = SimBackend(SimConfig().noiseless(), seed=0)
+def test_episode_hook_and_backend_check(make_backend):
+    b = make_backend(SimConfig().noiseless(), seed=0)
     try:
         ctrl = PostureController(params_for("standing"), "compensated", b.control_period_s)
         src = make_force_source("estimated_load", b, weight_calibration=True)
@@ -91,7 +91,7 @@ def test_episode_hook_and_backend_check():
     finally:
         b.close()
 
-    class NoLoad(SimBackend):
+    class NoLoad(type(b)):  # the same engine, without the register
         has_present_load = False
 
     b2 = NoLoad(SimConfig(settle_s=0.02), seed=0)
