@@ -267,6 +267,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
                 self._geom_leg[g] = self._foot_bodies.index(b)
             else:
                 self._geom_class[g] = 2 if b == self._base else 1
+        self._geom_class_list = self._geom_class.tolist()
         self._foot_geoms = np.flatnonzero(self._geom_class == 0)
         if len(self._foot_geoms) != geometry.N_LEGS:
             raise RuntimeError(f"expected six foot geoms, found {len(self._foot_geoms)}")
@@ -319,8 +320,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         The arithmetic of SimBackend's physics step (the same ufuncs, in preallocated buffers).
         """
         cfg, m, d = self.config, self.model, self.data
-        q = np.take(self._v_qpos, self._qadr, out=self._q_buf)
-        qd = np.take(self._v_qvel, self._dofs, out=self._qd_buf)
+        q = self._v_qpos.take(self._qadr, out=self._q_buf)  # the method: no np.take wrapper
+        qd = self._v_qvel.take(self._dofs, out=self._qd_buf)
         ticks, tau_ticks, forces = self._servo_drive(q, qd)
         if self._load_friction:
             act = cfg.actuator
@@ -458,13 +459,22 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         return np.array(self.data.site_xmat[self._foot_sites].reshape(-1, 3, 3)[:, :, 2])
 
     def body_contacts(self) -> int:
+        """Number of active contacts between the body and anything not the robot (sim only).
+
+        A plain loop over the handful of contacts: a third of the vectorised version's time
+        (5-10 contacts; the episode asks every control period)."""
         d = self.data
         n = d.ncon
         if n == 0:
             return 0
-        g = d.contact.geom[:n][d.contact.efc_address[:n] >= 0]
-        c0, c1 = self._geom_class[g[:, 0]], self._geom_class[g[:, 1]]
-        return int(np.sum(((c0 == 2) & (c1 == -1)) | ((c1 == 2) & (c0 == -1))))
+        con = d.contact
+        cls = self._geom_class_list
+        count = 0
+        for (g0, g1), adr in zip(con.geom[:n].tolist(), con.efc_address[:n].tolist()):
+            if adr >= 0:
+                c0, c1 = cls[g0], cls[g1]
+                count += (c0 == 2 and c1 == -1) or (c1 == 2 and c0 == -1)
+        return count
 
     def leg_contact_loads_n(self) -> tuple[float, float, float]:
         """(feet, other leg links, body) vertical contact force from the terrain [N]."""

@@ -251,7 +251,7 @@ class ServoTorque:
         np.subtract(setpoint_ticks, present_ticks, out=e)
         e += self._span
         np.copyto(idx, e, casting="unsafe")
-        np.take(self._table, idx, mode="clip", out=tau)
+        self._table.take(idx, mode="clip", out=tau)  # the method: no np.take wrapper
         np.multiply(speed_rad_s, self._damping, out=tmp)
         tau -= tmp
         return tau

@@ -308,3 +308,42 @@ def test_heightfield_surface_is_the_descriptions():
                              m.body("base_link").id, geomid)
         assert m.geom(geomid[0]).name.startswith("terrain_")
         assert 1.0 - dist == pytest.approx(terrain.height_at(x, y), abs=5e-4)
+
+
+def test_body_contacts_count_the_body_on_the_terrain_as_the_solver_has_them():
+    """The femurs swung up on both sides: the belly comes down on the ground (4 contact points
+    by 0.2 s). body_contacts() equals a count
+    made here from the solver's contact list (active contacts between the free-jointed body's
+    geoms and a geom of another kinematic tree), every physics step of the way."""
+    from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+
+    b = MujocoBackend(SimConfig(settle_s=0.1), seed=0)
+    try:
+        m, d = b.model, b.data
+        base = int(m.jnt_bodyid[np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0]])
+        root = m.body_rootid
+
+        def reference() -> int:
+            count = 0
+            for k in range(d.ncon):
+                c = d.contact[k]
+                if c.efc_address < 0:
+                    continue
+                b1, b2 = (int(m.geom_bodyid[g]) for g in c.geom)
+                count += ((b1 == base and root[b2] != root[base])
+                          or (b2 == base and root[b1] != root[base]))
+            return count
+
+        action = np.zeros(18, np.float32)
+        action[1::3] = 0.6 * np.repeat([1.0, -1.0], 3)  # femurs up (RR RM RF, LR LM LF)
+        goal = PhantomXPostureEnv.action_to_ticks(action)
+        seen = []
+        for _ in range(40):
+            b.write_goal_ticks(goal)
+            b.step()
+            seen.append((b.body_contacts(), reference()))
+        counts = [c for c, _ in seen]
+        assert counts == [r for _, r in seen]
+        assert counts[0] == 0 and counts[-1] >= 3  # it comes down on its belly
+    finally:
+        b.close()
