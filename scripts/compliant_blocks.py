@@ -7,7 +7,11 @@ Runs the benchmark's Table E.1 walks (forward and back from three starts,
 in :mod:`hexapod_gym.terrain.compliance`), and prints the max and RMS roll/pitch of each walk,
 their means, and the paired change foam - rigid with its 95 % bootstrap interval.
 
-    PYTHONPATH=. python scripts/compliant_blocks.py [--policy classical]
+    PYTHONPATH=. python scripts/compliant_blocks.py [--policy classical] [--backend mujoco]
+
+``--backend mujoco`` runs the same walks in MuJoCo, whose foam is PyBullet's spring mapped onto
+its mass-normalised contact (:func:`hexapod_gym.backends.mujoco_terrain.compliant_solref`):
+the sim-to-sim check of the foam model is that both engines see the same change.
 
 Result (this commit, on main with the URDF joint limits; classical, 6 walks): rigid mean max
 roll / pitch 4.92 / 5.13 deg, RMS 0.99 / 1.08 deg; foam 4.51 / 4.76 deg, RMS 0.90 / 1.06 deg.
@@ -41,17 +45,20 @@ KEYS = ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg"
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="classical")
+    ap.add_argument("--backend", default="sim", choices=("sim", "mujoco"),
+                    help="physics engine: sim (PyBullet, the reference) or mujoco")
     args = ap.parse_args(argv)
     spec = resolve(args.policy)
     variants = expand("full", ["walk_table_e1"])
     rows: dict[str, list[list[float]]] = {"table_e1": [], "table_e1_foam": []}
-    print(f"{args.policy} on Table E.1, rigid vs SPX 45 foam "
+    print(f"{args.policy} on Table E.1 ({args.backend}), rigid vs SPX 45 foam "
           f"(k = {SPX45_CONTACT_STIFFNESS_N_M:.0f} N/m, c = {SPX45_CONTACT_DAMPING_N_S_M:.1f} "
           "N s/m)")
     print(f"{'walk':18s} {'terrain':14s} " + " ".join(f"{k:>18s}" for k in KEYS))
     for v in variants:
         for terrain, walks in rows.items():
-            var = dataclasses.replace(v, env_kwargs={**v.env_kwargs, "terrain": terrain})
+            var = dataclasses.replace(v, env_kwargs={**v.env_kwargs, "terrain": terrain,
+                                                     "backend": args.backend})
             row = run_job(Job(spec, var))["row"]
             walks.append([float(row[k]) for k in KEYS])
             print(f"{v.label:18s} {terrain:14s} "

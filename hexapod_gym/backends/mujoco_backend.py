@@ -58,7 +58,19 @@ import mujoco
 import numpy as np
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
-from hexapod_gym.backends.mujoco_terrain import MujocoTerrain, terrain_assets_mjcf, terrain_mjcf
+from hexapod_gym.backends.mujoco_terrain import (
+    COMPLIANT_FOOT_SUFFIX,
+    COMPLIANT_IMPRATIO,
+    COMPLIANT_LINK_SUFFIX,
+    FOOT_CONTACT_BIT,
+    LINK_CONTACT_BIT,
+    TERRAIN_GEOM_PREFIX,
+    MujocoTerrain,
+    compliant_solref,
+    has_compliant_boxes,
+    terrain_assets_mjcf,
+    terrain_mjcf,
+)
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.robot import geometry
@@ -123,19 +135,25 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
     dt = 1.0 / config.physics_hz
     tc = options.contact_solref[0]
     scale = np.asarray(config.link_mass_scale, dtype=float)
+    compliant = has_compliant_boxes(terrain)
+    foot_mu = config.foot_friction * terrain.friction
+    link_mu = PYBULLET_DEFAULT_LINK_FRICTION * terrain.friction
     robot = build_robot_mjcf(
         armature=options.armature,
         frictionloss_nm=(0.0 if config.gear_friction == "explicit"
                          else config.actuator.coulomb_friction_nm),
-        foot_friction=config.foot_friction * terrain.friction,
-        link_friction=PYBULLET_DEFAULT_LINK_FRICTION * terrain.friction,
+        foot_friction=foot_mu,
+        link_friction=link_mu,
         link_mass_scale=None if scale.ndim == 0 and scale == 1.0 else scale,
         payload_kg=config.payload_kg,
+        foot_contype=1 | FOOT_CONTACT_BIT if compliant else 1,
+        link_contype=1 | LINK_CONTACT_BIT if compliant else 1,
     )
+    impratio = f' impratio="{COMPLIANT_IMPRATIO:.12g}"' if compliant else ""
     return (
         '<mujoco model="phantomx_mk2">'
         f'<option timestep="{dt:.12g}" gravity="0 0 {-GRAVITY_M_S2:.12g}" '
-        f'cone="{options.cone}" integrator="Euler"/>'
+        f'cone="{options.cone}" integrator="Euler"{impratio}/>'
         '<compiler angle="radian" inertiafromgeom="false" boundmass="0" boundinertia="0"/>'
         f'<default><geom condim="3" solref="{tc:.12g} {options.contact_solref[1]:.12g}" '
         f'solimp="{_f(options.contact_solimp)}"/>'
@@ -143,7 +161,7 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         f'solimpfriction="{_f(options.friction_solimp)}"/></default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
         f"<asset>{terrain_assets_mjcf(terrain)}</asset>"
-        f"<worldbody>{terrain_mjcf(terrain)}{robot}</worldbody>"
+        f"<worldbody>{terrain_mjcf(terrain, foot_mu, link_mu)}{robot}</worldbody>"
         f"<sensor>{foot_contact_sensors_mjcf()}</sensor>"
         "</mujoco>"
     )
@@ -272,6 +290,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         if len(self._foot_geoms) != geometry.N_LEGS:
             raise RuntimeError(f"expected six foot geoms, found {len(self._foot_geoms)}")
         self._foot_geoms = self._foot_geoms[np.argsort(self._geom_leg[self._foot_geoms])]
+        self._set_compliant_solref()
         self._base_com_local = np.array(m.body_ipos[self._base])
         adr = [int(m.sensor_adr[m.sensor(f"{leg}_foot_contact").id]) for leg in geometry.LEG_NAMES]
         if adr != list(range(adr[0], adr[0] + 3 * geometry.N_LEGS, 3)):
@@ -286,8 +305,33 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
             body = int(m.body_parentid[body])
         return False
 
+    def _set_compliant_solref(self) -> None:
+        """Each compliant (foam) box's solref from its stiffness, damping and this model's body
+        masses (:func:`~hexapod_gym.backends.mujoco_terrain.compliant_solref`): its foot geom
+        with the feet's mean 1 / body_invweight0, its link geom with the shanks' (the links
+        that rest on block edges). Indexes the foot geoms, whose friction follows the feet's."""
+        m = self.model
+        shanks = [m.body(f"{leg}_tibia").id for leg in geometry.LEG_NAMES]
+        foot_mass = 1.0 / float(np.mean(m.body_invweight0[self._foot_bodies, 0]))
+        shank_mass = 1.0 / float(np.mean(m.body_invweight0[shanks, 0]))
+        foot_geoms = []
+        for k, body in enumerate(self.terrain.bodies()):
+            if getattr(body, "contact_stiffness_n_m", None) is None:
+                continue
+            for i in range(len(body.boxes)):
+                for suffix, mass in ((COMPLIANT_FOOT_SUFFIX, foot_mass),
+                                     (COMPLIANT_LINK_SUFFIX, shank_mass)):
+                    g = m.geom(f"{TERRAIN_GEOM_PREFIX}{k}_{i}{suffix}").id
+                    m.geom_solref[g] = compliant_solref(body.contact_stiffness_n_m,
+                                                        body.contact_damping_n_s_m, mass)
+                    if suffix == COMPLIANT_FOOT_SUFFIX:
+                        foot_geoms.append(g)
+        self._compliant_foot_geoms = np.array(foot_geoms, dtype=int)
+
     def _set_foot_friction(self, mu: float) -> None:
         self.model.geom_friction[self._foot_geoms, 0] = mu * self.terrain.friction
+        # a foot-on-foam contact takes the foam geom's friction (priority): the same value
+        self.model.geom_friction[self._compliant_foot_geoms, 0] = mu * self.terrain.friction
 
     def reset(self, seed: int | None = None) -> None:
         """Rebuild (or reuse) the model, stand the robot at the initial pose and let it settle."""

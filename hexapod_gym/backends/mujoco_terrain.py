@@ -17,6 +17,27 @@ The board's drive. PyBullet's POSITION_CONTROL motor (gain ``position_gain`` = k
 500 N m drive does not yield) and :meth:`MujocoTerrain.update` sets that same joint velocity
 before each step: the same first-order tracking of the profile, with the contacts seeing the
 board's true surface velocity.
+
+Compliant (foam) blocks. PyBullet's ``contactStiffness`` K [N/m] and ``contactDamping`` C
+[N s/m] make each contact on the body a spring-damper in force units (ERP/CFM of an implicit
+spring, whatever the masses). MuJoCo's contact is mass-normalised: with impedance d, the
+direct reference ``solref = (-k, -b)`` and the regulariser R = (1 - d)/d * A' (A' =
+``body_invweight0`` of the contacting body, MuJoCo's approximation of the contact's inverse
+mass), a contact at rest solves R f = a_ref = -(b/d) v - (k/d) r, so
+
+    f = -m' (k r + b v) / (1 - d),   m' = 1 / A'
+
+and the foam's K, C are k = K (1 - d) / m', b = C (1 - d) / m' (:func:`compliant_solref`),
+exact for a contact at rest or moving slowly; an accelerating contact also carries a virtual
+mass 1 / (1 - d) times the body's (:data:`COMPLIANT_IMPEDANCE`). As m'
+differs per robot body, each compliant box is two geoms: one that only the feet touch (the
+feet's m') and one that only the other links touch (the shanks': the links that rest on
+block edges), told apart by collision bits (:data:`FOOT_CONTACT_BIT`, :data:`LINK_CONTACT_BIT`).
+They take ``priority`` 1, so a contact on them uses their parameters, and carry the friction
+of the robot geom they meet. A soft normal row makes MuJoCo's friction rows soft too (their
+regulariser is R / impratio), so a terrain with foam sets ``impratio``
+:data:`COMPLIANT_IMPRATIO`: the friction rows' R is then 1 % of A', as near-rigid as the
+other contacts' (PyBullet's foam is soft in the normal direction only).
 """
 
 from __future__ import annotations
@@ -38,6 +59,44 @@ BOARD_ARMATURE_KG_M2 = 1.0e4
 BOARD_JOINTS = ("board_roll", "board_pitch")
 #: Name prefix of every terrain geom.
 TERRAIN_GEOM_PREFIX = "terrain_"
+#: Collision bit that the robot's feet add to their contype and a compliant box's foot geom
+#: has as its only conaffinity (module docstring).
+FOOT_CONTACT_BIT = 2
+#: The same for the robot's other links and a compliant box's link geom.
+LINK_CONTACT_BIT = 4
+#: Impedance d of a compliant contact (solimp d0 = d_width). An accelerating foam contact
+#: carries a virtual mass 1 / (1 - d) = 2 x the body's (module docstring). Smaller d is closer
+#: to a pure spring but not stable at 500 Hz: d = 0.1 chatters (the standing robot's summed
+#: foot force has a 1.8 N standard deviation; it holds still at 2 kHz), as the stiff foam
+#: spring on a light foot is past the explicit step's limit (PyBullet's implicit spring is
+#: not). At 0.5 the standing robot holds still, and foam lowers it by PyBullet's amount
+#: (0.230 vs 0.227 mm; tests/backends/test_mujoco_backend.py).
+COMPLIANT_IMPEDANCE = 0.5
+#: impratio of a model with compliant boxes: their friction rows' regulariser is
+#: R / impratio = (1 - d) / d / 100 * A' = 1 % of A', as the near-rigid contacts' (d 0.99).
+COMPLIANT_IMPRATIO = 100.0
+#: Geom name suffixes of a compliant box's two geoms.
+COMPLIANT_FOOT_SUFFIX, COMPLIANT_LINK_SUFFIX = "_foot", "_link"
+
+
+def has_compliant_boxes(terrain: Terrain) -> bool:
+    """Whether ``terrain`` has a compliant (foam) :class:`BoxCompound`."""
+    return any(isinstance(b, BoxCompound) and b.contact_stiffness_n_m is not None
+               for b in terrain.bodies())
+
+
+def compliant_solref(stiffness_n_m: float, damping_n_s_m: float, body_mass_kg: float,
+                     impedance: float = COMPLIANT_IMPEDANCE) -> tuple[float, float]:
+    """MuJoCo's direct ``solref`` (-k, -b) that makes a contact of a body with approximate
+    mass ``body_mass_kg`` [kg] (1 / ``body_invweight0``) at impedance ``impedance`` a spring
+    of ``stiffness_n_m`` [N/m] and a damper of ``damping_n_s_m`` [N s/m] (module docstring):
+    k = K (1 - d) / m', b = C (1 - d) / m'."""
+    if not (stiffness_n_m > 0 and damping_n_s_m >= 0 and body_mass_kg > 0
+            and 0 < impedance < 1):
+        raise ValueError(f"compliant_solref needs K > 0, C >= 0, m' > 0 and 0 < d < 1, got "
+                         f"{stiffness_n_m}, {damping_n_s_m}, {body_mass_kg}, {impedance}")
+    scale = (1.0 - impedance) / body_mass_kg
+    return -stiffness_n_m * scale, -damping_n_s_m * scale
 
 
 def _f(v) -> str:
@@ -66,13 +125,19 @@ def terrain_assets_mjcf(terrain: Terrain) -> str:
     return "".join(out)
 
 
-def terrain_mjcf(terrain: Terrain) -> str:
+def terrain_mjcf(terrain: Terrain, foot_friction: float | None = None,
+                 link_friction: float | None = None) -> str:
     """MJCF elements (for the ``<worldbody>``) of ``terrain``'s bodies, in its order.
 
     A :class:`Heightfield` becomes a ``hfield`` geom over the same grid
-    (:func:`terrain_assets_mjcf`); a compliant :class:`BoxCompound` (foam) raises ValueError
-    (PyBullet-only for now).
+    (:func:`terrain_assets_mjcf`). A compliant :class:`BoxCompound` (foam) becomes two geoms
+    per box (module docstring) that carry ``foot_friction`` and ``link_friction`` (the robot
+    geoms' sliding friction, needed then) and a placeholder solref that the backend replaces
+    with :func:`compliant_solref` of the compiled model's body masses.
     """
+    if has_compliant_boxes(terrain) and (foot_friction is None or link_friction is None):
+        raise ValueError(f"{type(terrain).__name__} has compliant boxes: terrain_mjcf needs "
+                         f"the robot's foot_friction and link_friction")
     out: list[str] = []
     boards = 0
     for k, body in enumerate(terrain.bodies()):
@@ -87,11 +152,18 @@ def terrain_mjcf(terrain: Terrain) -> str:
                        f'{math.sin(half):.12g}" friction="0 0 0" rgba="{_rgba(body.rgba)}"/>')
         elif isinstance(body, BoxCompound):
             if body.contact_stiffness_n_m is not None:
-                # PyBullet's contactStiffness is a spring [N/m]; MuJoCo's direct solref is an
-                # acceleration per metre of penetration (divided by the contact's effective
-                # mass), so a faithful mapping needs that mass per contact: not built yet.
-                raise ValueError(f"{type(terrain).__name__}: compliant (foam) boxes "
-                                 f"(contact_stiffness_n_m) are PyBullet-only for now")
+                d = COMPLIANT_IMPEDANCE
+                for i, (half_extents, centre) in enumerate(body.boxes):
+                    for suffix, bit, mu, rgba in (
+                            (COMPLIANT_FOOT_SUFFIX, FOOT_CONTACT_BIT, foot_friction, body.rgba),
+                            (COMPLIANT_LINK_SUFFIX, LINK_CONTACT_BIT, link_friction,
+                             (0, 0, 0, 0))):
+                        out.append(f'<geom name="{name}_{i}{suffix}" type="box" '
+                                   f'size="{_f(half_extents)}" pos="{_f(centre)}" '
+                                   f'contype="0" conaffinity="{bit}" priority="1" condim="3" '
+                                   f'friction="{mu:.12g} 0 0" solref="-1 -1" '
+                                   f'solimp="{d:.12g} {d:.12g} 0.001" rgba="{_rgba(rgba)}"/>')
+                continue
             for i, (half_extents, centre) in enumerate(body.boxes):
                 out.append(f'<geom name="{name}_{i}" type="box" size="{_f(half_extents)}" '
                            f'pos="{_f(centre)}" friction="0 0 0" rgba="{_rgba(body.rgba)}"/>')

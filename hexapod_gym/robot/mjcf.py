@@ -141,6 +141,8 @@ def build_robot_mjcf(
     link_mass_scale: np.ndarray | None = None,
     payload_kg: float = 0.0,
     base_pos_m: tuple[float, float, float] = (0.0, 0.0, 1.0),
+    foot_contype: int = 1,
+    link_contype: int = 1,
 ) -> str:
     """The robot's MJCF ``<body>`` element (a string), to go in a ``<worldbody>``.
 
@@ -151,6 +153,9 @@ def build_robot_mjcf(
     PyBullet's link order (the base, then the URDF's joints in file order), mass and inertia
     scaled together; payload_kg: a point mass added at the base's centre of mass [kg].
     Geoms are named after their link (``<link>_g<k>``), bodies after the URDF links.
+    foot_contype, link_contype: the collision bits of the foot spheres and of the other geoms
+    (MuJoCo's default 1; a terrain with compliant boxes adds its bits, see
+    :mod:`hexapod_gym.backends.mujoco_terrain`); conaffinity stays 1.
     """
     if armature not in ARMATURE_MODES:
         raise ValueError(f"armature must be one of {ARMATURE_MODES}, got {armature!r}")
@@ -191,11 +196,13 @@ def build_robot_mjcf(
     def geoms(name: str, foot: bool) -> str:
         out = []
         mu = foot_friction if foot else link_friction
+        contype = foot_contype if foot else link_contype
+        bits = "" if contype == 1 else f' contype="{int(contype)}"'
         for k, (kind, size, xyz, rpy) in enumerate(links[name].collisions):
             size_attr = _f(np.array(size) / 2) if kind == "box" else _f(size)
             out.append(f'<geom name="{name}_g{k}" type="{kind}" size="{size_attr}" '
                        f'pos="{_f(xyz)}" quat="{_f(quat_wxyz_from_rpy(rpy))}" '
-                       f'friction="{mu:.12g} 0 0" mass="0"/>')
+                       f'friction="{mu:.12g} 0 0" mass="0"{bits}/>')
         return "".join(out)
 
     def body(name: str, joint: UrdfJoint | None) -> str:

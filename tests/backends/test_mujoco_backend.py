@@ -24,7 +24,7 @@ from hexapod_gym.backends.mujoco_backend import (
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.mjcf import armature_disc, parse_urdf
-from hexapod_gym.robot.urdf import ARMATURE_KG_M2, TOTAL_MASS_KG, urdf_path
+from hexapod_gym.robot.urdf import ARMATURE_KG_M2, FOOT_RADIUS_M, TOTAL_MASS_KG, urdf_path
 from hexapod_gym.terrain.base import FlatTerrain
 from hexapod_gym.terrain.registry import BLOCK_FIELDS, TERRAINS, make_terrain
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
@@ -243,9 +243,10 @@ def test_mass_scale_and_payload_change_the_weight():
         MujocoOptions(armature="both")
 
 
-@pytest.mark.parametrize("name", [n for n in TERRAINS if not n.endswith("_foam")])
+@pytest.mark.parametrize("name", TERRAINS)
 def test_every_terrain_builds_and_the_robot_stands_on_it(name):
-    xy = (-0.7, 0.0) if name in BLOCK_FIELDS else (0.0, 0.0)  # the env's start on block fields
+    # the env's start on block fields
+    xy = (-0.7, 0.0) if name in BLOCK_FIELDS or name == "table_e1_foam" else (0.0, 0.0)
     terrain = make_terrain(name, seed=1, body_height_gait_m=geometry.STANDING_BODY_HEIGHT_M,
                            robot_xy_m=xy)
     cfg = dataclasses.replace(SimConfig().noiseless(), initial_xy_m=xy)
@@ -289,9 +290,106 @@ def test_reconfigured_backend_equals_a_fresh_one():
     fresh.close()
 
 
-def test_compliant_foam_is_a_clear_error():
-    with pytest.raises(ValueError, match="foam"):
-        MujocoBackend(terrain=make_terrain("table_e1_foam"))
+def test_compliant_solref_maps_a_spring_in_newtons_onto_the_mass_normalised_contact():
+    from hexapod_gym.backends.mujoco_terrain import compliant_solref
+
+    k, b = compliant_solref(16200.0, 20.0, 0.1, impedance=0.5)
+    assert (k, b) == pytest.approx((-16200.0 * 0.5 / 0.1, -20.0 * 0.5 / 0.1))
+    for bad in ((0.0, 1.0, 0.1), (1.0, -1.0, 0.1), (1.0, 1.0, 0.0)):
+        with pytest.raises(ValueError, match="compliant_solref"):
+            compliant_solref(*bad)
+    with pytest.raises(ValueError, match="impedance|0 < d < 1"):
+        compliant_solref(1.0, 1.0, 0.1, impedance=1.0)
+    with pytest.raises(ValueError, match="foot_friction"):
+        from hexapod_gym.backends.mujoco_terrain import terrain_mjcf
+
+        terrain_mjcf(make_terrain("table_e1_foam"))
+
+
+def _foam_field(foam: bool):
+    from hexapod_gym.terrain.blocks import BlockField
+    from hexapod_gym.terrain.compliance import spx45_contact
+
+    # 8 x 8 blocks of 3 cm, shifted so that no foot stands on a seam
+    return BlockField(np.full((8, 8), 3.0), center_xy_m=(0.0375, 0.0375),
+                      **(spx45_contact() if foam else {}))
+
+
+def test_feet_on_foam_sink_as_the_foam_spring_says_and_as_in_pybullet():
+    """Standing on SPX 45 foam blocks: every foot contact is with a foam box's foot geom, its
+    normal force is K x its penetration (to 1 %: the feet's 1/invweight0 differ by 0.8 % and
+    the mapping uses their mean), they do not creep sideways on the soft contact (friction
+    rows as stiff as on rigid blocks), and the body stands 0.23 mm lower than on rigid blocks,
+    as in PyBullet (to 0.02 mm; 2026-12-22: 0.2303 vs 0.2266 mm)."""
+    from hexapod_gym.backends.mujoco_terrain import COMPLIANT_IMPRATIO
+    from hexapod_gym.terrain.compliance import SPX45_CONTACT_STIFFNESS_N_M as stiffness
+
+    terrain = _foam_field(True)
+    top = terrain.height_at(0.0375, 0.0375)
+    b = MujocoBackend(SimConfig().noiseless(), terrain=terrain, seed=0)
+    pb = SimBackend(SimConfig().noiseless(), terrain=terrain, seed=0)
+    try:
+        m, d = b.model, b.data
+        assert m.opt.impratio == COMPLIANT_IMPRATIO
+        for _ in range(50):
+            for be in (b, pb):
+                be.write_goal_ticks(be.initial_goal_ticks)
+                be.step()
+        feet0 = np.array(d.site_xpos[b._foot_sites])
+        for _ in range(100):
+            for be in (b, pb):
+                be.write_goal_ticks(be.initial_goal_ticks)
+                be.step()
+        names = [(m.geom(c.geom[0]).name, m.geom(c.geom[1]).name) for c in d.contact]
+        assert len(names) == 6 and all(n1.endswith("_foot") and n0.endswith("_foot_g0")
+                                       for n0, n1 in names)
+        penetration = -np.array([c.dist for c in d.contact])
+        normal = np.array([d.efc_force[c.efc_address] for c in d.contact])
+        np.testing.assert_allclose(normal, stiffness * penetration, rtol=0.01)
+        assert np.all((penetration > 1.5e-4) & (penetration < 3e-4))  # 0.2 mm under 3.5 N
+        sink = top + FOOT_RADIUS_M - np.array(d.site_xpos[b._foot_sites])[:, 2]
+        np.testing.assert_allclose(sink, penetration, atol=1e-6)  # the foot centres went down
+        creep = np.linalg.norm((np.array(d.site_xpos[b._foot_sites]) - feet0)[:, :2], axis=1)
+        assert creep.max() < 1e-4  # < 0.1 mm in 1 s
+        # the body goes down by what the foam gives, in both engines (rigid blocks: the same
+        # field without the foam contact)
+        drops = []
+        for engine_backend in (MujocoBackend, SimBackend):
+            rigid = engine_backend(SimConfig().noiseless(), terrain=_foam_field(False), seed=0)
+            for _ in range(150):
+                rigid.write_goal_ticks(rigid.initial_goal_ticks)
+                rigid.step()
+            foam = b if engine_backend is MujocoBackend else pb
+            drops.append(rigid.true_body_state()[0][2] - foam.true_body_state()[0][2])
+            rigid.close()
+        assert drops[0] == pytest.approx(drops[1], abs=2e-5) and min(drops) > 1.5e-4
+    finally:
+        b.close()
+        pb.close()
+
+
+def test_foam_leaves_rigid_terrains_and_their_model_unchanged():
+    """A terrain without foam gets no collision bits, no compliant geoms and MuJoCo's
+    impratio 1: its model is the one before foam existed. On foam the foot geoms' friction
+    follows a reconfigured foot friction (a foot-on-foam contact takes the foam geom's)."""
+    from hexapod_gym.backends.mujoco_backend import MujocoOptions, build_model_xml
+
+    rigid = build_model_xml(SimConfig(), _foam_field(False), MujocoOptions())
+    assert "contype" not in rigid and "impratio" not in rigid and "priority" not in rigid
+    b = MujocoBackend(SimConfig(settle_s=0.02), terrain=_foam_field(True), seed=0)
+    try:
+        foot_geoms = b._compliant_foot_geoms
+        assert len(foot_geoms) == 64
+        mu = b.model.geom_friction[b._foot_geoms, 0]
+        np.testing.assert_array_equal(b.model.geom_friction[foot_geoms, 0], mu[0])
+        b.reconfigure(dataclasses.replace(SimConfig(settle_s=0.02), foot_friction=0.7))
+        b.reset(seed=0)
+        expected = 0.7 * b.terrain.friction
+        np.testing.assert_array_equal(b.model.geom_friction[b._foot_geoms, 0], expected)
+        np.testing.assert_array_equal(b.model.geom_friction[b._compliant_foot_geoms, 0],
+                                      expected)
+    finally:
+        b.close()
 
 
 def test_heightfield_surface_is_the_descriptions():
