@@ -34,8 +34,12 @@ Gear friction (``SimConfig.gear_friction``)
     "explicit": frictionloss 0 and the same regularised torque as SimBackend.
 
 Contacts
-    Elliptic friction cones (the physical cone; PyBullet's two independent friction directions
-    make a box), friction coefficient the product foot x ground as in PyBullet
+    Elliptic friction cones: the isotropic limit |f_t| <= mu f_n that PyBullet applies too (its
+    multibody contacts solve two friction directions and clamp their sum to the cone, Bullet's
+    implicit cone friction, on by default: a sphere pushed at 0 and at 45 deg to the friction
+    axes slips at the same force; with ``enableConeFriction=0`` the box of two independent
+    directions holds the 45 deg push longer). Pyramidal cones fit PyBullet worse overall
+    (docs/sim2sim/disagreements.md). Friction coefficient the product foot x ground as in PyBullet
     (``mujoco_terrain`` explains how, MuJoCo combines by max). MuJoCo's constraints are soft;
     the contacts and the gear friction are set near-rigid (:class:`MujocoOptions`), as
     PyBullet's are: the standing feet sink 0.006 mm, and the standing pose agrees with

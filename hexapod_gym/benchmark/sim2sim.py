@@ -1,7 +1,8 @@
 """Sim-to-sim: the dissertation's scenarios in PyBullet and MuJoCo, side by side.
 
     hexapod-gym sim2sim [--quick] [--single] [--names height_step rocks ...] [--seed 0]
-                        [--repeats 1] [--mode both] [--jobs 2] [--out results/sim2sim]
+                        [--repeats 1] [--statistic mean] [--mode both] [--jobs 2]
+                        [--out results/sim2sim]
 
 Runs every reproduced scenario (:mod:`hexapod_gym.episode.experiments`) uncompensated and with
 the classical controller in both engines, from the same terrain descriptions, configuration
@@ -20,6 +21,9 @@ uses the reproduction report's shortened scenarios (:data:`hexapod_gym.scenarios
 QUICK_OPTIONS`); ``--single`` runs only each scenario's default variant. ``--repeats N`` runs
 N run seeds (sensor noise; the terrain stays that of ``--seed``) and compares the engines' means
 over them: a single run's rise time on the rocks moves by ~25 % with the noise seed alone.
+``--statistic median`` compares medians instead: a walk's max tilt is heavy-tailed (one run in
+seven of PyBullet's Table E.1 walks tips 9-15 deg onto a shank, docs/sim2sim/disagreements.md),
+and a mean over a few seeds is then that tail's.
 """
 
 from __future__ import annotations
@@ -153,7 +157,12 @@ class Agreement:
         return abs(self.diff) <= self.tolerance  # type: ignore[operator]
 
 
-def agreements(results: Sequence[ScenarioResult], engines: Sequence[str]) -> list[Agreement]:
+#: Statistics over the repeats of a variant that :func:`agreements` can compare.
+STATISTICS = {"mean": np.mean, "median": np.median}
+
+
+def agreements(results: Sequence[ScenarioResult], engines: Sequence[str],
+               statistic: str = "mean") -> list[Agreement]:
     """Per (scenario, variant, mode) pair of runs, every metric of :data:`METRICS` both have."""
     by_key: dict[tuple[str, str, str], dict[str, list[ScenarioResult]]] = {}
     for r, e in zip(results, engines):
@@ -162,7 +171,8 @@ def agreements(results: Sequence[ScenarioResult], engines: Sequence[str]) -> lis
     for (name, variant, mode), pair in by_key.items():
         if set(pair) != {"pybullet", "mujoco"}:
             continue
-        m_pb, m_mj = _mean_metrics(pair["pybullet"]), _mean_metrics(pair["mujoco"])
+        m_pb = _aggregate_metrics(pair["pybullet"], statistic)
+        m_mj = _aggregate_metrics(pair["mujoco"], statistic)
         for key, goal in METRICS:
             if key in m_pb and key in m_mj:
                 a, b = float(m_pb[key]), float(m_mj[key])
@@ -171,11 +181,16 @@ def agreements(results: Sequence[ScenarioResult], engines: Sequence[str]) -> lis
     return out
 
 
-def _mean_metrics(runs: Sequence[ScenarioResult]) -> dict[str, float]:
-    """Each metric's mean over the runs (the repeats of one variant)."""
+def _aggregate_metrics(runs: Sequence[ScenarioResult], statistic: str = "mean"
+                       ) -> dict[str, float]:
+    """Each metric's ``statistic`` (one of :data:`STATISTICS`) over the runs (the repeats of
+    one variant)."""
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {tuple(STATISTICS)}, got {statistic!r}")
+    stat = STATISTICS[statistic]
     each = [{**r.metrics, **extra_metrics(r)} for r in runs]
     keys = set.intersection(*(set(m) for m in each))
-    return {k: float(np.mean([float(m[k]) for m in each])) for k in keys}
+    return {k: float(stat([float(m[k]) for m in each])) for k in keys}
 
 
 def _fmt(v: float | None) -> str:
@@ -230,6 +245,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=positive_int, default=1,
                     help="run seeds per variant (sensor noise; metrics averaged)")
+    ap.add_argument("--statistic", default="mean", choices=tuple(STATISTICS),
+                    help="what is compared over the repeats: their mean or their median")
     ap.add_argument("--jobs", type=int, default=MAX_JOBS, choices=range(1, MAX_JOBS + 1),
                     help=f"worker processes (1..{MAX_JOBS})")
     ap.add_argument("--out", type=Path, default=Path("results") / "sim2sim")
@@ -255,7 +272,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     results = run_many(reqs, jobs=args.jobs, progress=not args.quiet)
     engines = [r.engine for r in reqs]
-    rows = agreements(results, engines)
+    rows = agreements(results, engines, args.statistic)
     speed = {e: [r.metrics["sim_s_per_wall_s"] for r, x in zip(results, engines) if x == e]
              for e in ENGINES}
     cmd = "hexapod-gym sim2sim " + " ".join(getattr(args, "command_argv", []))

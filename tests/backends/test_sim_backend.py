@@ -424,3 +424,43 @@ def test_body_contacts_from_the_physics_steps_contact_pass_equal_the_direct_quer
                 assert b.body_contacts() == direct
                 counts.append(direct)
     assert max(counts) > 0 and min(counts) == 0
+
+
+def test_pybullet_friction_is_the_isotropic_cone_that_mujoco_elliptic_cones_model():
+    """A box (a multibody, as the robot) pushed with 0.6 x its weight on mu = 0.5 slides when
+    pushed along a friction axis and when pushed at 45 deg: Bullet's implicit cone friction
+    (PyBullet's default) clamps the two friction directions' sum to the cone. With
+    enableConeFriction=0 the two directions are independent (a box of side 2 mu) and the 45 deg
+    push, 0.42 per axis, holds: the model MuJoCo's pyramidal cones would stand for."""
+    import pybullet as pb
+
+    def slide_m(angle_deg: float, cone: int | None) -> float:
+        c = pb.connect(pb.DIRECT)
+        try:
+            if cone is not None:
+                pb.setPhysicsEngineParameter(enableConeFriction=cone, physicsClientId=c)
+            pb.setGravity(0, 0, -10, physicsClientId=c)
+            plane = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_PLANE,
+                                                                  physicsClientId=c),
+                                       physicsClientId=c)
+            pb.changeDynamics(plane, -1, lateralFriction=0.5, physicsClientId=c)
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.05] * 3,
+                                            physicsClientId=c)
+            box = pb.createMultiBody(1.0, shape, basePosition=[0, 0, 0.05], physicsClientId=c)
+            pb.changeDynamics(box, -1, lateralFriction=1.0, physicsClientId=c)
+            for _ in range(50):
+                pb.stepSimulation(physicsClientId=c)
+            start = np.array(pb.getBasePositionAndOrientation(box, physicsClientId=c)[0])
+            a = np.radians(angle_deg)
+            force = [6.0 * np.cos(a), 6.0 * np.sin(a), 0.0]
+            for _ in range(100):
+                pos = pb.getBasePositionAndOrientation(box, physicsClientId=c)[0]
+                pb.applyExternalForce(box, -1, force, pos, pb.WORLD_FRAME, physicsClientId=c)
+                pb.stepSimulation(physicsClientId=c)
+            end = np.array(pb.getBasePositionAndOrientation(box, physicsClientId=c)[0])
+            return float(np.linalg.norm((end - start)[:2]))
+        finally:
+            pb.disconnect(c)
+
+    assert slide_m(0.0, None) > 0.05 and slide_m(45.0, None) > 0.05  # the cone: both slide
+    assert slide_m(0.0, 0) > 0.05 and slide_m(45.0, 0) < 1e-3  # the box: the diagonal holds

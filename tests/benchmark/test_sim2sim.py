@@ -76,3 +76,13 @@ def test_agreements_pair_the_engines_runs():
     assert "seesaw_std_n" in by
     assert "1/2" in summary_line(rows) and "max_abs_roll_deg" in summary_line(rows)
     assert "**off**" in agreement_markdown(rows)
+    # the median of three repeats ignores one run's tail; the mean does not
+    pb3 = _result("height_step", "compensated", {"max_abs_roll_deg": 7.0,
+                                                 "rise_time_median_s": 1.0}, f)
+    three = [pb, pb2, pb3, mj]
+    engines = ["pybullet"] * 3 + ["mujoco"]
+    mean = {a.metric: a for a in agreements(three, engines)}["max_abs_roll_deg"]
+    median = {a.metric: a for a in agreements(three, engines, "median")}["max_abs_roll_deg"]
+    assert mean.pybullet == pytest.approx(3.0) and median.pybullet == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="statistic"):
+        agreements(three, engines, "mode")
