@@ -21,6 +21,13 @@ either way. The foam's ~0.4 mm indentation softens the foot impacts a little; on
 roll change is outside its interval over these 6 walks, and single walks move both ways (a
 perturbation this small already changes where the feet land), so the rigid default is a fair
 stand-in for the foam.
+
+MuJoCo (``--backend mujoco``, 2026-12-22, mujoco 4.2.0; PyBullet rerun the same day gives the
+figures above): rigid mean max roll / pitch 4.50 / 4.70 deg, RMS 0.86 / 1.04 deg; paired change
+foam - rigid: max roll -0.33 [-1.08, +0.16], max pitch +0.35 [-0.11, +0.88], RMS roll -0.090
+[-0.184, -0.022] (PyBullet -0.088), RMS pitch -0.026 [-0.068, +0.010]. The foam's effect is as
+small in both engines; the only intervals that exclude zero (max roll in PyBullet, RMS roll in
+MuJoCo) belong to changes of the same sign and similar size in the other engine.
 """
 
 from __future__ import annotations
