@@ -131,3 +131,41 @@ def test_robots_per_process_config_key(tmp_path):
     p.write_text("PhantomXPosture-v0:\n  n_envs: 8\n  robots_per_process: 0\n")
     with pytest.raises(ValueError, match="robots_per_process must be an integer >= 1"):
         load_config(p, "PhantomXPosture-v0")
+
+
+def test_training_on_the_batched_mujoco_env_from_the_yaml(tmp_path):
+    """``env_kwargs: {backend: mujoco}`` in the training YAML trains PPO on MuJoCo robots in the
+    batched vector env (issue 17): the learner's env steps MujocoBackend robots, the run folder
+    records the engine, and the saved model evaluates in MuJoCo."""
+    import json
+
+    import mujoco  # noqa: F401 - the mujoco extra (make test installs it): no silent skip
+
+    from hexapod_gym.benchmark.policies import resolve
+    from hexapod_gym.benchmark.runner import Job, run_jobs
+    from hexapod_gym.benchmark.suites import Variant
+    from hexapod_gym.rl.hyperparams import load_config
+    from hexapod_gym.rl.training import train
+
+    (tmp_path / "ppo.yml").write_text(
+        "PhantomXPosture-v0:\n  n_envs: 2\n  n_timesteps: 64\n  policy: MlpPolicy\n"
+        "  normalize: true\n  eval_freq: 64\n  n_eval_episodes: 1\n  checkpoint_freq: 64\n"
+        "  env_kwargs: {backend: mujoco, task: stand, episode_seconds: 0.2}\n"
+        "  n_steps: 32\n  batch_size: 32\n  n_epochs: 1\n"
+        "  policy_kwargs: \"dict(net_arch=[8])\"\n"
+        "hexapod_gym:\n  PhantomXPosture-v0:\n    robots_per_process: 2\n")
+    cfg = load_config(tmp_path / "ppo.yml", "PhantomXPosture-v0")
+    model = train(cfg, tmp_path / "run", seed=0, progress_bar=False, subprocess=False)
+    venv = model.get_env()
+    while not isinstance(venv, SB3VectorEnv):
+        venv = venv.venv  # VecNormalize (and friends) around the batched env
+    assert {e.backend_name for e in venv.vec.envs} == {"mujoco"}  # (closed after training)
+    assert venv.reset_infos[0]["backend"] == "mujoco"
+    assert model.num_timesteps >= 64
+    prov = json.loads((tmp_path / "run" / "provenance.json").read_text())
+    assert prov["config"]["env_kwargs"]["backend"] == "mujoco"
+    spec = resolve(str(tmp_path / "run"))
+    variant = Variant("stand", "mujoco", {"task": "stand", "episode_seconds": 0.2,
+                                          "backend": "mujoco"}, 0)
+    row = run_jobs([Job(spec, variant)], progress=False)[0]["row"]
+    assert row["steps"] == 20 and row["fell"] == 0.0
