@@ -12,10 +12,12 @@ mean of a heavy-tailed quantity: this runs the four Table E.1 starts (compensate
 - the runs that tip beyond 8 deg (the dissertation's compensated maxima are 6.0/6.4 deg), with
   Fisher's exact test of the two engines' rates;
 - ``--cones``: MuJoCo's runs again with pyramidal friction cones (PyBullet's multibody
-  friction is its implicit cone, which MuJoCo's default elliptic cone models).
+  friction is its implicit cone, which MuJoCo's default elliptic cone models);
+- ``--blocks foam``: the same walks on the SPX 45 foam blocks of ``table_e1_foam`` (Appendix
+  E-2's material) instead of rigid ones, in both engines.
 
     PYTHONPATH=. python scripts/sim2sim_tails.py [--seeds 10] [--jobs 2] [--cones]
-        [--out docs/sim2sim/tails]
+        [--blocks rigid] [--out docs/sim2sim/tails]
 """
 
 from __future__ import annotations
@@ -41,6 +43,21 @@ COLUMNS = (("max_abs_roll_deg", "max roll"), ("max_abs_pitch_deg", "max pitch"),
            ("shank_load_time_frac", "shank loaded"))
 #: A run "tips" when its max roll or pitch exceeds this [deg].
 TIP_DEG = 8.0
+
+
+def use_foam_blocks() -> None:
+    """Make the Table E.1 walk experiment build its field with the SPX 45 foam contact (this
+    process and the workers it forks)."""
+    from hexapod_gym.episode import experiments
+    from hexapod_gym.terrain.blocks import BlockField
+    from hexapod_gym.terrain.compliance import spx45_contact
+
+    class FoamBlocks(BlockField):
+        @classmethod
+        def table_e1(cls, *args, **kwargs):
+            return BlockField.table_e1(*args, **{**spx45_contact(), **kwargs})
+
+    experiments.BlockField = FoamBlocks
 
 
 def _runs(seeds: int, engine: str, jobs: int, cone: str | None = None) -> list[dict]:
@@ -102,8 +119,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cones", action="store_true",
                     help="also MuJoCo with pyramidal friction cones")
+    ap.add_argument("--blocks", default="rigid", choices=("rigid", "foam"),
+                    help="Table E.1 blocks: rigid (the scenario's) or SPX 45 foam")
     ap.add_argument("--out", type=Path, default=Path("docs/sim2sim/tails"))
     args = ap.parse_args(argv)
+    if args.blocks == "foam":
+        import multiprocessing
+
+        if args.jobs > 1 and multiprocessing.get_start_method() != "fork":
+            raise SystemExit("--blocks foam patches the experiment in this process: it needs "
+                             "forked workers (Linux) or --jobs 1")
+        use_foam_blocks()
     t0 = time.perf_counter()
     sets = {"PyBullet": _runs(args.seeds, "pybullet", args.jobs),
             "MuJoCo": _runs(args.seeds, "mujoco", args.jobs)}
@@ -115,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = ["# Table E.1 walks run by run in both engines", "",
              f"`PYTHONPATH=. python scripts/sim2sim_tails.py {command}`", "",
              (f"Engines: {versions}. Classical controller (compensated), the four Table E.1 "
-             f"starts, run seeds 0..{args.seeds - 1} (sensor noise)."), "",
+             f"starts, run seeds 0..{args.seeds - 1} (sensor noise), {args.blocks} blocks."), "",
              "## Medians", "", *_median_rows(sets, "PyBullet"), "",
              f"## Runs that tip beyond {TIP_DEG:g} deg (max roll or pitch)", ""]
     for name, runs in sets.items():
