@@ -1,6 +1,8 @@
 """The walking robot under faults (issue 13's goal): RMS tilt of a classical walk on the
 emulated robot with ``--rate`` of the replies of every device hit by valid-checksum line noise
-and dropped, against the same walk fault-free, both in lockstep (deterministic).
+and dropped, against the same walk fault-free, both in lockstep. The simulator advances per
+tick and the faults are seeded, but a dropped reply's timeout runs on the wall clock, so a
+faulted run can take one of a few paths (3 s walks: 0.211 or 0.251 m, 30 or 32 held ticks).
 
     PYTHONPATH=. python scripts/fault_walk.py [--seconds 8] [--rate 0.05]
 
