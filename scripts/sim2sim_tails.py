@@ -45,6 +45,15 @@ COLUMNS = (("max_abs_roll_deg", "max roll"), ("max_abs_pitch_deg", "max pitch"),
 TIP_DEG = 8.0
 
 
+def _require_fork(jobs: int, option: str) -> None:
+    """``option`` patches this process's modules, which only forked workers inherit."""
+    import multiprocessing
+
+    if jobs > 1 and multiprocessing.get_start_method() != "fork":
+        raise SystemExit(f"{option} patches this process's modules: it needs forked workers "
+                         "(Linux) or --jobs 1")
+
+
 def use_foam_blocks() -> None:
     """Make the Table E.1 walk experiment build its field with the SPX 45 foam contact (this
     process and the workers it forks)."""
@@ -64,13 +73,9 @@ def _runs(seeds: int, engine: str, jobs: int, cone: str | None = None) -> list[d
     reqs = [r for r in requests(0, names=["walk_table_e1"], mode="compensated", repeats=seeds)
             if r.engine == engine]
     if cone is not None:  # worker processes fork from here: they inherit the patched default
-        import multiprocessing
-
         from hexapod_gym.backends import mujoco_backend
 
-        if jobs > 1 and multiprocessing.get_start_method() != "fork":
-            raise SystemExit("--cones patches MuJoCo's default options in this process: it "
-                             "needs forked workers (Linux) or --jobs 1")
+        _require_fork(jobs, "--cones")
 
         original = mujoco_backend.MujocoOptions
         mujoco_backend.MujocoOptions = functools.partial(original, cone=cone)
@@ -124,11 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("docs/sim2sim/tails"))
     args = ap.parse_args(argv)
     if args.blocks == "foam":
-        import multiprocessing
-
-        if args.jobs > 1 and multiprocessing.get_start_method() != "fork":
-            raise SystemExit("--blocks foam patches the experiment in this process: it needs "
-                             "forked workers (Linux) or --jobs 1")
+        _require_fork(args.jobs, "--blocks foam")
         use_foam_blocks()
     t0 = time.perf_counter()
     sets = {"PyBullet": _runs(args.seeds, "pybullet", args.jobs),

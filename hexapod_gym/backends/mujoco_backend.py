@@ -68,8 +68,9 @@ from hexapod_gym.backends.mujoco_terrain import (
     COMPLIANT_LINK_SUFFIX,
     FOOT_CONTACT_BIT,
     LINK_CONTACT_BIT,
-    TERRAIN_GEOM_PREFIX,
     MujocoTerrain,
+    compliant_compounds,
+    compliant_geom_name,
     compliant_solref,
     has_compliant_boxes,
     terrain_assets_mjcf,
@@ -319,13 +320,11 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         foot_mass = 1.0 / float(np.mean(m.body_invweight0[self._foot_bodies, 0]))
         shank_mass = 1.0 / float(np.mean(m.body_invweight0[shanks, 0]))
         foot_geoms = []
-        for k, body in enumerate(self.terrain.bodies()):
-            if getattr(body, "contact_stiffness_n_m", None) is None:
-                continue
+        for k, body in compliant_compounds(self.terrain):
             for i in range(len(body.boxes)):
                 for suffix, mass in ((COMPLIANT_FOOT_SUFFIX, foot_mass),
                                      (COMPLIANT_LINK_SUFFIX, shank_mass)):
-                    g = m.geom(f"{TERRAIN_GEOM_PREFIX}{k}_{i}{suffix}").id
+                    g = m.geom(compliant_geom_name(k, i, suffix)).id
                     m.geom_solref[g] = compliant_solref(body.contact_stiffness_n_m,
                                                         body.contact_damping_n_s_m, mass)
                     if suffix == COMPLIANT_FOOT_SUFFIX:
@@ -509,8 +508,9 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     def body_contacts(self) -> int:
         """Number of active contacts between the body and anything not the robot (sim only).
 
-        A plain loop over the handful of contacts: a third of the vectorised version's time
-        (5-10 contacts; the episode asks every control period)."""
+        A plain loop over the handful of contacts (the episode asks every control period):
+        2.7-3.1 us against the numpy version's 19-22 us with 4-6 contacts (timeit, both in one
+        run, 2026-12-22)."""
         d = self.data
         n = d.ncon
         if n == 0:

@@ -79,10 +79,21 @@ COMPLIANT_IMPRATIO = 100.0
 COMPLIANT_FOOT_SUFFIX, COMPLIANT_LINK_SUFFIX = "_foot", "_link"
 
 
+def compliant_compounds(terrain: Terrain) -> list[tuple[int, BoxCompound]]:
+    """(index among ``terrain.bodies()``, body) of each compliant (foam) :class:`BoxCompound`."""
+    return [(k, b) for k, b in enumerate(terrain.bodies())
+            if isinstance(b, BoxCompound) and b.contact_stiffness_n_m is not None]
+
+
 def has_compliant_boxes(terrain: Terrain) -> bool:
     """Whether ``terrain`` has a compliant (foam) :class:`BoxCompound`."""
-    return any(isinstance(b, BoxCompound) and b.contact_stiffness_n_m is not None
-               for b in terrain.bodies())
+    return bool(compliant_compounds(terrain))
+
+
+def compliant_geom_name(body_index: int, box_index: int, suffix: str) -> str:
+    """Name of a compliant box's foot or link geom (``suffix``: :data:`COMPLIANT_FOOT_SUFFIX`
+    or :data:`COMPLIANT_LINK_SUFFIX`) of terrain body ``body_index``."""
+    return f"{TERRAIN_GEOM_PREFIX}{body_index}_{box_index}{suffix}"
 
 
 def compliant_solref(stiffness_n_m: float, damping_n_s_m: float, body_mass_kg: float,
@@ -158,7 +169,8 @@ def terrain_mjcf(terrain: Terrain, foot_friction: float | None = None,
                             (COMPLIANT_FOOT_SUFFIX, FOOT_CONTACT_BIT, foot_friction, body.rgba),
                             (COMPLIANT_LINK_SUFFIX, LINK_CONTACT_BIT, link_friction,
                              (0, 0, 0, 0))):
-                        out.append(f'<geom name="{name}_{i}{suffix}" type="box" '
+                        out.append(f'<geom name="{compliant_geom_name(k, i, suffix)}" '
+                                   f'type="box" '
                                    f'size="{_f(half_extents)}" pos="{_f(centre)}" '
                                    f'contype="0" conaffinity="{bit}" priority="1" condim="3" '
                                    f'friction="{mu:.12g} 0 0" solref="-1 -1" '
