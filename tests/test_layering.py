@@ -23,6 +23,7 @@ FLOORS = {
     "_cluster": 0,  # --ray-address: the option, the cluster-extra check, jobs as Ray tasks
     "robot": 0,  # incl. rotations
     "terrain": 1,
+    "core": 1,  # the compiled array core: numba kernels over (N, ...) state arrays (numpy, robot)
     "backends": 2, "real": 2,  # real: drivers, config, emulators, hil, real backend, safety
     "gpu": 2,  # Warp kernels of the array core (numpy and robot only; warp imported lazily)
     "control": 3,
