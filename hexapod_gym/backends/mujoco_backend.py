@@ -66,8 +66,10 @@ Divergence
 
 from __future__ import annotations
 
+import collections
 import math
 import os
+import types
 from dataclasses import dataclass
 
 if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -90,8 +92,11 @@ from hexapod_gym.backends.mujoco_terrain import (
     terrain_assets_mjcf,
     terrain_mjcf,
 )
+from hexapod_gym.backends.sensors import quantise_ticks
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
+from hexapod_gym.core.sensors import daq_sample
+from hexapod_gym.core.servo import ServoRows, sample_present
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.mjcf import ARMATURE_MODES, build_robot_mjcf
@@ -206,15 +211,29 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         terrain: Terrain | None = None,
         seed: int | None = None,
         options: MujocoOptions | None = None,
+        *,
+        _rows: tuple[ServoRows, int] | None = None,
     ) -> None:
         self.config = config or SimConfig()
+        #: The :class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots` that steps this robot
+        #: with N - 1 others (None: it steps alone) and its row in that batch's engine arrays.
+        self._group = None
+        self._sim = 0
+        if _rows is None:
+            cfg = self.config
+            self._st = ServoRows(1, round(cfg.control_period_s * cfg.physics_hz))
+            self._r = 0
+        else:
+            self._st, self._r = _rows
+        self._rows = np.array([self._r], dtype=np.int64)
+        self._own_sim = np.zeros(1, dtype=np.int64)
+        self._data_stale = False
         if self.config.gui:
             raise ValueError("MujocoBackend has no GUI window (gui=True is PyBullet's); "
                              "use camera_rgb")
         self.terrain = terrain or FlatTerrain()
         self.options = options or MujocoOptions()
         self._closed = False
-        self._energy_j = 0.0
         self._sign = geometry.servo_side_sign()
         self._offset = geometry.servo_offsets_rad()
         self._sign_tpr = self._sign * geometry.TICKS_PER_RAD
@@ -226,8 +245,86 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
 
     def _derive_from_config(self) -> None:
         self._derive_servo_rates()
-        act = self.config.actuator
+        cfg = self.config
+        act = cfg.actuator
         self._load_friction = act.load_friction_ratio > 0 and not self._explicit_friction
+        st, r = self._st, self._r
+        if st.noise.shape[1] != self._substeps:
+            if st.n != 1 or self._group is not None:
+                raise ValueError(f"the robots of one batch take the same physics steps per "
+                                 f"control period: {self._substeps} != {st.noise.shape[1]}")
+            st.noise = np.zeros((1, self._substeps, geometry.N_LEGS, 3))
+        st.set_robot(r, act, self._dt, implicit_back_emf=self._implicit_back_emf,
+                     explicit_friction=self._explicit_friction,
+                     friction_speed_rad_s=cfg.explicit_friction_speed_rad_s,
+                     pp_every=self._pp_every, daq_alpha=float(self._daq._alpha))
+        self._noise_std = float(cfg.foot_force.noise_std_n)
+        st.noise_on[r] = bool(self._noise_std)
+
+    # ------------------------------------------------------------------ row views
+    # The servo state lives in row r of the ServoRows (shared by the N robots of a batch).
+    @property
+    def _q(self) -> np.ndarray:
+        return self._st.q[self._r]
+
+    @property
+    def _qd(self) -> np.ndarray:
+        return self._st.qd[self._r]
+
+    @property
+    def _setpoint(self) -> np.ndarray:
+        return self._st.setpoint[self._r]
+
+    @property
+    def _goal(self) -> np.ndarray:
+        return self._st.goal[self._r]
+
+    @property
+    def _present(self) -> np.ndarray:
+        return self._st.present[self._r]
+
+    @property
+    def _forces_buf(self) -> np.ndarray:
+        return self._st.forces[self._r]
+
+    @property
+    def _step_count(self) -> int:
+        return int(self._st.step_count[self._r])
+
+    @property
+    def _time_s(self) -> float:
+        return self._step_count * self._dt
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """This robot's MjData: its own simulation, or, while a batch steps it, a copy of the
+        batch's simulation made on first use after each batched step (the state and every
+        derived field of that step, as an MjData stepped alone has them)."""
+        if self._data_stale:
+            self._group._sync_data(self)
+            self._data_stale = False
+        return self._d
+
+    def _bind_engine(self, qpos, qvel, qfrc, frictionloss, site_xmat, sensordata, xmat,
+                     sim: int) -> None:
+        """Point the kernels and the readers at engine arrays (N, ...) and this robot's row
+        ``sim`` in them: its own MjData's (N = 1) or a batch's."""
+        self._e_qpos, self._e_qvel, self._e_qfrc = qpos, qvel, qfrc
+        self._e_frictionloss, self._e_site_xmat, self._e_sensordata = (frictionloss, site_xmat,
+                                                                       sensordata)
+        self._v_qpos, self._v_qvel = qpos[sim], qvel[sim]
+        self._v_sensor = sensordata[sim, self._foot_sensor].reshape(geometry.N_LEGS, 3)
+        self._v_site_xmat = site_xmat[sim]
+        self._v_xmat = xmat[sim]
+        self._terrain_view.qpos, self._terrain_view.qvel = self._v_qpos, self._v_qvel
+
+    def _bind_own(self) -> None:
+        """The kernels and readers on this robot's own MjData."""
+        d, m = self._d, self.model
+        self._bind_engine(d.qpos[None], d.qvel[None], d.qfrc_applied[None],
+                          m.dof_frictionloss[None], d.site_xmat[None], d.sensordata[None],
+                          d.xmat[None], 0)
+        self._on_batch = False
 
     def reconfigure(self, config: SimConfig | None = None, terrain: Terrain | None = None) -> None:
         """Replace the configuration and/or the terrain; both take effect at the next reset()."""
@@ -251,29 +348,19 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         if key != self._model_key:
             xml = build_model_xml(cfg, self.terrain, self.options)
             self.model = mujoco.MjModel.from_xml_string(xml)
-            self.data = mujoco.MjData(self.model)
+            self._d = mujoco.MjData(self.model)
             self._model_key = key
             self._index_model()
             if self._renderer is not None:
                 self._renderer.close()
                 self._renderer = None
         else:
-            mujoco.mj_resetData(self.model, self.data)
-        d = self.data
-        # views into MjData (valid while it lives): no attribute lookups in the physics step
-        self._v_qpos, self._v_qvel, self._v_qfrc = d.qpos, d.qvel, d.qfrc_applied
-        self._v_sensor = d.sensordata[self._foot_sensor].reshape(geometry.N_LEGS, 3)
-        self._v_site_xmat = d.site_xmat
-        self._v_frictionloss = self.model.dof_frictionloss
-        self._q_buf = np.empty(geometry.N_SERVOS)
-        self._qd_buf = np.empty(geometry.N_SERVOS)
-        self._ticks_buf = np.empty(geometry.N_SERVOS)
-        self._speed_buf = np.empty(geometry.N_SERVOS)
-        self._abs_tau = np.empty(geometry.N_SERVOS)
-        self._abs_speed = np.empty(geometry.N_SERVOS)
-        self._forces_buf = np.empty(geometry.N_SERVOS)
-        self._sensor_buf = np.empty((geometry.N_LEGS, 3))
-        self._built_terrain = MujocoTerrain(self.terrain, self.model, self.data)
+            mujoco.mj_resetData(self.model, self._d)
+        self._data_stale = False
+        # what the terrain's board driver reads and writes: this robot's row of the engine
+        self._terrain_view = types.SimpleNamespace(qpos=None, qvel=None)
+        self._bind_own()
+        self._built_terrain = MujocoTerrain(self.terrain, self.model, self._terrain_view)
         self._dynamic_terrain = self.terrain.dynamic
         m = self.model
         m.dof_frictionloss[self._dofs] = (0.0 if self._explicit_friction
@@ -361,7 +448,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._build_world()
-        cfg, m, d = self.config, self.model, self.data
+        cfg, m, d = self.config, self.model, self._d
         feet = geometry.initial_foot_positions_body(cfg.initial_body_height_gait_m)
         q0 = inverse_kinematics(feet).joint_angles_rad.reshape(-1)
         self.initial_goal_ticks = radians_to_ticks(q0).goal_ticks
@@ -377,26 +464,83 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         d.qpos[fq + 2] -= gap - 1e-4
         mujoco.mj_forward(m, d)
         self._start_servos_and_settle()
+        if self._group is not None:
+            self._group._adopt(self)
+
+    def _start_servos_and_settle(self) -> None:
+        """SimulatedServos' settling (hold the initial goals, fresh sensors, the clock from
+        -settle_s, frictionless feet for the first 80 %) on this robot's own MjData, with the
+        state in its ServoRows row."""
+        cfg, st, r = self.config, self._st, self._r
+        st.goal[r] = self.initial_goal_ticks.astype(float)
+        st.whole_tick_goal[r] = True
+        st.setpoint[r] = st.goal[r]
+        self._pending = collections.deque()
+        self._control_steps = 0
+        self._daq.reset(self._rng)
+        st.daq_filtered[r] = self._daq.filtered_n
+        self._daq.filtered_n = st.daq_filtered[r]  # the DAQ reads the kernel's state
+        self._imu_model.reset(self._rng)
+        n_settle = round(cfg.settle_s * cfg.physics_hz)
+        st.step_count[r] = -n_settle
+        self._sample_sensors(force_all=True)
+        frictionless = (4 * n_settle) // 5
+        self._set_foot_friction(0.0)
+        for _ in range(frictionless):
+            self._physics_step()
+        self._set_foot_friction(cfg.foot_friction)
+        for _ in range(n_settle - frictionless):
+            self._physics_step()
+        st.energy_j[r] = 0.0
+        self._sample_sensors(force_all=True)
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        r = self._r
+        self._st.goal[r] = goal
+        # whole ticks (always, from int goal ticks): the torque law's table lookup applies
+        self._st.whole_tick_goal[r] = bool(np.array_equal(goal, np.rint(goal)))
+
+    def _sample_sensors(self, force_all: bool = False) -> None:
+        """SimulatedServos._sample_sensors into the row: present positions (quantised ticks of
+        the joint angles) every ``_pp_every`` steps, the IMU every ``_imu_every``."""
+        n, st, r = self._step_count, self._st, self._r
+        if force_all or n % self._pp_every == 0:
+            if force_all:
+                st.q[r], st.qd[r] = self._read_joint_states()
+            ticks = (geometry.CENTER_TICK
+                     + self._sign * (st.q[r] - self._offset) * geometry.TICKS_PER_RAD)
+            st.present[r] = quantise_ticks(ticks)
+        if force_all or n % self._imu_every == 0:
+            self._sample_imu()
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:
-        """One physics step: the AX-12A law on the present ticks, torques, mj_step, sensors.
-
-        The arithmetic of SimBackend's physics step (the same ufuncs, in preallocated buffers).
-        """
-        cfg, m, d = self.config, self.model, self.data
-        q = self._v_qpos.take(self._qadr, out=self._q_buf)  # the method: no np.take wrapper
-        qd = self._v_qvel.take(self._dofs, out=self._qd_buf)
-        ticks, tau_ticks, forces = self._servo_drive(q, qd)
-        if self._load_friction:
-            act = cfg.actuator
-            self._v_frictionloss[self._dofs] = (act.coulomb_friction_nm
-                                                + act.load_friction_ratio * np.abs(tau_ticks))
-        self._v_qfrc[self._dofs] = forces
+        """One physics step on this robot's own MjData: the AX-12A law on the present ticks
+        (:func:`hexapod_gym.core.servo.servo_drive`, N = 1), torques, mj_step, sensors."""
+        self._st.drive(self._rows, self._own_sim, self._e_qpos, self._e_qvel, self._qadr,
+                       self._dofs, self._offset, self._sign, self._sign_tpr, self._e_qfrc,
+                       self._e_frictionloss)
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
-        mujoco.mj_step(m, d)
-        self._after_physics_step(ticks)
+        mujoco.mj_step(self.model, self._d)
+        self._after_physics_step(0, self._own_sim, draw_noise=True)
+
+    def _after_physics_step(self, substep: int, sims: np.ndarray, draw_noise: bool) -> None:
+        """Count the step just taken and sample what it measured (SimulatedServos'
+        ``_after_physics_step``): the foot forces every step (the DAQ kernel, with this step's
+        noise drawn now when ``draw_noise``, else pre-drawn into ``substep``), the present
+        positions every ``_pp_every`` steps, the IMU every ``_imu_every``."""
+        st, r = self._st, self._r
+        st.step_count[r] += 1
+        if draw_noise and st.noise_on[r]:
+            st.noise[r, substep] = self._rng.normal(0.0, self._noise_std,
+                                                    (geometry.N_LEGS, 3))
+        daq_sample(self._rows, sims, substep, self._e_site_xmat, self._foot_sites,
+                   self._e_sensordata, self._foot_sensor.start, st.noise, st.noise_on,
+                   st.daq_alpha, st.daq_raw, st.daq_filtered)
+        sample_present(self._rows, st.step_count, st.pp_every, st.ticks, st.present)
+        if self._step_count % self._imu_every == 0:
+            self._sample_imu()
 
     def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Active contacts: (geom pairs (n, 2), world force on geom 2 (n, 3) [N], normals (n, 3)).
@@ -442,16 +586,15 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         """
         rot = self._v_site_xmat[self._foot_sites].reshape(-1, 3, 3)  # world-from-sensor
         # R^T (-s) per foot: -(s_x R[0, :] + s_y R[1, :] + s_z R[2, :])
-        out = np.einsum("kji,kj->ki", rot, self._v_sensor, out=self._sensor_buf)
-        return np.negative(out, out=out)
+        return np.negative(np.einsum("kji,kj->ki", rot, self._v_sensor))
 
     def _read_joint_states(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.data.qpos[self._qadr].copy(), self.data.qvel[self._dofs].copy()
+        return self._v_qpos[self._qadr].copy(), self._v_qvel[self._dofs].copy()
 
     def _sample_imu(self) -> None:
-        d, fv = self.data, self._free_v
-        quat = np.array(d.qpos[self._free_q + 3:self._free_q + 7])
-        rate_body = np.array(d.qvel[fv + 3:fv + 6])  # a free joint's angular velocity is local
+        fv = self._free_v
+        quat = np.array(self._v_qpos[self._free_q + 3:self._free_q + 7])
+        rate_body = np.array(self._v_qvel[fv + 3:fv + 6])  # a free joint's angular velocity is local
         q, w = self._imu_model.measure(quat, rate_body)
         self._imu_reading = ImuReading(q, w, self._time_s)
 
@@ -469,6 +612,9 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     def step(self) -> None:
         if self._closed:
             raise RuntimeError("backend is closed")
+        if self._group is not None:
+            self._group.step([self._group.robots.index(self)])
+            return
         self._activate_due_goals()
         for _ in range(self._substeps):
             self._physics_step()
@@ -480,6 +626,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     def diverged(self) -> bool:
         """Whether MuJoCo found unstable accelerations (and reset the state) since the reset."""
         return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+
+
 
     def close(self) -> None:
         if not self._closed:
@@ -494,22 +642,22 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
 
     def true_base_pose(self) -> tuple[np.ndarray, np.ndarray]:
         fq = self._free_q
-        return np.array(self.data.qpos[fq:fq + 3]), np.array(self.data.qpos[fq + 3:fq + 7])
+        return np.array(self._v_qpos[fq:fq + 3]), np.array(self._v_qpos[fq + 3:fq + 7])
 
     def true_body_state(self) -> tuple[np.ndarray, float, float, float]:
         fq = self._free_q
-        pos = np.array(self.data.qpos[fq:fq + 3])
-        w, x, y, z = (float(v) for v in self.data.qpos[fq + 3:fq + 7])
+        pos = np.array(self._v_qpos[fq:fq + 3])
+        w, x, y, z = (float(v) for v in self._v_qpos[fq + 3:fq + 7])
         roll, pitch, yaw = rpy_from_wxyz(w, x, y, z)
         return pos, roll, pitch, yaw
 
     def true_base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear velocity of the body's centre of mass [m/s] and angular velocity [rad/s],
         world frame (the free joint's are the {B} origin's, world, and body-local)."""
-        d, fv = self.data, self._free_v
-        rot = d.xmat[self._base].reshape(3, 3)
-        ang = rot @ d.qvel[fv + 3:fv + 6]
-        lin = np.array(d.qvel[fv:fv + 3]) + np.cross(ang, rot @ self._base_com_local)
+        fv, qvel = self._free_v, self._v_qvel
+        rot = self._v_xmat[self._base].reshape(3, 3)
+        ang = rot @ qvel[fv + 3:fv + 6]
+        lin = np.array(qvel[fv:fv + 3]) + np.cross(ang, rot @ self._base_com_local)
         return lin, ang
 
     def link_masses_kg(self) -> dict[str, float]:
@@ -519,13 +667,13 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
                 if self._in_robot(b)}
 
     def mechanical_energy_j(self) -> float:
-        return self._energy_j
+        return float(self._st.energy_j[self._r])
 
     def true_foot_forces_world_n(self) -> np.ndarray:
         return self._foot_forces_world()
 
     def true_sensor_axes_world(self) -> np.ndarray:
-        return np.array(self.data.site_xmat[self._foot_sites].reshape(-1, 3, 3)[:, :, 2])
+        return np.array(self._v_site_xmat[self._foot_sites].reshape(-1, 3, 3)[:, :, 2])
 
     def body_contacts(self) -> int:
         """Number of active contacts between the body and anything not the robot (sim only).

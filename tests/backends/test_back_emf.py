@@ -86,27 +86,36 @@ def test_implicit_damping_is_on_the_servo_joints_and_out_of_the_torque():
     others = np.setdiff1d(np.arange(b.model.nv), b._dofs)
     np.testing.assert_array_equal(damping[others], 0.0)
     _shuffle(b, 30)  # moving joints
-    q, qd = b._read_joint_states()
+    _, qd = b._read_joint_states()
     assert np.max(np.abs(qd)) > 0.05
-    e0 = b._energy_j
-    _, tau, forces = b._servo_drive(q, qd)
-    implicit, tau_i, de_i = forces.copy(), tau.copy(), b._energy_j - e0
-    b._implicit_back_emf = False
-    _, tau, forces = b._servo_drive(q, qd)
-    explicit, tau_e, de_e = forces.copy(), tau.copy(), b._energy_j - e0 - de_i
-    b._implicit_back_emf = True
+    st, r = b._st, b._r
+
+    def drive(implicit: bool):
+        """One servo-kernel evaluation on the present state, without stepping: (forces,
+        motor torque, energy increment)."""
+        st.implicit_back_emf[r] = implicit
+        e0 = float(st.energy_j[r])
+        qfrc = np.zeros((1, b.model.nv))
+        st.drive(b._rows, b._own_sim, b._e_qpos, b._e_qvel, b._qadr, b._dofs, b._offset,
+                 b._sign, b._sign_tpr, qfrc, np.zeros((1, b.model.nv)))
+        np.testing.assert_array_equal(qfrc[0, b._dofs], st.forces[r])
+        return st.forces[r].copy(), st.tau[r].copy(), float(st.energy_j[r]) - e0
+
+    implicit, tau_i, de_i = drive(True)
+    explicit, tau_e, de_e = drive(False)
+    st.implicit_back_emf[r] = True
     # the applied torque lacks exactly the joint's damping term -d qd
     np.testing.assert_allclose(implicit - explicit, d * qd, rtol=0, atol=1e-13)
     # the motor torque (tick direction) and the energy still include it
     np.testing.assert_array_equal(tau_i, tau_e)
     assert de_i == de_e > 0
     # the step writes that torque, and MuJoCo adds -d qd (start-of-step speed) as damping
-    q, qd = b._read_joint_states()
+    _, qd = b._read_joint_states()
     b._physics_step()
     np.testing.assert_array_equal(b.data.qfrc_applied[b._dofs], b._forces_buf)
     np.testing.assert_allclose(b.data.qfrc_damper[b._dofs], -d * qd, rtol=1e-12, atol=1e-15)
     # the reported motor torque includes the back-EMF, as the explicit mode's does
-    tau_step = b._torque_law._tau  # the step's motor torque, tick direction, with -d omega
+    tau_step = st.tau[r]  # the step's motor torque, tick direction, with -d omega
     np.testing.assert_allclose(b.true_motor_torques_nm(), b._sign * tau_step,
                                rtol=0, atol=1e-13)
     b.close()
