@@ -494,6 +494,15 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         st.energy_j[r] = 0.0
         self._sample_sensors(force_all=True)
 
+    def _noise_batchable(self) -> bool:
+        """Whether the DAQ noise of the next control period's physics steps can be drawn at
+        once: the IMU, the only other user of the generator, draws nothing before the last of
+        them (it samples after the DAQ within a step); as SimBackend's."""
+        if not self._imu_draws:
+            return True
+        first = self._step_count + 1
+        return all((first + i) % self._imu_every for i in range(self._substeps - 1))
+
     def _set_goal(self, goal: np.ndarray) -> None:
         r = self._r
         self._st.goal[r] = goal

@@ -1,0 +1,144 @@
+"""MujocoRobots: N MuJoCo robots stepped at once give the readings of the backends stepped one
+by one - the recorded fixtures of the single backend (scripts/record_backend_fixtures.py), bit
+for bit, with all seven cases (other terrains, configurations and noise) in one set of robots
+stepped in lock step, and robots stepped alone or reset mid-run."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "tests" / "fixtures" / "core" / "mujoco_backend.npz"
+
+
+def _recorder():
+    spec = importlib.util.spec_from_file_location("record_backend_fixtures",
+                                                  ROOT / "scripts" / "record_backend_fixtures.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+REC = _recorder()
+KEYS = ("present", "quat", "rate", "stamp", "forces", "q", "energy", "time", "qpos", "qvel")
+
+
+@pytest.fixture(scope="module")
+def recorded() -> dict[str, np.ndarray]:
+    with np.load(FIXTURES) as f:
+        return {k: f[k] for k in f.files}
+
+
+def _readings(b) -> dict[str, np.ndarray]:
+    imu = b.read_imu()
+    return {"present": b.read_present_ticks(), "quat": imu.quaternion_wxyz,
+            "rate": imu.angular_rate_rad_s, "stamp": imu.stamp_s,
+            "forces": b.read_foot_forces_n(), "q": b.true_joint_angles_rad(),
+            "energy": b.mechanical_energy_j(), "time": b.time_s,
+            "qpos": np.array(b.data.qpos), "qvel": np.array(b.data.qvel)}
+
+
+def _check(name: str, rows: dict[str, list], recorded) -> None:
+    for key in KEYS:
+        got, want = np.array(rows[key]), recorded[f"{name}/{key}"]
+        assert got.shape == want.shape, (name, key)
+        same = (got == want).reshape(len(got), -1).all(axis=1)
+        assert same.all(), (f"{name}: {key} differs from the recording from period "
+                            f"{np.flatnonzero(~same)[0]} on")
+
+
+def _make(names, **kwargs):
+    from hexapod_gym.backends.mujoco_batch import MujocoRobots
+    from hexapod_gym.terrain.registry import make_terrain
+
+    configs, terrains = zip(*(REC.config_for(n) for n in names))
+    return MujocoRobots(len(names), list(configs), [make_terrain(t) for t in terrains],
+                        seed=[5] * len(names), **kwargs)
+
+
+def test_all_cases_in_lock_step_equal_the_single_backend(recorded):
+    names = list(REC.CASES)
+    with _make(names) as robots:
+        assert len(robots._batches) >= 2  # the board's joints give another layout
+        rows = {n: {k: [] for k in KEYS} for n in names}
+        goal0 = [b.initial_goal_ticks.astype(float) for b in robots.robots]
+        for k in range(REC.TICKS):
+            for b, g0 in zip(robots.robots, goal0):
+                b.write_goal_ticks(REC.goals(g0, k))
+            robots.step()
+            for n, b in zip(names, robots.robots):
+                for key, v in _readings(b).items():
+                    rows[n][key].append(v)
+    for n in names:
+        _check(n, rows[n], recorded)
+
+
+def test_a_robot_stepped_alone_and_one_reset_mid_run(recorded):
+    """Robot 0 runs the fixture's case stepped on its own (backend.step), robot 1 is stepped
+    and reset in between: robot 0 is untouched by it; robot 1 after its reset is the case
+    again from the start."""
+    with _make(["table_e1", "table_e1"]) as robots:
+        b0, b1 = robots.robots
+        rows0 = {k: [] for k in KEYS}
+        rows1 = {k: [] for k in KEYS}
+        g0 = b0.initial_goal_ticks.astype(float)
+        for k in range(REC.TICKS):
+            if k == 20:
+                b1.reset(5)
+            b0.write_goal_ticks(REC.goals(g0, k))
+            b0.step()
+            for key, v in _readings(b0).items():
+                rows0[key].append(v)
+            if k < 20:
+                b1.write_goal_ticks(REC.goals(g0, 3 * k))
+                b1.step()
+        for k in range(REC.TICKS):
+            b1.write_goal_ticks(REC.goals(g0, k))
+            robots.step([1])
+            for key, v in _readings(b1).items():
+                rows1[key].append(v)
+    _check("table_e1", rows0, recorded)
+    _check("table_e1", rows1, recorded)
+
+
+def test_ground_truth_of_a_batched_robot_equals_the_single_backend():
+    """Contacts, loads and velocities read through the batch copy equal a single backend's."""
+    from hexapod_gym.backends.mujoco_backend import MujocoBackend
+    from hexapod_gym.terrain.registry import make_terrain
+
+    cfg, terrain = REC.config_for("table_e1")
+    single = MujocoBackend(cfg, make_terrain(terrain), seed=5)
+    with _make(["table_e1", "table_e1"]) as robots:
+        b = robots.robots[1]
+        g0 = b.initial_goal_ticks.astype(float)
+        for k in range(30):
+            for x in (single, b):
+                x.write_goal_ticks(REC.goals(g0, k))
+            single.step()
+            robots.step()
+            assert b.body_contacts() == single.body_contacts()
+            assert b.leg_contact_loads_n() == single.leg_contact_loads_n()
+            for f in ("true_base_velocity", "true_base_pose"):
+                for got, want in zip(getattr(b, f)(), getattr(single, f)()):
+                    np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(b.true_sensor_axes_world(),
+                                          single.true_sensor_axes_world())
+            np.testing.assert_array_equal(b.true_foot_forces_world_n(),
+                                          single.true_foot_forces_world_n())
+            np.testing.assert_array_equal(b.read_present_load(), single.read_present_load())
+    single.close()
+
+
+def test_bad_arguments_are_named():
+    from hexapod_gym.backends.mujoco_batch import MujocoRobots
+
+    with pytest.raises(ValueError, match="n must be an integer >= 1"):
+        MujocoRobots(0)
+    with pytest.raises(ValueError, match="one per robot"):
+        MujocoRobots(2, seed=[1, 2, 3])
