@@ -772,6 +772,13 @@ class PhantomXPostureEnv(gym.Env):
 
     # ------------------------------------------------------------------ step
     def step(self, action):
+        self._begin_period(action)
+        self.backend.step()
+        return self._end_period()
+
+    def _begin_period(self, action) -> None:
+        """:meth:`step` up to the backend's advance (the vector env advances N backends at
+        once between this and :meth:`_end_period`)."""
         if self._closed:
             raise RuntimeError("environment is closed: make a new one")
         if self._needs_reset:
@@ -781,9 +788,15 @@ class PhantomXPostureEnv(gym.Env):
         assert ep is not None
         task.action = a
         if self.controller is not None:
-            ep.step(delta_z_residual_m=foot_z_residual(a, self.residual_limit_m))
+            ep.begin_period(delta_z_residual_m=foot_z_residual(a, self.residual_limit_m))
         else:
-            ep.step(goal_ticks=self.action_to_ticks(a))
+            ep.begin_period(goal_ticks=self.action_to_ticks(a))
+
+    def _end_period(self):
+        """:meth:`step` after the backend's advance: the task's new state, the observation,
+        reward, termination, truncation and info."""
+        ep, task = self._episode, self._task
+        ep.end_period()
         self.elapsed_steps = ep.tick
         terminated = bool(task.should_terminate_episode(ep))
         truncated = bool(task.should_truncate_episode(ep))

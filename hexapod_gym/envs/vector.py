@@ -84,6 +84,9 @@ class PhantomXVectorEnv(VectorEnv):
         cost over); residual mode only (servo mode runs no controller). All give the same
         results bit for bit.
     copy: return copies of the observation buffer (True, default) or the buffer itself.
+    batched_physics: with ``backend="mujoco"``, step the N simulations at once
+        (:class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`, the default) or one
+        MujocoBackend per robot (False; the same trajectories, bit for bit, slower).
     **env_kwargs: the keyword arguments of :class:`PhantomXPostureEnv`, the same for every
         robot (``render_mode="human"`` only with N = 1).
     """
@@ -96,6 +99,7 @@ class PhantomXVectorEnv(VectorEnv):
         action_repeat: int = 1,
         controller: str = "auto",
         copy: bool = True,
+        batched_physics: bool = True,
         **env_kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or \
@@ -132,6 +136,21 @@ class PhantomXVectorEnv(VectorEnv):
                 env.close()
             raise
         first = self.envs[0]
+        #: backend="mujoco": the N robots' MuJoCo simulations, stepped at once
+        #: (:class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`); each env's backend is
+        #: one of its robots. None on PyBullet (one world per robot).
+        self.mujoco_robots = None
+        if env_kwargs.get("backend") == "mujoco" and batched_physics:
+            from hexapod_gym.backends.mujoco_batch import MujocoRobots
+
+            try:
+                self.mujoco_robots = MujocoRobots(self.num_envs, first.sim_config)
+            except BaseException:
+                for env in self.envs:
+                    env.close()
+                raise
+            for env, robot in zip(self.envs, self.mujoco_robots.robots):
+                env._slot.backend = robot  # the env's reset reconfigures and resets it
         self.control_mode = first.control_mode
         self.metadata = dict(first.metadata)
         self.metadata["autoreset_mode"] = self.autoreset_mode
@@ -316,8 +335,15 @@ class PhantomXVectorEnv(VectorEnv):
                 self.batch_controller.step_robots(
                     active, [self.envs[i] for i in active], [actions[i] for i in active])
             still = []
+            if self.mujoco_robots is not None:  # the N simulations advance at once
+                for i in active:
+                    self.envs[i]._begin_period(actions[i])
+                self.mujoco_robots.step(active)
             for i in active:
-                obs, reward, term, trunc, info = self.envs[i].step(actions[i])
+                if self.mujoco_robots is not None:
+                    obs, reward, term, trunc, info = self.envs[i]._end_period()
+                else:
+                    obs, reward, term, trunc, info = self.envs[i].step(actions[i])
                 last[i] = (obs, reward, term, trunc, info)
                 if self.action_repeat > 1:
                     totals[i] += float(reward)
@@ -443,6 +469,8 @@ class PhantomXVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
             env.close()
+        if self.mujoco_robots is not None:
+            self.mujoco_robots.close()
 
     @property
     def np_random_seed(self) -> tuple[int, ...]:

@@ -176,7 +176,23 @@ class Episode:
             (the controller's residual hook), or None for none.
         goal_ticks: (18,) goals to write instead of the controller's (servo mode; required
             when the episode has no controller).
+
+        The period's three parts, for a caller that advances N robots' backends at once
+        (:class:`~hexapod_gym.envs.vector.PhantomXVectorEnv` on a batched engine):
+        :meth:`begin_period` for each, then the backends, then :meth:`end_period` for each.
         """
+        goal_ticks = self.begin_period(delta_z_residual_m, goal_ticks)
+        self.backend.step()
+        self.end_period()
+        return goal_ticks
+
+    def begin_period(
+        self,
+        delta_z_residual_m: np.ndarray | None = None,
+        goal_ticks: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Steps 1-3 of :meth:`step` up to the backend's advance: the controller's goals (or
+        the caller's), ``task.before_step``, the goals written. Returns them."""
         if not self._begun:
             raise RuntimeError("Episode.begin() before step()")
         s = self.sensors
@@ -191,11 +207,14 @@ class Episode:
         self.goal_ticks = goal_ticks
         self.task.before_step(self, goal_ticks)
         self.backend.write_goal_ticks(goal_ticks)
-        self.backend.step()
+        return goal_ticks
+
+    def end_period(self) -> None:
+        """Step 4 of :meth:`step`, after the backend advanced one period: the tick counted,
+        the readings due, ``task.after_step``."""
         self.tick += 1
         self._stale = True
         self.task.after_step(self)
-        return goal_ticks
 
     def run(self, max_ticks: int) -> int:
         """Step until the task terminates or ``max_ticks`` periods have run; returns the

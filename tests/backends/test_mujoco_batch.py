@@ -142,3 +142,30 @@ def test_bad_arguments_are_named():
         MujocoRobots(0)
     with pytest.raises(ValueError, match="one per robot"):
         MujocoRobots(2, seed=[1, 2, 3])
+
+
+def test_vector_env_steps_its_mujoco_robots_at_once_with_the_same_trajectories():
+    """PhantomXVectorEnv(backend="mujoco") runs its robots in one MujocoRobots; with random
+    actions, autoresets and per-robot seeds it gives exactly the observations, rewards and
+    flags of one MujocoBackend per robot (batched_physics=False)."""
+    from hexapod_gym.envs.vector import PhantomXVectorEnv
+
+    out = {}
+    for batched in (True, False):
+        env = PhantomXVectorEnv(3, backend="mujoco", batched_physics=batched,
+                                autoreset_mode="SameStep", max_episode_steps=15)
+        assert (env.mujoco_robots is not None) == batched
+        if batched:
+            assert all(e.backend is None or e.backend._group is env.mujoco_robots
+                       for e in env.envs)
+        rng = np.random.default_rng(1)
+        obs, _ = env.reset(seed=4)
+        rows = [obs]
+        for _ in range(35):  # two autoresets per robot
+            obs, rew, term, trunc, _ = env.step(rng.uniform(-0.5, 0.5, env.action_space.shape))
+            rows += [obs, rew, term, trunc]
+        env.close()
+        out[batched] = rows
+    assert len(out[True]) == len(out[False])
+    for a, b in zip(out[True], out[False]):
+        np.testing.assert_array_equal(a, b)
