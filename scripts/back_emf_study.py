@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 import hexapod_gym  # noqa: F401  (registers the env)
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.engines import engine_versions, make_sim_backend
 from hexapod_gym.backends.sim import BACK_EMF_MODES, SimConfig
 from hexapod_gym.control.posture_controller import PostureController
@@ -215,22 +216,24 @@ def main(argv: list[str] | None = None) -> int:
                   f"{row['replay_sim_s_per_cpu_s']:.1f} sim s/CPU s", flush=True)
     ref = next((r for r in rows if r["physics_hz"] == 500 and r["back_emf"] == "explicit"),
                None)
-    lines = [("| step [ms] | physics [Hz] | back-EMF | crossed | max roll [deg] median (range) "
-              "| max pitch [deg] median (range) | replay sim s / CPU s | vs 2 ms explicit | "
-              "replay max tilt [deg] |"), "|---|---|---|---|---|---|---|---|---|"]
+    cells = []
     for r in rows:
         rel = (f"{r['replay_sim_s_per_cpu_s'] / ref['replay_sim_s_per_cpu_s']:.2f}x"
                if ref else "")
         diverged = f" ({r['diverged']} diverged)" if r["diverged"] else ""
-        lines.append(
-            f"| {r['step_ms']:.3g} | {r['physics_hz']:.0f} | {r['back_emf']} | "
-            f"{r['crossed']}/{r['n']}{diverged} | {r['max_roll_median']:.2f} "
-            f"({r['max_roll_range'][0]:.2f}-{r['max_roll_range'][1]:.2f}) | "
-            f"{r['max_pitch_median']:.2f} ({r['max_pitch_range'][0]:.2f}-"
-            f"{r['max_pitch_range'][1]:.2f}) | "
-            + ("diverged | | |" if r["replay_diverged"] else
-               f"{r['replay_sim_s_per_cpu_s']:.1f} | {rel} | {r['replay_max_tilt_deg']:.1f} |"))
-    table = "\n".join(lines)
+        cells.append([
+            f"{r['step_ms']:.3g}", f"{r['physics_hz']:.0f}", r["back_emf"],
+            f"{r['crossed']}/{r['n']}{diverged}",
+            (f"{r['max_roll_median']:.2f} ({r['max_roll_range'][0]:.2f}-"
+             f"{r['max_roll_range'][1]:.2f})"),
+            (f"{r['max_pitch_median']:.2f} ({r['max_pitch_range'][0]:.2f}-"
+             f"{r['max_pitch_range'][1]:.2f})"),
+            *(["diverged", "", ""] if r["replay_diverged"] else
+              [f"{r['replay_sim_s_per_cpu_s']:.1f}", rel, f"{r['replay_max_tilt_deg']:.1f}"])])
+    table = markdown_table(["step [ms]", "physics [Hz]", "back-EMF", "crossed",
+                            "max roll [deg] median (range)", "max pitch [deg] median (range)",
+                            "replay sim s / CPU s", "vs 2 ms explicit", "replay max tilt [deg]"],
+                           cells)
     print(table)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

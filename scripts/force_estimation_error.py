@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
+
 SCENARIOS = ("stand", "height_step", "roll_step", "pitch_step", "walk_table_e1")
 ESTIMATES = ("sensor", "motor", "load", "position", "load_lp", "load_emf", "load_emf_speed")
 LEGS = ("RR", "RM", "RF", "LR", "LM", "LF")
@@ -112,8 +114,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="results/force_estimation_error")
     args = ap.parse_args(argv)
     result: dict = {}
-    lines = ["| scenario | estimate | samples | RMS [N] | max [N] | bias [N] | corr | "
-             + " | ".join(f"RMS {leg}" for leg in LEGS) + " |", "|" + "---|" * 13]
+    header = ["scenario", "estimate", "samples", "RMS [N]", "max [N]", "bias [N]", "corr",
+              *(f"RMS {leg}" for leg in LEGS)]
+    rows: list[list[str]] = []
     for sc in args.scenarios:
         d = collect(sc, args.seconds, args.filter_hz)
         truth = d["truth"]
@@ -123,12 +126,12 @@ def main(argv=None) -> int:
             per_leg = [stats(d[name][:, k], truth[:, k], mask[:, k]) for k in range(6)]
             result[f"{sc}/{name}/{mask_kind}"] = {"overall": overall, "per_leg": per_leg,
                                                   "samples": int(mask.sum())}
-            lines.append(
-                f"| {sc} | {name} ({mask_kind}) | {int(mask.sum())} | {overall['rms_n']:.2f} | "
-                f"{overall['max_n']:.2f} | {overall['bias_n']:+.2f} | {overall['corr']:.2f} | "
-                + " | ".join(f"{s['rms_n']:.2f}" for s in per_leg) + " |")
-        print("\n".join(lines[-2 * len(ESTIMATES):]), flush=True)
-    text = "\n".join(lines)
+            rows.append([sc, f"{name} ({mask_kind})", str(int(mask.sum())),
+                         f"{overall['rms_n']:.2f}", f"{overall['max_n']:.2f}",
+                         f"{overall['bias_n']:+.2f}", f"{overall['corr']:.2f}",
+                         *(f"{s['rms_n']:.2f}" for s in per_leg)])
+        print(markdown_table(header, rows[-2 * len(ESTIMATES):]), flush=True)
+    text = markdown_table(header, rows)
     print(text)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

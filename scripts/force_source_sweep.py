@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
+
 STEP_TESTS = ("height_step", "roll_step", "pitch_step")
 WALKS = ("walk_table_e1", "walk_random_blocks")
 SOURCES = ("uncompensated", "sensor", "sensor_z", "estimated_load", "estimated_position")
@@ -116,9 +118,7 @@ def kept(agg: dict, scenario: str, source: str, metric: dict = PRIMARY) -> float
 
 
 def table(agg: dict, scenarios, sources) -> str:
-    head = ("| scenario | source | max roll [deg] | RMS roll [deg] | max pitch [deg] | RMS pitch "
-            "[deg] | RMS height [mm] | primary | kept | goal | kept (max) | falls |")
-    lines = [head, "|" + "---|" * 12]
+    lines = []
     for sc in scenarios:
         for so in sources:
             a = agg.get((sc, so))
@@ -129,12 +129,13 @@ def table(agg: dict, scenarios, sources) -> str:
             km = kept(agg, sc, so, PRIMARY_MAX) if np.isfinite(k) else float("nan")
             ok = "" if so in ("uncompensated", "sensor") or not np.isfinite(k) else (
                 "met" if k >= GOAL[sc] else "NOT met")
-            lines.append(
-                f"| {sc} | {so} | {a['max_roll_err_deg']:.2f} | {a['rms_roll_err_deg']:.3f} | "
-                f"{a['max_pitch_err_deg']:.2f} | {a['rms_pitch_err_deg']:.3f} | "
-                f"{a['rms_height_err_mm']:.2f} | {a[PRIMARY[sc]]:.3f} | {k:.2f} | "
-                f"{GOAL[sc]:.0%} {ok} | {km:.2f} | {a['fell']}/{a['n']} |")
-    return "\n".join(lines)
+            lines.append([sc, so, f"{a['max_roll_err_deg']:.2f}", f"{a['rms_roll_err_deg']:.3f}",
+                          f"{a['max_pitch_err_deg']:.2f}", f"{a['rms_pitch_err_deg']:.3f}",
+                          f"{a['rms_height_err_mm']:.2f}", f"{a[PRIMARY[sc]]:.3f}", f"{k:.2f}",
+                          f"{GOAL[sc]:.0%} {ok}", f"{km:.2f}", f"{a['fell']}/{a['n']}"])
+    return markdown_table(["scenario", "source", "max roll [deg]", "RMS roll [deg]",
+                           "max pitch [deg]", "RMS pitch [deg]", "RMS height [mm]", "primary",
+                           "kept", "goal", "kept (max)", "falls"], lines)
 
 
 def main(argv=None) -> int:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import GAITS
 from hexapod_gym.episode.experiments import plan
 from hexapod_gym.episode.walking_operator import Walk
@@ -80,11 +81,7 @@ def _one(job: tuple) -> dict:
 
 
 def _summary(rows: list[dict], gaits: list[str]) -> list[str]:
-    lines = [("| gait | distribution | runs | no fall (unc / cls) | crossed (unc / cls) | "
-             "max roll deg mean, worst (unc / cls) | max pitch deg mean, worst (unc / cls) | "
-             "roll reduction | pitch reduction | runs with both >= 20 % lower | "
-             "flat 6 s distance, vs tripod |"),
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    table = []
     dist_tripod = None
     for g in gaits:
         gr = [r for r in rows if r["gait"] == g]
@@ -113,15 +110,19 @@ def _summary(rows: list[dict], gaits: list[str]) -> list[str]:
         def ok(rs: list[dict], k: str, want: float) -> str:
             return f"{sum(r[k] == want for r in rs)}/{len(rs)}"
 
-        lines.append(
-            f"| {g} | {c[0]['distribution'] if c else '-'} | {len(c)} | "
-            f"{ok(u, 'fell', 0.0)} / {ok(c, 'fell', 0.0)} | "
-            f"{ok(u, 'crossed', 1.0)} / {ok(c, 'crossed', 1.0)} | "
-            f"{ru[0]:.2f}, {ru[1]:.2f} / {rc[0]:.2f}, {rc[1]:.2f} | "
-            f"{pu[0]:.2f}, {pu[1]:.2f} / {pc[0]:.2f}, {pc[1]:.2f} | "
-            f"{100 * (1 - rc[0] / ru[0]):.0f} % | {100 * (1 - pc[0] / pu[0]):.0f} % | "
-            f"{n20}/{len(both)} | {d:.3f} m, {ratio:.3f} |")
-    return lines
+        table.append([
+            g, c[0]["distribution"] if c else "-", len(c),
+            f"{ok(u, 'fell', 0.0)} / {ok(c, 'fell', 0.0)}",
+            f"{ok(u, 'crossed', 1.0)} / {ok(c, 'crossed', 1.0)}",
+            f"{ru[0]:.2f}, {ru[1]:.2f} / {rc[0]:.2f}, {rc[1]:.2f}",
+            f"{pu[0]:.2f}, {pu[1]:.2f} / {pc[0]:.2f}, {pc[1]:.2f}",
+            f"{100 * (1 - rc[0] / ru[0]):.0f} %", f"{100 * (1 - pc[0] / pu[0]):.0f} %",
+            f"{n20}/{len(both)}", f"{d:.3f} m, {ratio:.3f}"])
+    return markdown_table(
+        ["gait", "distribution", "runs", "no fall (unc / cls)", "crossed (unc / cls)",
+         "max roll deg mean, worst (unc / cls)", "max pitch deg mean, worst (unc / cls)",
+         "roll reduction", "pitch reduction", "runs with both >= 20 % lower",
+         "flat 6 s distance, vs tripod"], table).splitlines()
 
 
 def main(argv: list[str] | None = None) -> int:

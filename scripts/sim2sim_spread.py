@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.engines import ENGINES, engine_versions
 from hexapod_gym.benchmark.sim2sim import _terrain_seed_of, extra_metrics
 from hexapod_gym.episode.experiments import plan
@@ -124,11 +125,8 @@ def main(argv: list[str] | None = None) -> int:
              f"`PYTHONPATH=. python scripts/sim2sim_spread.py {command}`", "",
              f"Engines: {versions}.", "",
              (f"Perturbations per engine: run seeds 0..{args.seeds - 1} (sensor noise), and for "
-              "the walks the start moved 2 and 4 mm back and 2 mm to either side (seed 0)."), "",
-             ("| run | metric | PyBullet nominal | PyBullet min..max | MuJoCo nominal | "
-              "MuJoCo min..max | engine difference | spread within an engine | ranges overlap |"),
-             "|---|---|---|---|---|---|---|---|---|"]
-    verdicts = {}
+              "the walks the start moved 2 and 4 mm back and 2 mm to either side (seed 0)."), ""]
+    verdicts, metric_rows = {}, []
     for run, mets in table.items():
         for m, per in mets.items():
             pb, mj = per["pybullet"], per["mujoco"]
@@ -138,19 +136,22 @@ def main(argv: list[str] | None = None) -> int:
             overlap = bool(pv.min() <= mv.max() and mv.min() <= pv.max())
             verdicts[f"{run} {m}"] = {"pybullet": pb, "mujoco": mj, "difference": diff,
                                       "spread": spread, "overlap": overlap}
-            lines.append(f"| {run} | {m} | {pb['seed0']:.3g} | {pv.min():.3g}..{pv.max():.3g} | "
-                         f"{mj['seed0']:.3g} | {mv.min():.3g}..{mv.max():.3g} | {diff:+.3g} | "
-                         f"{spread:.3g} | {'yes' if overlap else 'no'} |")
+            metric_rows.append([run, m, f"{pb['seed0']:.3g}", f"{pv.min():.3g}..{pv.max():.3g}",
+                                f"{mj['seed0']:.3g}", f"{mv.min():.3g}..{mv.max():.3g}",
+                                f"{diff:+.3g}", f"{spread:.3g}", "yes" if overlap else "no"])
+    lines.append(markdown_table(["run", "metric", "PyBullet nominal", "PyBullet min..max",
+                                 "MuJoCo nominal", "MuJoCo min..max", "engine difference",
+                                 "spread within an engine", "ranges overlap"], metric_rows))
     lines += ["", "Shanks on block edges (seed 0; a leg link other than the foot carrying > 1 N):",
-              "", ("| run | engine | time with a shank loaded | shank share of the support | "
-                   "RMS roll, shank loaded [deg] | RMS roll otherwise [deg] | max roll at [s] | "
-                   "max shank load within 0.3 s of it [N] |"), "|---|---|---|---|---|---|---|---|"]
-    for run, per in shanks.items():
-        for engine, v in per.items():
-            lines.append(f"| {run} | {engine} | {100 * v['shank_time_frac']:.1f} % | "
-                         f"{100 * v['shank_load_share']:.1f} % | "
-                         f"{v['rms_roll_shank_loaded_deg']:.2f} | {v['rms_roll_otherwise_deg']:.2f} | "
-                         f"{v['max_roll_t_s']:.2f} | {v['shank_load_max_within_0.3s_of_max_roll_n']:.1f} |")
+              "", markdown_table(
+                  ["run", "engine", "time with a shank loaded", "shank share of the support",
+                   "RMS roll, shank loaded [deg]", "RMS roll otherwise [deg]", "max roll at [s]",
+                   "max shank load within 0.3 s of it [N]"],
+                  [(run, engine, f"{100 * v['shank_time_frac']:.1f} %",
+                    f"{100 * v['shank_load_share']:.1f} %", f"{v['rms_roll_shank_loaded_deg']:.2f}",
+                    f"{v['rms_roll_otherwise_deg']:.2f}", f"{v['max_roll_t_s']:.2f}",
+                    f"{v['shank_load_max_within_0.3s_of_max_roll_n']:.1f}")
+                   for run, per in shanks.items() for engine, v in per.items()])]
     lines += ["", f"{len(plan_list)} runs, wall {time.perf_counter() - t0:.0f} s."]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "spread.md").write_text("\n".join(lines) + "\n")

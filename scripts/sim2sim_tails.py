@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.engines import engine_versions
 from hexapod_gym.benchmark.sim2sim import requests
 from hexapod_gym.episode.experiments import plan
@@ -105,17 +106,15 @@ def _tips(runs: list[dict]) -> int:
 def _median_rows(sets: dict[str, list[dict]], ref: str) -> list[str]:
     names = list(sets)
     starts = sorted({r["start"] for r in sets[ref]})
-    out = ["| start | metric | " + " | ".join(f"{n} median" for n in names) + " | "
-           + " | ".join(f"{n} vs {ref}" for n in names if n != ref) + " |",
-           "|---|---|" + "---|" * (2 * len(names) - 1)]
+    out = []
     for start in ["all", *starts]:
         for key, title in COLUMNS[:5]:
             med = {n: float(np.median([r[key] for r in runs if start in ("all", r["start"])]))
                    for n, runs in sets.items()}
             rel = [f"{100 * (med[n] - med[ref]) / med[ref]:+.0f} %" for n in names if n != ref]
-            out.append(f"| {start} | {title} | " + " | ".join(f"{med[n]:.3g}" for n in names)
-                       + " | " + " | ".join(rel) + " |")
-    return out
+            out.append([start, title, *(f"{med[n]:.3g}" for n in names), *rel])
+    return markdown_table(["start", "metric", *(f"{n} median" for n in names),
+                           *(f"{n} vs {ref}" for n in names if n != ref)], out).splitlines()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -158,12 +157,10 @@ def main(argv: list[str] | None = None) -> int:
     lines += ["", (f"Fisher's exact test, PyBullet vs MuJoCo tip rates: p = "
               f"{_fisher_p(_tips(pb), n['PyBullet'], _tips(mj), n['MuJoCo']):.3g}."), "",
               "## Every run", "",
-              "| engine | start | seed | " + " | ".join(t for _, t in COLUMNS) + " |",
-              "|---|---|---|" + "---|" * len(COLUMNS)]
-    for name, runs in sets.items():
-        for r in sorted(runs, key=lambda r: (r["start"], r["seed"])):
-            lines.append(f"| {name} | {r['start']} | {r['seed']} | "
-                         + " | ".join(f"{r[k]:.3g}" for k, _ in COLUMNS) + " |")
+              markdown_table(["engine", "start", "seed", *(t for _, t in COLUMNS)],
+                             [[name, r["start"], r["seed"], *(f"{r[k]:.3g}" for k, _ in COLUMNS)]
+                              for name, runs in sets.items()
+                              for r in sorted(runs, key=lambda r: (r["start"], r["seed"]))])]
     lines += ["", f"{sum(n.values())} runs, wall {time.perf_counter() - t0:.0f} s."]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tails.md").write_text("\n".join(lines) + "\n")

@@ -122,7 +122,7 @@ def _check_seed_group(out):
         assert r["steps"] == prov["total_timesteps"] >= 256
         assert r["wall_time_s"] == prov["wall_time_s"] > 0
         assert isinstance(r["final_eval_reward"], float)
-    text = (out / "seeds.md").read_text()
+    text = " ".join((out / "seeds.md").read_text().split())  # the table's padding squeezed
     assert "| seed | folder | steps | wall [s] | final eval reward |" in text
     assert "seed0" in text and "seed1" in text
     return records

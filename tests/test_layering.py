@@ -19,6 +19,7 @@ PACKAGE_ROOT = Path(__file__).resolve().parents[1] / "hexapod_gym"
 #: under hexapod_gym/ (a subpackage or a top-level module); "__init__" is hexapod_gym/__init__.py.
 FLOORS = {
     "_version": 0, "resources": 0,  # the version string; where the package data lies
+    "_tables": 0,  # Markdown tables (tabulate)
     "_command": 0,  # the shape of a CLI command (add_arguments, run)
     "_cluster": 0,  # --ray-address: the option, the cluster-extra check, jobs as Ray tasks
     "robot": 0,  # incl. rotations

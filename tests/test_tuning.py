@@ -207,7 +207,7 @@ def test_sensitivity_report_writes_table_and_plots(tiny_study, tmp_path):
     _, study, _ = tiny_study
     path = sensitivity.write_report(study, tmp_path)
     text = path.read_text()
-    assert "| walking.leg_k_p | m/N |" in text and "slice_walking.png" in text
+    assert "| walking.leg_k_p | m/N |" in " ".join(text.split()) and "slice_walking.png" in text
     assert (tmp_path / "slice_standing.png").stat().st_size > 1000
     assert json.loads((tmp_path / "importances.json").read_text())["study"] == "tiny"
 

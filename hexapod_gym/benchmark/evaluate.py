@@ -43,6 +43,7 @@ import numpy as np
 
 from hexapod_gym._cluster import add_ray_address, require_ray, workers_text
 from hexapod_gym._command import UsageError, require, standalone, writable_folder
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.benchmark.report import write_report
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
 from hexapod_gym.benchmark.stats import (
@@ -213,16 +214,16 @@ def goal_met(comparison: dict[str, Any]) -> tuple[bool | None, list[str]]:
 
 def comparison_markdown(name: str, baseline: str, comparison: dict[str, Any]) -> list[str]:
     """One table per policy: groups x metrics, mean relative change [95 % CI]."""
-    lines = [f"### {name} vs {baseline}", "",
-             ("| group | runs | RMS roll | RMS pitch | max roll | max pitch | RMS height err | "
-             "falls (policy / baseline) | distance |"), "|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for group, c in comparison.items():
         cells = [c["estimates"][m].percent_cell() if m in c["estimates"] else "-"
                  for m in (*WALK_METRICS, "rms_height_error_mm")]
         dist = c["distance_fraction"]
-        lines.append(f"| {group} | {c['runs']} | " + " | ".join(cells)
-                     + f" | {c['falls']} / {c['baseline_falls']} | "
-                     + (f"{100 * dist:.1f} % |" if np.isfinite(dist) else "- |"))
+        rows.append([group, c["runs"], *cells, f"{c['falls']} / {c['baseline_falls']}",
+                     f"{100 * dist:.1f} %" if np.isfinite(dist) else "-"])
+    lines = [f"### {name} vs {baseline}", "", markdown_table(
+        ["group", "runs", "RMS roll", "RMS pitch", "max roll", "max pitch", "RMS height err",
+         "falls (policy / baseline)", "distance"], rows)]
     ok, why = goal_met(comparison)
     lines += ["", f"Goal met: **{goal_verdict(ok)}**" + ("" if ok else " - " + "; ".join(why)),
               ""]
@@ -233,8 +234,7 @@ def seed_group_markdown(name: str, members: list[str], baseline: str,
                         results: list[dict[str, Any]]) -> list[str]:
     """Across training seeds: per-seed mean relative change, their mean and IQM, and the
     interval of all seeds' paired differences pooled."""
-    lines = [f"### {name}: {len(members)} training seeds vs {baseline}", "",
-             "| group | metric | per seed | mean | IQM | pooled [95 % CI] |", "|---|---|---|---|---|---|"]
+    rows = []
     for group in UNEVEN_GROUPS:
         for m in ("rms_roll_deg", "rms_pitch_deg"):
             per = [paired(results, s, baseline, group, m) for s in members]
@@ -244,10 +244,12 @@ def seed_group_markdown(name: str, members: list[str], baseline: str,
             means = [float(d.mean()) for d in per]
             pooled = bootstrap_mean(np.concatenate(per))
             fields = min(d.size for d in per)
-            lines.append(f"| {group} | {m} | " + ", ".join(f"{100 * x:+.1f} %" for x in means)
-                         + f" | {100 * np.mean(means):+.1f} % | {100 * iqm(means):+.1f} % | "
-                         + (pooled.percent() if fields >= MIN_INTERVAL_N else
-                            f"{100 * pooled.mean:+.1f} % ({fields} field(s), no CI)") + " |")
+            rows.append([group, m, ", ".join(f"{100 * x:+.1f} %" for x in means),
+                         f"{100 * np.mean(means):+.1f} %", f"{100 * iqm(means):+.1f} %",
+                         pooled.percent() if fields >= MIN_INTERVAL_N else
+                         f"{100 * pooled.mean:+.1f} % ({fields} field(s), no CI)"])
+    lines = [f"### {name}: {len(members)} training seeds vs {baseline}", "",
+             markdown_table(["group", "metric", "per seed", "mean", "IQM", "pooled [95 % CI]"], rows)]
     ok, why = group_goal_met(results, members, baseline)
     return lines + ["", f"Goal met across the {len(members)} seeds (seed-mean RMS roll and pitch "
                     f"<= -20 % with the pooled CI < 0; each seed: no more falls, >= 95 % of the "

@@ -33,6 +33,7 @@ import numpy as np
 
 from hexapod_gym._cluster import add_ray_address, require_ray, workers_text
 from hexapod_gym._command import UsageError, require, standalone, writable_folder
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.benchmark.runner import Job, default_workers, run_jobs
 from hexapod_gym.benchmark.stats import (
     MIN_INTERVAL_N,
@@ -149,37 +150,37 @@ def report_markdown(summary: dict[str, Any], baseline: str, seeds: list[int], wa
               f"({'test pool' if test_pool else 'NOT all from the test pool'}), the same seeds "
               f"at every level; {wall_s:.0f} s wall. Means with 95 % bootstrap intervals over "
               f"the seeds."), "",
-             "## Highest level crossed without a fall", "",
-             "| policy | highest level | its height range [cm] |", "|---|---|---|"]
-    for pol, s in summary.items():
-        h = s["highest_level_crossed"]
-        lines.append(f"| {pol} | {h if h >= 0 else 'none'} | "
-                     + (f"{100 * height_range_m(h):.1f} |" if h >= 0 else "- |"))
-    lines += ["", "## Per level", "",
-              ("| level | range [cm] | policy | falls | crossed | max roll [deg] | "
-               "max pitch [deg] | RMS roll [deg] | RMS pitch [deg] | distance [m] |"),
-              "|---|---|---|---|---|---|---|---|---|---|"]
+             "## Highest level crossed without a fall", ""]
+    highest = [(pol, s["highest_level_crossed"]) for pol, s in summary.items()]
+    lines.append(markdown_table(
+        ["policy", "highest level", "its height range [cm]"],
+        [(pol, h if h >= 0 else "none", f"{100 * height_range_m(h):.1f}" if h >= 0 else "-")
+         for pol, h in highest]))
+    per_level = []
     for lv in levels:
         for pol, s in summary.items():
             x = s["levels"][lv]
-            lines.append(
-                f"| {lv} | {100 * height_range_m(lv):.1f} | {pol} | {x['falls']}/{x['runs']} | "
-                f"{x['crossed']}/{x['runs']} | {_ci(x['max_abs_roll_deg'])} | "
-                f"{_ci(x['max_abs_pitch_deg'])} | {_ci(x['rms_roll_deg'])} | "
-                f"{_ci(x['rms_pitch_deg'])} | {_ci(x['walked_m'])} |")
+            per_level.append([lv, f"{100 * height_range_m(lv):.1f}", pol,
+                              f"{x['falls']}/{x['runs']}", f"{x['crossed']}/{x['runs']}",
+                              *(_ci(x[k]) for k in ("max_abs_roll_deg", "max_abs_pitch_deg",
+                                                    "rms_roll_deg", "rms_pitch_deg", "walked_m"))])
+    lines += ["", "## Per level", "", markdown_table(
+        ["level", "range [cm]", "policy", "falls", "crossed", "max roll [deg]", "max pitch [deg]",
+         "RMS roll [deg]", "RMS pitch [deg]", "distance [m]"], per_level)]
     compared = [p for p in summary if summary[p]["vs_baseline"]]
     if compared:
         lines += ["", f"## Paired change of RMS tilt against {baseline}", "",
                   (f"`*`: the 95 % interval excludes 0 (judged over at least {MIN_INTERVAL_N} "
                    "seeds; below that no interval is given: it would be too narrow for its "
-                   "level)."), "",
-                  "| level | policy | RMS roll | RMS pitch |", "|---|---|---|---|"]
+                   "level)."), ""]
+        paired_rows = []
         for lv in levels:
             for pol in compared:
                 ch = summary[pol]["vs_baseline"][lv]
-                cells = [(e.percent_cell() + (" *" if _significant(e) else "")) if e else "-"
-                         for e in (ch["rms_roll_deg"], ch["rms_pitch_deg"])]
-                lines.append(f"| {lv} | {pol} | {cells[0]} | {cells[1]} |")
+                paired_rows.append([lv, pol] + [
+                    (e.percent_cell() + (" *" if _significant(e) else "")) if e else "-"
+                    for e in (ch["rms_roll_deg"], ch["rms_pitch_deg"])])
+        lines.append(markdown_table(["level", "policy", "RMS roll", "RMS pitch"], paired_rows))
         for pol in compared:
             n = sum(any(_significant(e) for e in summary[pol]["vs_baseline"][lv].values())
                     for lv in levels)

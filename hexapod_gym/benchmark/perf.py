@@ -14,6 +14,7 @@ from collections.abc import Callable
 from contextlib import redirect_stdout
 from typing import Any
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.benchmark.runner import Job, run_jobs
 from hexapod_gym.benchmark.suites import Variant
 from hexapod_gym.perf import env_speed
@@ -95,23 +96,23 @@ def markdown(perf: dict[str, Any]) -> str:
         f"{perf['seconds']:g} s; the Table E.1 walk unless noted; "
         "`python -m hexapod_gym.perf.env_speed` has the definitions)."),
         "",
-        "| what | sim s / wall s | sim s / CPU s | cost vs bare walking replay (CPU) |",
-        "|---|---|---|---|",
     ]
+    rows = []
     for name, r in perf["rows"].items():
         cpu = r["sim_s_per_cpu_s"]
         ratio = f"{bare / cpu:.2f}x" if math.isfinite(cpu) else "-"
         cpu_s = f"{cpu:.2f}" if math.isfinite(cpu) else "-"
-        lines.append(f"| {name} | {r['sim_s_per_wall_s']:.2f} | {cpu_s} | {ratio} |")
+        rows.append([name, f"{r['sim_s_per_wall_s']:.2f}", cpu_s, ratio])
+    lines.append(markdown_table(["what", "sim s / wall s", "sim s / CPU s",
+                                 "cost vs bare walking replay (CPU)"], rows))
     lines += [
         "",
         (f"Classical controller: {perf['controller_us_per_tick']:.0f} us of CPU per 10 ms servo "
         "tick (backend + controller minus backend replaying the same goals)."),
         "",
-        "| processes | sim s / wall s (4 x classical Table E.1 walks) | speed-up |",
-        "|---|---|---|",
     ]
     one = perf["scaling"][1]
-    for w, v in perf["scaling"].items():
-        lines.append(f"| {w} | {v:.2f} | {v / one:.2f}x |")
+    lines.append(markdown_table(
+        ["processes", "sim s / wall s (4 x classical Table E.1 walks)", "speed-up"],
+        [(w, f"{v:.2f}", f"{v / one:.2f}x") for w, v in perf["scaling"].items()]))
     return "\n".join(lines)

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.scenarios.dissertation import MEASURED
 
 #: The tuned classical baseline (hexapod-gym tune): when it ran, the verdicts compare the other
@@ -67,35 +68,35 @@ def _mean_std(values: list[float], fmt: str) -> str:
 
 def summary_markdown(results: list[dict[str, Any]]) -> str:
     """One table: scenario x policy, mean ± std over runs, with falls and the dissertation."""
-    head = "| scenario | policy | runs | falls | " + " | ".join(h for _, h, _ in SUMMARY) + " |"
-    lines = [head, "|" + "---|" * (4 + len(SUMMARY))]
+    table = []
     for scenario, by_policy in grouped(results).items():
         for policy, rows in by_policy.items():
             falls = int(sum(r.get("fell", 0.0) for r in rows))
-            cells = [_mean_std([r.get(k, float("nan")) for r in rows], fmt)
-                     for k, _, fmt in SUMMARY]
-            lines.append(f"| {scenario} | {policy} | {len(rows)} | {falls} | "
-                         + " | ".join(cells) + " |")
+            table.append([scenario, policy, len(rows), falls]
+                         + [_mean_std([r.get(k, float("nan")) for r in rows], fmt)
+                            for k, _, fmt in SUMMARY])
+    lines = [markdown_table(["scenario", "policy", "runs", "falls", *(h for _, h, _ in SUMMARY)],
+                            table)]
     lines += ["", "What the dissertation measured:", ""]
     lines += [f"- **{name}**: {text}" for name, text in MEASURED.items()
               if name in grouped(results)]
     steps = [(r["row"]["scenario"], r["row"]["policy"], s) for r in results
              for s in r["step_responses"]]
     if steps:
-        lines += ["", "Step tests (mean over steps of each run):", "",
-                  ("| scenario | policy | steps | rise 10-90 % [s] | max overshoot | "
-                  "max abs steady-state error |"), "|---|---|---|---|---|---|"]
         by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
         for sc, pol, s in steps:
             by[(sc, pol)].append(s)
+        step_rows = []
         for (sc, pol), ss in by.items():
             rise = [s["rise_time_s"] for s in ss if np.isfinite(s["rise_time_s"])
                     and s["rise_time_s"] > 0]
             unit = "mm" if sc == "height_step" else "deg"
-            lines.append(
-                f"| {sc} | {pol} | {len(ss)} | {np.mean(rise) if rise else float('nan'):.2f} | "
-                f"{max(s['overshoot'] for s in ss):.2f} | "
-                f"{max(abs(s['steady_state_error']) for s in ss):.2f} {unit} |")
+            step_rows.append([sc, pol, len(ss), f"{np.mean(rise) if rise else float('nan'):.2f}",
+                              f"{max(s['overshoot'] for s in ss):.2f}",
+                              f"{max(abs(s['steady_state_error']) for s in ss):.2f} {unit}"])
+        lines += ["", "Step tests (mean over steps of each run):", "", markdown_table(
+            ["scenario", "policy", "steps", "rise 10-90 % [s]", "max overshoot",
+             "max abs steady-state error"], step_rows)]
     return "\n".join(lines)
 
 

@@ -42,6 +42,7 @@ import numpy as np
 
 from hexapod_gym._cluster import add_ray_address, require_ray, workers_text
 from hexapod_gym._command import UsageError, positive_int, require, standalone, writable_folder
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.engines import ENGINES, engine_versions
 from hexapod_gym.episode.experiments import experiment_names
 from hexapod_gym.robot import geometry
@@ -203,27 +204,26 @@ def _fmt(v: float | None) -> str:
 
 
 def agreement_markdown(rows: Sequence[Agreement]) -> str:
-    out = [("| scenario | variant | mode | metric | PyBullet | MuJoCo | MuJoCo - PyBullet | rel | "
-            "goal |"), "|---|---|---|---|---|---|---|---|---|"]
+    out = []
     for a in rows:
         verdict = "" if a.ok is None else ("ok" if a.ok else f"**off** (tol {_fmt(a.tolerance)})")
         rel = "-" if not a.pybullet else f"{100 * a.rel:+.0f} %"
-        out.append(f"| {a.scenario} | {a.variant or '-'} | {a.mode} | {a.metric} | "
-                   f"{_fmt(a.pybullet)} | {_fmt(a.mujoco)} | {_fmt(a.diff)} | {rel} | {verdict} |")
-    return "\n".join(out)
+        out.append([a.scenario, a.variant or "-", a.mode, a.metric, _fmt(a.pybullet),
+                    _fmt(a.mujoco), _fmt(a.diff), rel, verdict])
+    return markdown_table(["scenario", "variant", "mode", "metric", "PyBullet", "MuJoCo",
+                           "MuJoCo - PyBullet", "rel", "goal"], out)
 
 
 def criteria_markdown(results: Sequence[ScenarioResult], engines: Sequence[str]) -> str:
     """The dissertation's criteria rows as met in each engine (classical and uncompensated)."""
     rows = {e: comparison_rows([r for r, x in zip(results, engines) if x == e])
             for e in ("pybullet", "mujoco")}
-    out = [("| scenario | metric | dissertation | PyBullet comp. | MuJoCo comp. | PyBullet unc. | "
-            "MuJoCo unc. | PyBullet | MuJoCo |"), "|---|---|---|---|---|---|---|---|---|"]
-    for a, b in zip(rows["pybullet"], rows["mujoco"]):
-        out.append(f"| {a.scenario} | {a.metric} | {a.dissertation} | {_fmt(a.compensated)} | "
-                   f"{_fmt(b.compensated)} | {_fmt(a.uncompensated)} | {_fmt(b.uncompensated)} | "
-                   f"{a.verdict} | {b.verdict} |")
-    return "\n".join(out)
+    return markdown_table(
+        ["scenario", "metric", "dissertation", "PyBullet comp.", "MuJoCo comp.", "PyBullet unc.",
+         "MuJoCo unc.", "PyBullet", "MuJoCo"],
+        [(a.scenario, a.metric, a.dissertation, _fmt(a.compensated), _fmt(b.compensated),
+          _fmt(a.uncompensated), _fmt(b.uncompensated), a.verdict, b.verdict)
+         for a, b in zip(rows["pybullet"], rows["mujoco"])])
 
 
 def summary_line(rows: Sequence[Agreement]) -> str:

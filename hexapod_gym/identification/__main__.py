@@ -25,6 +25,7 @@ import sys
 import numpy as np
 
 from hexapod_gym._command import standalone
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import params_for
 from hexapod_gym.identification import fit
 from hexapod_gym.identification import protocol as experiment
@@ -95,14 +96,12 @@ def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
     """Markdown table of the features and loop predictions, one column per plant."""
     pred = {name: loop_prediction(f, k_p) for name, f in columns.items()}
 
-    def row(label: str, fmt, get) -> str:
-        return f"| {label} | " + " | ".join(fmt(get(n)) for n in columns) + " |"
+    def row(label: str, fmt, get) -> list[str]:
+        return [label, *(fmt(get(n)) for n in columns)]
 
     femur = lambda n: float(np.mean(np.abs(columns[n].sag_ticks[1::3])))
     tibia = lambda n: float(np.mean(np.abs(columns[n].sag_ticks[2::3])))
-    lines = [
-        "| | " + " | ".join(columns) + " |",
-        "|---|" + "---|" * len(columns),
+    rows = [
         row("control period [ms]", "{:.0f}".format, lambda n: 1e3 * columns[n].period_s),
         row("tripod-mode stiffness k [N/m]", "{:.0f}".format,
             lambda n: columns[n].tripod_stiffness_n_per_m),
@@ -123,7 +122,7 @@ def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
         row("largest stable K_P [m/N]", "{:.2g}".format,
             lambda n: pred[n]["max_stable_k_p_m_per_n"]),
     ]
-    return "\n".join(lines)
+    return markdown_table(["", *columns], rows)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:

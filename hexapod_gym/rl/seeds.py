@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.rl.hyperparams import ExperimentConfig
 
 
@@ -104,13 +105,11 @@ def _reward(v: float | None) -> str:
 
 def summary_markdown(records: list[dict[str, Any]], header: str = "") -> str:
     """The table of the seed group: one row per run."""
-    lines = ["# Training seeds", ""] + ([header, ""] if header else []) + [
-        "| seed | folder | steps | wall [s] | final eval reward | best eval reward | host |",
-        "|---|---|---|---|---|---|---|"]
-    for r in records:
-        lines.append(f"| {r['seed']} | {r['folder']} | {r['steps']} | {r['wall_time_s']:.1f} | "
-                     f"{_reward(r['final_eval_reward'])} | {_reward(r['best_eval_reward'])} | "
-                     f"{r['host']} |")
+    lines = ["# Training seeds", ""] + ([header, ""] if header else []) + [markdown_table(
+        ["seed", "folder", "steps", "wall [s]", "final eval reward", "best eval reward", "host"],
+        [(r["seed"], r["folder"], r["steps"], f"{r['wall_time_s']:.1f}",
+          _reward(r["final_eval_reward"]), _reward(r["best_eval_reward"]), r["host"])
+         for r in records])]
     finals = [r["final_eval_reward"] for r in records if r["final_eval_reward"] is not None]
     if finals:
         mean = sum(finals) / len(finals)

@@ -319,18 +319,18 @@ def urdf_path() -> Path:
 
 def format_mass_table() -> str:
     """A Markdown table of link masses and principal inertias, for reports."""
-    rows = ["| link | count | mass [g] | COM [mm] | Ixx, Iyy, Izz [kg m^2] |", "|---|---|---|---|---|"]
+    from hexapod_gym._tables import markdown_table
+
+    rows = []
     total = 0.0
     for name, li in mass_table().items():
         n = 1 if name == "base_link" else 6
         total += n * li.mass_kg
         d = np.diag(li.inertia_kg_m2)
-        rows.append(
-            f"| {name} | {n} | {1000 * li.mass_kg:.1f} | {_fmt(np.round(1000 * li.com_m, 1))} | "
-            f"{d[0]:.3e}, {d[1]:.3e}, {d[2]:.3e} |"
-        )
-    rows.append(f"| **total** | | {1000 * total:.1f} | | |")
-    return "\n".join(rows)
+        rows.append([name, n, f"{1000 * li.mass_kg:.1f}", _fmt(np.round(1000 * li.com_m, 1)),
+                     f"{d[0]:.3e}, {d[1]:.3e}, {d[2]:.3e}"])
+    rows.append(["**total**", "", f"{1000 * total:.1f}"])
+    return markdown_table(["link", "count", "mass [g]", "COM [mm]", "Ixx, Iyy, Izz [kg m^2]"], rows)
 
 
 def main(argv: list[str] | None = None) -> None:

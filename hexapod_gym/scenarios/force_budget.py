@@ -29,10 +29,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
 from typing import Any
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
@@ -132,18 +134,20 @@ def hold_height(
     }
 
 
-HEADER = ("| loop period [ms] | foot friction | slope [ticks] | height above floor - h_d [mm] | estimate - h_d "
-          "[mm] | (f_s - sensor sum)/K_z [mm] | sensor sum [N] | vertical load [N] | lost to tilt "
-          "[N] | lost to horizontal forces [N] | horizontal force per foot [N] | max axis tilt "
-          "[deg] | foot samples < 0.5 N [%] | raw force std [N] |")
+HEADER = ("loop period [ms]", "foot friction", "slope [ticks]", "height above floor - h_d [mm]",
+          "estimate - h_d [mm]", "(f_s - sensor sum)/K_z [mm]", "sensor sum [N]",
+          "vertical load [N]", "lost to tilt [N]", "lost to horizontal forces [N]",
+          "horizontal force per foot [N]", "max axis tilt [deg]", "foot samples < 0.5 N [%]",
+          "raw force std [N]")
 
 
-def table_row(period_s: float, friction: float, slope: float, m: dict[str, Any]) -> str:
-    return (f"| {1e3 * period_s:g} | {friction:g} | {slope:g} | {m['error_mm']:+.2f} | "
-            f"{m['est_error_mm']:+.2f} | {m['predicted_error_mm']:+.2f} | "
-            f"{m['sensor_sum_n']:.2f} | {m['vertical_sum_n']:.2f} | {m['tilt_loss_n']:.2f} | "
-            f"{m['horizontal_loss_n']:.2f} | {m['horizontal_per_foot_n']:.2f} | "
-            f"{m['tilt_max_deg']:.1f} | {m['unloaded_pct']:.0f} | {m['force_std_n']:.2f} |")
+def table_row(period_s: float, friction: float, slope: float, m: dict[str, Any]) -> list[str]:
+    """One row of the :data:`HEADER` table (formatted cells)."""
+    return [f"{1e3 * period_s:g}", f"{friction:g}", f"{slope:g}", f"{m['error_mm']:+.2f}",
+            f"{m['est_error_mm']:+.2f}", f"{m['predicted_error_mm']:+.2f}",
+            f"{m['sensor_sum_n']:.2f}", f"{m['vertical_sum_n']:.2f}", f"{m['tilt_loss_n']:.2f}",
+            f"{m['horizontal_loss_n']:.2f}", f"{m['horizontal_per_foot_n']:.2f}",
+            f"{m['tilt_max_deg']:.1f}", f"{m['unloaded_pct']:.0f}", f"{m['force_std_n']:.2f}"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -162,17 +166,19 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     print(f"h_d = {args.height_m * 1e3:.0f} mm after {args.pre_s:g} s at 123 mm, held "
           f"{args.hold_s:g} s; means over the last 1 s")
-    print(HEADER)
-    print("|" + "---|" * HEADER.count(" | ") + "---|")
+    rows = []
     for slope in args.slopes:
         for friction in args.frictions:
             for period in args.periods:
+                print(f"running period {1e3 * period:g} ms, friction {friction:g}, slope "
+                      f"{slope:g} ...", file=sys.stderr, flush=True)
                 try:
                     m = hold_height(args.height_m, period, friction, slope, args.pre_s,
                                     args.hold_s, seed=args.seed)
                 except ValueError as e:
                     ap.error(str(e))
-                print(table_row(period, friction, slope, m), flush=True)
+                rows.append(table_row(period, friction, slope, m))
+    print(markdown_table(HEADER, rows))
     return 0
 
 

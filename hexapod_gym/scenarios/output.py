@@ -60,14 +60,11 @@ def fmt(v: object, digits: int = 3) -> str:
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    """A GitHub Markdown table (a ``|`` inside a cell, as in ``|roll|``, is escaped)."""
-    def cell(c: object) -> str:
-        return fmt(c).replace("|", "\\|")
+    """A GitHub Markdown table of :func:`fmt` cells (a ``|`` inside a cell, as in ``|roll|``, is
+    escaped), through :func:`hexapod_gym._tables.markdown_table`."""
+    from hexapod_gym._tables import markdown_table as table
 
-    lines = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "---|" * len(header)]
-    for r in rows:
-        lines.append("| " + " | ".join(cell(c) for c in r) + " |")
-    return "\n".join(lines) + "\n"
+    return table([fmt(h) for h in header], [[fmt(c) for c in r] for r in rows]) + "\n"
 
 
 def key_columns(results: Sequence[ScenarioResult]) -> list[str]:

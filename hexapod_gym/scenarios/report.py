@@ -22,6 +22,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.episode.experiments import (
     DEFAULT_CONTROL_PERIOD_S,
     EXPERIMENTS,
@@ -103,10 +104,8 @@ def beyond_markdown(groups: dict[str, list[Any]], reference: list[Any]) -> str:
     lines = ["## Beyond the dissertation: its criteria on §8.3's recommendations", "",
              ("Each group re-runs some scenarios with one recommendation of §8.3 switched on "
              "(`--beyond`); the criteria are the dissertation's, judged as in the table above. "
-             "`kept` counts criteria with the default's verdict."), "",
-             "| group | runs | criteria PASS / FAIL | kept the default's verdict | changed |",
-             "|---|---|---|---|---|"]
-    details = []
+             "`kept` counts criteria with the default's verdict."), ""]
+    table, details = [], []
     for group, results in groups.items():
         rows = [r for r in comparison_rows(results) if r.verdict in ("PASS", "FAIL")]
         n_pass = sum(r.verdict == "PASS" for r in rows)
@@ -114,11 +113,13 @@ def beyond_markdown(groups: dict[str, list[Any]], reference: list[Any]) -> str:
                 and ref_rows[(r.scenario, r.metric)].verdict == r.verdict]
         changed = [r for r in rows if (r.scenario, r.metric) in ref_rows
                    and ref_rows[(r.scenario, r.metric)].verdict != r.verdict]
-        lines.append(f"| {group} | {len(results)} | {n_pass} / {len(rows) - n_pass} | "
-                     f"{len(same)} / {len(rows)} | "
-                     + ("; ".join(f"{r.scenario} {r.metric}: {ref_rows[(r.scenario, r.metric)].verdict}"
-                                  f" -> {r.verdict}" for r in changed) or "-") + " |")
+        table.append([group, len(results), f"{n_pass} / {len(rows) - n_pass}",
+                      f"{len(same)} / {len(rows)}",
+                      "; ".join(f"{r.scenario} {r.metric}: {ref_rows[(r.scenario, r.metric)].verdict}"
+                                f" -> {r.verdict}" for r in changed) or "-"])
         details.append(f"### {group}\n\n" + rows_markdown(comparison_rows(results)))
+    lines.append(markdown_table(["group", "runs", "criteria PASS / FAIL",
+                                 "kept the default's verdict", "changed"], table))
     return "\n".join(lines) + "\n\n" + "\n\n".join(details) + "\n"
 
 
@@ -176,8 +177,7 @@ def error_budget_markdown(quick: bool = False, seed: int = 0) -> str:
         "tripod chatter keeps the time means off the static law. Friction 0 is a "
         "frictionless reference. The height above the floor exceeds the estimate by the foot "
         "dome's rolling: the contact sits r (1 - cos tilt) below the tibia tip the kinematics "
-        "(and the scenarios' ground truth) use.\n\n" + HEADER + "\n|" + "---|" * (HEADER.count(" | ") + 1) + "\n"
-        + "\n".join(lines) + "\n")
+        "(and the scenarios' ground truth) use.\n\n" + markdown_table(HEADER, lines) + "\n")
 
 
 def _git_commit() -> str:

@@ -32,6 +32,7 @@ import time
 import numpy as np
 
 from hexapod_gym._command import UsageError, positive_float, standalone
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.engines import ENGINES, make_sim_backend
 from hexapod_gym.backends.sim import BACK_EMF_MODES, SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
@@ -162,10 +163,7 @@ def run(args: argparse.Namespace) -> int:
     ref = results[ref_key][0]
     print(f"\n{args.engine}, reference: {rates[-1]:.0f} Hz with explicit back-EMF; RMS "
           f"differences over {args.seconds:g} s of tripod shuffle")
-    print("| physics [Hz] | step [ms] | back-EMF | height [mm] | roll/pitch [deg] | "
-          "foot force z [N] | sim s / wall s | sim s / CPU s |")
-    print("|---|---|---|---|---|---|---|---|")
-    rows = []
+    rows, table = [], []
     for mode in modes:
         for hz in rates:
             r, speed, cpu_speed = results[(mode, hz)]
@@ -175,18 +173,22 @@ def run(args: argparse.Namespace) -> int:
                    # tipped over (MuJoCo's explicit 5 ms step flips the robot without a
                    # divergence warning): a tilt no shuffle on flat ground comes near
                    "fell": bool(np.nanmax(np.abs(r["tilt"]), initial=0.0) > FELL_TILT_DEG)}
-            head = f"| {hz:.0f} | {1e3 / hz:.3g} | {mode} |"
+            head = [f"{hz:.0f}", f"{1e3 / hz:.3g}", mode]
+            speeds = [f"{speed:.2f}", f"{cpu_speed:.2f}"]
             if row["diverged"]:
                 row.update(converged=False)
-                print(f"{head} diverged | | | {speed:.2f} | {cpu_speed:.2f} |")
+                table.append([*head, "diverged", "", "", *speeds, "diverged"])
             else:
                 err = rms_errors(r, ref)
                 ok = all(err[k] < THRESHOLDS[k] for k in THRESHOLDS)
                 row.update(err, converged=ok)
-                print(f"{head} {err['height_mm']:.3f} | {err['tilt_deg']:.3f} | "
-                      f"{err['force_n']:.3f} | {speed:.2f} | {cpu_speed:.2f} |"
-                      f"{' converged' if ok else ''}{' fell' if row['fell'] else ''}")
+                verdict = " ".join(w for w, c in (("converged", ok), ("fell", row["fell"])) if c)
+                table.append([*head, f"{err['height_mm']:.3f}", f"{err['tilt_deg']:.3f}",
+                              f"{err['force_n']:.3f}", *speeds, verdict])
             rows.append(row)
+    print(markdown_table(["physics [Hz]", "step [ms]", "back-EMF", "height [mm]",
+                          "roll/pitch [deg]", "foot force z [N]", "sim s / wall s",
+                          "sim s / CPU s", "verdict"], table))
     if args.json:
         out = {"engine": args.engine, "seconds": args.seconds,
                "reference": {"physics_hz": rates[-1], "back_emf": "explicit"},

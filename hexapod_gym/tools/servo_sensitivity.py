@@ -19,6 +19,7 @@ import dataclasses
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
@@ -97,14 +98,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0)
     args = ap.parse_args(argv)
     k_p = params_for("standing").leg.k_p
-    print("| compliance slope [ticks] | raw foot force std [N] | foot samples < 0.5 N [%] | "
-          "height [mm] | max tilt [deg] | tripod-mode stiffness k [N/m] | K_P k [-] |")
-    print("|---|---|---|---|---|---|---|")
+    rows = []
     for slope in args.slopes:
         m = stand(slope, args.seconds)
         k = tripod_stiffness_n_per_m(slope)
-        print(f"| {slope:g} | {m['force_std_n']:.2f} | {m['unloaded_pct']:.0f} | "
-              f"{m['height_mm']:.1f} | {m['max_tilt_deg']:.2f} | {k:.0f} | {k_p * k:.1f} |")
+        rows.append([f"{slope:g}", f"{m['force_std_n']:.2f}", f"{m['unloaded_pct']:.0f}",
+                     f"{m['height_mm']:.1f}", f"{m['max_tilt_deg']:.2f}", f"{k:.0f}",
+                     f"{k_p * k:.1f}"])
+    print(markdown_table(["compliance slope [ticks]", "raw foot force std [N]",
+                          "foot samples < 0.5 N [%]", "height [mm]", "max tilt [deg]",
+                          "tripod-mode stiffness k [N/m]", "K_P k [-]"], rows))
     return 0
 
 

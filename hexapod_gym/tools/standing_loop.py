@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.sim import SimBackend, SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
@@ -134,15 +135,15 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"unknown hypothesis {name!r}; choose from {', '.join(HYPOTHESES)}")
     print(f"hexapod_ros loop, compensated standing, flat ground, {args.seconds:g} s, "
           f"K_P x {args.kp_scale:g}; second half:")
-    print("| hypothesis | run | max tilt [deg] | max |Δz| [mm] | loop period median / max [ms] "
-          "| height error [mm] |")
-    print("|---|---|---|---|---|---|")
+    rows = []
     for name in args.only:
         for kind in ("still", "step"):
             m = run(name, kind, args.seconds, args.seed, args.kp_scale)
-            print(f"| {name} | {kind} | {m['max_tilt_deg']:.2f} | {m['max_delta_z_mm']:.1f} | "
-                  f"{m['period_median_ms']:.0f} / {m['period_max_ms']:.0f} | "
-                  f"{m['height_error_mm']:+.2f} |", flush=True)
+            rows.append([name, kind, f"{m['max_tilt_deg']:.2f}", f"{m['max_delta_z_mm']:.1f}",
+                         f"{m['period_median_ms']:.0f} / {m['period_max_ms']:.0f}",
+                         f"{m['height_error_mm']:+.2f}"])
+    print(markdown_table(["hypothesis", "run", "max tilt [deg]", "max |Δz| [mm]",
+                          "loop period median / max [ms]", "height error [mm]"], rows))
     return 0
 
 

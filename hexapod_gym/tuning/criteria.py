@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 
@@ -115,10 +116,10 @@ def write_report(policy: str, out: Path, names: tuple[str, ...] = STANDING, seed
              (f"Scenarios {', '.join(names)} (the report's full protocol, seed {seed}); values "
              "compensated. Lost: a criterion the classical gains PASS and the tuned ones FAIL."),
              "", f"Lost criteria: **{len(lost)}**" + (": " + "; ".join(lost) if lost else ""),
-             "", (f"| scenario | metric | dissertation | classical | {folder.name} | verdict "
-             f"classical | verdict {folder.name} |"), "|---|---|---|---|---|---|---|"]
-    lines += [f"| {s} | {m} | {d} | {_fmt(c)} | {_fmt(t)} | {vc} | {vt} |"
-              for s, m, d, c, t, vc, vt in rows]
+             "", markdown_table(
+                 ["scenario", "metric", "dissertation", "classical", folder.name,
+                  "verdict classical", f"verdict {folder.name}"],
+                 [(s, m, d, _fmt(c), _fmt(t), vc, vt) for s, m, d, c, t, vc, vt in rows])]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "criteria.md"

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 from hexapod_gym.terrain.seeds import TEST_SEEDS
@@ -139,11 +140,10 @@ def write_report(policy: str, plants: int, walk_seconds: float, out: Path, worke
     for kind, e in summary.items():
         lines += [(f"## {kind} ({e['plants']} plants; falls classical {e['falls']['classical']}"
                   f", {folder.name} {e['falls']['tuned']})"), "",
-                  f"| metric | classical | {folder.name} | paired change |", "|---|---|---|---|"]
-        for m in METRICS:
-            lines.append(f"| {m} | {_cell(e[m]['classical'])} | {_cell(e[m]['tuned'])} | "
-                         f"{_cell(e[m]['relative_change'], pct=True)} |")
-        lines.append("")
+                  markdown_table(["metric", "classical", folder.name, "paired change"],
+                                 [(m, _cell(e[m]["classical"]), _cell(e[m]["tuned"]),
+                                   _cell(e[m]["relative_change"], pct=True)) for m in METRICS]),
+                  ""]
     path = out / "robustness.md"
     path.write_text("\n".join(lines))
     (out / "robustness.json").write_text(json.dumps(

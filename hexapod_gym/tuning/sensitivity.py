@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hexapod_gym._tables import markdown_table
 from hexapod_gym.tuning import export, space
 
 #: Fewest complete trials for importances (fANOVA's forest needs a spread of points).
@@ -103,21 +104,20 @@ def write_report(study, out: Path, shipped_trial: int | None = None) -> Path:
              export.summary(study).replace("tune: ", ""), "",
              (f"Importances: {evaluator} over the feasible trials (no fall, >= 95 % distance), "
              "normalised to sum 1. Score: 1 = the dissertation's gains, lower is better "
-             "(hexapod_gym.tuning.objective)."), "",
-             (f"| knob | unit | bounds | dissertation | best training trial "
-             f"({'-' if b is None else b.number}) | shipped trial "
-             f"({'-' if shipped_trial is None else shipped_trial}) | importance |"),
-             "|---|---|---|---|---|---|---|"]
+             "(hexapod_gym.tuning.objective)."), ""]
     ship = None if shipped_trial is None else study.trials[shipped_trial]
 
     def cell(t, name: str) -> str:
         return f"{t.params[name]:.4g}" if t is not None and name in t.params else "-"
 
-    for k in sorted(space.knobs(), key=lambda k: -imp.get(k.name, -1.0)):
-        lines.append(f"| {k.name} | {k.unit or '-'} | [{k.low:g}, {k.high:g}]"
-                     f"{' log' if k.log else ''} | {k.get(_classical(k.mode)):.4g} | "
-                     f"{cell(b, k.name)} | {cell(ship, k.name)} | "
-                     + (f"{imp[k.name]:.3f} |" if k.name in imp else "- |"))
+    lines.append(markdown_table(
+        ["knob", "unit", "bounds", "dissertation",
+         f"best training trial ({'-' if b is None else b.number})",
+         f"shipped trial ({'-' if shipped_trial is None else shipped_trial})", "importance"],
+        [(k.name, k.unit or "-", f"[{k.low:g}, {k.high:g}]{' log' if k.log else ''}",
+          f"{k.get(_classical(k.mode)):.4g}", cell(b, k.name), cell(ship, k.name),
+          f"{imp[k.name]:.3f}" if k.name in imp else "-")
+         for k in sorted(space.knobs(), key=lambda k: -imp.get(k.name, -1.0))]))
     lines += ["", *[f"![{p.stem}]({p.name})" for p in plots], ""]
     path = out / "sensitivity.md"
     path.write_text("\n".join(lines))

@@ -20,7 +20,7 @@ def test_tiny_suite_end_to_end(tmp_path):
     assert {r["policy"] for r in rows} == {"uncompensated", "classical"}
     data = json.loads((out / "runs.json").read_text())
     assert len(data) == 2 and all("rms_roll_deg" in d for d in data)
-    report = (out / "report.md").read_text()
+    report = " ".join((out / "report.md").read_text().split())  # the table's padding squeezed
     assert "| rocks | classical |" in report and "posture_rocks.png" in report
     assert (out / "posture_rocks.png").stat().st_size > 1000
     assert (out / "tilt_spread.png").is_file()

@@ -31,7 +31,7 @@ def test_ladder_cli_end_to_end_on_a_tiny_budget(tmp_path, capsys):
         for lv in ("0", "11"):
             e = s[pol]["levels"][lv]["rms_pitch_deg"]
             assert e["n"] == 1 and np.isfinite(e["mean"]) and e["mean"] > 0
-    assert "| 11 | 20.0 | classical |" in text
+    assert "| 11 | 20.0 | classical |" in " ".join(text.split())  # the padding squeezed
     assert s["uncompensated"]["vs_baseline"]["11"]["rms_roll_deg"]["n"] == 1
     assert "highest level crossed without a fall" in capsys.readouterr().out
 

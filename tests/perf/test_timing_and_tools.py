@@ -70,7 +70,7 @@ def test_performance_section_markdown():
         "controller_us_per_tick": 123.4, "scaling": {1: 10.0, 2: 19.0}, "seconds": 5.0,
         "repeats": 2,
     }
-    md = report.markdown(perf)
+    md = " ".join(report.markdown(perf).split())  # the tables' padding squeezed
     assert "| env residual, zero action | 8.00 | 10.00 | 5.00x |" in md
     assert "| env residual + trained policy p | 6.00 | - | - |" in md
     assert "123 us of CPU" in md and "| 2 | 19.00 | 1.90x |" in md

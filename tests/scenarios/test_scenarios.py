@@ -258,20 +258,20 @@ def test_outputs_written_and_parseable(rocks_runs, tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == 2 and float(rows[0]["max_abs_roll_deg"]) >= 0
     md = paths["md"].read_text()
-    assert md.startswith("## Standing on rocks") and "| scenario | variant | mode |" in md
+    assert md.startswith("## Standing on rocks") and "| scenario | variant | mode |" in " ".join(md.split())
     npz = np.load(paths["npz"])
     assert npz["rocks/rocks0/compensated/truth_roll_rad"].shape == (len(results[0].trace),)
     pngs = plot_results(results, tmp_path)
     assert len(pngs) == 1 and pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = rows_markdown(comparison_rows(results))
-    assert "| rocks |" in table and ("PASS" in table or "FAIL" in table)
+    assert "| rocks |" in " ".join(table.split()) and ("PASS" in table or "FAIL" in table)
 
 
 def test_cli_writes_outputs(tmp_path, capsys):
     assert cli_main(["balance_board", "--mode", "compensated", "-o", "max_duration_s=0.5",
                      "--out", str(tmp_path), "--jobs", "1", "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert "| balance_board |" in out
+    assert "| balance_board |" in " ".join(out.split())
     for suffix in (".md", ".csv", ".json", "_traces.npz", ".png"):
         assert (tmp_path / f"balance_board{suffix}").exists()
     assert cli_main(["--list"]) == 0
