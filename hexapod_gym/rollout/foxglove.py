@@ -13,6 +13,17 @@ The MCAP log (:mod:`hexapod_gym.rollout.log`) writes, beside its plot channels:
 
 Messages are JSON with JSON-schema channels named after Foxglove's well-known schemas; the
 schemas here are the subsets of the fields we write. Numpy only.
+
+Why hand-written (issue 31): the Foxglove SDK (``foxglove-sdk`` 0.30.3 on PyPI, import
+``foxglove``) ships the official schemas only as protobuf (``foxglove.messages.FrameTransform.
+get_schema()``: encoding "protobuf", a FileDescriptorSet; ``.encode()`` gives protobuf bytes);
+the JSON schemas are in the npm package ``@foxglove/schemas`` only. Taking the SDK's schemas
+means protobuf messages: from its own native writer (``foxglove.open_mcap``) in place of the
+log's crash-safe MCAP writer (:mod:`hexapod_gym.rollout.log`), or from ours with a 54 MB native
+dependency for four message types, and the log's reader (rollout.log) and its tests decoding
+protobuf instead of JSON. So the few fields we write stay here as JSON schemas, and
+``tests/rollout/test_foxglove_schemas.py`` checks them field by field (names, types, nesting,
+the Log levels) against the SDK's official definitions when the SDK is installed.
 """
 
 from __future__ import annotations
