@@ -134,8 +134,8 @@ CASES = [
         ConfigError, r"missing section 'force' .*not_fitted: \[force\]",
         _yaml(tmp, lambda d: d.pop("force")))),
     ("08_yaml_sensitivity_booleans", lambda tmp, cap: _one_line(
-        ConfigError, r"channels\[0\]\.sensitivity: expected numbers, got True .*a boolean is not "
-                     r"a number",
+        ConfigError, r"channels\[0\]\.sensitivity\[0\]: expected a number, got True .*a boolean "
+                     r"is not a number",
         _yaml(tmp, lambda d: d["force"]["daqs"][0]["channels"][0].__setitem__(
             "sensitivity", [True, True, True])))),
     ("09_yaml_voltage_range_v", lambda tmp, cap: _one_line(

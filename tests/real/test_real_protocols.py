@@ -224,7 +224,7 @@ def _cfg_dict():
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda d: d["bus"].pop("port"), "bus: missing or empty 'port'"),
+        (lambda d: d["bus"].pop("port"), "bus: missing key 'port'"),
         (lambda d: d["bus"]["servo_ids"].__setitem__("RR", [8, 10, 14]), "duplicate id"),
         (lambda d: d["bus"].__setitem__("baudrate", 1200), "bootloader"),
         (lambda d: d["bus"].__setitem__("colour", "red"), "unknown key"),
