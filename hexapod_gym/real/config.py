@@ -91,7 +91,6 @@ _SCHEMA = ConfigDict(extra="forbid")
 Num = Annotated[float, Strict(), AllowInfNan(False)]  # int or float, not a string or a bool
 Int = Annotated[int, Strict()]
 Text = Annotated[str, Strict(), Field(min_length=1)]  # a device path or name
-Ticks3 = tuple[Int, Int, Int]
 Pair = tuple[Num, Num]
 
 
@@ -106,6 +105,7 @@ def _sign(v: Any) -> Any:
 
 
 Sign = Annotated[int, BeforeValidator(_sign)]
+FloatSign = Annotated[float, BeforeValidator(_sign)]
 
 
 def _per_leg(kind: Any) -> Any:
@@ -268,12 +268,17 @@ class ImuSection:
 class ForceChannel:
     #: 0..5, index into geometry.LEG_NAMES (the file names the leg: RR .. LF).
     leg: Annotated[Int, BeforeValidator(_leg), _range(0, geometry.N_LEGS - 1)]
+    serial: Annotated[str, BeforeValidator(str)]  # the file may leave it out ("")
     #: counts per newton for (Fx, Fy, Fz) (Appendix A-2 gives z).
     sensitivity: tuple[Annotated[Num, Field(gt=0)], Annotated[Num, Field(gt=0)],
                        Annotated[Num, Field(gt=0)]]
-    serial: Annotated[str, BeforeValidator(str)] = ""
     #: sign of each sensor axis in the backend's sensor frame (z along the tibia, + pressed).
-    axis_signs: tuple[Sign, Sign, Sign] = (1, 1, 1)
+    axis_signs: tuple[FloatSign, FloatSign, FloatSign] = (1.0, 1.0, 1.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_serial(cls, data: Any) -> Any:
+        return {"serial": "", **data} if isinstance(data, dict) else data
 
 
 @dataclass(frozen=True, config=_SCHEMA)
