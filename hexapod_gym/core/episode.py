@@ -449,3 +449,13 @@ def running_summary_metrics(rows, sf, si, out):
         out[r, 10] = sf[r, 10] - sf[r, 7]
         out[r, 11] = sf[r, 13]
         out[r, 12] = sf[r, 12] - sf[r, 9]
+
+
+@njit(cache=True)
+def setpoint_errors(rows, roll, pitch, height, setpoints, errors):
+    """errors (N, 3) of ``rows``: roll - phi_d, pitch - theta_d [rad], height - h_d [m], with
+    setpoints (N, 3) = (h_d, phi_d, theta_d) in force over the period."""
+    for r in rows:
+        errors[r, 0] = roll[r] - setpoints[r, 1]
+        errors[r, 1] = pitch[r] - setpoints[r, 2]
+        errors[r, 2] = height[r] - setpoints[r, 0]

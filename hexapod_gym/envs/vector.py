@@ -53,6 +53,7 @@ action is otherwise ignored). Values outside [-1, 1] are clipped per robot, as t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from copy import deepcopy
 from typing import Any
@@ -87,6 +88,11 @@ class PhantomXVectorEnv(VectorEnv):
     batched_physics: with ``backend="mujoco"``, step the N simulations at once
         (:class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`, the default) or one
         MujocoBackend per robot (False; the same trajectories, bit for bit, slower).
+    batched_episode: with the batched physics, run the episode layer (observation, reward,
+        termination, metrics, info) of all stepping robots at once through the kernels of
+        :mod:`hexapod_gym.core.episode` (True, the default) or robot by robot (False); the
+        same results bit for bit. A robot with a setpoint schedule still to apply or an
+        estimated force source keeps the per-robot path for that episode.
     **env_kwargs: the keyword arguments of :class:`PhantomXPostureEnv`, the same for every
         robot (``render_mode="human"`` only with N = 1).
     """
@@ -100,6 +106,7 @@ class PhantomXVectorEnv(VectorEnv):
         controller: str = "auto",
         copy: bool = True,
         batched_physics: bool = True,
+        batched_episode: bool = True,
         **env_kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or \
@@ -151,6 +158,9 @@ class PhantomXVectorEnv(VectorEnv):
                 raise
             for env, robot in zip(self.envs, self.mujoco_robots.robots):
                 env._slot.backend = robot  # the env's reset reconfigures and resets it
+        #: The batched episode layer of the MuJoCo robots (None: each robot's own).
+        self.batched_episodes = (_BatchedEpisodes(self)
+                                 if self.mujoco_robots is not None and batched_episode else None)
         self.control_mode = first.control_mode
         self.metadata = dict(first.metadata)
         self.metadata["autoreset_mode"] = self.autoreset_mode
@@ -246,7 +256,7 @@ class PhantomXVectorEnv(VectorEnv):
                 per_robot[i]["terrain_seed"] = ts[i]
         got: list[dict[str, Any] | None] = [None] * n
         for i in np.flatnonzero(mask):
-            obs, info = self.envs[i].reset(seed=seeds[i], options=per_robot[i] or None)
+            obs, info = self._reset_robot(i, seed=seeds[i], options=per_robot[i] or None)
             self._env_obs[i] = obs
             self.robot_infos[i] = got[i] = info
             self.robot_finals[i] = None
@@ -258,6 +268,13 @@ class PhantomXVectorEnv(VectorEnv):
         self._observations = concatenate(self.single_observation_space,
                                          self._obs_list(), self._observations)
         return (deepcopy(self._observations) if self.copy else self._observations), infos
+
+    def _reset_robot(self, i: int, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        """Robot i's env reset, its episode taken into the batched episode layer."""
+        out = self.envs[i].reset(**kwargs)
+        if self.batched_episodes is not None:
+            self.batched_episodes.load(i)
+        return out
 
     def _obs_list(self) -> list[np.ndarray]:
         return [o if o is not None else np.zeros(self.single_observation_space.shape,
@@ -289,7 +306,7 @@ class PhantomXVectorEnv(VectorEnv):
         for i in range(n):
             self.robot_finals[i] = None
             if resetting[i]:
-                self._env_obs[i], info = self.envs[i].reset()
+                self._env_obs[i], info = self._reset_robot(i)
                 self._rewards[i] = 0.0
                 self._terminations[i] = False
                 self._truncations[i] = False
@@ -305,7 +322,7 @@ class PhantomXVectorEnv(VectorEnv):
                     if mode == AutoresetMode.SAME_STEP:
                         self.robot_finals[i] = (obs, info)
                         finals[i] = {"final_obs": obs, "final_info": info}
-                        self._env_obs[i], info = self.envs[i].reset()
+                        self._env_obs[i], info = self._reset_robot(i)
                         self._needs_reset[i] = False
             self.robot_infos[i] = step_infos[i] = info
         infos: dict[str, Any] = {}
@@ -335,12 +352,20 @@ class PhantomXVectorEnv(VectorEnv):
                 self.batch_controller.step_robots(
                     active, [self.envs[i] for i in active], [actions[i] for i in active])
             still = []
+            batched: dict[int, tuple] = {}
             if self.mujoco_robots is not None:  # the N simulations advance at once
                 for i in active:
                     self.envs[i]._begin_period(actions[i])
                 self.mujoco_robots.step(active)
+                eps = self.batched_episodes
+                if eps is not None:
+                    fast = [i for i in active if eps.batched[i]]
+                    if fast:
+                        batched = eps.end_period(fast)
             for i in active:
-                if self.mujoco_robots is not None:
+                if i in batched:
+                    obs, reward, term, trunc, info = batched[i]
+                elif self.mujoco_robots is not None:
                     obs, reward, term, trunc, info = self.envs[i]._end_period()
                 else:
                     obs, reward, term, trunc, info = self.envs[i].step(actions[i])
@@ -493,3 +518,299 @@ def _empty_like_info(key: str, first: Any, n: int) -> np.ndarray:
     if isinstance(first, np.ndarray):
         return np.zeros((n, *first.shape), dtype=first.dtype)
     return np.full(n, fill_value=None, dtype=object)
+
+
+class _BatchedEpisodes:
+    """The episode layer of the vector env's MuJoCo robots for all stepping robots at once
+    (``batched_episode=True``): what each robot's
+    :meth:`~hexapod_gym.envs.phantomx_posture.PhantomXPostureEnv._end_period` computes - the
+    readings taken into the observation, the state source, the reward terms, the fall and
+    crossing tests, the running metrics, the observation and the info - as one call of each
+    kernel of :mod:`hexapod_gym.core.episode` over the robots, bit for bit the same.
+
+    The per-period state of a batched robot's episode (gait parity, last height, last
+    position, attitude and energy, running metrics) lives in the (N, ...) arrays here from its
+    reset (:meth:`load`) to its episode's end (:meth:`store` writes the running metrics back
+    into its task for the episode metrics). A robot whose episode needs the per-robot path -
+    a setpoint schedule still to apply, an estimated force source - keeps it for that episode.
+    The backend's readings (sensors, pose, body contacts, base velocity) are still gathered
+    robot by robot.
+    """
+
+    def __init__(self, venv: PhantomXVectorEnv) -> None:
+        from hexapod_gym.core import episode as kernels
+
+        self.k = kernels
+        self.envs = envs = venv.envs
+        n = len(envs)
+        first = envs[0]
+        ob = first._obs
+        self.eligible = [env.backend_name == "mujoco" and env.force_source == "sensor"
+                         and env.render_mode != "human" for env in envs]
+        self.batched = np.zeros(n, dtype=np.bool_)
+        names = ("present_ticks", "imu_quaternion", "imu_roll_pitch", "imu_angular_rate",
+                 "foot_forces", "command", "setpoints", "height_estimate", "gait_phase",
+                 "gait_swing", "vmc_output", "base_position")
+        self.idx = np.array([ob.slices[k].start if k in ob.slices else -1 for k in names],
+                            dtype=np.int64)
+        self.low, self.high = ob.low, ob.high
+        self.residual = ob.control_mode == "residual"
+        self.privileged = ob.privileged
+        self.obs_dim = ob.size
+        self.dt = float(first.control_period_s)
+        weights = first.reward_weights
+        self.weights = np.array([float(getattr(weights, t)) for t in kernels.TERM_NAMES])
+        self.widths = np.array([weights.posture_sigma_rad, weights.height_sigma_m,
+                                weights.tilt_scale_rad, weights.tilt_rate_scale_rad_s,
+                                weights.progress_target], dtype=float)
+        self.active_terms = [(t, f"reward_{name}") for t, name in enumerate(kernels.TERM_NAMES)
+                             if self.weights[t] != 0]
+        self.n_act = first.action_space.shape[0]
+        self.speed = np.array([env._task._command_speed for env in envs])
+        self.command = np.array([env._task._command_tuple for env in envs], dtype=float)
+        self.target = float(weights.progress_target)
+        post = first.controller_params.posture
+        self.threshold = np.full(n, float(post.contact_threshold_n))
+        self.from_contact = np.full(n, bool(post.height_from_contact_feet))
+        z = np.zeros
+        # per-episode state
+        self.parity = z(n, dtype=np.int64)
+        self.prev_phase = z(n)
+        self.last_height = z(n)
+        self.has_last = z(n, dtype=np.bool_)
+        self.prev_xy = z((n, 2))
+        self.prev_rp = z((n, 2))
+        self.last_energy = z(n)
+        self.setpoints = z((n, 3))
+        self.finish_x = np.full(n, np.nan)
+        self.tick = z(n, dtype=np.int64)
+        self.sf = z((n, len(kernels.SUMMARY_FLOATS)))
+        self.si = z((n, len(kernels.SUMMARY_INTS)), dtype=np.int64)
+        # per-period inputs and outputs
+        self.ticks = z((n, 18))
+        self.quat = z((n, 4))
+        self.rate = z((n, 3))
+        self.forces = z((n, 6, 3))
+        self.x, self.y, self.yaw = z(n), z(n), z(n)
+        self.roll, self.pitch = z(n), z(n)
+        self.body_contacts = z(n, dtype=np.int64)
+        self.energy = z(n)
+        self.phase = z(n)
+        self.active = z(n, dtype=np.bool_)
+        self.swing = z((n, 6))
+        self.diag_on = z(n, dtype=np.bool_)
+        self.diag = z((n, 21))
+        self.priv = z((n, 11))
+        self.action = z((n, self.n_act))
+        self.action_sq = z(n)
+        self.height = z(n)
+        self.feet = z(n, dtype=np.int64)
+        self.gait_obs = z((n, 3))
+        self.v_along = z(n)
+        self.rates = z((n, 2))
+        self.d_energy = z(n)
+        self.fell = z(n, dtype=np.bool_)
+        self.crossed = z(n, dtype=np.bool_)
+        self.errors = z((n, 3))
+        self.t = z(n)
+        self.total = z(n)
+        self.terms = z((n, 10))
+        self.metrics = z((n, len(kernels.METRIC_KEYS)))
+        self.has_energy = np.ones(n, dtype=np.bool_)
+
+    # ------------------------------------------------------------------ episode boundaries
+    def load(self, i: int) -> None:
+        """Robot i has just been reset: batch its episode where it can, from its objects."""
+        env = self.envs[i]
+        task = env._task
+        self.batched[i] = ok = (self.eligible[i] and task.state is not None
+                                and task.state.ground_truth
+                                and task._schedule_index >= len(task.schedule))
+        if not ok:
+            return
+        ob = env._obs
+        self.parity[i] = ob._gait_parity
+        self.prev_phase[i] = ob._gait_prev_phase
+        self.gait_obs[i] = ob._gait_obs
+        self.has_last[i] = ob._last_height is not None
+        self.last_height[i] = ob._last_height if ob._last_height is not None else 0.0
+        self.prev_xy[i] = task._prev_xy
+        self.prev_rp[i] = task._prev_roll_pitch
+        self.last_energy[i] = task._last_energy
+        self.setpoints[i] = task.setpoints
+        self.finish_x[i] = np.nan if task.finish_x_m is None else task.finish_x_m
+        self.tick[i] = env._episode.tick
+        s = task.running
+        self.sf[i] = [getattr(s, name) for name in self.k.SUMMARY_FLOATS]
+        self.si[i] = [getattr(s, name) for name in self.k.SUMMARY_INTS]
+
+    def store(self, i: int) -> None:
+        """Robot i's episode ends: its running metrics back into its task."""
+        s = self.envs[i]._task.running
+        f = self.sf[i].tolist()
+        (s.sum_r2, s.sum_p2, s.max_r, s.max_p, s.sum_h2, s.max_h, min_feet, s.x0, s.y0, s.t0,
+         s.x, s.y, s.t, s.path) = f
+        s.min_feet = int(min_feet) if math.isfinite(min_feet) else min_feet
+        n, n_within, n_h, sum_feet, fell = self.si[i].tolist()
+        s.n, s.n_within, s.n_h, s.sum_feet, s.fell = (n, np.int64(n_within), n_h, sum_feet,
+                                                      bool(fell))
+
+    # ------------------------------------------------------------------ one period
+    def end_period(self, robots: list[int]) -> dict[int, tuple]:
+        """:meth:`PhantomXPostureEnv._end_period` of ``robots`` (batched, all stepped)."""
+        k = self.k
+        envs = self.envs
+        rows = np.array(robots, dtype=np.int64)
+        priv_on = self.privileged
+        residual = self.residual
+        big_action = self.n_act >= 16
+        ticks, quat, rate, forces = self.ticks, self.quat, self.rate, self.forces
+        x, y, yaw, roll, pitch = self.x, self.y, self.yaw, self.roll, self.pitch
+        positions = {}
+        for i in robots:
+            env = envs[i]
+            ep, task = env._episode, env._task
+            ep.tick += 1
+            ep._stale = True
+            s = ep.sensors
+            ticks[i] = s.present_ticks
+            imu = s.imu
+            quat[i] = imu.quaternion_wxyz
+            rate[i] = imu.angular_rate_rad_s
+            forces[i] = s.foot_forces_n
+            backend = ep.backend
+            pos, roll[i], pitch[i], yaw[i] = backend.true_body_state()
+            positions[i] = pos
+            x[i] = pos[0]
+            y[i] = pos[1]
+            self.body_contacts[i] = backend.body_contacts()
+            self.energy[i] = backend.mechanical_energy_j()
+            phase, active, swing = task._gait
+            self.phase[i] = phase
+            self.active[i] = active
+            self.swing[i] = swing
+            a = task.action
+            self.action[i] = a
+            if big_action:
+                self.action_sq[i] = float(np.dot(a, a))
+            if residual:
+                d = ep.diagnostics
+                self.diag_on[i] = on = d is not None
+                if on:
+                    row = self.diag[i]
+                    row[0:3] = d.vmc_output
+                    row[3:9] = d.force_setpoints_n
+                    row[9:15] = d.delta_z_m
+                    row[15:21] = d.leg_swing
+            if priv_on:
+                lin, ang = backend.true_base_velocity()
+                row = self.priv[i]
+                row[0:3] = pos
+                row[3:6] = lin
+                row[6:9] = ang
+        if priv_on:
+            self.priv[rows, 9] = roll[rows]
+            self.priv[rows, 10] = pitch[rows]
+        self.tick[rows] += 1
+        k.proprioceptive_height(rows, ticks, forces, k.INV_SIGN_TPR, k.OFFSET_FEMUR_RAD,
+                                k.OFFSET_TIBIA_RAD, self.threshold, self.from_contact,
+                                self.last_height, self.has_last, self.height, self.feet)
+        k.gait_observation(rows, self.phase, self.active, self.parity, self.prev_phase,
+                           self.gait_obs)
+        k.step_terms(rows, x, y, yaw, self.prev_xy, self.command, self.speed, self.dt, roll,
+                     pitch, self.prev_rp, self.body_contacts, self.energy, self.last_energy,
+                     self.finish_x, self.v_along, self.rates, self.d_energy, self.fell,
+                     self.crossed)
+        k.setpoint_errors(rows, roll, pitch, self.height, self.setpoints, self.errors)
+        k.reward_terms(rows, self.errors, self.v_along, self.speed, self.action,
+                       self.action_sq, self.d_energy, self.has_energy, self.dt, self.fell,
+                       self.rates, self.weights, self.widths, 2.0, self.total, self.terms)
+        np.multiply(self.tick, self.dt, out=self.t)
+        k.running_summary_add(rows, self.t, self.errors[:, 0], self.errors[:, 1],
+                              self.errors[:, 2], self.feet, x, y, self.fell, self.sf, self.si)
+        k.running_summary_metrics(rows, self.sf, self.si, self.metrics)
+        obs = np.empty((len(envs), self.obs_dim), dtype=np.float32)
+        k.build_observations(rows, self.idx, ticks, quat, rate, forces, self.command,
+                             self.setpoints, self.height, self.gait_obs, self.swing, residual,
+                             self.diag_on, self.diag, priv_on, self.priv, self.low, self.high,
+                             obs)
+        return self._results(robots, obs, positions)
+
+    def _results(self, robots: list[int], obs: np.ndarray, positions: dict) -> dict[int, tuple]:
+        """Each robot's (obs, reward, terminated, truncated, info), its task's attributes set
+        as its own after_step sets them."""
+        envs = self.envs
+        height, feet = self.height.tolist(), self.feet.tolist()
+        roll_l, pitch_l, yaw_l = self.roll.tolist(), self.pitch.tolist(), self.yaw.tolist()
+        bc, d_energy = self.body_contacts.tolist(), self.d_energy.tolist()
+        fell, crossed, total = self.fell.tolist(), self.crossed.tolist(), self.total.tolist()
+        terms, metrics = self.terms, self.metrics
+        v_along, speed, t_l = self.v_along, self.speed, self.t.tolist()
+        active_terms = self.active_terms
+        target = self.target
+        keys = self.k.METRIC_KEYS
+        f64 = np.float64
+        out = {}
+        for i in robots:
+            env = envs[i]
+            ep, task = env._episode, env._task
+            tick = ep.tick
+            env.elapsed_steps = tick
+            pos = positions[i]
+            rp = (roll_l[i], pitch_l[i])
+            # the numpy scalar types the Python terms give (dx is a numpy float64)
+            v = v_along[i]
+            s = speed[i]
+            term_row = terms[i].tolist()
+            reward_info = {}
+            for t, name in active_terms:
+                val = term_row[t]
+                if (t == 0 and s > 0.0 and -2.0 < v / s < 2.0) or (
+                        t == 9 and s > 0.0 and target - v / s > 0.0):
+                    val = f64(val)
+                reward_info[name] = val
+            task.height_m = h = height[i]
+            task.feet_in_contact = nf = feet[i]
+            task.position_m = pos
+            task.roll_pitch_rad = rp
+            task.yaw_rad = yaw_l[i]
+            task.body_contacts = nb = bc[i]
+            task.setpoints_in_force = sp = task.setpoints
+            task.reward = rew = total[i]
+            task.reward_info = reward_info
+            task.velocity_along_command_m_s = v
+            task.energy_j = de = d_energy[i]
+            task.fell = fl = fell[i]
+            task.crossed = cr = crossed[i]
+            if task.keep_trace:
+                task.trace.append(t_l[i], rp[0], rp[1], h, sp, nf, (float(pos[0]),
+                                                                   float(pos[1])), bool(nb))
+            m = dict(zip(keys, metrics[i].tolist()))
+            m["fraction_within_2deg"] = f64(m["fraction_within_2deg"])
+            truncated = not fl and (tick >= task.episode_steps or cr)
+            o = obs[i]
+            env._last_obs = o
+            info = {
+                **reward_info,
+                "time_s": tick * env.dt,
+                "roll_rad": rp[0],
+                "pitch_rad": rp[1],
+                "height_m": h,
+                "setpoints": sp,
+                "base_position_m": pos.copy(),
+                "velocity_along_command_m_s": v,
+                "feet_in_contact": nf,
+                "body_contacts": nb,
+                "energy_j": de,
+                "fell": fl,
+                "crossed": cr,
+                "ground_truth": True,
+                "metrics": m,
+                "clipped_actions": env.clipped_actions,
+            }
+            if fl or truncated:
+                env._needs_reset = True
+                self.store(i)
+                info["episode_metrics"] = env._episode_metrics()
+            out[i] = (o, rew, fl, truncated, info)
+        return out
