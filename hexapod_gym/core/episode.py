@@ -459,3 +459,27 @@ def setpoint_errors(rows, roll, pitch, height, setpoints, errors):
         errors[r, 0] = roll[r] - setpoints[r, 1]
         errors[r, 1] = pitch[r] - setpoints[r, 2]
         errors[r, 2] = height[r] - setpoints[r, 0]
+
+
+@njit(cache=True)
+def trace_record(rows, keep, buf, length, t, roll, pitch, height, setpoints, feet, x, y,
+                 body_contacts):
+    """One PostureTrace sample of each of ``rows`` whose ``keep`` (N,) is set, at row
+    ``length[r]`` of buf (N, capacity, 11: t, roll, pitch, height, h_d, phi_d, theta_d, feet,
+    x, y, body on the ground); the caller keeps the capacity."""
+    for r in rows:
+        if not keep[r]:
+            continue
+        b = buf[r, length[r]]
+        b[0] = t[r]
+        b[1] = roll[r]
+        b[2] = pitch[r]
+        b[3] = height[r]
+        b[4] = setpoints[r, 0]
+        b[5] = setpoints[r, 1]
+        b[6] = setpoints[r, 2]
+        b[7] = feet[r]
+        b[8] = x[r]
+        b[9] = y[r]
+        b[10] = 1.0 if body_contacts[r] != 0 else 0.0
+        length[r] += 1

@@ -587,14 +587,12 @@ class _BatchedEpisodes:
         self.sf = z((n, len(kernels.SUMMARY_FLOATS)))
         self.si = z((n, len(kernels.SUMMARY_INTS)), dtype=np.int64)
         # per-period inputs and outputs
-        self.ticks = z((n, 18))
         self.quat = z((n, 4))
         self.rate = z((n, 3))
         self.forces = z((n, 6, 3))
         self.x, self.y, self.yaw = z(n), z(n), z(n)
         self.roll, self.pitch = z(n), z(n)
         self.body_contacts = z(n, dtype=np.int64)
-        self.energy = z(n)
         self.phase = z(n)
         self.active = z(n, dtype=np.bool_)
         self.swing = z((n, 6))
@@ -617,6 +615,15 @@ class _BatchedEpisodes:
         self.terms = z((n, 10))
         self.metrics = z((n, len(kernels.METRIC_KEYS)))
         self.has_energy = np.ones(n, dtype=np.bool_)
+        # keep_trace: the samples since the last flush into the task's PostureTrace
+        self.keep_trace = np.array([env._task.keep_trace for env in envs], dtype=np.bool_)
+        self.trace_buf = z((n, 256, 11))
+        self.trace_len = z(n, dtype=np.int64)
+        rows_state = venv.mujoco_robots.rows
+        # the backends' (N, ...) arrays: robot i is row i of MujocoRobots
+        assert all(env._slot.backend._r == i for i, env in enumerate(envs))
+        self.present = rows_state.present
+        self.energy = rows_state.energy_j
 
     # ------------------------------------------------------------------ episode boundaries
     def load(self, i: int) -> None:
@@ -640,6 +647,9 @@ class _BatchedEpisodes:
         self.setpoints[i] = task.setpoints
         self.finish_x[i] = np.nan if task.finish_x_m is None else task.finish_x_m
         self.tick[i] = env._episode.tick
+        self.trace_len[i] = 0
+        if task.keep_trace:
+            task.pending_trace = lambda: self._flush_trace(i)
         s = task.running
         self.sf[i] = [getattr(s, name) for name in self.k.SUMMARY_FLOATS]
         self.si[i] = [getattr(s, name) for name in self.k.SUMMARY_INTS]
@@ -655,6 +665,24 @@ class _BatchedEpisodes:
         s.n, s.n_within, s.n_h, s.sum_feet, s.fell = (n, np.int64(n_within), n_h, sum_feet,
                                                       bool(fell))
 
+    def _flush_trace(self, i: int) -> None:
+        """Robot i's samples since the last flush appended to its task's trace, as
+        PostureTrace.append stores them (floats, int feet, bool body contact)."""
+        m = int(self.trace_len[i])
+        if m == 0:
+            return
+        b = self.trace_buf[i, :m]
+        tr = self.envs[i]._task._trace
+        for col, name in enumerate(("t_s", "roll_rad", "pitch_rad", "height_m",
+                                    "height_setpoint_m", "roll_setpoint_rad",
+                                    "pitch_setpoint_rad")):
+            getattr(tr, name).extend(b[:, col].tolist())
+        tr.feet_in_contact.extend(b[:, 7].astype(np.int64).tolist())
+        tr.x_m.extend(b[:, 8].tolist())
+        tr.y_m.extend(b[:, 9].tolist())
+        tr.body_on_ground.extend((b[:, 10] != 0).tolist())
+        self.trace_len[i] = 0
+
     # ------------------------------------------------------------------ one period
     def end_period(self, robots: list[int]) -> dict[int, tuple]:
         """:meth:`PhantomXPostureEnv._end_period` of ``robots`` (batched, all stepped)."""
@@ -664,7 +692,7 @@ class _BatchedEpisodes:
         priv_on = self.privileged
         residual = self.residual
         big_action = self.n_act >= 16
-        ticks, quat, rate, forces = self.ticks, self.quat, self.rate, self.forces
+        ticks, quat, rate, forces = self.present, self.quat, self.rate, self.forces
         x, y, yaw, roll, pitch = self.x, self.y, self.yaw, self.roll, self.pitch
         positions = {}
         for i in robots:
@@ -673,7 +701,6 @@ class _BatchedEpisodes:
             ep.tick += 1
             ep._stale = True
             s = ep.sensors
-            ticks[i] = s.present_ticks
             imu = s.imu
             quat[i] = imu.quaternion_wxyz
             rate[i] = imu.angular_rate_rad_s
@@ -684,7 +711,6 @@ class _BatchedEpisodes:
             x[i] = pos[0]
             y[i] = pos[1]
             self.body_contacts[i] = backend.body_contacts()
-            self.energy[i] = backend.mechanical_energy_j()
             phase, active, swing = task._gait
             self.phase[i] = phase
             self.active[i] = active
@@ -729,6 +755,12 @@ class _BatchedEpisodes:
         k.running_summary_add(rows, self.t, self.errors[:, 0], self.errors[:, 1],
                               self.errors[:, 2], self.feet, x, y, self.fell, self.sf, self.si)
         k.running_summary_metrics(rows, self.sf, self.si, self.metrics)
+        if self.trace_len[rows].max() >= self.trace_buf.shape[1]:
+            grown = np.zeros((len(envs), 2 * self.trace_buf.shape[1], 11))
+            grown[:, :self.trace_buf.shape[1]] = self.trace_buf
+            self.trace_buf = grown
+        k.trace_record(rows, self.keep_trace, self.trace_buf, self.trace_len, self.t, roll,
+                       pitch, self.height, self.setpoints, self.feet, x, y, self.body_contacts)
         obs = np.empty((len(envs), self.obs_dim), dtype=np.float32)
         k.build_observations(rows, self.idx, ticks, quat, rate, forces, self.command,
                              self.setpoints, self.height, self.gait_obs, self.swing, residual,
@@ -745,7 +777,7 @@ class _BatchedEpisodes:
         bc, d_energy = self.body_contacts.tolist(), self.d_energy.tolist()
         fell, crossed, total = self.fell.tolist(), self.crossed.tolist(), self.total.tolist()
         terms, metrics = self.terms, self.metrics
-        v_along, speed, t_l = self.v_along, self.speed, self.t.tolist()
+        v_along, speed = self.v_along, self.speed
         active_terms = self.active_terms
         target = self.target
         keys = self.k.METRIC_KEYS
@@ -782,9 +814,6 @@ class _BatchedEpisodes:
             task.energy_j = de = d_energy[i]
             task.fell = fl = fell[i]
             task.crossed = cr = crossed[i]
-            if task.keep_trace:
-                task.trace.append(t_l[i], rp[0], rp[1], h, sp, nf, (float(pos[0]),
-                                                                   float(pos[1])), bool(nb))
             m = dict(zip(keys, metrics[i].tolist()))
             m["fraction_within_2deg"] = f64(m["fraction_within_2deg"])
             truncated = not fl and (tick >= task.episode_steps or cr)

@@ -129,6 +129,22 @@ class PostureTask(Task):
         self.state: Any = None  # the state source of the episode (SimTruth / RobotEstimate)
         self.finish_x_m: float | None = None
         self.action = np.zeros(0)
+        self._trace = PostureTrace()
+        #: Called before the trace is read: a batched episode layer that keeps this task's
+        #: samples in its own arrays appends them (PhantomXVectorEnv); None: none pending.
+        self.pending_trace: Any = None
+
+    @property
+    def trace(self) -> PostureTrace:
+        """The episode's samples (keep_trace)."""
+        if self.pending_trace is not None:
+            self.pending_trace()
+        return self._trace
+
+    @trace.setter
+    def trace(self, value: PostureTrace) -> None:
+        self._trace = value
+        self.pending_trace = None
 
     # ------------------------------------------------------------------ hooks
     def initialize_episode(self, episode: Episode) -> None:

@@ -88,6 +88,9 @@ def test_batched_episode_layer_equals_per_robot(case):
             r_on, r_off = on.step(a), off.step(a)
             assert_same(r_on, r_off, f"step {k}")
             assert_same(on.robot_infos, off.robot_infos, f"robot_infos {k}")
+            if k % 7 == 3:  # the trace read mid-episode (its samples flushed), then on
+                for e_on, e_off in zip(on.envs, off.envs, strict=True):
+                    assert_same(e_on._task.trace.arrays(), e_off._task.trace.arrays())
             done += int(np.sum(r_on[2] | r_on[3]))
         assert done >= n
     finally:
