@@ -639,8 +639,8 @@ class _BatchedEpisodes:
         self.parity[i] = ob._gait_parity
         self.prev_phase[i] = ob._gait_prev_phase
         self.gait_obs[i] = ob._gait_obs
-        self.has_last[i] = ob._last_height is not None
-        self.last_height[i] = ob._last_height if ob._last_height is not None else 0.0
+        self.has_last[i] = ob._has_last[0]
+        self.last_height[i] = ob._last_h[0]
         self.prev_xy[i] = task._prev_xy
         self.prev_rp[i] = task._prev_roll_pitch
         self.last_energy[i] = task._last_energy

@@ -12,7 +12,7 @@ so a model sees the same numbers on every backend. Per control period:
 3. :meth:`~ObservationBuilder.observe` with the command, the setpoints of the next period and the
    controller's diagnostics of the last one.
 
-Numpy only: no PyBullet here (the privileged slices are passed in by the caller).
+Numpy and the compiled kernels of :mod:`hexapod_gym.core.episode`: no PyBullet here (the privileged slices are passed in by the caller).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from gymnasium import spaces
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.posture_controller import ControllerDiagnostics
+from hexapod_gym.core import episode as core_episode
 from hexapod_gym.episode import bounds
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.rotations import roll_pitch_wxyz
@@ -55,13 +56,14 @@ class ObservationBuilder:
         self.control_mode = control_mode
         self.privileged = bool(privileged)
         self._build_layout(float(force_range_n))
-        # Fast paths (constants of the posture estimate, eq 5.19 / 7.1).
-        self._offset_f = float(geometry.SERVO_OFFSET_RAD[1])
-        self._offset_t = float(geometry.SERVO_OFFSET_RAD[2])
-        self._inv_sign_tpr_list = (
-            1.0 / (geometry.servo_side_sign() * geometry.TICKS_PER_RAD)).tolist()
-        self._contact_threshold = params.posture.contact_threshold_n
-        self._height_from_contact = params.posture.height_from_contact_feet
+        # The height estimate's operands at N = 1 (core.episode.proprioceptive_height).
+        self._row = np.zeros(1, dtype=np.int64)
+        self._threshold = np.full(1, float(params.posture.contact_threshold_n))
+        self._from_contact = np.full(1, bool(params.posture.height_from_contact_feet))
+        self._last_h = np.zeros(1)
+        self._has_last = np.zeros(1, dtype=np.bool_)
+        self._h = np.zeros(1)
+        self._n = np.zeros(1, dtype=np.int64)
         self.reset()
 
     # ------------------------------------------------------------------ layout
@@ -135,49 +137,39 @@ class ObservationBuilder:
         self._gait_prev_phase = 0.0
         self._gait_obs = (0.0, 1.0, 0.0)
         self._swing_obs = np.zeros(geometry.N_LEGS)
-        self._last_height: float | None = None
+        self._has_last[0] = False
         self._sensors: tuple[np.ndarray, ImuReading, np.ndarray] | None = None
         self.height = math.nan
         self.feet_in_contact = 0
 
     def read_sensors(self, ticks: np.ndarray, imu: ImuReading,
                      forces: np.ndarray) -> tuple[float, int]:
-        """Take this period's readings; returns (height estimate [m], feet in contact)."""
+        """Take this period's readings; returns (height estimate [m], feet in contact).
+
+        The proprioceptive height (eq 5.19 / 6.1 / 7.1: z of each foot by forward kinematics
+        of the present ticks, averaged over the feet in contact or all six) is the compiled
+        kernel :func:`hexapod_gym.core.episode.proprioceptive_height` at N = 1, the one the
+        vector env runs over all its robots.
+        """
         self._sensors = (ticks, imu, forces)
-        # Proprioceptive height (eq 5.19 / 6.1 / 7.1): only z of FK is needed,
-        # z = -0.026 - L_f sin(q_f) - L_t cos(q_f + q_t) (kinematics.leg_plane_positions), in
-        # plain Python: on six legs it is a third of the cost of the numpy expression.
-        t = ticks.tolist()
-        fz = forces[:, 2].tolist()
-        k, off_f, off_t = self._inv_sign_tpr_list, self._offset_f, self._offset_t
-        thr = self._contact_threshold
-        sin, cos = math.sin, math.cos
-        lf, lt = geometry.FEMUR_LENGTH_M, geometry.TIBIA_LENGTH_M
-        z0 = -geometry.IMU_ABOVE_COXA_PLANE_M
-        z_all = 0.0
-        z_contact = 0.0
-        n_contact = 0
-        for leg in range(geometry.N_LEGS):
-            j = 3 * leg
-            qf = off_f + (t[j + 1] - geometry.CENTER_TICK) * k[j + 1]
-            qt = off_t + (t[j + 2] - geometry.CENTER_TICK) * k[j + 2]
-            z = z0 - lf * sin(qf) - lt * cos(qf + qt)
-            z_all += z
-            if fz[leg] > thr:
-                n_contact += 1
-                z_contact += z
-        if not self._height_from_contact:
-            h = -z_all / geometry.N_LEGS
-        elif n_contact:
-            h = -z_contact / n_contact
-        elif self._last_height is not None:
-            h = self._last_height
-        else:
-            h = -z_all / geometry.N_LEGS
-        self._last_height = h
+        t = np.asarray(ticks)
+        f = np.asarray(forces)
+        k = core_episode
+        k.proprioceptive_height(self._row, t.reshape(1, geometry.N_SERVOS),
+                                f.reshape(1, geometry.N_LEGS, 3), k.INV_SIGN_TPR,
+                                k.OFFSET_FEMUR_RAD, k.OFFSET_TIBIA_RAD, self._threshold,
+                                self._from_contact, self._last_h, self._has_last, self._h,
+                                self._n)
+        h = float(self._h[0])
+        n_contact = int(self._n[0])
         self.height = h
         self.feet_in_contact = n_contact
         return h, n_contact
+
+    @property
+    def _last_height(self) -> float | None:
+        """The last height estimate [m] (None before the first reading of the episode)."""
+        return float(self._last_h[0]) if self._has_last[0] else None
 
     def update_gait(self, phase: float, active: bool, swing: np.ndarray) -> None:
         """The gait engine's half-cycle phase, activity and swing legs of the period just run."""
