@@ -359,7 +359,7 @@ class PhantomXVectorEnv(VectorEnv):
                 self.mujoco_robots.step(active)
                 eps = self.batched_episodes
                 if eps is not None:
-                    fast = [i for i in active if eps.batched[i]]
+                    fast = [i for i in active if eps.ready(i)]
                     if fast:
                         batched = eps.end_period(fast)
             for i in active:
@@ -548,6 +548,7 @@ class _BatchedEpisodes:
         self.eligible = [env.backend_name == "mujoco" and env.force_source == "sensor"
                          and env.render_mode != "human" for env in envs]
         self.batched = np.zeros(n, dtype=np.bool_)
+        self._loaded: list[Any] = [None] * n  # the Episode each row's state was loaded from
         names = ("present_ticks", "imu_quaternion", "imu_roll_pitch", "imu_angular_rate",
                  "foot_forces", "command", "setpoints", "height_estimate", "gait_phase",
                  "gait_swing", "vmc_output", "base_position")
@@ -626,10 +627,17 @@ class _BatchedEpisodes:
         self.energy = rows_state.energy_j
 
     # ------------------------------------------------------------------ episode boundaries
+    def ready(self, i: int) -> bool:
+        """Whether robot i's period ends here (its episode loaded, batched)."""
+        if self._loaded[i] is not self.envs[i]._episode:  # reset other than through the
+            self.load(i)                                   # vector env: take it now
+        return bool(self.batched[i])
+
     def load(self, i: int) -> None:
         """Robot i has just been reset: batch its episode where it can, from its objects."""
         env = self.envs[i]
         task = env._task
+        self._loaded[i] = env._episode
         self.batched[i] = ok = (self.eligible[i] and task.state is not None
                                 and task.state.ground_truth
                                 and task._schedule_index >= len(task.schedule))

@@ -73,6 +73,7 @@ def test_batched_episode_layer_equals_per_robot(case):
         out_on, out_off = on.reset(seed=21), off.reset(seed=21)
         assert_same(out_on, out_off, "reset")
         assert on.batched_episodes.batched.all()
+        on.batched_episodes.trace_buf = np.zeros((n, 2, 11))  # grown as the samples come
         rng = np.random.default_rng(2)
         size = on.single_action_space.shape[0]
         done = 0
@@ -128,6 +129,22 @@ def test_a_setpoint_schedule_keeps_the_per_robot_path():
         for _ in range(10):
             a = np.zeros((2, 6))
             assert_same(on.step(a), off.step(a))
+    finally:
+        on.close()
+        off.close()
+
+
+def test_a_robot_reset_outside_the_vector_env_is_taken_in():
+    on = PhantomXVectorEnv(2, **BASE)
+    off = PhantomXVectorEnv(2, batched_episode=False, **BASE)
+    try:
+        assert_same(on.reset(seed=4), off.reset(seed=4))
+        for k in range(6):
+            if k == 3:
+                assert_same(on.envs[1].reset(seed=9), off.envs[1].reset(seed=9))
+            a = np.full((2, 6), 0.3)
+            assert_same(on.step(a), off.step(a))
+            assert_same(on.robot_infos, off.robot_infos)
     finally:
         on.close()
         off.close()
