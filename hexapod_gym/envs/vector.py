@@ -12,6 +12,14 @@ controller for all N robots (``controller="batch"``, the default for N > 1:
 leading robot axis; ``controller="scalar"``: each robot's own PostureController), and an
 optional action repeat done for all robots in lock step.
 
+With ``backend="mujoco"`` the N simulations step at once
+(:class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`), and the episode layer after them -
+the observation, reward terms, fall and crossing tests, running metrics and info of each robot
+- runs for all stepping robots at once through the numba kernels of
+:mod:`hexapod_gym.core.episode` (``batched_episode=True``; :class:`_BatchedEpisodes`), bit for
+bit what each robot's own :meth:`PhantomXPostureEnv._end_period` gives
+(``tests/envs/test_vector_batched_episode.py``).
+
 One PyBullet world per robot: N robots in one world step no faster per robot (PyBullet's cost
 is per body and contact, ``python -m hexapod_gym.perf.vector_speed --one-world``), and the
 backend builds one robot per world.
