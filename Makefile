@@ -39,16 +39,19 @@ bench: $(STAMP)
 report: $(STAMP)
 	$(BIN)/python -m hexapod_gym.scenarios.report
 
-# Train the shipped residual's recipe (train/ppo_posture_tuned.yml) from scratch, one run per
-# seed in SEEDS, all at once (one process each; the shipped seeds ran 4 runs on 2 cores for
-# 105 min each): make train SEEDS="0 1 2". Ship with python -m hexapod_gym.rl.ship.
+# Train the shipped residual's recipe from scratch, one run per seed in SEEDS, all at once:
+# make train SEEDS="0 1 2". TRAIN_CONFIG: the batched layout of issue 28 by default (MuJoCo,
+# 16 robots per step in 2 workers of 8, train/ppo_posture_tuned_mujoco.yml);
+# TRAIN_CONFIG=train/ppo_posture_tuned.yml is the PyBullet recipe the shipped seeds ran (4 runs
+# on 2 cores for 105 min each). Ship with python -m hexapod_gym.rl.ship.
 SEEDS ?= 0
 MINUTES ?= 105
+TRAIN_CONFIG ?= train/ppo_posture_tuned_mujoco.yml
 train: $(STAMP)
 	mkdir -p runs/logs
-	for s in $(SEEDS); do OMP_NUM_THREADS=1 $(BIN)/hexapod-gym train --config train/ppo_posture_tuned.yml \
-		--seed $$s --max-wall-minutes $(MINUTES) --out runs/posture_tuned_seed$$s --no-progress \
-		> runs/logs/posture_tuned_seed$$s.log 2>&1 & done; wait
+	for s in $(SEEDS); do OMP_NUM_THREADS=1 $(BIN)/hexapod-gym train --config $(TRAIN_CONFIG) \
+		--seed $$s --max-wall-minutes $(MINUTES) --out runs/$(notdir $(basename $(TRAIN_CONFIG)))_seed$$s \
+		--no-progress > runs/logs/$(notdir $(basename $(TRAIN_CONFIG)))_seed$$s.log 2>&1 & done; wait
 
 # The test report in docs/evaluation/ (issue 16): the residual on the tuned gains (3 training
 # seeds), the posture recipe on the dissertation's gains and the first shipped residual, against

@@ -51,6 +51,8 @@ from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 MJ_ENV = env_speed.MJ_ENV
 MJ_BATCH = 16
 MJ_BATCHED = f"MuJoCo: batched env, N = {MJ_BATCH}, zero action"
+MJ_BATCHED_LOOP = (f"MuJoCo: batched env, N = {MJ_BATCH}, zero action, one backend per robot "
+                   f"(batched_physics=False)")
 FLOOR = "bare PyBullet, torque-only floor (Python P-D law, 18 joints, 500 Hz)"
 BATCH_SIZES = (1, 4, 16, 64)
 #: Fewest control periods a batched row steps per robot (N = 64 would get 7 at 5 s).
@@ -87,9 +89,12 @@ def vector_env_class():
     return PhantomXVectorEnv
 
 
-def batched_env(cls, n: int, steps: int, dt: float, backend: str = "sim") -> np.ndarray:
-    """(sim s per wall s, per CPU s) summed over the N robots of the batched env."""
-    env = cls(num_envs=n, backend=backend)
+def batched_env(cls, n: int, steps: int, dt: float, backend: str = "sim",
+                batched_physics: bool = True) -> np.ndarray:
+    """Sim s per wall s summed over the N robots of the batched env (MuJoCo: its
+    simulations stepped at once, or with ``batched_physics=False`` one backend per robot)."""
+    kwargs = {"batched_physics": batched_physics} if backend == "mujoco" else {}
+    env = cls(num_envs=n, backend=backend, **kwargs)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     t0 = clock()
@@ -220,6 +225,7 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
         rows.update({env_speed.MJ_REPLAY: [], MJ_ENV: []})
         if cls is not None:
             rows[MJ_BATCHED] = []
+            rows[MJ_BATCHED_LOOP] = []
     for _ in range(args.repeats):
         vals = [
             torque_p_law(cfg, terrain, goals),
@@ -236,8 +242,9 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
             vals += [env_speed.backend_replay(scene, goals, "mujoco"),
                      env_speed.env_residual(steps, backend="mujoco")]
             if cls is not None:
-                vals.append(batched_env(cls, MJ_BATCH, max(MIN_BATCH_STEPS, steps // MJ_BATCH), dt,
-                                        "mujoco"))
+                mj_steps = max(MIN_BATCH_STEPS, steps // MJ_BATCH)
+                vals += [batched_env(cls, MJ_BATCH, mj_steps, dt, "mujoco"),
+                         batched_env(cls, MJ_BATCH, mj_steps, dt, "mujoco", False)]
         for k, v in zip(rows, vals):
             rows[k].append(v)
     return {k: np.max(np.array(v), axis=0) for k, v in rows.items()}, note

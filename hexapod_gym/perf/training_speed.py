@@ -14,6 +14,10 @@ row. Rows (2 robots unless said):
   the robots, :class:`hexapod_gym.envs.vector.PhantomXVectorEnv`) and PPO in the same process;
 * ``2 processes x 2 robots`` - 4 robots (``n_envs`` 4 with the same ``n_steps``: a rollout
   holds twice the samples);
+* ``MuJoCo: one process, 16 robots`` and ``MuJoCo: 2 processes x 8 robots`` - the batched
+  engine (``backend="mujoco"``: each worker's robots stepped at once by
+  :class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`), 16 robots per env step; the
+  second is ``train/ppo_posture_tuned_mujoco.yml``'s layout, what ``make train`` runs;
 * ``2 runs at once`` - two independent PPO runs (seeds 0 and 1) started together, each with the
   one-process batched layout of the shipped recipe (``train/ppo_posture_tuned.yml``:
   ``robots_per_process: 2``); the row is their summed decisions per wall second, the research
@@ -34,13 +38,16 @@ from hexapod_gym import resources
 from hexapod_gym._command import positive_int, standalone
 from hexapod_gym.perf.timing import machine_summary
 
-#: (row name, n_envs, robots per process, SB3's SubprocVecEnv of single envs, runs at once)
-LAYOUTS: tuple[tuple[str, int, int, bool, int], ...] = (
-    ("SubprocVecEnv of single envs (how ppo_residual was trained)", 2, 1, True, 1),
-    ("pipeline default: MultiProcessVecEnv, 1 robot per process", 2, 1, False, 1),
-    ("one process, batched vector env of 2 robots", 2, 2, False, 1),
-    ("2 processes x 2 robots (batched)", 4, 2, False, 1),
-    ("2 runs at once (seeds 0, 1), each a batched worker of 2 robots", 2, 2, False, 2),
+#: (row name, n_envs, robots per process, SB3's SubprocVecEnv of single envs, runs at once,
+#: engine: the env's backend)
+LAYOUTS: tuple[tuple[str, int, int, bool, int, str], ...] = (
+    ("SubprocVecEnv of single envs (how ppo_residual was trained)", 2, 1, True, 1, "sim"),
+    ("pipeline default: MultiProcessVecEnv, 1 robot per process", 2, 1, False, 1, "sim"),
+    ("one process, batched vector env of 2 robots", 2, 2, False, 1, "sim"),
+    ("2 processes x 2 robots (batched)", 4, 2, False, 1, "sim"),
+    ("2 runs at once (seeds 0, 1), each a batched worker of 2 robots", 2, 2, False, 2, "sim"),
+    ("MuJoCo: one process, 16 robots stepped at once", 16, 16, False, 1, "mujoco"),
+    ("MuJoCo: 2 processes x 8 robots stepped at once (make train)", 16, 8, False, 1, "mujoco"),
 )
 
 
@@ -162,11 +169,14 @@ def run(args: argparse.Namespace) -> int:
     print("|---|---|---|---|")
     first = None
     for k in rows:
-        name, n_envs, rpp, single, runs = LAYOUTS[k - 1]
+        name, n_envs, rpp, single, runs, engine = LAYOUTS[k - 1]
+        row_cfg = cfg
+        if engine != "sim":
+            row_cfg = replace(cfg, env_kwargs={**cfg.env_kwargs, "backend": engine})
         if runs == 1:
-            rate = measure_row(cfg, n_envs, rpp, single, args.steps)
+            rate = measure_row(row_cfg, n_envs, rpp, single, args.steps)
         else:
-            rate = measure_concurrent(cfg, n_envs, rpp, single, args.steps, runs)
+            rate = measure_concurrent(row_cfg, n_envs, rpp, single, args.steps, runs)
         first = first or rate
         print(f"| {name} | {n_envs} | {rate:.0f} | {rate / first:.2f}x |", flush=True)
     return 0
