@@ -233,12 +233,13 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
     print(f"machine: {machine_summary()} (pinned to one core), physics "
           f"{scene[0].physics_hz:g} Hz, control {1 / dt:g} Hz, "
           f"best of {args.repeats} x {args.seconds:g} simulated s")
-    print("| what | sim s / wall s | sim s / CPU s | us (CPU) per control step | "
-          "cost vs bare walking replay (CPU) |")
-    print("|---|---|---|---|---|")
-    for name, (wall, cpu) in best.items():
-        print(f"| {name} | {wall:.2f} | {cpu:.2f} | {1e6 * dt / cpu:.0f} | "
-              f"{bare[1] / cpu:.2f}x |")
+    from hexapod_gym._tables import markdown_table
+
+    print(markdown_table(
+        ["what", "sim s / wall s", "sim s / CPU s", "us (CPU) per control step",
+         "cost vs bare walking replay (CPU)"],
+        [[name, f"{wall:.2f}", f"{cpu:.2f}", f"{1e6 * dt / cpu:.0f}", f"{bare[1] / cpu:.2f}x"]
+         for name, (wall, cpu) in best.items()]))
     if mujoco:
         print(engine_ratio_line(best))
     else:

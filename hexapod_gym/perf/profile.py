@@ -175,17 +175,16 @@ def section_breakdown(steps: int, warmup_steps: int = 20, backend: str = "sim") 
 def format_breakdown(breakdown: dict[str, float], steps: int, bare_us_per_tick: float) -> str:
     """Markdown table: us per control tick per section and as a fraction of the bare replay
     (the rows of the breakdown given, PyBullet's or MuJoCo's)."""
-    lines = [
-        (f"| section | us per control tick | x bare walking replay ({bare_us_per_tick:.0f} us) "
-        "| share |"),
-        "|---|---|---|---|",
-    ]
+    from hexapod_gym._tables import markdown_table
+
     total = breakdown["total"]
+    rows = []
     for row in (r for r in breakdown if r != "total"):
         us = 1e6 * breakdown[row] / steps
-        lines.append(f"| {row} | {us:.0f} | {us / bare_us_per_tick:.2f}x | "
-                     f"{100 * breakdown[row] / total:.1f} % |")
+        rows.append([row, f"{us:.0f}", f"{us / bare_us_per_tick:.2f}x",
+                     f"{100 * breakdown[row] / total:.1f} %"])
     us = 1e6 * total / steps
-    lines.append(f"| total (with the wrappers' own cost) | {us:.0f} | "
-                 f"{us / bare_us_per_tick:.2f}x | 100 % |")
-    return "\n".join(lines)
+    rows.append(["total (with the wrappers' own cost)", f"{us:.0f}",
+                 f"{us / bare_us_per_tick:.2f}x", "100 %"])
+    return markdown_table(["section", "us per control tick",
+                           f"x bare walking replay ({bare_us_per_tick:.0f} us)", "share"], rows)

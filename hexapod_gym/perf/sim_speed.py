@@ -84,11 +84,12 @@ def _measure(args: argparse.Namespace) -> dict[str, float]:
     bare = rows["bare PyBullet stepping"]
     print(f"machine: {machine_summary()}, physics {args.physics_hz:g} Hz, "
           f"best of {args.repeats} x {args.seconds:g} simulated s, one core")
-    print("| what | sim s / wall s | us per physics step | cost vs bare |")
-    print("|---|---|---|---|")
-    for name, speed in rows.items():
-        us = 1e6 / (speed * args.physics_hz)
-        print(f"| {name} | {speed:.2f} | {us:.0f} | {bare / speed:.2f}x |")
+    from hexapod_gym._tables import markdown_table
+
+    print(markdown_table(
+        ["what", "sim s / wall s", "us per physics step", "cost vs bare"],
+        [[name, f"{speed:.2f}", f"{1e6 / (speed * args.physics_hz):.0f}", f"{bare / speed:.2f}x"]
+         for name, speed in rows.items()]))
     return rows
 
 

@@ -178,15 +178,25 @@ def table(args: argparse.Namespace) -> dict[str, np.ndarray]:
     floor = best[FLOOR]
     print(f"machine: {machine_summary()}; one core (rows 1-{len(best)}), best of "
           f"{args.repeats} x {args.seconds:g} simulated s, rows interleaved")
-    print("| what | sim s / wall s | decisions / s | sim s / CPU s | cost vs torque-only floor "
-          "(CPU) | cost vs floor (wall) |")
-    print("|---|---|---|---|---|---|")
-    for name, (wall, cpu) in best.items():
-        print(f"| {name} | {wall:.2f} | {wall / scene_dt:.0f} | {cpu:.2f} | "
-              f"{floor[1] / cpu:.2f}x | {floor[0] / wall:.2f}x |")
+    from hexapod_gym._tables import markdown_table
+
+    rows = [[name, f"{wall:.2f}", f"{wall / scene_dt:.0f}", f"{cpu:.2f}",
+             f"{floor[1] / cpu:.2f}x", f"{floor[0] / wall:.2f}x"]
+            for name, (wall, cpu) in best.items()]
     if vector_note:
-        print(f"| batched env, N = {', '.join(map(str, args.ns))} | - | - | - | - | "
-              f"- ({vector_note}) |")
+        rows.append([f"batched env, N = {', '.join(map(str, args.ns))}", "-", "-", "-", "-",
+                     f"- ({vector_note})"])
+    if args.no_processes:
+        rows.append(["2 processes, env residual", "-", "-", "-", "-",
+                     "- (skipped: --no-processes)"])
+    elif two is None:
+        rows.append(["2 processes, env residual", "-", "-", "-", "-", "- (fewer than 2 cores)"])
+    else:
+        rows.append(["2 processes, env residual (2 cores)", f"{two:.2f}",
+                     f"{two / scene_dt:.0f}", "-", "-",
+                     f"{two / one_wall:.2f}x one process (goal >= 1.85x)"])
+    print(markdown_table(["what", "sim s / wall s", "decisions / s", "sim s / CPU s",
+                          "cost vs torque-only floor (CPU)", "cost vs floor (wall)"], rows))
     if MJ_ENV in best:
         print(env_speed.engine_ratio_line(best))
         r = best[MJ_ENV] / best["env residual, zero action"]
@@ -195,13 +205,6 @@ def table(args: argparse.Namespace) -> dict[str, np.ndarray]:
               f"(goal >= 40)")
     else:
         print("(MuJoCo rows skipped: the optional mujoco package does not import)")
-    if args.no_processes:
-        print("| 2 processes, env residual | - | - | - | - | - (skipped: --no-processes) |")
-    elif two is None:
-        print("| 2 processes, env residual | - | - | - | - | - (fewer than 2 cores) |")
-    else:
-        print(f"| 2 processes, env residual (2 cores) | {two:.2f} | {two / scene_dt:.0f} | - | "
-              f"- | {two / one_wall:.2f}x one process (goal >= 1.85x) |")
     return best
 
 

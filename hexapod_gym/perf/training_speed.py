@@ -30,6 +30,7 @@ machine is shared and noisy: compare rows of one run, not runs.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -165,8 +166,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"machine: {machine_summary()}; PPO ({source}, n_steps "
           f"{cfg.algo_kwargs.get('n_steps')}), {args.steps} env steps per row "
           f"after a warm-up, ActionRepeat {cfg.action_repeat}", flush=True)
-    print("| layout | robots per run | decisions / wall s | x row 1 |")
-    print("|---|---|---|---|")
+    from hexapod_gym._tables import markdown_table
+
+    table: list[list[str]] = []
     first = None
     for k in rows:
         name, n_envs, rpp, single, runs, engine = LAYOUTS[k - 1]
@@ -178,7 +180,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             rate = measure_concurrent(row_cfg, n_envs, rpp, single, args.steps, runs)
         first = first or rate
-        print(f"| {name} | {n_envs} | {rate:.0f} | {rate / first:.2f}x |", flush=True)
+        table.append([name, str(n_envs), f"{rate:.0f}", f"{rate / first:.2f}x"])
+        # each row takes minutes: its figure as soon as it is measured, the table at the end
+        print(f"row {k}: {name}: {rate:.0f} decisions / wall s", file=sys.stderr, flush=True)
+    print(markdown_table(["layout", "robots per run", "decisions / wall s", "x row 1"], table))
     return 0
 
 

@@ -3,6 +3,7 @@ the benchmark's performance section (figures are machine-bound: only their form 
 
 import math
 import os
+import re
 import time
 
 import numpy as np
@@ -42,7 +43,7 @@ def test_loop_stats():
 
 def test_speed_table_via_the_cli(capsys):
     assert cli.main(["speed", "--seconds", "0.1", "--repeats", "1"]) == 0
-    out = capsys.readouterr().out
+    out = re.sub(" +", " ", capsys.readouterr().out)  # the table's padding squeezed
     assert "| bare PyBullet stepping |" in out and "| SimBackend (AX-12A + sensors) |" in out
     rows = sim_speed.measure(["--seconds", "0.1", "--repeats", "1"])
     assert set(rows) == {"bare PyBullet stepping", "SimBackend (AX-12A + sensors)"}
