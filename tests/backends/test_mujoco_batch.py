@@ -62,9 +62,10 @@ def _make(names, **kwargs):
                         seed=[5] * len(names), **kwargs)
 
 
-def test_all_cases_in_lock_step_equal_the_single_backend(recorded):
+@pytest.mark.parametrize("nthread", [1, 2])
+def test_all_cases_in_lock_step_equal_the_single_backend(recorded, nthread):
     names = list(REC.CASES)
-    with _make(names) as robots:
+    with _make(names, nthread=nthread) as robots:
         assert len(robots._batches) >= 2  # the board's joints give another layout
         rows = {n: {k: [] for k in KEYS} for n in names}
         goal0 = [b.initial_goal_ticks.astype(float) for b in robots.robots]
