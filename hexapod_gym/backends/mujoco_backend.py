@@ -66,9 +66,9 @@ Divergence
 
 from __future__ import annotations
 
-import collections
 import math
 import os
+import re
 import types
 from dataclasses import dataclass
 
@@ -174,6 +174,7 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         link_contype=1 | LINK_CONTACT_BIT if compliant else 1,
     )
     impratio = f' impratio="{COMPLIANT_IMPRATIO:.12g}"' if compliant else ""
+    ground = terrain_mjcf(terrain, foot_mu, link_mu)
     return (
         '<mujoco model="phantomx_mk2">'
         f'<option timestep="{dt:.12g}" gravity="0 0 {-GRAVITY_M_S2:.12g}" '
@@ -185,10 +186,36 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         f'solimpfriction="{_f(options.friction_solimp)}"/></default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
         f"<asset>{terrain_assets_mjcf(terrain)}</asset>"
-        f"<worldbody>{terrain_mjcf(terrain, foot_mu, link_mu)}{robot}</worldbody>"
-        f"<sensor>{foot_contact_sensors_mjcf()}</sensor>"
-        "</mujoco>"
+        f"<worldbody>{ground}{robot}</worldbody>"
+        f"<sensor>{foot_contact_sensors_mjcf()}"
+        f"{body_contact_sensors_mjcf(terrain_bodies(ground))}"
+        "</sensor></mujoco>"
     )
+
+
+#: Contacts each body contact sensor reports (slots of found count and distance): more body
+#: contacts with one terrain body than this are counted from the contact list instead.
+BODY_CONTACT_SLOTS = 16
+
+
+def terrain_bodies(terrain_xml: str) -> list[str]:
+    """The bodies of a terrain's MJCF (:func:`~hexapod_gym.backends.mujoco_terrain.
+    terrain_mjcf`) and the world: everything the robot can touch that is not the robot."""
+    return ["world", *re.findall(r'<body\s+name="([^"]+)"', terrain_xml)]
+
+
+def body_contact_sensors_mjcf(bodies: list[str]) -> str:
+    """One contact sensor per body that is not the robot: the contacts between the robot's
+    body (``base_link``) and it, up to :data:`BODY_CONTACT_SLOTS` of them, each slot the
+    number found and the contact's distance (``data="found dist"``; MuJoCo matches a contact
+    when one geom is on ``body1`` and the other on ``body2``, either order).
+    :meth:`MujocoBackend.body_contacts` counts those with a distance below the contact's
+    include margin (0 in these models): the contacts the solver made constraints of
+    (``efc_address >= 0``; MuJoCo excludes a contact with ``dist >= margin - gap``,
+    ``mj_setContact``). Sensors change nothing of the dynamics."""
+    return "".join(f'<contact name="body_contact_{k}" body1="base_link" body2="{name}" '
+                   f'data="found dist" num="{BODY_CONTACT_SLOTS}"/>'
+                   for k, name in enumerate(bodies))
 
 
 def foot_contact_sensors_mjcf() -> str:
@@ -254,12 +281,20 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
                 raise ValueError(f"the robots of one batch take the same physics steps per "
                                  f"control period: {self._substeps} != {st.noise.shape[1]}")
             st.noise = np.zeros((1, self._substeps, geometry.N_LEGS, 3))
+            st.orient_noise = np.zeros((1, self._substeps, 3))
+            st.rate_noise = np.zeros((1, self._substeps, 3))
+            st.normals = np.zeros((1, 24 * self._substeps))
         st.set_robot(r, act, self._dt, implicit_back_emf=self._implicit_back_emf,
                      explicit_friction=self._explicit_friction,
                      friction_speed_rad_s=cfg.explicit_friction_speed_rad_s,
                      pp_every=self._pp_every, daq_alpha=float(self._daq._alpha))
         self._noise_std = float(cfg.foot_force.noise_std_n)
         st.noise_on[r] = bool(self._noise_std)
+        st.daq_std[r] = self._noise_std
+        st.orient_std[r] = cfg.imu.orientation_noise_std_rad
+        st.rate_std[r] = cfg.imu.rate_noise_std_rad_s
+        st.imu_every[r] = self._imu_every
+        st.latency[r] = cfg.command_latency_steps
 
     # ------------------------------------------------------------------ row views
     # The servo state lives in row r of the ServoRows (shared by the N robots of a batch).
@@ -316,6 +351,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         self._v_sensor = sensordata[sim, self._foot_sensor].reshape(geometry.N_LEGS, 3)
         self._v_site_xmat = site_xmat[sim]
         self._v_xmat = xmat[sim]
+        self._v_sensordata = sensordata[sim]
         self._terrain_view.qpos, self._terrain_view.qvel = self._v_qpos, self._v_qvel
 
     def _bind_own(self) -> None:
@@ -406,6 +442,13 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         if adr != list(range(adr[0], adr[0] + 3 * geometry.N_LEGS, 3)):
             raise RuntimeError("the foot contact sensors must be consecutive")
         self._foot_sensor = slice(adr[0], adr[0] + 3 * geometry.N_LEGS)
+        # the body contact sensors count what the contact loop counts where every contact's
+        # include margin is 0 (no geom margin, gap or explicit pair)
+        body_sensors = [i for i in range(m.nsensor)
+                        if m.sensor(i).name.startswith("body_contact_")]
+        exact = (not np.any(m.geom_margin) and not np.any(m.geom_gap) and m.npair == 0)
+        self._body_contact_adr = ([int(m.sensor_adr[i]) for i in body_sensors]
+                                  if exact and body_sensors else None)
 
     def _in_robot(self, body: int) -> bool:
         m = self.model
@@ -475,12 +518,13 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         st.goal[r] = self.initial_goal_ticks.astype(float)
         st.whole_tick_goal[r] = True
         st.setpoint[r] = st.goal[r]
-        self._pending = collections.deque()
-        self._control_steps = 0
+        st.clear_pending(r)
         self._daq.reset(self._rng)
         st.daq_filtered[r] = self._daq.filtered_n
         self._daq.filtered_n = st.daq_filtered[r]  # the DAQ reads the kernel's state
         self._imu_model.reset(self._rng)
+        st.orient_bias[r] = self._imu_model._orientation_bias
+        st.rate_bias[r] = self._imu_model._rate_bias
         n_settle = round(cfg.settle_s * cfg.physics_hz)
         st.step_count[r] = -n_settle
         self._sample_sensors(force_all=True)
@@ -494,20 +538,15 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         st.energy_j[r] = 0.0
         self._sample_sensors(force_all=True)
 
-    def _noise_batchable(self) -> bool:
-        """Whether the DAQ noise of the next control period's physics steps can be drawn at
-        once: the IMU, the only other user of the generator, draws nothing before the last of
-        them (it samples after the DAQ within a step); as SimBackend's."""
-        if not self._imu_draws:
-            return True
-        first = self._step_count + 1
-        return all((first + i) % self._imu_every for i in range(self._substeps - 1))
+    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
+        """SimulatedServos' goal write with latency, on the row's queue
+        (:func:`hexapod_gym.core.servo.push_goals`; validated int64 ticks (18,))."""
+        self._st.push_goals(self._rows, goal_ticks.reshape(1, geometry.N_SERVOS))
 
-    def _set_goal(self, goal: np.ndarray) -> None:
-        r = self._r
-        self._st.goal[r] = goal
-        # whole ticks (always, from int goal ticks): the torque law's table lookup applies
-        self._st.whole_tick_goal[r] = bool(np.array_equal(goal, np.rint(goal)))
+    def _activate_due_goals(self) -> None:
+        """Due goals become active; the control period is counted
+        (:func:`hexapod_gym.core.servo.activate_due_goals`)."""
+        self._st.activate_due_goals(self._rows)
 
     def _sample_sensors(self, force_all: bool = False) -> None:
         """SimulatedServos._sample_sensors into the row: present positions (quantised ticks of
@@ -606,6 +645,18 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         rate_body = np.array(self._v_qvel[fv + 3:fv + 6])  # a free joint's angular velocity is local
         q, w = self._imu_model.measure(quat, rate_body)
         self._imu_reading = ImuReading(q, w, self._time_s)
+        self._imu_built = int(self._st.imu_count[self._r])
+
+    def read_imu(self) -> ImuReading:
+        """The latest IMU sample: this backend's own (stepped alone), or the one the batch's
+        :func:`hexapod_gym.core.imu.imu_sample` left in the row, made a reading on first
+        read."""
+        st, r = self._st, self._r
+        if self._imu_built != st.imu_count[r]:
+            self._imu_reading = ImuReading(st.imu_quat[r].copy(), st.imu_rate[r].copy(),
+                                           float(st.imu_stamp[r]))
+            self._imu_built = int(st.imu_count[r])
+        return self._imu_reading
 
     # ------------------------------------------------------------------ servo interface
 
@@ -687,9 +738,32 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     def body_contacts(self) -> int:
         """Number of active contacts between the body and anything not the robot (sim only).
 
-        A plain loop over the handful of contacts (the episode asks every control period):
-        2.7-3.1 us against the numpy version's 19-22 us with 4-6 contacts (timeit, both in one
-        run, 2026-12-22)."""
+        From the body contact sensors (:func:`body_contact_sensors_mjcf`) of the last physics
+        step, read from the engine's arrays (a batched robot's simulation is not copied out):
+        per terrain body the slots whose contact distance is below 0, the contacts with
+        ``efc_address >= 0``; more contacts than the slots, or a model with contact margins,
+        count from the contact list (:meth:`_body_contacts_loop`)."""
+        adrs = self._body_contact_adr
+        if adrs is None:
+            return self._body_contacts_loop()
+        sd = self._v_sensordata
+        count = 0
+        for adr in adrs:
+            found = sd[adr]
+            if found:
+                n = int(found)
+                if n > BODY_CONTACT_SLOTS:
+                    return self._body_contacts_loop()
+                for j in range(n):
+                    count += sd[adr + 2 * j + 1] < 0.0
+        return int(count)
+
+    def _body_contacts_loop(self) -> int:
+        """:meth:`body_contacts` from the contact list: contacts with a constraint
+        (``efc_address >= 0``) between a body geom (class 2) and one not of the robot (-1).
+
+        A plain loop over the handful of contacts: 2.7-3.1 us against the numpy version's
+        19-22 us with 4-6 contacts (timeit, both in one run, 2026-12-22)."""
         d = self.data
         n = d.ncon
         if n == 0:

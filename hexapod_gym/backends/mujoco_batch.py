@@ -36,9 +36,11 @@ import numpy as np
 
 from hexapod_gym.backends.mujoco_backend import MujocoBackend, MujocoOptions
 from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.core.imu import imu_sample, noise_counts, scatter_noise
 from hexapod_gym.core.sensors import daq_sample
 from hexapod_gym.core.servo import ServoRows, sample_present
 from hexapod_gym.robot import geometry
+from hexapod_gym.robot.servo_map import validate_ticks
 from hexapod_gym.terrain.base import Terrain
 
 #: The integration state of a simulation (what a batch row holds), field by field.
@@ -46,11 +48,14 @@ _STATE_FIELDS = tuple(mujoco.batch._STATE_FIELDS)
 
 
 def _layout(model: mujoco.MjModel) -> tuple[int, ...]:
-    """What MjData's sizes depend on: models with equal layouts can share a batch."""
+    """What MjData's sizes depend on: models with equal layouts can share a batch (and the
+    free joint's addresses, which the kernels take once per batch)."""
+    free = model.joint("base_link_free").id
     return tuple(int(getattr(model, k)) for k in (
         "nq", "nv", "nu", "na", "nbody", "njnt", "ngeom", "nsite", "ncam", "nlight", "nmocap",
         "nsensor", "nsensordata", "neq", "ntendon", "nwrap", "nflex", "nhfield", "nhfielddata",
-        "nmesh", "nuserdata", "nplugin", "npluginstate", "nconmax", "njmax", "nbuffer"))
+        "nmesh", "nuserdata", "nplugin", "npluginstate", "nconmax", "njmax", "nbuffer")) + (
+        int(model.jnt_qposadr[free]), int(model.jnt_dofadr[free]))
 
 
 class _Batch:
@@ -174,14 +179,38 @@ class MujocoRobots:
             if members:
                 self._step_batch(b, members)
 
+    def write_goal_ticks(self, robots: Sequence[int], goal_ticks: np.ndarray) -> None:
+        """Goal positions of several robots at once: ``goal_ticks`` (R, 18) [ticks, integers
+        0..1023], row k robot ``robots[k]``'s; the same as ``self.robots[i].write_goal_ticks
+        (goal_ticks[k])`` for each k in order (latency queue included), validated in one go.
+        Raises ValueError naming the first bad robot and, as
+        :func:`~hexapod_gym.robot.servo_map.validate_ticks`, the problem."""
+        rows = np.asarray(robots, dtype=np.int64).reshape(-1)
+        a = np.asarray(goal_ticks)
+        if a.shape != (rows.size, geometry.N_SERVOS):
+            raise ValueError(f"goal_ticks must have shape ({rows.size}, 18) for {rows.size} "
+                             f"robots, got {a.shape}")
+        if rows.size and (rows.min() < 0 or rows.max() >= self.n):
+            raise ValueError(f"robot indices must be in 0..{self.n - 1}, got {rows.tolist()}")
+        if a.dtype.kind not in "iuf":
+            raise ValueError(f"goal_ticks must be numeric, got dtype {a.dtype}")
+        bad = ~((a >= geometry.MIN_TICK) & (a <= geometry.MAX_TICK))
+        if a.dtype.kind == "f":
+            bad |= a != np.rint(a)
+        if bad.any():
+            k = int(np.flatnonzero(bad.any(axis=1))[0])
+            try:
+                validate_ticks(a[k])
+            except ValueError as exc:
+                raise ValueError(f"robot {int(rows[k])}: {exc}") from None
+        self.rows.push_goals(rows, a.astype(np.int64))
+
     def _step_batch(self, b: _Batch, sims: list[int]) -> None:
         st = self.rows
         robots = [self.robots[b.members[s]] for s in sims]
         rows = b.rows[sims]
         sim_ids = np.array(sims, dtype=np.int64)
-        per_step_noise = []
         dynamic = []
-        load_friction = False
         for robot, sim in zip(robots, sims):
             if robot._closed:
                 raise RuntimeError("backend is closed")
@@ -189,22 +218,25 @@ class MujocoRobots:
                 robot._bind_engine(b.qpos, b.qvel, b.qfrc, b.frictionloss, b.site_xmat,
                                    b.sensordata, b.xmat, sim)
                 robot._on_batch = True
-            robot._activate_due_goals()
-            r = robot._r
-            if st.noise_on[r]:
-                if robot._noise_batchable():
-                    st.noise[r] = robot._rng.normal(0.0, robot._noise_std,
-                                                    (self._substeps, geometry.N_LEGS, 3))
-                else:
-                    per_step_noise.append(robot)
             if robot._dynamic_terrain:
                 dynamic.append(robot)
-            load_friction |= bool(st.load_friction_on[r])
             robot._data_stale = True
+        st.activate_due_goals(rows)
+        load_friction = bool(st.load_friction_on[rows].any())
+        # the period's DAQ and IMU noise: one standard-normal draw of each robot's generator
+        substeps = self._substeps
+        if noise_counts(rows, st.step_count, substeps, st.imu_every, st.daq_std,
+                        st.orient_std, st.rate_std, st.normal_count):
+            counts = st.normal_count
+            for r in rows[counts[rows] > 0].tolist():
+                self.robots[r]._rng.standard_normal(out=st.normals[r, :counts[r]])
+            scatter_noise(rows, st.step_count, substeps, st.imu_every, st.daq_std,
+                          st.orient_std, st.rate_std, st.normals, st.noise, st.orient_noise,
+                          st.rate_noise)
         t_before = b.time[sim_ids].copy()
         first = robots[0]
         ids = list(sims)
-        for substep in range(self._substeps):
+        for substep in range(substeps):
             st.drive(rows, sim_ids, b.qpos, b.qvel, first._qadr, first._dofs, first._offset,
                      first._sign, first._sign_tpr, b.qfrc, b.frictionloss)
             if load_friction:
@@ -215,16 +247,14 @@ class MujocoRobots:
                 robot._built_terrain.update(robot._time_s)
             b.batch.step(ids, nstep=1)
             st.step_count[rows] += 1
-            for robot in per_step_noise:
-                st.noise[robot._r, substep] = robot._rng.normal(0.0, robot._noise_std,
-                                                                (geometry.N_LEGS, 3))
             daq_sample(rows, sim_ids, substep, b.site_xmat, first._foot_sites, b.sensordata,
                        first._foot_sensor.start, st.noise, st.noise_on, st.daq_alpha,
                        st.daq_raw, st.daq_filtered)
             sample_present(rows, st.step_count, st.pp_every, st.ticks, st.present)
-            for robot in robots:
-                if robot._step_count % robot._imu_every == 0:
-                    robot._sample_imu()
+            imu_sample(rows, sim_ids, substep, b.qpos, b.qvel, first._free_q, first._free_v,
+                       st.step_count, st.imu_every, st.dt, st.orient_std, st.rate_std,
+                       st.orient_bias, st.rate_bias, st.orient_noise, st.rate_noise,
+                       st.imu_quat, st.imu_rate, st.imu_stamp, st.imu_count)
         # MuJoCo resets a simulation whose accelerations blow up: its clock goes back
         bad = np.flatnonzero(b.time[sim_ids] < t_before)
         if bad.size:

@@ -153,6 +153,57 @@ def sample_present(rows, step_count, pp_every, ticks, present):
                 present[r, j] = np.int64(t)
 
 
+@njit(cache=True)
+def push_goals(rows, goals, latency, control_steps, pending_goal, pending_due, pending_head,
+               pending_len, goal, whole_tick_goal):
+    """Goal writes of the robots ``rows`` (int64 (R,)), ``goals`` (R, 18) [ticks] (row k is
+    robot ``rows[k]``'s, already validated): active at once where ``latency[r]`` is 0 (with
+    whole-tick flag ``all(goal == rint(goal))``), else queued in robot r's ring
+    (``pending_goal`` (N, L, 18), ``pending_due`` (N, L), from ``pending_head`` (N,), length
+    ``pending_len`` (N,); the caller keeps L > the longest queue) with due control period
+    ``control_steps[r] + latency[r]`` (``SimulatedServos._write_goal_ticks``)."""
+    cap = pending_goal.shape[1]
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        if latency[r] == 0:
+            whole = True
+            for j in range(18):
+                g = float(goals[k, j])
+                goal[r, j] = g
+                if g != np.rint(g):
+                    whole = False
+            whole_tick_goal[r] = whole
+        else:
+            slot = (pending_head[r] + pending_len[r]) % cap
+            for j in range(18):
+                pending_goal[r, slot, j] = float(goals[k, j])
+            pending_due[r, slot] = control_steps[r] + latency[r]
+            pending_len[r] += 1
+
+
+@njit(cache=True)
+def activate_due_goals(rows, control_steps, pending_goal, pending_due, pending_head,
+                       pending_len, goal, whole_tick_goal):
+    """The start of a control period of the robots ``rows``: every queued goal whose due
+    period has come becomes the goal, in write order, and the period is counted
+    (``SimulatedServos._activate_due_goals``)."""
+    cap = pending_goal.shape[1]
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        while pending_len[r] > 0 and pending_due[r, pending_head[r]] <= control_steps[r]:
+            h = pending_head[r]
+            whole = True
+            for j in range(18):
+                g = pending_goal[r, h, j]
+                goal[r, j] = g
+                if g != np.rint(g):
+                    whole = False
+            whole_tick_goal[r] = whole
+            pending_head[r] = (h + 1) % cap
+            pending_len[r] -= 1
+        control_steps[r] += 1
+
+
 #: Width of the torque table rows: the integer errors -span..span, span <= margin + slope + 2
 #: = 255 + 254 + 2 (the registers' ranges, ROBOTIS AX-12A e-manual).
 TABLE_WIDTH = 2 * 511 + 1
@@ -200,6 +251,68 @@ class ServoRows:
         self.implicit_back_emf = np.zeros(n, dtype=np.bool_)
         self.explicit_friction = np.zeros(n, dtype=np.bool_)
         self.load_friction_on = np.zeros(n, dtype=np.bool_)
+        # the goal latency queue (SimulatedServos' deque): a ring of L goals per robot
+        self.latency = np.zeros(n, dtype=np.int64)
+        self.control_steps = np.zeros(n, dtype=np.int64)
+        self.pending_goal = np.zeros((n, 4, 18))
+        self.pending_due = np.zeros((n, 4), dtype=np.int64)
+        self.pending_head = np.zeros(n, dtype=np.int64)
+        self.pending_len = np.zeros(n, dtype=np.int64)
+        # the IMU (hexapod_gym.core.imu) and the period's noise draws
+        s = max(1, substeps)
+        self.imu_every = np.ones(n, dtype=np.int64)
+        self.daq_std = np.zeros(n)
+        self.orient_std = np.zeros(n)
+        self.rate_std = np.zeros(n)
+        self.orient_bias = np.zeros((n, 3))
+        self.rate_bias = np.zeros((n, 3))
+        self.orient_noise = np.zeros((n, s, 3))
+        self.rate_noise = np.zeros((n, s, 3))
+        self.imu_quat = np.zeros((n, 4))
+        self.imu_rate = np.zeros((n, 3))
+        self.imu_stamp = np.zeros(n)
+        self.imu_count = np.zeros(n, dtype=np.int64)
+        self.normals = np.zeros((n, 24 * s))  # <= 18 + 6 per step
+        self.normal_count = np.zeros(n, dtype=np.int64)
+
+    def reserve_pending(self, length: int) -> None:
+        """Room for ``length`` queued goals per robot (the ring is unrolled into the new one)."""
+        cap = self.pending_goal.shape[1]
+        if length <= cap:
+            return
+        new_cap = max(length, 2 * cap)
+        goal = np.zeros((self.n, new_cap, 18))
+        due = np.zeros((self.n, new_cap), dtype=np.int64)
+        for r in range(self.n):
+            idx = (self.pending_head[r] + np.arange(self.pending_len[r])) % cap
+            goal[r, :idx.size] = self.pending_goal[r, idx]
+            due[r, :idx.size] = self.pending_due[r, idx]
+        self.pending_goal, self.pending_due = goal, due
+        self.pending_head[:] = 0
+
+    def clear_pending(self, r: int) -> None:
+        """Robot r's queue emptied and its control periods counted from 0 (a reset)."""
+        self.pending_head[r] = 0
+        self.pending_len[r] = 0
+        self.control_steps[r] = 0
+
+    def push_goals(self, rows: np.ndarray, goals: np.ndarray) -> None:
+        """:func:`push_goals` of validated goals (R, 18) for robots ``rows``, the ring grown
+        first where a robot's queue would overflow."""
+        queued = self.latency[rows] > 0
+        if queued.any():
+            need = int(self.pending_len[rows[queued]].max()) + int(
+                np.bincount(rows[queued]).max())
+            self.reserve_pending(need + 1)
+        push_goals(rows, goals, self.latency, self.control_steps, self.pending_goal,
+                   self.pending_due, self.pending_head, self.pending_len, self.goal,
+                   self.whole_tick_goal)
+
+    def activate_due_goals(self, rows: np.ndarray) -> None:
+        """:func:`activate_due_goals` of robots ``rows``."""
+        activate_due_goals(rows, self.control_steps, self.pending_goal, self.pending_due,
+                           self.pending_head, self.pending_len, self.goal,
+                           self.whole_tick_goal)
 
     def set_robot(self, r: int, act, dt_s: float, *, implicit_back_emf: bool,
                   explicit_friction: bool, friction_speed_rad_s: float, pp_every: int,
