@@ -8,21 +8,25 @@ loaded into a persistent ``mujoco.batch.Batch`` (one MjData per simulation; each
 its robot's own model, ``set_models``), and :meth:`MujocoRobots.step` advances every robot it
 is given by one control period: per physics step, one servo kernel call for all of them
 (:func:`~hexapod_gym.core.servo.servo_drive` on the batch's live ``qpos`` / ``qvel`` /
-``qfrc_applied`` rows), one ``Batch.step`` and one DAQ and one present-position kernel call;
-Python per robot only for what is per robot by nature - the goal latency queue once per period,
-the noise draw of its generator once per period, the IMU at 100 Hz, a tilting board's drive.
+``qfrc_applied`` rows), one ``Batch.step`` and one DAQ, one present-position and one IMU
+kernel call (:func:`~hexapod_gym.core.imu.imu_sample`); once per period the goal latency queue
+of all of them (:func:`~hexapod_gym.core.servo.activate_due_goals` on (N, L, 18) rows) and the
+period's DAQ and IMU noise, one ``standard_normal`` draw of each robot's own generator scaled
+by :func:`~hexapod_gym.core.imu.scatter_noise` (the numbers the per-step draws give). Python per
+robot only for what is per robot by nature: that generator call and a tilting board's drive.
+:meth:`MujocoRobots.write_goal_ticks` writes the goals of many robots in one call.
 
 The trajectories are those of N backends stepped one by one, bit for bit (``Batch`` is
 bit-identical to a loop of ``mj_step``, MuJoCo's documentation of ``mujoco.batch``;
 ``tests/backends/test_mujoco_batch.py`` checks the readings against the recorded fixtures).
 Robots whose models give MjData different sizes (terrains with other numbers of geoms) run in
 separate batches. ``robot.data`` of a batched robot is a copy of its simulation, made when
-first read after a step (contacts, rendering); the per-period readings (joints, IMU, forces,
-pose, velocity) come straight from the batch's arrays.
+first read after a step (contact loads, rendering); the per-period readings (joints, IMU,
+forces, pose, velocity, body contacts from contact sensors) come straight from the batch's
+arrays.
 
     robots = MujocoRobots(16, SimConfig(), terrain=make_terrain("table_e1"), seed=0)
-    for backend in robots.robots:
-        backend.write_goal_ticks(goals)
+    robots.write_goal_ticks(range(16), goals)   # (16, 18) ticks; or robot by robot
     robots.step()              # all 16 robots, one control period
 """
 
