@@ -14,9 +14,10 @@ The same model
     (:mod:`hexapod_gym.backends.mujoco_terrain`).
 
 The same servo and sensor code
-    Each physics step the AX-12A law (:mod:`hexapod_gym.robot.ax12`, the same
-    :class:`~hexapod_gym.robot.ax12.ServoTorque`) is evaluated in Python on the servo's own
-    potentiometer ticks and written as joint torque (``qfrc_applied``). No MuJoCo actuators are
+    Each physics step the AX-12A law (:mod:`hexapod_gym.robot.ax12`, compiled as
+    :func:`hexapod_gym.core.servo.servo_drive`, the kernel PyBullet's backend calls too) is
+    evaluated on the servo's own potentiometer ticks and written as joint torque
+    (``qfrc_applied``). No MuJoCo actuators are
     used anywhere (a ``<motor>`` with gear 1 and no control range would add the same
     generalised force; the board is driven by setting its joint velocity, see
     :mod:`~hexapod_gym.backends.mujoco_terrain`). ``SimConfig.solver_iterations`` is
@@ -92,7 +93,6 @@ from hexapod_gym.backends.mujoco_terrain import (
     terrain_assets_mjcf,
     terrain_mjcf,
 )
-from hexapod_gym.backends.sensors import quantise_ticks
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.core.sensors import daq_sample
@@ -246,14 +246,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         #: with N - 1 others (None: it steps alone) and its row in that batch's engine arrays.
         self._group = None
         self._sim = 0
-        if _rows is None:
-            cfg = self.config
-            self._st = ServoRows(1, round(cfg.control_period_s * cfg.physics_hz))
-            self._r = 0
-        else:
-            self._st, self._r = _rows
-        self._rows = np.array([self._r], dtype=np.int64)
-        self._own_sim = np.zeros(1, dtype=np.int64)
+        self._init_servo_rows(_rows)
         self._data_stale = False
         if self.config.gui:
             raise ValueError("MujocoBackend has no GUI window (gui=True is PyBullet's); "
@@ -272,63 +265,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
 
     def _derive_from_config(self) -> None:
         self._derive_servo_rates()
-        cfg = self.config
-        act = cfg.actuator
+        act = self.config.actuator
         self._load_friction = act.load_friction_ratio > 0 and not self._explicit_friction
-        st, r = self._st, self._r
-        if st.noise.shape[1] != self._substeps:
-            if st.n != 1 or self._group is not None:
-                raise ValueError(f"the robots of one batch take the same physics steps per "
-                                 f"control period: {self._substeps} != {st.noise.shape[1]}")
-            st.noise = np.zeros((1, self._substeps, geometry.N_LEGS, 3))
-            st.orient_noise = np.zeros((1, self._substeps, 3))
-            st.rate_noise = np.zeros((1, self._substeps, 3))
-            st.normals = np.zeros((1, 24 * self._substeps))
-        st.set_robot(r, act, self._dt, implicit_back_emf=self._implicit_back_emf,
-                     explicit_friction=self._explicit_friction,
-                     friction_speed_rad_s=cfg.explicit_friction_speed_rad_s,
-                     pp_every=self._pp_every, daq_alpha=float(self._daq._alpha))
-        self._noise_std = float(cfg.foot_force.noise_std_n)
-        st.noise_on[r] = bool(self._noise_std)
-        st.daq_std[r] = self._noise_std
-        st.orient_std[r] = cfg.imu.orientation_noise_std_rad
-        st.rate_std[r] = cfg.imu.rate_noise_std_rad_s
-        st.imu_every[r] = self._imu_every
-        st.latency[r] = cfg.command_latency_steps
-
-    # ------------------------------------------------------------------ row views
-    # The servo state lives in row r of the ServoRows (shared by the N robots of a batch).
-    @property
-    def _q(self) -> np.ndarray:
-        return self._st.q[self._r]
-
-    @property
-    def _qd(self) -> np.ndarray:
-        return self._st.qd[self._r]
-
-    @property
-    def _setpoint(self) -> np.ndarray:
-        return self._st.setpoint[self._r]
-
-    @property
-    def _goal(self) -> np.ndarray:
-        return self._st.goal[self._r]
-
-    @property
-    def _present(self) -> np.ndarray:
-        return self._st.present[self._r]
-
-    @property
-    def _forces_buf(self) -> np.ndarray:
-        return self._st.forces[self._r]
-
-    @property
-    def _step_count(self) -> int:
-        return int(self._st.step_count[self._r])
-
-    @property
-    def _time_s(self) -> float:
-        return self._step_count * self._dt
 
     @property
     def data(self) -> mujoco.MjData:
@@ -510,57 +448,6 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         if self._group is not None:
             self._group._adopt(self)
 
-    def _start_servos_and_settle(self) -> None:
-        """SimulatedServos' settling (hold the initial goals, fresh sensors, the clock from
-        -settle_s, frictionless feet for the first 80 %) on this robot's own MjData, with the
-        state in its ServoRows row."""
-        cfg, st, r = self.config, self._st, self._r
-        st.goal[r] = self.initial_goal_ticks.astype(float)
-        st.whole_tick_goal[r] = True
-        st.setpoint[r] = st.goal[r]
-        st.clear_pending(r)
-        self._daq.reset(self._rng)
-        st.daq_filtered[r] = self._daq.filtered_n
-        self._daq.filtered_n = st.daq_filtered[r]  # the DAQ reads the kernel's state
-        self._imu_model.reset(self._rng)
-        st.orient_bias[r] = self._imu_model._orientation_bias
-        st.rate_bias[r] = self._imu_model._rate_bias
-        n_settle = round(cfg.settle_s * cfg.physics_hz)
-        st.step_count[r] = -n_settle
-        self._sample_sensors(force_all=True)
-        frictionless = (4 * n_settle) // 5
-        self._set_foot_friction(0.0)
-        for _ in range(frictionless):
-            self._physics_step()
-        self._set_foot_friction(cfg.foot_friction)
-        for _ in range(n_settle - frictionless):
-            self._physics_step()
-        st.energy_j[r] = 0.0
-        self._sample_sensors(force_all=True)
-
-    def _write_goal_ticks(self, goal_ticks: np.ndarray) -> None:
-        """SimulatedServos' goal write with latency, on the row's queue
-        (:func:`hexapod_gym.core.servo.push_goals`; validated int64 ticks (18,))."""
-        self._st.push_goals(self._rows, goal_ticks.reshape(1, geometry.N_SERVOS))
-
-    def _activate_due_goals(self) -> None:
-        """Due goals become active; the control period is counted
-        (:func:`hexapod_gym.core.servo.activate_due_goals`)."""
-        self._st.activate_due_goals(self._rows)
-
-    def _sample_sensors(self, force_all: bool = False) -> None:
-        """SimulatedServos._sample_sensors into the row: present positions (quantised ticks of
-        the joint angles) every ``_pp_every`` steps, the IMU every ``_imu_every``."""
-        n, st, r = self._step_count, self._st, self._r
-        if force_all or n % self._pp_every == 0:
-            if force_all:
-                st.q[r], st.qd[r] = self._read_joint_states()
-            ticks = (geometry.CENTER_TICK
-                     + self._sign * (st.q[r] - self._offset) * geometry.TICKS_PER_RAD)
-            st.present[r] = quantise_ticks(ticks)
-        if force_all or n % self._imu_every == 0:
-            self._sample_imu()
-
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:
         """One physics step on this robot's own MjData: the AX-12A law on the present ticks
@@ -725,9 +612,6 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         m = self.model
         return {m.body(b).name: float(m.body_mass[b]) for b in range(m.nbody)
                 if self._in_robot(b)}
-
-    def mechanical_energy_j(self) -> float:
-        return float(self._st.energy_j[self._r])
 
     def true_foot_forces_world_n(self) -> np.ndarray:
         return self._foot_forces_world()

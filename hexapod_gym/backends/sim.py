@@ -39,6 +39,7 @@ from hexapod_gym.backends.sensors import (
 )
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.backends.sim_terrain import build_terrain
+from hexapod_gym.core.servo import sample_present
 from hexapod_gym.robot import ax12, geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.rotations import matrices_from_xyzw, rotate_xyzw, rpy_from_wxyz
@@ -183,22 +184,23 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
     ) -> None:
         self.config = config or SimConfig()
         self.terrain = terrain or FlatTerrain()
+        self._init_servo_rows()
         self._derive_from_config()
         self._client = p.connect(p.GUI if self.config.gui else p.DIRECT)
         if self._client < 0:
             raise RuntimeError("could not connect to PyBullet")
         self._closed = False
-        self._energy_j = 0.0
         self._sign = geometry.servo_side_sign()
         self._offset = geometry.servo_offsets_rad()
         # tick = CENTER + sign (q - offset) TICKS_PER_RAD, computed as CENTER + (q - offset)
         # (sign TICKS_PER_RAD): sign is +-1, so both round to the same float.
         self._sign_tpr = self._sign * geometry.TICKS_PER_RAD
-        self._ticks_buf = np.empty(geometry.N_SERVOS)
-        self._speed_buf = np.empty(geometry.N_SERVOS)
-        self._abs_tau = np.empty(geometry.N_SERVOS)
-        self._abs_speed = np.empty(geometry.N_SERVOS)
-        self._forces_buf = np.empty(geometry.N_SERVOS)
+        # the servo kernel's engine operands: this robot's joints as row 0 of (1, 18) arrays
+        self._e_q = np.zeros((1, geometry.N_SERVOS))
+        self._e_qd = np.zeros((1, geometry.N_SERVOS))
+        self._e_forces = np.zeros((1, geometry.N_SERVOS))
+        self._e_friction = np.zeros((1, geometry.N_SERVOS))
+        self._e_joints = np.arange(geometry.N_SERVOS, dtype=np.int64)
         self._rng = np.random.default_rng(seed)
         self.robot_id = -1
         self.reset(seed)
@@ -362,22 +364,38 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
         c, rid, cfg = self._client, self.robot_id, self.config
         states = p.getJointStates(rid, self._joint_ids, physicsClientId=c)
         q_list, qd_list, _, _ = zip(*states)
-        ticks, tau_ticks, forces = self._servo_drive(np.array(q_list), np.array(qd_list))
+        self._e_q[0] = q_list
+        self._e_qd[0] = qd_list
+        joints = self._e_joints
+        self._drive_servos(self._e_q, self._e_qd, joints, joints, self._e_forces,
+                           self._e_friction)
         p.setJointMotorControlArray(
-            rid, self._joint_ids, p.TORQUE_CONTROL, forces=forces.tolist(), physicsClientId=c,
+            rid, self._joint_ids, p.TORQUE_CONTROL, forces=self._e_forces[0].tolist(),
+            physicsClientId=c,
         )
         if cfg.actuator.load_friction_ratio > 0 and not self._explicit_friction:
-            # gear friction grows with the transmitted torque (AX12AParams.load_friction_ratio)
+            # gear friction grows with the transmitted torque (AX12AParams.load_friction_ratio):
+            # the kernel's coulomb_friction_nm + load_friction_ratio |tau_ticks|
             p.setJointMotorControlArray(
                 rid, self._joint_ids, p.VELOCITY_CONTROL, targetVelocities=self._zero_velocities,
-                forces=cfg.actuator.coulomb_friction_nm
-                + cfg.actuator.load_friction_ratio * np.abs(tau_ticks),
-                physicsClientId=c,
+                forces=self._e_friction[0], physicsClientId=c,
             )
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
         p.stepSimulation(physicsClientId=c)
-        self._after_physics_step(ticks)
+        self._after_physics_step()
+
+    def _after_physics_step(self) -> None:
+        """Count the step just taken and sample what it measured: the foot forces every step
+        (the DAQ), the present positions every ``_pp_every`` steps (the ticks of the q read at
+        the step's start, clipped to 0..1023: :func:`hexapod_gym.core.servo.sample_present`),
+        the IMU every ``_imu_every``."""
+        st = self._st
+        st.step_count[self._r] += 1
+        self._daq.sample(self._foot_forces_sensor_frame())
+        sample_present(self._rows, st.step_count, st.pp_every, st.ticks, st.present)
+        if self._step_count % self._imu_every == 0:
+            self._sample_imu()
 
     def _foot_force_lists(self) -> list[list[float]]:
         """Contact force of the terrain on each foot sphere, world frame, 6 x [x, y, z] [N]."""
@@ -548,15 +566,6 @@ class SimBackend(SimulatedServos, ServoBackend, GroundTruth):
             name = p.getJointInfo(rid, j, physicsClientId=c)[12].decode()
             out[name] = float(p.getDynamicsInfo(rid, j, physicsClientId=c)[0])
         return out
-
-    def mechanical_energy_j(self) -> float:
-        """Motor work sum |tau * omega| dt of the 18 servos since the end of settling [J] (sim only).
-
-        tau is the AX-12A model's motor torque (the gear friction constraint is not included),
-        omega the joint speed, summed every physics step; negative work counts as spent (the
-        servo's H-bridge does not regenerate).
-        """
-        return self._energy_j
 
     def true_foot_forces_world_n(self) -> np.ndarray:
         """Unfiltered contact force on each foot, world frame (6, 3) [N] (sim only)."""

@@ -9,9 +9,12 @@ table of :class:`~hexapod_gym.robot.ax12.ServoTorque` for whole-tick errors), th
 ``+= dt |tau| . |omega|``, and the joint torques written into the engine's applied-force row
 (minus the explicit gear friction with ``gear_friction="explicit"``; without the speed term
 with ``back_emf="implicit"``, which the engine integrates as joint damping), and with the
-load-dependent gear friction the joints' friction bound. The operations are those of
-:meth:`hexapod_gym.backends.sim_common.SimulatedServos._servo_drive`, element by element in
-the same order, so the same floats (``tests/core``).
+load-dependent gear friction the joints' friction bound. The operations are those of the numpy
+physics step it replaced (``SimulatedServos._servo_drive`` at e0ff118), element by element in
+the same order, so the same floats: the MuJoCo fixtures recorded from it
+(``tests/core/test_backend_fixtures.py``) and PyBullet's bit-identity digests
+(``tests/perf/test_bit_identity.py``) hold. Both engines' backends call it
+(:meth:`hexapod_gym.backends.sim_common.SimulatedServos._drive_servos`).
 
 Per-robot parameters are (N,) arrays (domain randomisation draws an actuator per robot); the
 torque table of robot r is ``table[r, :table_len[r]]`` (the integer errors ``-span[r] ..
@@ -274,6 +277,15 @@ class ServoRows:
         self.imu_count = np.zeros(n, dtype=np.int64)
         self.normals = np.zeros((n, 24 * s))  # <= 18 + 6 per step
         self.normal_count = np.zeros(n, dtype=np.int64)
+
+    def resize_substeps(self, substeps: int) -> None:
+        """Re-allocate the per-physics-step noise buffers for ``substeps`` steps a period (a
+        ServoRows of one robot whose configuration changed its rates)."""
+        n, s = self.n, max(1, int(substeps))
+        self.noise = np.zeros((n, s, 6, 3))
+        self.orient_noise = np.zeros((n, s, 3))
+        self.rate_noise = np.zeros((n, s, 3))
+        self.normals = np.zeros((n, 24 * s))
 
     def reserve_pending(self, length: int) -> None:
         """Room for ``length`` queued goals per robot (the ring is unrolled into the new one)."""

@@ -1,7 +1,7 @@
 """Warp kernels of the servo half and the foot force DAQ over ``(nworld, 18)`` arrays (float64).
 
 The smoke test of the GPU mapping in ``docs/gpu_path.md``: the engine-independent servo side of
-one physics step (:meth:`hexapod_gym.backends.sim_common.SimulatedServos._servo_drive`: the
+one physics step (:func:`hexapod_gym.core.servo.servo_drive`, the compiled CPU kernel: the
 potentiometer ticks, the slewed setpoint, the AX-12A compliance-law torque of
 :mod:`hexapod_gym.robot.ax12`, the joint torques with the implicit back-EMF and explicit gear
 friction options, the mechanical power), the present-position sampling, the goal latency queue
@@ -97,7 +97,7 @@ def kernels() -> SimpleNamespace:
                     params: a2, explicit_friction: int, implicit_back_emf: int,
                     friction_speed: f8,
                     ticks_out: a2, tau_out: a2, forces_out: a2, power_out: a2):
-        """SimulatedServos._servo_drive for robot w, servo j; ``setpoint`` is updated in place
+        """hexapod_gym.core.servo.servo_drive for robot w, servo j; ``setpoint`` is updated in place
         (it holds the goal when the servo does not slew)."""
         w, j = wp.tid()
         # potentiometer ticks: rint((q - offset) * sign * TICKS_PER_RAD + CENTER_TICK)

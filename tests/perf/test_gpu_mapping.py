@@ -1,11 +1,11 @@
 """Smoke test of the GPU mapping (docs/gpu_path.md): blocks of the array core as Warp kernels over
 (nworld, 18) float64 arrays, launched on Warp's CPU device, against the numpy code they map.
 
-* the servo half of a physics step (SimulatedServos._servo_drive: ticks, slewed setpoint,
+* the servo half of a physics step (SimulatedServos._drive_servos, the compiled core: ticks, slewed setpoint,
   AX-12A torque, joint torques with the gear friction / back-EMF options, energy), with a
   different actuator per robot (domain randomisation as data);
 * the present-position sampling (a per-robot mask on the step counters);
-* the goal latency queue as a fixed-size ring (SimulatedServos' deque);
+* the goal latency queue as a fixed-size ring (SimulatedServos' queue);
 * the DAQ's first-order filter and read-out (FootForceDAQ, the same noise draws).
 
 Each agrees with its reference to 1e-12 relative (on the machine this was written on: bit for
@@ -20,7 +20,6 @@ kernels (~4 s here; the MuJoCo Warp test ~45 s on 2 cores); Warp caches them in
 ~/.cache/warp.
 """
 
-import collections
 from dataclasses import replace
 
 import numpy as np
@@ -50,19 +49,30 @@ def _quiet_warp():
 
 
 class _Servos(SimulatedServos):
-    """SimulatedServos' engine-independent methods on a bare object: the numpy reference."""
+    """SimulatedServos' engine-independent methods on a bare object (the compiled core at
+    N = 1, which equals the recorded numpy implementation bit for bit, tests/core): the
+    reference."""
 
     def __init__(self, config: SimConfig) -> None:
         self.config = config
+        self._init_servo_rows()
         self._derive_servo_rates()
         self._sign = geometry.servo_side_sign()
         self._offset = geometry.servo_offsets_rad()
         self._sign_tpr = self._sign * geometry.TICKS_PER_RAD
-        for name in ("_ticks_buf", "_speed_buf", "_abs_tau", "_abs_speed", "_forces_buf"):
-            setattr(self, name, np.empty(geometry.N_SERVOS))
-        self._energy_j = 0.0
-        self._pending = collections.deque()
-        self._control_steps = 0
+        self._joints = np.arange(geometry.N_SERVOS, dtype=np.int64)
+
+    def set_goal(self, goal: np.ndarray, setpoint: np.ndarray, whole_ticks: bool) -> None:
+        st = self._st
+        st.goal[0], st.setpoint[0], st.whole_tick_goal[0] = goal, setpoint, whole_ticks
+
+    def servo_drive(self, q: np.ndarray, qd: np.ndarray):
+        """One physics step's servo side on joint angles q, rates qd: (ticks, tau, forces)."""
+        qfrc = np.zeros((1, geometry.N_SERVOS))
+        self._drive_servos(q[None], qd[None], self._joints, self._joints, qfrc,
+                           np.zeros((1, geometry.N_SERVOS)))
+        st = self._st
+        return st.ticks[0], st.tau[0], st.forces[0]
 
 
 def _actuators(rng: np.random.Generator, n: int, **fixed) -> list[ax12.AX12AParams]:
@@ -116,14 +126,14 @@ def test_servo_drive_matches_sim_common(case):
                              friction_speed_rad_s=SimConfig().explicit_friction_speed_rad_s)
         for w, ref in enumerate(refs):
             if step == 0:
-                ref._goal, ref._setpoint = goal[w].copy(), setpoint[w].copy()
-                ref._whole_tick_goal = whole_ticks
-            ticks, tau, forces = (a.copy() for a in ref._servo_drive(q[w], qd[w]))
+                ref.set_goal(goal[w], setpoint[w], whole_ticks)
+            ticks, tau, forces = (a.copy() for a in ref.servo_drive(q[w], qd[w]))
             np.testing.assert_array_equal(got["ticks"][w], ticks)
             np.testing.assert_allclose(got["tau_ticks"][w], tau, rtol=RTOL, atol=ATOL)
             np.testing.assert_allclose(got["forces"][w], forces, rtol=RTOL, atol=ATOL)
             np.testing.assert_allclose(got["setpoint"][w], ref._setpoint, rtol=RTOL, atol=ATOL)
-            np.testing.assert_allclose(got["energy_j"][w], ref._energy_j, rtol=RTOL, atol=ATOL)
+            np.testing.assert_allclose(got["energy_j"][w], ref.mechanical_energy_j(), rtol=RTOL,
+                                       atol=ATOL)
         setpoint, energy = got["setpoint"], got["energy_j"]
 
 
@@ -161,7 +171,7 @@ def test_goal_latency_ring_matches_the_deque(latency):
     init = np.full(18, 512.0)
     refs = [_Servos(SimConfig(command_latency_steps=latency)) for _ in range(N_WORLD)]
     for r in refs:
-        r._goal = init.copy()
+        r._st.goal[0] = init
     ring = wk.GoalLatencyRing(N_WORLD, latency, init)
     for _ in range(12):
         goal = rng.integers(300, 700, (N_WORLD, 18)).astype(float)
