@@ -1,14 +1,18 @@
 """The Figure 7.4 posture controller for N robots at once: ``BatchPostureController``.
 
-The same blocks as :class:`~hexapod_gym.control.posture_controller.PostureController`, with a
-leading robot axis on the hot ones - posture estimation (forward kinematics of the present
-ticks, contacts, height), the single leg force controllers (:func:`~hexapod_gym.control.
-leg_force.integrate`, :func:`~.standing_law`, :func:`~.walking_law`, state (N, 6)), the IK and
-the tick mapping ((N, 6, 3) -> (N, 18)) and the ServoDriver slew limit ((N, 18)). The gait
-engine (a small state machine) and the 20 Hz VMC and force distribution (case logic, run on
-one period in five) stay one block object per robot. Row i computes exactly what robot i's
-own PostureController computes, bit for bit, for any N (every batched operation is
-elementwise; the height's mean over the feet in contact is numpy's own reduction per robot).
+The same blocks as :class:`~hexapod_gym.control.posture_controller.PostureController` (the
+reference), compiled: one tick of every robot is one call of the numba kernel
+:func:`hexapod_gym.core.controller.controller_step` over explicit (N, ...) state arrays - the
+gait engine (tripod or phase gaits), the posture estimate (forward kinematics of the present
+ticks, contacts, height), the 20 Hz VMC (eq 6.14-6.29) and force distribution (eq 6.35 / 7.2,
+the §7.2.3.2 cases, the general support-set method), the single leg force controllers (eq
+6.48 / 7.21, the Table 7.3 limits, gain scheduling, the hold of invalid readings), the IK, the
+tick mapping and the ServoDriver slew limit, with no per-robot Python. This class checks the
+inputs (batched numpy), unpacks the parameter dataclasses into the kernels' float vectors,
+holds the state and builds each robot's :class:`ControllerDiagnostics` when it is asked for.
+Row i computes exactly what robot i's own PostureController computes, bit for bit, for any N
+(``tests/control/test_batch_controller.py``; the recorded fixtures of the numpy implementation
+this replaced: ``tests/core/test_controller_kernels.py``).
 
 It serves the vector env (:mod:`hexapod_gym.envs.vector`): :meth:`robot` gives robot i a
 :class:`RobotController` view with the single controller's interface (``reset``,
@@ -30,27 +34,31 @@ from typing import Any
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.control.force_distribution import ForceDistributor, limit_setpoints
-from hexapod_gym.control.gait import GaitCommand, make_gait
-from hexapod_gym.control.leg_force import hold_invalid, integrate, standing_law, walking_law
+from hexapod_gym.control.gait import GaitCommand, PhaseGait, make_gait
 from hexapod_gym.control.params import PostureParams, Setpoints, params_for
-from hexapod_gym.control.posture import PostureEstimate, body_height
+from hexapod_gym.control.posture import PostureEstimate
 from hexapod_gym.control.posture_controller import (
     CommandLike,
     ControllerDiagnostics,
     ControlMode,
     _check_array,
     check_force_valid,
-    degraded_support,
     foot_z_residual,
 )
 from hexapod_gym.control.vmc import VirtualModelController
+from hexapod_gym.core import controller as kern
+from hexapod_gym.core.distribution import CASE_ALL_SIX, CASE_STANDING, CASES
+from hexapod_gym.core.gait import PHASE, TRIPOD, gait_param_vector
 from hexapod_gym.robot import geometry
-from hexapod_gym.robot.kinematics import forward_kinematics, inverse_kinematics
-from hexapod_gym.robot.rotations import roll_pitch_from_quaternion
-from hexapod_gym.robot.servo_map import radians_to_ticks, ticks_to_radians
 
 __all__ = ["BatchPostureController", "RobotController"]
+
+_N6, _N18 = geometry.N_LEGS, geometry.N_SERVOS
+
+
+def _cols(layout: dict[str, tuple[int, int]], name: str) -> slice:
+    off, size = layout[name]
+    return slice(off, off + size)
 
 
 class BatchPostureController:
@@ -87,42 +95,72 @@ class BatchPostureController:
             raise ValueError(f"n_robots must be an integer >= 1, got {n_robots!r}")
         self.params = params
         self.mode: ControlMode = mode
-        self.control_period_s = float(control_period_s)
+        self.control_period_s = dt = float(control_period_s)
         self.n_robots = n = int(n_robots)
-        self._gaits = [make_gait(params.gait, params.distribution.stance_threshold_m)
-                       for _ in range(n)]
-        self._vmcs = [VirtualModelController(params.vmc) for _ in range(n)]
-        self._distributors = [ForceDistributor(params.distribution, params.mode)
-                              for _ in range(n)]
         self._walking = params.mode == "walking"
-        self._nominal_z = np.full(geometry.N_LEGS, self._gaits[0].nominal_foot_z_m, dtype=float)
+        self._pack_params(params, mode, dt)
         self._views = [RobotController(self, i) for i in range(n)]
-        # per-robot state, (N, ...) arrays and lists
-        self._tick = np.zeros(n, dtype=np.int64)
-        self._next_vmc_time = np.zeros(n)
+        a = kern.new_arrays(n)
+        self._fs, self._bs, self._is = a["fs"], a["bs"], a["is"]
+        self._fd, self._bd, self._id = a["fd"], a["bd"], a["id"]
         self._setpoints: list[Setpoints] = [params.setpoints] * n
-        self._last_height: list[float | None] = [None] * n
-        self._vmc_out = np.zeros((n, 3))
-        self._vmc_err = np.zeros((n, 3))
-        self._case: list[str] = [self._initial_case()] * n
-        self._dist_legs = np.ones((n, geometry.N_LEGS), dtype=bool)
-        self._base_setpoints = np.zeros((n, geometry.N_LEGS))
-        self._leg_swing = np.zeros((n, geometry.N_LEGS), dtype=bool)
-        self._servo_goal = np.zeros((n, geometry.N_SERVOS))
-        self._servo_goal_set = np.zeros(n, dtype=bool)
-        self._i = np.zeros((n, geometry.N_LEGS))
-        self._e_f_prev = np.zeros((n, geometry.N_LEGS))
-        self._e_s_prev = np.zeros((n, geometry.N_LEGS))
-        self._e_c_prev = np.zeros((n, geometry.N_LEGS))
-        self._dp_last = np.zeros((n, geometry.N_LEGS))
-        self._dz_last = np.zeros((n, geometry.N_LEGS))
-        self._swing_prev = np.zeros((n, geometry.N_LEGS), dtype=bool)
-        self._force_valid: list[np.ndarray | None] = [None] * n
-        self._diag: list[ControllerDiagnostics | None] = [None] * n
+        self._has_diag = np.zeros(n, dtype=bool)
+        self._stepno = np.zeros(n, dtype=np.int64)  # steps since construction (diag cache)
+        self._diag_cache: list[tuple[int, ControllerDiagnostics] | None] = [None] * n
         self._pending: list[tuple | None] = [None] * n
+        self.reset()
 
-    def _initial_case(self) -> str:
-        return "standing" if self.params.mode == "standing" else "all_six"
+    def _pack_params(self, params: PostureParams, mode: str, dt: float) -> None:
+        """The kernels' parameter vectors, from the dataclasses with the reference blocks'
+        own expressions (the same floats)."""
+        gait = make_gait(params.gait, params.distribution.stance_threshold_m)
+        g = params.gait
+        #: True when the gait engine is a phase gait (§8.3.1), False for the tripod
+        self.phase_gait = isinstance(gait, PhaseGait)
+        self._nominal = gait.nominal_foot_positions_m
+        kw: dict[str, float] = {}
+        if self.phase_gait:
+            kw = {"ramp": dt / gait.swing_period_s, "dpsi": dt / gait.cycle_s,
+                  "duty": gait.duty_factor, "stride_scale": gait.stride_scale,
+                  "max_amplitude_m": g.max_stride_amplitude_m}
+            offsets = np.asarray(gait.phase_offsets, dtype=float)
+        else:
+            offsets = np.zeros(_N6)
+        iterations = dt / g.iteration_period_s
+        self._gait_kind = PHASE if self.phase_gait else TRIPOD
+        self._gp = gait_param_vector(
+            alpha=1.0 - (1.0 - g.smoothing) ** iterations, iterations=iterations,
+            velocity_division_s=g.velocity_division_s, cycle_length=float(g.cycle_length),
+            travel_threshold_m=g.travel_threshold_m, travel_threshold_rad=g.travel_threshold_rad,
+            leg_lift_m=g.leg_lift_m,
+            stance_z_m=float(np.asarray(gait.nominal_foot_z_m, dtype=float)
+                             + gait.stance_threshold_m), **kw)
+        self._offsets = offsets
+        self._tripod_a = np.zeros(_N6, dtype=bool)
+        self._tripod_a[list(geometry.TRIPOD_A)] = True
+        vmc = VirtualModelController(params.vmc)
+        pd = vmc._pd
+        self._coef = np.stack([pd.k, pd.a, pd.k_nf, pd.ff, vmc._ki, vmc._i_lim]).astype(float)
+        leg, dist, rate = params.leg, params.distribution, params.servo.interpolation_ticks_per_s
+        self._cp = kern.control_param_vector(
+            dt=dt, compensated=float(mode == "compensated"), walking=float(self._walking),
+            contact_n=params.posture.contact_threshold_n,
+            height_contact=float(params.posture.height_from_contact_feet),
+            vmc_period=params.vmc.period_s, vmc_int_on=float(vmc._integral_on),
+            general=float(dist.method == "general"), f_min=dist.setpoint_min_n,
+            f_max=dist.setpoint_max_n, priority=dist.force_priority, lever=dist.lever_ref_m,
+            kp=leg.k_p, ki=leg.k_i, kc=leg.k_c, tt=leg.tracking_time_s, z_lo=leg.z_lower_m,
+            z_hi=leg.z_upper_m, e_lim=leg.tracking_error_limit_m,
+            sched_p=float(leg.k_p_swing is not None),
+            kp_sw=0.0 if leg.k_p_swing is None else leg.k_p_swing,
+            sched_i=float(leg.k_i_swing is not None),
+            ki_sw=0.0 if leg.k_i_swing is None else leg.k_i_swing,
+            slew=float(rate is not None), max_step=0.0 if rate is None else rate * dt,
+            nom_z=gait.nominal_foot_z_m)
+        self._legs, self._servos, self._kin = kern.leg_geometry()
+
+    def _initial_case(self) -> int:
+        return CASE_STANDING if self.params.mode == "standing" else CASE_ALL_SIX
 
     # ------------------------------------------------------------------ state
     def robot(self, i: int) -> RobotController:
@@ -138,32 +176,27 @@ class BatchPostureController:
     def reset(self, rows: Sequence[int] | None = None) -> None:
         """Reset the controllers of ``rows`` (default all): every block's state, the
         parameter set's setpoints (as PostureController.reset)."""
-        for i in (range(self.n_robots) if rows is None else [self._row(r) for r in rows]):
-            self._gaits[i].reset()
-            self._vmcs[i].reset()
-            self._distributors[i].reset()
-            self._tick[i] = 0
-            self._next_vmc_time[i] = 0.0
-            self._setpoints[i] = self.params.setpoints
-            self._last_height[i] = None
-            self._vmc_out[i] = 0.0
-            self._vmc_err[i] = 0.0
-            self._case[i] = self._initial_case()
-            self._dist_legs[i] = True
-            self._base_setpoints[i] = 0.0
-            self._leg_swing[i] = False
-            self._servo_goal[i] = 0.0
-            self._servo_goal_set[i] = False
-            self._i[i] = 0.0
-            self._e_f_prev[i] = 0.0
-            self._e_s_prev[i] = 0.0
-            self._e_c_prev[i] = 0.0
-            self._dp_last[i] = 0.0
-            self._dz_last[i] = 0.0
-            self._swing_prev[i] = False
-            self._force_valid[i] = None
-            self._diag[i] = None
+        idx = list(range(self.n_robots)) if rows is None else [self._row(r) for r in rows]
+        sel = np.asarray(idx, dtype=np.intp)
+        for a in (self._fs, self._bs, self._is):
+            a[sel] = 0
+        sp = self.params.setpoints
+        self._fs[np.ix_(sel, np.arange(*_cols(kern.FS, "setpoints").indices(kern.N_FS)))] = \
+            (sp.height_m, sp.roll_rad, sp.pitch_rad)
+        flags = kern.BS["gait_flags"][0]
+        self._bs[sel, flags] = True  # the tripod's swing_a: tripod A swings first
+        self._bs[sel, _cols(kern.BS, "dist_legs")] = True
+        self._bs[sel, _cols(kern.BS, "prev_legs")] = True
+        self._is[sel, kern.IS["case"][0]] = self._initial_case()
+        self._has_diag[sel] = False
+        for i in idx:
+            self._setpoints[i] = sp
+            self._diag_cache[i] = None
             self._pending[i] = None
+
+    def _set_setpoints(self, i: int, new: Setpoints) -> None:
+        self._setpoints[i] = new
+        self._fs[i, _cols(kern.FS, "setpoints")] = (new.height_m, new.roll_rad, new.pitch_rad)
 
     # ------------------------------------------------------------------ batched step
     def step(
@@ -171,7 +204,7 @@ class BatchPostureController:
         present_ticks: np.ndarray,
         imus: Sequence[ImuReading],
         foot_forces_n: np.ndarray,
-        commands: Sequence[CommandLike] | None = None,
+        commands: Sequence[CommandLike] | np.ndarray | None = None,
         *,
         delta_z_residual_m: Sequence[np.ndarray | None] | np.ndarray | None = None,
         rows: Sequence[int] | None = None,
@@ -180,40 +213,35 @@ class BatchPostureController:
         """One servo-loop tick of robots ``rows``: sensors -> (R, 18) int64 goal ticks.
 
         present_ticks: (R, 18) [ticks]; imus: R ImuReadings; foot_forces_n: (R, 6, 3) [N];
-        commands: R gait commands (None: all stand); delta_z_residual_m: None, an (R, 6) array
-        [m], or R entries each (6,) or None (no residual for that robot); force_valid: None
-        (all valid), an (R, 6) bool array or R entries each (6,) bool or None (as
-        PostureController.step's ``force_valid``).
+        commands: R gait commands or an (R, 3) array [vx, vy, yaw_rate] (None: all stand);
+        delta_z_residual_m: None, an (R, 6) array [m], or R entries each (6,) or None (no
+        residual for that robot); force_valid: None (all valid), an (R, 6) bool array or R
+        entries each (6,) bool or None (as PostureController.step's ``force_valid``).
         Raises ValueError naming the robot for a wrong shape or NaN/inf.
         """
-        idx = list(range(self.n_robots)) if rows is None else [self._row(r) for r in rows]
+        if rows is None:
+            idx = np.arange(self.n_robots, dtype=np.int64)
+        else:
+            idx = np.asarray([self._row(r) for r in rows], dtype=np.int64)
         r = len(idx)
-        if len(set(idx)) != r:
-            raise ValueError(f"rows must be distinct robot indices, got {idx}")
+        if len(np.unique(idx)) != r:
+            raise ValueError(f"rows must be distinct robot indices, got {idx.tolist()}")
         ticks = np.asarray(present_ticks, dtype=float)
         forces = np.asarray(foot_forces_n, dtype=float)
-        if ticks.shape != (r, geometry.N_SERVOS):
+        if ticks.shape != (r, _N18):
             raise ValueError(f"present_ticks must have shape ({r}, 18), got {ticks.shape}")
-        if forces.shape != (r, geometry.N_LEGS, 3):
+        if forces.shape != (r, _N6, 3):
             raise ValueError(f"foot_forces_n must have shape ({r}, 6, 3), got {forces.shape}")
         if len(imus) != r:
             raise ValueError(f"imus: one per robot: expected {r}, got {len(imus)}")
-        cmds = [None] * r if commands is None else list(commands)
-        if len(cmds) != r:
-            raise ValueError(f"commands: one per robot: expected {r}, got {len(cmds)}")
-        if delta_z_residual_m is None:
-            dz = [None] * r
-        else:
-            dz = list(delta_z_residual_m)
-            if len(dz) != r:
-                raise ValueError(f"delta_z_residual_m: one per robot: expected {r}, "
-                                 f"got {len(dz)}")
-        if force_valid is None:
-            fv: list = [None] * r
-        else:
-            fv = list(force_valid)
-            if len(fv) != r:
-                raise ValueError(f"force_valid: one per robot: expected {r}, got {len(fv)}")
+        if commands is not None and len(commands) != r:
+            raise ValueError(f"commands: one per robot: expected {r}, got {len(commands)}")
+        if delta_z_residual_m is not None and len(delta_z_residual_m) != r:
+            raise ValueError(f"delta_z_residual_m: one per robot: expected {r}, "
+                             f"got {len(delta_z_residual_m)}")
+        if force_valid is not None and len(force_valid) != r:
+            raise ValueError(f"force_valid: one per robot: expected {r}, got {len(force_valid)}")
+
         # Validation on the stacked arrays (the scalar controller's checks, once per batch);
         # a failure is reported for the first robot it concerns.
         def fail(bad: np.ndarray, what: str) -> None:
@@ -229,13 +257,11 @@ class BatchPostureController:
         bad = ~np.isfinite(forces).all(axis=(1, 2))
         if bad.any():
             fail(bad, f"foot_forces_n contains NaN or inf: {forces[np.flatnonzero(bad)[0]]}")
-        quats = []
-        for k, imu in enumerate(imus):
-            q = getattr(imu, "quaternion_wxyz", None)
+        quats = [getattr(imu, "quaternion_wxyz", None) for imu in imus]
+        for k, q in enumerate(quats):
             if q is None:
                 raise ValueError(f"robot {idx[k]}: imu must be an ImuReading with "
-                                 f"quaternion_wxyz, got {type(imu)!r}")
-            quats.append(q)
+                                 f"quaternion_wxyz, got {type(imus[k])!r}")
         try:
             quat = np.asarray(quats, dtype=float)
         except (TypeError, ValueError):
@@ -251,17 +277,77 @@ class BatchPostureController:
         bad = np.linalg.norm(quat, axis=1) < 1e-9
         if bad.any():
             fail(bad, "imu.quaternion_wxyz has zero norm")
-        inputs = []
-        for k, i in enumerate(idx):
+        fv = self._force_valid_array(force_valid, idx)
+        cmds = self._command_array(commands, idx)
+        res, has_res = self._residual_array(delta_z_residual_m, idx)
+        goals = np.empty((r, _N18), dtype=np.int64)
+        kern.controller_step(idx, self._cp, self._gait_kind, self._gp, self._nominal,
+                             self._offsets, self._tripod_a, self._coef, self._legs, self._servos,
+                             self._kin, np.ascontiguousarray(ticks), np.ascontiguousarray(quat),
+                             np.ascontiguousarray(forces), cmds, res, has_res, fv, self._fs,
+                             self._bs, self._is, self._fd, self._bd, self._id, goals)
+        self._has_diag[idx] = True
+        self._stepno[idx] += 1
+        return goals
+
+    @staticmethod
+    def _force_valid_array(force_valid, idx: np.ndarray) -> np.ndarray:
+        r = len(idx)
+        fv = np.ones((r, _N6), dtype=bool)
+        if force_valid is None:
+            return fv
+        for k, v in enumerate(force_valid):
             try:
-                self._force_valid[i] = check_force_valid(fv[k])
-                cmd = GaitCommand.coerce(cmds[k])
-                res = (None if dz[k] is None
-                       else _check_array(dz[k], (geometry.N_LEGS,), "delta_z_residual_m"))
+                m = check_force_valid(v)
             except ValueError as exc:
-                raise ValueError(f"robot {i}: {exc}") from None
-            inputs.append((None, quat[k], None, cmd, res))
-        return self._compute(idx, inputs, ticks, forces)
+                raise ValueError(f"robot {idx[k]}: {exc}") from None
+            if m is not None:
+                fv[k] = m
+        return fv
+
+    @staticmethod
+    def _command_array(commands, idx: np.ndarray) -> np.ndarray:
+        r = len(idx)
+        if commands is None:
+            return np.zeros((r, 3))
+        if isinstance(commands, np.ndarray) and commands.shape == (r, 3):
+            c = np.ascontiguousarray(commands, dtype=float)
+            if np.isfinite(c).all():
+                return c
+        out = np.empty((r, 3))
+        for k, c in enumerate(commands):
+            if type(c) is GaitCommand:  # checked finite on construction
+                out[k, 0], out[k, 1], out[k, 2] = c.vx_m_s, c.vy_m_s, c.yaw_rate_rad_s
+                continue
+            try:
+                c = GaitCommand.coerce(c)
+            except ValueError as exc:
+                raise ValueError(f"robot {idx[k]}: {exc}") from None
+            out[k, 0], out[k, 1], out[k, 2] = c.vx_m_s, c.vy_m_s, c.yaw_rate_rad_s
+        return out
+
+    @staticmethod
+    def _residual_array(dz, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r = len(idx)
+        res = np.zeros((r, _N6))
+        has = np.zeros(r, dtype=bool)
+        if dz is None:
+            return res, has
+        if isinstance(dz, np.ndarray) and dz.shape == (r, _N6) and dz.dtype.kind in "fiu":
+            a = np.asarray(dz, dtype=float)
+            if np.isfinite(a).all():
+                res[:] = a
+                has[:] = True
+                return res, has
+        for k, d in enumerate(dz):
+            if d is None:
+                continue
+            try:
+                res[k] = _check_array(d, (_N6,), "delta_z_residual_m")
+            except ValueError as exc:
+                raise ValueError(f"robot {idx[k]}: {exc}") from None
+            has[k] = True
+        return res, has
 
     def step_robots(self, rows: Sequence[int], envs: Sequence[Any],
                     actions: Sequence[np.ndarray]) -> None:
@@ -287,180 +373,72 @@ class BatchPostureController:
         for k, i in enumerate(rows):
             self._pending[i] = (readings[k], goals[k], dz[k])
 
-    def _compute(self, idx: list[int], inputs: list[tuple], ticks: np.ndarray,
-                 forces: np.ndarray) -> np.ndarray:
-        """The batched tick: ``inputs`` per robot (-, quaternion, -, GaitCommand, residual or
-        None), ``ticks`` (R, 18) and ``forces`` (R, 6, 3) float, all checked."""
-        p = self.params
-        dt = self.control_period_s
-        r = len(idx)
-        rows = np.asarray(idx, dtype=np.intp)
-        compensated = self.mode == "compensated"
-        # --- gait engine: one per robot
-        gaits = [self._gaits[i].step(dt, inp[3]) for i, inp in zip(idx, inputs)]
-        feet_d = np.stack([o.foot_positions_m for o in gaits])  # (R, 6, 3)
-        gait_swing = np.stack([o.swing for o in gaits])  # (R, 6)
-        z_d = feet_d[:, :, 2]
-        # --- posture estimation, batched: FK of the present ticks, contacts, height
-        feet_m = forward_kinematics(ticks_to_radians(ticks).reshape(r, geometry.N_LEGS, 3))
-        fz = forces[:, :, 2].copy()
-        contact = fz > p.posture.contact_threshold_n
-        use = contact if p.posture.height_from_contact_feet else np.ones_like(contact)
-        n_use = np.count_nonzero(use, axis=1)
-        postures: list[PostureEstimate] = []
-        for k, i in enumerate(idx):
-            n = int(n_use[k])
-            # the height is a mean over a few feet: numpy's own reduction per robot (a batched
-            # masked sum would add in another order and differ in the last bit)
-            if n > 0:
-                h = body_height(feet_m[k], use[k])
-            elif self._last_height[i] is not None:
-                h = self._last_height[i]
-            else:
-                h = body_height(feet_m[k])
-            self._last_height[i] = h
-            roll, pitch = roll_pitch_from_quaternion(inputs[k][1])
-            postures.append(PostureEstimate(h, roll, pitch, contact[k], n, feet_m[k], fz[k]))
-        # --- VMC + force distribution (20 Hz), per robot when due
-        times = self._tick[rows] * self.control_period_s
-        vmc_updated = np.zeros(r, dtype=bool)
-        if compensated:
-            for k, i in enumerate(idx):
-                t = float(times[k])
-                if t >= self._next_vmc_time[i] - 1e-9:
-                    vmc_updated[k] = True
-                    self._update_vmc(i, t, postures[k], gait_swing[k])
-        # --- leg force controllers, batched
-        zeros = np.zeros((r, geometry.N_LEGS))
-        res = np.stack([zeros[0] if inp[4] is None else inp[4] for inp in inputs])
-        if compensated:
-            f_set = limit_setpoints(self._base_setpoints[rows], p.distribution)
-            e_c_old = self._e_c_prev[rows]  # (a copy: fancy indexing) for held legs
-            integral = integrate(p.leg, dt, self._i[rows], self._e_f_prev[rows],
-                                 e_c_old, self._e_s_prev[rows],
-                                 self._swing_prev[rows] if self._walking else None)
-            if self._walking:
-                self._swing_prev[rows] = self._leg_swing[rows]
-            if self._walking:
-                e_f, dp, z_t, z_r, e_s, e_c = walking_law(
-                    p.leg, self._nominal_z, integral, f_set, fz, z_d, self._leg_swing[rows])
-                delta_z, saturated = z_r - z_d, z_r != z_t
-                self._e_c_prev[rows] = e_c
-            else:
-                e_f, dp, dz, e_s = standing_law(p.leg, integral, f_set, fz)
-                delta_z, saturated = dz, dz != dp
-            valid_rows = [self._force_valid[i] for i in idx]
-            if any(v is not None for v in valid_rows):
-                valid = np.stack([np.ones(geometry.N_LEGS, dtype=bool) if v is None else v
-                                  for v in valid_rows])
-                old = [self._i[rows], self._e_f_prev[rows], self._e_s_prev[rows],
-                       self._dp_last[rows], self._dz_last[rows]]
-                new = [integral, e_f, e_s, dp, delta_z]
-                if self._walking:
-                    old.append(e_c_old)
-                    new.append(e_c)
-                held = hold_invalid(valid, tuple(new), tuple(old))
-                integral, e_f, e_s, dp, delta_z = held[:5]
-                if self._walking:
-                    self._e_c_prev[rows] = held[5]
-                    saturated = np.where(valid, saturated, False)
-                else:
-                    saturated = delta_z != dp
-            self._i[rows] = integral
-            self._e_f_prev[rows] = e_f
-            self._e_s_prev[rows] = e_s
-            self._dp_last[rows] = dp
-            self._dz_last[rows] = delta_z
-            delta_p = dp
-        else:
-            f_set = zeros.copy()
-            delta_z, delta_p = zeros.copy(), zeros.copy()
-            saturated = np.zeros((r, geometry.N_LEGS), dtype=bool)
-        # --- IK and ticks, batched
-        z_ref = z_d + delta_z
-        has_res = np.array([inp[4] is not None for inp in inputs])
-        if has_res.any():
-            z_ref = np.where(has_res[:, None], z_ref + res, z_ref)
-        targets = feet_d.copy()
-        targets[:, :, 2] = z_ref
-        ik = inverse_kinematics(targets)
-        reach_all = ik.reachable.all(axis=1)
-        ik_targets = np.where(reach_all[:, None, None], targets, ik.foot_positions_m)
-        tick_res = radians_to_ticks(ik.joint_angles_rad)
-        goals = self._interpolate(rows, tick_res.goal_ticks, ticks)
-        # --- diagnostics, per robot
-        for k, i in enumerate(idx):
-            gk = gaits[k]
-            self._diag[i] = ControllerDiagnostics(
-                tick=int(self._tick[i]),
-                time_s=float(times[k]),
-                mode=self.mode,
-                params_mode=p.mode,
-                posture=postures[k],
-                setpoints=self._setpoints[i],
-                vmc_updated=bool(vmc_updated[k]),
-                vmc_output=self._vmc_out[i].copy(),
-                vmc_error=self._vmc_err[i].copy(),
-                distribution_case=self._case[i],  # type: ignore[arg-type]
-                distribution_legs=self._dist_legs[i].copy(),
-                force_setpoints_n=f_set[k],
-                gait_swing=gk.swing.copy(),
-                leg_swing=self._leg_swing[i].copy(),
-                gait_phase=gk.phase,
-                gait_active=gk.active,
-                gait_foot_positions_m=gk.foot_positions_m,
-                delta_z_m=delta_z[k],
-                delta_p_m=delta_p[k],
-                leg_saturated=saturated[k],
-                delta_z_residual_m=res[k].copy(),
-                force_setpoint_residual_n=zeros[k].copy(),
-                foot_targets_m=targets[k],
-                ik_targets_m=ik_targets[k],
-                ik_reachable=ik.reachable[k],
-                joint_angles_rad=ik.joint_angles_rad[k],
-                ik_goal_ticks=tick_res.goal_ticks.reshape(r, geometry.N_SERVOS)[k],
-                ticks_in_range=tick_res.in_range.reshape(r, geometry.N_SERVOS)[k],
-                goal_ticks=goals[k],
-                force_valid=(np.ones(geometry.N_LEGS, dtype=bool) if self._force_valid[i] is None
-                             else self._force_valid[i].copy()),
-                degraded=degraded_support(gk.swing, self._force_valid[i]),
-            )
-            self._tick[i] += 1
-        return goals.copy()
+    # ------------------------------------------------------------------ diagnostics
+    def _diagnostics(self, i: int) -> ControllerDiagnostics | None:
+        """Robot i's ControllerDiagnostics of its last step, built from the kernel's
+        diagnostics rows on first access (None before its first step since a reset)."""
+        if not self._has_diag[i]:
+            return None
+        key = int(self._stepno[i])
+        cached = self._diag_cache[i]
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        fd, bd, di = self._fd[i], self._bd[i], self._id[i]
 
-    def _update_vmc(self, i: int, t: float, posture: PostureEstimate,
-                    gait_swing: np.ndarray) -> None:
-        """VMC (eq 6.14-6.29) and force distribution of robot i at its controller time t."""
-        period = self.params.vmc.period_s
-        while self._next_vmc_time[i] <= t + 1e-9:
-            self._next_vmc_time[i] += period
-        out = self._vmcs[i].update(self._setpoints[i], posture.height_m, posture.roll_rad,
-                                   posture.pitch_rad)
-        self._vmc_out[i] = out.as_array()
-        self._vmc_err[i] = out.error
-        dist = self._distributors[i].distribute(self._vmc_out[i].copy(),
-                                                posture.foot_positions_m[:, :2], ~gait_swing,
-                                                self._force_valid[i])
-        self._case[i] = dist.case
-        self._dist_legs[i] = dist.legs
-        self._base_setpoints[i] = dist.unlimited_n
-        self._leg_swing[i] = ~dist.stance
+        def f(name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+            v = fd[_cols(kern.FD, name)].copy()
+            return v if shape is None else v.reshape(shape)
 
-    def _interpolate(self, rows: np.ndarray, ik_ticks: np.ndarray,
-                     present_ticks: np.ndarray) -> np.ndarray:
-        """hexapod_ros ServoDriver slew limit, (R, 18) (see posture_controller)."""
-        rate = self.params.servo.interpolation_ticks_per_s
-        if rate is None:
-            return ik_ticks
-        fresh = ~self._servo_goal_set[rows]
-        if fresh.any():
-            self._servo_goal[rows[fresh]] = present_ticks[fresh]
-            self._servo_goal_set[rows[fresh]] = True
-        max_step = rate * self.control_period_s
-        goal = self._servo_goal[rows]
-        goal = goal + np.clip(ik_ticks - goal, -max_step, max_step)
-        self._servo_goal[rows] = goal
-        return np.clip(np.rint(goal), geometry.MIN_TICK, geometry.MAX_TICK).astype(np.int64)
+        def b(name: str) -> np.ndarray:
+            return bd[_cols(kern.BD, name)].copy()
+
+        def n(name: str) -> np.ndarray:
+            return di[_cols(kern.ID, name)].copy()
+
+        def scalar(layout: dict, arr: np.ndarray, name: str) -> Any:
+            return arr[layout[name][0]].item()
+
+        sp = fd[_cols(kern.FD, "setpoints")]
+        posture = PostureEstimate(
+            height_m=scalar(kern.FD, fd, "height"), roll_rad=scalar(kern.FD, fd, "roll"),
+            pitch_rad=scalar(kern.FD, fd, "pitch"), contact=b("contact"),
+            n_height_feet=scalar(kern.ID, di, "n_feet"),
+            foot_positions_m=f("feet", (_N6, 3)), foot_force_z_n=f("fz"))
+        diag = ControllerDiagnostics(
+            tick=scalar(kern.ID, di, "tick"),
+            time_s=scalar(kern.FD, fd, "time"),
+            mode=self.mode,
+            params_mode=self.params.mode,
+            posture=posture,
+            setpoints=Setpoints(float(sp[0]), float(sp[1]), float(sp[2])),
+            vmc_updated=scalar(kern.BD, bd, "vmc_updated"),
+            vmc_output=f("vmc_out"),
+            vmc_error=f("vmc_err"),
+            distribution_case=CASES[scalar(kern.ID, di, "case")],  # type: ignore[arg-type]
+            distribution_legs=b("dist_legs"),
+            force_setpoints_n=f("f_set"),
+            gait_swing=b("gait_swing"),
+            leg_swing=b("leg_swing"),
+            gait_phase=scalar(kern.FD, fd, "phase"),
+            gait_active=scalar(kern.BD, bd, "active"),
+            gait_foot_positions_m=f("gait_feet", (_N6, 3)),
+            delta_z_m=f("dz"),
+            delta_p_m=f("dp"),
+            leg_saturated=b("sat"),
+            delta_z_residual_m=f("res"),
+            force_setpoint_residual_n=np.zeros(_N6),
+            foot_targets_m=f("targets", (_N6, 3)),
+            ik_targets_m=f("ik_targets", (_N6, 3)),
+            ik_reachable=b("reach"),
+            joint_angles_rad=f("q", (_N6, 3)),
+            ik_goal_ticks=n("ik_ticks"),
+            ticks_in_range=b("in_range"),
+            goal_ticks=n("goal"),
+            force_valid=b("force_valid"),
+            degraded=scalar(kern.BD, bd, "degraded"),
+        )
+        self._diag_cache[i] = (key, diag)
+        return diag
 
     # ------------------------------------------------------------------ one robot
     def _take_pending(self, i: int, present_ticks: np.ndarray, imu: ImuReading,
@@ -526,23 +504,24 @@ class RobotController:
             roll_rad=s.roll_rad if roll_rad is None else float(roll_rad),
             pitch_rad=s.pitch_rad if pitch_rad is None else float(pitch_rad),
         )
-        self.batch._setpoints[self.index] = new
+        self.batch._set_setpoints(self.index, new)
         return new
 
     @property
     def time_s(self) -> float:
         """Controller time [s]: steps taken times control_period_s."""
-        return int(self.batch._tick[self.index]) * self.batch.control_period_s
+        return int(self.batch._is[self.index, kern.IS["tick"][0]]) * \
+            self.batch.control_period_s
 
     @property
     def diagnostics(self) -> ControllerDiagnostics | None:
         """The internal signals of this robot's last step (None before the first)."""
-        return self.batch._diag[self.index]
+        return self.batch._diagnostics(self.index)
 
     @property
     def nominal_foot_positions_m(self) -> np.ndarray:
         """(6, 3) standing foot positions of the gait in {B} [m]."""
-        return self.batch._gaits[self.index].nominal_foot_positions_m
+        return self.batch._nominal.copy()
 
     def step(
         self,

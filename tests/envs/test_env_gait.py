@@ -71,7 +71,7 @@ def test_servo_mode_reference_gait_and_vector_env_follow_the_gait(backend):
     env.close()
     venv = PhantomXVectorEnv(2, backend=backend, gait="wave", **FAST)
     assert venv.batch_controller.params.gait.gait == "wave"
-    assert all(isinstance(g, PhaseGait) for g in venv.batch_controller._gaits)
+    assert venv.batch_controller.phase_gait  # the batch runs the PhaseGait kernel
     venv.close()
 
 
