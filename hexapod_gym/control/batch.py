@@ -56,6 +56,12 @@ __all__ = ["BatchPostureController", "RobotController"]
 _N6, _N18 = geometry.N_LEGS, geometry.N_SERVOS
 
 
+def _c(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writable C-contiguous array (the one array type the kernels are compiled
+    for: a read-only or strided input would compile another specialisation)."""
+    return a if a.flags.c_contiguous and a.flags.writeable else np.array(a, order="C")
+
+
 def _cols(layout: dict[str, tuple[int, int]], name: str) -> slice:
     off, size = layout[name]
     return slice(off, off + size)
@@ -219,15 +225,10 @@ class BatchPostureController:
         entries each (6,) bool or None (as PostureController.step's ``force_valid``).
         Raises ValueError naming the robot for a wrong shape or NaN/inf.
         """
-        if rows is None:
-            idx = np.arange(self.n_robots, dtype=np.int64)
-        else:
-            idx = np.asarray([self._row(r) for r in rows], dtype=np.int64)
+        idx = self._rows(rows)
         r = len(idx)
-        if len(np.unique(idx)) != r:
-            raise ValueError(f"rows must be distinct robot indices, got {idx.tolist()}")
-        ticks = np.asarray(present_ticks, dtype=float)
-        forces = np.asarray(foot_forces_n, dtype=float)
+        ticks = _c(np.asarray(present_ticks, dtype=float))
+        forces = _c(np.asarray(foot_forces_n, dtype=float))
         if ticks.shape != (r, _N18):
             raise ValueError(f"present_ticks must have shape ({r}, 18), got {ticks.shape}")
         if forces.shape != (r, _N6, 3):
@@ -241,9 +242,47 @@ class BatchPostureController:
                              f"got {len(delta_z_residual_m)}")
         if force_valid is not None and len(force_valid) != r:
             raise ValueError(f"force_valid: one per robot: expected {r}, got {len(force_valid)}")
+        quats = [getattr(imu, "quaternion_wxyz", None) for imu in imus]
+        try:
+            quat = _c(np.asarray(quats, dtype=float))
+        except (TypeError, ValueError):
+            quat = np.zeros((0,))
+        if quat.shape != (r, 4) or not kern.inputs_ok(ticks, forces, quat):
+            self._check_readings(idx, ticks, forces, imus, quats, quat)
+        fv = self._force_valid_array(force_valid, idx)
+        cmds = self._command_array(commands, idx)
+        res, has_res = self._residual_array(delta_z_residual_m, idx)
+        goals = np.empty((r, _N18), dtype=np.int64)
+        kern.controller_step(idx, self._cp, self._gait_kind, self._gp, self._nominal,
+                             self._offsets, self._tripod_a, self._coef, self._legs, self._servos,
+                             self._kin, ticks, quat, forces, cmds, res, has_res, fv, self._fs,
+                             self._bs, self._is, self._fd, self._bd, self._id, goals)
+        self._has_diag[idx] = True
+        self._stepno[idx] += 1
+        return goals
 
-        # Validation on the stacked arrays (the scalar controller's checks, once per batch);
-        # a failure is reported for the first robot it concerns.
+    def _rows(self, rows: Sequence[int] | None) -> np.ndarray:
+        """The robots of a step, (R,) int64, checked in range and distinct."""
+        if rows is None:
+            return np.arange(self.n_robots, dtype=np.int64)
+        try:
+            idx = np.asarray(rows, dtype=np.int64)
+            ok = idx.ndim == 1 and bool(((idx >= 0) & (idx < self.n_robots)).all())
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            idx = np.asarray([self._row(r) for r in rows], dtype=np.int64)
+        if len(set(idx.tolist())) != len(idx):
+            raise ValueError(f"rows must be distinct robot indices, got {idx.tolist()}")
+        return idx
+
+    @staticmethod
+    def _check_readings(idx: np.ndarray, ticks: np.ndarray, forces: np.ndarray,
+                        imus: Sequence[ImuReading], quats: list, quat: np.ndarray) -> None:
+        """The readings' checks with their messages (the path of a failed fast check);
+        raises ValueError for the first robot a failure concerns."""
+        r = len(idx)
+
         def fail(bad: np.ndarray, what: str) -> None:
             k = int(np.flatnonzero(bad)[0])
             raise ValueError(f"robot {idx[k]}: {what}")
@@ -257,15 +296,10 @@ class BatchPostureController:
         bad = ~np.isfinite(forces).all(axis=(1, 2))
         if bad.any():
             fail(bad, f"foot_forces_n contains NaN or inf: {forces[np.flatnonzero(bad)[0]]}")
-        quats = [getattr(imu, "quaternion_wxyz", None) for imu in imus]
         for k, q in enumerate(quats):
             if q is None:
                 raise ValueError(f"robot {idx[k]}: imu must be an ImuReading with "
                                  f"quaternion_wxyz, got {type(imus[k])!r}")
-        try:
-            quat = np.asarray(quats, dtype=float)
-        except (TypeError, ValueError):
-            quat = np.zeros((0,))
         if quat.shape != (r, 4):
             for k, q in enumerate(quats):
                 if np.shape(q) != (4,):
@@ -277,18 +311,6 @@ class BatchPostureController:
         bad = np.linalg.norm(quat, axis=1) < 1e-9
         if bad.any():
             fail(bad, "imu.quaternion_wxyz has zero norm")
-        fv = self._force_valid_array(force_valid, idx)
-        cmds = self._command_array(commands, idx)
-        res, has_res = self._residual_array(delta_z_residual_m, idx)
-        goals = np.empty((r, _N18), dtype=np.int64)
-        kern.controller_step(idx, self._cp, self._gait_kind, self._gp, self._nominal,
-                             self._offsets, self._tripod_a, self._coef, self._legs, self._servos,
-                             self._kin, np.ascontiguousarray(ticks), np.ascontiguousarray(quat),
-                             np.ascontiguousarray(forces), cmds, res, has_res, fv, self._fs,
-                             self._bs, self._is, self._fd, self._bd, self._id, goals)
-        self._has_diag[idx] = True
-        self._stepno[idx] += 1
-        return goals
 
     @staticmethod
     def _force_valid_array(force_valid, idx: np.ndarray) -> np.ndarray:
@@ -311,12 +333,15 @@ class BatchPostureController:
         if commands is None:
             return np.zeros((r, 3))
         if isinstance(commands, np.ndarray) and commands.shape == (r, 3):
-            c = np.ascontiguousarray(commands, dtype=float)
+            c = _c(np.asarray(commands, dtype=float))
             if np.isfinite(c).all():
                 return c
+        if all(type(c) is GaitCommand for c in commands):  # checked finite on construction
+            return np.array([(c.vx_m_s, c.vy_m_s, c.yaw_rate_rad_s) for c in commands],
+                            dtype=float).reshape(r, 3)
         out = np.empty((r, 3))
         for k, c in enumerate(commands):
-            if type(c) is GaitCommand:  # checked finite on construction
+            if type(c) is GaitCommand:
                 out[k, 0], out[k, 1], out[k, 2] = c.vx_m_s, c.vy_m_s, c.yaw_rate_rad_s
                 continue
             try:
@@ -329,24 +354,34 @@ class BatchPostureController:
     @staticmethod
     def _residual_array(dz, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r = len(idx)
-        res = np.zeros((r, _N6))
-        has = np.zeros(r, dtype=bool)
         if dz is None:
-            return res, has
-        if isinstance(dz, np.ndarray) and dz.shape == (r, _N6) and dz.dtype.kind in "fiu":
-            a = np.asarray(dz, dtype=float)
-            if np.isfinite(a).all():
-                res[:] = a
-                has[:] = True
+            return np.zeros((r, _N6)), np.zeros(r, dtype=bool)
+        if isinstance(dz, np.ndarray):
+            has = np.ones(r, dtype=bool)
+            entries = [dz[k] for k in range(r)]
+        else:
+            entries = list(dz)
+            has = np.array([d is not None for d in entries], dtype=bool)
+        if not has.any():
+            return np.zeros((r, _N6)), has
+        try:  # the common case: (6,) numeric arrays, finite
+            if has.all():
+                res = np.array(entries, dtype=float)
+            else:
+                res = np.zeros((r, _N6))
+                res[has] = np.array([d for d in entries if d is not None], dtype=float)
+            if res.shape == (r, _N6) and np.isfinite(res).all():
                 return res, has
-        for k, d in enumerate(dz):
+        except (TypeError, ValueError):
+            pass
+        res = np.zeros((r, _N6))
+        for k, d in enumerate(entries):  # the checks with their messages
             if d is None:
                 continue
             try:
                 res[k] = _check_array(d, (_N6,), "delta_z_residual_m")
             except ValueError as exc:
                 raise ValueError(f"robot {idx[k]}: {exc}") from None
-            has[k] = True
         return res, has
 
     def step_robots(self, rows: Sequence[int], envs: Sequence[Any],

@@ -502,3 +502,27 @@ def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, l
                   servos, kin, ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd,
                   bd, idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy,
                   stance, legs_tmp, f_tmp)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def inputs_ok(ticks, forces, quat):
+    """True when every robot's readings pass the controller's checks: ticks (R, 18) finite
+    within 0..1023, forces (R, 6, 3) finite, quaternions (R, 4) finite with a 2-norm of at
+    least 1e-9 (the fast path; the caller reports a failure with numpy's checks)."""
+    for k in range(ticks.shape[0]):
+        for s in range(ticks.shape[1]):
+            t = ticks[k, s]
+            if not (t >= 0.0 and t <= 1023.0):  # NaN fails too
+                return False
+        for leg in range(forces.shape[1]):
+            for j in range(forces.shape[2]):
+                if not math.isfinite(forces[k, leg, j]):
+                    return False
+        sq = 0.0
+        for j in range(quat.shape[1]):
+            if not math.isfinite(quat[k, j]):
+                return False
+            sq += quat[k, j] * quat[k, j]
+        if not math.sqrt(sq) >= 1e-9:
+            return False
+    return True
