@@ -54,6 +54,7 @@ from hexapod_gym.robot import geometry
 __all__ = ["BatchPostureController", "RobotController"]
 
 _N6, _N18 = geometry.N_LEGS, geometry.N_SERVOS
+_LO_TICK, _HI_TICK = float(geometry.MIN_TICK), float(geometry.MAX_TICK)
 
 
 def _c(a: np.ndarray) -> np.ndarray:
@@ -247,7 +248,8 @@ class BatchPostureController:
             quat = _c(np.asarray(quats, dtype=float))
         except (TypeError, ValueError):
             quat = np.zeros((0,))
-        if quat.shape != (r, 4) or not kern.inputs_ok(ticks, forces, quat):
+        if quat.shape != (r, 4) or not kern.inputs_ok(ticks, forces, quat, _LO_TICK,
+                                                               _HI_TICK):
             self._check_readings(idx, ticks, forces, imus, quats, quat)
         fv = self._force_valid_array(force_valid, idx)
         cmds = self._command_array(commands, idx)
@@ -418,17 +420,18 @@ class BatchPostureController:
         cached = self._diag_cache[i]
         if cached is not None and cached[0] == key:
             return cached[1]
-        fd, bd, di = self._fd[i], self._bd[i], self._id[i]
+        # one copy of each diagnostics row; the fields are views of these private copies
+        fd, bd, di = self._fd[i].copy(), self._bd[i].copy(), self._id[i].copy()
 
         def f(name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
-            v = fd[_cols(kern.FD, name)].copy()
+            v = fd[_cols(kern.FD, name)]
             return v if shape is None else v.reshape(shape)
 
         def b(name: str) -> np.ndarray:
-            return bd[_cols(kern.BD, name)].copy()
+            return bd[_cols(kern.BD, name)]
 
         def n(name: str) -> np.ndarray:
-            return di[_cols(kern.ID, name)].copy()
+            return di[_cols(kern.ID, name)]
 
         def scalar(layout: dict, arr: np.ndarray, name: str) -> Any:
             return arr[layout[name][0]].item()

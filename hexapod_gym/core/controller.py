@@ -125,8 +125,10 @@ L_MX, L_MY, L_COS, L_SIN, L_NSIN, L_SIDE, L_MIDDLE = range(7)
 #: servo rows ((3, 18)): offset [rad], sign * TICKS_PER_RAD, sign (servo_map, SPEC §2)
 S_OFF, S_SIGN_TPR, S_SIGN = range(3)
 #: scalars of the kinematics (robot.geometry / robot.kinematics, Appendix C): coxa, femur and
-#: tibia lengths [m], the mount z (-IMU above the coxa plane) [m], the reach limits [m]
-K_COXA, K_FEMUR, K_TIBIA, K_MOUNT_Z, K_MAX_REACH, K_MIN_REACH, K_MIN_HORIZ, K_TPR = range(8)
+#: tibia lengths [m], the mount z (-IMU above the coxa plane) [m], the reach limits [m], the
+#: AX-12A ticks per rad and its centre / lowest / highest tick (SPEC §2, Appendix C)
+(K_COXA, K_FEMUR, K_TIBIA, K_MOUNT_Z, K_MAX_REACH, K_MIN_REACH, K_MIN_HORIZ, K_TPR, K_CENTER,
+ K_MIN_TICK, K_MAX_TICK) = range(11)
 
 
 def leg_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -147,13 +149,15 @@ def leg_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     servos[S_OFF] = servo_map._OFFSET
     servos[S_SIGN_TPR] = servo_map._SIGN * geometry.TICKS_PER_RAD
     servos[S_SIGN] = servo_map._SIGN
-    kin = np.zeros(8)
+    kin = np.zeros(11)
     kin[K_COXA], kin[K_FEMUR], kin[K_TIBIA] = (geometry.COXA_LENGTH_M, geometry.FEMUR_LENGTH_M,
                                                geometry.TIBIA_LENGTH_M)
     kin[K_MOUNT_Z] = kinematics._mount_z()
     kin[K_MAX_REACH], kin[K_MIN_REACH] = kinematics._MAX_REACH, kinematics._MIN_REACH
     kin[K_MIN_HORIZ] = kinematics.MIN_HORIZONTAL_REACH_M
     kin[K_TPR] = geometry.TICKS_PER_RAD
+    kin[K_CENTER], kin[K_MIN_TICK], kin[K_MAX_TICK] = (geometry.CENTER_TICK, geometry.MIN_TICK,
+                                                       geometry.MAX_TICK)
     assert REACH_MARGIN_M > 0
     return legs, servos, kin
 
@@ -275,7 +279,8 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
                       isn[_I_CYCLES:_I_CYCLES + 1], feet_d, gswing)
     # --- 2. posture estimate
     for s in range(18):
-        q6[s // 3, s % 3] = servos[S_OFF, s] + (ticks[k, s] - 512.0) / servos[S_SIGN_TPR, s]
+        q6[s // 3, s % 3] = (servos[S_OFF, s]
+                             + (ticks[k, s] - kin[K_CENTER]) / servos[S_SIGN_TPR, s])
     _forward_kinematics(q6, legs, kin, feet_m)
     thr = cp[C_CONTACT_N]
     n_feet = 0
@@ -416,17 +421,19 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
             fsn[_F_SERVO + s] = ticks[k, s]
         bsn[_B_SERVO] = True
     max_step = cp[C_MAX_STEP]
+    lo_t, hi_t = kin[K_MIN_TICK], kin[K_MAX_TICK]
     for s in range(18):
         leg, j = s // 3, s % 3
-        tf = np.rint(512 + servos[S_SIGN, s] * (q[leg, j] - servos[S_OFF, s]) * kin[K_TPR])
-        bdn[_DB_INRANGE + s] = tf >= 0 and tf <= 1023
-        ik_tick = int(min(max(tf, 0.0), 1023.0))
+        tf = np.rint(kin[K_CENTER] + servos[S_SIGN, s] * (q[leg, j] - servos[S_OFF, s])
+                     * kin[K_TPR])
+        bdn[_DB_INRANGE + s] = tf >= lo_t and tf <= hi_t
+        ik_tick = int(min(max(tf, lo_t), hi_t))
         idn[_DI_IKT + s] = ik_tick
         if slew:
             g = fsn[_F_SERVO + s]
             g = g + min(max(ik_tick - g, -max_step), max_step)
             fsn[_F_SERVO + s] = g
-            goal = int(min(max(np.rint(g), 0.0), 1023.0))
+            goal = int(min(max(np.rint(g), lo_t), hi_t))
         else:
             goal = ik_tick
         idn[_DI_GOAL + s] = goal
@@ -505,14 +512,15 @@ def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, l
 
 
 @numba.njit(cache=True, error_model="numpy")
-def inputs_ok(ticks, forces, quat):
+def inputs_ok(ticks, forces, quat, lo_tick, hi_tick):
     """True when every robot's readings pass the controller's checks: ticks (R, 18) finite
-    within 0..1023, forces (R, 6, 3) finite, quaternions (R, 4) finite with a 2-norm of at
-    least 1e-9 (the fast path; the caller reports a failure with numpy's checks)."""
+    within lo_tick..hi_tick (0..1023), forces (R, 6, 3) finite, quaternions (R, 4) finite
+    with a 2-norm of at least 1e-9 (the fast path; the caller reports a failure with numpy's
+    checks)."""
     for k in range(ticks.shape[0]):
         for s in range(ticks.shape[1]):
             t = ticks[k, s]
-            if not (t >= 0.0 and t <= 1023.0):  # NaN fails too
+            if not (t >= lo_tick and t <= hi_tick):  # NaN fails too
                 return False
         for leg in range(forces.shape[1]):
             for j in range(forces.shape[2]):

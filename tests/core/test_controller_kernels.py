@@ -232,3 +232,27 @@ def test_bad_inputs_raise_clear_errors():
     # a failed step moves no state: the next good step is tick 1 of both robots
     batch.step(ticks, imus, forces)
     assert [batch.robot(k).diagnostics.tick for k in range(2)] == [1, 1]
+
+
+def test_diagnostics_are_snapshots_of_each_step():
+    """The diagnostics are built on access from the kernel's rows, as copies: an object
+    taken at one step does not change with the next; a reset robot has none."""
+    batch = BatchPostureController("walking", "compensated", PERIOD, 2)
+    stand = PostureController("walking").standing_goal_ticks()
+    rng = np.random.default_rng(2)
+    ticks, imus, forces = _readings(rng, 2, stand, 0.0)
+    batch.step(ticks, imus, forces, [(0.082, 0, 0)] * 2)
+    d0 = batch.robot(0).diagnostics
+    assert d0 is batch.robot(0).diagnostics  # cached until the robot steps again
+    goal0, feet0 = d0.goal_ticks.copy(), d0.gait_foot_positions_m.copy()
+    for t in range(1, 30):
+        ticks, imus, forces = _readings(rng, 2, stand, t * PERIOD)
+        batch.step(ticks, imus, forces, [(0.082, 0, 0)] * 2)
+    d1 = batch.robot(0).diagnostics
+    assert (d0.tick, d1.tick) == (0, 29)
+    np.testing.assert_array_equal(d0.goal_ticks, goal0)
+    np.testing.assert_array_equal(d0.gait_foot_positions_m, feet0)
+    assert not np.array_equal(d1.gait_foot_positions_m, feet0)
+    batch.reset([0])
+    assert batch.robot(0).diagnostics is None and batch.robot(1).diagnostics.tick == 29
+    assert batch.robot(0).time_s == 0.0 and batch.robot(1).time_s == 30 * PERIOD
