@@ -8,8 +8,12 @@ ticks, contacts, height), the 20 Hz VMC (eq 6.14-6.29) and force distribution (e
 the §7.2.3.2 cases, the general support-set method), the single leg force controllers (eq
 6.48 / 7.21, the Table 7.3 limits, gain scheduling, the hold of invalid readings), the IK, the
 tick mapping and the ServoDriver slew limit, with no per-robot Python. This class checks the
-inputs (batched numpy), unpacks the parameter dataclasses into the kernels' float vectors,
-holds the state and builds each robot's :class:`ControllerDiagnostics` when it is asked for.
+inputs (one kernel, :func:`~hexapod_gym.core.controller.inputs_ok`; numpy's checks and their
+messages when it fails), unpacks the parameter dataclasses into the kernels' float vectors,
+holds the state and builds each robot's :class:`ControllerDiagnostics` when it is asked for
+(from the kernel's diagnostics rows, once per step). What is left per robot in Python is the
+interface's: reading the R ImuReading / GaitCommand objects and residual entries into arrays
+(one list comprehension each; an (R, 3) command array or an (R, 6) residual array skips it).
 Row i computes exactly what robot i's own PostureController computes, bit for bit, for any N
 (``tests/control/test_batch_controller.py``; the recorded fixtures of the numpy implementation
 this replaced: ``tests/core/test_controller_kernels.py``).

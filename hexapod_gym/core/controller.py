@@ -264,7 +264,7 @@ def _roll_pitch(quat):
 def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, servos, kin,
               ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd, bd, idg, goals,
               feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy, stance, legs_tmp,
-              f_tmp):
+              f_tmp, middle):
     """Robot n's tick (batch row k); scratch arrays are passed in (no allocation)."""
     dt = cp[C_DT]
     compensated = cp[C_COMPENSATED] != 0.0
@@ -336,7 +336,7 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
             stance[leg] = not gswing[leg]
         case = distribute(w3, xy, stance, fv[k], any_invalid, walking,
                           cp[C_GENERAL] != 0.0, bsn[_B_PLEGS:_B_PLEGS + 6],
-                          legs[L_MIDDLE] != 0.0, cp[C_F_MIN], cp[C_F_MAX], cp[C_PRIORITY],
+                          middle, cp[C_F_MIN], cp[C_F_MAX], cp[C_PRIORITY],
                           cp[C_LEVER], legs_tmp, f_tmp)
         isn[_I_CASE] = case
         for leg in range(6):
@@ -504,11 +504,14 @@ def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, l
     stance = np.empty(6, dtype=np.bool_)
     legs_tmp = np.empty(6, dtype=np.bool_)
     f_tmp = np.empty(6)
+    middle = np.empty(6, dtype=np.bool_)
+    for leg in range(6):
+        middle[leg] = legs[L_MIDDLE, leg] != 0.0
     for k in range(rows.shape[0]):
         _step_one(k, rows[k], cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs,
                   servos, kin, ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd,
                   bd, idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy,
-                  stance, legs_tmp, f_tmp)
+                  stance, legs_tmp, f_tmp, middle)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -4,7 +4,12 @@ against the fixtures recorded from the numpy implementation it replaced (commit 
 
 Exactness: every output is compared bit for bit (assert_array_equal), floats included - the
 kernels do the reference's operations in its order, and numba's libm and LAPACK/BLAS calls
-give numpy's floats on this build; goal ticks are integers and must be identical anyway.
+give numpy's floats. That holds where numpy's float64 sin/cos/arctan2/hypot/arccos/arcsin are
+libm's (they are on the project's AVX2 machines, where the fixtures were recorded; checked by
+``_numpy_math_is_libm``, against numba's math). On a CPU where numpy dispatches SIMD (SVML, AVX512) versions, which
+differ from libm in the last bits, the float outputs are compared within 1e-12 relative
+(atol 1e-15) instead; integers and booleans - goal ticks, IK ticks, contacts, phases, cases -
+are compared exactly everywhere.
 """
 
 from __future__ import annotations
@@ -26,6 +31,42 @@ from hexapod_gym.robot import geometry
 FIXTURES = sorted((Path(__file__).resolve().parents[1] / "fixtures" / "core").glob(
     "controller_*.npz"))
 PERIOD = 0.01
+
+
+def _numpy_math_is_libm() -> bool:
+    """True when numpy's float64 transcendental ufuncs give the floats of the kernels' math
+    (numba's libm calls), on a sample of the ranges the controller uses."""
+    import math
+
+    import numba
+
+    @numba.njit
+    def libm(x, y, u, out):
+        for i in range(x.size):
+            out[0, i], out[1, i] = math.sin(x[i]), math.cos(x[i])
+            out[2, i], out[3, i] = math.atan2(x[i], y[i]), math.hypot(x[i], y[i])
+            out[4, i], out[5, i] = math.acos(u[i]), math.asin(u[i])
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-3.2, 3.2, 4096)
+    y = rng.uniform(-3.2, 3.2, 4096)
+    u = x / 3.2
+    out = np.empty((6, x.size))
+    libm(x, y, u, out)
+    ref = (np.sin(x), np.cos(x), np.arctan2(x, y), np.hypot(x, y), np.arccos(u), np.arcsin(u))
+    return all(np.array_equal(a, b) for a, b in zip(ref, out, strict=True))
+
+
+EXACT = _numpy_math_is_libm()
+
+
+def _assert_same(got, want, err_msg: str = "") -> None:
+    """Bit for bit; floats within 1e-12 relative where numpy's vector math is not libm's."""
+    got, want = np.asarray(got), np.asarray(want)
+    if EXACT or want.dtype.kind != "f":
+        np.testing.assert_array_equal(got, want, err_msg=err_msg)
+    else:
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15, err_msg=err_msg)
 
 
 def _load(path: Path) -> dict[str, np.ndarray]:
@@ -84,6 +125,12 @@ def _fields(d) -> dict[str, np.ndarray]:
     }
 
 
+def test_numpy_math_is_libm_on_this_machine():
+    """Informative: where this fails the float comparisons fall back to 1e-12 relative."""
+    if not EXACT:
+        pytest.skip("numpy's float64 vector math is not libm's here (SIMD): 1e-12 relative")
+
+
 def test_fixtures_are_there_and_small():
     assert len(FIXTURES) >= 9
     assert sum(p.stat().st_size for p in FIXTURES) < 2_000_000
@@ -97,8 +144,7 @@ def test_kernels_equal_the_recorded_implementation(path):
         np.testing.assert_array_equal(goals, fx["out_goal_ticks"][t, k], err_msg=f"t={t} k={k}")
         got = _fields(d)
         for name, value in got.items():
-            np.testing.assert_array_equal(np.asarray(value), fx[f"out_{name}"][t, k],
-                                          err_msg=f"{name} t={t} robot {k}")
+            _assert_same(value, fx[f"out_{name}"][t, k], err_msg=f"{name} t={t} robot {k}")
         # the targets' x, y are the gait's, the clamped ones the targets where in reach
         np.testing.assert_array_equal(d.foot_targets_m[:, :2], d.gait_foot_positions_m[:, :2])
         if d.ik_reachable.all():
@@ -147,8 +193,7 @@ def test_n_robots_equal_n_scalar_controllers(gait, method):
             np.testing.assert_array_equal(goals[k], goal)
             a, b = batch.robot(k).diagnostics, scalars[k].diagnostics
             for name, value in _fields(b).items():
-                np.testing.assert_array_equal(np.asarray(_fields(a)[name]), np.asarray(value),
-                                              err_msg=f"{name} t={t} robot {k}")
+                _assert_same(_fields(a)[name], value, err_msg=f"{name} t={t} robot {k}")
 
 
 @pytest.mark.parametrize("mode", ["standing", "walking"])
@@ -192,7 +237,7 @@ def test_distribution_kernel_equals_force_distributor(mode, method):
         assert CASES[case] == r.case
         seen.add(r.case)
         np.testing.assert_array_equal(legs, r.legs)
-        np.testing.assert_array_equal(f, r.unlimited_n)
+        np.testing.assert_array_equal(f, r.unlimited_n)  # numpy's and numba's LAPACK / BLAS
         np.testing.assert_array_equal(prev, ref.previous_legs)
     if mode == "walking":
         assert "reuse_previous" in seen
