@@ -247,6 +247,8 @@ class BatchPostureController:
                              f"got {len(delta_z_residual_m)}")
         if force_valid is not None and len(force_valid) != r:
             raise ValueError(f"force_valid: one per robot: expected {r}, got {len(force_valid)}")
+        if r == 0:
+            return np.empty((0, _N18), dtype=np.int64)
         quats = [getattr(imu, "quaternion_wxyz", None) for imu in imus]
         try:
             quat = _c(np.asarray(quats, dtype=float))

@@ -301,3 +301,12 @@ def test_diagnostics_are_snapshots_of_each_step():
     batch.reset([0])
     assert batch.robot(0).diagnostics is None and batch.robot(1).diagnostics.tick == 29
     assert batch.robot(0).time_s == 0.0 and batch.robot(1).time_s == 30 * PERIOD
+
+
+def test_a_step_of_no_robots_moves_nothing():
+    batch = BatchPostureController("standing", "compensated", PERIOD, 2)
+    out = batch.step(np.zeros((0, 18)), [], np.zeros((0, 6, 3)), [], rows=[])
+    assert out.shape == (0, 18) and out.dtype == np.int64
+    assert batch.robot(0).diagnostics is None and batch.robot(0).time_s == 0.0
+    with pytest.raises(ValueError, match=r"present_ticks must have shape \(0, 18\)"):
+        batch.step(np.zeros((1, 18)), [], np.zeros((0, 6, 3)), rows=[])
