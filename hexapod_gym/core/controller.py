@@ -261,6 +261,63 @@ def _roll_pitch(quat):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _leg_force(cp, walking, leg, f_set, f_m, z_d, valid, fsn, bsn):
+    """One leg's force controller sample (leg_force.integrate, standing_law / walking_law,
+    hold_invalid): setpoint f_set and sensor z force f_m [N], gait z_d [m], ``valid`` reading.
+    State in the robot's rows fsn / bsn in place. Returns (Δz [m], Δp [m], saturated).
+
+    Standing (eq 6.37-6.48): I_k = I_{k-1} + dt (-K_I e_f,{k-1} + e_s,{k-1} / T_t),
+    Δp = -K_P e_f + I, Δz = clip(Δp), e_s = Δz - Δp. Walking (eq 7.3-7.21): the integral also
+    takes -K_C e_c,{k-1}, z_t = z_d + Δp, z_r = clip(z_t, z_nom + z_lower, z_nom + z_upper)
+    (§7.3.2), e_s = clip(z_r - z_t, ±0.015 m) (eq 7.4), e_c = K_S Δp with K_S = 1 in swing
+    (eq 7.12-7.14), the swing K_P / K_I with gain scheduling (§8.3.3). An invalid reading holds
+    the leg's integrator, errors and Δz."""
+    dt = cp[C_DT]
+    i_old = fsn[_F_I + leg]
+    ef_old = fsn[_F_EF + leg]
+    es_old = fsn[_F_ES + leg]
+    ec_old = fsn[_F_EC + leg]
+    dp_old = fsn[_F_DP + leg]
+    dz_old = fsn[_F_DZ + leg]
+    k_i = cp[C_KI]
+    if walking and cp[C_SCHED_I] != 0.0 and bsn[_B_SWPREV + leg]:
+        k_i = cp[C_KI_SW]  # the phase of sample k-1
+    integral = i_old + dt * (-k_i * ef_old - cp[C_KC] * ec_old + es_old / cp[C_TT])
+    e_f = f_set - f_m  # eq 6.38
+    sw = bsn[_B_LSWING + leg]
+    if walking:
+        bsn[_B_SWPREV + leg] = sw
+        k_p = cp[C_KP_SW] if (cp[C_SCHED_P] != 0.0 and sw) else cp[C_KP]
+        dp = -k_p * e_f + integral
+        z_t = z_d + dp  # eq 7.3
+        z_r = min(max(z_t, cp[C_NOM_Z] + cp[C_Z_LO]), cp[C_NOM_Z] + cp[C_Z_HI])
+        lim = cp[C_E_LIM]
+        e_s = min(max(z_r - z_t, -lim), lim)  # eq 7.4
+        e_c = dp if sw else 0.0  # eq 7.12-7.14
+        delta_z = z_r - z_d
+        sat = z_r != z_t
+        fsn[_F_EC + leg] = e_c
+    else:
+        dp = -cp[C_KP] * e_f + integral  # eq 6.48
+        delta_z = min(max(dp, cp[C_Z_LO]), cp[C_Z_HI])
+        e_s = delta_z - dp  # eq 6.39
+        sat = delta_z != dp
+    if not valid:  # an invalid reading holds the leg (leg_force.hold_invalid)
+        integral, e_f, e_s, dp, delta_z = i_old, ef_old, es_old, dp_old, dz_old
+        if walking:
+            fsn[_F_EC + leg] = ec_old
+            sat = False
+        else:
+            sat = delta_z != dp
+    fsn[_F_I + leg] = integral
+    fsn[_F_EF + leg] = e_f
+    fsn[_F_ES + leg] = e_s
+    fsn[_F_DP + leg] = dp
+    fsn[_F_DZ + leg] = delta_z
+    return delta_z, dp, sat
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, servos, kin,
               ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd, bd, idg, goals,
               feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy, stance, legs_tmp,
@@ -348,50 +405,9 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
     for leg in range(6):
         z_d = feet_d[leg, 2]
         if compensated:
-            f_set = min(max(fsn[_F_BASE_F + leg], cp[C_F_MIN]), cp[C_F_MAX])
-            f_m = forces[k, leg, 2]
-            i_old = fsn[_F_I + leg]
-            ef_old = fsn[_F_EF + leg]
-            es_old = fsn[_F_ES + leg]
-            ec_old = fsn[_F_EC + leg]
-            dp_old = fsn[_F_DP + leg]
-            dz_old = fsn[_F_DZ + leg]
-            k_i = cp[C_KI]
-            if walking and cp[C_SCHED_I] != 0.0 and bsn[_B_SWPREV + leg]:
-                k_i = cp[C_KI_SW]
-            # eq 6.47 / 7.19
-            integral = i_old + dt * (-k_i * ef_old - cp[C_KC] * ec_old + es_old / cp[C_TT])
-            e_f = f_set - f_m
-            sw = bsn[_B_LSWING + leg]
-            if walking:
-                bsn[_B_SWPREV + leg] = sw
-                k_p = cp[C_KP_SW] if (cp[C_SCHED_P] != 0.0 and sw) else cp[C_KP]
-                dp = -k_p * e_f + integral
-                z_t = z_d + dp  # eq 7.3
-                z_r = min(max(z_t, cp[C_NOM_Z] + cp[C_Z_LO]), cp[C_NOM_Z] + cp[C_Z_HI])
-                lim = cp[C_E_LIM]
-                e_s = min(max(z_r - z_t, -lim), lim)  # eq 7.4
-                e_c = dp if sw else 0.0  # eq 7.12-7.14
-                delta_z = z_r - z_d
-                sat = z_r != z_t
-                fsn[_F_EC + leg] = e_c
-            else:
-                dp = -cp[C_KP] * e_f + integral  # eq 6.48
-                delta_z = min(max(dp, cp[C_Z_LO]), cp[C_Z_HI])
-                e_s = delta_z - dp  # eq 6.39
-                sat = delta_z != dp
-            if not fv[k, leg]:  # an invalid reading holds the leg (leg_force.hold_invalid)
-                integral, e_f, e_s, dp, delta_z = i_old, ef_old, es_old, dp_old, dz_old
-                if walking:
-                    fsn[_F_EC + leg] = ec_old
-                    sat = False
-                else:
-                    sat = delta_z != dp
-            fsn[_F_I + leg] = integral
-            fsn[_F_EF + leg] = e_f
-            fsn[_F_ES + leg] = e_s
-            fsn[_F_DP + leg] = dp
-            fsn[_F_DZ + leg] = delta_z
+            f_set = min(max(fsn[_F_BASE_F + leg], cp[C_F_MIN]), cp[C_F_MAX])  # Table 7.3
+            delta_z, dp, sat = _leg_force(cp, walking, leg, f_set, forces[k, leg, 2], z_d,
+                                          fv[k, leg], fsn, bsn)
         else:
             f_set = 0.0
             delta_z = 0.0
