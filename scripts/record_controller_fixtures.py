@@ -12,8 +12,11 @@ setpoint step. The phase-gait scenarios add the general distribution, force vali
 gain scheduling and the VMC integral term.
 
 The fixtures were recorded from commit e0ff118 (the numpy/Python BatchPostureController,
-itself bit-equal to N scalar PostureControllers, tests/control/test_batch_controller.py):
-``tests/core/test_controller_kernels.py`` replays them through the compiled controller.
+itself bit-equal to N scalar PostureControllers, tests/control/test_batch_controller.py), and
+the script still records from that implementation (``git show e0ff118:...batch.py``, loaded
+as a private module on the unchanged numpy blocks); ``--current`` records from the package's
+(compiled) BatchPostureController instead. ``tests/core/test_controller_kernels.py`` replays
+them through the compiled controller.
 
     PYTHONPATH=$PWD python scripts/record_controller_fixtures.py [--out tests/fixtures/core]
 """
@@ -29,7 +32,6 @@ import numpy as np
 
 import hexapod_gym.envs  # noqa: F401 - registers PhantomXPosture-v0
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.control.batch import BatchPostureController
 from hexapod_gym.control.params import params_for, replace_nested
 
 #: distribution_case -> code stored in the fixtures
@@ -162,11 +164,31 @@ def scenario_inputs(rec: dict, steps: int, n: int, rng: np.random.Generator,
             "has_force_valid": has_fv, "rows": rows, "resets": resets, "setpoints": setpoints}
 
 
-def run_batch(params, mode: str, inp: dict, period: float = 0.01) -> dict[str, np.ndarray]:
-    """Drive a BatchPostureController on ``inp``; the outputs (T, N, ...) of the stepped rows
-    (zeros where a robot sat out)."""
+REFERENCE_COMMIT = "e0ff118"
+
+
+def reference_class():
+    """BatchPostureController of commit e0ff118, as a private module."""
+    import importlib.util
+    import subprocess
+    import tempfile
+
+    root = Path(__file__).resolve().parents[1]
+    src = subprocess.run(["git", "show", f"{REFERENCE_COMMIT}:hexapod_gym/control/batch.py"],
+                         cwd=root, check=True, capture_output=True, text=True).stdout
+    path = Path(tempfile.mkdtemp()) / "batch_reference.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location("_batch_reference", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)  # type: ignore[union-attr]
+    return mod.BatchPostureController
+
+
+def run_batch(cls, params, mode: str, inp: dict, period: float = 0.01) -> dict[str, np.ndarray]:
+    """Drive a BatchPostureController class ``cls`` on ``inp``; the outputs (T, N, ...) of the
+    stepped rows (zeros where a robot sat out)."""
     steps, n = inp["rows"].shape
-    batch = BatchPostureController(params, mode, period, n)
+    batch = cls(params, mode, period, n)
     out: dict[str, list] = {name: [] for name in FIELDS}
     for t in range(steps):
         for k in range(n):
@@ -266,14 +288,20 @@ def fixture_params(base: str, overrides: dict):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="tests/fixtures/core")
+    ap.add_argument("--current", action="store_true",
+                    help="record from the package's BatchPostureController, not e0ff118's")
     args = ap.parse_args()
+    if args.current:
+        from hexapod_gym.control.batch import BatchPostureController as cls
+    else:
+        cls = reference_class()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     walk = record_env("walk_table_e1", 300)
     stand = record_env("height_step", 200)
     rng = np.random.default_rng(28)
     for name, (base, kw, mode, inp) in scenarios(walk, stand, rng).items():
-        res = run_batch(fixture_params(base, kw), mode, inp)
+        res = run_batch(cls, fixture_params(base, kw), mode, inp)
         path = out / f"controller_{name}.npz"
         np.savez_compressed(path, params_base=np.array(base),
                             params_overrides=np.array(json.dumps(kw)), mode=np.array(mode),
