@@ -6,8 +6,9 @@ e0ff118:hexapod_gym/control/batch.py``, loaded as a private module; it uses the 
 numpy blocks of hexapod_gym.control), "after" the package's BatchPostureController. Both are
 stepped on the same sensor readings, recorded from ``PhantomXPosture-v0`` walking the default
 Table E.1 scene (walking parameters, compensated), every robot with its own small foot z
-residual; the goals of the two are checked equal. Wall time per call (perf_counter), best of
-``--repeats``, after a warm-up (the kernels compiled or loaded from the cache).
+residual; the goals of the two are checked equal. Time per call, wall (perf_counter) and CPU
+(process_time, less disturbed by other load on the machine), each the best of ``--repeats``,
+after a warm-up (the kernels compiled or loaded from the cache).
 
 ``--compile-times`` also measures, each in a fresh interpreter, the first step's time with an
 empty NUMBA_CACHE_DIR (cold: numba compiles and writes the cache) and again with that cache
@@ -63,21 +64,22 @@ def record(steps: int):
 
 
 def time_steps(cls, n: int, readings, params, mode, period, cmd, repeats: int):
-    """Best wall seconds per step call of cls(params, mode, period, n) over the readings,
-    and the goals of the last repeat."""
+    """Best (wall, CPU) seconds per step call of cls(params, mode, period, n) over the
+    readings, and the goals of the last repeat."""
     res = [np.full(6, 1e-3 * i) for i in range(n)]
-    best = np.inf
+    wall = cpu = np.inf
     goals = []
     for _ in range(repeats):
         c = cls(params, mode, period, n)
         goals = []
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for ticks, imu, forces in readings:
             goals.append(c.step(np.broadcast_to(ticks, (n, 18)), [imu] * n,
                                 np.broadcast_to(forces, (n, 6, 3)), [cmd] * n,
                                 delta_z_residual_m=res))
-        best = min(best, (time.perf_counter() - t0) / len(readings))
-    return best, np.asarray(goals)
+        wall = min(wall, (time.perf_counter() - t0) / len(readings))
+        cpu = min(cpu, (time.process_time() - c0) / len(readings))
+    return (wall, cpu), np.asarray(goals)
 
 
 _FIRST_STEP = """
@@ -124,18 +126,21 @@ def main() -> None:
     readings, params, mode, period, cmd = record(args.steps)
     time_steps(After, 2, readings[:5], params, mode, period, cmd, 1)  # compile / load
     print(f"BatchPostureController.step, {params.mode} params, {mode}, {args.steps} ticks of "
-          f"the recorded Table E.1 walk, best of {args.repeats} (wall us per call)")
-    print(f"{'robots':>6} {'before e0ff118':>15} {'after (numba)':>14} {'ratio':>7} "
-          f"{'before/robot':>13} {'after/robot':>12}")
+          f"the recorded Table E.1 walk, best of {args.repeats}; us per call (per robot)")
+    print(f"{'robots':>6} {'clock':>5} {'before e0ff118':>22} {'after (numba)':>20} "
+          f"{'ratio':>7}")
     for n in args.robots:
         tb, gb = time_steps(Before, n, readings, params, mode, period, cmd, args.repeats)
         ta, ga = time_steps(After, n, readings, params, mode, period, cmd, args.repeats)
         np.testing.assert_array_equal(ga, gb)
-        print(f"{n:>6} {1e6 * tb:>15.1f} {1e6 * ta:>14.1f} {tb / ta:>6.1f}x "
-              f"{1e6 * tb / n:>13.1f} {1e6 * ta / n:>12.1f}")
+        for j, clock in enumerate(("wall", "cpu")):
+            b, a = 1e6 * tb[j], 1e6 * ta[j]
+            print(f"{n:>6} {clock:>5} {b:>12.1f} ({b / n:>7.1f}) {a:>10.1f} ({a / n:>6.1f}) "
+                  f"{b / a:>6.1f}x")
     if args.compile_times:
         (ci, cs), (wi, ws) = compile_times()
-        print(f"first steps (walking + standing) in a fresh interpreter: cold (empty "
+        print(f"load average {os.getloadavg()[0]:.2f}; first steps (walking + standing) in a "
+          f"fresh interpreter: cold (empty "
               f"NUMBA_CACHE_DIR) {cs:.1f} s, cached {ws:.2f} s (imports {ci:.1f} / {wi:.1f} s)")
 
 
