@@ -47,7 +47,6 @@ from hexapod_gym.core.distribution import distribute
 from hexapod_gym.core.gait import gait_step
 from hexapod_gym.core.vmc import vmc_update
 from hexapod_gym.robot import geometry
-from hexapod_gym.robot.kinematics import REACH_MARGIN_M
 
 __all__ = ["BD", "BS", "FD", "FS", "ID", "IS", "control_param_vector", "controller_step",
            "leg_geometry", "new_arrays"]
@@ -132,7 +131,7 @@ S_OFF, S_SIGN_TPR, S_SIGN = range(3)
 
 
 def leg_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(legs (7, 6), servos (3, 18), kinematics (8,)): the robot's geometry as the kernels
+    """(legs (7, 6), servos (3, 18), kinematics (11,)): the robot's geometry as the kernels
     take it, computed with the same numpy expressions as robot.kinematics / robot.servo_map
     (so the same floats)."""
     from hexapod_gym.robot import kinematics, servo_map
@@ -158,7 +157,6 @@ def leg_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     kin[K_TPR] = geometry.TICKS_PER_RAD
     kin[K_CENTER], kin[K_MIN_TICK], kin[K_MAX_TICK] = (geometry.CENTER_TICK, geometry.MIN_TICK,
                                                        geometry.MAX_TICK)
-    assert REACH_MARGIN_M > 0
     return legs, servos, kin
 
 
