@@ -51,6 +51,8 @@ from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 MJ_ENV = env_speed.MJ_ENV
 MJ_BATCH = 16
 MJ_BATCHED = f"MuJoCo: batched env, N = {MJ_BATCH}, zero action"
+MJ_BATCHED_LOOP = (f"MuJoCo: batched env, N = {MJ_BATCH}, zero action, one backend per robot "
+                   f"(batched_physics=False)")
 FLOOR = "bare PyBullet, torque-only floor (Python P-D law, 18 joints, 500 Hz)"
 BATCH_SIZES = (1, 4, 16, 64)
 #: Fewest control periods a batched row steps per robot (N = 64 would get 7 at 5 s).
@@ -87,9 +89,12 @@ def vector_env_class():
     return PhantomXVectorEnv
 
 
-def batched_env(cls, n: int, steps: int, dt: float, backend: str = "sim") -> np.ndarray:
-    """(sim s per wall s, per CPU s) summed over the N robots of the batched env."""
-    env = cls(num_envs=n, backend=backend)
+def batched_env(cls, n: int, steps: int, dt: float, backend: str = "sim",
+                batched_physics: bool = True) -> np.ndarray:
+    """Sim s per wall s summed over the N robots of the batched env (MuJoCo: its
+    simulations stepped at once, or with ``batched_physics=False`` one backend per robot)."""
+    kwargs = {"batched_physics": batched_physics} if backend == "mujoco" else {}
+    env = cls(num_envs=n, backend=backend, **kwargs)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     t0 = clock()
@@ -173,15 +178,25 @@ def table(args: argparse.Namespace) -> dict[str, np.ndarray]:
     floor = best[FLOOR]
     print(f"machine: {machine_summary()}; one core (rows 1-{len(best)}), best of "
           f"{args.repeats} x {args.seconds:g} simulated s, rows interleaved")
-    print("| what | sim s / wall s | decisions / s | sim s / CPU s | cost vs torque-only floor "
-          "(CPU) | cost vs floor (wall) |")
-    print("|---|---|---|---|---|---|")
-    for name, (wall, cpu) in best.items():
-        print(f"| {name} | {wall:.2f} | {wall / scene_dt:.0f} | {cpu:.2f} | "
-              f"{floor[1] / cpu:.2f}x | {floor[0] / wall:.2f}x |")
+    from hexapod_gym._tables import markdown_table
+
+    rows = [[name, f"{wall:.2f}", f"{wall / scene_dt:.0f}", f"{cpu:.2f}",
+             f"{floor[1] / cpu:.2f}x", f"{floor[0] / wall:.2f}x"]
+            for name, (wall, cpu) in best.items()]
     if vector_note:
-        print(f"| batched env, N = {', '.join(map(str, args.ns))} | - | - | - | - | "
-              f"- ({vector_note}) |")
+        rows.append([f"batched env, N = {', '.join(map(str, args.ns))}", "-", "-", "-", "-",
+                     f"- ({vector_note})"])
+    if args.no_processes:
+        rows.append(["2 processes, env residual", "-", "-", "-", "-",
+                     "- (skipped: --no-processes)"])
+    elif two is None:
+        rows.append(["2 processes, env residual", "-", "-", "-", "-", "- (fewer than 2 cores)"])
+    else:
+        rows.append(["2 processes, env residual (2 cores)", f"{two:.2f}",
+                     f"{two / scene_dt:.0f}", "-", "-",
+                     f"{two / one_wall:.2f}x one process (goal >= 1.85x)"])
+    print(markdown_table(["what", "sim s / wall s", "decisions / s", "sim s / CPU s",
+                          "cost vs torque-only floor (CPU)", "cost vs floor (wall)"], rows))
     if MJ_ENV in best:
         print(env_speed.engine_ratio_line(best))
         r = best[MJ_ENV] / best["env residual, zero action"]
@@ -190,13 +205,6 @@ def table(args: argparse.Namespace) -> dict[str, np.ndarray]:
               f"(goal >= 40)")
     else:
         print("(MuJoCo rows skipped: the optional mujoco package does not import)")
-    if args.no_processes:
-        print("| 2 processes, env residual | - | - | - | - | - (skipped: --no-processes) |")
-    elif two is None:
-        print("| 2 processes, env residual | - | - | - | - | - (fewer than 2 cores) |")
-    else:
-        print(f"| 2 processes, env residual (2 cores) | {two:.2f} | {two / scene_dt:.0f} | - | "
-              f"- | {two / one_wall:.2f}x one process (goal >= 1.85x) |")
     return best
 
 
@@ -220,6 +228,7 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
         rows.update({env_speed.MJ_REPLAY: [], MJ_ENV: []})
         if cls is not None:
             rows[MJ_BATCHED] = []
+            rows[MJ_BATCHED_LOOP] = []
     for _ in range(args.repeats):
         vals = [
             torque_p_law(cfg, terrain, goals),
@@ -236,8 +245,9 @@ def _measure(args: argparse.Namespace) -> tuple[dict[str, np.ndarray], str | Non
             vals += [env_speed.backend_replay(scene, goals, "mujoco"),
                      env_speed.env_residual(steps, backend="mujoco")]
             if cls is not None:
-                vals.append(batched_env(cls, MJ_BATCH, max(MIN_BATCH_STEPS, steps // MJ_BATCH), dt,
-                                        "mujoco"))
+                mj_steps = max(MIN_BATCH_STEPS, steps // MJ_BATCH)
+                vals += [batched_env(cls, MJ_BATCH, mj_steps, dt, "mujoco"),
+                         batched_env(cls, MJ_BATCH, mj_steps, dt, "mujoco", False)]
         for k, v in zip(rows, vals):
             rows[k].append(v)
     return {k: np.max(np.array(v), axis=0) for k, v in rows.items()}, note
