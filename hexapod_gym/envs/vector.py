@@ -166,9 +166,6 @@ class PhantomXVectorEnv(VectorEnv):
                 raise
             for env, robot in zip(self.envs, self.mujoco_robots.robots):
                 env._slot.backend = robot  # the env's reset reconfigures and resets it
-        #: The batched episode layer of the MuJoCo robots (None: each robot's own).
-        self.batched_episodes = (_BatchedEpisodes(self)
-                                 if self.mujoco_robots is not None and batched_episode else None)
         self.control_mode = first.control_mode
         self.metadata = dict(first.metadata)
         self.metadata["autoreset_mode"] = self.autoreset_mode
@@ -201,6 +198,9 @@ class PhantomXVectorEnv(VectorEnv):
             for i, env in enumerate(self.envs):
                 env.controller = self.batch_controller.robot(i)
 
+        #: The batched episode layer of the MuJoCo robots (None: each robot's own).
+        self.batched_episodes = (_BatchedEpisodes(self)
+                                 if self.mujoco_robots is not None and batched_episode else None)
         self._observations = create_empty_array(self.single_observation_space,
                                                 n=self.num_envs, fn=np.zeros)
         self._env_obs: list[np.ndarray | None] = [None] * self.num_envs
@@ -633,6 +633,18 @@ class _BatchedEpisodes:
         assert all(env._slot.backend._r == i for i, env in enumerate(envs))
         self.present = rows_state.present
         self.energy = rows_state.energy_j
+        #: The batched controller, whose diagnostics rows (N, ...) give each period's gait
+        #: and controller signals (None: each robot's ControllerDiagnostics).
+        self.controller = venv.batch_controller
+        if self.controller is not None:
+            from hexapod_gym.core import controller as ckern
+
+            self.fd_cols = {k: slice(ckern.FD[k][0], ckern.FD[k][0] + ckern.FD[k][1])
+                            if ckern.FD[k][1] > 1 else ckern.FD[k][0]
+                            for k in ("phase", "vmc_out", "f_set", "dz")}
+            self.bd_cols = {k: slice(ckern.BD[k][0], ckern.BD[k][0] + ckern.BD[k][1])
+                            if ckern.BD[k][1] > 1 else ckern.BD[k][0]
+                            for k in ("active", "gait_swing", "leg_swing")}
 
     # ------------------------------------------------------------------ episode boundaries
     def ready(self, i: int) -> bool:
@@ -708,6 +720,7 @@ class _BatchedEpisodes:
         priv_on = self.privileged
         residual = self.residual
         big_action = self.n_act >= 16
+        ctrl = self.controller
         ticks, quat, rate, forces = self.present, self.quat, self.rate, self.forces
         x, y, yaw, roll, pitch = self.x, self.y, self.yaw, self.roll, self.pitch
         positions = {}
@@ -727,29 +740,43 @@ class _BatchedEpisodes:
             x[i] = pos[0]
             y[i] = pos[1]
             self.body_contacts[i] = backend.body_contacts()
-            phase, active, swing = task._gait
-            self.phase[i] = phase
-            self.active[i] = active
-            self.swing[i] = swing
             a = task.action
             self.action[i] = a
             if big_action:
                 self.action_sq[i] = float(np.dot(a, a))
-            if residual:
-                d = ep.diagnostics
-                self.diag_on[i] = on = d is not None
-                if on:
-                    row = self.diag[i]
-                    row[0:3] = d.vmc_output
-                    row[3:9] = d.force_setpoints_n
-                    row[9:15] = d.delta_z_m
-                    row[15:21] = d.leg_swing
+            if ctrl is None:  # the gait and the controller's signals robot by robot
+                gait = task._gait
+                d = ep.diagnostics if residual else None
+                if gait is None:
+                    gait = (d.gait_phase, d.gait_active, d.gait_swing)
+                self.phase[i] = gait[0]
+                self.active[i] = gait[1]
+                self.swing[i] = gait[2]
+                if residual:
+                    self.diag_on[i] = on = d is not None
+                    if on:
+                        row = self.diag[i]
+                        row[0:3] = d.vmc_output
+                        row[3:9] = d.force_setpoints_n
+                        row[9:15] = d.delta_z_m
+                        row[15:21] = d.leg_swing
             if priv_on:
                 lin, ang = backend.true_base_velocity()
                 row = self.priv[i]
                 row[0:3] = pos
                 row[3:6] = lin
                 row[6:9] = ang
+        if ctrl is not None:  # the batched controller's diagnostics rows of this period
+            fd, bd = ctrl._fd[rows], ctrl._bd[rows]
+            fcol, bcol = self.fd_cols, self.bd_cols
+            self.phase[rows] = fd[:, fcol["phase"]]
+            self.active[rows] = bd[:, bcol["active"]]
+            self.swing[rows] = bd[:, bcol["gait_swing"]]
+            self.diag_on[rows] = ctrl._has_diag[rows]
+            self.diag[rows, 0:3] = fd[:, fcol["vmc_out"]]
+            self.diag[rows, 3:9] = fd[:, fcol["f_set"]]
+            self.diag[rows, 9:15] = fd[:, fcol["dz"]]
+            self.diag[rows, 15:21] = bd[:, bcol["leg_swing"]]
         if priv_on:
             self.priv[rows, 9] = roll[rows]
             self.priv[rows, 10] = pitch[rows]

@@ -172,11 +172,17 @@ class PostureTask(Task):
             out = self.ref_gait.step(episode.control_period_s, self.command)
             self._gait = (out.phase, out.active, out.swing)
         else:
-            d = episode.diagnostics
-            self._gait = (d.gait_phase, d.gait_active, d.gait_swing)
+            # the controller's gait of this period: its diagnostics, read in after_step (the
+            # same ones: nothing steps the controller in between), or by a batched episode
+            # layer from the controller's arrays
+            self._gait = None
 
     def after_step(self, episode: Episode) -> None:
-        self.observation.update_gait(*self._gait)
+        gait = self._gait
+        if gait is None:
+            d = episode.diagnostics
+            gait = (d.gait_phase, d.gait_active, d.gait_swing)
+        self.observation.update_gait(*gait)
         self._sense(episode)
         self._advance_schedule(episode)
         roll, pitch = self.roll_pitch_rad

@@ -50,6 +50,7 @@ def assert_same(a, b, path="info"):
 
 CASES = {
     "walk_random_actions": ({"task": "walk_table_e1"}, "NextStep"),
+    "walk_scalar_controller": ({"task": "walk_table_e1", "controller": "scalar"}, "NextStep"),
     "blocks_priv_dr": ({"task": "walk_random_blocks", "privileged_observations": True,
                         "domain_randomization": True, "terrain_seeds": list(range(20)),
                         "reward_weights": {"alive": 0.5, "tilt": 0.2, "tilt_rate": 0.1,
