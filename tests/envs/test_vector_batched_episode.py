@@ -149,3 +149,27 @@ def test_a_robot_reset_outside_the_vector_env_is_taken_in():
     finally:
         on.close()
         off.close()
+
+
+def test_falls_terminate_alike():
+    """Robot 0 folds its legs (servo goals at tick 0: the body lands on the ground, a fall by
+    body contact) and is autoreset; robot 1 holds its pose."""
+    kw = {**BASE, "task": "walk_table_e1", "control_mode": "servo", "episode_seconds": 0.4,
+          "reward_weights": {"alive": 0.5}}
+    on = PhantomXVectorEnv(2, **kw)
+    off = PhantomXVectorEnv(2, batched_episode=False, **kw)
+    try:
+        assert_same(on.reset(seed=6), off.reset(seed=6))
+        falls = 0
+        for _ in range(45):
+            ticks = np.stack([e.last_sensor_reading[0] for e in on.envs])
+            a = on.envs[0].ticks_to_action(ticks)
+            a[0] = -1.0
+            r_on, r_off = on.step(a), off.step(a)
+            assert_same(r_on, r_off)
+            assert_same(on.robot_infos, off.robot_infos)
+            falls += int(r_on[2].sum())
+        assert falls >= 1
+    finally:
+        on.close()
+        off.close()
