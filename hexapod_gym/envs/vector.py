@@ -819,7 +819,7 @@ class _BatchedEpisodes:
         roll_l, pitch_l, yaw_l = self.roll.tolist(), self.pitch.tolist(), self.yaw.tolist()
         bc, d_energy = self.body_contacts.tolist(), self.d_energy.tolist()
         fell, crossed, total = self.fell.tolist(), self.crossed.tolist(), self.total.tolist()
-        terms, metrics = self.terms, self.metrics
+        terms, metrics = self.terms.tolist(), self.metrics.tolist()
         v_along, speed = self.v_along, self.speed
         active_terms = self.active_terms
         target = self.target
@@ -836,7 +836,7 @@ class _BatchedEpisodes:
             # the numpy scalar types the Python terms give (dx is a numpy float64)
             v = v_along[i]
             s = speed[i]
-            term_row = terms[i].tolist()
+            term_row = terms[i]
             reward_info = {}
             for t, name in active_terms:
                 val = term_row[t]
@@ -857,7 +857,7 @@ class _BatchedEpisodes:
             task.energy_j = de = d_energy[i]
             task.fell = fl = fell[i]
             task.crossed = cr = crossed[i]
-            m = dict(zip(keys, metrics[i].tolist()))
+            m = dict(zip(keys, metrics[i]))
             m["fraction_within_2deg"] = f64(m["fraction_within_2deg"])
             truncated = not fl and (tick >= task.episode_steps or cr)
             o = obs[i]
