@@ -537,12 +537,16 @@ class _BatchedEpisodes:
     kernel of :mod:`hexapod_gym.core.episode` over the robots, bit for bit the same.
 
     The per-period state of a batched robot's episode (gait parity, last height, last
-    position, attitude and energy, running metrics) lives in the (N, ...) arrays here from its
-    reset (:meth:`load`) to its episode's end (:meth:`store` writes the running metrics back
-    into its task for the episode metrics). A robot whose episode needs the per-robot path -
-    a setpoint schedule still to apply, an estimated force source - keeps it for that episode.
-    The backend's readings (sensors, pose, body contacts, base velocity) are still gathered
-    robot by robot.
+    position, attitude and energy, running metrics, the trace's samples) lives in the (N, ...)
+    arrays here from its reset (:meth:`load`) to its episode's end (:meth:`store` writes the
+    running metrics back into its task for the episode metrics; the trace's samples go into
+    its PostureTrace whenever that is read). Each period's inputs come from the (N, ...) arrays
+    where they exist - present ticks and servo energy from the backends' ServoRows, the gait
+    and controller signals from the batched controller's diagnostics rows - and from each
+    robot's backend otherwise (sensor reading, pose, body contacts, base velocity: still
+    gathered robot by robot). Each robot's task attributes and info are set from the results.
+    A robot whose episode needs the per-robot path - a setpoint schedule still to apply, an
+    estimated force source - keeps it for that episode.
     """
 
     def __init__(self, venv: PhantomXVectorEnv) -> None:
