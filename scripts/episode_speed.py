@@ -33,7 +33,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from hexapod_gym.backends.mujoco_backend import MujocoBackend
     from hexapod_gym.envs import phantomx_posture
-    from hexapod_gym.envs.vector import PhantomXVectorEnv, _BatchedEpisodes
+    from hexapod_gym.envs.batched_episodes import BatchedEpisodes as _BatchedEpisodes
+    from hexapod_gym.envs.vector import PhantomXVectorEnv
     from hexapod_gym.episode import core as episode_core
 
     n = args.robots
