@@ -46,7 +46,7 @@ from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.episode.core import Episode
 from hexapod_gym.perf.bare_pybullet import standing_flat, walking_replay
-from hexapod_gym.perf.profile import format_breakdown, section_breakdown
+from hexapod_gym.perf.profile import format_breakdown, section_breakdown, vector_breakdown
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 
 #: Registered by hexapod_gym/__init__.py, which runs with the first hexapod_gym import.
@@ -56,6 +56,8 @@ ENV_ID = "PhantomXPosture-v0"
 #: The MuJoCo rows (same scene, same goals).
 MJ_REPLAY = "MujocoBackend, goal replay"
 MJ_ENV = "env residual, zero action, MuJoCo"
+#: Robots of the batched env whose sections --profile prints (the throughput goal's N).
+VECTOR_PROFILE_N = 16
 
 
 def engine_ratio_line(best: dict[str, np.ndarray]) -> str:
@@ -257,6 +259,14 @@ def _measure(args: argparse.Namespace) -> dict[str, np.ndarray]:
             print()
             print(f"{MJ_ENV}, in sections (CPU time, best of {args.repeats}):")
             print(format_breakdown(breakdown, steps, 1e6 * dt / bare[1]))
+            n = VECTOR_PROFILE_N
+            v_steps = max(20, steps // n)
+            runs = [vector_breakdown(n, v_steps) for _ in range(args.repeats)]
+            breakdown = {k: min(r[k] for r in runs) for k in runs[0]}
+            print()
+            print(f"MuJoCo batched env, N = {n}, zero action, in sections per robot and "
+                  f"control period (CPU time, best of {args.repeats}):")
+            print(format_breakdown(breakdown, n * v_steps, 1e6 * dt / bare[1]))
     if args.cprofile:
         env_residual(steps, profile=True)
     return best

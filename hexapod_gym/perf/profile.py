@@ -188,3 +188,58 @@ def format_breakdown(breakdown: dict[str, float], steps: int, bare_us_per_tick: 
                  f"{us / bare_us_per_tick:.2f}x", "100 %"])
     return markdown_table(["section", "us per control tick",
                            f"x bare walking replay ({bare_us_per_tick:.0f} us)", "share"], rows)
+
+
+# ---------------------------------------------------------------------- the batched env
+VB_CONTROLLER = "controller, all robots (BatchPostureController.step_robots: one kernel)"
+VB_BEGIN = "env begin period, per robot (action check, task hook, goal write)"
+VB_ENGINE = "MuJoCo Batch.step (physics of all robots)"
+VB_BACKEND = "MujocoRobots.step besides the physics (kernels, per-robot Python)"
+VB_EPISODE = "episode layer, all robots (BatchedEpisodes.end_period: kernels + infos)"
+VB_EPISODE_ROBOT = "episode layer, per robot (PhantomXPostureEnv._end_period)"
+VB_OUTSIDE = "vector env besides (autoreset, batched infos, observation copy)"
+#: The rows of :func:`vector_breakdown`.
+VB_ROWS = (VB_CONTROLLER, VB_BEGIN, VB_ENGINE, VB_BACKEND, VB_EPISODE, VB_EPISODE_ROBOT,
+           VB_OUTSIDE)
+
+
+def vector_breakdown(n: int, steps: int, warmup_steps: int = 5) -> dict[str, float]:
+    """Exclusive CPU seconds per section (:data:`VB_ROWS`) of ``PhantomXVectorEnv(n,
+    backend="mujoco")`` stepping zero actions ``steps`` times (the default Table E.1 walk),
+    and "total": where the batched env's time goes, robot-periods = n x steps."""
+    import mujoco.batch
+
+    from hexapod_gym.backends.mujoco_batch import MujocoRobots
+    from hexapod_gym.control.batch import BatchPostureController
+    from hexapod_gym.envs.batched_episodes import BatchedEpisodes
+    from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+    from hexapod_gym.envs.vector import PhantomXVectorEnv
+
+    env = PhantomXVectorEnv(n, backend="mujoco")
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape)
+    for _ in range(warmup_steps):
+        env.step(action)
+    sections = _Sections()
+    targets = ((BatchPostureController, "step_robots", VB_CONTROLLER),
+               (PhantomXPostureEnv, "_begin_period", VB_BEGIN),
+               (mujoco.batch.Batch, "step", VB_ENGINE),
+               (MujocoRobots, "step", VB_BACKEND),
+               (BatchedEpisodes, "end_period", VB_EPISODE),
+               (PhantomXPostureEnv, "_end_period", VB_EPISODE_ROBOT))
+    saved = [(owner, attr, getattr(owner, attr)) for owner, attr, _ in targets]
+    try:
+        for owner, attr, label in targets:
+            setattr(owner, attr, sections.wrap(label, getattr(owner, attr)))
+        run = sections.wrap(VB_OUTSIDE, lambda: env.step(action))
+        t0 = time.process_time()
+        for _ in range(steps):
+            run()
+        total = time.process_time() - t0
+    finally:
+        for owner, attr, fn in saved:
+            setattr(owner, attr, fn)
+        env.close()
+    out = {row: sections.exclusive.get(row, 0.0) for row in VB_ROWS}
+    out["total"] = total
+    return out
