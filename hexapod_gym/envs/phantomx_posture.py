@@ -776,9 +776,11 @@ class PhantomXPostureEnv(gym.Env):
         self.backend.step()
         return self._end_period()
 
-    def _begin_period(self, action) -> None:
+    def _begin_period(self, action, write: bool = True) -> np.ndarray:
         """:meth:`step` up to the backend's advance (the vector env advances N backends at
-        once between this and :meth:`_end_period`)."""
+        once between this and :meth:`_end_period`); returns the period's goal ticks, written
+        to the backend unless ``write`` is False (the vector env then writes all robots'
+        goals in one call)."""
         if self._closed:
             raise RuntimeError("environment is closed: make a new one")
         if self._needs_reset:
@@ -788,9 +790,9 @@ class PhantomXPostureEnv(gym.Env):
         assert ep is not None
         task.action = a
         if self.controller is not None:
-            ep.begin_period(delta_z_residual_m=foot_z_residual(a, self.residual_limit_m))
-        else:
-            ep.begin_period(goal_ticks=self.action_to_ticks(a))
+            return ep.begin_period(delta_z_residual_m=foot_z_residual(a, self.residual_limit_m),
+                                   write=write)
+        return ep.begin_period(goal_ticks=self.action_to_ticks(a), write=write)
 
     def _end_period(self):
         """:meth:`step` after the backend's advance: the task's new state, the observation,

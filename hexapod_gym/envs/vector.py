@@ -362,8 +362,8 @@ class PhantomXVectorEnv(VectorEnv):
             still = []
             batched: dict[int, tuple] = {}
             if self.mujoco_robots is not None:  # the N simulations advance at once
-                for i in active:
-                    self.envs[i]._begin_period(actions[i])
+                goals = [self.envs[i]._begin_period(actions[i], write=False) for i in active]
+                self.mujoco_robots.write_goal_ticks(active, np.stack(goals))
                 self.mujoco_robots.step(active)
                 eps = self.batched_episodes
                 if eps is not None:

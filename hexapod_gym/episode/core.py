@@ -190,9 +190,11 @@ class Episode:
         self,
         delta_z_residual_m: np.ndarray | None = None,
         goal_ticks: np.ndarray | None = None,
+        write: bool = True,
     ) -> np.ndarray:
         """Steps 1-3 of :meth:`step` up to the backend's advance: the controller's goals (or
-        the caller's), ``task.before_step``, the goals written. Returns them."""
+        the caller's), ``task.before_step``, the goals written (``write=False``: the caller
+        writes them, e.g. N robots' goals in one batched write). Returns them."""
         if not self._begun:
             raise RuntimeError("Episode.begin() before step()")
         s = self.sensors
@@ -206,7 +208,8 @@ class Episode:
             raise ValueError("delta_z_residual_m acts through the controller: not with goal_ticks")
         self.goal_ticks = goal_ticks
         self.task.before_step(self, goal_ticks)
-        self.backend.write_goal_ticks(goal_ticks)
+        if write:
+            self.backend.write_goal_ticks(goal_ticks)
         return goal_ticks
 
     def end_period(self) -> None:
