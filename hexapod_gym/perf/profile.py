@@ -207,8 +207,7 @@ def vector_breakdown(n: int, steps: int, warmup_steps: int = 5) -> dict[str, flo
     """Exclusive CPU seconds per section (:data:`VB_ROWS`) of ``PhantomXVectorEnv(n,
     backend="mujoco")`` stepping zero actions ``steps`` times (the default Table E.1 walk),
     and "total": where the batched env's time goes, robot-periods = n x steps."""
-    import mujoco.batch
-
+    from hexapod_gym.backends import mujoco_batch
     from hexapod_gym.backends.mujoco_batch import MujocoRobots
     from hexapod_gym.control.batch import BatchPostureController
     from hexapod_gym.envs.batched_episodes import BatchedEpisodes
@@ -223,7 +222,7 @@ def vector_breakdown(n: int, steps: int, warmup_steps: int = 5) -> dict[str, flo
     sections = _Sections()
     targets = ((BatchPostureController, "step_robots", VB_CONTROLLER),
                (PhantomXPostureEnv, "_begin_period", VB_BEGIN),
-               (mujoco.batch.Batch, "step", VB_ENGINE),
+               (mujoco_batch.mujoco.batch.Batch, "step", VB_ENGINE),  # the backend's engine
                (MujocoRobots, "step", VB_BACKEND),
                (BatchedEpisodes, "end_period", VB_EPISODE),
                (PhantomXPostureEnv, "_end_period", VB_EPISODE_ROBOT))
