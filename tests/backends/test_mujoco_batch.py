@@ -143,6 +143,10 @@ def test_bad_arguments_are_named():
         MujocoRobots(0)
     with pytest.raises(ValueError, match="one per robot"):
         MujocoRobots(2, seed=[1, 2, 3])
+    from hexapod_gym.backends.sim import SimConfig
+
+    with pytest.raises(ValueError, match="same physics steps per control period"):
+        MujocoRobots(2, [SimConfig(settle_s=0.02), SimConfig(settle_s=0.02, physics_hz=1000.0)])
 
 
 def test_vector_env_steps_its_mujoco_robots_at_once_with_the_same_trajectories():
