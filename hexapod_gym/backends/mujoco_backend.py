@@ -452,9 +452,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     def _physics_step(self) -> None:
         """One physics step on this robot's own MjData: the AX-12A law on the present ticks
         (:func:`hexapod_gym.core.servo.servo_drive`, N = 1), torques, mj_step, sensors."""
-        self._st.drive(self._rows, self._own_sim, self._e_qpos, self._e_qvel, self._qadr,
-                       self._dofs, self._offset, self._sign, self._sign_tpr, self._e_qfrc,
-                       self._e_frictionloss)
+        self._drive_servos(self._e_qpos, self._e_qvel, self._qadr, self._dofs, self._e_qfrc,
+                           self._e_frictionloss)
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
         mujoco.mj_step(self.model, self._d)

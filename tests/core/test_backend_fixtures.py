@@ -6,11 +6,11 @@ with load friction, explicit gear friction, implicit back-EMF, the balance board
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from recorder_scripts import load_recorder
 
 pytest.importorskip("mujoco")
 
@@ -18,15 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "tests" / "fixtures" / "core" / "mujoco_backend.npz"
 
 
-def _recorder():
-    spec = importlib.util.spec_from_file_location("record_backend_fixtures",
-                                                  ROOT / "scripts" / "record_backend_fixtures.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-REC = _recorder()
+REC = load_recorder("record_backend_fixtures")
 
 
 @pytest.fixture(scope="module")

@@ -6,12 +6,12 @@ does not reach (falls, every reward term, NaN, ties)."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from recorder_scripts import load_recorder
 
 from hexapod_gym.core import episode as K
 from hexapod_gym.episode.rewards import REWARD_TERMS, RewardFunction, RewardWeights, StepState
@@ -23,15 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "tests" / "fixtures" / "core" / "episode_layer.npz"
 
 
-def _recorder():
-    spec = importlib.util.spec_from_file_location("record_episode_fixtures",
-                                                  ROOT / "scripts" / "record_episode_fixtures.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-REC = _recorder()
+REC = load_recorder("record_episode_fixtures")
 
 
 @pytest.fixture(scope="module")
