@@ -87,7 +87,7 @@ import time
 t0 = time.perf_counter()
 import numpy as np
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.control.batch import BatchPostureController
+from hexapod_gym.control.posture_controller import BatchPostureController
 from hexapod_gym.control import PostureController
 t1 = time.perf_counter()
 for params in ("walking", "standing"):
@@ -120,7 +120,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--compile-times", action="store_true")
     args = ap.parse_args()
-    from hexapod_gym.control.batch import BatchPostureController as After
+    from hexapod_gym.control.posture_controller import BatchPostureController as After
 
     Before = load_before()
     readings, params, mode, period, cmd = record(args.steps)

@@ -292,7 +292,7 @@ def main() -> None:
                     help="record from the package's BatchPostureController, not e0ff118's")
     args = ap.parse_args()
     if args.current:
-        from hexapod_gym.control.batch import BatchPostureController as cls
+        from hexapod_gym.control.posture_controller import BatchPostureController as cls
     else:
         cls = reference_class()
     out = Path(args.out)

@@ -1,7 +1,8 @@
 """The classical posture controller of Tikam (2018), one module per block of Figure 7.4.
 
-numpy only (no PyBullet). See :mod:`hexapod_gym.control.posture_controller` for the composite
-controller and the other modules for the blocks.
+No engine imports. :mod:`hexapod_gym.control.posture_controller` is the composite controller
+(the compiled kernels of :mod:`hexapod_gym.core` over N robots; ``PostureController`` is it at
+N = 1); the other modules state the blocks in numpy.
 """
 
 from hexapod_gym.control.gait import GaitCommand, GaitOutput, TripodGait
@@ -13,9 +14,14 @@ from hexapod_gym.control.params import (
     standing_params,
     walking_params,
 )
-from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
+from hexapod_gym.control.posture_controller import (
+    BatchPostureController,
+    ControllerDiagnostics,
+    PostureController,
+)
 
 __all__ = [
+    "BatchPostureController",
     "ControllerDiagnostics",
     "GaitCommand",
     "GaitOutput",

@@ -107,7 +107,7 @@ def _vec6(x: np.ndarray | float, name: str) -> np.ndarray:
 # --------------------------------------------------------------------------- the laws
 # Pure functions of the controller state, elementwise: every array may carry leading batch axes
 # (shape (..., 6)), so the composite controller and the batched one
-# (:mod:`hexapod_gym.control.batch`) run the same arithmetic.
+# (:mod:`hexapod_gym.control.posture_controller`) run the same arithmetic.
 
 
 def integrate(params: LegForceParams, dt_s: float, integral_m: np.ndarray,

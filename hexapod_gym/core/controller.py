@@ -30,7 +30,7 @@ and LAPACK calls the same routines), so the results equal the reference bit for 
 
 Parameters come in as float vectors and small arrays (:func:`control_param_vector`, the gait's
 :func:`~hexapod_gym.core.gait.gait_param_vector`, the VMC's coefficient array), built by
-:class:`hexapod_gym.control.batch.BatchPostureController` from its dataclasses. The state is
+:class:`hexapod_gym.control.posture_controller.BatchPostureController` from its dataclasses. The state is
 packed per robot into three arrays (float, bool, int64; the column layouts ``FS``, ``BS``,
 ``IS``) and so are the diagnostics of each robot's last step (``FD``, ``BD``, ``ID``); a column
 block is ``array[:, off:off + size]``.
@@ -49,7 +49,7 @@ from hexapod_gym.core.vmc import vmc_update
 from hexapod_gym.robot import geometry
 
 __all__ = ["BD", "BS", "FD", "FS", "ID", "IS", "control_param_vector", "controller_step",
-           "leg_geometry", "new_arrays"]
+           "leg_geometry", "new_arrays", "posture_layer_step"]
 
 
 def _layout(spec: tuple[tuple[str, int], ...]) -> tuple[dict[str, tuple[int, int]], int]:
@@ -65,7 +65,7 @@ FS, N_FS = _layout((
     ("smooth", 3), ("phase", 1), ("gain", 1), ("xy", 12), ("yaw", 6), ("lift", 6),
     ("last_height", 1), ("vmc_d", 3), ("vmc_y", 3), ("vmc_int", 3), ("next_vmc", 1),
     ("vmc_out", 3), ("vmc_err", 3), ("base_f", 6), ("i", 6), ("e_f", 6), ("e_s", 6),
-    ("e_c", 6), ("dp", 6), ("dz", 6), ("servo", 18), ("setpoints", 3)))
+    ("e_c", 6), ("dp", 6), ("dz", 6), ("servo", 18), ("setpoints", 3), ("t_off", 1)))
 #: bool state: the gait's [swing_a, active, stopping] and swing group, ...
 BS, N_BS = _layout((
     ("gait_flags", 3), ("group", 6), ("last_height_set", 1), ("vmc_y_set", 1),
@@ -78,7 +78,7 @@ FD, N_FD = _layout((
     ("time", 1), ("height", 1), ("roll", 1), ("pitch", 1), ("feet", 18), ("fz", 6),
     ("setpoints", 3), ("vmc_out", 3), ("vmc_err", 3), ("f_set", 6), ("phase", 1),
     ("gait_feet", 18), ("dz", 6), ("dp", 6), ("res", 6), ("targets", 18), ("ik_targets", 18),
-    ("q", 18)))
+    ("q", 18), ("fres", 6)))
 BD, N_BD = _layout((
     ("contact", 6), ("vmc_updated", 1), ("dist_legs", 6), ("gait_swing", 6),
     ("leg_swing", 6), ("active", 1), ("sat", 6), ("reach", 6), ("in_range", 18),
@@ -93,7 +93,7 @@ _F_LAST_H, _F_VMC_D, _F_VMC_Y, _F_VMC_INT, _F_NEXT_VMC = (FS[k][0] for k in (
     "last_height", "vmc_d", "vmc_y", "vmc_int", "next_vmc"))
 _F_VMC_OUT, _F_VMC_ERR, _F_BASE_F, _F_I, _F_EF, _F_ES, _F_EC, _F_DP, _F_DZ = (FS[k][0] for k in (
     "vmc_out", "vmc_err", "base_f", "i", "e_f", "e_s", "e_c", "dp", "dz"))
-_F_SERVO, _F_SETP = FS["servo"][0], FS["setpoints"][0]
+_F_SERVO, _F_SETP, _F_TOFF = FS["servo"][0], FS["setpoints"][0], FS["t_off"][0]
 _B_GFLAGS, _B_GROUP, _B_LAST_H, _B_VMC_Y, _B_DLEGS, _B_PLEGS, _B_LSWING, _B_SWPREV, \
     _B_SERVO = (BS[k][0] for k in ("gait_flags", "group", "last_height_set", "vmc_y_set",
                                    "dist_legs", "prev_legs", "leg_swing", "swing_prev",
@@ -102,9 +102,9 @@ _I_CYCLES, _I_TICK, _I_CASE = IS["cycles"][0], IS["tick"][0], IS["case"][0]
 _D_TIME, _D_HEIGHT, _D_ROLL, _D_PITCH, _D_FEET, _D_FZ, _D_SETP, _D_VOUT, _D_VERR = (
     FD[k][0] for k in ("time", "height", "roll", "pitch", "feet", "fz", "setpoints",
                        "vmc_out", "vmc_err"))
-_D_FSET, _D_PHASE, _D_GFEET, _D_DZ, _D_DP, _D_RES, _D_TARGETS, _D_IKT, _D_Q = (
+_D_FSET, _D_PHASE, _D_GFEET, _D_DZ, _D_DP, _D_RES, _D_TARGETS, _D_IKT, _D_Q, _D_FRES = (
     FD[k][0] for k in ("f_set", "phase", "gait_feet", "dz", "dp", "res", "targets",
-                       "ik_targets", "q"))
+                       "ik_targets", "q", "fres"))
 _DB_CONTACT, _DB_VUPD, _DB_DLEGS, _DB_GSWING, _DB_LSWING, _DB_ACTIVE, _DB_SAT, _DB_REACH, \
     _DB_INRANGE, _DB_FV, _DB_DEGR = (BD[k][0] for k in (
         "contact", "vmc_updated", "dist_legs", "gait_swing", "leg_swing", "active", "sat",
@@ -115,8 +115,8 @@ _DI_TICK, _DI_NFEET, _DI_CASE, _DI_IKT, _DI_GOAL = (ID[k][0] for k in (
 #: indices into the control parameter vector (:func:`control_param_vector`)
 (C_DT, C_COMPENSATED, C_WALKING, C_CONTACT_N, C_HEIGHT_CONTACT, C_VMC_PERIOD, C_VMC_INT_ON,
  C_GENERAL, C_F_MIN, C_F_MAX, C_PRIORITY, C_LEVER, C_KP, C_KI, C_KC, C_TT, C_Z_LO, C_Z_HI,
- C_E_LIM, C_SCHED_P, C_KP_SW, C_SCHED_I, C_KI_SW, C_SLEW, C_MAX_STEP, C_NOM_Z) = range(26)
-N_CONTROL_PARAMS = 26
+ C_E_LIM, C_SCHED_P, C_KP_SW, C_SCHED_I, C_KI_SW, C_SLEW, C_MAX_STEP, C_NOM_Z, C_PERIOD) = range(27)
+N_CONTROL_PARAMS = 27
 
 #: leg geometry rows (:func:`leg_geometry`, (7, 6)): coxa mount x, y [m], cos / sin / -sin of
 #: the mount yaw, side sign, middle-leg flag (geometry.py, Appendix C)
@@ -316,23 +316,11 @@ def _leg_force(cp, walking, leg, f_set, f_m, z_d, valid, fsn, bsn):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, servos, kin,
-              ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd, bd, idg, goals,
-              feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy, stance, legs_tmp,
-              f_tmp, middle):
-    """Robot n's tick (batch row k); scratch arrays are passed in (no allocation)."""
-    dt = cp[C_DT]
-    compensated = cp[C_COMPENSATED] != 0.0
-    walking = cp[C_WALKING] != 0.0
-    fsn, bsn, isn = fs[n], bs[n], ist[n]
-    # --- 1. gait engine
-    phase = gait_step(gait_kind, gp, nominal, offsets, tripod_a, cmds[k],
-                      fsn[_F_SMOOTH:_F_SMOOTH + 3], fsn[_F_PHASE:_F_PHASE + 1],
-                      fsn[_F_GAIN:_F_GAIN + 1], fsn[_F_XY:_F_XY + 12].reshape((6, 2)),
-                      fsn[_F_YAW:_F_YAW + 6], fsn[_F_LIFT:_F_LIFT + 6],
-                      bsn[_B_GROUP:_B_GROUP + 6], bsn[_B_GFLAGS:_B_GFLAGS + 3],
-                      isn[_I_CYCLES:_I_CYCLES + 1], feet_d, gswing)
-    # --- 2. posture estimate
+def _estimate(k, cp, legs, servos, kin, ticks, quat, forces, fsn, bsn, q6, feet_m):
+    """Block 2, the posture estimate of batch row k (PostureEstimator.update): forward
+    kinematics of the present ticks into feet_m (6, 3) [m] {B}, the height (eq 7.1 / 6.1, held
+    when no foot is in contact; the estimate's state in fsn / bsn), roll and pitch from the
+    IMU. Returns (h [m], roll [rad], pitch [rad], n_feet)."""
     for s in range(18):
         q6[s // 3, s % 3] = (servos[S_OFF, s]
                              + (ticks[k, s] - kin[K_CENTER]) / servos[S_SIGN_TPR, s])
@@ -365,45 +353,86 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
     fsn[_F_LAST_H] = h
     bsn[_B_LAST_H] = True
     roll, pitch = _roll_pitch(quat[k])
+    return h, roll, pitch, n_feet
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _posture_layer(t, cp, coef, walking, h, roll, pitch, feet_m, gswing, fv_k, middle, fsn,
+                   bsn, isn, y3, w3, xy, stance, legs_tmp, f_tmp):
+    """Block 3 at controller time t [s] if it is due (every ``vmc.period_s``, 20 Hz,
+    §6.1.2.2): the VMC (eq 6.14-6.29) on the estimate (h, roll, pitch) and the force
+    distribution (eq 6.35 / 7.2, the §7.2.3.2 cases, the general method) over the feet xy of
+    feet_m with the gait's swing legs ``gswing`` and the valid readings fv_k (6,) bool; the
+    setpoints and leg phases are held in fsn / bsn / isn. Returns True if it ran."""
+    if not (cp[C_COMPENSATED] != 0.0 and t >= fsn[_F_NEXT_VMC] - 1e-9):
+        return False
+    # next update one VMC period after the previous due time (the mean rate stays 20 Hz
+    # when the control period does not divide 0.05 s)
+    while fsn[_F_NEXT_VMC] <= t + 1e-9:
+        fsn[_F_NEXT_VMC] += cp[C_VMC_PERIOD]
+    y3[0], y3[1], y3[2] = h, roll, pitch
+    vmc_update(coef, cp[C_VMC_INT_ON] != 0.0, cp[C_VMC_PERIOD],
+               fsn[_F_SETP:_F_SETP + 3], y3, fsn[_F_VMC_D:_F_VMC_D + 3],
+               fsn[_F_VMC_Y:_F_VMC_Y + 3], bsn[_B_VMC_Y:_B_VMC_Y + 1],
+               fsn[_F_VMC_INT:_F_VMC_INT + 3], fsn[_F_VMC_OUT:_F_VMC_OUT + 3],
+               fsn[_F_VMC_ERR:_F_VMC_ERR + 3])
+    for j in range(3):
+        w3[j] = fsn[_F_VMC_OUT + j]
     any_invalid = False
     for leg in range(6):
-        if not fv[k, leg]:
+        xy[leg, 0] = feet_m[leg, 0]
+        xy[leg, 1] = feet_m[leg, 1]
+        stance[leg] = not gswing[leg]
+        if not fv_k[leg]:
             any_invalid = True
-    # --- 3. VMC and force distribution (20 Hz)
+    case = distribute(w3, xy, stance, fv_k, any_invalid, walking,
+                      cp[C_GENERAL] != 0.0, bsn[_B_PLEGS:_B_PLEGS + 6],
+                      middle, cp[C_F_MIN], cp[C_F_MAX], cp[C_PRIORITY],
+                      cp[C_LEVER], legs_tmp, f_tmp)
+    isn[_I_CASE] = case
+    for leg in range(6):
+        bsn[_B_DLEGS + leg] = legs_tmp[leg]
+        fsn[_F_BASE_F + leg] = f_tmp[leg]
+        bsn[_B_LSWING + leg] = not stance[leg]
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, servos, kin,
+              ticks, quat, forces, cmds, res, has_res, fres, has_fres, fv, fs, bs, ist, fd, bd,
+              idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy, stance,
+              legs_tmp, f_tmp, middle):
+    """Robot n's tick (batch row k); scratch arrays are passed in (no allocation)."""
+    compensated = cp[C_COMPENSATED] != 0.0
+    walking = cp[C_WALKING] != 0.0
+    fsn, bsn, isn = fs[n], bs[n], ist[n]
+    # --- 1. gait engine
+    phase = gait_step(gait_kind, gp, nominal, offsets, tripod_a, cmds[k],
+                      fsn[_F_SMOOTH:_F_SMOOTH + 3], fsn[_F_PHASE:_F_PHASE + 1],
+                      fsn[_F_GAIN:_F_GAIN + 1], fsn[_F_XY:_F_XY + 12].reshape((6, 2)),
+                      fsn[_F_YAW:_F_YAW + 6], fsn[_F_LIFT:_F_LIFT + 6],
+                      bsn[_B_GROUP:_B_GROUP + 6], bsn[_B_GFLAGS:_B_GFLAGS + 3],
+                      isn[_I_CYCLES:_I_CYCLES + 1], feet_d, gswing)
+    # --- 2. posture estimate
+    h, roll, pitch, n_feet = _estimate(k, cp, legs, servos, kin, ticks, quat, forces, fsn, bsn,
+                                       q6, feet_m)
+    thr = cp[C_CONTACT_N]
+    # --- 3. VMC and force distribution (20 Hz); the controller clock is
+    # tick * control period + the offset a variable-period loop accumulates (exactly 0.0 on a
+    # fixed-period loop)
     tick = isn[_I_TICK]
-    t = tick * dt
-    vmc_updated = False
-    if compensated and t >= fsn[_F_NEXT_VMC] - 1e-9:
-        vmc_updated = True
-        while fsn[_F_NEXT_VMC] <= t + 1e-9:
-            fsn[_F_NEXT_VMC] += cp[C_VMC_PERIOD]
-        y3[0], y3[1], y3[2] = h, roll, pitch
-        vmc_update(coef, cp[C_VMC_INT_ON] != 0.0, cp[C_VMC_PERIOD],
-                   fsn[_F_SETP:_F_SETP + 3], y3, fsn[_F_VMC_D:_F_VMC_D + 3],
-                   fsn[_F_VMC_Y:_F_VMC_Y + 3], bsn[_B_VMC_Y:_B_VMC_Y + 1],
-                   fsn[_F_VMC_INT:_F_VMC_INT + 3], fsn[_F_VMC_OUT:_F_VMC_OUT + 3],
-                   fsn[_F_VMC_ERR:_F_VMC_ERR + 3])
-        for j in range(3):
-            w3[j] = fsn[_F_VMC_OUT + j]
-        for leg in range(6):
-            xy[leg, 0] = feet_m[leg, 0]
-            xy[leg, 1] = feet_m[leg, 1]
-            stance[leg] = not gswing[leg]
-        case = distribute(w3, xy, stance, fv[k], any_invalid, walking,
-                          cp[C_GENERAL] != 0.0, bsn[_B_PLEGS:_B_PLEGS + 6],
-                          middle, cp[C_F_MIN], cp[C_F_MAX], cp[C_PRIORITY],
-                          cp[C_LEVER], legs_tmp, f_tmp)
-        isn[_I_CASE] = case
-        for leg in range(6):
-            bsn[_B_DLEGS + leg] = legs_tmp[leg]
-            fsn[_F_BASE_F + leg] = f_tmp[leg]
-            bsn[_B_LSWING + leg] = not stance[leg]
+    t = tick * cp[C_PERIOD] + fsn[_F_TOFF]
+    vmc_updated = _posture_layer(t, cp, coef, walking, h, roll, pitch, feet_m, gswing, fv[k],
+                                 middle, fsn, bsn, isn, y3, w3, xy, stance, legs_tmp, f_tmp)
     # --- 4. leg force controllers
     fdn, bdn, idn = fd[n], bd[n], idg[n]
     for leg in range(6):
         z_d = feet_d[leg, 2]
         if compensated:
-            f_set = min(max(fsn[_F_BASE_F + leg], cp[C_F_MIN]), cp[C_F_MAX])  # Table 7.3
+            f_base = fsn[_F_BASE_F + leg]
+            if has_fres[k]:
+                f_base = f_base + fres[k, leg]
+            f_set = min(max(f_base, cp[C_F_MIN]), cp[C_F_MAX])  # Table 7.3
             delta_z, dp, sat = _leg_force(cp, walking, leg, f_set, forces[k, leg, 2], z_d,
                                           fv[k, leg], fsn, bsn)
         else:
@@ -412,6 +441,7 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
             dp = 0.0
             sat = False
         fdn[_D_FSET + leg] = f_set
+        fdn[_D_FRES + leg] = fres[k, leg] if has_fres[k] else 0.0
         fdn[_D_DZ + leg] = delta_z
         fdn[_D_DP + leg] = dp
         bdn[_DB_SAT + leg] = sat
@@ -492,8 +522,8 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
 
 @numba.njit(cache=True, error_model="numpy")
 def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, servos,
-                    kin, ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd, bd, idg,
-                    goals):
+                    kin, ticks, quat, forces, cmds, res, has_res, fres, has_fres, fv, fs, bs, ist,
+                    fd, bd, idg, goals):
     """One servo-loop tick of the robots ``rows`` (R,) int64 (distinct indices into the N
     state rows); see the module docstring for the blocks.
 
@@ -502,8 +532,9 @@ def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, l
     (:mod:`hexapod_gym.core.vmc`); legs, servos, kin: :func:`leg_geometry`.
     Inputs, row k for robot rows[k], checked by the caller (finite, shapes): ticks (R, 18)
     float [ticks], quat (R, 4) (w, x, y, z), forces (R, 6, 3) [N], cmds (R, 3) [vx, vy, yaw
-    rate], res (R, 6) foot z residuals [m] where has_res (R,) bool, fv (R, 6) bool valid force
-    readings. State fs, bs, ist and the diagnostics fd, bd, idg (N, ...) in place; writes the
+    rate], res (R, 6) foot z residuals [m] where has_res (R,) bool, fres (R, 6) force setpoint
+    residuals [N] (added before the Table 7.3 limits) where has_fres (R,) bool, fv (R, 6) bool
+    valid force readings. State fs, bs, ist and the diagnostics fd, bd, idg (N, ...) in place; writes the
     goal ticks goals (R, 18) int64."""
     feet_d = np.empty((6, 3))
     gswing = np.empty(6, dtype=np.bool_)
@@ -523,9 +554,43 @@ def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, l
         middle[leg] = legs[L_MIDDLE, leg] != 0.0
     for k in range(rows.shape[0]):
         _step_one(k, rows[k], cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs,
-                  servos, kin, ticks, quat, forces, cmds, res, has_res, fv, fs, bs, ist, fd,
-                  bd, idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy,
+                  servos, kin, ticks, quat, forces, cmds, res, has_res, fres, has_fres, fv, fs,
+                  bs, ist, fd, bd, idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy,
                   stance, legs_tmp, f_tmp, middle)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def posture_layer_step(rows, cp, coef, legs, servos, kin, ticks, quat, forces, gswing, fv, t,
+                       fs, bs, ist, ran):
+    """The posture layer alone (blocks 2 and 3: the estimate, then the VMC and the force
+    distribution if due) of the robots ``rows`` at controller time t (R,) [s], with the gait's
+    swing legs gswing (R, 6) bool and valid readings fv (R, 6) bool of their last tick (the
+    real robot's 20 Hz posture node keeps its rate while hexapod_ros' main loop is blocked,
+    §6.1.4.2). Readings as :func:`controller_step`'s; writes ran (R,) bool (True where the
+    layer was due and ran; nothing moves where it was not)."""
+    q6 = np.empty((6, 3))
+    feet_m = np.empty((6, 3))
+    y3 = np.empty(3)
+    w3 = np.empty(3)
+    xy = np.empty((6, 2))
+    stance = np.empty(6, dtype=np.bool_)
+    legs_tmp = np.empty(6, dtype=np.bool_)
+    f_tmp = np.empty(6)
+    middle = np.empty(6, dtype=np.bool_)
+    for leg in range(6):
+        middle[leg] = legs[L_MIDDLE, leg] != 0.0
+    walking = cp[C_WALKING] != 0.0
+    for k in range(rows.shape[0]):
+        n = rows[k]
+        fsn, bsn, isn = fs[n], bs[n], ist[n]
+        ran[k] = False
+        if not (cp[C_COMPENSATED] != 0.0 and t[k] >= fsn[_F_NEXT_VMC] - 1e-9):
+            continue
+        h, roll, pitch, _ = _estimate(k, cp, legs, servos, kin, ticks, quat, forces, fsn, bsn,
+                                      q6, feet_m)
+        ran[k] = _posture_layer(t[k], cp, coef, walking, h, roll, pitch, feet_m, gswing[k],
+                                fv[k], middle, fsn, bsn, isn, y3, w3, xy, stance, legs_tmp,
+                                f_tmp)
 
 
 @numba.njit(cache=True, error_model="numpy")

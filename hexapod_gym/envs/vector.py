@@ -8,7 +8,7 @@ reward, termination, truncation and ``info`` are exactly the single env's, bit f
 vector env composes the single env's pieces rather than copying its logic). What the vector
 env adds is the batch: one action array (N, 6) or (N, 18) in, batched results out, one
 controller for all N robots (``controller="batch"``, the default for N > 1:
-:class:`~hexapod_gym.control.batch.BatchPostureController`, the Figure 7.4 blocks with a
+:class:`~hexapod_gym.control.posture_controller.BatchPostureController`, the Figure 7.4 blocks with a
 leading robot axis; ``controller="scalar"``: each robot's own PostureController), and an
 optional action repeat done for all robots in lock step.
 
@@ -87,7 +87,7 @@ class PhantomXVectorEnv(VectorEnv):
     action_repeat: control periods (10 ms each) per ``step``, the action held, rewards and the
         ``reward_*`` info terms summed, stopping at a robot's episode end - exactly
         :class:`hexapod_gym.rl.wrappers.ActionRepeat` on each robot, done in lock step.
-    controller: "batch" (one :class:`~hexapod_gym.control.batch.BatchPostureController` for
+    controller: "batch" (one :class:`~hexapod_gym.control.posture_controller.BatchPostureController` for
         all robots), "scalar" (each robot's own PostureController) or "auto" (default: batch
         for N > 1, scalar for N = 1, where the batch has nothing to amortise its per-call
         cost over); residual mode only (servo mode runs no controller). All give the same
@@ -190,7 +190,7 @@ class PhantomXVectorEnv(VectorEnv):
         self.controller_kind = controller if self.control_mode == "residual" else None
         self.batch_controller = None
         if self.controller_kind == "batch":
-            from hexapod_gym.control.batch import BatchPostureController
+            from hexapod_gym.control.posture_controller import BatchPostureController
 
             self.batch_controller = BatchPostureController(
                 first.controller_params, first.controller_mode, first.control_period_s,

@@ -209,7 +209,7 @@ def vector_breakdown(n: int, steps: int, warmup_steps: int = 5) -> dict[str, flo
     and "total": where the batched env's time goes, robot-periods = n x steps."""
     from hexapod_gym.backends import mujoco_batch
     from hexapod_gym.backends.mujoco_batch import MujocoRobots
-    from hexapod_gym.control.batch import BatchPostureController
+    from hexapod_gym.control.posture_controller import BatchPostureController
     from hexapod_gym.envs.batched_episodes import BatchedEpisodes
     from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
     from hexapod_gym.envs.vector import PhantomXVectorEnv

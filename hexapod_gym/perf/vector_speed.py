@@ -7,7 +7,7 @@ Rows (interleaved in each repeat, so background load hits them alike; best of ``
 * ``vector N, scalar controllers`` - :class:`~hexapod_gym.envs.vector.PhantomXVectorEnv` of N
   robots, each with its own PostureController;
 * ``vector N, batched controller`` - the same with one
-  :class:`~hexapod_gym.control.batch.BatchPostureController` for all N robots.
+  :class:`~hexapod_gym.control.posture_controller.BatchPostureController` for all N robots.
 
 Every row runs the same scene (``--task``, default the env's walk across Table E.1; seed 0,
 robot i seed i) for ``--seconds`` simulated seconds per robot after a short warm-up, pinned to
@@ -112,8 +112,7 @@ def controller_cost(ns: list[int], steps: int = 200, repeats: int = 3) -> list[d
     with a small per-robot foot z residual), best of ``repeats``."""
     import time
 
-    from hexapod_gym.control.batch import BatchPostureController
-    from hexapod_gym.control.posture_controller import PostureController
+    from hexapod_gym.control.posture_controller import BatchPostureController, PostureController
 
     env = gym.make(ENV_ID).unwrapped
     env.reset(seed=0)

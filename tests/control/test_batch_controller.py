@@ -7,7 +7,7 @@ import pytest
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
-from hexapod_gym.control.batch import BatchPostureController
+from hexapod_gym.control.posture_controller import BatchPostureController
 from hexapod_gym.robot import geometry
 
 
@@ -89,8 +89,19 @@ def test_one_robot_view_steps_alone_like_posture_controller():
             ref.step(ticks[0], imus[0], forces[0], (0.08, 0, 0), delta_z_residual_m=dz))
     _diag_equal(view.diagnostics, ref.diagnostics)
     assert batch.robot(0).diagnostics is None  # robot 0 never stepped
+    # a variable-period tick with a force setpoint residual, as the single controller's
+    f_res = rng.normal(0.0, 1.0, 6)
+    for dt in (0.02, 0.004):
+        np.testing.assert_array_equal(
+            view.step(ticks[0], imus[0], forces[0], dt_s=dt, gait_dt_s=0.016,
+                      force_setpoint_residual_n=f_res),
+            ref.step(ticks[0], imus[0], forces[0], dt_s=dt, gait_dt_s=0.016,
+                     force_setpoint_residual_n=f_res))
+        _diag_equal(view.diagnostics, ref.diagnostics)
+    assert view.time_s == ref.time_s != 17 * 0.01
     with pytest.raises(ValueError, match="dt_s"):
-        view.step(ticks[0], imus[0], forces[0], dt_s=0.02)
+        view.step(ticks[0], imus[0], forces[0], dt_s=0.0)
+    assert batch.robot(0).diagnostics is None  # still: robot 0 never stepped
 
 
 def test_bad_inputs_name_the_robot():

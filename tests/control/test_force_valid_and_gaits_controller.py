@@ -10,11 +10,11 @@ import pytest
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
-from hexapod_gym.control.batch import BatchPostureController
 from hexapod_gym.control.force_distribution import general_distribution
-from hexapod_gym.control.gait import PhaseGait
 from hexapod_gym.control.leg_force import WalkingLegForceController
 from hexapod_gym.control.params import replace_nested, walking_params
+from hexapod_gym.control.posture_controller import BatchPostureController
+from hexapod_gym.core import controller as kern
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_batch_controller import _diag_equal, _readings
@@ -120,7 +120,8 @@ def test_general_distribution_on_a_tripod_walk_reduces_to_eq_7_2():
     def hook(c, k):
         d = c.diagnostics
         if d.vmc_updated and d.distribution_case == "tripod":
-            base = c._base_setpoints  # the dissertation's, before the limits
+            off, size = kern.FS["base_f"]  # the dissertation's, before the limits
+            base = c.batch._fs[0, off:off + size]
             if base.min() > -5 and base.max() < 45:
                 g = general_distribution(d.vmc_output, d.posture.foot_positions_m[:, :2],
                                          d.distribution_legs, gen)
@@ -142,7 +143,7 @@ def test_general_distribution_on_a_tripod_walk_reduces_to_eq_7_2():
 @pytest.mark.parametrize("gait", ["ripple", "wave", "tetrapod"])
 def test_phase_gait_controller_uses_the_stance_set(gait):
     ctrl = PostureController(_params(gait, "general"))
-    assert isinstance(ctrl._gait, PhaseGait)
+    assert ctrl.batch.phase_gait
     diags = _closed_loop(ctrl, 300)
     upd = [d for d in diags if d.vmc_updated and d.gait_active]
     assert upd

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from hexapod_gym.control import PostureController
-from hexapod_gym.control.batch import BatchPostureController
 from hexapod_gym.control.leg_force import WalkingLegForceController, integrate
 from hexapod_gym.control.params import (
     LegForceParams,
@@ -17,6 +16,7 @@ from hexapod_gym.control.params import (
     replace_nested,
     walking_params,
 )
+from hexapod_gym.control.posture_controller import BatchPostureController
 from hexapod_gym.control.vmc import VirtualModelController
 
 sys.path.insert(0, str(Path(__file__).parent))

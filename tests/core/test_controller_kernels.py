@@ -6,7 +6,7 @@ Exactness: every output is compared bit for bit (assert_array_equal), floats inc
 kernels do the reference's operations in its order, and numba's libm and LAPACK/BLAS calls
 give numpy's floats. That holds where numpy's float64 sin/cos/arctan2/hypot/arccos/arcsin are
 libm's (they are on the project's AVX2 machines, where the fixtures were recorded; checked by
-``_numpy_math_is_libm``, against numba's math). On a CPU where numpy dispatches SIMD (SVML, AVX512) versions, which
+``float_platform.numpy_math_is_libm``, against numba's math). On a CPU where numpy dispatches SIMD (SVML, AVX512) versions, which
 differ from libm in the last bits, the float outputs are compared within 1e-12 relative
 (atol 1e-15) instead; integers and booleans - goal ticks, IK ticks, contacts, phases, cases -
 are compared exactly everywhere.
@@ -19,54 +19,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from float_platform import EXACT
+from float_platform import assert_same as _assert_same
 
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.control import PostureController
-from hexapod_gym.control.batch import BatchPostureController
 from hexapod_gym.control.force_distribution import ForceDistributor
 from hexapod_gym.control.params import params_for, replace_nested
+from hexapod_gym.control.posture_controller import BatchPostureController
 from hexapod_gym.core.distribution import CASES, distribute
 from hexapod_gym.robot import geometry
 
 FIXTURES = sorted((Path(__file__).resolve().parents[1] / "fixtures" / "core").glob(
     "controller_*.npz"))
 PERIOD = 0.01
-
-
-def _numpy_math_is_libm() -> bool:
-    """True when numpy's float64 transcendental ufuncs give the floats of the kernels' math
-    (numba's libm calls), on a sample of the ranges the controller uses."""
-    import math
-
-    import numba
-
-    @numba.njit
-    def libm(x, y, u, out):
-        for i in range(x.size):
-            out[0, i], out[1, i] = math.sin(x[i]), math.cos(x[i])
-            out[2, i], out[3, i] = math.atan2(x[i], y[i]), math.hypot(x[i], y[i])
-            out[4, i], out[5, i] = math.acos(u[i]), math.asin(u[i])
-
-    rng = np.random.default_rng(0)
-    x = rng.uniform(-3.2, 3.2, 4096)
-    y = rng.uniform(-3.2, 3.2, 4096)
-    u = x / 3.2
-    out = np.empty((6, x.size))
-    libm(x, y, u, out)
-    ref = (np.sin(x), np.cos(x), np.arctan2(x, y), np.hypot(x, y), np.arccos(u), np.arcsin(u))
-    return all(np.array_equal(a, b) for a, b in zip(ref, out, strict=True))
-
-
-EXACT = _numpy_math_is_libm()
-
-
-def _assert_same(got, want, err_msg: str = "") -> None:
-    """Bit for bit; floats within 1e-12 relative where numpy's vector math is not libm's."""
-    got, want = np.asarray(got), np.asarray(want)
-    if EXACT or want.dtype.kind != "f":
-        np.testing.assert_array_equal(got, want, err_msg=err_msg)
-    else:
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15, err_msg=err_msg)
 
 
 def _load(path: Path) -> dict[str, np.ndarray]:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hexapod_gym.backends.sim import SimConfig
-from hexapod_gym.control.gait import PhaseGait, TripodGait
+from hexapod_gym.control.gait import PhaseGait
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.envs import PhantomXPostureEnv
 from hexapod_gym.envs.vector import PhantomXVectorEnv
@@ -25,7 +25,7 @@ def test_bad_gait_is_a_clear_value_error(backend):
 def test_default_gait_is_the_tripod_and_the_plan_unchanged(backend):
     env = PhantomXPostureEnv(backend=backend, **FAST)
     assert env.controller_params.gait.gait == "tripod"
-    assert isinstance(env.controller._gait, TripodGait)
+    assert not env.controller.batch.phase_gait
     env.close()
     for name in ("walk_flat", "walk_table_e1", "walk_random_blocks"):
         _, opts, rp = plan(name)
@@ -49,7 +49,7 @@ def test_gait_option_of_the_experiments():
 def test_env_walks_with_a_phase_gait_deterministically(gait, backend):
     def run():
         env = PhantomXPostureEnv(backend=backend, gait=gait, task="walk_flat", **FAST)
-        assert isinstance(env.controller._gait, PhaseGait)
+        assert env.controller.batch.phase_gait
         obs, _ = env.reset(seed=3)
         out = [obs]
         done = False

@@ -23,13 +23,12 @@ def test_rollout_gait_option_walks_the_phase_gait(tmp_path):
     """`hexapod-gym rollout --gait ripple`: the classical controller on the ripple gait with the
     general distribution; the log records the gait; a model with another gait is refused."""
     from hexapod_gym.cli import main as cli_main
-    from hexapod_gym.control.gait import PhaseGait
     from hexapod_gym.policies.robot import PolicyLoadError, load_rollout_policy
     from hexapod_gym.resources import shipped_policy_dir
     from hexapod_gym.rollout.log import META_TOPIC, read_log
 
     pol = load_rollout_policy("classical", "walking", 0.01, gait="ripple")
-    assert isinstance(pol.controller._gait, PhaseGait)
+    assert pol.controller.batch.phase_gait
     assert pol.controller.params.distribution.method == "general"
     assert load_rollout_policy("classical", "walking").controller.params.distribution.method \
         != "general"
