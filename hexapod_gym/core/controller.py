@@ -1,8 +1,8 @@
 """The Figure 7.4 posture controller's servo-loop tick as one numba kernel over N robots.
 
-:func:`controller_step` runs, for each robot of ``rows``, the blocks of
-:class:`hexapod_gym.control.posture_controller.PostureController` (the reference) in its
-order, over explicit (N, ...) state arrays written in place:
+:func:`controller_step` runs, for each robot of ``rows``, the blocks of Figure 7.4 in the order
+of the numpy controller it replaced (its block classes in :mod:`hexapod_gym.control`, the
+reference), over explicit (N, ...) state arrays written in place:
 
 1. gait engine (:func:`hexapod_gym.core.gait.gait_step`: the hexapod_ros tripod or a §8.3.1
    phase gait), every tick;
