@@ -71,6 +71,7 @@ import math
 import os
 import re
 import types
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -95,6 +96,7 @@ from hexapod_gym.backends.mujoco_terrain import (
 )
 from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
+from hexapod_gym.core.imu import imu_sample, noise_counts, scatter_noise
 from hexapod_gym.core.sensors import daq_sample
 from hexapod_gym.core.servo import ServoRows, sample_present
 from hexapod_gym.robot import geometry
@@ -450,31 +452,25 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
 
     # ------------------------------------------------------------------ physics
     def _physics_step(self) -> None:
-        """One physics step on this robot's own MjData: the AX-12A law on the present ticks
-        (:func:`hexapod_gym.core.servo.servo_drive`, N = 1), torques, mj_step, sensors."""
-        self._drive_servos(self._e_qpos, self._e_qvel, self._qadr, self._dofs, self._e_qfrc,
-                           self._e_frictionloss)
+        """One physics step on this robot's own MjData (:meth:`_physics_steps` of 1)."""
+        self._physics_steps(1)
+
+    def _physics_steps(self, n: int) -> None:
+        """``n`` physics steps on this robot's own MjData: :func:`physics_steps` (the kernels
+        of the batch at N = 1) with ``mj_step`` as the engine step, in chunks of at most one
+        control period (the size of the rows' noise buffers)."""
+        chunk = max(1, self._substeps)
+        while n > 0:
+            k = min(n, chunk)
+            physics_steps(self._st, self._rows, self._own_sim, k, self, self._e_qpos,
+                          self._e_qvel, self._e_qfrc, self._e_frictionloss, self._e_site_xmat,
+                          self._e_sensordata, (self,), self._own_engine_step)
+            n -= k
+
+    def _own_engine_step(self) -> None:
         if self._dynamic_terrain:
             self._built_terrain.update(self._time_s)
         mujoco.mj_step(self.model, self._d)
-        self._after_physics_step(0, self._own_sim, draw_noise=True)
-
-    def _after_physics_step(self, substep: int, sims: np.ndarray, draw_noise: bool) -> None:
-        """Count the step just taken and sample what it measured (SimulatedServos'
-        ``_after_physics_step``): the foot forces every step (the DAQ kernel, with this step's
-        noise drawn now when ``draw_noise``, else pre-drawn into ``substep``), the present
-        positions every ``_pp_every`` steps, the IMU every ``_imu_every``."""
-        st, r = self._st, self._r
-        st.step_count[r] += 1
-        if draw_noise and st.noise_on[r]:
-            st.noise[r, substep] = self._rng.normal(0.0, self._noise_std,
-                                                    (geometry.N_LEGS, 3))
-        daq_sample(self._rows, sims, substep, self._e_site_xmat, self._foot_sites,
-                   self._e_sensordata, self._foot_sensor.start, st.noise, st.noise_on,
-                   st.daq_alpha, st.daq_raw, st.daq_filtered)
-        sample_present(self._rows, st.step_count, st.pp_every, st.ticks, st.present)
-        if self._step_count % self._imu_every == 0:
-            self._sample_imu()
 
     def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Active contacts: (geom pairs (n, 2), world force on geom 2 (n, 3) [N], normals (n, 3)).
@@ -562,8 +558,7 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
             self._group.step([self._group.robots.index(self)])
             return
         self._activate_due_goals()
-        for _ in range(self._substeps):
-            self._physics_step()
+        self._physics_steps(self._substeps)
         if self.diverged:
             raise RuntimeError(f"the MuJoCo simulation diverged at t = {self._time_s:.3f} s "
                                f"(physics_hz={self.config.physics_hz:g}); MuJoCo reset it")
@@ -700,3 +695,41 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
     def follow_camera(self, target_xyz, distance_m: float, yaw_deg: float,
                       pitch_deg: float) -> None:
         """No GUI window in this backend: nothing to point (a no-op, like PyBullet DIRECT)."""
+
+
+def physics_steps(st: ServoRows, rows: np.ndarray, sims: np.ndarray, nsteps: int,
+                  first: MujocoBackend, qpos: np.ndarray, qvel: np.ndarray, qfrc: np.ndarray,
+                  frictionloss: np.ndarray, site_xmat: np.ndarray, sensordata: np.ndarray,
+                  robots: Sequence[MujocoBackend], engine_step: Callable[[], None]) -> None:
+    """``nsteps`` (<= the rows' noise buffers, one control period) physics steps of the robots
+    on state rows ``rows`` (R,) of ``st``, simulations ``sims`` (R,) of the engine arrays
+    (N, ...) ``qpos`` ... ``sensordata`` (one MjData's viewed as N = 1, or a batch's), with the
+    same model layout as ``first``; ``robots[k]`` owns row k's noise generator.
+
+    The period's DAQ and IMU noise is one standard-normal draw of each robot's generator, in
+    the order of the per-step draws (:func:`~hexapod_gym.core.imu.noise_counts`,
+    :func:`~hexapod_gym.core.imu.scatter_noise`). Each step: the servo kernel on the present
+    joint state (torques into ``qfrc``), ``engine_step()`` (``mj_step`` or ``Batch.step``, and
+    whatever must precede it), then the step's sensor kernels: DAQ, present positions, IMU.
+    """
+    if noise_counts(rows, st.step_count, nsteps, st.imu_every, st.daq_std, st.orient_std,
+                    st.rate_std, st.normal_count):
+        counts = st.normal_count
+        for k in np.flatnonzero(counts[rows] > 0).tolist():
+            r = int(rows[k])
+            robots[k]._rng.standard_normal(out=st.normals[r, :counts[r]])
+        scatter_noise(rows, st.step_count, nsteps, st.imu_every, st.daq_std, st.orient_std,
+                      st.rate_std, st.normals, st.noise, st.orient_noise, st.rate_noise)
+    for substep in range(nsteps):
+        st.drive(rows, sims, qpos, qvel, first._qadr, first._dofs, first._offset, first._sign,
+                 first._sign_tpr, qfrc, frictionloss)
+        engine_step()
+        st.step_count[rows] += 1
+        daq_sample(rows, sims, substep, site_xmat, first._foot_sites, sensordata,
+                   first._foot_sensor.start, st.noise, st.noise_on, st.daq_alpha, st.daq_raw,
+                   st.daq_filtered)
+        sample_present(rows, st.step_count, st.pp_every, st.ticks, st.present)
+        imu_sample(rows, sims, substep, qpos, qvel, first._free_q, first._free_v,
+                   st.step_count, st.imu_every, st.dt, st.orient_std, st.rate_std,
+                   st.orient_bias, st.rate_bias, st.orient_noise, st.rate_noise,
+                   st.imu_quat, st.imu_rate, st.imu_stamp, st.imu_count)

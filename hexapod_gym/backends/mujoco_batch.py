@@ -38,11 +38,9 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from hexapod_gym.backends.mujoco_backend import MujocoBackend, MujocoOptions
+from hexapod_gym.backends.mujoco_backend import MujocoBackend, MujocoOptions, physics_steps
 from hexapod_gym.backends.sim import SimConfig
-from hexapod_gym.core.imu import imu_sample, noise_counts, scatter_noise
-from hexapod_gym.core.sensors import daq_sample
-from hexapod_gym.core.servo import ServoRows, sample_present
+from hexapod_gym.core.servo import ServoRows
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.servo_map import validate_ticks
 from hexapod_gym.terrain.base import Terrain
@@ -227,22 +225,10 @@ class MujocoRobots:
             robot._data_stale = True
         st.activate_due_goals(rows)
         load_friction = bool(st.load_friction_on[rows].any())
-        # the period's DAQ and IMU noise: one standard-normal draw of each robot's generator
-        substeps = self._substeps
-        if noise_counts(rows, st.step_count, substeps, st.imu_every, st.daq_std,
-                        st.orient_std, st.rate_std, st.normal_count):
-            counts = st.normal_count
-            for r in rows[counts[rows] > 0].tolist():
-                self.robots[r]._rng.standard_normal(out=st.normals[r, :counts[r]])
-            scatter_noise(rows, st.step_count, substeps, st.imu_every, st.daq_std,
-                          st.orient_std, st.rate_std, st.normals, st.noise, st.orient_noise,
-                          st.rate_noise)
         t_before = b.time[sim_ids].copy()
-        first = robots[0]
         ids = list(sims)
-        for substep in range(substeps):
-            st.drive(rows, sim_ids, b.qpos, b.qvel, first._qadr, first._dofs, first._offset,
-                     first._sign, first._sign_tpr, b.qfrc, b.frictionloss)
+
+        def engine_step() -> None:
             if load_friction:
                 for robot, sim in zip(robots, sims):
                     robot.model.dof_frictionloss[:] = b.frictionloss[sim]
@@ -250,15 +236,9 @@ class MujocoRobots:
             for robot in dynamic:
                 robot._built_terrain.update(robot._time_s)
             b.batch.step(ids, nstep=1)
-            st.step_count[rows] += 1
-            daq_sample(rows, sim_ids, substep, b.site_xmat, first._foot_sites, b.sensordata,
-                       first._foot_sensor.start, st.noise, st.noise_on, st.daq_alpha,
-                       st.daq_raw, st.daq_filtered)
-            sample_present(rows, st.step_count, st.pp_every, st.ticks, st.present)
-            imu_sample(rows, sim_ids, substep, b.qpos, b.qvel, first._free_q, first._free_v,
-                       st.step_count, st.imu_every, st.dt, st.orient_std, st.rate_std,
-                       st.orient_bias, st.rate_bias, st.orient_noise, st.rate_noise,
-                       st.imu_quat, st.imu_rate, st.imu_stamp, st.imu_count)
+
+        physics_steps(st, rows, sim_ids, self._substeps, robots[0], b.qpos, b.qvel, b.qfrc,
+                      b.frictionloss, b.site_xmat, b.sensordata, robots, engine_step)
         # MuJoCo resets a simulation whose accelerations blow up: its clock goes back
         bad = np.flatnonzero(b.time[sim_ids] < t_before)
         if bad.size:

@@ -135,7 +135,9 @@ def _patched(sections: _Sections, backend: str = "sim") -> Iterator[None]:
         if (attr[:1].islower() and attr != physics[0] and not attr.startswith("__")
                 and callable(getattr(engine, attr)) and not isinstance(getattr(engine, attr), type)):
             patch(engine, attr, api_label)
-    patch(backend_cls, "_physics_step", BACKEND_STEP)
+    # MuJoCo runs a control period's physics steps in one call (mujoco_backend.physics_steps)
+    patch(backend_cls, "_physics_steps" if backend == "mujoco" else "_physics_step",
+          BACKEND_STEP)
     patch(backend_cls, "step", BACKEND_TICK)
     patch(PostureController, "step", CONTROLLER)
     for attr in ("read_sensors", "update_gait", "observe"):
