@@ -98,7 +98,7 @@ from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.core.imu import imu_sample, noise_counts, scatter_noise
 from hexapod_gym.core.sensors import daq_sample
-from hexapod_gym.core.servo import ServoRows, sample_present
+from hexapod_gym.core.servo import ServoRows, sample_present, servo_drive
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.mjcf import ARMATURE_MODES, build_robot_mjcf
@@ -720,16 +720,19 @@ def physics_steps(st: ServoRows, rows: np.ndarray, sims: np.ndarray, nsteps: int
             robots[k]._rng.standard_normal(out=st.normals[r, :counts[r]])
         scatter_noise(rows, st.step_count, nsteps, st.imu_every, st.daq_std, st.orient_std,
                       st.rate_std, st.normals, st.noise, st.orient_noise, st.rate_noise)
+    drive = st.drive_args(rows, sims, qpos, qvel, first._qadr, first._dofs, first._offset,
+                          first._sign, first._sign_tpr, qfrc, frictionloss)
+    daq = (site_xmat, first._foot_sites, sensordata, first._foot_sensor.start, st.noise,
+           st.noise_on, st.daq_alpha, st.daq_raw, st.daq_filtered)
+    present = (rows, st.step_count, st.pp_every, st.ticks, st.present)
+    imu = (qpos, qvel, first._free_q, first._free_v, st.step_count, st.imu_every, st.dt,
+           st.orient_std, st.rate_std, st.orient_bias, st.rate_bias, st.orient_noise,
+           st.rate_noise, st.imu_quat, st.imu_rate, st.imu_stamp, st.imu_count)
+    step_count = st.step_count
     for substep in range(nsteps):
-        st.drive(rows, sims, qpos, qvel, first._qadr, first._dofs, first._offset, first._sign,
-                 first._sign_tpr, qfrc, frictionloss)
+        servo_drive(*drive)
         engine_step()
-        st.step_count[rows] += 1
-        daq_sample(rows, sims, substep, site_xmat, first._foot_sites, sensordata,
-                   first._foot_sensor.start, st.noise, st.noise_on, st.daq_alpha, st.daq_raw,
-                   st.daq_filtered)
-        sample_present(rows, st.step_count, st.pp_every, st.ticks, st.present)
-        imu_sample(rows, sims, substep, qpos, qvel, first._free_q, first._free_v,
-                   st.step_count, st.imu_every, st.dt, st.orient_std, st.rate_std,
-                   st.orient_bias, st.rate_bias, st.orient_noise, st.rate_noise,
-                   st.imu_quat, st.imu_rate, st.imu_stamp, st.imu_count)
+        step_count[rows] += 1
+        daq_sample(rows, sims, substep, *daq)
+        sample_present(*present)
+        imu_sample(rows, sims, substep, *imu)

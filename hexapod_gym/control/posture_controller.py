@@ -209,6 +209,69 @@ def _cols(layout: dict[str, tuple[int, int]], name: str) -> slice:
     return slice(off, off + size)
 
 
+_IS_TICK, _FS_TOFF = kern.IS["tick"][0], kern.FS["t_off"][0]
+
+
+class _AloneBuffers:
+    """Preallocated (1, ...) kernel inputs and outputs of a robot stepped alone."""
+
+    def __init__(self) -> None:
+        self.row = np.zeros(1, dtype=np.int64)
+        self.ticks = np.zeros((1, _N18))
+        self.quat = np.zeros((1, 4))
+        self.forces = np.zeros((1, _N6, 3))
+        self.cmds = np.zeros((1, 3))
+        self.res = np.zeros((1, _N6))
+        self.has_res = np.zeros(1, dtype=bool)
+        self.fres = np.zeros((1, _N6))
+        self.has_fres = np.zeros(1, dtype=bool)
+        self.fv = np.ones((1, _N6), dtype=bool)
+        self.goals = np.zeros((1, _N18), dtype=np.int64)
+
+
+#: ControllerDiagnostics / PostureEstimate fields read from the kernel's diagnostics rows:
+#: (field, row "f" / "b" / "i" (float, bool, int64), columns, shape or None)
+_DIAG_ARRAYS: tuple[tuple[str, str, slice, tuple[int, int] | None], ...] = tuple(
+    (name, src, _cols(layout, col), shape)
+    for name, src, layout, col, shape in (
+        ("contact", "b", kern.BD, "contact", None),
+        ("foot_positions_m", "f", kern.FD, "feet", (_N6, 3)),
+        ("foot_force_z_n", "f", kern.FD, "fz", None),
+        ("vmc_output", "f", kern.FD, "vmc_out", None),
+        ("vmc_error", "f", kern.FD, "vmc_err", None),
+        ("distribution_legs", "b", kern.BD, "dist_legs", None),
+        ("force_setpoints_n", "f", kern.FD, "f_set", None),
+        ("gait_swing", "b", kern.BD, "gait_swing", None),
+        ("leg_swing", "b", kern.BD, "leg_swing", None),
+        ("gait_foot_positions_m", "f", kern.FD, "gait_feet", (_N6, 3)),
+        ("delta_z_m", "f", kern.FD, "dz", None),
+        ("delta_p_m", "f", kern.FD, "dp", None),
+        ("leg_saturated", "b", kern.BD, "sat", None),
+        ("delta_z_residual_m", "f", kern.FD, "res", None),
+        ("force_setpoint_residual_n", "f", kern.FD, "fres", None),
+        ("foot_targets_m", "f", kern.FD, "targets", (_N6, 3)),
+        ("ik_targets_m", "f", kern.FD, "ik_targets", (_N6, 3)),
+        ("ik_reachable", "b", kern.BD, "reach", None),
+        ("joint_angles_rad", "f", kern.FD, "q", (_N6, 3)),
+        ("ik_goal_ticks", "i", kern.ID, "ik_ticks", None),
+        ("ticks_in_range", "b", kern.BD, "in_range", None),
+        ("goal_ticks", "i", kern.ID, "goal", None),
+        ("force_valid", "b", kern.BD, "force_valid", None),
+    ))
+#: scalar fields: (field, row, column); distribution_case is the case's code here
+_DIAG_SCALARS: tuple[tuple[str, str, int], ...] = tuple(
+    (name, src, layout[col][0]) for name, src, layout, col in (
+        ("height_m", "f", kern.FD, "height"), ("roll_rad", "f", kern.FD, "roll"),
+        ("pitch_rad", "f", kern.FD, "pitch"), ("n_height_feet", "i", kern.ID, "n_feet"),
+        ("tick", "i", kern.ID, "tick"), ("time_s", "f", kern.FD, "time"),
+        ("vmc_updated", "b", kern.BD, "vmc_updated"),
+        ("distribution_case", "i", kern.ID, "case"), ("gait_phase", "f", kern.FD, "phase"),
+        ("gait_active", "b", kern.BD, "active"), ("degraded", "b", kern.BD, "degraded")))
+_POSTURE_FIELDS = ("height_m", "roll_rad", "pitch_rad", "contact", "n_height_feet",
+                   "foot_positions_m", "foot_force_z_n")
+_FD_SETPOINTS = _cols(kern.FD, "setpoints")
+
+
 class BatchPostureController:
     """N Figure 7.4 posture controllers with one parameter set, stepped as a batch.
 
@@ -256,6 +319,7 @@ class BatchPostureController:
         self._stepno = np.zeros(n, dtype=np.int64)  # steps since construction (diag cache)
         self._diag_cache: list[tuple[int, ControllerDiagnostics] | None] = [None] * n
         self._pending: list[tuple | None] = [None] * n
+        self._alone: _AloneBuffers | None = None
         self.reset()
 
     def _pack_params(self, params: PostureParams, mode: str, dt: float) -> None:
@@ -683,59 +747,22 @@ class BatchPostureController:
             return cached[1]
         # one copy of each diagnostics row; the fields are views of these private copies
         fd, bd, di = self._fd[i].copy(), self._bd[i].copy(), self._id[i].copy()
-
-        def f(name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
-            v = fd[_cols(kern.FD, name)]
-            return v if shape is None else v.reshape(shape)
-
-        def b(name: str) -> np.ndarray:
-            return bd[_cols(kern.BD, name)]
-
-        def n(name: str) -> np.ndarray:
-            return di[_cols(kern.ID, name)]
-
-        def scalar(layout: dict, arr: np.ndarray, name: str) -> Any:
-            return arr[layout[name][0]].item()
-
-        sp = fd[_cols(kern.FD, "setpoints")]
-        posture = PostureEstimate(
-            height_m=scalar(kern.FD, fd, "height"), roll_rad=scalar(kern.FD, fd, "roll"),
-            pitch_rad=scalar(kern.FD, fd, "pitch"), contact=b("contact"),
-            n_height_feet=scalar(kern.ID, di, "n_feet"),
-            foot_positions_m=f("feet", (_N6, 3)), foot_force_z_n=f("fz"))
-        diag = ControllerDiagnostics(
-            tick=scalar(kern.ID, di, "tick"),
-            time_s=scalar(kern.FD, fd, "time"),
-            mode=self.mode,
-            params_mode=self.params.mode,
-            posture=posture,
-            setpoints=Setpoints(float(sp[0]), float(sp[1]), float(sp[2])),
-            vmc_updated=scalar(kern.BD, bd, "vmc_updated"),
-            vmc_output=f("vmc_out"),
-            vmc_error=f("vmc_err"),
-            distribution_case=CASES[scalar(kern.ID, di, "case")],  # type: ignore[arg-type]
-            distribution_legs=b("dist_legs"),
-            force_setpoints_n=f("f_set"),
-            gait_swing=b("gait_swing"),
-            leg_swing=b("leg_swing"),
-            gait_phase=scalar(kern.FD, fd, "phase"),
-            gait_active=scalar(kern.BD, bd, "active"),
-            gait_foot_positions_m=f("gait_feet", (_N6, 3)),
-            delta_z_m=f("dz"),
-            delta_p_m=f("dp"),
-            leg_saturated=b("sat"),
-            delta_z_residual_m=f("res"),
-            force_setpoint_residual_n=f("fres"),
-            foot_targets_m=f("targets", (_N6, 3)),
-            ik_targets_m=f("ik_targets", (_N6, 3)),
-            ik_reachable=b("reach"),
-            joint_angles_rad=f("q", (_N6, 3)),
-            ik_goal_ticks=n("ik_ticks"),
-            ticks_in_range=b("in_range"),
-            goal_ticks=n("goal"),
-            force_valid=b("force_valid"),
-            degraded=scalar(kern.BD, bd, "degraded"),
-        )
+        rows = {"f": fd, "b": bd, "i": di}
+        kw: dict[str, Any] = {name: rows[src][sl] if shape is None
+                              else rows[src][sl].reshape(shape)
+                              for name, src, sl, shape in _DIAG_ARRAYS}
+        for name, src, col in _DIAG_SCALARS:
+            kw[name] = rows[src][col].item()
+        # the frozen dataclasses filled without their field-by-field __setattr__ (no
+        # __post_init__ to run; the same instances as their constructors give)
+        posture = object.__new__(PostureEstimate)
+        posture.__dict__.update({k: kw.pop(k) for k in _POSTURE_FIELDS})
+        sp = fd[_FD_SETPOINTS]
+        kw.update(mode=self.mode, params_mode=self.params.mode, posture=posture,
+                  setpoints=Setpoints(float(sp[0]), float(sp[1]), float(sp[2])),
+                  distribution_case=CASES[kw["distribution_case"]])
+        diag = object.__new__(ControllerDiagnostics)
+        diag.__dict__.update(kw)
         self._diag_cache[i] = (key, diag)
         return diag
 
@@ -745,27 +772,70 @@ class BatchPostureController:
                     residual: np.ndarray | None, f_residual: np.ndarray | None,
                     dt_s: float | None, gait_dt_s: float | None,
                     force_valid: np.ndarray | None) -> np.ndarray:
-        """Robot i's tick computed alone, with the single controller's checks and messages."""
+        """Robot i's tick computed alone (the single controller's step): the readings go into
+        preallocated (1, ...) rows and through the kernels' checks; a failed check takes the
+        single controller's checks, whose ValueError names the input."""
+        a = self._alone
+        if a is None:
+            a = self._alone = _AloneBuffers()
+        try:
+            ticks = np.asarray(present_ticks, dtype=float)
+            forces = np.asarray(foot_forces_n, dtype=float)
+            quat = np.asarray(imu.quaternion_wxyz, dtype=float)
+            fast = ticks.shape == (_N18,) and forces.shape == (_N6, 3) and quat.shape == (4,)
+        except (AttributeError, TypeError, ValueError):
+            fast = False
+        if fast:
+            a.ticks[0] = ticks
+            a.forces[0] = forces
+            a.quat[0] = quat
+            fast = kern.inputs_ok(a.ticks, a.forces, a.quat, _LO_TICK, _HI_TICK)
+        if not fast:
+            self._check_alone(present_ticks, imu, foot_forces_n)
+            raise AssertionError("unreachable: the readings passed the single checks")
+        if type(command) is GaitCommand:  # checked finite on construction
+            a.cmds[0, 0], a.cmds[0, 1], a.cmds[0, 2] = (command.vx_m_s, command.vy_m_s,
+                                                        command.yaw_rate_rad_s)
+        elif command is None:
+            a.cmds[0] = 0.0
+        else:
+            a.cmds[0] = GaitCommand.coerce(command).as_array()
+        valid = check_force_valid(force_valid)
+        if valid is None:
+            a.fv[0] = True
+        else:
+            a.fv[0] = valid
+        a.has_res[0] = residual is not None
+        if residual is not None:
+            a.res[0] = _check_array(residual, (_N6,), "delta_z_residual_m")
+        a.has_fres[0] = f_residual is not None
+        if f_residual is not None:
+            a.fres[0] = _check_array(f_residual, (_N6,), "force_setpoint_residual_n")
+        cp, gp = self._cp, self._gp
+        if dt_s is not None or gait_dt_s is not None:
+            cp, gp = self._period_vectors(dt_s, gait_dt_s)
+            if dt_s is not None and self._is[i, _IS_TICK] > 0:
+                self._fs[i, _FS_TOFF] += cp[kern.C_DT] - self.control_period_s
+        a.row[0] = i
+        kern.controller_step(a.row, cp, self._gait_kind, gp, self._nominal, self._offsets,
+                             self._tripod_a, self._coef, self._legs, self._servos, self._kin,
+                             a.ticks, a.quat, a.forces, a.cmds, a.res, a.has_res, a.fres,
+                             a.has_fres, a.fv, self._fs, self._bs, self._is, self._fd, self._bd,
+                             self._id, a.goals)
+        self._has_diag[i] = True
+        self._stepno[i] += 1
+        return a.goals[0].copy()
+
+    @staticmethod
+    def _check_alone(present_ticks: np.ndarray, imu: ImuReading,
+                     foot_forces_n: np.ndarray) -> None:
+        """The single controller's checks of one robot's readings (ValueError naming the
+        input)."""
         ticks = _check_array(present_ticks, (_N18,), "present_ticks")
         if ((ticks < geometry.MIN_TICK) | (ticks > geometry.MAX_TICK)).any():
             raise ValueError(f"present_ticks outside 0..1023: {ticks}")
         _check_imu(imu)
-        forces = _check_array(foot_forces_n, (_N6, 3), "foot_forces_n")
-        cmds = np.empty((1, 3))
-        if type(command) is GaitCommand:  # checked finite on construction
-            cmds[0] = (command.vx_m_s, command.vy_m_s, command.yaw_rate_rad_s)
-        else:
-            cmds[0] = GaitCommand.coerce(command).as_array()
-        valid = check_force_valid(force_valid)
-        res = None if residual is None else _check_array(residual, (_N6,),
-                                                          "delta_z_residual_m")
-        fres = None if f_residual is None else _check_array(f_residual, (_N6,),
-                                                             "force_setpoint_residual_n")
-        return self.step(ticks[None], [imu], forces[None], cmds,
-                         delta_z_residual_m=None if res is None else res[None], rows=[i],
-                         force_valid=None if valid is None else valid[None],
-                         force_setpoint_residual_n=None if fres is None else fres[None],
-                         dt_s=dt_s, gait_dt_s=gait_dt_s)[0]
+        _check_array(foot_forces_n, (_N6, 3), "foot_forces_n")
 
     def _take_pending(self, i: int, present_ticks: np.ndarray, imu: ImuReading,
                       foot_forces_n: np.ndarray, residual: np.ndarray | None,

@@ -361,11 +361,18 @@ class ServoRows:
     def drive(self, rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, qfrc,
               frictionloss) -> None:
         """:func:`servo_drive` of robots ``rows`` on engine rows ``sims``."""
-        servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, self.goal,
-                    self.setpoint, self.whole_tick_goal, self.slew_on, self.tc_factor,
-                    self.moving_step, self.table, self.table_span, self.margin, self.punch,
-                    self.ramp, self.inv_slope, self.stall, self.damping, self.dt,
-                    self.implicit_back_emf, self.explicit_friction, self.coulomb_nm,
-                    self.load_ratio, self.friction_speed, self.load_friction_on, self.q,
-                    self.qd, self.ticks, self.tau, self.forces, self.energy_j, qfrc,
-                    frictionloss)
+        servo_drive(*self.drive_args(rows, sims, qpos, qvel, qadr, dofs, offset, sign,
+                                     sign_tpr, qfrc, frictionloss))
+
+    def drive_args(self, rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, qfrc,
+                   frictionloss) -> tuple:
+        """The arguments of :func:`servo_drive` for :meth:`drive`'s (a caller that drives the
+        same robots every physics step of a period builds them once)."""
+        return (rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, self.goal,
+                self.setpoint, self.whole_tick_goal, self.slew_on, self.tc_factor,
+                self.moving_step, self.table, self.table_span, self.margin, self.punch,
+                self.ramp, self.inv_slope, self.stall, self.damping, self.dt,
+                self.implicit_back_emf, self.explicit_friction, self.coulomb_nm,
+                self.load_ratio, self.friction_speed, self.load_friction_on, self.q,
+                self.qd, self.ticks, self.tau, self.forces, self.energy_j, qfrc,
+                frictionloss)
