@@ -78,7 +78,9 @@ def measure_row(cfg, n_envs: int, robots_per_process: int, single_envs: bool, st
     from stable_baselines3.common.vec_env import VecNormalize
 
     from hexapod_gym.rl.residual_init import zero_action_layer
+    from hexapod_gym.rl.training import set_learner_threads
 
+    set_learner_threads(cfg.learner_threads)  # as the pipeline's train()
     env = _vec_env(cfg, n_envs, robots_per_process, single_envs, seed)
     try:
         if cfg.normalize:

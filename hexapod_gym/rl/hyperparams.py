@@ -16,6 +16,7 @@
     hexapod_gym:                              # pipeline settings rl_zoo3 does not read
       PhantomXPosture-v0:
         robots_per_process: 1                 # robots per worker (the batched vector env)
+        learner_threads: 1                    # torch threads of the learner (default 1)
         eval_env_kwargs: {terrain_seeds: "10000-10099"}   # the validation pool
         eval_freq: 16000
         n_eval_episodes: 3
@@ -42,9 +43,9 @@ import yaml
 
 ALGOS = ("ppo", "sac")
 #: Keys that configure the experiment rather than the SB3 algorithm.
-_EXPERIMENT_KEYS = ("n_envs", "robots_per_process", "n_timesteps", "policy", "normalize", "env_kwargs",
-                    "eval_env_kwargs", "eval_freq", "n_eval_episodes", "checkpoint_freq",
-                    "action_repeat", "max_wall_minutes")
+_EXPERIMENT_KEYS = ("n_envs", "robots_per_process", "learner_threads", "n_timesteps", "policy",
+                    "normalize", "env_kwargs", "eval_env_kwargs", "eval_freq", "n_eval_episodes",
+                    "checkpoint_freq", "action_repeat", "max_wall_minutes")
 #: Top-level section of pipeline-only settings (rl_zoo3 reads only the env id's entry).
 PIPELINE_SECTION = "hexapod_gym"
 #: The rl_zoo3 env wrapper and callback this trainer understands, by dotted name.
@@ -63,6 +64,11 @@ class ExperimentConfig:
     #: worker process (hexapod_gym.rl.vec_env), ceil(n_envs / robots_per_process) processes;
     #: 1 = one robot per process (the default layout), n_envs = all in one process.
     robots_per_process: int = 1
+    #: torch intra-op threads of the learner process. 1: the env workers (and MuJoCo's batch
+    #: threads) keep the other cores; torch's default (one per core) makes its threads spin
+    #: against them, which cut PPO's decisions per second 3x on the 2-core machine
+    #: (``hexapod-gym training-speed``, issue 28).
+    learner_threads: int = 1
     n_timesteps: int = 100_000
     policy: str = "MlpPolicy"
     normalize: bool = True
@@ -164,6 +170,10 @@ def load_config(path: str | Path, env_id: str, algo: str | None = None) -> Exper
             or cfg.robots_per_process < 1:
         raise ValueError(f"robots_per_process must be an integer >= 1 in {path}, got "
                          f"{cfg.robots_per_process!r}")
+    if isinstance(cfg.learner_threads, bool) or not isinstance(cfg.learner_threads, int) \
+            or cfg.learner_threads < 1:
+        raise ValueError(f"learner_threads must be an integer >= 1 in {path}, got "
+                         f"{cfg.learner_threads!r}")
     return cfg
 
 

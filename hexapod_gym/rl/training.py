@@ -134,6 +134,14 @@ class ProgressLines(BaseCallback):
         return True
 
 
+def set_learner_threads(n: int) -> None:
+    """torch's intra-op threads in this (the learner's) process (``learner_threads`` of the
+    config: see :class:`~hexapod_gym.rl.hyperparams.ExperimentConfig`)."""
+    import torch
+
+    torch.set_num_threads(int(n))
+
+
 def checkpoint_vecnormalize_path(checkpoint: Path) -> Path:
     """The VecNormalize file CheckpointCallback saves beside ``<prefix>_<N>_steps.zip``."""
     stem = checkpoint.stem  # rl_model_1000_steps
@@ -160,6 +168,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     steps = int(total_timesteps or config.n_timesteps)
     algo_cls = ALGO_CLASSES[config.algo]
+    set_learner_threads(config.learner_threads)
 
     started_at = git_commit()  # the code that trains, whatever the checkout is at the end
     base_params = copy_base_params(config.env_kwargs, out)

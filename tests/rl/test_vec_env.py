@@ -1,6 +1,8 @@
 """The SB3 adapter of the vector env: the same data as SB3's own VecEnvs of single envs, in one
 process or several, and the training pipeline on it."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -131,6 +133,38 @@ def test_robots_per_process_config_key(tmp_path):
     p.write_text("PhantomXPosture-v0:\n  n_envs: 8\n  robots_per_process: 0\n")
     with pytest.raises(ValueError, match="robots_per_process must be an integer >= 1"):
         load_config(p, "PhantomXPosture-v0")
+
+
+def test_learner_threads_config_key_sets_torchs_threads(tmp_path, monkeypatch):
+    """``learner_threads`` (default 1) is the learner process's torch thread count: train()
+    sets it before building the model (torch's one-per-core default spins against the env
+    workers)."""
+    import torch
+
+    from hexapod_gym.rl import training
+    from hexapod_gym.rl.hyperparams import load_config
+
+    p = tmp_path / "ppo.yml"
+    p.write_text("PhantomXPosture-v0:\n  n_envs: 2\n")
+    assert load_config(p, "PhantomXPosture-v0").learner_threads == 1
+    p.write_text("PhantomXPosture-v0:\n  n_envs: 2\nhexapod_gym:\n  PhantomXPosture-v0:\n"
+                 "    learner_threads: 2\n")
+    cfg = load_config(p, "PhantomXPosture-v0")
+    assert cfg.learner_threads == 2 and "learner_threads" not in cfg.algo_kwargs
+    for bad in ("0", "1.5", "true"):
+        p.write_text(f"PhantomXPosture-v0:\n  learner_threads: {bad}\n")
+        with pytest.raises(ValueError, match="learner_threads must be an integer >= 1"):
+            load_config(p, "PhantomXPosture-v0")
+    seen = []
+    monkeypatch.setattr(training, "make_vec_env", lambda *a, **k: seen.append(
+        torch.get_num_threads()) or (_ for _ in ()).throw(RuntimeError("stop here")))
+    before = torch.get_num_threads()
+    try:
+        with pytest.raises(RuntimeError, match="stop here"):
+            training.train(replace(cfg, learner_threads=1), tmp_path / "run", progress_bar=False)
+        assert seen == [1]
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_training_on_the_batched_mujoco_env_from_the_yaml(tmp_path):
