@@ -91,6 +91,7 @@ from hexapod_gym.backends.mujoco_terrain import (
     compliant_geom_name,
     compliant_solref,
     has_compliant_boxes,
+    layout_pad_mjcf,
     terrain_assets_mjcf,
     terrain_mjcf,
 )
@@ -188,7 +189,7 @@ def build_model_xml(config: SimConfig, terrain: Terrain, options: MujocoOptions)
         f'solimpfriction="{_f(options.friction_solimp)}"/></default>'
         '<visual><global offwidth="1280" offheight="960"/></visual>'
         f"<asset>{terrain_assets_mjcf(terrain)}</asset>"
-        f"<worldbody>{ground}{robot}</worldbody>"
+        f"<worldbody>{ground}{robot}{layout_pad_mjcf(terrain)}</worldbody>"
         f"<sensor>{foot_contact_sensors_mjcf()}"
         f"{body_contact_sensors_mjcf(terrain_bodies(ground))}"
         "</sensor></mujoco>"

@@ -197,6 +197,37 @@ def terrain_mjcf(terrain: Terrain, foot_friction: float | None = None,
     return "".join(out)
 
 
+#: Where the layout pad's geoms sit [m]: far below every terrain, out of the robot's reach.
+LAYOUT_PAD_Z_M = -50.0
+#: Name of the layout pad's body.
+LAYOUT_PAD_BODY = "layout_pad"
+
+
+def layout_pad_mjcf(terrain: Terrain) -> str:
+    """A static body of inert-in-practice box geoms that gives every field of a block-field
+    family the same MjData layout, so that ``mujoco.batch`` steps them in one batch.
+
+    A :class:`~hexapod_gym.terrain.blocks.BlockField` writes one geom per non-zero cell (two
+    for foam), so fields of one grid differ in their geom count and hence in their bounding
+    volume hierarchy (``nbvh``), which is part of MjData's layout. The pad holds one geom per
+    missing block geom, plus one: the geom counts and BVH sizes of all fields of a grid are
+    then equal. The pad's geoms collide (a geom that cannot collide has no BVH node) but
+    cannot touch anything: they sit :data:`LAYOUT_PAD_Z_M` below the terrain, and a body
+    without joints is welded to the world, whose geoms MuJoCo never tests against it. The
+    body comes after the robot (the robot's body and geom ids are unchanged) and the
+    terrain's own geoms and their BVH are untouched. Other terrains: no pad ("")."""
+    from hexapod_gym.terrain.blocks import BlockField
+
+    if not isinstance(terrain, BlockField):
+        return ""
+    per_block = 2 if terrain.contact_stiffness_n_m is not None else 1
+    missing = int(np.count_nonzero(np.asarray(terrain.heights_cm) <= 0)) * per_block
+    geoms = "".join(f'<geom name="{LAYOUT_PAD_BODY}_{i}" type="box" size="0.001 0.001 0.001" '
+                    f'pos="{0.01 * i:.12g} 0 0" friction="0 0 0" rgba="0 0 0 0"/>'
+                    for i in range(missing + 1))
+    return f'<body name="{LAYOUT_PAD_BODY}" pos="0 0 {LAYOUT_PAD_Z_M:.12g}">{geoms}</body>'
+
+
 def _board(name: str, b: TiltingBoard) -> str:
     """Pivot body (the small sphere, roll hinge about x), the board (pitch hinge about y)."""
     arm = f'armature="{BOARD_ARMATURE_KG_M2:.12g}" damping="0" limited="false"'

@@ -166,3 +166,45 @@ def test_vector_env_steps_its_mujoco_robots_at_once_with_the_same_trajectories()
     assert len(out[True]) == len(out[False])
     for a, b in zip(out[True], out[False]):
         np.testing.assert_array_equal(a, b)
+
+
+def test_block_fields_of_one_grid_share_one_batch_and_the_pad_changes_nothing(monkeypatch):
+    """Random fields differ in their non-zero cells, so in geom count and BVH size; the layout
+    pad (mujoco_terrain.layout_pad_mjcf) evens both out, so 16 training fields run as one
+    mujoco.batch (they ran as 4-7 batches), and a robot's trajectory with the pad equals the
+    one without it bit for bit (rigid and foam blocks)."""
+    from hexapod_gym.backends import mujoco_backend, mujoco_terrain
+    from hexapod_gym.backends.mujoco_batch import MujocoRobots
+    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.terrain.blocks import BlockField
+    from hexapod_gym.terrain.compliance import spx45_contact
+
+    fields = [BlockField.random(s) for s in range(16)]
+    zeros = {int(np.count_nonzero(f.heights_cm <= 0)) for f in fields}
+    assert len(zeros) > 1  # the fields do differ in their block counts
+    with MujocoRobots(16, SimConfig(), fields, seed=list(range(16))) as robots:
+        assert [len(b.members) for b in robots._batches] == [16]
+        models = [r.model for r in robots.robots]
+        assert len({(m.ngeom, m.nbvh, m.nbody) for m in models}) == 1
+
+    def trajectory(terrain) -> np.ndarray:
+        b = mujoco_backend.MujocoBackend(SimConfig(), terrain, seed=3)
+        goal0 = b.initial_goal_ticks.astype(float)
+        rows = []
+        for k in range(60):
+            b.write_goal_ticks(np.rint(goal0 + 30 * np.sin(0.2 * k + np.arange(18)))
+                               .astype(np.int64))
+            b.step()
+            rows.append(np.concatenate([b.data.qpos, b.read_foot_forces_n().ravel()]))
+        b.close()
+        return np.array(rows)
+
+    for terrain in (fields[1], BlockField.table_e1(**spx45_contact())):
+        with_pad = trajectory(terrain)
+        with monkeypatch.context() as m:
+            m.setattr(mujoco_backend, "layout_pad_mjcf", lambda t: "")
+            without = trajectory(terrain)
+        assert np.array_equal(with_pad, without)
+        assert mujoco_terrain.layout_pad_mjcf(terrain).count("<geom") == 1 + int(
+            np.count_nonzero(terrain.heights_cm <= 0)) * (
+            2 if terrain.contact_stiffness_n_m is not None else 1)
