@@ -41,7 +41,7 @@ report: $(STAMP)
 
 # Train the shipped residual's recipe from scratch, one run per seed in SEEDS, all at once:
 # make train SEEDS="0 1 2". TRAIN_CONFIG: the batched layout of issue 28 by default (MuJoCo,
-# 16 robots per step in 2 workers of 8, train/ppo_posture_tuned_mujoco.yml);
+# 32 robots per step in 2 workers of 16, train/ppo_posture_tuned_mujoco.yml);
 # TRAIN_CONFIG=train/ppo_posture_tuned.yml is the PyBullet recipe the shipped seeds ran (4 runs
 # on 2 cores for 105 min each). Ship with python -m hexapod_gym.rl.ship.
 SEEDS ?= 0

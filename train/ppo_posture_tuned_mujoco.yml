@@ -1,13 +1,15 @@
 # The tuned posture recipe (ppo_posture_tuned.yml) at the batched layout of issue 28: MuJoCo,
-# 16 robots per env step in 2 worker processes of 8 (each worker's robots stepped at once by
-# hexapod_gym.backends.mujoco_batch.MujocoRobots, the controller batched over them), the PPO
-# learner in the main process. What `make train` runs; the same reward, plant family, pools and
-# settings as ppo_posture_tuned.yml, except the engine, n_envs 16 (n_steps 128 x 16 = 2048
-# samples per rollout, twice the 512 x 2 of the PyBullet recipe), and robots_per_process 8:
+# 32 robots per env step in 2 worker processes of 16 (each worker's robots stepped at once by
+# hexapod_gym.backends.mujoco_batch.MujocoRobots as one mujoco.batch, the controller batched
+# over them), the PPO learner in the main process on one torch thread (learner_threads). What
+# `make train` runs; the same reward, plant family, pools and settings as ppo_posture_tuned.yml,
+# except the engine, n_envs 32 (n_steps 64 x 32 = 2048 samples per rollout, twice the 512 x 2
+# of the PyBullet recipe), and robots_per_process 16:
 #   hexapod-gym train --algo ppo --config train/ppo_posture_tuned_mujoco.yml --seed 0
-#   hexapod-gym training-speed --rows 6 7      # its decisions per wall second
+#   hexapod-gym training-speed --config train/ppo_posture_tuned_mujoco.yml --rows 7 8
+#                                              # its decisions per wall second (row 8)
 PhantomXPosture-v0:
-  n_envs: 16
+  n_envs: 32
   n_timesteps: 3000000
   policy: hexapod_gym.rl.residual_init.ResidualPPOPolicy   # action layer zeroed: starts at the classical controller
   normalize: true
@@ -22,7 +24,7 @@ PhantomXPosture-v0:
     terrain_seeds: "0-9999"                                 # the training pool
     domain_randomization: {compliance_slope_ticks: [32, 128], command_latency_steps: [2, 5]}
     reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 1.0, tilt_rate: 0.05, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}
-  n_steps: 128
+  n_steps: 64
   batch_size: 256
   n_epochs: 5
   learning_rate: 3.0e-4
@@ -35,7 +37,8 @@ PhantomXPosture-v0:
 # Settings of hexapod_gym's own training pipeline (rl_zoo3 reads only the entry above).
 hexapod_gym:
   PhantomXPosture-v0:
-    robots_per_process: 8                 # 2 workers x 8 robots stepped at once
+    robots_per_process: 16                # 2 workers x 16 robots stepped at once
+    learner_threads: 1                    # torch in the learner: the workers own the cores
     eval_env_kwargs:
       backend: mujoco
       terrain_seeds: "10000-10099"                          # held out: model selection

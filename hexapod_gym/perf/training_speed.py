@@ -14,10 +14,11 @@ row. Rows (2 robots unless said):
   the robots, :class:`hexapod_gym.envs.vector.PhantomXVectorEnv`) and PPO in the same process;
 * ``2 processes x 2 robots`` - 4 robots (``n_envs`` 4 with the same ``n_steps``: a rollout
   holds twice the samples);
-* ``MuJoCo: one process, 16 robots`` and ``MuJoCo: 2 processes x 8 robots`` - the batched
-  engine (``backend="mujoco"``: each worker's robots stepped at once by
-  :class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`), 16 robots per env step; the
-  second is ``train/ppo_posture_tuned_mujoco.yml``'s layout, what ``make train`` runs;
+* ``MuJoCo: one process, 16 robots``, ``MuJoCo: 2 processes x 8 robots`` and ``2 processes x
+  16 robots`` - the batched engine (``backend="mujoco"``: each worker's robots stepped at once
+  by :class:`~hexapod_gym.backends.mujoco_batch.MujocoRobots`), 16 or 32 robots per env step
+  (the same ``n_steps``: a 32-robot rollout holds twice the samples); the last is
+  ``train/ppo_posture_tuned_mujoco.yml``'s layout, what ``make train`` runs;
 * ``2 runs at once`` - two independent PPO runs (seeds 0 and 1) started together, each with the
   one-process batched layout of the shipped recipe (``train/ppo_posture_tuned.yml``:
   ``robots_per_process: 2``); the row is their summed decisions per wall second, the research
@@ -48,7 +49,8 @@ LAYOUTS: tuple[tuple[str, int, int, bool, int, str], ...] = (
     ("2 processes x 2 robots (batched)", 4, 2, False, 1, "sim"),
     ("2 runs at once (seeds 0, 1), each a batched worker of 2 robots", 2, 2, False, 2, "sim"),
     ("MuJoCo: one process, 16 robots stepped at once", 16, 16, False, 1, "mujoco"),
-    ("MuJoCo: 2 processes x 8 robots stepped at once (make train)", 16, 8, False, 1, "mujoco"),
+    ("MuJoCo: 2 processes x 8 robots stepped at once", 16, 8, False, 1, "mujoco"),
+    ("MuJoCo: 2 processes x 16 robots stepped at once (make train)", 32, 16, False, 1, "mujoco"),
 )
 
 
