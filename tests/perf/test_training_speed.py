@@ -18,7 +18,7 @@ def test_training_speed_rejects_unknown_rows(capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(["training-speed", "--rows", "9"])
     assert exc.value.code == 2
-    assert "rows are 1..7" in capsys.readouterr().err
+    assert "rows are 1..8" in capsys.readouterr().err
 
 
 def test_training_speed_concurrent_runs_sum_two_learners(capsys):
