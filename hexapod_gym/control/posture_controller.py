@@ -68,6 +68,7 @@ The controller is deterministic: no randomness anywhere.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -270,6 +271,49 @@ _DIAG_SCALARS: tuple[tuple[str, str, int], ...] = tuple(
 _POSTURE_FIELDS = ("height_m", "roll_rad", "pitch_rad", "contact", "n_height_feet",
                    "foot_positions_m", "foot_force_z_n")
 _FD_SETPOINTS = _cols(kern.FD, "setpoints")
+
+
+#: field -> (row, columns, shape) of the array fields, field -> (row, column) of the scalars
+_DIAG_ARRAY_OF = {name: (src, sl, shape) for name, src, sl, shape in _DIAG_ARRAYS}
+_DIAG_SCALAR_OF = {name: (src, col) for name, src, col in _DIAG_SCALARS}
+
+
+#: the fields with a dataclass default, i.e. a class attribute: built with the snapshot
+_DIAG_DEFAULTED = tuple(f.name for f in dataclasses.fields(ControllerDiagnostics)
+                        if f.default is not dataclasses.MISSING)
+
+
+class _KernelDiagnostics(ControllerDiagnostics):
+    """A :class:`ControllerDiagnostics` over a snapshot of the kernel's diagnostics rows of
+    one step: each field is built on first access (a tick reads three or four of the thirty),
+    then kept. The same values, types and shapes as the dataclass built field by field."""
+
+    def __getattr__(self, name: str) -> Any:  # only for fields not built yet
+        d = self.__dict__
+        rows = d.get("_rows")
+        if rows is None or name.startswith("__"):
+            raise AttributeError(name)
+        if name in _DIAG_ARRAY_OF:
+            src, sl, shape = _DIAG_ARRAY_OF[name]
+            value: Any = rows[src][sl] if shape is None else rows[src][sl].reshape(shape)
+        elif name == "distribution_case":
+            src, col = _DIAG_SCALAR_OF[name]
+            value = CASES[rows[src][col].item()]
+        elif name in _DIAG_SCALAR_OF:
+            src, col = _DIAG_SCALAR_OF[name]
+            value = rows[src][col].item()
+        elif name == "posture":
+            # the frozen dataclass filled without its field-by-field __setattr__ (it has no
+            # __post_init__: the same instance as its constructor gives)
+            value = object.__new__(PostureEstimate)
+            value.__dict__.update({k: getattr(self, k) for k in _POSTURE_FIELDS})
+        elif name == "setpoints":
+            sp = rows["f"][_FD_SETPOINTS]
+            value = Setpoints(float(sp[0]), float(sp[1]), float(sp[2]))
+        else:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        d[name] = value
+        return value
 
 
 class BatchPostureController:
@@ -745,24 +789,13 @@ class BatchPostureController:
         cached = self._diag_cache[i]
         if cached is not None and cached[0] == key:
             return cached[1]
-        # one copy of each diagnostics row; the fields are views of these private copies
-        fd, bd, di = self._fd[i].copy(), self._bd[i].copy(), self._id[i].copy()
-        rows = {"f": fd, "b": bd, "i": di}
-        kw: dict[str, Any] = {name: rows[src][sl] if shape is None
-                              else rows[src][sl].reshape(shape)
-                              for name, src, sl, shape in _DIAG_ARRAYS}
-        for name, src, col in _DIAG_SCALARS:
-            kw[name] = rows[src][col].item()
-        # the frozen dataclasses filled without their field-by-field __setattr__ (no
-        # __post_init__ to run; the same instances as their constructors give)
-        posture = object.__new__(PostureEstimate)
-        posture.__dict__.update({k: kw.pop(k) for k in _POSTURE_FIELDS})
-        sp = fd[_FD_SETPOINTS]
-        kw.update(mode=self.mode, params_mode=self.params.mode, posture=posture,
-                  setpoints=Setpoints(float(sp[0]), float(sp[1]), float(sp[2])),
-                  distribution_case=CASES[kw["distribution_case"]])
-        diag = object.__new__(ControllerDiagnostics)
-        diag.__dict__.update(kw)
+        # one copy of each diagnostics row; the fields are built from these private copies
+        diag = object.__new__(_KernelDiagnostics)
+        diag.__dict__.update(
+            _rows={"f": self._fd[i].copy(), "b": self._bd[i].copy(), "i": self._id[i].copy()},
+            mode=self.mode, params_mode=self.params.mode)
+        for name in _DIAG_DEFAULTED:  # a class attribute would shadow __getattr__
+            diag.__getattr__(name)
         self._diag_cache[i] = (key, diag)
         return diag
 

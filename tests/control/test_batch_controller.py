@@ -127,3 +127,41 @@ def test_bad_inputs_name_the_robot():
         BatchPostureController("standing", n_robots=0)
     assert all(d is None for d in (batch.robot(i).diagnostics for i in range(3)))
     assert geometry.N_LEGS == 6
+
+
+def test_diagnostics_snapshot_builds_every_field_pickles_and_stays_put():
+    """The controller's diagnostics are built field by field on access from a snapshot of the
+    kernel's rows: every dataclass field is there with its type, the snapshot does not move
+    with the next step, it pickles (scenario results cross processes) and replace() works."""
+    import dataclasses
+    import pickle
+
+    from hexapod_gym.control.posture import PostureEstimate
+    from hexapod_gym.control.posture_controller import ControllerDiagnostics
+
+    rng = np.random.default_rng(4)
+    ctrl = PostureController("walking")
+    stand = ctrl.standing_goal_ticks()
+    ticks, imus, forces = _readings(rng, 1, stand, 0.0)
+    ctrl.step(ticks[0], imus[0], forces[0], (0.08, 0, 0))
+    d = ctrl.diagnostics
+    assert isinstance(d, ControllerDiagnostics) and isinstance(d.posture, PostureEstimate)
+    values = {f.name: getattr(d, f.name) for f in dataclasses.fields(ControllerDiagnostics)}
+    assert values["force_valid"].shape == (6,) and values["force_valid"].all()
+    assert type(values["degraded"]) is bool and type(values["tick"]) is int
+    assert values["distribution_case"] in ("tripod", "all_six", "reuse_previous", "general")
+    goal = d.goal_ticks.copy()
+    for t in range(1, 4):
+        ticks, imus, forces = _readings(rng, 1, stand, t * 0.01)
+        ctrl.step(ticks[0], imus[0], forces[0], (0.08, 0, 0))
+    assert d.tick == 0 and np.array_equal(d.goal_ticks, goal)  # a snapshot of step 0
+    assert ctrl.diagnostics.tick == 3
+    back = pickle.loads(pickle.dumps(d))
+    for name, v in values.items():
+        if name == "posture":
+            assert back.posture.height_m == v.height_m
+        else:
+            np.testing.assert_array_equal(getattr(back, name), v)
+    assert dataclasses.replace(d, tick=7).tick == 7
+    with pytest.raises(AttributeError):
+        d.no_such_field  # noqa: B018
