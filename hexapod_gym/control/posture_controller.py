@@ -993,9 +993,28 @@ class RobotController:
         gait_dt_s: float | None = None,
         force_valid: np.ndarray | None = None,
     ) -> np.ndarray:
-        """One servo-loop tick: sensors -> (18,) int64 goal ticks in 0..1023 (see
-        :meth:`PostureController.step`): this robot's precomputed batched result (see
-        :meth:`BatchPostureController.step_robots`), or its row computed alone."""
+        """One servo-loop tick: sensors -> (18,) int64 goal ticks in 0..1023.
+
+        present_ticks: (18,) present servo positions [ticks], leg-major.
+        imu: :class:`ImuReading` (orientation of {B}, world z up).
+        foot_forces_n: (6, 3) foot forces in the sensor frames [N] (z along the tibia).
+        command: gait velocity command (GaitCommand or [vx, vy, yaw_rate]; None = stand).
+        delta_z_residual_m, force_setpoint_residual_n: optional (6,) residual hooks.
+        dt_s: this iteration's Δt_k = t_k - t_{k-1} [s] (eq 6.48 / 7.21) for a loop whose period
+            varies, like hexapod_ros' main loop blocked by its interpolation (§6.1.4.2); None =
+            control_period_s. The gait, the leg force controllers' integration, the slew limit
+            and the controller clock (so the 20 Hz VMC schedule) advance by it.
+        gait_dt_s: how far the gait advances [s] if not by dt: hexapod_ros advances its gait one
+            iteration per main-loop pass whatever the pass took (gait.cpp), so a variable loop
+            passes ``params.gait.iteration_period_s`` here.
+        force_valid: (6,) bool, False for a leg whose force reading is invalid (module
+            docstring); None = all valid (unchanged behaviour).
+        Raises ValueError (with the offending input named) for wrong shapes or NaN/inf.
+
+        A robot of a batch returns its precomputed batched result (see
+        :meth:`BatchPostureController.step_robots`) if there is one, else its row computed
+        alone.
+        """
         pending = self.batch._pending[self.index]
         if pending is None or force_setpoint_residual_n is not None or dt_s is not None \
                 or gait_dt_s is not None:
@@ -1032,41 +1051,6 @@ class PostureController(RobotController):
         control_period_s: float = 0.01,
     ) -> None:
         super().__init__(BatchPostureController(params, mode, control_period_s, 1), 0)
-
-    def step(
-        self,
-        present_ticks: np.ndarray,
-        imu: ImuReading,
-        foot_forces_n: np.ndarray,
-        command: CommandLike = None,
-        *,
-        delta_z_residual_m: np.ndarray | None = None,
-        force_setpoint_residual_n: np.ndarray | None = None,
-        dt_s: float | None = None,
-        gait_dt_s: float | None = None,
-        force_valid: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """One servo-loop tick: sensors -> (18,) int64 goal ticks in 0..1023.
-
-        present_ticks: (18,) present servo positions [ticks], leg-major.
-        imu: :class:`ImuReading` (orientation of {B}, world z up).
-        foot_forces_n: (6, 3) foot forces in the sensor frames [N] (z along the tibia).
-        command: gait velocity command (GaitCommand or [vx, vy, yaw_rate]; None = stand).
-        delta_z_residual_m, force_setpoint_residual_n: optional (6,) residual hooks.
-        dt_s: this iteration's Δt_k = t_k - t_{k-1} [s] (eq 6.48 / 7.21) for a loop whose period
-            varies, like hexapod_ros' main loop blocked by its interpolation (§6.1.4.2); None =
-            control_period_s. The gait, the leg force controllers' integration, the slew limit
-            and the controller clock (so the 20 Hz VMC schedule) advance by it.
-        gait_dt_s: how far the gait advances [s] if not by dt: hexapod_ros advances its gait one
-            iteration per main-loop pass whatever the pass took (gait.cpp), so a variable loop
-            passes ``params.gait.iteration_period_s`` here.
-        force_valid: (6,) bool, False for a leg whose force reading is invalid (module
-            docstring); None = all valid (unchanged behaviour).
-        Raises ValueError (with the offending input named) for wrong shapes or NaN/inf.
-        """
-        return self.batch._step_alone(0, present_ticks, imu, foot_forces_n, command,
-                                      delta_z_residual_m, force_setpoint_residual_n, dt_s,
-                                      gait_dt_s, force_valid)
 
 
 def _check_array(x: np.ndarray, shape: tuple[int, ...], name: str) -> np.ndarray:

@@ -521,6 +521,17 @@ def _step_one(k, n, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, s
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _layer_scratch(legs):
+    """Scratch arrays of the posture estimate and layer (blocks 2-3) and the middle-leg mask
+    of the leg geometry."""
+    middle = np.empty(6, dtype=np.bool_)
+    for leg in range(6):
+        middle[leg] = legs[L_MIDDLE, leg] != 0.0
+    return (np.empty((6, 3)), np.empty((6, 3)), np.empty(3), np.empty(3), np.empty((6, 2)),
+            np.empty(6, dtype=np.bool_), np.empty(6, dtype=np.bool_), np.empty(6), middle)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs, servos,
                     kin, ticks, quat, forces, cmds, res, has_res, fres, has_fres, fv, fs, bs, ist,
                     fd, bd, idg, goals):
@@ -534,29 +545,19 @@ def controller_step(rows, cp, gait_kind, gp, nominal, offsets, tripod_a, coef, l
     float [ticks], quat (R, 4) (w, x, y, z), forces (R, 6, 3) [N], cmds (R, 3) [vx, vy, yaw
     rate], res (R, 6) foot z residuals [m] where has_res (R,) bool, fres (R, 6) force setpoint
     residuals [N] (added before the Table 7.3 limits) where has_fres (R,) bool, fv (R, 6) bool
-    valid force readings. State fs, bs, ist and the diagnostics fd, bd, idg (N, ...) in place; writes the
-    goal ticks goals (R, 18) int64."""
+    valid force readings. State fs, bs, ist and the diagnostics fd, bd, idg (N, ...) in place;
+    writes the goal ticks goals (R, 18) int64."""
     feet_d = np.empty((6, 3))
     gswing = np.empty(6, dtype=np.bool_)
-    q6 = np.empty((6, 3))
-    feet_m = np.empty((6, 3))
     targets = np.empty((6, 3))
     q = np.empty((6, 3))
     reach = np.empty(6, dtype=np.bool_)
-    y3 = np.empty(3)
-    w3 = np.empty(3)
-    xy = np.empty((6, 2))
-    stance = np.empty(6, dtype=np.bool_)
-    legs_tmp = np.empty(6, dtype=np.bool_)
-    f_tmp = np.empty(6)
-    middle = np.empty(6, dtype=np.bool_)
-    for leg in range(6):
-        middle[leg] = legs[L_MIDDLE, leg] != 0.0
+    q6, feet_m, y3, w3, xy, stance, legs_tmp, f_tmp, middle = _layer_scratch(legs)
     for k in range(rows.shape[0]):
         _step_one(k, rows[k], cp, gait_kind, gp, nominal, offsets, tripod_a, coef, legs,
                   servos, kin, ticks, quat, forces, cmds, res, has_res, fres, has_fres, fv, fs,
-                  bs, ist, fd, bd, idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach, y3, w3, xy,
-                  stance, legs_tmp, f_tmp, middle)
+                  bs, ist, fd, bd, idg, goals, feet_d, gswing, q6, feet_m, targets, q, reach,
+                  y3, w3, xy, stance, legs_tmp, f_tmp, middle)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -568,17 +569,7 @@ def posture_layer_step(rows, cp, coef, legs, servos, kin, ticks, quat, forces, g
     real robot's 20 Hz posture node keeps its rate while hexapod_ros' main loop is blocked,
     §6.1.4.2). Readings as :func:`controller_step`'s; writes ran (R,) bool (True where the
     layer was due and ran; nothing moves where it was not)."""
-    q6 = np.empty((6, 3))
-    feet_m = np.empty((6, 3))
-    y3 = np.empty(3)
-    w3 = np.empty(3)
-    xy = np.empty((6, 2))
-    stance = np.empty(6, dtype=np.bool_)
-    legs_tmp = np.empty(6, dtype=np.bool_)
-    f_tmp = np.empty(6)
-    middle = np.empty(6, dtype=np.bool_)
-    for leg in range(6):
-        middle[leg] = legs[L_MIDDLE, leg] != 0.0
+    q6, feet_m, y3, w3, xy, stance, legs_tmp, f_tmp, middle = _layer_scratch(legs)
     walking = cp[C_WALKING] != 0.0
     for k in range(rows.shape[0]):
         n = rows[k]
