@@ -233,6 +233,12 @@ def _common() -> dict[str, Option]:
             lambda v: v in FORCE_SOURCES, f"one of {', '.join(FORCE_SOURCES)}"),
         "max_duration_s": Option(None, float, "cut the run after this many seconds [s]",
                                  positive, "> 0", allow_none=True),
+        "plant": Option(
+            "", str,
+            "plant overrides as a JSON object of SimConfig fields, a__b for a nested one: "
+            '{"command_latency_steps": 2, "actuator__punch": 16} ("" = the nominal plant; '
+            "the plant identification's knob, issue 29)", _valid_plant,
+            "a JSON object of SimConfig fields with values the plant accepts"),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
                                "saturation-oscillation window [s]", positive, "> 0"),
         "osc_max_alternations": Option(DEFAULT_MAX_ALTERNATIONS, int,
@@ -306,6 +312,44 @@ def _block_options() -> dict[str, Option]:
     }
 
 
+def plant_overrides(text: str) -> dict[str, Any]:
+    """The ``plant`` option's SimConfig overrides: "" -> {}; a JSON object -> its items.
+    ValueError for anything else."""
+    import json
+
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"plant: not JSON ({exc}): {text!r}") from None
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise ValueError(f"plant: expected a JSON object of SimConfig fields, got {text!r}")
+    return value
+
+
+def apply_plant(cfg: SimConfig, overrides: dict[str, Any]) -> SimConfig:
+    """``cfg`` with the plant ``overrides`` (SimConfig fields, ``a__b`` for a nested field,
+    e.g. ``actuator__compliance_slope_ticks``) replaced. ValueError naming an unknown field or
+    a value the plant's own checks refuse."""
+    if not overrides:
+        return cfg
+    try:
+        return replace_nested(cfg, **overrides)
+    except TypeError as exc:  # dataclasses.replace: an unknown field
+        raise ValueError(f"plant: {exc} (fields of SimConfig, a__b for a nested one: "
+                         f"{sorted(overrides)})") from None
+    except AttributeError as exc:  # a__b on a field that is not a dataclass
+        raise ValueError(f"plant: {exc}") from None
+
+
+def _valid_plant(text: str) -> bool:
+    """The ``plant`` option's check: raises the ValueError that names the problem (a check
+    that only said False would lose which field and why)."""
+    apply_plant(SimConfig(), plant_overrides(text))
+    return True
+
+
 # ------------------------------------------------------------------ builders
 def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
     actuator = AX12AParams(compliance_slope_ticks=opts["compliance_slope_ticks"],
@@ -320,6 +364,7 @@ def _sim(opts: dict[str, Any], **kw: Any) -> SimConfig:
                 f"then the goal-write period, at most {MAX_WRITE_PERIOD_S:g} s (default "
                 f"{HEXAPOD_ROS_WRITE_PERIOD_S:g})")
     cfg = SimConfig(control_period_s=period, actuator=actuator, **kw)
+    cfg = apply_plant(cfg, plant_overrides(opts["plant"]))
     return cfg.noiseless() if opts["noiseless"] else cfg
 
 

@@ -294,6 +294,28 @@ def test_plant_options_reach_the_servo_model():
         plan("rocks", 0, servo_response_s=-0.1)
 
 
+def test_plant_option_overrides_any_sim_config_field():
+    """``plant``: a JSON object of SimConfig fields (a__b nested) applied to the scenario's
+    world after its own options (issue 29's identification knob); each bad input is named."""
+    from hexapod_gym.episode.experiments import plan
+
+    _, _, p = plan("height_step", 0, compliance_slope_ticks=64,
+                      plant='{"command_latency_steps": 3, "actuator__punch": 16, '
+                            '"foot_force__noise_std_n": 0.0}')
+    cfg = p.sim_config
+    assert (cfg.command_latency_steps, cfg.actuator.punch) == (3, 16)
+    assert cfg.foot_force.noise_std_n == 0.0
+    assert cfg.actuator.compliance_slope_ticks == 64  # the other plant options still apply
+    _, _, nominal = plan("height_step", 0)
+    assert nominal.sim_config.command_latency_steps == 0 and nominal.sim_config.actuator.punch == 32
+    for bad, says in (('{"latency": 3}', "unexpected keyword argument 'latency'"),
+                      ('{"actuator__punch": 5000}', "punch"),
+                      ("[1, 2]", "JSON object"), ("nope", "not JSON"),
+                      ('{"actuator__punch__x": 1}', "plant")):
+        with pytest.raises(ValueError, match=says):
+            plan("height_step", 0, plant=bad)
+
+
 def test_softer_servos_stop_the_standing_force_chatter():
     """The plant-sensitivity finding: at the factory slope (32) the standing force loop chatters
     (feet unloading), at slope 128 it does not."""
