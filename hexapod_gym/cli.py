@@ -9,6 +9,7 @@
     hexapod-gym tune [--n-trials 100] [--workers 2] ...  Optuna tuning of the classical gains
     hexapod-gym rollout / plot ...                       sim, emulated or real robot; MCAP logs
     hexapod-gym identify [--backend sim|emulated|real]   plant identification (tripod see-saw)
+    hexapod-gym identify-plant [--trials 50] ...         plants the dissertation's figures allow
     hexapod-gym speed / env-speed / throughput ...       simulator and env speed
     hexapod-gym converge ...                             physics-rate convergence study
     hexapod-gym vector-speed [--ns 1 4 16] ...           the batched vector env vs the single env
@@ -158,6 +159,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plot": ("hexapod_gym.rollout.log", "posture-vs-time figure of an MCAP rollout log"),
     "identify": ("hexapod_gym.identification.__main__",
                  "plant identification: tripod see-saw on sim / emulated / real robot"),
+    "identify-plant": ("hexapod_gym.identification.plant_search",
+                       "search the plants the dissertation's measured figures allow (Optuna)"),
     "speed": ("hexapod_gym.perf.sim_speed", "simulator speed benchmark"),
     "env-speed": ("hexapod_gym.perf.env_speed", "PhantomXPosture-v0 speed, layer by layer"),
     "throughput": ("hexapod_gym.perf.throughput",

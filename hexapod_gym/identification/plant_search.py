@@ -1,0 +1,339 @@
+"""Search the uncertain plant parameters for the plants the dissertation's figures allow
+(issue 29): ``hexapod-gym identify-plant``.
+
+Each trial draws a plant from :data:`KNOBS` (SimConfig fields the dissertation does not give:
+the command latency, the AX-12A compliance registers, punch, torque limit, friction, the
+setpoint lag), runs the scenarios the figures need on it (:func:`plant_requests`: the
+reproduction report's quick forms, in MuJoCo by default, the faster engine) and scores the
+simulated figures against the measured ones (:mod:`hexapod_gym.identification.figures`): the
+objective is :func:`~hexapod_gym.identification.figures.distance` over the fit figures; the
+held-out figures are recorded beside it and never steer the search. The study lives in an
+Optuna RDB storage (SQLite by default) and resumes, like ``hexapod-gym tune``'s; trial 0 is
+the nominal plant.
+
+:func:`consistent_plants` is the answer: the trials whose every fit figure lies within its
+measurement's tolerance (each term <= 1), and :func:`spread` their range per knob - a knob
+whose consistent values span its whole search range is one the figures cannot identify.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hexapod_gym.identification import figures as fig
+
+__all__ = ["KNOBS", "PlantKnob", "consistent_plants", "nominal_plant", "plant_requests",
+           "run_plant", "run_search", "spread", "write_report"]
+
+
+@dataclass(frozen=True)
+class PlantKnob:
+    """One searched plant parameter: ``name`` a SimConfig field (``a__b`` nested) in
+    [``low``, ``high``] (``log``: sampled on a log scale; ``integer``), ``nominal`` today's
+    value, ``source`` why the range."""
+
+    name: str
+    low: float
+    high: float
+    nominal: float
+    source: str
+    log: bool = False
+    integer: bool = False
+
+
+#: The searched plant (SimConfig / AX12AParams fields; their docstrings give the registers).
+KNOBS: tuple[PlantKnob, ...] = (
+    PlantKnob("command_latency_steps", 0, 5, 0,
+              "control periods (10 ms) from a goal write to the servo acting on it: 17-50 ms "
+              "reported for the AX-12A (P. Corke's AX-12A notes), 0 today", integer=True),
+    PlantKnob("actuator__compliance_slope_ticks", 16, 128, 32,
+              "registers 28/29, factory 32; the dissertation does not give its setting",
+              log=True),
+    PlantKnob("actuator__compliance_margin_ticks", 0, 4, 1,
+              "registers 26/27, factory 1 (ROBOTIS e-manual)"),
+    PlantKnob("actuator__punch", 0, 64, 32, "register 48, factory 32 (ROBOTIS e-manual)"),
+    PlantKnob("actuator__torque_limit", 512, 1023, 1023,
+              "register 34, factory 1023; a worn or current-limited servo gives less"),
+    PlantKnob("actuator__coulomb_friction_nm", 0.0, 0.1, 0.03,
+              "gear friction, unpublished for the AX-12A: 0.03 N m today (robot/ax12.py)"),
+    PlantKnob("actuator__viscous_friction_nm_s", 0.0, 0.05, 0.0,
+              "gear viscous friction beyond the motor's back-EMF, unpublished: 0 today"),
+    PlantKnob("actuator__setpoint_time_constant_s", 0.0, 0.05, 0.0,
+              "first-order lag of the servo's response to a new goal, unpublished: 0 today"),
+)
+_KNOB = {k.name: k for k in KNOBS}
+
+#: Table E.1 variants a trial walks (of the report's four: forward and back from two starts)
+TABLE_E1_VARIANTS = 2
+
+
+def nominal_plant() -> dict[str, float]:
+    """Today's plant as knob values."""
+    return {k.name: k.nominal for k in KNOBS}
+
+
+def _check_plant(plant: dict[str, Any]) -> None:
+    for name, v in plant.items():
+        k = _KNOB.get(name)
+        if k is None:
+            raise ValueError(f"unknown plant knob {name!r}; the knobs: {', '.join(_KNOB)}")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and k.low <= v <= k.high):
+            raise ValueError(f"{name}={v!r}: outside the searched range [{k.low}, {k.high}]")
+
+
+def plant_requests(plant: dict[str, Any], figure_names: Sequence[str] | None = None,
+                   engine: str = "mujoco", seed: int = 0) -> list:
+    """The scenario runs the figures ``figure_names`` (default all) need, on ``plant`` (knob
+    values; the rest nominal): the reproduction report's quick forms, the modes the figures
+    use, :data:`TABLE_E1_VARIANTS` of the Table E.1 walks."""
+    from hexapod_gym.scenarios.report import QUICK_OPTIONS, QUICK_VARIANTS
+    from hexapod_gym.scenarios.runner import plan_runs
+
+    _check_plant(plant)
+    text = json.dumps({k: (int(v) if _KNOB[k].integer else float(v))
+                       for k, v in sorted(plant.items())})
+    reqs = []
+    for name, modes in fig.scenarios_of(figure_names).items():
+        opts = {**QUICK_OPTIONS.get(name, {}), "plant": text}
+        mode = "both" if len(modes) == 2 else next(iter(modes))
+        runs = plan_runs(name, mode, seed, opts, engine=engine)
+        keep = TABLE_E1_VARIANTS if name == "walk_table_e1" else QUICK_VARIANTS.get(name)
+        if keep is not None:
+            runs = runs[: len(modes) * keep]
+        reqs += runs
+    return reqs
+
+
+def run_plant(plant: dict[str, Any], figure_names: Sequence[str] | None = None,
+              engine: str = "mujoco", seed: int = 0) -> dict[str, float]:
+    """The simulated figures ``figure_names`` (default all) of ``plant``, one run after
+    another in this process."""
+    from hexapod_gym.scenarios.runner import _run_request
+
+    results = [_run_request(r, False) for r in plant_requests(plant, figure_names, engine,
+                                                              seed)]
+    return fig.simulated_figures(results, figure_names)
+
+
+# ------------------------------------------------------------------ the study
+def _suggest(trial) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for k in KNOBS:
+        if k.integer:
+            out[k.name] = trial.suggest_int(k.name, int(k.low), int(k.high))
+        else:
+            out[k.name] = trial.suggest_float(k.name, k.low, k.high, log=k.log)
+    return out
+
+
+def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujoco",
+               fit: Sequence[str] = fig.FIT, held_out: Sequence[str] = fig.HELD_OUT,
+               sampler: str = "tpe", seed: int = 0, timeout_s: float | None = None,
+               progress: bool = True):
+    """Create or resume the study and run ``n_trials`` more trials in this process (the nominal
+    plant first in a new study). Each trial's value is the distance over ``fit``; its figures
+    (fit and held out) and terms are kept as user attributes. Returns the study."""
+    import optuna
+
+    from hexapod_gym.tuning.study import make_sampler, make_storage
+
+    if isinstance(n_trials, bool) or not isinstance(n_trials, int) or n_trials < 1:
+        raise ValueError(f"n_trials must be an integer >= 1, got {n_trials!r}")
+    if sampler == "cmaes":
+        raise ValueError("sampler cmaes: use tpe or random for the plant search")
+    overlap = sorted(set(fit) & set(held_out))
+    if overlap:
+        raise ValueError(f"figures both fitted and held out: {overlap}")
+    names = [*fit, *held_out]
+    fig.scenarios_of(names)  # names every unknown figure
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(storage=make_storage(storage), study_name=study_name,
+                                sampler=make_sampler(sampler, seed), direction="minimize",
+                                load_if_exists=True)
+    stored = study.user_attrs.get("figures")
+    if stored is None:
+        study.set_user_attr("figures", {"fit": list(fit), "held_out": list(held_out),
+                                        "engine": engine})
+        study.enqueue_trial(nominal_plant(), user_attrs={"nominal": True})
+    elif stored != {"fit": list(fit), "held_out": list(held_out), "engine": engine}:
+        raise ValueError(f"study {study_name!r} was created with other figures or engine "
+                         f"({stored}); use a new --study-name")
+    t0 = time.time()
+
+    def objective(trial) -> float:
+        plant = _suggest(trial)
+        sim = run_plant(plant, names, engine)
+        trial.set_user_attr("figures", sim)
+        trial.set_user_attr("terms", fig.terms(sim, names))
+        trial.set_user_attr("held_out_distance", fig.distance(sim, held_out)
+                            if held_out else math.nan)
+        value = fig.distance(sim, fit)
+        if progress:
+            print(f"[identify-plant {time.time() - t0:6.0f}s] trial {trial.number}: distance "
+                  f"{value:.3f} (held out {trial.user_attrs['held_out_distance']:.3f})",
+                  flush=True)
+        return value if math.isfinite(value) else 1e6
+
+    study.optimize(objective, n_trials=n_trials, timeout=timeout_s, gc_after_trial=False)
+    return study
+
+
+# ------------------------------------------------------------------ the answer
+def _complete(study) -> list:
+    import optuna
+
+    return [t for t in study.get_trials(deepcopy=False)
+            if t.state == optuna.trial.TrialState.COMPLETE and "terms" in t.user_attrs]
+
+
+def consistent_plants(study, fit: Sequence[str] | None = None) -> list:
+    """The completed trials whose every fit figure (default the study's) is within its
+    tolerance (term <= 1), best first."""
+    fit = list(fit if fit is not None else study.user_attrs["figures"]["fit"])
+    ok = [t for t in _complete(study) if all(t.user_attrs["terms"][n] <= 1.0 for n in fit)]
+    return sorted(ok, key=lambda t: t.value)
+
+
+def spread(trials: Sequence) -> dict[str, tuple[float, float, float]]:
+    """(min, median, max) of each knob over ``trials``; a knob whose values span its whole
+    range is not identified by the figures."""
+    out = {}
+    for k in KNOBS:
+        vals = sorted(float(t.params[k.name]) for t in trials if k.name in t.params)
+        if vals:
+            m = len(vals) // 2
+            med = vals[m] if len(vals) % 2 else 0.5 * (vals[m - 1] + vals[m])
+            out[k.name] = (vals[0], med, vals[-1])
+    return out
+
+
+def write_report(study, out: Path) -> Path:
+    """``out/plant_identification.md`` and ``.json``: the best plant, its figures against the
+    measured ones (fit and held out), the consistent set and its spread per knob."""
+    from hexapod_gym._tables import markdown_table
+
+    out.mkdir(parents=True, exist_ok=True)
+    names = study.user_attrs["figures"]
+    trials = sorted(_complete(study), key=lambda t: t.value)
+    if not trials:
+        raise ValueError("the study has no completed trial yet")
+    best = trials[0]
+    nominal = next((t for t in trials if t.user_attrs.get("nominal")), None)
+    consistent = consistent_plants(study)
+    group = consistent if consistent else trials[: max(1, len(trials) // 10)]
+    sp = spread(group)
+    rows = []
+    for f in fig.FIGURES:
+        if f.name not in best.user_attrs["figures"]:
+            continue
+        role = "fit" if f.name in names["fit"] else "held out"
+        nom = nominal.user_attrs["figures"][f.name] if nominal else math.nan
+        rows.append([f.name, role, f"{'<= ' if f.kind == 'upper' else ''}{f.value:g}",
+                     f"{f.tolerance:g}", f"{nom:.3g}", f"{best.user_attrs['figures'][f.name]:.3g}",
+                     f"{best.user_attrs['terms'][f.name]:.2f}", f.source])
+    knob_rows = [[k.name, f"{k.low:g}-{k.high:g}", f"{k.nominal:g}",
+                  f"{best.params[k.name]:.4g}",
+                  *(f"{v:.4g}" for v in sp.get(k.name, (math.nan,) * 3)),
+                  "yes" if k.name in sp and sp[k.name][0] <= k.low + 0.1 * (k.high - k.low)
+                  and sp[k.name][2] >= k.high - 0.1 * (k.high - k.low) else "no", k.source]
+                 for k in KNOBS]
+    lines = [
+        "# Plant identification against the dissertation's figures",
+        "",
+        (f"Study `{study.study_name}`, {len(trials)} completed trials, engine "
+        f"{names['engine']}; objective: the RMS of the fit figures' terms (each "
+        "|sim - measured| / tolerance, or its excess over a bound; <= 1 is within the "
+        "measurement's tolerance). Made by `hexapod-gym identify-plant`."),
+        "",
+        f"Best trial #{best.number}: distance {best.value:.3f} over the fit figures, "
+        f"{best.user_attrs['held_out_distance']:.3f} over the held-out ones"
+        + (f" (nominal plant: {nominal.value:.3f} / "
+           f"{nominal.user_attrs['held_out_distance']:.3f})" if nominal else "") + ".",
+        "",
+        markdown_table(["figure", "role", "measured", "tolerance", "nominal plant", "best plant",
+                        "term", "source"], rows),
+        "",
+        (f"{len(consistent)} trials are consistent with every fit figure (each term <= 1); "
+         "their spread per knob:" if consistent else
+         "No trial is consistent with every fit figure yet; the spread of the best tenth of "
+         f"the trials ({len(group)}):"),
+        "",
+        markdown_table(["knob", "searched", "nominal", "best", "min", "median", "max",
+                        "spans its range (not identified)", "source of the range"], knob_rows),
+        "",
+    ]
+    md = out / "plant_identification.md"
+    md.write_text("\n".join(lines))
+    (out / "plant_identification.json").write_text(json.dumps({
+        "study": study.study_name, "engine": names["engine"], "fit": names["fit"],
+        "held_out": names["held_out"], "trials": len(trials),
+        "best": {"number": best.number, "distance": best.value, "params": best.params,
+                 "figures": best.user_attrs["figures"],
+                 "held_out_distance": best.user_attrs["held_out_distance"]},
+        "consistent": [{"number": t.number, "distance": t.value, "params": t.params}
+                       for t in consistent],
+        "spread": {k: list(v) for k, v in sp.items()},
+    }, indent=1) + "\n")
+    return md
+
+
+# ------------------------------------------------------------------ command line
+def add_arguments(ap) -> None:
+    """``hexapod-gym identify-plant``'s options."""
+    from hexapod_gym._command import positive_int
+
+    ap.add_argument("--trials", type=positive_int, default=50,
+                    help="trials to add to the study (a new study starts with the nominal "
+                         "plant)")
+    ap.add_argument("--engine", choices=("mujoco", "pybullet"), default="mujoco",
+                    help="the scenarios' engine (MuJoCo: about 3x faster)")
+    ap.add_argument("--storage", default="sqlite:///results/identify_plant/study.db",
+                    help="Optuna RDB storage URL (resumable)")
+    ap.add_argument("--study-name", default="plant")
+    ap.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
+    ap.add_argument("--seed", type=int, default=0, help="the sampler's seed")
+    ap.add_argument("--timeout-s", type=float, default=None, help="stop after this many s")
+    ap.add_argument("--fit", nargs="+", default=None, metavar="FIGURE",
+                    help="the objective's figures (default all but the held-out ones)")
+    ap.add_argument("--held-out", nargs="*", default=None, metavar="FIGURE",
+                    help="figures kept out of the objective and reported (default: the pitch "
+                         "step and the balance board)")
+    ap.add_argument("--out", type=Path, default=Path("results/identify_plant"),
+                    help="folder of the report (plant_identification.md / .json)")
+    ap.add_argument("--no-progress", action="store_true")
+
+
+def run(args) -> int:
+    """Run the search, then write the report; exit status 0."""
+    from hexapod_gym._command import writable_folder
+    from hexapod_gym.tuning.study import check_storage_url
+
+    check_storage_url(args.storage)
+    writable_folder(args.out)
+    held_out = tuple(fig.HELD_OUT if args.held_out is None else args.held_out)
+    fit = tuple(args.fit) if args.fit is not None else tuple(
+        n for n in (f.name for f in fig.FIGURES) if n not in held_out)
+    study = run_search(args.storage, args.study_name, args.trials, args.engine, fit, held_out,
+                       args.sampler, args.seed, args.timeout_s, progress=not args.no_progress)
+    md = write_report(study, args.out)
+    print(f"identify-plant: {md}", flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hexapod_gym.identification.plant_search`` (= ``hexapod-gym identify-plant``)."""
+    from hexapod_gym._command import standalone
+
+    return standalone(add_arguments, run, argv, prog="hexapod-gym identify-plant",
+                      description="search the plants the dissertation's measured figures allow "
+                                  "(Optuna)")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,106 @@
+"""Plant identification against the dissertation's figures (issue 29): the measured figures,
+their terms and distance, the plant knobs, and a two-trial study through the command."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from hexapod_gym.identification import figures as fig
+from hexapod_gym.identification import plant_search as ps
+
+
+def _run(name, mode, **metrics):
+    return SimpleNamespace(name=name, mode=mode, metrics=metrics)
+
+
+def test_figures_cover_the_experiments_and_split_into_fit_and_held_out():
+    from hexapod_gym.episode.experiments import experiment_names
+
+    known = set(experiment_names())
+    for f in fig.FIGURES:
+        assert f.scenario in known and f.mode in ("compensated", "uncompensated"), f.name
+        assert f.source.startswith("§"), f.name
+    assert set(fig.FIT) | set(fig.HELD_OUT) == {f.name for f in fig.FIGURES}
+    assert not set(fig.FIT) & set(fig.HELD_OUT) and fig.HELD_OUT
+    assert fig.scenarios_of(["table_e1_roll_deg", "table_e1_uncompensated_roll_deg"]) == {
+        "walk_table_e1": {"compensated", "uncompensated"}}
+    with pytest.raises(ValueError, match="unknown figure 'nope'"):
+        fig.scenarios_of(["nope"])
+
+
+def test_simulated_figures_terms_and_distance():
+    runs = [_run("walk_table_e1", "compensated", max_abs_roll_deg=5.0),
+            _run("walk_table_e1", "compensated", max_abs_roll_deg=7.5),  # the worst run counts
+            _run("height_step", "compensated", rise_time_median_s=1.2, sse_max_abs_mm=1.0),
+            _run("height_step", "uncompensated", rise_time_median_s=9.0)]
+    names = ["table_e1_roll_deg", "height_step_rise_s", "height_step_sse_mm",
+             "board_roll_deg"]
+    sim = fig.simulated_figures(runs, names)
+    assert sim["table_e1_roll_deg"] == 7.5 and sim["height_step_rise_s"] == 1.2
+    assert math.isnan(sim["board_roll_deg"])  # no run of the board
+    t = fig.terms(sim, names)
+    assert t["table_e1_roll_deg"] == pytest.approx((7.5 - 6.0) / 1.5)  # target: |sim - 6| / tol
+    assert t["height_step_rise_s"] == pytest.approx(0.3 / 0.15)
+    assert t["height_step_sse_mm"] == 0.0  # an upper bound the run stayed under
+    assert math.isinf(t["board_roll_deg"])
+    two = names[:3]
+    assert fig.distance(sim, two) == pytest.approx(math.sqrt((1.0 + 4.0 + 0.0) / 3))
+    assert fig.distance(sim, two, {"height_step_rise_s": 0.0}) == pytest.approx(
+        math.sqrt(0.5))
+    assert math.isinf(fig.distance(sim, names))
+    with pytest.raises(ValueError, match="not in the objective"):
+        fig.distance(sim, two, {"board_roll_deg": 1.0})
+    with pytest.raises(ValueError, match="kind"):
+        fig.Figure("x", "rocks", "compensated", "m", "max", "lower", 1.0, 1.0, "§1", "-")
+
+
+def test_knobs_nominal_is_todays_plant_and_requests_carry_the_plant():
+    from hexapod_gym.backends.sim import SimConfig
+
+    cfg = SimConfig()
+    for k in ps.KNOBS:
+        assert functools.reduce(getattr, k.name.split("__"), cfg) == k.nominal, k.name
+        assert k.low <= k.nominal <= k.high
+    reqs = ps.plant_requests({"command_latency_steps": 3, "actuator__punch": 16.0},
+                             ["rocks_uncompensated_roll_deg", "rocks_compensated_roll_deg"])
+    assert {(r.name, r.mode) for r in reqs} == {("rocks", "compensated"),
+                                                ("rocks", "uncompensated")}
+    plant = json.loads(reqs[0].options["plant"])
+    assert plant == {"actuator__punch": 16.0, "command_latency_steps": 3}
+    with pytest.raises(ValueError, match="outside the searched range"):
+        ps.plant_requests({"command_latency_steps": 9})
+    with pytest.raises(ValueError, match="unknown plant knob"):
+        ps.plant_requests({"latency": 1})
+
+
+def test_identify_plant_runs_a_resumable_study_and_reports(tmp_path, capsys):
+    """Two trials on the rocks figures (fast) in MuJoCo: trial 0 is the nominal plant, the
+    report names the best plant, the consistent set or the nearest, and every knob."""
+    pytest.importorskip("optuna")
+    pytest.importorskip("mujoco")
+    from hexapod_gym import cli
+
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    argv = ["identify-plant", "--trials", "1", "--storage", storage, "--out", str(tmp_path),
+            "--fit", "rocks_uncompensated_roll_deg", "--held-out",
+            "rocks_compensated_roll_deg", "--no-progress"]
+    assert cli.main(argv) == 0
+    assert cli.main(argv) == 0  # resumed: one more trial
+    report = json.loads((tmp_path / "plant_identification.json").read_text())
+    assert report["trials"] == 2 and report["fit"] == ["rocks_uncompensated_roll_deg"]
+    md = (tmp_path / "plant_identification.md").read_text()
+    assert "rocks_uncompensated_roll_deg" in md and "nominal plant" in md
+    for k in ps.KNOBS:
+        assert k.name in md
+    study = __import__("optuna").load_study(study_name="plant", storage=storage)
+    trials = sorted(study.trials, key=lambda t: t.number)
+    assert trials[0].user_attrs.get("nominal") and trials[0].params == ps.nominal_plant()
+    assert trials[1].params != trials[0].params
+    with pytest.raises(SystemExit):  # a held-out figure cannot be fitted too
+        cli.main([*argv[:-4], "--fit", "rocks_compensated_roll_deg", "--held-out",
+                  "rocks_compensated_roll_deg"])
