@@ -299,6 +299,8 @@ def add_arguments(ap) -> None:
     ap.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
     ap.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     ap.add_argument("--timeout-s", type=float, default=None, help="stop after this many s")
+    ap.add_argument("--workers", type=positive_int, default=1,
+                    help="processes running trials of the same study at once")
     ap.add_argument("--fit", nargs="+", default=None, metavar="FIGURE",
                     help="the objective's figures (default all but the held-out ones)")
     ap.add_argument("--held-out", nargs="*", default=None, metavar="FIGURE",
@@ -319,11 +321,52 @@ def run(args) -> int:
     held_out = tuple(fig.HELD_OUT if args.held_out is None else args.held_out)
     fit = tuple(args.fit) if args.fit is not None else tuple(
         n for n in (f.name for f in fig.FIGURES) if n not in held_out)
-    study = run_search(args.storage, args.study_name, args.trials, args.engine, fit, held_out,
-                       args.sampler, args.seed, args.timeout_s, progress=not args.no_progress)
+    search = (args.storage, args.study_name, args.trials, args.engine, fit, held_out,
+              args.sampler, args.seed, args.timeout_s, not args.no_progress)
+    if args.workers == 1:
+        study = run_search(*search)
+    else:
+        study = _run_workers(search, args.workers)
     md = write_report(study, args.out)
     print(f"identify-plant: {md}", flush=True)
     return 0
+
+
+def _worker(search: tuple, worker: int, n_trials: int) -> None:
+    storage, name, _, engine, fit, held_out, sampler, seed, timeout_s, progress = search
+    run_search(storage, name, n_trials, engine, fit, held_out, sampler, seed + 1000 * worker,
+               timeout_s, progress)
+
+
+def _run_workers(search: tuple, workers: int):
+    """``search``'s trials over ``workers`` spawned processes on one storage (the study is
+    made, with its nominal trial, in the first worker before the others start)."""
+    from multiprocessing import get_context
+
+    import optuna
+
+    storage, name, n_trials = search[0], search[1], search[2]
+    share = [n_trials // workers + (w < n_trials % workers) for w in range(workers)]
+    ctx = get_context("spawn")
+    first = ctx.Process(target=_worker, args=(search, 0, max(1, share[0])))
+    first.start()
+    while first.is_alive():  # the study and its nominal trial exist once it has a trial
+        try:
+            if optuna.load_study(study_name=name, storage=storage).trials:
+                break
+        except KeyError:
+            pass
+        time.sleep(1.0)
+    procs = [first] + [ctx.Process(target=_worker, args=(search, w, share[w]))
+                       for w in range(1, workers) if share[w] > 0]
+    for p in procs[1:]:
+        p.start()
+    for p in procs:
+        p.join()
+    bad = [p.exitcode for p in procs if p.exitcode != 0]
+    if bad:
+        raise RuntimeError(f"identify-plant: {len(bad)} worker(s) failed (exit codes {bad})")
+    return optuna.load_study(study_name=name, storage=storage)
 
 
 def main(argv: list[str] | None = None) -> int:

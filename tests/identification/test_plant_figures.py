@@ -101,6 +101,8 @@ def test_identify_plant_runs_a_resumable_study_and_reports(tmp_path, capsys):
     trials = sorted(study.trials, key=lambda t: t.number)
     assert trials[0].user_attrs.get("nominal") and trials[0].params == ps.nominal_plant()
     assert trials[1].params != trials[0].params
+    assert cli.main([*argv[:2], "2", *argv[3:], "--workers", "2"]) == 0  # 2 processes, 1 each
+    assert json.loads((tmp_path / "plant_identification.json").read_text())["trials"] == 4
     with pytest.raises(SystemExit):  # a held-out figure cannot be fitted too
         cli.main([*argv[:-4], "--fit", "rocks_compensated_roll_deg", "--held-out",
                   "rocks_compensated_roll_deg"])
