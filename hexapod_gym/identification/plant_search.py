@@ -295,8 +295,10 @@ def add_arguments(ap) -> None:
                     help="the scenarios' engine (MuJoCo: about 3x faster)")
     ap.add_argument("--storage", default="sqlite:///results/identify_plant/study.db",
                     help="Optuna RDB storage URL (resumable)")
-    ap.add_argument("--study-name", default="plant")
-    ap.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
+    ap.add_argument("--study-name", default="plant",
+                    help="the study in the storage (a new name starts a new study)")
+    ap.add_argument("--sampler", choices=("tpe", "random"), default="tpe",
+                    help="Optuna's sampler (TPE: multivariate, constant liar across workers)")
     ap.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     ap.add_argument("--timeout-s", type=float, default=None, help="stop after this many s")
     ap.add_argument("--workers", type=positive_int, default=1,
@@ -308,7 +310,7 @@ def add_arguments(ap) -> None:
                          "step and the balance board)")
     ap.add_argument("--out", type=Path, default=Path("results/identify_plant"),
                     help="folder of the report (plant_identification.md / .json)")
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--no-progress", action="store_true", help="no line per trial")
 
 
 def run(args) -> int:
