@@ -180,7 +180,10 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
                   flush=True)
         return value if math.isfinite(value) else 1e6
 
-    study.optimize(objective, n_trials=n_trials, timeout=timeout_s, gc_after_trial=False)
+    # a plant whose simulation diverges (MuJoCo resets it: RuntimeError) is a failed trial,
+    # recorded as such, not the end of the search
+    study.optimize(objective, n_trials=n_trials, timeout=timeout_s, gc_after_trial=False,
+                   catch=(RuntimeError,))
     return study
 
 

@@ -103,6 +103,20 @@ def test_identify_plant_runs_a_resumable_study_and_reports(tmp_path, capsys):
     assert trials[1].params != trials[0].params
     assert cli.main([*argv[:2], "2", *argv[3:], "--workers", "2"]) == 0  # 2 processes, 1 each
     assert json.loads((tmp_path / "plant_identification.json").read_text())["trials"] == 4
+    # a plant whose simulation diverges is a failed trial, and the search goes on
+    from hexapod_gym.identification import plant_search
+
+    def diverge(*a, **k):
+        raise RuntimeError("the MuJoCo simulation diverged")
+
+    real = plant_search.run_plant
+    plant_search.run_plant = diverge
+    try:
+        study = ps.run_search(storage, "plant", 1, "mujoco", ["rocks_uncompensated_roll_deg"],
+                              ["rocks_compensated_roll_deg"], progress=False)
+    finally:
+        plant_search.run_plant = real
+    assert study.trials[-1].state.name == "FAIL" and len(ps._complete(study)) == 4
     with pytest.raises(SystemExit):  # a held-out figure cannot be fitted too
         cli.main([*argv[:-4], "--fit", "rocks_compensated_roll_deg", "--held-out",
                   "rocks_compensated_roll_deg"])
