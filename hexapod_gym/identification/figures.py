@@ -1,7 +1,7 @@
 """The dissertation's measured figures as an objective for plant identification (issue 29).
 
 :data:`FIGURES` holds what the robot measured in the experiments of SPEC §4 (Tikam 2018,
-§6.3 and §7.3): each figure's scenario, the simulated metric it is compared with (the metric
+§6.3 and §7.4): each figure's scenario, the simulated metric it is compared with (the metric
 keys of :mod:`hexapod_gym.scenarios`), the measured value, how it was reported, a tolerance and
 its source. :func:`simulated_figures` takes the same figures from simulated
 :class:`~hexapod_gym.scenarios.result.ScenarioResult` runs (worst run, as the reproduction
@@ -113,41 +113,41 @@ FIGURES: tuple[Figure, ...] = (
            "upper", 0.3, 0.15, "§6.3.1.2", _BOUND),
     Figure("pitch_step_cross_roll_deg", "pitch_step", "compensated", "cross_roll_max_deg",
            "max", "upper", 0.5, 0.25, "§6.3.1.2", _BOUND),
-    # standing on rocks (§6.3.2): uncompensated roll 9.5 deg, pitch 1 deg; compensated 0.3 /
+    # standing on rocks (§6.3.2.1): uncompensated roll 9.5 deg, pitch 1 deg; compensated 0.3 /
     # 0.06 deg
     Figure("rocks_uncompensated_roll_deg", "rocks", "uncompensated", "ss_max_abs_roll_deg",
-           "max", "target", 9.5, 2.0, "§6.3.2",
+           "max", "target", 9.5, 2.0, "§6.3.2.1",
            "our rock arrangements are not the dissertation's: the spread of the "
            "uncompensated roll over them"),
     Figure("rocks_compensated_roll_deg", "rocks", "compensated", "ss_max_abs_roll_deg", "max",
-           "upper", 0.3, 0.3, "§6.3.2", _BOUND),
+           "upper", 0.3, 0.3, "§6.3.2.1", _BOUND),
     Figure("rocks_compensated_pitch_deg", "rocks", "compensated", "ss_max_abs_pitch_deg",
-           "max", "upper", 0.1, 0.2, "§6.3.2 (0.06)", _BOUND),
+           "max", "upper", 0.1, 0.2, "§6.3.2.1 (0.06)", _BOUND),
     # balance board (§6.3.3): body roll / pitch kept < 4 deg
     Figure("board_roll_deg", "balance_board", "compensated", "max_abs_roll_deg", "max",
            "upper", 4.0, 1.0, "§6.3.3", _BOUND),
     Figure("board_pitch_deg", "balance_board", "compensated", "max_abs_pitch_deg", "max",
            "upper", 4.0, 1.0, "§6.3.3", _BOUND),
-    # walking on the flat (§7.3.1): max roll / pitch 1.8 / 1.4 uncompensated, 1.4 / 1.5
+    # walking on the flat (§7.4.1): max roll / pitch 1.8 / 1.4 uncompensated, 1.4 / 1.5
     # compensated
     Figure("walk_flat_roll_deg", "walk_flat", "compensated", "max_abs_roll_deg", "max",
-           "target", 1.4, 0.4, "§7.3.1", _PLOT),
+           "target", 1.4, 0.4, "§7.4.1", _PLOT),
     Figure("walk_flat_pitch_deg", "walk_flat", "compensated", "max_abs_pitch_deg", "max",
-           "target", 1.5, 0.4, "§7.3.1", _PLOT),
+           "target", 1.5, 0.4, "§7.4.1", _PLOT),
     Figure("walk_flat_uncompensated_roll_deg", "walk_flat", "uncompensated", "max_abs_roll_deg",
-           "max", "target", 1.8, 0.4, "§7.3.1", _PLOT),
+           "max", "target", 1.8, 0.4, "§7.4.1", _PLOT),
     Figure("walk_flat_uncompensated_pitch_deg", "walk_flat", "uncompensated",
-           "max_abs_pitch_deg", "max", "target", 1.4, 0.4, "§7.3.1", _PLOT),
-    # the Table E.1 field (§7.3.2): max roll / pitch 8.4 / 8.9 uncompensated, 6.0 / 6.4
+           "max_abs_pitch_deg", "max", "target", 1.4, 0.4, "§7.4.1", _PLOT),
+    # the Table E.1 field (§7.4.2): max roll / pitch 8.4 / 8.9 uncompensated, 6.0 / 6.4
     # compensated
     Figure("table_e1_roll_deg", "walk_table_e1", "compensated", "max_abs_roll_deg", "max",
-           "target", 6.0, 1.5, "§7.3.2", _MAXIMA),
+           "target", 6.0, 1.5, "§7.4.2", _MAXIMA),
     Figure("table_e1_pitch_deg", "walk_table_e1", "compensated", "max_abs_pitch_deg", "max",
-           "target", 6.4, 1.5, "§7.3.2", _MAXIMA),
+           "target", 6.4, 1.5, "§7.4.2", _MAXIMA),
     Figure("table_e1_uncompensated_roll_deg", "walk_table_e1", "uncompensated",
-           "max_abs_roll_deg", "max", "target", 8.4, 1.5, "§7.3.2", _MAXIMA),
+           "max_abs_roll_deg", "max", "target", 8.4, 1.5, "§7.4.2", _MAXIMA),
     Figure("table_e1_uncompensated_pitch_deg", "walk_table_e1", "uncompensated",
-           "max_abs_pitch_deg", "max", "target", 8.9, 1.5, "§7.3.2", _MAXIMA),
+           "max_abs_pitch_deg", "max", "target", 8.9, 1.5, "§7.4.2", _MAXIMA),
 )
 
 _BY_NAME = {f.name: f for f in FIGURES}
