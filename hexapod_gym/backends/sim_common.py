@@ -11,7 +11,7 @@ contact forces and the IMU's pose).
 
 An engine provides, besides its own physics step and IMU sampling (``_sample_imu``):
 ``_read_joint_states() -> (q, qd)`` [rad, rad/s] (18,) each, ``_set_foot_friction(mu)``,
-``_physics_step()``, and the attributes ``config``, ``_sign``, ``_offset``, ``_sign_tpr``,
+``_physics_step()`` (and may override ``_physics_steps(n)``, n of them), and the attributes ``config``, ``_sign``, ``_offset``, ``_sign_tpr``,
 ``_rng``, ``initial_goal_ticks``; it calls :meth:`SimulatedServos._init_servo_rows` once before
 its first ``_derive_servo_rates``.
 """
@@ -137,13 +137,16 @@ class SimulatedServos:
         self._sample_sensors(force_all=True)
         frictionless = (4 * n_settle) // 5
         self._set_foot_friction(0.0)
-        for _ in range(frictionless):
-            self._physics_step()
+        self._physics_steps(frictionless)
         self._set_foot_friction(cfg.foot_friction)
-        for _ in range(n_settle - frictionless):
-            self._physics_step()
+        self._physics_steps(n_settle - frictionless)
         st.energy_j[r] = 0.0
         self._sample_sensors(force_all=True)
+
+    def _physics_steps(self, n: int) -> None:
+        """``n`` physics steps (an engine that runs several at once overrides this)."""
+        for _ in range(n):
+            self._physics_step()
 
     def _drive_servos(self, qpos, qvel, qadr, dofs, qfrc, frictionloss) -> None:
         """The 18 servos' side of one physics step on this robot's engine row 0 of ``qpos``
