@@ -30,13 +30,13 @@ SETTLE_S = 0.2
 
 #: name -> (SimConfig changes, AX12AParams changes, terrain name)
 CASES: dict[str, tuple[dict, dict, str]] = {
-    "table_e1": ({}, {}, "table_e1"),
+    "table_e1": ({}, {}, "table_e1_rigid"),
     "flat_noise_latency": ({"command_latency_steps": 2,
                             "imu": None, "foot_force": None}, {}, "flat"),
     "slew_load_friction": ({}, {"moving_speed": 300.0, "setpoint_time_constant_s": 0.02,
                                 "load_friction_ratio": 0.1}, "flat"),
-    "explicit_friction": ({"gear_friction": "explicit"}, {}, "table_e1"),
-    "implicit_back_emf": ({"back_emf": "implicit"}, {}, "table_e1"),
+    "explicit_friction": ({"gear_friction": "explicit"}, {}, "table_e1_rigid"),
+    "implicit_back_emf": ({"back_emf": "implicit"}, {}, "table_e1_rigid"),
     "balance_board": ({}, {}, "balance_board"),
     "foam": ({}, {}, "table_e1_foam"),
 }

@@ -51,12 +51,15 @@ _STATE_FIELDS = tuple(mujoco.batch._STATE_FIELDS)
 
 def _layout(model: mujoco.MjModel) -> tuple[int, ...]:
     """What MjData's sizes depend on: models with equal layouts can share a batch (and the
-    free joint's addresses, which the kernels take once per batch)."""
+    free joint's addresses, which the kernels take once per batch). Not the model's own
+    buffer (``nbuffer``): it grows with the names' length (foam fields of one grid differ in
+    it by a few bytes) and MjData holds nothing of its size (``Batch.set_models``: "the same
+    sizes of everything MjData holds")."""
     free = model.joint("base_link_free").id
     return tuple(int(getattr(model, k)) for k in (
         "nq", "nv", "nu", "na", "nbody", "njnt", "ngeom", "nsite", "ncam", "nlight", "nmocap",
         "nsensor", "nsensordata", "neq", "ntendon", "nwrap", "nflex", "nhfield", "nhfielddata",
-        "nmesh", "nuserdata", "nplugin", "npluginstate", "nconmax", "njmax", "nbuffer")) + (
+        "nmesh", "nuserdata", "nplugin", "npluginstate", "nconmax", "njmax")) + (
         int(model.jnt_qposadr[free]), int(model.jnt_dofadr[free]))
 
 

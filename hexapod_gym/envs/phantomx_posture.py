@@ -278,8 +278,10 @@ class PhantomXPostureEnv(gym.Env):
     task_options: options of the experiment that shape its episode: ``hold_s``, ``lead_s``,
         ``max_offset``, ``first_offset``, ``increment`` (step tests), ``duration_s`` (stand,
         rocks), ``rest_s`` (balance board); e.g. ``{"hold_s": 1.75, "lead_s": 0.75}``.
-    terrain: "flat", "table_e1", "random_blocks", "rocks", "balance_board", or a
-        :class:`Terrain`; None = the task's.
+    terrain: "flat", "table_e1", "random_blocks", "rocks", "balance_board" (any name of
+        :data:`hexapod_gym.terrain.registry.TERRAINS`: block fields are SPX 45 foam, the
+        dissertation's, and ``<name>_rigid`` the rigid boxes), or a :class:`Terrain`; None = the
+        task's.
     terrain_seed: seed of "random_blocks" / "rocks" (default 0) when no pool is drawn from; an
         error with any other terrain.
     terrain_seeds: a pool of terrain seeds to draw one from per episode - a list, a range or a

@@ -68,7 +68,7 @@ from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
 from hexapod_gym.terrain.balance_board import profile_duration_s as board_duration_s
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
-from hexapod_gym.terrain.blocks import BlockField
+from hexapod_gym.terrain.blocks import BLOCK_MATERIALS, DEFAULT_BLOCK_MATERIAL, BlockField
 from hexapod_gym.terrain.rocks import DEFAULT_SPAN_M, RockTerrain
 
 Kind = Literal["step", "stand", "walk"]
@@ -309,6 +309,10 @@ def _block_options() -> dict[str, Option]:
                              lambda v: abs(v) <= 0.15, "in [-0.15, 0.15]"),
         "approach_m": Option(APPROACH_M, float, "{B} distance from the field edge at the ends [m]",
                              lambda v: 0 <= v <= 0.5, "in [0, 0.5]"),
+        "blocks": Option(DEFAULT_BLOCK_MATERIAL, str,
+                         "block material: foam (SPX 45, Appendix E-2; the default since issue "
+                         "29) or rigid (the boxes of earlier results)",
+                         lambda v: v in BLOCK_MATERIALS, f"one of {BLOCK_MATERIALS}"),
     }
 
 
@@ -468,12 +472,12 @@ def _build_walk_field(field_: BlockField, opts: dict[str, Any]) -> RunPlan:
 
 
 def _build_walk_table_e1(opts: dict[str, Any], seed: int) -> RunPlan:
-    return _build_walk_field(BlockField.table_e1(), opts)
+    return _build_walk_field(BlockField.table_e1(material=opts["blocks"]), opts)
 
 
 def _build_walk_random(opts: dict[str, Any], seed: int) -> RunPlan:
     fs = seed if opts["field_seed"] is None else opts["field_seed"]
-    return _build_walk_field(BlockField.random(fs), opts)
+    return _build_walk_field(BlockField.random(fs, material=opts["blocks"]), opts)
 
 
 def _gait_suffix(opts: dict[str, Any]) -> str:

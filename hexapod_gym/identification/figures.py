@@ -158,14 +158,18 @@ HELD_OUT: tuple[str, ...] = tuple(f.name for f in FIGURES
 FIT: tuple[str, ...] = tuple(f.name for f in FIGURES if f.name not in HELD_OUT)
 
 
-def _figures(names: Iterable[str] | None) -> list[Figure]:
+def _figures(names: Iterable[str] | None,
+             table: Sequence[Figure] | None = None) -> list[Figure]:
+    """The figures ``names`` (default all) of ``table`` (default :data:`FIGURES`)."""
+    table = FIGURES if table is None else tuple(table)
     if names is None:
-        return list(FIGURES)
+        return list(table)
+    by_name = _BY_NAME if table is FIGURES else {f.name: f for f in table}
     out = []
     for n in names:
-        if n not in _BY_NAME:
-            raise ValueError(f"unknown figure {n!r}; the figures: {', '.join(_BY_NAME)}")
-        out.append(_BY_NAME[n])
+        if n not in by_name:
+            raise ValueError(f"unknown figure {n!r}; the figures: {', '.join(by_name)}")
+        out.append(by_name[n])
     return out
 
 
@@ -201,19 +205,23 @@ def simulated_figures(results: Sequence[Any], names: Iterable[str] | None = None
     return out
 
 
-def terms(simulated: dict[str, float], names: Iterable[str] | None = None) -> dict[str, float]:
+def terms(simulated: dict[str, float], names: Iterable[str] | None = None,
+          figures: Sequence[Figure] | None = None) -> dict[str, float]:
     """Each figure's term (in tolerances, <= 1: within the measurement's tolerance) for
     simulated values ``simulated`` (:func:`simulated_figures`); KeyError for a figure that is
-    not in ``simulated``."""
-    return {f.name: f.term(simulated[f.name]) for f in _figures(names)}
+    not in ``simulated``. figures: the measured figures (default the dissertation's,
+    :data:`FIGURES`; a robot's: :mod:`~hexapod_gym.identification.record_objective`)."""
+    return {f.name: f.term(simulated[f.name]) for f in _figures(names, figures)}
 
 
 def distance(simulated: dict[str, float], names: Iterable[str] | None = FIT,
-             weights: dict[str, float] | None = None) -> float:
+             weights: dict[str, float] | None = None,
+             figures: Sequence[Figure] | None = None) -> float:
     """The objective: the weighted root mean square of the figures' terms over ``names``
-    (default :data:`FIT`), weights 1 unless ``weights`` says otherwise; inf when a figure is
-    missing from the simulation (a run that fell over or never ran)."""
-    t = terms(simulated, names)
+    (default :data:`FIT`; None: all of ``figures``), weights 1 unless ``weights`` says
+    otherwise; inf when a figure is missing from the simulation (a run that fell over or never
+    ran). figures: as for :func:`terms`."""
+    t = terms(simulated, names, figures)
     w = weights or {}
     bad = sorted(set(w) - set(t))
     if bad:

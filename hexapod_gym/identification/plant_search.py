@@ -18,6 +18,7 @@ whose consistent values span its whole search range is one the figures cannot id
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -122,9 +123,11 @@ def run_plant(plant: dict[str, Any], figure_names: Sequence[str] | None = None,
 
 
 # ------------------------------------------------------------------ the study
-def _suggest(trial) -> dict[str, float]:
+def _suggest(trial, knobs: Sequence[str] | None = None) -> dict[str, float]:
     out: dict[str, float] = {}
     for k in KNOBS:
+        if knobs is not None and k.name not in knobs:
+            continue
         if k.integer:
             out[k.name] = trial.suggest_int(k.name, int(k.low), int(k.high))
         else:
@@ -132,13 +135,37 @@ def _suggest(trial) -> dict[str, float]:
     return out
 
 
+def _check_knobs(knobs: Sequence[str] | None) -> list[str] | None:
+    if knobs is None:
+        return None
+    bad = [k for k in knobs if k not in _KNOB]
+    if bad or not knobs:
+        raise ValueError(f"unknown plant knobs {bad}; the knobs: {', '.join(_KNOB)}" if bad
+                         else "knobs: name at least one knob, or None for all")
+    return [k.name for k in KNOBS if k.name in knobs]
+
+
+def figure_table(study) -> tuple:
+    """The measured figures of ``study``: the dissertation's (:data:`figures.FIGURES`), or
+    those of the see-saw records it was made with (``--record``)."""
+    stored = study.user_attrs["figures"].get("targets")
+    if stored is None:
+        return fig.FIGURES
+    return tuple(fig.Figure(**f) for f in stored["figures"])
+
+
 def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujoco",
-               fit: Sequence[str] = fig.FIT, held_out: Sequence[str] = fig.HELD_OUT,
+               fit: Sequence[str] | None = fig.FIT, held_out: Sequence[str] = fig.HELD_OUT,
                sampler: str = "tpe", seed: int = 0, timeout_s: float | None = None,
-               progress: bool = True):
+               progress: bool = True, targets=None, knobs: Sequence[str] | None = None):
     """Create or resume the study and run ``n_trials`` more trials in this process (the nominal
     plant first in a new study). Each trial's value is the distance over ``fit``; its figures
-    (fit and held out) and terms are kept as user attributes. Returns the study."""
+    (fit and held out) and terms are kept as user attributes. Returns the study.
+
+    targets: None, the dissertation's figures; a :class:`~hexapod_gym.identification.
+    record_objective.RecordTargets`, a robot's see-saw records (each trial runs the see-saw on
+    its plant; ``fit`` None: all of the records' features). knobs: the searched knobs (default
+    all of :data:`KNOBS`; the others stay nominal)."""
     import optuna
 
     from hexapod_gym.tuning.study import make_sampler, make_storage
@@ -147,33 +174,45 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
         raise ValueError(f"n_trials must be an integer >= 1, got {n_trials!r}")
     if sampler == "cmaes":
         raise ValueError("sampler cmaes: use tpe or random for the plant search")
+    knobs = _check_knobs(knobs)
+    table = fig.FIGURES if targets is None else targets.figures
+    if fit is None:
+        fit = [f.name for f in table if f.name not in set(held_out)]
+    fit, held_out = list(fit), list(held_out)
     overlap = sorted(set(fit) & set(held_out))
     if overlap:
         raise ValueError(f"figures both fitted and held out: {overlap}")
     names = [*fit, *held_out]
-    fig.scenarios_of(names)  # names every unknown figure
+    fig.terms(dict.fromkeys(names, 0.0), names, table)  # names every unknown figure
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(storage=make_storage(storage), study_name=study_name,
                                 sampler=make_sampler(sampler, seed), direction="minimize",
                                 load_if_exists=True)
+    expected: dict[str, Any] = {"fit": fit, "held_out": held_out, "engine": engine}
+    if targets is not None:
+        expected["targets"] = {**targets.describe(),
+                               "figures": [dataclasses.asdict(f) for f in targets.figures]}
+    if knobs is not None:
+        expected["knobs"] = knobs
     stored = study.user_attrs.get("figures")
     if stored is None:
-        study.set_user_attr("figures", {"fit": list(fit), "held_out": list(held_out),
-                                        "engine": engine})
-        study.enqueue_trial(nominal_plant(), user_attrs={"nominal": True})
-    elif stored != {"fit": list(fit), "held_out": list(held_out), "engine": engine}:
-        raise ValueError(f"study {study_name!r} was created with other figures or engine "
-                         f"({stored}); use a new --study-name")
+        study.set_user_attr("figures", expected)
+        study.enqueue_trial({k: v for k, v in nominal_plant().items()
+                             if knobs is None or k in knobs}, user_attrs={"nominal": True})
+    elif stored != json.loads(json.dumps(expected)):
+        raise ValueError(f"study {study_name!r} was created with other figures, knobs, records "
+                         f"or engine ({stored}); use a new --study-name")
     t0 = time.time()
 
     def objective(trial) -> float:
-        plant = _suggest(trial)
-        sim = run_plant(plant, names, engine)
+        plant = _suggest(trial, knobs)
+        sim = run_plant(plant, names, engine) if targets is None else targets.simulate(
+            plant, engine)
         trial.set_user_attr("figures", sim)
-        trial.set_user_attr("terms", fig.terms(sim, names))
-        trial.set_user_attr("held_out_distance", fig.distance(sim, held_out)
+        trial.set_user_attr("terms", fig.terms(sim, names, table))
+        trial.set_user_attr("held_out_distance", fig.distance(sim, held_out, figures=table)
                             if held_out else math.nan)
-        value = fig.distance(sim, fit)
+        value = fig.distance(sim, fit, figures=table)
         if progress:
             print(f"[identify-plant {time.time() - t0:6.0f}s] trial {trial.number}: distance "
                   f"{value:.3f} (held out {trial.user_attrs['held_out_distance']:.3f})",
@@ -232,7 +271,7 @@ def write_report(study, out: Path) -> Path:
     group = consistent if consistent else trials[: max(1, len(trials) // 10)]
     sp = spread(group)
     rows = []
-    for f in fig.FIGURES:
+    for f in figure_table(study):
         if f.name not in best.user_attrs["figures"]:
             continue
         role = "fit" if f.name in names["fit"] else "held out"
@@ -240,14 +279,16 @@ def write_report(study, out: Path) -> Path:
         rows.append([f.name, role, f"{'<= ' if f.kind == 'upper' else ''}{f.value:g}",
                      f"{f.tolerance:g}", f"{nom:.3g}", f"{best.user_attrs['figures'][f.name]:.3g}",
                      f"{best.user_attrs['terms'][f.name]:.2f}", f.source])
-    knob_rows = [[k.name, f"{k.low:g}-{k.high:g}", f"{k.nominal:g}",
-                  f"{best.params[k.name]:.4g}",
+    knob_rows = [[k.name, f"{k.low:g}-{k.high:g}" if k.name in best.params else "not searched",
+                  f"{k.nominal:g}", f"{best.params[k.name]:.4g}" if k.name in best.params
+                  else f"{k.nominal:g}",
                   *(f"{v:.4g}" for v in sp.get(k.name, (math.nan,) * 3)),
                   "yes" if k.name in sp and sp[k.name][0] <= k.low + 0.1 * (k.high - k.low)
                   and sp[k.name][2] >= k.high - 0.1 * (k.high - k.low) else "no", k.source]
                  for k in KNOBS]
     lines = [
-        "# Plant identification against the dissertation's figures",
+        ("# Plant identification against the dissertation's figures"
+         if "targets" not in names else "# Plant identification against see-saw records"),
         "",
         (f"Study `{study.study_name}`, {len(trials)} completed trials, engine "
         f"{names['engine']}; objective: the RMS of the fit figures' terms (each "
@@ -311,6 +352,12 @@ def add_arguments(ap) -> None:
     ap.add_argument("--held-out", nargs="*", default=None, metavar="FIGURE",
                     help="figures kept out of the objective and reported (default: the pitch "
                          "step and the balance board)")
+    ap.add_argument("--record", nargs="+", default=None, metavar="NPZ",
+                    help="fit a robot's see-saw records (hexapod-gym identify --record) instead "
+                         "of the dissertation's figures: each trial runs the same see-saw")
+    ap.add_argument("--knobs", nargs="+", default=None, metavar="KNOB",
+                    help=f"the searched knobs (default all; the rest nominal): "
+                         f"{', '.join(_KNOB)}")
     ap.add_argument("--out", type=Path, default=Path("results/identify_plant"),
                     help="folder of the report (plant_identification.md / .json)")
     ap.add_argument("--no-progress", action="store_true", help="no line per trial")
@@ -323,11 +370,17 @@ def run(args) -> int:
 
     check_storage_url(args.storage)
     writable_folder(args.out)
-    held_out = tuple(fig.HELD_OUT if args.held_out is None else args.held_out)
-    fit = tuple(args.fit) if args.fit is not None else tuple(
-        n for n in (f.name for f in fig.FIGURES) if n not in held_out)
+    targets = None
+    if args.record:
+        from hexapod_gym.identification.record_objective import record_targets
+
+        targets = record_targets(args.record)
+    default_held_out = fig.HELD_OUT if targets is None else ()
+    held_out = tuple(default_held_out if args.held_out is None else args.held_out)
+    fit = tuple(args.fit) if args.fit is not None else None
     search = (args.storage, args.study_name, args.trials, args.engine, fit, held_out,
-              args.sampler, args.seed, args.timeout_s, not args.no_progress)
+              args.sampler, args.seed, args.timeout_s, not args.no_progress, targets,
+              args.knobs)
     if args.workers == 1:
         study = run_search(*search)
     else:
@@ -338,9 +391,10 @@ def run(args) -> int:
 
 
 def _worker(search: tuple, worker: int, n_trials: int) -> None:
-    storage, name, _, engine, fit, held_out, sampler, seed, timeout_s, progress = search
+    storage, name, _, engine, fit, held_out, sampler, seed, timeout_s, progress, targets, \
+        knobs = search
     run_search(storage, name, n_trials, engine, fit, held_out, sampler, seed + 1000 * worker,
-               timeout_s, progress)
+               timeout_s, progress, targets, knobs)
 
 
 def _run_workers(search: tuple, workers: int):

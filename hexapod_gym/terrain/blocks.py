@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hexapod_gym.terrain.base import DEFAULT_GROUND_FRICTION, BoxCompound, Plane, Terrain
+from hexapod_gym.terrain.compliance import spx45_contact
 
 #: Table E.1 [cm]: row i, column j.
 TABLE_E1_CM = np.array(
@@ -45,6 +46,34 @@ PLATFORM_SIZE_M = (2.4, 1.2)  # Appendix E-2
 RANDOM_MEAN_CM, RANDOM_STD_CM, MAX_HEIGHT_CM = 4.0, 1.8, 8.0
 
 
+#: Block materials of the named fields: "foam" is the dissertation's SPX 45 (Appendix E-2,
+#: :mod:`hexapod_gym.terrain.compliance`), the default since issue 29; "rigid" the boxes of before.
+BLOCK_MATERIALS = ("foam", "rigid")
+DEFAULT_BLOCK_MATERIAL = "foam"
+
+
+def block_contact(material: str) -> dict[str, float]:
+    """The :class:`BlockField` contact keyword arguments of a block ``material`` (one of
+    :data:`BLOCK_MATERIALS`): foam -> SPX 45's stiffness and damping, rigid -> none."""
+    if material == "foam":
+        return spx45_contact()
+    if material == "rigid":
+        return {}
+    raise ValueError(f"block material must be one of {BLOCK_MATERIALS}, got {material!r}")
+
+
+def with_block_material(material: str | None, kwargs: dict) -> dict:
+    """``kwargs`` with the contact of ``material``; explicit contact keywords win when no
+    material is named (None), and naming both is an error."""
+    explicit = {"contact_stiffness_n_m", "contact_damping_n_s_m"} & kwargs.keys()
+    if explicit:
+        if material is not None:
+            raise ValueError(f"give a block material ({material!r}) or contact keywords "
+                             f"({sorted(explicit)}), not both")
+        return kwargs
+    return {**kwargs, **block_contact(DEFAULT_BLOCK_MATERIAL if material is None else material)}
+
+
 def random_heights_cm(seed: int, shape: tuple[int, int] = (10, 10)) -> np.ndarray:
     """A random block field made the Appendix E-2 way, reproducible from ``seed``."""
     rng = np.random.default_rng(seed)
@@ -60,7 +89,9 @@ class BlockField(Terrain):
     ladder scales it with the robot's leg length).
     ``contact_stiffness_n_m``, ``contact_damping_n_s_m``: a compliant block surface (foam),
     PyBullet's ``changeDynamics(contactStiffness, contactDamping)`` on the blocks only
-    (:mod:`hexapod_gym.terrain.compliance`); None (default): rigid blocks.
+    (:mod:`hexapod_gym.terrain.compliance`); None: rigid blocks. The constructor takes them as
+    given (default rigid); the named fields (:meth:`table_e1`, :meth:`random`, :meth:`from_csv`,
+    the ladder's) take a ``material`` instead, foam by default (:data:`BLOCK_MATERIALS`).
     """
 
     def __init__(
@@ -96,20 +127,22 @@ class BlockField(Terrain):
         self.field_size_m = (rows * self.block_size_m, cols * self.block_size_m)
 
     @classmethod
-    def table_e1(cls, variant: str = "original", **kwargs) -> BlockField:
+    def table_e1(cls, variant: str = "original", material: str | None = None,
+                 **kwargs) -> BlockField:
         """The dissertation's field (Table E.1), or a variant of it with the same height
         statistics: "mirrored" (left-right), "reversed" (front-back), "transposed" (rows and
-        columns swapped)."""
+        columns swapped). material: "foam" (default, Appendix E-2's SPX 45) or "rigid"."""
         grids = {"original": TABLE_E1_CM, "mirrored": TABLE_E1_CM[:, ::-1],
                  "reversed": TABLE_E1_CM[::-1, :], "transposed": TABLE_E1_CM.T}
         if variant not in grids:
             raise ValueError(f"Table E.1 variant must be one of {sorted(grids)}, got {variant!r}")
-        return cls(np.ascontiguousarray(grids[variant]), **kwargs)
+        return cls(np.ascontiguousarray(grids[variant]), **with_block_material(material, kwargs))
 
     @classmethod
-    def from_csv(cls, path: str | Path, **kwargs) -> BlockField:
+    def from_csv(cls, path: str | Path, material: str | None = None, **kwargs) -> BlockField:
         """A measured or designed field: a CSV grid of block heights [cm] in the dissertation's
-        convention (top = height - 1.6 cm above the platform), rows along +x."""
+        convention (top = height - 1.6 cm above the platform), rows along +x. material: "foam"
+        (default) or "rigid"."""
         p = Path(path)
         if not p.is_file():
             raise FileNotFoundError(f"no block field file {p}")
@@ -117,12 +150,13 @@ class BlockField(Terrain):
             heights = np.loadtxt(p, delimiter=",", ndmin=2)
         except ValueError as exc:
             raise ValueError(f"{p}: not a CSV grid of heights in cm ({exc})") from None
-        return cls(heights, **kwargs)
+        return cls(heights, **with_block_material(material, kwargs))
 
     @classmethod
-    def random(cls, seed: int, **kwargs) -> BlockField:
-        """A seeded random field made the Appendix E-2 way."""
-        return cls(random_heights_cm(seed), **kwargs)
+    def random(cls, seed: int, material: str | None = None, **kwargs) -> BlockField:
+        """A seeded random field made the Appendix E-2 way. material: "foam" (default) or
+        "rigid"."""
+        return cls(random_heights_cm(seed), **with_block_material(material, kwargs))
 
     @property
     def x_range_m(self) -> tuple[float, float]:

@@ -36,6 +36,7 @@ from hexapod_gym.terrain.blocks import (
     RANDOM_MEAN_CM,
     RANDOM_STD_CM,
     BlockField,
+    with_block_material,
 )
 from hexapod_gym.terrain.roughness import LEG_LENGTH_M
 
@@ -82,10 +83,12 @@ def ladder_heights_cm(level: int, seed: int, leg_length_m: float = LEG_LENGTH_M,
 
 
 def ladder_field(level: int, seed: int, leg_length_m: float = LEG_LENGTH_M,
-                 **kwargs) -> BlockField:
-    """The ladder's block field at ``level`` from ``seed``, block side scaled with the leg."""
+                 material: str | None = None, **kwargs) -> BlockField:
+    """The ladder's block field at ``level`` from ``seed``, block side scaled with the leg.
+    material: "foam" (default, the dissertation's blocks) or "rigid"."""
     return BlockField(ladder_heights_cm(level, seed, leg_length_m),
-                      block_size_m=BLOCK_LEG_FRACTION * leg_length_m, **kwargs)
+                      block_size_m=BLOCK_LEG_FRACTION * leg_length_m,
+                      **with_block_material(material, kwargs))
 
 
 def parse_levels(spec: str | int | Sequence[int]) -> list[int]:

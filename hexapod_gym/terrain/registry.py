@@ -4,7 +4,8 @@
 name                      what                                                 seeded
 ========================  ===================================================  ==========
 ``flat``                  the infinite floor                                   no
-``table_e1``              the Table E.1 block field (Appendix E-2)             no
+``table_e1``              the Table E.1 block field (Appendix E-2), SPX 45     no
+                          foam blocks (:mod:`.compliance`)
 ``table_e1_mirrored``     ... mirrored left-right (and ``_reversed``,          no
                           front-back; ``_transposed``, rows and columns)
 ``random_blocks``         a seeded random block field (Appendix E-2 method)    yes
@@ -16,8 +17,13 @@ name                      what                                                 s
                           ground tilted sideways) (:mod:`.slopes`)
 ``step_up``               a 3 cm step up (``step_down``: down)                 no
 ``smooth_random``         a seeded band-limited heightfield (:mod:`.heightfield`) yes
-``table_e1_foam``         Table E.1 with SPX 45 foam contact (:mod:`.compliance`) no
+``table_e1_foam``         the old name of ``table_e1`` (foam since issue 29)   no
+``<block field>_rigid``   a block field above with rigid blocks: table_e1,     as above
+                          its variants, random_blocks, ladder_0 .. _11
 ========================  ===================================================  ==========
+
+Block fields are the dissertation's SPX 45 foam (Appendix E-2) by default; the ``_rigid`` names
+keep the rigid boxes every result before issue 29 was measured on.
 
 :func:`terrain_from_spec` also reads parameterised specs for the command line:
 ``slope_up:15`` (angle [deg]), ``step_down:0.05`` (height [m]), ``ladder:LEVEL`` (with a seed),
@@ -34,7 +40,6 @@ from functools import partial
 from hexapod_gym.terrain.balance_board import BalanceBoard, dissertation_tilt_profile
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
 from hexapod_gym.terrain.blocks import BlockField
-from hexapod_gym.terrain.compliance import spx45_contact
 from hexapod_gym.terrain.heightfield import HeightfieldTerrain
 from hexapod_gym.terrain.ladder import N_LEVELS, ladder_field
 from hexapod_gym.terrain.rocks import RockTerrain
@@ -48,13 +53,18 @@ DEFAULT_SLOPE_DEG = 10.0
 DEFAULT_STEP_M = 0.03
 SLOPES = ("slope_up", "slope_down", "slope_side")
 STEPS = ("step_up", "step_down")
+#: The block fields with foam blocks (the default material) ...
+_FOAM_FIELDS = ("table_e1", *TABLE_E1_VARIANTS, "random_blocks", *LADDER_TERRAINS)
+#: ... and the same with rigid ones.
+RIGID_BLOCK_FIELDS = tuple(f"{n}_rigid" for n in _FOAM_FIELDS)
 TERRAINS = ("flat", "table_e1", *TABLE_E1_VARIANTS, "random_blocks", "rocks", "balance_board",
-            *LADDER_TERRAINS, *SLOPES, *STEPS, "smooth_random", "table_e1_foam")
+            *LADDER_TERRAINS, *SLOPES, *STEPS, "smooth_random", "table_e1_foam",
+            *RIGID_BLOCK_FIELDS)
 #: Terrains drawn from a seed (``terrain_seed``).
-SEEDED_TERRAINS = ("random_blocks", "rocks", *LADDER_TERRAINS, "smooth_random")
+SEEDED_TERRAINS = ("random_blocks", "rocks", *LADDER_TERRAINS, "smooth_random",
+                   "random_blocks_rigid", *(f"{n}_rigid" for n in LADDER_TERRAINS))
 #: Terrains that are block fields (walks start on the platform before them).
-BLOCK_FIELDS = ("table_e1", *TABLE_E1_VARIANTS, "random_blocks", *LADDER_TERRAINS,
-                "table_e1_foam")
+BLOCK_FIELDS = (*_FOAM_FIELDS, "table_e1_foam", *RIGID_BLOCK_FIELDS)
 
 
 def make_terrain(
@@ -74,12 +84,14 @@ def make_terrain(
     """
     if name == "flat":
         return FlatTerrain()
-    if name == "table_e1":
-        return BlockField.table_e1()
+    material = "rigid" if name in RIGID_BLOCK_FIELDS else "foam"
+    name = name.removesuffix("_rigid") if name in RIGID_BLOCK_FIELDS else name
+    if name in ("table_e1", "table_e1_foam"):
+        return BlockField.table_e1(material=material)
     if name in TABLE_E1_VARIANTS:
-        return BlockField.table_e1(name.removeprefix("table_e1_"))
+        return BlockField.table_e1(name.removeprefix("table_e1_"), material=material)
     if name == "random_blocks":
-        return BlockField.random(seed)
+        return BlockField.random(seed, material=material)
     if name == "rocks":
         if body_height_gait_m is None:
             raise ValueError("terrain 'rocks' needs body_height_gait_m (the standing pose)")
@@ -90,15 +102,13 @@ def make_terrain(
             return BalanceBoard()
         return BalanceBoard(profile=partial(dissertation_tilt_profile, rest_s=board_rest_s))
     if name in LADDER_TERRAINS:
-        return ladder_field(int(name.removeprefix("ladder_")), seed)
+        return ladder_field(int(name.removeprefix("ladder_")), seed, material=material)
     if name in SLOPES:
         return SlopeTerrain(DEFAULT_SLOPE_DEG, name.removeprefix("slope_"))
     if name in STEPS:
         return StepTerrain(DEFAULT_STEP_M, name.removeprefix("step_"))
     if name == "smooth_random":
         return HeightfieldTerrain.smooth_random(seed)
-    if name == "table_e1_foam":
-        return BlockField.table_e1(**spx45_contact())
     raise ValueError(f"terrain must be one of {TERRAINS}, got {name!r}")
 
 

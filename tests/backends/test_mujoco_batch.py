@@ -179,13 +179,15 @@ def test_block_fields_of_one_grid_share_one_batch_and_the_pad_changes_nothing(mo
     from hexapod_gym.terrain.blocks import BlockField
     from hexapod_gym.terrain.compliance import spx45_contact
 
-    fields = [BlockField.random(s) for s in range(16)]
-    zeros = {int(np.count_nonzero(f.heights_cm <= 0)) for f in fields}
-    assert len(zeros) > 1  # the fields do differ in their block counts
-    with MujocoRobots(16, SimConfig(), fields, seed=list(range(16))) as robots:
-        assert [len(b.members) for b in robots._batches] == [16]
-        models = [r.model for r in robots.robots]
-        assert len({(m.ngeom, m.nbvh, m.nbody) for m in models}) == 1
+    for material in ("rigid", "foam"):
+        fields = [BlockField.random(s, material=material) for s in range(16)]
+        zeros = {int(np.count_nonzero(f.heights_cm <= 0)) for f in fields}
+        assert len(zeros) > 1  # the fields do differ in their block counts
+        with MujocoRobots(16, SimConfig(), fields, seed=list(range(16))) as robots:
+            assert [len(b.members) for b in robots._batches] == [16], material
+            models = [r.model for r in robots.robots]
+            assert len({(m.ngeom, m.nbvh, m.nbody) for m in models}) == 1
+    fields = [BlockField.random(s, material="rigid") for s in range(2)]
 
     def trajectory(terrain) -> np.ndarray:
         b = mujoco_backend.MujocoBackend(SimConfig(), terrain, seed=3)

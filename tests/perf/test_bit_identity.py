@@ -65,7 +65,7 @@ BACKEND_CASES: dict[str, tuple[dict, dict, str]] = {
         {"command_latency_steps": 2, "payload_kg": 0.1, "link_mass_scale": 1.05},
         {"moving_speed": 150.0, "setpoint_time_constant_s": 0.02, "load_friction_ratio": 0.1,
          "viscous_friction_nm_s": 0.01, "compliance_margin_ticks": 2.0},
-        "table_e1"),
+        "table_e1_rigid"),
     "balance_board": ({}, {}, "balance_board"),
 }
 

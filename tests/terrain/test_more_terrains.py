@@ -90,14 +90,22 @@ def test_smooth_random_field_is_seeded_and_band_limited():
 
 
 def test_compliant_blocks_get_the_foam_contact_and_rigid_stays_rigid():
-    foam = make_terrain("table_e1_foam")
+    foam = make_terrain("table_e1")  # foam is the default block material (issue 29)
     assert foam.contact_stiffness_n_m == SPX45_CONTACT_STIFFNESS_N_M == pytest.approx(16200.0)
+    for name in ("table_e1_foam", "random_blocks", "table_e1_mirrored", "ladder_3"):
+        assert make_terrain(name, 3).contact_stiffness_n_m == SPX45_CONTACT_STIFFNESS_N_M, name
+    for name in ("table_e1_rigid", "random_blocks_rigid", "table_e1_mirrored_rigid",
+                 "ladder_3_rigid"):
+        t = make_terrain(name, 3)
+        assert t.contact_stiffness_n_m is None and t.contact_damping_n_s_m is None, name
+    assert np.array_equal(make_terrain("random_blocks_rigid", 3).heights_cm,
+                          make_terrain("random_blocks", 3).heights_cm)
     c = p.connect(p.DIRECT)
     try:
         built = build_terrain(foam, c)
         info = p.getDynamicsInfo(built.body_ids[-1], -1, physicsClientId=c)
         assert info[9] == pytest.approx(SPX45_CONTACT_STIFFNESS_N_M)  # contact stiffness
-        rigid = build_terrain(make_terrain("table_e1"), c)
+        rigid = build_terrain(make_terrain("table_e1_rigid"), c)
         assert p.getDynamicsInfo(rigid.body_ids[-1], -1, physicsClientId=c)[9] < 0  # default
     finally:
         p.disconnect(c)
@@ -106,6 +114,11 @@ def test_compliant_blocks_get_the_foam_contact_and_rigid_stays_rigid():
         BlockField(contact_stiffness_n_m=1e4)
     with pytest.raises(ValueError, match="contact_stiffness_n_m must be > 0"):
         BlockField(**{**spx45_contact(), "contact_stiffness_n_m": -1.0})
+    with pytest.raises(ValueError, match="block material must be one of"):
+        BlockField.random(0, material="wood")
+    with pytest.raises(ValueError, match="not both"):
+        BlockField.table_e1(material="rigid", **spx45_contact())
+    assert BlockField.table_e1(**spx45_contact()).contact_stiffness_n_m is not None
 
 
 @pytest.mark.parametrize("terrain, kw", [("slope_up", {}), ("ladder_2", {"terrain_seed": 20000}),
