@@ -33,9 +33,12 @@ from hexapod_gym.identification import protocol as experiment
 
 def simulate(period_s: float, compliance_slope_ticks: float = 32.0, response_s: float = 0.0,
              latency_steps: int = 0, seed: int = 0,
-             protocol: experiment.IdentificationProtocol | None = None) -> experiment.IdentificationRecord:
-    """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs."""
+             protocol: experiment.IdentificationProtocol | None = None,
+             plant: dict | None = None) -> experiment.IdentificationRecord:
+    """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs (and
+    ``plant``: further SimConfig overrides, ``a__b`` nested, applied last)."""
     from hexapod_gym.backends.sim import SimBackend, SimConfig
+    from hexapod_gym.episode.experiments import apply_plant
     from hexapod_gym.robot.ax12 import AX12AParams
 
     cfg = dataclasses.replace(
@@ -44,25 +47,33 @@ def simulate(period_s: float, compliance_slope_ticks: float = 32.0, response_s: 
                              setpoint_time_constant_s=response_s),
         command_latency_steps=latency_steps,
     )
+    cfg = apply_plant(cfg, plant or {})
     with SimBackend(cfg, seed=seed) as backend:
         rec = experiment.run_identification(backend, protocol)
     rec.meta.update(compliance_slope_ticks=compliance_slope_ticks, response_s=response_s,
-                    latency_steps=latency_steps)
+                    latency_steps=latency_steps, plant=dict(plant or {}))
     return rec
 
 
 def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment.IdentificationProtocol,
-                seed: int = 0) -> experiment.IdentificationRecord:
-    """Run the experiment as a rollout on the real robot or the emulated one (HIL, lockstep)."""
+                seed: int = 0, plant: dict | None = None) -> experiment.IdentificationRecord:
+    """Run the experiment as a rollout on the real robot or the emulated one (HIL, lockstep;
+    ``plant``: the emulated robot's simulator's SimConfig overrides, the truth a fit of the
+    record should recover)."""
     from hexapod_gym.real.config import load_config
     from hexapod_gym.rollout.run import run_rollout
 
     config = load_config(config_path)
     rig = None
+    if plant and backend_kind != "emulated":
+        raise ValueError(f"a plant is a simulator's: backend {backend_kind!r} has its own")
     if backend_kind == "emulated":
+        from hexapod_gym.backends.sim import SimConfig
+        from hexapod_gym.episode.experiments import apply_plant
         from hexapod_gym.real.hil import HilRig
 
-        rig = HilRig(config, seed=seed, mode="lockstep")
+        rig = HilRig(config, sim_config=apply_plant(SimConfig(), plant or {}), seed=seed,
+                     mode="lockstep")
         backend = rig.make_backend()
     else:
         from hexapod_gym.real.backend import RealBackend
@@ -77,7 +88,10 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment
             rig.close()
     if res.exit_code != 0:
         raise RuntimeError(f"the identification rollout stopped: {res.stop_reason}")
-    return policy.record.finish()
+    rec = policy.record.finish()
+    if plant:
+        rec.meta["plant"] = dict(plant)
+    return rec
 
 
 def loop_prediction(features: fit.PlantFeatures, k_p_m_per_n: float) -> dict[str, float]:
@@ -139,6 +153,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--response", type=float, default=0.0,
                     help="sim: servo first-order goal response [s]")
     ap.add_argument("--latency-steps", type=int, default=0, help="sim: command latency")
+    ap.add_argument("--plant", default="", metavar="JSON",
+                    help="sim / emulated: SimConfig overrides as JSON (a__b nested), e.g. "
+                         "'{\"command_latency_steps\": 2}': the plant a fit should recover")
     ap.add_argument("--offsets-mm", type=float, nargs="+", default=None, metavar="MM",
                     help="see-saw offsets [mm], in order (default 0 1 2 -1 -2 0; smaller for "
                          "a stiffer robot whose raised tripod unloads)")
@@ -165,16 +182,19 @@ def run(args: argparse.Namespace) -> int:
         if args.hold_s is not None:
             kw["hold_s"] = args.hold_s
         protocol = experiment.IdentificationProtocol(**kw)
+        from hexapod_gym.episode.experiments import plant_overrides
+
+        plant = plant_overrides(args.plant)
         if args.from_record:
             rec = experiment.IdentificationRecord.load(args.from_record)
             name = f"record ({rec.source})"
         elif args.backend == "sim":
             rec = simulate(args.period, args.compliance_slope_ticks, args.response, args.latency_steps, args.seed,
-                           protocol)
+                           protocol, plant)
             name = (f"sim slope {args.compliance_slope_ticks:g}, response {1e3 * args.response:g} ms, "
                     f"latency {args.latency_steps}")
         else:
-            rec = on_hardware(args.backend, args.config, protocol, args.seed)
+            rec = on_hardware(args.backend, args.config, protocol, args.seed, plant)
             name = args.backend
         measured = fit.extract_features(rec)
     except (ValueError, RuntimeError, OSError) as exc:
@@ -184,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
         rec.save(args.record)
     columns = {name: measured}
     is_default_sim = (not args.from_record and args.backend == "sim" and args.compliance_slope_ticks == 32.0
-                      and args.response == 0.0 and args.latency_steps == 0)
+                      and args.response == 0.0 and args.latency_steps == 0 and not plant)
     if not is_default_sim:
         try:
             columns["sim, factory AX-12A"] = fit.extract_features(

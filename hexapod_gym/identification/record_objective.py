@@ -23,8 +23,10 @@ steps small).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -143,11 +145,18 @@ class RecordTargets:
                 "period_s": self.period_s}
 
 
-def record_targets(records: Sequence[IdentificationRecord | str]) -> RecordTargets:
+def _load(path) -> IdentificationRecord:
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"no see-saw record {path} (hexapod-gym identify --record)")
+    return IdentificationRecord.load(path)
+
+
+def record_targets(records: Sequence[IdentificationRecord | str | os.PathLike]
+                   ) -> RecordTargets:
     """The objective of one or more see-saw records (records, or ``.npz`` paths written by
     ``hexapod-gym identify --record``). The records must share their protocol and control
     period; ValueError naming the one that does not, or a record that cannot be fitted."""
-    recs = [IdentificationRecord.load(r) if isinstance(r, str) else r for r in records]
+    recs = [r if isinstance(r, IdentificationRecord) else _load(r) for r in records]
     if not recs:
         raise ValueError("record_targets needs at least one see-saw record")
     first = recs[0]
