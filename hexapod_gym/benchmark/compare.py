@@ -131,6 +131,36 @@ def compare(a_root: Path, b_root: Path, rename: dict[str, str] | None = None,
     return out
 
 
+#: The figures ``--summary`` tabulates per scenario and policy (means over the runs).
+SUMMARY_FIELDS = ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg",
+                  "fell")
+
+
+def summary(a: Path, b: Path, fields: tuple[str, ...] = SUMMARY_FIELDS) -> str:
+    """A Markdown table of the benchmark folders' (``runs.json``) means per scenario and
+    policy, before (A) -> after (B), of the (scenario, policy) groups whose figures moved: the
+    before/after table a change that moves numbers on purpose reports."""
+    from hexapod_gym._tables import markdown_table
+
+    def groups(root: Path) -> dict[tuple[str, str], dict[str, float]]:
+        runs = _load(root / "runs.json" if root.is_dir() else root)
+        acc: dict[tuple[str, str], list[dict]] = {}
+        for r in runs:
+            acc.setdefault((r["scenario"], r["policy"]), []).append(r)
+        return {k: {f: sum(float(r[f]) for r in v) / len(v) for f in fields}
+                for k, v in acc.items()}
+
+    ga, gb = groups(a), groups(b)
+    rows = []
+    for key in ga:
+        if key not in gb or ga[key] == gb[key]:
+            continue
+        rows.append([*key, *(f"{ga[key][f]:.2f} -> {gb[key][f]:.2f}" for f in fields)])
+    if not rows:
+        return "no figure moved"
+    return markdown_table(["scenario", "policy", *fields], rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m hexapod_gym.benchmark.compare",
                                  description=__doc__.splitlines()[0])
@@ -141,6 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ignore", nargs="*", default=[], metavar="PREFIX",
                     help="leave out fields whose name starts with PREFIX (a metric whose "
                          "definition changed on purpose)")
+    ap.add_argument("--summary", action="store_true",
+                    help="benchmark folders: print the before -> after means per scenario and "
+                         "policy of the groups that moved, then compare as usual")
     args = ap.parse_args(argv)
     rename = {}
     for item in args.rename:
@@ -148,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
         if not sep or not old or not new:
             ap.error(f"--rename takes OLD=NEW, got {item!r}")
         rename[old] = new
+    if args.summary:
+        print(summary(args.a, args.b))
     try:
         diffs = compare(args.a, args.b, rename, tuple(args.ignore))
     except FileNotFoundError as exc:

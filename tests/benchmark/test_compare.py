@@ -36,3 +36,19 @@ def test_a_changed_number_a_missing_row_and_renames(tmp_path, capsys):
     assert compare(a, renamed, {"walk_blocks": "walk_table_e1"}) == []
     step_changed = _runs(tmp_path / "d", [{**ROW, "step_responses": [{"rise_time_s": 0.6}]}])
     assert compare(a, step_changed) and compare(a, step_changed, ignore=("step_",)) == []
+
+
+def test_summary_tabulates_the_groups_that_moved(tmp_path, capsys):
+    full = {**ROW, "max_abs_roll_deg": 2.0, "max_abs_pitch_deg": 1.0, "rms_pitch_deg": 0.4,
+            "fell": False}
+    still = {**full, "scenario": "height_step"}
+    a = _runs(tmp_path / "a", [full, {**full, "variant": "back", "rms_roll_deg": 0.7}, still])
+    b = _runs(tmp_path / "b", [{**full, "rms_roll_deg": 0.9},
+                               {**full, "variant": "back", "rms_roll_deg": 0.7}, still])
+    assert main([str(a), str(b), "--summary"]) == 1
+    out = capsys.readouterr().out
+    assert "0.60 -> 0.80" in out  # the mean RMS roll over the two runs
+    assert "height_step" not in out.split("runs.json")[0]  # unchanged groups are left out
+    from hexapod_gym.benchmark.compare import summary
+
+    assert summary(a, a) == "no figure moved"
