@@ -56,17 +56,24 @@ KNOBS: tuple[PlantKnob, ...] = (
     PlantKnob("actuator__compliance_slope_ticks", 16, 128, 32,
               "registers 28/29, factory 32; the dissertation does not give its setting",
               log=True),
-    PlantKnob("actuator__compliance_margin_ticks", 0, 4, 1,
-              "registers 26/27, factory 1 (ROBOTIS e-manual)"),
-    PlantKnob("actuator__punch", 0, 64, 32, "register 48, factory 32 (ROBOTIS e-manual)"),
-    PlantKnob("actuator__torque_limit", 512, 1023, 1023,
-              "register 34, factory 1023; a worn or current-limited servo gives less"),
-    PlantKnob("actuator__coulomb_friction_nm", 0.0, 0.1, 0.03,
-              "gear friction, unpublished for the AX-12A: 0.03 N m today (robot/ax12.py)"),
+    PlantKnob("actuator__compliance_margin_ticks", 0, 8, 1,
+              "registers 26/27, factory 1 (ROBOTIS e-manual); up to 8 for a worn gear train "
+              "(the first search's best plants sat at the old edge, 4)"),
+    PlantKnob("actuator__punch", 0, 128, 32,
+              "register 48, factory 32 (ROBOTIS e-manual); the register goes to 1023"),
+    PlantKnob("actuator__torque_limit", 256, 1023, 1023,
+              "register 34, factory 1023; a worn or current-limited servo gives less (the "
+              "first search's best plants sat at the old edge, 512)"),
+    PlantKnob("actuator__coulomb_friction_nm", 0.0, 0.2, 0.03,
+              "gear friction, unpublished for the AX-12A: 0.03 N m today (robot/ax12.py); "
+              "up to 13 % of the 1.5 N m stall torque (the first search sat at 0.1)"),
     PlantKnob("actuator__viscous_friction_nm_s", 0.0, 0.05, 0.0,
               "gear viscous friction beyond the motor's back-EMF, unpublished: 0 today"),
-    PlantKnob("actuator__setpoint_time_constant_s", 0.0, 0.05, 0.0,
+    PlantKnob("actuator__setpoint_time_constant_s", 0.0, 0.1, 0.0,
               "first-order lag of the servo's response to a new goal, unpublished: 0 today"),
+    PlantKnob("actuator__load_friction_ratio", 0.0, 0.3, 0.0,
+              "gear friction growing with the load torque (BAM models of Dynamixel MX "
+              "servos, Duclusaud et al. 2024): 0 today"),
 )
 _KNOB = {k.name: k for k in KNOBS}
 
@@ -327,6 +334,105 @@ def write_report(study, out: Path) -> Path:
     return md
 
 
+# ------------------------------------------------------------------ sensitivity
+def sensitivity_plants(knobs: Sequence[str] | None = None) -> list[tuple[str, dict[str, float]]]:
+    """(label, plant) of the one-at-a-time sweep: the nominal plant, then each knob of
+    ``knobs`` (default all) alone at its range's low and high edge (an edge equal to the
+    nominal value is left out)."""
+    knobs = _check_knobs(knobs) or [k.name for k in KNOBS]
+    out = [("nominal", nominal_plant())]
+    for name in knobs:
+        k = _KNOB[name]
+        for edge in (k.low, k.high):
+            if edge != k.nominal:
+                out.append((f"{name}={edge:g}", {**nominal_plant(), name: edge}))
+    return out
+
+
+def sensitivity(figure_names: Sequence[str] | None = None, knobs: Sequence[str] | None = None,
+                engine: str = "mujoco", workers: int = 1, progress: bool = True
+                ) -> list[tuple[str, dict[str, float]]]:
+    """Each plant of :func:`sensitivity_plants` run for the figures ``figure_names`` (default
+    all): [(label, simulated figures)], nominal first. A figure that no knob moves beyond its
+    tolerance cannot be fitted by the knobs; a knob that moves no figure cannot be identified
+    by them."""
+    plants = sensitivity_plants(knobs)
+    names = list(figure_names) if figure_names is not None else [f.name for f in fig.FIGURES]
+    t0 = time.time()
+    if workers == 1:
+        out = []
+        for i, (label, plant) in enumerate(plants):
+            out.append((label, run_plant(plant, names, engine)))
+            if progress:
+                print(f"[sensitivity {time.time() - t0:6.0f}s] {i + 1}/{len(plants)} {label}",
+                      flush=True)
+        return out
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(run_plant, plant, names, engine) for _, plant in plants]
+        out = []
+        for i, ((label, _), fut) in enumerate(zip(plants, futures)):
+            out.append((label, fut.result()))
+            if progress:
+                print(f"[sensitivity {time.time() - t0:6.0f}s] {i + 1}/{len(plants)} {label}",
+                      flush=True)
+    return out
+
+
+def write_sensitivity(rows: list[tuple[str, dict[str, float]]], out: Path,
+                      engine: str = "mujoco") -> Path:
+    """``out/plant_sensitivity.md`` / ``.json``: every figure per plant of the sweep, its term
+    against the measurement, and per figure the knobs that move it by more than a
+    tolerance."""
+    from hexapod_gym._tables import markdown_table
+
+    out.mkdir(parents=True, exist_ok=True)
+    (nominal_label, nominal), rest = rows[0], rows[1:]
+    names = [f.name for f in fig.FIGURES if f.name in nominal]
+    by_name = {f.name: f for f in fig.FIGURES}
+    table = []
+    moved_by: dict[str, list[str]] = {n: [] for n in names}
+    for n in names:
+        f = by_name[n]
+        cells = [n, f"{'<= ' if f.kind == 'upper' else ''}{f.value:g} +- {f.tolerance:g}",
+                 f"{nominal[n]:.3g}"]
+        for label, sim in rest:
+            delta = sim[n] - nominal[n]
+            cells.append(f"{sim[n]:.3g}" + (" *" if abs(delta) > f.tolerance else ""))
+            if abs(delta) > f.tolerance:
+                moved_by[n].append(label)
+        table.append(cells)
+    unmoved = [n for n in names if not moved_by[n]]
+    silent = [label for label, sim in rest
+              if all(abs(sim[n] - nominal[n]) <= by_name[n].tolerance for n in names)]
+    lines = [
+        "# Plant sensitivity: one knob at a time at its range's edges",
+        "",
+        (f"Engine {engine}; the reproduction report's quick forms (`hexapod-gym identify-plant "
+        "--sensitivity`). Each column is the nominal plant with one knob at an edge of its "
+        "searched range; `*`: the figure moved by more than its measurement's tolerance."),
+        "",
+        markdown_table(["figure", "measured", nominal_label, *(label for label, _ in rest)],
+                       table),
+        "",
+        "Figures no single knob moves beyond their tolerance: "
+        + (", ".join(unmoved) if unmoved else "none") + ".",
+        "",
+        "Knob edges that move no figure beyond its tolerance: "
+        + (", ".join(silent) if silent else "none") + ".",
+        "",
+    ]
+    md = out / "plant_sensitivity.md"
+    md.write_text("\n".join(lines))
+    (out / "plant_sensitivity.json").write_text(json.dumps(
+        {"engine": engine, "rows": [{"plant": label, "figures": sim} for label, sim in rows],
+         "moved_by": moved_by, "unmoved_figures": unmoved, "silent_knob_edges": silent},
+        indent=1) + "\n")
+    return md
+
+
 # ------------------------------------------------------------------ command line
 def add_arguments(ap) -> None:
     """``hexapod-gym identify-plant``'s options."""
@@ -358,6 +464,9 @@ def add_arguments(ap) -> None:
     ap.add_argument("--knobs", nargs="+", default=None, metavar="KNOB",
                     help=f"the searched knobs (default all; the rest nominal): "
                          f"{', '.join(_KNOB)}")
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="instead of a search: the nominal plant and each knob alone at its "
+                         "range's edges, every figure (plant_sensitivity.md / .json)")
     ap.add_argument("--out", type=Path, default=Path("results/identify_plant"),
                     help="folder of the report (plant_identification.md / .json)")
     ap.add_argument("--no-progress", action="store_true", help="no line per trial")
@@ -370,6 +479,14 @@ def run(args) -> int:
 
     check_storage_url(args.storage)
     writable_folder(args.out)
+    if args.sensitivity:
+        if args.record:
+            raise ValueError("--sensitivity runs the dissertation's figures, not --record")
+        rows = sensitivity(args.fit, args.knobs, args.engine, args.workers,
+                           not args.no_progress)
+        md = write_sensitivity(rows, args.out, args.engine)
+        print(f"identify-plant: {md}", flush=True)
+        return 0
     targets = None
     if args.record:
         from hexapod_gym.identification.record_objective import record_targets

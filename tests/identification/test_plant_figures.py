@@ -120,3 +120,33 @@ def test_identify_plant_runs_a_resumable_study_and_reports(tmp_path, capsys):
     with pytest.raises(SystemExit):  # a held-out figure cannot be fitted too
         cli.main([*argv[:-4], "--fit", "rocks_compensated_roll_deg", "--held-out",
                   "rocks_compensated_roll_deg"])
+
+
+def test_sensitivity_sweeps_each_knob_edge_and_names_what_moves(tmp_path, monkeypatch, capsys):
+    """The one-at-a-time sweep: nominal, then each knob at each edge that differs from nominal;
+    the report marks figures moved beyond their tolerance and names the unmoved figures and the
+    silent knob edges (a fake simulation: only the latency moves the roll step's rise)."""
+    from hexapod_gym import cli
+
+    plants = ps.sensitivity_plants(["command_latency_steps", "actuator__punch"])
+    assert [label for label, _ in plants] == [
+        "nominal", "command_latency_steps=5", "actuator__punch=0", "actuator__punch=128"]
+    assert plants[1][1] == {**ps.nominal_plant(), "command_latency_steps": 5}
+    with pytest.raises(ValueError, match="unknown plant knobs"):
+        ps.sensitivity_plants(["latency"])
+
+    def fake(plant, names, engine="mujoco", seed=0):
+        return {n: (0.5 + 0.1 * plant["command_latency_steps"] if n == "roll_step_rise_s"
+                    else 1.0) for n in names}
+
+    monkeypatch.setattr(ps, "run_plant", fake)
+    argv = ["identify-plant", "--sensitivity", "--knobs", "command_latency_steps",
+            "actuator__punch", "--fit", "roll_step_rise_s", "rocks_uncompensated_roll_deg",
+            "--out", str(tmp_path), "--no-progress"]
+    assert cli.main(argv) == 0
+    md = (tmp_path / "plant_sensitivity.md").read_text()
+    assert "| roll_step_rise_s" in md and "1 *" in md  # 0.5 -> 1.0: moved beyond 0.1
+    report = json.loads((tmp_path / "plant_sensitivity.json").read_text())
+    assert report["moved_by"]["roll_step_rise_s"] == ["command_latency_steps=5"]
+    assert report["unmoved_figures"] == ["rocks_uncompensated_roll_deg"]
+    assert report["silent_knob_edges"] == ["actuator__punch=0", "actuator__punch=128"]

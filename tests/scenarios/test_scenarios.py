@@ -316,6 +316,23 @@ def test_plant_option_overrides_any_sim_config_field():
             plan("height_step", 0, plant=bad)
 
 
+def test_block_walks_are_on_foam_unless_blocks_rigid():
+    """Issue 29: the block fields are the dissertation's SPX 45 foam by default; ``blocks=rigid``
+    is the rigid boxes of earlier results, on the same heights."""
+    from hexapod_gym.episode.experiments import plan
+    from hexapod_gym.terrain.compliance import spx45_contact
+
+    for name in ("walk_table_e1", "walk_random_blocks"):
+        _, opts, foam = plan(name, 3)
+        _, _, rigid = plan(name, 3, blocks="rigid")
+        assert opts["blocks"] == "foam"
+        assert foam.terrain.contact_stiffness_n_m == spx45_contact()["contact_stiffness_n_m"]
+        assert rigid.terrain.contact_stiffness_n_m is None
+        assert np.array_equal(foam.terrain.heights_cm, rigid.terrain.heights_cm)
+        with pytest.raises(ValueError, match="blocks"):
+            plan(name, 3, blocks="wood")
+
+
 def test_softer_servos_stop_the_standing_force_chatter():
     """The plant-sensitivity finding: at the factory slope (32) the standing force loop chatters
     (feet unloading), at slope 128 it does not."""
