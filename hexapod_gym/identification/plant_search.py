@@ -349,6 +349,14 @@ def sensitivity_plants(knobs: Sequence[str] | None = None) -> list[tuple[str, di
     return out
 
 
+def _run_or_nan(plant: dict[str, Any], names: Sequence[str], engine: str) -> dict[str, float]:
+    """:func:`run_plant`, with every figure NaN for a plant whose simulation diverges."""
+    try:
+        return run_plant(plant, names, engine)
+    except RuntimeError:
+        return dict.fromkeys(names, math.nan)
+
+
 def sensitivity(figure_names: Sequence[str] | None = None, knobs: Sequence[str] | None = None,
                 engine: str = "mujoco", workers: int = 1, progress: bool = True
                 ) -> list[tuple[str, dict[str, float]]]:
@@ -362,7 +370,7 @@ def sensitivity(figure_names: Sequence[str] | None = None, knobs: Sequence[str] 
     if workers == 1:
         out = []
         for i, (label, plant) in enumerate(plants):
-            out.append((label, run_plant(plant, names, engine)))
+            out.append((label, _run_or_nan(plant, names, engine)))
             if progress:
                 print(f"[sensitivity {time.time() - t0:6.0f}s] {i + 1}/{len(plants)} {label}",
                       flush=True)
@@ -371,7 +379,7 @@ def sensitivity(figure_names: Sequence[str] | None = None, knobs: Sequence[str] 
     from multiprocessing import get_context
 
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(run_plant, plant, names, engine) for _, plant in plants]
+        futures = [pool.submit(_run_or_nan, plant, names, engine) for _, plant in plants]
         out = []
         for i, ((label, _), fut) in enumerate(zip(plants, futures)):
             out.append((label, fut.result()))
@@ -385,11 +393,13 @@ def write_sensitivity(rows: list[tuple[str, dict[str, float]]], out: Path,
                       engine: str = "mujoco") -> Path:
     """``out/plant_sensitivity.md`` / ``.json``: every figure per plant of the sweep, its term
     against the measurement, and per figure the knobs that move it by more than a
-    tolerance."""
+    tolerance (a plant whose simulation diverged: every figure NaN, "diverged")."""
     from hexapod_gym._tables import markdown_table
 
     out.mkdir(parents=True, exist_ok=True)
     (nominal_label, nominal), rest = rows[0], rows[1:]
+    diverged = [label for label, sim in rest if all(math.isnan(v) for v in sim.values())]
+    rest = [(label, sim) for label, sim in rest if label not in diverged]
     names = [f.name for f in fig.FIGURES if f.name in nominal]
     by_name = {f.name: f for f in fig.FIGURES}
     table = []
@@ -423,12 +433,16 @@ def write_sensitivity(rows: list[tuple[str, dict[str, float]]], out: Path,
         "Knob edges that move no figure beyond its tolerance: "
         + (", ".join(silent) if silent else "none") + ".",
         "",
+        "Plants whose simulation diverged (left out above): "
+        + (", ".join(diverged) if diverged else "none") + ".",
+        "",
     ]
     md = out / "plant_sensitivity.md"
     md.write_text("\n".join(lines))
     (out / "plant_sensitivity.json").write_text(json.dumps(
         {"engine": engine, "rows": [{"plant": label, "figures": sim} for label, sim in rows],
-         "moved_by": moved_by, "unmoved_figures": unmoved, "silent_knob_edges": silent},
+         "moved_by": moved_by, "unmoved_figures": unmoved, "silent_knob_edges": silent,
+         "diverged": diverged},
         indent=1) + "\n")
     return md
 

@@ -136,6 +136,8 @@ def test_sensitivity_sweeps_each_knob_edge_and_names_what_moves(tmp_path, monkey
         ps.sensitivity_plants(["latency"])
 
     def fake(plant, names, engine="mujoco", seed=0):
+        if plant["actuator__punch"] == 128:
+            raise RuntimeError("the MuJoCo simulation diverged")
         return {n: (0.5 + 0.1 * plant["command_latency_steps"] if n == "roll_step_rise_s"
                     else 1.0) for n in names}
 
@@ -149,4 +151,5 @@ def test_sensitivity_sweeps_each_knob_edge_and_names_what_moves(tmp_path, monkey
     report = json.loads((tmp_path / "plant_sensitivity.json").read_text())
     assert report["moved_by"]["roll_step_rise_s"] == ["command_latency_steps=5"]
     assert report["unmoved_figures"] == ["rocks_uncompensated_roll_deg"]
-    assert report["silent_knob_edges"] == ["actuator__punch=0", "actuator__punch=128"]
+    assert report["silent_knob_edges"] == ["actuator__punch=0"]
+    assert report["diverged"] == ["actuator__punch=128"] and "diverged" in md
