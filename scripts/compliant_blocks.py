@@ -1,9 +1,9 @@
 """What SPX 45 foam blocks (compliant contact) change on the classical controller's Table E.1
-walks, against the default rigid blocks.
+walks, against rigid blocks (the default before issue 29).
 
 Runs the benchmark's Table E.1 walks (forward and back from three starts,
-``expand("full", ["walk_table_e1"])``) with the classical controller on terrain ``table_e1``
-(rigid) and ``table_e1_foam`` (contact stiffness 16.2 kN/m, damping 21 N s/m: the reasoning is
+``expand("full", ["walk_table_e1"])``) with the classical controller on terrain
+``table_e1_rigid`` and ``table_e1`` (foam: contact stiffness 16.2 kN/m, damping 21 N s/m: the reasoning is
 in :mod:`hexapod_gym.terrain.compliance`), and prints the max and RMS roll/pitch of each walk,
 their means, and the paired change foam - rigid with its 95 % bootstrap interval.
 
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     spec = resolve(args.policy)
     variants = expand("full", ["walk_table_e1"])
-    rows: dict[str, list[list[float]]] = {"table_e1": [], "table_e1_foam": []}
+    rows: dict[str, list[list[float]]] = {"table_e1_rigid": [], "table_e1": []}
     print(f"{args.policy} on Table E.1 ({args.backend}), rigid vs SPX 45 foam "
           f"(k = {SPX45_CONTACT_STIFFNESS_N_M:.0f} N/m, c = {SPX45_CONTACT_DAMPING_N_S_M:.1f} "
           "N s/m)")
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
             walks.append([float(row[k]) for k in KEYS])
             print(f"{v.label:18s} {terrain:14s} "
                   + " ".join(f"{row[k]:18.3f}" for k in KEYS), flush=True)
-    rigid, foam = (np.array(rows[t]) for t in ("table_e1", "table_e1_foam"))
+    rigid, foam = (np.array(rows[t]) for t in ("table_e1_rigid", "table_e1"))
     print("\nmean over the walks:")
     for name, a in (("rigid", rigid), ("foam", foam)):
         print(f"  {name:6s} " + " ".join(f"{k}={m:.3f}" for k, m in zip(KEYS, a.mean(axis=0))))

@@ -13,8 +13,8 @@ mean of a heavy-tailed quantity: this runs the four Table E.1 starts (compensate
   Fisher's exact test of the two engines' rates;
 - ``--cones``: MuJoCo's runs again with pyramidal friction cones (PyBullet's multibody
   friction is its implicit cone, which MuJoCo's default elliptic cone models);
-- ``--blocks foam``: the same walks on the SPX 45 foam blocks of ``table_e1_foam`` (Appendix
-  E-2's material) instead of rigid ones, in both engines.
+- ``--blocks foam`` (the default, the scenario's since issue 29): the SPX 45 foam blocks
+  (Appendix E-2's material); ``--blocks rigid``: the rigid boxes of docs/sim2sim/tails.
 
     PYTHONPATH=. python scripts/sim2sim_tails.py [--seeds 10] [--jobs 2] [--cones]
         [--blocks rigid] [--out docs/sim2sim/tails]
@@ -23,6 +23,7 @@ mean of a heavy-tailed quantity: this runs the four Table E.1 starts (compensate
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import sys
@@ -55,23 +56,10 @@ def _require_fork(jobs: int, option: str) -> None:
                          "(Linux) or --jobs 1")
 
 
-def use_foam_blocks() -> None:
-    """Make the Table E.1 walk experiment build its field with the SPX 45 foam contact (this
-    process and the workers it forks)."""
-    from hexapod_gym.episode import experiments
-    from hexapod_gym.terrain.blocks import BlockField
-    from hexapod_gym.terrain.compliance import spx45_contact
-
-    class FoamBlocks(BlockField):
-        @classmethod
-        def table_e1(cls, *args, **kwargs):
-            return BlockField.table_e1(*args, **{**spx45_contact(), **kwargs})
-
-    experiments.BlockField = FoamBlocks
-
-
-def _runs(seeds: int, engine: str, jobs: int, cone: str | None = None) -> list[dict]:
-    reqs = [r for r in requests(0, names=["walk_table_e1"], mode="compensated", repeats=seeds)
+def _runs(seeds: int, engine: str, jobs: int, cone: str | None = None,
+          blocks: str = "foam") -> list[dict]:
+    reqs = [dataclasses.replace(r, options={**r.options, "blocks": blocks})
+            for r in requests(0, names=["walk_table_e1"], mode="compensated", repeats=seeds)
             if r.engine == engine]
     if cone is not None:  # worker processes fork from here: they inherit the patched default
         from hexapod_gym.backends import mujoco_backend
@@ -123,18 +111,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cones", action="store_true",
                     help="also MuJoCo with pyramidal friction cones")
-    ap.add_argument("--blocks", default="rigid", choices=("rigid", "foam"),
-                    help="Table E.1 blocks: rigid (the scenario's) or SPX 45 foam")
+    ap.add_argument("--blocks", default="foam", choices=("rigid", "foam"),
+                    help="Table E.1 blocks: SPX 45 foam (the scenario's default since issue "
+                         "29) or rigid (docs/sim2sim/tails)")
     ap.add_argument("--out", type=Path, default=Path("docs/sim2sim/tails"))
     args = ap.parse_args(argv)
-    if args.blocks == "foam":
-        _require_fork(args.jobs, "--blocks foam")
-        use_foam_blocks()
     t0 = time.perf_counter()
-    sets = {"PyBullet": _runs(args.seeds, "pybullet", args.jobs),
-            "MuJoCo": _runs(args.seeds, "mujoco", args.jobs)}
+    sets = {"PyBullet": _runs(args.seeds, "pybullet", args.jobs, blocks=args.blocks),
+            "MuJoCo": _runs(args.seeds, "mujoco", args.jobs, blocks=args.blocks)}
     if args.cones:
-        sets["MuJoCo pyramidal"] = _runs(args.seeds, "mujoco", args.jobs, cone="pyramidal")
+        sets["MuJoCo pyramidal"] = _runs(args.seeds, "mujoco", args.jobs, cone="pyramidal",
+                                         blocks=args.blocks)
     n = {k: len(v) for k, v in sets.items()}
     versions = ", ".join(f"{e} {v}" for e, v in engine_versions().items())
     command = " ".join(argv if argv is not None else sys.argv[1:])
