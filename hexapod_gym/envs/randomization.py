@@ -36,6 +36,13 @@ EVAL_TERRAIN_SEEDS = VALIDATION_SEEDS
 TEST_TERRAIN_SEEDS = TEST_SEEDS
 
 
+#: The actuator terms beyond the default family's: drawn after it (in this order) when set, so
+#: the default family's draws are unchanged.
+IDENTIFIED_ACTUATOR_TERMS = ("compliance_margin_ticks", "punch", "coulomb_friction_nm",
+                             "viscous_friction_nm_s", "setpoint_time_constant_s",
+                             "load_friction_ratio")
+
+
 @dataclass(frozen=True)
 class DomainRandomization:
     """Ranges (low, high) of the per-episode randomisation; ``None`` switches a term off.
@@ -54,6 +61,10 @@ class DomainRandomization:
         imu_rate_bias_std_rad_s: IMU noise and per-episode bias standard deviations.
     command_latency_steps: goal positions act this many servo periods late, an integer drawn
         uniformly from low..high inclusive.
+    compliance_margin_ticks, punch, coulomb_friction_nm, viscous_friction_nm_s,
+        setpoint_time_constant_s, load_friction_ratio: the other AX-12A plant knobs of the plant
+        identification (:mod:`hexapod_gym.identification.plant_search`), off (None) by default;
+        :meth:`from_identification` sets them from an identified family.
     terrain_seed: draw a new random block field / rock layout per episode from the env's
         ``terrain_seeds`` (default :data:`TRAIN_TERRAIN_SEEDS`). Fixed terrains (flat,
         Table E.1, balance board) are not changed.
@@ -73,6 +84,12 @@ class DomainRandomization:
     imu_rate_bias_std_rad_s: Range = (0.0, 0.01)
     command_latency_steps: Range = (0, 2)
     terrain_seed: bool = True
+    compliance_margin_ticks: Range = None
+    punch: Range = None
+    coulomb_friction_nm: Range = None
+    viscous_friction_nm_s: Range = None
+    setpoint_time_constant_s: Range = None
+    load_friction_ratio: Range = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -93,12 +110,46 @@ class DomainRandomization:
         if self.compliance_slope_ticks is not None and not (
                 1 <= self.compliance_slope_ticks[0] and self.compliance_slope_ticks[1] <= 254):
             raise ValueError("compliance_slope_ticks must lie in 1..254")
-        if self.torque_limit is not None and self.torque_limit[1] > 1023:
-            raise ValueError("torque_limit must lie in 0..1023")
+        for name, top in (("torque_limit", 1023), ("compliance_margin_ticks", 255),
+                          ("punch", 1023), ("setpoint_time_constant_s", 1.0)):
+            r = getattr(self, name)
+            if r is not None and r[1] > top:
+                raise ValueError(f"{name} must lie in 0..{top}")
+        if self.load_friction_ratio is not None and self.load_friction_ratio[1] >= 1:
+            raise ValueError("load_friction_ratio must lie in [0, 1)")
         if self.command_latency_steps is not None:
             lo, hi = self.command_latency_steps
             if lo != int(lo) or hi != int(hi):
                 raise ValueError("command_latency_steps must be whole periods")
+
+    @classmethod
+    def from_identification(cls, report: str | Mapping[str, Any],
+                            base: DomainRandomization | None = None,
+                            nearest: bool = False) -> DomainRandomization:
+        """The family of plants a plant identification found consistent with its measurements
+        (``hexapod-gym identify-plant``'s ``plant_identification.json``, a path or its dict):
+        each searched knob's range becomes its (min, max) over the consistent trials; the
+        other terms are ``base``'s (default: the default ranges). ValueError when no trial is
+        consistent, unless ``nearest`` (then the spread of the best tenth of the trials, which
+        is not an identified family)."""
+        import json
+        from pathlib import Path
+
+        data = json.loads(Path(report).read_text()) if isinstance(report, (str, Path)) \
+            else dict(report)
+        if not data.get("consistent") and not nearest:
+            raise ValueError("the identification has no plant consistent with every fit figure "
+                             "yet: its spread is of the best tenth of the trials (nearest=True "
+                             "takes it anyway)")
+        ranges: dict[str, Range] = {}
+        for knob, (lo, _, hi) in data["spread"].items():
+            name = knob.removeprefix("actuator__")
+            if name not in {f.name for f in fields(cls)}:
+                raise ValueError(f"plant knob {knob!r} has no domain randomisation term")
+            if name == "command_latency_steps":
+                lo, hi = round(lo), round(hi)
+            ranges[name] = (float(lo), float(hi))
+        return replace(base if base is not None else cls(), **ranges)
 
     @classmethod
     def coerce(cls, value: bool | DomainRandomization | Mapping[str, Any] | None
@@ -160,7 +211,8 @@ class DomainRandomization:
             return out
 
         act = set_draws((("compliance_slope_ticks", "compliance_slope_ticks"),
-                     ("torque_limit", "torque_limit"), ("supply_voltage_v", "supply_voltage_v")))
+                     ("torque_limit", "torque_limit"), ("supply_voltage_v", "supply_voltage_v"),
+                     *((k, k) for k in IDENTIFIED_ACTUATOR_TERMS)))
         if act:
             cfg = replace(cfg, actuator=replace(cfg.actuator, **act))
         ff = set_draws((("foot_force_noise_std_n", "noise_std_n"),

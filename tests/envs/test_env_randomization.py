@@ -202,3 +202,35 @@ def test_motor_energy_accumulates_from_zero(make_backend):
     lin, ang = b.true_base_velocity()
     assert lin.shape == ang.shape == (3,)
     b.close()
+
+
+def test_an_identified_plant_family_becomes_the_randomisation_ranges(tmp_path):
+    """DomainRandomization.from_identification: each searched knob's range is its spread over
+    the consistent plants; the extra actuator terms are off by default, so the default
+    family's draws are unchanged, and drawn after it when set."""
+    import json
+
+    report = {"consistent": [{"number": 3}], "spread": {
+        "command_latency_steps": [1, 2, 3], "actuator__compliance_slope_ticks": [40.0, 50.0, 60.0],
+        "actuator__punch": [10.0, 20.0, 30.0], "actuator__load_friction_ratio": [0.0, 0.1, 0.2]}}
+    path = tmp_path / "plant_identification.json"
+    path.write_text(json.dumps(report))
+    dr = DomainRandomization.from_identification(str(path))
+    assert dr.command_latency_steps == (1.0, 3.0) and dr.compliance_slope_ticks == (40.0, 60.0)
+    assert dr.punch == (10.0, 30.0) and dr.load_friction_ratio == (0.0, 0.2)
+    assert dr.payload_kg == DomainRandomization().payload_kg  # the rest: the defaults
+    with pytest.raises(ValueError, match="no plant consistent"):
+        DomainRandomization.from_identification({**report, "consistent": []})
+    assert DomainRandomization.from_identification({**report, "consistent": []},
+                                                   nearest=True).punch == (10.0, 30.0)
+    with pytest.raises(ValueError, match="no domain randomisation term"):
+        DomainRandomization.from_identification({**report, "spread": {"actuator__x": [0, 0, 1]}})
+    with pytest.raises(ValueError, match="load_friction_ratio"):
+        DomainRandomization(load_friction_ratio=(0.0, 1.0))
+    cfg = SimConfig()
+    base_cfg, base_draw = DomainRandomization().sample(np.random.default_rng(4), cfg)
+    fam_cfg, fam_draw = dr.sample(np.random.default_rng(4), cfg)
+    assert set(base_draw) < set(fam_draw)
+    assert fam_draw["link_mass_scale"] == base_draw["link_mass_scale"]
+    assert 10.0 <= fam_cfg.actuator.punch <= 30.0 and fam_cfg.actuator.punch == fam_draw["punch"]
+    assert 0.0 <= fam_cfg.actuator.load_friction_ratio <= 0.2
