@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hexapod_gym._command import UsageError
 from hexapod_gym.identification import figures as fig
 
 __all__ = ["KNOBS", "PlantKnob", "consistent_plants", "nominal_plant", "plant_requests",
@@ -147,7 +148,7 @@ def _check_knobs(knobs: Sequence[str] | None) -> list[str] | None:
         return None
     bad = [k for k in knobs if k not in _KNOB]
     if bad or not knobs:
-        raise ValueError(f"unknown plant knobs {bad}; the knobs: {', '.join(_KNOB)}" if bad
+        raise UsageError(f"unknown plant knobs {bad}; the knobs: {', '.join(_KNOB)}" if bad
                          else "knobs: name at least one knob, or None for all")
     return [k.name for k in KNOBS if k.name in knobs]
 
@@ -178,9 +179,9 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
     from hexapod_gym.tuning.study import make_sampler, make_storage
 
     if isinstance(n_trials, bool) or not isinstance(n_trials, int) or n_trials < 1:
-        raise ValueError(f"n_trials must be an integer >= 1, got {n_trials!r}")
+        raise UsageError(f"n_trials must be an integer >= 1, got {n_trials!r}")
     if sampler == "cmaes":
-        raise ValueError("sampler cmaes: use tpe or random for the plant search")
+        raise UsageError("sampler cmaes: use tpe or random for the plant search")
     knobs = _check_knobs(knobs)
     table = fig.FIGURES if targets is None else targets.figures
     if fit is None:
@@ -188,9 +189,12 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
     fit, held_out = list(fit), list(held_out)
     overlap = sorted(set(fit) & set(held_out))
     if overlap:
-        raise ValueError(f"figures both fitted and held out: {overlap}")
+        raise UsageError(f"figures both fitted and held out: {overlap}")
     names = [*fit, *held_out]
-    fig.terms(dict.fromkeys(names, 0.0), names, table)  # names every unknown figure
+    try:
+        fig.terms(dict.fromkeys(names, 0.0), names, table)  # names every unknown figure
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(storage=make_storage(storage), study_name=study_name,
                                 sampler=make_sampler(sampler, seed), direction="minimize",
@@ -207,7 +211,7 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
         study.enqueue_trial({k: v for k, v in nominal_plant().items()
                              if knobs is None or k in knobs}, user_attrs={"nominal": True})
     elif stored != json.loads(json.dumps(expected)):
-        raise ValueError(f"study {study_name!r} was created with other figures, knobs, records "
+        raise UsageError(f"study {study_name!r} was created with other figures, knobs, records "
                          f"or engine ({stored}); use a new --study-name")
     t0 = time.time()
 
@@ -262,9 +266,36 @@ def spread(trials: Sequence) -> dict[str, tuple[float, float, float]]:
     return out
 
 
-def write_report(study, out: Path) -> Path:
+def _check_line(check: dict[str, Any], names: dict[str, Any], table) -> str:
+    d = {k: (fig.distance(check[k], names["fit"], figures=table),
+             fig.distance(check[k], names["held_out"], figures=table) if names["held_out"]
+             else math.nan) for k in ("nominal", "best")}
+    return (f"In {check['engine']} (the sim-to-sim check): nominal plant {d['nominal'][0]:.3f} "
+            f"over the fit figures / {d['nominal'][1]:.3f} held out, best plant "
+            f"{d['best'][0]:.3f} / {d['best'][1]:.3f}.")
+
+
+def check_in_engine(study, engine: str) -> dict[str, dict[str, float]]:
+    """The nominal and the best plant of ``study`` run in ``engine`` (the other engine than the
+    search's: the sim-to-sim check of the identified plant): {"nominal": figures, "best":
+    figures}. Only for a study against the dissertation's figures."""
+    names = study.user_attrs["figures"]
+    if "targets" in names:
+        raise ValueError("the engine check runs the dissertation's figures; this study fitted "
+                         "see-saw records")
+    figure_names = [*names["fit"], *names["held_out"]]
+    best = min(_complete(study), key=lambda t: t.value)
+    knobs = names.get("knobs")
+    nominal = {k: v for k, v in nominal_plant().items() if knobs is None or k in knobs}
+    return {"nominal": run_plant(nominal, figure_names, engine),
+            "best": run_plant(best.params, figure_names, engine)}
+
+
+def write_report(study, out: Path, check: dict[str, Any] | None = None) -> Path:
     """``out/plant_identification.md`` and ``.json``: the best plant, its figures against the
-    measured ones (fit and held out), the consistent set and its spread per knob."""
+    measured ones (fit and held out), the consistent set and its spread per knob. check:
+    ``{"engine": name, **check_in_engine(...)}``, the same two plants in the other engine
+    (extra columns and distances)."""
     from hexapod_gym._tables import markdown_table
 
     out.mkdir(parents=True, exist_ok=True)
@@ -285,7 +316,9 @@ def write_report(study, out: Path) -> Path:
         nom = nominal.user_attrs["figures"][f.name] if nominal else math.nan
         rows.append([f.name, role, f"{'<= ' if f.kind == 'upper' else ''}{f.value:g}",
                      f"{f.tolerance:g}", f"{nom:.3g}", f"{best.user_attrs['figures'][f.name]:.3g}",
-                     f"{best.user_attrs['terms'][f.name]:.2f}", f.source])
+                     f"{best.user_attrs['terms'][f.name]:.2f}",
+                     *((f"{check['nominal'][f.name]:.3g}", f"{check['best'][f.name]:.3g}")
+                       if check else ()), f.source])
     knob_rows = [[k.name, f"{k.low:g}-{k.high:g}" if k.name in best.params else "not searched",
                   f"{k.nominal:g}", f"{best.params[k.name]:.4g}" if k.name in best.params
                   else f"{k.nominal:g}",
@@ -308,8 +341,10 @@ def write_report(study, out: Path) -> Path:
            f"{nominal.user_attrs['held_out_distance']:.3f})" if nominal else "") + ".",
         "",
         markdown_table(["figure", "role", "measured", "tolerance", "nominal plant", "best plant",
-                        "term", "source"], rows),
+                        "term", *((f"nominal, {check['engine']}", f"best, {check['engine']}")
+                                  if check else ()), "source"], rows),
         "",
+        *((_check_line(check, names, figure_table(study)), "") if check else ()),
         (f"{len(consistent)} trials are consistent with every fit figure (each term <= 1); "
          "their spread per knob:" if consistent else
          "No trial is consistent with every fit figure yet; the spread of the best tenth of "
@@ -330,6 +365,7 @@ def write_report(study, out: Path) -> Path:
         "consistent": [{"number": t.number, "distance": t.value, "params": t.params}
                        for t in consistent],
         "spread": {k: list(v) for k, v in sp.items()},
+        "check": check,
     }, indent=1) + "\n")
     return md
 
@@ -481,6 +517,11 @@ def add_arguments(ap) -> None:
     ap.add_argument("--sensitivity", action="store_true",
                     help="instead of a search: the nominal plant and each knob alone at its "
                          "range's edges, every figure (plant_sensitivity.md / .json)")
+    ap.add_argument("--check-engine", choices=("mujoco", "pybullet"), default=None,
+                    help="after the search, run the nominal and the best plant in this engine "
+                         "too (the sim-to-sim check; extra report columns)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="no new trials: write the report of the stored study")
     ap.add_argument("--out", type=Path, default=Path("results/identify_plant"),
                     help="folder of the report (plant_identification.md / .json)")
     ap.add_argument("--no-progress", action="store_true", help="no line per trial")
@@ -493,9 +534,10 @@ def run(args) -> int:
 
     check_storage_url(args.storage)
     writable_folder(args.out)
+    _check_knobs(args.knobs)
     if args.sensitivity:
         if args.record:
-            raise ValueError("--sensitivity runs the dissertation's figures, not --record")
+            raise UsageError("--sensitivity runs the dissertation's figures, not --record")
         rows = sensitivity(args.fit, args.knobs, args.engine, args.workers,
                            not args.no_progress)
         md = write_sensitivity(rows, args.out, args.engine)
@@ -505,18 +547,41 @@ def run(args) -> int:
     if args.record:
         from hexapod_gym.identification.record_objective import record_targets
 
-        targets = record_targets(args.record)
+        try:
+            targets = record_targets(args.record)
+        except (ValueError, FileNotFoundError) as exc:
+            raise UsageError(f"--record: {exc}") from None
     default_held_out = fig.HELD_OUT if targets is None else ()
     held_out = tuple(default_held_out if args.held_out is None else args.held_out)
     fit = tuple(args.fit) if args.fit is not None else None
     search = (args.storage, args.study_name, args.trials, args.engine, fit, held_out,
               args.sampler, args.seed, args.timeout_s, not args.no_progress, targets,
               args.knobs)
-    if args.workers == 1:
+    if args.report_only:
+        import optuna
+
+        from hexapod_gym.tuning.study import make_storage
+
+        try:
+            study = optuna.load_study(study_name=args.study_name,
+                                      storage=make_storage(args.storage))
+        except KeyError:
+            raise UsageError(f"no study {args.study_name!r} in {args.storage}") from None
+    elif args.workers == 1:
         study = run_search(*search)
     else:
         study = _run_workers(search, args.workers)
-    md = write_report(study, args.out)
+    check = None
+    if args.check_engine is not None:
+        if args.check_engine == study.user_attrs["figures"]["engine"]:
+            raise UsageError(f"--check-engine {args.check_engine}: the search's own engine")
+        try:
+            check = {"engine": args.check_engine, **check_in_engine(study, args.check_engine)}
+        except ValueError as exc:
+            raise UsageError(f"--check-engine: {exc}") from None
+    if not _complete(study):
+        raise UsageError(f"study {args.study_name!r} has no completed trial to report")
+    md = write_report(study, args.out, check)
     print(f"identify-plant: {md}", flush=True)
     return 0
 

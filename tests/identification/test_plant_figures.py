@@ -117,6 +117,30 @@ def test_identify_plant_runs_a_resumable_study_and_reports(tmp_path, capsys):
     finally:
         plant_search.run_plant = real
     assert study.trials[-1].state.name == "FAIL" and len(ps._complete(study)) == 4
+    # the report alone, with the sim-to-sim check of the nominal and the best plant
+    calls = []
+
+    def other_engine(plant, names, engine="mujoco", seed=0):
+        calls.append((dict(plant), engine))
+        return dict.fromkeys(names, 9.5 if plant == ps.nominal_plant() else 8.0)
+
+    plant_search.run_plant = other_engine
+    try:
+        assert cli.main([*argv[:-1], "--report-only", "--check-engine", "pybullet"]) == 0
+    finally:
+        plant_search.run_plant = real
+    assert [e for _, e in calls] == ["pybullet", "pybullet"] and calls[0][0] == ps.nominal_plant()
+    md = (tmp_path / "plant_identification.md").read_text()
+    assert "best, pybullet" in md and "In pybullet (the sim-to-sim check): nominal plant 0.000" in md
+    report = json.loads((tmp_path / "plant_identification.json").read_text())
+    assert report["trials"] == 4 and report["check"]["engine"] == "pybullet"
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        cli.main([*argv[:-1], "--report-only", "--check-engine", "mujoco"])
+    assert "the search's own engine" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main([*argv[:-1], "--report-only", "--study-name", "nope"])
+    assert "no study 'nope'" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # a held-out figure cannot be fitted too
         cli.main([*argv[:-4], "--fit", "rocks_compensated_roll_deg", "--held-out",
                   "rocks_compensated_roll_deg"])

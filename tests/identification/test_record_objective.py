@@ -74,7 +74,8 @@ def test_records_must_agree_and_be_fittable(slow_servo_record, tmp_path):
         record_targets([simulate(0.01, protocol=unloading)])
 
 
-def test_identify_plant_on_a_record_searches_the_named_knobs(slow_servo_record, tmp_path):
+def test_identify_plant_on_a_record_searches_the_named_knobs(slow_servo_record, tmp_path,
+                                                             capsys):
     pytest.importorskip("optuna")
     from hexapod_gym import cli
 
@@ -99,8 +100,13 @@ def test_identify_plant_on_a_record_searches_the_named_knobs(slow_servo_record, 
     # the same study on another record is refused
     other = tmp_path / "other.npz"
     simulate(0.01, protocol=SHORT).save(other)
-    with pytest.raises(ValueError, match="other figures, knobs, records"):
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
         cli.main([*argv[:2], str(other), *argv[3:]])
+    assert "other figures, knobs, records" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main([*argv[:2], str(tmp_path / "missing.npz"), *argv[3:]])
+    assert "no see-saw record" in capsys.readouterr().err
     with pytest.raises(ValueError, match="unknown plant knobs"):
         ps.run_search(storage, "x", 1, "pybullet", None, (), targets=record_targets([path]),
                       knobs=["latency"], progress=False)
