@@ -53,7 +53,9 @@ def test_randomisation_changes_the_physics_between_episodes(backend):
         _, info = env.reset(seed=seed)
         d = info["domain_randomization"]
         draws.append(d)
-        assert set(d) == {f.name for f in dataclasses.fields(dr)} - {"terrain_seed"}
+        # every term that is on by default is drawn (the identified actuator terms are off)
+        assert set(d) == {f.name for f in dataclasses.fields(dr)
+                          if getattr(dr, f.name) is not None} - {"terrain_seed"}
         for name, value in d.items():
             lo, hi = getattr(dr, name)
             vals = value if isinstance(value, tuple) else (value,)
@@ -228,7 +230,7 @@ def test_an_identified_plant_family_becomes_the_randomisation_ranges(tmp_path):
     with pytest.raises(ValueError, match="load_friction_ratio"):
         DomainRandomization(load_friction_ratio=(0.0, 1.0))
     cfg = SimConfig()
-    base_cfg, base_draw = DomainRandomization().sample(np.random.default_rng(4), cfg)
+    _, base_draw = DomainRandomization().sample(np.random.default_rng(4), cfg)
     fam_cfg, fam_draw = dr.sample(np.random.default_rng(4), cfg)
     assert set(base_draw) < set(fam_draw)
     assert fam_draw["link_mass_scale"] == base_draw["link_mass_scale"]

@@ -34,7 +34,17 @@ def test_sigkilled_rollout_log_opens_in_the_standard_reader(tmp_path):
     t_end = time.monotonic() + 60
     while b"rollout: control" not in err and time.monotonic() < t_end:
         err += os.read(p.stderr.fileno(), 4096)
-    time.sleep(0.3)  # some ticks into the run
+    # some ticks into the run: wait for them in the log itself, not for a time (a loaded
+    # machine runs the lockstep loop slower)
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end:
+        try:
+            ticks = sum(ch.topic == TICK_TOPIC for _s, ch, _m in _std_messages(log))
+        except Exception:  # noqa: BLE001 (a log mid-write may not parse yet)
+            ticks = 0
+        if ticks > 10:
+            break
+        time.sleep(0.05)
     p.send_signal(signal.SIGKILL)
     p.wait(timeout=10)
     msgs = _std_messages(log)  # old writer: RecordLengthLimitExceeded
