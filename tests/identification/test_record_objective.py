@@ -115,9 +115,9 @@ def test_identify_plant_on_a_record_searches_the_named_knobs(slow_servo_record, 
 def test_emulated_robot_record_recovers_its_plant(tmp_path):
     """The recovery test: an emulated robot (the real robot's stack over the pty emulators)
     with a known plant runs the see-saw as a rollout; the search over latency, compliance
-    slope and setpoint lag on its record finds the latency exactly and the slope and lag
-    within 10 % of their searched ranges, and the truth's own see-saw is within every
-    tolerance of the record."""
+    slope and setpoint lag on its record (60 trials) finds the latency exactly, the slope and
+    lag within 10 % of their searched ranges and a plant within every tolerance, and the
+    truth's own see-saw is within every tolerance of the record."""
     pytest.importorskip("optuna")
     truth = {"command_latency_steps": 2, "actuator__compliance_slope_ticks": 64.0,
              "actuator__setpoint_time_constant_s": 0.02}
@@ -128,7 +128,7 @@ def test_emulated_robot_record_recovers_its_plant(tmp_path):
 
     assert max(fig.terms(targets.simulate(truth, "pybullet"), None,
                          targets.figures).values()) <= 1.0
-    study = ps.run_search(f"sqlite:///{tmp_path / 's.db'}", "recover", 40, "pybullet", None,
+    study = ps.run_search(f"sqlite:///{tmp_path / 's.db'}", "recover", 60, "pybullet", None,
                           (), progress=False, targets=targets, knobs=list(truth))
     best = study.best_trial.params
     knob = {k.name: k for k in ps.KNOBS}
