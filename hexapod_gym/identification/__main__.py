@@ -22,8 +22,6 @@ import dataclasses
 import json
 import sys
 
-import numpy as np
-
 from hexapod_gym._command import standalone
 from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import params_for
@@ -113,8 +111,8 @@ def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
     def row(label: str, fmt, get) -> list[str]:
         return [label, *(fmt(get(n)) for n in columns)]
 
-    femur = lambda n: float(np.mean(np.abs(columns[n].sag_ticks[1::3])))
-    tibia = lambda n: float(np.mean(np.abs(columns[n].sag_ticks[2::3])))
+    femur = lambda n: columns[n].mean_abs_sag_ticks(1)
+    tibia = lambda n: columns[n].mean_abs_sag_ticks(2)
     rows = [
         row("control period [ms]", "{:.0f}".format, lambda n: 1e3 * columns[n].period_s),
         row("tripod-mode stiffness k [N/m]", "{:.0f}".format,

@@ -303,6 +303,10 @@ class PlantFeatures:
     steps: tuple[StepFit, ...]
     sag_ticks: np.ndarray
 
+    def mean_abs_sag_ticks(self, joint: int) -> float:
+        """Mean |sag| over the six legs of servo ``joint`` (0 coxa, 1 femur, 2 tibia) [ticks]."""
+        return float(np.mean(np.abs(self.sag_ticks[joint::3])))
+
     def as_dict(self) -> dict:
         d = asdict(self)
         d["steps"] = [asdict(s) for s in self.steps]

@@ -403,25 +403,25 @@ def sensitivity(figure_names: Sequence[str] | None = None, knobs: Sequence[str] 
     plants = sensitivity_plants(knobs)
     names = list(figure_names) if figure_names is not None else [f.name for f in fig.FIGURES]
     t0 = time.time()
+    out: list[tuple[str, dict[str, float]]] = []
+
+    def done(label: str, figures: dict[str, float]) -> None:
+        out.append((label, figures))
+        if progress:
+            print(f"[sensitivity {time.time() - t0:6.0f}s] {len(out)}/{len(plants)} {label}",
+                  flush=True)
+
     if workers == 1:
-        out = []
-        for i, (label, plant) in enumerate(plants):
-            out.append((label, _run_or_nan(plant, names, engine)))
-            if progress:
-                print(f"[sensitivity {time.time() - t0:6.0f}s] {i + 1}/{len(plants)} {label}",
-                      flush=True)
+        for label, plant in plants:
+            done(label, _run_or_nan(plant, names, engine))
         return out
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(_run_or_nan, plant, names, engine) for _, plant in plants]
-        out = []
-        for i, ((label, _), fut) in enumerate(zip(plants, futures)):
-            out.append((label, fut.result()))
-            if progress:
-                print(f"[sensitivity {time.time() - t0:6.0f}s] {i + 1}/{len(plants)} {label}",
-                      flush=True)
+        for (label, _), fut in zip(plants, futures):
+            done(label, fut.result())
     return out
 
 

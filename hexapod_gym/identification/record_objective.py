@@ -61,10 +61,6 @@ class Feature:
         return max(self.absolute, self.relative * abs(measured)) + self.period_steps * period_s
 
 
-def _sag(features: fit.PlantFeatures, joint: int) -> float:
-    return float(np.mean(np.abs(features.sag_ticks[joint::3])))
-
-
 #: The see-saw's features as figures. Probe (PyBullet, 10 ms, default protocol; factory servos:
 #: k 1588 N/m, slope fit 36.5 ticks, sag 4.75 / 1.0 ticks, dead time 0, tau 6.2 ms): latency 2
 #: periods -> dead time 20 ms, nothing else; slope 64 -> k 1163, fit 78, sag 10.7 / 4.3, tau
@@ -76,9 +72,9 @@ FEATURES: tuple[Feature, ...] = (
             "5 %: the line fit's spread over the holds (and the sensors' noise)"),
     Feature("seesaw_compliance_slope_ticks", lambda f: f.compliance.compliance_slope_ticks, 1.0,
             0.10, "10 %: the compliance fit's residual over the held torques"),
-    Feature("seesaw_femur_sag_ticks", lambda f: _sag(f, 1), 0.5, 0.0,
+    Feature("seesaw_femur_sag_ticks", lambda f: f.mean_abs_sag_ticks(1), 0.5, 0.0,
             "half a tick: present positions are whole ticks"),
-    Feature("seesaw_tibia_sag_ticks", lambda f: _sag(f, 2), 0.5, 0.0,
+    Feature("seesaw_tibia_sag_ticks", lambda f: f.mean_abs_sag_ticks(2), 0.5, 0.0,
             "half a tick: present positions are whole ticks"),
     Feature("seesaw_dead_time_s", lambda f: f.dead_time_s, 0.0, 0.0,
             "one control period: the dead time is resolved to the tick", period_steps=1.0),
