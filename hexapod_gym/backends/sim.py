@@ -135,11 +135,25 @@ class SimConfig:
     #: option for coarser physics steps; it changes the trajectories.
     back_emf: str = "explicit"
     #: The attitude the episode's metrics, reward and fall test read: "true" (the default:
-    #: the simulator's ground truth) or "imu" (the IMU's reported attitude, as the robot's
-    #: own figures were measured: with noise, bias and the AHRS's tilt error,
-    #: ``imu.accel_tilt_time_constant_s``; the plant identification measures so). Position,
-    #: contacts and energy stay the simulator's. What the controller reads is the IMU either way.
+    #: the simulator's ground truth, as the dissertation's figures were measured, by its Vicon
+    #: motion capture: §6.2.4, §7.3) or "imu" (the IMU's reported attitude, with noise, bias
+    #: and the AHRS's tilt error, ``imu.accel_tilt_time_constant_s``: what a robot without
+    #: motion capture can measure). Position, contacts and energy stay the simulator's. What
+    #: the controller reads is the IMU either way.
     metrics_attitude: str = "true"
+    #: Standard deviation of each servo's zero error [ticks]: the angle between where the
+    #: servo's potentiometer reads its centre and where the kinematic model puts the joint's
+    #: zero (horn spline, bracket and link assembly, potentiometer linearity), one fixed error
+    #: per servo drawn from ``servo_zero_error_seed``. The servo holds and reports the joint
+    #: ``error`` ticks off what the IK and the forward kinematics assume, as on a robot whose
+    #: servos were never calibrated. The dissertation names such errors ("errors between the
+    #: commanded and actual servo positions", §7.4.1; "errors in the kinematic model", §6.3.1.1)
+    #: but not their size: 0 (an exact robot) by default, a plant-identification knob and a
+    #: domain-randomisation term.
+    servo_zero_error_std_ticks: float = 0.0
+    #: Seed of the 18 zero errors: one seed is one robot's assembly (independent of the
+    #: backend's seed, which draws the sensor noise of each run).
+    servo_zero_error_seed: int = 0
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s * self.physics_hz
@@ -167,6 +181,23 @@ class SimConfig:
         if self.metrics_attitude not in METRICS_ATTITUDES:
             raise ValueError(f"metrics_attitude must be one of {METRICS_ATTITUDES}, got "
                              f"{self.metrics_attitude!r}")
+        if not (np.isfinite(self.servo_zero_error_std_ticks)
+                and 0 <= self.servo_zero_error_std_ticks <= ax12.MAX_ZERO_ERROR_STD_TICKS):
+            raise ValueError(f"servo_zero_error_std_ticks must lie in [0, "
+                             f"{ax12.MAX_ZERO_ERROR_STD_TICKS}], got "
+                             f"{self.servo_zero_error_std_ticks}")
+        if isinstance(self.servo_zero_error_seed, bool) or not isinstance(
+                self.servo_zero_error_seed, (int, np.integer)) or self.servo_zero_error_seed < 0:
+            raise ValueError(f"servo_zero_error_seed must be an integer >= 0, got "
+                             f"{self.servo_zero_error_seed!r}")
+
+    def servo_zero_errors_ticks(self) -> np.ndarray:
+        """(18,) each servo's zero error [ticks] (:attr:`servo_zero_error_std_ticks`), in servo
+        order; zeros when the standard deviation is 0."""
+        if self.servo_zero_error_std_ticks == 0:
+            return np.zeros(geometry.N_SERVOS)
+        rng = np.random.default_rng(int(self.servo_zero_error_seed))
+        return self.servo_zero_error_std_ticks * rng.standard_normal(geometry.N_SERVOS)
 
     def noiseless(self) -> SimConfig:
         """The same configuration with all sensor noise and bias switched off."""

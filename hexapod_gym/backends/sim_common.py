@@ -78,6 +78,7 @@ class SimulatedServos:
         st.rate_std[r] = cfg.imu.rate_noise_std_rad_s
         st.imu_every[r] = self._imu_every
         st.latency[r] = cfg.command_latency_steps
+        st.zero_error[r] = cfg.servo_zero_errors_ticks()
 
     # ------------------------------------------------------------------ row views
     # The servo state lives in row r of the ServoRows (shared by the N robots of a batch).
@@ -183,7 +184,8 @@ class SimulatedServos:
             if force_all:
                 st.q[r], st.qd[r] = self._read_joint_states()
             ticks = (geometry.CENTER_TICK
-                     + self._sign * (st.q[r] - self._offset) * geometry.TICKS_PER_RAD)
+                     + self._sign * (st.q[r] - self._offset) * geometry.TICKS_PER_RAD
+                     + st.zero_error[r])
             st.present[r] = quantise_ticks(ticks)
         if force_all or n % self._imu_every == 0:
             self._sample_imu()
@@ -216,7 +218,8 @@ class SimulatedServos:
         potentiometer tick), quantised as the register is. Computed on request from the
         stored state, so reading it changes nothing of the simulation."""
         ticks = np.rint(geometry.CENTER_TICK
-                        + (self._q - self._offset) * self._sign_tpr)
+                        + (self._q - self._offset) * self._sign_tpr
+                        + self._st.zero_error[self._r])
         return ax12.present_load(np.asarray(self._setpoint, dtype=float) - ticks,
                                  self.config.actuator)
 

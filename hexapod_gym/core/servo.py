@@ -3,7 +3,7 @@
 :func:`servo_drive` is one physics step of the 18 servos of every robot in ``rows``: from the
 joint angles and rates read at the step's start (the engine's ``qpos`` / ``qvel`` arrays, one
 row per simulation), the potentiometer ticks ``rint(CENTER_TICK + sign (q - offset)
-TICKS_PER_RAD)``, the slewed setpoint (:func:`hexapod_gym.robot.ax12.slew_setpoint`), the
+TICKS_PER_RAD + zero_error)``, the slewed setpoint (:func:`hexapod_gym.robot.ax12.slew_setpoint`), the
 compliance-law torque in tick direction (:func:`hexapod_gym.robot.ax12.servo_torque_nm`; the
 table of :class:`~hexapod_gym.robot.ax12.ServoTorque` for whole-tick errors), the energy count
 ``+= dt |tau| . |omega|``, and the joint torques written into the engine's applied-force row
@@ -35,7 +35,7 @@ CENTER_TICK = float(geometry.CENTER_TICK)
 
 
 @njit(cache=True)
-def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr,
+def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, zero_error,
                 goal, setpoint, whole_tick_goal, slew_on, tc_factor, moving_step,
                 table, table_span, margin, punch, ramp, inv_slope, stall, damping, dt,
                 implicit_back_emf, explicit_friction, coulomb_nm, load_ratio,
@@ -46,7 +46,9 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr,
     and frictionloss).
 
     qpos, qvel: (N, nq), (N, nv) engine state; qadr, dofs: (18,) int64 addresses of the servo
-    joints. offset, sign, sign_tpr: (18,) servo map (geometry). goal, setpoint: (N, 18)
+    joints. offset, sign, sign_tpr: (18,) servo map (geometry); zero_error: (N, 18) each
+    servo's zero error [ticks] (``SimConfig.servo_zero_error_std_ticks``), added to the
+    potentiometer's reading before it rounds. goal, setpoint: (N, 18)
     [ticks]; setpoint is updated in place (slewing) or set to the goal. whole_tick_goal,
     slew_on, implicit_back_emf, explicit_friction, load_friction_on: (N,) bool.
     tc_factor: (N,) ``-expm1(-dt / tau)`` (0 when no time constant); moving_step: (N,) ticks per
@@ -70,6 +72,7 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr,
             t = q - offset[j]
             t *= sign_tpr[j]
             t += CENTER_TICK
+            t += zero_error[r, j]
             ticks_out[r, j] = np.rint(t)
         if slew_on[r]:
             for j in range(18):
@@ -242,6 +245,8 @@ class ServoRows:
         self.noise = np.zeros((n, max(1, substeps), 6, 3))
         self.noise_on = np.zeros(n, dtype=np.bool_)
         self.daq_alpha = np.zeros(n)
+        #: each servo's zero error [ticks] (SimConfig.servo_zero_error_std_ticks), per robot
+        self.zero_error = np.zeros(z18)
         # actuator constants (AX12AParams), per robot
         self.slew_on = np.zeros(n, dtype=np.bool_)
         self.tc_factor = np.zeros(n)
@@ -368,7 +373,8 @@ class ServoRows:
                    frictionloss) -> tuple:
         """The arguments of :func:`servo_drive` for :meth:`drive`'s (a caller that drives the
         same robots every physics step of a period builds them once)."""
-        return (rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, self.goal,
+        return (rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, self.zero_error,
+                self.goal,
                 self.setpoint, self.whole_tick_goal, self.slew_on, self.tc_factor,
                 self.moving_step, self.table, self.table_span, self.margin, self.punch,
                 self.ramp, self.inv_slope, self.stall, self.damping, self.dt,

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hexapod_gym.robot.ax12 import MAX_ZERO_ERROR_STD_TICKS
 from hexapod_gym.terrain.seeds import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
 
 if TYPE_CHECKING:
@@ -74,7 +75,11 @@ class DomainRandomization:
         identification (:mod:`hexapod_gym.identification.plant_search`), off (None) by default;
         :meth:`from_identification` sets them from an identified family.
     imu_accel_tilt_time_constant_s: the AHRS's tilt error under body acceleration
-        (:class:`~hexapod_gym.backends.sensors.AccelTiltError`) [s], off by default; drawn last.
+        (:class:`~hexapod_gym.backends.sensors.AccelTiltError`) [s], off by default; drawn after
+        the terms above.
+    servo_zero_error_std_ticks: standard deviation of the servos' zero errors
+        (``SimConfig.servo_zero_error_std_ticks``) [ticks], off by default; drawn last, with a
+        new robot (``servo_zero_error_seed``) per episode.
     terrain_seed: draw a new random block field / rock layout per episode from the env's
         ``terrain_seeds`` (default :data:`TRAIN_TERRAIN_SEEDS`). Fixed terrains (flat,
         Table E.1, balance board) are not changed.
@@ -101,6 +106,7 @@ class DomainRandomization:
     setpoint_time_constant_s: Range = None
     load_friction_ratio: Range = None
     imu_accel_tilt_time_constant_s: Range = None
+    servo_zero_error_std_ticks: Range = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -122,6 +128,7 @@ class DomainRandomization:
                 1 <= self.compliance_slope_ticks[0] and self.compliance_slope_ticks[1] <= 254):
             raise ValueError("compliance_slope_ticks must lie in 1..254")
         for name, top in (("torque_limit", 1023), ("compliance_margin_ticks", 255),
+                          ("servo_zero_error_std_ticks", MAX_ZERO_ERROR_STD_TICKS),
                           ("punch", 1023), ("setpoint_time_constant_s", 1.0)):
             r = getattr(self, name)
             if r is not None and r[1] > top:
@@ -244,4 +251,9 @@ class DomainRandomization:
         tau = u("imu_accel_tilt_time_constant_s")  # last: the other draws stay as they were
         if tau is not None:
             cfg = replace(cfg, imu=replace(cfg.imu, accel_tilt_time_constant_s=tau))
+        zero = u("servo_zero_error_std_ticks")  # after it, for the same reason
+        if zero is not None:
+            seed = int(rng.integers(0, 2**31))
+            drawn["servo_zero_error_seed"] = seed
+            cfg = replace(cfg, servo_zero_error_std_ticks=zero, servo_zero_error_seed=seed)
         return cfg, drawn

@@ -79,13 +79,21 @@ KNOBS: tuple[PlantKnob, ...] = (
               "time constant of the AHRS's pull toward its accelerometer's vertical, which "
               "body accelerations tilt (backends/sensors.AccelTiltError): unpublished for the "
               "3DM-GX3-25, 0 (off) today"),
+    PlantKnob("servo_zero_error_std_ticks", 0.0, 4.0, 0.0,
+              "spread of the servos' zero errors against the kinematic model (SimConfig), one "
+              "fixed robot (servo_zero_error_seed 0): the dissertation names commanded-vs-actual "
+              "servo position and kinematic-model errors (§6.3.1.1, §7.4.1), not their size; "
+              "4 ticks is 1.2 deg; 0 (an exact robot) today"),
 )
 _KNOB = {k.name: k for k in KNOBS}
 
-#: Where a new study reads the runs' roll and pitch: the IMU's reading, as the dissertation's
-#: figures were measured (with the AHRS's tilt error when its knob is on); studies stored
-#: without an "attitude" read the simulator's true attitude.
-ATTITUDE = "imu"
+#: Where a new study reads the runs' roll and pitch: the simulator's true attitude, as the
+#: dissertation's figures were measured, by its Vicon motion capture ("For all tests, the Vicon
+#: motion capture system was used to obtain ground truth measurements", §7.3; the step tests'
+#: plots and figures are the Vicon's, §6.2.4, §6.3.1.1). "imu" (the IMU's reading, with the
+#: AHRS's tilt error when its knob is on) is what a robot without motion capture measures;
+#: the "imu" study of session 14 measured so, and resumes with it.
+ATTITUDE = "true"
 
 #: Table E.1 variants a trial walks (of the report's four: forward and back from two starts)
 TABLE_E1_VARIANTS = 2
@@ -110,9 +118,8 @@ def plant_requests(plant: dict[str, Any], figure_names: Sequence[str] | None = N
     """The scenario runs the figures ``figure_names`` (default all) need, on ``plant`` (knob
     values; the rest nominal): the reproduction report's quick forms, the modes the figures
     use, :data:`TABLE_E1_VARIANTS` of the Table E.1 walks. attitude: where the runs' roll and
-    pitch are read (``SimConfig.metrics_attitude``): "imu", the IMU's reading, as the robot's
-    own figures were measured (:data:`ATTITUDE`, a new study's), or "true" (the studies made
-    before it)."""
+    pitch are read (``SimConfig.metrics_attitude``): "true", the simulator's ground truth, as
+    the dissertation's Vicon measured (:data:`ATTITUDE`), or "imu", the IMU's reading."""
     from hexapod_gym.backends.sim import METRICS_ATTITUDES
     from hexapod_gym.scenarios.report import QUICK_OPTIONS, QUICK_VARIANTS
     from hexapod_gym.scenarios.runner import plan_runs
@@ -604,9 +611,10 @@ def add_arguments(ap) -> None:
                     help=f"the searched knobs (default all; the rest nominal): "
                          f"{', '.join(_KNOB)}")
     ap.add_argument("--attitude", choices=("imu", "true"), default=ATTITUDE,
-                    help="where the runs read roll and pitch: imu (default; the IMU's reading, "
-                         "as the dissertation's figures were measured) or true (the simulator's; "
-                         "the studies made before, which resume with it)")
+                    help="where the runs read roll and pitch: true (default; the simulator's "
+                         "ground truth, as the dissertation's Vicon measured them) or imu (the "
+                         "IMU's reading, with the AHRS's tilt error; the 'imu' study resumes "
+                         "with it)")
     ap.add_argument("--sensitivity", action="store_true",
                     help="instead of a search: the nominal plant and each knob alone at its "
                          "range's edges, every figure (plant_sensitivity.md / .json)")

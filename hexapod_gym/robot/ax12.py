@@ -37,6 +37,10 @@ STALL_TORQUE_12V_NM = 1.5
 NO_LOAD_SPEED_12V_RAD_S = 59.0 * 2.0 * np.pi / 60.0
 #: One tick of the moving-speed register [rad/s]: 0.111 rpm (ROBOTIS e-manual).
 MOVING_SPEED_UNIT_RAD_S = 0.111 * 2.0 * np.pi / 60.0
+#: Largest standard deviation of a servo's zero error (its potentiometer's centre against the
+#: kinematic model's joint zero) a simulated robot accepts [ticks]: 16 ticks is 4.7 deg (0.29
+#: deg/tick, ROBOTIS e-manual), a mis-assembled horn rather than a spread between units.
+MAX_ZERO_ERROR_STD_TICKS = 16.0
 #: Ticks per radian of the position registers (1023 ticks over 300 deg, SPEC §2).
 TICKS_PER_RAD = 1023.0 / np.deg2rad(300.0)
 

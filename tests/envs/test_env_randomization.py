@@ -254,3 +254,31 @@ def test_the_ahrs_term_is_drawn_last_and_comes_from_an_identification():
         {"consistent": [{"number": 1}],
          "spread": {"imu__accel_tilt_time_constant_s": [0.8, 1.0, 1.2]}})
     assert fam.imu_accel_tilt_time_constant_s == (0.8, 1.2)
+
+
+def test_the_servo_zero_error_term_is_drawn_last_with_a_new_robot_per_episode():
+    """servo_zero_error_std_ticks: off by default; when set it is drawn after every other term
+    (their draws unchanged, the AHRS's included), with a new robot (seed) per draw; an
+    identified spread of the plant knob of the same name sets it; a range beyond the accepted
+    spread is refused."""
+    cfg = SimConfig()
+    base_cfg, base = DomainRandomization(imu_accel_tilt_time_constant_s=(0.5, 1.5)).sample(
+        np.random.default_rng(6), cfg)
+    assert base_cfg.servo_zero_error_std_ticks == 0.0
+    dr = DomainRandomization(imu_accel_tilt_time_constant_s=(0.5, 1.5),
+                             servo_zero_error_std_ticks=(1.0, 3.0))
+    rng = np.random.default_rng(6)
+    first_cfg, first = dr.sample(rng, cfg)
+    second_cfg, second = dr.sample(rng, cfg)
+    assert {k: v for k, v in first.items() if k in base} == base
+    assert 1.0 <= first_cfg.servo_zero_error_std_ticks == first[
+        "servo_zero_error_std_ticks"] <= 3.0
+    assert first_cfg.servo_zero_error_seed == first["servo_zero_error_seed"]
+    assert first["servo_zero_error_seed"] != second["servo_zero_error_seed"]
+    assert not np.array_equal(first_cfg.servo_zero_errors_ticks(),
+                              second_cfg.servo_zero_errors_ticks())
+    fam = DomainRandomization.from_identification(
+        {"consistent": [{"number": 1}], "spread": {"servo_zero_error_std_ticks": [0.5, 1, 2]}})
+    assert fam.servo_zero_error_std_ticks == (0.5, 2.0)
+    with pytest.raises(ValueError, match="servo_zero_error_std_ticks must lie in"):
+        DomainRandomization(servo_zero_error_std_ticks=(0.0, 20.0))

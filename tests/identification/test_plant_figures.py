@@ -180,7 +180,7 @@ def test_sensitivity_sweeps_each_knob_edge_and_names_what_moves(tmp_path, monkey
     assert report["unmoved_figures"] == ["rocks_uncompensated_roll_deg"]
     assert report["silent_knob_edges"] == ["actuator__punch=0"]
     assert report["diverged"] == ["actuator__punch=128"] and "diverged" in md
-    assert seen_attitudes == {"imu"}  # measured as the robot measured: from its IMU
+    assert seen_attitudes == {"true"}  # measured as the dissertation's Vicon measured
 
 
 def _trial(number, **terms):
