@@ -57,7 +57,8 @@ def cmd_stand(args: argparse.Namespace) -> int:
     """Stand the simulated robot at the Appendix C pose and print its posture and foot forces."""
     from dataclasses import replace
 
-    from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+    from hexapod_gym.backends.config import GRAVITY_M_S2, SimConfig
+    from hexapod_gym.backends.sim import SimBackend
     from hexapod_gym.control.posture import roll_pitch_from_quaternion
     from hexapod_gym.robot import geometry
     from hexapod_gym.robot.kinematics import forward_kinematics

@@ -34,8 +34,8 @@ import numpy as np
 
 import hexapod_gym  # noqa: F401  (registers the env)
 from hexapod_gym._tables import markdown_table
+from hexapod_gym.backends.config import BACK_EMF_MODES, SimConfig
 from hexapod_gym.backends.engines import engine_versions, make_sim_backend
-from hexapod_gym.backends.sim import BACK_EMF_MODES, SimConfig
 from hexapod_gym.control.posture_controller import PostureController
 from hexapod_gym.episode.core import Episode
 from hexapod_gym.perf.env_speed import _scene

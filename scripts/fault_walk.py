@@ -18,7 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.policies.robot import load_rollout_policy
 from hexapod_gym.real.config import load_config
 from hexapod_gym.real.hil import HilRig

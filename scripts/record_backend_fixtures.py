@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.robot import ax12
 from hexapod_gym.terrain.registry import make_terrain
 

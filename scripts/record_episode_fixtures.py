@@ -51,7 +51,7 @@ METRIC_KEYS = ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pit
 
 
 def record_case(name: str, kw: dict) -> dict[str, np.ndarray]:
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
     from hexapod_gym.envs import PhantomXPostureEnv
     from hexapod_gym.episode import observation as obs_mod
     from hexapod_gym.episode import rewards as rew_mod

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
 from hexapod_gym.real.config import ConfigError, example_config_path, load_config
 

@@ -37,11 +37,37 @@ FLOORS = {
     "cli": 8, "__init__": 8,
 }
 
-#: The only modules that may import PyBullet: the sim backend, its terrain builder, and the
-#: perf module that times bare PyBullet stepping.
-PYBULLET_ALLOWED = ("backends/sim*.py", "perf/bare_pybullet.py")
-#: The only modules that may import MuJoCo (the optional second engine).
-MUJOCO_ALLOWED = ("backends/mujoco*.py",)
+#: The imports between two areas of one floor that are allowed, (from, to): why.
+SAME_FLOOR_ALLOWED = {
+    ("_cluster", "_command"): "the check that an optional extra (ray) is installed",
+    ("robot", "_tables"): "the URDF report's Markdown tables",
+    ("robot", "resources"): "where the URDF lies (installed wheel or checkout)",
+    ("real", "backends"): "the real robot is a ServoBackend; the HIL rig drives the simulator",
+    ("episode", "metrics"): "an episode's tasks score and characterise what they ran",
+    ("policies", "rl"): "a policy name may be a trained residual (rl.policies loads it)",
+    ("benchmark", "perf"): "the benchmark's speed section runs the perf measurements",
+    ("identification", "rollout"): "identify --backend real records through the rollout",
+    ("identification", "tuning"): "the plant search's Optuna storage and sampler",
+    ("perf", "tools"): "the sim-speed measurement steps the scripted shuffle",
+    ("cli", "__init__"): "the command line prints the package's version",
+}
+#: The only modules that may import PyBullet: the sim backend, its terrain builder, the perf
+#: module that times bare PyBullet stepping and the profiler that wraps the engine's calls.
+PYBULLET_ALLOWED = ("backends/sim*.py", "perf/bare_pybullet.py", "perf/profile.py")
+#: The only modules that may import MuJoCo (the optional second engine), and the profiler.
+MUJOCO_ALLOWED = ("backends/mujoco*.py", "perf/profile.py")
+#: The engines' top-level packages.
+ENGINES = ("pybullet", "mujoco")
+#: Modules that load no engine when imported (transitively): an engine loads when a backend
+#: is made (backends.engines.make_sim_backend), not before.
+ENGINE_FREE = (
+    "hexapod_gym", "hexapod_gym.backends.config", "hexapod_gym.backends.engines",
+    "hexapod_gym.control", "hexapod_gym.metrics", "hexapod_gym.episode",
+    "hexapod_gym.episode.experiments", "hexapod_gym.episode.backends", "hexapod_gym.envs",
+    "hexapod_gym.scenarios", "hexapod_gym.policies", "hexapod_gym.rl", "hexapod_gym.tuning",
+    "hexapod_gym.identification", "hexapod_gym.benchmark", "hexapod_gym.rollout",
+    "hexapod_gym.cli",
+)
 
 
 def _modules() -> list[Path]:
@@ -141,6 +167,63 @@ def test_only_the_mujoco_backend_imports_mujoco():
     assert not bad, "MuJoCo outside backends/mujoco*.py:\n" + "\n".join(bad)
 
 
+def _engine_aliases() -> dict[str, set[str]]:
+    """{dotted module: names it binds to an engine module} over the modules allowed to import
+    an engine (``import pybullet as p`` binds ``p``)."""
+    out: dict[str, set[str]] = {}
+    for path in _modules():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        names = {a.asname or a.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+                 for a in node.names if a.name.split(".")[0] in ENGINES}
+        if names:
+            out[_module_name(path)] = names
+    return out
+
+
+def test_no_module_takes_an_engine_through_another_module():
+    """An engine module is imported where it is used (and only where the tables above allow),
+    never taken from a backend that imported it: neither ``from hexapod_gym.backends.sim
+    import p`` nor ``mujoco_backend.mujoco``."""
+    aliases = _engine_aliases()
+    bad = []
+    for path in _modules():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        bound: dict[str, str] = {}  # local name -> the hexapod_gym module it names
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                for a in node.names:
+                    if a.name in aliases.get(node.module, ()):
+                        bad.append(f"{_rel(path)}:{node.lineno} takes {a.name} from "
+                                   f"{node.module}")
+                    if f"{node.module}.{a.name}" in aliases:
+                        bound[a.asname or a.name] = f"{node.module}.{a.name}"
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name in aliases and a.asname:
+                        bound[a.asname] = a.name
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in bound and node.attr in aliases[bound[node.value.id]]):
+                bad.append(f"{_rel(path)}:{node.lineno} takes {node.attr} from "
+                           f"{bound[node.value.id]}")
+    assert not bad, "an engine taken through another module:\n" + "\n".join(bad)
+
+
+def test_importing_the_engine_neutral_modules_loads_no_engine():
+    """Each of ENGINE_FREE, imported in turn in a fresh interpreter, leaves PyBullet and MuJoCo
+    unloaded; the first that loads one is named."""
+    code = (
+        "import importlib, sys\n"
+        f"for m in {ENGINE_FREE!r}:\n"
+        "    importlib.import_module(m)\n"
+        f"    bad = [e for e in {ENGINES!r} if e in sys.modules]\n"
+        "    assert not bad, f'importing {m} loads {bad}'\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr.strip().splitlines()[-1]
+
+
 def test_the_import_parser_sees_lazy_and_relative_imports(tmp_path):
     """The checks above are only as good as _imports: a function-local import and a relative
     one must both be found."""
@@ -160,6 +243,17 @@ def test_imports_point_to_the_same_or_a_lower_floor(area):
           for src, dst, f, line, name in EDGES
           if src == area and FLOORS.get(dst, 99) > FLOORS.get(src, -1)]
     assert not up, f"{area} imports from a higher floor:\n" + "\n".join(up)
+
+
+def test_same_floor_imports_are_the_listed_ones():
+    """An import between two areas of one floor is one of SAME_FLOOR_ALLOWED (a new one is
+    added there with its reason), and every listed pair is still used (no stale entries)."""
+    sideways = {(src, dst) for src, dst, *_ in EDGES if FLOORS.get(src) == FLOORS.get(dst)}
+    new = [f"{f}:{line} imports {name} ({src} -> {dst})" for src, dst, f, line, name in EDGES
+           if FLOORS.get(src) == FLOORS.get(dst) and (src, dst) not in SAME_FLOOR_ALLOWED]
+    assert not new, "same-floor imports not in SAME_FLOOR_ALLOWED:\n" + "\n".join(new)
+    stale = sorted(set(SAME_FLOOR_ALLOWED) - sideways)
+    assert not stale, f"SAME_FLOOR_ALLOWED lists pairs no module imports any more: {stale}"
 
 
 def _cycles() -> list[list[str]]:

@@ -18,7 +18,7 @@ import pytest
 
 import hexapod_gym
 from hexapod_gym import cli, resources
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = {"sim_config": SimConfig(settle_s=0.1)}

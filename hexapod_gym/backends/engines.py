@@ -1,16 +1,17 @@
 """The simulated robot by physics engine: PyBullet (the reference, the default) or MuJoCo.
 
 :func:`make_sim_backend` is the one place that maps an engine name to its backend class; the
-MuJoCo backend is imported only when asked for, so PyBullet-only installs never import MuJoCo.
-Both take the same :class:`~hexapod_gym.backends.sim.SimConfig` and terrain description.
+backend of each engine is imported only when asked for, so importing this module loads no engine
+and PyBullet-only installs never import MuJoCo. Both take the same
+:class:`~hexapod_gym.backends.config.SimConfig` and terrain description.
 """
 
 from __future__ import annotations
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.terrain.base import Terrain
 
-#: Engine names: "pybullet" (:class:`SimBackend`) and "mujoco" (:class:`~hexapod_gym.backends.
+#: Engine names: "pybullet" (:class:`~hexapod_gym.backends.sim.SimBackend`) and "mujoco" (:class:`~hexapod_gym.backends.
 #: mujoco_backend.MujocoBackend`, the optional ``mujoco`` extra).
 ENGINES = ("pybullet", "mujoco")
 
@@ -45,6 +46,8 @@ def check_engine(engine: str) -> str:
 def sim_backend_class(engine: str) -> type:
     """The backend class of ``engine`` (ImportError with the install hint for MuJoCo)."""
     if check_engine(engine) == "pybullet":
+        from hexapod_gym.backends.sim import SimBackend
+
         return SimBackend
     try:
         from hexapod_gym.backends.mujoco_backend import MujocoBackend

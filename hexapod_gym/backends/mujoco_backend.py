@@ -80,6 +80,7 @@ import mujoco
 import numpy as np
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
+from hexapod_gym.backends.config import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.mujoco_terrain import (
     COMPLIANT_FOOT_SUFFIX,
     COMPLIANT_IMPRATIO,
@@ -95,7 +96,6 @@ from hexapod_gym.backends.mujoco_terrain import (
     terrain_assets_mjcf,
     terrain_mjcf,
 )
-from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.core.imu import imu_sample, noise_counts, scatter_noise
 from hexapod_gym.core.sensors import daq_sample

@@ -38,8 +38,8 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.backends.mujoco_backend import MujocoBackend, MujocoOptions, physics_steps
-from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.core.servo import ServoRows
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.servo_map import validate_ticks

@@ -27,34 +27,25 @@ same trajectory for the same sequence of goal writes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-
 import numpy as np
 import pybullet as p
 
 from hexapod_gym.backends.base import GroundTruth, ImuReading, ServoBackend
-from hexapod_gym.backends.sensors import (
-    FootForceParams,
-    ImuParams,
+from hexapod_gym.backends.config import (  # noqa: F401 - SimConfig's old home, re-exported
+    BACK_EMF_MODES,
+    GRAVITY_M_S2,
+    METRICS_ATTITUDES,
+    SimConfig,
 )
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.backends.sim_terrain import build_terrain
 from hexapod_gym.core.servo import sample_present
-from hexapod_gym.robot import ax12, geometry
+from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import inverse_kinematics
 from hexapod_gym.robot.rotations import matrices_from_xyzw, rotate_xyzw, rpy_from_wxyz
 from hexapod_gym.robot.servo_map import radians_to_ticks
 from hexapod_gym.robot.urdf import FOOT_RADIUS_M, urdf_path
 from hexapod_gym.terrain.base import FlatTerrain, Terrain
-
-#: Standard gravity [m/s^2].
-GRAVITY_M_S2 = 9.81
-
-#: Values of :attr:`SimConfig.back_emf`: the motors' speed term in the explicit torque, or as
-#: the engine's implicitly integrated joint damping (MuJoCo).
-BACK_EMF_MODES = ("explicit", "implicit")
-#: Sources of the attitude the metrics read (:attr:`SimConfig.metrics_attitude`).
-METRICS_ATTITUDES = ("true", "imu")
 
 
 def bullet_matrix_from_quaternion(quat_xyzw) -> tuple[float, ...]:
@@ -70,148 +61,6 @@ def bullet_matrix_from_quaternion(quat_xyzw) -> tuple[float, ...]:
     return (1.0 - (yy + zz), xy - wz, xz + wy,
             xy + wz, 1.0 - (xx + zz), yz - wx,
             xz - wy, yz + wx, 1.0 - (xx + yy))
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Configuration of :class:`SimBackend`. All rates in Hz, times in s."""
-
-    #: Physics rate [Hz]. 500 Hz agrees with 4 kHz to 0.02 mm, 0.003 deg and 0.04 N on the
-    #: tripod-shuffle study of ``python -m hexapod_gym.tools.converge``; 200 Hz diverges, and
-    #: 400 Hz passes the shuffle but tips every Table E.1 walk in both engines: the explicit
-    #: back-EMF damper's step limit is 2.4-3.0 ms (``docs/converge/back_emf.md``).
-    physics_hz: float = 500.0
-    #: Constraint-solver iterations per physics step. 20 agrees with PyBullet's default 50 to
-    #: 0.014 mm, 0.003 deg and 0.02 N on the convergence study's shuffle, and is faster.
-    solver_iterations: int = 20
-    #: Control period [s] that :meth:`SimBackend.step` advances (100 Hz servo loop, §4.3.2.1).
-    control_period_s: float = 0.01
-    #: Present-position sampling rate [Hz] (USB2AX SYNC_READ at 100 Hz, §4.3.2.1).
-    present_position_hz: float = 100.0
-    actuator: ax12.AX12AParams = field(default_factory=ax12.AX12AParams)
-    foot_force: FootForceParams = field(default_factory=FootForceParams)
-    imu: ImuParams = field(default_factory=ImuParams)
-    #: Lateral friction of the rubber foot (PyBullet multiplies it with the ground's). Estimate.
-    foot_friction: float = 1.0
-    #: Goal positions take effect this many control periods after they are written.
-    command_latency_steps: int = 0
-    #: Time the robot stands on its initial goal before the clock starts at 0 [s].
-    settle_s: float = 0.5
-    #: Gait body height of the initial stance [m] (Appendix C standing value 0.042).
-    initial_body_height_gait_m: float = geometry.STANDING_BODY_HEIGHT_M
-    #: Initial (x, y) of {B} in the world [m] and yaw [rad].
-    initial_xy_m: tuple[float, float] = (0.0, 0.0)
-    initial_yaw_rad: float = 0.0
-    #: Open a PyBullet GUI window instead of DIRECT.
-    gui: bool = False
-    #: Scale of the links' masses and inertias (domain randomisation; 1.0 = the URDF). A float
-    #: scales every link; a tuple gives one factor per PyBullet link, the body first, then links
-    #: 0..23 (``<leg>_coxa, _femur, _tibia, _foot`` for RR..LF). The inertia is scaled with the
-    #: mass (a uniformly denser link; it includes the servo armature folded into the links).
-    link_mass_scale: float | tuple[float, ...] = 1.0
-    #: Extra mass rigidly fixed at the body's centre of mass [kg] (a point mass: the body's
-    #: inertia is unchanged). Domain randomisation; 0 = none.
-    payload_kg: float = 0.0
-    #: How the gear train's Coulomb friction (``actuator.coulomb_friction_nm``, plus
-    #: ``load_friction_ratio`` x |motor torque|) acts. "constraint" (the default): PyBullet
-    #: velocity motors with target 0 and the friction as their force bound, an implicit
-    #: constraint solved with the contacts, which holds a joint still under smaller torques
-    #: (stiction) but costs the solver ~2.4x of torque control alone. "explicit": a regularised
-    #: Coulomb torque -F_c clip(omega / explicit_friction_speed_rad_s, -1, 1) added to the
-    #: motor torque each physics step, the motors off: no true stiction (below that speed it
-    #: is a viscous damper), cheaper physics. A speed option; it changes the trajectories.
-    gear_friction: str = "constraint"
-    #: Joint speed at which the explicit friction reaches F_c [rad/s]. Estimate: F_c / 0.15 =
-    #: 0.2 N m s/rad, below the back-EMF damping (0.24 N m s/rad at 11.1 V, ax12
-    #: speed_damping) that the same explicit 2 ms step already integrates stably.
-    explicit_friction_speed_rad_s: float = 0.15
-    #: How the AX-12A's speed term (``actuator.speed_damping``: back-EMF, 0.24 N m s/rad at
-    #: 11.1 V from the e-manual's stall torque over no-load speed, plus the viscous friction)
-    #: acts. "explicit" (the default): part of the torque written each physics step, at the
-    #: step's start speed. "implicit" (MuJoCo only): left out of that torque and set as the
-    #: joints' ``dof_damping``, which MuJoCo's Euler integrator integrates implicitly
-    #: (``(M + h B) dv = h f``); the energy count still includes it. PyBullet refuses it: its
-    #: joint damping is an explicit torque too (``docs/converge/back_emf.md``). A speed
-    #: option for coarser physics steps; it changes the trajectories.
-    back_emf: str = "explicit"
-    #: The attitude the episode's metrics, reward and fall test read: "true" (the default:
-    #: the simulator's ground truth, as the dissertation's figures were measured, by its Vicon
-    #: motion capture: §6.2.4, §7.3) or "imu" (the IMU's reported attitude, with noise, bias
-    #: and the AHRS's tilt error, ``imu.accel_tilt_time_constant_s``: what a robot without
-    #: motion capture can measure). Position, contacts and energy stay the simulator's. What
-    #: the controller reads is the IMU either way.
-    metrics_attitude: str = "true"
-    #: Standard deviation of each servo's zero error [ticks]: the angle between where the
-    #: servo's potentiometer reads its centre and where the kinematic model puts the joint's
-    #: zero (horn spline, bracket and link assembly, potentiometer linearity), one fixed error
-    #: per servo drawn from ``servo_zero_error_seed``. The servo holds and reports the joint
-    #: ``error`` ticks off what the IK and the forward kinematics assume, as on a robot whose
-    #: servos were never calibrated. The dissertation names such errors ("errors between the
-    #: commanded and actual servo positions", §7.4.1; "errors in the kinematic model", §6.3.1.1)
-    #: but not their size: 0 (an exact robot) by default, a plant-identification knob and a
-    #: domain-randomisation term.
-    servo_zero_error_std_ticks: float = 0.0
-    #: Seed of the 18 zero errors: one seed is one robot's assembly (independent of the
-    #: backend's seed, which draws the sensor noise of each run).
-    servo_zero_error_seed: int = 0
-
-    def __post_init__(self) -> None:
-        ratio = self.control_period_s * self.physics_hz
-        if self.physics_hz <= 0 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(
-                f"control_period_s ({self.control_period_s}) must be a whole number of physics "
-                f"steps at physics_hz={self.physics_hz}"
-            )
-        if self.present_position_hz <= 0 or self.imu.rate_hz <= 0:
-            raise ValueError("sensor rates must be positive")
-        if self.command_latency_steps < 0:
-            raise ValueError("command_latency_steps must be >= 0")
-        scales = np.atleast_1d(np.asarray(self.link_mass_scale, dtype=float))
-        if scales.ndim != 1 or not np.all(np.isfinite(scales)) or np.any(scales <= 0):
-            raise ValueError(f"link_mass_scale must be positive and finite, got {self.link_mass_scale}")
-        if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
-            raise ValueError(f"payload_kg must be finite and >= 0, got {self.payload_kg}")
-        if self.gear_friction not in ("constraint", "explicit"):
-            raise ValueError(f"gear_friction must be 'constraint' or 'explicit', "
-                             f"got {self.gear_friction!r}")
-        if not self.explicit_friction_speed_rad_s > 0:
-            raise ValueError("explicit_friction_speed_rad_s must be > 0")
-        if self.back_emf not in BACK_EMF_MODES:
-            raise ValueError(f"back_emf must be one of {BACK_EMF_MODES}, got {self.back_emf!r}")
-        if self.metrics_attitude not in METRICS_ATTITUDES:
-            raise ValueError(f"metrics_attitude must be one of {METRICS_ATTITUDES}, got "
-                             f"{self.metrics_attitude!r}")
-        if not (np.isfinite(self.servo_zero_error_std_ticks)
-                and 0 <= self.servo_zero_error_std_ticks <= ax12.MAX_ZERO_ERROR_STD_TICKS):
-            raise ValueError(f"servo_zero_error_std_ticks must lie in [0, "
-                             f"{ax12.MAX_ZERO_ERROR_STD_TICKS}], got "
-                             f"{self.servo_zero_error_std_ticks}")
-        if isinstance(self.servo_zero_error_seed, bool) or not isinstance(
-                self.servo_zero_error_seed, (int, np.integer)) or self.servo_zero_error_seed < 0:
-            raise ValueError(f"servo_zero_error_seed must be an integer >= 0, got "
-                             f"{self.servo_zero_error_seed!r}")
-
-    def servo_zero_errors_ticks(self) -> np.ndarray:
-        """(18,) each servo's zero error [ticks] (:attr:`servo_zero_error_std_ticks`), in servo
-        order; zeros when the standard deviation is 0."""
-        if self.servo_zero_error_std_ticks == 0:
-            return np.zeros(geometry.N_SERVOS)
-        rng = np.random.default_rng(int(self.servo_zero_error_seed))
-        return self.servo_zero_error_std_ticks * rng.standard_normal(geometry.N_SERVOS)
-
-    def noiseless(self) -> SimConfig:
-        """The same configuration with all sensor noise and bias switched off."""
-        return replace(
-            self,
-            foot_force=replace(self.foot_force, noise_std_n=0.0, bias_std_n=0.0),
-            imu=replace(
-                self.imu,
-                orientation_noise_std_rad=0.0,
-                orientation_bias_std_rad=0.0,
-                rate_noise_std_rad_s=0.0,
-                rate_bias_std_rad_s=0.0,
-            ),
-        )
 
 
 class SimBackend(SimulatedServos, ServoBackend, GroundTruth):

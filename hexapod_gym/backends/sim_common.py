@@ -44,7 +44,7 @@ class SimulatedServos:
 
     def _derive_servo_rates(self) -> None:
         """Rates, step counts, sensor models and the row's AX-12A constants that follow from
-        ``self.config`` (a :class:`~hexapod_gym.backends.sim.SimConfig`), whatever the engine."""
+        ``self.config`` (a :class:`~hexapod_gym.backends.config.SimConfig`), whatever the engine."""
         cfg = self.config
         self.control_period_s = cfg.control_period_s
         self._dt = 1.0 / cfg.physics_hz

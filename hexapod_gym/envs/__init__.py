@@ -11,7 +11,6 @@ spaces, reward terms and info keys, :mod:`hexapod_gym.episode.experiments` for t
 from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv, RewardWeights
 from hexapod_gym.envs.policies import ClassicalServoPolicy, ZeroResidualPolicy
 from hexapod_gym.envs.randomization import (
-    EVAL_TERRAIN_SEEDS,
     TEST_TERRAIN_SEEDS,
     TRAIN_TERRAIN_SEEDS,
     VALIDATION_TERRAIN_SEEDS,
@@ -24,7 +23,6 @@ from hexapod_gym.terrain.registry import TERRAINS
 TASKS = tuple(experiment_names())
 
 __all__ = [
-    "EVAL_TERRAIN_SEEDS",
     "TASKS",
     "TERRAINS",
     "TEST_TERRAIN_SEEDS",

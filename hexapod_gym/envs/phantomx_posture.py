@@ -26,14 +26,18 @@ import numpy as np
 from gymnasium import spaces
 
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control.gait import GaitCommand, make_gait
 from hexapod_gym.control.params import GAITS, PostureParams, replace_nested
 from hexapod_gym.control.params_io import named_params
-from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
+from hexapod_gym.control.posture_controller import (
+    ControllerDiagnostics,
+    PostureController,
+    foot_z_residual,
+)
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
 from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, BackendSlot
-from hexapod_gym.episode.core import Episode, foot_z_residual
+from hexapod_gym.episode.core import Episode
 from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.force_source import (
     ESTIMATED_SOURCES,
@@ -286,7 +290,7 @@ class PhantomXPostureEnv(gym.Env):
         error with any other terrain.
     terrain_seeds: a pool of terrain seeds to draw one from per episode - a list, a range or a
         string like "0-9999,20000" (:func:`~hexapod_gym.terrain.seeds.parse_seeds`); e.g.
-        training seeds; evaluate on disjoint ones such as ``randomization.EVAL_TERRAIN_SEEDS``. With domain
+        training seeds; evaluate on disjoint ones such as ``randomization.VALIDATION_TERRAIN_SEEDS``. With domain
         randomisation on and no pool, ``TRAIN_TERRAIN_SEEDS`` ([0, 10000)). ``reset(options=
         {"terrain_seed": s})`` picks one explicitly.
     command: (vx [m/s], vy [m/s], yaw rate [rad/s]); None = the task's.
@@ -829,7 +833,7 @@ class PhantomXPostureEnv(gym.Env):
         if self.render_mode == "human":
             self._follow_camera()
             self._pace()
-        return obs, float(task.reward), terminated, truncated, info
+        return obs, float(task.get_reward(ep)), terminated, truncated, info
 
     def _check_action(self, action, count: bool = False) -> np.ndarray:
         """The action as float (6,) / (18,): wrong shape, non-numbers, complex, NaN and inf

@@ -22,7 +22,7 @@ from hexapod_gym.robot.ax12 import MAX_ZERO_ERROR_STD_TICKS
 from hexapod_gym.terrain.seeds import TEST_SEEDS, TRAIN_SEEDS, VALIDATION_SEEDS
 
 if TYPE_CHECKING:
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
 
 Range = tuple[float, float] | None
 
@@ -31,8 +31,6 @@ Range = tuple[float, float] | None
 TRAIN_TERRAIN_SEEDS = TRAIN_SEEDS
 #: The validation pool - model selection (EvalCallback), never reported: [10000, 10100).
 VALIDATION_TERRAIN_SEEDS = VALIDATION_SEEDS
-#: The old name of the validation pool.
-EVAL_TERRAIN_SEEDS = VALIDATION_SEEDS
 #: The test pool - reported results only: [20000, 21000).
 TEST_TERRAIN_SEEDS = TEST_SEEDS
 

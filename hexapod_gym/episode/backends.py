@@ -22,8 +22,8 @@ from collections.abc import Sequence
 from typing import Any
 
 from hexapod_gym.backends.base import ServoBackend
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.backends.engines import make_sim_backend
-from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.episode.state import RobotEstimate, SimTruth
 from hexapod_gym.terrain.base import Terrain
 

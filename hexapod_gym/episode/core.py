@@ -5,8 +5,9 @@ The split is dm_control ``composer``'s. The *robot* is a servo backend
 controller (:class:`~hexapod_gym.control.PostureController`) and its residual hook; the *arena*
 is the terrain the backend was built on; the *task* (:class:`Task`) is what the robot is asked
 to do - command, setpoint schedule, termination, reward, metrics - through the composer hooks
-``initialize_episode``, ``before_step``, ``after_step``, ``get_reward`` and
-``should_terminate_episode``.
+``initialize_episode``, ``before_step``, ``after_step``, ``get_reward``,
+``should_terminate_episode`` and (Gymnasium's truncation, which composer folds into its time
+limit) ``should_truncate_episode``.
 
 One control period (:meth:`Episode.step`), the loop of every front-end:
 
@@ -38,11 +39,7 @@ import numpy as np
 
 from hexapod_gym.backends.base import ImuReading, ServoBackend
 from hexapod_gym.control.gait import GaitCommand
-from hexapod_gym.control.posture_controller import (  # noqa: F401 - foot_z_residual re-exported
-    ControllerDiagnostics,
-    PostureController,
-    foot_z_residual,
-)
+from hexapod_gym.control.posture_controller import ControllerDiagnostics, PostureController
 
 
 @dataclass(frozen=True)
@@ -86,6 +83,11 @@ class Task:
 
     def should_terminate_episode(self, episode: Episode) -> bool:
         """True when the episode must end now."""
+        return False
+
+    def should_truncate_episode(self, episode: Episode) -> bool:
+        """True when the run is over (a time limit, a goal reached) but the MDP is not: the
+        env's ``truncated``, as against ``terminated``."""
         return False
 
 

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import Any, Literal
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control.hexapod_ros_loop import MAX_WRITE_PERIOD_S
 from hexapod_gym.control.params import (
     DISTRIBUTION_METHODS,

@@ -35,7 +35,8 @@ def simulate(period_s: float, compliance_slope_ticks: float = 32.0, response_s: 
              plant: dict | None = None) -> experiment.IdentificationRecord:
     """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs (and
     ``plant``: further SimConfig overrides, ``a__b`` nested, applied last)."""
-    from hexapod_gym.backends.sim import SimBackend, SimConfig
+    from hexapod_gym.backends.config import SimConfig
+    from hexapod_gym.backends.sim import SimBackend
     from hexapod_gym.episode.experiments import apply_plant
     from hexapod_gym.robot.ax12 import AX12AParams
 
@@ -66,7 +67,7 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment
     if plant and backend_kind != "emulated":
         raise ValueError(f"a plant is a simulator's: backend {backend_kind!r} has its own")
     if backend_kind == "emulated":
-        from hexapod_gym.backends.sim import SimConfig
+        from hexapod_gym.backends.config import SimConfig
         from hexapod_gym.episode.experiments import apply_plant
         from hexapod_gym.real.hil import HilRig
 

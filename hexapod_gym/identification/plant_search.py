@@ -120,7 +120,7 @@ def plant_requests(plant: dict[str, Any], figure_names: Sequence[str] | None = N
     use, :data:`TABLE_E1_VARIANTS` of the Table E.1 walks. attitude: where the runs' roll and
     pitch are read (``SimConfig.metrics_attitude``): "true", the simulator's ground truth, as
     the dissertation's Vicon measured (:data:`ATTITUDE`), or "imu", the IMU's reading."""
-    from hexapod_gym.backends.sim import METRICS_ATTITUDES
+    from hexapod_gym.backends.config import METRICS_ATTITUDES
     from hexapod_gym.scenarios.report import QUICK_OPTIONS, QUICK_VARIANTS
     from hexapod_gym.scenarios.runner import plan_runs
 

@@ -96,8 +96,8 @@ def simulate_seesaw(plant: dict[str, Any], protocol: IdentificationProtocol, per
     """:data:`FEATURES` of the see-saw ``protocol`` at ``period_s`` on the simulated ``plant``
     (SimConfig overrides, ``a__b`` nested; the rest nominal, sensors with their noise) in
     ``engine``. NaN features where the simulated record cannot be fitted."""
+    from hexapod_gym.backends.config import SimConfig
     from hexapod_gym.backends.engines import make_sim_backend
-    from hexapod_gym.backends.sim import SimConfig
     from hexapod_gym.episode.experiments import apply_plant
     from hexapod_gym.terrain.base import FlatTerrain
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.perf.timing import clock, since
 from hexapod_gym.robot.geometry import TICKS_PER_RAD
 from hexapod_gym.robot.servo_map import ticks_to_radians

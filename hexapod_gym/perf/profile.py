@@ -120,15 +120,20 @@ def _patched(sections: _Sections, backend: str = "sim") -> Iterator[None]:
         saved.append((owner, attr, fn))
         setattr(owner, attr, sections.wrap(label, fn))
 
+    # the engine's own module (the one the backend calls through), patched where it lives
     if backend == "mujoco":
-        from hexapod_gym.backends import mujoco_backend
+        import mujoco
 
-        engine, backend_cls = mujoco_backend.mujoco, mujoco_backend.MujocoBackend
+        from hexapod_gym.backends.mujoco_backend import MujocoBackend
+
+        engine, backend_cls = mujoco, MujocoBackend
         physics, api_label = ("mj_step", MJ_PHYSICS), _mj_api_label
     else:
-        from hexapod_gym.backends.sim import SimBackend, p
+        import pybullet
 
-        engine, backend_cls = p, SimBackend
+        from hexapod_gym.backends.sim import SimBackend
+
+        engine, backend_cls = pybullet, SimBackend
         physics, api_label = ("stepSimulation", PHYSICS), _api_label
     patch(engine, *physics)
     for attr in dir(engine):
@@ -209,7 +214,8 @@ def vector_breakdown(n: int, steps: int, warmup_steps: int = 5) -> dict[str, flo
     """Exclusive CPU seconds per section (:data:`VB_ROWS`) of ``PhantomXVectorEnv(n,
     backend="mujoco")`` stepping zero actions ``steps`` times (the default Table E.1 walk),
     and "total": where the batched env's time goes, robot-periods = n x steps."""
-    from hexapod_gym.backends import mujoco_batch
+    import mujoco.batch
+
     from hexapod_gym.backends.mujoco_batch import MujocoRobots
     from hexapod_gym.control.posture_controller import BatchPostureController
     from hexapod_gym.envs.batched_episodes import BatchedEpisodes
@@ -224,7 +230,7 @@ def vector_breakdown(n: int, steps: int, warmup_steps: int = 5) -> dict[str, flo
     sections = _Sections()
     targets = ((BatchPostureController, "step_robots", VB_CONTROLLER),
                (PhantomXPostureEnv, "_begin_period", VB_BEGIN),
-               (mujoco_batch.mujoco.batch.Batch, "step", VB_ENGINE),  # the backend's engine
+               (mujoco.batch.Batch, "step", VB_ENGINE),  # the backend's engine
                (MujocoRobots, "step", VB_BACKEND),
                (BatchedEpisodes, "end_period", VB_EPISODE),
                (PhantomXPostureEnv, "_end_period", VB_EPISODE_ROBOT))

@@ -18,7 +18,8 @@ from __future__ import annotations
 import argparse
 
 from hexapod_gym._command import positive_float, positive_int, standalone
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.perf.bare_pybullet import standing_flat
 from hexapod_gym.perf.timing import clock, machine_summary, one_core, since
 from hexapod_gym.tools.scripted import shuffle_goal_ticks

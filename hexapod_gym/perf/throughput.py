@@ -63,7 +63,7 @@ def env_residual_explicit_friction(steps: int) -> np.ndarray:
     """The env row with the explicit gear-friction option (other trajectories)."""
     import gymnasium as gym
 
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
 
     env = gym.make(env_speed.ENV_ID, sim_config=SimConfig(gear_friction="explicit"))
     env.reset(seed=0)

@@ -117,7 +117,7 @@ class ResidualModelPolicy:
 
     def __init__(self, model: str | Path | PolicySpec, params: str = "standing",
                  control_period_s: float = 0.01) -> None:
-        from hexapod_gym.backends.sim import SimConfig
+        from hexapod_gym.backends.config import SimConfig
         from hexapod_gym.episode.experiments import get_experiment
         from hexapod_gym.episode.observation import ObservationBuilder
 

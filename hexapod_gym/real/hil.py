@@ -41,7 +41,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.real import optoforce as of
 from hexapod_gym.real.backend import RealBackend, WallClock
 from hexapod_gym.real.config import RealConfig, load_config

@@ -708,7 +708,8 @@ def _main(args, params: str) -> int:
             if args.backend == "sim":
                 from dataclasses import replace
 
-                from hexapod_gym.backends.sim import SimBackend, SimConfig
+                from hexapod_gym.backends.config import SimConfig
+                from hexapod_gym.backends.sim import SimBackend
 
                 sc = SimConfig(control_period_s=period)
                 if params == "walking":
@@ -717,7 +718,7 @@ def _main(args, params: str) -> int:
             elif args.backend == "emulated":
                 from dataclasses import replace
 
-                from hexapod_gym.backends.sim import SimConfig
+                from hexapod_gym.backends.config import SimConfig
                 from hexapod_gym.real.hil import HilRig
 
                 sc = SimConfig()

@@ -14,12 +14,11 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hexapod_gym.backends.engines import check_engine, make_sim_backend
-from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for, replace_nested
@@ -40,6 +39,9 @@ from hexapod_gym.metrics.saturation import detect_oscillation
 from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
 from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
 from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
+
+if TYPE_CHECKING:
+    from hexapod_gym.backends.sim import SimBackend
 
 MODES = ("compensated", "uncompensated")
 #: At most this many worker processes (the project machines have 2 cores, shared).

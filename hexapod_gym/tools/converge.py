@@ -3,7 +3,7 @@
 Runs the same open-loop tripod shuffle (``hexapod_gym.tools.scripted``) on flat ground at several
 physics rates with noiseless sensors and compares the trajectories with the finest rate:
 body height [mm], roll and pitch [deg] and the foot-force readings [N], RMS over the run.
-The default physics rate of :class:`hexapod_gym.backends.sim.SimConfig` is the coarsest rate whose
+The default physics rate of :class:`hexapod_gym.backends.config.SimConfig` is the coarsest rate whose
 errors stay below 0.5 mm, 0.1 deg and 0.2 N.
 
 ``--back-emf explicit implicit`` runs each rate with the AX-12A's speed term in the explicit
@@ -33,8 +33,8 @@ import numpy as np
 
 from hexapod_gym._command import UsageError, positive_float, standalone
 from hexapod_gym._tables import markdown_table
+from hexapod_gym.backends.config import BACK_EMF_MODES, SimConfig
 from hexapod_gym.backends.engines import ENGINES, make_sim_backend
-from hexapod_gym.backends.sim import BACK_EMF_MODES, SimConfig
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
 

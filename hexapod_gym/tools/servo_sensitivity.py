@@ -20,7 +20,8 @@ import dataclasses
 import numpy as np
 
 from hexapod_gym._tables import markdown_table
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture import roll_pitch_from_quaternion

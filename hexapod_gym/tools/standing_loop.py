@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from hexapod_gym._tables import markdown_table
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for, replace_nested

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.backends.sensors import GRAVITY_M_S2, AccelTiltError, ImuParams
-from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.robot.rotations import rpy_from_wxyz
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])

@@ -13,7 +13,8 @@ import os
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import BACK_EMF_MODES, SimBackend, SimConfig
+from hexapod_gym.backends.config import BACK_EMF_MODES, SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.tools import converge
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
 

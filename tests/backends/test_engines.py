@@ -23,7 +23,7 @@ def test_engine_versions_read_the_package_metadata(monkeypatch):
 @pytest.mark.parametrize("engine", engines.ENGINES)
 def test_link_masses_are_the_urdfs_with_the_payload_on_the_body(engine):
     pytest.importorskip(engine)
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
     from hexapod_gym.robot.urdf import TOTAL_MASS_KG
 
     cfg = SimConfig(settle_s=0.05, payload_kg=0.25, link_mass_scale=tuple([1.0] * 24 + [2.0]))

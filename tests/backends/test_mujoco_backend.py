@@ -16,12 +16,13 @@ mujoco = pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip i
                              "'hexapod_gym[mujoco]') is not installed")
 
 from hexapod_gym.backends.base import GroundTruth, ServoBackend
+from hexapod_gym.backends.config import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.mujoco_backend import (
     MujocoBackend,
     MujocoOptions,
     build_model_xml,
 )
-from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.mjcf import armature_disc, parse_urdf
 from hexapod_gym.robot.urdf import ARMATURE_KG_M2, FOOT_RADIUS_M, TOTAL_MASS_KG, urdf_path

@@ -135,7 +135,7 @@ def test_bad_arguments_are_named():
         MujocoRobots(0)
     with pytest.raises(ValueError, match="one per robot"):
         MujocoRobots(2, seed=[1, 2, 3])
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
 
     with pytest.raises(ValueError, match="same physics steps per control period"):
         MujocoRobots(2, [SimConfig(settle_s=0.02), SimConfig(settle_s=0.02, physics_hz=1000.0)])
@@ -174,8 +174,8 @@ def test_block_fields_of_one_grid_share_one_batch_and_the_pad_changes_nothing(mo
     mujoco.batch (they ran as 4-7 batches), and a robot's trajectory with the pad equals the
     one without it bit for bit (rigid and foam blocks)."""
     from hexapod_gym.backends import mujoco_backend, mujoco_terrain
+    from hexapod_gym.backends.config import SimConfig
     from hexapod_gym.backends.mujoco_batch import MujocoRobots
-    from hexapod_gym.backends.sim import SimConfig
     from hexapod_gym.terrain.blocks import BlockField
     from hexapod_gym.terrain.compliance import spx45_contact
 

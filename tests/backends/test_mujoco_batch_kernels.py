@@ -13,10 +13,10 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.backends.mujoco_backend import MujocoBackend
 from hexapod_gym.backends.mujoco_batch import MujocoRobots
 from hexapod_gym.backends.sensors import FootForceParams, ImuParams
-from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.robot import geometry
 from hexapod_gym.terrain.registry import make_terrain
 

@@ -4,7 +4,8 @@ leg through another), and such contacts are no fall and no terrain load."""
 import numpy as np
 import pybullet as p
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 
 
 def _pose(b: SimBackend, q: np.ndarray) -> list:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.robot import geometry
 
 STD = 6.0  # ticks: large against the compliance margin (1 tick) so every joint shows it

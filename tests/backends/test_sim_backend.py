@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from hexapod_gym.backends.base import GroundTruth, ServoBackend
+from hexapod_gym.backends.config import GRAVITY_M_S2, SimConfig
 from hexapod_gym.backends.sensors import FootForceDAQ, FootForceParams
-from hexapod_gym.backends.sim import GRAVITY_M_S2, SimBackend, SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot import kinematics as k
 from hexapod_gym.robot import servo_map as s

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import force_estimation as fe
 from hexapod_gym.robot import ax12, geometry, kinematics
 from hexapod_gym.robot.rotations import matrices_from_xyzw

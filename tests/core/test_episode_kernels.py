@@ -33,7 +33,7 @@ def recorded() -> dict[str, np.ndarray]:
 
 
 def _env(name):
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
     from hexapod_gym.envs import PhantomXPostureEnv
 
     return PhantomXPostureEnv(backend="mujoco", sim_config=SimConfig(settle_s=0.1),

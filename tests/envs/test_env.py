@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import hexapod_gym
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.backends.engines import make_sim_backend
-from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.posture import PostureEstimator
 from hexapod_gym.control.posture_controller import PostureController

@@ -14,7 +14,7 @@ import serial  # noqa: F401
 
 import hexapod_gym
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.episode.state import RobotEstimate, SimTruth
 from hexapod_gym.real.bus import BusError
 from hexapod_gym.real.config import ConfigError, load_config

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control.gait import PhaseGait
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.envs import PhantomXPostureEnv

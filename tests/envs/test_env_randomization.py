@@ -9,8 +9,8 @@ import pybullet as p
 import pytest
 
 import hexapod_gym
-from hexapod_gym.backends.sim import GRAVITY_M_S2, SimConfig
-from hexapod_gym.envs import EVAL_TERRAIN_SEEDS, TRAIN_TERRAIN_SEEDS, DomainRandomization
+from hexapod_gym.backends.config import GRAVITY_M_S2, SimConfig
+from hexapod_gym.envs import TRAIN_TERRAIN_SEEDS, VALIDATION_TERRAIN_SEEDS, DomainRandomization
 from hexapod_gym.robot.urdf import TOTAL_MASS_KG
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.tools.scripted import shuffle_goal_ticks
@@ -121,10 +121,10 @@ def test_random_terrain_seed_per_episode_and_separate_evaluation_seeds(backend):
     assert info["terrain_seed"] == 10_005
     assert not np.array_equal(train.unwrapped.terrain.heights_cm, heights)
     train.close()
-    evaluation = gym.make(ENV_ID, backend=backend, terrain="random_blocks", terrain_seeds=EVAL_TERRAIN_SEEDS,
+    evaluation = gym.make(ENV_ID, backend=backend, terrain="random_blocks", terrain_seeds=VALIDATION_TERRAIN_SEEDS,
                           **FAST)
     seeds = {evaluation.reset(seed=s)[1]["terrain_seed"] for s in range(4)}
-    assert all(s in EVAL_TERRAIN_SEEDS for s in seeds)
+    assert all(s in VALIDATION_TERRAIN_SEEDS for s in seeds)
     evaluation.close()
     fixed = gym.make(ENV_ID, backend=backend, terrain="random_blocks", terrain_seed=7, **FAST)
     assert {fixed.reset(seed=s)[1]["terrain_seed"] for s in range(3)} == {7}

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 
 import hexapod_gym
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 
 ENV_ID = hexapod_gym.ENV_ID
 

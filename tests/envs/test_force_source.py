@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv

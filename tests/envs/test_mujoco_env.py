@@ -11,7 +11,7 @@ if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
 pytest.importorskip("mujoco", reason="the optional MuJoCo engine (pip install "
                     "'hexapod_gym[mujoco]') is not installed")
 
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.envs import PhantomXPostureEnv
 from hexapod_gym.envs.vector import PhantomXVectorEnv
 

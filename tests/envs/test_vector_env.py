@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import AutoresetMode
 
 import hexapod_gym
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.envs import PhantomXPostureEnv
 from hexapod_gym.envs.vector import PhantomXVectorEnv

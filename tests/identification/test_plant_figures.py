@@ -60,7 +60,7 @@ def test_simulated_figures_terms_and_distance():
 
 
 def test_knobs_nominal_is_todays_plant_and_requests_carry_the_plant():
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
 
     cfg = SimConfig()
     for k in ps.KNOBS:

@@ -35,7 +35,8 @@ import numpy as np
 import pytest
 
 import hexapod_gym
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.robot import ax12
 from hexapod_gym.terrain.registry import make_terrain
 

@@ -25,8 +25,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.backends.sensors import FootForceDAQ, FootForceParams
-from hexapod_gym.backends.sim import SimConfig
 from hexapod_gym.backends.sim_common import SimulatedServos
 from hexapod_gym.gpu import warp_kernels as wk
 from hexapod_gym.robot import ax12, geometry

@@ -49,7 +49,7 @@ def test_backend_reads_load_with_signs_and_validity(servo_only):
 def test_emulated_env_estimates_from_the_loads_on_the_bus():
     """backend='emulated': the HIL rig writes the simulated servos' drive into register 40, the
     real backend reads it back over the serial stack, the estimate is made from it."""
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
     from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
 
     env = PhantomXPostureEnv("stand", backend="emulated", episode_seconds=0.2,

@@ -24,7 +24,8 @@ import numpy as np
 import pytest
 import serial  # noqa: F401
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.episode.core import run_controller

@@ -8,7 +8,7 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import hexapod_gym
-from hexapod_gym.backends.sim import SimConfig
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.envs import PhantomXPostureEnv
 from hexapod_gym.rl.vec_env import (
     MultiProcessVecEnv,

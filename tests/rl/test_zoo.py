@@ -46,7 +46,7 @@ def test_a_fresh_residual_policy_is_the_classical_controller():
     from stable_baselines3.common.env_util import make_vec_env
 
     import hexapod_gym  # noqa: F401
-    from hexapod_gym.backends.sim import SimConfig
+    from hexapod_gym.backends.config import SimConfig
 
     env = make_vec_env("PhantomXPosture-v0", n_envs=1,
                        env_kwargs={"episode_seconds": 0.1, "sim_config": SimConfig(settle_s=0.1)})

@@ -11,7 +11,8 @@ import dynamixel_sdk  # noqa: F401  (the real extra: no silent skip)
 import numpy as np
 import pytest
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.perf.load import cpu_hog
 from hexapod_gym.policies.robot import load_rollout_policy
 from hexapod_gym.real.hil import HilRig

@@ -5,7 +5,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.backends.sim_terrain import build_terrain
 from hexapod_gym.robot.urdf import TOTAL_MASS_KG
 from hexapod_gym.terrain.base import Heightfield

@@ -4,7 +4,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from hexapod_gym.backends.sim import SimBackend, SimConfig
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.backends.sim_terrain import build_terrain
 from hexapod_gym.terrain import balance_board as bb
 from hexapod_gym.terrain.base import Box, BoxCompound, FlatTerrain, Plane
