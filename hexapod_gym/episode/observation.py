@@ -39,6 +39,67 @@ GYRO_RANGE_RAD_S = float(np.deg2rad(300.0))
 DEFAULT_FORCE_RANGE_N = 40.0
 
 
+#: What each observation slice holds [unit] (the env card's table, :func:`observation_table`).
+SLICE_CONTENT: dict[str, str] = {
+    "present_ticks": "present positions, ticks / 511.5 - 1, leg-major (coxa, femur, tibia)",
+    "imu_quaternion": "IMU orientation of {B}, w x y z",
+    "imu_roll_pitch": "roll, pitch from the IMU [rad] (§5.2.1)",
+    "imu_angular_rate": "body angular rate in {B} [rad/s] (bound: the gyro's range)",
+    "foot_forces": "6 × (x, y, z) in the sensor frames [N] (bound: the sensor's range)",
+    "command": "vx, vy [m/s], yaw rate [rad/s]",
+    "setpoints": "h_d [m], φ_d, θ_d [rad] in force",
+    "height_estimate": "h from FK of the present positions [m] (eq 5.19 / 7.1)",
+    "gait_phase": "sin, cos of the full-cycle phase, active",
+    "gait_swing": "legs in swing from the gait z (§7.2.3.1)",
+    "vmc_output": "F_VMC [N], M_φ, M_θ [N m] of the last period",
+    "force_setpoints": "foot z force setpoints [N]",
+    "delta_z": "leg force controller Δz [m]",
+    "leg_swing": "phases the leg controllers use",
+    "base_position": "{B} origin in the world [m]",
+    "base_linear_velocity": "body COM velocity, world [m/s]",
+    "base_angular_velocity": "body angular velocity, world [rad/s]",
+    "true_roll_pitch": "the simulator's roll, pitch [rad]",
+}
+#: Slices only some layouts have: the controller's outputs (residual mode) and the simulator's
+#: ground truth (``privileged``).
+RESIDUAL_SLICES = ("vmc_output", "force_setpoints", "delta_z", "leg_swing")
+PRIVILEGED_SLICES = ("base_position", "base_linear_velocity", "base_angular_velocity",
+                     "true_roll_pitch")
+
+
+def _bound_text(low: np.ndarray, high: np.ndarray) -> str:
+    """'[lo, hi]' when every entry shares one interval, '±x' for symmetric ones, else the
+    distinct intervals in order, joined by commas."""
+    parts: list[str] = []
+    for lo, hi in zip(low.tolist(), high.tolist()):
+        text = f"±{hi:.3g}" if lo == -hi else f"[{lo:.3g}, {hi:.3g}]"
+        if not parts or parts[-1] != text:
+            parts.append(text)
+    return ", ".join(parts)
+
+
+def observation_table(force_range_n: float = DEFAULT_FORCE_RANGE_N) -> str:
+    """Markdown table of the observation layout (residual mode, with the privileged slices):
+    slice, size, content (:data:`SLICE_CONTENT`) and bound, from the layout the env builds,
+    then the sizes of each layout."""
+    from hexapod_gym.control.params import params_for
+
+    params = params_for("walking")
+    full = ObservationBuilder("residual", params, force_range_n=force_range_n, privileged=True)
+    rows = ["| slice | size | content [unit] | bound |", "|---|---|---|---|"]
+    for name, sl in full.slices.items():
+        if name not in SLICE_CONTENT:
+            raise ValueError(f"observation slice {name!r} has no SLICE_CONTENT entry")
+        tag = (" (residual)" if name in RESIDUAL_SLICES
+               else " (privileged)" if name in PRIVILEGED_SLICES else "")
+        rows.append(f"| `{name}`{tag} | {sl.stop - sl.start} | {SLICE_CONTENT[name]} | "
+                    f"{_bound_text(full.low[sl], full.high[sl])} |")
+    servo = ObservationBuilder("servo", params, force_range_n=force_range_n).size
+    residual = ObservationBuilder("residual", params, force_range_n=force_range_n).size
+    return ("\n".join(rows) + f"\n\nSizes: {servo} (servo), {residual} (residual), "
+            f"+{full.size - residual} with `privileged_observations=True`.\n")
+
+
 class ObservationBuilder:
     """Observation layout, bounds and per-period state (gait parity, last height estimate).
 

@@ -6,27 +6,8 @@ weight is non-zero, in the order of :data:`REWARD_TERMS`, and returns the reward
 ``reward_info`` dict (``reward_<name>`` per active term, Gymnasium ant_v5's ``_get_rew``).
 Adding a term is one function here and one weight field.
 
-================  =============================================================================
-term              value (weight w)
-================  =============================================================================
-progress          w * clip(v_along / |v_cmd|, -2, 2): velocity along the commanded direction
-                  over the commanded speed, 1 at full speed; 0 when standing
-posture           w * exp(-((phi - phi_d)^2 + (theta - theta_d)^2) / sigma^2), sigma =
-                  ``posture_sigma_rad`` (2 deg)
-tilt              -w * ((phi - phi_d)^2 + (theta - theta_d)^2) / ``tilt_scale_rad``^2 (1 deg): a
-                  quadratic tilt cost whose slope does not vanish near level, where the
-                  Gaussian ``posture`` kernel is flat (at 0.7-0.9 deg RMS tilt it changes by
-                  ~0.3 w per step against ~0.02 w for ``posture``)
-tilt_rate         -w * (d(phi)/dt^2 + d(theta)/dt^2) / ``tilt_rate_scale_rad_s``^2 (10 deg/s),
-                  the attitude's change over the period
-progress_deficit  -w * max(0, ``progress_target`` - v_along / |v_cmd|): progress as a constraint
-                  (no reward for speed, a cost below 95 % of the commanded speed); 0 standing
-height            w * exp(-((h - h_d) / ``height_sigma_m``)^2), h the proprioceptive estimate
-action            -w * mean(a^2) of the policy's action
-energy            -w * servo mechanical power [W] over the period (0 where unknown)
-alive             w while not fallen
-fall              -w on the step that falls
-================  =============================================================================
+Each term's docstring states its value; :func:`reward_table` makes the Markdown table of
+them with their default weights (``docs/ENV_CARD.md``'s, ``python -m hexapod_gym.envs.card``).
 """
 
 from __future__ import annotations
@@ -120,6 +101,8 @@ class StepState:
 
 
 def _reward_progress(s: StepState, w: float, k: RewardWeights) -> float:
+    """w · clip(v_along / |v_cmd|, -2, 2): velocity along the commanded direction over the
+    commanded speed, 1 at full speed; 0 standing"""
     speed = s.command_speed_m_s
     if speed > 0.0:
         return w * min(2.0, max(-2.0, s.velocity_along_command_m_s / speed))
@@ -127,21 +110,28 @@ def _reward_progress(s: StepState, w: float, k: RewardWeights) -> float:
 
 
 def _reward_posture(s: StepState, w: float, k: RewardWeights) -> float:
+    """w · exp(-((φ - φ_d)² + (θ - θ_d)²) / σ²), σ = ``posture_sigma_rad`` (2°)"""
     e_r, e_p, sig = s.roll_error_rad, s.pitch_error_rad, k.posture_sigma_rad
     return w * math.exp(-(e_r * e_r + e_p * e_p) / (sig * sig))
 
 
 def _reward_tilt(s: StepState, w: float, k: RewardWeights) -> float:
+    """-w · ((φ - φ_d)² + (θ - θ_d)²) / ``tilt_scale_rad``² (1°): a quadratic tilt cost
+    whose slope does not vanish near level, where the Gaussian posture kernel is flat"""
     e_r, e_p, c = s.roll_error_rad, s.pitch_error_rad, k.tilt_scale_rad
     return -w * (e_r * e_r + e_p * e_p) / (c * c)
 
 
 def _reward_tilt_rate(s: StepState, w: float, k: RewardWeights) -> float:
+    """-w · (dφ/dt² + dθ/dt²) / ``tilt_rate_scale_rad_s``² (10°/s): the attitude's change
+    over the period"""
     r_r, r_p, c = s.roll_rate_rad_s, s.pitch_rate_rad_s, k.tilt_rate_scale_rad_s
     return -w * (r_r * r_r + r_p * r_p) / (c * c)
 
 
 def _reward_progress_deficit(s: StepState, w: float, k: RewardWeights) -> float:
+    """-w · max(0, ``progress_target`` - v_along / |v_cmd|): progress as a constraint (a
+    cost below 95 % of the commanded speed, no reward for speed); 0 standing"""
     speed = s.command_speed_m_s
     if speed > 0.0:
         return -w * max(0.0, k.progress_target - s.velocity_along_command_m_s / speed)
@@ -149,23 +139,29 @@ def _reward_progress_deficit(s: StepState, w: float, k: RewardWeights) -> float:
 
 
 def _reward_height(s: StepState, w: float, k: RewardWeights) -> float:
+    """w · exp(-((h - h_d) / ``height_sigma_m``)²) (1 cm), h the proprioceptive (FK)
+    estimate"""
     return w * math.exp(-(s.height_error_m / k.height_sigma_m) ** 2)
 
 
 def _reward_action(s: StepState, w: float, k: RewardWeights) -> float:
+    """-w · mean(a²) of the policy's action"""
     a = s.action
     return -w * float(np.dot(a, a)) / a.size
 
 
 def _reward_energy(s: StepState, w: float, k: RewardWeights) -> float:
+    """-w · servo mechanical power [W] over the period (0 where unknown)"""
     return -w * s.energy_j / s.dt_s if s.energy_j is not None else 0.0
 
 
 def _reward_alive(s: StepState, w: float, k: RewardWeights) -> float:
+    """w while not fallen"""
     return 0.0 if s.fell else w
 
 
 def _reward_fall(s: StepState, w: float, k: RewardWeights) -> float:
+    """-w on the step that falls"""
     return -w if s.fell else 0.0
 
 
@@ -203,3 +199,16 @@ class RewardFunction:
             info[f"reward_{name}"] = v
             total += v
         return total, info
+
+
+def reward_table(weights: RewardWeights | None = None) -> str:
+    """Markdown table of :data:`REWARD_TERMS` in order: term, value (its function's docstring)
+    and weight (``weights``, default :class:`RewardWeights`'s)."""
+    weights = weights or RewardWeights()
+    rows = ["| term | value | default weight |", "|---|---|---|"]
+    for name, fn in REWARD_TERMS.items():
+        doc = " ".join((fn.__doc__ or "").split()).replace("``", "`").replace("|", "\\|")
+        if not doc:
+            raise ValueError(f"reward term {name!r} has no docstring")
+        rows.append(f"| {name} | {doc} | {getattr(weights, name):g} |")
+    return "\n".join(rows) + "\n"
