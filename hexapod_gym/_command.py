@@ -40,6 +40,9 @@ def execute(parser: argparse.ArgumentParser, run: Run, args: argparse.Namespace,
     ``args.command_argv`` is set to ``argv``, the command's own arguments (what follows the
     command name), for a report that records how it was made.
     """
+    from hexapod_gym._log import show_progress
+
+    show_progress()  # the library's progress records, as lines on stderr
     args.command_argv = list(argv)
     try:
         return int(run(args) or 0)

@@ -21,6 +21,7 @@ FLOORS = {
     "_version": 0, "resources": 0,  # the version string; where the package data lies
     "_tables": 0,  # Markdown tables (tabulate)
     "_command": 0,  # the shape of a CLI command (add_arguments, run)
+    "_log": 0,  # the package's logging: library code logs, front-ends show it
     "_cluster": 0,  # --ray-address: the option, the cluster-extra check, jobs as Ray tasks
     "robot": 0,  # incl. rotations
     "terrain": 1,
@@ -40,6 +41,7 @@ FLOORS = {
 #: The imports between two areas of one floor that are allowed, (from, to): why.
 SAME_FLOOR_ALLOWED = {
     ("_cluster", "_command"): "the check that an optional extra (ray) is installed",
+    ("_command", "_log"): "a command shows the library's progress records",
     ("robot", "_tables"): "the URDF report's Markdown tables",
     ("robot", "resources"): "where the URDF lies (installed wheel or checkout)",
     ("real", "backends"): "the real robot is a ServoBackend; the HIL rig drives the simulator",

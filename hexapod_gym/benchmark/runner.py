@@ -8,6 +8,7 @@ how many workers ran them or in which order.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import sys
@@ -22,6 +23,8 @@ import numpy as np
 
 from hexapod_gym.benchmark.suites import Variant
 from hexapod_gym.policies import PolicySpec, make_policy
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -162,8 +165,8 @@ def _progress_bar(total: int, enabled: bool, label: str = "benchmark"):
             bar.update(1)
         elif 100 * count[0] >= next_percent[0] * total:
             pct = 100 * count[0] // total
-            print(f"{label}: {count[0]}/{total} runs ({pct} %), {time.perf_counter() - t0:.0f} s; "
-                  f"last {text}", file=sys.stderr, flush=True)
+            log.info(f"{label}: {count[0]}/{total} runs ({pct} %), "
+                     f"{time.perf_counter() - t0:.0f} s; last {text}")
             next_percent[0] = (pct // PROGRESS_LINE_PERCENT + 1) * PROGRESS_LINE_PERCENT
 
     return advance

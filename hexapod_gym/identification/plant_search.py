@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import math
 import time
 from collections.abc import Sequence
@@ -29,6 +30,8 @@ from typing import Any
 
 from hexapod_gym._command import UsageError
 from hexapod_gym.identification import figures as fig
+
+log = logging.getLogger(__name__)
 
 __all__ = ["KNOBS", "PlantKnob", "consistent_plants", "nominal_plant", "plant_requests",
            "run_plant", "run_search", "spread", "write_report"]
@@ -254,9 +257,8 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
                             if held_out else math.nan)
         value = fig.distance(sim, fit, figures=table)
         if progress:
-            print(f"[identify-plant {time.time() - t0:6.0f}s] trial {trial.number}: distance "
-                  f"{value:.3f} (held out {trial.user_attrs['held_out_distance']:.3f})",
-                  flush=True)
+            log.info(f"[identify-plant {time.time() - t0:6.0f}s] trial {trial.number}: distance "
+                     f"{value:.3f} (held out {trial.user_attrs['held_out_distance']:.3f})")
         return value if math.isfinite(value) else 1e6
 
     # a plant whose simulation diverges (MuJoCo resets it: RuntimeError) is a failed trial,
@@ -503,8 +505,7 @@ def sensitivity(figure_names: Sequence[str] | None = None, knobs: Sequence[str] 
     def done(label: str, figures: dict[str, float]) -> None:
         out.append((label, figures))
         if progress:
-            print(f"[sensitivity {time.time() - t0:6.0f}s] {len(out)}/{len(plants)} {label}",
-                  flush=True)
+            log.info(f"[sensitivity {time.time() - t0:6.0f}s] {len(out)}/{len(plants)} {label}")
 
     if workers == 1:
         for label, plant in plants:
@@ -690,6 +691,10 @@ def run(args) -> int:
 def _worker(search: tuple, worker: int, n_trials: int) -> None:
     storage, name, _, engine, fit, held_out, sampler, seed, timeout_s, progress, targets, \
         knobs, attitude = search
+    if progress:  # a worker process is the front-end's hand: show its progress records
+        from hexapod_gym._log import show_progress
+
+        show_progress()
     run_search(storage, name, n_trials, engine, fit, held_out, sampler, seed + 1000 * worker,
                timeout_s, progress, targets, knobs, attitude)
 

@@ -13,6 +13,7 @@ reward, the machine it ran on - comes back to the driver, which writes the summa
 from __future__ import annotations
 
 import json
+import logging
 import math
 import platform
 import shlex
@@ -23,6 +24,8 @@ from typing import Any
 
 from hexapod_gym._tables import markdown_table
 from hexapod_gym.rl.hyperparams import ExperimentConfig
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -85,6 +88,15 @@ def record(folder: Path, seed: int, steps: int | None = None) -> dict[str, Any]:
             "host": prov.get("machine", {}).get("hostname", platform.node())}
 
 
+def _run_seed_task(run: SeedRun) -> dict[str, Any]:
+    """:func:`run_seed` as a Ray task: the task's process shows the training's progress
+    records (Ray forwards them to the driver's terminal)."""
+    from hexapod_gym._log import show_progress
+
+    show_progress()
+    return run_seed(run)
+
+
 def train_seeds(runs: list[SeedRun], ray_address: str | None = None) -> list[dict[str, Any]]:
     """Every run (in this process one after another, or one Ray task each on the cluster at
     ``ray_address``); their records in the order of ``runs``."""
@@ -93,10 +105,10 @@ def train_seeds(runs: list[SeedRun], ray_address: str | None = None) -> list[dic
     from hexapod_gym._cluster import ray_map
 
     cpus = max(cpus_per_run(r.config) for r in runs)
-    return ray_map(run_seed, runs, ray_address, num_cpus=cpus,
-                   on_result=lambda rec: print(f"train: seed {rec['seed']} done on "
-                                               f"{rec['host']}: {rec['steps']} steps in "
-                                               f"{rec['wall_time_s']:.0f} s", flush=True))
+    return ray_map(_run_seed_task, runs, ray_address, num_cpus=cpus,
+                   on_result=lambda rec: log.info(f"train: seed {rec['seed']} done on "
+                                                  f"{rec['host']}: {rec['steps']} steps in "
+                                                  f"{rec['wall_time_s']:.0f} s"))
 
 
 def _reward(v: float | None) -> str:

@@ -90,6 +90,9 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path)
     ap.add_argument("--name", required=True)

@@ -14,7 +14,7 @@ resume.
 
 from __future__ import annotations
 
-import sys
+import logging
 import time
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,8 @@ from hexapod_gym.rl.hyperparams import ExperimentConfig
 from hexapod_gym.rl.provenance import git_commit, write_provenance
 from hexapod_gym.rl.residual_init import zero_action_layer
 from hexapod_gym.rl.wrappers import ActionRepeat
+
+log = logging.getLogger(__name__)
 
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC}
 
@@ -128,8 +130,8 @@ class ProgressLines(BaseCallback):
         done = self.model.num_timesteps - self._start
         if 100 * done >= self._next * self.total:
             pct = min(100, 100 * done // self.total)
-            print(f"{self.label}: {pct} % ({done}/{self.total} steps, "
-                  f"{time.monotonic() - self._t0:.0f} s)", file=sys.stderr, flush=True)
+            log.info(f"{self.label}: {pct} % ({done}/{self.total} steps, "
+                     f"{time.monotonic() - self._t0:.0f} s)")
             self._next = (pct // self.percent + 1) * self.percent
         return True
 

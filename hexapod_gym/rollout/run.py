@@ -59,6 +59,7 @@ convention).
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import signal
 import sys
@@ -98,6 +99,8 @@ from hexapod_gym.real.safety import (
 )
 from hexapod_gym.robot import geometry
 from hexapod_gym.rollout.log import McapLogger
+
+logger = logging.getLogger(__name__)
 
 #: Device failures that end a run as lost communication.
 DEVICE_ERRORS = (BusError, ImuError, OptoForceError, SensorError, OSError)
@@ -641,11 +644,14 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _progress(name: str, detail: str = "") -> None:
-    print(f"rollout: {name}" + (f": {detail}" if detail else ""), file=sys.stderr, flush=True)
+    logger.info(f"rollout: {name}" + (f": {detail}" if detail else ""))
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m hexapod_gym.rollout.run``: the same as ``hexapod-gym rollout``."""
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     return run(_parser().parse_args(argv))
 
 
@@ -784,8 +790,8 @@ def _close_all(backend, rig, log, res) -> None:
                 emu = rig.bus_emu
                 emu.wait_drained(1.0, getattr(getattr(backend, "bus", None), "bytes_written", None))
                 on = [i for i, v in rig.torque_states().items() if v]
-                print(f"emulated servos: torque on for {len(on)} of {len(rig.torque_states())}"
-                      + (f" (ids {on})" if on else ""), file=sys.stderr)
+                logger.info(f"emulated servos: torque on for {len(on)} of "
+                         f"{len(rig.torque_states())}" + (f" (ids {on})" if on else ""))
                 rig.close()
         finally:
             if log is not None:

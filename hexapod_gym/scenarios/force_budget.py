@@ -152,6 +152,9 @@ def table_row(period_s: float, friction: float, slope: float, m: dict[str, Any])
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--height-m", type=float, default=0.078,
                     help="height setpoint held [m] (default 0.078, the lowest of §6.2.1)")

@@ -189,6 +189,9 @@ def _git_commit() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     ap = argparse.ArgumentParser(prog="python -m hexapod_gym.scenarios.report",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short smoke version of every scenario")

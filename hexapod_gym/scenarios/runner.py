@@ -8,8 +8,8 @@ the same instant as the sensors (before the backend steps).
 
 from __future__ import annotations
 
+import logging
 import math
-import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -39,6 +39,8 @@ from hexapod_gym.metrics.saturation import detect_oscillation
 from hexapod_gym.metrics.steps import characterise_steps, summarise_steps
 from hexapod_gym.scenarios.contacts import LegContactProbe, shank_metrics
 from hexapod_gym.scenarios.result import TRUE_CONTACT_THRESHOLD_N, Recorder, ScenarioResult
+
+log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from hexapod_gym.backends.sim import SimBackend
@@ -373,13 +375,13 @@ def plan_runs(
 
 
 def _run_request(req: RunRequest, progress: bool) -> ScenarioResult:
-    say = _stderr if progress else None
+    say = _log_line if progress else None
     return run_scenario(req.name, req.mode, req.seed, progress=say, engine=req.engine,
                         **req.options)
 
 
-def _stderr(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+def _log_line(line: str) -> None:
+    log.info(line)
 
 
 def run_many(

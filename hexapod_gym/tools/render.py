@@ -47,6 +47,9 @@ def render_frames(task: str, times_s: list[float], width_px: int, height_px: int
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     ap = argparse.ArgumentParser(prog="python -m hexapod_gym.tools.render",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="walk_table_e1", help="an experiment of the registry")

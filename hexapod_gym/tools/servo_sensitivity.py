@@ -94,6 +94,9 @@ def tripod_stiffness_n_per_m(compliance_slope_ticks: float, delta_z_m: float = 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--slopes", type=float, nargs="+", default=[32.0, 64.0, 128.0])
     ap.add_argument("--seconds", type=float, default=4.0)

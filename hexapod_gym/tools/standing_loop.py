@@ -121,6 +121,9 @@ def run(name: str, kind: str = "still", seconds: float = 6.0, seed: int = 0,
 
 
 def main(argv: list[str] | None = None) -> int:
+    from hexapod_gym._log import show_progress
+
+    show_progress()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--only", nargs="+", default=list(HYPOTHESES), metavar="NAME",

@@ -12,6 +12,7 @@ The scenario runner takes its parameter set by mode name (``RunPlan.params``,
 from __future__ import annotations
 
 import contextlib
+import logging
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -20,6 +21,8 @@ from pathlib import Path
 from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
+
+log = logging.getLogger(__name__)
 
 #: The standing experiments (Chapter 6) and the walks with a criterion or a reference.
 STANDING = ("height_step", "roll_step", "pitch_step", "rocks", "rocks_height_step",
@@ -108,8 +111,8 @@ def write_report(policy: str, out: Path, names: tuple[str, ...] = STANDING, seed
         raise FileNotFoundError(f"no tuned policy {policy!r} (a folder with {PARAMS_FILE})")
     sets = read_params_file(folder / PARAMS_FILE)
     if progress:
-        print(f"tune: dissertation criteria of classical and {folder.name} on "
-              f"{', '.join(names)} ...", flush=True)
+        log.info(f"tune: dissertation criteria of classical and {folder.name} on "
+                 f"{', '.join(names)} ...")
     classical, tuned = run(sets, names, seed, workers)
     rows, lost = compare(classical, tuned)
     lines = [f"# Dissertation criteria: classical vs {folder.name}", "",

@@ -4,6 +4,7 @@ the ``classical_tuned`` folder (``params.json`` + ``provenance.json``)."""
 from __future__ import annotations
 
 import json
+import logging
 import math
 import subprocess
 import time
@@ -18,6 +19,8 @@ from hexapod_gym.control.params import PostureParams, params_for
 from hexapod_gym.control.params_io import PARAMS_FILE, write_params_file
 from hexapod_gym.tuning import objective as obj
 from hexapod_gym.tuning import space
+
+log = logging.getLogger(__name__)
 
 PROVENANCE_FILE = "provenance.json"
 
@@ -118,8 +121,8 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
         raise RuntimeError(f"study {study.study_name!r} has no feasible complete trial to ship")
     episodes = obj.validation_episodes(cfg, n_fields)
     if progress:
-        print(f"tune: validating trials {[t.number for t in candidates]} on {len(episodes)} "
-              f"validation episodes ...", flush=True)
+        log.info(f"tune: validating trials {[t.number for t in candidates]} on {len(episodes)} "
+                 f"validation episodes ...")
     t0 = time.time()
     jobs = [(episodes, None)] + [(episodes, sets_of(t, modes)) for t in candidates]
     if workers <= 1:
@@ -133,9 +136,9 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
         s = obj.score(cfg, episodes, metrics, reference)
         checked.append((t, s))
         if progress:
-            print(f"  trial {t.number}: training {t.value:.4f} validation {s.value:.4f} "
-                  f"(walking {s.walking:.3f}, standing {s.standing:.3f}, falls {s.falls}, "
-                  f"distance {s.distance_fraction:.3f})", flush=True)
+            log.info(f"  trial {t.number}: training {t.value:.4f} validation {s.value:.4f} "
+                     f"(walking {s.walking:.3f}, standing {s.standing:.3f}, falls {s.falls}, "
+                     f"distance {s.distance_fraction:.3f})")
     feasible = [(t, s) for t, s in checked if s.feasible] or checked
     winner, wscore = min(feasible, key=lambda ts: (ts[1].value, ts[0].number))
     folder = Path(folder)
@@ -176,8 +179,8 @@ def validate_and_ship(study, spec, cfg: obj.ObjectiveConfig, folder: Path, top: 
     }
     (folder / PROVENANCE_FILE).write_text(json.dumps(prov, indent=1, default=float) + "\n")
     if progress:
-        print(f"tune: shipped trial {winner.number} (validation score {wscore.value:.4f}, "
-              f"classical 1.0) to {folder}", flush=True)
+        log.info(f"tune: shipped trial {winner.number} (validation score {wscore.value:.4f}, "
+                 f"classical 1.0) to {folder}")
     return folder
 
 

@@ -13,6 +13,7 @@ change with its interval, and the falls.
 from __future__ import annotations
 
 import json
+import logging
 import math
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -26,6 +27,8 @@ from hexapod_gym.control.params import PostureParams
 from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
 from hexapod_gym.terrain.seeds import TEST_SEEDS
 from hexapod_gym.tuning import objective as obj
+
+log = logging.getLogger(__name__)
 
 #: The plant family: the env's default randomisation ranges, terrain fixed per episode.
 PLANT_FAMILY = {"terrain_seed": False}
@@ -126,8 +129,7 @@ def write_report(policy: str, plants: int, walk_seconds: float, out: Path, worke
                                 "a baselines/ name)")
     tuned = read_params_file(folder / PARAMS_FILE)
     if progress:
-        print(f"tune: robustness of classical and {folder.name} on {plants} random plants ...",
-              flush=True)
+        log.info(f"tune: robustness of classical and {folder.name} on {plants} random plants ...")
     results = run(tuned, plants, walk_seconds, workers, progress)
     summary = summarise(results)
     out = Path(out)

@@ -11,6 +11,7 @@ enqueued as trial 0.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import time
@@ -22,6 +23,8 @@ from typing import Any
 
 from hexapod_gym.tuning import objective as obj
 from hexapod_gym.tuning import space
+
+log = logging.getLogger(__name__)
 
 SAMPLERS = ("tpe", "cmaes", "random")
 #: Storage URL schemes accepted (SQLAlchemy dialects Optuna's RDBStorage supports).
@@ -122,8 +125,8 @@ def open_study(spec: StudySpec, cfg: obj.ObjectiveConfig | None = None, worker: 
         starts = {name: space.policy_values(name, cfg.modes) for name in warm_start}
         episodes = obj.training_episodes(cfg)
         if progress:
-            print(f"tune: new study {spec.study_name!r}: classical reference on "
-                  f"{len(episodes)} training episodes ...", flush=True)
+            log.info(f"tune: new study {spec.study_name!r}: classical reference on "
+                     f"{len(episodes)} training episodes ...")
         reference = obj.run_set(episodes, None)
         study.set_user_attr("reference", reference)
         study.set_user_attr("field_seeds", sorted({e.env_kwargs["terrain_seed"] for e in episodes
@@ -179,10 +182,10 @@ def _progress_callback(worker: int, t0: float):
         except ValueError:
             best_txt = "best -"
         ua = trial.user_attrs
-        print(f"[tune w{worker} {time.time() - t0:6.0f}s] trial {trial.number} "
-              f"{trial.state.name.lower()} score {_fmt(trial.value)} walk {_fmt(ua.get('walking'))}"
-              f" stand {_fmt(ua.get('standing'))} falls {ua.get('falls', '-')} dist "
-              f"{_fmt(ua.get('distance_fraction'))} | {best_txt}", flush=True)
+        log.info(f"[tune w{worker} {time.time() - t0:6.0f}s] trial {trial.number} "
+                 f"{trial.state.name.lower()} score {_fmt(trial.value)} walk "
+                 f"{_fmt(ua.get('walking'))} stand {_fmt(ua.get('standing'))} falls "
+                 f"{ua.get('falls', '-')} dist {_fmt(ua.get('distance_fraction'))} | {best_txt}")
     return report
 
 
@@ -214,6 +217,10 @@ def _finished(study, states) -> int:
 def _worker_entry(spec: StudySpec, target: int, deadline: float, worker: int,
                   progress: bool) -> None:
     os.environ.setdefault("PYTHONHASHSEED", "0")
+    if progress:  # a worker process is the front-end's hand: show its progress records
+        from hexapod_gym._log import show_progress
+
+        show_progress()
     run_worker(spec, target, deadline, worker, progress)
 
 
@@ -242,10 +249,10 @@ def run_study(spec: StudySpec, cfg: obj.ObjectiveConfig | None, n_trials: int,
     target = start + n_trials
     deadline = time.time() + (timeout_s if timeout_s is not None else 10 * 365 * 86400)
     if progress:
-        print(f"tune: study {spec.study_name!r} at {spec.storage}: {start} trials so far, "
-              f"running to {target} ({workers} {'Ray task' if ray_address else 'worker'}(s), "
-              f"sampler {spec.sampler}"
-              + (f", wall budget {timeout_s:.0f} s" if timeout_s else "") + ")", flush=True)
+        log.info(f"tune: study {spec.study_name!r} at {spec.storage}: {start} trials so far, "
+                 f"running to {target} ({workers} {'Ray task' if ray_address else 'worker'}(s), "
+                 f"sampler {spec.sampler}"
+                 + (f", wall budget {timeout_s:.0f} s" if timeout_s else "") + ")")
     if ray_address is not None:
         _run_ray(spec, target, deadline, workers, ray_address, progress)
     elif workers == 1:
@@ -274,8 +281,8 @@ def _run_ray(spec: StudySpec, target: int, deadline: float, workers: int, addres
     from hexapod_gym._cluster import ray_map
 
     if spec.storage.startswith("sqlite"):
-        print("tune: note - a SQLite storage works on a Ray cluster only when every node sees "
-              "the same file; use a PostgreSQL/MySQL --storage across machines", flush=True)
+        log.warning("tune: note - a SQLite storage works on a Ray cluster only when every node "
+                    "sees the same file; use a PostgreSQL/MySQL --storage across machines")
     ray_map(partial(_ray_worker, spec, target, deadline, progress), range(workers), address)
 
 

@@ -126,7 +126,7 @@ def no_sim(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the simulator was started")
 
-    monkeypatch.setattr(runner_mod, "SimBackend", boom)
+    monkeypatch.setattr(runner_mod, "make_sim_backend", boom)
 
 
 def test_bad_names_and_options_raise_before_simulating(no_sim):
