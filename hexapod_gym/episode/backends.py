@@ -35,6 +35,42 @@ SIM_BACKENDS = {"sim": "pybullet", "mujoco": "mujoco"}
 HIL_MODES = ("lockstep", "realtime")
 
 
+def open_backend(kind: str, *, sim_config: SimConfig | None = None,
+                 terrain: Terrain | None = None, seed: int | None = 0, real_config: Any = None,
+                 hil_mode: str = "lockstep") -> tuple[ServoBackend, Any]:
+    """The one place a robot is opened by name, for the env, the rollout and the
+    identification: (backend, rig).
+
+    kind: one of :data:`BACKENDS`. "sim" / "mujoco": the simulator in that engine
+    (``sim_config``, ``terrain``, ``seed``); "emulated": a hardware-in-the-loop rig (the real
+    robot's stack over the pty emulators, the simulator of ``sim_config`` / ``terrain`` /
+    ``seed`` behind them, ``hil_mode``), returned as ``rig`` to close after the backend;
+    "real": the robot of ``real_config`` (a :class:`~hexapod_gym.real.config.RealConfig` or
+    its YAML's path). ``rig`` is None but for "emulated". ValueError naming a bad kind or a
+    missing robot config; the device errors of the real robot's drivers as they come."""
+    if kind not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {kind!r}")
+    if hil_mode not in HIL_MODES:
+        raise ValueError(f"hil_mode must be one of {HIL_MODES}, got {hil_mode!r}")
+    if kind in SIM_BACKENDS:
+        return make_sim_backend(SIM_BACKENDS[kind], sim_config, terrain, seed), None
+    if real_config is None:
+        raise ValueError(f"backend={kind!r} needs the robot's config")
+    if kind == "emulated":
+        from hexapod_gym.real.hil import HilRig
+
+        rig = HilRig(real_config, sim_config=sim_config, terrain=terrain, seed=seed,
+                     mode=hil_mode)
+        try:
+            return rig.make_backend(), rig
+        except BaseException:
+            rig.close()
+            raise
+    from hexapod_gym.real.backend import make_real_backend
+
+    return make_real_backend(real_config), None
+
+
 class BackendSlot:
     """The backend of consecutive episodes (see the module docstring).
 
@@ -62,27 +98,20 @@ class BackendSlot:
         source. cfg, terrain, seed: the simulator's (behind the emulators, on "emulated")."""
         if self.kind in SIM_BACKENDS:
             if self.backend is None:
-                self.backend = make_sim_backend(SIM_BACKENDS[self.kind], cfg, terrain, seed)
+                self.backend, _ = open_backend(self.kind, sim_config=cfg, terrain=terrain,
+                                               seed=seed)
             else:
                 self.backend.reconfigure(cfg, terrain)
                 self.backend.reset(seed)
             return self.backend, SimTruth(self.backend)
         if self.kind == "emulated":
-            from hexapod_gym.real.hil import HilRig
-
             self.close()
-            self._rig = HilRig(self.real_config, sim_config=cfg, terrain=terrain, seed=seed,
-                               mode=self.hil_mode)
-            try:
-                self.backend = self._rig.make_backend()
-            except BaseException:
-                self.close()
-                raise
+            self.backend, self._rig = open_backend("emulated", sim_config=cfg, terrain=terrain,
+                                                   seed=seed, real_config=self.real_config,
+                                                   hil_mode=self.hil_mode)
         elif self.backend is None:
-            from hexapod_gym.real.backend import make_real_backend
-
             try:
-                self.backend = make_real_backend(self.real_config)
+                self.backend, _ = open_backend("real", real_config=self.real_config)
             except Exception as exc:
                 exc.add_note(f"PhantomXPosture-v0 backend='real': the robot of "
                              f"{self.real_config.source} could not be opened")

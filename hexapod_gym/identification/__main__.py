@@ -25,6 +25,7 @@ import sys
 from hexapod_gym._command import standalone
 from hexapod_gym._tables import markdown_table
 from hexapod_gym.control.params import params_for
+from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS
 from hexapod_gym.identification import fit
 from hexapod_gym.identification import protocol as experiment
 
@@ -32,11 +33,12 @@ from hexapod_gym.identification import protocol as experiment
 def simulate(period_s: float, compliance_slope_ticks: float = 32.0, response_s: float = 0.0,
              latency_steps: int = 0, seed: int = 0,
              protocol: experiment.IdentificationProtocol | None = None,
-             plant: dict | None = None) -> experiment.IdentificationRecord:
-    """Run the experiment on a noiseless SimBackend with the given AX-12A plant knobs (and
-    ``plant``: further SimConfig overrides, ``a__b`` nested, applied last)."""
+             plant: dict | None = None, backend: str = "sim") -> experiment.IdentificationRecord:
+    """Run the experiment on a noiseless simulated robot (``backend``: "sim", PyBullet, or
+    "mujoco") with the given AX-12A plant knobs (and ``plant``: further SimConfig overrides,
+    ``a__b`` nested, applied last)."""
     from hexapod_gym.backends.config import SimConfig
-    from hexapod_gym.backends.sim import SimBackend
+    from hexapod_gym.episode.backends import SIM_BACKENDS, open_backend
     from hexapod_gym.episode.experiments import apply_plant
     from hexapod_gym.robot.ax12 import AX12AParams
 
@@ -47,8 +49,12 @@ def simulate(period_s: float, compliance_slope_ticks: float = 32.0, response_s: 
         command_latency_steps=latency_steps,
     )
     cfg = apply_plant(cfg, plant or {})
-    with SimBackend(cfg, seed=seed) as backend:
-        rec = experiment.run_identification(backend, protocol)
+    if backend not in SIM_BACKENDS:
+        raise ValueError(f"simulate: backend must be one of {tuple(SIM_BACKENDS)}, got "
+                         f"{backend!r}")
+    robot, _ = open_backend(backend, sim_config=cfg, seed=seed)
+    with robot:
+        rec = experiment.run_identification(robot, protocol)
     rec.meta.update(compliance_slope_ticks=compliance_slope_ticks, response_s=response_s,
                     latency_steps=latency_steps, plant=dict(plant or {}))
     return rec
@@ -59,25 +65,20 @@ def on_hardware(backend_kind: str, config_path: str | None, protocol: experiment
     """Run the experiment as a rollout on the real robot or the emulated one (HIL, lockstep;
     ``plant``: the emulated robot's simulator's SimConfig overrides, the truth a fit of the
     record should recover)."""
+    from hexapod_gym.backends.config import SimConfig
+    from hexapod_gym.episode.backends import open_backend
+    from hexapod_gym.episode.experiments import apply_plant
     from hexapod_gym.real.config import load_config
     from hexapod_gym.rollout.run import run_rollout
 
+    if backend_kind not in ("emulated", "real"):
+        raise ValueError(f"on_hardware: backend must be 'emulated' or 'real', got "
+                         f"{backend_kind!r}")
     config = load_config(config_path)
-    rig = None
     if plant and backend_kind != "emulated":
         raise ValueError(f"a plant is a simulator's: backend {backend_kind!r} has its own")
-    if backend_kind == "emulated":
-        from hexapod_gym.backends.config import SimConfig
-        from hexapod_gym.episode.experiments import apply_plant
-        from hexapod_gym.real.hil import HilRig
-
-        rig = HilRig(config, sim_config=apply_plant(SimConfig(), plant or {}), seed=seed,
-                     mode="lockstep")
-        backend = rig.make_backend()
-    else:
-        from hexapod_gym.real.backend import RealBackend
-
-        backend = RealBackend(config)
+    backend, rig = open_backend(backend_kind, sim_config=apply_plant(SimConfig(), plant or {}),
+                                seed=seed, real_config=config, hil_mode="lockstep")
     policy = experiment.IdentificationPolicy(protocol, backend.control_period_s, source=backend_kind)
     try:
         res = run_rollout(backend, policy, seconds=protocol.duration_s)
@@ -140,8 +141,9 @@ def table(columns: dict[str, fit.PlantFeatures], k_p: float) -> str:
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The options of ``hexapod-gym identify``."""
-    ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim",
-                    help="where the see-saw runs: sim (default), emulated or real robot")
+    ap.add_argument("--backend", choices=BACKENDS, default="sim",
+                    help="where the see-saw runs: sim (PyBullet, default), mujoco, the "
+                         "emulated or the real robot")
     ap.add_argument("--config", default=None, help="robot YAML (real / emulated)")
     ap.add_argument("--from-record", default=None, metavar="NPZ",
                     help="analyse a saved record instead of running the experiment")
@@ -187,10 +189,10 @@ def run(args: argparse.Namespace) -> int:
         if args.from_record:
             rec = experiment.IdentificationRecord.load(args.from_record)
             name = f"record ({rec.source})"
-        elif args.backend == "sim":
-            rec = simulate(args.period, args.compliance_slope_ticks, args.response, args.latency_steps, args.seed,
-                           protocol, plant)
-            name = (f"sim slope {args.compliance_slope_ticks:g}, response {1e3 * args.response:g} ms, "
+        elif args.backend in SIM_BACKENDS:
+            rec = simulate(args.period, args.compliance_slope_ticks, args.response,
+                           args.latency_steps, args.seed, protocol, plant, args.backend)
+            name = (f"{args.backend} slope {args.compliance_slope_ticks:g}, response {1e3 * args.response:g} ms, "
                     f"latency {args.latency_steps}")
         else:
             rec = on_hardware(args.backend, args.config, protocol, args.seed, plant)
@@ -202,12 +204,14 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         rec.save(args.record)
     columns = {name: measured}
-    is_default_sim = (not args.from_record and args.backend == "sim" and args.compliance_slope_ticks == 32.0
+    engine = args.backend if args.backend in SIM_BACKENDS else "sim"
+    is_default_sim = (not args.from_record and args.backend in SIM_BACKENDS
+                      and args.compliance_slope_ticks == 32.0
                       and args.response == 0.0 and args.latency_steps == 0 and not plant)
     if not is_default_sim:
         try:
-            columns["sim, factory AX-12A"] = fit.extract_features(
-                simulate(rec.control_period_s, protocol=rec.protocol))
+            columns[f"{engine}, factory AX-12A"] = fit.extract_features(
+                simulate(rec.control_period_s, protocol=rec.protocol, backend=engine))
         except ValueError as exc:  # e.g. offsets that unload the simulated robot's tripod
             print(f"(no sim reference with this protocol: {exc})", file=sys.stderr)
     print(table(columns, args.k_p))

@@ -2,14 +2,16 @@
 
 Safe on hardware, with a per-tick MCAP log.
 
-    hexapod-gym rollout --backend sim|emulated|real --policy classical|uncompensated|MODEL
+    hexapod-gym rollout --backend sim|mujoco|emulated|real --policy classical|uncompensated|MODEL
         [--seconds 10] [--command VX] [--params standing|walking] [--config FILE]
         [--log out.mcap] [--dry-run] [--lockstep] [--no-stand-up] [--no-sit-down]
 
-* ``sim``: the PyBullet SimBackend directly. ``emulated``: the hardware-in-the-loop rig
-  (:mod:`hexapod_gym.real.hil`): RealBackend, dynamixel-sdk and the IMU/DAQ drivers over ptys
-  against the simulator, in real time (``--lockstep``: the simulator advances per tick).
-  ``real``: the robot described by ``--config`` (default: the shipped example).
+* ``sim``: the PyBullet SimBackend directly; ``mujoco``: the same in MuJoCo. ``emulated``: the
+  hardware-in-the-loop rig (:mod:`hexapod_gym.real.hil`): RealBackend, dynamixel-sdk and the
+  IMU/DAQ drivers over ptys against the simulator, in real time (``--lockstep``: the simulator
+  advances per tick). ``real``: the robot described by ``--config`` (default: the shipped
+  example). Every one is opened by :func:`hexapod_gym.episode.backends.open_backend`, as the
+  env's and the identification's are.
 * Safety on the emulated and real robot (:mod:`hexapod_gym.real.safety`): every servo is pinged
   and its settings checked before torque on, the configured registers are written and read back;
   torque goes on at the present position; a stand-up moves to the sitting pose and then to the
@@ -77,6 +79,7 @@ from hexapod_gym.control.posture import (
     foot_positions_from_ticks,
     roll_pitch_from_quaternion,
 )
+from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, open_backend
 from hexapod_gym.episode.core import SensorReading
 from hexapod_gym.episode.force_source import FORCE_SOURCES, make_force_source
 from hexapod_gym.policies.robot import Policy, PolicyLoadError, load_rollout_policy
@@ -605,9 +608,10 @@ def _shutdown(backend, hardware: bool, loop: _Loop, result: RolloutResult, log) 
 # ---------------------------------------------------------------------- CLI
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The options of ``hexapod-gym rollout``."""
-    ap.add_argument("--backend", choices=("sim", "emulated", "real"), default="sim",
-                    help="sim: the simulator directly; emulated: the real-robot stack over "
-                         "pseudo-terminals against the simulator; real: the robot of --config")
+    ap.add_argument("--backend", choices=BACKENDS, default="sim",
+                    help="sim: the simulator (PyBullet) directly; mujoco: the same in MuJoCo; "
+                         "emulated: the real-robot stack over pseudo-terminals against the "
+                         "simulator; real: the robot of --config")
     ap.add_argument("--policy", default="classical",
                     help="a policy name, as the benchmark and evaluate take it: classical | "
                          "uncompensated | a shipped policy (classical_tuned, ppo_residual_tuned, "
@@ -689,7 +693,8 @@ def _main(args, params: str) -> int:
     code = EXIT_OK
     try:
         try:
-            config = load_config(args.config) if (args.backend != "sim" or args.config) else None
+            config = (load_config(args.config)
+                      if (args.backend not in SIM_BACKENDS or args.config) else None)
             period = config.control_period_s if config else 0.01
             policy = None if args.dry_run else load_rollout_policy(args.policy, params, period,
                                                                    args.gait)
@@ -711,30 +716,19 @@ def _main(args, params: str) -> int:
                      config=str(config.source) if config else None)
         _progress("start-up", f"opening the {args.backend} robot")
         try:
-            if args.backend == "sim":
-                from dataclasses import replace
+            from dataclasses import replace
 
-                from hexapod_gym.backends.config import SimConfig
-                from hexapod_gym.backends.sim import SimBackend
+            from hexapod_gym.backends.config import SimConfig
 
-                sc = SimConfig(control_period_s=period)
-                if params == "walking":
-                    sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
-                backend = SimBackend(sc, seed=args.seed)
-            elif args.backend == "emulated":
-                from dataclasses import replace
-
-                from hexapod_gym.backends.config import SimConfig
-                from hexapod_gym.real.hil import HilRig
-
-                sc = SimConfig()
-                if params == "walking":
-                    sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
-                rig = HilRig(config, sim_config=sc, seed=args.seed,
-                             mode="lockstep" if args.lockstep else "realtime")
-                backend = rig.make_backend()
-            else:
-                backend = RealBackend(config)
+            # the simulator's period is the robot config's (0.01 s without one); behind the
+            # emulators the rig sets it from the config
+            sc = SimConfig(control_period_s=period) if args.backend in SIM_BACKENDS \
+                else SimConfig()
+            if params == "walking":
+                sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
+            backend, rig = open_backend(args.backend, sim_config=sc, seed=args.seed,
+                                        real_config=config,
+                                        hil_mode="lockstep" if args.lockstep else "realtime")
         except DEVICE_ERRORS + (ConfigError,) as exc:
             print(f"error: {exc}", file=sys.stderr)
             if log is not None:
