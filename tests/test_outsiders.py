@@ -429,12 +429,19 @@ def test_tune_slice_plots_of_a_single_trial_do_not_warn(tmp_path):
     assert paths and all(p.stat().st_size > 0 for p in paths)
 
 
-def test_readme_links_stay_inside_the_repository():
-    text = (ROOT / "README.md").read_text()
+#: The README and the guides it links (their links resolve from their own folder).
+GUIDES = ("README.md", "docs/ENV_CARD.md", "docs/results.md", "docs/training.md",
+          "docs/running_on_the_robot.md", "docs/tools.md")
+
+
+@pytest.mark.parametrize("page", GUIDES)
+def test_readme_links_stay_inside_the_repository(page):
+    path = ROOT / page
+    text = path.read_text()
     assert "../shared" not in text
     for target in re.findall(r"\]\(([^)#]+)", text):
         if not target.startswith(("http://", "https://")):
-            assert (ROOT / target).exists(), target
+            assert (path.parent / target).resolve().exists(), f"{page}: {target}"
 
 
 def test_a_sim_time_log_has_no_wall_clock_stamp(tmp_path):
@@ -476,3 +483,27 @@ def test_statistics_come_from_scipy_and_keep_their_numbers():
         xs = np.sort(x)
         k = x.size // 4 if x.size >= 4 else 0
         assert st.iqm(x) == pytest.approx(xs[k:x.size - k].mean(), rel=1e-14, abs=1e-15)
+
+
+def test_the_readme_layout_table_names_every_piece_of_the_package():
+    """Each subpackage and top-level module of hexapod_gym appears in the README's layout
+    table (its module column), and the table names nothing that is not there."""
+    text = (ROOT / "README.md").read_text()
+    start = text.index("| floor | piece | module | what it is |")
+    rows = text[start:text.index("\n\n", start)].splitlines()[2:]
+    named = set()
+    for row in rows:
+        cells = row.split(" | ")
+        first = None
+        for name in re.findall(r"`(hexapod_gym(?:\.\w+)*|\.\w+)`", cells[2]):
+            if name.startswith("hexapod_gym."):
+                first = name.split(".")[1]
+                named.add(first)
+            elif name.startswith(".") and first is not None and first.startswith("_"):
+                named.add(name[1:])
+    pkg = ROOT / "hexapod_gym"
+    pieces = {p.stem if p.is_file() else p.name for p in pkg.iterdir()
+              if (p.is_dir() and (p / "__init__.py").is_file())
+              or (p.suffix == ".py" and p.name != "__init__.py")}
+    assert pieces - named == set(), f"not in the README's layout table: {sorted(pieces - named)}"
+    assert named - pieces == set(), f"the layout table names what is gone: {sorted(named - pieces)}"
