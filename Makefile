@@ -88,7 +88,7 @@ test-long: $(VENV)/.cluster $(VENV)/.gpu
 test-all: test test-long
 
 lint: $(STAMP)
-	$(BIN)/ruff check hexapod_gym tests
+	$(BIN)/ruff check hexapod_gym tests scripts studies
 
 speed: $(STAMP)
 	$(BIN)/python -m hexapod_gym.perf.sim_speed

@@ -12,7 +12,7 @@ such signals (numpy only, vectorised over the six legs):
   error through the compliance law (margin, punch, slope; :func:`joint_torques_from_position`).
 
 Both give the *motor* torque. Error sources, in the order they matter on the simulated servo
-(``scripts/force_estimation_error.py`` measures them): the gear train's Coulomb friction
+(``studies/force_estimation_error.py`` measures them): the gear train's Coulomb friction
 (``AX12AParams.coulomb_friction_nm``, 0.03 N m, an estimate; it holds a joint still under any
 drive within +-F_c, so the true joint torque is anywhere in ``tau +- F_c``); the back-EMF term
 ``-tau_stall omega / omega_0`` of a moving joint (not in the drive); the drive's quantisation (one

@@ -24,7 +24,7 @@ The estimates subtract the motors' back-EMF torque (``back_emf``, on by default)
 servo's speed from the change of its present position over the last period: the AX-12A's drive
 is not the torque of a moving motor, and without it the estimate of a swinging leg is wrong by
 tens of newtons (walking on Table E.1: 13.9 N RMS error without, 2.8 N with,
-``scripts/force_estimation_error.py``). The estimates can be low-pass filtered (``filter_hz``: a first-order filter at the control rate,
+``studies/force_estimation_error.py``). The estimates can be low-pass filtered (``filter_hz``: a first-order filter at the control rate,
 like the OptoForce DAQ's 15 Hz filter that the sensor path has, §4.3.2.3) and scaled by a standing
 calibration (``weight_calibration``: at the first reading, all six feet down on a standing robot,
 the gain that makes the estimated vertical forces add up to the robot's weight, 20.9 N of §6.1.2.1
@@ -73,7 +73,7 @@ class ForceSourceConfig:
     back_emf: subtract the motor's back-EMF torque, with each servo's speed from the change of
         its present position over the last period (the drive of a moving motor is not its
         torque: without this a swinging leg reads tens of newtons,
-        scripts/force_estimation_error.py). On by default.
+        studies/force_estimation_error.py). On by default.
     """
 
     actuator: ax12.AX12AParams = field(default_factory=ax12.AX12AParams)

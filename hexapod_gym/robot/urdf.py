@@ -75,7 +75,7 @@ BODY_BOX_M = (0.240, 0.160, 0.038)
 #: tests/robot/test_urdf.py::test_armature_share_of_the_whole_body_inertia, which prints them) -
 #: a real rotor would not rotate with the body, so the body tilts ~10-15 % slower in the sim.
 #: It cannot simply be left out: without it the explicit AX-12A torque law on these light links
-#: is unstable at the 2 ms physics step (scripts/armature_effect.py: the robot falls on Table E.1
+#: is unstable at the 2 ms physics step (studies/armature_effect.py: the robot falls on Table E.1
 #: and rolls over on the balance board, classical and uncompensated alike).
 ARMATURE_KG_M2 = 5.5e-4
 

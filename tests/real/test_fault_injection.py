@@ -1,6 +1,6 @@
 """Fault injection per device and fault kind, at several rates: every reading a driver (or the
 RealBackend) passes as valid is compared with the emulator's ground truth. Goal: no wrong
-value passed as valid. Runs are short (a few hundred transactions); scripts/fault_sweep.py runs
+value passed as valid. Runs are short (a few hundred transactions); studies/fault_sweep.py runs
 the long sweep.
 
 IMU and foot forces (issue 27) are judged at the force / orientation level against the truth

@@ -1,4 +1,4 @@
-"""The walking robot under faults (issue 13), a short version of scripts/fault_walk.py: with
+"""The walking robot under faults (issue 13), a short version of studies/fault_walk.py: with
 ``redundant_reads: alternate`` (what auto picks at 100 Hz on a USB2AX) and 5 % of every
 device's replies hit by line noise and 5 % dropped, the classical walk completes with its
 tilt near the fault-free walk's, and a servo that went invalid is back on the next tick."""

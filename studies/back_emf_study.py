@@ -14,9 +14,9 @@ For every physics rate and back-EMF mode:
   process (and per wall s), plus the replay's final tilt (a replay that tips is slower or
   faster for that reason alone).
 
-    PYTHONPATH=. python scripts/back_emf_study.py [--rates 200 300 400 500 1000 2000 4000]
+    PYTHONPATH=. python studies/back_emf_study.py [--rates 200 300 400 500 1000 2000 4000]
         [--seeds 5] [--repeats 3] [--engine mujoco] [--out docs/converge/walk_mujoco]
-    PYTHONPATH=. python scripts/back_emf_study.py --limits   # the explicit step's limit
+    PYTHONPATH=. python studies/back_emf_study.py --limits   # the explicit step's limit
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from hexapod_gym.perf.env_speed import _scene
 from hexapod_gym.perf.timing import clock, since
 from hexapod_gym.tools.converge import physics_rate_error, roll_pitch_deg
 
-#: A walk "tips" beyond this max tilt [deg] (scripts/sim2sim_tails.py's TIP_DEG).
+#: A walk "tips" beyond this max tilt [deg] (studies/sim2sim_tails.py's TIP_DEG).
 TIP_DEG = 8.0
 
 
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--modes", nargs="+", choices=BACK_EMF_MODES, default=list(BACK_EMF_MODES))
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--out", default="docs/converge/walk_mujoco")
+    ap.add_argument("--out", default="results/back_emf/walk_mujoco")
     ap.add_argument("--engine", choices=tuple(ENV_BACKEND), default="mujoco",
                     help="the walks' and replays' engine (the goals are MuJoCo's either way)")
     ap.add_argument("--limits", action="store_true",
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     print(table)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"command": "PYTHONPATH=. python scripts/back_emf_study.py " + " ".join(
+    meta = {"command": "PYTHONPATH=. python studies/back_emf_study.py " + " ".join(
                 sys.argv[1:] if argv is None else argv),
             "engine": args.engine, "engines": engine_versions(),
             "python": platform.python_version(),

@@ -7,7 +7,7 @@ Runs the benchmark's Table E.1 walks (forward and back from three starts,
 in :mod:`hexapod_gym.terrain.compliance`), and prints the max and RMS roll/pitch of each walk,
 their means, and the paired change foam - rigid with its 95 % bootstrap interval.
 
-    PYTHONPATH=. python scripts/compliant_blocks.py [--policy classical] [--backend mujoco]
+    PYTHONPATH=. python studies/compliant_blocks.py [--policy classical] [--backend mujoco]
 
 ``--backend mujoco`` runs the same walks in MuJoCo, whose foam is PyBullet's spring mapped onto
 its mass-normalised contact (:func:`hexapod_gym.backends.mujoco_terrain.compliant_solref`):

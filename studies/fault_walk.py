@@ -4,7 +4,7 @@ and dropped, against the same walk fault-free, both in lockstep. The simulator a
 tick and the faults are seeded, but a dropped reply's timeout runs on the wall clock, so a
 faulted run can take one of a few paths (3 s walks: 0.211 or 0.251 m, 30 or 32 held ticks).
 
-    PYTHONPATH=. python scripts/fault_walk.py [--seconds 8] [--rate 0.05]
+    PYTHONPATH=. python studies/fault_walk.py [--seconds 8] [--rate 0.05]
 
 Prints, per run, the simulator's true RMS and max roll/pitch over the control phase, the ticks
 held because a reading was invalid, and the ratio to the fault-free run.

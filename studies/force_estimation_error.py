@@ -1,6 +1,6 @@
 """How wrong is the servo-feedback foot force estimate? (issue 18 item 3, §8.3.2)
 
-    PYTHONPATH=. python scripts/force_estimation_error.py [--scenarios ...] [--filter-hz 15]
+    PYTHONPATH=. python studies/force_estimation_error.py [--scenarios ...] [--filter-hz 15]
         [--seconds S] [--out results/force_estimation_error]
 
 Runs the sensor-based controller (``PhantomXPostureEnv(task)``, zero residual, so the reference

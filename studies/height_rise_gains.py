@@ -7,7 +7,7 @@ weight, so the legs' force errors sum to K_z (h_d - h) whatever the servos do, a
 follows the force controllers' integrators at a rate K_I K_z / 6 (eq 6.14, 6.37-6.48): the rise
 should scale with 1 / K_I. This runs the quick height step with K_I and K_P of Table 6.2 scaled.
 
-    PYTHONPATH=. python scripts/height_rise_gains.py [--engine mujoco]
+    PYTHONPATH=. python studies/height_rise_gains.py [--engine mujoco]
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 policy (default ``classical_tuned``) on validation fields, one domain-randomisation factor at a
 time, paired by field and plant draw (the plant of field s is drawn from reset seed s).
 
-    python scripts/plant_sweep.py [--policy classical_tuned] [--fields 10000-10005] [--out F]
+    python studies/plant_sweep.py [--policy classical_tuned] [--fields 10000-10005] [--out F]
 
 Factors: the nominal plant; the command-to-motion latency alone over 2-5 servo periods (20-50 ms,
 the 17-50 ms reported for the AX-12A in P. Corke's AX-12A notes); the compliance slope

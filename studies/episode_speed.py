@@ -1,6 +1,6 @@
 """Speed of the vector env's batched episode layer (issue 28): side by side in one run.
 
-    PYTHONPATH=. python scripts/episode_speed.py [--robots 16] [--steps 100] [--rounds 3]
+    PYTHONPATH=. python studies/episode_speed.py [--robots 16] [--steps 100] [--rounds 3]
 
 Two ``PhantomXVectorEnv(N, backend="mujoco")`` (the default Table E.1 walk, residual mode,
 zero actions), one with ``batched_episode=True`` and one with False, stepped in alternating

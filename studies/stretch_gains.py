@@ -4,7 +4,7 @@
 * stance/swing gain scheduling of the walking leg force controllers (``LegForceParams.
   k_p_swing`` / ``k_i_swing``) on the Table E.1 walk.
 
-    PYTHONPATH=. python scripts/stretch_gains.py [--hold-s 3] [--tests height_step roll_step]
+    PYTHONPATH=. python studies/stretch_gains.py [--hold-s 3] [--tests height_step roll_step]
         [--ki 1500 90 90] [--swing-ki 0.02] [--no-walk]
 
 Prints per run: steady-state error (ground truth mean / max |.|, and of the controller's own

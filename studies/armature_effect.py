@@ -5,7 +5,7 @@ and the roll step test for the classical and the uncompensated controller, once 
 URDF and once on the same URDF built with ``ARMATURE_KG_M2 = 0``, and prints the mean max and
 RMS roll/pitch of each.
 
-    PYTHONPATH=. python scripts/armature_effect.py
+    PYTHONPATH=. python studies/armature_effect.py
 
 Result (this commit): without the armature the walks and the board fall (RMS roll ~23 deg on
 Table E.1, the board rolls the robot over at 146 deg), so the armature's share of the tilt
@@ -39,7 +39,10 @@ def run_all() -> dict[tuple[str, str], np.ndarray]:
     return {k: np.mean(v, axis=0) for k, v in out.items()}
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     with_armature = run_all()
     saved = urdf_module.ARMATURE_KG_M2
     urdf_module.ARMATURE_KG_M2 = 0.0

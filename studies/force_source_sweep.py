@@ -1,7 +1,7 @@
 """Posture control without foot force sensors (issue 18 item 3, §8.3.2/§8.3.3): each force source
 against the sensor-based controller and the uncompensated one, on the step tests and walks.
 
-    PYTHONPATH=. python scripts/force_source_sweep.py [--scenarios ...] [--sources ...]
+    PYTHONPATH=. python studies/force_source_sweep.py [--scenarios ...] [--sources ...]
         [--seeds 20000 20001 20002] [--filter-hz 15] [--jobs 2] [--seconds S]
 
 A source ``NAME@HZ`` (e.g. ``estimated_load@15``) is that estimated source with a HZ low-pass

@@ -1,7 +1,7 @@
 """Gait sweep (issue 18 item 3): every gait across Table E.1 and seeded random block fields,
 forward and back, uncompensated against the classical posture controller.
 
-    PYTHONPATH=. python scripts/gait_sweep.py [--gaits tripod ripple wave tetrapod]
+    PYTHONPATH=. python studies/gait_sweep.py [--gaits tripod ripple wave tetrapod]
         [--fields 20000-20009] [--distribution auto|dissertation|general] [--jobs 1]
         [--out results/gait_sweep]
 
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = "python scripts/gait_sweep.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    cmd = "python studies/gait_sweep.py " + " ".join(argv if argv is not None else sys.argv[1:])
 
     def write() -> list[str]:
         fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in keys, k))

@@ -16,7 +16,7 @@ mean of a heavy-tailed quantity: this runs the four Table E.1 starts (compensate
 - ``--blocks foam`` (the default, the scenario's since issue 29): the SPX 45 foam blocks
   (Appendix E-2's material); ``--blocks rigid``: the rigid boxes of docs/sim2sim/tails.
 
-    PYTHONPATH=. python scripts/sim2sim_tails.py [--seeds 10] [--jobs 2] [--cones]
+    PYTHONPATH=. python studies/sim2sim_tails.py [--seeds 10] [--jobs 2] [--cones]
         [--blocks rigid] [--out docs/sim2sim/tails]
 """
 
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--blocks", default="foam", choices=("rigid", "foam"),
                     help="Table E.1 blocks: SPX 45 foam (the scenario's default since issue "
                          "29) or rigid (docs/sim2sim/tails)")
-    ap.add_argument("--out", type=Path, default=Path("docs/sim2sim/tails"))
+    ap.add_argument("--out", type=Path, default=Path("results/sim2sim/tails"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     sets = {"PyBullet": _runs(args.seeds, "pybullet", args.jobs, blocks=args.blocks),
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     versions = ", ".join(f"{e} {v}" for e, v in engine_versions().items())
     command = " ".join(argv if argv is not None else sys.argv[1:])
     lines = ["# Table E.1 walks run by run in both engines", "",
-             f"`PYTHONPATH=. python scripts/sim2sim_tails.py {command}`", "",
+             f"`PYTHONPATH=. python studies/sim2sim_tails.py {command}`", "",
              (f"Engines: {versions}. Classical controller (compensated), the four Table E.1 "
              f"starts, run seeds 0..{args.seeds - 1} (sensor noise), {args.blocks} blocks."), "",
              "## Medians", "", *_median_rows(sets, "PyBullet"), "",

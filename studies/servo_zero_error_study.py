@@ -8,7 +8,7 @@ reproduction report's quick forms) on two plants - the nominal one and the foam 
 robots at each of ``--stds``, and prints the fit and held-out distances and the figures the
 errors move most.
 
-    PYTHONPATH=. python scripts/servo_zero_error_study.py [--workers 2] \
+    PYTHONPATH=. python studies/servo_zero_error_study.py [--workers 2] \
         [--out results/servo_zero_error/study.json]
 
 (10 plants, about 3.5 minutes with 2 workers.)

@@ -13,7 +13,7 @@ and reports, per engine, each metric's spread (min..max over the perturbations) 
 cross-engine difference. A disagreement no larger than the within-engine spread is a property
 of the scenario (a foot that lands on a block edge or just beside it), not a modelling bug.
 
-    PYTHONPATH=. python scripts/sim2sim_spread.py [--seeds 3] [--jobs 2]
+    PYTHONPATH=. python studies/sim2sim_spread.py [--seeds 3] [--jobs 2]
         [--out docs/sim2sim/disagreements]
 """
 
@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="sim2sim JSON whose off metrics are studied")
     ap.add_argument("--seeds", type=int, default=3, help="run seeds per variant and engine")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=Path("docs/sim2sim/disagreements"))
+    ap.add_argument("--out", type=Path, default=Path("results/sim2sim/disagreements"))
     args = ap.parse_args(argv)
     cases = off_cases(args.report)
     if not cases:
@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(argv if argv is not None else sys.argv[1:])
     versions = ", ".join(f"{e} {v}" for e, v in engine_versions().items())
     lines = ["# Sim-to-sim disagreements against within-engine spread", "",
-             f"`PYTHONPATH=. python scripts/sim2sim_spread.py {command}`", "",
+             f"`PYTHONPATH=. python studies/sim2sim_spread.py {command}`", "",
              f"Engines: {versions}.", "",
              (f"Perturbations per engine: run seeds 0..{args.seeds - 1} (sensor noise), and for "
               "the walks the start moved 2 and 4 mm back and 2 mm to either side (seed 0)."), ""]

@@ -14,7 +14,7 @@ after a warm-up (the kernels compiled or loaded from the cache).
 empty NUMBA_CACHE_DIR (cold: numba compiles and writes the cache) and again with that cache
 (cached start: the kernels are loaded).
 
-    PYTHONPATH=$PWD python scripts/controller_speed.py [--robots 1 16 64] [--compile-times]
+    PYTHONPATH=$PWD python studies/controller_speed.py [--robots 1 16 64] [--compile-times]
 """
 
 from __future__ import annotations

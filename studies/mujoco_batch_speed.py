@@ -1,7 +1,7 @@
 """How fast MujocoRobots runs a control period, and what each per-robot piece it replaced costs
 (issue 28), side by side in one process:
 
-    PYTHONPATH=. python scripts/mujoco_batch_speed.py [--periods 200] [--repeat 3]
+    PYTHONPATH=. python studies/mujoco_batch_speed.py [--periods 200] [--repeat 3]
 
 1. Replay: the goals of a zero-action walk on Table E.1 (recorded from PhantomXVectorEnv at
    N = 1) replayed by MujocoRobots at N = 1, 16, 64, written robot by robot

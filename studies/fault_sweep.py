@@ -1,7 +1,7 @@
 """Fault-injection sweep (issues 13, 27): wrong values passed as valid per device, fault kind
 and rate, longer than the test suite runs. Uses the harness of tests/real/test_fault_injection.py.
 
-    PYTHONPATH=. python scripts/fault_sweep.py [--ticks 500] [--seconds 3]
+    PYTHONPATH=. python studies/fault_sweep.py [--ticks 500] [--seconds 3]
 
 Prints one line per run: device, fault, rate, readings passed as valid, wrong ones, the largest
 error. Servos: any tick off. IMU and foot forces (issue 27) are judged against the truth at
