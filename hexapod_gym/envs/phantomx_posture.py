@@ -178,48 +178,19 @@ class PhantomXPostureEnv(gym.Env):
     rint((a + 1) * 511.5), i.e. 0..1023. No controller runs inside;
     :meth:`classical_policy` gives the classical controller as an obs -> action policy.
 
-    Observation (float32 Box, every entry clipped to its bound; ``observation_slices`` names
-    the slices)
-    ------------------------------------------------------------------------------------------
-    ==========================  ====  ========================================  ==============
-    slice                       size  content [unit]                            bound
-    ==========================  ====  ========================================  ==============
-    present_ticks               18    present positions, ticks / 511.5 - 1      [-1, 1]
-    imu_quaternion              4     IMU orientation of {B}, w x y z           [-1, 1]
-    imu_roll_pitch              2     roll, pitch from the IMU [rad] (§5.2.1)   +-pi, +-pi/2
-    imu_angular_rate            3     body angular rate in {B} [rad/s]          +-5.24 (gyro)
-    foot_forces                 18    6 x (x, y, z) sensor frames [N]           +-40 (range)
-    command                     3     vx, vy [m/s], yaw rate [rad/s]            +-0.5, +-2
-    setpoints                   3     h_d [m], phi_d, theta_d [rad] in force    [0, .3], +-.5
-    height_estimate             1     h from FK of the present positions [m]    [-0.3, 0.3]
-    gait_phase                  3     sin, cos of the full-cycle phase, active  [-1, 1]
-    gait_swing                  6     legs in swing from the gait z (§7.2.3.1)  {0, 1}
-    --- residual mode only: the controller's outputs of the last control period ----------
-    vmc_output                  3     F_VMC [N], M_phi, M_theta [N m]           +-200, +-20
-    force_setpoints             6     foot z force setpoints [N]                +-100
-    delta_z                     6     leg force controller Δz [m]               +-0.1
-    leg_swing                   6     phases the leg controllers use            {0, 1}
-    --- privileged_observations=True only (simulator ground truth) -----------------------
-    base_position               3     {B} origin in the world [m]               +-10
-    base_linear_velocity        3     body COM velocity, world [m/s]            +-5
-    base_angular_velocity       3     world [rad/s]                             +-30
-    true_roll_pitch             2     [rad]                                     +-pi, +-pi/2
-    ==========================  ====  ========================================  ==============
-
-    Sizes: 61 (servo), 82 (residual), +11 privileged. The sensor slices are what the real robot
-    measures (SimBackend's noisy 100 Hz samples); the command, setpoints and gait phase are what
-    the task asks for at the next control period; the height estimate is eq 5.19 / 7.1 (mean
-    -z of the feet in contact, all six for the standing set). The gait phase comes from the
-    controller's gait engine (residual) or an identical reference gait engine (servo); the
-    full-cycle phase is (k/N + tripod) / 2 with tripod 0 while RR, RF, LM swing.
+    Observation: a float32 Box, every entry clipped to its bound; ``observation_slices`` names
+    the slices, :func:`hexapod_gym.episode.observation.observation_table` lists them (slice,
+    size, content, bound; ``docs/ENV_CARD.md`` holds that table). The sensor slices are what
+    the real robot measures (the backend's noisy 100 Hz samples); the command, setpoints and
+    gait phase are what the task asks for at the next control period; the height estimate is
+    eq 5.19 / 7.1 (mean -z of the feet in contact, all six for the standing set). The gait phase
+    comes from the controller's gait engine (residual) or an identical reference gait engine
+    (servo); the full-cycle phase is (k/N + tripod) / 2 with tripod 0 while RR, RF, LM swing.
 
     Reward: the sum of the terms of :mod:`hexapod_gym.episode.rewards` with a non-zero weight
-    (``reward_weights``, :class:`RewardWeights`: progress 1, posture 0.5, height 0.25, action
-    0.1, energy 0.01, alive 0, fall 10); each active term is in ``info["reward_<term>"]``.
-    progress = w clip(v_along / |v_cmd|, -2, 2); posture = w exp(-(e_phi^2 + e_theta^2) /
-    sigma^2), sigma 2 deg, true attitude; height = w exp(-(e_h / 1 cm)^2), proprioceptive h;
-    action = -w mean(a^2); energy = -w servo mechanical power [W]; alive = w while standing;
-    fall = -w on the step that falls.
+    (``reward_weights``, :class:`RewardWeights`); each active term is in
+    ``info["reward_<term>"]``; :func:`hexapod_gym.episode.rewards.reward_table` lists the terms
+    with their values and default weights.
 
     Termination: ``terminated`` on a fall - |roll| or |pitch| > 30 deg (true attitude) or the
     body touching the terrain; ``truncated`` at the episode length or, on a block field, once
@@ -269,16 +240,15 @@ class PhantomXPostureEnv(gym.Env):
     env is not a safety layer: it writes the goals as they come from the first step, with no
     pre-flight check, stand-up, slew limit, tilt cut-off or sit-down (and does not switch the
     torque on itself); closing it switches the torque off. The safe way to run on hardware is
-    ``hexapod-gym rollout --backend real --policy classical|MODEL`` (:mod:`hexapod_gym.real.
-    rollout`), which does all of that and runs trained models through the same observation.
+    ``hexapod-gym rollout --backend real --policy classical|MODEL`` (:mod:`hexapod_gym.rollout.
+    run`), which does all of that and runs trained models through the same observation.
 
     Keyword arguments
     -----------------
     task: an experiment of :mod:`hexapod_gym.episode.experiments` ("walk_table_e1",
         "walk_flat", "walk_random_blocks", "height_step", "roll_step", "pitch_step",
         "rocks", "rocks_height_step", "balance_board", "stand"); it gives the parameter set,
-        terrain, command, setpoint schedule and length. "walk" is the old name of
-        "walk_table_e1".
+        terrain, command, setpoint schedule and length.
     task_options: options of the experiment that shape its episode: ``hold_s``, ``lead_s``,
         ``max_offset``, ``first_offset``, ``increment`` (step tests), ``duration_s`` (stand,
         rocks), ``rest_s`` (balance board); e.g. ``{"hold_s": 1.75, "lead_s": 0.75}``.
