@@ -6,7 +6,7 @@ tilt near the fault-free walk's, and a servo that went invalid is back on the ne
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "studies"))
 
 import fault_walk
 
