@@ -153,7 +153,7 @@ CASES = [
         ValueError, r"terrain_seeds: 'abc' in 'abc' is not a seed or a range A-B",
         lambda: PhantomXPostureEnv(terrain="random_blocks", terrain_seeds="abc"))),
     ("13_sim_config_type", lambda tmp, cap: _one_line(
-        TypeError, r"sim_config must be a SimConfig \(hexapod_gym\.backends\.sim\.SimConfig\) or "
+        TypeError, r"sim_config must be a SimConfig \(hexapod_gym\.backends\.config\.SimConfig\) or "
                    r"None, got 'fast'", _stand(sim_config="fast"))),
     ("14_setpoint_schedule_text", lambda tmp, cap: _one_line(
         TypeError, r"setpoint_schedule: must be a list of \(t_s, h_m, roll_rad, pitch_rad\) "

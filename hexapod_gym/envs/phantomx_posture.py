@@ -17,7 +17,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -28,20 +28,19 @@ from gymnasium import spaces
 from hexapod_gym.backends.base import ImuReading
 from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control.gait import GaitCommand, make_gait
-from hexapod_gym.control.params import GAITS, PostureParams, replace_nested
+from hexapod_gym.control.params import PostureParams, replace_nested
 from hexapod_gym.control.params_io import named_params
 from hexapod_gym.control.posture_controller import (
     ControllerDiagnostics,
     PostureController,
     foot_z_residual,
 )
-from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS, DomainRandomization
+from hexapod_gym.envs.config import EnvConfig, _integer
+from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS
 from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, BackendSlot
 from hexapod_gym.episode.core import Episode
 from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.force_source import (
-    ESTIMATED_SOURCES,
-    check_force_source,
     make_force_source,
 )
 from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
@@ -51,8 +50,7 @@ from hexapod_gym.episode.tasks import PostureTask, validate_command, validate_sc
 from hexapod_gym.robot import geometry
 from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.blocks import BlockField
-from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, TERRAINS, make_terrain
-from hexapod_gym.terrain.seeds import parse_seeds
+from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, make_terrain
 
 __all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEnv",
            "RewardWeights"]
@@ -65,16 +63,6 @@ BLOCK_FIELD_START_XY_M = (-0.7, 0.0)
 #: Episodes up to this long keep their per-period trace by default (``keep_trace=None``); longer
 #: ones keep only the running metrics, so that memory stays flat [s].
 TRACE_LIMIT_S = 600.0
-#: Experiment options that shape the episodic form (the others belong to the scenario form or
-#: have env keyword arguments of their own).
-EPISODE_OPTIONS = ("hold_s", "lead_s", "max_offset", "first_offset", "increment",
-                   "duration_s", "rest_s")
-#: Largest ``residual_limit_m`` [m]: the standing controller's own foot z authority, the
-#: +-5 cm saturation on Δz of §6.1.4.1 (``standing_params().leg.z_upper_m / z_lower_m``). A
-#: larger residual would move a foot further from its nominal stance height than the classical
-#: controller itself may (the walking set allows only -2 cm below it, §7.3.2), so out of the
-#: band of foot positions the controller and its IK are used in.
-MAX_RESIDUAL_LIMIT_M = 0.05
 #: Out-of-range actions are clipped and counted; the warning comes at the first clipped step
 #: of an episode and then at every this-many-th (with the count so far).
 CLIP_WARN_EVERY = 100
@@ -93,45 +81,6 @@ def render_modes_here(backend: str = "sim") -> list[str]:
     headless = sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     return ["rgb_array"] if headless or backend != "sim" else ["human", "rgb_array"]
-
-
-def _flag(name: str, value: Any) -> bool:
-    """A keyword that must be a bool (a string "False" is truthy: refuse it)."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
-
-
-def _number(name: str, value: Any, low: float | None = None, *, strict: bool = True) -> float:
-    """A keyword that must be a finite real number (above ``low``, or at least it when not
-    ``strict``)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                      np.floating)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (low is not None and (v <= low if strict else v < low)):
-        bound = "" if low is None else f" and {'>' if strict else '>='} {low:g}"
-        raise ValueError(f"{name} must be finite{bound}, got {value!r}")
-    return v
-
-
-def _max_episode_steps(value: Any) -> int | None:
-    """``max_episode_steps``: a positive integer (control periods) or None."""
-    if value is None:
-        return None
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
-            or value < 1:
-        raise ValueError(f"max_episode_steps must be a positive integer (control periods) or "
-                         f"None, got {value!r}")
-    return int(value)
-
-
-def _integer(name: str, value: Any, low: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
 
 
 class PhantomXPostureEnv(gym.Env):
@@ -243,78 +192,9 @@ class PhantomXPostureEnv(gym.Env):
     ``hexapod-gym rollout --backend real --policy classical|MODEL`` (:mod:`hexapod_gym.rollout.
     run`), which does all of that and runs trained models through the same observation.
 
-    Keyword arguments
-    -----------------
-    task: an experiment of :mod:`hexapod_gym.episode.experiments` ("walk_table_e1",
-        "walk_flat", "walk_random_blocks", "height_step", "roll_step", "pitch_step",
-        "rocks", "rocks_height_step", "balance_board", "stand"); it gives the parameter set,
-        terrain, command, setpoint schedule and length.
-    task_options: options of the experiment that shape its episode: ``hold_s``, ``lead_s``,
-        ``max_offset``, ``first_offset``, ``increment`` (step tests), ``duration_s`` (stand,
-        rocks), ``rest_s`` (balance board); e.g. ``{"hold_s": 1.75, "lead_s": 0.75}``.
-    terrain: "flat", "table_e1", "random_blocks", "rocks", "balance_board" (any name of
-        :data:`hexapod_gym.terrain.registry.TERRAINS`: block fields are SPX 45 foam, the
-        dissertation's, and ``<name>_rigid`` the rigid boxes), or a :class:`Terrain`; None = the
-        task's.
-    terrain_seed: seed of "random_blocks" / "rocks" (default 0) when no pool is drawn from; an
-        error with any other terrain.
-    terrain_seeds: a pool of terrain seeds to draw one from per episode - a list, a range or a
-        string like "0-9999,20000" (:func:`~hexapod_gym.terrain.seeds.parse_seeds`); e.g.
-        training seeds; evaluate on disjoint ones such as ``randomization.VALIDATION_TERRAIN_SEEDS``. With domain
-        randomisation on and no pool, ``TRAIN_TERRAIN_SEEDS`` ([0, 10000)). ``reset(options=
-        {"terrain_seed": s})`` picks one explicitly.
-    command: (vx [m/s], vy [m/s], yaw rate [rad/s]); None = the task's.
-    episode_seconds: episode length [s]; None = the task's (walks 20 s, step tests their
-        schedule's duration, the balance board its profile's 26.1 s, stand and rocks 10 s).
-    max_episode_steps: the episode length in control periods instead (a positive integer or
-        None; not together with ``episode_seconds``). ``gym.make`` keeps a
-        ``max_episode_steps`` of its own for Gymnasium's TimeLimit wrapper and never passes it
-        on (there -1 means no wrapper, Gymnasium's convention, and the env's own limit still
-        ends the episode); the constructor and ``gym.make_vec``'s vector entry point pass it
-        here.
-    setpoint_schedule: [(t_s, h_m, roll_rad, pitch_rad), ...] from t on; None = the task's.
-    control_mode: "residual" or "servo". controller_mode: "compensated" or "uncompensated".
-    controller_params: a PostureParams, "standing"/"walking", or a tuned classical policy
-        (a name under ``baselines/`` such as "classical_tuned", or a folder / params.json of
-        ``hexapod-gym tune``: its set for the task's mode); None = the task's set.
-    gait: the gait engine, "tripod" (the dissertation's hexapod_ros tripod), "ripple", "wave"
-        or "tetrapod" (phase gaits, §8.3.1, :class:`~hexapod_gym.control.gait.PhaseGait`);
-        None = the parameter set's (tripod). Sets ``controller_params.gait.gait``; the force
-        distribution stays the set's (for 4-5 stance legs the dissertation's rule uses all six;
-        ``distribution__method="general"`` in the parameter set uses the stance legs).
-    residual_limit_m: bound of the foot z residual [m] (default 0.01), in (0, 0.05]: at most
-        the standing controller's own +-5 cm foot z saturation (§6.1.4.1,
-        ``MAX_RESIDUAL_LIMIT_M``).
-    sensor_noise: False gives noiseless sensors (SimConfig.noiseless()); domain randomisation's
-        noise and bias draws replace the configured values.
-    domain_randomization: False (default), True (default ranges) or a
-        :class:`DomainRandomization` / dict of its fields.
-    sim_config: base SimConfig (the env sets the initial pose and gui); TypeError for
-        anything else.
-    start_xy_m, start_yaw_rad: initial pose; None = (-0.7, 0) on block fields, else (0, 0).
-        The start must lie on the terrain (:meth:`Terrain.extent_xy_m`: the 2.4 m x 1.2 m
-        platform of a block field, a heightfield's grid, the balance board), or within
-        +-10 m of the origin on an infinite plane; ValueError naming the extent otherwise.
-    finish_x_m: x of {B} at which a walking run has crossed; "auto" = 0.25 m past a block
-        field, None = never.
-    reward_weights: RewardWeights or dict. privileged_observations: append ground truth.
-    render_mode: None, "rgb_array" (ER_TINY_RENDERER, works headless) or "human" (PyBullet
-        GUI, paced to real time). render_width, render_height [px], camera_distance_m.
-    backend: "sim" (PyBullet), "mujoco", "emulated" or "real" (see Backends). backend_config:
-        the robot's YAML (emulated, real). hil_mode: "lockstep" or "realtime" (emulated).
-    force_source: where the controller's foot forces come from
-        (:mod:`hexapod_gym.episode.force_source`): "sensor" (the 3-axis foot sensors, the
-        default), "sensor_z" (their z axis only; the controller uses only z, so the same
-        episode), "estimated_load" (no foot sensors: the servos' Present Load through the leg
-        Jacobians) or "estimated_position" (no foot sensors: goal minus present position
-        through the AX-12A compliance law). ValueError for another value.
-    force_source_options: for an estimated source: ``filter_hz`` (first-order low-pass of the
-        estimate [Hz], default none), ``weight_calibration`` (scale to the robot's weight at
-        the first, standing reading, default False) and ``back_emf`` (subtract the motors'
-        back-EMF, speed from the present ticks, default True).
-    keep_trace: keep every period's posture sample for the episode metrics (True), or only the
-        running metrics so memory stays flat on long episodes (False); None = True up to 10
-        min and for step tests. The step characterisation needs the trace.
+    Options: every keyword argument is a field of :class:`~hexapod_gym.envs.config.EnvConfig`,
+    which documents and validates them (``PhantomXPostureEnv(config=EnvConfig(...))`` or
+    ``gym.make("PhantomXPosture-v0", **fields)``).
 
     Deterministic: the same ``reset(seed=s)`` gives the same episode. Without domain
     randomisation the backend is seeded with ``s`` itself, so the zero-action residual
@@ -326,123 +206,46 @@ class PhantomXPostureEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"],
                                           "render_fps": 100}
 
-    def __init__(
-        self,
-        task: str = "walk_table_e1",
-        *,
-        task_options: Mapping[str, Any] | None = None,
-        terrain: str | Terrain | None = None,
-        terrain_seed: int | None = None,
-        terrain_seeds: Sequence[int] | None = None,
-        command: Sequence[float] | None = None,
-        episode_seconds: float | None = None,
-        max_episode_steps: int | None = None,
-        setpoint_schedule: Sequence[Sequence[float]] | None = None,
-        control_mode: str = "residual",
-        controller_mode: str = "compensated",
-        controller_params: PostureParams | str | None = None,
-        gait: str | None = None,
-        residual_limit_m: float = 0.01,
-        sensor_noise: bool = True,
-        domain_randomization: bool | DomainRandomization | Mapping[str, Any] = False,
-        sim_config: SimConfig | None = None,
-        start_xy_m: Sequence[float] | None = None,
-        start_yaw_rad: float = 0.0,
-        finish_x_m: float | str | None = "auto",
-        reward_weights: RewardWeights | Mapping[str, float] | None = None,
-        privileged_observations: bool = False,
-        render_mode: str | None = None,
-        render_width: int = 320,
-        render_height: int = 240,
-        camera_distance_m: float = 0.9,
-        backend: str = "sim",
-        backend_config: Any = None,
-        hil_mode: str = "lockstep",
-        keep_trace: bool | None = None,
-        force_source: str = "sensor",
-        force_source_options: Mapping[str, Any] | None = None,
-    ) -> None:
+    def __init__(self, task: str = "walk_table_e1", *, config: EnvConfig | None = None,
+                 **options: Any) -> None:
+        """``config``: an :class:`~hexapod_gym.envs.config.EnvConfig`, or its fields as
+        keyword arguments (``task`` and ``**options``, what ``gym.make`` passes); not both."""
         super().__init__()
-        self.force_source = check_force_source(force_source)
-        fs_opts = dict(force_source_options or {})
-        bad_fs = sorted(set(fs_opts) - {"filter_hz", "weight_calibration", "back_emf"})
-        if bad_fs or (fs_opts and force_source not in ESTIMATED_SOURCES):
-            raise ValueError(f"force_source_options {sorted(fs_opts)}: only filter_hz, "
-                             f"weight_calibration and back_emf, and only with an estimated "
-                             f"force_source {ESTIMATED_SOURCES}")
-        self.force_source_options = fs_opts
-        try:
-            experiment = get_experiment(task)
-        except ValueError as exc:
-            raise ValueError(f"task={task!r}: {exc}") from None
+        if config is None:
+            config = EnvConfig.from_kwargs(task=task, **options)
+        elif options or task != EnvConfig.task:
+            raise TypeError("give the env an EnvConfig (config=) or its options as keyword "
+                            "arguments, not both")
+        elif not isinstance(config, EnvConfig):
+            raise TypeError(f"config must be an EnvConfig, got {type(config).__name__}")
+        self.config = cfg = config
+        self.force_source = cfg.force_source
+        self.force_source_options = dict(cfg.force_source_options)
+        experiment = get_experiment(cfg.task)
         self.task = experiment.name
         self.experiment = experiment
-        if task_options is not None and not isinstance(task_options, Mapping):
-            raise TypeError(f"task_options must be a dict, got {type(task_options).__name__}")
-        bad = sorted(set(task_options or {}) - set(EPISODE_OPTIONS))
-        if bad:
-            raise ValueError(f"task_options {bad} do not shape the episode of {self.task!r}; "
-                             f"the env takes {list(EPISODE_OPTIONS)} (the rest belong to the "
-                             f"scenario form, python -m hexapod_gym.scenarios, or have env "
-                             f"keyword arguments)")
-        self.task_options = experiment.resolve(dict(task_options or {}))
+        self.task_options = experiment.resolve(dict(cfg.task_options or {}))
         spec = experiment.episodic
-        if backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        if backend in SIM_BACKENDS and backend_config is not None:
-            raise ValueError("backend_config is the robot's YAML for backend='emulated' or "
-                             "'real'; backend='sim' takes sim_config")
-        if hil_mode not in ("lockstep", "realtime"):
-            raise ValueError(f"hil_mode must be 'lockstep' or 'realtime', got {hil_mode!r}")
+        backend, render_mode = cfg.backend, cfg.render_mode
         self.backend_name = backend
-        self.hil_mode = hil_mode
-        if control_mode not in ("residual", "servo"):
-            raise ValueError(f"control_mode must be 'residual' or 'servo', got {control_mode!r}")
-        if controller_mode not in ("compensated", "uncompensated"):
-            raise ValueError(f"controller_mode must be 'compensated' or 'uncompensated', "
-                             f"got {controller_mode!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of "
-                             f"{self.metadata['render_modes']}, got {render_mode!r}")
+        self.hil_mode = cfg.hil_mode
         if render_mode == "human" and "human" not in render_modes_here():
             raise RuntimeError("render_mode='human' opens a PyBullet GUI window and needs a "
                                "display; use render_mode='rgb_array' headless")
-        self.control_mode = control_mode
-        self.controller_mode = controller_mode
-        self.residual_limit_m = _number("residual_limit_m", residual_limit_m, 0.0)
-        if self.residual_limit_m > MAX_RESIDUAL_LIMIT_M:
-            raise ValueError(f"residual_limit_m must be <= {MAX_RESIDUAL_LIMIT_M} m (the "
-                             f"standing controller's +-5 cm foot z saturation, §6.1.4.1), "
-                             f"got {residual_limit_m!r}")
-        max_episode_steps = _max_episode_steps(max_episode_steps)
-        if max_episode_steps is not None and episode_seconds is not None:
-            raise ValueError(f"give episode_seconds ({episode_seconds!r}) or max_episode_steps "
-                             f"({max_episode_steps}), not both")
-        if sim_config is not None and not isinstance(sim_config, SimConfig):
-            raise TypeError(f"sim_config must be a SimConfig (hexapod_gym.backends.sim."
-                            f"SimConfig) or None, got {sim_config!r:.80}")
+        self.control_mode = control_mode = cfg.control_mode
+        self.controller_mode = controller_mode = cfg.controller_mode
+        self.residual_limit_m = cfg.residual_limit_m
         self.render_mode = render_mode
-        self.render_width = _integer("render_width", render_width, 1)
-        self.render_height = _integer("render_height", render_height, 1)
-        self.camera_distance_m = _number("camera_distance_m", camera_distance_m, 0.0)
-        self.privileged_observations = _flag("privileged_observations", privileged_observations)
-        sensor_noise = _flag("sensor_noise", sensor_noise)
-        self.reward_weights = RewardWeights.coerce(reward_weights)
-        self.domain_randomization = DomainRandomization.coerce(domain_randomization)
-        if backend == "mujoco" and render_mode == "human":
-            raise ValueError("render_mode='human' is PyBullet's GUI window; backend='mujoco' "
-                             "renders with render_mode='rgb_array'")
-        if backend not in SIM_BACKENDS:
-            for what, asked in (("rendering (render_mode)", render_mode is not None),
-                                ("domain randomisation", self.domain_randomization is not None),
-                                ("privileged observations", self.privileged_observations)):
-                if asked:
-                    raise ValueError(f"{what} needs the simulator: only with backend='sim', "
-                                     f"not backend={backend!r}")
+        self.render_width = cfg.render_width
+        self.render_height = cfg.render_height
+        self.camera_distance_m = cfg.camera_distance_m
+        self.privileged_observations = cfg.privileged_observations
+        self.reward_weights = cfg.reward_weights
+        self.domain_randomization = cfg.domain_randomization
 
         # --- controller parameters, command, schedule
-        if controller_params is None:
-            controller_params = spec.params
+        controller_params = spec.params if cfg.controller_params is None \
+            else cfg.controller_params
         if isinstance(controller_params, (str, os.PathLike)):
             # a mode's own set, or the task mode's set of a tuned policy (params.json)
             params = named_params(controller_params, spec.params)
@@ -451,67 +254,54 @@ class PhantomXPostureEnv(gym.Env):
         if not isinstance(params, PostureParams):
             raise TypeError(f"controller_params must be a PostureParams, 'standing'/'walking' or "
                             f"a tuned policy's name or folder, got {controller_params!r}")
-        if gait is not None:
-            if gait not in GAITS:
-                raise ValueError(f"gait must be one of {GAITS} or None, got {gait!r}")
-            if gait != params.gait.gait:
-                params = replace_nested(params, gait__gait=gait)
+        if cfg.gait is not None and cfg.gait != params.gait.gait:
+            params = replace_nested(params, gait__gait=cfg.gait)
         self.controller_params = params
         self.command = GaitCommand(*validate_command(
-            spec.command if command is None else command))
+            spec.command if cfg.command is None else cfg.command))
         self._command_array = self.command.as_array()
         nominal = (params.setpoints.height_m, params.setpoints.roll_rad, params.setpoints.pitch_rad)
         validate_schedule([(0.0, *nominal)])
-        if setpoint_schedule is None:
+        if cfg.setpoint_schedule is None:
             step_schedule = experiment.step_schedule(self.task_options)
             entries = [] if step_schedule is None else step_schedule.entries(nominal)
         else:
             try:
-                entries = validate_schedule(setpoint_schedule)
+                entries = validate_schedule(cfg.setpoint_schedule)
             except (TypeError, ValueError) as exc:
                 raise type(exc)(f"setpoint_schedule: {exc}") from None
             step_schedule = None  # derived below, once the episode length is known
         self.setpoint_schedule = validate_schedule(entries)
 
         # --- terrain and start pose
+        terrain = cfg.terrain
         if isinstance(terrain, Terrain):
             self.terrain_name = type(terrain).__name__
             self._fixed_terrain: Terrain | None = terrain
         else:
-            name = spec.terrain if terrain is None else terrain
-            if name not in TERRAINS:
-                raise ValueError(f"terrain must be one of {TERRAINS} or a Terrain, got {name!r}")
-            self.terrain_name = name
+            self.terrain_name = spec.terrain if terrain is None else terrain
             self._fixed_terrain = None
         self._random_terrain = self.terrain_name in SEEDED_TERRAINS
-        if terrain_seed is not None and not self._random_terrain:
+        if cfg.terrain_seed is not None and not self._random_terrain:
             raise ValueError(f"terrain_seed applies to the seeded terrains {SEEDED_TERRAINS}, "
                              f"not terrain {self.terrain_name!r}")
-        self.terrain_seed = 0 if terrain_seed is None else _integer("terrain_seed", terrain_seed, 0)
-        if terrain_seeds is not None:
-            try:
-                terrain_seeds = parse_seeds(terrain_seeds)
-            except (TypeError, ValueError) as exc:
-                raise type(exc)(f"terrain_seeds: {exc}") from None
-        elif self.domain_randomization is not None and self.domain_randomization.terrain_seed:
+        self.terrain_seed = 0 if cfg.terrain_seed is None else cfg.terrain_seed
+        terrain_seeds = None if cfg.terrain_seeds is None else list(cfg.terrain_seeds)
+        if terrain_seeds is None and self.domain_randomization is not None \
+                and self.domain_randomization.terrain_seed:
             terrain_seeds = TRAIN_TERRAIN_SEEDS  # type: ignore[assignment]
         self.terrain_seeds = terrain_seeds if self._random_terrain else None
         block_field = self.terrain_name in BLOCK_FIELDS or isinstance(terrain, BlockField)
-        if start_xy_m is None:
-            start_xy_m = BLOCK_FIELD_START_XY_M if block_field else (0.0, 0.0)
-        try:
-            start = tuple(_number("start_xy_m", v) for v in start_xy_m)
-        except TypeError:
-            raise TypeError(f"start_xy_m must be 2 finite numbers, got {start_xy_m!r}") from None
-        if len(start) != 2:
-            raise ValueError(f"start_xy_m must be 2 finite numbers, got {start_xy_m!r}")
+        start = cfg.start_xy_m
+        if start is None:
+            start = BLOCK_FIELD_START_XY_M if block_field else (0.0, 0.0)
         self.start_xy_m = start
-        self.start_yaw_rad = _number("start_yaw_rad", start_yaw_rad)
+        self.start_yaw_rad = cfg.start_yaw_rad
         self._check_start(terrain_seeds)
 
         # --- simulator configuration
-        base_cfg = sim_config if sim_config is not None else SimConfig()
-        if not sensor_noise:
+        base_cfg = cfg.sim_config if cfg.sim_config is not None else SimConfig()
+        if not cfg.sensor_noise:
             base_cfg = base_cfg.noiseless()
         self.base_sim_config = replace(
             base_cfg,
@@ -529,24 +319,22 @@ class PhantomXPostureEnv(gym.Env):
         self.metadata = {**type(self).metadata,
                          "render_fps": round(fps) if abs(fps - round(fps)) < 1e-9 else fps,
                          "render_modes": render_modes_here(backend)}
-        if max_episode_steps is not None:
-            seconds = max_episode_steps * self.control_period_s
-        elif episode_seconds is None:
+        if cfg.max_episode_steps is not None:
+            seconds = cfg.max_episode_steps * self.control_period_s
+        elif cfg.episode_seconds is None:
             seconds = experiment.episode_seconds(self.task_options)
         else:
-            seconds = _number("episode_seconds", episode_seconds, 0.0)
+            seconds = cfg.episode_seconds
         if seconds < self.control_period_s - 1e-12:
             raise ValueError(f"episode_seconds={seconds:g} is shorter than one control period "
                              f"({self.control_period_s:g} s)")
         self.episode_steps = max(1, round(seconds / self.control_period_s))
         self.episode_seconds = self.episode_steps * self.control_period_s
-        if setpoint_schedule is not None and entries and entries[-1][0] < self.episode_seconds:
+        if cfg.setpoint_schedule is not None and entries \
+                and entries[-1][0] < self.episode_seconds:
             step_schedule = StepSchedule.from_entries(entries, nominal, self.episode_seconds)
         self._step_schedule = step_schedule
-        self._finish_arg = finish_x_m
-        if not (finish_x_m is None or finish_x_m == "auto" or (
-                isinstance(finish_x_m, (int, float)) and math.isfinite(finish_x_m))):
-            raise ValueError(f"finish_x_m must be a number, 'auto' or None, got {finish_x_m!r}")
+        self._finish_arg = cfg.finish_x_m
 
         # --- robot configuration of the emulated / real backend (read now: a missing or bad
         # file is an error at construction; the devices are opened at the first reset)
@@ -554,8 +342,8 @@ class PhantomXPostureEnv(gym.Env):
         if backend not in SIM_BACKENDS:
             from hexapod_gym.real.config import RealConfig, load_config
 
-            self.real_config = (backend_config if isinstance(backend_config, RealConfig)
-                                else load_config(backend_config))
+            self.real_config = (cfg.backend_config if isinstance(cfg.backend_config, RealConfig)
+                                else load_config(cfg.backend_config))
             if abs(self.real_config.control_period_s - self.control_period_s) > 1e-12:
                 raise ValueError(
                     f"{self.real_config.source}: control_period_s "
@@ -572,7 +360,7 @@ class PhantomXPostureEnv(gym.Env):
         self.observation_space = self._obs.space()
 
         # --- the episode's pieces (the backend is opened at the first reset)
-        self._slot = BackendSlot(backend, self.real_config, hil_mode)
+        self._slot = BackendSlot(backend, self.real_config, cfg.hil_mode)
         self.backend = None
         self.terrain: Terrain | None = None
         self.controller: PostureController | None = (
@@ -580,10 +368,9 @@ class PhantomXPostureEnv(gym.Env):
             if control_mode == "residual" else None)
         ref_gait = (make_gait(params.gait, params.distribution.stance_threshold_m)
                     if control_mode == "servo" else None)
+        keep_trace = cfg.keep_trace
         if keep_trace is None:
             keep_trace = step_schedule is not None or self.episode_seconds <= TRACE_LIMIT_S
-        if not isinstance(keep_trace, bool):
-            raise TypeError(f"keep_trace must be True, False or None, got {keep_trace!r}")
         self._task = PostureTask(params, self.command, self.setpoint_schedule, step_schedule,
                                  self._obs, RewardFunction(self.reward_weights),
                                  self.episode_steps, ref_gait, keep_trace)

@@ -1,0 +1,60 @@
+"""EnvConfig: the env's options in one frozen, self-validating config (issue 30)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hexapod_gym
+from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.envs.config import EnvConfig
+from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+
+FAST = SimConfig(settle_s=0.1)
+
+
+def test_options_are_checked_and_normalised_when_the_config_is_made():
+    cfg = EnvConfig(task="walk_random_blocks", terrain_seeds="3-5", start_xy_m=(0, 1),
+                    residual_limit_m=np.float32(0.02), reward_weights={"fall": 5.0},
+                    domain_randomization=True, force_source_options=None)
+    assert cfg.terrain_seeds == (3, 4, 5) and cfg.start_xy_m == (0.0, 1.0)
+    assert type(cfg.residual_limit_m) is float and abs(cfg.residual_limit_m - 0.02) < 1e-9
+    assert cfg.reward_weights.fall == 5.0 and cfg.domain_randomization is not None
+    assert cfg.force_source_options == {}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.task = "stand"  # type: ignore[misc]
+    for kw, err, match in (({"task": "jump"}, ValueError, "task='jump'"),
+                           ({"residual_limit_m": 0.2}, ValueError, "residual_limit_m"),
+                           ({"render_width": 0}, ValueError, "render_width"),
+                           ({"gait": "gallop"}, ValueError, "gait must be one of"),
+                           ({"terrain": "moon"}, ValueError, "terrain must be one of"),
+                           ({"keep_trace": "yes"}, TypeError, "keep_trace"),
+                           ({"backend": "real", "render_mode": "rgb_array"}, ValueError,
+                            "needs the simulator")):
+        with pytest.raises(err, match=match):
+            EnvConfig(**kw)
+
+
+def test_the_env_takes_a_config_or_its_keywords_not_both():
+    with pytest.raises(TypeError, match=r"unexpected keyword argument\(s\) \['sim_cfg'\]"):
+        EnvConfig.from_kwargs(sim_cfg=FAST)
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        gym.make(hexapod_gym.ENV_ID, sim_cfg=FAST)
+    cfg = EnvConfig(task="stand", sim_config=FAST, episode_seconds=0.2)
+    env = PhantomXPostureEnv(config=cfg)
+    try:
+        assert env.config is cfg and env.task == "stand" and env.episode_steps == 20
+    finally:
+        env.close()
+    with pytest.raises(TypeError, match="not both"):
+        PhantomXPostureEnv(config=cfg, episode_seconds=1.0)
+    with pytest.raises(TypeError, match="config must be an EnvConfig"):
+        PhantomXPostureEnv(config={"task": "stand"})  # type: ignore[arg-type]
+    env = gym.make(hexapod_gym.ENV_ID, task="stand", sim_config=FAST, episode_seconds=0.2)
+    try:
+        assert env.unwrapped.config == cfg
+    finally:
+        env.close()
