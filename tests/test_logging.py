@@ -53,7 +53,11 @@ def test_the_scan_finds_a_library_print_and_spares_front_ends(tmp_path):
 
 def test_show_progress_sends_info_to_the_current_stderr_once(capsys):
     logger = logging.getLogger("hexapod_gym.some.module")
-    saved = (logging.getLogger(_log.ROOT).level, list(logging.getLogger(_log.ROOT).handlers))
+    root = logging.getLogger(_log.ROOT)
+    saved = (root.level, list(root.handlers))
+    # as a fresh process has it (an earlier CLI test in this session may have shown progress)
+    root.setLevel(logging.NOTSET)
+    root.handlers[:] = [h for h in root.handlers if not isinstance(h, _log._CurrentStderr)]
     try:
         logger.info("before: not shown")
         _log.show_progress()
@@ -63,6 +67,5 @@ def test_show_progress_sends_info_to_the_current_stderr_once(capsys):
         assert out.err.count("trial 3: distance 1.2") == 1 and "before" not in out.err
         assert out.out == ""
     finally:
-        root = logging.getLogger(_log.ROOT)
         root.setLevel(saved[0])
         root.handlers[:] = saved[1]
