@@ -94,6 +94,12 @@ def controller_params(params: str | PostureParams, gait: str = "tripod") -> Post
     return replace_nested(base, gait__gait=gait, distribution__method="general")
 
 
+#: Training env options that describe the training arena, not the robot: left out when the
+#: rollout rebuilds the trained env's config.
+TRAINING_ARENA_OPTIONS = ("terrain", "terrain_seed", "terrain_seeds", "start_xy_m",
+                          "start_yaw_rad", "finish_x_m")
+
+
 class ResidualModelPolicy:
     """A trained residual model on top of the classical controller, as the env runs it.
 
@@ -130,24 +136,29 @@ class ResidualModelPolicy:
                 f"{zip_path}: no provenance.json beside it (or one folder up); the rollout needs "
                 "the training config's action_repeat and env_kwargs")
         prov_path = spec.provenance_path
+        from hexapod_gym.envs.config import EnvConfig
+
         kw = dict(spec.training_env_kwargs or {})
-        if kw.get("control_mode", "residual") != "residual":
+        # the env the model trained in, checked as the env checks it; its arena is not the
+        # robot's (and older provenance recorded a seed pool as "range(0, 10000)")
+        for k in TRAINING_ARENA_OPTIONS:
+            kw.pop(k, None)
+        try:
+            trained = EnvConfig.from_kwargs(**kw)
+        except (TypeError, ValueError) as exc:
+            raise PolicyLoadError(f"{prov_path}: env_kwargs: {exc}") from None
+        if trained.control_mode != "residual":
             raise PolicyLoadError(
-                f"{zip_path}: trained with control_mode={kw['control_mode']!r}; the rollout runs "
-                "residual models (foot z corrections on the classical controller) only")
-        if kw.get("privileged_observations", False):
+                f"{zip_path}: trained with control_mode={trained.control_mode!r}; the rollout "
+                "runs residual models (foot z corrections on the classical controller) only")
+        if trained.privileged_observations:
             raise PolicyLoadError(f"{zip_path}: trained with privileged_observations (simulator "
                                   "ground truth), which no robot can observe")
-        if kw.get("backend", "sim") not in ("sim", "mujoco"):
-            raise PolicyLoadError(f"{zip_path}: env_kwargs backend={kw['backend']!r}")
-        mode = kw.get("controller_mode", "compensated")
-        if mode not in ("compensated", "uncompensated"):
-            raise PolicyLoadError(f"{prov_path}: controller_mode {mode!r}")
-        try:
-            task_params = get_experiment(kw.get("task", "walk_table_e1")).episodic.params
-        except ValueError as exc:
-            raise PolicyLoadError(f"{prov_path}: {exc}") from None
-        base = kw.get("controller_params")
+        if trained.backend not in ("sim", "mujoco"):
+            raise PolicyLoadError(f"{zip_path}: env_kwargs backend={trained.backend!r}")
+        mode = trained.controller_mode
+        task_params = get_experiment(trained.task).episodic.params
+        base = trained.controller_params
         trained_params = base if base in ("standing", "walking") else task_params
         try:
             controller_params = spec.params(params)
@@ -164,9 +175,7 @@ class ResidualModelPolicy:
         if normalize and not zip_path.with_name("vecnormalize.pkl").is_file():
             raise PolicyLoadError(f"{zip_path}: trained with VecNormalize but there is no "
                                   f"vecnormalize.pkl beside it")
-        self.residual_limit_m = float(kw.get("residual_limit_m", 0.01))
-        if not self.residual_limit_m > 0:
-            raise PolicyLoadError(f"{prov_path}: residual_limit_m {self.residual_limit_m}")
+        self.residual_limit_m = trained.residual_limit_m
         self.spec = spec
         self.action_repeat = spec.action_repeat
         self.controller = PostureController(controller_params, mode=mode,

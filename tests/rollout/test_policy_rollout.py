@@ -193,6 +193,24 @@ def test_bad_model_paths_are_clear_errors(tmp_path):
         load_rollout_policy(str(priv))
     with pytest.raises(PolicyLoadError, match="control period"):
         load_rollout_policy(str(_bad(tmp_path, "ok")), "standing", 0.02)
+    # the training env's options are checked as the env checks them (its EnvConfig); the
+    # training arena (terrain, its seed pool) is not the robot's and is left out
+    folder = _bad(tmp_path, "edited")
+    prov = folder / "provenance.json"
+    record = json.loads(prov.read_text())
+
+    def with_env_kwargs(env_kwargs):
+        record["config"]["env_kwargs"] = env_kwargs
+        prov.write_text(json.dumps(record))
+        return str(folder)
+
+    with pytest.raises(PolicyLoadError, match="env_kwargs: residual_limit_m must be <= 0.05"):
+        load_rollout_policy(with_env_kwargs({"task": "stand", "residual_limit_m": 0.2}))
+    with pytest.raises(PolicyLoadError, match=r"env_kwargs: .*\['controler_mode'\]"):
+        load_rollout_policy(with_env_kwargs({"task": "stand", "controler_mode": "compensated"}))
+    arena = with_env_kwargs({"task": "stand", "terrain": "flat", "terrain_seeds": "range(0, 9)",
+                             "residual_limit_m": 0.02})
+    assert load_rollout_policy(arena).residual_limit_m == 0.02
 
 
 def test_foreign_model_is_rejected(tmp_path):
