@@ -70,8 +70,8 @@ def _clipped_actions_are_counted_and_warned_at_a_rate(tmp_path):
 
 # ---------------------------------------------------------------------- 16: vecnormalize.pkl
 def _corrupt_vecnormalize_pkl_is_named(tmp_path):
+    from hexapod_gym.policies.trained import VecNormalizeLoadError, load_trained_policy
     from hexapod_gym.resources import baselines_dir
-    from hexapod_gym.rl.policies import VecNormalizeLoadError, load_trained_policy
 
     shutil.copy(baselines_dir() / "ppo_residual" / "model.zip", tmp_path / "model.zip")
     (tmp_path / "vecnormalize.pkl").write_bytes(b"not a pickle")

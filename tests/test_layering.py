@@ -46,7 +46,6 @@ SAME_FLOOR_ALLOWED = {
     ("robot", "resources"): "where the URDF lies (installed wheel or checkout)",
     ("real", "backends"): "the real robot is a ServoBackend; the HIL rig drives the simulator",
     ("episode", "metrics"): "an episode's tasks score and characterise what they ran",
-    ("policies", "rl"): "a policy name may be a trained residual (rl.policies loads it)",
     ("benchmark", "perf"): "the benchmark's speed section runs the perf measurements",
     ("identification", "rollout"): "identify --backend real records through the rollout",
     ("identification", "tuning"): "the plant search's Optuna storage and sampler",

@@ -5,6 +5,9 @@
   :class:`PolicySpec`; the benchmark, evaluate, the ladder, the tuner and the rollout all call
   it, so a name means the same policy everywhere. :func:`make_policy`: the spec as the env's
   obs -> action.
+* :mod:`~hexapod_gym.policies.trained` - the one loader of trained models
+  (:func:`~hexapod_gym.policies.trained.load_trained_policy`: a stable-baselines3 model with its
+  VecNormalize statistics), which the resolver, the benchmark and the rollout use.
 * :mod:`~hexapod_gym.policies.robot` - the same spec as the robot's policy (sensor readings ->
   goal ticks, :func:`load_rollout_policy`), which gives exactly the goal ticks the env's
   controller gives with that policy's action.

@@ -174,11 +174,11 @@ def _trained(zip_path: Path, folder: Path) -> PolicySpec:
 def make_policy(spec: PolicySpec, action_shape: tuple[int, ...]):
     """obs -> action for one episode of ``spec`` in ``PhantomXPosture-v0``: the zero residual
     for the classical ones, the trained model
-    (:func:`hexapod_gym.rl.policies.load_trained_policy`) otherwise."""
+    (:func:`hexapod_gym.policies.trained.load_trained_policy`) otherwise."""
     if spec.kind != "trained":
         from hexapod_gym.envs.policies import ZeroResidualPolicy
 
         return ZeroResidualPolicy(action_shape)
-    from hexapod_gym.rl.policies import load_trained_policy
+    from hexapod_gym.policies.trained import load_trained_policy
 
     return load_trained_policy(spec.model_zip or spec.path)

@@ -106,7 +106,7 @@ class ResidualModelPolicy:
     Every tick: the :class:`~hexapod_gym.episode.observation.ObservationBuilder` takes the
     readings (the env's observation code, so the model sees what it saw in training); every
     ``action_repeat`` ticks the model decides (VecNormalize statistics applied, deterministic,
-    :func:`~hexapod_gym.rl.policies.load_trained_policy`) from the observation of the command,
+    :func:`~hexapod_gym.policies.trained.load_trained_policy`) from the observation of the command,
     the setpoints and the controller's outputs of the last tick; the controller then steps with
     ``delta_z_residual_m = residual_limit_m * action`` (None for a zero action: a zero model is
     the classical controller bit for bit).
@@ -229,7 +229,7 @@ class ResidualModelPolicy:
 def _load_model(zip_path: Path, action_shape: tuple[int, ...], obs_size: int, repeat: int):
     """The model as obs -> action (VecNormalize applied, deterministic); checks its spaces."""
     try:
-        from hexapod_gym.rl.policies import VecNormalizeLoadError, load_trained_policy
+        from hexapod_gym.policies.trained import VecNormalizeLoadError, load_trained_policy
     except ImportError as exc:
         raise PolicyLoadError(f"{zip_path}: loading a trained model needs stable-baselines3 "
                               f"(the rl extra): {exc}") from None

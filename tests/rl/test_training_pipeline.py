@@ -6,8 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from hexapod_gym.policies.trained import load_trained_policy
 from hexapod_gym.rl.hyperparams import load_config
-from hexapod_gym.rl.policies import load_trained_policy
 from hexapod_gym.rl.residual_init import zero_action_layer
 from hexapod_gym.rl.training import learning_curve, train
 

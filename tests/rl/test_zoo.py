@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hexapod_gym.policies.trained import load_trained_policy
 from hexapod_gym.rl.hyperparams import load_config
-from hexapod_gym.rl.policies import load_trained_policy
 from hexapod_gym.rl.residual_init import ResidualPPOPolicy
 
 REPO = Path(__file__).resolve().parents[2]

@@ -17,7 +17,7 @@ import serial  # noqa: F401
 import hexapod_gym
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.policies.robot import PolicyLoadError, ResidualModelPolicy, load_rollout_policy
-from hexapod_gym.rl.policies import load_trained_policy
+from hexapod_gym.policies.trained import load_trained_policy
 from hexapod_gym.rl.residual_init import zero_action_layer
 from hexapod_gym.rollout.log import TICK_TOPIC, read_log
 from hexapod_gym.rollout.run import main as rollout_main
