@@ -17,8 +17,6 @@ import math
 import os
 import sys
 import time
-from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,31 +24,25 @@ import numpy as np
 from gymnasium import spaces
 
 from hexapod_gym.backends.base import ImuReading
-from hexapod_gym.backends.config import SimConfig
-from hexapod_gym.control.gait import GaitCommand, make_gait
-from hexapod_gym.control.params import PostureParams, replace_nested
-from hexapod_gym.control.params_io import named_params
+from hexapod_gym.control.gait import make_gait
 from hexapod_gym.control.posture_controller import (
     ControllerDiagnostics,
     PostureController,
     foot_z_residual,
 )
 from hexapod_gym.envs.config import EnvConfig, _integer
-from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS
+from hexapod_gym.envs.plan import plan_env
 from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, BackendSlot
 from hexapod_gym.episode.core import Episode
-from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.force_source import (
     make_force_source,
 )
 from hexapod_gym.episode.observation import GYRO_RANGE_RAD_S, HALF_TICK_RANGE, ObservationBuilder
 from hexapod_gym.episode.rewards import RewardFunction, RewardWeights
-from hexapod_gym.episode.schedules import StepSchedule
-from hexapod_gym.episode.tasks import PostureTask, validate_command, validate_schedule
+from hexapod_gym.episode.tasks import PostureTask
 from hexapod_gym.robot import geometry
 from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.blocks import BlockField
-from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, make_terrain
 
 __all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEnv",
            "RewardWeights"]
@@ -58,18 +50,9 @@ __all__ = ["BACKENDS", "GYRO_RANGE_RAD_S", "HALF_TICK_RANGE", "PhantomXPostureEn
 #: How far past the block field's far edge {B} must get to have crossed it [m]: the rear feet
 #: stand 0.22 m behind {B} (geometry.initial_foot_positions_body).
 CROSSED_MARGIN_M = 0.25
-#: Start of the walking runs on a block field: on the flat platform before the field [m].
-BLOCK_FIELD_START_XY_M = (-0.7, 0.0)
-#: Episodes up to this long keep their per-period trace by default (``keep_trace=None``); longer
-#: ones keep only the running metrics, so that memory stays flat [s].
-TRACE_LIMIT_S = 600.0
 #: Out-of-range actions are clipped and counted; the warning comes at the first clipped step
 #: of an episode and then at every this-many-th (with the count so far).
 CLIP_WARN_EVERY = 100
-#: A start on a terrain whose ground is an infinite plane (flat, rocks, steps) must lie within
-#: this distance of the origin in x and y [m]: the bound of the privileged ``base_position``
-#: observation (``episode/observation.py``: +-10 m), beyond which the position saturates.
-UNBOUNDED_START_LIMIT_M = 10.0
 
 
 def render_modes_here(backend: str = "sim") -> list[str]:
@@ -221,11 +204,10 @@ class PhantomXPostureEnv(gym.Env):
         self.config = cfg = config
         self.force_source = cfg.force_source
         self.force_source_options = dict(cfg.force_source_options)
-        experiment = get_experiment(cfg.task)
+        self.plan = plan = plan_env(cfg)  # what the config means with its experiment
+        self.experiment = experiment = plan.experiment
         self.task = experiment.name
-        self.experiment = experiment
-        self.task_options = experiment.resolve(dict(cfg.task_options or {}))
-        spec = experiment.episodic
+        self.task_options = plan.task_options
         backend, render_mode = cfg.backend, cfg.render_mode
         self.backend_name = backend
         self.hil_mode = cfg.hil_mode
@@ -243,112 +225,30 @@ class PhantomXPostureEnv(gym.Env):
         self.reward_weights = cfg.reward_weights
         self.domain_randomization = cfg.domain_randomization
 
-        # --- controller parameters, command, schedule
-        controller_params = spec.params if cfg.controller_params is None \
-            else cfg.controller_params
-        if isinstance(controller_params, (str, os.PathLike)):
-            # a mode's own set, or the task mode's set of a tuned policy (params.json)
-            params = named_params(controller_params, spec.params)
-        else:
-            params = controller_params
-        if not isinstance(params, PostureParams):
-            raise TypeError(f"controller_params must be a PostureParams, 'standing'/'walking' or "
-                            f"a tuned policy's name or folder, got {controller_params!r}")
-        if cfg.gait is not None and cfg.gait != params.gait.gait:
-            params = replace_nested(params, gait__gait=cfg.gait)
-        self.controller_params = params
-        self.command = GaitCommand(*validate_command(
-            spec.command if cfg.command is None else cfg.command))
+        self.controller_params = params = plan.params
+        self.command = plan.command
         self._command_array = self.command.as_array()
-        nominal = (params.setpoints.height_m, params.setpoints.roll_rad, params.setpoints.pitch_rad)
-        validate_schedule([(0.0, *nominal)])
-        if cfg.setpoint_schedule is None:
-            step_schedule = experiment.step_schedule(self.task_options)
-            entries = [] if step_schedule is None else step_schedule.entries(nominal)
-        else:
-            try:
-                entries = validate_schedule(cfg.setpoint_schedule)
-            except (TypeError, ValueError) as exc:
-                raise type(exc)(f"setpoint_schedule: {exc}") from None
-            step_schedule = None  # derived below, once the episode length is known
-        self.setpoint_schedule = validate_schedule(entries)
-
-        # --- terrain and start pose
-        terrain = cfg.terrain
-        if isinstance(terrain, Terrain):
-            self.terrain_name = type(terrain).__name__
-            self._fixed_terrain: Terrain | None = terrain
-        else:
-            self.terrain_name = spec.terrain if terrain is None else terrain
-            self._fixed_terrain = None
-        self._random_terrain = self.terrain_name in SEEDED_TERRAINS
-        if cfg.terrain_seed is not None and not self._random_terrain:
-            raise ValueError(f"terrain_seed applies to the seeded terrains {SEEDED_TERRAINS}, "
-                             f"not terrain {self.terrain_name!r}")
-        self.terrain_seed = 0 if cfg.terrain_seed is None else cfg.terrain_seed
-        terrain_seeds = None if cfg.terrain_seeds is None else list(cfg.terrain_seeds)
-        if terrain_seeds is None and self.domain_randomization is not None \
-                and self.domain_randomization.terrain_seed:
-            terrain_seeds = TRAIN_TERRAIN_SEEDS  # type: ignore[assignment]
-        self.terrain_seeds = terrain_seeds if self._random_terrain else None
-        block_field = self.terrain_name in BLOCK_FIELDS or isinstance(terrain, BlockField)
-        start = cfg.start_xy_m
-        if start is None:
-            start = BLOCK_FIELD_START_XY_M if block_field else (0.0, 0.0)
-        self.start_xy_m = start
-        self.start_yaw_rad = cfg.start_yaw_rad
-        self._check_start(terrain_seeds)
-
-        # --- simulator configuration
-        base_cfg = cfg.sim_config if cfg.sim_config is not None else SimConfig()
-        if not cfg.sensor_noise:
-            base_cfg = base_cfg.noiseless()
-        self.base_sim_config = replace(
-            base_cfg,
-            initial_body_height_gait_m=params.gait.body_height_m,
-            initial_xy_m=start,
-            initial_yaw_rad=self.start_yaw_rad,
-            gui=render_mode == "human",
-        )
-        self.sim_config = self.base_sim_config
-        self.control_period_s = self.base_sim_config.control_period_s
-        self.dt = self.control_period_s
+        self.setpoint_schedule = plan.setpoint_schedule
+        self.terrain_name = plan.terrain_name
+        self._fixed_terrain: Terrain | None = plan.fixed_terrain
+        self._random_terrain = plan.random_terrain
+        self.terrain_seed = plan.terrain_seed
+        self.terrain_seeds = plan.terrain_seeds
+        self.start_xy_m = plan.start_xy_m
+        self.start_yaw_rad = plan.start_yaw_rad
+        self.base_sim_config = self.sim_config = plan.base_sim_config
+        self.control_period_s = self.dt = self.base_sim_config.control_period_s
         # This env's own metadata: a frame per control period, and only the render modes that
         # work here (gymnasium's check_env makes the env in each one it lists).
         fps = 1.0 / self.dt
         self.metadata = {**type(self).metadata,
                          "render_fps": round(fps) if abs(fps - round(fps)) < 1e-9 else fps,
                          "render_modes": render_modes_here(backend)}
-        if cfg.max_episode_steps is not None:
-            seconds = cfg.max_episode_steps * self.control_period_s
-        elif cfg.episode_seconds is None:
-            seconds = experiment.episode_seconds(self.task_options)
-        else:
-            seconds = cfg.episode_seconds
-        if seconds < self.control_period_s - 1e-12:
-            raise ValueError(f"episode_seconds={seconds:g} is shorter than one control period "
-                             f"({self.control_period_s:g} s)")
-        self.episode_steps = max(1, round(seconds / self.control_period_s))
+        self.episode_steps = plan.episode_steps
         self.episode_seconds = self.episode_steps * self.control_period_s
-        if cfg.setpoint_schedule is not None and entries \
-                and entries[-1][0] < self.episode_seconds:
-            step_schedule = StepSchedule.from_entries(entries, nominal, self.episode_seconds)
-        self._step_schedule = step_schedule
+        self._step_schedule = step_schedule = plan.step_schedule
         self._finish_arg = cfg.finish_x_m
-
-        # --- robot configuration of the emulated / real backend (read now: a missing or bad
-        # file is an error at construction; the devices are opened at the first reset)
-        self.real_config = None
-        if backend not in SIM_BACKENDS:
-            from hexapod_gym.real.config import RealConfig, load_config
-
-            self.real_config = (cfg.backend_config if isinstance(cfg.backend_config, RealConfig)
-                                else load_config(cfg.backend_config))
-            if abs(self.real_config.control_period_s - self.control_period_s) > 1e-12:
-                raise ValueError(
-                    f"{self.real_config.source}: control_period_s "
-                    f"{self.real_config.control_period_s} differs from the env's "
-                    f"{self.control_period_s} s (sim_config.control_period_s)")
+        self.real_config = plan.real_config
 
         # --- spaces
         n_act = geometry.N_LEGS if control_mode == "residual" else geometry.N_SERVOS
@@ -368,12 +268,9 @@ class PhantomXPostureEnv(gym.Env):
             if control_mode == "residual" else None)
         ref_gait = (make_gait(params.gait, params.distribution.stance_threshold_m)
                     if control_mode == "servo" else None)
-        keep_trace = cfg.keep_trace
-        if keep_trace is None:
-            keep_trace = step_schedule is not None or self.episode_seconds <= TRACE_LIMIT_S
         self._task = PostureTask(params, self.command, self.setpoint_schedule, step_schedule,
                                  self._obs, RewardFunction(self.reward_weights),
-                                 self.episode_steps, ref_gait, keep_trace)
+                                 self.episode_steps, ref_gait, plan.keep_trace)
         self._episode: Episode | None = None
         self._closed = False
         self.clipped_actions = 0
@@ -429,36 +326,8 @@ class PhantomXPostureEnv(gym.Env):
             np.int64)
 
     # ------------------------------------------------------------------ terrain
-    def _check_start(self, terrain_seeds: Sequence[int] | None) -> None:
-        """ValueError when ``start_xy_m`` is off the terrain (its :meth:`Terrain.extent_xy_m`;
-        +-UNBOUNDED_START_LIMIT_M on an infinite plane). The extent does not depend on the
-        seed: one description (the first seed the env would use) tells."""
-        seed = self.terrain_seed if not terrain_seeds else int(terrain_seeds[0])
-        extent = self._make_terrain(seed).extent_xy_m()
-        x, y = self.start_xy_m
-        if extent is None:
-            lim = UNBOUNDED_START_LIMIT_M
-            if abs(x) > lim or abs(y) > lim:
-                raise ValueError(
-                    f"start_xy_m {self.start_xy_m} is off the terrain {self.terrain_name!r}: "
-                    f"its ground is an infinite plane, and a start must lie within +-{lim:g} m "
-                    f"of the origin (the base_position observation's bound)")
-            return
-        (x0, x1), (y0, y1) = extent
-        if not (x0 <= x <= x1 and y0 <= y <= y1):
-            raise ValueError(
-                f"start_xy_m {self.start_xy_m} is off the terrain {self.terrain_name!r}: it "
-                f"spans x in [{x0:g}, {x1:g}] m, y in [{y0:g}, {y1:g}] m")
-
     def _make_terrain(self, seed: int) -> Terrain:
-        if self._fixed_terrain is not None:
-            return self._fixed_terrain
-        rest = self.task_options.get("rest_s")
-        return make_terrain(
-            self.terrain_name, seed, robot_xy_m=self.start_xy_m,
-            robot_yaw_rad=self.start_yaw_rad,
-            body_height_gait_m=self.controller_params.gait.body_height_m,
-            board_rest_s=None if rest is None or rest == 1.0 else rest)
+        return self.plan.make_terrain(seed)
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

@@ -58,3 +58,21 @@ def test_the_env_takes_a_config_or_its_keywords_not_both():
         assert env.unwrapped.config == cfg
     finally:
         env.close()
+
+
+def test_a_plan_resolves_the_config_against_its_experiment():
+    from hexapod_gym.envs.plan import BLOCK_FIELD_START_XY_M, plan_env
+
+    walk = plan_env(EnvConfig())
+    assert walk.experiment.name == "walk_table_e1" and walk.terrain_name == "table_e1"
+    assert walk.start_xy_m == BLOCK_FIELD_START_XY_M and walk.episode_steps == 2000
+    assert walk.base_sim_config.initial_xy_m == BLOCK_FIELD_START_XY_M
+    assert walk.params.mode == "walking" and walk.command.vx_m_s > 0 and walk.keep_trace
+    step = plan_env(EnvConfig(task="height_step", gait="ripple", sensor_noise=False))
+    assert step.step_schedule is not None and step.params.gait.gait == "ripple"
+    assert step.base_sim_config.foot_force.noise_std_n == 0.0
+    assert step.make_terrain(0) is not None and step.real_config is None
+    with pytest.raises(ValueError, match="start_xy_m .* is off the terrain 'table_e1'"):
+        plan_env(EnvConfig(start_xy_m=(5.0, 0.0)))
+    with pytest.raises(ValueError, match="terrain_seed applies to the seeded terrains"):
+        plan_env(EnvConfig(terrain="flat", terrain_seed=3))
