@@ -69,3 +69,29 @@ def test_show_progress_sends_info_to_the_current_stderr_once(capsys):
     finally:
         root.setLevel(saved[0])
         root.handlers[:] = saved[1]
+
+
+def test_every_logger_is_under_the_package_logger_even_run_as_main():
+    """A module that runs as ``python -m`` is ``__main__``: a ``getLogger(__name__)`` there
+    would log outside ``hexapod_gym`` and the front-end would show nothing (the rollout's
+    progress markers, which the signal tests wait for, went missing so)."""
+    bad = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        text = path.read_text()
+        if '__name__ == "__main__"' in text and "getLogger(__name__)" in text:
+            bad.append(str(path.relative_to(PACKAGE)))
+    assert not bad, f"name the logger of these runnable modules: {bad}"
+
+
+def test_a_python_m_front_end_shows_the_library_progress():
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(PACKAGE.parent)}
+    r = subprocess.run([sys.executable, "-m", "hexapod_gym.rollout.run", "--backend", "sim",
+                        "--seconds", "0.05", "--no-stand-up", "--no-sit-down"],
+                       capture_output=True, text=True, env=env, cwd=PACKAGE.parent,
+                       timeout=120, check=False)
+    assert r.returncode == 0, r.stderr[-1000:]
+    assert "rollout: start-up" in r.stderr and "rollout: control" in r.stderr

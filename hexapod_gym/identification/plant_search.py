@@ -31,7 +31,8 @@ from typing import Any
 from hexapod_gym._command import UsageError
 from hexapod_gym.identification import figures as fig
 
-log = logging.getLogger(__name__)
+#: Named, not __name__: the module also runs as ``__main__`` (its records reach the package logger).
+log = logging.getLogger("hexapod_gym.identification.plant_search")
 
 __all__ = ["KNOBS", "PlantKnob", "consistent_plants", "nominal_plant", "plant_requests",
            "run_plant", "run_search", "spread", "write_report"]

@@ -103,7 +103,9 @@ from hexapod_gym.real.safety import (
 from hexapod_gym.robot import geometry
 from hexapod_gym.rollout.log import McapLogger
 
-logger = logging.getLogger(__name__)
+#: Named, not __name__: run as ``python -m hexapod_gym.rollout.run`` this module is __main__, and
+#: its records must still reach the package logger the front-end shows.
+logger = logging.getLogger("hexapod_gym.rollout.run")
 
 #: Device failures that end a run as lost communication.
 DEVICE_ERRORS = (BusError, ImuError, OptoForceError, SensorError, OSError)
