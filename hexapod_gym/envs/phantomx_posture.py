@@ -91,19 +91,8 @@ class PhantomXPostureEnv(gym.Env):
     ``residual_limit_m * action`` (default +-1 cm) to z_r = z_d + Δz after the leg force
     controllers, before IK (the controller's ``delta_z_residual_m`` hook).
 
-    Why foot z: it is the last signal before the servos, so an action acts on the next servo
-    period through one leg's IK, with a local, monotonic and immediate effect (lower a foot and
-    that corner rises), which gives the shortest credit assignment. A force-setpoint residual
-    acts only through the leg force PI (walking K_P = 2e-4 m/N: 10 N moves the foot 2 mm at
-    once, the rest by integration), is wound back by the compliance feedback in swing, is cut
-    by the [-5, 45] N setpoint limits and does nothing in the uncompensated mode; a VMC wrench
-    residual has only 3 DOF, updates at 20 Hz and is reshaped
-    by the distribution's tripod/fallback cases. z corrections work on top of either controller
-    mode, can place a foot on a block the gait does not know about, and are bounded in metres:
-    +-1 cm is the terrain's height step (whole cm) and well inside the walking z saturation
-    (+8 / -2 cm) and tracking-error limit (1.5 cm), so a policy cannot drive the legs far from
-    where the classical controller keeps them. A zero action passes no residual at all
-    (``delta_z_residual_m=None``), so it reproduces the classical controller bit for bit.
+    Why foot z (and not a force-setpoint or VMC-wrench residual): ``docs/ENV_CARD.md``,
+    "Why the residual acts on foot z".
 
     ``control_mode="servo"``: the action is the 18 goal positions, the real robot's own
     interface: ``action`` (18,) in [-1, 1], leg-major (coxa, femur, tibia), goal tick =
@@ -138,42 +127,11 @@ class PhantomXPostureEnv(gym.Env):
     second). ``reset`` returns the seeds, terrain, the domain randomisation draws, ``backend``
     and ``ground_truth``.
 
-    Backends
-    --------
-    ``backend="sim"`` (default): the :class:`SimBackend`; everything above, with simulator
-    ground truth (``info["ground_truth"]`` True).
-
-    ``backend="mujoco"``: the same simulated robot in MuJoCo (:class:`~hexapod_gym.backends.
-    mujoco_backend.MujocoBackend`, the optional ``mujoco`` extra; same SimConfig, terrains,
-    ground truth and randomisation; rendering rgb_array only).
-
-    ``backend="emulated"``: the real robot's stack - :class:`~hexapod_gym.real.backend.
-    RealBackend`, dynamixel-sdk and the IMU/DAQ drivers - over the pty emulators driven by the
-    simulator (:class:`~hexapod_gym.real.hil.HilRig`, ``hil_mode`` "lockstep" (default: the
-    simulator advances per step) or "realtime"); a fresh rig per episode, seeded like the sim
-    backend. ``backend="real"``: the robot of ``backend_config`` (a YAML path or
-    :class:`~hexapod_gym.real.config.RealConfig`; None: the shipped example); the file is read
-    in the constructor (ConfigError naming it), the devices are opened at the first reset
-    (BusError / ImuError / OptoForceError naming the missing port); ``reset`` cannot move the
-    real robot anywhere, it restarts its clock. The emulated backend reads the same config
-    (its ports are replaced by the emulators').
-
-    On both there is no simulator ground truth (``info["ground_truth"]`` False): roll, pitch
-    and yaw for the reward, the fall test, ``info`` and the metrics are the IMU's; height is the
-    FK estimate (as on the sim); the position is unknown - ``base_position_m`` holds the start
-    x, y and the estimated height, so the progress reward, velocity and distances are 0 and
-    the crossing truncation is off; the body contact is unknown (``body_contacts`` None, a fall
-    is the tilt test alone); the energy is unknown (``energy_j`` None, the energy term 0).
-    Rendering, domain randomisation and privileged observations need the simulator and raise
-    ValueError with another backend. ``sim_config``, ``sensor_noise`` and the terrain describe
-    the simulator (behind the emulators); on the real robot they only set the task.
-
-    ``backend="real"`` is for evaluation rollouts of a policy through the env's interface. The
-    env is not a safety layer: it writes the goals as they come from the first step, with no
-    pre-flight check, stand-up, slew limit, tilt cut-off or sit-down (and does not switch the
-    torque on itself); closing it switches the torque off. The safe way to run on hardware is
-    ``hexapod-gym rollout --backend real --policy classical|MODEL`` (:mod:`hexapod_gym.rollout.
-    run`), which does all of that and runs trained models through the same observation.
+    Backends: ``backend="sim"`` (PyBullet, the default) and ``"mujoco"`` are the simulated
+    robot with its ground truth; ``"emulated"`` (the real robot's stack over pty emulators
+    driven by the simulator) and ``"real"`` (the robot of ``backend_config``) have none: what
+    the reward, the metrics and ``info`` read there, and why the env is no safety layer on
+    hardware (``hexapod-gym rollout`` is), is in ``docs/ENV_CARD.md``, "Backends".
 
     Options: every keyword argument is a field of :class:`~hexapod_gym.envs.config.EnvConfig`,
     which documents and validates them (``PhantomXPostureEnv(config=EnvConfig(...))`` or
