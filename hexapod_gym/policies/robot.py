@@ -137,6 +137,7 @@ class ResidualModelPolicy:
                 "the training config's action_repeat and env_kwargs")
         prov_path = spec.provenance_path
         from hexapod_gym.envs.config import EnvConfig
+        from hexapod_gym.episode.backends import SIM_BACKENDS
 
         kw = dict(spec.training_env_kwargs or {})
         # the env the model trained in, checked as the env checks it; its arena is not the
@@ -154,7 +155,7 @@ class ResidualModelPolicy:
         if trained.privileged_observations:
             raise PolicyLoadError(f"{zip_path}: trained with privileged_observations (simulator "
                                   "ground truth), which no robot can observe")
-        if trained.backend not in ("sim", "mujoco"):
+        if trained.backend not in SIM_BACKENDS:
             raise PolicyLoadError(f"{zip_path}: env_kwargs backend={trained.backend!r}")
         mode = trained.controller_mode
         task_params = get_experiment(trained.task).episodic.params
