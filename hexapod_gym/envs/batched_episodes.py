@@ -336,17 +336,17 @@ class BatchedEpisodes:
                         t == 9 and s > 0.0 and target - v / s > 0.0):
                     val = f64(val)
                 reward_info[name] = val
-            task.height_m = h = height[i]
-            task.feet_in_contact = nf = feet[i]
+            task.height_m = height[i]
+            task.feet_in_contact = feet[i]
             task.position_m = pos
             task.roll_pitch_rad = rp
             task.yaw_rad = yaw_l[i]
-            task.body_contacts = nb = bc[i]
-            task.setpoints_in_force = sp = task.setpoints
+            task.body_contacts = bc[i]
+            task.setpoints_in_force = task.setpoints
             task.reward = rew = total[i]
             task.reward_info = reward_info
             task.velocity_along_command_m_s = v
-            task.energy_j = de = d_energy[i]
+            task.energy_j = d_energy[i]
             task.fell = fl = fell[i]
             task.crossed = cr = crossed[i]
             m = dict(zip(keys, metrics[i]))
@@ -354,24 +354,7 @@ class BatchedEpisodes:
             truncated = not fl and (tick >= task.episode_steps or cr)
             o = obs[i]
             env._last_obs = o
-            info = {
-                **reward_info,
-                "time_s": tick * env.dt,
-                "roll_rad": rp[0],
-                "pitch_rad": rp[1],
-                "height_m": h,
-                "setpoints": sp,
-                "base_position_m": pos.copy(),
-                "velocity_along_command_m_s": v,
-                "feet_in_contact": nf,
-                "body_contacts": nb,
-                "energy_j": de,
-                "fell": fl,
-                "crossed": cr,
-                "ground_truth": True,
-                "metrics": m,
-                "clipped_actions": env.clipped_actions,
-            }
+            info = task.step_info(tick * env.dt, m, env.clipped_actions)
             if fl or truncated:
                 env._needs_reset = True
                 self.store(i)

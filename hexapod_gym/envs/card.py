@@ -3,7 +3,8 @@
 The observation table comes from the layout :class:`~hexapod_gym.episode.observation.
 ObservationBuilder` builds (:func:`~hexapod_gym.episode.observation.observation_table`), the
 reward table from the reward terms and their default weights
-(:func:`~hexapod_gym.episode.rewards.reward_table`). In the card each sits between the markers
+(:func:`~hexapod_gym.episode.rewards.reward_table`), the info table from the keys the task
+reports (:func:`~hexapod_gym.episode.tasks.info_table`). In the card each sits between the markers
 ``<!-- generated: NAME ... -->`` and ``<!-- end generated: NAME -->``; this rewrites what is
 between them, or checks it:
 
@@ -22,10 +23,11 @@ from pathlib import Path
 
 from hexapod_gym.episode.observation import observation_table
 from hexapod_gym.episode.rewards import reward_table
+from hexapod_gym.episode.tasks import info_table
 
 #: The generated tables, by marker name.
 TABLES: dict[str, Callable[[], str]] = {"observation": observation_table,
-                                         "reward": reward_table}
+                                         "reward": reward_table, "info": info_table}
 #: The command that regenerates them (written into the start marker).
 COMMAND = "python -m hexapod_gym.envs.card"
 

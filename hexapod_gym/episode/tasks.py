@@ -86,6 +86,39 @@ def validate_command(command: Sequence[float]) -> tuple[float, float, float]:
     return float(c[0]), float(c[1]), float(c[2])
 
 
+#: The env's per-step ``info`` keys after the reward terms (:meth:`PostureTask.step_info`),
+#: with what each holds; the env card's Info table is generated from it.
+INFO_CONTENT = {
+    "time_s": "episode time at the end of the step [s]",
+    "roll_rad": "roll of {B} [rad] (the state source's: true in the simulator)",
+    "pitch_rad": "pitch of {B} [rad] (likewise)",
+    "height_m": "estimated body height, eq 5.19 / 7.1 [m]",
+    "setpoints": "(h_d [m], phi_d [rad], theta_d [rad]) in force during the step",
+    "base_position_m": "position of {B} (3,) [m] (simulator truth; the robot estimates no x, y)",
+    "velocity_along_command_m_s": "velocity of {B} along the commanded direction [m/s]",
+    "feet_in_contact": "number of feet whose force reads above the contact threshold",
+    "body_contacts": "number of contact points of the body ({B}) with anything (None on the robot)",
+    "energy_j": "servo motor work sum \\|tau omega\\| dt during the step [J] (None on the robot)",
+    "fell": "the fall test: \\|roll\\| or \\|pitch\\| > 30 deg, or the body on the terrain",
+    "crossed": "{B} is past the finish line (a block field's far edge + 0.25 m)",
+    "ground_truth": "True where the state comes from the simulator, False on the robot",
+    "metrics": "SPEC §5 metrics of the episode so far (max/RMS roll and pitch, fraction within "
+               "+-2 deg, height error RMS/max, feet in contact, fall, distance)",
+    "clipped_actions": "steps of the episode so far whose action was clipped to [-1, 1]",
+}
+
+
+def info_table() -> str:
+    """Markdown table of the env's per-step ``info`` (:data:`INFO_CONTENT`)."""
+    rows = ["| key | content [unit] |", "|---|---|",
+            "| `reward_<term>` | each active reward term's value (the Reward table) |"]
+    rows += [f"| `{k}` | {v} |" for k, v in INFO_CONTENT.items()]
+    return "\n".join(rows) + ("\n\nThe last step of an episode adds `episode_metrics`: the "
+                              "SPEC §5 metrics of the whole episode, the step tests' "
+                              "characterisation (`step_*`), `clipped_actions` and the simulated "
+                              "seconds per wall second.\n")
+
+
 class PostureTask(Task):
     """Setpoints, reward, termination and metrics of one env episode (see the module docstring).
 
@@ -260,6 +293,30 @@ class PostureTask(Task):
         self.running.add(t, roll - sp[1], pitch - sp[2], self.height_m - sp[0],
                          self.feet_in_contact, x, y,
                          abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD or on_ground)
+
+    def step_info(self, time_s: float, metrics: dict[str, Any],
+                  clipped_actions: int) -> dict[str, Any]:
+        """The env's per-step ``info`` after :meth:`after_step` (the env card's Info): the
+        reward terms, then the period's state; ``time_s`` [s], ``metrics`` (SPEC §5 so far)
+        and ``clipped_actions`` are the caller's."""
+        return {
+            **self.reward_info,
+            "time_s": time_s,
+            "roll_rad": self.roll_pitch_rad[0],
+            "pitch_rad": self.roll_pitch_rad[1],
+            "height_m": self.height_m,
+            "setpoints": self.setpoints_in_force,
+            "base_position_m": self.position_m.copy(),
+            "velocity_along_command_m_s": self.velocity_along_command_m_s,
+            "feet_in_contact": self.feet_in_contact,
+            "body_contacts": self.body_contacts,
+            "energy_j": self.energy_j,
+            "fell": self.fell,
+            "crossed": self.crossed,
+            "ground_truth": self.state.ground_truth,
+            "metrics": metrics,
+            "clipped_actions": clipped_actions,
+        }
 
     # ------------------------------------------------------------------ metrics
     def episode_metrics(self, episode: Episode) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""docs/ENV_CARD.md's observation and reward tables are the code's (hexapod_gym.envs.card)."""
+"""docs/ENV_CARD.md's observation, reward and info tables are the code's (hexapod_gym.envs.card)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from hexapod_gym.envs import card
-from hexapod_gym.episode import observation, rewards
+from hexapod_gym.episode import observation, rewards, tasks
 
 CARD = Path(__file__).resolve().parents[2] / "docs" / "ENV_CARD.md"
 
@@ -38,6 +38,29 @@ def test_the_tables_list_every_slice_and_term_the_env_has():
         assert f"| {name} | " in rew, name
     assert rew.count("\n") == len(rewards.REWARD_TERMS) + 2
     assert "| tilt_rate |" in rew and "| 10 |" in rew  # fall's default weight
+
+
+def test_the_info_table_lists_every_key_a_step_reports():
+    """The keys of a step's info are the active reward terms, then INFO_CONTENT's, in its
+    order (the table is made from INFO_CONTENT: a key the env adds without a description, or
+    a description of a key the env no longer has, fails here)."""
+    import gymnasium as gym
+    import numpy as np
+
+    import hexapod_gym  # noqa: F401 - registers the env
+
+    env = gym.make("PhantomXPosture-v0", episode_seconds=0.01)  # one step: the last
+    try:
+        env.reset(seed=0)
+        *_, info = env.step(np.zeros(6))
+    finally:
+        env.close()
+    keys = list(info)
+    n_terms = sum(k.startswith("reward_") for k in keys)
+    assert n_terms and all(k.startswith("reward_") for k in keys[:n_terms])
+    assert keys[n_terms:] == [*tasks.INFO_CONTENT, "episode_metrics"]
+    table = tasks.info_table()
+    assert all(f"| `{k}` |" in table for k in tasks.INFO_CONTENT)
 
 
 def test_a_stale_or_unmarked_card_is_named(tmp_path, monkeypatch):
