@@ -121,18 +121,18 @@ class MujocoOptions:
         "joint" (MuJoCo's joint armature: the rotor does not turn with the body).
     contact_solimp: the contacts' impedance (MuJoCo's default 0.9-0.95 lets 5-10 % of each
         contact give, normal and friction alike: the feet micro-slip and shed the lateral
-        forces the compliant servos lock in, and hold contact more (feet in contact 5.8 vs
-        PyBullet's 5.1 on the pitch step, pitch rise 28 % faster); 0.99-0.999 is near-rigid,
-        as PyBullet's contacts (5.4, rise within 3 %).
+        forces the compliant servos lock in, and hold contact more than PyBullet's);
+        0.99-0.999 is near-rigid, as PyBullet's contacts (the figures of both: docs/results.md,
+        "Which engine").
     contact_solref: (time constant [s], damping ratio) of the contacts. 4 ms: 2 physics steps
         at the default 500 Hz, the stiffest MuJoCo recommends; fixed in seconds so that the
         physics-rate study compares one model (MuJoCo raises it to 2 steps at coarser rates).
     cone: "elliptic" or "pyramidal" friction cones.
     friction_solref, friction_solimp: the gear-friction (``frictionloss``) constraint's
         stiffness and impedance. MuJoCo's defaults (20 ms, 0.9-0.95) make dry friction soft: a
-        joint under a torque below F_c creeps, and the standing robot sags 0.1 deg per joint
-        (0.45 mm of body height) more than PyBullet, whose friction motors are a hard
-        velocity constraint. 4 ms and 0.99-0.999 hold it like PyBullet (0.1 mm, 0.04 deg).
+        joint under a torque below F_c creeps, and the standing robot sags more than in
+        PyBullet, whose friction motors are a hard velocity constraint. 4 ms and 0.99-0.999
+        hold it like PyBullet (the sag of both: docs/results.md, "Which engine").
     """
 
     armature: str = "link"
@@ -641,8 +641,8 @@ class MujocoBackend(SimulatedServos, ServoBackend, GroundTruth):
         """:meth:`body_contacts` from the contact list: contacts with a constraint
         (``efc_address >= 0``) between a body geom (class 2) and one not of the robot (-1).
 
-        A plain loop over the handful of contacts: 2.7-3.1 us against the numpy version's
-        19-22 us with 4-6 contacts (timeit, both in one run, 2026-12-22)."""
+        A plain loop: over the handful of contacts it is faster than numpy's per-call cost
+        (timings: docs/results.md, "Which engine")."""
         d = self.data
         n = d.ncon
         if n == 0:

@@ -19,7 +19,7 @@ What the translation adds, in MuJoCo's terms:
   child link as a disc about the joint axis - exactly what PyBullet simulates. ``"joint"``
   removes that disc again and gives the hinge MuJoCo's own ``armature`` (the rotor inertia on
   the joint's diagonal of the mass matrix only, as a real rotor: it does not turn with the
-  body). The two differ by the armature's 10-30 % share of the whole-body inertia (see
+  body). The two differ by the armature's share of the whole-body inertia (see
   ARMATURE_KG_M2).
 """
 

@@ -61,9 +61,9 @@ def ticks_to_radians(ticks: np.ndarray) -> np.ndarray:
 #: ``qf = -theta2`` and ``qt = -theta3 - 90 deg`` (tested). The dissertation gives no ranges.
 #: The tibia's fold side (theta3 = -145, qt = 55 deg) is *not* used: the classical controller
 #: folds the tibia to 62 deg crossing Table E.1 (§7.4.2), and stopped at 55 deg the forward walk
-#: tilts 10.3 / 12.7 deg (roll / pitch) instead of 5.0 / 3.4, failing the dissertation's Table
-#: E.1 criteria that the real robot met - the source's figure (or its convention on that
-#: side) contradicts the dissertation's own experiment, which has the final word.
+#: fails the dissertation's Table E.1 criteria that the real robot met (the tilts:
+#: docs/results.md, "Reproducing the dissertation") - the source's figure (or its convention
+#: on that side) contradicts the dissertation's own experiment, which has the final word.
 #: Legs folding through each other or the body are stopped by the model's self-collision.
 MECHANICAL_RANGE_DEG: dict[str, tuple[float | None, float | None]] = {
     "coxa": (-81.0, 81.0),

@@ -71,9 +71,9 @@ BODY_BOX_M = (0.240, 0.160, 0.038)
 #: dynamics of the light PhantomX links (tibia ~3e-4 about the knee). PyBullet has no armature,
 #: so it is added to the child link's inertia as a disc about the joint axis. That also adds to
 #: the whole robot's rotation when the joints are still: at the standing pose it raises the
-#: inertia about the COM by 30 % in roll, 25 % in pitch and 14 % in yaw (measured by
-#: tests/robot/test_urdf.py::test_armature_share_of_the_whole_body_inertia, which prints them) -
-#: a real rotor would not rotate with the body, so the body tilts ~10-15 % slower in the sim.
+#: inertia about the COM (tests/robot/test_urdf.py::test_armature_share_of_the_whole_body_inertia
+#: prints the shares; figures: docs/results.md, "Which engine") - a real rotor would not rotate
+#: with the body, so the body tilts slower in the sim.
 #: It cannot simply be left out: without it the explicit AX-12A torque law on these light links
 #: is unstable at the 2 ms physics step (studies/armature_effect.py: the robot falls on Table E.1
 #: and rolls over on the balance board, classical and uncompensated alike).
