@@ -20,10 +20,10 @@ PyBullet is the reference: the relative differences are relative to its values. 
 uses the reproduction report's shortened scenarios (:data:`hexapod_gym.scenarios.report.
 QUICK_OPTIONS`); ``--single`` runs only each scenario's default variant. ``--repeats N`` runs
 N run seeds (sensor noise; the terrain stays that of ``--seed``) and compares the engines' means
-over them: a single run's rise time on the rocks moves by ~25 % with the noise seed alone.
-``--statistic median`` compares medians instead: a walk's max tilt is heavy-tailed (5 of 40 of
-PyBullet's Table E.1 walks tip beyond 8 deg, up to 15 deg; docs/sim2sim/disagreements.md), and
-a mean over a few seeds is then that tail's.
+over them: a single run's rise time on the rocks moves with the noise seed alone.
+``--statistic median`` compares medians instead: a walk's max tilt is heavy-tailed (a few of
+PyBullet's Table E.1 walks tip far beyond the others), and a mean over a few seeds is then
+that tail's. The measured spreads: docs/results.md, "Which engine".
 """
 
 from __future__ import annotations

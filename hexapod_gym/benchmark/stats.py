@@ -19,9 +19,8 @@ from scipy import stats as scipy_stats
 N_RESAMPLES = 10_000
 #: Fewest values whose bootstrap interval the reports state. With n values the percentile
 #: bootstrap has only C(2n - 1, n) distinct resamples (3 at n = 2: the interval is the two
-#: values themselves), and it is too narrow for its level: a seeded Monte Carlo of normal
-#: samples (1000 per n) found the nominal 95 % interval around the true mean 51 % of the time
-#: at n = 2, 76 % at 3, 82 % at 4, 84 % at 5, 90 % at 10 and 93 % at 20. Below 5 such an
+#: values themselves), and it is too narrow for its level (a seeded Monte Carlo of normal
+#: samples measures its coverage per n: docs/results.md, "Benchmark"). Below 5 such an
 #: interval says little more than the values do, so it is reported as not meaningful and
 #: no goal is judged on it.
 MIN_INTERVAL_N = 5

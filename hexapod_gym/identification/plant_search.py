@@ -96,7 +96,7 @@ _KNOB = {k.name: k for k in KNOBS}
 #: motion capture system was used to obtain ground truth measurements", §7.3; the step tests'
 #: plots and figures are the Vicon's, §6.2.4, §6.3.1.1). "imu" (the IMU's reading, with the
 #: AHRS's tilt error when its knob is on) is what a robot without motion capture measures;
-#: the "imu" study of session 14 measured so, and resumes with it.
+#: a study started with "imu" records it and resumes with it.
 ATTITUDE = "true"
 
 #: Table E.1 variants a trial walks (of the report's four: forward and back from two starts)

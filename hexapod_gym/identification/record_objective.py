@@ -12,7 +12,7 @@ id.npz`` searches the plants whose simulated see-saw gives the robot's features,
 same study, report and consistent set as the search against the dissertation's figures.
 
 What the see-saw can tell (the probe of the simulated factory servos, one knob at a time at a
-range edge, :data:`FEATURES`' docstring): the command latency (the force response's dead time,
+range edge; its figures are in docs/results.md): the command latency (the force response's dead time,
 to one control period), the setpoint lag (the time constant), the compliance law (stiffness,
 fitted slope and the femur / tibia sag together: slope, margin, punch and torque limit). Slope
 and torque limit enter the compliance law as their ratio, so the see-saw alone does not
@@ -61,12 +61,9 @@ class Feature:
         return max(self.absolute, self.relative * abs(measured)) + self.period_steps * period_s
 
 
-#: The see-saw's features as figures. Probe (PyBullet, 10 ms, default protocol; factory servos:
-#: k 1588 N/m, slope fit 36.5 ticks, sag 4.75 / 1.0 ticks, dead time 0, tau 6.2 ms): latency 2
-#: periods -> dead time 20 ms, nothing else; slope 64 -> k 1163, fit 78, sag 10.7 / 4.3, tau
-#: 9.7 ms; setpoint lag 30 ms -> dead time 10 ms, tau 18 ms; Coulomb friction 0.08 N m -> k
-#: 1741, fit 51; margin 3 -> sag 7.7 / 3.1; punch 60 -> k 1982, sag 3.8 / 0.7; torque limit
-#: 600 -> k 1335, fit 70, sag 9.3 / 3.3; viscous friction 0.03 N m s: no change.
+#: The see-saw's features as figures, each with its tolerance and why. Which plant knob moves
+#: which feature (the probe of the simulated factory servos, one knob at a time): the module
+#: docstring; the probe's figures: docs/results.md, "Reproducing the dissertation".
 FEATURES: tuple[Feature, ...] = (
     Feature("seesaw_stiffness_n_per_m", lambda f: f.tripod_stiffness_n_per_m, 0.0, 0.05,
             "5 %: the line fit's spread over the holds (and the sensors' noise)"),

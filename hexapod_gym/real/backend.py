@@ -72,7 +72,7 @@ FIRST_READ_ATTEMPTS = 8
 PREFLIGHT_RETRIES = 7
 #: Share of the control period the two present-position reads of ``redundant_reads: auto`` may
 #: take (design choice: the rest is for the goal SYNC_WRITE, the IMU and DAQ reads and the
-#: controller, ~1-2 ms together on this project's machines).
+#: controller; their time: docs/running_on_the_robot.md).
 REDUNDANT_READ_BUDGET = 0.6
 #: Doubled reads timed by :meth:`RealBackend.choose_redundant_reads` (their median counts).
 REDUNDANT_READ_PROBES = 5

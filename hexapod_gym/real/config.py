@@ -28,11 +28,9 @@ and ``offset`` a calibration trim [ticks]; both default to identity.
 The schema: the dataclasses below are pydantic (v2) dataclasses, so their fields' types,
 ranges and choices are the checks (strict numbers: a quoted number or a boolean is an error,
 not a value; unknown keys are errors); the validators add what the hardware asks, and
-:func:`parse_config` turns pydantic's errors into one line each. It replaced 330 lines of
-hand-written checks that had to follow the dataclasses by hand. Measured (2 cores, another job
-beside): ``import hexapod_gym.real.config`` takes ~130 ms instead of ~20 ms (pydantic's import
-and the schemas' build; only the real-robot paths import it), and checking the example file
-~0.6 ms as before (~0.7 ms).
+:func:`parse_config` turns pydantic's errors into one line each, so the checks cannot drift
+from the dataclasses. Importing this module imports pydantic and builds the schemas, so only the
+real-robot paths import it (the import and check times: docs/results.md, "Performance").
 """
 
 from __future__ import annotations

@@ -43,10 +43,10 @@ for at least the AGREE_WINDOW frames a new run needs, and for as long as no late
 :meth:`OptoForceDaq.forces_n` passes the held reading as valid only while its sample time is at
 most :attr:`OptoForceDaq.max_age_s` old (min(stale_s, STALL_FRAMES / speed) = 20 ms at
 1000 Hz); beyond, it is invalid (NaN). So a valid reading is at most 20 ms old, and the
-RealBackend reports its true age. (Before issue 27 the age was judged on the newest frame's
-arrival, and in lockstep every frame of a tick arrives at once: a reading held from the tick
-before passed as fresh, up to 13 N off the present force.) A frame carrying a sensor or DAQ
-error makes the reading invalid at once.
+RealBackend reports its true age. (The age is the sample time's, not the newest frame's
+arrival: in lockstep every frame of a tick arrives at once, so a reading held from the tick
+before would pass as fresh.) A frame carrying a sensor or DAQ error makes the reading invalid
+at once.
 """
 
 from __future__ import annotations
@@ -85,9 +85,9 @@ OMD20_ACCURACY_N = (0.2, 0.2, 0.8)
 #: consecutive frames (counters n-4 .. n, 1 ms apart at 1000 Hz) of which AGREE_MIN, the
 #: newest two among them, lie within AGREE_TOL_N (Fx, Fy, Fz) [N] of it (module docstring).
 #: The reading is then within the tolerance of the newest frame, so the tolerance is the
-#: sensor's accuracy on x and y (0.2 N; with the former 0.5 N about a flat median, windows
-#: across a shear step passed medians 0.3-0.45 N off) and 0.5 N on z (design choice, below
-#: the 0.8 N accuracy: ~1 % of the capacity).
+#: sensor's accuracy on x and y (0.2 N; a wider tolerance about a flat median let windows
+#: across a shear step pass off the force: docs/running_on_the_robot.md) and 0.5 N on z
+#: (design choice, below the 0.8 N accuracy: ~1 % of the capacity).
 AGREE_WINDOW = 5
 AGREE_MIN = 4
 AGREE_TOL_N = (OMD20_ACCURACY_N[0], OMD20_ACCURACY_N[1], 0.5)
@@ -95,7 +95,8 @@ AGREE_TOL_N = (OMD20_ACCURACY_N[0], OMD20_ACCURACY_N[1], 0.5)
 #: ``stale_s`` says: 20 ms at 1000 Hz, two 100 Hz control ticks. The newest reading of a
 #: working stream is about a frame old; a tick with no five consecutive good frames (lost
 #: frames among its ten) may hold the reading of the tick before through it (10-15 ms), not
-#: through two. Design choice (the issue-27 measurement: forces four ticks old passed).
+#: through two. Design choice (without such a bound, forces several ticks old passed as
+#: valid: docs/running_on_the_robot.md).
 STALL_FRAMES = 20
 #: The frame counter's modulus.
 COUNTER_WRAP = 1 << 16

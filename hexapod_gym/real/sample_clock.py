@@ -57,8 +57,8 @@ MAX_DRIFT = 2e-4
 #: The mapping's lateness taken as its bound [s]: twice SENSOR_POLL_S (1 ms), the longest a
 #: frame waits to be read while the port is drained every millisecond (the backend's drain
 #: between ticks, the drivers' own waits at start), with the thread's scheduling slack. Over a
-#: window of hundreds of frames the least wait is well below it: measured on the real-time
-#: HIL rig, 0.14 ms typical and 1.2 ms at most (the first frames after start). On the robot
+#: window of hundreds of frames the least wait is well below it (the real-time HIL rig's
+#: figures: docs/running_on_the_robot.md). On the robot
 #: the least delay also holds the wire time (a 67-byte GX3 reply takes 5.8 ms at 115200 baud,
 #: a 34-byte DAQ frame 0.34 ms at 1 Mbps), by which its ages come out short; and while the
 #: backend sits in a SYNC_READ (~3 ms) nothing is drained. Design choice.
