@@ -72,10 +72,10 @@ class SimConfig:
     #: ``load_friction_ratio`` x |motor torque|) acts. "constraint" (the default): PyBullet
     #: velocity motors with target 0 and the friction as their force bound, an implicit
     #: constraint solved with the contacts, which holds a joint still under smaller torques
-    #: (stiction) but costs the solver ~2.4x of torque control alone. "explicit": a regularised
-    #: Coulomb torque -F_c clip(omega / explicit_friction_speed_rad_s, -1, 1) added to the
-    #: motor torque each physics step, the motors off: no true stiction (below that speed it
-    #: is a viscous damper), cheaper physics. A speed option; it changes the trajectories.
+    #: (stiction) but costs the solver more than torque control alone (docs/results.md,
+    #: "Performance"). "explicit": a regularised Coulomb torque -F_c clip(omega /
+    #: explicit_friction_speed_rad_s, -1, 1) added to the motor torque each physics step, the
+    #: motors off: no true stiction (below that speed it is a viscous damper), cheaper physics. A speed option; it changes the trajectories.
     gear_friction: str = "constraint"
     #: Joint speed at which the explicit friction reaches F_c [rad/s]. Estimate: F_c / 0.15 =
     #: 0.2 N m s/rad, below the back-EMF damping (0.24 N m s/rad at 11.1 V, ax12

@@ -166,7 +166,7 @@ def general_distribution(
       equally good answers (it pulls towards the rule, e.g. for two legs or collinear feet),
       and makes the residual of a realisable wrench ~1e-8 of it - effectively exact.
 
-    Legs outside ``legs`` get 0. An empty set gives zeros. numpy only; ~20-80 us per call.
+    Legs outside ``legs`` get 0. An empty set gives zeros. numpy only.
     """
     sel = np.asarray(legs, dtype=bool)
     out = np.zeros(geometry.N_LEGS)

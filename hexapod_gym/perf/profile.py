@@ -19,10 +19,11 @@ Table E.1 walk) with timing wrappers around
 other ``mujoco`` function the engine's calls (:data:`MJ_ROWS`).
 
 Each section's time is exclusive: a wrapped call inside another is subtracted from its caller,
-so the rows add up to the loop's total. The wrappers themselves cost about 0.8 us per call
-(two CPU-clock reads; 6 wrapped calls per physics step, some 40 per control tick, so ~35 us per
-tick), which lands partly in the callers' rows (most in the backend's): compare the rows, and
-the total only with an unwrapped run (:mod:`hexapod_gym.perf.env_speed` prints both).
+so the rows add up to the loop's total. The wrappers themselves cost two CPU-clock reads per
+call (6 wrapped calls per physics step, some 40 per control tick; their measured cost:
+docs/results.md, "Performance"), which lands partly in the callers' rows (most in the
+backend's): compare the rows, and the total only with an unwrapped run
+(:mod:`hexapod_gym.perf.env_speed` prints both).
 
     python -m hexapod_gym.perf.env_speed --profile
 """

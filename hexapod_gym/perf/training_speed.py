@@ -7,7 +7,7 @@ after another in the same run, and prints decisions per wall second and the rati
 row. Rows (2 robots unless said):
 
 * ``SubprocVecEnv of single envs`` - how the shipped policy was trained (``gym.make`` per
-  process through SB3's SubprocVecEnv; 354k decisions in 55 min on 2 cores, 107 / s);
+  process through SB3's SubprocVecEnv; its rate: docs/results.md, "Performance");
 * ``pipeline default`` - ``train/`` today: ``MultiProcessVecEnv``, 1 robot per process
   (:func:`hexapod_gym.rl.training.make_vec_env`);
 * ``one process, batched`` - both robots in one batched vector env (the controller batched over

@@ -66,8 +66,8 @@ class ExperimentConfig:
     robots_per_process: int = 1
     #: torch intra-op threads of the learner process. 1: the env workers (and MuJoCo's batch
     #: threads) keep the other cores; torch's default (one per core) makes its threads spin
-    #: against them, which cut PPO's decisions per second 3x on the 2-core machine
-    #: (``hexapod-gym training-speed``, issue 28).
+    #: against them and cuts PPO's decisions per second (``hexapod-gym training-speed``;
+    #: figures: docs/results.md, "Performance").
     learner_threads: int = 1
     n_timesteps: int = 100_000
     policy: str = "MlpPolicy"
