@@ -47,7 +47,7 @@ RANDOM_MEAN_CM, RANDOM_STD_CM, MAX_HEIGHT_CM = 4.0, 1.8, 8.0
 
 
 #: Block materials of the named fields: "foam" is the dissertation's SPX 45 (Appendix E-2,
-#: :mod:`hexapod_gym.terrain.compliance`), the default since issue 29; "rigid" the boxes of before.
+#: :mod:`hexapod_gym.terrain.compliance`), the default; "rigid" the boxes of the earlier results.
 BLOCK_MATERIALS = ("foam", "rigid")
 DEFAULT_BLOCK_MATERIAL = "foam"
 

@@ -3,7 +3,7 @@
 Appendix E-2: "high density foam was chosen for the blocks ... Sondor SPX 45, a Polyethylene
 foam that has a density of 45 kg/m^3 and a Shore 00 hardness of 65 ... Under the typical forces
 exerted by the robot foot, the foam experiences extremely small deformations". The simulator's
-named block fields are foam by default since issue 29 (``material="rigid"`` / the ``_rigid``
+named block fields are foam by default (``material="rigid"`` / the ``_rigid``
 terrain names keep the rigid boxes); this module gives a reasoned PyBullet contact stiffness and
 damping for the foam (``BlockField(contact_stiffness_n_m=..., contact_damping_n_s_m=...)``,
 built with ``changeDynamics(contactStiffness, contactDamping)``).

@@ -17,13 +17,13 @@ name                      what                                                 s
                           ground tilted sideways) (:mod:`.slopes`)
 ``step_up``               a 3 cm step up (``step_down``: down)                 no
 ``smooth_random``         a seeded band-limited heightfield (:mod:`.heightfield`) yes
-``table_e1_foam``         the old name of ``table_e1`` (foam since issue 29)   no
+``table_e1_foam``         the old name of ``table_e1`` (now foam)              no
 ``<block field>_rigid``   a block field above with rigid blocks: table_e1,     as above
                           its variants, random_blocks, ladder_0 .. _11
 ========================  ===================================================  ==========
 
 Block fields are the dissertation's SPX 45 foam (Appendix E-2) by default; the ``_rigid`` names
-keep the rigid boxes every result before issue 29 was measured on.
+keep the rigid boxes of the earlier results (docs/results.md).
 
 :func:`terrain_from_spec` also reads parameterised specs for the command line:
 ``slope_up:15`` (angle [deg]), ``step_down:0.05`` (height [m]), ``ladder:LEVEL`` (with a seed),
