@@ -66,11 +66,11 @@ FOOT_CONTACT_BIT = 2
 LINK_CONTACT_BIT = 4
 #: Impedance d of a compliant contact (solimp d0 = d_width). An accelerating foam contact
 #: carries a virtual mass 1 / (1 - d) = 2 x the body's (module docstring). Smaller d is closer
-#: to a pure spring but not stable at 500 Hz: d = 0.1 chatters (the standing robot's summed
-#: foot force has a 1.8 N standard deviation; it holds still at 2 kHz), as the stiff foam
-#: spring on a light foot is past the explicit step's limit (PyBullet's implicit spring is
-#: not). At 0.5 the standing robot holds still, and foam lowers it by PyBullet's amount
-#: (0.230 vs 0.227 mm; tests/backends/test_mujoco_backend.py).
+#: to a pure spring but not stable at 500 Hz: d = 0.1 chatters (it holds still at 2 kHz), as
+#: the stiff foam spring on a light foot is past the explicit step's limit (PyBullet's
+#: implicit spring is not). At 0.5 the standing robot holds still, and foam lowers it by
+#: PyBullet's amount (tests/backends/test_mujoco_backend.py; the figures: docs/results.md,
+#: "Which engine").
 COMPLIANT_IMPEDANCE = 0.5
 #: impratio of a model with compliant boxes: their friction rows' regulariser is
 #: R / impratio = (1 - d) / d / 100 * A' = 1 % of A', as the near-rigid contacts' (d 0.99).
