@@ -9,9 +9,9 @@ sum to F_VMC = K_z (h_d - h) + f_s, and the leg force controllers (PI, eq 6.37) 
 and every newton the sensors miss of the weight costs 1/K_z = 0.67 mm (standing, K_z = 1500 N/m).
 The sensors miss force in two ways (§6.3.1.1 names the first): a sensor axis that is not
 vertical reads f_vertical cos(tilt), and the horizontal (leg-against-leg) forces that foot
-friction locks in project onto a tilted axis - with either sign: at h_d = 78 mm on the 100 Hz
-loop they add ~4 N, so the sensors read more than the weight ("lost to horizontal forces" is
-then negative). With friction and the 100 Hz loop's tripod chatter the time means do not sit
+friction locks in project onto a tilted axis - with either sign: where they add, the sensors
+read more than the weight ("lost to horizontal forces" is then negative; the measured budget:
+docs/results.md, "Reproducing the dissertation"). With friction and the 100 Hz loop's tripod chatter the time means do not sit
 on the static law above; the frictionless reference does. This tool holds the compensated standing robot at
 one height setpoint and splits the measured sum into those parts, for each servo-loop period,
 foot friction and compliance slope asked for:

@@ -4,8 +4,9 @@ On the real robot the standing force controllers ran inside hexapod_ros' main lo
 while the servo driver interpolated one tick per write (§6.1.4.2,
 :mod:`hexapod_gym.control.hexapod_ros_loop`), and stood still at "considerably faster than
 50 Hz". In the simulator the same loop with the AX-12A model's defaults falls into a limit
-cycle: the tripod see-saw mode's stiffness (1.6 kN/m at the factory compliance slope,
-:mod:`hexapod_gym.tools.servo_sensitivity`) gives the force loop a gain K_P k = 8, and once an
+cycle: the tripod see-saw mode's stiffness (:mod:`hexapod_gym.tools.servo_sensitivity`) gives
+the force loop a gain K_P k well above 1 (the figures: docs/results.md, "Reproducing the
+dissertation"), and once an
 iteration's moves exceed a tick the loop slows, the DAQ filter settles within the longer
 iteration and the loop gain rises further. This tool runs that loop for each plant hypothesis:
 
