@@ -9,7 +9,7 @@ decides whether its rise reads ~0.15 s or ~1 s, so the median moves in jumps wit
 This plots the roll and pitch steps (MuJoCo, quick form, true attitude) of the nominal plant
 and the foam search's best, with each step's rise, and prints the per-step rises.
 
-    PYTHONPATH=. python studies/attitude_step_traces.py [--out docs/identify_plant/attitude_steps.png]
+    PYTHONPATH=. python studies/attitude_step_traces.py [--out docs/reports/identify_plant/attitude_steps.png]
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-FOAM_BEST = ROOT / "docs" / "identify_plant" / "foam" / "plant_identification.json"
+FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_identification.json"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,7 +15,7 @@ For every physics rate and back-EMF mode:
   faster for that reason alone).
 
     PYTHONPATH=. python studies/back_emf_study.py [--rates 200 300 400 500 1000 2000 4000]
-        [--seeds 5] [--repeats 3] [--engine mujoco] [--out docs/converge/walk_mujoco]
+        [--seeds 5] [--repeats 3] [--engine mujoco] [--out docs/reports/converge/walk_mujoco]
     PYTHONPATH=. python studies/back_emf_study.py --limits   # the explicit step's limit
 """
 

@@ -1,6 +1,6 @@
 """What sets the height step's rise time: the force controller's gains, not the plant (issue 29).
 
-The plant sensitivity (docs/identify_plant/plant_sensitivity.md) moves the height step's 10-90 %
+The plant sensitivity (docs/reports/identify_plant/plant_sensitivity.md) moves the height step's 10-90 %
 rise (1.21 s in the quick form, 0.9 s measured, §6.3.1.1) with no knob but 5 periods of
 latency, and that with 85 % overshoot. Quasi-statically the six foot forces always sum to the
 weight, so the legs' force errors sum to K_z (h_d - h) whatever the servos do, and the height

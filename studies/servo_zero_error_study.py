@@ -4,7 +4,7 @@
 model's joint zero, one robot per ``servo_zero_error_seed``. The plant sensitivity shows one
 robot at the knob's edge; this runs every figure of ``hexapod-gym identify-plant`` (the
 reproduction report's quick forms) on two plants - the nominal one and the foam search's best
-(``docs/identify_plant/foam/plant_identification.json``) - each with no error and with two
+(``docs/reports/identify_plant/foam/plant_identification.json``) - each with no error and with two
 robots at each of ``--stds``, and prints the fit and held-out distances and the figures the
 errors move most.
 
@@ -24,7 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-FOAM_BEST = ROOT / "docs" / "identify_plant" / "foam" / "plant_identification.json"
+FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_identification.json"
 #: Figures printed per plant (the rest are in the JSON).
 SHOWN = ("height_step_overshoot_pct", "pitch_step_rise_s", "walk_flat_roll_deg",
          "walk_flat_uncompensated_roll_deg", "table_e1_pitch_deg")

@@ -1,8 +1,8 @@
 """Are the sim-to-sim disagreements larger than what a physically insignificant change does
-within one engine? (issue 17, docs/sim2sim/disagreements.md)
+within one engine? (issue 17, docs/reports/sim2sim/disagreements.md)
 
 ``hexapod-gym sim2sim`` compares one run per variant in each engine. For the metrics that came
-out of tolerance (``docs/sim2sim/sim2sim.json``, ``ok: false``), this reruns the variant in
+out of tolerance (``docs/reports/sim2sim/sim2sim.json``, ``ok: false``), this reruns the variant in
 both engines under small perturbations that no experiment controls:
 
 - the run seed (sensor noise and bias of the IMU and the foot-force DAQ);
@@ -14,7 +14,7 @@ cross-engine difference. A disagreement no larger than the within-engine spread 
 of the scenario (a foot that lands on a block edge or just beside it), not a modelling bug.
 
     PYTHONPATH=. python studies/sim2sim_spread.py [--seeds 3] [--jobs 2]
-        [--out docs/sim2sim/disagreements]
+        [--out docs/reports/sim2sim/disagreements]
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def shank_split(res) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--report", type=Path, default=Path("docs/sim2sim/sim2sim.json"),
+    ap.add_argument("--report", type=Path, default=Path("docs/reports/sim2sim/sim2sim.json"),
                     help="sim2sim JSON whose off metrics are studied")
     ap.add_argument("--seeds", type=int, default=3, help="run seeds per variant and engine")
     ap.add_argument("--jobs", type=int, default=2)

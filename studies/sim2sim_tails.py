@@ -1,5 +1,5 @@
 """The classical controller's Table E.1 walks over many run seeds in both engines: the run by
-run distribution behind the sim-to-sim means (issue 17, docs/sim2sim/disagreements.md).
+run distribution behind the sim-to-sim means (issue 17, docs/reports/sim2sim/disagreements.md).
 
 ``hexapod-gym sim2sim --repeats 5`` put 8 of the 72 goal metrics out of tolerance, all on
 Table E.1, with PyBullet's means above MuJoCo's. A mean over five runs of a max tilt is the
@@ -14,10 +14,10 @@ mean of a heavy-tailed quantity: this runs the four Table E.1 starts (compensate
 - ``--cones``: MuJoCo's runs again with pyramidal friction cones (PyBullet's multibody
   friction is its implicit cone, which MuJoCo's default elliptic cone models);
 - ``--blocks foam`` (the default, the scenario's since issue 29): the SPX 45 foam blocks
-  (Appendix E-2's material); ``--blocks rigid``: the rigid boxes of docs/sim2sim/tails.
+  (Appendix E-2's material); ``--blocks rigid``: the rigid boxes of docs/reports/sim2sim/tails.
 
     PYTHONPATH=. python studies/sim2sim_tails.py [--seeds 10] [--jobs 2] [--cones]
-        [--blocks rigid] [--out docs/sim2sim/tails]
+        [--blocks rigid] [--out docs/reports/sim2sim/tails]
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="also MuJoCo with pyramidal friction cones")
     ap.add_argument("--blocks", default="foam", choices=("rigid", "foam"),
                     help="Table E.1 blocks: SPX 45 foam (the scenario's default since issue "
-                         "29) or rigid (docs/sim2sim/tails)")
+                         "29) or rigid (docs/reports/sim2sim/tails)")
     ap.add_argument("--out", type=Path, default=Path("results/sim2sim/tails"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()

@@ -35,7 +35,7 @@ class SimConfig:
     #: Physics rate [Hz]. 500 Hz agrees with 4 kHz to 0.02 mm, 0.003 deg and 0.04 N on the
     #: tripod-shuffle study of ``python -m hexapod_gym.tools.converge``; 200 Hz diverges, and
     #: 400 Hz passes the shuffle but tips every Table E.1 walk in both engines: the explicit
-    #: back-EMF damper's step limit is 2.4-3.0 ms (``docs/converge/back_emf.md``).
+    #: back-EMF damper's step limit is 2.4-3.0 ms (``docs/reports/converge/back_emf.md``).
     physics_hz: float = 500.0
     #: Constraint-solver iterations per physics step. 20 agrees with PyBullet's default 50 to
     #: 0.014 mm, 0.003 deg and 0.02 N on the convergence study's shuffle, and is faster.
@@ -87,7 +87,7 @@ class SimConfig:
     #: step's start speed. "implicit" (MuJoCo only): left out of that torque and set as the
     #: joints' ``dof_damping``, which MuJoCo's Euler integrator integrates implicitly
     #: (``(M + h B) dv = h f``); the energy count still includes it. PyBullet refuses it: its
-    #: joint damping is an explicit torque too (``docs/converge/back_emf.md``). A speed
+    #: joint damping is an explicit torque too (``docs/reports/converge/back_emf.md``). A speed
     #: option for coarser physics steps; it changes the trajectories.
     back_emf: str = "explicit"
     #: The attitude the episode's metrics, reward and fall test read: "true" (the default:

@@ -24,7 +24,7 @@ def engine_versions() -> dict[str, str]:
     """Installed version of each engine's package ("not installed" where absent), read from the
     package metadata without importing the engine. Results of chaotic runs (a foot on a block
     edge) move with the engine's version: mujoco 4.1.0 -> 4.2.0 moved one random field's max
-    pitch from 5.16 to 5.18 deg (docs/sim2sim/disagreements.md), so reports record it."""
+    pitch from 5.16 to 5.18 deg (docs/reports/sim2sim/disagreements.md), so reports record it."""
     from importlib import metadata
 
     out = {}

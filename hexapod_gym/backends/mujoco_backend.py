@@ -46,7 +46,7 @@ Back-EMF (``SimConfig.back_emf``)
     implicit joint damping (Euler)"; flag ``eulerdamp``, enabled by default); ``implicitfast``
     and ``implicit`` would include it too. The energy count and ``true_motor_torques_nm`` keep
     the term (at the step's start speed); Present Load is the drive alone either way.
-    ``docs/converge/back_emf.md`` has the physics-step study.
+    ``docs/reports/converge/back_emf.md`` has the physics-step study.
 
 Contacts
     Elliptic friction cones: the isotropic limit |f_t| <= mu f_n that PyBullet applies too (its
@@ -54,7 +54,7 @@ Contacts
     implicit cone friction, on by default: a sphere pushed at 0 and at 45 deg to the friction
     axes slips at the same force; with ``enableConeFriction=0`` the box of two independent
     directions holds the 45 deg push longer). Pyramidal cones fit PyBullet worse overall
-    (docs/sim2sim/disagreements.md). Friction coefficient the product foot x ground as in PyBullet
+    (docs/reports/sim2sim/disagreements.md). Friction coefficient the product foot x ground as in PyBullet
     (``mujoco_terrain`` explains how, MuJoCo combines by max). MuJoCo's constraints are soft;
     the contacts and the gear friction are set near-rigid (:class:`MujocoOptions`), as
     PyBullet's are: the standing feet sink 0.006 mm, and the standing pose agrees with

@@ -22,7 +22,7 @@ QUICK_OPTIONS`); ``--single`` runs only each scenario's default variant. ``--rep
 N run seeds (sensor noise; the terrain stays that of ``--seed``) and compares the engines' means
 over them: a single run's rise time on the rocks moves by ~25 % with the noise seed alone.
 ``--statistic median`` compares medians instead: a walk's max tilt is heavy-tailed (5 of 40 of
-PyBullet's Table E.1 walks tip beyond 8 deg, up to 15 deg; docs/sim2sim/disagreements.md), and
+PyBullet's Table E.1 walks tip beyond 8 deg, up to 15 deg; docs/reports/sim2sim/disagreements.md), and
 a mean over a few seeds is then that tail's.
 """
 

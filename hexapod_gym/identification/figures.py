@@ -18,7 +18,7 @@ Kinds of figure:
 A term <= 1 means the simulated figure is within the measurement's tolerance. The tolerances
 are our reading of how precisely each figure was reported: values read off plots get the
 plot's resolution, single-run maxima the run-to-run spread of our own runs of the same
-experiment (docs/sim2sim), bounds a small margin. They are stated per figure
+experiment (docs/reports/sim2sim), bounds a small margin. They are stated per figure
 (``tolerance_source``).
 
 :data:`HELD_OUT` names the figures kept out of the fit's objective and reported on after it:
@@ -79,7 +79,7 @@ class Figure:
 _PLOT = "read off the dissertation's plot (its time / angle resolution)"
 _BOUND = "a bound the robot stayed under; a margin of the same size"
 _MAXIMA = ("single-run maxima: the spread of the maximum over our own runs of the same walk "
-           "(docs/sim2sim)")
+           "(docs/reports/sim2sim)")
 
 #: The measured figures (SPEC §4; sections of Tikam 2018).
 FIGURES: tuple[Figure, ...] = (

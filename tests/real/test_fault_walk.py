@@ -19,7 +19,7 @@ def test_alternate_reads_walk_under_faults_like_fault_free():
     # about one held tick per fault (seen: 33 of 300); re-reading a servo only on its own
     # half's turn held it two ticks per fault
     assert 0 < hit["held"] < 0.15 * hit["ticks"], hit
-    for k in ("rms_roll", "rms_pitch"):  # the full 8 s run: within 10 % (docs/robot/fault_sweep.md)
+    for k in ("rms_roll", "rms_pitch"):  # the full 8 s run: within 10 % (docs/reports/robot/fault_sweep.md)
         assert hit[k] < 1.2 * base[k], (k, base, hit)
     # A dropped reply's timeout runs on the wall clock, so the faulted walk takes one of a few
     # paths (seen: 0.211 and 0.251 m against 0.270 m fault-free, 78 and 93 %)
