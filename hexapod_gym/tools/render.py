@@ -4,7 +4,9 @@ Runs the env (the classical controller, zero residual) with ``render_mode="rgb_a
 writes the frames at the requested times side by side into one PNG (the README's picture of
 the robot crossing the Table E.1 field is made this way), and optionally every frame as a GIF.
 
-    python -m hexapod_gym.tools.render --task walk_table_e1 --times 2 7 12 --out docs/table_e1.png
+    python -m hexapod_gym.tools.render --times 3 8 13 --size 360 270 --out OUT
+
+with OUT ``docs/reports/render/table_e1_walk.png`` made the README's picture.
 """
 
 from __future__ import annotations
