@@ -429,9 +429,21 @@ def test_tune_slice_plots_of_a_single_trial_do_not_warn(tmp_path):
     assert paths and all(p.stat().st_size > 0 for p in paths)
 
 
-#: The README and the guides it links (their links resolve from their own folder).
+#: The README and the guides it links (their links resolve from their own folder). docs/ holds
+#: these guides and docs/reports/; whatever a command writes, or what records measurements, is a
+#: report under docs/reports/, indexed (with its command) by docs/results.md.
 GUIDES = ("README.md", "docs/ENV_CARD.md", "docs/results.md", "docs/training.md",
-          "docs/running_on_the_robot.md", "docs/tools.md")
+          "docs/running_on_the_robot.md", "docs/tools.md", "docs/array_core.md",
+          "docs/gpu_path.md")
+REPORTS = ROOT / "docs" / "reports"
+#: The header of docs/results.md's index of the reports.
+REPORT_INDEX = "| report | what it is | command that regenerates it |"
+
+
+def _relative_links(text: str) -> list[str]:
+    """The targets of a Markdown page's links and images inside the repository (no anchors)."""
+    return [target for target in re.findall(r"\]\(([^)#]+)", text)
+            if not target.startswith(("http://", "https://"))]
 
 
 @pytest.mark.parametrize("page", GUIDES)
@@ -439,9 +451,48 @@ def test_readme_links_stay_inside_the_repository(page):
     path = ROOT / page
     text = path.read_text()
     assert "../shared" not in text
-    for target in re.findall(r"\]\(([^)#]+)", text):
-        if not target.startswith(("http://", "https://")):
-            assert (path.parent / target).resolve().exists(), f"{page}: {target}"
+    for target in _relative_links(text):
+        assert (path.parent / target).resolve().exists(), f"{page}: {target}"
+
+
+@pytest.mark.parametrize("page", sorted(str(p.relative_to(ROOT))
+                                        for p in (ROOT / "docs").rglob("*.md")))
+def test_every_docs_page_links_what_is_there(page):
+    """The reports' pages too: a moved page's links to its figures and to other pages resolve."""
+    path = ROOT / page
+    missing = [t for t in _relative_links(path.read_text())
+               if not (path.parent / t).resolve().exists()]
+    assert missing == [], f"{page} links what is not there: {missing}"
+
+
+def test_docs_holds_the_guides_and_the_reports_only():
+    here = {p.name for p in (ROOT / "docs").iterdir() if not p.name.startswith(".")}
+    guides = {g.removeprefix("docs/") for g in GUIDES if g.startswith("docs/")}
+    assert here - guides - {REPORTS.name} == set(), \
+        "not a guide: generated reports go under docs/reports/, linked from docs/results.md"
+    assert guides - here == set(), "a guide of GUIDES is gone"
+
+
+def test_the_results_page_indexes_every_report_with_its_command():
+    """Each page under docs/reports/ is linked from the index table of docs/results.md, which
+    names the command that regenerates it; a file that is not a page is linked there too or
+    lies beside a page that is (a report's JSON, CSV, plots and logs)."""
+    results = ROOT / "docs" / "results.md"
+    text = results.read_text()
+    start = text.index(REPORT_INDEX)
+    rows = text[start:text.index("\n\n", start)].splitlines()[2:]
+    linked = set()
+    for row in rows:
+        cells = row.strip("|").split(" | ")
+        assert len(cells) == 3 and cells[2].strip(), f"a report row without its command: {row}"
+        linked |= {(results.parent / t).resolve() for t in _relative_links(row)}
+    files = [p for p in REPORTS.rglob("*") if p.is_file() and not p.name.startswith(".")]
+    assert files, "no reports under docs/reports/"
+    unlisted = [str(p.relative_to(REPORTS)) for p in sorted(files)
+                if p.resolve() not in linked
+                and (p.suffix == ".md" or not any(q.resolve() in linked
+                                                  for q in p.parent.glob("*.md")))]
+    assert unlisted == [], f"reports not in the index of docs/results.md: {unlisted}"
 
 
 def test_a_sim_time_log_has_no_wall_clock_stamp(tmp_path):
