@@ -23,13 +23,8 @@ ENGINE_DISTRIBUTIONS = {"pybullet": "pybullet", "mujoco": "mujoco"}
 def engine_versions() -> dict[str, str]:
     """Installed version of each engine's package ("not installed" where absent), read from the
     package metadata without importing the engine. Results of chaotic runs (a foot on a block
-<<<<<<< HEAD
     edge) move with the engine's version (an example: docs/results.md, "Which engine"), so
     reports record it."""
-=======
-    edge) move with the engine's version: mujoco 4.1.0 -> 4.2.0 moved one random field's max
-    pitch from 5.16 to 5.18 deg (docs/reports/sim2sim/disagreements.md), so reports record it."""
->>>>>>> h-results
     from importlib import metadata
 
     out = {}
