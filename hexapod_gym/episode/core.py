@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -49,17 +49,28 @@ class SensorReading:
     present_ticks: (18,) servo present positions [ticks], leg-major (coxa, femur, tibia).
     imu: the IMU sample (orientation of {B}, angular rate).
     foot_forces_n: (6, 3) foot forces in the sensor frames [N].
+    validity: which of these readings are real this period, on a robot whose drivers judge
+        them (:class:`~hexapod_gym.real.backend.Validity`: per servo, the IMU, per leg; an
+        invalid reading holds its last valid value and must not be acted on as a reading);
+        None where every reading is valid (the simulators).
     """
 
     present_ticks: np.ndarray
     imu: ImuReading
     foot_forces_n: np.ndarray
+    validity: Any = None
 
 
 def read_sensors(backend: ServoBackend) -> SensorReading:
-    """Read the backend's present ticks, IMU and foot forces, in that order."""
-    return SensorReading(backend.read_present_ticks(), backend.read_imu(),
-                         backend.read_foot_forces_n())
+    """Read the backend's present ticks, IMU and foot forces, in that order, with their
+    validity (a snapshot of the backend's ``validity`` after the reads, where it has one)."""
+    reading = SensorReading(backend.read_present_ticks(), backend.read_imu(),
+                            backend.read_foot_forces_n())
+    validity = getattr(backend, "validity", None)
+    if validity is None:
+        return reading
+    return replace(reading, validity=replace(validity, servos=np.array(validity.servos),
+                                             forces=np.array(validity.forces)))
 
 
 class Task:
@@ -71,8 +82,14 @@ class Task:
     def initialize_episode(self, episode: Episode) -> None:
         """The episode has begun: controller reset, first sensor reading taken, tick 0."""
 
-    def before_step(self, episode: Episode, goal_ticks: np.ndarray) -> None:
-        """This period's goals are known; the physics has not advanced yet."""
+    def limit_goal_ticks(self, episode: Episode, goal_ticks: np.ndarray) -> np.ndarray:
+        """The goals to write for the goals asked: a safety layer clamps them to the joint
+        limits and limits their slew here (the rollout's). Default: as asked."""
+        return goal_ticks
+
+    def before_step(self, episode: Episode, goal_ticks: np.ndarray | None) -> None:
+        """This period's goals are known (None: a period that writes none, a dry run); the
+        physics has not advanced yet, nothing is written."""
 
     def after_step(self, episode: Episode) -> None:
         """The backend advanced one control period and the new readings are in."""
@@ -137,6 +154,11 @@ class Episode:
         return self._sensors  # type: ignore[return-value]
 
     @property
+    def begun(self) -> bool:
+        """Whether :meth:`begin` has run (a loop may begin lazily, at its first period)."""
+        return self._begun
+
+    @property
     def control_period_s(self) -> float:
         """The backend's control period [s]."""
         return float(self.backend.control_period_s)
@@ -151,14 +173,17 @@ class Episode:
         """The controller's internal signals of the last period (None without a controller)."""
         return None if self.controller is None else self.controller.diagnostics
 
-    def begin(self, reset_controller: bool = True) -> SensorReading:
+    def begin(self, reset_controller: bool = True,
+              goal_ticks: np.ndarray | None = None) -> SensorReading:
         """Start the episode on the backend as it is now: reset the controller (unless
         ``reset_controller`` is False: it goes on from its state), read the sensors, then
-        ``task.initialize_episode``. Returns the first reading."""
+        ``task.initialize_episode``. ``goal_ticks``: the goals the servos hold at the start,
+        where the caller knows them (the force estimate's last goal before the first write).
+        Returns the first reading."""
         if self.controller is not None and reset_controller:
             self.controller.reset()
         self.tick = 0
-        self.goal_ticks = None
+        self.goal_ticks = goal_ticks
         self._stale = True
         self._begun = True
         if self.force_source is not None:
@@ -195,8 +220,9 @@ class Episode:
         write: bool = True,
     ) -> np.ndarray:
         """Steps 1-3 of :meth:`step` up to the backend's advance: the controller's goals (or
-        the caller's), ``task.before_step``, the goals written (``write=False``: the caller
-        writes them, e.g. N robots' goals in one batched write). Returns them."""
+        the caller's) through ``task.limit_goal_ticks``, ``task.before_step``, the goals
+        written (``write=False``: the caller writes them, e.g. N robots' goals in one batched
+        write). Returns them."""
         if not self._begun:
             raise RuntimeError("Episode.begin() before step()")
         s = self.sensors
@@ -208,11 +234,20 @@ class Episode:
                                               delta_z_residual_m=delta_z_residual_m)
         elif delta_z_residual_m is not None:
             raise ValueError("delta_z_residual_m acts through the controller: not with goal_ticks")
+        goal_ticks = self.task.limit_goal_ticks(self, goal_ticks)
         self.goal_ticks = goal_ticks
         self.task.before_step(self, goal_ticks)
         if write:
             self.backend.write_goal_ticks(goal_ticks)
         return goal_ticks
+
+    def begin_idle_period(self) -> None:
+        """:meth:`begin_period` of a period that writes no goal (a dry run reads only):
+        ``task.before_step`` with None; the servos keep what they had."""
+        if not self._begun:
+            raise RuntimeError("Episode.begin() before step()")
+        self.sensors  # noqa: B018 - the period's reading, taken now as in begin_period
+        self.task.before_step(self, None)
 
     def end_period(self) -> None:
         """Step 4 of :meth:`step`, after the backend advanced one period: the tick counted,

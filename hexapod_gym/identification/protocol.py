@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading, ServoBackend
+from hexapod_gym.episode.core import Episode
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
@@ -216,9 +217,9 @@ def run_identification(backend: ServoBackend,
     """
     protocol = protocol or IdentificationProtocol()
     policy = IdentificationPolicy(protocol, backend.control_period_s, source="sim")
+    episode = Episode(backend, None)  # the one robot loop: the policy gives the goals
+    episode.begin()
     while not policy.done:
-        goal = policy.act(backend.read_present_ticks(), backend.read_imu(),
-                          backend.read_foot_forces_n())
-        backend.write_goal_ticks(goal)
-        backend.step()
+        s = episode.sensors
+        episode.step(goal_ticks=policy.act(s.present_ticks, s.imu, s.foot_forces_n))
     return policy.record.finish()

@@ -80,7 +80,7 @@ from hexapod_gym.control.posture import (
     roll_pitch_from_quaternion,
 )
 from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, open_backend
-from hexapod_gym.episode.core import SensorReading
+from hexapod_gym.episode.core import Episode, SensorReading, Task
 from hexapod_gym.episode.force_source import FORCE_SOURCES, make_force_source
 from hexapod_gym.policies.robot import Policy, PolicyLoadError, load_rollout_policy
 from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
@@ -259,15 +259,60 @@ def _ages(backend) -> dict:
             "forces_max": float(np.max(ages["forces"]))}
 
 
+class _SafetyTask(Task):
+    """The rollout's safety as the episode's task hooks: every goal clamped to the joint
+    limits and slew-limited (:class:`~hexapod_gym.real.safety.GoalGuard`,
+    :meth:`limit_goal_ticks`); before it is written, the tick logged, the watchdog fed and the
+    tilt checked (:meth:`before_step`: a stop raises, and the goal is not written)."""
+
+    def __init__(self, loop: _Loop) -> None:
+        self.loop = loop
+
+    def limit_goal_ticks(self, episode: Episode, goal_ticks: np.ndarray) -> np.ndarray:
+        loop = self.loop
+        late = loop.rate.last_gap_s
+        sent, loop.n_clamped = loop.guard(goal_ticks, late if late > loop.b.control_period_s
+                                          else None)
+        loop.want = goal_ticks
+        return sent
+
+    def before_step(self, episode: Episode, goal_ticks: np.ndarray | None) -> None:
+        loop = self.loop
+        s = episode.sensors
+        validity, phase = s.validity, loop.phase
+        roll, pitch = roll_pitch_from_quaternion(s.imu.quaternion_wxyz)
+        loop.log_tick(s, goal_ticks, roll, pitch)
+        loop.r.ticks += 1
+        all_valid = validity is None or validity.all_valid
+        if loop.hardware:
+            detail = ""
+            if not all_valid:
+                bad = [n for n, v in zip(geometry.SERVO_NAMES, validity.servos) if not v]
+                detail = (f"servos {bad}, "
+                          f"imu {'ok' if validity.imu else 'invalid'}, forces "
+                          f"{[n for n, v in zip(geometry.LEG_NAMES, validity.forces) if not v]}")
+            usable = all_valid
+            if not all_valid and phase in ("control_masked", "stand_up", "sit_down"):
+                # Foot forces: left out by leg while controlling (enough must remain), not
+                # used by the scripted stand-up / sit-down ramps.
+                usable = bool(np.all(validity.servos)) and bool(validity.imu) and (
+                    phase != "control_masked"
+                    or int(np.count_nonzero(validity.forces)) >= MIN_VALID_FORCE_LEGS)
+            loop.watchdog.update(usable, detail)
+        if phase != "dry_run" and (validity is None or validity.imu):
+            # A held IMU value is not checked again; the watchdog bounds how long it is held.
+            check_tilt(roll, pitch, loop.safety.max_tilt_deg)
+
+
 class _Loop:
-    """One rollout's per-tick machinery: read, (act), guard, write, log, step."""
+    """One rollout's per-tick machinery on an :class:`~hexapod_gym.episode.core.Episode`
+    (the one robot loop): the rate measured, the period's validity-aware reading, the policy
+    (or the held goal), the safety task's hooks, the write and the backend's step."""
 
     def __init__(self, backend: ServoBackend, policy: Policy | None, safety: SafetySection,
                  log: McapLogger | None, result: RolloutResult, hardware: bool,
                  on_event=None, force_source: str = "sensor") -> None:
         self.b = backend
-        # where the policy's foot forces come from (episode.force_source; None = the sensors)
-        self.force_source = make_force_source(force_source, backend)
         self.policy = policy
         self.safety = safety
         self.log = log
@@ -282,6 +327,13 @@ class _Loop:
         self.rate_stop: RateStop | None = None
         self._t_prev: float | None = None
         self.present = np.full(geometry.N_SERVOS, geometry.CENTER_TICK, dtype=np.int64)
+        # where the policy's foot forces come from (episode.force_source; None = the sensors)
+        self.episode = Episode(backend, None, _SafetyTask(self),
+                               force_source=make_force_source(force_source, backend))
+        # this tick's phase, command, policy goal and clamped joints (for the task's hooks)
+        self.phase, self.command = "dry_run", (0.0, 0.0, 0.0)
+        self.want: np.ndarray | None = None
+        self.n_clamped = 0
 
     def event(self, name: str, detail: str = "") -> None:
         if self.log is not None:
@@ -289,15 +341,12 @@ class _Loop:
         if self.on_event is not None:
             self.on_event(name, detail)
 
-    def read(self):
-        present = self.b.read_present_ticks()
-        imu = self.b.read_imu()
-        forces = self.b.read_foot_forces_n()
-        if self.force_source is not None:
-            forces = self.force_source.estimate(self.b, SensorReading(present, imu, forces),
-                                                self.guard.last)
-        self.present = present
-        return present, imu, forces
+    def hold(self, goal_ticks: np.ndarray) -> None:
+        """The servos hold ``goal_ticks`` (torque just went on there): the guard's slew starts
+        from it, and it is the force estimate's last goal."""
+        self.guard.reset(goal_ticks)
+        if self.episode.begun:
+            self.episode.goal_ticks = self.guard.last
 
     def tick(self, phase: str, goal_fn=None, command=(0.0, 0.0, 0.0), masks: bool = False) -> None:
         """One tick. goal_fn(present, imu, forces) -> wanted goal, or None (dry run); with
@@ -311,19 +360,20 @@ class _Loop:
             self.rate.update(self.b.time_s)
         except RateStop as exc:
             self.rate_stop = exc
-        present, imu, forces = self.read()
-        roll, pitch = roll_pitch_from_quaternion(imu.quaternion_wxyz)
-        validity = getattr(self.b, "validity", None)
-        all_valid = True if validity is None else validity.all_valid
-        want = sent = None
-        n_clamped = 0
+        ep = self.episode
+        if not ep.begun:  # the first reading is this tick's
+            ep.begin(reset_controller=False, goal_ticks=self.guard.last)
+        s = ep.sensors
+        present, imu, forces, validity = s.present_ticks, s.imu, s.foot_forces_n, s.validity
+        self.present = present
+        all_valid = validity is None or validity.all_valid
         force_valid = None
         if goal_fn is not None and phase == "control" and not all_valid:
             servos_imu_ok = bool(np.all(validity.servos)) and bool(validity.imu)
             if servos_imu_ok and masks and self.guard.last is not None:
-                # Degrade by leg (issue 13 item 6): only foot forces are missing, so the
-                # controller runs with their legs left out of the distribution (their leg
-                # force controllers hold); the held values are never used as readings.
+                # Degrade by leg: only foot forces are missing, so the controller runs with
+                # their legs left out of the distribution (their leg force controllers hold);
+                # the held values are never used as readings.
                 force_valid = np.asarray(validity.forces, dtype=bool).copy()
                 phase = "control_masked"
                 self.r.masked_ticks += 1
@@ -334,35 +384,16 @@ class _Loop:
                 phase = "hold"
                 self.r.held_ticks += 1
                 goal_fn = lambda *_a, **_k: self.guard.last
-        if goal_fn is not None:
+        self.phase, self.command, self.want, self.n_clamped = phase, command, None, 0
+        if goal_fn is None:
+            ep.begin_idle_period()
+        else:
             want = (goal_fn(present, imu, forces, force_valid) if masks and phase in (
                 "control", "control_masked") else goal_fn(present, imu, forces))
-            late = self.rate.last_gap_s
-            sent, n_clamped = self.guard(want, late if late > self.b.control_period_s else None)
-            self.b.write_goal_ticks(sent)
-        self._log_tick(phase, command, want, sent, n_clamped, present, imu, forces, roll, pitch, validity)
-        self.r.ticks += 1
-        if self.hardware:
-            detail = ""
-            if validity is not None and not validity.all_valid:
-                bad = [n for n, v in zip(geometry.SERVO_NAMES, validity.servos) if not v]
-                detail = (f"servos {bad}, "
-                          f"imu {'ok' if validity.imu else 'invalid'}, forces "
-                          f"{[n for n, v in zip(geometry.LEG_NAMES, validity.forces) if not v]}")
-            usable = all_valid
-            if validity is not None and not all_valid and phase in (
-                    "control_masked", "stand_up", "sit_down"):
-                # Foot forces: left out by leg while controlling (enough must remain), not
-                # used by the scripted stand-up / sit-down ramps.
-                usable = bool(np.all(validity.servos)) and bool(validity.imu) and (
-                    phase != "control_masked"
-                    or int(np.count_nonzero(validity.forces)) >= MIN_VALID_FORCE_LEGS)
-            self.watchdog.update(usable, detail)
-        if phase != "dry_run" and (validity is None or validity.imu):
-            # A held IMU value is not checked again; the watchdog bounds how long it is held.
-            check_tilt(roll, pitch, self.safety.max_tilt_deg)
+            ep.begin_period(goal_ticks=want)
         self.r.work_s.append(time.perf_counter() - t_start)
         self.b.step()
+        ep.end_period()
 
     def timed_ramp(self, phase: str, start: np.ndarray, end: np.ndarray, n_ticks: int) -> None:
         """Move linearly from ``start`` to ``end`` in ``n_ticks`` control periods of the
@@ -379,9 +410,13 @@ class _Loop:
             goal = ramp_goal(start, end, k, n_ticks)
             self.tick(phase, lambda *_a, _g=goal: _g)
 
-    def _log_tick(self, phase, command, want, sent, n_clamped, present, imu, forces, roll, pitch, validity):
+    def log_tick(self, s: SensorReading, sent: np.ndarray | None, roll: float,
+                 pitch: float) -> None:
+        """This tick's log record (before its goal is written)."""
         if self.log is None:
             return
+        present, imu, forces, validity = s.present_ticks, s.imu, s.foot_forces_n, s.validity
+        want, command = self.want, self.command
         fz = forces[:, 2]
         contact = fz > 0.5
         feet = foot_positions_from_ticks(present)
@@ -390,11 +425,11 @@ class _Loop:
         self.log.tick({
             "tick": self.r.ticks,
             "t": self.b.time_s,
-            "phase": phase,
+            "phase": self.phase,
             "command": list(command) if command is not None else [0.0, 0.0, 0.0],
             "goal_ticks": None if sent is None else sent,
             "policy_goal_ticks": None if want is None else np.asarray(want, np.int64),
-            "goal_clamped": n_clamped,
+            "goal_clamped": self.n_clamped,
             "present_ticks": present,
             "present_valid": (np.ones(geometry.N_SERVOS, bool) if validity is None
                               else validity.servos),
@@ -499,7 +534,7 @@ def run_rollout(
             backend.torque_on()
             loop.event("torque_on")
             present = backend.read_present_ticks()
-            loop.guard.reset(present)
+            loop.hold(present)
             err = np.abs(present - stand).max()
             if stand_up and err > safety.max_following_error_ticks:
                 sit = pose_ticks(safety.sit_body_height_m)
@@ -508,7 +543,7 @@ def run_rollout(
                 loop.timed_ramp("stand_up", present, sit, n)
                 loop.timed_ramp("stand_up", sit, stand, n)
         else:
-            loop.guard.reset(backend.read_present_ticks())
+            loop.hold(backend.read_present_ticks())
         loop.event("control", f"policy {getattr(policy, 'name', '?')}, command {cmd}")
         # A policy that reports `degraded` takes force masks; while it cannot control the
         # support (too few valid stance legs) the gait is stopped: command zero (stand) until
