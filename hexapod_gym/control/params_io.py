@@ -157,10 +157,10 @@ def named_params(name: str | Path, mode: str) -> P.PostureParams:
     under ``baselines/`` such as "classical_tuned"). ValueError naming what is missing."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    if str(name) in MODES:
-        return P.params_for(str(name))  # type: ignore[arg-type]
-    folder = tuned_policy_dir(name)
-    if folder is None:
-        raise ValueError(f"controller parameters {str(name)!r}: not 'standing'/'walking' and no "
-                         f"params.json at that path or under baselines/")
-    return read_params_file(folder / PARAMS_FILE)[mode]
+    if str(name) not in MODES:
+        folder = tuned_policy_dir(name)
+        if folder is None:
+            raise ValueError(f"controller parameters {str(name)!r}: not 'standing'/'walking' "
+                             f"and no params.json at that path or under baselines/")
+        return read_params_file(folder / PARAMS_FILE)[mode]
+    return P.params_for(str(name))  # type: ignore[arg-type]

@@ -31,7 +31,7 @@ from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.registry import BLOCK_FIELDS, SEEDED_TERRAINS, make_terrain
 
 __all__ = ["BLOCK_FIELD_START_XY_M", "TRACE_LIMIT_S", "UNBOUNDED_START_LIMIT_M", "EnvPlan",
-           "plan_env"]
+           "controller_params", "plan_env"]
 
 #: Start of the walking runs on a block field: on the flat platform before the field [m].
 BLOCK_FIELD_START_XY_M = (-0.7, 0.0)
@@ -113,6 +113,25 @@ def _check_start(terrain: Terrain, name: str, start_xy_m: tuple[float, float]) -
             f"spans x in [{x0:g}, {x1:g}] m, y in [{y0:g}, {y1:g}] m")
 
 
+def controller_params(value: PostureParams | str | os.PathLike | None, mode: str,
+                      gait: str | None = None) -> PostureParams:
+    """The controller's parameter set of the env option ``controller_params``, resolved once
+    (everything downstream - the controller, the observation, the task, the reference gait -
+    takes the result): None, the experiment's ``mode`` set ("standing" / "walking", Tables
+    7.1-7.4); a name or folder, what :func:`~hexapod_gym.control.params_io.named_params` says
+    it is (the resolver of policy names, :func:`hexapod_gym.policies.resolve`, reads a tuned
+    policy's gains through it too); a PostureParams as given. ``gait``: the gait applied on
+    top (None: the set's own)."""
+    given = mode if value is None else value
+    params = named_params(given, mode) if isinstance(given, (str, os.PathLike)) else given
+    if not isinstance(params, PostureParams):
+        raise TypeError(f"controller_params must be a PostureParams, 'standing'/'walking' or "
+                        f"a tuned policy's name or folder, got {value!r}")
+    if gait is not None and gait != params.gait.gait:
+        params = replace_nested(params, gait__gait=gait)
+    return params
+
+
 def plan_env(cfg: EnvConfig) -> EnvPlan:
     """Resolve ``cfg`` against its experiment (module docstring)."""
     experiment = get_experiment(cfg.task)
@@ -120,17 +139,7 @@ def plan_env(cfg: EnvConfig) -> EnvPlan:
     spec = experiment.episodic
 
     # --- controller parameters, command, schedule
-    controller_params = spec.params if cfg.controller_params is None else cfg.controller_params
-    if isinstance(controller_params, (str, os.PathLike)):
-        # a mode's own set, or the task mode's set of a tuned policy (params.json)
-        params = named_params(controller_params, spec.params)
-    else:
-        params = controller_params
-    if not isinstance(params, PostureParams):
-        raise TypeError(f"controller_params must be a PostureParams, 'standing'/'walking' or "
-                        f"a tuned policy's name or folder, got {controller_params!r}")
-    if cfg.gait is not None and cfg.gait != params.gait.gait:
-        params = replace_nested(params, gait__gait=cfg.gait)
+    params = controller_params(cfg.controller_params, spec.params, cfg.gait)
     command = GaitCommand(*validate_command(spec.command if cfg.command is None else cfg.command))
     nominal = (params.setpoints.height_m, params.setpoints.roll_rad, params.setpoints.pitch_rad)
     validate_schedule([(0.0, *nominal)])

@@ -33,7 +33,12 @@ from typing import Any
 
 from hexapod_gym import resources
 from hexapod_gym.control.params import PostureParams
-from hexapod_gym.control.params_io import PARAMS_FILE, read_params_file, tuned_policy_dir
+from hexapod_gym.control.params_io import (
+    PARAMS_FILE,
+    named_params,
+    read_params_file,
+    tuned_policy_dir,
+)
 
 BUILTIN = ("uncompensated", "classical")
 #: Where shipped policies live: the repository's ``baselines/`` folder (installed: package data).
@@ -81,7 +86,7 @@ class PolicySpec:
         dissertation's set)."""
         if self.params_file is None:
             return mode
-        return read_params_file(self.params_file)[mode]
+        return named_params(self.params_file, mode)
 
     def env_overrides(self, env_kwargs: dict[str, Any]) -> dict[str, Any]:
         """Keyword arguments this policy adds to ``PhantomXPosture-v0``'s: the controller mode,

@@ -76,3 +76,27 @@ def test_a_plan_resolves_the_config_against_its_experiment():
         plan_env(EnvConfig(start_xy_m=(5.0, 0.0)))
     with pytest.raises(ValueError, match="terrain_seed applies to the seeded terrains"):
         plan_env(EnvConfig(terrain="flat", terrain_seed=3))
+
+
+def test_controller_params_resolve_once_as_the_policy_resolver_reads_them():
+    """The env's controller_params and the policy resolver give a tuned policy's name the same
+    gains (both through control.params_io.named_params), the gait goes on top, and a value that
+    is no parameter set is named."""
+    from dataclasses import replace
+
+    from hexapod_gym.control.params import params_for
+    from hexapod_gym.envs.plan import controller_params
+    from hexapod_gym.policies import resolve
+
+    tuned = controller_params("classical_tuned", "walking")
+    assert tuned == resolve("classical_tuned").params("walking")
+    assert tuned != params_for("walking")  # the tuned gains, not the dissertation's
+    assert controller_params(None, "standing") == params_for("standing")
+    wave = controller_params("walking", "walking", gait="wave")
+    assert wave.gait.gait == "wave"
+    assert wave == replace(params_for("walking"), gait=replace(params_for("walking").gait,
+                                                               gait="wave"))
+    with pytest.raises(TypeError, match="controller_params must be"):
+        controller_params(3.0, "walking")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="no params.json"):
+        controller_params("no_such_policy", "walking")
