@@ -71,6 +71,7 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from hexapod_gym.envs.batched_episodes import BatchedEpisodes
 from hexapod_gym.envs.phantomx_posture import PhantomXPostureEnv
+from hexapod_gym.envs.repeat import RepeatSums, repeated_metadata
 
 __all__ = ["CONTROLLERS", "PhantomXVectorEnv"]
 
@@ -169,13 +170,8 @@ class PhantomXVectorEnv(VectorEnv):
         self.control_mode = first.control_mode
         self.metadata = dict(first.metadata)
         self.metadata["autoreset_mode"] = self.autoreset_mode
-        # One step is action_repeat control periods and render() gives a frame per step, so
-        # frames come at the env's rate / action_repeat (as hexapod_gym.rl.wrappers.ActionRepeat).
-        fps = self.metadata.get("render_fps")
-        if fps is not None and self.action_repeat > 1:
-            self.metadata["render_fps"] = (fps // self.action_repeat if isinstance(fps, int)
-                                           and fps % self.action_repeat == 0
-                                           else fps / self.action_repeat)
+        # One step is action_repeat control periods: a frame per step (envs.repeat).
+        self.metadata = repeated_metadata(self.metadata, self.action_repeat)
         self.render_mode = first.render_mode
         self.observation_slices = first.observation_slices
         self.single_observation_space = first.observation_space
@@ -349,8 +345,7 @@ class PhantomXVectorEnv(VectorEnv):
         """``action_repeat`` control periods of ``robots`` in lock step (those whose episode
         ends stop there), as ActionRepeat on each: rewards and scalar ``reward_*`` terms summed,
         the last period's info otherwise."""
-        totals = {i: 0.0 for i in robots}
-        sums: dict[int, dict[str, float]] = {i: {} for i in robots}
+        sums = {i: RepeatSums() for i in robots}
         last: dict[int, tuple] = {}
         active = list(robots)
         for _ in range(self.action_repeat):
@@ -379,17 +374,13 @@ class PhantomXVectorEnv(VectorEnv):
                     obs, reward, term, trunc, info = self.envs[i].step(actions[i])
                 last[i] = (obs, reward, term, trunc, info)
                 if self.action_repeat > 1:
-                    totals[i] += float(reward)
-                    s = sums[i]
-                    for k, v in info.items():
-                        if k.startswith("reward_") and np.isscalar(v):
-                            s[k] = s.get(k, 0.0) + float(v)
+                    sums[i].add(reward, info)
                 if not (term or trunc):
                     still.append(i)
             active = still
         if self.action_repeat == 1:
             return last
-        return {i: (obs, totals[i], term, trunc, {**info, **sums[i]})
+        return {i: sums[i].result(obs, term, trunc, info)
                 for i, (obs, _, term, trunc, info) in last.items()}
 
     def _check_actions(self, actions) -> np.ndarray:

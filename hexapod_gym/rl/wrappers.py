@@ -5,22 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
-
-def repeated_metadata(metadata: dict[str, Any], repeat: int) -> dict[str, Any]:
-    """A copy of an env's ``metadata`` for ``repeat`` env steps per step: ``render_fps``
-    divided by ``repeat`` (an int when it divides evenly)."""
-    out = dict(metadata)
-    fps = out.get("render_fps")
-    if fps is not None and repeat > 1:
-        out["render_fps"] = fps // repeat if isinstance(fps, int) and fps % repeat == 0 \
-            else fps / repeat
-    return out
+from hexapod_gym.envs.repeat import RepeatSums, repeated_metadata
 
 
 class ActionRepeat(gym.Wrapper):
-    """Hold each action for ``repeat`` env steps and sum the rewards.
+    """Hold each action for ``repeat`` env steps and sum the rewards
+    (:mod:`hexapod_gym.envs.repeat`, the vector env's ``action_repeat`` too).
 
     With ``repeat=5`` a residual policy decides at 20 Hz, the VMC rate of the posture controller
     (§6.1.2.2), over 10 ms control periods. The last step's ``info`` is returned, with each
@@ -40,15 +31,10 @@ class ActionRepeat(gym.Wrapper):
         self.metadata = repeated_metadata(env.metadata, self.repeat)
 
     def step(self, action: Any):
-        total = 0.0
-        sums: dict[str, float] = {}
+        sums = RepeatSums()
         for _ in range(self.repeat):
             obs, reward, terminated, truncated, info = self.env.step(action)
-            total += float(reward)
-            for k, v in info.items():
-                if k.startswith("reward_") and np.isscalar(v):
-                    sums[k] = sums.get(k, 0.0) + float(v)
+            sums.add(reward, info)
             if terminated or truncated:
                 break
-        info = {**info, **sums}
-        return obs, total, terminated, truncated, info
+        return sums.result(obs, terminated, truncated, info)
