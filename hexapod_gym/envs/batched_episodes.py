@@ -45,8 +45,10 @@ class BatchedEpisodes:
         n = len(envs)
         first = envs[0]
         ob = first._obs
+        # (the compiled observation kernel builds the layout without the history slices)
         self.eligible = [env.backend_name == "mujoco" and env.force_source == "sensor"
-                         and env.render_mode != "human" for env in envs]
+                         and env.render_mode != "human" and env.config.observation_history == 0
+                         for env in envs]
         self.batched = np.zeros(n, dtype=np.bool_)
         self._loaded: list[Any] = [None] * n  # the Episode each row's state was loaded from
         names = ("present_ticks", "imu_quaternion", "imu_roll_pitch", "imu_angular_rate",

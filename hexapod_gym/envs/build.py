@@ -74,7 +74,7 @@ class EnvEpisodes:
         period = plan.base_sim_config.control_period_s
         self.observation = ObservationBuilder(
             cfg.control_mode, params, force_range_n=plan.base_sim_config.foot_force.range_n,
-            privileged=cfg.privileged_observations)
+            privileged=cfg.privileged_observations, history=cfg.observation_history)
         self.controller = (PostureController(params, cfg.controller_mode, period)
                            if cfg.control_mode == "residual" else None)
         ref_gait = (make_gait(params.gait, params.distribution.stance_threshold_m)

@@ -25,6 +25,7 @@ from hexapod_gym.envs.randomization import DomainRandomization
 from hexapod_gym.episode.backends import BACKENDS, HIL_MODES, SIM_BACKENDS
 from hexapod_gym.episode.experiments import get_experiment
 from hexapod_gym.episode.force_source import ESTIMATED_SOURCES, check_force_source
+from hexapod_gym.episode.observation import MAX_OBSERVATION_HISTORY
 from hexapod_gym.episode.rewards import RewardWeights
 from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.registry import TERRAINS
@@ -148,6 +149,9 @@ class EnvConfig:
         field, None = never.
     reward_weights: RewardWeights or dict (coerced to RewardWeights here).
     privileged_observations: append ground truth.
+    observation_history: append the last k control periods' readings and the actions applied
+        after them (0 = none, at most 20; the observation's ``history_*`` slices): the memory
+        from which a memoryless policy can infer the plant's command latency and compliance.
     render_mode: None, "rgb_array" (ER_TINY_RENDERER, works headless) or "human" (PyBullet
         GUI, paced to real time). render_width, render_height [px], camera_distance_m.
     backend: "sim" (PyBullet), "mujoco", "emulated" or "real" (the env's Backends).
@@ -193,6 +197,7 @@ class EnvConfig:
     finish_x_m: float | str | None = "auto"
     reward_weights: RewardWeights | Mapping[str, float] | None = None
     privileged_observations: bool = False
+    observation_history: int = 0
     render_mode: str | None = None
     render_width: int = 320
     render_height: int = 240
@@ -266,6 +271,11 @@ class EnvConfig:
                                                0.0))
         put(self, "privileged_observations",
             _flag("privileged_observations", self.privileged_observations))
+        put(self, "observation_history", _integer("observation_history",
+                                                  self.observation_history, 0))
+        if self.observation_history > MAX_OBSERVATION_HISTORY:
+            raise ValueError(f"observation_history must be at most {MAX_OBSERVATION_HISTORY} "
+                             f"control periods, got {self.observation_history}")
         put(self, "sensor_noise", _flag("sensor_noise", self.sensor_noise))
         put(self, "reward_weights", RewardWeights.coerce(self.reward_weights))
         put(self, "domain_randomization", DomainRandomization.coerce(self.domain_randomization))

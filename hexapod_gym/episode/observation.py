@@ -55,6 +55,11 @@ SLICE_CONTENT: dict[str, str] = {
     "force_setpoints": "foot z force setpoints [N]",
     "delta_z": "leg force controller Δz [m]",
     "leg_swing": "phases the leg controllers use",
+    "history_readings": "the last k periods' readings, newest first, 29 each: present_ticks, "
+                        "imu_roll_pitch, imu_angular_rate, foot force z (``observation_history="
+                        "k``; the first reading repeated at the start of an episode)",
+    "history_actions": "the action applied after each of those readings, newest first (zeros "
+                       "before the episode's first)",
     "base_position": "{B} origin in the world [m]",
     "base_linear_velocity": "body COM velocity, world [m/s]",
     "base_angular_velocity": "body angular velocity, world [rad/s]",
@@ -63,6 +68,14 @@ SLICE_CONTENT: dict[str, str] = {
 #: Slices only some layouts have: the controller's outputs (residual mode) and the simulator's
 #: ground truth (``privileged``).
 RESIDUAL_SLICES = ("vmc_output", "force_setpoints", "delta_z", "leg_swing")
+#: Slices of the observation history (``observation_history`` > 0).
+HISTORY_SLICES = ("history_readings", "history_actions")
+#: Values of one reading in the history: present ticks, IMU roll and pitch, angular rate, foot
+#: force z.
+HISTORY_READING_SIZE = geometry.N_SERVOS + 2 + 3 + geometry.N_LEGS
+#: Largest observation history [control periods]: 20 periods (0.2 s) cover the AX-12A's command
+#: latency range many times (20-50 ms, randomization.DEFAULT_RANGES' source).
+MAX_OBSERVATION_HISTORY = 20
 PRIVILEGED_SLICES = ("base_position", "base_linear_velocity", "base_angular_velocity",
                      "true_roll_pitch")
 
@@ -85,19 +98,24 @@ def observation_table(force_range_n: float = DEFAULT_FORCE_RANGE_N) -> str:
     from hexapod_gym.control.params import params_for
 
     params = params_for("walking")
-    full = ObservationBuilder("residual", params, force_range_n=force_range_n, privileged=True)
+    full = ObservationBuilder("residual", params, force_range_n=force_range_n, privileged=True,
+                              history=1)
     rows = ["| slice | size | content [unit] | bound |", "|---|---|---|---|"]
     for name, sl in full.slices.items():
         if name not in SLICE_CONTENT:
             raise ValueError(f"observation slice {name!r} has no SLICE_CONTENT entry")
         tag = (" (residual)" if name in RESIDUAL_SLICES
-               else " (privileged)" if name in PRIVILEGED_SLICES else "")
+               else " (privileged)" if name in PRIVILEGED_SLICES
+               else " (history, k = 1)" if name in HISTORY_SLICES else "")
         rows.append(f"| `{name}`{tag} | {sl.stop - sl.start} | {SLICE_CONTENT[name]} | "
                     f"{_bound_text(full.low[sl], full.high[sl])} |")
     servo = ObservationBuilder("servo", params, force_range_n=force_range_n).size
     residual = ObservationBuilder("residual", params, force_range_n=force_range_n).size
+    privileged = ObservationBuilder("residual", params, force_range_n=force_range_n,
+                                    privileged=True).size - residual
     return ("\n".join(rows) + f"\n\nSizes: {servo} (servo), {residual} (residual), "
-            f"+{full.size - residual} with `privileged_observations=True`.\n")
+            f"+{privileged} with `privileged_observations=True`, +k × "
+            f"({HISTORY_READING_SIZE} + the action's size) with `observation_history=k`.\n")
 
 
 class ObservationBuilder:
@@ -108,14 +126,24 @@ class ObservationBuilder:
         contact-feet rule).
     force_range_n: bound of the foot force slice [N] (the simulator's sensor range).
     privileged: append the simulator ground-truth slices (the caller supplies their values).
+    history: append the last ``history`` periods' readings and the actions applied after them
+        (the memory from which a memoryless policy can infer the plant's latency and
+        compliance); the caller gives each period's action to :meth:`record_action`.
     """
 
     def __init__(self, control_mode: str, params: PostureParams, *,
-                 force_range_n: float = DEFAULT_FORCE_RANGE_N, privileged: bool = False) -> None:
+                 force_range_n: float = DEFAULT_FORCE_RANGE_N, privileged: bool = False,
+                 history: int = 0) -> None:
         if control_mode not in ("residual", "servo"):
             raise ValueError(f"control_mode must be 'residual' or 'servo', got {control_mode!r}")
+        if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or not (
+                0 <= history <= MAX_OBSERVATION_HISTORY):
+            raise ValueError(f"observation history must be an integer in [0, "
+                             f"{MAX_OBSERVATION_HISTORY}] periods, got {history!r}")
         self.control_mode = control_mode
         self.privileged = bool(privileged)
+        self.history = int(history)
+        self.action_size = geometry.N_LEGS if control_mode == "residual" else geometry.N_SERVOS
         self._build_layout(float(force_range_n))
         # The height estimate's operands at N = 1 (core.episode.proprioceptive_height).
         self._row = np.zeros(1, dtype=np.int64)
@@ -151,6 +179,13 @@ class ObservationBuilder:
                 ("delta_z", [-0.1] * 6, [0.1] * 6),
                 ("leg_swing", [0.0] * 6, [1.0] * 6),
             ]
+        k = self.history
+        if k:
+            reading_lo = [-1.0] * 18 + [-pi, -hp] + [-GYRO_RANGE_RAD_S] * 3 + [-f_range] * 6
+            reading_hi = [1.0] * 18 + [pi, hp] + [GYRO_RANGE_RAD_S] * 3 + [f_range] * 6
+            layout += [("history_readings", reading_lo * k, reading_hi * k),
+                       ("history_actions", [-1.0] * (k * self.action_size),
+                        [1.0] * (k * self.action_size))]
         if self.privileged:
             layout += [
                 ("base_position", [-10.0] * 3, [10.0] * 3),
@@ -181,6 +216,11 @@ class ObservationBuilder:
         self._i_h = sl["height_estimate"].start
         self._i_gait = sl["gait_phase"].start
         self._i_swing = sl["gait_swing"].start
+        # the history: (k, reading) and (k, action), newest first
+        self._hist_readings = np.zeros((self.history, HISTORY_READING_SIZE))
+        self._hist_actions = np.zeros((self.history, self.action_size))
+        self._reading = np.zeros(HISTORY_READING_SIZE)
+        self._action = np.zeros(self.action_size)
 
     @property
     def size(self) -> int:
@@ -202,6 +242,34 @@ class ObservationBuilder:
         self._sensors: tuple[np.ndarray, ImuReading, np.ndarray] | None = None
         self.height = math.nan
         self.feet_in_contact = 0
+        self._hist_empty = True
+        self._action[:] = 0.0
+
+    def record_action(self, action: np.ndarray) -> None:
+        """The action applied after this period's reading (the history's; the env clips it
+        first). Only kept with ``history`` > 0."""
+        if self.history:
+            self._action[:] = action
+
+    def _push_history(self, ticks: np.ndarray, imu: ImuReading, forces: np.ndarray) -> None:
+        """The last reading (and the action after it) into the history; the first reading of
+        an episode fills it."""
+        r = self._reading
+        if not self._hist_empty:
+            self._hist_readings[1:] = self._hist_readings[:-1]
+            self._hist_actions[1:] = self._hist_actions[:-1]
+            self._hist_readings[0] = r
+            self._hist_actions[0] = self._action
+        n = geometry.N_SERVOS
+        r[:n] = np.asarray(ticks) * (1.0 / HALF_TICK_RANGE) - 1.0
+        w, x, y, z = imu.quaternion_wxyz
+        r[n], r[n + 1] = roll_pitch_wxyz(w, x, y, z)
+        r[n + 2:n + 5] = imu.angular_rate_rad_s
+        r[n + 5:] = np.asarray(forces)[:, 2]
+        if self._hist_empty:
+            self._hist_readings[:] = r
+            self._hist_actions[:] = 0.0
+            self._hist_empty = False
 
     def read_sensors(self, ticks: np.ndarray, imu: ImuReading,
                      forces: np.ndarray) -> tuple[float, int]:
@@ -213,6 +281,8 @@ class ObservationBuilder:
         vector env runs over all its robots.
         """
         self._sensors = (ticks, imu, forces)
+        if self.history:
+            self._push_history(ticks, imu, forces)
         t = np.asarray(ticks)
         f = np.asarray(forces)
         k = core_episode
@@ -290,6 +360,9 @@ class ObservationBuilder:
                 buf[sl["force_setpoints"]] = diag.force_setpoints_n
                 buf[sl["delta_z"]] = diag.delta_z_m
                 buf[sl["leg_swing"]] = diag.leg_swing
+        if self.history:
+            buf[sl["history_readings"]] = self._hist_readings.reshape(-1)
+            buf[sl["history_actions"]] = self._hist_actions.reshape(-1)
         if self.privileged:
             if privileged is None:
                 raise ValueError("this layout has privileged slices: pass their values")

@@ -200,7 +200,8 @@ class PostureTask(Task):
         self.fell = self.crossed = False
         self._record(episode)
 
-    def before_step(self, episode: Episode, goal_ticks: np.ndarray) -> None:
+    def before_step(self, episode: Episode, goal_ticks: np.ndarray | None) -> None:
+        self.observation.record_action(self.action)
         if self.ref_gait is not None:
             out = self.ref_gait.step(episode.control_period_s, self.command)
             self._gait = (out.phase, out.active, out.swing)

@@ -91,7 +91,7 @@ class PolicySpec:
     def env_overrides(self, env_kwargs: dict[str, Any]) -> dict[str, Any]:
         """Keyword arguments this policy adds to ``PhantomXPosture-v0``'s: the controller mode,
         the tuned parameter set of the task's mode, and for a trained model the residual bound
-        it was trained with."""
+        and the observation history it was trained with."""
         from hexapod_gym.episode.experiments import get_experiment
 
         out: dict[str, Any] = {"controller_mode": self.controller_mode}
@@ -99,8 +99,9 @@ class PolicySpec:
             mode = get_experiment(env_kwargs.get("task", "walk_table_e1")).episodic.params
             out["controller_params"] = self.params(mode)
         trained = self.training_env_kwargs or {}
-        if "residual_limit_m" in trained:
-            out["residual_limit_m"] = trained["residual_limit_m"]
+        for option in ("residual_limit_m", "observation_history", "privileged_observations"):
+            if option in trained:
+                out[option] = trained[option]
         return out
 
 

@@ -182,7 +182,8 @@ class ResidualModelPolicy:
         self.controller = PostureController(controller_params, mode=mode,
                                             control_period_s=control_period_s)
         self.observation = ObservationBuilder("residual", self.controller.params,
-                                              force_range_n=SimConfig().foot_force.range_n)
+                                              force_range_n=SimConfig().foot_force.range_n,
+                                              history=trained.observation_history)
         self.model = _load_model(zip_path, (geometry.N_LEGS,), self.observation.size,
                                  spec.action_repeat)
         self.model_path = zip_path
@@ -211,6 +212,7 @@ class ResidualModelPolicy:
             a = np.clip(a, -1.0, 1.0)  # as the env clips its action
             self.last_observation, self.last_action = obs, a
             self._dz = foot_z_residual(a, self.residual_limit_m)
+        ob.record_action(self.last_action)  # the action of this period (held between decisions)
         goal = self.controller.step(present_ticks, imu, foot_forces_n, command,
                                     delta_z_residual_m=self._dz, force_valid=force_valid)
         d = self._diag = self.controller.diagnostics

@@ -87,13 +87,17 @@ def test_zero_model_rollout_is_the_classical_rollout_on_sim(zero_model, tmp_path
     assert np.ptp(runs["classical"]["goal_ticks"], axis=0).max() > 20
 
 
-def test_residual_policy_sees_the_envs_observations_and_decides_as_in_the_env(tmp_path):
+@pytest.mark.parametrize("history", [0, 3])
+def test_residual_policy_sees_the_envs_observations_and_decides_as_in_the_env(tmp_path,
+                                                                              history):
     """A non-zero model (obs-dependent actions, non-trivial VecNormalize, action_repeat 5)
     through the rollout's policy equals the same model in the env: same observation at every
-    decision, same goal ticks at every tick."""
-    folder = save_model(tmp_path / "model", bias=0.1, weight_std=0.3, seed=2)
+    decision, same goal ticks at every tick - with an observation history too (its readings
+    taken every tick and its actions held between decisions, as in the env)."""
+    kwargs = {"task": "walk_table_e1", "observation_history": history}
+    folder = save_model(tmp_path / "model", env_kwargs=kwargs, bias=0.1, weight_std=0.3, seed=2)
     repeat, steps, seed = 5, 60, 7
-    env = gym.make(ENV_ID, task="walk_table_e1")
+    env = gym.make(ENV_ID, **kwargs)
     u = env.unwrapped
     model = load_trained_policy(folder)
     obs, _ = env.reset(seed=seed)
@@ -123,6 +127,11 @@ def test_residual_policy_sees_the_envs_observations_and_decides_as_in_the_env(tm
         goals.append(goal)
     backend.close()
     env.close()
+    if history:  # the history holds the actions of the last periods, newest first
+        sl = u.observation_slices["history_actions"]
+        last = decisions[-1][sl].reshape(history, 6)
+        np.testing.assert_array_equal(last, np.repeat(actions[-2][None], history, 0)
+                                      .astype(np.float32))
     assert np.abs(np.array(actions)).max() > 0.05  # the model really corrects the feet
     assert len({a.tobytes() for a in actions}) > 1  # ... and differently per observation
     for k, (a, b) in enumerate(zip(env_obs, decisions)):
