@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from _report import add_out, tee
 
 import hexapod_gym.backends.sim as sim_module
 from hexapod_gym.benchmark.runner import Job, run_job
@@ -42,7 +43,14 @@ def run_all() -> dict[tuple[str, str], np.ndarray]:
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_out(ap, "armature_effect")
+    args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     with_armature = run_all()
     saved = urdf_module.ARMATURE_KG_M2
     urdf_module.ARMATURE_KG_M2 = 0.0

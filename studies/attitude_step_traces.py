@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from _report import RESULTS, tee
 
 ROOT = Path(__file__).resolve().parents[1]
 FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_identification.json"
@@ -26,9 +27,16 @@ FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_ident
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "attitude_steps.png",
-                    help="the figure (PNG)")
+    ap.add_argument("--out", type=Path,
+                    default=RESULTS / "attitude_step_traces" / "attitude_steps.png",
+                    help="the figure (PNG); what the study prints goes beside it (.txt) "
+                         "(default: results/attitude_step_traces/attitude_steps.png)")
     args = ap.parse_args(argv)
+    with tee(args.out.parent, args.out.with_suffix(".txt").name):
+        return _study(args)
+
+
+def _study(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")

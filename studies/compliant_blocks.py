@@ -36,6 +36,7 @@ import argparse
 import dataclasses
 
 import numpy as np
+from _report import add_out, tee
 
 from hexapod_gym.benchmark.runner import Job, run_job
 from hexapod_gym.benchmark.stats import bootstrap_mean
@@ -54,7 +55,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--policy", default="classical")
     ap.add_argument("--backend", default="sim", choices=("sim", "mujoco"),
                     help="physics engine: sim (PyBullet, the reference) or mujoco")
+    add_out(ap, "compliant_blocks")
     args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     spec = resolve(args.policy)
     variants = expand("full", ["walk_table_e1"])
     rows: dict[str, list[list[float]]] = {"table_e1_rigid": [], "table_e1": []}

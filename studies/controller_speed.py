@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _report import add_out, tee
 
 ROOT = Path(__file__).resolve().parents[1]
 BEFORE_COMMIT = "e0ff118"
@@ -119,7 +120,13 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--compile-times", action="store_true")
+    add_out(ap, "controller_speed")
     args = ap.parse_args()
+    with tee(args.out):
+        _study(args)
+
+
+def _study(args) -> None:
     from hexapod_gym.control.posture_controller import BatchPostureController as After
 
     Before = load_before()

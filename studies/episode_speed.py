@@ -21,6 +21,7 @@ import sys
 import time
 
 import numpy as np
+from _report import add_out, tee
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,8 +30,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--task", default="walk_table_e1")
+    add_out(ap, "episode_speed")
     args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
 
+
+def _study(args) -> int:
     from hexapod_gym.backends.mujoco_backend import MujocoBackend
     from hexapod_gym.envs import phantomx_posture
     from hexapod_gym.envs.batched_episodes import BatchedEpisodes as _BatchedEpisodes

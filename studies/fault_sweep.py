@@ -38,6 +38,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "real"))
 
 import test_fault_injection as fi
+from _report import add_out, tee
 
 RATES = (0.01, 0.05, 0.2)
 
@@ -64,7 +65,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=3.0, help="real-time stream runs [s]")
     ap.add_argument("--only", choices=("servo", "sensors"), default=None,
                     help="run only the servo rows or only the IMU / force rows")
+    add_out(ap, "fault_sweep")
     args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     from dataclasses import replace
 
     from hexapod_gym.real.config import load_config

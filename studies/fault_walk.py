@@ -17,6 +17,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+from _report import add_out, tee
 
 from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.policies.robot import load_rollout_policy
@@ -67,7 +68,13 @@ def main(argv=None) -> int:
     ap.add_argument("--reads", default="auto", choices=["auto", "alternate", "true", "false"],
                     help="bus.redundant_reads of both runs (auto reads twice in lockstep; "
                          "alternate is what auto picks at 100 Hz on a USB2AX)")
+    add_out(ap, "fault_walk")
     args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     reads = {"true": True, "false": False}.get(args.reads, args.reads)
     base = walk(args.seconds, 0.0, reads=reads)
     hit = walk(args.seconds, args.rate, reads=reads)

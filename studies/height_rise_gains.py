@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from _report import add_out, tee
+
 from hexapod_gym.control.params import params_for
 from hexapod_gym.episode.experiments import plan
 from hexapod_gym.scenarios import runner
@@ -27,7 +29,13 @@ SCALES = ((1.0, 1.0), (1.5, 1.0), (2.0, 1.0), (1.0, 0.5), (1.0, 2.0))
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engine", default="mujoco", choices=("mujoco", "pybullet"))
+    add_out(ap, "height_rise_gains")
     args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     base = params_for("standing")
     print(f"height step (quick form, {args.engine}), K_I = {base.leg.k_i:g} m/(N s), "
           f"K_P = {base.leg.k_p:g} m/N (Table 6.2)")

@@ -25,6 +25,7 @@ import time
 import timeit
 
 import numpy as np
+from _report import add_out, tee
 
 from hexapod_gym.backends.mujoco_backend import MujocoBackend
 from hexapod_gym.backends.mujoco_batch import MujocoRobots
@@ -202,7 +203,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--periods", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
+    add_out(ap, "mujoco_batch_speed")
     args = ap.parse_args()
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     cfg, goals = record_walk(args.periods)
     replay_rows(cfg, goals, args.repeat)
     env_rows(args.periods // 2, args.repeat)

@@ -9,7 +9,7 @@ the 17-50 ms reported for the AX-12A in P. Corke's AX-12A notes); the compliance
 alone over 32-128 ticks; the DomainRandomization defaults (masses, payload, friction, torque
 limit, supply voltage, sensor noise, compliance 24-40, latency 0-2). Validation pool only: no
 choice is made on the test pool. Prints the mean RMS roll / pitch of both and the mean paired
-relative change; ``--out`` writes them as JSON.
+relative change; ``--out`` (default results/plant_sweep/plant_sweep.json) writes them as JSON.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from _report import RESULTS, tee
 
 from hexapod_gym.benchmark.runner import Job, run_jobs
 from hexapod_gym.benchmark.suites import Variant
@@ -39,11 +40,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fields", default="10000-10005")
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=RESULTS / "plant_sweep" / "plant_sweep.json",
+                    help="the JSON; what the study prints goes beside it (.txt) "
+                         "(default: results/plant_sweep/plant_sweep.json)")
     args = ap.parse_args(argv)
     fields = parse_seeds(args.fields)
     if any(pool_of(s) == "test" for s in fields):
         ap.error("--fields: test-pool fields choose nothing; use the validation pool")
+    with tee(args.out.parent, args.out.with_suffix(".txt").name):
+        return _study(args, fields)
+
+
+def _study(args, fields: list[int]) -> int:
     specs = [resolve("classical"), resolve(args.policy)]
     out: dict[str, dict[str, list[float]]] = {}
     for name, dr in FACTORS.items():
@@ -65,9 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:18s} " + "  ".join(
             f"{m}: classical {a:.3f} {specs[1].label} {b:.3f} ({100 * x:+.1f} %)"
             for m, (a, b, x) in out[name].items()), flush=True)
-    if args.out is not None:
-        args.out.write_text(json.dumps({"policy": specs[1].label, "fields": fields,
-                                        "factors": out}, indent=1) + "\n")
+    args.out.write_text(json.dumps({"policy": specs[1].label, "fields": fields,
+                                    "factors": out}, indent=1) + "\n")
     return 0
 
 

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 
+from _report import add_out, tee
+
 from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.episode.experiments import plan
 from hexapod_gym.scenarios import runner
@@ -37,7 +39,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--swing-ki", type=float, default=0.02,
                     help="K_I in swing [m/(N s)] (Table 7.2 stance 0.01)")
     ap.add_argument("--no-walk", action="store_true")
+    add_out(ap, "stretch_gains")
     args = ap.parse_args(argv)
+    with tee(args.out):
+        return _study(args)
+
+
+def _study(args) -> int:
     standing = params_for("standing")
     variants = {"dissertation": standing,
                 "vmc_integral": replace_nested(standing, vmc__integral_gains=tuple(args.ki))}

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDIES = sorted((ROOT / "studies").glob("*.py"))
+#: The studies; modules starting with "_" are their helpers (studies/_report.py), not studies.
+STUDIES = sorted(p for p in (ROOT / "studies").glob("*.py") if not p.name.startswith("_"))
 
 
 def test_there_are_studies_and_scripts_holds_only_the_test_helpers():
