@@ -120,21 +120,26 @@ def test_evaluate_cli_on_custom_seeds_and_a_terrain_file(tmp_path, capsys):
     assert "### classical vs uncompensated" in (out / "report.md").read_text()
 
 
-def test_a_zero_residual_model_is_the_classical_controller_through_the_evaluation(tmp_path):
+@pytest.mark.parametrize("history", [0, 4])
+def test_a_zero_residual_model_is_the_classical_controller_through_the_evaluation(tmp_path,
+                                                                                  history):
     """A trained-model folder whose policy outputs exactly 0 gives paired differences of
-    exactly 0 against classical on every variant."""
+    exactly 0 against classical on every variant - with an observation history too (the
+    evaluation builds the model's env with the history it was trained with)."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
     import hexapod_gym  # noqa: F401
     from hexapod_gym.rl.residual_init import ResidualPPOPolicy
 
-    env = gym.make("PhantomXPosture-v0", episode_seconds=0.1)
+    kwargs = {"observation_history": history} if history else {}
+    env = gym.make("PhantomXPosture-v0", episode_seconds=0.1, **kwargs)
     model = PPO(ResidualPPOPolicy, env, n_steps=8, batch_size=8, device="cpu")
     folder = tmp_path / "zero"
     folder.mkdir()
     model.save(folder / "model.zip")
-    (folder / "provenance.json").write_text(json.dumps({"config": {"action_repeat": 1}}))
+    (folder / "provenance.json").write_text(json.dumps({"config": {
+        "action_repeat": 1, "env_kwargs": kwargs}}))
     env.close()
     out = tmp_path / "eval"
     assert evaluate.main(["--policies", str(folder), "--terrain-seeds", "20003",
