@@ -213,6 +213,72 @@ def build_observations(rows, idx, ticks, quat, rate, forces, command, setpoints,
 
 
 @njit(cache=True)
+def history_push(rows, ticks, quat, rate, forces, action, reading, hist_r, hist_a, empty):
+    """Each row's observation history after its new reading (``ObservationBuilder.
+    _push_history``): the last reading ``reading`` (N, 29) and the action applied after it,
+    ``action`` (N, A), go in front of ``hist_r`` (N, k, 29) / ``hist_a`` (N, k, A), newest
+    first; then ``reading`` becomes this one (present ticks normalised, IMU roll and pitch,
+    angular rate, foot force z). A row whose history is ``empty`` (N,) (its episode's first
+    reading) is filled with it, with zero actions."""
+    scale = 1.0 / HALF_TICK_RANGE
+    k = hist_r.shape[1]
+    m = reading.shape[1]
+    n_act = hist_a.shape[2]
+    for r in rows:
+        if not empty[r]:
+            for j in range(k - 1, 0, -1):
+                for c in range(m):
+                    hist_r[r, j, c] = hist_r[r, j - 1, c]
+                for c in range(n_act):
+                    hist_a[r, j, c] = hist_a[r, j - 1, c]
+            for c in range(m):
+                hist_r[r, 0, c] = reading[r, c]
+            for c in range(n_act):
+                hist_a[r, 0, c] = action[r, c]
+        for j in range(18):
+            reading[r, j] = ticks[r, j] * scale - 1.0
+        w = quat[r, 0]
+        x = quat[r, 1]
+        y = quat[r, 2]
+        z = quat[r, 3]
+        reading[r, 18] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        s = 2.0 * (w * y - z * x)  # max(-1.0, min(1.0, s)) as Python evaluates it
+        s = s if s < 1.0 else 1.0
+        s = s if s > -1.0 else -1.0
+        reading[r, 19] = math.asin(s)
+        for j in range(3):
+            reading[r, 20 + j] = rate[r, j]
+        for leg in range(_NLEGS):
+            reading[r, 23 + leg] = forces[r, leg, 2]
+        if empty[r]:
+            for j in range(k):
+                for c in range(m):
+                    hist_r[r, j, c] = reading[r, c]
+                for c in range(n_act):
+                    hist_a[r, j, c] = 0.0
+            empty[r] = False
+
+
+@njit(cache=True)
+def history_observations(rows, start, hist_r, hist_a, low, high, out):
+    """The history slices of ``rows``' observations from index ``start`` on: ``hist_r`` then
+    ``hist_a`` flattened, clipped to [low, high] (``ObservationBuilder.observe``)."""
+    k = hist_r.shape[1]
+    m = hist_r.shape[2]
+    n_act = hist_a.shape[2]
+    for r in rows:
+        i = start
+        for j in range(k):
+            for c in range(m):
+                _put_clipped(out, r, i, hist_r[r, j, c], low, high)
+                i += 1
+        for j in range(k):
+            for c in range(n_act):
+                _put_clipped(out, r, i, hist_a[r, j, c], low, high)
+                i += 1
+
+
+@njit(cache=True)
 def step_terms(rows, x, y, yaw, prev_xy, command, speed, dt, roll, pitch, prev_rp,
                body_contacts, energy, last_energy, finish_x, v_along, rates, d_energy, fell,
                crossed):

@@ -45,10 +45,8 @@ class BatchedEpisodes:
         n = len(envs)
         first = envs[0]
         ob = first._obs
-        # (the compiled observation kernel builds the layout without the history slices)
         self.eligible = [env.backend_name == "mujoco" and env.force_source == "sensor"
-                         and env.render_mode != "human" and env.config.observation_history == 0
-                         for env in envs]
+                         and env.render_mode != "human" for env in envs]
         self.batched = np.zeros(n, dtype=np.bool_)
         self._loaded: list[Any] = [None] * n  # the Episode each row's state was loaded from
         names = ("present_ticks", "imu_quaternion", "imu_roll_pitch", "imu_angular_rate",
@@ -118,6 +116,13 @@ class BatchedEpisodes:
         self.terms = z((n, 10))
         self.metrics = z((n, len(kernels.METRIC_KEYS)))
         self.has_energy = np.ones(n, dtype=np.bool_)
+        # the observation history (observation_history = k; the layout's last slices)
+        k_hist = ob.history
+        self.history_start = ob.slices["history_readings"].start if k_hist else -1
+        self.hist_reading = z((n, ob._reading.size))
+        self.hist_r = z((n, k_hist, ob._reading.size))
+        self.hist_a = z((n, k_hist, self.n_act))
+        self.hist_empty = np.ones(n, dtype=np.bool_)
         # keep_trace: the samples since the last flush into the task's PostureTrace
         self.keep_trace = np.array([env._task.keep_trace for env in envs], dtype=np.bool_)
         self.trace_buf = z((n, 256, 11))
@@ -169,6 +174,11 @@ class BatchedEpisodes:
         self.setpoints[i] = task.setpoints
         self.finish_x[i] = np.nan if task.finish_x_m is None else task.finish_x_m
         self.tick[i] = env._episode.tick
+        if self.history_start >= 0:
+            self.hist_reading[i] = ob._reading
+            self.hist_r[i] = ob._hist_readings
+            self.hist_a[i] = ob._hist_actions
+            self.hist_empty[i] = ob._hist_empty
         self.trace_len[i] = 0
         if task.keep_trace:
             task.pending_trace = lambda: self._flush_trace(i)
@@ -303,6 +313,11 @@ class BatchedEpisodes:
                              self.setpoints, self.height, self.gait_obs, self.swing, residual,
                              self.diag_on, self.diag, priv_on, self.priv, self.low, self.high,
                              obs)
+        if self.history_start >= 0:
+            k.history_push(rows, ticks, quat, rate, forces, self.action, self.hist_reading,
+                           self.hist_r, self.hist_a, self.hist_empty)
+            k.history_observations(rows, self.history_start, self.hist_r, self.hist_a,
+                                   self.low, self.high, obs)
         return self._results(robots, obs, positions)
 
     def _results(self, robots: list[int], obs: np.ndarray, positions: dict) -> dict[int, tuple]:

@@ -179,13 +179,6 @@ class ObservationBuilder:
                 ("delta_z", [-0.1] * 6, [0.1] * 6),
                 ("leg_swing", [0.0] * 6, [1.0] * 6),
             ]
-        k = self.history
-        if k:
-            reading_lo = [-1.0] * 18 + [-pi, -hp] + [-GYRO_RANGE_RAD_S] * 3 + [-f_range] * 6
-            reading_hi = [1.0] * 18 + [pi, hp] + [GYRO_RANGE_RAD_S] * 3 + [f_range] * 6
-            layout += [("history_readings", reading_lo * k, reading_hi * k),
-                       ("history_actions", [-1.0] * (k * self.action_size),
-                        [1.0] * (k * self.action_size))]
         if self.privileged:
             layout += [
                 ("base_position", [-10.0] * 3, [10.0] * 3),
@@ -193,6 +186,13 @@ class ObservationBuilder:
                 ("base_angular_velocity", [-30.0] * 3, [30.0] * 3),
                 ("true_roll_pitch", [-pi, -hp], [pi, hp]),
             ]
+        k = self.history  # last: the layout before it is the history-free one
+        if k:
+            reading_lo = [-1.0] * 18 + [-pi, -hp] + [-GYRO_RANGE_RAD_S] * 3 + [-f_range] * 6
+            reading_hi = [1.0] * 18 + [pi, hp] + [GYRO_RANGE_RAD_S] * 3 + [f_range] * 6
+            layout += [("history_readings", reading_lo * k, reading_hi * k),
+                       ("history_actions", [-1.0] * (k * self.action_size),
+                        [1.0] * (k * self.action_size))]
         self.slices: dict[str, slice] = {}
         lows: list[float] = []
         highs: list[float] = []
@@ -360,9 +360,6 @@ class ObservationBuilder:
                 buf[sl["force_setpoints"]] = diag.force_setpoints_n
                 buf[sl["delta_z"]] = diag.delta_z_m
                 buf[sl["leg_swing"]] = diag.leg_swing
-        if self.history:
-            buf[sl["history_readings"]] = self._hist_readings.reshape(-1)
-            buf[sl["history_actions"]] = self._hist_actions.reshape(-1)
         if self.privileged:
             if privileged is None:
                 raise ValueError("this layout has privileged slices: pass their values")
@@ -371,6 +368,9 @@ class ObservationBuilder:
             buf[sl["base_linear_velocity"]] = lin
             buf[sl["base_angular_velocity"]] = ang
             buf[sl["true_roll_pitch"]] = rp
+        if self.history:
+            buf[sl["history_readings"]] = self._hist_readings.reshape(-1)
+            buf[sl["history_actions"]] = self._hist_actions.reshape(-1)
         tmp = self._tmp
         np.maximum(buf, self.low, out=tmp)
         np.minimum(tmp, self.high, out=tmp)

@@ -70,14 +70,17 @@ def test_history_holds_the_last_readings_and_actions_newest_first(control_mode):
 
 
 def test_history_in_the_vector_env_equals_the_single_env():
+    """The vector env's batched episode layer (compiled history kernels) gives each robot the
+    single env's observations (tests/envs/test_vector_batched_episode.py checks the layer
+    against the per-robot path bit for bit, history included)."""
     from hexapod_gym.envs.vector import PhantomXVectorEnv
 
     kw = {"task": "walk_table_e1", "observation_history": 2, "backend": "mujoco"}
     vec = PhantomXVectorEnv(2, **kw)
     single = gym.make(hexapod_gym.ENV_ID, **kw)
     try:
-        assert vec.batched_episodes is None or not vec.batched_episodes.eligible[0]
         obs, _ = vec.reset(seed=[5, 6])
+        assert vec.batched_episodes.batched.all()  # the compiled history kernels
         ref, _ = single.reset(seed=5)
         np.testing.assert_array_equal(obs[0], ref)
         rng = np.random.default_rng(1)

@@ -59,6 +59,10 @@ CASES = {
     "rocks_servo": ({"task": "rocks", "control_mode": "servo"}, "SameStep"),
     "blocks_crossing": ({"task": "walk_random_blocks", "finish_x_m": -1.0,
                          "episode_seconds": 0.2}, "NextStep"),
+    "history_priv": ({"task": "walk_table_e1", "observation_history": 3,
+                      "privileged_observations": True}, "NextStep"),
+    "servo_history": ({"task": "rocks", "control_mode": "servo", "observation_history": 2},
+                      "SameStep"),
 }
 
 
