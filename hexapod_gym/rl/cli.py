@@ -54,6 +54,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--robots-per-process", type=positive_int, default=None,
                     help="override robots_per_process (robots stepped by one batched vector "
                          "env per worker process)")
+    ap.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
+                    help="override one of the config's env_kwargs (repeatable; VALUE is read "
+                         "as YAML, e.g. observation_history=5 or domain_randomization="
+                         "'{command_latency_steps: [0, 5]}'); the evaluation env gets it too "
+                         "unless the config's eval_env_kwargs set that key")
     ap.add_argument("--max-wall-minutes", type=positive_float, default=None,
                     help="override the wall-time stop (StopAfterWallTime) [min]")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_seed<N>)")
@@ -87,6 +92,31 @@ def config_path(config: str | Path | None, algo: str) -> Path:
                      f"(packaged: {', '.join(resources.training_config_names()) or 'none'})")
 
 
+def env_kwarg_overrides(pairs: list[str], env_kwargs: dict) -> dict:
+    """``env_kwargs`` with the ``--env-kwarg KEY=VALUE`` pairs over them, each VALUE read as
+    YAML; UsageError naming a pair without ``=``, a value that is no YAML, or a result the env
+    would refuse (an option it does not have, a bad value: checked as the env checks it,
+    :class:`~hexapod_gym.envs.config.EnvConfig`)."""
+    import yaml
+
+    from hexapod_gym.envs.config import EnvConfig
+
+    out = dict(env_kwargs)
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"--env-kwarg {pair!r}: give KEY=VALUE")
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise UsageError(f"--env-kwarg {pair!r}: VALUE is not YAML ({exc})") from None
+    try:
+        EnvConfig.from_kwargs(**out)
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"--env-kwarg: {exc}") from None
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """``hexapod-gym train``: train, save model, VecNormalize and provenance in the run folder.
     Every input is checked (config, env entry, checkpoint, run folder) before training starts."""
@@ -104,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = load_config(cfg_path, args.env, args.algo)
     except (FileNotFoundError, KeyError, TypeError, ValueError, yaml.YAMLError) as exc:
         raise UsageError(str(exc.args[0] if isinstance(exc, KeyError) else exc)) from None
+    if args.env_kwarg:
+        cfg = replace(cfg, env_kwargs=env_kwarg_overrides(args.env_kwarg, cfg.env_kwargs))
     if args.n_envs is not None:
         cfg = replace(cfg, n_envs=args.n_envs)
     if args.max_wall_minutes is not None:
