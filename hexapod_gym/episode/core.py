@@ -7,7 +7,9 @@ is the terrain the backend was built on; the *task* (:class:`Task`) is what the 
 to do - command, setpoint schedule, termination, reward, metrics - through the composer hooks
 ``initialize_episode``, ``before_step``, ``after_step``, ``get_reward``,
 ``should_terminate_episode`` and (Gymnasium's truncation, which composer folds into its time
-limit) ``should_truncate_episode``.
+limit) ``should_truncate_episode``; a safety layer also limits the goals
+(``limit_goal_ticks``) and may move the robot at the start and the end (the robot rollout's
+stand-up in ``initialize_episode``, its sit-down in ``finish_episode``).
 
 One control period (:meth:`Episode.step`), the loop of every front-end:
 
@@ -106,6 +108,10 @@ class Task:
         """True when the run is over (a time limit, a goal reached) but the MDP is not: the
         env's ``truncated``, as against ``terminated``."""
         return False
+
+    def finish_episode(self, episode: Episode) -> None:
+        """The caller's last period has run (:meth:`Episode.finish`); a task may still move
+        the robot here, through the episode's periods (the robot rollout sits down)."""
 
 
 class Episode:
@@ -255,6 +261,12 @@ class Episode:
         self.tick += 1
         self._stale = True
         self.task.after_step(self)
+
+    def finish(self) -> None:
+        """End the episode: ``task.finish_episode`` (which may run more periods)."""
+        if not self._begun:
+            raise RuntimeError("Episode.begin() before finish()")
+        self.task.finish_episode(self)
 
     def run(self, max_ticks: int) -> int:
         """Step until the task terminates or ``max_ticks`` periods have run; returns the

@@ -260,13 +260,48 @@ def _ages(backend) -> dict:
 
 
 class _SafetyTask(Task):
-    """The rollout's safety as the episode's task hooks: every goal clamped to the joint
-    limits and slew-limited (:class:`~hexapod_gym.real.safety.GoalGuard`,
+    """The rollout's safety as the episode's task hooks: the stand-up
+    (:meth:`initialize_episode`: on the robot, from where it stands to the sitting pose and
+    then the policy's standing pose, when it is not standing already); every goal clamped to
+    the joint limits and slew-limited (:class:`~hexapod_gym.real.safety.GoalGuard`,
     :meth:`limit_goal_ticks`); before it is written, the tick logged, the watchdog fed and the
-    tilt checked (:meth:`before_step`: a stop raises, and the goal is not written)."""
+    tilt checked (:meth:`before_step`: a stop raises, and the goal is not written); the
+    sit-down (:meth:`finish_episode`: feet down to the standing pose, then sit). The ramps run
+    as periods of the same episode, so each of their goals passes the same hooks."""
 
     def __init__(self, loop: _Loop) -> None:
         self.loop = loop
+        #: The policy's standing pose [ticks] (None: no policy, a dry run).
+        self.stand: np.ndarray | None = None
+        #: Where the stand-up starts (the present position at torque on), None: none.
+        self.stand_up_from: np.ndarray | None = None
+        #: Sit down at the end (the robot's: hardware only).
+        self.sit_down = False
+
+    def initialize_episode(self, episode: Episode) -> None:
+        loop, start = self.loop, self.stand_up_from
+        if start is None or self.stand is None:
+            return
+        safety = loop.safety
+        sit = pose_ticks(safety.sit_body_height_m)
+        n = max(1, round(0.5 * safety.stand_up_s / loop.b.control_period_s))
+        loop.event("stand_up", f"max |present - standing pose| "
+                               f"{np.abs(start - self.stand).max()} ticks")
+        loop.timed_ramp("stand_up", start, sit, n)
+        loop.timed_ramp("stand_up", sit, self.stand, n)
+
+    def finish_episode(self, episode: Episode) -> None:
+        if not self.sit_down or self.stand is None:
+            return
+        # Feet down first (a walking gait stops with a tripod in the air), then sit.
+        loop = self.loop
+        safety = loop.safety
+        sit = pose_ticks(safety.sit_body_height_m)
+        n = max(1, round(0.5 * safety.sit_down_s / loop.b.control_period_s))
+        loop.event("sit_down")
+        last = loop.guard.last if loop.guard.last is not None else loop.present
+        loop.timed_ramp("sit_down", last, self.stand, n)
+        loop.timed_ramp("sit_down", self.stand, sit, n)
 
     def limit_goal_ticks(self, episode: Episode, goal_ticks: np.ndarray) -> np.ndarray:
         loop = self.loop
@@ -328,7 +363,8 @@ class _Loop:
         self._t_prev: float | None = None
         self.present = np.full(geometry.N_SERVOS, geometry.CENTER_TICK, dtype=np.int64)
         # where the policy's foot forces come from (episode.force_source; None = the sensors)
-        self.episode = Episode(backend, None, _SafetyTask(self),
+        self.task = _SafetyTask(self)
+        self.episode = Episode(backend, None, self.task,
                                force_source=make_force_source(force_source, backend))
         # this tick's phase, command, policy goal and clamped joints (for the task's hooks)
         self.phase, self.command = "dry_run", (0.0, 0.0, 0.0)
@@ -340,6 +376,11 @@ class _Loop:
             self.log.event(self.b.time_s, name, detail)
         if self.on_event is not None:
             self.on_event(name, detail)
+
+    def begin(self) -> None:
+        """Begin the episode (its first reading is the next tick's; the stand-up, when the
+        task has one, runs now)."""
+        self.episode.begin(reset_controller=False, goal_ticks=self.guard.last)
 
     def hold(self, goal_ticks: np.ndarray) -> None:
         """The servos hold ``goal_ticks`` (torque just went on there): the guard's slew starts
@@ -361,8 +402,8 @@ class _Loop:
         except RateStop as exc:
             self.rate_stop = exc
         ep = self.episode
-        if not ep.begun:  # the first reading is this tick's
-            ep.begin(reset_controller=False, goal_ticks=self.guard.last)
+        if not ep.begun:
+            self.begin()
         s = ep.sensors
         present, imu, forces, validity = s.present_ticks, s.imu, s.foot_forces_n, s.validity
         self.present = present
@@ -529,21 +570,20 @@ def run_rollout(
         if policy is None:
             raise ValueError("a policy is needed unless dry_run")
         policy.reset()
-        stand = policy.standing_goal_ticks()
+        task = loop.task
+        task.stand = policy.standing_goal_ticks()
+        task.sit_down = hardware and sit_down
         if hardware:
             backend.torque_on()
             loop.event("torque_on")
             present = backend.read_present_ticks()
             loop.hold(present)
-            err = np.abs(present - stand).max()
-            if stand_up and err > safety.max_following_error_ticks:
-                sit = pose_ticks(safety.sit_body_height_m)
-                n = max(1, round(0.5 * safety.stand_up_s / period))
-                loop.event("stand_up", f"max |present - standing pose| {err} ticks")
-                loop.timed_ramp("stand_up", present, sit, n)
-                loop.timed_ramp("stand_up", sit, stand, n)
+            if stand_up and np.abs(present - task.stand).max() > \
+                    safety.max_following_error_ticks:
+                task.stand_up_from = present
         else:
             loop.hold(backend.read_present_ticks())
+        loop.begin()  # the stand-up (the task's initialize_episode)
         loop.event("control", f"policy {getattr(policy, 'name', '?')}, command {cmd}")
         # A policy that reports `degraded` takes force masks; while it cannot control the
         # support (too few valid stance legs) the gait is stopped: command zero (stand) until
@@ -590,14 +630,7 @@ def run_rollout(
                 result.exit_code = EXIT_SAFETY_STOP
                 loop.event("rate_stop", result.stop_reason)
                 break
-        if hardware and sit_down:
-            # Feet down first (a walking gait stops with a tripod in the air), then sit.
-            sit = pose_ticks(safety.sit_body_height_m)
-            n = max(1, round(0.5 * safety.sit_down_s / period))
-            loop.event("sit_down")
-            last = loop.guard.last if loop.guard.last is not None else loop.present
-            loop.timed_ramp("sit_down", last, stand, n)
-            loop.timed_ramp("sit_down", stand, sit, n)
+        loop.episode.finish()  # the sit-down (the task's finish_episode)
     except (KeyboardInterrupt, Terminated) as exc:
         result.stop_reason, result.exit_code = signal_exit(exc)
     except LostCommunication as exc:
