@@ -142,6 +142,10 @@ def run(args: argparse.Namespace) -> int:
         cfg = replace(cfg, max_wall_minutes=args.max_wall_minutes)
     if args.robots_per_process is not None:
         cfg = replace(cfg, robots_per_process=args.robots_per_process)
+    try:
+        cfg.robot_groups()  # a task mixture still adds up after the overrides
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     if args.resume is not None and not args.resume.is_file():
         raise UsageError(f"--resume {args.resume}: no such checkpoint")
     if args.seeds is not None:

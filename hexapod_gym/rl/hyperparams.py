@@ -21,6 +21,9 @@
         eval_freq: 16000
         n_eval_episodes: 3
         checkpoint_freq: 20000
+        task_mixture:                         # optional: robot groups, each its own task
+          - {name: blocks, robots: 1}         # (hexapod_gym.rl.mixture)
+          - {name: flat, robots: 1, env_kwargs: {task: walk_flat, terrain_seeds: null}}
 
 rl_zoo3 reads only the env id's entry, so ``python -m rl_zoo3.train --algo ppo --env
 PhantomXPosture-v0 --gym-packages hexapod_gym -conf train/ppo.yml`` trains the same
@@ -45,7 +48,7 @@ ALGOS = ("ppo", "sac")
 #: Keys that configure the experiment rather than the SB3 algorithm.
 _EXPERIMENT_KEYS = ("n_envs", "robots_per_process", "learner_threads", "n_timesteps", "policy",
                     "normalize", "env_kwargs", "eval_env_kwargs", "eval_freq", "n_eval_episodes",
-                    "checkpoint_freq", "action_repeat", "max_wall_minutes")
+                    "checkpoint_freq", "action_repeat", "max_wall_minutes", "task_mixture")
 #: Top-level section of pipeline-only settings (rl_zoo3 reads only the env id's entry).
 PIPELINE_SECTION = "hexapod_gym"
 #: The rl_zoo3 env wrapper and callback this trainer understands, by dotted name.
@@ -81,8 +84,20 @@ class ExperimentConfig:
     action_repeat: int = 1
     #: Stop training (and save) after this many minutes of wall time; None = no limit.
     max_wall_minutes: float | None = None
+    #: A task mixture: robot groups with their own env_kwargs over the entry's
+    #: (:mod:`hexapod_gym.rl.mixture`); None = every robot runs ``env_kwargs``.
+    task_mixture: list[dict[str, Any]] | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+
+    def robot_groups(self) -> list[Any] | None:
+        """The task mixture's groups over the present ``env_kwargs`` and ``n_envs`` (checked,
+        :func:`~hexapod_gym.rl.mixture.parse_task_mixture`); None without a mixture."""
+        if self.task_mixture is None:
+            return None
+        from hexapod_gym.rl.mixture import parse_task_mixture
+
+        return parse_task_mixture(self.task_mixture, self.n_envs, self.env_kwargs, self.source)
 
     def policy_class_or_name(self) -> Any:
         """``policy`` for the SB3 constructor: a dotted class path (rl_zoo3 style) imported to
@@ -174,6 +189,8 @@ def load_config(path: str | Path, env_id: str, algo: str | None = None) -> Exper
             or cfg.learner_threads < 1:
         raise ValueError(f"learner_threads must be an integer >= 1 in {path}, got "
                          f"{cfg.learner_threads!r}")
+    if cfg.task_mixture is not None:
+        cfg.robot_groups()  # checked now, before any process starts
     return cfg
 
 

@@ -33,6 +33,7 @@ from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 from hexapod_gym.rl.hyperparams import ExperimentConfig
+from hexapod_gym.rl.mixture import robot_group_names
 from hexapod_gym.rl.provenance import git_commit, write_provenance
 from hexapod_gym.rl.residual_init import zero_action_layer
 from hexapod_gym.rl.wrappers import ActionRepeat
@@ -50,8 +51,10 @@ def make_vec_env(
     subprocess: bool = True,
     action_repeat: int = 1,
     robots_per_process: int = 1,
+    groups: list[Any] | None = None,
 ) -> VecEnv:
-    """``n_envs`` copies of ``env_id``.
+    """``n_envs`` copies of ``env_id`` (``groups``: a task mixture's robot groups instead,
+    :mod:`hexapod_gym.rl.mixture`; PhantomXPosture-v0 only).
 
     PhantomXPosture-v0 with n_envs > 1: the robots are stepped by batched vector envs
     (:func:`hexapod_gym.rl.vec_env.make_robot_vec_env`), ``robots_per_process`` robots in each
@@ -63,11 +66,14 @@ def make_vec_env(
     """
     import hexapod_gym.envs  # noqa: F401 - registers PhantomXPosture-v0 in this and child processes
 
-    if n_envs > 1 and _has_robot_vector_env(env_id):
+    if groups is not None and not _has_robot_vector_env(env_id):
+        raise ValueError(f"a task mixture needs the robot vector env of PhantomXPosture-v0, "
+                         f"not {env_id!r}")
+    if (n_envs > 1 or groups is not None) and _has_robot_vector_env(env_id):
         from hexapod_gym.rl.vec_env import make_robot_vec_env
 
         return make_robot_vec_env(n_envs, seed, env_kwargs, robots_per_process, subprocess,
-                                  action_repeat)
+                                  action_repeat, groups=groups)
     vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
     kwargs = {"start_method": "forkserver"} if vec_cls is SubprocVecEnv else None
     wrapper = None
@@ -174,8 +180,9 @@ def train(
 
     started_at = git_commit()  # the code that trains, whatever the checkout is at the end
     base_params = copy_base_params(config.env_kwargs, out)
+    groups = config.robot_groups()
     env = make_vec_env(config.env_id, config.n_envs, seed, config.env_kwargs, subprocess,
-                       config.action_repeat, config.robots_per_process)
+                       config.action_repeat, config.robots_per_process, groups=groups)
     eval_kwargs = {**config.env_kwargs, **config.eval_env_kwargs}
     eval_env = make_vec_env(config.env_id, 1, seed + 10_000, eval_kwargs, subprocess=False,
                             action_repeat=config.action_repeat)
@@ -212,7 +219,7 @@ def train(
                      n_eval_episodes=config.n_eval_episodes, deterministic=True,
                      callback_on_new_best=_SaveVecNormalize(out / "best") if config.normalize
                      else None),
-        EpisodeTermsLogger(),
+        EpisodeTermsLogger(robot_group_names(groups) if groups else None),
         *(callbacks or []),
     ]
     if config.max_wall_minutes is not None:
@@ -270,14 +277,20 @@ class EpisodeTermsLogger(BaseCallback):
     ``posture/<metric>`` (each numeric scalar of the episode's ``episode_metrics``: RMS / max
     roll and pitch [deg], height error [m], fall, distance [m], ...). Values are averaged over
     the episodes that ended since the last dump and written with SB3's logger at its next dump
-    (``record_mean``)."""
+    (``record_mean``). ``group_names`` (one per robot: a task mixture's groups) adds the same
+    per group, ``posture/<group>/<metric>`` and ``reward_terms/<group>/<term>``."""
 
-    def __init__(self) -> None:
+    def __init__(self, group_names: list[str] | None = None) -> None:
         super().__init__()
         self._sums: list[dict[str, float]] = []
+        self.group_names = list(group_names) if group_names is not None else None
 
     def _on_training_start(self) -> None:
-        self._sums = [{} for _ in range(self.training_env.num_envs)]
+        n = self.training_env.num_envs
+        if self.group_names is not None and len(self.group_names) != n:
+            raise ValueError(f"EpisodeTermsLogger: {len(self.group_names)} group names for "
+                             f"{n} robots")
+        self._sums = [{} for _ in range(n)]
 
     def _on_step(self) -> bool:
         infos = self.locals.get("infos") or []
@@ -288,11 +301,14 @@ class EpisodeTermsLogger(BaseCallback):
                 if k.startswith("reward_") and np.isscalar(v):
                     sums[k] = sums.get(k, 0.0) + float(v)
             if dones is not None and bool(dones[i]):
-                for k, v in sums.items():
-                    self.logger.record_mean(f"reward_terms/{k[len('reward_'):]}", v)
-                for k, v in (info.get("episode_metrics") or {}).items():
-                    if isinstance(v, (bool, int, float, np.number)) and np.isfinite(float(v)):
-                        self.logger.record_mean(f"posture/{k}", float(v))
+                prefixes = [""] if self.group_names is None else ["", f"{self.group_names[i]}/"]
+                for pre in prefixes:
+                    for k, v in sums.items():
+                        self.logger.record_mean(f"reward_terms/{pre}{k[len('reward_'):]}", v)
+                    for k, v in (info.get("episode_metrics") or {}).items():
+                        if isinstance(v, (bool, int, float, np.number)) and \
+                                np.isfinite(float(v)):
+                            self.logger.record_mean(f"posture/{pre}{k}", float(v))
                 self._sums[i] = {}
         return True
 

@@ -8,8 +8,11 @@
   as ``terminal_observation`` and ``TimeLimit.truncated`` (truncated and not terminated), and
   the Monitor statistics ``episode`` = {"r": return, "l": length in control periods, "t": wall
   seconds since the start}, which SB3's logger reads (the robots are not Monitor-wrapped).
-* :class:`MultiProcessVecEnv` - P worker processes, each an SB3VectorEnv of k robots,
-  concatenated into one VecEnv of P x k robots (:func:`make_robot_vec_env` builds either).
+* :class:`GroupedVecEnv` - several SB3VectorEnvs in this process, each its own env keyword
+  arguments (a task mixture's groups, :mod:`hexapod_gym.rl.mixture`), as one VecEnv.
+* :class:`MultiProcessVecEnv` - P worker processes, each an SB3VectorEnv (or GroupedVecEnv) of
+  k robots, concatenated into one VecEnv of P x k robots (:func:`make_robot_vec_env` builds
+  any of them).
 
 Seeds follow SB3: ``seed(s)`` gives robot j (over all processes) the seed s + j at the next
 ``reset``, as SB3's DummyVecEnv / SubprocVecEnv of single envs do; every robot's trajectory is
@@ -35,8 +38,10 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from hexapod_gym.envs.vector import PhantomXVectorEnv
+from hexapod_gym.rl.mixture import RobotGroup, process_segments
 
-__all__ = ["MultiProcessVecEnv", "SB3VectorEnv", "make_robot_vec_env", "split_robots"]
+__all__ = ["GroupedVecEnv", "MultiProcessVecEnv", "SB3VectorEnv", "make_robot_vec_env",
+           "split_robots"]
 
 
 class SB3VectorEnv(VecEnv):
@@ -130,6 +135,97 @@ class SB3VectorEnv(VecEnv):
         return [False for _ in self._get_indices(indices)]
 
 
+class GroupedVecEnv(VecEnv):
+    """Several SB3VectorEnvs stepped in this process as one VecEnv, robots numbered group by
+    group: a task mixture's groups (:mod:`hexapod_gym.rl.mixture`), each its own batched vector
+    env (its own controller parameter set and mode).
+
+    segments: (robots, env_kwargs) per group. action_repeat, controller: as SB3VectorEnv.
+    Every group must give the same observation and action spaces (ValueError otherwise).
+    """
+
+    def __init__(self, segments: Sequence[tuple[int, dict[str, Any]]], *,
+                 action_repeat: int = 1, controller: str = "auto") -> None:
+        if not segments:
+            raise ValueError("GroupedVecEnv needs at least one (robots, env_kwargs) segment")
+        self.groups: list[SB3VectorEnv] = []
+        try:
+            for n, kwargs in segments:
+                self.groups.append(SB3VectorEnv(int(n), action_repeat=action_repeat,
+                                                controller=controller, **kwargs))
+        except BaseException:
+            self.close()
+            raise
+        first = self.groups[0]
+        for k, g in enumerate(self.groups[1:], start=1):
+            if g.observation_space != first.observation_space or \
+                    g.action_space != first.action_space:
+                self.close()
+                raise ValueError(
+                    f"task mixture group {k} ({segments[k][1].get('task')}) has observation "
+                    f"space {g.observation_space.shape} and action space "
+                    f"{g.action_space.shape}, group 0 ({segments[0][1].get('task')}) "
+                    f"{first.observation_space.shape} and {first.action_space.shape}: one "
+                    f"policy acts on every group")
+        self.offsets = np.cumsum([0, *(g.num_envs for g in self.groups)])
+        self.render_mode = first.render_mode
+        super().__init__(int(self.offsets[-1]), first.observation_space, first.action_space)
+
+    def _split(self, indices: VecEnvIndices) -> dict[int, list[int]]:
+        out: dict[int, list[int]] = {}
+        for j in self._get_indices(indices):
+            g = int(np.searchsorted(self.offsets, j, side="right") - 1)
+            out.setdefault(g, []).append(int(j - self.offsets[g]))
+        return out
+
+    def reset(self) -> np.ndarray:
+        obs = []
+        for g, env in enumerate(self.groups):
+            a, b = self.offsets[g], self.offsets[g + 1]
+            env._seeds, env._options = list(self._seeds[a:b]), list(self._options[a:b])
+            obs.append(env.reset())
+        self.reset_infos = [i for env in self.groups for i in env.reset_infos]
+        self._reset_seeds()
+        self._reset_options()
+        return np.concatenate(obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions)
+        for g, env in enumerate(self.groups):
+            env.step_async(actions[self.offsets[g]:self.offsets[g + 1]])
+
+    def step_wait(self) -> VecEnvStepReturn:
+        results = [env.step_wait() for env in self.groups]
+        self.reset_infos = [i for env in self.groups for i in env.reset_infos]
+        return (np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results]),
+                np.concatenate([r[2] for r in results]), [i for r in results for i in r[3]])
+
+    def close(self) -> None:
+        for env in self.groups:
+            env.close()
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [f for env in self.groups for f in env.get_images()]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [v for g, idx in self._split(indices).items()
+                for v in self.groups[g].get_attr(attr_name, idx)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for g, idx in self._split(indices).items():
+            self.groups[g].set_attr(attr_name, value, idx)
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
+                   **method_kwargs) -> list[Any]:
+        return [v for g, idx in self._split(indices).items()
+                for v in self.groups[g].env_method(method_name, *method_args, indices=idx,
+                                                   **method_kwargs)]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
+                       indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
 # ---------------------------------------------------------------------- processes
 def _worker(remote, parent_remote, fn_wrapper: CloudpickleWrapper) -> None:
     parent_remote.close()
@@ -185,15 +281,24 @@ class MultiProcessVecEnv(VecEnv):
     robots_per_process: robots in each process, e.g. [4, 4, 4, 4] (:func:`split_robots`).
     start_method: multiprocessing start method ("forkserver" default, as training uses).
     action_repeat, controller, **env_kwargs: for every SB3VectorEnv.
+    groups: a task mixture (:class:`~hexapod_gym.rl.mixture.RobotGroup` list) instead of
+        ``env_kwargs``: the robots numbered group by group, each process its share of them
+        (:func:`~hexapod_gym.rl.mixture.process_segments`).
     The robots are numbered process by process; an exception in a worker is re-raised here.
     """
 
     def __init__(self, robots_per_process: Sequence[int], *, start_method: str = "forkserver",
-                 action_repeat: int = 1, controller: str = "auto", **env_kwargs: Any) -> None:
+                 action_repeat: int = 1, controller: str = "auto",
+                 groups: Sequence[RobotGroup] | None = None, **env_kwargs: Any) -> None:
         counts = [int(k) for k in robots_per_process]
         if not counts or min(counts) < 1:
             raise ValueError(f"robots_per_process must list >= 1 robots per process, "
                              f"got {robots_per_process!r}")
+        if groups is not None and env_kwargs:
+            raise ValueError("give the env keyword arguments or the mixture's groups (each "
+                             "holds its own), not both")
+        segments = (process_segments(groups, counts) if groups is not None
+                    else [[(k, env_kwargs)] for k in counts])
         self.counts = counts
         self.offsets = np.cumsum([0, *counts])
         self.waiting = False
@@ -201,8 +306,8 @@ class MultiProcessVecEnv(VecEnv):
         ctx = mp.get_context(start_method)
         self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in counts], strict=True)
         self.processes = []
-        for work, remote, k in zip(work_remotes, self.remotes, counts, strict=True):
-            fn = _SB3VectorEnvFactory(k, action_repeat, controller, env_kwargs)
+        for work, remote, segs in zip(work_remotes, self.remotes, segments, strict=True):
+            fn = _SB3VectorEnvFactory(segs, action_repeat, controller)
             proc = ctx.Process(target=_worker, args=(work, remote, CloudpickleWrapper(fn)),
                                daemon=True)
             proc.start()
@@ -307,16 +412,24 @@ class MultiProcessVecEnv(VecEnv):
 
 
 class _SB3VectorEnvFactory:
-    """Picklable constructor of a worker's SB3VectorEnv."""
+    """Picklable constructor of a worker's VecEnv: an SB3VectorEnv of its one (robots,
+    env_kwargs) segment, a GroupedVecEnv of several."""
 
-    def __init__(self, n: int, action_repeat: int, controller: str,
-                 env_kwargs: dict[str, Any]) -> None:
-        self.n, self.action_repeat, self.controller = n, action_repeat, controller
-        self.env_kwargs = env_kwargs
+    def __init__(self, segments: Sequence[tuple[int, dict[str, Any]]], action_repeat: int,
+                 controller: str) -> None:
+        self.segments = [(int(n), dict(kw)) for n, kw in segments]
+        self.action_repeat, self.controller = action_repeat, controller
 
-    def __call__(self) -> SB3VectorEnv:
-        return SB3VectorEnv(self.n, action_repeat=self.action_repeat,
-                            controller=self.controller, **self.env_kwargs)
+    def __call__(self) -> VecEnv:
+        return _segments_vec_env(self.segments, self.action_repeat, self.controller)
+
+
+def _segments_vec_env(segments: Sequence[tuple[int, dict[str, Any]]], action_repeat: int,
+                      controller: str) -> VecEnv:
+    if len(segments) == 1:
+        (n, kwargs), = segments
+        return SB3VectorEnv(n, action_repeat=action_repeat, controller=controller, **kwargs)
+    return GroupedVecEnv(segments, action_repeat=action_repeat, controller=controller)
 
 
 def split_robots(n_envs: int, robots_per_process: int) -> list[int]:
@@ -338,16 +451,28 @@ def make_robot_vec_env(
     subprocess: bool = True,
     action_repeat: int = 1,
     controller: str = "auto",
+    groups: Sequence[RobotGroup] | None = None,
 ) -> VecEnv:
     """``n_envs`` PhantomX robots as one SB3 VecEnv: ``robots_per_process`` robots per worker
     process (None: all in one), or all in this process when ``subprocess`` is False or one
-    process would do. Robot j is seeded ``seed + j`` at the first reset."""
+    process would do. Robot j is seeded ``seed + j`` at the first reset. ``groups``: a task
+    mixture (:mod:`hexapod_gym.rl.mixture`; its robots must number ``n_envs``), each group's
+    robots with their own env keyword arguments (``env_kwargs`` is then unused)."""
     kwargs = dict(env_kwargs or {})
     k = n_envs if robots_per_process is None else int(robots_per_process)
     counts = split_robots(n_envs, k)
+    if groups is not None and sum(g.robots for g in groups) != n_envs:
+        raise ValueError(f"the task mixture has {sum(g.robots for g in groups)} robots, "
+                         f"n_envs is {n_envs}")
     if subprocess and len(counts) > 1:
-        venv: VecEnv = MultiProcessVecEnv(counts, action_repeat=action_repeat,
-                                          controller=controller, **kwargs)
+        venv: VecEnv = (MultiProcessVecEnv(counts, action_repeat=action_repeat,
+                                           controller=controller, groups=groups)
+                        if groups is not None else
+                        MultiProcessVecEnv(counts, action_repeat=action_repeat,
+                                           controller=controller, **kwargs))
+    elif groups is not None:
+        venv = _segments_vec_env([(g.robots, g.env_kwargs) for g in groups], action_repeat,
+                                 controller)
     else:
         venv = SB3VectorEnv(n_envs, action_repeat=action_repeat, controller=controller,
                             **kwargs)
