@@ -38,7 +38,6 @@ one its options describe. Adding an experiment: one :class:`Experiment` in ``_ma
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -78,8 +77,6 @@ FULL_SPEED_M_S = params_for("walking").gait.full_speed_m_s
 #: Length of the walking experiments' episodic form [s] (2000 control periods: Table E.1 is
 #: crossed in ~15 s at full speed from the env's start, x = -0.7 m).
 EPISODE_WALK_S = 20.0
-#: Old names of experiments, still accepted (with a DeprecationWarning) by :func:`get_experiment`.
-ALIASES = {"walk": "walk_table_e1", "walk_blocks": "walk_table_e1"}
 #: Distance from the block field's edge to {B} at the start/stop [m]: the front feet reach
 #: 0.220 m ahead of {B} (Appendix C walking stance) plus a swing amplitude (~0.043 m at full
 #: speed) and a few cm, so that the standing robot has no foot on the field.
@@ -580,11 +577,7 @@ def experiment_names(reproduced_only: bool = False) -> list[str]:
 
 
 def get_experiment(name: str) -> Experiment:
-    """The experiment ``name`` (an old alias warns); ValueError listing the valid names."""
-    if isinstance(name, str) and name in ALIASES:
-        warnings.warn(f"experiment {name!r} is now called {ALIASES[name]!r}",
-                      DeprecationWarning, stacklevel=2)
-        name = ALIASES[name]
+    """The experiment ``name``; ValueError listing the valid names."""
     try:
         return EXPERIMENTS[name]
     except (KeyError, TypeError):

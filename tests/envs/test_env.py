@@ -455,11 +455,10 @@ def test_task_options_shape_the_schedule_and_are_checked(backend):
         make(backend=backend, task="jump")
 
 
-def test_old_task_name_still_works_with_a_warning(backend):
-    with pytest.warns(DeprecationWarning, match="walk_table_e1"):
-        env = make(backend=backend, task="walk")
-    assert env.unwrapped.task == "walk_table_e1"
-    env.close()
+def test_the_old_task_names_are_gone(backend):
+    for old in ("walk", "walk_blocks"):  # the old names of walk_table_e1, no longer aliases
+        with pytest.raises(ValueError, match="unknown experiment .*walk_table_e1"):
+            make(backend=backend, task=old)
 
 
 def test_residual_action_moves_the_foot_z_references_within_the_bound(backend):

@@ -218,6 +218,10 @@ KINEMATICS_REFERENCES: dict[str, str] = {
         "abd76159d8474935461a5441260d63af6fba81d4d0e2512030be435a33beb5f1",
     "x86-64-v3 (AVX2)":
         "13c8710fcaddb9d2b1521c989fabbe130f87c9b805dc1d4f38cb1675d80225a8",
+    # numpy 2.4.6 (AVX-512 machine): c6a2c22 itself hashes so with it; the env and backend
+    # digests are unchanged there, only the IK / posture estimate's kernels moved
+    "AVX-512, numpy 2.4.6":
+        "a4a230b838d053797a6c1e38b7e8b949d080f5bbe43389cf81876ca0b94b7895",
 }
 
 
