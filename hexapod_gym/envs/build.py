@@ -37,8 +37,13 @@ from hexapod_gym.episode.tasks import PostureTask
 from hexapod_gym.robot import geometry
 from hexapod_gym.terrain.base import Terrain
 from hexapod_gym.terrain.blocks import BlockField
+from hexapod_gym.terrain.ladder import N_LEVELS, check_level
+from hexapod_gym.terrain.registry import LADDER_TERRAINS
 
-__all__ = ["CROSSED_MARGIN_M", "EnvEpisodes", "ResetDraw", "build"]
+__all__ = ["CROSSED_MARGIN_M", "RESET_OPTIONS", "EnvEpisodes", "ResetDraw", "build"]
+
+#: The env's reset options: a terrain seed (random terrains), a ladder level (ladder terrains).
+RESET_OPTIONS = ("terrain_seed", "ladder_level")
 
 #: How far past the block field's far edge {B} must get to have crossed it [m]: the rear feet
 #: stand 0.22 m behind {B} (geometry.initial_foot_positions_body).
@@ -49,12 +54,14 @@ CROSSED_MARGIN_M = 0.25
 class ResetDraw:
     """What one reset drew: the backend's seed, the episode's simulator configuration (the
     domain randomisation applied), the randomised parameters (``drawn``, name -> value) and
-    the terrain seed (None on a fixed terrain)."""
+    the terrain seed (None on a fixed terrain) and the terrain's name (the config's, or the
+    ladder level a ``ladder_level`` reset option picked)."""
 
     backend_seed: int
     sim_config: SimConfig
     drawn: dict[str, Any]
     terrain_seed: int | None
+    terrain_name: str = ""
 
 
 class EnvEpisodes:
@@ -85,17 +92,22 @@ class EnvEpisodes:
         self.slot = BackendSlot(cfg.backend, plan.real_config, cfg.hil_mode)
         self.terrain: Terrain | None = None
         self.terrain_seed: int | None = None
+        self.terrain_name = plan.terrain_name
         self.sim_config = plan.base_sim_config
 
     def draw(self, rng: np.random.Generator, seed: int | None,
              options: dict[str, Any]) -> ResetDraw:
         """The reset's draws, in a fixed order: the backend seed (``seed`` itself without
         domain randomisation, else from ``rng``), the randomised parameters, the terrain seed
-        (``options["terrain_seed"]``, else one of the pool, else the config's). ValueError on
-        an unknown option or a terrain seed for a fixed terrain."""
-        unknown = set(options) - {"terrain_seed"}
+        (``options["terrain_seed"]``, else one of the pool, else the config's). On a ladder
+        terrain (``ladder_<level>``), ``options["ladder_level"]`` picks the episode's level
+        instead of the config's (a curriculum's, :mod:`hexapod_gym.envs.curriculum`; no draw).
+        ValueError on an unknown option, a terrain seed for a fixed terrain or a level off a
+        ladder or out of its range."""
+        unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; known: ['terrain_seed']")
+            raise ValueError(f"unknown reset options {sorted(unknown)}; known: "
+                             f"{list(RESET_OPTIONS)}")
         plan, dr = self.plan, self.config.domain_randomization
         if seed is not None and dr is None:
             backend_seed = int(seed)
@@ -115,7 +127,16 @@ class EnvEpisodes:
         elif "terrain_seed" in options:
             raise ValueError(f"terrain_seed only applies to random terrains, not "
                              f"{plan.terrain_name!r}")
-        return ResetDraw(backend_seed, cfg, drawn, terrain_seed)
+        name = plan.terrain_name
+        if "ladder_level" in options:
+            material = name.removesuffix("_rigid")
+            if plan.fixed_terrain is not None or material not in LADDER_TERRAINS:
+                raise ValueError(f"ladder_level only applies to a ladder terrain "
+                                 f"(ladder_0 .. ladder_{N_LEVELS - 1}, or _rigid), not "
+                                 f"{name!r}")
+            name = (f"ladder_{check_level(options['ladder_level'])}"
+                    + name[len(material):])
+        return ResetDraw(backend_seed, cfg, drawn, terrain_seed, name)
 
     def open(self, rng: np.random.Generator, seed: int | None,
              options: dict[str, Any]) -> tuple[Episode, ResetDraw]:
@@ -123,10 +144,11 @@ class EnvEpisodes:
         changed -, the backend (re)opened on it, the task's state source and finish line, the
         force source): (episode, draw)."""
         d = self.draw(rng, seed, options)
-        if self.terrain is None or d.terrain_seed != self.terrain_seed:
+        if self.terrain is None or d.terrain_seed != self.terrain_seed or \
+                d.terrain_name != self.terrain_name:
             self.terrain = self.plan.make_terrain(
-                d.terrain_seed if d.terrain_seed is not None else 0)
-            self.terrain_seed = d.terrain_seed
+                d.terrain_seed if d.terrain_seed is not None else 0, d.terrain_name)
+            self.terrain_seed, self.terrain_name = d.terrain_seed, d.terrain_name
         self.sim_config = d.sim_config
         backend, state = self.slot.open(d.sim_config, self.terrain, d.backend_seed,
                                         self.plan.start_xy_m)

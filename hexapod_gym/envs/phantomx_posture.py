@@ -76,6 +76,8 @@ class PhantomXPostureEnv(gym.Env):
     Info: the reward terms and the period's state (:meth:`~hexapod_gym.episode.tasks.
     PostureTask.step_info`; the card's "Info"); the last step's ``episode_metrics``. ``reset``
     returns the seeds, terrain, the domain randomisation draws, ``backend``, ``ground_truth``.
+    Reset options: ``terrain_seed`` (a random terrain's seed), ``ladder_level`` (a ladder
+    terrain's level for this episode: a curriculum's, :mod:`hexapod_gym.envs.curriculum`).
 
     Backends: ``"sim"`` (PyBullet, the default) and ``"mujoco"`` simulate, with ground truth;
     ``"emulated"`` and ``"real"`` are the real robot's stack (the card's "Backends": what the
@@ -222,7 +224,7 @@ class PhantomXPostureEnv(gym.Env):
         self._needs_reset = False
         self._wall_start = time.perf_counter()
         obs = self._observe(None)
-        info = {"task": self.task, "terrain": self.terrain_name,
+        info = {"task": self.task, "terrain": self._episodes.terrain_name,
                 "terrain_seed": draw.terrain_seed, "backend_seed": draw.backend_seed,
                 "domain_randomization": draw.drawn, "time_s": 0.0,
                 "backend": self.backend_name, "ground_truth": self._task.state.ground_truth}

@@ -75,9 +75,10 @@ class EnvPlan:
     keep_trace: bool
     real_config: Any
 
-    def make_terrain(self, seed: int) -> Terrain:
-        """The episode's terrain for terrain seed ``seed`` (the fixed one when given)."""
-        return _terrain(self.fixed_terrain, self.terrain_name, self.task_options, seed,
+    def make_terrain(self, seed: int, name: str | None = None) -> Terrain:
+        """The episode's terrain for terrain seed ``seed`` (the fixed one when given); ``name``:
+        another registry terrain than the config's (a ladder level a curriculum picked)."""
+        return _terrain(self.fixed_terrain, name or self.terrain_name, self.task_options, seed,
                         self.start_xy_m, self.start_yaw_rad, self.params)
 
 

@@ -102,6 +102,12 @@ class PhantomXVectorEnv(VectorEnv):
         :mod:`hexapod_gym.core.episode` (True, the default) or robot by robot (False); the
         same results bit for bit. A robot with a setpoint schedule still to apply or an
         estimated force source keeps the per-robot path for that episode.
+    curriculum: the terrain ladder's curriculum over the robots
+        (:class:`~hexapod_gym.envs.curriculum.LadderCurriculum`'s keyword arguments, e.g.
+        ``{"max_init_level": 3, "seed": 0}``; the env's terrain a ladder level): each reset
+        of robot i walks its present level (the ``ladder_level`` reset option), each ended
+        walk moves it up (crossed) or down, and the ended episode's info holds its
+        ``ladder_level``. None (default): no curriculum.
     **env_kwargs: the keyword arguments of :class:`PhantomXPostureEnv`, the same for every
         robot (``render_mode="human"`` only with N = 1).
     """
@@ -116,6 +122,7 @@ class PhantomXVectorEnv(VectorEnv):
         copy: bool = True,
         batched_physics: bool = True,
         batched_episode: bool = True,
+        curriculum: dict[str, Any] | None = None,
         **env_kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or \
@@ -139,7 +146,17 @@ class PhantomXVectorEnv(VectorEnv):
         if env_kwargs.get("backend") == "real" and num_envs > 1:
             raise ValueError("backend='real' is the one robot of backend_config: only with "
                              "num_envs=1")
+        if curriculum is not None and not isinstance(curriculum, dict):
+            raise ValueError(f"curriculum must be a dict of LadderCurriculum keyword arguments "
+                             f"or None, got {curriculum!r}")
         self.num_envs = int(num_envs)
+        #: The terrain ladder's curriculum (None: none); its level of each robot's episode.
+        self.curriculum = None
+        self.episode_ladder_level: list[int | None] = [None] * self.num_envs
+        if curriculum is not None:
+            from hexapod_gym.envs.curriculum import LadderCurriculum
+
+            self.curriculum = LadderCurriculum(self.num_envs, **curriculum)
         self.action_repeat = int(action_repeat)
         self.copy = bool(copy)
         self.env_kwargs = dict(env_kwargs)
@@ -273,9 +290,14 @@ class PhantomXVectorEnv(VectorEnv):
                                          self._obs_list(), self._observations)
         return (deepcopy(self._observations) if self.copy else self._observations), infos
 
-    def _reset_robot(self, i: int, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
-        """Robot i's env reset, its episode taken into the batched episode layer."""
-        out = self.envs[i].reset(**kwargs)
+    def _reset_robot(self, i: int, seed: int | None = None,
+                     options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Robot i's env reset (on its curriculum level, where there is one), its episode
+        taken into the batched episode layer."""
+        if self.curriculum is not None:
+            options = {**self.curriculum.reset_options(i), **(options or {})}
+            self.episode_ladder_level[i] = int(options["ladder_level"])
+        out = self.envs[i].reset(seed=seed, options=options)
         if self.batched_episodes is not None:
             self.batched_episodes.load(i)
         return out
@@ -323,6 +345,9 @@ class PhantomXVectorEnv(VectorEnv):
                 self._truncations[i] = trunc
                 if term or trunc:
                     self._needs_reset[i] = True
+                    if self.curriculum is not None:
+                        info = {**info, "ladder_level": self.episode_ladder_level[i]}
+                        self.curriculum.episode_end(i, info)
                     if mode == AutoresetMode.SAME_STEP:
                         self.robot_finals[i] = (obs, info)
                         finals[i] = {"final_obs": obs, "final_info": info}

@@ -105,6 +105,11 @@ class PolicySpec:
         return out
 
 
+#: Task names that older provenance files record, renamed since (a file is read as it was
+#: written; the env itself no longer takes the old names).
+PROVENANCE_TASK_RENAMES = {"walk": "walk_table_e1", "walk_blocks": "walk_table_e1"}
+
+
 def resolve(name: str | Path) -> PolicySpec:
     """The :class:`PolicySpec` a policy name or path stands for (module docstring)."""
     name = str(name)
@@ -152,6 +157,8 @@ def _trained(zip_path: Path, folder: Path) -> PolicySpec:
         try:
             config = json.loads(prov.read_text())["config"]
             env_kwargs = dict(config.get("env_kwargs") or {})
+            if env_kwargs.get("task") in PROVENANCE_TASK_RENAMES:
+                env_kwargs["task"] = PROVENANCE_TASK_RENAMES[env_kwargs["task"]]
             repeat = int(config.get("action_repeat", 1))
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise PolicyLoadError(f"{prov}: not a training provenance file ({exc})") from None

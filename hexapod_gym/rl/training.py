@@ -278,7 +278,8 @@ class EpisodeTermsLogger(BaseCallback):
     roll and pitch [deg], height error [m], fall, distance [m], ...). Values are averaged over
     the episodes that ended since the last dump and written with SB3's logger at its next dump
     (``record_mean``). ``group_names`` (one per robot: a task mixture's groups) adds the same
-    per group, ``posture/<group>/<metric>`` and ``reward_terms/<group>/<term>``."""
+    per group, ``posture/<group>/<metric>`` and ``reward_terms/<group>/<term>``. A curriculum's
+    episodes add their ladder level, ``curriculum/[<group>/]ladder_level``."""
 
     def __init__(self, group_names: list[str] | None = None) -> None:
         super().__init__()
@@ -301,6 +302,10 @@ class EpisodeTermsLogger(BaseCallback):
                 if k.startswith("reward_") and np.isscalar(v):
                     sums[k] = sums.get(k, 0.0) + float(v)
             if dones is not None and bool(dones[i]):
+                if info.get("ladder_level") is not None:  # a curriculum's episode
+                    pre = "" if self.group_names is None else f"{self.group_names[i]}/"
+                    self.logger.record_mean(f"curriculum/{pre}ladder_level",
+                                            float(info["ladder_level"]))
                 prefixes = [""] if self.group_names is None else ["", f"{self.group_names[i]}/"]
                 for pre in prefixes:
                     for k, v in sums.items():

@@ -47,15 +47,15 @@ __all__ = ["GroupedVecEnv", "MultiProcessVecEnv", "SB3VectorEnv", "make_robot_ve
 class SB3VectorEnv(VecEnv):
     """SB3 VecEnv of N robots stepped in this process by one PhantomXVectorEnv.
 
-    num_envs: robots N. action_repeat, controller: as PhantomXVectorEnv.
+    num_envs: robots N. action_repeat, controller, curriculum: as PhantomXVectorEnv.
     **env_kwargs: PhantomXPostureEnv keyword arguments (the same for every robot).
     """
 
     def __init__(self, num_envs: int, *, action_repeat: int = 1, controller: str = "auto",
-                 **env_kwargs: Any) -> None:
+                 curriculum: dict[str, Any] | None = None, **env_kwargs: Any) -> None:
         self.vec = PhantomXVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
                                      action_repeat=action_repeat, controller=controller,
-                                     copy=False, **env_kwargs)
+                                     copy=False, curriculum=curriculum, **env_kwargs)
         self.vec.batch_infos = False
         self.render_mode = self.vec.render_mode
         super().__init__(num_envs, self.vec.single_observation_space,
@@ -471,8 +471,8 @@ def make_robot_vec_env(
                         MultiProcessVecEnv(counts, action_repeat=action_repeat,
                                            controller=controller, **kwargs))
     elif groups is not None:
-        venv = _segments_vec_env([(g.robots, g.env_kwargs) for g in groups], action_repeat,
-                                 controller)
+        venv = _segments_vec_env([(g.robots, g.vector_env_kwargs) for g in groups],
+                                 action_repeat, controller)
     else:
         venv = SB3VectorEnv(n_envs, action_repeat=action_repeat, controller=controller,
                             **kwargs)

@@ -39,6 +39,34 @@ def test_groups_merge_their_overrides_over_the_base_and_null_removes_a_key():
     assert robot_group_names(groups) == ["blocks", "blocks", "walk_flat", "steps", "steps"]
 
 
+def test_a_group_may_walk_the_terrain_ladder_with_a_curriculum():
+    mix = [{"robots": 3},
+           {"name": "ladder", "robots": 2, "env_kwargs": {"terrain": "ladder_0"},
+            "curriculum": {"max_init_level": 3, "seed": 1}}]
+    blocks, lad = parse_task_mixture(mix, 5, KW)
+    assert blocks.curriculum is None and blocks.vector_env_kwargs == KW
+    assert lad.vector_env_kwargs == {**KW, "terrain": "ladder_0",
+                                     "curriculum": {"max_init_level": 3, "seed": 1}}
+    assert "curriculum" not in lad.env_kwargs
+    venv = make_robot_vec_env(5, 0, None, subprocess=False, groups=[blocks, lad])
+    try:
+        venv.reset()
+        ladder_vec = venv.groups[1].vec
+        assert ladder_vec.curriculum is not None and venv.groups[0].vec.curriculum is None
+        assert [r["terrain"] for r in ladder_vec.robot_infos] == [
+            f"ladder_{k}" for k in ladder_vec.curriculum.level]
+    finally:
+        venv.close()
+    with pytest.raises(ValueError, match="must be a ladder level"):
+        parse_task_mixture([{"robots": 5, "curriculum": {}}], 5, KW)
+    with pytest.raises(ValueError, match="curriculum: .*max_init_level"):
+        parse_task_mixture([{"robots": 5, "env_kwargs": {"terrain": "ladder_0"},
+                             "curriculum": {"max_init_level": 99}}], 5, KW)
+    with pytest.raises(ValueError, match="curriculum: .*unexpected keyword"):
+        parse_task_mixture([{"robots": 5, "env_kwargs": {"terrain": "ladder_0"},
+                             "curriculum": {"levels": 3}}], 5, KW)
+
+
 @pytest.mark.parametrize("mixture, match", [
     ([], "non-empty list"),
     ({"robots": 5}, "non-empty list"),
@@ -177,6 +205,7 @@ class _TwoTaskPendulum(gym.Wrapper):
         info = {**info, "reward_constant": 1.0}
         if term or trunc:
             info["episode_metrics"] = {"rms_roll_deg": float(self.index)}
+            info["ladder_level"] = self.index + 1  # as a curriculum's ended episode
         return obs, r, term, trunc, info
 
 
@@ -199,6 +228,8 @@ def test_tensorboard_gets_each_groups_metrics_beside_the_pooled_ones(tmp_path):
     assert float(last["posture/b/rms_roll_deg"]) == 3.0  # robots 1 and 2: (2 + 4) / 2
     assert float(last["posture/rms_roll_deg"]) == 2.0  # pooled over all three
     assert float(last["reward_terms/b/constant"]) == 50.0
+    assert float(last["curriculum/b/ladder_level"]) == 4.0
+    assert float(last["curriculum/a/ladder_level"]) == 1.0
     with pytest.raises(ValueError, match="2 group names for 3 robots"):
         PPO("MlpPolicy", env, n_steps=100, seed=0, device="cpu").learn(
             100, callback=EpisodeTermsLogger(["a", "b"]))
