@@ -25,7 +25,7 @@ def test_missing_resources_list_what_exists():
     with pytest.raises(FileNotFoundError, match=r"no shipped policy 'nope' .*shipped: .*ppo_resid"):
         resources.shipped_policy_dir("nope")
     with pytest.raises(FileNotFoundError,
-                       match=r"no training config .td3. .*available: ppo, ppo_posture, ppo_posture_mixture_mujoco, ppo_posture_tuned, ppo_posture_tuned_mujoco, sac"):
+                       match=r"no training config .td3. .*available: ppo, ppo_posture, ppo_posture_mixture_mujoco, ppo_posture_tuned, ppo_posture_tuned_mujoco, sac, sac_posture_mixture_mujoco"):
         resources.training_config_path("td3")
 
 

@@ -233,3 +233,27 @@ def test_tensorboard_gets_each_groups_metrics_beside_the_pooled_ones(tmp_path):
     with pytest.raises(ValueError, match="2 group names for 3 robots"):
         PPO("MlpPolicy", env, n_steps=100, seed=0, device="cpu").learn(
             100, callback=EpisodeTermsLogger(["a", "b"]))
+
+
+def test_every_committed_training_config_loads_with_its_mixture():
+    """Each YAML under train/ (the ablations' too) is read and checked as `hexapod-gym train`
+    reads it; the mixture recipes' groups cover their robots and share one history."""
+    from pathlib import Path
+
+    from hexapod_gym.rl.hyperparams import ALGOS, load_config
+
+    root = Path(__file__).resolve().parents[2] / "train"
+    paths = sorted(root.rglob("*.yml"))
+    assert len(paths) >= 8
+    mixtures = 0
+    for path in paths:
+        algo = next((a for a in ALGOS if path.stem.startswith(a)), None)
+        assert algo is not None, f"{path.name}: no algorithm prefix ({ALGOS})"
+        cfg = load_config(path, "PhantomXPosture-v0", algo)
+        groups = cfg.robot_groups()
+        if groups is not None:
+            mixtures += 1
+            assert sum(g.robots for g in groups) == cfg.n_envs
+            assert {g.env_kwargs.get("observation_history") for g in groups} == {
+                cfg.env_kwargs.get("observation_history")}
+    assert mixtures == 3  # PPO, SAC and the PPO ladder ablation
