@@ -26,11 +26,22 @@ MAX_SHIPPED_BYTES = 5 * 1024 * 1024
 #: validation curve: the reward terms, the episode posture metrics and SB3's mean return.
 TRAINING_CURVES = "training_curves.json"
 CURVE_TAGS = ("rollout/ep_rew_mean", "reward_terms/", "posture/rms_", "posture/max_abs_",
-              "posture/fell", "posture/distance_x_m")
+              "posture/fell", "posture/distance_x_m", "curriculum/")
+
+
+def kept_curve(tag: str) -> bool:
+    """Whether :func:`training_curves` keeps ``tag``: one of :data:`CURVE_TAGS`, or its per-group
+    form of a task mixture (``posture/<group>/rms_roll_deg``, ``reward_terms/<group>/tilt``)."""
+    if tag.startswith(CURVE_TAGS):
+        return True
+    head, _, rest = tag.partition("/")
+    group, _, metric = rest.partition("/")
+    return bool(group and metric) and head in ("posture", "reward_terms") and \
+        f"{head}/{metric}".startswith(CURVE_TAGS)
 
 
 def training_curves(run_dir: Path) -> dict[str, list[list[float]]]:
-    """``{tag: [[step, value], ...]}`` of the :data:`CURVE_TAGS` scalars in ``run_dir/tb``
+    """``{tag: [[step, value], ...]}`` of the kept scalars (:func:`kept_curve`) in ``run_dir/tb``
     (every event file, in step order); {} when there is no log or no TensorBoard."""
     files = sorted((Path(run_dir) / "tb").glob("*/events.out.tfevents.*"))
     if not files:
@@ -44,7 +55,7 @@ def training_curves(run_dir: Path) -> dict[str, list[list[float]]]:
         acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
         acc.Reload()
         for tag in acc.Tags().get("scalars", []):
-            if tag.startswith(CURVE_TAGS):
+            if kept_curve(tag):
                 out.setdefault(tag, []).extend([float(e.step), float(e.value)]
                                                for e in acc.Scalars(tag))
     return {t: sorted(v) for t, v in sorted(out.items())}

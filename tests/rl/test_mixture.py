@@ -257,3 +257,15 @@ def test_every_committed_training_config_loads_with_its_mixture():
             assert {g.env_kwargs.get("observation_history") for g in groups} == {
                 cfg.env_kwargs.get("observation_history")}
     assert mixtures == 3  # PPO, SAC and the PPO ladder ablation
+
+
+def test_ship_keeps_each_groups_curves_and_the_curriculum():
+    from hexapod_gym.rl.ship import kept_curve
+
+    for tag in ("posture/rms_roll_deg", "posture/blocks/rms_roll_deg", "posture/stand/fell",
+                "reward_terms/flat/tilt", "curriculum/ladder/ladder_level",
+                "curriculum/ladder_level", "rollout/ep_rew_mean"):
+        assert kept_curve(tag), tag
+    for tag in ("posture/blocks/steps", "posture/steps", "train/loss", "posture/a/b/rms_x",
+                "rollout/blocks/ep_rew_mean"):
+        assert not kept_curve(tag), tag
