@@ -123,6 +123,9 @@ class BatchedEpisodes:
         self.hist_r = z((n, k_hist, ob._reading.size))
         self.hist_a = z((n, k_hist, self.n_act))
         self.hist_empty = np.ones(n, dtype=np.bool_)
+        # the plant parameters (privileged_plant; after the history), constant per episode
+        self.plant_slice = ob.slices.get("plant_parameters")
+        self.plant = z((n, len(ob.plant_values)))
         # keep_trace: the samples since the last flush into the task's PostureTrace
         self.keep_trace = np.array([env._task.keep_trace for env in envs], dtype=np.bool_)
         self.trace_buf = z((n, 256, 11))
@@ -179,6 +182,9 @@ class BatchedEpisodes:
             self.hist_r[i] = ob._hist_readings
             self.hist_a[i] = ob._hist_actions
             self.hist_empty[i] = ob._hist_empty
+        if self.plant_slice is not None:
+            sl = self.plant_slice
+            self.plant[i] = np.clip(ob.plant_values, self.low[sl], self.high[sl])
         self.trace_len[i] = 0
         if task.keep_trace:
             task.pending_trace = lambda: self._flush_trace(i)
@@ -318,6 +324,8 @@ class BatchedEpisodes:
                            self.hist_r, self.hist_a, self.hist_empty)
             k.history_observations(rows, self.history_start, self.hist_r, self.hist_a,
                                    self.low, self.high, obs)
+        if self.plant_slice is not None:
+            obs[rows, self.plant_slice] = self.plant[rows]
         return self._results(robots, obs, positions)
 
     def _results(self, robots: list[int], obs: np.ndarray, positions: dict) -> dict[int, tuple]:

@@ -81,7 +81,8 @@ class EnvEpisodes:
         period = plan.base_sim_config.control_period_s
         self.observation = ObservationBuilder(
             cfg.control_mode, params, force_range_n=plan.base_sim_config.foot_force.range_n,
-            privileged=cfg.privileged_observations, history=cfg.observation_history)
+            privileged=cfg.privileged_observations, history=cfg.observation_history,
+            plant=cfg.privileged_plant)
         self.controller = (PostureController(params, cfg.controller_mode, period)
                            if cfg.control_mode == "residual" else None)
         ref_gait = (make_gait(params.gait, params.distribution.stance_threshold_m)
@@ -150,6 +151,8 @@ class EnvEpisodes:
                 d.terrain_seed if d.terrain_seed is not None else 0, d.terrain_name)
             self.terrain_seed, self.terrain_name = d.terrain_seed, d.terrain_name
         self.sim_config = d.sim_config
+        if self.observation.plant:
+            self.observation.set_plant(d.sim_config)
         backend, state = self.slot.open(d.sim_config, self.terrain, d.backend_seed,
                                         self.plan.start_xy_m)
         task = self.task

@@ -149,6 +149,9 @@ class EnvConfig:
         field, None = never.
     reward_weights: RewardWeights or dict (coerced to RewardWeights here).
     privileged_observations: append ground truth.
+    privileged_plant: append the episode's plant parameters (``plant_parameters``, the last
+        slice: command latency, compliance, friction, payload, ...), for an asymmetric critic
+        (:mod:`hexapod_gym.rl.asymmetric`); simulated backends only.
     observation_history: append the last k control periods' readings and the actions applied
         after them (0 = none, at most 20; the observation's ``history_*`` slices): the memory
         from which a memoryless policy can infer the plant's command latency and compliance.
@@ -197,6 +200,7 @@ class EnvConfig:
     finish_x_m: float | str | None = "auto"
     reward_weights: RewardWeights | Mapping[str, float] | None = None
     privileged_observations: bool = False
+    privileged_plant: bool = False
     observation_history: int = 0
     render_mode: str | None = None
     render_width: int = 320
@@ -271,6 +275,7 @@ class EnvConfig:
                                                0.0))
         put(self, "privileged_observations",
             _flag("privileged_observations", self.privileged_observations))
+        put(self, "privileged_plant", _flag("privileged_plant", self.privileged_plant))
         put(self, "observation_history", _integer("observation_history",
                                                   self.observation_history, 0))
         if self.observation_history > MAX_OBSERVATION_HISTORY:
@@ -285,7 +290,9 @@ class EnvConfig:
         if backend not in SIM_BACKENDS:
             for what, asked in (("rendering (render_mode)", self.render_mode is not None),
                                 ("domain randomisation", self.domain_randomization is not None),
-                                ("privileged observations", self.privileged_observations)):
+                                ("privileged observations", self.privileged_observations),
+                                ("the plant parameters (privileged_plant)",
+                                 self.privileged_plant)):
                 if asked:
                     raise ValueError(f"{what} needs the simulator: only with backend='sim', "
                                      f"not backend={backend!r}")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -64,6 +65,10 @@ SLICE_CONTENT: dict[str, str] = {
     "base_linear_velocity": "body COM velocity, world [m/s]",
     "base_angular_velocity": "body angular velocity, world [rad/s]",
     "true_roll_pitch": "the simulator's roll, pitch [rad]",
+    "plant_parameters": "the episode's plant, each over its scale (PLANT_PARAMETERS: command "
+                        "latency, compliance slope / margin, punch, torque limit, supply voltage, "
+                        "Coulomb / viscous friction, setpoint lag, payload, foot friction) "
+                        "[-]; for a critic (rl.asymmetric)",
 }
 #: Slices only some layouts have: the controller's outputs (residual mode) and the simulator's
 #: ground truth (``privileged``).
@@ -77,7 +82,37 @@ HISTORY_READING_SIZE = geometry.N_SERVOS + 2 + 3 + geometry.N_LEGS
 #: latency range many times (20-50 ms, randomization.DEFAULT_RANGES' source).
 MAX_OBSERVATION_HISTORY = 20
 PRIVILEGED_SLICES = ("base_position", "base_linear_velocity", "base_angular_velocity",
-                     "true_roll_pitch")
+                     "true_roll_pitch", "plant_parameters")
+#: The episode's plant in the critic-only ``plant_parameters`` slice (``privileged_plant``):
+#: (name, SimConfig attribute path, scale); each value is divided by its scale, the upper end of
+#: the widest range searched or randomised for it (randomization.DomainRandomization, the plant
+#: identification's knobs), so each lies in about [0, 1].
+PLANT_PARAMETERS = (
+    ("command_latency_steps", "command_latency_steps", 5.0),
+    ("compliance_slope_ticks", "actuator.compliance_slope_ticks", 128.0),
+    ("compliance_margin_ticks", "actuator.compliance_margin_ticks", 8.0),
+    ("punch", "actuator.punch", 64.0),
+    ("torque_limit", "actuator.torque_limit", 1023.0),
+    ("supply_voltage_v", "actuator.supply_voltage_v", 12.4),
+    ("coulomb_friction_nm", "actuator.coulomb_friction_nm", 0.1),
+    ("viscous_friction_nm_s", "actuator.viscous_friction_nm_s", 0.05),
+    ("setpoint_time_constant_s", "actuator.setpoint_time_constant_s", 0.05),
+    ("payload_kg", "payload_kg", 0.3),
+    ("foot_friction", "foot_friction", 1.0),
+)
+#: Bound of each scaled plant parameter (a value beyond it is clipped, as every entry).
+PLANT_PARAMETER_BOUND = 4.0
+
+
+def plant_parameters(sim_config: Any) -> np.ndarray:
+    """The scaled plant parameters of ``sim_config`` (:data:`PLANT_PARAMETERS`), float64."""
+    out = np.empty(len(PLANT_PARAMETERS))
+    for j, (_, path, scale) in enumerate(PLANT_PARAMETERS):
+        v: Any = sim_config
+        for attr in path.split("."):
+            v = getattr(v, attr)
+        out[j] = float(v) / scale
+    return out
 
 
 def _bound_text(low: np.ndarray, high: np.ndarray) -> str:
@@ -99,7 +134,7 @@ def observation_table(force_range_n: float = DEFAULT_FORCE_RANGE_N) -> str:
 
     params = params_for("walking")
     full = ObservationBuilder("residual", params, force_range_n=force_range_n, privileged=True,
-                              history=1)
+                              history=1, plant=True)
     rows = ["| slice | size | content [unit] | bound |", "|---|---|---|---|"]
     for name, sl in full.slices.items():
         if name not in SLICE_CONTENT:
@@ -115,7 +150,8 @@ def observation_table(force_range_n: float = DEFAULT_FORCE_RANGE_N) -> str:
                                     privileged=True).size - residual
     return ("\n".join(rows) + f"\n\nSizes: {servo} (servo), {residual} (residual), "
             f"+{privileged} with `privileged_observations=True`, +k × "
-            f"({HISTORY_READING_SIZE} + the action's size) with `observation_history=k`.\n")
+            f"({HISTORY_READING_SIZE} + the action's size) with `observation_history=k`, "
+            f"+{len(PLANT_PARAMETERS)} with `privileged_plant=True` (last).\n")
 
 
 class ObservationBuilder:
@@ -129,11 +165,13 @@ class ObservationBuilder:
     history: append the last ``history`` periods' readings and the actions applied after them
         (the memory from which a memoryless policy can infer the plant's latency and
         compliance); the caller gives each period's action to :meth:`record_action`.
+    plant: append the episode's plant parameters (``plant_parameters``, last; the caller sets
+        them per episode with :meth:`set_plant`): privileged, for an asymmetric critic.
     """
 
     def __init__(self, control_mode: str, params: PostureParams, *,
                  force_range_n: float = DEFAULT_FORCE_RANGE_N, privileged: bool = False,
-                 history: int = 0) -> None:
+                 history: int = 0, plant: bool = False) -> None:
         if control_mode not in ("residual", "servo"):
             raise ValueError(f"control_mode must be 'residual' or 'servo', got {control_mode!r}")
         if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or not (
@@ -142,6 +180,8 @@ class ObservationBuilder:
                              f"{MAX_OBSERVATION_HISTORY}] periods, got {history!r}")
         self.control_mode = control_mode
         self.privileged = bool(privileged)
+        self.plant = bool(plant)
+        self.plant_values = np.zeros(len(PLANT_PARAMETERS))
         self.history = int(history)
         self.action_size = geometry.N_LEGS if control_mode == "residual" else geometry.N_SERVOS
         self._build_layout(float(force_range_n))
@@ -193,6 +233,9 @@ class ObservationBuilder:
             layout += [("history_readings", reading_lo * k, reading_hi * k),
                        ("history_actions", [-1.0] * (k * self.action_size),
                         [1.0] * (k * self.action_size))]
+        if self.plant:  # after the history: the layouts without it are unchanged
+            n = len(PLANT_PARAMETERS)
+            layout += [("plant_parameters", [0.0] * n, [PLANT_PARAMETER_BOUND] * n)]
         self.slices: dict[str, slice] = {}
         lows: list[float] = []
         highs: list[float] = []
@@ -244,6 +287,10 @@ class ObservationBuilder:
         self.feet_in_contact = 0
         self._hist_empty = True
         self._action[:] = 0.0
+
+    def set_plant(self, sim_config: Any) -> None:
+        """The episode's plant for the ``plant_parameters`` slice (:func:`plant_parameters`)."""
+        self.plant_values = plant_parameters(sim_config)
 
     def record_action(self, action: np.ndarray) -> None:
         """The action applied after this period's reading (the history's; the env clips it
@@ -371,6 +418,8 @@ class ObservationBuilder:
         if self.history:
             buf[sl["history_readings"]] = self._hist_readings.reshape(-1)
             buf[sl["history_actions"]] = self._hist_actions.reshape(-1)
+        if self.plant:
+            buf[sl["plant_parameters"]] = self.plant_values
         tmp = self._tmp
         np.maximum(buf, self.low, out=tmp)
         np.minimum(tmp, self.high, out=tmp)

@@ -99,7 +99,8 @@ class PolicySpec:
             mode = get_experiment(env_kwargs.get("task", "walk_table_e1")).episodic.params
             out["controller_params"] = self.params(mode)
         trained = self.training_env_kwargs or {}
-        for option in ("residual_limit_m", "observation_history", "privileged_observations"):
+        for option in ("residual_limit_m", "observation_history", "privileged_observations",
+                       "privileged_plant"):
             if option in trained:
                 out[option] = trained[option]
         return out

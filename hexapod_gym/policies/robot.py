@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -152,9 +152,7 @@ class ResidualModelPolicy:
             raise PolicyLoadError(
                 f"{zip_path}: trained with control_mode={trained.control_mode!r}; the rollout "
                 "runs residual models (foot z corrections on the classical controller) only")
-        if trained.privileged_observations:
-            raise PolicyLoadError(f"{zip_path}: trained with privileged_observations (simulator "
-                                  "ground truth), which no robot can observe")
+        privileged = trained.privileged_observations or trained.privileged_plant
         if trained.backend not in SIM_BACKENDS:
             raise PolicyLoadError(f"{zip_path}: env_kwargs backend={trained.backend!r}")
         mode = trained.controller_mode
@@ -183,9 +181,16 @@ class ResidualModelPolicy:
                                             control_period_s=control_period_s)
         self.observation = ObservationBuilder("residual", self.controller.params,
                                               force_range_n=SimConfig().foot_force.range_n,
-                                              history=trained.observation_history)
+                                              history=trained.observation_history,
+                                              privileged=trained.privileged_observations,
+                                              plant=trained.privileged_plant)
         self.model = _load_model(zip_path, (geometry.N_LEGS,), self.observation.size,
                                  spec.action_repeat)
+        if privileged:
+            _check_actor_blind(self.model, self.observation, zip_path)
+        #: The privileged slices' values on the robot: zeros (the actor never reads them).
+        self._privileged = ((np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(2))
+                            if trained.privileged_observations else None)
         self.model_path = zip_path
         self.name = spec.label
         self.reset()
@@ -205,7 +210,8 @@ class ResidualModelPolicy:
         if self._tick % self.action_repeat == 0:
             s = self.controller.setpoints
             obs = ob.observe(GaitCommand.coerce(command).as_array(),
-                             (s.height_m, s.roll_rad, s.pitch_rad), self._diag)
+                             (s.height_m, s.roll_rad, s.pitch_rad), self._diag,
+                             self._privileged)
             a = np.asarray(self.model(obs), dtype=float).reshape(geometry.N_LEGS)
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{self.name}: non-finite action {a}")
@@ -253,6 +259,25 @@ def _load_model(zip_path: Path, action_shape: tuple[int, ...], obs_size: int, re
         raise PolicyLoadError(f"{zip_path}: vecnormalize.pkl has {np.shape(rms.mean)} "
                               f"observation statistics, the model ({obs_size},)")
     return model
+
+
+def _check_actor_blind(model: Any, observation: Any, zip_path: Path) -> None:
+    """A model trained with privileged slices runs on the robot only when its actor never
+    reads them (an asymmetric critic, :mod:`hexapod_gym.rl.asymmetric`): PolicyLoadError
+    otherwise, or when its critic-only ranges are not the layout's privileged slices."""
+    from hexapod_gym.episode.observation import PRIVILEGED_SLICES
+
+    blind = getattr(model.model.policy, "critic_only", None)  # the asymmetric policy's ranges
+    if not blind:
+        raise PolicyLoadError(f"{zip_path}: trained with privileged observations (simulator "
+                              "ground truth or the plant's parameters), which no robot can "
+                              "observe, and its actor reads them (only an asymmetric critic's "
+                              "actor, rl.asymmetric, does not)")
+    want = [[sl.start, sl.stop] for name, sl in observation.slices.items()
+            if name in PRIVILEGED_SLICES]
+    if sorted(map(list, blind)) != sorted(want):
+        raise PolicyLoadError(f"{zip_path}: its actor is blind to {blind}, but the privileged "
+                              f"slices of its layout are {want}")
 
 
 def _training_config(prov_path: Path) -> dict:

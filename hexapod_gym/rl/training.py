@@ -203,8 +203,10 @@ def train(
     else:
         if config.normalize:
             env = VecNormalize(env, norm_obs=True, norm_reward=True)
-        model = algo_cls(config.policy_class_or_name(), env, seed=seed, device=device, verbose=0,
-                         tensorboard_log=str(out / "tb"), **config.algo_kwargs)
+        policy = config.policy_class_or_name()
+        model = algo_cls(policy, env, seed=seed, device=device, verbose=0,
+                         tensorboard_log=str(out / "tb"),
+                         **_with_critic_only(policy, config.algo_kwargs, env))
         zero_action_layer(model)
         reset_num_timesteps = True
     if config.normalize:
@@ -240,6 +242,20 @@ def train(
     env.close()
     eval_env.close()
     return model
+
+
+def _with_critic_only(policy: Any, algo_kwargs: dict[str, Any], env: VecEnv) -> dict[str, Any]:
+    """``algo_kwargs`` with an asymmetric policy's ``critic_only`` ranges filled in from the
+    env's privileged slices (:mod:`hexapod_gym.rl.asymmetric`), unless given."""
+    from hexapod_gym.rl.asymmetric import AsymmetricResidualPPOPolicy, critic_only_ranges
+
+    if not (isinstance(policy, type) and issubclass(policy, AsymmetricResidualPPOPolicy)):
+        return algo_kwargs
+    policy_kwargs = dict(algo_kwargs.get("policy_kwargs") or {})
+    if "critic_only" not in policy_kwargs:
+        slices = env.get_attr("observation_slices", [0])[0]
+        policy_kwargs["critic_only"] = critic_only_ranges(slices)
+    return {**algo_kwargs, "policy_kwargs": policy_kwargs}
 
 
 def copy_base_params(env_kwargs: dict[str, Any], out: Path) -> str | None:

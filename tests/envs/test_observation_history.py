@@ -109,8 +109,9 @@ def test_a_trained_models_history_is_what_evaluation_builds():
     from hexapod_gym.policies.resolver import PolicySpec
 
     spec = PolicySpec("m", "trained", training_env_kwargs={
-        "observation_history": 4, "residual_limit_m": 0.02, "privileged_observations": True})
+        "observation_history": 4, "residual_limit_m": 0.02, "privileged_observations": True,
+        "privileged_plant": True})
     out = spec.env_overrides({"task": "walk_flat"})
     assert out["observation_history"] == 4 and out["residual_limit_m"] == 0.02
-    assert out["privileged_observations"] is True
+    assert out["privileged_observations"] is True and out["privileged_plant"] is True
     assert "observation_history" not in PolicySpec("classical", "classical").env_overrides({})

@@ -63,6 +63,11 @@ CASES = {
                       "privileged_observations": True}, "NextStep"),
     "servo_history": ({"task": "rocks", "control_mode": "servo", "observation_history": 2},
                       "SameStep"),
+    "plant_history_dr": ({"task": "walk_random_blocks", "privileged_plant": True,
+                          "observation_history": 2, "terrain_seeds": list(range(20)),
+                          "domain_randomization": {"command_latency_steps": [0, 5],
+                                                   "compliance_slope_ticks": [32, 128]}},
+                         "SameStep"),
 }
 
 
