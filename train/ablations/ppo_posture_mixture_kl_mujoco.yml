@@ -1,9 +1,9 @@
 # Ablation of issue 32: ppo_posture_mixture_mujoco.yml with gentler PPO updates. In the first
-# pilots (session 17, 1 seed, 40 min) PPO's updates ran at an approximate KL of 0.03-0.055 and clipped 30-37 %
-# of the samples, and the validation return fell from -1700 to -4500 while the noisy training
-# episodes' tilt fell only because the exploration noise shrank: here the learning rate is a
-# third and each update stops once its KL passes 0.015 (SB3's target_kl). Everything else the
-# same:
+# pilots (session 17, 1 seed, 40 min) PPO's updates ran at an approximate KL of 0.03-0.055 and
+# clipped 30-37 % of the samples, and the validation return fell from about -1700 to -4500
+# while the training episodes' tilt fell as the exploration noise shrank (std 0.22 to 0.15):
+# here the learning rate is a third and each update stops once its KL passes 0.015 (SB3's
+# target_kl). Everything else the same:
 #   hexapod-gym train --algo ppo --config train/ablations/ppo_posture_mixture_kl_mujoco.yml --seed 0
 PhantomXPosture-v0:
   n_envs: 32
