@@ -579,7 +579,8 @@ def run(args: argparse.Namespace) -> int:
         body += ["## Training episodes (domain-randomised training pool, exploring policy)", "",
                  *[f"![{p.stem}]({p.name})" for p in train_curves], ""]
     header = "\n".join([
-        "# Evaluation on the test set", "",
+        "# Evaluation on the test set" if not leaked else
+        "# Evaluation off the test set (fields of the training or validation pool)", "",
         (f"{len(jobs)} runs in {wall:.0f} s wall on {where}, engine "
         f"{'PyBullet' if args.backend == 'sim' else args.backend}. Random fields: "
         f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
