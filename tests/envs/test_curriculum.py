@@ -110,3 +110,27 @@ def test_a_robot_of_the_curriculum_runs_the_single_env_on_that_level():
         single.close()
     with pytest.raises(ValueError, match="curriculum must be a dict"):
         PhantomXVectorEnv(1, curriculum=3, **KW)
+
+
+def test_mujocos_batched_robots_change_level_as_the_per_robot_path():
+    """Level changes rebuild a robot's field inside the batched MuJoCo layer: the same
+    trajectories, bit for bit, as one MujocoBackend per robot without the batched episodes."""
+    kw = {**KW, "backend": "mujoco"}
+    cur = {"max_init_level": 6, "seed": 3}
+    on = PhantomXVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, curriculum=cur, **kw)
+    off = PhantomXVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, curriculum=cur,
+                            batched_episode=False, batched_physics=False, **kw)
+    try:
+        assert on.mujoco_robots is not None and off.mujoco_robots is None
+        np.testing.assert_array_equal(on.reset(seed=0)[0], off.reset(seed=0)[0])
+        start = on.curriculum.level
+        for k in range(20):
+            a = np.random.default_rng(k).uniform(-1, 1, (2, 6)).astype(np.float32)
+            r_on, r_off = on.step(a), off.step(a)
+            for x, y in zip(r_on[:4], r_off[:4], strict=True):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+        assert on.curriculum.level.tolist() == off.curriculum.level.tolist()
+        assert on.curriculum.level.tolist() != start.tolist()  # the levels did move
+    finally:
+        on.close()
+        off.close()
