@@ -384,7 +384,8 @@ def plot_training_curves(specs: list[PolicySpec], out: Path,
     ``posture/rms_pitch_deg``, kept by ``hexapod_gym.rl.ship`` in ``eval/training_curves.json``)
     vs timesteps for every trained model that has them, a running mean over ``window`` logged
     points; the training plants are domain-randomised and the policy explores, so the levels are
-    not the test set's - the trend is what it shows."""
+    not the test set's - the trend is what it shows. Models trained on a task mixture get a
+    second figure, ``training_curves_groups.png``, each group's curves side by side."""
     from hexapod_gym.rl.ship import TRAINING_CURVES
 
     found = []
@@ -419,7 +420,14 @@ def plot_training_curves(specs: list[PolicySpec], out: Path,
     path = out / "training_curves.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return [path]
+    paths = [path]
+    # a task mixture's models: the same per group (hexapod_gym.rl.curves)
+    from hexapod_gym.rl.curves import group_curves, plot_group_curves
+
+    by_group = {label: group_curves(curves) for label, curves in found}
+    if any(len(g) > 1 for g in by_group.values()):
+        paths.append(plot_group_curves(by_group, out / "training_curves_groups.png", window))
+    return paths
 
 
 def _as_json(comparison: dict[str, Any]) -> dict[str, Any]:

@@ -3,6 +3,7 @@ processes, each robot the single env of its group's keyword arguments, and Tenso
 group."""
 
 import csv
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -269,3 +270,36 @@ def test_ship_keeps_each_groups_curves_and_the_curriculum():
     for tag in ("posture/blocks/steps", "posture/steps", "train/loss", "posture/a/b/rms_x",
                 "rollout/blocks/ep_rew_mean"):
         assert not kept_curve(tag), tag
+
+
+def test_group_curves_split_the_pooled_and_per_group_posture_and_plot_them(tmp_path):
+    from hexapod_gym.benchmark.evaluate import plot_training_curves
+    from hexapod_gym.policies import PolicySpec
+    from hexapod_gym.rl.curves import group_curves, plot_group_curves, tail_means
+    from hexapod_gym.rl.ship import TRAINING_CURVES
+
+    curves = {"posture/rms_roll_deg": [[0, 2.0], [10, 1.0]],
+              "posture/flat/rms_roll_deg": [[0, 1.0], [10, 0.5], [20, 0.25], [30, 0.25],
+                                            [40, 0.25]],
+              "posture/blocks/fell": [[5, 0.0]], "reward_terms/flat/tilt": [[0, -1.0]],
+              "posture/blocks/steps": [[0, 9.0]]}
+    groups = group_curves(curves)
+    assert list(groups) == ["all", "blocks", "flat"]
+    assert set(groups["blocks"]) == {"fell"} and groups["flat"]["rms_roll_deg"].shape == (5, 2)
+    assert tail_means(groups)["flat"]["rms_roll_deg"] == 0.25  # the last fifth: one point
+    assert tail_means(groups)["all"]["rms_roll_deg"] == 1.0
+    path = plot_group_curves({"a": groups, "b": {"all": groups["all"]}}, tmp_path / "g.png",
+                             validation={"a": (np.array([0, 10]), np.array([-3.0, -2.0]))})
+    assert path.stat().st_size > 1000
+    # evaluate draws the groups' figure for a mixture's shipped model, not for a plain one
+    for name, tags in (("mixture", curves), ("plain", {"posture/rms_roll_deg": [[0, 1.0]]})):
+        (tmp_path / name / "eval").mkdir(parents=True)
+        (tmp_path / name / "eval" / TRAINING_CURVES).write_text(json.dumps(tags))
+    out = tmp_path / "out"
+    out.mkdir()
+    names = [p.name for p in plot_training_curves(
+        [PolicySpec("mixture", "trained", tmp_path / "mixture")], out)]
+    assert names == ["training_curves.png", "training_curves_groups.png"]
+    names = [p.name for p in plot_training_curves(
+        [PolicySpec("plain", "trained", tmp_path / "plain")], out)]
+    assert names == ["training_curves.png"]
