@@ -172,11 +172,7 @@ class GroupedVecEnv(VecEnv):
         super().__init__(int(self.offsets[-1]), first.observation_space, first.action_space)
 
     def _split(self, indices: VecEnvIndices) -> dict[int, list[int]]:
-        out: dict[int, list[int]] = {}
-        for j in self._get_indices(indices):
-            g = int(np.searchsorted(self.offsets, j, side="right") - 1)
-            out.setdefault(g, []).append(int(j - self.offsets[g]))
-        return out
+        return split_indices(self.offsets, self._get_indices(indices))
 
     def reset(self) -> np.ndarray:
         obs = []
@@ -338,11 +334,7 @@ class MultiProcessVecEnv(VecEnv):
         return self._recv(p)
 
     def _split(self, indices: VecEnvIndices) -> dict[int, list[int]]:
-        out: dict[int, list[int]] = {}
-        for j in self._get_indices(indices):
-            p = int(np.searchsorted(self.offsets, j, side="right") - 1)
-            out.setdefault(p, []).append(int(j - self.offsets[p]))
-        return out
+        return split_indices(self.offsets, self._get_indices(indices))
 
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> np.ndarray:
@@ -409,6 +401,17 @@ class MultiProcessVecEnv(VecEnv):
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
                        indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
+
+
+def split_indices(offsets: np.ndarray, indices) -> dict[int, list[int]]:
+    """{part: [index within the part]} of global robot ``indices``, the parts' robots starting
+    at ``offsets`` (cumulative counts, 0 first): the groups of a GroupedVecEnv, the processes
+    of a MultiProcessVecEnv."""
+    out: dict[int, list[int]] = {}
+    for j in indices:
+        k = int(np.searchsorted(offsets, j, side="right") - 1)
+        out.setdefault(k, []).append(int(j - offsets[k]))
+    return out
 
 
 class _SB3VectorEnvFactory:
