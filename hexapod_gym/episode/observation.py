@@ -84,20 +84,31 @@ MAX_OBSERVATION_HISTORY = 20
 PRIVILEGED_SLICES = ("base_position", "base_linear_velocity", "base_angular_velocity",
                      "true_roll_pitch", "plant_parameters")
 #: The episode's plant in the critic-only ``plant_parameters`` slice (``privileged_plant``):
-#: (name, SimConfig attribute path, scale); each value is divided by its scale, the upper end of
-#: the widest range searched or randomised for it (randomization.DomainRandomization, the plant
-#: identification's knobs), so each lies in about [0, 1].
+#: (name, SimConfig attribute path, scale); each value is divided by its scale so that the
+#: plants trained on lie in about [0, PLANT_PARAMETER_BOUND]. The scales' sources, per entry:
 PLANT_PARAMETERS = (
+    # the training recipes' latency range 0-5 periods (train/ppo_posture*_mujoco.yml), = the
+    # plant search's (identification.plant_search.KNOBS)
     ("command_latency_steps", "command_latency_steps", 5.0),
+    # the upper end of the recipes' and the plant search's compliance slope range
     ("compliance_slope_ticks", "actuator.compliance_slope_ticks", 128.0),
+    # the upper end of the plant search's range (0-8 ticks)
     ("compliance_margin_ticks", "actuator.compliance_margin_ticks", 8.0),
+    # twice the factory punch (32, ROBOTIS e-manual register 48); the search reaches 128
     ("punch", "actuator.punch", 64.0),
+    # the register's maximum (register 34, factory 1023)
     ("torque_limit", "actuator.torque_limit", 1023.0),
+    # the upper end of DomainRandomization.supply_voltage_v (10.8-12.4 V)
     ("supply_voltage_v", "actuator.supply_voltage_v", 12.4),
+    # half the plant search's upper end (0.2 N m); the foam search's best tenth lies below 0.1
     ("coulomb_friction_nm", "actuator.coulomb_friction_nm", 0.1),
+    # the upper end of the plant search's range (0-0.05 N m s)
     ("viscous_friction_nm_s", "actuator.viscous_friction_nm_s", 0.05),
+    # half the plant search's upper end (0.1 s)
     ("setpoint_time_constant_s", "actuator.setpoint_time_constant_s", 0.05),
+    # the upper end of DomainRandomization.payload_kg (0-0.3 kg)
     ("payload_kg", "payload_kg", 0.3),
+    # the nominal foot friction (SimConfig.foot_friction; DomainRandomization scales it 0.7-1.3)
     ("foot_friction", "foot_friction", 1.0),
 )
 #: Bound of each scaled plant parameter (a value beyond it is clipped, as every entry).
