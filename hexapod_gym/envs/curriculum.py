@@ -46,7 +46,6 @@ class LadderCurriculum:
     def __init__(self, n_robots: int, max_init_level: int = 0, seed: int = 0,
                  n_levels: int = N_LEVELS) -> None:
         self.levels = TerrainCurriculum(n_robots, max_init_level, seed, n_levels)
-        self.n_robots = int(n_robots)
 
     @property
     def level(self) -> np.ndarray:

@@ -461,23 +461,18 @@ def make_robot_vec_env(
     process would do. Robot j is seeded ``seed + j`` at the first reset. ``groups``: a task
     mixture (:mod:`hexapod_gym.rl.mixture`; its robots must number ``n_envs``), each group's
     robots with their own env keyword arguments (``env_kwargs`` is then unused)."""
-    kwargs = dict(env_kwargs or {})
-    k = n_envs if robots_per_process is None else int(robots_per_process)
-    counts = split_robots(n_envs, k)
-    if groups is not None and sum(g.robots for g in groups) != n_envs:
+    if groups is None:  # one group: every robot the same env
+        groups = [RobotGroup("all", n_envs, dict(env_kwargs or {}))]
+    elif sum(g.robots for g in groups) != n_envs:
         raise ValueError(f"the task mixture has {sum(g.robots for g in groups)} robots, "
                          f"n_envs is {n_envs}")
+    counts = split_robots(n_envs, n_envs if robots_per_process is None
+                          else int(robots_per_process))
     if subprocess and len(counts) > 1:
-        venv: VecEnv = (MultiProcessVecEnv(counts, action_repeat=action_repeat,
-                                           controller=controller, groups=groups)
-                        if groups is not None else
-                        MultiProcessVecEnv(counts, action_repeat=action_repeat,
-                                           controller=controller, **kwargs))
-    elif groups is not None:
+        venv: VecEnv = MultiProcessVecEnv(counts, action_repeat=action_repeat,
+                                          controller=controller, groups=groups)
+    else:
         venv = _segments_vec_env([(g.robots, g.vector_env_kwargs) for g in groups],
                                  action_repeat, controller)
-    else:
-        venv = SB3VectorEnv(n_envs, action_repeat=action_repeat, controller=controller,
-                            **kwargs)
     venv.seed(seed)
     return venv
