@@ -453,3 +453,38 @@ def replace_nested(obj: Any, **changes: Any) -> Any:
             raise ValueError(f"both {head} and {head}__... given")
         direct[head] = replace_nested(getattr(obj, head), **sub)
     return dataclasses.replace(obj, **direct)
+
+
+#: The single-leg force controllers' gains a run may scale (:func:`scale_force_loop`):
+#: ``<mode>_<gain>`` for the K_P and K_I of Table 6.2 (standing) and Table 7.2 (walking).
+FORCE_LOOP_GAINS = ("standing_k_p", "standing_k_i", "walking_k_p", "walking_k_i")
+
+
+def scale_force_loop(params: PostureParams, scales: dict[str, float]) -> PostureParams:
+    """``params`` with its force controllers' K_P / K_I (eq 6.37-6.48, 7.11-7.21) multiplied
+    by ``scales`` (keys of :data:`FORCE_LOOP_GAINS`; only the keys of ``params.mode`` apply,
+    so one set of scales serves a run's standing and walking parameter sets alike). A scale
+    stands for how much stronger or weaker the dissertation's loop acted than its tables'
+    gains on our servos (its loop period, ``usually 50-100 Hz'', §6.1.4.2; issue 29's
+    identification); a scale of 1 leaves the gain as it is, bit for bit. ValueError naming
+    an unknown key or a scale that is not finite > 0."""
+    for key, value in scales.items():
+        if key not in FORCE_LOOP_GAINS:
+            raise ValueError(f"unknown force-loop gain {key!r}; the gains: "
+                             f"{', '.join(FORCE_LOOP_GAINS)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value <= 0:
+            raise ValueError(f"force-loop scale {key}={value!r}: expected a finite number > 0")
+    leg = params.leg
+    changes: dict[str, float] = {}
+    for gain in ("k_p", "k_i"):
+        scale = float(scales.get(f"{params.mode}_{gain}", 1.0))
+        if scale == 1.0:
+            continue
+        changes[gain] = getattr(leg, gain) * scale
+        swing = getattr(leg, f"{gain}_swing")  # §8.3.3's swing gains, where set, scale alike
+        if swing is not None:
+            changes[f"{gain}_swing"] = swing * scale
+    if not changes:
+        return params
+    return dataclasses.replace(params, leg=dataclasses.replace(leg, **changes))

@@ -51,6 +51,7 @@ from hexapod_gym.control.params import (
     PostureParams,
     params_for,
     replace_nested,
+    scale_force_loop,
 )
 from hexapod_gym.episode import schedules
 from hexapod_gym.episode.force_source import FORCE_SOURCES
@@ -236,6 +237,12 @@ def _common() -> dict[str, Option]:
             '{"command_latency_steps": 2, "actuator__punch": 16} ("" = the nominal plant; '
             "the plant identification's knob, issue 29)", _valid_plant,
             "a JSON object of SimConfig fields with values the plant accepts"),
+        "force_loop_scales": Option(
+            "", str,
+            "scales of the force controllers' gains as a JSON object, keys standing_k_p, "
+            'standing_k_i, walking_k_p, walking_k_i: {"standing_k_p": 0.25} ("" = the '
+            "tables' gains; control.params.scale_force_loop, issue 29's controller-side term)",
+            _valid_force_loop_scales, "a JSON object of force-loop scales > 0"),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
                                "saturation-oscillation window [s]", positive, "> 0"),
         "osc_max_alternations": Option(DEFAULT_MAX_ALTERNATIONS, int,
@@ -348,6 +355,28 @@ def _valid_plant(text: str) -> bool:
     """The ``plant`` option's check: raises the ValueError that names the problem (a check
     that only said False would lose which field and why)."""
     apply_plant(SimConfig(), plant_overrides(text))
+    return True
+
+
+def force_loop_scales(text: str) -> dict[str, float]:
+    """The ``force_loop_scales`` option's scales: "" -> {}; a JSON object -> its items, each
+    checked (:func:`~hexapod_gym.control.params.scale_force_loop`). ValueError otherwise."""
+    import json
+
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"force_loop_scales: not JSON ({exc}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"force_loop_scales: expected a JSON object, got {text!r}")  # noqa: TRY004 (an option value)
+    scale_force_loop(params_for("standing"), value)  # raises naming a bad key or value
+    return value
+
+
+def _valid_force_loop_scales(text: str) -> bool:
+    force_loop_scales(text)
     return True
 
 
@@ -594,6 +623,9 @@ def plan(name: str, seed: int = 0, **options: Any) -> tuple[Experiment, dict[str
         raise ValueError(f"seed must be an integer, got {seed!r}")  # noqa: TRY004 (issue 3)
     opts = spec.resolve(options)
     run_plan = spec.build(opts, seed)
+    scales = force_loop_scales(opts["force_loop_scales"])
+    if scales:
+        run_plan.params = scale_force_loop(params_for(run_plan.params), scales)
     run_plan.servo_loop = opts["servo_loop"]
     run_plan.force_source = opts["force_source"]
     return spec, opts, run_plan

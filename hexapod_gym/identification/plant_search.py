@@ -3,7 +3,8 @@
 
 Each trial draws a plant from :data:`KNOBS` (SimConfig fields the dissertation does not give:
 the command latency, the AX-12A compliance registers, punch, torque limit, friction, the
-setpoint lag), runs the scenarios the figures need on it (:func:`plant_requests`: the
+setpoint lag; and the controller-side scales of the force controllers' gains, how strongly
+the dissertation's own loop acted, :data:`FORCE_LOOP_PREFIX`), runs the scenarios the figures need on it (:func:`plant_requests`: the
 reproduction report's quick forms, in MuJoCo by default, the faster engine) and scores the
 simulated figures against the measured ones (:mod:`hexapod_gym.identification.figures`): the
 objective is :func:`~hexapod_gym.identification.figures.distance` over the fit figures; the
@@ -89,6 +90,25 @@ KNOBS: tuple[PlantKnob, ...] = (
               "servo position and kinematic-model errors (§6.3.1.1, §7.4.1), not their size; "
               "4 ticks is 1.2 deg; 0 (an exact robot) today"),
 )
+#: Prefix of the controller-side knobs: scales of the force controllers' gains
+#: (``force_loop__standing_k_p`` is :data:`~hexapod_gym.control.params.FORCE_LOOP_GAINS`'
+#: ``standing_k_p``), the scenarios' ``force_loop_scales`` option, not SimConfig fields.
+FORCE_LOOP_PREFIX = "force_loop__"
+KNOBS += (
+    PlantKnob("force_loop__standing_k_p", 0.1, 2.0, 1.0,
+              "controller side: the standing force loop's proportional path on the robot "
+              "against Table 6.2's K_P on our servos (the attitude steps' jump, "
+              "studies/standing_gain_scales.py); 1 today", log=True),
+    PlantKnob("force_loop__standing_k_i", 0.5, 3.0, 1.0,
+              "controller side: the standing force loop's integrators on the robot against "
+              "Table 6.2's K_I (the height step's rise ~ 1 / (K_I K_z), studies/"
+              "height_rise_gains.py; the loop's period, 'usually 50-100 Hz', §6.1.4.2); 1 today",
+              log=True),
+    PlantKnob("force_loop__walking_k_p", 0.1, 2.0, 1.0,
+              "controller side: Table 7.2's walking K_P, as the standing one; 1 today", log=True),
+    PlantKnob("force_loop__walking_k_i", 0.5, 3.0, 1.0,
+              "controller side: Table 7.2's walking K_I, as the standing one; 1 today", log=True),
+)
 _KNOB = {k.name: k for k in KNOBS}
 
 #: Where a new study reads the runs' roll and pitch: the simulator's true attitude, as the
@@ -134,10 +154,16 @@ def plant_requests(plant: dict[str, Any], figure_names: Sequence[str] | None = N
     fields = {k: (int(v) if _KNOB[k].integer else float(v)) for k, v in sorted(plant.items())}
     if attitude != "true":
         fields["metrics_attitude"] = attitude
+    scales = {k[len(FORCE_LOOP_PREFIX):]: fields.pop(k) for k in list(fields)
+              if k.startswith(FORCE_LOOP_PREFIX)}
     text = json.dumps(fields)
+    # the controller-side knobs at 1 leave the gains as they are: no option, the same runs
+    scales = {k: v for k, v in scales.items() if v != 1.0}
     reqs = []
     for name, modes in fig.scenarios_of(figure_names).items():
         opts = {**QUICK_OPTIONS.get(name, {}), "plant": text}
+        if scales:
+            opts["force_loop_scales"] = json.dumps(scales, sort_keys=True)
         mode = "both" if len(modes) == 2 else next(iter(modes))
         runs = plan_runs(name, mode, seed, opts, engine=engine)
         keep = TABLE_E1_VARIANTS if name == "walk_table_e1" else QUICK_VARIANTS.get(name)
@@ -214,6 +240,13 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
     if sampler == "cmaes":
         raise UsageError("sampler cmaes: use tpe or random for the plant search")
     knobs = _check_knobs(knobs)
+    searched = knobs
+    if targets is not None:  # the see-saw runs the servos alone: no force controllers
+        controller = [k for k in knobs or () if k.startswith(FORCE_LOOP_PREFIX)]
+        if controller:
+            raise UsageError(f"knobs {controller}: the see-saw records (--record) run no force "
+                             f"controller; search the plant knobs only")
+        searched = knobs or [k.name for k in KNOBS if not k.name.startswith(FORCE_LOOP_PREFIX)]
     table = fig.FIGURES if targets is None else targets.figures
     if fit is None:
         fit = [f.name for f in table if f.name not in set(held_out)]
@@ -242,14 +275,14 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
     if stored is None:
         study.set_user_attr("figures", expected)
         study.enqueue_trial({k: v for k, v in nominal_plant().items()
-                             if knobs is None or k in knobs}, user_attrs={"nominal": True})
+                             if searched is None or k in searched}, user_attrs={"nominal": True})
     elif stored != json.loads(json.dumps(expected)):
         raise UsageError(f"study {study_name!r} was created with other figures, knobs, records "
                          f"or engine ({stored}); use a new --study-name")
     t0 = time.time()
 
     def objective(trial) -> float:
-        plant = _suggest(trial, knobs)
+        plant = _suggest(trial, searched)
         sim = run_plant(plant, names, engine, attitude=attitude) if targets is None \
             else targets.simulate(plant, engine)
         trial.set_user_attr("figures", sim)

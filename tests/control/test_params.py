@@ -77,3 +77,29 @@ def test_servo_driver_interpolation_defaults():
     assert walking_params().servo.interpolation_ticks_per_s is None
     with pytest.raises(ValueError, match="interpolation"):
         replace_nested(standing_params(), servo__interpolation_ticks_per_s=0.0)
+
+
+def test_scale_force_loop_scales_the_gains_of_the_params_mode_only():
+    import dataclasses
+
+    from hexapod_gym.control.params import scale_force_loop, standing_params, walking_params
+
+    scales = {"standing_k_p": 0.25, "standing_k_i": 1.5, "walking_k_i": 2.0}
+    stand, walk = standing_params(), walking_params()
+    s = scale_force_loop(stand, scales)
+    assert s.leg.k_p == stand.leg.k_p * 0.25 and s.leg.k_i == stand.leg.k_i * 1.5
+    assert dataclasses.replace(s, leg=stand.leg) == stand  # nothing else moved
+    w = scale_force_loop(walk, scales)
+    assert w.leg.k_p == walk.leg.k_p and w.leg.k_i == walk.leg.k_i * 2.0
+    # scales of 1 (or none) give the very same object back
+    assert scale_force_loop(walk, {"walking_k_p": 1.0}) is walk
+    assert scale_force_loop(stand, {}) is stand
+    # the swing gains of §8.3.3, where set, scale with the stance ones
+    swung = dataclasses.replace(walk, leg=dataclasses.replace(walk.leg, k_p_swing=1e-4))
+    assert scale_force_loop(swung, {"walking_k_p": 3.0}).leg.k_p_swing == pytest.approx(3e-4)
+    for bad, match in (({"standing_kp": 2.0}, "unknown force-loop gain"),
+                       ({"walking_k_i": 0.0}, "finite number > 0"),
+                       ({"walking_k_i": float("nan")}, "finite number > 0"),
+                       ({"walking_k_i": True}, "finite number > 0")):
+        with pytest.raises(ValueError, match=match):
+            scale_force_loop(walk, bad)

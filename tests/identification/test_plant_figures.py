@@ -64,14 +64,26 @@ def test_knobs_nominal_is_todays_plant_and_requests_carry_the_plant():
 
     cfg = SimConfig()
     for k in ps.KNOBS:
-        assert functools.reduce(getattr, k.name.split("__"), cfg) == k.nominal, k.name
         assert k.low <= k.nominal <= k.high
+        if k.name.startswith(ps.FORCE_LOOP_PREFIX):  # controller side: the tables' gains
+            assert k.nominal == 1.0, k.name
+            continue
+        assert functools.reduce(getattr, k.name.split("__"), cfg) == k.nominal, k.name
     reqs = ps.plant_requests({"command_latency_steps": 3, "actuator__punch": 16.0},
                              ["rocks_uncompensated_roll_deg", "rocks_compensated_roll_deg"])
     assert {(r.name, r.mode) for r in reqs} == {("rocks", "compensated"),
                                                 ("rocks", "uncompensated")}
     plant = json.loads(reqs[0].options["plant"])
     assert plant == {"actuator__punch": 16.0, "command_latency_steps": 3}
+    assert "force_loop_scales" not in reqs[0].options  # no controller-side knob: the gains
+    # the controller-side knobs go to the runs' force_loop_scales, not to the plant; at 1 no
+    # option at all (the very runs of the tables' gains)
+    reqs = ps.plant_requests({"actuator__punch": 16.0, "force_loop__standing_k_p": 0.25,
+                              "force_loop__standing_k_i": 1.0}, ["rocks_compensated_roll_deg"])
+    assert json.loads(reqs[0].options["plant"]) == {"actuator__punch": 16.0}
+    assert json.loads(reqs[0].options["force_loop_scales"]) == {"standing_k_p": 0.25}
+    nominal = ps.plant_requests(ps.nominal_plant(), ["rocks_compensated_roll_deg"])
+    assert "force_loop_scales" not in nominal[0].options
     with pytest.raises(ValueError, match="outside the searched range"):
         ps.plant_requests({"command_latency_steps": 9})
     with pytest.raises(ValueError, match="unknown plant knob"):

@@ -316,6 +316,29 @@ def test_plant_option_overrides_any_sim_config_field():
             plan("height_step", 0, plant=bad)
 
 
+def test_force_loop_scales_option_scales_the_run_params_force_gains():
+    """``force_loop_scales`` (issue 29's controller-side term): the run's parameter set, the
+    standing or the walking one, with its force controllers' K_P / K_I scaled; the rest of the
+    plan unchanged; every bad input named."""
+    from hexapod_gym.control.params import params_for
+    from hexapod_gym.episode.experiments import plan
+
+    text = '{"standing_k_p": 0.25, "standing_k_i": 1.5, "walking_k_i": 2}'
+    _, _, stand = plan("height_step", 0, force_loop_scales=text)
+    base = params_for("standing")
+    assert stand.params.leg.k_p == base.leg.k_p * 0.25 and stand.params.leg.k_i == base.leg.k_i * 1.5
+    assert stand.params.vmc == base.vmc
+    _, _, walk = plan("walk_flat", 0, force_loop_scales=text)
+    wbase = params_for("walking")
+    assert walk.params.leg.k_p == wbase.leg.k_p and walk.params.leg.k_i == wbase.leg.k_i * 2
+    _, _, default = plan("height_step", 0)
+    assert default.params == "standing"  # no option: the named set, as before
+    for bad, says in (('{"k_p": 2}', "unknown force-loop gain"), ('{"walking_k_p": -1}', "> 0"),
+                      ("[1]", "JSON object"), ("nope", "not JSON")):
+        with pytest.raises(ValueError, match=says):
+            plan("height_step", 0, force_loop_scales=bad)
+
+
 def test_block_walks_are_on_foam_unless_blocks_rigid():
     """Issue 29: the block fields are the dissertation's SPX 45 foam by default; ``blocks=rigid``
     is the rigid boxes of earlier results, on the same heights."""

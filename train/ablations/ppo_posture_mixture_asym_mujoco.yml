@@ -3,7 +3,8 @@
 # (privileged_observations: body position, velocities, true attitude) and the episode's plant
 # (privileged_plant: command latency, compliance, friction, payload, ...); the actor never does
 # (those entries are zeroed before its network), so the model runs on the robot with zeros
-# there. Everything else the same:
+# there. Everything else as in
+# ppo_posture_mixture_kl_mujoco.yml (the gentler updates, the pilots' best):
 #   hexapod-gym train --algo ppo --config train/ablations/ppo_posture_mixture_asym_mujoco.yml --seed 0
 PhantomXPosture-v0:
   n_envs: 32
@@ -27,7 +28,8 @@ PhantomXPosture-v0:
   n_steps: 64
   batch_size: 256
   n_epochs: 5
-  learning_rate: 3.0e-4
+  learning_rate: 1.0e-4                                   # the gentler updates of ..._kl_mujoco.yml
+  target_kl: 0.015
   gamma: 0.98
   gae_lambda: 0.95
   clip_range: 0.2

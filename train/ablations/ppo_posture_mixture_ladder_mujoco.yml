@@ -1,6 +1,7 @@
 # Ablation of issue 32: ppo_posture_mixture_mujoco.yml with half of its block-field robots on the
 # terrain ladder's curriculum instead (8 robots from levels 0-3 up and down the ladder by their
-# walks, envs.curriculum; Table E.1's roughness is level 6); everything else the same:
+# walks, envs.curriculum; Table E.1's roughness is level 6); everything else as in
+# ppo_posture_mixture_kl_mujoco.yml (the gentler updates, the pilots' best):
 #   hexapod-gym train --algo ppo --config train/ablations/ppo_posture_mixture_ladder_mujoco.yml --seed 0
 PhantomXPosture-v0:
   n_envs: 32
@@ -22,7 +23,8 @@ PhantomXPosture-v0:
   n_steps: 64
   batch_size: 256
   n_epochs: 5
-  learning_rate: 3.0e-4
+  learning_rate: 1.0e-4                                   # the gentler updates of ..._kl_mujoco.yml
+  target_kl: 0.015
   gamma: 0.98
   gae_lambda: 0.95
   clip_range: 0.2
