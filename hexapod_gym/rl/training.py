@@ -151,10 +151,13 @@ def set_learner_threads(n: int) -> None:
 
 
 def checkpoint_vecnormalize_path(checkpoint: Path) -> Path:
-    """The VecNormalize file CheckpointCallback saves beside ``<prefix>_<N>_steps.zip``."""
-    stem = checkpoint.stem  # rl_model_1000_steps
-    prefix, steps = stem.rsplit("_", 2)[0], stem.rsplit("_", 2)[1]
-    return checkpoint.with_name(f"{prefix}_vecnormalize_{steps}_steps.pkl")
+    """The VecNormalize file beside a model: the one CheckpointCallback saves beside
+    ``<prefix>_<N>_steps.zip`` (``<prefix>_vecnormalize_<N>_steps.pkl``), else
+    ``vecnormalize.pkl`` (what :func:`train` writes beside ``model.zip`` and ``best/``)."""
+    parts = checkpoint.stem.rsplit("_", 2)  # rl_model_1000_steps -> rl_model, 1000, steps
+    if len(parts) == 3 and parts[2] == "steps" and parts[1].isdigit():
+        return checkpoint.with_name(f"{parts[0]}_vecnormalize_{parts[1]}_steps.pkl")
+    return checkpoint.with_name("vecnormalize.pkl")
 
 
 def train(

@@ -99,8 +99,27 @@ def test_reload_is_deterministic_and_resume_continues(trained):
                     resume_from=checkpoint, progress_bar=False, subprocess=False)
     assert checkpoint.stem == "rl_model_1024_steps"
     assert resumed.num_timesteps >= 1024 + 512
+    # a run's final model.zip resumes too, with the vecnormalize.pkl beside it
+    again = train(cfg, run.parent / "resumed_final", seed=3, total_timesteps=256,
+                  resume_from=run / "model.zip", progress_bar=False, subprocess=False)
+    assert again.num_timesteps >= resumed_from_final_steps(run) + 256
     with pytest.raises(FileNotFoundError):
         load_trained_policy(run / "nope")
+
+
+def resumed_from_final_steps(run) -> int:
+    return json.loads((run / "provenance.json").read_text())["total_timesteps"]
+
+
+def test_checkpoint_vecnormalize_path_names_the_statistics_beside_a_model():
+    from pathlib import Path
+
+    from hexapod_gym.rl.training import checkpoint_vecnormalize_path
+
+    assert checkpoint_vecnormalize_path(Path("c/rl_model_1000_steps.zip")) == \
+        Path("c/rl_model_vecnormalize_1000_steps.pkl")
+    for name in ("model.zip", "best_model.zip", "rl_model_x_steps.zip"):
+        assert checkpoint_vecnormalize_path(Path("r") / name) == Path("r/vecnormalize.pkl")
 
 
 class _TermsPendulum(gym.Wrapper):

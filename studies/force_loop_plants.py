@@ -1,0 +1,103 @@
+"""Every figure of the plant identification on plants with the force loops' gain scales (issue 29).
+
+studies/standing_gain_scales.py finds standing K_P / K_I scales that put the three step tests
+within the issue's goals; this scores the candidates on all of the dissertation's figures
+(identification.figures: the fit ones and the held-out pitch step and balance board), as the
+plant search scores a trial: the nominal plant and the foam search's best (trial 133), each as
+it is and with the standing scales, and ``--extra`` plants given as JSON objects of knobs.
+
+    PYTHONPATH=. python studies/force_loop_plants.py [--workers 2] [--extra '{"force_loop__standing_k_i": 1.25}']
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from _report import add_out, tee
+
+ROOT = Path(__file__).resolve().parents[1]
+FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_identification.json"
+
+
+def candidates(extra: list[str]) -> dict[str, dict[str, float]]:
+    """label -> plant (knob values, the rest nominal)."""
+    from hexapod_gym.identification import plant_search as ps
+
+    best = json.loads(FOAM_BEST.read_text())["best"]
+    t133 = {**ps.nominal_plant(), **best["params"]}
+    nominal = ps.nominal_plant()
+
+    def scaled(plant, k_p, k_i):
+        return {**plant, "force_loop__standing_k_p": k_p, "force_loop__standing_k_i": k_i}
+
+    out = {"nominal": nominal,
+           "nominal, standing K_P x0.25, K_I x1.5": scaled(nominal, 0.25, 1.5),
+           "nominal, standing K_P x0.25, K_I x2": scaled(nominal, 0.25, 2.0),
+           f"trial {best['number']}": t133,
+           f"trial {best['number']}, standing K_P x0.25, K_I x1.25": scaled(t133, 0.25, 1.25)}
+    for text in extra:
+        knobs = json.loads(text)
+        out[f"nominal + {text}"] = {**nominal, **knobs}
+    for plant in out.values():
+        ps._check_plant(plant)  # names a bad knob before any run
+    return out
+
+
+def _run(item: tuple[str, dict[str, float], str]) -> tuple[str, dict[str, float]]:
+    from hexapod_gym.identification import figures as fig
+    from hexapod_gym.identification import plant_search as ps
+
+    label, plant, engine = item
+    return label, ps.run_plant(plant, [*fig.FIT, *fig.HELD_OUT], engine)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--engine", default="mujoco", choices=("mujoco", "pybullet"))
+    ap.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    ap.add_argument("--extra", nargs="*", default=[], metavar="JSON",
+                    help="more plants: JSON objects of plant-search knobs over the nominal plant")
+    add_out(ap, "force_loop_plants")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers must be >= 1")
+    try:
+        plants = candidates(args.extra)
+    except ValueError as exc:
+        ap.error(str(exc))
+    with tee(args.out, f"force_loop_plants_{args.engine}.md"):
+        return _study(args, plants)
+
+
+def _study(args, plants: dict[str, dict[str, float]]) -> int:
+    from hexapod_gym.identification import figures as fig
+
+    names = [*fig.FIT, *fig.HELD_OUT]
+    with ProcessPoolExecutor(args.workers) as pool:
+        sims = dict(pool.map(_run, [(k, p, args.engine) for k, p in plants.items()]))
+    print(f"All figures ({args.engine}), in tolerances RMS as the plant search scores them: "
+          f"fit ({len(fig.FIT)} figures), held out ({', '.join(fig.HELD_OUT)}).\n")
+    print("| plant | fit distance | held-out distance | figures beyond their tolerance (term) |")
+    print("|---|---|---|---|")
+    for label, sim in sims.items():
+        terms = fig.terms(sim, names)
+        beyond = ", ".join(f"{n} ({terms[n]:.2f})" for n in names if terms[n] > 1.0)
+        print(f"| {label} | {fig.distance(sim, fig.FIT):.3f} | "
+              f"{fig.distance(sim, fig.HELD_OUT):.3f} | {beyond or 'none'} |")
+    print("\n| figure | measured | " + " | ".join(sims) + " |")
+    print("|---|---|" + "---|" * len(sims))
+    for f in fig.FIGURES:
+        if f.name in names:
+            print(f"| {f.name} | {f.value:g} | "
+                  + " | ".join(f"{sim[f.name]:.3g}" for sim in sims.values()) + " |")
+    out = Path(args.out) / f"force_loop_plants_{args.engine}.json"
+    out.write_text(json.dumps({"plants": plants, "figures": sims}, indent=1) + "\n")
+    print(f"\n{out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
