@@ -5,8 +5,12 @@ within the issue's goals; this scores the candidates on all of the dissertation'
 (identification.figures: the fit ones and the held-out pitch step and balance board), as the
 plant search scores a trial: the nominal plant and the foam search's best (trial 133), each as
 it is and with the standing scales, and ``--extra`` plants given as JSON objects of knobs.
+``--walking-grid`` instead runs the walking figures (flat walk, Table E.1) over a grid of the
+walking force loop's scales (Table 7.2's K_P x 0.25 / 1 / 2, K_I x 0.5 / 1 / 2) on the nominal
+plant with the standing scales.
 
     PYTHONPATH=. python studies/force_loop_plants.py [--workers 2] [--extra '{"force_loop__standing_k_i": 1.25}']
+    PYTHONPATH=. python studies/force_loop_plants.py --walking-grid
 """
 
 from __future__ import annotations
@@ -46,12 +50,36 @@ def candidates(extra: list[str]) -> dict[str, dict[str, float]]:
     return out
 
 
-def _run(item: tuple[str, dict[str, float], str]) -> tuple[str, dict[str, float]]:
-    from hexapod_gym.identification import figures as fig
+#: The walking grid's scales of Table 7.2's K_P and K_I.
+WALKING_K_P = (0.25, 1.0, 2.0)
+WALKING_K_I = (0.5, 1.0, 2.0)
+
+
+def walking_grid() -> dict[str, dict[str, float]]:
+    """label -> plant: the nominal plant with the standing scales (K_P x0.25, K_I x1.5) and the
+    walking force loop's scales over :data:`WALKING_K_P` x :data:`WALKING_K_I`."""
     from hexapod_gym.identification import plant_search as ps
 
-    label, plant, engine = item
-    return label, ps.run_plant(plant, [*fig.FIT, *fig.HELD_OUT], engine)
+    base = {**ps.nominal_plant(), "force_loop__standing_k_p": 0.25,
+            "force_loop__standing_k_i": 1.5}
+    return {f"walking K_P x{kp:g}, K_I x{ki:g}": {**base, "force_loop__walking_k_p": kp,
+                                                    "force_loop__walking_k_i": ki}
+            for kp in WALKING_K_P for ki in WALKING_K_I}
+
+
+def _figure_names(walking: bool) -> list[str]:
+    from hexapod_gym.identification import figures as fig
+
+    if walking:
+        return [f.name for f in fig.FIGURES if f.scenario in ("walk_flat", "walk_table_e1")]
+    return [*fig.FIT, *fig.HELD_OUT]
+
+
+def _run(item: tuple[str, dict[str, float], str, bool]) -> tuple[str, dict[str, float]]:
+    from hexapod_gym.identification import plant_search as ps
+
+    label, plant, engine, walking = item
+    return label, ps.run_plant(plant, _figure_names(walking), engine)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,40 +88,54 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     ap.add_argument("--extra", nargs="*", default=[], metavar="JSON",
                     help="more plants: JSON objects of plant-search knobs over the nominal plant")
+    ap.add_argument("--walking-grid", action="store_true",
+                    help="the walking figures over a grid of the walking force loop's scales")
     add_out(ap, "force_loop_plants")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers must be >= 1")
+    if args.walking_grid and args.extra:
+        ap.error("--extra and --walking-grid: one or the other")
     try:
-        plants = candidates(args.extra)
+        plants = walking_grid() if args.walking_grid else candidates(args.extra)
     except ValueError as exc:
         ap.error(str(exc))
-    with tee(args.out, f"force_loop_plants_{args.engine}.md"):
-        return _study(args, plants)
+    name = "force_loop_walking" if args.walking_grid else "force_loop_plants"
+    with tee(args.out, f"{name}_{args.engine}.md"):
+        return _study(args, plants, name)
 
 
-def _study(args, plants: dict[str, dict[str, float]]) -> int:
+def _study(args, plants: dict[str, dict[str, float]], name: str) -> int:
     from hexapod_gym.identification import figures as fig
 
-    names = [*fig.FIT, *fig.HELD_OUT]
+    names = _figure_names(args.walking_grid)
+    jobs = [(k, p, args.engine, args.walking_grid) for k, p in plants.items()]
     with ProcessPoolExecutor(args.workers) as pool:
-        sims = dict(pool.map(_run, [(k, p, args.engine) for k, p in plants.items()]))
-    print(f"All figures ({args.engine}), in tolerances RMS as the plant search scores them: "
-          f"fit ({len(fig.FIT)} figures), held out ({', '.join(fig.HELD_OUT)}).\n")
-    print("| plant | fit distance | held-out distance | figures beyond their tolerance (term) |")
-    print("|---|---|---|---|")
+        sims = dict(pool.map(_run, jobs))
+    if args.walking_grid:
+        print(f"The walking figures ({args.engine}) on the nominal plant with the standing "
+              f"scales, over the walking force loop's scales; distance: their terms' RMS.\n")
+        print("| plant | distance | figures beyond their tolerance (term) |")
+        print("|---|---|---|")
+    else:
+        print(f"All figures ({args.engine}), in tolerances RMS as the plant search scores "
+              f"them: fit ({len(fig.FIT)} figures), held out ({', '.join(fig.HELD_OUT)}).\n")
+        print("| plant | fit distance | held-out distance | figures beyond their tolerance "
+              "(term) |")
+        print("|---|---|---|---|")
     for label, sim in sims.items():
         terms = fig.terms(sim, names)
         beyond = ", ".join(f"{n} ({terms[n]:.2f})" for n in names if terms[n] > 1.0)
-        print(f"| {label} | {fig.distance(sim, fig.FIT):.3f} | "
-              f"{fig.distance(sim, fig.HELD_OUT):.3f} | {beyond or 'none'} |")
+        scores = (f"{fig.distance(sim, names):.3f}" if args.walking_grid else
+                  f"{fig.distance(sim, fig.FIT):.3f} | {fig.distance(sim, fig.HELD_OUT):.3f}")
+        print(f"| {label} | {scores} | {beyond or 'none'} |")
     print("\n| figure | measured | " + " | ".join(sims) + " |")
     print("|---|---|" + "---|" * len(sims))
     for f in fig.FIGURES:
         if f.name in names:
             print(f"| {f.name} | {f.value:g} | "
                   + " | ".join(f"{sim[f.name]:.3g}" for sim in sims.values()) + " |")
-    out = Path(args.out) / f"force_loop_plants_{args.engine}.json"
+    out = Path(args.out) / f"{name}_{args.engine}.json"
     out.write_text(json.dumps({"plants": plants, "figures": sims}, indent=1) + "\n")
     print(f"\n{out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}")
     return 0
