@@ -110,6 +110,11 @@ def test_identify_plant_on_a_record_searches_the_named_knobs(slow_servo_record, 
     with pytest.raises(ValueError, match="unknown plant knobs"):
         ps.run_search(storage, "x", 1, "pybullet", None, (), targets=record_targets([path]),
                       knobs=["latency"], progress=False)
+    # the see-saw runs no force controller: the controller-side knobs are refused with it
+    with pytest.raises(ValueError, match="run no force controller"):
+        ps.run_search(storage, "y", 1, "pybullet", None, (), targets=record_targets([path]),
+                      knobs=["command_latency_steps", "force_loop__standing_k_p"],
+                      progress=False)
 
 
 def test_emulated_robot_record_recovers_its_plant(tmp_path):
