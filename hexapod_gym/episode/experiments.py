@@ -320,9 +320,9 @@ def _block_options() -> dict[str, Option]:
     }
 
 
-def plant_overrides(text: str) -> dict[str, Any]:
-    """The ``plant`` option's SimConfig overrides: "" -> {}; a JSON object -> its items.
-    ValueError for anything else."""
+def _json_object(option: str, text: str, what: str) -> dict[str, Any]:
+    """A JSON-object option's items: "" -> {}; ValueError naming ``option`` for text that is
+    not JSON or not an object (``what``: what the object holds, for the message)."""
     import json
 
     if not text:
@@ -330,10 +330,16 @@ def plant_overrides(text: str) -> dict[str, Any]:
     try:
         value = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ValueError(f"plant: not JSON ({exc}): {text!r}") from None
+        raise ValueError(f"{option}: not JSON ({exc}): {text!r}") from None
     if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-        raise ValueError(f"plant: expected a JSON object of SimConfig fields, got {text!r}")
+        raise ValueError(f"{option}: expected a JSON object of {what}, got {text!r}")
     return value
+
+
+def plant_overrides(text: str) -> dict[str, Any]:
+    """The ``plant`` option's SimConfig overrides: "" -> {}; a JSON object -> its items.
+    ValueError for anything else."""
+    return _json_object("plant", text, "SimConfig fields")
 
 
 def apply_plant(cfg: SimConfig, overrides: dict[str, Any]) -> SimConfig:
@@ -361,16 +367,7 @@ def _valid_plant(text: str) -> bool:
 def force_loop_scales(text: str) -> dict[str, float]:
     """The ``force_loop_scales`` option's scales: "" -> {}; a JSON object -> its items, each
     checked (:func:`~hexapod_gym.control.params.scale_force_loop`). ValueError otherwise."""
-    import json
-
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"force_loop_scales: not JSON ({exc}): {text!r}") from None
-    if not isinstance(value, dict):
-        raise ValueError(f"force_loop_scales: expected a JSON object, got {text!r}")  # noqa: TRY004 (an option value)
+    value = _json_object("force_loop_scales", text, "force-loop scales")
     scale_force_loop(params_for("standing"), value)  # raises naming a bad key or value
     return value
 
