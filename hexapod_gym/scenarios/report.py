@@ -29,6 +29,7 @@ from hexapod_gym.episode.experiments import (
     experiment_names,
     get_experiment,
 )
+from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.scenarios.dissertation import comparison_rows, loop_rate_rows, rows_markdown
 from hexapod_gym.scenarios.runner import MAX_JOBS, RunRequest, plan_runs, run_many
 
@@ -124,11 +125,14 @@ def beyond_markdown(groups: dict[str, list[Any]], reference: list[Any]) -> str:
 
 
 def report_requests(seed: int = 0, quick: bool = False,
-                    names: list[str] | None = None) -> list[RunRequest]:
-    """Every run of the report, longest first (for the worker pool)."""
+                    names: list[str] | None = None,
+                    options: dict[str, Any] | None = None) -> list[RunRequest]:
+    """Every run of the report, longest first (for the worker pool). ``options``: scenario
+    options given to every run (e.g. ``plant`` or ``force_loop_scales``: the criteria judged
+    on a candidate plant, issue 29), over the quick forms' own."""
     reqs: list[RunRequest] = []
     for name in names or experiment_names(reproduced_only=True):
-        opts = QUICK_OPTIONS.get(name, {}) if quick else {}
+        opts = {**(QUICK_OPTIONS.get(name, {}) if quick else {}), **(options or {})}
         runs = plan_runs(name, "both", seed, opts)
         keep = QUICK_VARIANTS.get(name) if quick else None
         if keep is not None:
@@ -137,7 +141,7 @@ def report_requests(seed: int = 0, quick: bool = False,
     for name, extra, modes in LOOP_RUNS:
         if names and name not in names:
             continue
-        opts = {**(QUICK_OPTIONS.get(name, {}) if quick else {}), **extra}
+        opts = {**(QUICK_OPTIONS.get(name, {}) if quick else {}), **(options or {}), **extra}
         if name == "rocks":
             opts["rock_seed"] = seed
         reqs += plan_runs(name, modes, seed, opts, all_variants=False)
@@ -201,6 +205,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="+", default=None, metavar="NAME",
                     help="run only these scenarios")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("-o", "--opt", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario option for every run, repeatable (e.g. force_loop_scales="
+                         "'{\"standing_k_p\": 0.25}' or plant='{...}': the criteria on a "
+                         "candidate plant)")
     ap.add_argument("--beyond", action="store_true",
                     help="also re-judge the criteria with §8.3's recommendations: the general "
                          "distribution on the tripod, the phase gaits, the force sources")
@@ -208,7 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for n in args.only or []:
             get_experiment(n)
-        reqs = report_requests(args.seed, args.quick, args.only)
+        if args.opt and args.beyond:
+            raise ValueError("--opt with --beyond: judge a candidate plant without --beyond")
+        reqs = report_requests(args.seed, args.quick, args.only,
+                               parse_assignments(args.opt))
         if not 1 <= args.jobs <= MAX_JOBS:
             raise ValueError(f"--jobs must be in 1..{MAX_JOBS}, got {args.jobs}")
     except ValueError as exc:

@@ -1,6 +1,8 @@
 """The reproduction report's --beyond section: the dissertation's criteria re-judged with §8.3's
 recommendations (general distribution, phase gaits, force sources), against the default runs."""
 
+import pytest
+
 from hexapod_gym.scenarios import report
 from hexapod_gym.scenarios.runner import plan_runs, run_many
 
@@ -29,3 +31,25 @@ def test_beyond_markdown_judges_each_group_against_the_default_runs():
     kept, total = (int(x) for x in cells[3].split("/"))
     assert n_pass + n_fail == total > 0 and 0 <= kept <= total
     assert "### force source estimated_load" in md
+
+
+def test_report_options_reach_every_run_and_are_checked(capsys):
+    """``--opt``: one scenario option for every run of the report (issue 29's criteria on a
+    candidate plant); without it the requests are the report's own; a bad name or value is a
+    usage error before any run."""
+    scales = '{"standing_k_p": 0.25, "standing_k_i": 1.5}'
+    plain = report.report_requests(0, True)
+    scaled = report.report_requests(0, True, None, {"force_loop_scales": scales})
+    assert len(scaled) == len(plain)
+    assert all(r.options["force_loop_scales"] == scales for r in scaled)
+    assert all("force_loop_scales" not in r.options for r in plain)
+    assert [{k: v for k, v in r.options.items() if k != "force_loop_scales"} for r in scaled] \
+        == [r.options for r in plain]
+    for argv, says in ((["--quick", "--opt", "force_loop_scales={\"k\": 1}"], "force-loop gain"),
+                       (["--quick", "--opt", "nope=1"], "nope"),
+                       (["--quick", "--opt", "noequals"], "NAME=VALUE"),
+                       (["--quick", "--beyond", "--opt", f"force_loop_scales={scales}"],
+                        "without --beyond")):
+        with pytest.raises(SystemExit):
+            report.main(argv)
+        assert says in capsys.readouterr().err
