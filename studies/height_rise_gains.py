@@ -13,14 +13,13 @@ should scale with 1 / K_I. This runs the quick height step with K_I and K_P of T
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import json
 
 from _report import add_out, tee
 
 from hexapod_gym.control.params import params_for
-from hexapod_gym.episode.experiments import plan
-from hexapod_gym.scenarios import runner
 from hexapod_gym.scenarios.report import QUICK_OPTIONS
+from hexapod_gym.scenarios.runner import _run_request, plan_runs
 
 #: (K_I scale, K_P scale) of Table 6.2's standing gains.
 SCALES = ((1.0, 1.0), (1.5, 1.0), (2.0, 1.0), (1.0, 0.5), (1.0, 2.0))
@@ -42,11 +41,11 @@ def _study(args) -> int:
     print("| K_I scale | K_P scale | rise 10-90 % [s] | overshoot [%] |")
     print("|---|---|---|---|")
     for scale_i, scale_p in SCALES:
-        spec, opts, run_plan = plan("height_step", 0, **QUICK_OPTIONS["height_step"])
-        leg = dataclasses.replace(base.leg, k_i=base.leg.k_i * scale_i,
-                                  k_p=base.leg.k_p * scale_p)
-        run_plan.params = dataclasses.replace(base, leg=leg)
-        m = runner._execute(spec, opts, run_plan, "compensated", 0, None, args.engine).metrics
+        scales = json.dumps({"standing_k_i": scale_i, "standing_k_p": scale_p})
+        req = plan_runs("height_step", "compensated", 0,
+                        {**QUICK_OPTIONS["height_step"], "force_loop_scales": scales},
+                        engine=args.engine)[0]
+        m = _run_request(req, False).metrics
         print(f"| {scale_i:g} | {scale_p:g} | {m['rise_time_median_s']:.2f} | "
               f"{m['overshoot_max_pct']:.1f} |", flush=True)
     return 0

@@ -18,7 +18,6 @@ rise, overshoot and steady-state error beside the dissertation's, with the issue
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -49,20 +48,16 @@ def _plant_text(name: str) -> str | None:
 
 
 def _run(job: tuple[str, str | None, float, float, str]) -> dict[str, float]:
-    from hexapod_gym.control.params import params_for
-    from hexapod_gym.episode.experiments import plan
-    from hexapod_gym.scenarios import runner
     from hexapod_gym.scenarios.report import QUICK_OPTIONS
+    from hexapod_gym.scenarios.runner import _run_request, plan_runs
 
     name, plant, scale_i, scale_p, engine = job
-    opts = dict(QUICK_OPTIONS[name])
+    opts = {**QUICK_OPTIONS[name], "force_loop_scales": json.dumps(
+        {"standing_k_i": scale_i, "standing_k_p": scale_p})}
     if plant is not None:
         opts["plant"] = plant
-    spec, opts, run_plan = plan(name, 0, **opts)
-    base = params_for("standing")
-    leg = dataclasses.replace(base.leg, k_i=base.leg.k_i * scale_i, k_p=base.leg.k_p * scale_p)
-    run_plan.params = dataclasses.replace(base, leg=leg)
-    m = runner._execute(spec, opts, run_plan, "compensated", 0, None, engine).metrics
+    req = plan_runs(name, "compensated", 0, opts, engine=engine)[0]
+    m = _run_request(req, False).metrics
     sse = m["sse_max_abs_mm"] if name == "height_step" else m["sse_max_abs_deg"]
     return {"rise_s": m["rise_time_median_s"], "overshoot_pct": m["overshoot_max_pct"],
             "sse": sse}

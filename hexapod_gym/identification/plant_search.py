@@ -4,8 +4,8 @@
 Each trial draws a plant from :data:`KNOBS` (SimConfig fields the dissertation does not give:
 the command latency, the AX-12A compliance registers, punch, torque limit, friction, the
 setpoint lag; and the controller-side scales of the force controllers' gains, how strongly
-the dissertation's own loop acted, :data:`FORCE_LOOP_PREFIX`), runs the scenarios the figures need on it (:func:`plant_requests`: the
-reproduction report's quick forms, in MuJoCo by default, the faster engine) and scores the
+the dissertation's own loop acted, :data:`FORCE_LOOP_PREFIX`), runs the scenarios the figures
+need on it (:func:`plant_requests`: the reproduction report's quick forms, in MuJoCo by default, the faster engine) and scores the
 simulated figures against the measured ones (:mod:`hexapod_gym.identification.figures`): the
 objective is :func:`~hexapod_gym.identification.figures.distance` over the fit figures; the
 held-out figures are recorded beside it and never steer the search. The study lives in an
@@ -54,6 +54,10 @@ class PlantKnob:
     integer: bool = False
 
 
+#: Prefix of the controller-side knobs: scales of the force controllers' gains
+#: (``force_loop__standing_k_p`` is :data:`~hexapod_gym.control.params.FORCE_LOOP_GAINS`'
+#: ``standing_k_p``), the scenarios' ``force_loop_scales`` option, not SimConfig fields.
+FORCE_LOOP_PREFIX = "force_loop__"
 #: The searched plant (SimConfig / AX12AParams fields; their docstrings give the registers).
 KNOBS: tuple[PlantKnob, ...] = (
     PlantKnob("command_latency_steps", 0, 5, 0,
@@ -89,12 +93,9 @@ KNOBS: tuple[PlantKnob, ...] = (
               "fixed robot (servo_zero_error_seed 0): the dissertation names commanded-vs-actual "
               "servo position and kinematic-model errors (§6.3.1.1, §7.4.1), not their size; "
               "4 ticks is 1.2 deg; 0 (an exact robot) today"),
-)
-#: Prefix of the controller-side knobs: scales of the force controllers' gains
-#: (``force_loop__standing_k_p`` is :data:`~hexapod_gym.control.params.FORCE_LOOP_GAINS`'
-#: ``standing_k_p``), the scenarios' ``force_loop_scales`` option, not SimConfig fields.
-FORCE_LOOP_PREFIX = "force_loop__"
-KNOBS += (
+    # controller side (FORCE_LOOP_PREFIX); ranges: K_P x0.1-2, K_I x0.5-3 bracket the step-test
+    # grid's fit (standing K_P x0.25, K_I x1.25-1.5, studies/standing_gain_scales.py) with the
+    # tables' gains inside; the walking scales take the same ranges
     PlantKnob("force_loop__standing_k_p", 0.1, 2.0, 1.0,
               "controller side: the standing force loop's proportional path on the robot "
               "against Table 6.2's K_P on our servos (the attitude steps' jump, "
@@ -154,11 +155,11 @@ def plant_requests(plant: dict[str, Any], figure_names: Sequence[str] | None = N
     fields = {k: (int(v) if _KNOB[k].integer else float(v)) for k, v in sorted(plant.items())}
     if attitude != "true":
         fields["metrics_attitude"] = attitude
-    scales = {k[len(FORCE_LOOP_PREFIX):]: fields.pop(k) for k in list(fields)
-              if k.startswith(FORCE_LOOP_PREFIX)}
+    # the controller-side knobs go to force_loop_scales; at 1 they leave the gains as they
+    # are, so they add no option (the very runs of the tables' gains)
+    scales = {k[len(FORCE_LOOP_PREFIX):]: v for k in list(fields)
+              if k.startswith(FORCE_LOOP_PREFIX) and (v := fields.pop(k)) != 1.0}
     text = json.dumps(fields)
-    # the controller-side knobs at 1 leave the gains as they are: no option, the same runs
-    scales = {k: v for k, v in scales.items() if v != 1.0}
     reqs = []
     for name, modes in fig.scenarios_of(figure_names).items():
         opts = {**QUICK_OPTIONS.get(name, {}), "plant": text}
