@@ -10,9 +10,13 @@ so its effective K_I and K_P on our servos are a controller-side unknown. This r
 height, roll and pitch steps with Table 6.2's standing K_I and K_P scaled over a grid, on the
 nominal plant and (``--plant trial133``) on the foam search's best, and prints each run's
 rise, overshoot and steady-state error beside the dissertation's, with the issue's goals
-(rise within 1.3x, overshoot <= 5 %) marked.
+(rise within 1.3x, overshoot <= 5 %) marked. ``--full`` runs the report's full forms (every
+setpoint of §6.3.1, the lowest height among them) instead of the quick ones, and marks the
+reproduction criterion on the height step's worst steady-state error (<= 2 mm) too;
+``--k-i`` / ``--k-p`` give the grid.
 
     PYTHONPATH=. python studies/standing_gain_scales.py [--plant nominal|trial133] [--workers 2]
+        [--full] [--k-i 1.25 1.5] [--k-p 0.25 0.35]
 """
 
 from __future__ import annotations
@@ -35,6 +39,9 @@ K_P_SCALES = (1.0, 0.5, 0.25)
 STEPS = {"height_step": 0.9, "roll_step": 0.5, "pitch_step": 0.5}
 RISE_FACTOR = 1.3
 OVERSHOOT_PCT = 5.0
+#: The reproduction criterion on the height step's worst steady-state error [mm] (§6.3.1.1,
+#: hexapod_gym.scenarios.dissertation: "steady-state error <= 2 mm"), checked with --full.
+HEIGHT_SSE_MM = 2.0
 
 
 def _plant_text(name: str) -> str | None:
@@ -47,12 +54,12 @@ def _plant_text(name: str) -> str | None:
     return json.dumps(best["params"], sort_keys=True)
 
 
-def _run(job: tuple[str, str | None, float, float, str]) -> dict[str, float]:
+def _run(job: tuple[str, str | None, float, float, str, bool]) -> dict[str, float]:
     from hexapod_gym.scenarios.report import QUICK_OPTIONS
     from hexapod_gym.scenarios.runner import _run_request, plan_runs
 
-    name, plant, scale_i, scale_p, engine = job
-    opts = {**QUICK_OPTIONS[name], "force_loop_scales": json.dumps(
+    name, plant, scale_i, scale_p, engine, full = job
+    opts = {**({} if full else QUICK_OPTIONS[name]), "force_loop_scales": json.dumps(
         {"standing_k_i": scale_i, "standing_k_p": scale_p})}
     if plant is not None:
         opts["plant"] = plant
@@ -69,25 +76,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plant", default="nominal",
                     help="nominal, or trial<N>: the foam search's best plant")
     ap.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    ap.add_argument("--full", action="store_true",
+                    help="the report's full forms (every setpoint) instead of the quick ones")
+    ap.add_argument("--k-i", type=float, nargs="+", default=list(K_I_SCALES), metavar="S",
+                    help=f"K_I scales (default {' '.join(map(str, K_I_SCALES))})")
+    ap.add_argument("--k-p", type=float, nargs="+", default=list(K_P_SCALES), metavar="S",
+                    help=f"K_P scales (default {' '.join(map(str, K_P_SCALES))})")
     add_out(ap, "standing_gain_scales")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers must be >= 1")
+    if not all(s > 0 for s in args.k_i + args.k_p):
+        ap.error("--k-i / --k-p: scales must be > 0")
     plant = _plant_text(args.plant)
-    with tee(args.out, f"standing_gain_scales_{args.plant}_{args.engine}.txt"):
+    form = "_full" if args.full else ""
+    with tee(args.out, f"standing_gain_scales_{args.plant}_{args.engine}{form}.txt"):
         return _study(args, plant)
 
 
 def _study(args, plant: str | None) -> int:
-    grid = [(si, sp) for sp in K_P_SCALES for si in K_I_SCALES]
-    jobs = [(name, plant, si, sp, args.engine) for si, sp in grid for name in STEPS]
+    grid = [(si, sp) for sp in args.k_p for si in args.k_i]
+    jobs = [(name, plant, si, sp, args.engine, args.full) for si, sp in grid for name in STEPS]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(_run, jobs))
     by = {(j[0], j[2], j[3]): r for j, r in zip(jobs, results)}
-    print(f"standing step tests, quick form, {args.engine}, plant {args.plant}; K_I, K_P of "
+    form = "full form" if args.full else "quick form"
+    sse_goal = (f"; with the full forms the height step's worst steady-state error <= "
+                f"{HEIGHT_SSE_MM:g} mm too (the reproduction criterion)" if args.full else "")
+    print(f"standing step tests, {form}, {args.engine}, plant {args.plant}; K_I, K_P of "
           f"Table 6.2 scaled. Rise [s] / overshoot [%] / steady-state error [mm or deg]; "
           f"'*' marks a step within the goals (rise <= {RISE_FACTOR}x the robot's, overshoot "
-          f"<= {OVERSHOOT_PCT:g} %)")
+          f"<= {OVERSHOOT_PCT:g} %{sse_goal})")
     print("| K_I scale | K_P scale | " + " | ".join(
         f"{n.replace('_', ' ')} (robot {r:g} s)" for n, r in STEPS.items()) + " | all |")
     print("|---|---|" + "---|" * (len(STEPS) + 1))
@@ -96,6 +115,8 @@ def _study(args, plant: str | None) -> int:
         for name, robot in STEPS.items():
             r = by[(name, si, sp)]
             ok = r["rise_s"] <= RISE_FACTOR * robot and r["overshoot_pct"] <= OVERSHOOT_PCT
+            if args.full and name == "height_step":
+                ok &= r["sse"] <= HEIGHT_SSE_MM
             ok_all &= ok
             cells.append(f"{r['rise_s']:.2f} / {r['overshoot_pct']:.1f} / {r['sse']:.2f}"
                          + (" *" if ok else ""))

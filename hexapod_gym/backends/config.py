@@ -16,7 +16,8 @@ import numpy as np
 from hexapod_gym.backends.sensors import FootForceParams, ImuParams
 from hexapod_gym.robot import ax12, geometry
 
-__all__ = ["BACK_EMF_MODES", "GRAVITY_M_S2", "METRICS_ATTITUDES", "SimConfig"]
+__all__ = ["BACK_EMF_MODES", "GRAVITY_M_S2", "METRICS_ATTITUDES", "ForceLoopCalibration",
+           "SimConfig"]
 
 #: Standard gravity [m/s^2].
 GRAVITY_M_S2 = 9.81
@@ -26,6 +27,43 @@ GRAVITY_M_S2 = 9.81
 BACK_EMF_MODES = ("explicit", "implicit")
 #: Sources of the attitude the metrics read (:attr:`SimConfig.metrics_attitude`).
 METRICS_ATTITUDES = ("true", "imu")
+
+
+@dataclass(frozen=True)
+class ForceLoopCalibration:
+    """How much stronger or weaker the dissertation's single-leg force loops acted on its robot
+    than their tables' gains act on this simulator's plant, as scales of those gains [-]:
+    ``<mode>_k_p`` / ``<mode>_k_i`` multiply Table 6.2's (standing) or Table 7.2's (walking)
+    K_P / K_I (:func:`hexapod_gym.control.params.scale_force_loop`, whose
+    ``FORCE_LOOP_GAINS`` are these fields).
+
+    It is a property of the simulator against the robot, not of the controller: the plant
+    identification (issue 29, ``docs/reports/identify_plant/README.md``) finds the robot's step
+    responses (rise 0.9 / 0.5 / 0.5 s, no or little overshoot, §6.3.1) only with the
+    proportional path weaker and the integrators stronger than the tables' on the simulated
+    servos, a difference no plant knob searched so far (latency, compliance, friction, torque
+    limit, foam, zero errors) gives. So every simulated front end - the scenarios
+    (:func:`hexapod_gym.episode.experiments.plan`) and the env (``envs.plan``, backends
+    ``sim`` and ``mujoco``) - builds its controller through
+    :func:`hexapod_gym.episode.experiments.calibrated_params`, and the robot's stack
+    (``real``, ``emulated``) never does: the robot runs the tables' gains. 1 (the tables'
+    gains, bit for bit) by default; a plant-identification knob (``force_loop__<field>``).
+    """
+
+    standing_k_p: float = 1.0
+    standing_k_i: float = 1.0
+    walking_k_p: float = 1.0
+    walking_k_i: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+                    or not np.isfinite(value) or value <= 0:
+                raise ValueError(f"force_loop.{name} must be a finite scale > 0, got {value!r}")
+
+    def scales(self) -> dict[str, float]:
+        """The scales that are not 1, by name (empty: the tables' gains)."""
+        return {k: float(v) for k, v in self.__dict__.items() if v != 1.0}
 
 
 @dataclass(frozen=True)
@@ -110,6 +148,10 @@ class SimConfig:
     #: Seed of the 18 zero errors: one seed is one robot's assembly (independent of the
     #: backend's seed, which draws the sensor noise of each run).
     servo_zero_error_seed: int = 0
+    #: The force loops' gain scales of the simulated runs' controllers
+    #: (:class:`ForceLoopCalibration`): the one controller-side term of the plant, read by the
+    #: simulated front ends, not by the engines.
+    force_loop: ForceLoopCalibration = field(default_factory=ForceLoopCalibration)
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s * self.physics_hz
@@ -146,6 +188,9 @@ class SimConfig:
                 self.servo_zero_error_seed, (int, np.integer)) or self.servo_zero_error_seed < 0:
             raise ValueError(f"servo_zero_error_seed must be an integer >= 0, got "
                              f"{self.servo_zero_error_seed!r}")
+        if not isinstance(self.force_loop, ForceLoopCalibration):
+            raise TypeError(f"force_loop must be a ForceLoopCalibration, got "
+                            f"{type(self.force_loop).__name__}")
 
     def servo_zero_errors_ticks(self) -> np.ndarray:
         """(18,) each servo's zero error [ticks] (:attr:`servo_zero_error_std_ticks`), in servo

@@ -23,7 +23,7 @@ from hexapod_gym.control.params_io import named_params
 from hexapod_gym.envs.config import EnvConfig
 from hexapod_gym.envs.randomization import TRAIN_TERRAIN_SEEDS
 from hexapod_gym.episode.backends import SIM_BACKENDS
-from hexapod_gym.episode.experiments import Experiment, get_experiment
+from hexapod_gym.episode.experiments import Experiment, calibrated_params, get_experiment
 from hexapod_gym.episode.schedules import StepSchedule
 from hexapod_gym.episode.tasks import validate_command, validate_schedule
 from hexapod_gym.terrain.base import Terrain
@@ -49,7 +49,8 @@ class EnvPlan:
     """A config resolved against its experiment (units in the field names; see EnvConfig).
 
     experiment, task_options (resolved, with the experiment's defaults); params: the
-    controller's parameter set (the gait applied); command; setpoint_schedule: the validated
+    controller's parameter set (the gait applied; on a simulated backend the simulator's
+    force-loop calibration too, ``SimConfig.force_loop``); command; setpoint_schedule: the validated
     [(t_s, h_m, roll_rad, pitch_rad), ...]; step_schedule: the step test's, or one derived from
     a given schedule that ends before the episode; terrain_name, fixed_terrain (a Terrain
     given as such), random_terrain (a seeded one), terrain_seed, terrain_seeds (the pool drawn
@@ -201,6 +202,11 @@ def plan_env(cfg: EnvConfig) -> EnvPlan:
     keep_trace = cfg.keep_trace
     if keep_trace is None:
         keep_trace = step_schedule is not None or episode_seconds <= TRACE_LIMIT_S
+
+    # --- the simulator's force-loop calibration: simulated backends only (the robot's stack
+    # runs the tables' gains)
+    if cfg.backend in SIM_BACKENDS:
+        params = calibrated_params(params, base_sim_config)
 
     # --- robot configuration of the emulated / real backend (read now: a missing or bad file
     # is an error at construction; the devices are opened at the first reset)

@@ -39,7 +39,7 @@ one its options describe. Adding an experiment: one :class:`Experiment` in ``_ma
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any, Literal
 
@@ -241,7 +241,8 @@ def _common() -> dict[str, Option]:
             "", str,
             "scales of the force controllers' gains as a JSON object, keys standing_k_p, "
             'standing_k_i, walking_k_p, walking_k_i: {"standing_k_p": 0.25} ("" = the '
-            "tables' gains; control.params.scale_force_loop, issue 29's controller-side term)",
+            "plant's own, SimConfig.force_loop; a key given replaces the plant's scale: "
+            "issue 29's controller-side term, backends.config.ForceLoopCalibration)",
             _valid_force_loop_scales, "a JSON object of force-loop scales > 0"),
         "osc_window_s": Option(DEFAULT_WINDOW_S, float,
                                "saturation-oscillation window [s]", positive, "> 0"),
@@ -375,6 +376,20 @@ def force_loop_scales(text: str) -> dict[str, float]:
 def _valid_force_loop_scales(text: str) -> bool:
     force_loop_scales(text)
     return True
+
+
+def calibrated_params(params: str | PostureParams, sim_config: SimConfig
+                      ) -> str | PostureParams:
+    """The controller parameters of a *simulated* run: ``params`` with its force loops' gains
+    scaled by ``sim_config.force_loop`` (:class:`~hexapod_gym.backends.config.
+    ForceLoopCalibration`, the simulator's calibration against the robot), or ``params``
+    itself (the same object, a name stays a name) when every scale is 1. The one place a
+    simulated front end applies it: :func:`plan` (the scenarios) and ``envs.plan`` (the env's
+    sim / mujoco backends); the robot's stack never calls it."""
+    scales = sim_config.force_loop.scales()
+    if not scales:
+        return params
+    return scale_force_loop(params_for(params), scales)
 
 
 # ------------------------------------------------------------------ builders
@@ -621,11 +636,14 @@ def plan(name: str, seed: int = 0, **options: Any) -> tuple[Experiment, dict[str
     opts = spec.resolve(options)
     run_plan = spec.build(opts, seed)
     scales = force_loop_scales(opts["force_loop_scales"])
-    if scales:
-        run_plan.params = scale_force_loop(params_for(run_plan.params), scales)
+    if scales:  # the option replaces those scales of the plant's calibration
+        cfg = run_plan.sim_config
+        run_plan.sim_config = replace(cfg, force_loop=replace(cfg.force_loop, **scales))
+    run_plan.params = calibrated_params(run_plan.params, run_plan.sim_config)
     run_plan.servo_loop = opts["servo_loop"]
     run_plan.force_source = opts["force_source"]
     return spec, opts, run_plan
 
 
-__all__ = ["EXPERIMENTS", "Experiment", "RunPlan", "experiment_names", "get_experiment", "plan"]
+__all__ = ["EXPERIMENTS", "Experiment", "RunPlan", "calibrated_params", "experiment_names",
+           "get_experiment", "plan"]

@@ -3,8 +3,9 @@
 
 Each trial draws a plant from :data:`KNOBS` (SimConfig fields the dissertation does not give:
 the command latency, the AX-12A compliance registers, punch, torque limit, friction, the
-setpoint lag; and the controller-side scales of the force controllers' gains, how strongly
-the dissertation's own loop acted, :data:`FORCE_LOOP_PREFIX`), runs the scenarios the figures
+setpoint lag; and the simulator's force-loop calibration, the scales of the force
+controllers' gains that stand for how strongly the dissertation's own loop acted on its robot,
+:data:`FORCE_LOOP_PREFIX`, ``SimConfig.force_loop``), runs the scenarios the figures
 need on it (:func:`plant_requests`: the reproduction report's quick forms, in MuJoCo by default, the faster engine) and scores the
 simulated figures against the measured ones (:mod:`hexapod_gym.identification.figures`): the
 objective is :func:`~hexapod_gym.identification.figures.distance` over the fit figures; the
@@ -54,9 +55,10 @@ class PlantKnob:
     integer: bool = False
 
 
-#: Prefix of the controller-side knobs: scales of the force controllers' gains
-#: (``force_loop__standing_k_p`` is :data:`~hexapod_gym.control.params.FORCE_LOOP_GAINS`'
-#: ``standing_k_p``), the scenarios' ``force_loop_scales`` option, not SimConfig fields.
+#: Prefix of the controller-side knobs: the simulator's calibration of the force controllers'
+#: gains (``force_loop__standing_k_p`` is ``SimConfig.force_loop.standing_k_p``,
+#: :class:`~hexapod_gym.backends.config.ForceLoopCalibration`), which the simulated runs'
+#: controllers read; the see-saw records (``--record``) run none.
 FORCE_LOOP_PREFIX = "force_loop__"
 #: The searched plant (SimConfig / AX12AParams fields; their docstrings give the registers).
 KNOBS: tuple[PlantKnob, ...] = (
@@ -155,16 +157,10 @@ def plant_requests(plant: dict[str, Any], figure_names: Sequence[str] | None = N
     fields = {k: (int(v) if _KNOB[k].integer else float(v)) for k, v in sorted(plant.items())}
     if attitude != "true":
         fields["metrics_attitude"] = attitude
-    # the controller-side knobs go to force_loop_scales; at 1 they leave the gains as they
-    # are, so they add no option (the very runs of the tables' gains)
-    scales = {k[len(FORCE_LOOP_PREFIX):]: v for k in list(fields)
-              if k.startswith(FORCE_LOOP_PREFIX) and (v := fields.pop(k)) != 1.0}
     text = json.dumps(fields)
     reqs = []
     for name, modes in fig.scenarios_of(figure_names).items():
         opts = {**QUICK_OPTIONS.get(name, {}), "plant": text}
-        if scales:
-            opts["force_loop_scales"] = json.dumps(scales, sort_keys=True)
         mode = "both" if len(modes) == 2 else next(iter(modes))
         runs = plan_runs(name, mode, seed, opts, engine=engine)
         keep = TABLE_E1_VARIANTS if name == "walk_table_e1" else QUICK_VARIANTS.get(name)

@@ -20,10 +20,12 @@ from typing import Any, Protocol
 import numpy as np
 
 from hexapod_gym.backends.base import ImuReading
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.gait import GaitCommand
 from hexapod_gym.control.params import GAITS, PostureParams, params_for, replace_nested
 from hexapod_gym.control.posture_controller import foot_z_residual
+from hexapod_gym.episode.experiments import calibrated_params
 from hexapod_gym.policies.resolver import PolicyLoadError, PolicySpec, resolve
 from hexapod_gym.robot import geometry
 
@@ -61,9 +63,12 @@ class ControllerPolicy:
     sensors = ("imu", "force")
 
     def __init__(self, mode: str, params: str | PostureParams, control_period_s: float,
-                 gait: str = "tripod", name: str | None = None) -> None:
-        self.controller = PostureController(controller_params(params, gait), mode=mode,
-                                            control_period_s=control_period_s)
+                 gait: str = "tripod", name: str | None = None,
+                 sim_config: SimConfig | None = None) -> None:
+        gains = controller_params(params, gait)
+        if sim_config is not None:  # a simulated robot: the simulator's force-loop calibration
+            gains = calibrated_params(gains, sim_config)
+        self.controller = PostureController(gains, mode=mode, control_period_s=control_period_s)
         self.name = name or ("classical" if mode == "compensated" else "uncompensated")
 
     def reset(self) -> None:
@@ -122,8 +127,7 @@ class ResidualModelPolicy:
     sensors = ("imu", "force")
 
     def __init__(self, model: str | Path | PolicySpec, params: str = "standing",
-                 control_period_s: float = 0.01) -> None:
-        from hexapod_gym.backends.config import SimConfig
+                 control_period_s: float = 0.01, sim_config: SimConfig | None = None) -> None:
         from hexapod_gym.episode.experiments import get_experiment
         from hexapod_gym.episode.observation import ObservationBuilder
 
@@ -177,6 +181,8 @@ class ResidualModelPolicy:
         self.residual_limit_m = trained.residual_limit_m
         self.spec = spec
         self.action_repeat = spec.action_repeat
+        if sim_config is not None:  # a simulated robot: as the env the model trained in
+            controller_params = calibrated_params(controller_params, sim_config)
         self.controller = PostureController(controller_params, mode=mode,
                                             control_period_s=control_period_s)
         self.observation = ObservationBuilder("residual", self.controller.params,
@@ -287,11 +293,15 @@ def _training_config(prov_path: Path) -> dict:
 
 
 def load_rollout_policy(name: str, params: str = "standing", control_period_s: float = 0.01,
-                        gait: str = "tripod") -> Policy:
+                        gait: str = "tripod", sim_config: SimConfig | None = None) -> Policy:
     """The policy ``name`` stands for (:func:`hexapod_gym.policies.resolve`: the same names as
     the benchmark and evaluate) in the rollout's parameter set ``params`` ("standing" /
     "walking"); ``gait`` for the classical ones (:func:`controller_params`). A trained model
-    runs the gait it was trained with (the tripod). Raises :class:`PolicyLoadError`."""
+    runs the gait it was trained with (the tripod). ``sim_config``: the simulator's
+    configuration when the robot is simulated (sim, mujoco), whose force-loop calibration the
+    controller's gains take as the env's do (:func:`~hexapod_gym.episode.experiments.
+    calibrated_params`); None on the robot's stack (emulated, real): the tables' gains.
+    Raises :class:`PolicyLoadError`."""
     if params not in ("standing", "walking"):
         raise PolicyLoadError(f"params must be 'standing' or 'walking', got {params!r}")
     if gait not in GAITS:
@@ -301,9 +311,10 @@ def load_rollout_policy(name: str, params: str = "standing", control_period_s: f
         if gait != "tripod":
             raise PolicyLoadError(f"--gait {gait}: a trained model runs the gait it was trained "
                                   "with (the tripod)")
-        return ResidualModelPolicy(spec, params, control_period_s)
+        return ResidualModelPolicy(spec, params, control_period_s, sim_config)
     try:
         gains = spec.params(params)
     except ValueError as exc:
         raise PolicyLoadError(str(exc)) from None
-    return ControllerPolicy(spec.controller_mode, gains, control_period_s, gait, spec.label)
+    return ControllerPolicy(spec.controller_mode, gains, control_period_s, gait, spec.label,
+                            sim_config)

@@ -68,11 +68,12 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from hexapod_gym.backends.base import ServoBackend
+from hexapod_gym.backends.config import SimConfig
 from hexapod_gym.control.params import GAITS
 from hexapod_gym.control.posture import (
     body_height,
@@ -766,8 +767,14 @@ def _main(args, params: str) -> int:
             config = (load_config(args.config)
                       if (args.backend not in SIM_BACKENDS or args.config) else None)
             period = config.control_period_s if config else 0.01
-            policy = None if args.dry_run else load_rollout_policy(args.policy, params, period,
-                                                                   args.gait)
+            # the simulator's period is the robot config's (0.01 s without one); behind the
+            # emulators the rig sets it from the config
+            simulated = args.backend in SIM_BACKENDS
+            sc = SimConfig(control_period_s=period) if simulated else SimConfig()
+            if params == "walking":
+                sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
+            policy = None if args.dry_run else load_rollout_policy(
+                args.policy, params, period, args.gait, sim_config=sc if simulated else None)
         except (ConfigError, PolicyLoadError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_USAGE
@@ -786,16 +793,6 @@ def _main(args, params: str) -> int:
                      config=str(config.source) if config else None)
         _progress("start-up", f"opening the {args.backend} robot")
         try:
-            from dataclasses import replace
-
-            from hexapod_gym.backends.config import SimConfig
-
-            # the simulator's period is the robot config's (0.01 s without one); behind the
-            # emulators the rig sets it from the config
-            sc = SimConfig(control_period_s=period) if args.backend in SIM_BACKENDS \
-                else SimConfig()
-            if params == "walking":
-                sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
             backend, rig = open_backend(args.backend, sim_config=sc, seed=args.seed,
                                         real_config=config,
                                         hil_mode="lockstep" if args.lockstep else "realtime")

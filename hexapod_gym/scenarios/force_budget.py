@@ -40,6 +40,7 @@ from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.episode.core import Episode
+from hexapod_gym.episode.experiments import calibrated_params
 from hexapod_gym.robot.ax12 import AX12AParams
 
 #: Force below which a foot counts as unloaded (the contact threshold of §7.2.1) [N].
@@ -80,7 +81,7 @@ def hold_height(
     cfg = dataclasses.replace(
         SimConfig(control_period_s=control_period_s, foot_friction=foot_friction),
         actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks))
-    params = params_for("standing")
+    params = calibrated_params(params_for("standing"), cfg)
     nominal = params.setpoints.height_m
     backend = SimBackend(cfg, seed=seed)
     ctrl = PostureController(params, "compensated", backend.control_period_s)

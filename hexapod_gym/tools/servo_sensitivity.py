@@ -26,6 +26,7 @@ from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
 from hexapod_gym.control.posture import roll_pitch_from_quaternion
 from hexapod_gym.episode.core import Episode
+from hexapod_gym.episode.experiments import calibrated_params
 from hexapod_gym.robot import geometry
 from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
@@ -35,7 +36,8 @@ def stand(compliance_slope_ticks: float, seconds: float, seed: int = 0) -> dict[
     """Metrics of ``seconds`` of compensated standing with every servo at ``compliance_slope_ticks``."""
     cfg = dataclasses.replace(SimConfig(), actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks))
     backend = SimBackend(cfg, seed=seed)
-    ctrl = PostureController("standing", "compensated", cfg.control_period_s)
+    ctrl = PostureController(calibrated_params("standing", cfg), "compensated",
+                             cfg.control_period_s)
     steps = round(seconds / cfg.control_period_s)
     forces, heights, tilts = [], [], []
     try:

@@ -41,7 +41,7 @@ from hexapod_gym.control import PostureController
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
 from hexapod_gym.control.params import params_for, replace_nested
 from hexapod_gym.control.posture import PostureEstimator
-from hexapod_gym.episode.experiments import HEXAPOD_ROS_WRITE_PERIOD_S
+from hexapod_gym.episode.experiments import HEXAPOD_ROS_WRITE_PERIOD_S, calibrated_params
 from hexapod_gym.robot.ax12 import AX12AParams
 
 #: Plant hypotheses: name -> (AX12AParams changes, SimConfig changes).
@@ -83,8 +83,9 @@ def run(name: str, kind: str = "still", seconds: float = 6.0, seed: int = 0,
         raise ValueError(f"kind must be 'still' or 'step', got {kind!r}")
     if not (np.isfinite(seconds) and seconds > STEP_AT_S):
         raise ValueError(f"seconds must be finite and > {STEP_AT_S}, got {seconds}")
-    backend = SimBackend(hypothesis_config(name, noiseless=kind == "still"), seed=seed)
-    base = params_for("standing")
+    cfg = hypothesis_config(name, noiseless=kind == "still")
+    backend = SimBackend(cfg, seed=seed)
+    base = params_for(calibrated_params("standing", cfg))
     params = replace_nested(base, servo__interpolation_ticks_per_s=None,
                             leg__k_p=base.leg.k_p * kp_scale)
     if kind == "still":

@@ -161,3 +161,20 @@ def test_bad_backend_arguments_raise():
         make(backend="emulated", hil_mode="fast")
     with pytest.raises(ValueError, match="control_period_s"):
         make(backend="emulated", sim_config=SimConfig(control_period_s=0.02))
+
+
+def test_force_loop_calibration_reaches_the_simulated_controllers_only():
+    """``SimConfig.force_loop`` is the simulator's calibration against the robot: the sim and
+    MuJoCo envs' controllers get the scaled gains, the robot's stack (emulated, real) the
+    tables' own."""
+    from dataclasses import replace
+
+    from hexapod_gym.backends.config import ForceLoopCalibration
+    from hexapod_gym.control.params import params_for
+
+    cfg = replace(FAST["sim_config"], force_loop=ForceLoopCalibration(standing_k_p=0.25))
+    base = params_for("standing").leg.k_p
+    for backend, k_p in (("sim", 0.25 * base), ("mujoco", 0.25 * base), ("emulated", base)):
+        env = make(task="stand", backend=backend, sim_config=cfg)
+        assert env.unwrapped.controller_params.leg.k_p == pytest.approx(k_p), backend
+        env.close()

@@ -63,11 +63,8 @@ def test_knobs_nominal_is_todays_plant_and_requests_carry_the_plant():
     from hexapod_gym.backends.config import SimConfig
 
     cfg = SimConfig()
-    for k in ps.KNOBS:
+    for k in ps.KNOBS:  # every knob a SimConfig field, the controller-side ones too
         assert k.low <= k.nominal <= k.high
-        if k.name.startswith(ps.FORCE_LOOP_PREFIX):  # controller side: the tables' gains
-            assert k.nominal == 1.0, k.name
-            continue
         assert functools.reduce(getattr, k.name.split("__"), cfg) == k.nominal, k.name
     reqs = ps.plant_requests({"command_latency_steps": 3, "actuator__punch": 16.0},
                              ["rocks_uncompensated_roll_deg", "rocks_compensated_roll_deg"])
@@ -75,15 +72,19 @@ def test_knobs_nominal_is_todays_plant_and_requests_carry_the_plant():
                                                 ("rocks", "uncompensated")}
     plant = json.loads(reqs[0].options["plant"])
     assert plant == {"actuator__punch": 16.0, "command_latency_steps": 3}
-    assert "force_loop_scales" not in reqs[0].options  # no controller-side knob: the gains
-    # the controller-side knobs go to the runs' force_loop_scales, not to the plant; at 1 no
-    # option at all (the very runs of the tables' gains)
+    # the controller-side knobs are the plant's force-loop calibration: the run's controller
+    # gets the scaled gains, and at 1 the tables' own parameter set
+    from hexapod_gym.control.params import standing_params
+    from hexapod_gym.episode.experiments import plan
+
     reqs = ps.plant_requests({"actuator__punch": 16.0, "force_loop__standing_k_p": 0.25,
                               "force_loop__standing_k_i": 1.0}, ["rocks_compensated_roll_deg"])
-    assert json.loads(reqs[0].options["plant"]) == {"actuator__punch": 16.0}
-    assert json.loads(reqs[0].options["force_loop_scales"]) == {"standing_k_p": 0.25}
+    run_plan = plan(reqs[0].name, 0, **reqs[0].options)[2]
+    assert run_plan.params.leg.k_p == pytest.approx(0.25 * standing_params().leg.k_p)
+    assert run_plan.params.leg.k_i == standing_params().leg.k_i
+    assert run_plan.sim_config.actuator.punch == 16.0
     nominal = ps.plant_requests(ps.nominal_plant(), ["rocks_compensated_roll_deg"])
-    assert "force_loop_scales" not in nominal[0].options
+    assert plan(nominal[0].name, 0, **nominal[0].options)[2].params == "standing"
     with pytest.raises(ValueError, match="outside the searched range"):
         ps.plant_requests({"command_latency_steps": 9})
     with pytest.raises(ValueError, match="unknown plant knob"):

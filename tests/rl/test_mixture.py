@@ -257,8 +257,9 @@ def test_every_committed_training_config_loads_with_its_mixture():
             assert sum(g.robots for g in groups) == cfg.n_envs
             assert {g.env_kwargs.get("observation_history") for g in groups} == {
                 cfg.env_kwargs.get("observation_history")}
-    assert mixtures == 6  # PPO, SAC and the PPO ablations (ladder, asymmetric critic, KL,
-    #                      half on the nominal plant)
+    assert mixtures == 8  # PPO, SAC and the PPO ablations (ladder, asymmetric critic, KL,
+    #                      half on the nominal plant, identified latency with and without the
+    #                      standing groups' tilt weight)
 
 
 def test_ship_keeps_each_groups_curves_and_the_curriculum():

@@ -86,6 +86,24 @@ def test_names_are_different_policies(env_goals):
     assert tuned.controller.params == resolve("classical_tuned").params("walking")
 
 
+def test_simulated_rollouts_take_the_simulators_force_loop_calibration():
+    """On a simulated robot the rollout's controller gets the gains the env's does
+    (``SimConfig.force_loop``, for the classical and the trained policies alike); on the
+    robot's stack (no sim_config) the tables' gains."""
+    from hexapod_gym.backends.config import ForceLoopCalibration, SimConfig
+
+    cfg = SimConfig(force_loop=ForceLoopCalibration(walking_k_i=2.0, standing_k_p=0.5))
+    for name in ("classical", "ppo_residual"):
+        base = load_rollout_policy(name, "walking").controller.params
+        sim = load_rollout_policy(name, "walking", sim_config=cfg).controller.params
+        assert sim.leg.k_i == pytest.approx(2.0 * base.leg.k_i), name
+        assert sim.leg.k_p == base.leg.k_p and sim.vmc == base.vmc, name
+        env = gym.make(hexapod_gym.ENV_ID, task="walk_table_e1", sim_config=cfg,
+                       **resolve(name).env_overrides({"task": "walk_table_e1"}))
+        assert env.unwrapped.controller_params.leg == sim.leg, name
+        env.close()
+
+
 def test_rollout_cli_takes_every_shipped_name(tmp_path, capsys):
     for name in ("ppo_residual", "ppo_residual_posture", "ppo_residual_tuned",
                  "classical_tuned"):

@@ -339,6 +339,36 @@ def test_force_loop_scales_option_scales_the_run_params_force_gains():
             plan("height_step", 0, force_loop_scales=bad)
 
 
+def test_force_loop_calibration_is_the_plants_and_the_option_replaces_it():
+    """The simulator's force-loop calibration (``SimConfig.force_loop``) scales every simulated
+    run's controller gains; the ``plant`` option sets it (``force_loop__<gain>``) and the
+    ``force_loop_scales`` option replaces the scales it names; at 1 the run keeps the named
+    parameter set itself; bad scales are refused by name."""
+    from hexapod_gym.backends.config import ForceLoopCalibration, SimConfig
+    from hexapod_gym.control.params import FORCE_LOOP_GAINS, params_for
+    from hexapod_gym.episode.experiments import calibrated_params, plan
+
+    assert tuple(ForceLoopCalibration().__dict__) == FORCE_LOOP_GAINS
+    base = params_for("standing")
+    _, _, run = plan("height_step", 0, plant='{"force_loop__standing_k_p": 0.5}',
+                     force_loop_scales='{"standing_k_i": 2}')
+    assert run.sim_config.force_loop == ForceLoopCalibration(standing_k_p=0.5, standing_k_i=2.0)
+    assert run.params.leg.k_p == base.leg.k_p * 0.5 and run.params.leg.k_i == base.leg.k_i * 2
+    _, _, back = plan("height_step", 0, plant='{"force_loop__standing_k_p": 0.5}',
+                      force_loop_scales='{"standing_k_p": 1}')
+    assert back.params == "standing"  # the option put the tables' gain back
+    assert calibrated_params("walking", SimConfig()) == "walking"
+    scaled = calibrated_params("walking", SimConfig(force_loop=ForceLoopCalibration(walking_k_p=3)))
+    assert scaled.leg.k_p == params_for("walking").leg.k_p * 3
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ValueError, match="force_loop.standing_k_i must be a finite scale"):
+            ForceLoopCalibration(standing_k_i=bad)
+    with pytest.raises(ValueError, match="force_loop.walking_k_p"):
+        plan("height_step", 0, plant='{"force_loop__walking_k_p": 0}')
+    with pytest.raises(TypeError, match="ForceLoopCalibration"):
+        SimConfig(force_loop={"standing_k_p": 0.5})  # type: ignore[arg-type]
+
+
 def test_block_walks_are_on_foam_unless_blocks_rigid():
     """Issue 29: the block fields are the dissertation's SPX 45 foam by default; ``blocks=rigid``
     is the rigid boxes of earlier results, on the same heights."""
