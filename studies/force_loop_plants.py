@@ -11,6 +11,10 @@ plant with the standing scales.
 
     PYTHONPATH=. python studies/force_loop_plants.py [--workers 2] [--extra '{"force_loop__standing_k_i": 1.25}']
     PYTHONPATH=. python studies/force_loop_plants.py --walking-grid
+    PYTHONPATH=. python studies/force_loop_plants.py --only-extra --extra '{...}'   # nominal + these
+
+``--only-extra`` scores the nominal plant and the ``--extra`` plants alone (written as
+``force_loop_plants_extra_<engine>.md``).
 """
 
 from __future__ import annotations
@@ -26,8 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_identification.json"
 
 
-def candidates(extra: list[str]) -> dict[str, dict[str, float]]:
-    """label -> plant (knob values, the rest nominal)."""
+def candidates(extra: list[str], only_extra: bool = False) -> dict[str, dict[str, float]]:
+    """label -> plant (knob values, the rest nominal); ``only_extra``: the nominal plant and
+    the ``extra`` ones alone."""
     from hexapod_gym.identification import plant_search as ps
 
     best = json.loads(FOAM_BEST.read_text())["best"]
@@ -42,6 +47,8 @@ def candidates(extra: list[str]) -> dict[str, dict[str, float]]:
            "nominal, standing K_P x0.25, K_I x2": scaled(nominal, 0.25, 2.0),
            f"trial {best['number']}": t133,
            f"trial {best['number']}, standing K_P x0.25, K_I x1.25": scaled(t133, 0.25, 1.25)}
+    if only_extra:
+        out = {"nominal": nominal}
     for text in extra:
         knobs = json.loads(text)
         out[f"nominal + {text}"] = {**nominal, **knobs}
@@ -90,17 +97,22 @@ def main(argv: list[str] | None = None) -> int:
                     help="more plants: JSON objects of plant-search knobs over the nominal plant")
     ap.add_argument("--walking-grid", action="store_true",
                     help="the walking figures over a grid of the walking force loop's scales")
+    ap.add_argument("--only-extra", action="store_true",
+                    help="the nominal plant and the --extra plants only")
     add_out(ap, "force_loop_plants")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers must be >= 1")
     if args.walking_grid and args.extra:
         ap.error("--extra and --walking-grid: one or the other")
+    if args.only_extra and not args.extra:
+        ap.error("--only-extra needs --extra plants")
     try:
-        plants = walking_grid() if args.walking_grid else candidates(args.extra)
+        plants = walking_grid() if args.walking_grid else candidates(args.extra, args.only_extra)
     except ValueError as exc:
         ap.error(str(exc))
-    name = "force_loop_walking" if args.walking_grid else "force_loop_plants"
+    name = ("force_loop_walking" if args.walking_grid else
+            "force_loop_plants_extra" if args.only_extra else "force_loop_plants")
     with tee(args.out, f"{name}_{args.engine}.md"):
         return _study(args, plants, name)
 

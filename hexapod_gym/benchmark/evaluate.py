@@ -40,6 +40,7 @@ import dataclasses
 import json
 import time
 from collections import defaultdict
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +59,7 @@ from hexapod_gym.benchmark.stats import (
     relative_paired_differences,
 )
 from hexapod_gym.benchmark.suites import SHORT_STEP_HOLDS, Variant, expand
-from hexapod_gym.envs.randomization import RANDOMIZED_PLANT_FAMILY
+from hexapod_gym.envs.randomization import RANDOMIZED_PLANT_FAMILY, DomainRandomization
 from hexapod_gym.policies import PolicySpec, resolve
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.registry import TABLE_E1_VARIANTS
@@ -76,6 +77,28 @@ DEFAULT_RANDOMIZED_PLANTS = 20
 #: ``classical_robust`` is tuned on):
 #: :data:`~hexapod_gym.envs.randomization.RANDOMIZED_PLANT_FAMILY`.
 RANDOMIZED_PLANT = RANDOMIZED_PLANT_FAMILY
+
+
+def check_plant_family(family: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The randomised plants' family as ``domain_randomization`` keywords: None ->
+    :data:`RANDOMIZED_PLANT`; a mapping -> its terms over :class:`~hexapod_gym.envs.
+    randomization.DomainRandomization`'s defaults with the field kept the variant's
+    (``terrain_seed`` False). ValueError naming an unknown term, a bad range, or
+    ``terrain_seed`` true (a new field per run is not the variant's field); TypeError for
+    anything but a mapping."""
+    if family is None:
+        return dict(RANDOMIZED_PLANT)
+    if not isinstance(family, Mapping):
+        raise TypeError(f"the plant family must be a mapping of domain randomisation terms, "
+                        f"got {type(family).__name__}")
+    if family.get("terrain_seed", False):
+        raise ValueError("the plant family's terrain_seed must be false: each randomised run "
+                         "walks its variant's field")
+    out = {**family, "terrain_seed": False}
+    DomainRandomization.coerce(out)  # raises naming the bad term or range
+    return out
+
+
 #: Terrain groups of the report: the uneven ones (the claim) and the regression checks.
 UNEVEN_GROUPS = ("random_fields", "table_e1", "random_fields_dr")
 REGRESSION_GROUPS = ("flat_walk", "stand", "height_step")
@@ -86,13 +109,16 @@ STAND_METRICS = ("rms_roll_deg", "rms_pitch_deg", "rms_height_error_mm")
 
 def test_variants(terrain_seeds: list[int], terrain_files: list[Path] | None = None,
                   table_e1: bool = True, regressions: bool = True,
-                  walk_s: float = 20.0, randomized_plants: int = 0) -> list[Variant]:
+                  walk_s: float = 20.0, randomized_plants: int = 0,
+                  plant_family: Mapping[str, Any] | None = None) -> list[Variant]:
     """The evaluation runs before the policy is chosen (see the module docstring); each
     variant's ``scenario`` is its terrain group. ``randomized_plants``: the first that many
-    random fields once more on a domain-randomised plant (:data:`RANDOMIZED_PLANT`, group
+    random fields once more on a domain-randomised plant (``plant_family``, the
+    ``domain_randomization`` keywords; default :data:`RANDOMIZED_PLANT`; group
     ``random_fields_dr``), drawn from the variant's seed: every policy meets the same plant."""
     if randomized_plants < 0:
         raise ValueError(f"randomized_plants must be >= 0, got {randomized_plants}")
+    family = check_plant_family(plant_family)
     out: list[Variant] = []
     for s in terrain_seeds:
         out.append(Variant("random_fields", f"field{s}", {
@@ -100,7 +126,7 @@ def test_variants(terrain_seeds: list[int], terrain_files: list[Path] | None = N
     for s in terrain_seeds[:randomized_plants]:
         out.append(Variant("random_fields_dr", f"field{s}_dr", {
             "task": "walk_random_blocks", "terrain_seed": int(s), "episode_seconds": walk_s,
-            "domain_randomization": dict(RANDOMIZED_PLANT)}, int(s)))
+            "domain_randomization": dict(family)}, int(s)))
     for f in terrain_files or []:
         field = BlockField.from_csv(f)
         out.append(Variant("random_fields", f"file_{Path(f).stem}", {
@@ -467,6 +493,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--randomized-plants", type=int, default=DEFAULT_RANDOMIZED_PLANTS,
                     metavar="N", help="walk the first N random fields once more on domain-"
                     "randomised plants (group random_fields_dr; 0: none)")
+    ap.add_argument("--plant-family", default=None, metavar="JSON",
+                    help="the randomised plants' family as a JSON object of domain "
+                         "randomisation terms, e.g. '{\"command_latency_steps\": [0, 3]}' "
+                         "(default: RANDOMIZED_PLANT_FAMILY, the training recipes')")
     ap.add_argument("--walk-seconds", type=float, default=20.0, help="length of each walk [s]")
     ap.add_argument("--backend", choices=("sim", "mujoco"), default="sim",
                     help="engine of every run: sim (PyBullet, where the models train) or mujoco "
@@ -506,6 +536,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--randomized-plants must be >= 0, got {args.randomized_plants}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    family = None
+    if args.plant_family is not None:
+        try:
+            family = json.loads(args.plant_family)
+            family = check_plant_family(family)
+        except (json.JSONDecodeError, TypeError, ValueError) as exc:
+            raise UsageError(f"--plant-family: {exc}") from None
     try:
         specs: dict[str, PolicySpec] = {}
         references = [args.baseline] if args.reference is None else list(args.reference)
@@ -525,7 +562,7 @@ def run(args: argparse.Namespace) -> int:
             groups[gname] = members
         variants = test_variants(seeds, args.terrain_files, not args.no_table_e1,
                                  not args.no_regressions, args.walk_seconds,
-                                 args.randomized_plants)
+                                 args.randomized_plants, family)
         if args.backend != "sim":
             variants = [dataclasses.replace(v, env_kwargs={**v.env_kwargs,
                                                            "backend": args.backend})
@@ -593,7 +630,8 @@ def run(args: argparse.Namespace) -> int:
         f"{'PyBullet' if args.backend == 'sim' else args.backend}. Random fields: "
         f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
         f"files: {', '.join(str(f) for f in args.terrain_files) or 'none'}; Table E.1 and its "
-        f"variants: {'no' if args.no_table_e1 else 'yes'}. Each cell: mean relative change of "
+        f"variants: {'no' if args.no_table_e1 else 'yes'}; randomised plants: "
+        f"{args.randomized_plants} from {json.dumps(check_plant_family(family))}. Each cell: mean relative change of "
         f"the paired runs against {baseline} with its 95 % bootstrap interval"
         + (f" (and against {', '.join(ref_labels[1:])} below)" if extra else "") + "; "
         f"over fewer than {MIN_INTERVAL_N} paired runs the interval is not meaningful (the "

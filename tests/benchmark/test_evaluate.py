@@ -165,6 +165,31 @@ def test_randomized_plant_variants_pair_every_policy_on_one_plant():
         evaluate.test_variants([20001], randomized_plants=-1)
 
 
+def test_the_randomised_plants_family_is_chosen_and_checked(capsys):
+    """``--plant-family``: the random_fields_dr runs draw from the given family (the rest of
+    DomainRandomization's defaults), the field kept the variant's; a bad family is named."""
+    from hexapod_gym.envs.randomization import RANDOMIZED_PLANT_FAMILY, DomainRandomization
+
+    family = {"command_latency_steps": [0, 3], "compliance_slope_ticks": [32, 128]}
+    vs = evaluate.test_variants([20001], table_e1=False, regressions=False,
+                                randomized_plants=1, plant_family=family)
+    dr = next(v for v in vs if v.scenario == "random_fields_dr").env_kwargs
+    assert dr["domain_randomization"] == {**family, "terrain_seed": False}
+    assert DomainRandomization.coerce(dr["domain_randomization"]).command_latency_steps == [0, 3]
+    default = evaluate.test_variants([20001], table_e1=False, regressions=False,
+                                     randomized_plants=1)
+    assert default[-1].env_kwargs["domain_randomization"] == RANDOMIZED_PLANT_FAMILY
+    for bad, says in (({"latency": [0, 1]}, "unknown domain randomisation terms"),
+                      ({"command_latency_steps": [3, 0]}, "command_latency_steps"),
+                      ({"terrain_seed": True}, "terrain_seed must be false")):
+        with pytest.raises(ValueError, match=says):
+            evaluate.check_plant_family(bad)
+    for text, says in (("{nope", "--plant-family"), ("[1, 2]", "mapping")):
+        with pytest.raises(SystemExit):
+            evaluate.main(["--policies", "classical", "--plant-family", text])
+        assert says in capsys.readouterr().err
+
+
 def test_a_zero_residual_on_tuned_gains_is_classical_tuned_through_the_evaluation(tmp_path):
     """A model folder that carries params.json (a residual trained on tuned gains) runs on those
     gains: with a zero policy it is classical_tuned exactly, and not classical."""
