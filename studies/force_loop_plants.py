@@ -30,14 +30,21 @@ ROOT = Path(__file__).resolve().parents[1]
 FOAM_BEST = ROOT / "docs" / "reports" / "identify_plant" / "foam" / "plant_identification.json"
 
 
+#: The force loops at the tables' own gains: "nominal" here is the nominal plant as it was
+#: before session 19 adopted the standing scales (backends.config.IDENTIFIED_FORCE_LOOP), so
+#: the committed tables rerun as they were.
+TABLES_GAINS = {"force_loop__standing_k_p": 1.0, "force_loop__standing_k_i": 1.0,
+                "force_loop__walking_k_p": 1.0, "force_loop__walking_k_i": 1.0}
+
+
 def candidates(extra: list[str], only_extra: bool = False) -> dict[str, dict[str, float]]:
     """label -> plant (knob values, the rest nominal); ``only_extra``: the nominal plant and
     the ``extra`` ones alone."""
     from hexapod_gym.identification import plant_search as ps
 
     best = json.loads(FOAM_BEST.read_text())["best"]
-    t133 = {**ps.nominal_plant(), **best["params"]}
-    nominal = ps.nominal_plant()
+    nominal = {**ps.nominal_plant(), **TABLES_GAINS}
+    t133 = {**nominal, **best["params"]}
 
     def scaled(plant, k_p, k_i):
         return {**plant, "force_loop__standing_k_p": k_p, "force_loop__standing_k_i": k_i}
@@ -67,7 +74,7 @@ def walking_grid() -> dict[str, dict[str, float]]:
     walking force loop's scales over :data:`WALKING_K_P` x :data:`WALKING_K_I`."""
     from hexapod_gym.identification import plant_search as ps
 
-    base = {**ps.nominal_plant(), "force_loop__standing_k_p": 0.25,
+    base = {**ps.nominal_plant(), **TABLES_GAINS, "force_loop__standing_k_p": 0.25,
             "force_loop__standing_k_i": 1.5}
     return {f"walking K_P x{kp:g}, K_I x{ki:g}": {**base, "force_loop__walking_k_p": kp,
                                                     "force_loop__walking_k_i": ki}

@@ -16,8 +16,8 @@ import numpy as np
 from hexapod_gym.backends.sensors import FootForceParams, ImuParams
 from hexapod_gym.robot import ax12, geometry
 
-__all__ = ["BACK_EMF_MODES", "GRAVITY_M_S2", "METRICS_ATTITUDES", "ForceLoopCalibration",
-           "SimConfig"]
+__all__ = ["BACK_EMF_MODES", "GRAVITY_M_S2", "IDENTIFIED_FORCE_LOOP", "METRICS_ATTITUDES",
+           "ForceLoopCalibration", "SimConfig"]
 
 #: Standard gravity [m/s^2].
 GRAVITY_M_S2 = 9.81
@@ -46,8 +46,9 @@ class ForceLoopCalibration:
     (:func:`hexapod_gym.episode.experiments.plan`) and the env (``envs.plan``, backends
     ``sim`` and ``mujoco``) - builds its controller through
     :func:`hexapod_gym.episode.experiments.calibrated_params`, and the robot's stack
-    (``real``, ``emulated``) never does: the robot runs the tables' gains. 1 (the tables'
-    gains, bit for bit) by default; a plant-identification knob (``force_loop__<field>``).
+    (``real``, ``emulated``) never does: the robot runs the tables' gains. A field left out is
+    1 (that gain as the table gives it, bit for bit); :data:`IDENTIFIED_FORCE_LOOP` is the
+    simulator's default. A plant-identification knob (``force_loop__<field>``).
     """
 
     standing_k_p: float = 1.0
@@ -64,6 +65,18 @@ class ForceLoopCalibration:
     def scales(self) -> dict[str, float]:
         """The scales that are not 1, by name (empty: the tables' gains)."""
         return {k: float(v) for k, v in self.__dict__.items() if v != 1.0}
+
+
+#: The simulator's force-loop calibration (``SimConfig.force_loop``'s default), identified in
+#: session 19 of issue 29 (``docs/reports/identify_plant/README.md``): Table 6.2's standing
+#: K_P x0.2 and K_I x1.35 are the pair of the full-form grids (``studies/standing_gain_scales.py
+#: --full``, both engines) that gives the robot's step responses - rise within 1.3x of 0.9 /
+#: 0.5 / 0.5 s, overshoot <= 5 % (§6.3.1) - with the height step's worst steady-state error
+#: within the 2 mm criterion in PyBullet and MuJoCo alike; with it the reproduction report
+#: passes 19 of 19 criteria and the held-out figures' distance falls from 1.296 to 0.391
+#: (``studies/force_loop_plants.py --only-extra``). The walking loop's scales stay 1: no
+#: walking scale moved the walking figures (``force_loop_plants.py --walking-grid``).
+IDENTIFIED_FORCE_LOOP = ForceLoopCalibration(standing_k_p=0.2, standing_k_i=1.35)
 
 
 @dataclass(frozen=True)
@@ -151,7 +164,7 @@ class SimConfig:
     #: The force loops' gain scales of the simulated runs' controllers
     #: (:class:`ForceLoopCalibration`): the one controller-side term of the plant, read by the
     #: simulated front ends, not by the engines.
-    force_loop: ForceLoopCalibration = field(default_factory=ForceLoopCalibration)
+    force_loop: ForceLoopCalibration = IDENTIFIED_FORCE_LOOP
 
     def __post_init__(self) -> None:
         ratio = self.control_period_s * self.physics_hz

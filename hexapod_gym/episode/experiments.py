@@ -383,10 +383,12 @@ def calibrated_params(params: str | PostureParams, sim_config: SimConfig
     """The controller parameters of a *simulated* run: ``params`` with its force loops' gains
     scaled by ``sim_config.force_loop`` (:class:`~hexapod_gym.backends.config.
     ForceLoopCalibration`, the simulator's calibration against the robot), or ``params``
-    itself (the same object, a name stays a name) when every scale is 1. The one place a
+    itself (the same object, a name stays a name) when every scale of its mode is 1. The one place a
     simulated front end applies it: :func:`plan` (the scenarios) and ``envs.plan`` (the env's
     sim / mujoco backends); the robot's stack never calls it."""
-    scales = sim_config.force_loop.scales()
+    mode = params if isinstance(params, str) else params.mode
+    scales = {k: v for k, v in sim_config.force_loop.scales().items()
+              if k.startswith(f"{mode}_")}
     if not scales:
         return params
     return scale_force_loop(params_for(params), scales)

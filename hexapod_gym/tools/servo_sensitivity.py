@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 
 from hexapod_gym._tables import markdown_table
-from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.config import ForceLoopCalibration, SimConfig
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.params import params_for
@@ -32,9 +32,15 @@ from hexapod_gym.robot.ax12 import AX12AParams
 from hexapod_gym.robot.kinematics import goal_ticks_for_feet
 
 
-def stand(compliance_slope_ticks: float, seconds: float, seed: int = 0) -> dict[str, float]:
-    """Metrics of ``seconds`` of compensated standing with every servo at ``compliance_slope_ticks``."""
+def stand(compliance_slope_ticks: float, seconds: float, seed: int = 0,
+          calibrated: bool = False) -> dict[str, float]:
+    """Metrics of ``seconds`` of compensated standing with every servo at
+    ``compliance_slope_ticks``: with Table 6.2's own gains (the question of this study: the
+    dissertation's loop on our servos), or with ``calibrated`` the simulator's force-loop
+    calibration (``SimConfig.force_loop``) as every simulated run has it."""
     cfg = dataclasses.replace(SimConfig(), actuator=AX12AParams(compliance_slope_ticks=compliance_slope_ticks))
+    if not calibrated:
+        cfg = dataclasses.replace(cfg, force_loop=ForceLoopCalibration())
     backend = SimBackend(cfg, seed=seed)
     ctrl = PostureController(calibrated_params("standing", cfg), "compensated",
                              cfg.control_period_s)

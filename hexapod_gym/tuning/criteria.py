@@ -32,22 +32,27 @@ WALKING = ("walk_flat", "walk_table_e1")
 
 @contextlib.contextmanager
 def tuned_sets(sets: dict[str, PostureParams] | None) -> Iterator[None]:
-    """Within the block the scenario runner uses ``sets`` ({mode: params}) for its runs."""
+    """Within the block the scenario runner uses ``sets`` ({mode: params}) for its runs: a run
+    plan's named set ("standing" / "walking") is looked up in ``sets``, where the run's plan
+    gets it (``episode.experiments``, which applies the simulator's force-loop calibration on
+    top, as to the tables' sets) and where the runner does; a set the plan already resolved
+    (a PostureParams) is the run's own."""
     if sets is None:
         yield
         return
+    from hexapod_gym.episode import experiments
     from hexapod_gym.scenarios import runner
 
-    original = runner.params_for
+    originals = (runner.params_for, experiments.params_for)
 
-    def lookup(mode: str) -> PostureParams:
-        return sets[mode]
+    def lookup(mode: str | PostureParams) -> PostureParams:
+        return mode if isinstance(mode, PostureParams) else sets[mode]
 
-    runner.params_for = lookup  # type: ignore[assignment]
+    runner.params_for = experiments.params_for = lookup  # type: ignore[assignment]
     try:
         yield
     finally:
-        runner.params_for = original  # type: ignore[assignment]
+        runner.params_for, experiments.params_for = originals  # type: ignore[assignment]
 
 
 def _run(args):

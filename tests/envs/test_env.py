@@ -555,6 +555,8 @@ def test_out_of_range_actions_are_clipped_and_counted_complex_ones_refused(backe
 def test_controller_params_names_a_tuned_policy(backend):
     """controller_params="classical_tuned" runs the task mode's set of baselines/classical_tuned
     (a residual can be trained on the tuned gains); a name that is nothing is a clear error."""
+    from hexapod_gym.backends.config import IDENTIFIED_FORCE_LOOP
+    from hexapod_gym.control.params import scale_force_loop
     from hexapod_gym.control.params_io import read_params_file
     from hexapod_gym.resources import baselines_dir
 
@@ -563,7 +565,9 @@ def test_controller_params_names_a_tuned_policy(backend):
     assert walk.controller_params == sets["walking"] != PhantomXPostureEnv(backend=backend).controller_params
     walk.close()
     stand = PhantomXPostureEnv(backend=backend, task="stand", controller_params="classical_tuned")
-    assert stand.controller_params == sets["standing"]
+    # the simulated controller: the set with the simulator's force-loop calibration
+    assert stand.controller_params == scale_force_loop(sets["standing"],
+                                                       IDENTIFIED_FORCE_LOOP.scales())
     stand.close()
     with pytest.raises(ValueError, match="no_such_gains.*params.json"):
         PhantomXPostureEnv(backend=backend, controller_params="no_such_gains")

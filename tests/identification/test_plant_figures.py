@@ -84,7 +84,12 @@ def test_knobs_nominal_is_todays_plant_and_requests_carry_the_plant():
     assert run_plan.params.leg.k_i == standing_params().leg.k_i
     assert run_plan.sim_config.actuator.punch == 16.0
     nominal = ps.plant_requests(ps.nominal_plant(), ["rocks_compensated_roll_deg"])
-    assert plan(nominal[0].name, 0, **nominal[0].options)[2].params == "standing"
+    nominal_params = plan(nominal[0].name, 0, **nominal[0].options)[2].params
+    assert nominal_params.leg.k_p == pytest.approx(0.2 * standing_params().leg.k_p)
+    assert nominal_params.leg.k_i == pytest.approx(1.35 * standing_params().leg.k_i)
+    tables = ps.plant_requests({"force_loop__standing_k_p": 1.0, "force_loop__standing_k_i": 1.0},
+                               ["rocks_compensated_roll_deg"])
+    assert plan(tables[0].name, 0, **tables[0].options)[2].params == "standing"
     with pytest.raises(ValueError, match="outside the searched range"):
         ps.plant_requests({"command_latency_steps": 9})
     with pytest.raises(ValueError, match="unknown plant knob"):

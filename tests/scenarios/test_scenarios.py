@@ -320,6 +320,7 @@ def test_force_loop_scales_option_scales_the_run_params_force_gains():
     """``force_loop_scales`` (issue 29's controller-side term): the run's parameter set, the
     standing or the walking one, with its force controllers' K_P / K_I scaled; the rest of the
     plan unchanged; every bad input named."""
+    from hexapod_gym.backends.config import IDENTIFIED_FORCE_LOOP
     from hexapod_gym.control.params import params_for
     from hexapod_gym.episode.experiments import plan
 
@@ -331,8 +332,11 @@ def test_force_loop_scales_option_scales_the_run_params_force_gains():
     _, _, walk = plan("walk_flat", 0, force_loop_scales=text)
     wbase = params_for("walking")
     assert walk.params.leg.k_p == wbase.leg.k_p and walk.params.leg.k_i == wbase.leg.k_i * 2
-    _, _, default = plan("height_step", 0)
-    assert default.params == "standing"  # no option: the named set, as before
+    _, _, default = plan("height_step", 0)  # no option: the simulator's calibration
+    assert default.sim_config.force_loop == IDENTIFIED_FORCE_LOOP
+    assert default.params.leg.k_p == base.leg.k_p * IDENTIFIED_FORCE_LOOP.standing_k_p
+    _, _, tables = plan("height_step", 0, force_loop_scales='{"standing_k_p": 1, "standing_k_i": 1}')
+    assert tables.params == "standing"  # the tables' gains: the named set itself
     for bad, says in (('{"k_p": 2}', "unknown force-loop gain"), ('{"walking_k_p": -1}', "> 0"),
                       ("[1]", "JSON object"), ("nope", "not JSON")):
         with pytest.raises(ValueError, match=says):
@@ -355,9 +359,11 @@ def test_force_loop_calibration_is_the_plants_and_the_option_replaces_it():
     assert run.sim_config.force_loop == ForceLoopCalibration(standing_k_p=0.5, standing_k_i=2.0)
     assert run.params.leg.k_p == base.leg.k_p * 0.5 and run.params.leg.k_i == base.leg.k_i * 2
     _, _, back = plan("height_step", 0, plant='{"force_loop__standing_k_p": 0.5}',
-                      force_loop_scales='{"standing_k_p": 1}')
-    assert back.params == "standing"  # the option put the tables' gain back
-    assert calibrated_params("walking", SimConfig()) == "walking"
+                      force_loop_scales='{"standing_k_p": 1, "standing_k_i": 1}')
+    assert back.params == "standing"  # the option put the tables' gains back
+    assert calibrated_params("walking", SimConfig()) == "walking"  # walking's scales are 1
+    assert calibrated_params("standing", SimConfig(force_loop=ForceLoopCalibration())) \
+        == "standing"
     scaled = calibrated_params("walking", SimConfig(force_loop=ForceLoopCalibration(walking_k_p=3)))
     assert scaled.leg.k_p == params_for("walking").leg.k_p * 3
     for bad in (0.0, -1.0, float("nan"), True):
@@ -387,13 +393,21 @@ def test_block_walks_are_on_foam_unless_blocks_rigid():
 
 
 def test_softer_servos_stop_the_standing_force_chatter():
-    """The plant-sensitivity finding: at the factory slope (32) the standing force loop chatters
-    (feet unloading), at slope 128 it does not."""
+    """The plant-sensitivity finding: at the factory slope (32) the standing force loop of
+    Table 6.2's gains chatters (feet unloading), at slope 128 it does not."""
     from hexapod_gym.tools.servo_sensitivity import stand
 
     stiff, soft = stand(32.0, 2.0), stand(128.0, 2.0)
     assert stiff["unloaded_pct"] > 5.0 and soft["unloaded_pct"] == 0.0
     assert soft["force_std_n"] < 0.5 * stiff["force_std_n"]
+    # the simulator's force-loop calibration (standing K_P x0.2, issue 29) lessens it at the
+    # factory slope (2 s: 3 % of the samples unloaded against 16.5 %, tilt 0.03 against
+    # 0.23 deg) without stopping it: the proportional path's share of the loop gain is gone,
+    # the integrators' (x1.35) is not
+    calibrated = stand(32.0, 2.0, calibrated=True)
+    assert calibrated["unloaded_pct"] < 0.5 * stiff["unloaded_pct"]
+    assert calibrated["force_std_n"] < 0.8 * stiff["force_std_n"]
+    assert calibrated["max_tilt_deg"] < 0.5 * stiff["max_tilt_deg"]
 
 
 def test_tripod_mode_stiffness_falls_with_the_compliance_slope():
