@@ -30,12 +30,13 @@ robot with noise taking a +1 cm height step at 2 s.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from hexapod_gym._tables import markdown_table
-from hexapod_gym.backends.config import SimConfig
+from hexapod_gym.backends.config import ForceLoopCalibration, SimConfig
 from hexapod_gym.backends.sim import SimBackend
 from hexapod_gym.control import PostureController
 from hexapod_gym.control.hexapod_ros_loop import run_hexapod_ros_loop
@@ -68,14 +69,16 @@ def hypothesis_config(name: str, noiseless: bool) -> SimConfig:
 
 
 def run(name: str, kind: str = "still", seconds: float = 6.0, seed: int = 0,
-        kp_scale: float = 1.0) -> dict[str, float]:
+        kp_scale: float = 1.0, calibrated: bool = False) -> dict[str, float]:
     """Compensated standing on flat ground on the hexapod_ros loop under hypothesis ``name``.
 
     kind: "still" (noiseless, setpoints = the measured pose) or "step" (noise, +1 cm height
     step at 2 s). Returns, over the second half: ``max_tilt_deg`` (largest |roll| or |pitch|),
     ``max_delta_z_mm`` (largest leg adjustment), the main-loop period median and maximum [ms],
     and ``height_error_mm`` (mean estimate - h_d). ``kp_scale`` multiplies the standing K_P
-    (Table 6.2) - a diagnostic of the loop gain K_P k, not a retuning.
+    (Table 6.2) - a diagnostic of the loop gain K_P k, not a retuning. The gains are Table
+    6.2's own (the question: the dissertation's loop on our servos), or with ``calibrated`` the
+    simulator's force-loop calibration (``SimConfig.force_loop``) as every simulated run has it.
     """
     if not (np.isfinite(kp_scale) and kp_scale > 0):
         raise ValueError(f"kp_scale must be finite and > 0, got {kp_scale}")
@@ -84,6 +87,8 @@ def run(name: str, kind: str = "still", seconds: float = 6.0, seed: int = 0,
     if not (np.isfinite(seconds) and seconds > STEP_AT_S):
         raise ValueError(f"seconds must be finite and > {STEP_AT_S}, got {seconds}")
     cfg = hypothesis_config(name, noiseless=kind == "still")
+    if not calibrated:
+        cfg = dataclasses.replace(cfg, force_loop=ForceLoopCalibration())
     backend = SimBackend(cfg, seed=seed)
     base = params_for(calibrated_params("standing", cfg))
     params = replace_nested(base, servo__interpolation_ticks_per_s=None,

@@ -484,7 +484,8 @@ def test_hexapod_ros_loop_walk_short():
 
 def test_standing_gains_limit_cycle_on_the_hexapod_ros_loop():
     """tools.standing_loop: with the AX-12A model's defaults the dissertation's standing gains
-    cannot hold still on hexapod_ros' blocking loop even from a perfect start; a 20 ms
+    (Table 6.2's, without the simulator's calibration) cannot hold still on hexapod_ros'
+    blocking loop even from a perfect start; a 20 ms
     first-order servo response (a plant hypothesis) holds the still case at the 2 ms rate."""
     from hexapod_gym.tools.standing_loop import hypothesis_config, run
 
@@ -499,5 +500,8 @@ def test_standing_gains_limit_cycle_on_the_hexapod_ros_loop():
         run("default", "wobble")
     # a quarter of the dissertation's K_P (K_P k = 2) holds still from the same start
     assert run("default", "still", seconds=3.0, kp_scale=0.25)["max_tilt_deg"] < 0.2
+    # so does the simulator's force-loop calibration (standing K_P x0.2, K_I x1.35, issue 29),
+    # chosen on the fixed 100 Hz loop: the robot's blocking loop holds still with it too
+    assert run("default", "still", seconds=3.0, calibrated=True)["max_tilt_deg"] < 0.2
     with pytest.raises(ValueError, match="kp_scale"):
         run("default", "still", kp_scale=0.0)
