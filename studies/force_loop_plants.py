@@ -49,13 +49,12 @@ def candidates(extra: list[str], only_extra: bool = False) -> dict[str, dict[str
     def scaled(plant, k_p, k_i):
         return {**plant, "force_loop__standing_k_p": k_p, "force_loop__standing_k_i": k_i}
 
-    out = {"nominal": nominal,
+    out = {"nominal": nominal} if only_extra else {
+           "nominal": nominal,
            "nominal, standing K_P x0.25, K_I x1.5": scaled(nominal, 0.25, 1.5),
            "nominal, standing K_P x0.25, K_I x2": scaled(nominal, 0.25, 2.0),
            f"trial {best['number']}": t133,
            f"trial {best['number']}, standing K_P x0.25, K_I x1.25": scaled(t133, 0.25, 1.25)}
-    if only_extra:
-        out = {"nominal": nominal}
     for text in extra:
         knobs = json.loads(text)
         out[f"nominal + {text}"] = {**nominal, **knobs}

@@ -536,13 +536,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--randomized-plants must be >= 0, got {args.randomized_plants}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
-    family = None
-    if args.plant_family is not None:
-        try:
-            family = json.loads(args.plant_family)
-            family = check_plant_family(family)
-        except (json.JSONDecodeError, TypeError, ValueError) as exc:
-            raise UsageError(f"--plant-family: {exc}") from None
+    try:
+        family = check_plant_family(None if args.plant_family is None
+                                    else json.loads(args.plant_family))
+    except (json.JSONDecodeError, TypeError, ValueError) as exc:
+        raise UsageError(f"--plant-family: {exc}") from None
     try:
         specs: dict[str, PolicySpec] = {}
         references = [args.baseline] if args.reference is None else list(args.reference)
@@ -631,7 +629,7 @@ def run(args: argparse.Namespace) -> int:
         f"{format_seeds(seeds) if seeds else 'none'} ({'test pool' if not leaked else 'NOT all test'}); "
         f"files: {', '.join(str(f) for f in args.terrain_files) or 'none'}; Table E.1 and its "
         f"variants: {'no' if args.no_table_e1 else 'yes'}; randomised plants: "
-        f"{args.randomized_plants} from {json.dumps(check_plant_family(family))}. Each cell: mean relative change of "
+        f"{args.randomized_plants} from {json.dumps(family)}. Each cell: mean relative change of "
         f"the paired runs against {baseline} with its 95 % bootstrap interval"
         + (f" (and against {', '.join(ref_labels[1:])} below)" if extra else "") + "; "
         f"over fewer than {MIN_INTERVAL_N} paired runs the interval is not meaningful (the "

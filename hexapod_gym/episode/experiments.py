@@ -383,9 +383,10 @@ def calibrated_params(params: str | PostureParams, sim_config: SimConfig
     """The controller parameters of a *simulated* run: ``params`` with its force loops' gains
     scaled by ``sim_config.force_loop`` (:class:`~hexapod_gym.backends.config.
     ForceLoopCalibration`, the simulator's calibration against the robot), or ``params``
-    itself (the same object, a name stays a name) when every scale of its mode is 1. The one place a
-    simulated front end applies it: :func:`plan` (the scenarios) and ``envs.plan`` (the env's
-    sim / mujoco backends); the robot's stack never calls it."""
+    itself (the same object, a name stays a name) when every scale of its mode is 1. Every
+    simulated front end builds its controller through it: :func:`plan` (the scenarios),
+    ``envs.plan`` (the env's sim / mujoco backends), the simulated rollout's policies
+    (``policies.robot``) and the standing tools; the robot's stack never calls it."""
     mode = params if isinstance(params, str) else params.mode
     scales = {k: v for k, v in sim_config.force_loop.scales().items()
               if k.startswith(f"{mode}_")}

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from hexapod_gym._command import UsageError
+from hexapod_gym.backends.config import IDENTIFIED_FORCE_LOOP
 from hexapod_gym.identification import figures as fig
 
 #: Named, not __name__: the module also runs as ``__main__`` (its records reach the package logger).
@@ -98,19 +99,19 @@ KNOBS: tuple[PlantKnob, ...] = (
     # controller side (FORCE_LOOP_PREFIX); ranges: K_P x0.1-2, K_I x0.5-3 bracket the step-test
     # grid's fit (standing K_P x0.25, K_I x1.25-1.5, studies/standing_gain_scales.py) with the
     # tables' gains inside; the walking scales take the same ranges
-    PlantKnob("force_loop__standing_k_p", 0.1, 2.0, 0.2,
+    PlantKnob("force_loop__standing_k_p", 0.1, 2.0, IDENTIFIED_FORCE_LOOP.standing_k_p,
               "controller side: the standing force loop's proportional path on the robot "
               "against Table 6.2's K_P on our servos (the attitude steps' jump, "
               "studies/standing_gain_scales.py); 0.2 today (backends.config."
               "IDENTIFIED_FORCE_LOOP; 1 before session 19)", log=True),
-    PlantKnob("force_loop__standing_k_i", 0.5, 3.0, 1.35,
+    PlantKnob("force_loop__standing_k_i", 0.5, 3.0, IDENTIFIED_FORCE_LOOP.standing_k_i,
               "controller side: the standing force loop's integrators on the robot against "
               "Table 6.2's K_I (the height step's rise ~ 1 / (K_I K_z), studies/"
               "height_rise_gains.py; the loop's period, 'usually 50-100 Hz', §6.1.4.2); 1.35 "
               "today (IDENTIFIED_FORCE_LOOP; 1 before session 19)", log=True),
-    PlantKnob("force_loop__walking_k_p", 0.1, 2.0, 1.0,
+    PlantKnob("force_loop__walking_k_p", 0.1, 2.0, IDENTIFIED_FORCE_LOOP.walking_k_p,
               "controller side: Table 7.2's walking K_P, as the standing one; 1 today", log=True),
-    PlantKnob("force_loop__walking_k_i", 0.5, 3.0, 1.0,
+    PlantKnob("force_loop__walking_k_i", 0.5, 3.0, IDENTIFIED_FORCE_LOOP.walking_k_i,
               "controller side: Table 7.2's walking K_I, as the standing one; 1 today", log=True),
 )
 _KNOB = {k.name: k for k in KNOBS}
