@@ -40,7 +40,7 @@ import dataclasses
 import json
 import time
 from collections import defaultdict
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,7 @@ from hexapod_gym.benchmark.stats import (
 from hexapod_gym.benchmark.suites import SHORT_STEP_HOLDS, Variant, expand
 from hexapod_gym.envs.randomization import RANDOMIZED_PLANT_FAMILY, DomainRandomization
 from hexapod_gym.policies import PolicySpec, resolve
+from hexapod_gym.policies.resolver import CONTROLLER_MODES
 from hexapod_gym.terrain.blocks import BlockField
 from hexapod_gym.terrain.registry import TABLE_E1_VARIANTS
 from hexapod_gym.terrain.seeds import TEST_SEEDS, format_seeds, parse_seeds, pool_of
@@ -77,6 +78,18 @@ DEFAULT_RANDOMIZED_PLANTS = 20
 #: ``classical_robust`` is tuned on):
 #: :data:`~hexapod_gym.envs.randomization.RANDOMIZED_PLANT_FAMILY`.
 RANDOMIZED_PLANT = RANDOMIZED_PLANT_FAMILY
+
+
+def gated_lines(specs: Iterable[PolicySpec]) -> list[str]:
+    """A line for the report's header naming the trained models whose residual is gated to some
+    controller modes (their ``deploy.json``): elsewhere they run their base controller."""
+    gated = [f"{s.label} ({', '.join(s.residual_modes)} only)" for s in specs
+             if s.kind == "trained" and tuple(s.residual_modes) != CONTROLLER_MODES]
+    if not gated:
+        return []
+    line = (f"Residuals gated by their deploy.json (the base controller, zero residual, in the "
+            f"other tasks): {'; '.join(gated)}.")
+    return [line, ""]
 
 
 def check_plant_family(family: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -636,7 +649,7 @@ def run(args: argparse.Namespace) -> int:
         f"percentile bootstrap of so few values is little more than the values themselves and "
         f"covers the true mean far less often than 95 %: hexapod_gym.benchmark.stats."
         f"MIN_INTERVAL_N), so such a cell gives the mean and n only, and the goal check says "
-        f"'too few fields'."), "",
+        f"'too few fields'."), "", *gated_lines(specs.values()),
         "## Paired comparisons", "", *body,
     ])
     report = write_report(results, args.out, header)

@@ -41,11 +41,14 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one episode; returns the row (metrics) and the posture trace arrays."""
     import gymnasium as gym  # the env is registered: importing this package registered it
 
+    from hexapod_gym.episode.experiments import get_experiment
+
     kw = dict(job.variant.env_kwargs)
     kw.update(job.policy.env_overrides(kw))
     env = gym.make("PhantomXPosture-v0", **kw)
     try:
-        policy = make_policy(job.policy, env.action_space.shape)
+        mode = get_experiment(kw.get("task", "walk_table_e1")).episodic.params
+        policy = make_policy(job.policy, env.action_space.shape, mode)
         obs, _ = env.reset(seed=job.variant.seed)
         trace: dict[str, list[float]] = {k: [] for k in (
             "t_s", "roll_deg", "pitch_deg", "height_m", "height_setpoint_m",

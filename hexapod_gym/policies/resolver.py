@@ -16,6 +16,10 @@ A policy is named by a string:
     model, the file its base controller;
   - or a tuned classical controller (``params.json`` of ``hexapod-gym tune``, zero residual);
 
+  a model folder may also hold ``deploy.json``, how the model is deployed:
+  ``{"residual_modes": ["walking"]}`` gates the residual to the controller modes named (the
+  rest run the base controller, zero residual: :attr:`PolicySpec.residual_modes`);
+
 * the path of a model ``.zip`` (for example ``run/best/best_model.zip``: its statistics beside
   it, its provenance beside or one folder up).
 
@@ -46,6 +50,10 @@ BASELINES_DIR = resources.baselines_dir()
 #: The file names a trained model folder holds (rl.training).
 MODEL_FILE = "model.zip"
 PROVENANCE_FILE = "provenance.json"
+#: A trained model's deployment settings (optional, beside ``model.zip``): ``residual_modes``.
+DEPLOY_FILE = "deploy.json"
+#: The controller modes (parameter sets, ``episodic.params`` of a task) a residual can act in.
+CONTROLLER_MODES = ("standing", "walking")
 
 
 class PolicyLoadError(ValueError):
@@ -65,6 +73,9 @@ class PolicySpec:
     model's zip. action_repeat: control periods per decision (trained: the provenance's).
     params_file: the ``params.json`` of the tuned gains it runs on (None: the dissertation's).
     training_env_kwargs: a trained model's training ``env_kwargs`` (``{}`` otherwise).
+    residual_modes: the controller modes ("standing" / "walking", the task's parameter set) in
+    which a trained model's residual acts; in the others the policy is its base controller with
+    the zero residual, bit for bit (default both; a folder's ``deploy.json`` narrows it).
     """
 
     label: str
@@ -75,6 +86,14 @@ class PolicySpec:
     model_zip: Path | None = None
     provenance_path: Path | None = None
     training_env_kwargs: dict[str, Any] | None = None
+    residual_modes: tuple[str, ...] = CONTROLLER_MODES
+
+    def acts_in(self, mode: str) -> bool:
+        """Whether the model's residual acts in controller ``mode`` ("standing" / "walking");
+        True for the built-in and tuned policies (whose residual is zero anyway)."""
+        if mode not in CONTROLLER_MODES:
+            raise ValueError(f"controller mode must be one of {CONTROLLER_MODES}, got {mode!r}")
+        return self.kind != "trained" or mode in self.residual_modes
 
     @property
     def controller_mode(self) -> str:
@@ -182,14 +201,38 @@ def _trained(zip_path: Path, folder: Path) -> PolicySpec:
     if params_file is not None:
         _check_params(params_file)
     return PolicySpec(folder.name, "trained", folder, repeat, params_file=params_file,
-                      model_zip=zip_path, provenance_path=prov, training_env_kwargs=env_kwargs)
+                      model_zip=zip_path, provenance_path=prov, training_env_kwargs=env_kwargs,
+                      residual_modes=read_residual_modes(zip_path.parent))
 
 
-def make_policy(spec: PolicySpec, action_shape: tuple[int, ...]):
+def read_residual_modes(folder: Path) -> tuple[str, ...]:
+    """The ``residual_modes`` of ``folder``'s ``deploy.json`` (all modes when there is none);
+    a file that is unreadable, has other keys, or names no mode or an unknown one is a
+    :class:`PolicyLoadError`."""
+    path = folder / DEPLOY_FILE
+    if not path.is_file():
+        return CONTROLLER_MODES
+    try:
+        data = json.loads(path.read_text())
+    except ValueError as exc:
+        raise PolicyLoadError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(data, dict) or set(data) - {"residual_modes"}:
+        raise PolicyLoadError(f"{path}: expected an object with the one key 'residual_modes', "
+                              f"got {data!r}")
+    modes = data.get("residual_modes")
+    if (not isinstance(modes, list) or not modes
+            or any(m not in CONTROLLER_MODES for m in modes) or len(set(modes)) != len(modes)):
+        raise PolicyLoadError(f"{path}: residual_modes must be a non-empty list of distinct "
+                              f"modes from {list(CONTROLLER_MODES)}, got {modes!r}")
+    return tuple(m for m in CONTROLLER_MODES if m in modes)
+
+
+def make_policy(spec: PolicySpec, action_shape: tuple[int, ...], mode: str | None = None):
     """obs -> action for one episode of ``spec`` in ``PhantomXPosture-v0``: the zero residual
-    for the classical ones, the trained model
+    for the classical ones and for a trained model gated off in controller ``mode`` (the task's
+    parameter set, :meth:`PolicySpec.acts_in`; None: not gated), the trained model
     (:func:`hexapod_gym.policies.trained.load_trained_policy`) otherwise."""
-    if spec.kind != "trained":
+    if spec.kind != "trained" or (mode is not None and not spec.acts_in(mode)):
         from hexapod_gym.envs.policies import ZeroResidualPolicy
 
         return ZeroResidualPolicy(action_shape)

@@ -119,8 +119,10 @@ class ResidualModelPolicy:
     model: the model's name, folder or ``.zip`` (:func:`~hexapod_gym.policies.resolve`), or its
     resolved :class:`PolicySpec`. params: "standing" or "walking" (the rollout's set): the
     controller runs that set of the gains the model was trained on (a tuned ``params.json``, or
-    the dissertation's). Raises :class:`PolicyLoadError` for anything that would make the run
-    differ from training.
+    the dissertation's). A model whose ``residual_modes`` (its ``deploy.json``,
+    :attr:`PolicySpec.residual_modes`) leave out ``params`` is gated off: the controller runs
+    with no residual and the model is never asked. Raises :class:`PolicyLoadError` for anything
+    that would make the run differ from training.
     """
 
     #: The classical controller's sensors, and the model's observation reads both too.
@@ -167,7 +169,7 @@ class ResidualModelPolicy:
             controller_params = spec.params(params)
         except ValueError as exc:
             raise PolicyLoadError(f"{prov_path}: controller_params: {exc}") from None
-        if trained_params != params:
+        if trained_params != params and spec.acts_in(params):
             warnings.warn(f"{zip_path} was trained with the {trained_params} parameter set; "
                           f"running it with {params}", stacklevel=2)
         trained_period = SimConfig().control_period_s
@@ -180,6 +182,8 @@ class ResidualModelPolicy:
                                   f"vecnormalize.pkl beside it")
         self.residual_limit_m = trained.residual_limit_m
         self.spec = spec
+        #: False where the model is gated off in this parameter set (no residual, no decisions).
+        self.residual_on = spec.acts_in(params)
         self.action_repeat = spec.action_repeat
         if sim_config is not None:  # a simulated robot: as the env the model trained in
             controller_params = calibrated_params(controller_params, sim_config)
@@ -213,7 +217,7 @@ class ResidualModelPolicy:
     def act(self, present_ticks, imu, foot_forces_n, command, force_valid=None) -> np.ndarray:
         ob = self.observation
         ob.read_sensors(present_ticks, imu, foot_forces_n)
-        if self._tick % self.action_repeat == 0:
+        if self.residual_on and self._tick % self.action_repeat == 0:
             s = self.controller.setpoints
             obs = ob.observe(GaitCommand.coerce(command).as_array(),
                              (s.height_m, s.roll_rad, s.pitch_rad), self._diag,
