@@ -1,10 +1,12 @@
 """Ship a trained run as a named policy in ``baselines/`` (model, VecNormalize, provenance).
 
-    python -m hexapod_gym.rl.ship runs/ppo_seed0 --name ppo_residual [--final]
+    python -m hexapod_gym.rl.ship runs/ppo_seed0 --name ppo_residual [--final] [--residual-modes walking]
 
 By default the best model on the held-out evaluation fields (EvalCallback's ``best/``) is
 shipped; ``--final`` ships the last one. The run's provenance is copied and extended with which
-model was selected and from where, so the shipped folder is self-describing.
+model was selected and from where, so the shipped folder is self-describing. ``--residual-modes``
+writes the folder's ``deploy.json`` (:mod:`hexapod_gym.policies.resolver`): the controller modes
+the residual acts in, the base controller alone in the others.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
 from hexapod_gym import resources
@@ -61,9 +64,19 @@ def training_curves(run_dir: Path) -> dict[str, list[list[float]]]:
     return {t: sorted(v) for t, v in sorted(out.items())}
 
 
-def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELINES_DIR) -> Path:
-    """Copy ``run_dir``'s best (or final) model into ``dest_root/name``; returns that folder."""
+def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELINES_DIR,
+         residual_modes: Sequence[str] | None = None) -> Path:
+    """Copy ``run_dir``'s best (or final) model into ``dest_root/name``; returns that folder.
+    ``residual_modes``: the controller modes ("standing" / "walking") the residual acts in,
+    written as the folder's ``deploy.json`` (None: all, and no file)."""
+    from hexapod_gym.policies.resolver import CONTROLLER_MODES, DEPLOY_FILE
+
     run_dir = Path(run_dir)
+    if residual_modes is not None:
+        bad = [m for m in residual_modes if m not in CONTROLLER_MODES]
+        if bad or not residual_modes:
+            raise ValueError(f"residual_modes must name modes from {list(CONTROLLER_MODES)}, "
+                             f"got {list(residual_modes)!r}")
     prov_path = run_dir / "provenance.json"
     if not prov_path.is_file():
         raise FileNotFoundError(f"{prov_path} missing: is the run finished?")
@@ -89,6 +102,12 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
     if curves:
         (dest / "eval").mkdir(exist_ok=True)
         (dest / "eval" / TRAINING_CURVES).write_text(json.dumps(curves) + "\n")
+    deploy = dest / DEPLOY_FILE
+    if residual_modes is not None:
+        modes = [m for m in CONTROLLER_MODES if m in residual_modes]
+        deploy.write_text(json.dumps({"residual_modes": modes}) + "\n")
+    elif deploy.is_file():  # shipped over an earlier, gated copy
+        deploy.unlink()
     prov = json.loads(prov_path.read_text())
     prov["shipped"] = {"name": name, "source_run": str(run_dir),
                        "selected": "final model" if final else
@@ -108,8 +127,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run", type=Path)
     ap.add_argument("--name", required=True)
     ap.add_argument("--final", action="store_true", help="ship the last model, not the best")
+    ap.add_argument("--residual-modes", nargs="+", default=None, metavar="MODE",
+                    choices=("standing", "walking"),
+                    help="the controller modes the residual acts in (deploy.json; default all)")
     args = ap.parse_args(argv)
-    dest = ship(args.run, args.name, args.final)
+    dest = ship(args.run, args.name, args.final, residual_modes=args.residual_modes)
     print(f"shipped {args.run} as {dest}")
     return 0
 

@@ -93,3 +93,25 @@ def test_evaluate_header_names_the_gated_models(gated):
     assert gated_lines([resolve(MODEL), resolve(BASE)]) == []
     (line, _) = gated_lines([resolve(gated), resolve(MODEL)])
     assert f"{MODEL}_gated (walking only)" in line and f"{MODEL} (" not in line
+
+
+def test_ship_writes_the_gate_and_a_reship_without_it_removes_it(tmp_path):
+    from hexapod_gym.rl.ship import main as ship_main
+    from hexapod_gym.rl.ship import ship
+
+    run = tmp_path / "run"
+    (run / "best").mkdir(parents=True)
+    src = resources.baselines_dir() / MODEL
+    shutil.copyfile(src / "model.zip", run / "best" / "best_model.zip")
+    shutil.copyfile(src / "vecnormalize.pkl", run / "best" / "vecnormalize.pkl")
+    for f in ("provenance.json", "params.json"):
+        shutil.copyfile(src / f, run / f)
+    dest = ship(run, "gated", dest_root=tmp_path, residual_modes=["walking"])
+    assert resolve(dest).residual_modes == ("walking",)
+    ship(run, "gated", dest_root=tmp_path)
+    assert not (dest / "deploy.json").exists() and resolve(dest).residual_modes == (
+        "standing", "walking")
+    with pytest.raises(ValueError, match="residual_modes"):
+        ship(run, "gated", dest_root=tmp_path, residual_modes=["hopping"])
+    with pytest.raises(SystemExit):
+        ship_main([str(run), "--name", "x", "--residual-modes", "hopping"])
