@@ -27,6 +27,9 @@ FORMAT = 1
 #: Name of the parameter file in a tuned policy folder.
 PARAMS_FILE = "params.json"
 MODES = ("standing", "walking")
+#: Name of a trained model folder's deployment settings (optional, beside its ``model.zip``):
+#: ``{"residual_modes": [...]}``, the controller modes its residual acts in.
+DEPLOY_FILE = "deploy.json"
 
 
 def _encode(v: Any) -> Any:
@@ -164,3 +167,42 @@ def named_params(name: str | Path, mode: str) -> P.PostureParams:
                              f"and no params.json at that path or under baselines/")
         return read_params_file(folder / PARAMS_FILE)[mode]
     return P.params_for(str(name))  # type: ignore[arg-type]
+
+
+def read_residual_modes(folder: Path) -> tuple[str, ...]:
+    """The ``residual_modes`` of ``folder``'s ``deploy.json``, in :data:`MODES` order (all modes
+    when there is none); a file that is not JSON, has other keys, or names no mode or an unknown
+    one is a ValueError naming it."""
+    path = Path(folder) / DEPLOY_FILE
+    if not path.is_file():
+        return MODES
+    try:
+        data = json.loads(path.read_text())
+    except ValueError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(data, dict) or set(data) - {"residual_modes"}:
+        raise ValueError(f"{path}: expected an object with the one key 'residual_modes', "
+                         f"got {data!r}")
+    modes = data.get("residual_modes")
+    if (not isinstance(modes, list) or not modes
+            or any(m not in MODES for m in modes) or len(set(modes)) != len(modes)):
+        raise ValueError(f"{path}: residual_modes must be a non-empty list of distinct modes "
+                         f"from {list(MODES)}, got {modes!r}")
+    return tuple(m for m in MODES if m in modes)
+
+
+def check_residual_modes(modes: typing.Sequence[str]) -> None:
+    """A ValueError unless ``modes`` names at least one of :data:`MODES` and nothing else."""
+    if not modes or any(m not in MODES for m in modes):
+        raise ValueError(f"residual_modes must name modes from {list(MODES)}, got {list(modes)!r}")
+
+
+def write_residual_modes(folder: Path, modes: typing.Sequence[str] | None) -> None:
+    """Write ``folder``'s ``deploy.json`` with the residual's controller ``modes`` (None: all
+    modes, so the file is removed if there is one); an empty or unknown mode is a ValueError."""
+    path = Path(folder) / DEPLOY_FILE
+    if modes is None:
+        path.unlink(missing_ok=True)
+        return
+    check_residual_modes(modes)
+    path.write_text(json.dumps({"residual_modes": [m for m in MODES if m in modes]}) + "\n")

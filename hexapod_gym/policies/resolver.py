@@ -37,10 +37,12 @@ from typing import Any
 
 from hexapod_gym import resources
 from hexapod_gym.control.params import PostureParams
+from hexapod_gym.control.params_io import MODES as CONTROLLER_MODES
 from hexapod_gym.control.params_io import (
     PARAMS_FILE,
     named_params,
     read_params_file,
+    read_residual_modes,
     tuned_policy_dir,
 )
 
@@ -50,10 +52,6 @@ BASELINES_DIR = resources.baselines_dir()
 #: The file names a trained model folder holds (rl.training).
 MODEL_FILE = "model.zip"
 PROVENANCE_FILE = "provenance.json"
-#: A trained model's deployment settings (optional, beside ``model.zip``): ``residual_modes``.
-DEPLOY_FILE = "deploy.json"
-#: The controller modes (parameter sets, ``episodic.params`` of a task) a residual can act in.
-CONTROLLER_MODES = ("standing", "walking")
 
 
 class PolicyLoadError(ValueError):
@@ -202,29 +200,16 @@ def _trained(zip_path: Path, folder: Path) -> PolicySpec:
         _check_params(params_file)
     return PolicySpec(folder.name, "trained", folder, repeat, params_file=params_file,
                       model_zip=zip_path, provenance_path=prov, training_env_kwargs=env_kwargs,
-                      residual_modes=read_residual_modes(zip_path.parent))
+                      residual_modes=_residual_modes(zip_path.parent))
 
 
-def read_residual_modes(folder: Path) -> tuple[str, ...]:
-    """The ``residual_modes`` of ``folder``'s ``deploy.json`` (all modes when there is none);
-    a file that is unreadable, has other keys, or names no mode or an unknown one is a
+def _residual_modes(folder: Path) -> tuple[str, ...]:
+    """:func:`~hexapod_gym.control.params_io.read_residual_modes`, a bad file a
     :class:`PolicyLoadError`."""
-    path = folder / DEPLOY_FILE
-    if not path.is_file():
-        return CONTROLLER_MODES
     try:
-        data = json.loads(path.read_text())
+        return read_residual_modes(folder)
     except ValueError as exc:
-        raise PolicyLoadError(f"{path}: not JSON ({exc})") from None
-    if not isinstance(data, dict) or set(data) - {"residual_modes"}:
-        raise PolicyLoadError(f"{path}: expected an object with the one key 'residual_modes', "
-                              f"got {data!r}")
-    modes = data.get("residual_modes")
-    if (not isinstance(modes, list) or not modes
-            or any(m not in CONTROLLER_MODES for m in modes) or len(set(modes)) != len(modes)):
-        raise PolicyLoadError(f"{path}: residual_modes must be a non-empty list of distinct "
-                              f"modes from {list(CONTROLLER_MODES)}, got {modes!r}")
-    return tuple(m for m in CONTROLLER_MODES if m in modes)
+        raise PolicyLoadError(str(exc)) from None
 
 
 def make_policy(spec: PolicySpec, action_shape: tuple[int, ...], mode: str | None = None):

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hexapod_gym import resources
+from hexapod_gym.control.params_io import check_residual_modes, write_residual_modes
 
 BASELINES_DIR = resources.baselines_dir()
 
@@ -69,14 +70,9 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
     """Copy ``run_dir``'s best (or final) model into ``dest_root/name``; returns that folder.
     ``residual_modes``: the controller modes ("standing" / "walking") the residual acts in,
     written as the folder's ``deploy.json`` (None: all, and no file)."""
-    from hexapod_gym.policies.resolver import CONTROLLER_MODES, DEPLOY_FILE
-
     run_dir = Path(run_dir)
     if residual_modes is not None:
-        bad = [m for m in residual_modes if m not in CONTROLLER_MODES]
-        if bad or not residual_modes:
-            raise ValueError(f"residual_modes must name modes from {list(CONTROLLER_MODES)}, "
-                             f"got {list(residual_modes)!r}")
+        check_residual_modes(residual_modes)  # before anything is copied
     prov_path = run_dir / "provenance.json"
     if not prov_path.is_file():
         raise FileNotFoundError(f"{prov_path} missing: is the run finished?")
@@ -102,12 +98,8 @@ def ship(run_dir: Path, name: str, final: bool = False, dest_root: Path = BASELI
     if curves:
         (dest / "eval").mkdir(exist_ok=True)
         (dest / "eval" / TRAINING_CURVES).write_text(json.dumps(curves) + "\n")
-    deploy = dest / DEPLOY_FILE
-    if residual_modes is not None:
-        modes = [m for m in CONTROLLER_MODES if m in residual_modes]
-        deploy.write_text(json.dumps({"residual_modes": modes}) + "\n")
-    elif deploy.is_file():  # shipped over an earlier, gated copy
-        deploy.unlink()
+    # None also removes the deploy.json of an earlier, gated copy shipped under this name
+    write_residual_modes(dest, residual_modes)
     prov = json.loads(prov_path.read_text())
     prov["shipped"] = {"name": name, "source_run": str(run_dir),
                        "selected": "final model" if final else
