@@ -84,7 +84,7 @@ def gated_lines(specs: Iterable[PolicySpec]) -> list[str]:
     """A line for the report's header naming the trained models whose residual is gated to some
     controller modes (their ``deploy.json``): elsewhere they run their base controller."""
     gated = [f"{s.label} ({', '.join(s.residual_modes)} only)" for s in specs
-             if s.kind == "trained" and tuple(s.residual_modes) != CONTROLLER_MODES]
+             if s.kind == "trained" and s.residual_modes != CONTROLLER_MODES]
     if not gated:
         return []
     line = (f"Residuals gated by their deploy.json (the base controller, zero residual, in the "

@@ -184,17 +184,19 @@ def read_residual_modes(folder: Path) -> tuple[str, ...]:
         raise ValueError(f"{path}: expected an object with the one key 'residual_modes', "
                          f"got {data!r}")
     modes = data.get("residual_modes")
-    if (not isinstance(modes, list) or not modes
-            or any(m not in MODES for m in modes) or len(set(modes)) != len(modes)):
-        raise ValueError(f"{path}: residual_modes must be a non-empty list of distinct modes "
-                         f"from {list(MODES)}, got {modes!r}")
+    try:
+        check_residual_modes(modes if isinstance(modes, list) else [])
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
     return tuple(m for m in MODES if m in modes)
 
 
 def check_residual_modes(modes: typing.Sequence[str]) -> None:
-    """A ValueError unless ``modes`` names at least one of :data:`MODES` and nothing else."""
-    if not modes or any(m not in MODES for m in modes):
-        raise ValueError(f"residual_modes must name modes from {list(MODES)}, got {list(modes)!r}")
+    """A ValueError unless ``modes`` names at least one of :data:`MODES`, each once, and
+    nothing else."""
+    if not modes or any(m not in MODES for m in modes) or len(set(modes)) != len(modes):
+        raise ValueError(f"residual_modes must be a non-empty list of distinct modes from "
+                         f"{list(MODES)}, got {list(modes)!r}")
 
 
 def write_residual_modes(folder: Path, modes: typing.Sequence[str] | None) -> None:

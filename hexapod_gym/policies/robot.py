@@ -169,7 +169,9 @@ class ResidualModelPolicy:
             controller_params = spec.params(params)
         except ValueError as exc:
             raise PolicyLoadError(f"{prov_path}: controller_params: {exc}") from None
-        if trained_params != params and spec.acts_in(params):
+        #: False where the model is gated off in this parameter set (no residual, no decisions).
+        self.residual_on = spec.acts_in(params)
+        if trained_params != params and self.residual_on:
             warnings.warn(f"{zip_path} was trained with the {trained_params} parameter set; "
                           f"running it with {params}", stacklevel=2)
         trained_period = SimConfig().control_period_s
@@ -182,8 +184,6 @@ class ResidualModelPolicy:
                                   f"vecnormalize.pkl beside it")
         self.residual_limit_m = trained.residual_limit_m
         self.spec = spec
-        #: False where the model is gated off in this parameter set (no residual, no decisions).
-        self.residual_on = spec.acts_in(params)
         self.action_repeat = spec.action_repeat
         if sim_config is not None:  # a simulated robot: as the env the model trained in
             controller_params = calibrated_params(controller_params, sim_config)

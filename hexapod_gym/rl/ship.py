@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hexapod_gym import resources
-from hexapod_gym.control.params_io import check_residual_modes, write_residual_modes
+from hexapod_gym.control.params_io import MODES, check_residual_modes, write_residual_modes
 
 BASELINES_DIR = resources.baselines_dir()
 
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--name", required=True)
     ap.add_argument("--final", action="store_true", help="ship the last model, not the best")
     ap.add_argument("--residual-modes", nargs="+", default=None, metavar="MODE",
-                    choices=("standing", "walking"),
+                    choices=MODES,
                     help="the controller modes the residual acts in (deploy.json; default all)")
     args = ap.parse_args(argv)
     dest = ship(args.run, args.name, args.final, residual_modes=args.residual_modes)
