@@ -18,6 +18,7 @@ TOP_LEVEL_DATA = (
     "baselines/*/model.zip",
     "baselines/*/vecnormalize.pkl",
     "baselines/*/provenance.json",
+    "baselines/*/deploy.json",  # the controller modes a residual acts in (rl.ship --residual-modes)
     "baselines/*/params.json",  # tuned gain sets (hexapod-gym tune; the gains a residual corrects)
     "baselines/*/eval/evaluations.npz",
     "baselines/*/eval/training_curves.json",

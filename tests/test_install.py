@@ -89,6 +89,7 @@ def test_build_is_warning_free_and_ships_the_data_in_the_package(built):
               "_data/baselines/ppo_residual_tuned/model.zip",
               "_data/baselines/ppo_residual_tuned/params.json",  # the gains it corrects
               "_data/baselines/ppo_residual_tuned/eval/training_curves.json",
+              "_data/baselines/ppo_residual_walking/deploy.json",  # its gate (walking only)
               "_data/train/ppo_posture_tuned.yml",
               "_data/train/sac.yml", "real/configs/phantomx_mk2_tikam2018.yaml", "resources.py"):
         assert f"hexapod_gym/{f}" in names, f
@@ -129,7 +130,8 @@ def test_installed_resources_are_package_data(installed):
     for p in (config, urdf):
         assert Path(p).is_file() and Path(p).is_relative_to(site / "_data")
     assert source == "None"
-    assert names == "['ppo_residual', 'ppo_residual_posture', 'ppo_residual_tuned']"
+    assert names == ("['ppo_residual', 'ppo_residual_posture', 'ppo_residual_tuned', "
+                     "'ppo_residual_walking']")
 
 
 def test_installed_residual_on_tuned_gains_loads_by_name_with_its_gains(installed):
@@ -147,6 +149,17 @@ def test_installed_residual_on_tuned_gains_loads_by_name_with_its_gains(installe
 
     tuned = read_params_file(ROOT / "baselines" / "classical_tuned" / "params.json")["walking"]
     assert float(lines[1]) == tuned.leg.k_p
+
+
+def test_installed_walking_residual_loads_by_name_with_its_gate(installed):
+    """The residual gated to the walking set keeps its gate in site-packages (deploy.json is
+    package data): without it the installed model would act in standing too."""
+    python, work = installed
+    code = ("from hexapod_gym.policies import resolve; s = resolve('ppo_residual_walking'); "
+            "print(s.kind, s.path, s.residual_modes, s.acts_in('standing'), s.acts_in('walking'))")
+    kind, path, modes, standing, walking = _check(_run([python, "-c", code], cwd=work)).stdout.split()
+    assert kind == "trained" and "site-packages" in path
+    assert (modes, standing, walking) == ("('walking',)", "False", "True")
 
 
 def test_installed_train_without_rl_extra_names_the_extra(installed):
