@@ -128,6 +128,7 @@ class SimulatedServos:
         st.goal[r] = self.initial_goal_ticks.astype(float)
         st.whole_tick_goal[r] = True
         st.setpoint[r] = st.goal[r]
+        st.gap[r] = 0.0  # each motor in the middle of its play (servo_drive's backlash)
         st.clear_pending(r)
         self._daq.reset(self._rng)
         st.daq_filtered[r] = self._daq.filtered_n

@@ -32,6 +32,8 @@ from hexapod_gym.robot import geometry
 
 #: Tick of the servo's centre position (float, as the numpy law adds it).
 CENTER_TICK = float(geometry.CENTER_TICK)
+#: Potentiometer ticks per radian of the output (geometry).
+TICKS_PER_RAD = float(geometry.TICKS_PER_RAD)
 
 
 @njit(cache=True)
@@ -39,7 +41,7 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, zero
                 goal, setpoint, whole_tick_goal, slew_on, tc_factor, moving_step,
                 table, table_span, margin, punch, ramp, inv_slope, stall, damping, dt,
                 implicit_back_emf, explicit_friction, coulomb_nm, load_ratio,
-                friction_speed, load_friction_on,
+                friction_speed, load_friction_on, backlash, free_speed_tps, gap,
                 q_out, qd_out, ticks_out, tau_out, forces_out, energy_j, qfrc, frictionloss):
     """One physics step of the servos of the robots ``rows`` (int64 (R,), indices into the
     (N, ...) state arrays), whose engine rows are ``sims`` (int64 (R,), into qpos, qvel, qfrc
@@ -57,6 +59,17 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, zero
     load_ratio, friction_speed: (N,) AX-12A constants (:class:`~hexapod_gym.robot.ax12.
     AX12AParams`); dt [s]: (N,). Outputs: q_out, qd_out, ticks_out, tau_out, forces_out
     (N, 18); energy_j (N,) accumulated; qfrc (N, nv) and frictionloss (N, nv) written at dofs.
+
+    Gear backlash (``backlash`` (N,) [ticks] > 0; robots at 0 skip it, bit for bit): ``gap``
+    (N, 18) [ticks] is where the motor side sits in the free play, -b/2..b/2 of the output.
+    The motor's side moves at its unloaded speed, ``free_speed_tps`` (N,) [ticks/s, no-load
+    speed] times the drive's duty (torque / stall torque, the law before its speed term),
+    the output at its own speed; their difference moves the gap each step. The law's torque
+    reaches the output only while the relative motion presses one flank (the gap, moved,
+    at or beyond its end; it then stays at the end: motor and output turn together); inside
+    the play the output gets no servo torque, so a load reversal lets the joint move through
+    the play before the gears take it again. The gear friction stays on the output throughout
+    (the output gear stays in mesh with its own train stage).
     """
     speed = np.empty(18)
     abs_tau = np.empty(18)
@@ -117,7 +130,21 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, zero
                 if not beyond > 0.0:
                     duty = 0.0
                 tau = duty * stall[r]
-            tau -= sp * damping[r]
+            if backlash[r] > 0.0:
+                half = 0.5 * backlash[r]
+                g = gap[r, j] + (tau / stall[r] * free_speed_tps[r]
+                                 - sp * TICKS_PER_RAD) * dt[r]
+                engaged = g >= half or g <= -half
+                if g > half:
+                    g = half
+                if g < -half:
+                    g = -half
+                gap[r, j] = g
+                tau -= sp * damping[r]
+                if not engaged:
+                    tau = 0.0
+            else:
+                tau -= sp * damping[r]
             tau_out[r, j] = tau
             abs_tau[j] = abs(tau)
             abs_speed[j] = abs(sp)
@@ -256,6 +283,11 @@ class ServoRows:
         for name in ("margin", "punch", "ramp", "inv_slope", "stall", "damping", "dt",
                      "coulomb_nm", "load_ratio", "friction_speed"):
             setattr(self, name, np.zeros(n))
+        #: gear backlash [ticks], the motor's unloaded speed [ticks/s] and where each motor
+        #: sits in its play [ticks] (servo_drive)
+        self.backlash = np.zeros(n)
+        self.free_speed_tps = np.zeros(n)
+        self.gap = np.zeros(z18)
         self.implicit_back_emf = np.zeros(n, dtype=np.bool_)
         self.explicit_friction = np.zeros(n, dtype=np.bool_)
         self.load_friction_on = np.zeros(n, dtype=np.bool_)
@@ -360,6 +392,12 @@ class ServoRows:
         self.implicit_back_emf[r] = implicit_back_emf
         self.explicit_friction[r] = explicit_friction
         self.load_friction_on[r] = act.load_friction_ratio > 0 and not explicit_friction
+        if act.backlash_ticks > 0 and implicit_back_emf:
+            raise ValueError("gear backlash (AX12AParams.backlash_ticks > 0) needs "
+                             "back_emf='explicit': the engine's implicit damping would act "
+                             "inside the play")
+        self.backlash[r] = act.backlash_ticks
+        self.free_speed_tps[r] = act.no_load_speed_rad_s * ax12.TICKS_PER_RAD
         self.pp_every[r] = pp_every
         self.daq_alpha[r] = daq_alpha
 
@@ -379,6 +417,7 @@ class ServoRows:
                 self.moving_step, self.table, self.table_span, self.margin, self.punch,
                 self.ramp, self.inv_slope, self.stall, self.damping, self.dt,
                 self.implicit_back_emf, self.explicit_friction, self.coulomb_nm,
-                self.load_ratio, self.friction_speed, self.load_friction_on, self.q,
+                self.load_ratio, self.friction_speed, self.load_friction_on,
+                self.backlash, self.free_speed_tps, self.gap, self.q,
                 self.qd, self.ticks, self.tau, self.forces, self.energy_j, qfrc,
                 frictionloss)

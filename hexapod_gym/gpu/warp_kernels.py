@@ -61,6 +61,9 @@ def servo_param_rows(params: ax12.AX12AParams | Sequence[ax12.AX12AParams], dt_s
     The slew coefficient ``-expm1(-dt / tau)`` and step ``moving_speed x TICKS_PER_RAD x dt`` are
     computed here in numpy, exactly as slew_setpoint computes them (Warp has no expm1)."""
     plist = [params] * (n_world or 1) if isinstance(params, ax12.AX12AParams) else list(params)
+    if any(p.backlash_ticks > 0 for p in plist):
+        raise NotImplementedError("the Warp servo kernel has no gear backlash "
+                                  "(AX12AParams.backlash_ticks > 0): hexapod_gym.core.servo has")
     rows = np.empty((len(plist), N_SERVO_PARAMS))
     for i, p in enumerate(plist):
         tc = p.setpoint_time_constant_s

@@ -75,6 +75,12 @@ class AX12AParams:
     #: does not publish the firmware's response; platform.md reports 17-50 ms
     #: command-to-motion latency. A plant hypothesis / calibration knob.
     setpoint_time_constant_s: float = 0.0
+    #: Gear-train backlash [ticks]: the free play between the motor and the output shaft (the
+    #: potentiometer reads the output). 0 = none, the default: ROBOTIS publishes no AX-12A
+    #: figure. A plant hypothesis (issue 29: the flat walk's roll / pitch are 3-6x smoother
+    #: in the simulator than on the robot); :func:`hexapod_gym.core.servo.servo_drive` has the
+    #: model.
+    backlash_ticks: float = 0.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -88,6 +94,7 @@ class AX12AParams:
             "viscous_friction_nm_s": self.viscous_friction_nm_s >= 0,
             "load_friction_ratio": 0 <= self.load_friction_ratio < 1,
             "setpoint_time_constant_s": 0 <= self.setpoint_time_constant_s <= 1,
+            "backlash_ticks": 0 <= self.backlash_ticks <= 20,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
