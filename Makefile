@@ -53,18 +53,15 @@ train: $(STAMP)
 		--seed $$s --max-wall-minutes $(MINUTES) --out runs/$(notdir $(basename $(TRAIN_CONFIG)))_seed$$s \
 		--no-progress > runs/logs/$(notdir $(basename $(TRAIN_CONFIG)))_seed$$s.log 2>&1 & done; wait
 
-# The test report in docs/reports/evaluation/ (issues 16, 32): the residual on the tuned gains (3
-# training seeds), the nominal-plant mixture residual gated to walking (3 seeds, trained in MuJoCo),
-# the posture recipe on the dissertation's gains and the first shipped residual, against classical,
-# classical_tuned and classical_robust (about 30 min on 2 cores).
+# The test report in docs/reports/evaluation/ (issue 16): the residual on the tuned gains (3 training
+# seeds), the posture recipe on the dissertation's gains and the first shipped residual, against
+# classical and classical_tuned (about 20 min on 2 cores).
 TUNED_SEEDS := baselines/ppo_residual_tuned/seeds/seed0,baselines/ppo_residual_tuned/seeds/seed1,baselines/ppo_residual_tuned/seeds/seed2
-WALKING_SEEDS := baselines/ppo_residual_walking/seeds/seed0,baselines/ppo_residual_walking/seeds/seed1,baselines/ppo_residual_walking/seeds/seed2
-EVAL_ARGS := --policies ppo_residual ppo_residual_posture --groups ppo_residual_tuned=$(TUNED_SEEDS) ppo_residual_walking=$(WALKING_SEEDS) --reference classical classical_tuned classical_robust
+EVAL_ARGS := --policies ppo_residual ppo_residual_posture --groups ppo_residual_tuned=$(TUNED_SEEDS) --reference classical classical_tuned classical_robust
 evaluate: $(STAMP)
 	$(BIN)/hexapod-gym evaluate $(EVAL_ARGS) --out docs/reports/evaluation
 
-# Transfer: the same policies on 15 test fields in MuJoCo (issue 17): the other engine of the residuals
-# trained in PyBullet; ppo_residual_walking trained in MuJoCo, so its other engine is make evaluate.
+# Transfer: the same policies, trained in PyBullet, on 15 test fields in MuJoCo (issue 17).
 evaluate-transfer: $(STAMP)
 	$(BIN)/hexapod-gym evaluate $(EVAL_ARGS) --backend mujoco --terrain-seeds 20000-20014 \
 		--no-table-e1 --no-regressions --randomized-plants 0 --out docs/reports/evaluation_mujoco
