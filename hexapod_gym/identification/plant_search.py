@@ -87,10 +87,10 @@ KNOBS: tuple[PlantKnob, ...] = (
     PlantKnob("actuator__load_friction_ratio", 0.0, 0.3, 0.0,
               "gear friction growing with the load torque (BAM models of Dynamixel MX "
               "servos, Duclusaud et al. 2024): 0 today"),
-    PlantKnob("actuator__backlash_ticks", 0.0, 8.0, 0.0,
+    PlantKnob("actuator__backlash_ticks", 0.0, 16.0, 0.0,
               "free play of the gear train between motor and output (core.servo.servo_drive), "
-              "unpublished for the AX-12A: 0 today; 8 ticks is 2.3 deg (issue 29's candidate "
-              "for the flat walk's roughness)"),
+              "unpublished for the AX-12A: 0 today; 16 ticks is 4.7 deg (issue 29's candidate "
+              "for the flat walk's roughness; session 21's probe was best at 8, then the edge)"),
     PlantKnob("imu__accel_tilt_time_constant_s", 0.0, 2.0, 0.0,
               "time constant of the AHRS's pull toward its accelerometer's vertical, which "
               "body accelerations tilt (backends/sensors.AccelTiltError): unpublished for the "
