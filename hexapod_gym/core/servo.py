@@ -130,6 +130,7 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, zero
                 if not beyond > 0.0:
                     duty = 0.0
                 tau = duty * stall[r]
+            engaged = True
             if backlash[r] > 0.0:
                 half = 0.5 * backlash[r]
                 g = gap[r, j] + (tau / stall[r] * free_speed_tps[r]
@@ -140,11 +141,9 @@ def servo_drive(rows, sims, qpos, qvel, qadr, dofs, offset, sign, sign_tpr, zero
                 if g < -half:
                     g = -half
                 gap[r, j] = g
-                tau -= sp * damping[r]
-                if not engaged:
-                    tau = 0.0
-            else:
-                tau -= sp * damping[r]
+            tau -= sp * damping[r]
+            if not engaged:
+                tau = 0.0
             tau_out[r, j] = tau
             abs_tau[j] = abs(tau)
             abs_speed[j] = abs(sp)
