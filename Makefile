@@ -54,14 +54,17 @@ train: $(STAMP)
 		--no-progress > runs/logs/$(notdir $(basename $(TRAIN_CONFIG)))_seed$$s.log 2>&1 & done; wait
 
 # The test report in docs/reports/evaluation/ (issue 16): the residual on the tuned gains (3 training
-# seeds), the posture recipe on the dissertation's gains and the first shipped residual, against
-# classical and classical_tuned (about 20 min on 2 cores).
+# seeds), the posture recipe on the dissertation's gains, the first shipped residual and the walking
+# residual (3 seeds, issue 32), against the three classical references (about 30 min on 2 cores).
 TUNED_SEEDS := baselines/ppo_residual_tuned/seeds/seed0,baselines/ppo_residual_tuned/seeds/seed1,baselines/ppo_residual_tuned/seeds/seed2
-EVAL_ARGS := --policies ppo_residual ppo_residual_posture --groups ppo_residual_tuned=$(TUNED_SEEDS) --reference classical classical_tuned classical_robust
+WALKING_SEEDS := baselines/ppo_residual_walking/seeds/seed0,baselines/ppo_residual_walking/seeds/seed1,baselines/ppo_residual_walking/seeds/seed2
+EVAL_ARGS := --policies ppo_residual ppo_residual_posture --groups ppo_residual_tuned=$(TUNED_SEEDS) \
+	ppo_residual_walking=$(WALKING_SEEDS) --reference classical classical_tuned classical_robust
 evaluate: $(STAMP)
 	$(BIN)/hexapod-gym evaluate $(EVAL_ARGS) --out docs/reports/evaluation
 
-# Transfer: the same policies, trained in PyBullet, on 15 test fields in MuJoCo (issue 17).
+# Transfer: the same policies on 15 test fields in MuJoCo (issue 17): the other engine for those
+# trained in PyBullet; ppo_residual_walking trained in MuJoCo, so its transfer is make evaluate's PyBullet.
 evaluate-transfer: $(STAMP)
 	$(BIN)/hexapod-gym evaluate $(EVAL_ARGS) --backend mujoco --terrain-seeds 20000-20014 \
 		--no-table-e1 --no-regressions --randomized-plants 0 --out docs/reports/evaluation_mujoco

@@ -1,0 +1,53 @@
+# Ablation of issue 32 (session 22): pair 8's recipe (ppo_posture_walking_flat_tilt_mujoco.yml) with
+# the residual's bound doubled, 1 cm -> 2 cm of foot z per leg (residual_limit_m; the standing
+# controller's own foot z saturation is 5 cm, section 6.1.4.1). Pair 8's shipped seeds hold a
+# leg at the 1 cm bound in 9-33 % of their decisions on the validation fields
+# (studies/residual_actions.py), so the bound may be what limits their correction.
+# Everything else as in pair 8:
+#   hexapod-gym train --algo ppo --config train/ablations/ppo_posture_walking_flat_tilt_limit2cm_mujoco.yml --seed 1
+PhantomXPosture-v0:
+  n_envs: 32
+  n_timesteps: 3000000
+  policy: hexapod_gym.rl.residual_init.ResidualPPOPolicy   # action layer zeroed: starts at the classical controller
+  normalize: true
+  env_wrapper:
+    - hexapod_gym.rl.wrappers.ActionRepeat: {repeat: 5}    # decide at 20 Hz, the VMC rate (§6.1.2.2)
+  callback:
+    - hexapod_gym.rl.training.StopAfterWallTime: {minutes: 55}
+  env_kwargs:
+    backend: mujoco                                         # the batched engine (MujocoRobots)
+    task: walk_random_blocks
+    controller_params: classical_tuned                      # the base controller: the tuned walking set
+    terrain_seeds: "0-9999"                                 # the training pool
+    domain_randomization: false                             # the nominal plant (pair 3 / pair 7)
+    observation_history: 5                                  # 5 decisions' readings and actions
+    residual_limit_m: 0.02                                  # 2 cm (pair 8: the default 1 cm)
+    reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 1.0, tilt_rate: 0.05, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}
+  n_steps: 64
+  batch_size: 256
+  n_epochs: 5
+  learning_rate: 1.0e-4
+  target_kl: 0.015
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[128, 128]), log_std_init=-1.5)"
+
+# Settings of hexapod_gym's own training pipeline (rl_zoo3 reads only the entry above).
+hexapod_gym:
+  PhantomXPosture-v0:
+    robots_per_process: 16                # 2 workers x 16 robots stepped at once
+    learner_threads: 1                    # torch in the learner: the workers own the cores
+    eval_env_kwargs:
+      backend: mujoco
+      terrain_seeds: "10000-10099"                          # held out: model selection
+      domain_randomization: false                           # select on the nominal plant
+    eval_freq: 20000
+    n_eval_episodes: 5
+    checkpoint_freq: 20000
+    task_mixture:                         # 32 robots (hexapod_gym.rl.mixture)
+      - {name: blocks, robots: 16}                                            # the entry's task
+      - {name: flat, robots: 8, env_kwargs: {task: walk_flat, reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 10.0, tilt_rate: 0.5, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}}}
+      - {name: slope, robots: 4, env_kwargs: {task: walk_flat, terrain: slope_side}}
+      - {name: heightfield, robots: 4, env_kwargs: {task: walk_flat, terrain: smooth_random}}
