@@ -33,7 +33,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -45,6 +45,7 @@ from hexapod_gym._command import UsageError, positive_int, require, standalone, 
 from hexapod_gym._tables import markdown_table
 from hexapod_gym.backends.engines import ENGINES, engine_versions
 from hexapod_gym.episode.experiments import experiment_names
+from hexapod_gym.episode.options import parse_assignments
 from hexapod_gym.robot import geometry
 from hexapod_gym.scenarios.dissertation import comparison_rows
 from hexapod_gym.scenarios.result import ScenarioResult
@@ -87,9 +88,11 @@ def extra_metrics(result: ScenarioResult) -> dict[str, float]:
 
 def requests(seed: int = 0, quick: bool = False, single: bool = False,
              names: Sequence[str] | None = None, mode: str = "both",
-             repeats: int = 1) -> list[RunRequest]:
+             repeats: int = 1, options: Mapping[str, Any] | None = None) -> list[RunRequest]:
     """Every run of the comparison: each scenario's variants (``single``: the default one) in
-    each mode and each engine, PyBullet first; ``repeats`` run seeds from ``seed`` on."""
+    each mode and each engine, PyBullet first; ``repeats`` run seeds from ``seed`` on.
+    ``options``: scenario options for every run (``--opt``, as the reproduction report's: a
+    candidate ``plant``), checked by each scenario's plan (ValueError)."""
     from hexapod_gym.scenarios.report import QUICK_OPTIONS, QUICK_VARIANTS
 
     expand_modes(mode)
@@ -97,7 +100,7 @@ def requests(seed: int = 0, quick: bool = False, single: bool = False,
         raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
     out: list[RunRequest] = []
     for name in names or experiment_names(reproduced_only=True):
-        opts = QUICK_OPTIONS.get(name, {}) if quick else {}
+        opts = {**(QUICK_OPTIONS.get(name, {}) if quick else {}), **(options or {})}
         runs = plan_runs(name, mode, seed, opts, all_variants=not single)
         keep = QUICK_VARIANTS.get(name) if quick and not single else None
         if keep is not None:
@@ -256,6 +259,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--out", type=Path, default=Path("results") / "sim2sim",
                     help="folder of sim2sim.md and sim2sim.json (default results/sim2sim)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("-o", "--opt", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario option for every run in both engines, repeatable (e.g. "
+                         "plant='{...}': a candidate plant, as the reproduction report's --opt)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -270,7 +276,7 @@ def run(args: argparse.Namespace) -> int:
     require_ray(args.ray_address)
     try:
         reqs = requests(args.seed, args.quick, args.single, args.names, args.mode,
-                        args.repeats)
+                        args.repeats, parse_assignments(args.opt))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     writable_folder(args.out)

@@ -32,6 +32,20 @@ def test_requests_run_every_scenario_in_both_engines():
         requests(repeats=0)
 
 
+def test_an_option_reaches_every_run_in_both_engines():
+    """--opt plant='{...}': the candidate plant runs in PyBullet and MuJoCo alike, and a
+    misspelt option is refused before anything runs."""
+    plant = '{"actuator__backlash_ticks": 12}'
+    reqs = requests(quick=True, single=True, names=["height_step", "rocks"],
+                    mode="compensated", options={"plant": plant})
+    assert len(reqs) == 4 and {r.engine for r in reqs} == {"pybullet", "mujoco"}
+    assert all(r.options["plant"] == plant for r in reqs)
+    assert "plant" not in requests(quick=True, single=True, names=["rocks"],
+                                   mode="compensated")[0].options
+    with pytest.raises(ValueError, match="plnat"):
+        requests(quick=True, single=True, names=["rocks"], options={"plnat": plant})
+
+
 def test_repeats_move_the_run_seed_not_the_terrain():
     reqs = requests(seed=3, quick=True, single=True, names=["rocks"], mode="compensated",
                     repeats=2)
