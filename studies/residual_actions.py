@@ -19,8 +19,10 @@ import json
 import numpy as np
 from _report import add_out, tee
 
-#: The first validation field (benchmark.splits: the validation pool starts here).
-FIRST_VALIDATION_FIELD = 10000
+from hexapod_gym.terrain.seeds import VALIDATION_SEEDS
+
+#: The first validation field (the validation pool, never reported: hexapod_gym.terrain.seeds).
+FIRST_VALIDATION_FIELD = VALIDATION_SEEDS[0]
 
 
 def actions_of(policy_name: str, seed: int, backend: str, walk_s: float) -> tuple[np.ndarray, float]:
@@ -65,8 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--walk-s", type=float, default=20.0, help="walk per field [s]")
     add_out(ap, "residual_actions")
     args = ap.parse_args(argv)
-    if args.fields < 1:
-        ap.error("--fields must be >= 1")
+    if not 1 <= args.fields <= len(VALIDATION_SEEDS):
+        ap.error(f"--fields must be in 1..{len(VALIDATION_SEEDS)} (the validation pool)")
     with tee(args.out, "report.md"):
         print(f"Residual actions on validation fields {FIRST_VALIDATION_FIELD}-"
               f"{FIRST_VALIDATION_FIELD + args.fields - 1} ({args.backend}, {args.walk_s:g} s "
