@@ -257,9 +257,10 @@ def test_every_committed_training_config_loads_with_its_mixture():
             assert sum(g.robots for g in groups) == cfg.n_envs
             assert {g.env_kwargs.get("observation_history") for g in groups} == {
                 cfg.env_kwargs.get("observation_history")}
-    assert mixtures == 9  # PPO, SAC and the PPO ablations (ladder, asymmetric critic, KL,
-    #                      half on the nominal plant, identified latency with and without the
-    #                      standing groups' tilt weight, the walking groups with flat paid more)
+    assert mixtures == 10  # PPO, SAC and the PPO ablations (ladder, asymmetric critic, KL,
+    #                       half on the nominal plant, identified latency with and without the
+    #                       standing groups' tilt weight, the walking groups with flat paid
+    #                       more, and the same with a 2 cm residual bound)
 
 
 def test_ship_keeps_each_groups_curves_and_the_curriculum():
