@@ -1,8 +1,8 @@
 """The height step's worst steady-state error over run seeds, per candidate plant (issue 29).
 
 The reproduction's height-step criterion (largest steady-state error <= 2 mm, §6.3.1.1) is
-decided at the lowest setpoint, and today's plant meets it on seed 0 (1.93 mm) but not as a
-median over seeds (2.63 mm in PyBullet, session 20). A candidate plant is only worse than today's
+decided at the lowest setpoint, and today's plant meets it on seed 0 (1.93 mm) but not on most
+other run seeds (docs/reports/identify_plant/height_sse_seeds_pybullet.md). A candidate plant is only worse than today's
 on this figure if it is worse over seeds too, so this runs the full height step (the
 reproduction report's form, compensated) on run seeds 0..N-1 for each plant and reports each
 seed's largest error and the median.
