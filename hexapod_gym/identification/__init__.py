@@ -3,7 +3,12 @@
 * :mod:`~hexapod_gym.identification.protocol` - the tripod see-saw experiment, through the servo
   interface only (a rollout policy on the real robot);
 * :mod:`~hexapod_gym.identification.fit` - tripod-mode stiffness, compliance slope, servo sag, step-response dead
-  time and time constant, and the predicted stability of the standing controller's force loop.
+  time and time constant, and the predicted stability of the standing controller's force loop;
+* :mod:`~hexapod_gym.identification.plant_search` - ``hexapod-gym identify-plant``: the search
+  over the simulator's plant knobs, against the dissertation's figures
+  (:mod:`~hexapod_gym.identification.figures`), a robot's see-saw records
+  (:mod:`~hexapod_gym.identification.record_objective`) or its rollout logs
+  (:mod:`~hexapod_gym.identification.log_objective`).
 
 ``python -m hexapod_gym.identification --backend real --config robot.yaml`` runs it on the robot and
 prints it beside the simulated factory AX-12A (SPEC §3 / issue 3: the dissertation's standing

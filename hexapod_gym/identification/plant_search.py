@@ -213,7 +213,7 @@ def _check_knobs(knobs: Sequence[str] | None) -> list[str] | None:
 
 def figure_table(study) -> tuple:
     """The measured figures of ``study``: the dissertation's (:data:`figures.FIGURES`), or
-    those of the see-saw records it was made with (``--record``)."""
+    those of the see-saw records (``--record``) or rollout logs (``--log``) it was made with."""
     stored = study.user_attrs["figures"].get("targets")
     if stored is None:
         return fig.FIGURES
@@ -231,7 +231,9 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
 
     targets: None, the dissertation's figures; a :class:`~hexapod_gym.identification.
     record_objective.RecordTargets`, a robot's see-saw records (each trial runs the see-saw on
-    its plant; ``fit`` None: all of the records' features). knobs: the searched knobs (default
+    its plant), or a :class:`~hexapod_gym.identification.log_objective.LogTargets`, a robot's
+    rollout logs (each trial replays the run on its plant); ``fit`` None: all of their
+    features. knobs: the searched knobs (default
     all of :data:`KNOBS`; the others stay nominal). attitude: where the runs read roll and
     pitch (:func:`plant_requests`; stored with a new study, "true" for one stored without)."""
     import optuna
@@ -244,12 +246,15 @@ def run_search(storage: str, study_name: str, n_trials: int, engine: str = "mujo
         raise UsageError("sampler cmaes: use tpe or random for the plant search")
     knobs = _check_knobs(knobs)
     searched = knobs
-    if targets is not None:  # the see-saw runs the servos alone: no force controllers
+    if targets is not None:
+        # the see-saw runs the servos alone, a robot's log ran the tables' gains: neither
+        # reads the simulator's force-loop calibration (targets.force_loop_knobs_refused)
+        why = targets.force_loop_knobs_refused
         controller = [k for k in knobs or () if k.startswith(FORCE_LOOP_PREFIX)]
-        if controller:
-            raise UsageError(f"knobs {controller}: the see-saw records (--record) run no force "
-                             f"controller; search the plant knobs only")
-        searched = knobs or [k.name for k in KNOBS if not k.name.startswith(FORCE_LOOP_PREFIX)]
+        if controller and why:
+            raise UsageError(f"knobs {controller}: {why}; search the plant knobs only")
+        searched = knobs or [k.name for k in KNOBS
+                             if not (why and k.name.startswith(FORCE_LOOP_PREFIX))]
     table = fig.FIGURES if targets is None else targets.figures
     if fit is None:
         fit = [f.name for f in table if f.name not in set(held_out)]
@@ -383,7 +388,7 @@ def check_in_engine(study, engine: str) -> dict[str, dict[str, float]]:
     names = study.user_attrs["figures"]
     if "targets" in names:
         raise ValueError("the engine check runs the dissertation's figures; this study fitted "
-                         "see-saw records")
+                         "a robot's records or logs")
     figure_names = [*names["fit"], *names["held_out"]]
     best = min(_complete(study), key=lambda t: t.value)
     knobs = names.get("knobs")
@@ -430,7 +435,8 @@ def write_report(study, out: Path, check: dict[str, Any] | None = None) -> Path:
                  for k in KNOBS]
     lines = [
         ("# Plant identification against the dissertation's figures"
-         if "targets" not in names else "# Plant identification against see-saw records"),
+         if "targets" not in names else "# Plant identification against rollout logs"
+         if "run" in names["targets"] else "# Plant identification against see-saw records"),
         "",
         (f"Study `{study.study_name}`, {len(trials)} completed trials, engine "
         f"{names['engine']}; objective: the RMS of the fit figures' terms (each "
@@ -645,6 +651,11 @@ def add_arguments(ap) -> None:
     ap.add_argument("--record", nargs="+", default=None, metavar="NPZ",
                     help="fit a robot's see-saw records (hexapod-gym identify --record) instead "
                          "of the dissertation's figures: each trial runs the same see-saw")
+    ap.add_argument("--log", nargs="+", default=None, metavar="MCAP",
+                    help="fit a robot's rollout logs (hexapod-gym rollout --log) of one run "
+                         "instead of the dissertation's figures: each trial replays the run "
+                         "(same policy, command, gait, duration) on its plant and reads the same "
+                         "features (goal delay, following errors, the walk's tilt)")
     ap.add_argument("--knobs", nargs="+", default=None, metavar="KNOB",
                     help=f"the searched knobs (default all; the rest nominal): "
                          f"{', '.join(_KNOB)}")
@@ -675,14 +686,24 @@ def run(args) -> int:
     writable_folder(args.out)
     _check_knobs(args.knobs)
     if args.sensitivity:
-        if args.record:
-            raise UsageError("--sensitivity runs the dissertation's figures, not --record")
+        if args.record or args.log:
+            raise UsageError("--sensitivity runs the dissertation's figures, not --record / "
+                             "--log")
         rows = sensitivity(args.fit, args.knobs, args.engine, args.workers,
                            not args.no_progress, args.attitude)
         md = write_sensitivity(rows, args.out, args.engine)
         print(f"identify-plant: {md}", flush=True)
         return 0
     targets = None
+    if args.record and args.log:
+        raise UsageError("--record and --log: fit one kind of measurement at a time")
+    if args.log:
+        from hexapod_gym.identification.log_objective import log_targets
+
+        try:
+            targets = log_targets(args.log)
+        except (ValueError, FileNotFoundError) as exc:
+            raise UsageError(f"--log: {exc}") from None
     if args.record:
         from hexapod_gym.identification.record_objective import record_targets
 

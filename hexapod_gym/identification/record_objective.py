@@ -117,6 +117,8 @@ class RecordTargets:
     protocol: IdentificationProtocol
     period_s: float
     sources: tuple[str, ...]
+    #: Why the search refuses the force-loop knobs with these targets.
+    force_loop_knobs_refused = "the see-saw records (--record) run no force controller"
 
     @property
     def names(self) -> tuple[str, ...]:

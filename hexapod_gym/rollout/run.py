@@ -82,6 +82,7 @@ from hexapod_gym.control.posture import (
 )
 from hexapod_gym.episode.backends import BACKENDS, SIM_BACKENDS, open_backend
 from hexapod_gym.episode.core import Episode, SensorReading, Task
+from hexapod_gym.episode.experiments import apply_plant, plant_overrides
 from hexapod_gym.episode.force_source import FORCE_SOURCES, make_force_source
 from hexapod_gym.policies.robot import Policy, PolicyLoadError, load_rollout_policy
 from hexapod_gym.real.backend import PREFLIGHT_RETRIES, RealBackend, SensorError
@@ -704,6 +705,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--no-sit-down", action="store_true",
                     help="hardware: skip the sit-down at the end (torque off where it stands)")
     ap.add_argument("--seed", type=int, default=0, help="simulator seed (sim, emulated)")
+    ap.add_argument("--plant", default="", metavar="JSON",
+                    help="sim, mujoco, emulated: the simulator's plant, SimConfig overrides as "
+                         "a JSON object (a__b nested), e.g. '{\"command_latency_steps\": 2}'; "
+                         "logged in the meta (the truth an identification from the log should "
+                         "recover)")
     ap.add_argument("--gait", choices=GAITS, default="tripod",
                     help="gait of the classical / uncompensated controller (phase gaits use the "
                          "general force distribution over their stance legs)")
@@ -773,9 +779,13 @@ def _main(args, params: str) -> int:
             sc = SimConfig(control_period_s=period) if simulated else SimConfig()
             if params == "walking":
                 sc = replace(sc, initial_body_height_gait_m=geometry.WALKING_BODY_HEIGHT_M)
+            plant = plant_overrides(args.plant)
+            if plant and args.backend == "real":
+                raise ConfigError("--plant: a plant is a simulator's; the real robot has its own")
+            sc = apply_plant(sc, plant)
             policy = None if args.dry_run else load_rollout_policy(
                 args.policy, params, period, args.gait, sim_config=sc if simulated else None)
-        except (ConfigError, PolicyLoadError) as exc:
+        except (ConfigError, PolicyLoadError, ValueError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_USAGE
         if args.log:
@@ -790,7 +800,7 @@ def _main(args, params: str) -> int:
             log.meta(backend=args.backend, policy=args.policy, params=params, command=args.command,
                      gait=args.gait, force_source=args.force_source,
                      seconds=args.seconds, dry_run=args.dry_run, control_period_s=period,
-                     config=str(config.source) if config else None)
+                     config=str(config.source) if config else None, plant=plant)
         _progress("start-up", f"opening the {args.backend} robot")
         try:
             backend, rig = open_backend(args.backend, sim_config=sc, seed=args.seed,

@@ -1,0 +1,166 @@
+"""The plant search fed from rollout logs (issue 29, deliverable 4): a robot's ``hexapod-gym
+rollout --log`` MCAP as the objective, and the recovery of a known plant from an emulated
+robot's walking log."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hexapod_gym import cli
+from hexapod_gym.identification import figures as fig
+from hexapod_gym.identification import log_objective as L
+from hexapod_gym.identification import plant_search as ps
+
+pytest.importorskip("mcap")
+
+#: A short walk: 1 s to settle, 2 s read.
+WALK = ["--policy", "classical", "--command", "0.05", "--seconds", "3"]
+
+
+def _rollout(path, *extra: str) -> str:
+    assert cli.main(["rollout", *extra, "--log", str(path)]) == 0
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def walk_logs(tmp_path_factory):
+    """Simulated (PyBullet) walking logs: the nominal plant, and 2 periods of latency."""
+    d = tmp_path_factory.mktemp("logs")
+    return {"nominal": _rollout(d / "nominal.mcap", "--backend", "sim", *WALK),
+            "latency2": _rollout(d / "latency2.mcap", "--backend", "sim", *WALK, "--plant",
+                                 '{"command_latency_steps": 2}')}
+
+
+def test_goal_delay_is_the_lag_that_best_matches_present_to_goal():
+    t = np.arange(400)
+    goal = np.stack([200 * np.sin(2 * np.pi * t / 100 + k) for k in range(6)], axis=1)
+    for lag in (0, 3, 7):
+        present = np.roll(goal, lag, axis=0) + 5.0  # a constant sag does not move it
+        assert L.goal_delay_periods(goal[20:], present[20:]) == lag
+    assert math.isnan(L.goal_delay_periods(np.full((400, 6), 512.0), np.full((400, 6), 510.0)))
+    assert math.isnan(L.goal_delay_periods(goal[:20], goal[:20]))  # shorter than 2 x max lag
+
+
+def test_log_features_follow_the_plant_and_a_replica_reproduces_its_log(walk_logs):
+    run = L.read_run(walk_logs["nominal"])
+    assert run.backend == "sim" and run.run["gains"] == "calibrated"
+    assert run.run["command"] == 0.05 and run.run["seconds"] == 3.0
+    nominal = L.log_features(run)
+    assert all(math.isfinite(v) for v in nominal.values()), nominal
+    latency = L.log_features(walk_logs["latency2"])
+    # two periods of command latency: the goals' delay grows by two periods
+    assert latency["log_goal_delay_s"] == pytest.approx(nominal["log_goal_delay_s"] + 0.02)
+    assert latency["log_femur_following_error_ticks"] > 1.2 * nominal[
+        "log_femur_following_error_ticks"]
+    targets = L.log_targets([walk_logs["latency2"]])
+    assert targets.names == tuple(f.name for f in L.FEATURES)
+    assert targets.force_loop_knobs_refused is None  # a simulated log ran calibrated gains
+    by_name = {f.name: f for f in targets.figures}
+    assert by_name["log_goal_delay_s"].tolerance == pytest.approx(0.01)  # one period
+    # the replica of the log's own plant gives its log's features (same seed: bit for bit)
+    same = targets.simulate({"command_latency_steps": 2})
+    assert max(fig.terms(same, None, targets.figures).values()) == 0.0
+    assert fig.distance(targets.simulate({}), None, figures=targets.figures) > 2.0
+    # two logs of the same run: the mean
+    both = L.log_targets([walk_logs["nominal"], walk_logs["latency2"]])
+    assert {f.name: f for f in both.figures}["log_goal_delay_s"].value == pytest.approx(
+        nominal["log_goal_delay_s"] + 0.01)
+
+
+def test_a_standing_log_defines_the_following_errors_only(tmp_path):
+    path = _rollout(tmp_path / "stand.mcap", "--backend", "sim", "--seconds", "2.5")
+    feats = L.log_features(path)
+    assert math.isnan(feats["log_goal_delay_s"]) and math.isnan(feats["log_walk_roll_rms_deg"])
+    targets = L.log_targets([path])
+    assert targets.names == ("log_coxa_following_error_ticks", "log_femur_following_error_ticks",
+                             "log_tibia_following_error_ticks")
+    assert targets.run["params"] == "standing"
+
+
+def test_logs_that_cannot_be_identified_are_refused_by_name(walk_logs, tmp_path):
+    with pytest.raises(FileNotFoundError, match="no rollout log"):
+        L.read_run(tmp_path / "missing.mcap")
+    with pytest.raises(ValueError, match="at least one"):
+        L.log_targets([])
+    short = _rollout(tmp_path / "short.mcap", "--backend", "sim", *WALK[:4], "--seconds", "1.5")
+    with pytest.raises(ValueError, match="at least 1 s"):
+        L.read_run(short)
+    dry = _rollout(tmp_path / "dry.mcap", "--backend", "sim", "--dry-run", "--seconds", "3")
+    with pytest.raises(ValueError, match="dry run"):
+        L.read_run(dry)
+    other = _rollout(tmp_path / "other.mcap", "--backend", "sim", *WALK[:2], "--command", "0.03",
+                     "--seconds", "3")
+    with pytest.raises(ValueError, match=r"log 1 \(other.mcap\) is another run.*command"):
+        L.log_targets([walk_logs["nominal"], other])
+    not_mcap = tmp_path / "x.mcap"
+    not_mcap.write_bytes(b"not a log")
+    with pytest.raises(Exception, match="not an MCAP file"):
+        L.read_run(not_mcap)
+    with pytest.raises(ValueError, match="engine must be"):
+        L.simulate_run({}, L.read_run(walk_logs["nominal"]).run, engine="gazebo")
+    # the rollout's --plant is a simulator's
+    assert cli.main(["rollout", "--backend", "sim", "--seconds", "1", "--plant",
+                     '{"no_such_field": 1}']) == 2
+
+
+def test_identify_plant_on_a_log_searches_the_named_knobs(walk_logs, tmp_path, capsys):
+    pytest.importorskip("optuna")
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    argv = ["identify-plant", "--log", walk_logs["latency2"], "--engine", "pybullet",
+            "--knobs", "command_latency_steps", "actuator__compliance_slope_ticks",
+            "--trials", "2", "--storage", storage, "--out", str(tmp_path), "--no-progress"]
+    assert cli.main(argv) == 0
+    report = json.loads((tmp_path / "plant_identification.json").read_text())
+    assert report["trials"] == 2 and report["held_out"] == []
+    assert report["fit"] == [f.name for f in L.FEATURES]
+    md = (tmp_path / "plant_identification.md").read_text()
+    assert md.startswith("# Plant identification against rollout logs")
+    assert "log_goal_delay_s" in md
+    capsys.readouterr()
+    # the same study on another run's log is refused; --log and --record together too
+    with pytest.raises(SystemExit):
+        cli.main([*argv[:2], walk_logs["nominal"], *argv[3:]])
+    assert "other figures, knobs, records" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main([*argv, "--record", str(tmp_path / "r.npz")])
+    assert "one kind of measurement" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main([*argv[:2], str(tmp_path / "missing.mcap"), *argv[3:]])
+    assert "no rollout log" in capsys.readouterr().err
+
+
+def test_emulated_robot_walking_log_recovers_its_plant(tmp_path):
+    """The recovery test: an emulated robot (the real robot's stack over the pty emulators,
+    lockstep) with a known plant walks under the classical controller, logged; the search over
+    latency and compliance slope on its log (40 trials) finds the latency exactly and the slope
+    within 10 % of its searched range, the best plant is within every feature's tolerance, and
+    the truth's replica is too. The robot's stack ran the tables' gains: its log refuses the
+    force-loop calibration knobs."""
+    pytest.importorskip("optuna")
+    truth = {"command_latency_steps": 2, "actuator__compliance_slope_ticks": 64.0}
+    path = _rollout(tmp_path / "robot.mcap", "--backend", "emulated", "--lockstep",
+                    *WALK[:4], "--seconds", "4", "--plant", json.dumps(truth))
+    from hexapod_gym.rollout.log import META_TOPIC, read_log
+
+    assert read_log(path)[META_TOPIC][0]["plant"] == truth
+    targets = L.log_targets([path])
+    assert targets.run["gains"] == "tables"
+    assert "tables' gains" in targets.force_loop_knobs_refused
+    assert max(fig.terms(targets.simulate(truth), None, targets.figures).values()) <= 1.0
+    storage = f"sqlite:///{tmp_path / 's.db'}"
+    with pytest.raises(ps.UsageError, match="tables' gains"):
+        ps.run_search(storage, "refused", 1, "pybullet", None, (), progress=False,
+                      targets=targets, knobs=["command_latency_steps", "force_loop__standing_k_p"])
+    study = ps.run_search(storage, "recover", 40, "pybullet", None, (), progress=False,
+                          targets=targets, knobs=list(truth))
+    best = study.best_trial.params
+    knob = {k.name: k for k in ps.KNOBS}
+    assert best["command_latency_steps"] == truth["command_latency_steps"]
+    k = knob["actuator__compliance_slope_ticks"]
+    assert abs(best[k.name] - truth[k.name]) <= 0.1 * (k.high - k.low), best
+    consistent = ps.consistent_plants(study)
+    assert consistent and study.best_trial.number == consistent[0].number
