@@ -398,6 +398,15 @@ def check_in_engine(study, engine: str) -> dict[str, dict[str, float]]:
             "best": run_plant(best.params, figure_names, engine, attitude=attitude)}
 
 
+def _measured(stored: dict[str, Any] | None) -> str:
+    """What a study fitted, from its stored targets (the report's title)."""
+    if stored is None:
+        return "the dissertation's figures"
+    kinds = [("rollout logs" if "run" in p else "see-saw records")
+             for p in stored.get("parts", [stored])]
+    return " and ".join(dict.fromkeys(kinds))
+
+
 def write_report(study, out: Path, check: dict[str, Any] | None = None) -> Path:
     """``out/plant_identification.md`` and ``.json``: the best plant, its figures against the
     measured ones (fit and held out), the consistent set and its spread per knob. check:
@@ -434,9 +443,7 @@ def write_report(study, out: Path, check: dict[str, Any] | None = None) -> Path:
                   and sp[k.name][2] >= k.high - 0.1 * (k.high - k.low) else "no", k.source]
                  for k in KNOBS]
     lines = [
-        ("# Plant identification against the dissertation's figures"
-         if "targets" not in names else "# Plant identification against rollout logs"
-         if "run" in names["targets"] else "# Plant identification against see-saw records"),
+        "# Plant identification against " + _measured(names.get("targets")),
         "",
         (f"Study `{study.study_name}`, {len(trials)} completed trials, engine "
         f"{names['engine']}; objective: the RMS of the fit figures' terms (each "
@@ -655,7 +662,8 @@ def add_arguments(ap) -> None:
                     help="fit a robot's rollout logs (hexapod-gym rollout --log) of one run "
                          "instead of the dissertation's figures: each trial replays the run "
                          "(same policy, command, gait, duration) on its plant and reads the same "
-                         "features (goal delay, following errors, the walk's tilt)")
+                         "features (goal delay, following errors, the walk's tilt); with "
+                         "--record, both are fitted together")
     ap.add_argument("--knobs", nargs="+", default=None, metavar="KNOB",
                     help=f"the searched knobs (default all; the rest nominal): "
                          f"{', '.join(_KNOB)}")
@@ -694,23 +702,24 @@ def run(args) -> int:
         md = write_sensitivity(rows, args.out, args.engine)
         print(f"identify-plant: {md}", flush=True)
         return 0
-    targets = None
-    if args.record and args.log:
-        raise UsageError("--record and --log: fit one kind of measurement at a time")
-    if args.log:
-        from hexapod_gym.identification.log_objective import log_targets
-
-        try:
-            targets = log_targets(args.log)
-        except (ValueError, FileNotFoundError) as exc:
-            raise UsageError(f"--log: {exc}") from None
+    parts = []  # the robot's measurements: see-saw records and / or rollout logs
     if args.record:
         from hexapod_gym.identification.record_objective import record_targets
 
         try:
-            targets = record_targets(args.record)
+            parts.append(record_targets(args.record))
         except (ValueError, FileNotFoundError) as exc:
             raise UsageError(f"--record: {exc}") from None
+    if args.log:
+        from hexapod_gym.identification.log_objective import log_targets
+
+        try:
+            parts.append(log_targets(args.log))
+        except (ValueError, FileNotFoundError) as exc:
+            raise UsageError(f"--log: {exc}") from None
+    from hexapod_gym.identification.targets import joint
+
+    targets = joint(parts) if parts else None
     default_held_out = fig.HELD_OUT if targets is None else ()
     held_out = tuple(default_held_out if args.held_out is None else args.held_out)
     fit = tuple(args.fit) if args.fit is not None else None

@@ -125,12 +125,34 @@ def test_identify_plant_on_a_log_searches_the_named_knobs(walk_logs, tmp_path, c
     with pytest.raises(SystemExit):
         cli.main([*argv[:2], walk_logs["nominal"], *argv[3:]])
     assert "other figures, knobs, records" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        cli.main([*argv, "--record", str(tmp_path / "r.npz")])
-    assert "one kind of measurement" in capsys.readouterr().err
+    # a see-saw record and the log, fitted together: both experiments' figures
+    from hexapod_gym.identification import protocol as P
+    from hexapod_gym.identification.__main__ import simulate
+    from hexapod_gym.identification.record_objective import FEATURES as SEESAW
+
+    rec = tmp_path / "r.npz"
+    simulate(0.01, latency_steps=2, protocol=P.IdentificationProtocol(hold_s=0.5)).save(rec)
+    both = [*argv[:-7], "--trials", "1", "--storage", f"sqlite:///{tmp_path / 'both.db'}",
+            "--out", str(tmp_path / "both"), "--no-progress", "--record", str(rec)]
+    assert cli.main(both) == 0
+    report = json.loads((tmp_path / "both" / "plant_identification.json").read_text())
+    assert report["fit"] == [*(f.name for f in SEESAW), *(f.name for f in L.FEATURES)]
+    md = (tmp_path / "both" / "plant_identification.md").read_text()
+    assert md.startswith("# Plant identification against see-saw records and rollout logs")
     with pytest.raises(SystemExit):
         cli.main([*argv[:2], str(tmp_path / "missing.mcap"), *argv[3:]])
     assert "no rollout log" in capsys.readouterr().err
+
+
+def test_joint_targets_fit_both_kinds_and_refuse_overlaps(walk_logs):
+    from hexapod_gym.identification.targets import JointTargets, joint
+
+    log = L.log_targets([walk_logs["nominal"]])
+    assert joint([log]) is log
+    with pytest.raises(ValueError, match="two or more"):
+        JointTargets((log,))
+    with pytest.raises(ValueError, match="share figures"):
+        JointTargets((log, L.log_targets([walk_logs["latency2"]])))
 
 
 def test_emulated_robot_walking_log_recovers_its_plant(tmp_path):
