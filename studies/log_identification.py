@@ -18,7 +18,7 @@ asks of it, on the emulated robot (the real robot's stack over the pty emulators
    from the walking log alone, and from the log with the emulated robot's see-saw record
    (``identify-plant --log ... --record ...``).
 
-    PYTHONPATH=. python studies/log_identification.py --draws 5 --trials 40 --joint 80
+    PYTHONPATH=. python studies/log_identification.py --draws 5 --trials 40 --joint 200
 """
 
 from __future__ import annotations
@@ -99,6 +99,10 @@ def recover(out: Path, name: str, truth: dict, trials: int, seed: int,
         protocol = IdentificationProtocol(hold_s=SEESAW_HOLD_S)
         parts.insert(0, record_targets([on_hardware("emulated", None, protocol, plant=truth)]))
     targets = joint(parts)
+    from hexapod_gym.identification import figures as fig
+
+    truth_distance = fig.distance(targets.simulate(truth, "pybullet"), None,
+                                  figures=targets.figures)
     db = out / f"{name}.db"
     db.unlink(missing_ok=True)
     study = ps.run_search(f"sqlite:///{db}", name, trials, "pybullet", None, (),
@@ -116,7 +120,7 @@ def recover(out: Path, name: str, truth: dict, trials: int, seed: int,
                   "consistent": [lo, med, hi],
                   "truth_in_consistent": bool(consistent) and lo <= v <= hi}
     return {"name": name, "truth": truth, "trials": trials, "seesaw": seesaw,
-            "best_distance": best.value,
+            "best_distance": best.value, "truth_distance": truth_distance,
             "consistent": len(consistent), "knobs": per, "wall_s": time.time() - t0}
 
 
@@ -158,7 +162,8 @@ def write_markdown(result: dict, out: Path) -> Path:
                                                  "actuator__compliance_slope_ticks"))
             lines.append(
                 f"| {r['name']} | {lat['truth']} / {slo['truth']:.1f} | {lat['best']} / "
-                f"{slo['best']:.1f} | {r['best_distance']:.3f} | {r['consistent']} | "
+                f"{slo['best']:.1f} | {r['best_distance']:.3f} ({r['truth_distance']:.3f}) | "
+                f"{r['consistent']} | "
                 f"{lat['consistent'][0]:g}-{lat['consistent'][2]:g} | "
                 f"{slo['consistent'][0]:.1f}-{slo['consistent'][2]:.1f} | "
                 f"{100 * slo['error_of_range']:.1f} % | "
@@ -168,14 +173,16 @@ def write_markdown(result: dict, out: Path) -> Path:
         what = "the walking log and the see-saw record" if r["seesaw"] else "the walking log"
         lines += [f"## Joint recovery of five knobs from {what}", "",
                   (f"One truth, the five knobs searched together ({r['trials']} trials): best "
-                   f"distance {r['best_distance']:.3f}, {r['consistent']} consistent trials "
+                   f"distance {r['best_distance']:.3f} (the truth's replica: "
+                   f"{r['truth_distance']:.3f}), {r['consistent']} consistent trials "
                    f"({r['wall_s']:.0f} s)."), "",
                   "| knob | range | truth | best | error (of its range) | consistent min-max |",
                   "|---|---|---|---|---|---|"]
         for n, d in r["knobs"].items():
+            spread = (f"{d['consistent'][0]:.3g}-{d['consistent'][2]:.3g}" if r["consistent"]
+                      else "none")
             lines.append(f"| {n} | {d['range'][0]:g}-{d['range'][1]:g} | {d['truth']:g} | "
-                         f"{d['best']:.3g} | {100 * d['error_of_range']:.1f} % | "
-                         f"{d['consistent'][0]:.3g}-{d['consistent'][2]:.3g} |")
+                         f"{d['best']:.3g} | {100 * d['error_of_range']:.1f} % | {spread} |")
         lines.append("")
     path = out / "log_identification.md"
     path.write_text("\n".join(lines))
@@ -186,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--draws", type=int, default=5, help="plants drawn from the family")
     ap.add_argument("--trials", type=int, default=40, help="search trials per drawn plant")
-    ap.add_argument("--joint", type=int, default=80,
+    ap.add_argument("--joint", type=int, default=200,
                     help="trials of the five-knob joint recovery (0: skip it)")
     ap.add_argument("--seed", type=int, default=0, help="the draws' and the samplers' seed")
     ap.add_argument("--no-sensitivity", action="store_true")
@@ -225,7 +232,8 @@ def main(argv: list[str] | None = None) -> int:
             r = recover(out, name, JOINT_TRUTH, args.joint, args.seed, seesaw)
             result["joint"].append(r)
             print(f"{name}: {r['consistent']} consistent of {args.joint}, best distance "
-                  f"{r['best_distance']:.3f}, {r['wall_s']:.0f} s", flush=True)
+                  f"{r['best_distance']:.3f} (truth {r['truth_distance']:.3f}), "
+                  f"{r['wall_s']:.0f} s", flush=True)
             for n, d in r["knobs"].items():
                 print(f"  {n}: truth {_fmt(d['truth'])}, best {_fmt(d['best'])}, consistent "
                       f"{_fmt(d['consistent'][0])}-{_fmt(d['consistent'][2])} (range "

@@ -257,11 +257,12 @@ def test_every_committed_training_config_loads_with_its_mixture():
             assert sum(g.robots for g in groups) == cfg.n_envs
             assert {g.env_kwargs.get("observation_history") for g in groups} == {
                 cfg.env_kwargs.get("observation_history")}
-    assert mixtures == 11  # PPO, SAC and the PPO ablations (ladder, asymmetric critic, KL,
+    assert mixtures == 12  # PPO, SAC and the PPO ablations (ladder, asymmetric critic, KL,
     #                       half on the nominal plant, identified latency with and without the
     #                       standing groups' tilt weight, the walking groups with flat paid
     #                       more, the same with a 2 cm residual bound, and on both plant
-    #                       families with a 10-decision history and the asymmetric critic)
+    #                       families with a 10-decision history and the asymmetric critic,
+    #                       and pair 8 deciding at 50 Hz)
 
 
 def test_ship_keeps_each_groups_curves_and_the_curriculum():
