@@ -152,7 +152,9 @@ def write_markdown(result: dict, out: Path) -> Path:
     rec = result.get("recovery", [])
     if rec:
         lines += ["## Recovery of plants drawn from the family", "",
-                  (f"Latency and compliance slope drawn from the family's ranges {result['family']}; "
+                  ("Latency and compliance slope drawn from the family's ranges ("
+                   + ", ".join(f"{k} {v[0]:g}-{v[1]:g}" for k, v in result["family"].items())
+                   + "); "
                   f"the search over both, {rec[0]['trials']} trials each."), "",
                   ("| draw | truth latency / slope | best latency / slope | best distance | "
                   "consistent trials | consistent latency | consistent slope | slope error "

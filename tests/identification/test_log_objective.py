@@ -186,3 +186,29 @@ def test_emulated_robot_walking_log_recovers_its_plant(tmp_path):
     assert abs(best[k.name] - truth[k.name]) <= 0.1 * (k.high - k.low), best
     consistent = ps.consistent_plants(study)
     assert consistent and study.best_trial.number == consistent[0].number
+
+
+def test_the_log_identification_study_runs_small_and_writes_its_report(tmp_path):
+    """studies/log_identification.py, small: one drawn plant, 3 trials, no sensitivity or
+    joint search; its report names the truth and the best plant, and --report-only rewrites
+    the same report from the JSON."""
+    pytest.importorskip("optuna")
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "studies"))
+    import log_identification as study
+
+    assert study.main(["--draws", "1", "--trials", "3", "--joint", "0", "--no-sensitivity",
+                       "--out", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "log_identification.json").read_text())
+    (draw,) = result["recovery"]
+    truth = draw["truth"]
+    assert 0 <= truth["command_latency_steps"] <= 5
+    assert 32 <= truth["actuator__compliance_slope_ticks"] <= 128
+    assert draw["trials"] == 3 and math.isfinite(draw["truth_distance"])
+    md = (tmp_path / "log_identification.md").read_text()
+    assert f"| draw0 | {truth['command_latency_steps']} / " in md
+    assert "Sensitivity" not in md and "Joint recovery" not in md
+    assert study.main(["--report-only", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "log_identification.md").read_text() == md
