@@ -160,8 +160,10 @@ def test_emulated_robot_walking_log_recovers_its_plant(tmp_path):
     lockstep) with a known plant walks under the classical controller, logged; the search over
     latency and compliance slope on its log (40 trials) finds the latency exactly and the slope
     within 10 % of its searched range, the best plant is within every feature's tolerance, and
-    the truth's replica is too. The robot's stack ran the tables' gains: its log refuses the
-    force-loop calibration knobs."""
+    the truth's replica is too; the consistent set, as a randomisation family
+    (``DomainRandomization.from_identification``), lies within 10 % of the slope's range of the
+    truth. The robot's stack ran the tables' gains: its log refuses the force-loop calibration
+    knobs."""
     pytest.importorskip("optuna")
     truth = {"command_latency_steps": 2, "actuator__compliance_slope_ticks": 64.0}
     path = _rollout(tmp_path / "robot.mcap", "--backend", "emulated", "--lockstep",
@@ -186,6 +188,16 @@ def test_emulated_robot_walking_log_recovers_its_plant(tmp_path):
     assert abs(best[k.name] - truth[k.name]) <= 0.1 * (k.high - k.low), best
     consistent = ps.consistent_plants(study)
     assert consistent and study.best_trial.number == consistent[0].number
+    # the consistent set becomes a randomisation family around the truth
+    from hexapod_gym.envs.randomization import DomainRandomization
+
+    ps.write_report(study, tmp_path / "report")
+    family = DomainRandomization.from_identification(
+        str(tmp_path / "report" / "plant_identification.json"))
+    assert family.command_latency_steps == (2.0, 2.0)
+    lo, hi = family.compliance_slope_ticks
+    assert truth[k.name] - 0.1 * (k.high - k.low) <= lo <= hi <= truth[k.name] + 0.1 * (
+        k.high - k.low), (lo, hi)
 
 
 def test_the_log_identification_study_runs_small_and_writes_its_report(tmp_path):
