@@ -1,5 +1,5 @@
 # The off-policy alternative of issue 32: SAC on the task mixture of ppo_posture_mixture_mujoco.yml
-# (the same env: 32 robots over the tasks, a 5-decision history, the plant family with latency
+# (the same env: 32 robots over the tasks, a 5-period (50 ms) history, the plant family with latency
 # from 0, classical_tuned as the base, model selection on the held-out block fields), for the
 # comparison with PPO at equal wall time:
 #   hexapod-gym train --algo sac --config train/sac_posture_mixture_mujoco.yml --seed 0
@@ -21,7 +21,7 @@ PhantomXPosture-v0:
     controller_params: classical_tuned                      # the base controller: the tuned walking set
     terrain_seeds: "0-9999"                                 # the training pool
     domain_randomization: {compliance_slope_ticks: [32, 128], command_latency_steps: [0, 5]}
-    observation_history: 5                                  # 5 decisions' readings and actions
+    observation_history: 5                                  # the last 5 control periods' readings and actions (50 ms)
     reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 1.0, tilt_rate: 0.05, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}
   learning_rate: 3.0e-4
   buffer_size: 500000

@@ -261,7 +261,7 @@ def test_every_committed_training_config_loads_with_its_mixture():
     #                       half on the nominal plant, identified latency with and without the
     #                       standing groups' tilt weight, the walking groups with flat paid
     #                       more, the same with a 2 cm residual bound, and on both plant
-    #                       families with a 10-decision history and the asymmetric critic,
+    #                       families with a 10-period (0.1 s) history and the asymmetric critic,
     #                       and pair 8 deciding at 50 Hz)
 
 

@@ -20,7 +20,7 @@ PhantomXPosture-v0:
     controller_params: classical_tuned                      # the base controller: the tuned walking set
     terrain_seeds: "0-9999"                                 # the training pool
     domain_randomization: {compliance_slope_ticks: [32, 128], command_latency_steps: [0, 5]}
-    observation_history: 5                                  # 5 decisions' readings and actions
+    observation_history: 5                                  # the last 5 control periods' readings and actions (50 ms)
     reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 1.0, tilt_rate: 0.05, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}
   n_steps: 64
   batch_size: 256

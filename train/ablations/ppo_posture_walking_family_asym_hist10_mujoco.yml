@@ -1,11 +1,11 @@
 # Ablation of issue 32 (session 23): pair 8's walking-gated recipe (ppo_posture_walking_flat_tilt_mujoco.yml)
 # trained on both plant families at once, with the two levers that should let one actor tell
-# them apart. Pairs 3-5 showed that one actor with a 5-decision history and no privileged critic
+# them apart. Pairs 3-5 showed that one actor with a 5-period (50 ms) history and no privileged critic
 # trades the nominal plant against the randomised family; pair 8 (nominal only) loses +24 / +5 %
 # on the randomised plants of the test pool. Three changes from pair 8:
 #   - half of every walking group runs on the randomised family (command latency 0-5 periods,
 #     compliance slope 32-128, the family of the test pool's randomised plants);
-#   - a 10-decision history (0.5 s of readings and actions, pair 8: 5);
+#   - a 10-period history (0.1 s of readings and actions, two decisions; pair 8: 5 periods, 50 ms);
 #   - the asymmetric critic of ppo_posture_mixture_asym_mujoco.yml: the critic sees ground truth and
 #     the episode's plant, the actor never does (zeroed before its network).
 #   hexapod-gym train --algo ppo --config train/ablations/ppo_posture_walking_family_asym_hist10_mujoco.yml --seed 1
@@ -24,7 +24,7 @@ PhantomXPosture-v0:
     controller_params: classical_tuned                      # the base controller: the tuned walking set
     terrain_seeds: "0-9999"                                 # the training pool
     domain_randomization: {compliance_slope_ticks: [32, 128], command_latency_steps: [0, 5]}
-    observation_history: 10                                 # 10 decisions' readings and actions
+    observation_history: 10                                 # the last 10 control periods' readings and actions (0.1 s)
     privileged_observations: true                           # the critic's: ground truth
     privileged_plant: true                                  # the critic's: the episode's plant
     reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 1.0, tilt_rate: 0.05, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}

@@ -6,7 +6,7 @@
 #   - action repeat 2 (20 ms decisions, pair 8: 5, 50 ms);
 #   - gamma 0.992 = 0.98^(2/5): the same 2.5 s horizon in time;
 #   - n_steps 160 and batch 640: the same 3.2 s of simulated time per rollout and 8 minibatches;
-#   - a 12-decision history (0.24 s; pair 8: 5 decisions, 0.25 s).
+#   - a 12-period history (0.12 s, six decisions; pair 8: 5 periods, 50 ms, one decision).
 #   hexapod-gym train --algo ppo --config train/ablations/ppo_posture_walking_flat_tilt_50hz_mujoco.yml --seed 1
 PhantomXPosture-v0:
   n_envs: 32
@@ -23,7 +23,7 @@ PhantomXPosture-v0:
     controller_params: classical_tuned                      # the base controller: the tuned walking set
     terrain_seeds: "0-9999"                                 # the training pool
     domain_randomization: false                             # the nominal plant (pair 3 / pair 7)
-    observation_history: 12                                 # 12 decisions' readings and actions (0.24 s)
+    observation_history: 12                                 # the last 12 control periods' readings and actions (0.12 s)
     reward_weights: {progress: 0.0, progress_deficit: 2.0, posture: 0.0, tilt: 1.0, tilt_rate: 0.05, height: 0.0, action: 0.05, energy: 0.0, fall: 50.0}
   n_steps: 160
   batch_size: 640
