@@ -67,6 +67,11 @@ MOVING_GOAL_TICKS = 2.0
 #: The log's ``/hexapod/meta`` entries that define the run a replica repeats (with ``gains``,
 #: from the log's backend: module docstring).
 RUN_KEYS = ("policy", "params", "command", "gait", "force_source", "seconds", "control_period_s")
+#: The tick phases of the control loop (a tick with some foot forces invalid runs masked, one
+#: with a servo or IMU reading invalid holds the last goal: both are the run's ticks).
+CONTROL_PHASES = ("control", "control_masked", "hold")
+#: Events after which the run no longer is the one its meta describes (the gait stood).
+GAIT_STOPS = ("degraded_stand", "rate_degraded")
 #: The backends that run the robot's stack, and so the tables' gains.
 ROBOT_STACK = ("emulated", "real")
 
@@ -213,7 +218,11 @@ def read_run(path: str | os.PathLike, settle_s: float = SETTLE_S) -> LoggedRun:
     if stops and stops[-1].get("detail") != "completed":
         raise ValueError(f"{path}: the rollout stopped early ({stops[-1].get('detail')}): "
                          "a safety stop's log is not the run its meta describes")
-    control = [m for m in log[TICK_TOPIC] if m.get("phase") == "control"]
+    gaps = sorted({e["event"] for e in log[EVENT_TOPIC] if e.get("event") in GAIT_STOPS})
+    if gaps:
+        raise ValueError(f"{path}: the gait stopped during the run ({', '.join(gaps)}): the "
+                         "log is not the run its meta describes, and no replica repeats it")
+    control = [m for m in log[TICK_TOPIC] if m.get("phase") in CONTROL_PHASES]
     if not control:
         raise ValueError(f"{path}: no control ticks")
     t0 = float(control[0]["t"])

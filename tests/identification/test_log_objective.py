@@ -96,6 +96,18 @@ def test_logs_that_cannot_be_identified_are_refused_by_name(walk_logs, tmp_path)
                      "--seconds", "3")
     with pytest.raises(ValueError, match=r"log 1 \(other.mcap\) is another run.*command"):
         L.log_targets([walk_logs["nominal"], other])
+    # a run whose gait stopped, or that ended in a safety stop, is not its meta's run
+    from hexapod_gym.rollout.log import McapLogger
+
+    meta = {**L.read_run(walk_logs["nominal"]).run}
+    meta.pop("gains")
+    for event, detail, match in (("degraded_stand", "", "gait stopped.*degraded_stand"),
+                                 ("stop", "tilt 31 deg", "stopped early.*tilt")):
+        with McapLogger(tmp_path / f"{event}.mcap", time_source="sim") as log:
+            log.meta(backend="real", dry_run=False, **meta)
+            log.event(1.0, event, detail)
+        with pytest.raises(ValueError, match=match):
+            L.read_run(tmp_path / f"{event}.mcap")
     not_mcap = tmp_path / "x.mcap"
     not_mcap.write_bytes(b"not a log")
     with pytest.raises(Exception, match="not an MCAP file"):
