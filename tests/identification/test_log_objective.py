@@ -81,7 +81,7 @@ def test_a_standing_log_defines_the_following_errors_only(tmp_path):
     assert targets.run["params"] == "standing"
 
 
-def test_logs_that_cannot_be_identified_are_refused_by_name(walk_logs, tmp_path):
+def test_logs_that_cannot_be_identified_are_refused_by_name(walk_logs, tmp_path, capsys):
     with pytest.raises(FileNotFoundError, match="no rollout log"):
         L.read_run(tmp_path / "missing.mcap")
     with pytest.raises(ValueError, match="at least one"):
@@ -114,9 +114,12 @@ def test_logs_that_cannot_be_identified_are_refused_by_name(walk_logs, tmp_path)
         L.read_run(not_mcap)
     with pytest.raises(ValueError, match="engine must be"):
         L.simulate_run({}, L.read_run(walk_logs["nominal"]).run, engine="gazebo")
-    # the rollout's --plant is a simulator's
+    # the rollout's --plant is a simulator's: a field it lacks, or the real robot, is refused
     assert cli.main(["rollout", "--backend", "sim", "--seconds", "1", "--plant",
                      '{"no_such_field": 1}']) == 2
+    assert cli.main(["rollout", "--backend", "real", "--seconds", "1", "--plant",
+                     '{"command_latency_steps": 1}']) == 2
+    assert "a plant is a simulator's" in capsys.readouterr().err
 
 
 def test_identify_plant_on_a_log_searches_the_named_knobs(walk_logs, tmp_path, capsys):
