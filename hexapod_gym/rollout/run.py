@@ -5,6 +5,7 @@ Safe on hardware, with a per-tick MCAP log.
     hexapod-gym rollout --backend sim|mujoco|emulated|real --policy classical|uncompensated|MODEL
         [--seconds 10] [--command VX] [--params standing|walking] [--config FILE]
         [--log out.mcap] [--dry-run] [--lockstep] [--no-stand-up] [--no-sit-down]
+        [--plant JSON]
 
 * ``sim``: the PyBullet SimBackend directly; ``mujoco``: the same in MuJoCo. ``emulated``: the
   hardware-in-the-loop rig (:mod:`hexapod_gym.real.hil`): RealBackend, dynamixel-sdk and the
@@ -45,6 +46,9 @@ Safe on hardware, with a per-tick MCAP log.
   gains the model was trained on, with the model's foot z corrections, from the env's own
   observation code. It is loaded and checked before any backend is opened.
 * ``--dry-run`` reads the sensors and logs them without torque and without writing a goal.
+* ``--plant JSON`` (sim, mujoco, emulated): the simulator's plant (SimConfig overrides, as the
+  scenarios' ``plant`` option), recorded in the log's meta: a log of a robot with a known
+  plant, for :mod:`hexapod_gym.identification.log_objective`'s recovery test.
 * The log (:mod:`hexapod_gym.rollout.log`) gets every tick, incrementally.
 
 Every way out (normal end, a safety stop, lost communication, an exception, SIGINT, SIGTERM,
