@@ -60,7 +60,7 @@ __all__ = ["FEATURES", "RUN_KEYS", "SETTLE_S", "LogTargets", "log_features", "lo
 #: half-cycles and the robot's stand-up transient (the tripod's cycle is about 1 s).
 SETTLE_S = 1.0
 #: Largest goal-to-present delay searched [control periods] (150 ms at 100 Hz: several times
-#: the AX-12A's reported 17-50 ms command latency plus its setpoint lag).
+#: the AX-12A's 17-50 ms command latency, shared/reference platform.md, plus its setpoint lag).
 MAX_DELAY_PERIODS = 15
 #: Goals that move less than this (standard deviation over the window, ticks) carry no delay.
 MOVING_GOAL_TICKS = 2.0
@@ -80,8 +80,8 @@ def _mean(x: np.ndarray) -> float:
     return float(np.mean(x)) if x.size else math.nan
 
 
-def _tilt(name: str):
-    axis, stat = name.split("_")[1], name.split("_")[2]
+def _tilt(axis: str, stat: str):
+    """The walk's ``axis`` ("roll" / "pitch") tilt about its mean: ``stat`` "rms" or "peak"."""
 
     def read(w: dict[str, np.ndarray]) -> float:
         if not w["walking"]:
@@ -163,25 +163,31 @@ FEATURES: tuple[Feature, ...] = (
     Feature("log_goal_delay_s", _delay, 0.0, 0.0,
             "one control period: the delay is resolved to the tick", period_steps=1.0),
     Feature("log_coxa_following_error_ticks", _following(0), 0.5, 0.05,
-            "half a tick (present positions are whole ticks) or 5 % (the run's seed)"),
+            "half a tick (present positions are whole ticks) or 5 % (over run seeds 0-4 the "
+            "nominal walk's spread is 0.1-0.2 %)"),
     Feature("log_femur_following_error_ticks", _following(1), 0.5, 0.05,
-            "half a tick (present positions are whole ticks) or 5 % (the run's seed)"),
+            "half a tick (present positions are whole ticks) or 5 % (over run seeds 0-4 the "
+            "nominal walk's spread is 0.1-0.2 %)"),
     Feature("log_tibia_following_error_ticks", _following(2), 0.5, 0.05,
-            "half a tick (present positions are whole ticks) or 5 % (the run's seed)"),
+            "half a tick (present positions are whole ticks) or 5 % (over run seeds 0-4 the "
+            "nominal walk's spread is 0.1-0.2 %)"),
     Feature("log_femur_delay_residual_ticks", _residual(1), 0.1, 0.05,
-            "5 % (0.1 tick at least): the run's seed"),
+            "5 % (0.1 tick at least; over run seeds 0-4 the nominal walk's spread is 0.2-0.3 %)"),
     Feature("log_tibia_delay_residual_ticks", _residual(2), 0.1, 0.05,
-            "5 % (0.1 tick at least): the run's seed"),
-    Feature("log_walk_roll_rms_deg", _tilt("log_roll_rms"), 0.02, 0.10,
-            "10 % (0.02 deg at least): the walk's RMS tilt over sensor-noise seeds"),
-    Feature("log_walk_pitch_rms_deg", _tilt("log_pitch_rms"), 0.02, 0.10,
-            "10 % (0.02 deg at least): the walk's RMS tilt over sensor-noise seeds"),
-    Feature("log_walk_roll_peak_deg", _tilt("log_roll_peak"), 0.05, 0.20,
-            "20 % (0.05 deg at least): a maximum spreads more than an RMS over seeds"),
-    Feature("log_walk_pitch_peak_deg", _tilt("log_pitch_peak"), 0.05, 0.20,
-            "20 % (0.05 deg at least): a maximum spreads more than an RMS over seeds"),
+            "5 % (0.1 tick at least; over run seeds 0-4 the nominal walk's spread is 0.2-0.3 %)"),
+    Feature("log_walk_roll_rms_deg", _tilt("roll", "rms"), 0.02, 0.10,
+            "10 % (0.02 deg at least): over run seeds 0-4 the nominal walk's RMS tilt spreads "
+            "+-4-6 %"),
+    Feature("log_walk_pitch_rms_deg", _tilt("pitch", "rms"), 0.02, 0.10,
+            "10 % (0.02 deg at least): over run seeds 0-4 the nominal walk's RMS tilt spreads "
+            "+-4-6 %"),
+    Feature("log_walk_roll_peak_deg", _tilt("roll", "peak"), 0.05, 0.20,
+            "20 % (0.05 deg at least): over run seeds 0-4 the nominal walk's peak tilt spreads "
+            "+-8-14 %"),
+    Feature("log_walk_pitch_peak_deg", _tilt("pitch", "peak"), 0.05, 0.20,
+            "20 % (0.05 deg at least): over run seeds 0-4 the nominal walk's peak tilt spreads "
+            "+-8-14 %"),
 )
-_FEATURE = {f.name: f for f in FEATURES}
 
 
 @dataclass(frozen=True)
@@ -356,11 +362,11 @@ def log_targets(logs: Sequence[LoggedRun | str | os.PathLike],
             diff = {k: (first.run[k], r.run[k]) for k in first.run if first.run[k] != r.run[k]}
             raise ValueError(f"log {i} ({r.source}) is another run than log 0 "
                              f"({first.source}): {diff}")
-    values = {f.name: [log_features(r)[f.name] for r in runs] for f in FEATURES}
+    per_run = [log_features(r) for r in runs]
     period = float(first.run["control_period_s"])
     figures = []
     for f in FEATURES:
-        v = np.asarray(values[f.name], float)
+        v = np.asarray([feats[f.name] for feats in per_run], float)
         if not np.all(np.isfinite(v)):
             continue  # the run does not define it (a standing log's delay and walk figures)
         m = float(v.mean())

@@ -78,7 +78,6 @@ FEATURES: tuple[Feature, ...] = (
     Feature("seesaw_tau_s", lambda f: f.tau_s, 0.002, 0.15,
             "15 % (2 ms at least): the first-order fit on a few ticks of rise"),
 )
-_FEATURE = {f.name: f for f in FEATURES}
 
 
 def record_features(rec: IdentificationRecord) -> dict[str, float]:

@@ -19,7 +19,7 @@ from typing import Any
 
 from hexapod_gym.identification.figures import Figure
 
-__all__ = ["JointTargets"]
+__all__ = ["JointTargets", "joint"]
 
 
 @dataclass(frozen=True)

@@ -136,7 +136,7 @@ def test_identify_plant_on_a_log_searches_the_named_knobs(walk_logs, tmp_path, c
     assert md.startswith("# Plant identification against rollout logs")
     assert "log_goal_delay_s" in md
     capsys.readouterr()
-    # the same study on another run's log is refused; --log and --record together too
+    # the same study on another run's log is refused
     with pytest.raises(SystemExit):
         cli.main([*argv[:2], walk_logs["nominal"], *argv[3:]])
     assert "other figures, knobs, records" in capsys.readouterr().err
