@@ -1,7 +1,7 @@
 """Model selection on the validation pool: which checkpoint of each training seed is kept, and
 which seed a shipped name loads (issue 32).
 
-The rule, fixed in session 20 before any test-pool run (pair 7,
+The rule, fixed before any test-pool run (pair 7,
 docs/reports/training_pilots/README.md) and applied by hand to pairs 7 and 8 since: of a seed's
 candidates (its EvalCallback ``best`` and its ``final`` model), keep the one with the lower
 *selection score*, the mean of the paired relative changes of RMS roll and RMS pitch against
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-#: The groups and metrics of the rule (pair 7's, session 20).
+#: The groups and metrics of the rule (pair 7's).
 SELECTION_GROUPS: tuple[str, ...] = ("random_fields", "table_e1")
 SELECTION_METRICS: tuple[str, ...] = ("rms_roll_deg", "rms_pitch_deg")
 
