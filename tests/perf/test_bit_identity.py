@@ -178,10 +178,29 @@ REFERENCE_X86_V3: dict[str, str] = {
         "59fed1ed984a057b31a1294a088ffbc68808cef1e32dd551f76aa808b7aa3f08",
 }
 
+#: Recorded on an AMD EPYC machine (AVX2/FMA3, no AVX-512; numpy 2.4.6, pybullet 3.2.7, numba
+#: 0.68.1), 2026-12-25, from the tree of 455bdbb (whose suite passed on the x86-64-v3 machine)
+#: and from the tree after it, which changed no simulated code: both hash the same here. Seven of
+#: the eleven cases hash as on the x86-64-v3 machine; the four env cases of the standing set's
+#: tasks (balance board, rocks) do not, with the same code and packages (the walking tasks and
+#: the backend's balance-board case do). Which kernel's floats differ was not traced.
+REFERENCE_X86_V3_EPYC: dict[str, str] = {
+    **REFERENCE_X86_V3,
+    "balance_board_zero":
+        "349c06297ad17617e85939786c99f70a19f253898db1b0794f6545a0dfa443e7",
+    "balance_board_random":
+        "9a9c65a4192e73fb3bffb7d95dc3fca51daeda4383fca154a567eb8451f18857",
+    "rocks_zero":
+        "35a319fb97364240759d708ea51647baa78c0e908bff54e77b42abed631c8384",
+    "rocks_random":
+        "bef8bc6fa417a05ffdcbca375bd38ce23b8bc5ba9be1b328d47249c8e0e0991e",
+}
+
 #: Every platform's reference set: a digest must match one of them.
 REFERENCES: dict[str, dict[str, str]] = {
     "first machine (AVX-512)": REFERENCE,
     "x86-64-v3 (AVX2)": REFERENCE_X86_V3,
+    "x86-64-v3 AMD EPYC (AVX2)": REFERENCE_X86_V3_EPYC,
 }
 
 
